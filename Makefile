@@ -1,0 +1,31 @@
+# The two entry points of README.md: `make demo` (the main job) and `make test` (every test).
+# Both install the Debian packages first (scripts/setup.sh is idempotent).
+.PHONY: setup build demo test asan bench format
+
+OUT ?= out
+
+setup:
+	bash scripts/setup.sh
+
+build: setup
+	cmake --preset dev >/dev/null
+	cmake --build --preset dev
+
+demo: build
+	mkdir -p $(OUT)
+	build/dev/apps/lvmagp render --ra 83.822 --dec -5.391 --pa 0 --exptime 5 --seeing 1.5 \
+	  -o $(OUT)/render.fits --truth $(OUT)/render_truth.csv
+
+test: build
+	ctest --preset dev -j2
+
+asan: setup
+	cmake --preset asan >/dev/null
+	cmake --build --preset asan
+	ctest --preset asan -j2
+
+bench: build
+	bash bench/run.sh
+
+format:
+	find src apps tests bench -name '*.cpp' -o -name '*.hpp' | xargs clang-format -i

@@ -1,0 +1,29 @@
+// apps/lvmagp/commands.hpp: the lvmagp command line, one subcommand per commands_<name>.cpp.
+//
+// Subcommands are wiring only: parse options (CLI11), call the libraries, print results. Each
+// add_<name>_command registers its subcommand on the root app; its callback writes to ctx.out
+// and ctx.err and sets ctx.exit_code (0 success; 1 a valid "no" such as an unsolved frame;
+// 2 bad arguments or input). run() is what main() calls, and what tests call in-process.
+#pragma once
+
+#include <iosfwd>
+
+namespace CLI {
+class App;
+}
+
+namespace lvmagp::app {
+
+struct Context {
+  std::ostream& out;
+  std::ostream& err;
+  int exit_code = 0;
+};
+
+void add_render_command(CLI::App& app, Context& ctx);
+void add_coords_command(CLI::App& app, Context& ctx);
+
+// Parses argv and runs the chosen subcommand; returns the process exit code. Never throws.
+int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
+
+}  // namespace lvmagp::app

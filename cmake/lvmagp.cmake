@@ -1,0 +1,58 @@
+# Helpers that keep every library, test and benchmark built the same way.
+
+set(LVMAGP_WARNINGS -Wall -Wextra -Wpedantic -Werror)
+set(LVMAGP_SANITIZERS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+
+function(lvmagp_target_defaults target)
+  target_compile_options(${target} PRIVATE ${LVMAGP_WARNINGS})
+  if(LVMAGP_SANITIZE)
+    target_compile_options(${target} PRIVATE ${LVMAGP_SANITIZERS})
+    target_link_options(${target} PRIVATE ${LVMAGP_SANITIZERS})
+  endif()
+endfunction()
+
+# lvmagp_library(<name> [DEPENDS <targets>...])
+# Builds src/<name>/*.cpp into lvmagp_<name>; headers are included as "<name>/<file>.hpp".
+function(lvmagp_library name)
+  cmake_parse_arguments(ARG "" "" "DEPENDS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
+  if(sources)
+    add_library(lvmagp_${name} STATIC ${sources})
+    target_include_directories(lvmagp_${name} PUBLIC ${PROJECT_SOURCE_DIR}/src)
+    target_link_libraries(lvmagp_${name} PUBLIC ${ARG_DEPENDS})
+    lvmagp_target_defaults(lvmagp_${name})
+    if(LVMAGP_SANITIZE)
+      target_link_options(lvmagp_${name} INTERFACE ${LVMAGP_SANITIZERS})
+    endif()
+  else()
+    add_library(lvmagp_${name} INTERFACE)
+    target_include_directories(lvmagp_${name} INTERFACE ${PROJECT_SOURCE_DIR}/src)
+    target_link_libraries(lvmagp_${name} INTERFACE ${ARG_DEPENDS})
+  endif()
+  add_library(lvmagp::${name} ALIAS lvmagp_${name})
+endfunction()
+
+# lvmagp_tests(<name> [DEPENDS <targets>...])
+# Builds tests/<name>/*_test.cpp into one binary lvmagp_<name>_tests that links lvmagp_<name>
+# (and so only the layers below it) and registers each test case with CTest.
+function(lvmagp_tests name)
+  cmake_parse_arguments(ARG "" "" "DEPENDS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*_test.cpp)
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(lvmagp_${name}_tests ${sources})
+  target_link_libraries(lvmagp_${name}_tests PRIVATE lvmagp_${name} ${ARG_DEPENDS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_compile_definitions(lvmagp_${name}_tests PRIVATE
+    LVMAGP_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LVMAGP_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  lvmagp_target_defaults(lvmagp_${name}_tests)
+  gtest_discover_tests(lvmagp_${name}_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${name})
+endfunction()
+
+# lvmagp_bench(<name> [DEPENDS <targets>...]): bench/<name>_bench.cpp, never registered with CTest.
+function(lvmagp_bench name)
+  cmake_parse_arguments(ARG "" "" "DEPENDS" ${ARGN})
+  add_executable(${name}_bench ${CMAKE_CURRENT_SOURCE_DIR}/${name}_bench.cpp)
+  target_link_libraries(${name}_bench PRIVATE ${ARG_DEPENDS} benchmark::benchmark)
+  lvmagp_target_defaults(${name}_bench)
+endfunction()

@@ -1,0 +1,10 @@
+# Libraries in layer order; each links only what is below it.
+add_subdirectory(core)
+add_subdirectory(image)
+add_subdirectory(astrometry)
+add_subdirectory(optics)
+add_subdirectory(control)
+add_subdirectory(actor)
+add_subdirectory(sim)
+add_subdirectory(devices)
+add_subdirectory(agp)

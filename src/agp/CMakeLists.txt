@@ -1,0 +1,1 @@
+lvmagp_library(agp DEPENDS lvmagp::devices lvmagp::control)

@@ -1,0 +1,1 @@
+lvmagp_library(astrometry DEPENDS lvmagp::image PkgConfig::WCSLIB PkgConfig::CHEALPIX nanoflann::nanoflann astrometry::astrometry)

@@ -1,0 +1,1 @@
+lvmagp_library(control DEPENDS lvmagp::astrometry lvmagp::optics)

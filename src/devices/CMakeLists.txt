@@ -1,0 +1,1 @@
+lvmagp_library(devices DEPENDS lvmagp::actor lvmagp::image)

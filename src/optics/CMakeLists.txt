@@ -1,0 +1,1 @@
+lvmagp_library(optics DEPENDS lvmagp::core Eigen3::Eigen)

@@ -1,0 +1,1 @@
+lvmagp_library(sim DEPENDS lvmagp::astrometry lvmagp::optics)
