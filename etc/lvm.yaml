@@ -1,0 +1,64 @@
+# lvmagp observatory configuration: the SDSS-V Local Volume Mapper at Las Campanas.
+#
+# Every key lvmagp reads is listed here with its default value; this file parses to exactly the
+# built-in defaults (core::default_observatory_config()). A file may set any subset of keys:
+# the rest keep their defaults. An unknown key or a value of the wrong type is an error naming
+# the file, the line and the key path. Units are in the key names (_deg, _m, _dt, _px, _adu,
+# _arcsec). Reference: docs/configuration.md.
+
+site:
+  # A preset: lco (LVM enclosure, as PWI4 uses it) or khao (the paper's test site).
+  preset: lco
+  # Explicit keys override the preset (geodetic WGS84, longitude east-positive). The values of
+  # the lco preset, for reference:
+  # name: lco
+  # latitude_deg: -29.01091
+  # longitude_deg: -70.70056
+  # height_m: 2280
+
+# One entry per telescope unit; the name is also the actor name part (lvm.<name>.pwi).
+# A name not listed here adds a telescope, which then needs its own cameras.
+telescopes:
+  sci:
+    has_kmirror: true          # K-mirror derotator lvm.sci.km
+    has_fiber_selector: false
+    cameras: [east, west]      # guide cameras (lvm.sci.agcam east/west)
+    focuser:                   # DT = 0.002 * (steps + 20000) (lvmtan TRANS.DT)
+      travel_min_dt: -2        # -21000 steps
+      travel_max_dt: 82        # +21000 steps
+      home_dt: 40              # where the focuser homes
+  skye:
+    has_kmirror: true
+    has_fiber_selector: false
+    cameras: [east, west]
+    focuser:
+      travel_min_dt: -2
+      travel_max_dt: 82
+      home_dt: 40
+  skyw:
+    has_kmirror: true
+    has_fiber_selector: false
+    cameras: [east, west]
+    focuser:
+      travel_min_dt: -2
+      travel_max_dt: 82
+      home_dt: 40
+  spec:
+    has_kmirror: false         # no K-mirror on spec
+    has_fiber_selector: true   # lvm.spec.fibsel, 24 positions
+    cameras: [east]            # one guide camera only
+    focuser:
+      travel_min_dt: -2
+      travel_max_dt: 82
+      home_dt: 40
+
+# The paper's thresholds (Sec. 3).
+thresholds:
+  saturation_adu: 60000               # stars with a peak above this are not used
+  edge_margin_px: 20                  # stars closer than this to the edge are not used
+  isolation_fwhm: 5                   # a neighbour within this many FWHMs spoils a star
+  guide_star_count: 3                 # guide stars selected per camera
+  search_box_px: 30                   # a registered star is searched for in a 30x30 box
+  max_flux_change_fraction: 0.3       # a larger flux change means a different star
+  min_correction_px: 0.3              # smaller field offsets are not corrected
+  acquisition_tolerance_arcsec: 1     # acquisition iterates until the offset is below this

@@ -1,0 +1,297 @@
+// ObservatoryConfig: LVM defaults, decoding, validation and YAML output.
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "core/config.hpp"
+
+namespace lvmagp::core {
+
+namespace {
+
+tl::unexpected<Error> invalid(std::string message) {
+  return tl::unexpected(Error{ErrorCode::kInvalidArgument, std::move(message)});
+}
+
+std::string join_path(std::string_view path, std::string_view field) {
+  return path.empty() ? std::string(field) : fmt::format("{}.{}", path, field);
+}
+
+// Telescope and camera names become parts of actor names (lvm.<tel>.agcam), so they are kept
+// to lower-case letters, digits and '_', starting with a letter.
+bool is_device_name(std::string_view name) {
+  if (name.empty() || !(name[0] >= 'a' && name[0] <= 'z')) return false;
+  return std::all_of(name.begin(), name.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
+  });
+}
+
+Status validate_site(const Site& site) {
+  if (site.name.empty()) return invalid("site.name is empty; it must name the site");
+  const double lat = site.latitude.deg(), lon = site.longitude.deg();
+  if (!std::isfinite(lat) || lat < -90.0 || lat > 90.0) {
+    return invalid(fmt::format("site.latitude_deg = {} is outside [-90, 90]", lat));
+  }
+  if (!std::isfinite(lon) || lon < -180.0 || lon > 360.0) {
+    return invalid(fmt::format("site.longitude_deg = {} is outside [-180, 360]", lon));
+  }
+  // Dead Sea shore to above any observatory; beyond that the refraction model is meaningless.
+  if (!std::isfinite(site.height_m) || site.height_m < -500.0 || site.height_m > 9000.0) {
+    return invalid(fmt::format("site.height_m = {} is outside [-500, 9000]", site.height_m));
+  }
+  return ok();
+}
+
+std::string quoted(std::string_view s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// validate()
+
+Status FocuserConfig::validate(std::string_view path) const {
+  for (auto [name, value] :
+       {std::pair{"travel_min_dt", travel_min_dt}, std::pair{"travel_max_dt", travel_max_dt},
+        std::pair{"home_dt", home_dt}}) {
+    if (!std::isfinite(value)) {
+      return invalid(fmt::format("{} = {} must be finite", join_path(path, name), value));
+    }
+  }
+  if (!(travel_min_dt < travel_max_dt)) {
+    return invalid(fmt::format("{} = {} must be less than travel_max_dt = {}",
+                               join_path(path, "travel_min_dt"), travel_min_dt, travel_max_dt));
+  }
+  if (home_dt < travel_min_dt || home_dt > travel_max_dt) {
+    return invalid(fmt::format("{} = {} is outside the travel [{}, {}]", join_path(path, "home_dt"),
+                               home_dt, travel_min_dt, travel_max_dt));
+  }
+  return ok();
+}
+
+Status TelescopeConfig::validate(std::string_view path) const {
+  if (cameras.empty()) {
+    return invalid(
+        fmt::format("{} is empty: a telescope needs at least one guide camera (is the telescope "
+                    "name misspelt?)",
+                    join_path(path, "cameras")));
+  }
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    if (!is_device_name(cameras[i])) {
+      return invalid(fmt::format("{}[{}] = '{}' must be lower-case letters, digits and '_'",
+                                 join_path(path, "cameras"), i, cameras[i]));
+    }
+    if (std::find(cameras.begin(), cameras.begin() + static_cast<std::ptrdiff_t>(i), cameras[i]) !=
+        cameras.begin() + static_cast<std::ptrdiff_t>(i)) {
+      return invalid(
+          fmt::format("{}[{}] = '{}' is listed twice", join_path(path, "cameras"), i, cameras[i]));
+    }
+  }
+  return focuser.validate(join_path(path, "focuser"));
+}
+
+Status ThresholdsConfig::validate(std::string_view path) const {
+  for (auto [name, value] :
+       {std::pair{"saturation_adu", saturation_adu}, std::pair{"isolation_fwhm", isolation_fwhm},
+        std::pair{"max_flux_change_fraction", max_flux_change_fraction},
+        std::pair{"acquisition_tolerance_arcsec", acquisition_tolerance_arcsec}}) {
+    if (!std::isfinite(value) || value <= 0) {
+      return invalid(fmt::format("{} = {} must be positive", join_path(path, name), value));
+    }
+  }
+  for (auto [name, value] : {std::pair{"edge_margin_px", edge_margin_px},
+                             std::pair{"min_correction_px", min_correction_px}}) {
+    if (!std::isfinite(value) || value < 0) {
+      return invalid(fmt::format("{} = {} must be zero or positive", join_path(path, name), value));
+    }
+  }
+  // A 16-bit camera cannot report more than 65535 ADU.
+  if (saturation_adu > 65535.0) {
+    return invalid(fmt::format("{} = {} exceeds the 16-bit maximum 65535",
+                               join_path(path, "saturation_adu"), saturation_adu));
+  }
+  if (max_flux_change_fraction > 1.0) {
+    return invalid(fmt::format("{} = {} must be at most 1 (a fraction of the registered flux)",
+                               join_path(path, "max_flux_change_fraction"),
+                               max_flux_change_fraction));
+  }
+  if (guide_star_count < 1) {
+    return invalid(fmt::format("{} = {} must be at least 1", join_path(path, "guide_star_count"),
+                               guide_star_count));
+  }
+  // A box smaller than 3x3 cannot hold a centroid.
+  if (search_box_px < 3) {
+    return invalid(
+        fmt::format("{} = {} must be at least 3", join_path(path, "search_box_px"), search_box_px));
+  }
+  return ok();
+}
+
+Status ObservatoryConfig::validate() const {
+  if (Status s = validate_site(site); !s) return s;
+  if (telescopes.empty()) return invalid("telescopes is empty: an observatory needs a telescope");
+  for (const auto& [name, telescope] : telescopes) {
+    if (!is_device_name(name)) {
+      return invalid(
+          fmt::format("telescopes.{}: the name must be lower-case letters, digits and '_'", name));
+    }
+    if (Status s = telescope.validate("telescopes." + name); !s) return s;
+  }
+  return thresholds.validate("thresholds");
+}
+
+bool ObservatoryConfig::operator==(const ObservatoryConfig& o) const {
+  // Site has no operator== of its own.
+  return site.name == o.site.name && site.latitude == o.site.latitude &&
+         site.longitude == o.site.longitude && site.height_m == o.site.height_m &&
+         telescopes == o.telescopes && thresholds == o.thresholds;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Defaults
+
+ObservatoryConfig default_observatory_config() {
+  ObservatoryConfig config;
+  // sci, skye, skyw: K-mirror, cameras east and west; spec: fiber selector, camera east only
+  // (reference/lvm-software.md §6).
+  for (const char* name : {"sci", "skye", "skyw"}) {
+    TelescopeConfig t;
+    t.cameras = {"east", "west"};
+    config.telescopes.emplace(name, t);
+  }
+  TelescopeConfig spec;
+  spec.has_kmirror = false;
+  spec.has_fiber_selector = true;
+  spec.cameras = {"east"};
+  config.telescopes.emplace("spec", spec);
+  return config;
+}
+
+// ---------------------------------------------------------------------------------------------
+// decode()
+
+Status decode(const ConfigNode& node, FocuserConfig& out) {
+  ConfigReader r(node);
+  r.read("travel_min_dt", out.travel_min_dt)
+      .read("travel_max_dt", out.travel_max_dt)
+      .read("home_dt", out.home_dt);
+  return r.finish();
+}
+
+Status decode(const ConfigNode& node, TelescopeConfig& out) {
+  ConfigReader r(node);
+  r.read("has_kmirror", out.has_kmirror)
+      .read("has_fiber_selector", out.has_fiber_selector)
+      .read("cameras", out.cameras)
+      .read("focuser", out.focuser);
+  return r.finish();
+}
+
+Status decode(const ConfigNode& node, ThresholdsConfig& out) {
+  ConfigReader r(node);
+  r.read("saturation_adu", out.saturation_adu)
+      .read("edge_margin_px", out.edge_margin_px)
+      .read("isolation_fwhm", out.isolation_fwhm)
+      .read("guide_star_count", out.guide_star_count)
+      .read("search_box_px", out.search_box_px)
+      .read("max_flux_change_fraction", out.max_flux_change_fraction)
+      .read("min_correction_px", out.min_correction_px)
+      .read("acquisition_tolerance_arcsec", out.acquisition_tolerance_arcsec);
+  return r.finish();
+}
+
+Status decode(const ConfigNode& node, ObservatoryConfig& out) {
+  ConfigReader r(node);
+  r.read("site", out.site).read("telescopes", out.telescopes).read("thresholds", out.thresholds);
+  return r.finish();
+}
+
+Result<ObservatoryConfig> parse_observatory_config(std::string_view text, std::string_view name) {
+  auto root = ConfigNode::parse(text, std::string(name));
+  if (!root) return tl::unexpected(root.error());
+  ObservatoryConfig config = default_observatory_config();
+  if (Status s = decode(*root, config); !s) return tl::unexpected(s.error());
+  if (Status s = config.validate(); !s) {
+    return invalid(fmt::format("{}: {}", name, s.error().message));
+  }
+  return config;
+}
+
+Result<ObservatoryConfig> load_observatory_config(const std::string& path) {
+  auto root = ConfigNode::load(path);
+  if (!root) return tl::unexpected(root.error());
+  ObservatoryConfig config = default_observatory_config();
+  if (Status s = decode(*root, config); !s) return tl::unexpected(s.error());
+  if (Status s = config.validate(); !s) {
+    return invalid(fmt::format("{}: {}", path, s.error().message));
+  }
+  return config;
+}
+
+// ---------------------------------------------------------------------------------------------
+// to_yaml()
+
+std::string to_yaml(const ObservatoryConfig& config) {
+  std::string out;
+  auto line = [&out](int indent, std::string_view key, std::string_view value) {
+    out += fmt::format("{:{}}{}:{}{}\n", "", indent, key, value.empty() ? "" : " ", value);
+  };
+  auto number = [](double v) { return fmt::format("{}", v); };
+  auto boolean = [](bool v) { return std::string(v ? "true" : "false"); };
+
+  line(0, "site", "");
+  // A preset by name when the site is exactly one: round-trips bit for bit.
+  bool is_preset = false;
+  for (const std::string& preset_name : site_names()) {
+    auto preset = site_by_name(preset_name);
+    if (preset && preset->name == config.site.name && preset->latitude == config.site.latitude &&
+        preset->longitude == config.site.longitude && preset->height_m == config.site.height_m) {
+      line(2, "preset", quoted(preset_name));
+      is_preset = true;
+    }
+  }
+  if (!is_preset) {
+    line(2, "name", quoted(config.site.name));
+    line(2, "latitude_deg", number(config.site.latitude.deg()));
+    line(2, "longitude_deg", number(config.site.longitude.deg()));
+    line(2, "height_m", number(config.site.height_m));
+  }
+
+  line(0, "telescopes", "");
+  for (const auto& [name, t] : config.telescopes) {
+    line(2, name, "");
+    line(4, "has_kmirror", boolean(t.has_kmirror));
+    line(4, "has_fiber_selector", boolean(t.has_fiber_selector));
+    std::string cameras = "[";
+    for (std::size_t i = 0; i < t.cameras.size(); ++i) {
+      cameras += (i ? ", " : "") + quoted(t.cameras[i]);
+    }
+    line(4, "cameras", cameras + "]");
+    line(4, "focuser", "");
+    line(6, "travel_min_dt", number(t.focuser.travel_min_dt));
+    line(6, "travel_max_dt", number(t.focuser.travel_max_dt));
+    line(6, "home_dt", number(t.focuser.home_dt));
+  }
+
+  const ThresholdsConfig& th = config.thresholds;
+  line(0, "thresholds", "");
+  line(2, "saturation_adu", number(th.saturation_adu));
+  line(2, "edge_margin_px", number(th.edge_margin_px));
+  line(2, "isolation_fwhm", number(th.isolation_fwhm));
+  line(2, "guide_star_count", std::to_string(th.guide_star_count));
+  line(2, "search_box_px", std::to_string(th.search_box_px));
+  line(2, "max_flux_change_fraction", number(th.max_flux_change_fraction));
+  line(2, "min_correction_px", number(th.min_correction_px));
+  line(2, "acquisition_tolerance_arcsec", number(th.acquisition_tolerance_arcsec));
+  return out;
+}
+
+}  // namespace lvmagp::core
