@@ -166,29 +166,48 @@ Result<ObservedPlace> ObservationContext::icrs_to_observed(const IcrsStar& star)
   return place;
 }
 
-Result<SkyPosition> ObservationContext::observed_to_icrs(const AzAlt& observed) const {
+SkyPosition ObservationContext::invert(const char* type, double ob1, double ob2,
+                                       InverseMethod method) const {
+  eraASTROM astrom = astrom_;  // see icrs_to_observed
+  // Observed -> CIRS (eraAtoiq removes refraction with two fixed iterations).
+  double ri0 = 0, di0 = 0;
+  eraAtoiq(type, ob1, ob2, &astrom, &ri0, &di0);
+  double ri = ri0, di = di0;
+  if (method == InverseMethod::kRefined) {
+    // Fixed point of ri = ri + (g(ob) - g(f(ri))), f = eraAtioq, g = eraAtoiq: g's error is
+    // smooth, so it cancels and f(ri) converges on ob (~1e-4 per step at 12 deg altitude).
+    for (int step = 0; step < 3; ++step) {
+      double aob = 0, zob = 0, hob = 0, dob = 0, rob = 0;
+      eraAtioq(ri, di, &astrom, &aob, &zob, &hob, &dob, &rob);
+      const bool azimuth = type[0] == 'A';
+      double rg = 0, dg = 0;
+      eraAtoiq(type, azimuth ? aob : hob, azimuth ? zob : dob, &astrom, &rg, &dg);
+      ri += eraAnpm(ri0 - rg);
+      di += di0 - dg;
+    }
+  }
+  // CIRS -> ICRS (eraAticq iterates on light deflection and aberration).
+  double rc = 0, dc = 0;
+  eraAticq(eraAnp(ri), di, &astrom, &rc, &dc);
+  return SkyPosition{Angle::from_rad(rc).wrap_0_360(), Angle::from_rad(dc)};
+}
+
+Result<SkyPosition> ObservationContext::observed_to_icrs(const AzAlt& observed,
+                                                         InverseMethod method) const {
   if (auto s = require(std::isfinite(observed.az.rad()), "observed azimuth is not finite"); !s)
     return tl::unexpected(s.error());
   if (auto s = check_declination(observed.alt, "observed altitude"); !s)
     return tl::unexpected(s.error());
-  eraASTROM astrom = astrom_;  // see icrs_to_observed
-  double ri = 0, di = 0, rc = 0, dc = 0;
-  // Observed -> CIRS (refraction removed by eraAtoiq), then CIRS -> ICRS (eraAticq iterates).
-  eraAtoiq("A", observed.az.rad(), kHalfPi - observed.alt.rad(), &astrom, &ri, &di);
-  eraAticq(ri, di, &astrom, &rc, &dc);
-  return SkyPosition{Angle::from_rad(rc).wrap_0_360(), Angle::from_rad(dc)};
+  return invert("A", observed.az.rad(), kHalfPi - observed.alt.rad(), method);
 }
 
-Result<SkyPosition> ObservationContext::observed_to_icrs(const HaDec& observed) const {
+Result<SkyPosition> ObservationContext::observed_to_icrs(const HaDec& observed,
+                                                         InverseMethod method) const {
   if (auto s = require(std::isfinite(observed.ha.rad()), "observed hour angle is not finite"); !s)
     return tl::unexpected(s.error());
   if (auto s = check_declination(observed.dec, "observed declination"); !s)
     return tl::unexpected(s.error());
-  eraASTROM astrom = astrom_;  // see icrs_to_observed
-  double ri = 0, di = 0, rc = 0, dc = 0;
-  eraAtoiq("H", observed.ha.rad(), observed.dec.rad(), &astrom, &ri, &di);
-  eraAticq(ri, di, &astrom, &rc, &dc);
-  return SkyPosition{Angle::from_rad(rc).wrap_0_360(), Angle::from_rad(dc)};
+  return invert("H", observed.ha.rad(), observed.dec.rad(), method);
 }
 
 Result<ObservedPlace> icrs_to_observed(const IcrsStar& star, const Time& time, const Site& site,
@@ -199,17 +218,17 @@ Result<ObservedPlace> icrs_to_observed(const IcrsStar& star, const Time& time, c
 }
 
 Result<SkyPosition> observed_to_icrs(const AzAlt& observed, const Time& time, const Site& site,
-                                     const ObservingConditions& conditions) {
+                                     const ObservingConditions& conditions, InverseMethod method) {
   const auto context = ObservationContext::make(time, site, conditions);
   if (!context) return tl::unexpected(context.error());
-  return context->observed_to_icrs(observed);
+  return context->observed_to_icrs(observed, method);
 }
 
 Result<SkyPosition> observed_to_icrs(const HaDec& observed, const Time& time, const Site& site,
-                                     const ObservingConditions& conditions) {
+                                     const ObservingConditions& conditions, InverseMethod method) {
   const auto context = ObservationContext::make(time, site, conditions);
   if (!context) return tl::unexpected(context.error());
-  return context->observed_to_icrs(observed);
+  return context->observed_to_icrs(observed, method);
 }
 
 }  // namespace lvmagp::core

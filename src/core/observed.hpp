@@ -15,6 +15,10 @@
 //      with other epochs (Gaia DR3 is J2016.0) before use.
 //   3. observed_to_icrs returns the ICRS astrometric place at the instant (proper motion and
 //      parallax are not undone: a zero-motion star round-trips to its catalogue position).
+//      ERFA's inverse (eraAtoiq) undoes refraction with two fixed iterations, which leaves up to
+//      ~5 mas at 12 deg altitude; InverseMethod::kRefined (the default) adds fixed-point steps
+//      against the forward transform so that the round trip closes to < 1 uas; kErfa gives
+//      eraAtoc13's numbers exactly.
 //   4. Pressure 0 switches refraction off (ERFA's convention); altitudes are then geometric.
 #pragma once
 
@@ -80,6 +84,12 @@ struct HaDec {
   Angle dec;  // observed declination (refracted)
 };
 
+// How observed_to_icrs inverts the forward transform (Note 3).
+enum class InverseMethod {
+  kRefined,  // eraAtoiq, then corrected until the forward transform reproduces the input
+  kErfa,     // eraAtoiq + eraAticq as eraAtoc13 does
+};
+
 // Where a star is seen from the site at the instant.
 struct ObservedPlace {
   Angle az;                 // observed azimuth, [0, 360), N through E
@@ -113,8 +123,10 @@ class ObservationContext {
   // ICRS -> observed (eraAtciq, eraAtioq, eraHd2pa). Fails on an invalid star.
   Result<ObservedPlace> icrs_to_observed(const IcrsStar& star) const;
   // Observed -> ICRS astrometric place (eraAtoiq "A" or "H", eraAticq), Note 3.
-  Result<SkyPosition> observed_to_icrs(const AzAlt& observed) const;
-  Result<SkyPosition> observed_to_icrs(const HaDec& observed) const;
+  Result<SkyPosition> observed_to_icrs(const AzAlt& observed,
+                                       InverseMethod method = InverseMethod::kRefined) const;
+  Result<SkyPosition> observed_to_icrs(const HaDec& observed,
+                                       InverseMethod method = InverseMethod::kRefined) const;
 
   const Time& utc() const { return utc_; }
   const Site& site() const { return site_; }
@@ -129,6 +141,7 @@ class ObservationContext {
 
  private:
   ObservationContext() = default;
+  SkyPosition invert(const char* type, double ob1, double ob2, InverseMethod method) const;
   Time utc_;
   Site site_;
   ObservingConditions conditions_;
@@ -140,8 +153,10 @@ class ObservationContext {
 Result<ObservedPlace> icrs_to_observed(const IcrsStar& star, const Time& time, const Site& site,
                                        const ObservingConditions& conditions = {});
 Result<SkyPosition> observed_to_icrs(const AzAlt& observed, const Time& time, const Site& site,
-                                     const ObservingConditions& conditions = {});
+                                     const ObservingConditions& conditions = {},
+                                     InverseMethod method = InverseMethod::kRefined);
 Result<SkyPosition> observed_to_icrs(const HaDec& observed, const Time& time, const Site& site,
-                                     const ObservingConditions& conditions = {});
+                                     const ObservingConditions& conditions = {},
+                                     InverseMethod method = InverseMethod::kRefined);
 
 }  // namespace lvmagp::core

@@ -315,18 +315,35 @@ Result<Ut1Tt> ut1_and_tt(const Time& time, double dut1_s) {
   return Ut1Tt{*ut1, *tt};
 }
 
+Status check_ut1_tt(const Time& ut1, const Time& tt) {
+  if (ut1.scale() == TimeScale::kUt1 && tt.scale() == TimeScale::kTt) return ok();
+  return fail(ErrorCode::kInvalidArgument,
+              fmt::format("sidereal time wants UT1 and TT, got {} and {}", to_string(ut1.scale()),
+                          to_string(tt.scale())));
+}
+
 }  // namespace
+
+Result<Angle> greenwich_mean_sidereal_time(const Time& ut1, const Time& tt) {
+  if (auto s = check_ut1_tt(ut1, tt); !s) return tl::unexpected(s.error());
+  return Angle::from_rad(eraGmst06(ut1.jd1(), ut1.jd2(), tt.jd1(), tt.jd2()));
+}
+
+Result<Angle> greenwich_apparent_sidereal_time(const Time& ut1, const Time& tt) {
+  if (auto s = check_ut1_tt(ut1, tt); !s) return tl::unexpected(s.error());
+  return Angle::from_rad(eraGst06a(ut1.jd1(), ut1.jd2(), tt.jd1(), tt.jd2()));
+}
 
 Result<Angle> greenwich_mean_sidereal_time(const Time& time, double dut1_s) {
   const auto t = ut1_and_tt(time, dut1_s);
   if (!t) return tl::unexpected(t.error());
-  return Angle::from_rad(eraGmst06(t->ut1.jd1(), t->ut1.jd2(), t->tt.jd1(), t->tt.jd2()));
+  return greenwich_mean_sidereal_time(t->ut1, t->tt);
 }
 
 Result<Angle> greenwich_apparent_sidereal_time(const Time& time, double dut1_s) {
   const auto t = ut1_and_tt(time, dut1_s);
   if (!t) return tl::unexpected(t.error());
-  return Angle::from_rad(eraGst06a(t->ut1.jd1(), t->ut1.jd2(), t->tt.jd1(), t->tt.jd2()));
+  return greenwich_apparent_sidereal_time(t->ut1, t->tt);
 }
 
 Result<Angle> local_mean_sidereal_time(const Time& time, const Site& site, double dut1_s) {

@@ -93,6 +93,10 @@ Result<double> tai_minus_utc_s(const Time& time, double dut1_s = 0.0);
 Result<Angle> greenwich_mean_sidereal_time(const Time& time, double dut1_s = 0.0);
 // Greenwich apparent sidereal time, IAU 2006/2000A (eraGst06a), in [0, 360) deg.
 Result<Angle> greenwich_apparent_sidereal_time(const Time& time, double dut1_s = 0.0);
+// The same from UT1 and TT given separately, as ERFA takes them (ut1 must be in UT1, tt in TT;
+// otherwise an error). For callers that already hold both, and for ERFA's own test values.
+Result<Angle> greenwich_mean_sidereal_time(const Time& ut1, const Time& tt);
+Result<Angle> greenwich_apparent_sidereal_time(const Time& ut1, const Time& tt);
 // Local mean / apparent sidereal time: the Greenwich value plus the site's east longitude,
 // wrapped into [0, 360) deg. The local apparent sidereal time is the RA (equinox-based, of date)
 // that is on the meridian.
