@@ -1,0 +1,192 @@
+#include "actor/codec.hpp"
+
+#include <algorithm>
+#include <cstdint>
+
+namespace lvmagp::actor {
+namespace {
+
+using core::ErrorCode;
+
+// Reads a header that CLU treats as a string id (command_id, commander_id). Void and absent are
+// "no id"; an integer (pamqp's encoding of a Python int) is its decimal text.
+core::Result<std::optional<std::string>> id_header(const Envelope& wire, std::string_view name) {
+  const FieldValue* v = wire.headers.find(name);
+  if (v == nullptr || v->is_void()) return std::optional<std::string>{};
+  if (const auto* s = v->as_string()) return std::optional<std::string>{*s};
+  if (const auto* i = v->as_int()) {
+    return std::optional<std::string>{std::to_string(*i)};
+  }
+  return core::fail(ErrorCode::kParse, "header " + std::string(name) + " has type " +
+                                           std::string(v->type_name()) + ", expected string");
+}
+
+// Reads a boolean header with a default for absent/void; integers count as Python truthiness.
+core::Result<bool> bool_header(const Envelope& wire, std::string_view name, bool fallback) {
+  const FieldValue* v = wire.headers.find(name);
+  if (v == nullptr || v->is_void()) return fallback;
+  if (const auto* b = v->as_bool()) return *b;
+  if (const auto* i = v->as_int()) return *i != 0;
+  return core::fail(ErrorCode::kParse, "header " + std::string(name) + " has type " +
+                                           std::string(v->type_name()) + ", expected bool");
+}
+
+FieldValue optional_string(const std::optional<std::string>& s) {
+  if (s.has_value()) return FieldValue{*s};
+  return FieldValue{Void{}};
+}
+
+}  // namespace
+
+std::string replies_queue_name(std::string_view client) {
+  return std::string(client) + "_replies";
+}
+std::string commands_queue_name(std::string_view actor) {
+  return std::string(actor) + "_commands";
+}
+
+Envelope encode_command(const Command& command, std::string_view client_name) {
+  Envelope w;
+  w.routing_key = command_routing_key(command.consumer_id);
+  Json body = Json::object();
+  body["command_string"] = command.command_string;
+  w.body = dump_json(body);
+  w.correlation_id = command.command_id;
+  w.reply_to = replies_queue_name(client_name);
+  w.content_type = std::string(kCluContentType);
+  w.headers.set("command_id", FieldValue{command.command_id});
+  w.headers.set("commander_id", FieldValue{command.commander_id});
+  w.headers.set("internal", FieldValue{command.internal});
+  w.headers.set("write_to_log", FieldValue{command.write_to_log});
+  return w;
+}
+
+core::Result<Command> decode_command(const Envelope& wire, std::string_view actor_name) {
+  auto body = parse_json(wire.body);
+  if (!body) return tl::unexpected(body.error());
+  if (!body->is_object()) {
+    return core::fail(ErrorCode::kParse, "the body is a JSON " + std::string(body->type_name()) +
+                                             ", expected an object");
+  }
+  Command c;
+  c.consumer_id = std::string(actor_name);
+  if (const auto it = body->find("command_string"); it != body->end()) {
+    if (!it->is_string()) {
+      return core::fail(
+          ErrorCode::kParse,
+          "command_string is a JSON " + std::string(it->type_name()) + ", expected a string");
+    }
+    c.command_string = it->get<std::string>();
+  }
+  auto command_id = id_header(wire, "command_id");
+  if (!command_id) return tl::unexpected(command_id.error());
+  auto commander_id = id_header(wire, "commander_id");
+  if (!commander_id) return tl::unexpected(commander_id.error());
+  auto internal = bool_header(wire, "internal", false);
+  if (!internal) return tl::unexpected(internal.error());
+  auto write_to_log = bool_header(wire, "write_to_log", true);
+  if (!write_to_log) return tl::unexpected(write_to_log.error());
+  c.command_id = command_id->value_or("");
+  c.commander_id = commander_id->value_or("");
+  c.internal = *internal;
+  c.write_to_log = *write_to_log;
+  return c;
+}
+
+Reply command_decode_failure(const Envelope& wire, std::string_view actor_name,
+                             const core::Error& error) {
+  Reply r;
+  r.code = MessageCode::kFailed;
+  r.sender = std::string(actor_name);
+  // Keep whichever ids are readable so the sender's client can match the failure.
+  if (auto id = id_header(wire, "command_id"); id && id->has_value()) r.command_id = **id;
+  if (auto id = id_header(wire, "commander_id"); id && id->has_value()) r.commander_id = **id;
+  // CLU quotes the full command string (actor name and body text) with repr().
+  std::string text = std::string(actor_name) + " ";
+  if (auto body = parse_json(wire.body); body && body->is_object() &&
+                                         body->contains("command_string") &&
+                                         (*body)["command_string"].is_string()) {
+    text += (*body)["command_string"].get<std::string>();
+  } else {
+    text += wire.body.substr(0, 200);  // a 10 MB garbage body is not echoed whole
+  }
+  r.keywords = Json::object();
+  r.keywords["error"] =
+      "Could not parse the following as a command: " + python_str_repr(text) + ": " + error.message;
+  return r;
+}
+
+Envelope encode_reply(const Reply& reply) {
+  Envelope w;
+  w.routing_key = reply.routing_key();
+  w.body = dump_json(reply.keywords.is_object() ? reply.keywords : Json::object());
+  w.correlation_id = reply.command_id;
+  if (reply.timestamp_s.has_value() && *reply.timestamp_s >= 0) {
+    w.timestamp_s = static_cast<std::uint64_t>(*reply.timestamp_s);
+  }
+  w.content_type = std::string(kCluContentType);
+  w.headers.set("message_code", FieldValue{std::string(1, to_char(reply.code))});
+  w.headers.set("commander_id", optional_string(reply.commander_id));
+  w.headers.set("command_id", optional_string(reply.command_id));
+  w.headers.set("sender", FieldValue{reply.sender});
+  w.headers.set("internal", FieldValue{reply.internal});
+  return w;
+}
+
+core::Result<Reply> decode_reply(const Envelope& wire) {
+  Reply r;
+  const FieldValue* code = wire.headers.find("message_code");
+  if (code == nullptr || code->is_void()) {
+    return core::fail(ErrorCode::kParse, "reply without a message_code header");
+  }
+  const std::string* code_text = code->as_string();
+  if (code_text == nullptr) {
+    return core::fail(ErrorCode::kParse, "header message_code has type " +
+                                             std::string(code->type_name()) + ", expected string");
+  }
+  const auto parsed_code = message_code_from_string(*code_text);
+  if (!parsed_code) {
+    return core::fail(ErrorCode::kParse, "unknown message code " + python_str_repr(*code_text));
+  }
+  r.code = *parsed_code;
+
+  if (const FieldValue* s = wire.headers.find("sender"); s != nullptr) {
+    if (const std::string* text = s->as_string()) r.sender = *text;
+  }
+  auto internal = bool_header(wire, "internal", false);
+  if (!internal) return tl::unexpected(internal.error());
+  r.internal = *internal;
+
+  auto command_id = id_header(wire, "command_id");
+  if (!command_id) return tl::unexpected(command_id.error());
+  auto commander_id = id_header(wire, "commander_id");
+  if (!commander_id) return tl::unexpected(commander_id.error());
+  // AMQPReply: the correlation id is the command id; a non-empty command_id header must agree
+  // with it (an absent correlation id counts as a mismatch).
+  if (command_id->has_value() && !(*command_id)->empty() &&
+      (!wire.correlation_id.has_value() || **command_id != *wire.correlation_id)) {
+    return core::fail(ErrorCode::kParse,
+                      "command_id header " + python_str_repr(**command_id) +
+                          " differs from correlation_id " +
+                          (wire.correlation_id ? python_str_repr(*wire.correlation_id) : "None"));
+  }
+  r.command_id = wire.correlation_id;
+  r.commander_id = *commander_id;
+  if (wire.timestamp_s.has_value()) {
+    r.timestamp_s =
+        static_cast<std::int64_t>(std::min<std::uint64_t>(*wire.timestamp_s, INT64_MAX));
+  }
+
+  auto body = parse_json(wire.body);
+  if (!body) return tl::unexpected(body.error());
+  if (!body->is_object()) {
+    return core::fail(
+        ErrorCode::kParse,
+        "the reply body is a JSON " + std::string(body->type_name()) + ", expected an object");
+  }
+  r.keywords = std::move(*body);
+  r.broadcast = wire.routing_key == kBroadcastRoutingKey;
+  return r;
+}
+
+}  // namespace lvmagp::actor
