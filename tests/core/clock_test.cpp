@@ -3,8 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <condition_variable>
 #include <future>
+#include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace lvmagp::core {
@@ -222,6 +225,62 @@ TEST(RealClock, DestructorDiscardsPendingTimers) {
     EXPECT_EQ(clock.pending(), 1u);
   }  // must return promptly, not after an hour
   EXPECT_FALSE(fired);
+}
+
+// Many threads schedule and cancel while the timer thread fires: every timer that was not
+// cancelled runs exactly once (checked by count), none that was cancelled runs.
+TEST(RealClock, ConcurrentScheduleAndCancel) {
+  RealClock clock;
+  constexpr int kThreads = 4, kPerThread = 200;
+  std::mutex mutex;
+  std::condition_variable all_done;
+  int fired = 0, cancelled = 0, cancelled_fired = 0;
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([&] {
+      for (int i = 0; i < kPerThread; ++i) {
+        // Odd timers are cancelled right away; they are due far enough ahead (1 s) that the
+        // cancel always wins, so each cancel must succeed.
+        const bool to_cancel = i % 2 == 1;
+        const auto delay = to_cancel ? seconds(1) : std::chrono::microseconds(100 * (i % 7));
+        const TimerId id = clock.schedule_after(delay, [&, to_cancel] {
+          std::lock_guard lock(mutex);
+          ++fired;
+          if (to_cancel) ++cancelled_fired;
+          all_done.notify_all();
+        });
+        if (to_cancel) {
+          const bool ok = clock.cancel(id);
+          std::lock_guard lock(mutex);
+          cancelled += ok ? 1 : 0;
+        }
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  std::unique_lock lock(mutex);
+  EXPECT_EQ(cancelled, kThreads * kPerThread / 2);
+  const int want = kThreads * kPerThread - cancelled;
+  ASSERT_TRUE(all_done.wait_for(lock, seconds(30), [&] { return fired >= want; }));
+  EXPECT_EQ(fired, want);
+  EXPECT_EQ(cancelled_fired, 0);
+}
+
+TEST(RealClock, CallbackCancellingItselfGetsFalse) {
+  RealClock clock;
+  std::promise<bool> result;
+  TimerId self = 0;
+  std::mutex mutex;
+  {
+    std::lock_guard lock(mutex);  // self is set before the callback may read it
+    self = clock.schedule_after(milliseconds(1), [&] {
+      std::lock_guard inner(mutex);
+      result.set_value(clock.cancel(self));
+    });
+  }
+  auto f = result.get_future();
+  ASSERT_EQ(f.wait_for(seconds(30)), std::future_status::ready);
+  EXPECT_FALSE(f.get());  // already running: not pending any more
 }
 
 // ScaledClock: at speed 1000 a 5 s (clock time) timer fires after ~5 ms of real time. Only
