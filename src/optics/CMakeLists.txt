@@ -1,1 +1,1 @@
-lvmagp_library(optics DEPENDS lvmagp::core Eigen3::Eigen)
+lvmagp_library(optics DEPENDS lvmagp::core Eigen3::Eigen Ceres::ceres)
