@@ -227,7 +227,8 @@ bool VirtualClock::step() {
     if (queue_.empty()) return false;
     firing_ = true;
   }
-  // Another thread may cancel the timer between the check and the pop; then nothing fires.
+  // Another thread may cancel the timer between the check and the pop; then the next pending
+  // timer fires instead, or none.
   const bool fired = fire_one(TimePoint::max());
   std::lock_guard lock(mutex_);
   firing_ = false;

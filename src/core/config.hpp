@@ -110,8 +110,8 @@ template <class T>
 Status decode(const ConfigNode& node, std::vector<T>& out);
 // A map keyed by name merges into `out`: a key already in `out` overrides fields of that entry,
 // a new key adds an entry that starts from T{}. null leaves `out` unchanged.
-template <class T>
-Status decode(const ConfigNode& node, std::map<std::string, T, std::less<>>& out);
+template <class T, class Compare>
+Status decode(const ConfigNode& node, std::map<std::string, T, Compare>& out);
 
 // An enum read from a list of names: decode_enum(node, out, kNames) with
 // `constexpr std::array<EnumName<E>, N> kNames{{{"east", E::kEast}, ...}}`. A library makes its
@@ -284,8 +284,8 @@ Status decode(const ConfigNode& node, std::vector<T>& out) {
   return ok();
 }
 
-template <class T>
-Status decode(const ConfigNode& node, std::map<std::string, T, std::less<>>& out) {
+template <class T, class Compare>
+Status decode(const ConfigNode& node, std::map<std::string, T, Compare>& out) {
   if (node.is_null()) return ok();
   if (!node.is_map()) return tl::unexpected(node.error("expected a map, got " + node.describe()));
   for (const ConfigEntry& entry : node.entries()) {

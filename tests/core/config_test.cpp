@@ -327,7 +327,7 @@ Status decode(const ConfigNode& node, Probe& out) {
 struct Rig {
   int id = 0;
   std::string label = "none";
-  std::map<std::string, Probe, std::less<>> probes;
+  std::map<std::string, Probe> probes;  // the default comparator works too
   std::vector<Side> sides;
 };
 Status decode(const ConfigNode& node, Rig& out) {
