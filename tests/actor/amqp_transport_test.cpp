@@ -1,0 +1,506 @@
+// AmqpTransport: URLs and options without a broker; then against a private RabbitMQ node
+// (tests/support/rabbitmq.sh) with python3-pika as an independent peer for the wire format.
+#include "actor/amqp_transport.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "../support/rabbitmq_broker.hpp"
+#include "topic_cases.hpp"
+
+namespace lvmagp::actor {
+namespace {
+
+using namespace std::chrono_literals;
+
+const std::string kScript = std::string(LVMAGP_SOURCE_DIR) + "/tests/support/rabbitmq.sh";
+const std::string kPeer = std::string(LVMAGP_SOURCE_DIR) + "/tests/actor/pika_peer.py";
+
+// Collects values from handlers on the I/O thread; every wait has a time limit.
+template <class T>
+class Inbox {
+ public:
+  void push(T v) {
+    std::lock_guard lock(m_);
+    items_.push_back(std::move(v));
+    cv_.notify_all();
+  }
+  // Waits until at least n items arrived (false on time-out).
+  bool wait(std::size_t n, std::chrono::duration<double> limit = 30s) {
+    std::unique_lock lock(m_);
+    return cv_.wait_for(lock, limit, [&] { return items_.size() >= n; });
+  }
+  std::vector<T> items() {
+    std::lock_guard lock(m_);
+    return items_;
+  }
+  std::size_t size() {
+    std::lock_guard lock(m_);
+    return items_.size();
+  }
+
+ private:
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::vector<T> items_;
+};
+
+// Waits for one Status from a handler.
+core::Status await_status(const std::function<void(StatusHandler)>& start,
+                          std::chrono::duration<double> limit = 30s) {
+  auto box = std::make_shared<Inbox<core::Status>>();
+  start([box](core::Status s) { box->push(std::move(s)); });
+  if (!box->wait(1, limit)) return core::fail(core::ErrorCode::kTimeout, "test: no status in time");
+  return box->items()[0];
+}
+
+// ---------------------------------------------------------------------------------------------
+// No broker needed
+
+TEST(AmqpUrl, CluDefaultsAndDeploymentForm) {
+  AmqpUrl d;
+  EXPECT_EQ(d.user, "guest");
+  EXPECT_EQ(d.password, "guest");
+  EXPECT_EQ(d.host, "localhost");
+  EXPECT_EQ(d.port, 5672);
+  EXPECT_EQ(d.vhost, "/");
+  auto lco = parse_amqp_url("amqp://guest:guest@10.8.38.21:5672/");
+  ASSERT_TRUE(lco);
+  EXPECT_EQ(lco->host, "10.8.38.21");
+  EXPECT_EQ(lco->vhost, "/");  // aio-pika reads the empty path as "/"
+  auto bare = parse_amqp_url("amqp://broker");
+  ASSERT_TRUE(bare);
+  EXPECT_EQ(bare->host, "broker");
+  EXPECT_EQ(bare->port, 5672);
+  EXPECT_EQ(bare->user, "guest");
+}
+
+TEST(AmqpUrl, EscapesIpv6AndRedaction) {
+  auto u = parse_amqp_url("amqp://lvm%40obs:p%3Ass%2Fw@[::1]:15672/lvm%2Fdev");
+  ASSERT_TRUE(u);
+  EXPECT_EQ(u->user, "lvm@obs");
+  EXPECT_EQ(u->password, "p:ss/w");
+  EXPECT_EQ(u->host, "::1");
+  EXPECT_EQ(u->port, 15672);
+  EXPECT_EQ(u->vhost, "lvm/dev");
+  EXPECT_EQ(parse_amqp_url("amqp://h/%2F")->vhost, "/");
+  EXPECT_EQ(u->redacted().find("p:ss"), std::string::npos);
+  EXPECT_EQ(parse_amqp_url("amqp://a:secret@h:1/")->redacted(), "amqp://a:***@h:1/");
+}
+
+TEST(AmqpUrl, BadUrlsNameTheProblem) {
+  for (const char* bad : {"http://h/", "amqps://h/", "amqp://h:0/", "amqp://h:70000/",
+                          "amqp://h:12x/", "amqp://h/%zz", "amqp://h/%2", "amqp://h/?x=1"}) {
+    auto r = parse_amqp_url(bad);
+    ASSERT_FALSE(r) << bad;
+    EXPECT_EQ(r.error().code, core::ErrorCode::kInvalidArgument) << bad;
+  }
+  EXPECT_NE(parse_amqp_url("amqps://h/").error().message.find("TLS"), std::string::npos);
+  EXPECT_NE(parse_amqp_url("amqp://h:70000/").error().message.find("70000"), std::string::npos);
+}
+
+TEST(AmqpUrl, ParameterThenEnvironmentThenDefaults) {
+  const char* saved = std::getenv("LVMAGP_AMQP_URL");
+  const std::string keep = saved ? saved : "";
+  setenv("LVMAGP_AMQP_URL", "amqp://env:pw@envhost:1234/v", 1);
+  EXPECT_EQ(resolve_amqp_url("amqp://p@paramhost/")->host, "paramhost");
+  EXPECT_EQ(resolve_amqp_url("")->host, "envhost");
+  EXPECT_EQ(resolve_amqp_url("")->vhost, "v");
+  setenv("LVMAGP_AMQP_URL", "junk", 1);
+  auto bad = resolve_amqp_url("");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("LVMAGP_AMQP_URL"), std::string::npos);
+  unsetenv("LVMAGP_AMQP_URL");
+  EXPECT_EQ(resolve_amqp_url("")->host, "localhost");
+  if (saved) setenv("LVMAGP_AMQP_URL", keep.c_str(), 1);
+}
+
+TEST(AmqpOptions, ValidateNamesFieldValueAndRule) {
+  core::VirtualClock clock(core::TimePoint{});
+  AmqpOptions o;
+  ASSERT_FALSE(o.validate());
+  EXPECT_NE(o.validate().error().message.find("AmqpOptions.clock"), std::string::npos);
+  o.clock = &clock;
+  EXPECT_TRUE(o.validate());
+  o.heartbeat_s = -1;
+  EXPECT_NE(o.validate().error().message.find("heartbeat_s = -1"), std::string::npos);
+  o.heartbeat_s = 10;
+  o.connect_timeout_s = 0;
+  EXPECT_NE(o.validate().error().message.find("connect_timeout_s"), std::string::npos);
+  o.connect_timeout_s = 5;
+  o.frame_max = 100;
+  EXPECT_NE(o.validate().error().message.find("frame_max = 100"), std::string::npos);
+  o.frame_max = 131072;
+  o.url = "ftp://x";
+  EXPECT_FALSE(AmqpTransport::create(o));
+}
+
+TEST(AmqpBackoff, DefaultDoublesFromATenthToFiveSeconds) {
+  EXPECT_DOUBLE_EQ(default_backoff_s(1), 0.1);
+  EXPECT_DOUBLE_EQ(default_backoff_s(2), 0.2);
+  EXPECT_DOUBLE_EQ(default_backoff_s(3), 0.4);
+  EXPECT_DOUBLE_EQ(default_backoff_s(6), 3.2);
+  EXPECT_DOUBLE_EQ(default_backoff_s(7), 5.0);
+  EXPECT_DOUBLE_EQ(default_backoff_s(1000), 5.0);
+}
+
+TEST(AmqpBackoff, RetriesOnlyWhenTheInjectedClockSaysSo) {
+  // Nothing listens on this port: every attempt is refused at once. With a VirtualClock that
+  // nobody advances, the transport must not retry by itself.
+  const int port = [] {
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t len = sizeof(a);
+    ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a));
+    getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+    ::close(fd);  // closed, not listening: connect is refused
+    return static_cast<int>(ntohs(a.sin_port));
+  }();
+  core::VirtualClock clock(core::TimePoint{});
+  Inbox<ConnectionState> states;
+  AmqpOptions o;
+  o.clock = &clock;
+  o.url = "amqp://guest:guest@127.0.0.1:" + std::to_string(port) + "/";
+  o.backoff = [](int attempt) { return 1.0 * attempt; };  // 1 s, 2 s, 3 s, ...
+  o.on_state = [&](ConnectionState s, const std::string&) { states.push(s); };
+  auto t = AmqpTransport::create(o);
+  ASSERT_TRUE(t);
+  ASSERT_TRUE(states.wait(1));
+  EXPECT_EQ(states.items()[0], ConnectionState::kDisconnected);
+  auto attempts_reach = [&](std::uint64_t n) {
+    for (int i = 0; i < 1000 && (*t)->connection_attempts() < n; ++i) {
+      std::this_thread::sleep_for(10ms);
+    }
+    return (*t)->connection_attempts() >= n;
+  };
+  ASSERT_TRUE(attempts_reach(1));
+  clock.advance_by(std::chrono::milliseconds(990));
+  std::this_thread::sleep_for(200ms);  // room for a wrong, clock-less retry to happen
+  EXPECT_EQ((*t)->connection_attempts(), 1u);
+  clock.advance_by(std::chrono::milliseconds(20));  // 1.01 s: the first retry is due
+  ASSERT_TRUE(attempts_reach(2));
+  clock.advance_by(std::chrono::milliseconds(1900));  // second backoff is 2 s
+  std::this_thread::sleep_for(200ms);
+  EXPECT_EQ((*t)->connection_attempts(), 2u);
+  clock.advance_by(std::chrono::milliseconds(200));
+  ASSERT_TRUE(attempts_reach(3));
+  EXPECT_EQ((*t)->connections(), 0u);
+  // Publishing while disconnected fails at once instead of hanging.
+  core::Status s = await_status([&](StatusHandler h) {
+    Envelope e;
+    e.routing_key = "command.x";
+    (*t)->publish(e, h);
+  });
+  EXPECT_EQ(s.error().code, core::ErrorCode::kUnavailable);
+  (*t)->close();
+  EXPECT_EQ((*t)->state(), ConnectionState::kClosed);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Against a private RabbitMQ node
+
+class AmqpBroker : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (!testing::RabbitMqBroker::available(kScript)) return;
+    std::string err;
+    broker_ = testing::RabbitMqBroker::start(kScript, &err).release();
+    start_error_ = err;
+  }
+  static void TearDownTestSuite() {
+    delete broker_;
+    broker_ = nullptr;
+  }
+  void SetUp() override {
+    if (!testing::RabbitMqBroker::available(kScript)) {
+      GTEST_SKIP() << "rabbitmq-server is not installed (/usr/lib/rabbitmq/bin/rabbitmq-server)";
+    }
+    ASSERT_NE(broker_, nullptr) << "private RabbitMQ did not start: " << start_error_;
+  }
+
+  struct Peer {
+    std::unique_ptr<AmqpTransport> t;
+    std::shared_ptr<Inbox<ConnectionState>> states = std::make_shared<Inbox<ConnectionState>>();
+  };
+  // A connected transport (fails the test if it does not connect within 30 s).
+  Peer connect(const std::string& name) {
+    Peer p;
+    AmqpOptions o;
+    o.clock = &clock_;
+    o.url = broker_->url();
+    o.connection_name = name;
+    o.heartbeat_s = 2;
+    auto states = p.states;
+    o.on_state = [states](ConnectionState s, const std::string&) { states->push(s); };
+    auto t = AmqpTransport::create(o);
+    EXPECT_TRUE(t) << (t ? "" : t.error().message);
+    if (!t) return p;
+    p.t = std::move(*t);
+    EXPECT_TRUE(p.states->wait(1));
+    EXPECT_EQ(p.t->state(), ConnectionState::kConnected);
+    return p;
+  }
+  static core::Status bind(Transport& t, QueueSpec spec, DeliveryHandler h) {
+    return await_status([&](StatusHandler done) {
+      auto id = t.bind(spec, h, done);
+      if (!id) done(tl::unexpected(id.error()));
+    });
+  }
+  static core::Status publish(Transport& t, Envelope e, std::chrono::duration<double> limit = 30s) {
+    return await_status([&](StatusHandler done) { t.publish(std::move(e), done); }, limit);
+  }
+
+  // Runs the pika peer; returns its stdout lines. For "consume", `after_ready` runs once the
+  // peer's queue is bound.
+  std::vector<std::string> run_peer(const std::string& args,
+                                    const std::function<void()>& after_ready = {}) {
+    const std::string cmd = "/usr/bin/python3 '" + kPeer + "' '" + broker_->url() + "' " + args;
+    FILE* f = popen(cmd.c_str(), "r");
+    std::vector<std::string> lines;
+    if (f == nullptr) return lines;
+    char buf[65536];
+    while (std::fgets(buf, sizeof(buf), f) != nullptr) {
+      std::string line(buf);
+      if (!line.empty() && line.back() == '\n') line.pop_back();
+      lines.push_back(line);
+      if (line == "READY" && after_ready) after_ready();
+    }
+    pclose(f);
+    return lines;
+  }
+
+  static inline testing::RabbitMqBroker* broker_ = nullptr;
+  static inline std::string start_error_;
+  core::RealClock clock_;
+};
+
+TEST_F(AmqpBroker, EveryHeaderTypeAndPropertySurvivesTheBroker) {
+  Peer actor = connect("lvm.test.actor");
+  Peer client = connect("lvm.test.client");
+  Inbox<std::shared_ptr<const Envelope>> got;
+  ASSERT_TRUE(
+      bind(*actor.t, commands_queue("lvm.test"), [&](const Delivery& d) { got.push(d.envelope); }));
+  Envelope e;
+  e.routing_key = command_routing_key("lvm.test");
+  e.content_type = "text/json";
+  e.correlation_id = "0b5c-1";
+  e.reply_to = "lvm.test.client_replies";
+  e.message_id = "m-1";
+  e.timestamp_s = 1700000000;
+  e.headers = FieldTable{{"command_id", "0b5c-1"},
+                         {"commander_id", "lvm.test.client.lvm.test"},
+                         {"internal", false},
+                         {"write_to_log", true},
+                         {"none", Void{}},
+                         {"count", std::int64_t{-1234567890123}},
+                         {"ratio", 0.25},
+                         {"nested", FieldTable{{"a", "b"}, {"deep", FieldTable{{"x", 1}}}}},
+                         {"list", FieldArray{"s", true, 3}}};
+  e.body = std::string("{\"command_string\": \"ping\"}\0binary\xff", 35);
+  ASSERT_TRUE(publish(*client.t, e));
+  ASSERT_TRUE(got.wait(1));
+  EXPECT_EQ(*got.items()[0], e);  // exact: every field, type and byte
+}
+
+TEST_F(AmqpBroker, MandatoryPublishToNobodyFailsWithClusText) {
+  Peer client = connect("lvm.test.lonely");
+  Envelope e;
+  e.routing_key = command_routing_key("lvm.nobody.here");
+  e.correlation_id = "c-9";
+  core::Status s = publish(*client.t, e);
+  ASSERT_FALSE(s);
+  EXPECT_EQ(s.error().code, core::ErrorCode::kNotFound);
+  EXPECT_EQ(s.error().message, "Failed routing message to consumer 'lvm.nobody.here'.");
+  // The channel is still good: a routed publish right after succeeds.
+  Inbox<int> got;
+  ASSERT_TRUE(
+      bind(*client.t, commands_queue("lvm.nobody.here"), [&](const Delivery&) { got.push(1); }));
+  EXPECT_TRUE(publish(*client.t, e));
+  EXPECT_TRUE(got.wait(1));
+}
+
+TEST_F(AmqpBroker, TopicRoutingMatchesTheInProcessRules) {
+  Peer p = connect("lvm.test.topics");
+  const auto& cases = test::topic_cases();
+  auto hits = std::make_shared<Inbox<std::pair<int, std::string>>>();
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    QueueSpec spec{"topic_q" + std::to_string(i), {cases[i].pattern}, true};
+    const int idx = static_cast<int>(i);
+    ASSERT_TRUE(bind(*p.t, spec, [hits, idx](const Delivery& d) {
+      hits->push({idx, d->routing_key});
+    }));
+  }
+  std::set<std::string> keys;
+  for (const auto& c : cases) keys.insert(c.key);
+  std::size_t expected = 0;
+  for (const auto& key : keys) {
+    for (const auto& c : cases) expected += topic_matches(c.pattern, key) ? 1 : 0;
+    Envelope e;
+    e.routing_key = key;
+    core::Status s = publish(*p.t, e);  // confirmed: routing is done when this returns
+    (void)s;
+  }
+  hits->wait(expected, 10s);
+  std::set<std::pair<int, std::string>> seen;
+  for (auto& h : hits->items()) seen.insert(h);
+  EXPECT_EQ(hits->size(), expected);
+  // The broker's verdict for every (pattern, key) pair equals topic_matches and the table.
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    for (const auto& key : keys) {
+      const bool broker = seen.count({static_cast<int>(i), key}) > 0;
+      EXPECT_EQ(broker, topic_matches(cases[i].pattern, key)) << cases[i].pattern << " vs " << key;
+      if (key == cases[i].key) {
+        EXPECT_EQ(broker, cases[i].matches) << cases[i].pattern;
+      }
+    }
+  }
+}
+
+TEST_F(AmqpBroker, ExclusiveQueueOfAnotherConnectionIsBusyAndTheTransportGoesOn) {
+  Peer a = connect("lvm.test.first");
+  Peer b = connect("lvm.test.second");
+  ASSERT_TRUE(bind(*a.t, commands_queue("lvm.dup"), [](const Delivery&) {}));
+  Inbox<int> got;
+  ASSERT_TRUE(bind(*b.t, replies_queue("lvm.test.second"), [&](const Delivery&) { got.push(1); }));
+  core::Status s = bind(*b.t, commands_queue("lvm.dup"), [](const Delivery&) {});
+  ASSERT_FALSE(s);
+  EXPECT_EQ(s.error().code, core::ErrorCode::kBusy);
+  EXPECT_NE(s.error().message.find("another instance"), std::string::npos);
+  // b's channel was closed by the broker (405); it re-opened one and re-declared its replies.
+  Envelope e;
+  e.routing_key = "reply.broadcast";
+  EXPECT_TRUE(publish(*b.t, e));
+  EXPECT_TRUE(got.wait(1));
+  EXPECT_EQ(b.t->state(), ConnectionState::kConnected);
+}
+
+TEST_F(AmqpBroker, PikaSeesCluHeaderTypesOnTheWire) {
+  Peer actor = connect("lvm.test.wire");
+  Envelope r;
+  r.routing_key = reply_routing_key("pika.client");
+  r.content_type = "text/json";
+  r.correlation_id = "cid-7";
+  r.timestamp_s = 1700000001;
+  r.headers = FieldTable{{"message_code", ":"},
+                         {"commander_id", Void{}},
+                         {"command_id", "cid-7"},
+                         {"sender", "lvm.test.wire"},
+                         {"internal", true},
+                         {"n", std::int64_t{42}},
+                         {"x", 0.5},
+                         {"t", FieldTable{{"k", "v"}}}};
+  r.body = R"({"text": "Pong."})";
+  core::Status published = core::fail(core::ErrorCode::kInternal, "not run");
+  auto lines = run_peer("consume 'reply.#' 20", [&] { published = publish(*actor.t, r); });
+  ASSERT_TRUE(published) << published.error().message;
+  ASSERT_EQ(lines.size(), 2u) << (lines.empty() ? "" : lines.back());
+  const std::string& j = lines[1];
+  // Exact substrings of the peer's JSON (json.dumps with default separators).
+  EXPECT_NE(j.find(R"("routing_key": "reply.pika.client")"), std::string::npos) << j;
+  EXPECT_NE(j.find(R"("exchange": "sdss_exchange")"), std::string::npos) << j;
+  EXPECT_NE(j.find(R"("content_type": "text/json")"), std::string::npos) << j;
+  EXPECT_NE(j.find(R"("correlation_id": "cid-7")"), std::string::npos) << j;
+  EXPECT_NE(j.find(R"("reply_to": null)"), std::string::npos) << j;
+  EXPECT_NE(j.find(R"("timestamp": 1700000001)"), std::string::npos) << j;
+  EXPECT_NE(j.find(R"(["message_code", "S", ":"])"), std::string::npos) << j;
+  EXPECT_NE(j.find(R"(["commander_id", "V", null])"), std::string::npos) << j;
+  EXPECT_NE(j.find(R"(["command_id", "S", "cid-7"])"), std::string::npos) << j;
+  EXPECT_NE(j.find(R"(["sender", "S", "lvm.test.wire"])"), std::string::npos) << j;
+  EXPECT_NE(j.find(R"(["internal", "t", true])"), std::string::npos) << j;
+  EXPECT_NE(j.find(R"(["n", "l", 42])"), std::string::npos) << j;
+  EXPECT_NE(j.find(R"(["x", "d", 0.5])"), std::string::npos) << j;
+  EXPECT_NE(j.find(R"(["t", "F", {"k": "v"}])"), std::string::npos) << j;
+  EXPECT_NE(j.find(R"("body": "{\"text\": \"Pong.\"}")"), std::string::npos) << j;
+}
+
+TEST_F(AmqpBroker, CppDecodesWhatPikaWrites) {
+  Peer actor = connect("lvm.pikatest");
+  Inbox<std::shared_ptr<const Envelope>> got;
+  ASSERT_TRUE(bind(*actor.t, commands_queue("lvm.pikatest"),
+                   [&](const Delivery& d) { got.push(d.envelope); }));
+  auto lines = run_peer("publish command.lvm.pikatest");
+  ASSERT_EQ(lines, std::vector<std::string>{"ROUTED"});
+  ASSERT_TRUE(got.wait(1));
+  const Envelope& e = *got.items()[0];
+  EXPECT_EQ(e.routing_key, "command.lvm.pikatest");
+  EXPECT_EQ(e.content_type, "text/json");
+  EXPECT_EQ(e.correlation_id, "4b2f-cid");
+  EXPECT_EQ(e.reply_to, "pika.client_replies");
+  EXPECT_EQ(e.body, R"({"command_string": "ping"})");
+  const FieldTable& h = e.headers;
+  ASSERT_NE(h.find("command_id"), nullptr);
+  EXPECT_EQ(*h.find("command_id"), FieldValue("4b2f-cid"));
+  EXPECT_EQ(*h.find("commander_id"), FieldValue("pika.client.lvm.test"));
+  EXPECT_EQ(*h.find("internal"), FieldValue(false));
+  EXPECT_EQ(*h.find("write_to_log"), FieldValue(true));
+  EXPECT_TRUE(h.find("nothing")->is_void());
+  EXPECT_EQ(*h.find("small"), FieldValue(7));                    // 'I' on the wire
+  EXPECT_EQ(*h.find("big"), FieldValue(std::int64_t{1} << 40));  // 'l'
+  EXPECT_EQ(*h.find("neg"), FieldValue(-5));
+  EXPECT_EQ(*h.find("nested"), FieldValue(FieldTable{{"a", "b"}, {"t", true}}));
+  EXPECT_EQ(*h.find("raw"), FieldValue(std::string("\x01\x02")));  // 'x' bytes
+  // And pika's mandatory publish to a key nobody binds comes back unroutable.
+  EXPECT_EQ(run_peer("publish command.lvm.nobody"), std::vector<std::string>{"UNROUTABLE"});
+}
+
+TEST_F(AmqpBroker, TenMegabyteBodyCrossesInManyFrames) {
+  Peer p = connect("lvm.test.big");
+  Inbox<std::shared_ptr<const Envelope>> got;
+  ASSERT_TRUE(
+      bind(*p.t, commands_queue("lvm.big"), [&](const Delivery& d) { got.push(d.envelope); }));
+  Envelope e;
+  e.routing_key = "command.lvm.big";
+  e.body.resize(10 << 20);
+  for (std::size_t i = 0; i < e.body.size(); ++i) e.body[i] = static_cast<char>(i * 131 % 251);
+  ASSERT_TRUE(publish(*p.t, e));
+  ASSERT_TRUE(got.wait(1));
+  EXPECT_EQ(got.items()[0]->body, e.body);
+}
+
+TEST_F(AmqpBroker, BrokerRestartIsReportedThenRecoveredWithoutHanging) {
+  Peer actor = connect("lvm.test.restart.actor");
+  Peer client = connect("lvm.test.restart.client");
+  Inbox<std::string> got;
+  ASSERT_TRUE(
+      bind(*actor.t, commands_queue("lvm.restart"), [&](const Delivery& d) { got.push(d->body); }));
+  Envelope e;
+  e.routing_key = "command.lvm.restart";
+  e.body = "before";
+  ASSERT_TRUE(publish(*client.t, e));
+  ASSERT_TRUE(got.wait(1));
+
+  broker_->stop();
+  // Both notice the loss (TCP close or, at worst, two missed 2 s heartbeats).
+  ASSERT_TRUE(actor.states->wait(2, 30s));
+  ASSERT_TRUE(client.states->wait(2, 30s));
+  EXPECT_EQ(actor.states->items()[1], ConnectionState::kDisconnected);
+  EXPECT_EQ(client.states->items()[1], ConnectionState::kDisconnected);
+  e.body = "while down";
+  core::Status down = publish(*client.t, e, 5s);
+  ASSERT_FALSE(down);
+  EXPECT_EQ(down.error().code, core::ErrorCode::kUnavailable);
+
+  ASSERT_TRUE(broker_->start_node()) << "restart failed";
+  ASSERT_TRUE(actor.states->wait(3, 60s));
+  ASSERT_TRUE(client.states->wait(3, 60s));
+  EXPECT_EQ(actor.states->items()[2], ConnectionState::kConnected);
+  EXPECT_EQ(client.states->items()[2], ConnectionState::kConnected);
+  EXPECT_GE(actor.t->connections(), 2u);
+  // The actor's queue, binding and consumer were declared again on the new broker.
+  e.body = "after";
+  ASSERT_TRUE(publish(*client.t, e));
+  ASSERT_TRUE(got.wait(2));
+  EXPECT_EQ(got.items()[1], "after");
+}
+
+}  // namespace
+}  // namespace lvmagp::actor
