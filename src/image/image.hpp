@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cassert>
+#include <concepts>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -87,6 +88,23 @@ class Header {
     set(key, HeaderCard::Value(std::string(value)), std::move(comment));
   }
   void set(const std::string& key, int value, std::string comment = {}) {
+    set(key, HeaderCard::Value(static_cast<std::int64_t>(value)), std::move(comment));
+  }
+  // Exact overloads so that a double or a bool is not converted to int by the overload above
+  // (a standard conversion beats the user-defined one to Value): set("PIXSCALE", 1.009) stores
+  // a real number, set("SOLVED", true) a logical, any other integer type an integer.
+  void set(const std::string& key, bool value, std::string comment = {}) {
+    set(key, HeaderCard::Value(value), std::move(comment));
+  }
+  void set(const std::string& key, std::string value, std::string comment = {}) {
+    set(key, HeaderCard::Value(std::move(value)), std::move(comment));
+  }
+  template <std::floating_point T>
+  void set(const std::string& key, T value, std::string comment = {}) {
+    set(key, HeaderCard::Value(static_cast<double>(value)), std::move(comment));
+  }
+  template <std::integral T>  // bool and int take the exact overloads above
+  void set(const std::string& key, T value, std::string comment = {}) {
     set(key, HeaderCard::Value(static_cast<std::int64_t>(value)), std::move(comment));
   }
   void add_comment(std::string text);

@@ -1,0 +1,699 @@
+#include "image/fits.hpp"
+
+#include <fitsio.h>
+
+#include <array>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string_view>
+#include <system_error>
+#include <type_traits>
+
+namespace lvmagp::image {
+
+namespace {
+
+namespace fs = std::filesystem;
+using core::ErrorCode;
+
+// Closes a cfitsio handle on every path out of a function.
+struct FitsCloser {
+  void operator()(fitsfile* file) const noexcept {
+    int status = 0;
+    fits_close_file(file, &status);
+  }
+};
+using FitsFile = std::unique_ptr<fitsfile, FitsCloser>;
+
+std::string cfitsio_text(int status) {
+  char text[FLEN_STATUS] = {};
+  fits_get_errstatus(status, text);
+  return std::string(text) + " (cfitsio status " + std::to_string(status) + ")";
+}
+
+core::Error error_at(const std::string& path, ErrorCode code, const std::string& what) {
+  return core::Error{code, "FITS file '" + path + "': " + what};
+}
+
+// Maps a cfitsio status to our codes: running off the end is a truncated file, a malformed
+// header is a parse error, anything else an I/O failure.
+core::Error cfitsio_error(const std::string& path, const std::string& what, int status) {
+  ErrorCode code = ErrorCode::kIo;
+  std::string reason = cfitsio_text(status);
+  switch (status) {
+    case END_OF_FILE:
+    case READ_ERROR:
+      reason = "the file is truncated or unreadable: " + reason;
+      break;
+    case NO_SIMPLE:
+    case BAD_SIMPLE:
+    case NO_BITPIX:
+    case NO_NAXIS:
+    case BAD_BITPIX:
+    case BAD_NAXIS:
+    case BAD_ORDER:
+    case NO_END:
+    case UNKNOWN_REC:
+    case UNKNOWN_EXT:
+    case NO_XTENSION:
+    case BAD_HEADER_FILL:
+      code = ErrorCode::kParse;
+      reason = "malformed FITS header: " + reason;
+      break;
+    default:
+      break;
+  }
+  return error_at(path, code, what + ": " + reason);
+}
+
+// key is prefix followed by one or more digits (NAXIS1, ZTILE2, TFORM10).
+bool is_indexed(std::string_view key, std::string_view prefix) {
+  if (key.size() <= prefix.size() || key.substr(0, prefix.size()) != prefix) return false;
+  for (char c : key.substr(prefix.size())) {
+    if (!std::isdigit(static_cast<unsigned char>(c))) return false;
+  }
+  return true;
+}
+
+// Cards that describe the file's structure (cfitsio writes them itself) or its tile
+// compression; they are neither returned by a read nor written from a user's Header.
+bool is_structural(std::string_view key) {
+  static constexpr std::array<std::string_view, 34> kFixed = {
+      "SIMPLE",   "BITPIX",   "NAXIS",    "EXTEND",   "XTENSION", "PCOUNT",   "GCOUNT",
+      "BZERO",    "BSCALE",   "BLANK",    "EXTNAME",  "CHECKSUM", "DATASUM",  "END",
+      "CONTINUE", "LONGSTRN", "TFIELDS",  "THEAP",    "ZIMAGE",   "ZBITPIX",  "ZNAXIS",
+      "ZCMPTYPE", "ZQUANTIZ", "ZDITHER0", "ZSIMPLE",  "ZEXTEND",  "ZBLOCKED", "ZTENSION",
+      "ZPCOUNT",  "ZGCOUNT",  "ZHECKSUM", "ZDATASUM", "ZBLANK",   "ZTHEAP"};
+  static constexpr std::array<std::string_view, 10> kIndexed = {
+      "NAXIS", "ZNAXIS", "ZTILE", "ZNAME", "ZVAL", "TTYPE", "TFORM", "TUNIT", "TZERO", "TSCAL"};
+  for (auto k : kFixed) {
+    if (key == k) return true;
+  }
+  for (auto k : kIndexed) {
+    if (is_indexed(key, k)) return true;
+  }
+  return false;
+}
+
+bool is_commentary(std::string_view key) {
+  return key == "COMMENT" || key == "HISTORY" || key.empty();
+}
+
+// Writes one user card into the current HDU.
+core::Status write_card(fitsfile* file, const HeaderCard& card, const std::string& where) {
+  int status = 0;
+  const char* key = card.key.c_str();
+  const char* comment = card.comment.empty() ? nullptr : card.comment.c_str();
+  if (card.key == "COMMENT" || card.key == "HISTORY" || card.key.empty()) {
+    const auto* text = std::get_if<std::string>(&card.value);
+    if (!text) {
+      return core::fail(ErrorCode::kInvalidArgument,
+                        where + ": commentary card '" + card.key + "' must hold a string");
+    }
+    if (card.key == "COMMENT") {
+      fits_write_comment(file, text->c_str(), &status);
+    } else if (card.key == "HISTORY") {
+      fits_write_history(file, text->c_str(), &status);
+    } else {
+      // A blank-keyword commentary card: 8 spaces, then the text (cut at 72 characters).
+      std::string record = "        " + text->substr(0, 72);
+      fits_write_record(file, record.c_str(), &status);
+    }
+  } else if (const auto* s = std::get_if<std::string>(&card.value)) {
+    fits_write_key_longstr(file, key, s->c_str(), comment, &status);
+  } else if (const auto* d = std::get_if<double>(&card.value)) {
+    if (!std::isfinite(*d)) {
+      return core::fail(ErrorCode::kInvalidArgument,
+                        where + ": card " + card.key + " = " + std::to_string(*d) +
+                            " is not finite; FITS cannot store NaN or infinity in a header");
+    }
+    // 17 significant digits: every double survives the text round trip exactly.
+    fits_write_key_dbl(file, key, *d, -17, comment, &status);
+  } else if (const auto* i = std::get_if<std::int64_t>(&card.value)) {
+    fits_write_key_lng(file, key, static_cast<LONGLONG>(*i), comment, &status);
+  } else if (const auto* b = std::get_if<bool>(&card.value)) {
+    fits_write_key_log(file, key, *b ? 1 : 0, comment, &status);
+  }
+  if (status != 0) {
+    return core::fail(ErrorCode::kInvalidArgument,
+                      where + ": cannot write card '" + card.key + "': " + cfitsio_text(status));
+  }
+  return core::ok();
+}
+
+core::Status write_cards(fitsfile* file, const Header& header, const std::string& where) {
+  for (const auto& card : header.cards()) {
+    if (!is_commentary(card.key) && is_structural(card.key)) continue;
+    if (auto st = write_card(file, card, where); !st) return st;
+  }
+  return core::ok();
+}
+
+std::string trim_right(std::string s) {
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\0')) s.pop_back();
+  return s;
+}
+
+// Parses the value of one keyword record into a HeaderCard; std::nullopt for a card to skip
+// (structural, CONTINUE, undefined value).
+core::Result<std::optional<HeaderCard>> parse_card(fitsfile* file, int n, const std::string& path) {
+  int status = 0;
+  char record[FLEN_CARD] = {};
+  fits_read_record(file, n, record, &status);
+  char name[FLEN_KEYWORD] = {};
+  int length = 0;
+  fits_get_keyname(record, name, &length, &status);
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "reading header record", status));
+  std::string key = name;
+  if (is_commentary(key)) {
+    std::string text = std::string(record).size() > 8 ? std::string(record).substr(8) : "";
+    return std::optional<HeaderCard>(HeaderCard{key, trim_right(text), {}});
+  }
+  if (is_structural(key)) return std::optional<HeaderCard>{};
+
+  char value[FLEN_VALUE] = {};
+  char comment[FLEN_COMMENT] = {};
+  fits_parse_value(record, value, comment, &status);
+  if (status != 0) {
+    return tl::unexpected(cfitsio_error(path, "parsing card " + key, status));
+  }
+  if (value[0] == '\0') return std::optional<HeaderCard>{};  // undefined value: dropped
+  char type = 0;
+  fits_get_keytype(value, &type, &status);
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "parsing card " + key, status));
+
+  HeaderCard card{key, std::string(), trim_right(comment)};
+  switch (type) {
+    case 'C': {
+      // Reassembles CONTINUE'd long strings too.
+      char* text = nullptr;
+      char long_comment[FLEN_COMMENT] = {};  // of a CONTINUE'd string: on its last card
+      fits_read_key_longstr(file, key.c_str(), &text, long_comment, &status);
+      card.comment = trim_right(long_comment);
+      if (card.comment.starts_with(' ')) card.comment.erase(0, 1);  // the space after '/'
+
+      if (status != 0) return tl::unexpected(cfitsio_error(path, "reading card " + key, status));
+      card.value = trim_right(text ? text : "");
+      fits_free_memory(text, &status);
+      break;
+    }
+    case 'L':
+      card.value = (value[0] == 'T');
+      break;
+    case 'I': {
+      char* end = nullptr;
+      long long v = std::strtoll(value, &end, 10);
+      card.value = static_cast<std::int64_t>(v);
+      break;
+    }
+    case 'F': {
+      std::string text = value;
+      for (auto& c : text) {
+        if (c == 'D' || c == 'd') c = 'E';  // Fortran double exponent
+      }
+      card.value = std::strtod(text.c_str(), nullptr);
+      break;
+    }
+    default:  // complex values: kept as their text
+      card.value = std::string(value);
+      break;
+  }
+  return std::optional<HeaderCard>{std::move(card)};
+}
+
+core::Result<Header> read_cards(fitsfile* file, const std::string& path) {
+  int status = 0;
+  int nkeys = 0;
+  fits_get_hdrspace(file, &nkeys, nullptr, &status);
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "reading header", status));
+  Header header;
+  for (int n = 1; n <= nkeys; ++n) {
+    auto card = parse_card(file, n, path);
+    if (!card) return tl::unexpected(card.error());
+    if (!*card) continue;
+    HeaderCard& c = **card;
+    if (c.key == "COMMENT") {
+      header.add_comment(std::get<std::string>(c.value));
+    } else if (c.key == "HISTORY") {
+      header.add_history(std::get<std::string>(c.value));
+    } else {
+      header.set(c.key, std::move(c.value), std::move(c.comment));
+    }
+  }
+  return header;
+}
+
+// Opens an existing file read-only after checking, with clearer messages than cfitsio's, that
+// it exists and starts like a FITS file. fits_open_diskfile does not parse cfitsio's extended
+// file-name syntax, so brackets in a path are just characters.
+core::Result<FitsFile> open_for_reading(const std::string& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
+    return tl::unexpected(error_at(path, ErrorCode::kNotFound, "no such file"));
+  }
+  if (!fs::is_regular_file(path, ec)) {
+    return tl::unexpected(error_at(path, ErrorCode::kInvalidArgument, "not a regular file"));
+  }
+  {
+    std::ifstream in(path, std::ios::binary);
+    char start[9] = {};
+    in.read(start, 9);
+    if (in.gcount() < 9 || std::string_view(start, 9) != "SIMPLE  =") {
+      return tl::unexpected(error_at(path, ErrorCode::kParse,
+                                     "not a FITS file (it does not start with 'SIMPLE  =')"));
+    }
+  }
+  fitsfile* raw = nullptr;
+  int status = 0;
+  fits_open_diskfile(&raw, path.c_str(), READONLY, &status);
+  FitsFile file(raw);
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "cannot open", status));
+  return file;
+}
+
+std::string extname_of(fitsfile* file) {
+  int status = 0;
+  char name[FLEN_VALUE] = {};
+  fits_read_key(file, TSTRING, "EXTNAME", name, nullptr, &status);
+  return status == 0 ? trim_right(name) : std::string();
+}
+
+std::string hdu_label(int index, const std::string& name) {
+  std::string label = "HDU " + std::to_string(index);
+  if (!name.empty()) label += " ('" + name + "')";
+  return label;
+}
+
+// Describes the current HDU; the caller has moved there.
+core::Result<HduInfo> describe_current(fitsfile* file, int index, const std::string& path) {
+  int status = 0;
+  HduInfo info;
+  info.index = index;
+  info.name = extname_of(file);
+  int type = 0;
+  fits_get_hdu_type(file, &type, &status);
+  info.compressed = fits_is_compressed_image(file, &status) != 0;
+  if (status != 0)
+    return tl::unexpected(cfitsio_error(path, "reading " + hdu_label(index, info.name), status));
+  if (info.compressed || type == IMAGE_HDU) {
+    info.type = HduType::kImage;
+    int naxis = 0;
+    std::array<long, 9> naxes{};
+    fits_get_img_param(file, static_cast<int>(naxes.size()), &info.bitpix, &naxis, naxes.data(),
+                       &status);
+    if (status != 0) {
+      return tl::unexpected(cfitsio_error(path, "reading " + hdu_label(index, info.name), status));
+    }
+    info.axes.assign(naxes.begin(), naxes.begin() + std::min<int>(naxis, 9));
+  } else {
+    info.type = type == ASCII_TBL ? HduType::kAsciiTable : HduType::kBinaryTable;
+  }
+  return info;
+}
+
+// Moves to HDU index (0-based); false when there is no such HDU.
+core::Result<bool> move_to(fitsfile* file, int index, const std::string& path) {
+  int status = 0;
+  int type = 0;
+  fits_movabs_hdu(file, index + 1, &type, &status);
+  if (status == END_OF_FILE || status == BAD_HDU_NUM) return false;
+  if (status != 0)
+    return tl::unexpected(cfitsio_error(path, "moving to HDU " + std::to_string(index), status));
+  return true;
+}
+
+core::Result<std::vector<HduInfo>> list_open(fitsfile* file, const std::string& path) {
+  std::vector<HduInfo> hdus;
+  for (int index = 0;; ++index) {
+    auto moved = move_to(file, index, path);
+    if (!moved) return tl::unexpected(moved.error());
+    if (!*moved) break;
+    auto info = describe_current(file, index, path);
+    if (!info) return tl::unexpected(info.error());
+    hdus.push_back(std::move(*info));
+  }
+  return hdus;
+}
+
+std::string names_of(const std::vector<HduInfo>& hdus) {
+  std::string names;
+  for (const auto& h : hdus) {
+    if (!names.empty()) names += ", ";
+    names += h.name.empty() ? std::to_string(h.index) : "'" + h.name + "'";
+  }
+  return names;
+}
+
+// Moves to the selected HDU and describes it. A table is refused here; an empty image is left
+// to the caller (a header may be read from it, pixels may not).
+core::Result<HduInfo> select(fitsfile* file, const HduSelector& selector, const std::string& path) {
+  auto hdus = list_open(file, path);
+  if (!hdus) return tl::unexpected(hdus.error());
+  const HduInfo* chosen = nullptr;
+  if (const int* index = selector.index()) {
+    if (*index < 0 || *index >= static_cast<int>(hdus->size())) {
+      return tl::unexpected(error_at(path, ErrorCode::kNotFound,
+                                     "no HDU " + std::to_string(*index) + " (the file has " +
+                                         std::to_string(hdus->size()) + ", numbered from 0)"));
+    }
+    chosen = &(*hdus)[*index];
+  } else if (const std::string* name = selector.name()) {
+    for (const auto& h : *hdus) {
+      if (h.name == *name) {
+        chosen = &h;
+        break;
+      }
+    }
+    if (!chosen) {
+      return tl::unexpected(
+          error_at(path, ErrorCode::kNotFound,
+                   "no HDU named '" + *name + "' (HDUs: " + names_of(*hdus) + ")"));
+    }
+  } else {
+    for (const auto& h : *hdus) {
+      if (h.has_image_data()) {
+        chosen = &h;
+        break;
+      }
+    }
+    if (!chosen) {
+      return tl::unexpected(error_at(path, ErrorCode::kNotFound,
+                                     "no HDU holds image data (HDUs: " + names_of(*hdus) + ")"));
+    }
+  }
+  if (chosen->type != HduType::kImage) {
+    const char* kind = chosen->type == HduType::kAsciiTable ? "an ASCII table" : "a binary table";
+    return tl::unexpected(
+        error_at(path, ErrorCode::kInvalidArgument,
+                 hdu_label(chosen->index, chosen->name) + " is " + kind + ", not an image"));
+  }
+  auto moved = move_to(file, chosen->index, path);
+  if (!moved) return tl::unexpected(moved.error());
+  return *chosen;
+}
+
+// The data of the current HDU must lie inside the file; cfitsio would otherwise report a
+// truncation only once it reads the missing bytes.
+core::Status check_complete(fitsfile* file, const HduInfo& hdu, const std::string& path) {
+  int status = 0;
+  LONGLONG head_start = 0, data_start = 0, data_end = 0;
+  fits_get_hduaddrll(file, &head_start, &data_start, &data_end, &status);
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "reading HDU address", status));
+  std::error_code ec;
+  const auto size = static_cast<LONGLONG>(fs::file_size(path, ec));
+  if (ec) return core::fail(ErrorCode::kIo, "FITS file '" + path + "': " + ec.message());
+  // data_end includes the padding to a whole 2880-byte block, which FITS requires.
+  if (size < data_end) {
+    return core::fail(ErrorCode::kIo, "FITS file '" + path +
+                                          "': truncated: " + hdu_label(hdu.index, hdu.name) +
+                                          " needs " + std::to_string(data_end) +
+                                          " bytes but the file has " + std::to_string(size));
+  }
+  return core::ok();
+}
+
+// A new file is written at a temporary path beside the target and renamed into place.
+class PendingFile {
+ public:
+  explicit PendingFile(std::string path) : path_(std::move(path)), temp_(path_ + ".lvmagp-tmp") {}
+  ~PendingFile() {
+    file_.reset();
+    if (!committed_) {
+      std::error_code ec;
+      fs::remove(temp_, ec);
+    }
+  }
+  PendingFile(const PendingFile&) = delete;
+  PendingFile& operator=(const PendingFile&) = delete;
+
+  core::Status create(bool overwrite) {
+    std::error_code ec;
+    if (!overwrite && fs::exists(path_, ec)) {
+      return core::fail(ErrorCode::kInvalidArgument,
+                        "FITS file '" + path_ + "': already exists and overwrite is false");
+    }
+    fs::remove(temp_, ec);
+    fitsfile* raw = nullptr;
+    int status = 0;
+    fits_create_diskfile(&raw, temp_.c_str(), &status);
+    file_.reset(raw);
+    if (status != 0) return tl::unexpected(cfitsio_error(path_, "cannot create", status));
+    return core::ok();
+  }
+
+  // Closes the file (flushing it) and renames it to the target path.
+  core::Status commit() {
+    int status = 0;
+    fits_close_file(file_.release(), &status);
+    if (status != 0) return tl::unexpected(cfitsio_error(path_, "writing", status));
+    std::error_code ec;
+    fs::rename(temp_, path_, ec);
+    if (ec) return core::fail(ErrorCode::kIo, "FITS file '" + path_ + "': rename: " + ec.message());
+    committed_ = true;
+    return core::ok();
+  }
+
+  fitsfile* get() const { return file_.get(); }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  std::string temp_;
+  FitsFile file_;
+  bool committed_ = false;
+};
+
+// Resets cfitsio's compression request. Not NOCOMPRESS (-1): cfitsio 4.2 treats any non-zero
+// request as "compress", and a -1 request makes the next pixel write fail with status 410.
+constexpr int kNoCompression = 0;
+
+template <class T>
+constexpr int kBitpix = std::is_same_v<T, std::uint16_t> ? USHORT_IMG : FLOAT_IMG;
+template <class T>
+constexpr int kDatatype = std::is_same_v<T, std::uint16_t> ? TUSHORT : TFLOAT;
+
+// cfitsio adds two COMMENT cards citing the FITS paper to every primary header it creates; they
+// would come back as the user's comments, so they are removed right after the HDU is made.
+void remove_boilerplate_comments(fitsfile* file) {
+  int status = 0;
+  int nkeys = 0;
+  fits_get_hdrspace(file, &nkeys, nullptr, &status);
+  for (int n = nkeys; n >= 1 && status == 0; --n) {
+    char record[FLEN_CARD] = {};
+    fits_read_record(file, n, record, &status);
+    const std::string_view text(record);
+    if (text.starts_with("COMMENT   FITS (Flexible Image Transport System) format is") ||
+        text.starts_with("COMMENT   and Astrophysics', volume 376, page 359")) {
+      fits_delete_record(file, n, &status);
+    }
+  }
+}
+
+core::Status set_extname(fitsfile* file, const std::string& name, const std::string& path) {
+  if (name.empty()) return core::ok();
+  int status = 0;
+  fits_update_key_str(file, "EXTNAME", name.c_str(), nullptr, &status);
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "writing EXTNAME", status));
+  return core::ok();
+}
+
+// Appends one image HDU (the primary when the file is empty) with its cards and pixels.
+template <class T>
+core::Status append_image(fitsfile* file, const Image<T>& image, const Header& header,
+                          FitsCompression compression, float quantize_level,
+                          const std::string& extname, const std::string& path) {
+  int status = 0;
+  if (compression == FitsCompression::kRice1) {
+    fits_set_compression_type(file, RICE_1, &status);
+    if constexpr (std::is_same_v<T, float>) fits_set_quantize_level(file, quantize_level, &status);
+  } else {
+    fits_set_compression_type(file, kNoCompression, &status);
+  }
+  std::array<long, 2> naxes = {image.width(), image.height()};
+  fits_create_img(file, kBitpix<T>, 2, naxes.data(), &status);
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "creating the image HDU", status));
+  remove_boilerplate_comments(file);
+  if (auto st = set_extname(file, extname, path); !st) return st;
+  if (auto st = write_cards(file, header, "FITS file '" + path + "'"); !st) return st;
+  if (!image.empty()) {
+    fits_write_img(file, kDatatype<T>, 1, static_cast<LONGLONG>(image.size()),
+                   const_cast<T*>(image.data()), &status);
+  }
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "writing pixels", status));
+  return core::ok();
+}
+
+// Appends an HDU without data (NAXIS = 0): the primary when the file is empty, else an IMAGE
+// extension.
+core::Status append_empty(fitsfile* file, const Header& header, const std::string& extname,
+                          const std::string& path) {
+  int status = 0;
+  fits_set_compression_type(file, kNoCompression, &status);
+  fits_create_img(file, BYTE_IMG, 0, nullptr, &status);
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "creating an empty HDU", status));
+  remove_boilerplate_comments(file);
+  if (auto st = set_extname(file, extname, path); !st) return st;
+  return write_cards(file, header, "FITS file '" + path + "'");
+}
+
+template <class T>
+core::Status write_single(const std::string& path, const Image<T>& image, const Header& header,
+                          const FitsWriteOptions& options) {
+  if (auto st = options.validate(); !st) return st;
+  PendingFile out(path);
+  if (auto st = out.create(options.overwrite); !st) return st;
+  if (auto st = append_image(out.get(), image, header, options.compression,
+                             options.float_quantize_level, options.extname, path);
+      !st) {
+    return st;
+  }
+  return out.commit();
+}
+
+}  // namespace
+
+std::string HduSelector::describe() const {
+  if (const int* i = index()) return "HDU " + std::to_string(*i);
+  if (const std::string* n = name()) return "HDU '" + *n + "'";
+  return "the first HDU with image data";
+}
+
+core::Status FitsWriteOptions::validate() const {
+  if (!(float_quantize_level > 0.0f) || !std::isfinite(float_quantize_level)) {
+    return core::fail(ErrorCode::kInvalidArgument, "FitsWriteOptions.float_quantize_level = " +
+                                                       std::to_string(float_quantize_level) +
+                                                       " must be a finite number > 0");
+  }
+  return core::ok();
+}
+
+bool HduInfo::has_image_data() const {
+  if (type != HduType::kImage || axes.empty()) return false;
+  for (long n : axes) {
+    if (n <= 0) return false;
+  }
+  return true;
+}
+
+core::Status write_fits(const std::string& path, const ImageU16& image, const Header& header,
+                        const FitsWriteOptions& options) {
+  return write_single(path, image, header, options);
+}
+
+core::Status write_fits(const std::string& path, const ImageF& image, const Header& header,
+                        const FitsWriteOptions& options) {
+  return write_single(path, image, header, options);
+}
+
+core::Status write_lvmcam_fits(const std::string& path, const ImageU16& raw,
+                               const Header& raw_header, const Header& proc_header,
+                               bool overwrite) {
+  PendingFile out(path);
+  if (auto st = out.create(overwrite); !st) return st;
+  if (auto st = append_empty(out.get(), Header{}, "", path); !st) return st;
+  if (auto st =
+          append_image(out.get(), raw, raw_header, FitsCompression::kRice1, 16.0f, "RAW", path);
+      !st) {
+    return st;
+  }
+  if (auto st = append_empty(out.get(), proc_header, "PROC", path); !st) return st;
+  return out.commit();
+}
+
+core::Result<FitsImage> read_fits_image(const std::string& path, const HduSelector& hdu) {
+  auto file = open_for_reading(path);
+  if (!file) return tl::unexpected(file.error());
+  auto info = select(file->get(), hdu, path);
+  if (!info) return tl::unexpected(info.error());
+  const std::string label = hdu_label(info->index, info->name);
+  if (!info->has_image_data()) {
+    return tl::unexpected(error_at(path, ErrorCode::kNotFound, label + " has no image data"));
+  }
+  for (std::size_t i = 2; i < info->axes.size(); ++i) {
+    if (info->axes[i] != 1) {
+      return tl::unexpected(error_at(
+          path, ErrorCode::kInvalidArgument,
+          label + " has " + std::to_string(info->axes.size()) + " axes; only 2-D images are read"));
+    }
+  }
+  if (info->axes.size() < 2) {
+    return tl::unexpected(
+        error_at(path, ErrorCode::kInvalidArgument, label + " is 1-D; only 2-D images are read"));
+  }
+  if (auto st = check_complete(file->get(), *info, path); !st) return tl::unexpected(st.error());
+
+  auto header = read_cards(file->get(), path);
+  if (!header) return tl::unexpected(header.error());
+
+  const int width = static_cast<int>(info->axes[0]);
+  const int height = static_cast<int>(info->axes[1]);
+  std::vector<float> pixels(static_cast<std::size_t>(width) * height);
+  // Undefined integer pixels (BLANK) become NaN; float NaNs stay NaN.
+  float null_value = std::numeric_limits<float>::quiet_NaN();
+  int any_null = 0;
+  int status = 0;
+  fits_read_img(file->get(), TFLOAT, 1, static_cast<LONGLONG>(pixels.size()), &null_value,
+                pixels.data(), &any_null, &status);
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "reading pixels of " + label, status));
+
+  FitsImage out;
+  out.pixels = ImageF(width, height, std::move(pixels));
+  out.header = std::move(*header);
+  out.bitpix = info->bitpix;
+  out.hdu_index = info->index;
+  out.hdu_name = info->name;
+  out.compressed = info->compressed;
+  return out;
+}
+
+core::Result<FitsHeader> read_fits_header(const std::string& path, const HduSelector& hdu) {
+  auto file = open_for_reading(path);
+  if (!file) return tl::unexpected(file.error());
+  auto info = select(file->get(), hdu, path);
+  if (!info) return tl::unexpected(info.error());
+  auto header = read_cards(file->get(), path);
+  if (!header) return tl::unexpected(header.error());
+  return FitsHeader{std::move(*header), info->index, info->name};
+}
+
+core::Result<std::vector<HduInfo>> list_hdus(const std::string& path) {
+  auto file = open_for_reading(path);
+  if (!file) return tl::unexpected(file.error());
+  return list_open(file->get(), path);
+}
+
+core::Result<std::string> format_fits_records(const Header& header) {
+  const std::string where = "formatting a FITS header";
+  fitsfile* raw = nullptr;
+  int status = 0;
+  // cfitsio's in-memory driver: the cards are formatted by the same calls that write files.
+  fits_create_file(&raw, "mem://", &status);
+  FitsFile file(raw);
+  if (status != 0) {
+    return core::fail(ErrorCode::kInternal, where + ": " + cfitsio_text(status));
+  }
+  fits_create_img(file.get(), BYTE_IMG, 0, nullptr, &status);
+  if (status != 0) return core::fail(ErrorCode::kInternal, where + ": " + cfitsio_text(status));
+  remove_boilerplate_comments(file.get());
+  if (auto st = write_cards(file.get(), header, where); !st) return tl::unexpected(st.error());
+
+  std::array<char*, 4> exclude = {const_cast<char*>("SIMPLE"), const_cast<char*>("BITPIX"),
+                                  const_cast<char*>("NAXIS"), const_cast<char*>("EXTEND")};
+  char* text = nullptr;
+  int nkeys = 0;
+  fits_hdr2str(file.get(), 0, exclude.data(), static_cast<int>(exclude.size()), &text, &nkeys,
+               &status);
+  if (status != 0) return core::fail(ErrorCode::kInternal, where + ": " + cfitsio_text(status));
+  std::string records = text ? text : "";
+  fits_free_memory(text, &status);
+  return records;
+}
+
+}  // namespace lvmagp::image

@@ -1,0 +1,370 @@
+#include "image/fits.hpp"
+
+#include <fitsio.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+
+namespace lvmagp::image {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A scratch directory per test, removed afterwards.
+class FitsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() /
+           (std::string("lvmagp_fits_") + info->name() + "_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+  fs::path dir_;
+};
+
+// A frame that uses the whole 16-bit range, including 0, 32767, 32768 and 65535 (the BZERO
+// boundaries), with seeded noise elsewhere.
+ImageU16 test_frame_u16(int width, int height, unsigned seed) {
+  ImageU16 image(width, height);
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> dist(0, 65535);
+  for (auto& p : image.pixels()) p = static_cast<std::uint16_t>(dist(rng));
+  image.at(0, 0) = 0;
+  image.at(1, 0) = 32767;
+  image.at(2, 0) = 32768;
+  image.at(3, 0) = 65535;
+  image.at(width - 1, height - 1) = 12345;
+  return image;
+}
+
+Header all_types_header() {
+  Header h;
+  h.set("CAMNAME", "sci.east", "camera name");
+  h.set("EXPTIME", 5.0, "exposure time [s]");
+  h.set("PIXSCALE", 1.0090909090909091, "arcsec/px, needs 17 digits");
+  h.set("TINY", 1.2345678901234567e-300);
+  h.set("NEGATIVE", -0.1);
+  h.set("GAIN", 5, "e-/ADU");
+  h.set("BIGINT", std::int64_t{9007199254740993});  // 2^53 + 1: not representable as a double
+  h.set("SOLVED", true);
+  h.set("ISFSWEEP", false);
+  h.set("QUOTED", "it's \"quoted\"");
+  h.set("EMPTYSTR", "");
+  h.set("LONGSTR", std::string(150, 'x') + "end", "a CONTINUE'd string");
+  h.add_comment("first comment");
+  h.add_history("processed by lvmagp");
+  h.add_comment("second comment");
+  return h;
+}
+
+void expect_same_cards(const Header& want, const Header& got) {
+  ASSERT_EQ(want.cards().size(), got.cards().size());
+  for (std::size_t i = 0; i < want.cards().size(); ++i) {
+    const auto& w = want.cards()[i];
+    const auto& g = got.cards()[i];
+    EXPECT_EQ(w.key, g.key) << "card " << i;
+    EXPECT_EQ(w.value, g.value) << "card " << w.key;
+    EXPECT_EQ(w.comment, g.comment) << "card " << w.key;
+  }
+}
+
+TEST_F(FitsTest, Uint16RoundTripIsExact) {
+  const ImageU16 frame = test_frame_u16(37, 23, 1);
+  ASSERT_TRUE(write_fits(path("a.fits"), frame, Header{}));
+  auto read = read_fits_image(path("a.fits"));
+  ASSERT_TRUE(read) << read.error().brief();
+  EXPECT_EQ(read->bitpix, 16);
+  EXPECT_EQ(read->hdu_index, 0);
+  EXPECT_FALSE(read->compressed);
+  ASSERT_EQ(read->pixels.width(), 37);
+  ASSERT_EQ(read->pixels.height(), 23);
+  for (int y = 0; y < 23; ++y) {
+    for (int x = 0; x < 37; ++x) {
+      ASSERT_EQ(read->pixels.at(x, y), static_cast<float>(frame.at(x, y))) << x << "," << y;
+    }
+  }
+  // BZERO/BSCALE are applied, not reported as user cards.
+  EXPECT_FALSE(read->header.contains("BZERO"));
+  EXPECT_FALSE(read->header.contains("BITPIX"));
+}
+
+TEST_F(FitsTest, RiceCompressedUint16IsLossless) {
+  const ImageU16 frame = test_frame_u16(160, 110, 2);
+  FitsWriteOptions options;
+  options.compression = FitsCompression::kRice1;
+  ASSERT_TRUE(write_fits(path("c.fits"), frame, all_types_header(), options));
+  auto read = read_fits_image(path("c.fits"));
+  ASSERT_TRUE(read) << read.error().brief();
+  EXPECT_TRUE(read->compressed);
+  EXPECT_EQ(read->hdu_index, 1);  // cfitsio puts a compressed image after an empty primary
+  EXPECT_EQ(read->bitpix, 16);
+  for (std::size_t i = 0; i < frame.size(); ++i) {
+    ASSERT_EQ(read->pixels.pixels()[i], static_cast<float>(frame.pixels()[i])) << i;
+  }
+  // None of the ZIMAGE/ZBITPIX/TTYPE1 machinery leaks into the user header.
+  expect_same_cards(all_types_header(), read->header);
+}
+
+TEST_F(FitsTest, FloatRoundTripIsExact) {
+  ImageF image(31, 17);
+  std::mt19937 rng(3);
+  std::normal_distribution<float> dist(0.0f, 1e4f);
+  for (auto& p : image.pixels()) p = dist(rng);
+  image.at(0, 0) = 1.0e-30f;
+  image.at(1, 0) = -3.4e38f;
+  image.at(2, 0) = std::nanf("");
+  ASSERT_TRUE(write_fits(path("f.fits"), image, Header{}));
+  auto read = read_fits_image(path("f.fits"));
+  ASSERT_TRUE(read) << read.error().brief();
+  EXPECT_EQ(read->bitpix, -32);
+  EXPECT_TRUE(std::isnan(read->pixels.at(2, 0)));
+  for (std::size_t i = 0; i < image.size(); ++i) {
+    if (i == 2) continue;
+    ASSERT_EQ(read->pixels.pixels()[i], image.pixels()[i]) << i;
+  }
+}
+
+TEST_F(FitsTest, RiceCompressedFloatIsWithinOneQuantizationStep) {
+  // RICE of floats quantizes with a step of sigma / q (sigma = the noise cfitsio estimates per
+  // tile): with sigma = 10 and q = 16 each pixel must come back within one step, 0.625.
+  ImageF image(200, 50);
+  std::mt19937 rng(4);
+  std::normal_distribution<float> noise(1000.0f, 10.0f);
+  for (auto& p : image.pixels()) p = noise(rng);
+  FitsWriteOptions options;
+  options.compression = FitsCompression::kRice1;
+  ASSERT_TRUE(write_fits(path("fc.fits"), image, Header{}, options));
+  auto read = read_fits_image(path("fc.fits"));
+  ASSERT_TRUE(read) << read.error().brief();
+  EXPECT_EQ(read->bitpix, -32);
+  double max_error = 0.0;
+  for (std::size_t i = 0; i < image.size(); ++i) {
+    max_error = std::max(max_error, std::abs(double(read->pixels.pixels()[i]) - image.pixels()[i]));
+  }
+  EXPECT_LT(max_error, 10.0 / 16.0);
+  EXPECT_GT(max_error, 0.0);  // it is lossy: a lossless result would mean quantization was off
+}
+
+TEST_F(FitsTest, HeaderCardsOfEveryTypeSurvive) {
+  const Header want = all_types_header();
+  ASSERT_TRUE(write_fits(path("h.fits"), ImageU16(4, 3, 7), want));
+  auto read = read_fits_header(path("h.fits"));
+  ASSERT_TRUE(read) << read.error().brief();
+  expect_same_cards(want, read->header);
+  EXPECT_EQ(std::get<double>(read->header.find("PIXSCALE")->value), 1.0090909090909091);
+  EXPECT_EQ(*read->header.get_int("BIGINT"), 9007199254740993);
+}
+
+TEST_F(FitsTest, StructuralCardsInAUserHeaderAreIgnored) {
+  Header h;
+  h.set("BITPIX", 8);
+  h.set("NAXIS1", 999);
+  h.set("BZERO", 5.0);
+  h.set("OBJECT", "M31");
+  ASSERT_TRUE(write_fits(path("s.fits"), ImageU16(4, 3, 40000), h));
+  auto read = read_fits_image(path("s.fits"));
+  ASSERT_TRUE(read) << read.error().brief();
+  EXPECT_EQ(read->pixels.width(), 4);
+  EXPECT_EQ(read->pixels.at(0, 0), 40000.0f);  // BZERO 32768 from cfitsio, not the user's 5
+  ASSERT_EQ(read->header.cards().size(), 1u);
+  EXPECT_EQ(*read->header.get_string("OBJECT"), "M31");
+}
+
+TEST_F(FitsTest, LvmcamLayoutIsReadableByNameIndexAndDefault) {
+  const ImageU16 frame = test_frame_u16(160, 110, 5);
+  Header raw;
+  raw.set("CAMNAME", "east");
+  raw.set("EXPTIME", 5.0);
+  raw.set("ZEROPT", 1.5);  // starts with Z, yet is not a compression card
+  Header proc;
+  proc.set("SOLVED", false);
+  proc.set("WCSMODE", "none");
+  ASSERT_TRUE(write_lvmcam_fits(path("lvm.fits"), frame, raw, proc));
+
+  auto hdus = list_hdus(path("lvm.fits"));
+  ASSERT_TRUE(hdus) << hdus.error().brief();
+  ASSERT_EQ(hdus->size(), 3u);
+  EXPECT_FALSE((*hdus)[0].has_image_data());
+  EXPECT_EQ((*hdus)[1].name, "RAW");
+  EXPECT_TRUE((*hdus)[1].compressed);
+  EXPECT_TRUE((*hdus)[1].has_image_data());
+  EXPECT_EQ((*hdus)[1].axes, (std::vector<long>{160, 110}));
+  EXPECT_EQ((*hdus)[2].name, "PROC");
+  EXPECT_FALSE((*hdus)[2].compressed);
+  EXPECT_FALSE((*hdus)[2].has_image_data());
+
+  for (const HduSelector& sel : {HduSelector{}, HduSelector("RAW"), HduSelector(1)}) {
+    auto read = read_fits_image(path("lvm.fits"), sel);
+    ASSERT_TRUE(read) << sel.describe() << ": " << read.error().brief();
+    EXPECT_EQ(read->hdu_index, 1);
+    EXPECT_EQ(read->hdu_name, "RAW");
+    for (std::size_t i = 0; i < frame.size(); ++i) {
+      ASSERT_EQ(read->pixels.pixels()[i], static_cast<float>(frame.pixels()[i]));
+    }
+    expect_same_cards(raw, read->header);
+  }
+  auto p = read_fits_header(path("lvm.fits"), "PROC");
+  ASSERT_TRUE(p) << p.error().brief();
+  EXPECT_EQ(p->hdu_index, 2);
+  expect_same_cards(proc, p->header);
+  auto primary = read_fits_header(path("lvm.fits"), 0);
+  ASSERT_TRUE(primary);
+  EXPECT_TRUE(primary->header.cards().empty());
+}
+
+TEST_F(FitsTest, OverwriteOnlyOnRequest) {
+  ASSERT_TRUE(write_fits(path("o.fits"), ImageU16(2, 2, 1), Header{}));
+  auto again = write_fits(path("o.fits"), ImageU16(2, 2, 2), Header{});
+  ASSERT_FALSE(again);
+  EXPECT_EQ(again.error().code, core::ErrorCode::kInvalidArgument);
+  EXPECT_NE(again.error().message.find("o.fits"), std::string::npos);
+  EXPECT_EQ(read_fits_image(path("o.fits"))->pixels.at(0, 0), 1.0f);  // untouched
+  FitsWriteOptions options;
+  options.overwrite = true;
+  ASSERT_TRUE(write_fits(path("o.fits"), ImageU16(2, 2, 2), Header{}, options));
+  EXPECT_EQ(read_fits_image(path("o.fits"))->pixels.at(0, 0), 2.0f);
+  EXPECT_FALSE(fs::exists(path("o.fits") + ".lvmagp-tmp"));
+}
+
+TEST_F(FitsTest, BracketsInAPathAreNotCfitsioSyntax) {
+  const std::string p = path("frame[1].fits");
+  ASSERT_TRUE(write_fits(p, ImageU16(3, 3, 9), Header{}));
+  EXPECT_TRUE(fs::exists(p));
+  auto read = read_fits_image(p);
+  ASSERT_TRUE(read) << read.error().brief();
+  EXPECT_EQ(read->pixels.at(2, 2), 9.0f);
+}
+
+// Every error names the file and says what is wrong.
+void expect_error(const core::Result<FitsImage>& result, core::ErrorCode code,
+                  const std::string& file, const std::string& words) {
+  ASSERT_FALSE(result);
+  EXPECT_EQ(result.error().code, code) << result.error().brief();
+  EXPECT_NE(result.error().message.find(file), std::string::npos) << result.error().message;
+  EXPECT_NE(result.error().message.find(words), std::string::npos) << result.error().message;
+}
+
+TEST_F(FitsTest, MissingFile) {
+  expect_error(read_fits_image(path("nope.fits")), core::ErrorCode::kNotFound, "nope.fits",
+               "no such file");
+  EXPECT_FALSE(list_hdus(path("nope.fits")));
+  EXPECT_FALSE(read_fits_header(path("nope.fits")));
+}
+
+TEST_F(FitsTest, NotAFitsFile) {
+  std::ofstream(path("text.fits")) << "this is a text file, not FITS\n";
+  expect_error(read_fits_image(path("text.fits")), core::ErrorCode::kParse, "text.fits",
+               "not a FITS file");
+  std::ofstream(path("empty.fits")).close();
+  expect_error(read_fits_image(path("empty.fits")), core::ErrorCode::kParse, "empty.fits",
+               "not a FITS file");
+}
+
+void truncate_to_half(const std::string& p) {
+  const auto size = fs::file_size(p);
+  fs::resize_file(p, size / 2);
+}
+
+TEST_F(FitsTest, TruncatedFiles) {
+  ASSERT_TRUE(write_fits(path("t.fits"), test_frame_u16(300, 200, 6), Header{}));
+  truncate_to_half(path("t.fits"));
+  expect_error(read_fits_image(path("t.fits")), core::ErrorCode::kIo, "t.fits", "truncated");
+
+  ASSERT_TRUE(write_lvmcam_fits(path("tl.fits"), test_frame_u16(300, 200, 7), Header{}, Header{}));
+  truncate_to_half(path("tl.fits"));
+  expect_error(read_fits_image(path("tl.fits")), core::ErrorCode::kIo, "tl.fits", "truncated");
+
+  // Cut inside the first header block: the header itself is incomplete.
+  ASSERT_TRUE(write_fits(path("th.fits"), ImageU16(2, 2), Header{}));
+  fs::resize_file(path("th.fits"), 1000);
+  auto r = read_fits_image(path("th.fits"));
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("th.fits"), std::string::npos);
+}
+
+TEST_F(FitsTest, MissingHdu) {
+  ASSERT_TRUE(write_lvmcam_fits(path("l.fits"), ImageU16(8, 8), Header{}, Header{}));
+  expect_error(read_fits_image(path("l.fits"), "GUIDERDATA"), core::ErrorCode::kNotFound, "l.fits",
+               "no HDU named 'GUIDERDATA' (HDUs: 0, 'RAW', 'PROC')");
+  expect_error(read_fits_image(path("l.fits"), 3), core::ErrorCode::kNotFound, "l.fits",
+               "no HDU 3");
+  expect_error(read_fits_image(path("l.fits"), -1), core::ErrorCode::kNotFound, "l.fits",
+               "no HDU -1");
+}
+
+TEST_F(FitsTest, HduWithoutImageData) {
+  ASSERT_TRUE(write_lvmcam_fits(path("l.fits"), ImageU16(8, 8), Header{}, Header{}));
+  expect_error(read_fits_image(path("l.fits"), "PROC"), core::ErrorCode::kNotFound, "l.fits",
+               "HDU 2 ('PROC') has no image data");
+  expect_error(read_fits_image(path("l.fits"), 0), core::ErrorCode::kNotFound, "l.fits",
+               "has no image data");
+}
+
+// A binary table written with cfitsio directly, as another program would.
+TEST_F(FitsTest, TableHduIsTheWrongType) {
+  const std::string p = path("table.fits");
+  fitsfile* f = nullptr;
+  int status = 0;
+  fits_create_diskfile(&f, p.c_str(), &status);
+  fits_create_img(f, BYTE_IMG, 0, nullptr, &status);
+  char* ttype[] = {const_cast<char*>("FLUX")};
+  char* tform[] = {const_cast<char*>("1E")};
+  fits_create_tbl(f, BINARY_TBL, 3, 1, ttype, tform, nullptr, "SOURCES", &status);
+  fits_close_file(f, &status);
+  ASSERT_EQ(status, 0);
+  expect_error(read_fits_image(p, "SOURCES"), core::ErrorCode::kInvalidArgument, "table.fits",
+               "HDU 1 ('SOURCES') is a binary table, not an image");
+  expect_error(read_fits_image(p), core::ErrorCode::kNotFound, "table.fits",
+               "no HDU holds image data");
+  auto hdus = list_hdus(p);
+  ASSERT_TRUE(hdus);
+  ASSERT_EQ(hdus->size(), 2u);
+  EXPECT_EQ((*hdus)[1].type, HduType::kBinaryTable);
+}
+
+TEST_F(FitsTest, BadCardsAreErrors) {
+  Header h;
+  h.set("EXPTIME", std::nan(""));
+  auto st = write_fits(path("n.fits"), ImageU16(2, 2), h);
+  ASSERT_FALSE(st);
+  EXPECT_EQ(st.error().code, core::ErrorCode::kInvalidArgument);
+  EXPECT_NE(st.error().message.find("EXPTIME"), std::string::npos);
+  EXPECT_FALSE(fs::exists(path("n.fits")));  // nothing half-written is left behind
+  EXPECT_FALSE(fs::exists(path("n.fits") + ".lvmagp-tmp"));
+
+  FitsWriteOptions options;
+  options.float_quantize_level = 0.0f;
+  auto v = options.validate();
+  ASSERT_FALSE(v);
+  EXPECT_NE(v.error().message.find("float_quantize_level"), std::string::npos);
+  EXPECT_TRUE(FitsWriteOptions{}.validate());
+}
+
+TEST(FitsRecords, EightyCharacterRecordsEndingWithEnd) {
+  Header h;
+  h.set("CRVAL1", 10.5);
+  h.set("CTYPE1", "RA---TAN");
+  h.add_comment("hello");
+  auto text = format_fits_records(h);
+  ASSERT_TRUE(text) << text.error().brief();
+  ASSERT_EQ(text->size() % 80, 0u);
+  // Only the user's cards: cfitsio's two COMMENT cards citing the FITS paper are removed.
+  ASSERT_EQ(text->size(), 4u * 80) << *text;
+  EXPECT_EQ(text->substr(0, 80).find("CRVAL1  =                 10.5"), 0u) << *text;
+  EXPECT_EQ(text->substr(80, 20), "CTYPE1  = 'RA---TAN'");
+  EXPECT_EQ(text->substr(160, 13), "COMMENT hello");
+  EXPECT_EQ(text->substr(240, 3), "END");
+}
+
+}  // namespace
+}  // namespace lvmagp::image
