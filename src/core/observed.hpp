@@ -16,7 +16,7 @@
 //   3. observed_to_icrs returns the ICRS astrometric place at the instant (proper motion and
 //      parallax are not undone: a zero-motion star round-trips to its catalogue position).
 //      ERFA's inverse (eraAtoiq) undoes refraction with two fixed iterations, which leaves up to
-//      ~5 mas at 12 deg altitude; InverseMethod::kRefined (the default) adds fixed-point steps
+//      ~9 mas at 10 deg altitude; InverseMethod::kRefined (the default) adds fixed-point steps
 //      against the forward transform so that the round trip closes to < 1 uas; kErfa gives
 //      eraAtoc13's numbers exactly.
 //   4. Pressure 0 switches refraction off (ERFA's convention); altitudes are then geometric.

@@ -238,7 +238,7 @@ TEST(ObservedGeometry, ParallacticAngleSigns) {
 
 // ICRS -> observed -> ICRS for seeded random zero-motion stars above 10 deg altitude; the
 // inverse must close to < 1 mas (issue 2). The refined inverse closes to ~1 uas everywhere;
-// ERFA's own inverse leaves up to ~5 mas at 12 deg (its two-step refraction inversion) and is
+// ERFA's own inverse leaves up to ~9 mas at 10 deg (its two-step refraction inversion) and is
 // held to 1 mas only above 20 deg.
 TEST(ObservedRoundTrip, IcrsObservedIcrsBelowOneMas) {
   std::mt19937 rng(20261213);
