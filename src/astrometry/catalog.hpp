@@ -20,12 +20,12 @@ namespace lvmagp::astrometry {
 
 // One catalog star. Positions are ICRS at epoch J2000.0.
 struct CatalogStar {
-  std::uint64_t id = 0;      // unique within its catalog; the source catalog sets the high bits
-  double ra_deg = 0.0;       // ICRS right ascension [0, 360)
-  double dec_deg = 0.0;      // ICRS declination [-90, 90]
-  double pmra_mas_yr = 0.0;  // proper motion in RA, mu_alpha * cos(Dec), mas/yr
-  double pmdec_mas_yr = 0.0; // proper motion in Dec, mas/yr
-  double mag = 0.0;          // guide-band magnitude
+  std::uint64_t id = 0;       // unique within its catalog; the source catalog sets the high bits
+  double ra_deg = 0.0;        // ICRS right ascension [0, 360)
+  double dec_deg = 0.0;       // ICRS declination [-90, 90]
+  double pmra_mas_yr = 0.0;   // proper motion in RA, mu_alpha * cos(Dec), mas/yr
+  double pmdec_mas_yr = 0.0;  // proper motion in Dec, mas/yr
+  double mag = 0.0;           // guide-band magnitude
 };
 
 // A cone search: every star within radius_deg of (ra_deg, dec_deg) and brighter than (or equal
@@ -49,6 +49,15 @@ class Catalog {
   virtual std::string name() const = 0;
 };
 
+// Which catalog a star came from: the top 8 bits of CatalogStar::id.
+enum class CatalogSource : std::uint8_t { kTycho2 = 1, kSynthetic = 2, kCsv = 3 };
+constexpr std::uint64_t make_star_id(CatalogSource source, std::uint64_t local_id) {
+  return (static_cast<std::uint64_t>(source) << 56) | (local_id & ((std::uint64_t{1} << 56) - 1));
+}
+constexpr CatalogSource source_of(std::uint64_t id) {
+  return static_cast<CatalogSource>(id >> 56);
+}
+
 // Several catalogs as one: cone() concatenates the members' answers (ids stay unique because
 // each member catalog sets its own high bits). Does not de-duplicate stars between members:
 // members are meant to be disjoint in magnitude (Tycho-2 bright end, synthetic faint end).
@@ -61,5 +70,41 @@ class CombinedCatalog final : public Catalog {
  private:
   std::vector<std::shared_ptr<const Catalog>> members_;
 };
+
+// The project's default sky: real Tycho-2 stars brighter than handover_mag plus synthetic stars
+// from handover_mag to faint_mag (see catalog_tycho2.hpp for why 10.0 is where the index stops
+// being complete). Maps 1:1 onto the `catalog:` section of the observatory YAML.
+struct CatalogOptions {
+  // The astrometry.net Tycho-2 index (Debian astrometry-data-tycho2-07-littleendian).
+  std::string tycho2_path = "/usr/share/astrometry/index-tycho2-07.littleendian.fits";
+  // Tycho-2 gives the stars with mag < handover_mag, the synthetic catalog those with
+  // mag >= handover_mag: no gap, no double counting. Must lie in [4, faint_mag].
+  double handover_mag = 10.0;
+  // Faintest synthetic star (G-like); the paper's guide stars reach G ~ 17.
+  double faint_mag = 17.0;
+  // Seed of the synthetic sky: the same seed gives the same stars everywhere.
+  std::uint64_t synthetic_seed = 1;
+  // HEALPix NESTED resolution of the synthetic cells; a power of two in [16, 8192].
+  int synthetic_nside = 512;
+  // When true, a missing Tycho-2 index is an error instead of a synthetic-only sky.
+  bool require_tycho2 = false;
+};
+
+// Checks the options: a message names the field, its value and the rule it breaks.
+core::Status validate(const CatalogOptions& options);
+
+// What default_catalog built; warning is empty when Tycho-2 was loaded.
+struct DefaultCatalog {
+  std::shared_ptr<const Catalog> catalog;
+  bool has_tycho2 = false;
+  // Warning-level note for the log, e.g. "Tycho-2 index /usr/... not found: synthetic stars only
+  // (no stars brighter than 10.0)". Empty when both members are present.
+  std::string warning;
+};
+
+// Tycho-2 + synthetic as one CombinedCatalog ("tycho2+synthetic"), or synthetic only (full range
+// handover_mag..faint_mag is NOT extended to the bright end) when the index file is absent and
+// require_tycho2 is false. Errors: invalid options; a corrupt index; a missing one if required.
+core::Result<DefaultCatalog> default_catalog(const CatalogOptions& options);
 
 }  // namespace lvmagp::astrometry
