@@ -651,8 +651,8 @@ struct AmqpTransport::Impl {
     const std::string where = url.redacted();
     auto failed = [&](const std::string& why) {
       destroy_connection();
+      schedule_retry();  // first, so whoever sees the state change also sees the timer
       set_state(ConnectionState::kDisconnected, "cannot connect to " + where + ": " + why);
-      schedule_retry();
     };
     conn = amqp_new_connection();
     if (conn == nullptr) return failed("out of memory");

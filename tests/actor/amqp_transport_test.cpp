@@ -10,6 +10,8 @@
 #include <cstdlib>
 #include <mutex>
 #include <set>
+
+#include <nlohmann/json.hpp>
 #include <thread>
 
 #include "../support/rabbitmq_broker.hpp"
@@ -176,11 +178,13 @@ TEST(AmqpBackoff, RetriesOnlyWhenTheInjectedClockSaysSo) {
   ASSERT_TRUE(t);
   ASSERT_TRUE(states.wait(1));
   EXPECT_EQ(states.items()[0], ConnectionState::kDisconnected);
+  // Attempt n has failed once its retry timer is pending on the clock.
   auto attempts_reach = [&](std::uint64_t n) {
-    for (int i = 0; i < 1000 && (*t)->connection_attempts() < n; ++i) {
+    for (int i = 0; i < 1000; ++i) {
+      if ((*t)->connection_attempts() == n && clock.pending() == 1) return true;
       std::this_thread::sleep_for(10ms);
     }
-    return (*t)->connection_attempts() >= n;
+    return false;
   };
   ASSERT_TRUE(attempts_reach(1));
   clock.advance_by(std::chrono::milliseconds(990));
@@ -188,7 +192,7 @@ TEST(AmqpBackoff, RetriesOnlyWhenTheInjectedClockSaysSo) {
   EXPECT_EQ((*t)->connection_attempts(), 1u);
   clock.advance_by(std::chrono::milliseconds(20));  // 1.01 s: the first retry is due
   ASSERT_TRUE(attempts_reach(2));
-  clock.advance_by(std::chrono::milliseconds(1900));  // second backoff is 2 s
+  clock.advance_by(std::chrono::milliseconds(1900));  // the second backoff is 2 s
   std::this_thread::sleep_for(200ms);
   EXPECT_EQ((*t)->connection_attempts(), 2u);
   clock.advance_by(std::chrono::milliseconds(200));
@@ -396,30 +400,39 @@ TEST_F(AmqpBroker, PikaSeesCluHeaderTypesOnTheWire) {
                          {"sender", "lvm.test.wire"},
                          {"internal", true},
                          {"n", std::int64_t{42}},
-                         {"x", 0.5},
+                         {"x", 2.75},
                          {"t", FieldTable{{"k", "v"}}}};
   r.body = R"({"text": "Pong."})";
   core::Status published = core::fail(core::ErrorCode::kInternal, "not run");
   auto lines = run_peer("consume 'reply.#' 20", [&] { published = publish(*actor.t, r); });
   ASSERT_TRUE(published) << published.error().message;
   ASSERT_EQ(lines.size(), 2u) << (lines.empty() ? "" : lines.back());
-  const std::string& j = lines[1];
-  // Exact substrings of the peer's JSON (json.dumps with default separators).
-  EXPECT_NE(j.find(R"("routing_key": "reply.pika.client")"), std::string::npos) << j;
-  EXPECT_NE(j.find(R"("exchange": "sdss_exchange")"), std::string::npos) << j;
-  EXPECT_NE(j.find(R"("content_type": "text/json")"), std::string::npos) << j;
-  EXPECT_NE(j.find(R"("correlation_id": "cid-7")"), std::string::npos) << j;
-  EXPECT_NE(j.find(R"("reply_to": null)"), std::string::npos) << j;
-  EXPECT_NE(j.find(R"("timestamp": 1700000001)"), std::string::npos) << j;
-  EXPECT_NE(j.find(R"(["message_code", "S", ":"])"), std::string::npos) << j;
-  EXPECT_NE(j.find(R"(["commander_id", "V", null])"), std::string::npos) << j;
-  EXPECT_NE(j.find(R"(["command_id", "S", "cid-7"])"), std::string::npos) << j;
-  EXPECT_NE(j.find(R"(["sender", "S", "lvm.test.wire"])"), std::string::npos) << j;
-  EXPECT_NE(j.find(R"(["internal", "t", true])"), std::string::npos) << j;
-  EXPECT_NE(j.find(R"(["n", "l", 42])"), std::string::npos) << j;
-  EXPECT_NE(j.find(R"(["x", "d", 0.5])"), std::string::npos) << j;
-  EXPECT_NE(j.find(R"(["t", "F", {"k": "v"}])"), std::string::npos) << j;
-  EXPECT_NE(j.find(R"("body": "{\"text\": \"Pong.\"}")"), std::string::npos) << j;
+  const nlohmann::json j = nlohmann::json::parse(lines[1], nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << lines[1];
+  EXPECT_EQ(j["routing_key"], "reply.pika.client");
+  EXPECT_EQ(j["exchange"], "sdss_exchange");
+  EXPECT_EQ(j["content_type"], "text/json");
+  EXPECT_EQ(j["correlation_id"], "cid-7");
+  EXPECT_TRUE(j["reply_to"].is_null());
+  EXPECT_TRUE(j["message_id"].is_null());
+  EXPECT_EQ(j["timestamp"], 1700000001);
+  EXPECT_EQ(j["body"], R"({"text": "Pong."})");
+  // [name, AMQP type letter, pika's value, raw value bytes in hex], in our order. The raw bytes
+  // are the truth where pika 1.2's decoder is lossy ('d' goes through long(): 2.75 -> 2).
+  const nlohmann::json want = nlohmann::json::parse(R"([
+    ["message_code", "S", ":", "000000013a"],
+    ["commander_id", "V", null, ""],
+    ["command_id", "S", "cid-7", "000000056369642d37"],
+    ["sender", "S", "lvm.test.wire", "0000000d6c766d2e746573742e77697265"],
+    ["internal", "t", true, "01"],
+    ["n", "l", 42, "000000000000002a"],
+    ["x", "d", 2, "4006000000000000"],
+    ["t", "F", {"k": "v"}, "00000008016b530000000176"]
+  ])");
+  ASSERT_EQ(j["headers"].size(), want.size()) << lines[1];
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    EXPECT_EQ(j["headers"][i], want[i]) << "header " << i << ": " << lines[1];
+  }
 }
 
 TEST_F(AmqpBroker, CppDecodesWhatPikaWrites) {

@@ -29,8 +29,10 @@ def _decode_table(encoded, offset):
     limit = offset + size
     while offset < limit:
         key, offset = pdata.decode_short_string(encoded, offset)
-        kinds[key] = encoded[offset:offset + 1].decode()
+        start = offset
         value, offset = pdata.decode_value(encoded, offset)
+        # The type letter and the value's raw bytes (after the letter), as on the wire.
+        kinds[key] = (encoded[start:start + 1].decode(), encoded[start + 1:offset].hex())
         result[key] = value
     KINDS.append(kinds)
     return result, offset
@@ -66,6 +68,8 @@ def consume(url, key, timeout_s):
             print("TIMEOUT", flush=True)
             return 3
         kinds = KINDS[-1] if props.headers is not None else {}
+        # Note: pika 1.2 decodes 'd' through long() (2.75 -> 2) and 'l' as unsigned; the raw
+        # bytes printed next to each value are the independent truth.
         out = {
             "routing_key": method.routing_key,
             "exchange": method.exchange,
@@ -74,7 +78,8 @@ def consume(url, key, timeout_s):
             "reply_to": props.reply_to,
             "message_id": props.message_id,
             "timestamp": props.timestamp,
-            "headers": [[k, kinds.get(k, "?"), jsonable(v)] for k, v in (props.headers or {}).items()],
+            "headers": [[k, kinds.get(k, ("?", ""))[0], jsonable(v), kinds.get(k, ("?", ""))[1]]
+                        for k, v in (props.headers or {}).items()],
             "body": body.decode("utf-8", "replace"),
         }
         print(json.dumps(out), flush=True)
