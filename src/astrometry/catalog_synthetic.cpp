@@ -73,10 +73,9 @@ class Rng {
   }
   // Uniform in [0, 1).
   double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
-  // Standard normal (Box-Muller; one value per call keeps the sequence simple).
-  double normal() {
-    const double u = 1.0 - uniform();  // (0, 1]
-    return std::sqrt(-2.0 * std::log(u)) * std::cos(2.0 * kPi * uniform());
+  // Standard normal from two uniforms u1, u2 in [0, 1) (Box-Muller).
+  static double normal(double u1, double u2) {
+    return std::sqrt(-2.0 * std::log(1.0 - u1)) * std::cos(2.0 * kPi * u2);
   }
   std::int64_t poisson(double mean);
 
@@ -191,10 +190,14 @@ void cells_in_cone(const Vec3& centre, double radius_rad, std::int64_t nside,
   }
 }
 
-// A point uniform inside the cell: drawn uniformly in the cap of radius cap_rad around the cell
-// centre and kept when it falls in the cell.
-Vec3 point_in_cell(Rng& rng, std::int64_t nside, std::int64_t cell, const Vec3& c, double cos_cap) {
-  // Orthonormal basis (e1, e2) perpendicular to c.
+// Tangent basis (e1, e2) of a cell centre c, for sampling around it.
+struct CellFrame {
+  Vec3 c;
+  Vec3 e1;
+  Vec3 e2;
+};
+
+CellFrame cell_frame(const Vec3& c) {
   const Vec3 helper = std::fabs(c[2]) < 0.9 ? Vec3{0, 0, 1} : Vec3{1, 0, 0};
   Vec3 e1 = {helper[1] * c[2] - helper[2] * c[1], helper[2] * c[0] - helper[0] * c[2],
              helper[0] * c[1] - helper[1] * c[0]};
@@ -202,14 +205,29 @@ Vec3 point_in_cell(Rng& rng, std::int64_t nside, std::int64_t cell, const Vec3& 
   for (double& x : e1) x /= norm;
   const Vec3 e2 = {c[1] * e1[2] - c[2] * e1[1], c[2] * e1[0] - c[0] * e1[2],
                    c[0] * e1[1] - c[1] * e1[0]};
+  return {c, e1, e2};
+}
+
+// A point uniform inside the cell: drawn uniformly in the cap cos(angle) >= cos_cap around the
+// cell centre (z uniform, azimuth from a point uniform in the unit disc, which avoids sin/cos)
+// and kept when it falls in the cell.
+Vec3 point_in_cell(Rng& rng, std::int64_t nside, std::int64_t cell, const CellFrame& f,
+                   double cos_cap) {
   for (;;) {
     const double z = 1.0 - rng.uniform() * (1.0 - cos_cap);
-    const double phi = 2.0 * kPi * rng.uniform();
-    const double s = std::sqrt(std::max(0.0, 1.0 - z * z));
-    const double a = s * std::cos(phi);
-    const double b = s * std::sin(phi);
-    const Vec3 p = {a * e1[0] + b * e2[0] + z * c[0], a * e1[1] + b * e2[1] + z * c[1],
-                    a * e1[2] + b * e2[2] + z * c[2]};
+    double x = 0.0;
+    double y = 0.0;
+    double r2 = 0.0;
+    do {
+      x = 2.0 * rng.uniform() - 1.0;
+      y = 2.0 * rng.uniform() - 1.0;
+      r2 = x * x + y * y;
+    } while (r2 > 1.0 || r2 < 1e-12);
+    const double scale = std::sqrt(std::max(0.0, 1.0 - z * z) / r2);
+    const double a = x * scale;
+    const double b = y * scale;
+    const Vec3 p = {a * f.e1[0] + b * f.e2[0] + z * f.c[0], a * f.e1[1] + b * f.e2[1] + z * f.c[1],
+                    a * f.e1[2] + b * f.e2[2] + z * f.c[2]};
     std::int64_t got = -1;
     vec2pix_nest64(nside, p.data(), &got);
     if (got == cell) return p;
@@ -294,6 +312,7 @@ core::Result<std::vector<CatalogStar>> SyntheticCatalog::cone(const ConeQuery& q
   std::vector<CatalogStar> stars;
   for (std::int64_t cell : cells) {
     const Vec3 cell_centre = pixel_centre(nside, cell);
+    const CellFrame frame = cell_frame(cell_centre);
     const double b_deg = galactic_latitude_deg(cell_centre);
     // Magnitude bins [lo, hi) at integer edges, each with its own generator, so a bright query
     // does not generate the faint stars.
@@ -310,27 +329,30 @@ core::Result<std::vector<CatalogStar>> SyntheticCatalog::cone(const ConeQuery& q
       const double slope = std::log10(std::max(n_hi, 1e-300) / std::max(n_lo, 1e-300)) / width;
       const double growth = std::pow(10.0, slope * width) - 1.0;
       for (std::int64_t k = 0; k < count; ++k) {
-        const Vec3 p = point_in_cell(rng, nside, cell, cell_centre, cos_cap);
-        const double u = rng.uniform();
-        const double mag =
-            slope * width > 1e-9 ? lo + std::log10(1.0 + u * growth) / slope : lo + u * width;
-        const double pmra = options_.pm_sigma_mas_yr * rng.normal();
-        const double pmdec = options_.pm_sigma_mas_yr * rng.normal();
+        // Every star consumes the same draws whether or not it is kept, so the stream (and the
+        // sky) does not depend on the query; the costly transforms run only for kept stars.
+        const Vec3 p = point_in_cell(rng, nside, cell, frame, cos_cap);
+        const double u_mag = rng.uniform();
+        const std::array<double, 4> u_pm = {rng.uniform(), rng.uniform(), rng.uniform(),
+                                            rng.uniform()};
         const Vec3 d = {p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]};
-        if (dot(d, d) > chord2 || mag > query.mag_limit) continue;
+        if (dot(d, d) > chord2) continue;
+        const double mag = slope * width > 1e-9 ? lo + std::log10(1.0 + u_mag * growth) / slope
+                                                : lo + u_mag * width;
+        if (mag > query.mag_limit) continue;
         double star_ra = std::atan2(p[1], p[0]) / kDegToRad;
         if (star_ra < 0.0) star_ra += 360.0;
         if (star_ra >= 360.0) star_ra -= 360.0;
         CatalogStar star;
         // cell < 12 * 8192^2 < 2^30; bin < 32; k < 2^19 (the densest cell at nside 16 holds
-        // ~6e4 stars per bin).
+        // ~1.6e5 stars per bin).
         star.id = make_star_id(CatalogSource::kSynthetic, (static_cast<std::uint64_t>(cell) << 24) |
                                                               (bin << 19) |
                                                               static_cast<std::uint64_t>(k));
         star.ra_deg = star_ra;
         star.dec_deg = std::atan2(p[2], std::hypot(p[0], p[1])) / kDegToRad;
-        star.pmra_mas_yr = pmra;
-        star.pmdec_mas_yr = pmdec;
+        star.pmra_mas_yr = options_.pm_sigma_mas_yr * Rng::normal(u_pm[0], u_pm[1]);
+        star.pmdec_mas_yr = options_.pm_sigma_mas_yr * Rng::normal(u_pm[2], u_pm[3]);
         star.mag = mag;
         stars.push_back(star);
       }
