@@ -161,9 +161,20 @@ std::string trim_right(std::string s) {
   return s;
 }
 
-// Parses the value of one keyword record into a HeaderCard; std::nullopt for a card to skip
-// (structural, CONTINUE, undefined value).
-core::Result<std::optional<HeaderCard>> parse_card(fitsfile* file, int n, const std::string& path) {
+// Appends a user card to header the way Header would hold it.
+void append(Header& header, HeaderCard card) {
+  if (card.key == "COMMENT") {
+    header.add_comment(std::get<std::string>(std::move(card.value)));
+  } else if (card.key == "HISTORY") {
+    header.add_history(std::get<std::string>(std::move(card.value)));
+  } else {
+    header.set(card.key, std::move(card.value), std::move(card.comment));
+  }
+}
+
+// Parses keyword record n and appends it to header, unless it is to be skipped (structural,
+// CONTINUE, or with an undefined value).
+core::Status read_card(fitsfile* file, int n, const std::string& path, Header& header) {
   int status = 0;
   char record[FLEN_CARD] = {};
   fits_read_record(file, n, record, &status);
@@ -171,20 +182,19 @@ core::Result<std::optional<HeaderCard>> parse_card(fitsfile* file, int n, const 
   int length = 0;
   fits_get_keyname(record, name, &length, &status);
   if (status != 0) return tl::unexpected(cfitsio_error(path, "reading header record", status));
-  std::string key = name;
+  const std::string key = name;
   if (is_commentary(key)) {
-    std::string text = std::string(record).size() > 8 ? std::string(record).substr(8) : "";
-    return std::optional<HeaderCard>(HeaderCard{key, trim_right(text), {}});
+    const std::string text(record);
+    append(header, HeaderCard{key, trim_right(text.size() > 8 ? text.substr(8) : ""), {}});
+    return core::ok();
   }
-  if (is_structural(key)) return std::optional<HeaderCard>{};
+  if (is_structural(key)) return core::ok();
 
   char value[FLEN_VALUE] = {};
   char comment[FLEN_COMMENT] = {};
   fits_parse_value(record, value, comment, &status);
-  if (status != 0) {
-    return tl::unexpected(cfitsio_error(path, "parsing card " + key, status));
-  }
-  if (value[0] == '\0') return std::optional<HeaderCard>{};  // undefined value: dropped
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "parsing card " + key, status));
+  if (value[0] == '\0') return core::ok();  // undefined value: dropped
   char type = 0;
   fits_get_keytype(value, &type, &status);
   if (status != 0) return tl::unexpected(cfitsio_error(path, "parsing card " + key, status));
@@ -196,10 +206,9 @@ core::Result<std::optional<HeaderCard>> parse_card(fitsfile* file, int n, const 
       char* text = nullptr;
       char long_comment[FLEN_COMMENT] = {};  // of a CONTINUE'd string: on its last card
       fits_read_key_longstr(file, key.c_str(), &text, long_comment, &status);
+      if (status != 0) return tl::unexpected(cfitsio_error(path, "reading card " + key, status));
       card.comment = trim_right(long_comment);
       if (card.comment.starts_with(' ')) card.comment.erase(0, 1);  // the space after '/'
-
-      if (status != 0) return tl::unexpected(cfitsio_error(path, "reading card " + key, status));
       card.value = trim_right(text ? text : "");
       fits_free_memory(text, &status);
       break;
@@ -207,12 +216,9 @@ core::Result<std::optional<HeaderCard>> parse_card(fitsfile* file, int n, const 
     case 'L':
       card.value = (value[0] == 'T');
       break;
-    case 'I': {
-      char* end = nullptr;
-      long long v = std::strtoll(value, &end, 10);
-      card.value = static_cast<std::int64_t>(v);
+    case 'I':
+      card.value = static_cast<std::int64_t>(std::strtoll(value, nullptr, 10));
       break;
-    }
     case 'F': {
       std::string text = value;
       for (auto& c : text) {
@@ -225,7 +231,8 @@ core::Result<std::optional<HeaderCard>> parse_card(fitsfile* file, int n, const 
       card.value = std::string(value);
       break;
   }
-  return std::optional<HeaderCard>{std::move(card)};
+  append(header, std::move(card));
+  return core::ok();
 }
 
 core::Result<Header> read_cards(fitsfile* file, const std::string& path) {
@@ -235,17 +242,7 @@ core::Result<Header> read_cards(fitsfile* file, const std::string& path) {
   if (status != 0) return tl::unexpected(cfitsio_error(path, "reading header", status));
   Header header;
   for (int n = 1; n <= nkeys; ++n) {
-    auto card = parse_card(file, n, path);
-    if (!card) return tl::unexpected(card.error());
-    if (!*card) continue;
-    HeaderCard& c = **card;
-    if (c.key == "COMMENT") {
-      header.add_comment(std::get<std::string>(c.value));
-    } else if (c.key == "HISTORY") {
-      header.add_history(std::get<std::string>(c.value));
-    } else {
-      header.set(c.key, std::move(c.value), std::move(c.comment));
-    }
+    if (auto st = read_card(file, n, path, header); !st) return tl::unexpected(st.error());
   }
   return header;
 }
