@@ -64,6 +64,10 @@ struct FitsWriteOptions {
   core::Status validate() const;
 };
 
+// Card keys are written upper-case (cfitsio's rule: 'CamType' becomes CAMTYPE); a key longer
+// than 8 characters uses the HIERARCH convention and reads back under the same name. Doubles are
+// written with 17 significant digits, so every value survives a write and read exactly.
+//
 // Writes a single image with the cards of header (structural cards such as SIMPLE, BITPIX,
 // NAXISn, BZERO, BSCALE, EXTEND, EXTNAME, CHECKSUM in header are ignored; cfitsio writes its own).
 // The file is written beside path and renamed into place, so a reader never sees half a file.

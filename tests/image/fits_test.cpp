@@ -165,6 +165,34 @@ TEST_F(FitsTest, HeaderCardsOfEveryTypeSurvive) {
   EXPECT_EQ(*read->header.get_int("BIGINT"), 9007199254740993);
 }
 
+TEST_F(FitsTest, KeysAreUpperCasedAndLongKeysUseHierarch) {
+  Header h;
+  h.set("CamType", "BFS-PGE-16S7M");  // as lvmcam names it; FITS keys are upper case
+  h.set("VERYLONGKEYWORD", 3.5);
+  ASSERT_TRUE(write_fits(path("k.fits"), ImageU16(2, 2), h));
+  auto read = read_fits_header(path("k.fits"));
+  ASSERT_TRUE(read) << read.error().brief();
+  EXPECT_EQ(*read->header.get_string("CAMTYPE"), "BFS-PGE-16S7M");
+  EXPECT_EQ(*read->header.get_double("VERYLONGKEYWORD"), 3.5);
+}
+
+TEST(Header, SetKeepsTheValueType) {
+  // Without exact overloads a double or bool argument would pick set(key, int).
+  Header h;
+  h.set("D", 1.009);
+  h.set("F", 0.5f);
+  h.set("B", true);
+  h.set("L", 7L);
+  h.set("U", 7u);
+  h.set("S", std::string("text"));
+  EXPECT_EQ(std::get<double>(h.find("D")->value), 1.009);
+  EXPECT_EQ(std::get<double>(h.find("F")->value), 0.5);
+  EXPECT_EQ(std::get<bool>(h.find("B")->value), true);
+  EXPECT_EQ(std::get<std::int64_t>(h.find("L")->value), 7);
+  EXPECT_EQ(std::get<std::int64_t>(h.find("U")->value), 7);
+  EXPECT_EQ(std::get<std::string>(h.find("S")->value), "text");
+}
+
 TEST_F(FitsTest, StructuralCardsInAUserHeaderAreIgnored) {
   Header h;
   h.set("BITPIX", 8);
