@@ -1,0 +1,262 @@
+#include "image/background.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <fmt/format.h>
+extern "C" {
+#include <sep.h>
+}
+
+namespace lvmagp::image {
+
+namespace {
+
+using core::ErrorCode;
+using core::fail;
+
+double median_of(std::vector<float>& v) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  double m = *mid;
+  if (v.size() % 2 == 0) m = 0.5 * (m + *std::max_element(v.begin(), mid));
+  return m;
+}
+
+// SExtractor's estimator on one mesh's samples: median and MAD sigma, a clipped mean and RMS,
+// mode = 2.5 median - 1.5 mean unless the mesh is crowded (mean far from median), then median.
+void mesh_estimate(std::vector<float>& samples, std::vector<float>& scratch, double clip_sigma,
+                   float& level, float& rms) {
+  const double med = median_of(samples);
+  scratch.resize(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) scratch[i] = std::abs(samples[i] - float(med));
+  const double sigma_mad = 1.4826 * median_of(scratch);
+  const double lim = clip_sigma * sigma_mad;
+  double s = 0.0, s2 = 0.0;
+  std::size_t n = 0;
+  for (float x : samples) {
+    const double d = x - med;
+    if (std::abs(d) <= lim) {
+      s += d;
+      s2 += d * d;
+      ++n;
+    }
+  }
+  const double mean_d = n ? s / n : 0.0;
+  const double var = n > 1 ? std::max(0.0, (s2 - n * mean_d * mean_d) / (n - 1)) : 0.0;
+  rms = float(std::sqrt(var));
+  const double sd = std::sqrt(var);
+  // SExtractor: a mean more than 0.3 sigma above the median means crowding; keep the median.
+  level = (sd > 0 && std::abs(mean_d) >= 0.3 * sd) ? float(med) : float(med - 1.5 * mean_d);
+}
+
+// Median filter of the mesh grid (NaN = missing mesh), then fill missing meshes with the median.
+void filter_grid(std::vector<float>& grid, int nx, int ny, int size) {
+  std::vector<float> good;
+  for (float v : grid)
+    if (std::isfinite(v)) good.push_back(v);
+  const float fill = good.empty() ? 0.0f : float(median_of(good));
+  for (float& v : grid)
+    if (!std::isfinite(v)) v = fill;
+  if (size <= 1) return;
+  const int h = size / 2;
+  std::vector<float> out(grid.size()), win;
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
+      win.clear();
+      for (int dj = -h; dj <= h; ++dj)
+        for (int di = -h; di <= h; ++di) {
+          const int a = i + di, b = j + dj;
+          if (a >= 0 && b >= 0 && a < nx && b < ny) win.push_back(grid[b * nx + a]);
+        }
+      out[j * nx + i] = float(median_of(win));
+    }
+  }
+  grid.swap(out);
+}
+
+core::Result<Background> mesh_background(const ImageF& image, const BackgroundOptions& o,
+                                         const Mask* mask) {
+  const int w = image.width(), h = image.height(), m = o.mesh_px, st = o.sample_stride;
+  const int nx = (w + m - 1) / m, ny = (h + m - 1) / m;
+  std::vector<float> level(nx * ny), rms(nx * ny), samples, scratch;
+  samples.reserve((m / st + 1) * (m / st + 1));
+  std::size_t used = 0;
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
+      samples.clear();
+      const int x0 = i * m, y0 = j * m, x1 = std::min(w, x0 + m), y1 = std::min(h, y0 + m);
+      for (int y = y0; y < y1; y += st) {
+        const float* row = image.data() + static_cast<std::size_t>(y) * w;
+        const std::uint8_t* mrow = mask ? mask->data() + static_cast<std::size_t>(y) * w : nullptr;
+        for (int x = x0; x < x1; x += st)
+          if (std::isfinite(row[x]) && !(mrow && mrow[x])) samples.push_back(row[x]);
+      }
+      const std::size_t possible = std::size_t((x1 - x0 + st - 1) / st) * ((y1 - y0 + st - 1) / st);
+      if (samples.size() * 2 < possible || samples.empty()) {
+        level[j * nx + i] = rms[j * nx + i] = std::numeric_limits<float>::quiet_NaN();
+        continue;
+      }
+      used += samples.size();
+      mesh_estimate(samples, scratch, o.clip_sigma, level[j * nx + i], rms[j * nx + i]);
+    }
+  }
+  if (used == 0)
+    return fail(ErrorCode::kInvalidArgument, "background: the frame has no finite unmasked pixel");
+  filter_grid(level, nx, ny, o.filter_meshes);
+  filter_grid(rms, nx, ny, o.filter_meshes);
+  return Background(w, h, m, nx, ny, std::move(level), std::move(rms));
+}
+
+core::Result<Background> sep_background_of(const ImageF& image, const BackgroundOptions& o,
+                                           const Mask* mask) {
+  bool any_finite = false;
+  for (float v : image.pixels())
+    if (std::isfinite(v)) {
+      any_finite = true;
+      break;
+    }
+  if (!any_finite)
+    return fail(ErrorCode::kInvalidArgument, "background: the frame has no finite pixel");
+  sep_image im{};
+  im.data = image.data();
+  im.dtype = SEP_TFLOAT;
+  im.mask = mask ? mask->data() : nullptr;
+  im.mdtype = SEP_TBYTE;
+  im.w = image.width();
+  im.h = image.height();
+  im.noise_type = SEP_NOISE_NONE;
+  im.maskthresh = 0.0;
+  sep_bkg* bkg = nullptr;
+  const int status =
+      sep_background(&im, o.mesh_px, o.mesh_px, o.filter_meshes, o.filter_meshes, 0.0, &bkg);
+  if (status != 0) {
+    char msg[128];
+    sep_get_errmsg(status, msg);
+    if (bkg) sep_bkg_free(bkg);
+    return fail(ErrorCode::kInternal, fmt::format("background: sep_background failed: {}", msg));
+  }
+  std::vector<float> level(bkg->back, bkg->back + bkg->n), rms(bkg->sigma, bkg->sigma + bkg->n);
+  const int nx = bkg->nx, ny = bkg->ny;
+  sep_bkg_free(bkg);
+  for (std::size_t k = 0; k < level.size(); ++k)
+    if (!std::isfinite(level[k]) || !std::isfinite(rms[k]))
+      return fail(ErrorCode::kInvalidArgument, "background: sep_background gave a non-finite mesh");
+  return Background(image.width(), image.height(), o.mesh_px, nx, ny, std::move(level),
+                    std::move(rms));
+}
+
+}  // namespace
+
+core::Status BackgroundOptions::validate() const {
+  if (mesh_px < 2)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("BackgroundOptions.mesh_px = {} must be >= 2", mesh_px));
+  if (filter_meshes < 1 || filter_meshes % 2 == 0)
+    return fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("BackgroundOptions.filter_meshes = {} must be odd and >= 1", filter_meshes));
+  if (sample_stride < 1 || sample_stride > mesh_px / 2)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("BackgroundOptions.sample_stride = {} must be in [1, mesh_px/2]",
+                            sample_stride));
+  if (!(clip_sigma >= 1.0))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("BackgroundOptions.clip_sigma = {} must be >= 1", clip_sigma));
+  return core::ok();
+}
+
+Background::Background(int width, int height, int mesh_px, int nx, int ny, std::vector<float> level,
+                       std::vector<float> rms)
+    : width_(width),
+      height_(height),
+      mesh_px_(mesh_px),
+      nx_(nx),
+      ny_(ny),
+      level_(std::move(level)),
+      rms_(std::move(rms)) {
+  std::vector<float> tmp = level_;
+  global_level_ = median_of(tmp);
+  tmp = rms_;
+  global_rms_ = median_of(tmp);
+  min_rms_ = rms_.empty() ? 0.0 : *std::min_element(rms_.begin(), rms_.end());
+}
+
+Background Background::constant(int width, int height, double level_adu, double rms_adu) {
+  const int m = std::max({width, height, 1});
+  return Background(width, height, m, 1, 1, {float(level_adu)}, {float(rms_adu)});
+}
+
+double Background::interpolate(const std::vector<float>& g, double ix, double iy) const {
+  if (g.empty()) return 0.0;
+  // Mesh centres sit at (i + 0.5) * mesh_px - 0.5 (0-based), as in SEP.
+  const double u = std::clamp((ix + 0.5) / mesh_px_ - 0.5, 0.0, double(nx_ - 1));
+  const double v = std::clamp((iy + 0.5) / mesh_px_ - 0.5, 0.0, double(ny_ - 1));
+  const int i0 = std::min(int(u), nx_ - 1), j0 = std::min(int(v), ny_ - 1);
+  const int i1 = std::min(i0 + 1, nx_ - 1), j1 = std::min(j0 + 1, ny_ - 1);
+  const double fu = u - i0, fv = v - j0;
+  const double a = g[j0 * nx_ + i0] * (1 - fu) + g[j0 * nx_ + i1] * fu;
+  const double b = g[j1 * nx_ + i0] * (1 - fu) + g[j1 * nx_ + i1] * fu;
+  return a * (1 - fv) + b * fv;
+}
+
+void Background::level_row(int iy, float* out) const {
+  if (nx_ == 1) {
+    std::fill(out, out + width_, float(level_at(0, iy)));
+    return;
+  }
+  // Piecewise linear along x between mesh centres: evaluate per pixel (cheap, no allocation).
+  const double v = std::clamp((iy + 0.5) / mesh_px_ - 0.5, 0.0, double(ny_ - 1));
+  const int j0 = std::min(int(v), ny_ - 1), j1 = std::min(j0 + 1, ny_ - 1);
+  const double fv = v - j0;
+  for (int ix = 0; ix < width_; ++ix) {
+    const double u = std::clamp((ix + 0.5) / mesh_px_ - 0.5, 0.0, double(nx_ - 1));
+    const int i0 = std::min(int(u), nx_ - 1), i1 = std::min(i0 + 1, nx_ - 1);
+    const double fu = u - i0;
+    const double a = level_[j0 * nx_ + i0] * (1 - fu) + level_[j0 * nx_ + i1] * fu;
+    const double b = level_[j1 * nx_ + i0] * (1 - fu) + level_[j1 * nx_ + i1] * fu;
+    out[ix] = float(a * (1 - fv) + b * fv);
+  }
+}
+
+ImageF Background::level_map() const {
+  ImageF out(width_, height_);
+  for (int y = 0; y < height_; ++y) level_row(y, out.row(y).data());
+  return out;
+}
+
+ImageF Background::rms_map() const {
+  ImageF out(width_, height_);
+  for (int y = 0; y < height_; ++y)
+    for (int x = 0; x < width_; ++x) out.at(x, y) = float(rms_at(x, y));
+  return out;
+}
+
+std::string Background::brief() const {
+  return fmt::format("background {:.2f} ADU, rms {:.2f} ADU ({}x{} meshes of {} px)", global_level_,
+                     global_rms_, nx_, ny_, mesh_px_);
+}
+
+core::Result<Background> estimate_background(const ImageF& image, const BackgroundOptions& options,
+                                             const Mask* mask) {
+  if (auto s = options.validate(); !s) return tl::unexpected(s.error());
+  if (image.empty()) return fail(ErrorCode::kInvalidArgument, "background: the frame is empty");
+  if (mask && (mask->width() != image.width() || mask->height() != image.height()))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("background: mask is {}x{}, frame is {}x{}", mask->width(),
+                            mask->height(), image.width(), image.height()));
+  if (options.method == BackgroundMethod::kSep) return sep_background_of(image, options, mask);
+  return mesh_background(image, options, mask);
+}
+
+ImageF to_float(const ImageU16& image) {
+  ImageF out(image.width(), image.height());
+  const auto in = image.pixels();
+  auto o = out.pixels();
+  for (std::size_t i = 0; i < in.size(); ++i) o[i] = float(in[i]);
+  return out;
+}
+
+}  // namespace lvmagp::image

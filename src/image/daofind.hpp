@@ -1,0 +1,101 @@
+// image/daofind.hpp: DAOFIND (Stetson 1987) with photutils DAOStarFinder semantics, in C++.
+//
+// The frame is convolved with DAOFIND's kernel: a round Gaussian of fwhm_px, peak 1, cut to
+// pixels within sigma_radius sigma, minus its mean and scaled so the result is the least-squares
+// amplitude of a Gaussian-plus-constant at each pixel (photutils _StarFinderKernel). The circular
+// footprint is split into rows of equal half-width, so the convolution is separable per row width
+// (exactly the photutils kernel, ~2(2h+1) operations per pixel, no per-pixel allocation). Peaks
+// are local maxima over the footprint above threshold_sigma * rms * relerr (the photutils
+// threshold scaled by the local background RMS). Each peak gets sharpness, roundness1/2 and the
+// marginal-fit centroid, and is kept only inside the limits. Pixels within the kernel half-width
+// of the frame edge are never peaks (photutils exclude_border=True). Positions out are FITS
+// pixels. Notes: (1) DAOFIND's centroid is 1.4-6x above the Cramer-Rao bound; final positions
+// come from psf_fit. (2) A lone hot pixel has sharpness 1/K(0,0) (the kernel's central weight),
+// which for small kernels lies inside photutils' [0.2, 1.0]; hot_pixel_ratio rejects it.
+#pragma once
+
+#include <limits>
+#include <vector>
+
+#include "core/result.hpp"
+#include "image/detect.hpp"
+
+namespace lvmagp::image {
+
+struct DaofindOptions {
+  // FWHM of the Gaussian kernel, px. Default 3.0 (2-3" seeing on LVM's 1.01"/px guiders).
+  double fwhm_px = 3.0;
+  // Detection threshold in units of the local background RMS (photutils `threshold` / rms).
+  // Default 5.
+  double threshold_sigma = 5.0;
+  // Kernel truncation radius in Gaussian sigmas (photutils sigma_radius). Default 2.0, not
+  // photutils' 1.5: at 1.5 a 3 px FWHM footprint is only 3x3 and at 5 sigma misses ~12 % of SNR
+  // 10-20 stars (tests/image/daofind_test.cpp measures 100 % with 2.0, no extra spurious).
+  double sigma_radius = 2.0;
+  // Sharpness limits (photutils sharplo/sharphi). Defaults 0.2, 1.0.
+  double sharp_lo = 0.2;
+  double sharp_hi = 1.0;
+  // Roundness limits, applied to roundness1 and roundness2 (photutils roundlo/roundhi).
+  double round_lo = -1.0;
+  double round_hi = 1.0;
+  // Reject peaks whose highest pixel above background exceeds this (photutils peakmax). Default:
+  // none (saturation is a selection rule, select.hpp).
+  double peak_max_adu = std::numeric_limits<double>::infinity();
+  // Reject a peak whose sharpness exceeds this fraction of a lone hot pixel's sharpness
+  // (1/K(0,0)). Default 0.8: a star at the kernel FWHM sits near 0.6 of it, a star of half the
+  // kernel FWHM near 0.73; a hot pixel at 1.0 (minus noise). 0 disables.
+  double hot_pixel_ratio = 0.8;
+  // Keep only the brightest N by SNR (photutils brightest). Default 0 = all.
+  int max_stars = 0;
+
+  core::Status validate() const;
+};
+
+// The DAOFIND kernel of one FWHM: weights and the per-star statistics. A plain value.
+class DaofindKernel {
+ public:
+  explicit DaofindKernel(const DaofindOptions& options);
+  int half_size() const { return half_; }
+  int npix() const { return npix_; }         // pixels in the circular footprint
+  double relerr() const { return relerr_; }  // 1/sqrt(denom): noise gain of the kernel
+  double center_weight() const { return weight(0, 0); }
+  // Masked, zero-mean kernel weight at offset (i, j), |i|,|j| <= half_size().
+  double weight(int i, int j) const { return kernel_[(j + half_) * size_ + (i + half_)]; }
+  bool in_footprint(int i, int j) const { return mask_[(j + half_) * size_ + (i + half_)] != 0; }
+  // Half-width of footprint row j (-1 if the row is empty).
+  int row_half_width(int j) const { return row_width_[j + half_]; }
+  double gauss_1d(int i) const { return g1_[i + half_]; }
+
+  // DAOFIND statistics of the peak at 0-based (ix, iy): all Detection fields. Returns false if
+  // the marginal fits have non-positive amplitude (DAOFIND rejects such a peak) or the kernel
+  // does not fit inside the frame.
+  bool measure(const ImageF& image, const Background& bkg, const Mask* mask, int ix, int iy,
+               Detection& out) const;
+
+ private:
+  double sigma_ = 1.0;
+  int half_ = 2, size_ = 5, npix_ = 0;
+  double denom_ = 1.0, relerr_ = 1.0, gbar_ = 0.0;
+  std::vector<double> g1_, gauss_, kernel_;
+  std::vector<int> row_width_;
+  std::vector<unsigned char> mask_;
+};
+
+class DaofindDetector final : public Detector {
+ public:
+  explicit DaofindDetector(DaofindOptions options) : options_(options) {}
+  core::Result<DetectionList> detect(const ImageF& image, const Background& background,
+                                     const Mask* mask = nullptr) const override;
+  DetectorKind kind() const override { return DetectorKind::kDaofind; }
+  const DaofindOptions& options() const { return options_; }
+
+ private:
+  DaofindOptions options_;
+};
+
+// Applies the shared DAOFIND limits (sharpness, roundness, hot pixel, peak) to one detection;
+// returns 0 if kept, else 1 = sharpness/hot pixel, 2 = roundness, 3 = peak.
+int daofind_reject_reason(const Detection& d, const DaofindOptions& options,
+                          const DaofindKernel& kernel);
+
+}  // namespace lvmagp::image

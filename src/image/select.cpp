@@ -1,0 +1,210 @@
+#include "image/select.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include <fmt/format.h>
+#include <nanoflann.hpp>
+
+namespace lvmagp::image {
+
+namespace {
+
+using core::ErrorCode;
+using core::fail;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// nanoflann adaptor over detection positions.
+struct Cloud {
+  std::span<const Detection> d;
+  std::size_t kdtree_get_point_count() const { return d.size(); }
+  double kdtree_get_pt(std::size_t i, std::size_t dim) const {
+    return dim == 0 ? d[i].x_px : d[i].y_px;
+  }
+  template <class B>
+  bool kdtree_get_bbox(B&) const {
+    return false;
+  }
+};
+using Tree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 2>;
+
+// Number of detections within radius of (x, y), the point itself (distance < 1e-6) excluded.
+int neighbours(const Tree& tree, double x, double y, double radius) {
+  std::vector<std::pair<std::uint32_t, double>> hits;
+  const double q[2] = {x, y};
+  tree.radiusSearch(q, radius * radius, hits, nanoflann::SearchParams());
+  int n = 0;
+  for (const auto& h : hits)
+    if (h.second > 1e-12) ++n;
+  return n;
+}
+
+double percentile(std::vector<double> v, double p) {
+  std::sort(v.begin(), v.end());
+  const double pos = p / 100.0 * (v.size() - 1);
+  const std::size_t i = std::size_t(pos);
+  const double f = pos - i;
+  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+}
+
+bool near_edge(double x, double y, int w, int h, double edge) {
+  // FITS pixels: the frame spans [0.5, w + 0.5]; distance to the nearest edge.
+  const double d = std::min({x - 0.5, w + 0.5 - x, y - 0.5, h + 0.5 - y});
+  return d < edge;
+}
+
+}  // namespace
+
+std::string_view to_string(RejectReason r) {
+  switch (r) {
+    case RejectReason::kNone:
+      return "none";
+    case RejectReason::kNotMeasured:
+      return "not_measured";
+    case RejectReason::kSaturated:
+      return "saturated";
+    case RejectReason::kEdge:
+      return "edge";
+    default:
+      return "neighbour";
+  }
+}
+
+core::Status SelectOptions::validate() const {
+  auto bad = [](std::string what) { return fail(ErrorCode::kInvalidArgument, std::move(what)); };
+  if (!(saturation_adu > 0))
+    return bad(fmt::format("SelectOptions.saturation_adu = {} must be > 0", saturation_adu));
+  if (!(edge_px >= 0)) return bad(fmt::format("SelectOptions.edge_px = {} must be >= 0", edge_px));
+  if (!(isolation_fwhm >= 0))
+    return bad(fmt::format("SelectOptions.isolation_fwhm = {} must be >= 0", isolation_fwhm));
+  if (n_best < 1) return bad(fmt::format("SelectOptions.n_best = {} must be >= 1", n_best));
+  if (!(frame_fwhm_percentile >= 0 && frame_fwhm_percentile <= 100))
+    return bad(fmt::format("SelectOptions.frame_fwhm_percentile = {} must be in [0, 100]",
+                           frame_fwhm_percentile));
+  return core::ok();
+}
+
+core::Status FindStarsOptions::validate() const {
+  if (auto s = background.validate(); !s) return s;
+  if (detector == DetectorKind::kDaofind) {
+    if (auto s = daofind.validate(); !s) return s;
+  } else if (auto s = sep.validate(); !s) {
+    return s;
+  }
+  if (auto s = measure.validate(); !s) return s;
+  if (auto s = select.validate(); !s) return s;
+  if (max_measured < 1)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("FindStarsOptions.max_measured = {} must be >= 1", max_measured));
+  return core::ok();
+}
+
+void frame_fwhm(std::span<const double> fwhms, double pct, double* fwhm, double* spread) {
+  std::vector<double> v;
+  for (double f : fwhms)
+    if (std::isfinite(f) && f > 0) v.push_back(f);
+  if (v.empty()) {
+    *fwhm = kNaN;
+    *spread = kNaN;
+    return;
+  }
+  *fwhm = percentile(v, pct);
+  *spread = v.size() > 1 ? (percentile(v, 75) - percentile(v, 25)) / 1.349 : 0.0;
+}
+
+Selection select_stars(std::span<const Star> stars, std::span<const Detection> all, int width,
+                       int height, double iso_fwhm, const SelectOptions& o) {
+  Selection sel;
+  sel.reasons.assign(stars.size(), RejectReason::kNone);
+  Cloud cloud{all};
+  Tree tree(2, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  tree.buildIndex();
+  const double radius = o.isolation_fwhm * iso_fwhm;
+  std::vector<double> fwhms;
+  for (std::size_t k = 0; k < stars.size(); ++k) {
+    const Star& s = stars[k];
+    RejectReason& r = sel.reasons[k];
+    if (!s.measured())
+      r = RejectReason::kNotMeasured;
+    else if (s.peak_adu > o.saturation_adu)
+      r = RejectReason::kSaturated;
+    else if (near_edge(s.x_px, s.y_px, width, height, o.edge_px))
+      r = RejectReason::kEdge;
+    // the star's own detection sits at its detector position: search from there
+    else if (radius > 0 && !all.empty() &&
+             neighbours(tree, s.detection.x_px, s.detection.y_px, radius) > 0)
+      r = RejectReason::kNeighbour;
+    if (r == RejectReason::kNone) {
+      ++sel.n_valid;
+      fwhms.push_back(s.fwhm_px);
+    }
+  }
+  frame_fwhm(fwhms, o.frame_fwhm_percentile, &sel.frame_fwhm_px, &sel.frame_fwhm_spread_px);
+  std::vector<int> order;
+  for (std::size_t k = 0; k < stars.size(); ++k)
+    if (sel.reasons[k] == RejectReason::kNone) order.push_back(int(k));
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return stars[a].snr > stars[b].snr; });
+  if (int(order.size()) > o.n_best) order.resize(o.n_best);
+  sel.selected = std::move(order);
+  return sel;
+}
+
+std::string StarList::brief() const {
+  return fmt::format(
+      "{} detected, {} measured, {} valid, {} selected, frame FWHM {:.2f} +- {:.2f} px", n_detected,
+      stars.size(), selection.n_valid, selection.selected.size(), selection.frame_fwhm_px,
+      selection.frame_fwhm_spread_px);
+}
+
+core::Result<StarList> find_stars(const ImageF& image, const FindStarsOptions& o,
+                                  const Mask* mask) {
+  if (auto s = o.validate(); !s) return tl::unexpected(s.error());
+  StarList out;
+  out.width = image.width();
+  out.height = image.height();
+  auto bkg = estimate_background(image, o.background, mask);
+  if (!bkg) return tl::unexpected(bkg.error());
+  out.background_adu = bkg->global_level_adu();
+  out.background_rms_adu = bkg->global_rms_adu();
+  core::Result<DetectionList> det = o.detector == DetectorKind::kSep
+                                        ? SepDetector(o.sep).detect(image, *bkg, mask)
+                                        : DaofindDetector(o.daofind).detect(image, *bkg, mask);
+  if (!det) return tl::unexpected(det.error());
+  out.detections = std::move(*det);
+  out.n_detected = int(out.detections.stars.size());
+  const auto& all = out.detections.stars;
+  // Pre-selection on detector values (isolation at the guess FWHM), best detector SNR first.
+  Cloud cloud{all};
+  Tree tree(2, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  tree.buildIndex();
+  const double guess = o.measure.fwhm_guess_px;
+  std::vector<int> cand;
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    const Detection& d = all[k];
+    if (d.peak_adu > o.select.saturation_adu) continue;
+    if (near_edge(d.x_px, d.y_px, out.width, out.height, o.select.edge_px)) continue;
+    if (o.select.isolation_fwhm > 0 &&
+        neighbours(tree, d.x_px, d.y_px, o.select.isolation_fwhm * guess) > 0)
+      continue;
+    cand.push_back(int(k));
+  }
+  std::stable_sort(cand.begin(), cand.end(), [&](int a, int b) { return all[a].snr > all[b].snr; });
+  if (int(cand.size()) > o.max_measured) cand.resize(o.max_measured);
+  out.stars.reserve(cand.size());
+  for (int k : cand) out.stars.push_back(measure_star(image, *bkg, mask, all[k], o.measure));
+  // Final selection, isolation scaled by the measured frame FWHM when there is one.
+  std::vector<double> fwhms;
+  for (const Star& s : out.stars)
+    if (s.measured()) fwhms.push_back(s.fwhm_px);
+  double f = kNaN, spread = kNaN;
+  frame_fwhm(fwhms, o.select.frame_fwhm_percentile, &f, &spread);
+  out.selection =
+      select_stars(out.stars, all, out.width, out.height, std::isfinite(f) ? f : guess, o.select);
+  return out;
+}
+
+}  // namespace lvmagp::image

@@ -1,0 +1,135 @@
+#include "image/sep_detector.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+extern "C" {
+#include <sep.h>
+}
+
+namespace lvmagp::image {
+
+namespace {
+using core::ErrorCode;
+using core::fail;
+
+// Owns a sep_catalog (freed on every path).
+struct CatalogDeleter {
+  void operator()(sep_catalog* c) const { sep_catalog_free(c); }
+};
+}  // namespace
+
+core::Status SepOptions::validate() const {
+  auto bad = [](std::string what) { return fail(ErrorCode::kInvalidArgument, std::move(what)); };
+  if (!(threshold_sigma > 0.0))
+    return bad(fmt::format("SepOptions.threshold_sigma = {} must be > 0", threshold_sigma));
+  if (min_area < 1) return bad(fmt::format("SepOptions.min_area = {} must be >= 1", min_area));
+  if (deblend_nthresh < 1)
+    return bad(fmt::format("SepOptions.deblend_nthresh = {} must be >= 1", deblend_nthresh));
+  if (!(deblend_cont >= 0.0 && deblend_cont <= 1.0))
+    return bad(fmt::format("SepOptions.deblend_cont = {} must be in [0, 1]", deblend_cont));
+  if (!(clean_param > 0.0))
+    return bad(fmt::format("SepOptions.clean_param = {} must be > 0", clean_param));
+  if (auto s = shape.validate(); !s) return bad("SepOptions.shape: " + s.error().message);
+  return core::ok();
+}
+
+core::Result<DetectionList> SepDetector::detect(const ImageF& image, const Background& bkg,
+                                                const Mask* mask) const {
+  if (auto s = options_.validate(); !s) return tl::unexpected(s.error());
+  const int w = image.width(), h = image.height();
+  if (bkg.width() != w || bkg.height() != h)
+    return fail(ErrorCode::kInvalidArgument, fmt::format("sep: background is {}x{}, frame is {}x{}",
+                                                         bkg.width(), bkg.height(), w, h));
+  if (mask && (mask->width() != w || mask->height() != h))
+    return fail(ErrorCode::kInvalidArgument, fmt::format("sep: mask is {}x{}, frame is {}x{}",
+                                                         mask->width(), mask->height(), w, h));
+  DetectionList result;
+  const double rms = bkg.global_rms_adu();
+  if (image.empty() || !(rms > 0.0)) return result;  // a flat frame has no stars
+  // Background-subtracted copy; non-finite pixels become masked.
+  ImageF sub(w, h);
+  Mask bad(w, h, 0);
+  bool any_bad = mask != nullptr;
+  for (int y = 0; y < h; ++y) {
+    float* out = sub.row(y).data();
+    bkg.level_row(y, out);
+    const float* in = image.row(y).data();
+    for (int x = 0; x < w; ++x) {
+      if (!std::isfinite(in[x]) || (mask && mask->at(x, y))) {
+        out[x] = 0.0f;
+        bad.at(x, y) = 1;
+        any_bad = true;
+      } else {
+        out[x] = in[x] - out[x];
+      }
+    }
+  }
+  sep_image im{};
+  im.data = sub.data();
+  im.dtype = SEP_TFLOAT;
+  im.mask = any_bad ? bad.data() : nullptr;
+  im.mdtype = SEP_TBYTE;
+  im.w = w;
+  im.h = h;
+  im.noiseval = rms;
+  im.noise_type = SEP_NOISE_STDDEV;
+  im.gain = 0.0;
+  im.maskthresh = 0.0;
+  static constexpr float kConv[9] = {1, 2, 1, 2, 4, 2, 1, 2, 1};
+  sep_catalog* raw = nullptr;
+  const int status = sep_extract(&im, float(options_.threshold_sigma), SEP_THRESH_REL,
+                                 options_.min_area, options_.filter ? kConv : nullptr, 3, 3,
+                                 SEP_FILTER_CONV, options_.deblend_nthresh, options_.deblend_cont,
+                                 options_.clean ? 1 : 0, options_.clean_param, &raw);
+  std::unique_ptr<sep_catalog, CatalogDeleter> cat(raw);
+  if (status != 0) {
+    char msg[128] = {0};
+    char detail[512] = {0};
+    sep_get_errmsg(status, msg);
+    sep_get_errdetail(detail);
+    return fail(ErrorCode::kInternal, fmt::format("sep: sep_extract failed: {} {}", msg, detail));
+  }
+  const DaofindKernel kernel(options_.shape);
+  for (int k = 0; k < cat->nobj; ++k) {
+    Detection d;
+    const int px = cat->xpeak[k], py = cat->ypeak[k];
+    const bool have_stats = kernel.measure(image, bkg, mask, px, py, d);
+    if (have_stats && options_.reject_hot_pixels) {
+      const int why = daofind_reject_reason(d, options_.shape, kernel);
+      if (why == 1) {
+        ++result.n_rejected_sharp;
+        continue;
+      }
+      if (why == 3) {
+        ++result.n_rejected_peak;
+        continue;
+      }
+    }
+    if (!have_stats) {
+      d = Detection{};
+      d.peak_ix = px;
+      d.peak_iy = py;
+      d.background_adu = bkg.level_at(px, py);
+      d.snr = cat->peak[k] / rms;
+      d.sharpness = std::numeric_limits<double>::quiet_NaN();
+      d.flags |= kDetectionTruncated;
+    }
+    // SEP positions are 0-based: FITS = SEP + 1.
+    d.x_px = to_fits(cat->x[k]);
+    d.y_px = to_fits(cat->y[k]);
+    d.peak_above_bkg_adu = cat->peak[k];
+    d.peak_adu = cat->peak[k] + d.background_adu;
+    d.flux_adu = cat->flux[k];
+    d.npix = cat->tnpix[k];
+    if (cat->flag[k] & SEP_OBJ_MERGED) d.flags |= kDetectionDeblended;
+    if (cat->flag[k] & SEP_OBJ_TRUNC) d.flags |= kDetectionTruncated;
+    result.stars.push_back(d);
+  }
+  std::stable_sort(result.stars.begin(), result.stars.end(),
+                   [](const Detection& a, const Detection& b) { return a.snr > b.snr; });
+  return result;
+}
+
+}  // namespace lvmagp::image
