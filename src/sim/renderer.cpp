@@ -1,0 +1,297 @@
+#include "sim/renderer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <utility>
+
+#include <fmt/format.h>
+
+namespace lvmagp::sim {
+
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+constexpr double kMasToRad = kDegToRad / 3.6e6;
+// Below this mean a pixel's electrons are drawn from the exact Poisson law (Note 1).
+constexpr double kGaussianMinMean = 30.0;
+constexpr double kJ2000Jd = 2451545.0;
+
+tl::unexpected<core::Error> invalid(const char* field, double value, const char* rule) {
+  return core::fail(core::ErrorCode::kInvalidArgument,
+                    fmt::format("render {} = {} is invalid: {}", field, value, rule));
+}
+
+const char* image_type_name(ImageType type) {
+  switch (type) {
+    case ImageType::kDark:
+      return "dark";
+    case ImageType::kBias:
+      return "bias";
+    default:
+      return "object";
+  }
+}
+
+// Exact Poisson draws for one fixed mean by inversion of its CDF with a guide table
+// (Chen & Asau 1974): about two comparisons per draw.
+class PoissonTable {
+ public:
+  explicit PoissonTable(double mean) {
+    double p = std::exp(-mean), cdf = 0.0;
+    for (int k = 0; cdf < 1.0 - 1e-13 && k < 400; ++k) {
+      cdf += p;
+      cdf_.push_back(cdf);
+      p *= mean / (k + 1);
+    }
+    cdf_.back() = 1.0;
+    guide_.resize(cdf_.size());
+    std::size_t k = 0;
+    for (std::size_t j = 0; j < guide_.size(); ++j) {
+      const double u = static_cast<double>(j) / static_cast<double>(guide_.size());
+      while (cdf_[k] <= u) ++k;
+      guide_[j] = k;
+    }
+  }
+  int draw(Rng& rng) const {
+    const double u = rng.uniform();
+    std::size_t k = guide_[static_cast<std::size_t>(u * static_cast<double>(guide_.size()))];
+    while (cdf_[k] <= u) ++k;
+    return static_cast<int>(k);
+  }
+
+ private:
+  std::vector<double> cdf_;
+  std::vector<std::size_t> guide_;
+};
+
+std::uint16_t to_adu(double adu, int max_adu) {
+  const double rounded = std::floor(adu + 0.5);
+  if (!(rounded > 0.0)) return 0;
+  if (rounded >= max_adu) return static_cast<std::uint16_t>(max_adu);
+  return static_cast<std::uint16_t>(rounded);
+}
+
+// The noise pass over the whole chip: signal holds the electrons above the uniform background.
+image::ImageU16 expose_noisy(const CameraModel& camera, const image::ImageF& signal,
+                             double background_e, Rng& rng) {
+  image::ImageU16 out(signal.width(), signal.height());
+  const double rn = camera.read_noise_e;
+  const double inv_gain = 1.0 / camera.gain_e_per_adu;
+  const double bias = camera.bias_adu;
+  const double full_well = camera.full_well_e;
+  const int max_adu = camera.max_adu;
+  const double bg_sigma = std::sqrt(background_e + rn * rn);
+  const bool bg_exact = background_e < kGaussianMinMean;
+  const PoissonTable bg_table(bg_exact ? background_e : 0.0);
+  const float* s = signal.data();
+  std::uint16_t* o = out.data();
+  const std::size_t n = signal.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    double e = 0.0;
+    if (s[i] == 0.0f) {
+      e = bg_exact ? bg_table.draw(rng) + rn * rng.normal()
+                   : background_e + bg_sigma * rng.normal();
+    } else {
+      const double mean = background_e + s[i];
+      if (mean < kGaussianMinMean) {
+        e = static_cast<double>(rng.poisson(mean)) + rn * rng.normal();
+      } else {
+        e = mean + std::sqrt(mean + rn * rn) * rng.normal();
+      }
+    }
+    o[i] = to_adu(bias + std::min(e, full_well) * inv_gain, max_adu);
+  }
+  return out;
+}
+
+image::ImageF expose_noiseless(const CameraModel& camera, const image::ImageF& signal,
+                               double background_e) {
+  image::ImageF out(signal.width(), signal.height());
+  const double inv_gain = 1.0 / camera.gain_e_per_adu;
+  const float* s = signal.data();
+  float* o = out.data();
+  for (std::size_t i = 0; i < signal.size(); ++i)
+    o[i] = static_cast<float>(camera.bias_adu + (background_e + s[i]) * inv_gain);
+  return out;
+}
+
+}  // namespace
+
+core::Status RenderOptions::validate() const {
+  if (!(std::isfinite(exposure_s) && exposure_s >= 0.0))
+    return invalid("exposure_s", exposure_s, "must be >= 0");
+  if (!(std::isfinite(seeing_fwhm_arcsec) && seeing_fwhm_arcsec > 0.0))
+    return invalid("seeing_fwhm_arcsec", seeing_fwhm_arcsec, "must be > 0");
+  if (!(std::isfinite(moffat_beta) && moffat_beta > 1.0 && moffat_beta <= 20.0))
+    return invalid("moffat_beta", moffat_beta, "must be in (1, 20]");
+  if (!std::isfinite(focus_offset_dt))
+    return invalid("focus_offset_dt", focus_offset_dt, "must be finite");
+  if (!std::isfinite(sky_mag_per_arcsec2))
+    return invalid("sky_mag_per_arcsec2", sky_mag_per_arcsec2, "must be finite");
+  if (sky_e_per_px_s && !(std::isfinite(*sky_e_per_px_s) && *sky_e_per_px_s >= 0.0))
+    return invalid("sky_e_per_px_s", *sky_e_per_px_s, "must be >= 0");
+  if (!std::isfinite(mag_limit)) return invalid("mag_limit", mag_limit, "must be finite");
+  return core::ok();
+}
+
+std::string RenderedFrame::brief() const {
+  const int w = noiseless ? expected_adu.width() : image.width();
+  const int h = noiseless ? expected_adu.height() : image.height();
+  return fmt::format("{}x{} {}, {} stars on chip ({} drawn), background {:.1f} e-/px", w, h,
+                     noiseless ? "noiseless" : "noisy", truth.size(), stars_drawn, background_e);
+}
+
+Renderer::Renderer(const CameraModel& camera)
+    : camera_(camera), hot_pixels_(hot_pixel_map(camera)) {}
+
+core::Result<Renderer> Renderer::create(const CameraModel& camera) {
+  if (auto status = camera.validate(); !status) return tl::unexpected(status.error());
+  return Renderer(camera);
+}
+
+core::Result<PixelPsf> Renderer::psf_for(const RenderOptions& options) const {
+  PsfOptions psf;
+  psf.fwhm_px = options.seeing_fwhm_arcsec / camera_.plate_scale_arcsec_per_px();
+  psf.moffat_beta = options.moffat_beta;
+  // Geometric blur of the f/N beam: a disc of diameter |dz| / N in the focal plane.
+  const double dz_um = options.focus_offset_dt * camera_.focus_um_per_dt;
+  psf.defocus_diameter_px = std::fabs(dz_um) / camera_.focal_ratio() / camera_.pixel_size_um;
+  psf.obstruction = camera_.central_obstruction;
+  return PixelPsf::build(psf);
+}
+
+core::SkyPosition apply_proper_motion(const astrometry::CatalogStar& star, double years) {
+  const double ra = star.ra_deg * kDegToRad, dec = star.dec_deg * kDegToRad;
+  if (years == 0.0 || (star.pmra_mas_yr == 0.0 && star.pmdec_mas_yr == 0.0))
+    return {core::Angle::from_rad(ra), core::Angle::from_rad(dec)};
+  const double ca = std::cos(ra), sa = std::sin(ra), cd = std::cos(dec), sd = std::sin(dec);
+  // Unit vector, and the local east and north unit vectors of the tangent plane.
+  const double p[3] = {cd * ca, cd * sa, sd};
+  const double east[3] = {-sa, ca, 0.0};
+  const double north[3] = {-sd * ca, -sd * sa, cd};
+  const double de = star.pmra_mas_yr * kMasToRad * years;
+  const double dn = star.pmdec_mas_yr * kMasToRad * years;
+  double q[3];
+  for (int i = 0; i < 3; ++i) q[i] = p[i] + de * east[i] + dn * north[i];
+  const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
+  const double ra_new = std::atan2(q[1], q[0]);
+  const double dec_new = std::asin(std::clamp(q[2] / norm, -1.0, 1.0));
+  return {core::Angle::from_rad(ra_new).wrap_0_360(), core::Angle::from_rad(dec_new)};
+}
+
+core::Result<RenderedFrame> Renderer::render(const astrometry::Catalog& catalog,
+                                             const Pointing& pointing, const RenderOptions& options,
+                                             const std::optional<core::Time>& time,
+                                             Rng& rng) const {
+  if (auto status = options.validate(); !status) return tl::unexpected(status.error());
+  const double dec_deg = pointing.centre.dec.deg();
+  if (!(std::isfinite(dec_deg) && dec_deg >= -90.0 && dec_deg <= 90.0))
+    return invalid("pointing.centre.dec (deg)", dec_deg, "must be in [-90, 90]");
+  if (!std::isfinite(pointing.centre.ra.deg()))
+    return invalid("pointing.centre.ra (deg)", pointing.centre.ra.deg(), "must be finite");
+  if (pointing.parity != 1 && pointing.parity != -1)
+    return invalid("pointing.parity", pointing.parity, "must be +1 or -1");
+
+  const int width = camera_.width_px, height = camera_.height_px;
+  const double scale = camera_.plate_scale_arcsec_per_px();
+  auto wcs = astrometry::Wcs::from_pointing({pointing.centre.ra.wrap_0_360(), pointing.centre.dec},
+                                            0.5 * (width + 1), 0.5 * (height + 1), scale,
+                                            pointing.pa, pointing.parity);
+  if (!wcs) return tl::unexpected(wcs.error());
+
+  const bool bias_only = options.image_type == ImageType::kBias;
+  const double exposure_s = bias_only ? 0.0 : options.exposure_s;
+  const double sky_rate = options.image_type != ImageType::kObject ? 0.0
+                          : options.sky_e_per_px_s
+                              ? *options.sky_e_per_px_s
+                              : camera_.sky_e_per_px_s(options.sky_mag_per_arcsec2);
+
+  RenderedFrame frame;
+  frame.noiseless = options.noiseless;
+  frame.background_e = (sky_rate + camera_.dark_e_per_s) * exposure_s;
+  image::ImageF signal(width, height, 0.0f);
+
+  if (options.image_type == ImageType::kObject && exposure_s > 0.0) {
+    auto psf = psf_for(options);
+    if (!psf) return tl::unexpected(psf.error());
+    // Every star whose stamp can reach the chip: the half-diagonal plus the PSF radius.
+    astrometry::ConeQuery query;
+    query.ra_deg = pointing.centre.ra.wrap_0_360().deg();
+    query.dec_deg = dec_deg;
+    query.radius_deg = (0.5 * std::hypot(width, height) + psf->radius_px() + 2) * scale / 3600.0;
+    query.mag_limit = options.mag_limit;
+    auto stars = catalog.cone(query);
+    if (!stars) return tl::unexpected(stars.error());
+    const double years = time ? (time->jd() - kJ2000Jd) / 365.25 : 0.0;
+    const double margin = psf->radius_px();
+    for (const auto& star : *stars) {
+      const core::SkyPosition sky = apply_proper_motion(star, years);
+      auto xy = wcs->sky_to_pixel(sky);
+      if (!xy) continue;  // behind the tangent plane: not in this frame
+      const double x = (*xy)[0], y = (*xy)[1];
+      if (!(x > 0.5 - margin && x < width + 0.5 + margin && y > 0.5 - margin &&
+            y < height + 0.5 + margin))
+        continue;
+      const double flux_e = camera_.star_e_per_s(star.mag) * exposure_s;
+      psf->add_star(signal, image::from_fits(x), image::from_fits(y), flux_e);
+      ++frame.stars_drawn;
+      if (x >= 0.5 && x < width + 0.5 && y >= 0.5 && y < height + 0.5) {
+        frame.truth.push_back(
+            TruthStar{star.id, x, y, flux_e, star.mag, sky.ra.deg(), sky.dec.deg()});
+      }
+    }
+  }
+
+  if (options.noiseless) {
+    frame.expected_adu = expose_noiseless(camera_, signal, frame.background_e);
+  } else {
+    if (options.hot_pixels && !bias_only) {
+      // A hot pixel's dark rate replaces the normal one.
+      for (const HotPixel& hot : hot_pixels_)
+        signal.at(hot.x_px - 1, hot.y_px - 1) +=
+            static_cast<float>((hot.dark_e_per_s - camera_.dark_e_per_s) * exposure_s);
+    }
+    frame.image = expose_noisy(camera_, signal, frame.background_e, rng);
+  }
+
+  // Header: the true WCS, then the cards lvmcam writes that the renderer knows.
+  image::Header& header = frame.header;
+  wcs->to_header(header);
+  header.set("IMAGETYP", image_type_name(options.image_type), "Image type");
+  header.set("EXPTIME", exposure_s, "Exposure time [s]");
+  header.set("CAMNAME", camera_.name, "Camera name");
+  header.set("GAIN", camera_.gain_e_per_adu, "Conversion gain [e-/ADU]");
+  header.set("RDNOISE", camera_.read_noise_e, "Read noise [e-]");
+  header.set("BINX", 1, "Binning in x");
+  header.set("BINY", 1, "Binning in y");
+  header.set("PIXSIZE", camera_.pixel_size_um, "Pixel size [um]");
+  header.set("PIXSCALE", scale, "Plate scale [arcsec/pix]");
+  header.set("BUNIT", "ADU", "Pixel unit");
+  header.set("SATURATE", static_cast<double>(camera_.max_adu), "Largest pixel value [ADU]");
+  if (time) {
+    auto utc = time->to(core::TimeScale::kUtc);
+    if (!utc) return tl::unexpected(utc.error());
+    auto iso = utc->to_iso(3);
+    if (!iso) return tl::unexpected(iso.error());
+    std::string date = *iso;
+    if (!date.empty() && date.back() == 'Z') date.pop_back();
+    header.set("TIMESYS", "UTC", "Time scale of DATE-OBS");
+    header.set("DATE-OBS", date, "Start of the exposure (UTC)");
+    header.set("MJD-OBS", utc->mjd(), "Start of the exposure [MJD, UTC]");
+  }
+  header.set("SIMULATD", true, "Rendered by lvmagp sim::Renderer");
+  frame.wcs = std::move(*wcs);
+  return frame;
+}
+
+std::string truth_to_csv(std::span<const TruthStar> truth) {
+  std::string out = "id,x,y,flux_e,mag,ra_deg,dec_deg\n";
+  for (const TruthStar& s : truth) {
+    out += fmt::format("{},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}\n", s.id, s.x_px, s.y_px,
+                       s.flux_e, s.mag, s.ra_deg, s.dec_deg);
+  }
+  return out;
+}
+
+}  // namespace lvmagp::sim

@@ -1,0 +1,152 @@
+// sim/renderer.hpp: the sky renderer, successor of LVM's skymakercam: a pointing in, a guide frame
+// out.
+//
+// Renderer turns a pointing (ICRS RA/Dec of the frame centre, PA of the image +y axis east of
+// north, parity), an exposure and an atmosphere (seeing, sky) into a frame of the CameraModel:
+// catalog stars (proper motion applied to the observation time) projected through the true TAN
+// WCS (astrometry::Wcs::from_pointing, CRPIX at the chip centre), drawn with the pixel-integrated
+// seeing x defocus PSF (psf.hpp), plus sky, dark current and the camera's fixed hot pixels, bias,
+// Poisson and read noise, 16-bit saturation. Returns the image, a header (true WCS + camera
+// cards) and the truth table of the stars on the chip. Pixels: FITS convention (1, 1) = centre of
+// the first pixel, in the truth table and the WCS. The Renderer is immutable and const methods
+// are thread-safe; the Rng passed in is not (one per thread). Bad options or a failing catalog
+// query are core::Error; nothing throws.
+//
+// Notes
+// 1. Noise: a pixel's electrons are Poisson(mean) for mean < 30 (exact: a table inversion for the
+//    uniform background, Knuth's method elsewhere) and N(mean, mean) above, in one Gaussian draw
+//    together with the read noise. That keeps the mean and the variance of every pixel exactly
+//    those of Poisson + read noise (what the blank-sky variance test checks); what is dropped is
+//    the skewness 1/sqrt(mean) < 0.18. ADU = round(bias + e-/gain), clipped to [0, max_adu]:
+//    the rounding adds 1/12 ADU^2 of variance.
+// 2. Epoch: proper motion is applied linearly on the tangent plane from J2000.0 to the given
+//    time (its JD, whatever its scale: a minute is irrelevant for stars). Without a time the
+//    catalog's J2000.0 positions are drawn.
+// 3. noiseless: the expected value of every pixel in ADU as float (bias + sky + dark + stars), no
+//    noise, no hot pixels, no clipping; the truth image of the noisy frames.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "astrometry/catalog.hpp"
+#include "astrometry/wcs.hpp"
+#include "core/angle.hpp"
+#include "core/result.hpp"
+#include "core/time.hpp"
+#include "image/image.hpp"
+#include "sim/camera_model.hpp"
+#include "sim/psf.hpp"
+#include "sim/rng.hpp"
+
+namespace lvmagp::sim {
+
+// Where the camera looks: the true pointing of the frame.
+struct Pointing {
+  // ICRS position of the chip centre, FITS pixel ((width + 1) / 2, (height + 1) / 2).
+  core::SkyPosition centre;
+  // Position angle of the image +y axis, east of north.
+  core::Angle pa;
+  // +1: east is to the left of north when +y is up (the sky as seen on the sky); -1: mirrored.
+  int parity = 1;
+};
+
+enum class ImageType {
+  kObject,  // stars, sky, dark, bias
+  kDark,    // dark current and bias only (a closed shutter; the LVM cameras have none)
+  kBias,    // bias and read noise only (exposure time taken as 0)
+};
+
+struct RenderOptions {
+  // Exposure time, s, >= 0 (lvmguider's default guide exposure is 5 s).
+  double exposure_s = 5.0;
+  // Seeing FWHM, arcsec, > 0 (LCO median ~1"; the LVM guide stars, through a 16 cm aperture and
+  // a siderostat, measure 1.5-3").
+  double seeing_fwhm_arcsec = 2.0;
+  // Moffat beta of the seeing profile, in (1, 20].
+  double moffat_beta = 3.0;
+  // Focuser position minus the true best focus, DT; converted with camera.focus_um_per_dt.
+  double focus_offset_dt = 0.0;
+  // Sky surface brightness, mag/arcsec^2 in the guide band (dark LCO sky ~21.5 in V; a bit
+  // brighter in the broad red-sensitive guide band). Ignored when sky_e_per_px_s is set.
+  double sky_mag_per_arcsec2 = 21.0;
+  // Sky background in e-/px/s, >= 0, overriding sky_mag_per_arcsec2.
+  std::optional<double> sky_e_per_px_s;
+  // Faintest catalog magnitude drawn (the synthetic catalog stops at G = 17).
+  double mag_limit = 17.0;
+  // Expected values only (Note 3).
+  bool noiseless = false;
+  // Draw the camera's hot pixels (never in noiseless mode).
+  bool hot_pixels = true;
+  ImageType image_type = ImageType::kObject;
+
+  // Checks every field; the message names the field, its value and the rule.
+  core::Status validate() const;
+};
+
+// One catalog star that falls on the chip (its centre within the chip's outer pixel edges).
+struct TruthStar {
+  std::uint64_t id = 0;
+  double x_px = 0.0;  // FITS pixel coordinates of the star's centre
+  double y_px = 0.0;
+  double flux_e = 0.0;  // electrons collected in the exposure (all of them, even off the chip)
+  double mag = 0.0;     // catalog magnitude
+  double ra_deg = 0.0;  // ICRS position at the observation epoch (what the WCS projects)
+  double dec_deg = 0.0;
+};
+
+struct RenderedFrame {
+  bool noiseless = false;
+  // The frame in ADU (empty when noiseless).
+  image::ImageU16 image;
+  // Expected ADU per pixel (only when noiseless).
+  image::ImageF expected_adu;
+  // TAN WCS of the true pointing and the camera cards (EXPTIME, GAIN, PIXSCALE, CAMNAME, ...).
+  image::Header header;
+  astrometry::Wcs wcs;
+  // The stars on the chip, in catalog (id) order.
+  std::vector<TruthStar> truth;
+  // Stars drawn, including those just off the chip whose light reaches it.
+  int stars_drawn = 0;
+  // Mean sky + dark electrons per pixel in the exposure.
+  double background_e = 0.0;
+
+  // "1600x1100 noisy, 87 stars on chip (92 drawn), background 110.0 e-/px".
+  std::string brief() const;
+};
+
+class Renderer {
+ public:
+  // Validates the camera and computes its hot-pixel map once.
+  static core::Result<Renderer> create(const CameraModel& camera);
+
+  // Renders one frame. time: observation time for proper motions and DATE-OBS (optional).
+  // rng: advanced by the noise draws (unused when noiseless).
+  core::Result<RenderedFrame> render(const astrometry::Catalog& catalog, const Pointing& pointing,
+                                     const RenderOptions& options,
+                                     const std::optional<core::Time>& time, Rng& rng) const;
+
+  // The PSF render() uses for these options (seeing and defocus through this camera's optics).
+  core::Result<PixelPsf> psf_for(const RenderOptions& options) const;
+
+  const CameraModel& camera() const { return camera_; }
+  const std::vector<HotPixel>& hot_pixels() const { return hot_pixels_; }
+
+ private:
+  explicit Renderer(const CameraModel& camera);
+  CameraModel camera_;
+  std::vector<HotPixel> hot_pixels_;
+};
+
+// The truth table as CSV: a header line "id,x,y,flux_e,mag,ra_deg,dec_deg", then one star a line
+// (FITS pixels, full double precision).
+std::string truth_to_csv(std::span<const TruthStar> truth);
+
+// A star's ICRS position moved by its proper motion over `years` Julian years (tangent-plane
+// linear motion, renormalised; fine at the poles).
+core::SkyPosition apply_proper_motion(const astrometry::CatalogStar& star, double years);
+
+}  // namespace lvmagp::sim
