@@ -1,0 +1,324 @@
+#include "actor/client.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <random>
+#include <unordered_map>
+#include <utility>
+
+#include <spdlog/spdlog.h>
+#include <asio/co_spawn.hpp>
+#include <asio/detached.hpp>
+
+#include "actor/codec.hpp"
+
+namespace lvmagp::actor {
+
+namespace {
+
+std::uint64_t splitmix64(std::uint64_t& x) {
+  std::uint64_t z = (x += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+std::int64_t unix_seconds(core::TimePoint t) {
+  return std::chrono::duration_cast<std::chrono::seconds>(t.time_since_epoch()).count();
+}
+
+}  // namespace
+
+std::string make_uuid4(std::uint64_t& rng_state) {
+  std::uint64_t hi = splitmix64(rng_state), lo = splitmix64(rng_state);
+  hi = (hi & 0xFFFFFFFFFFFF0FFFull) | 0x0000000000004000ull;  // version 4
+  lo = (lo & 0x3FFFFFFFFFFFFFFFull) | 0x8000000000000000ull;  // variant 10
+  char buf[37];
+  std::snprintf(buf, sizeof(buf), "%08x-%04x-%04x-%04x-%012llx", static_cast<unsigned>(hi >> 32),
+                static_cast<unsigned>((hi >> 16) & 0xFFFF), static_cast<unsigned>(hi & 0xFFFF),
+                static_cast<unsigned>(lo >> 48),
+                static_cast<unsigned long long>(lo & 0xFFFFFFFFFFFFull));
+  return buf;
+}
+
+core::Status ClientOptions::validate() const {
+  if (name.empty()) {
+    return core::fail(core::ErrorCode::kInvalidArgument, "ClientOptions.name is empty; required");
+  }
+  if (name.size() > 240) {
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      "ClientOptions.name has " + std::to_string(name.size()) +
+                          " bytes; at most 240 (queue names are AMQP short strings)");
+  }
+  return core::ok();
+}
+
+std::optional<MessageCode> CommandResult::last_code() const {
+  if (replies.empty()) return std::nullopt;
+  return replies.back().code;
+}
+
+const Json* CommandResult::keyword(std::string_view name) const {
+  for (const Reply& r : replies) {
+    if (const Json* v = r.keyword(name)) return v;
+  }
+  return nullptr;
+}
+
+std::string CommandResult::error_text() const {
+  for (auto it = replies.rbegin(); it != replies.rend(); ++it) {
+    const Json* e = it->keyword("error");
+    if (e == nullptr) continue;
+    if (e->is_string()) return e->get<std::string>();
+    if (e->is_object() && e->contains("message") && (*e)["message"].is_string()) {
+      return (*e)["message"].get<std::string>();
+    }
+    return dump_json(*e);
+  }
+  return {};
+}
+
+struct Pending {
+  CommandResult result;
+  Event done;
+  std::function<void(const Reply&)> on_reply;
+};
+
+struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
+  ClientOptions options;
+  Transport& transport;
+  Executor& executor;
+  ModelSet models;
+  std::uint64_t rng = 0;
+  std::unordered_map<std::string, std::shared_ptr<Pending>> pending;
+  std::function<void(const Reply&)> listener;
+  std::optional<SubscriptionId> subscription;
+  std::size_t dropped = 0;
+
+  Impl(ClientOptions o, Transport& t, Executor& e)
+      : options(std::move(o)), transport(t), executor(e), models(options.models) {
+    rng = options.seed != 0
+              ? options.seed
+              : (static_cast<std::uint64_t>(std::random_device{}()) << 32) ^ std::random_device{}();
+  }
+
+  void handle_envelope(const Envelope& env) {
+    if (!options.track_models && !listener) {
+      // Cheap path: only replies to our own commands matter.
+      if (!env.correlation_id || pending.find(*env.correlation_id) == pending.end()) return;
+    }
+    auto reply = decode_reply(env);
+    if (!reply) {
+      ++dropped;
+      spdlog::debug("client {}: dropped an invalid reply on {}: {}", options.name, env.routing_key,
+                    reply.error().message);
+      return;
+    }
+    handle_reply(*reply);
+  }
+
+  void handle_reply(const Reply& reply) {
+    if (options.track_models) models.update(reply, executor.now());
+    if (listener) listener(reply);
+    if (!reply.command_id) return;
+    auto it = pending.find(*reply.command_id);
+    if (it == pending.end()) return;
+    std::shared_ptr<Pending> p = it->second;
+    if (p->done.is_set()) return;
+    p->result.replies.push_back(reply);
+    if (p->on_reply) p->on_reply(reply);
+    if (auto st = status_for_code(reply.code)) p->result.status = *st;
+    if (is_terminal(reply.code)) p->done.set();
+  }
+
+  // CLU's fake reply for a command that could not be delivered (client.py _publish_message).
+  void fail_locally(const std::string& command_id, const std::string& error) {
+    auto it = pending.find(command_id);
+    if (it == pending.end() || it->second->done.is_set()) return;
+    Reply fake = make_reply(it->second->result.command, it->second->result.command.consumer_id,
+                            MessageCode::kFailed, Json{{"error", error}});
+    fake.timestamp_s = unix_seconds(executor.now());
+    handle_reply(fake);
+  }
+
+  void connection_state(ConnectionState state, const std::string& reason) {
+    if (state != ConnectionState::kDisconnected && state != ConnectionState::kClosed) return;
+    std::vector<std::string> ids;
+    for (const auto& [id, p] : pending) ids.push_back(id);
+    for (const std::string& id : ids) {
+      fail_locally(
+          id, "Lost the connection to the broker while the command was running (" + reason + ").");
+    }
+  }
+
+  asio::awaitable<CommandResult> send(std::string consumer, std::string command_string,
+                                      SendOptions o) {
+    auto self = shared_from_this();
+    auto p = std::make_shared<Pending>();
+    Command& c = p->result.command;
+    c.command_id = o.command_id.empty() ? make_uuid4(rng) : o.command_id;
+    c.commander_id = o.commander_id.empty() ? options.name + "." + consumer : o.commander_id;
+    c.consumer_id = consumer;
+    c.command_string = std::move(command_string);
+    c.internal = o.internal;
+    c.write_to_log = o.write_to_log;
+    p->result.status = CommandStatus::kRunning;
+    p->on_reply = std::move(o.on_reply);
+    const std::string id = c.command_id;
+    pending[id] = p;
+    std::weak_ptr<Impl> weak = self;
+    auto guard = executor.guard();
+    transport.publish(encode_command(c, options.name), [weak, guard, id](core::Status s) {
+      if (s) return;
+      guard->post([weak, id, err = s.error()] {
+        if (auto impl = weak.lock()) {
+          const std::string text = err.code == core::ErrorCode::kNotFound
+                                       ? err.message
+                                       : "Failed sending the command: " + err.message;
+          impl->fail_locally(id, text);
+        }
+      });
+    });
+    std::optional<core::TimePoint> deadline;
+    if (o.time_limit_s && *o.time_limit_s > 0) {
+      deadline = executor.now() + seconds(*o.time_limit_s);
+    }
+    core::Status w = co_await p->done.wait(executor, deadline);
+    pending.erase(id);
+    if (!w) {
+      if (w.error().code == core::ErrorCode::kTimeout) {
+        p->result.status = CommandStatus::kTimedOut;
+        p->result.timed_out = true;
+      } else {
+        p->result.status = CommandStatus::kCancelled;
+      }
+    }
+    co_return std::move(p->result);
+  }
+};
+
+core::Result<std::unique_ptr<Client>> Client::create(ClientOptions options, Transport& transport,
+                                                     Executor& executor) {
+  if (auto st = options.validate(); !st) return tl::unexpected(st.error());
+  auto impl = std::make_shared<Impl>(std::move(options), transport, executor);
+  if (impl->options.watch_connection) {
+    std::weak_ptr<Impl> weak = impl;
+    auto guard = executor.guard();
+    transport.set_state_handler([weak, guard](ConnectionState s, const std::string& reason) {
+      guard->post([weak, s, reason] {
+        if (auto i = weak.lock()) i->connection_state(s, reason);
+      });
+    });
+  }
+  return std::unique_ptr<Client>(new Client(std::move(impl)));
+}
+
+Client::~Client() {
+  if (impl_->subscription) impl_->transport.unbind(*impl_->subscription);
+  if (impl_->options.watch_connection) impl_->transport.set_state_handler({});
+  for (auto& [id, p] : impl_->pending) p->done.set();  // waiters see kRunning: mark cancelled
+  for (auto& [id, p] : impl_->pending) p->result.status = CommandStatus::kCancelled;
+}
+
+void Client::start(std::function<void(core::Status)> done) {
+  std::weak_ptr<Impl> weak = impl_;
+  auto guard = impl_->executor.guard();
+  auto shared_done = std::make_shared<std::function<void(core::Status)>>(std::move(done));
+  auto id = impl_->transport.bind(
+      replies_queue(impl_->options.name),
+      [weak, guard](const Delivery& d) {
+        guard->post([weak, env = d.envelope] {
+          if (auto i = weak.lock()) i->handle_envelope(*env);
+        });
+      },
+      [guard, shared_done](core::Status s) {
+        guard->post([shared_done, s] {
+          if (*shared_done) (*shared_done)(s);
+        });
+      });
+  if (!id) {
+    guard->post([shared_done, e = id.error()] {
+      if (*shared_done) (*shared_done)(tl::unexpected(e));
+    });
+    return;
+  }
+  impl_->subscription = *id;
+}
+
+asio::awaitable<core::Status> Client::start(double time_limit_s) {
+  auto ev = std::make_shared<Event>();
+  auto result = std::make_shared<core::Status>(core::ok());
+  start([ev, result](core::Status s) {
+    *result = std::move(s);
+    ev->set();
+  });
+  core::Status w =
+      co_await ev->wait(impl_->executor, impl_->executor.now() + seconds(time_limit_s));
+  if (!w) {
+    co_return core::fail(w.error().code,
+                         "client " + impl_->options.name +
+                             ": the replies queue was not bound: " + w.error().message);
+  }
+  co_return *result;
+}
+
+asio::awaitable<CommandResult> Client::send_command(std::string consumer,
+                                                    std::string command_string,
+                                                    SendOptions options) {
+  auto impl = impl_;  // keeps the state alive while the coroutine runs
+  co_return co_await impl->send(std::move(consumer), std::move(command_string), std::move(options));
+}
+
+void Client::send_command(std::string consumer, std::string command_string, SendOptions options,
+                          std::function<void(CommandResult)> done) {
+  asio::co_spawn(
+      impl_->executor.io(),
+      [impl = impl_, consumer = std::move(consumer), cs = std::move(command_string),
+       options = std::move(options), done = std::move(done)]() mutable -> asio::awaitable<void> {
+        CommandResult r =
+            co_await impl->send(std::move(consumer), std::move(cs), std::move(options));
+        if (done) done(std::move(r));
+      },
+      asio::detached);
+}
+
+asio::awaitable<core::Status> Client::load_schema(std::string actor, double time_limit_s) {
+  SendOptions o;
+  o.internal = true;
+  o.time_limit_s = time_limit_s;
+  CommandResult r = co_await send_command(actor, "get_schema", o);
+  if (!r.ok()) {
+    co_return core::fail(r.timed_out ? core::ErrorCode::kTimeout : core::ErrorCode::kUnavailable,
+                         "Failed getting schema for " + actor + ": " + r.error_text());
+  }
+  const Json* s = r.keyword("schema");
+  if (s == nullptr || !s->is_string()) {
+    co_return core::fail(core::ErrorCode::kParse, actor + " did not reply with a model.");
+  }
+  auto parsed = parse_json(s->get<std::string>());
+  if (!parsed) co_return tl::unexpected(parsed.error());
+  KeywordModel* m = impl_->models.model(actor);
+  if (m != nullptr) m->set_schema(*parsed);
+  co_return core::ok();
+}
+
+ModelSet& Client::models() {
+  return impl_->models;
+}
+void Client::set_reply_listener(std::function<void(const Reply&)> listener) {
+  impl_->listener = std::move(listener);
+}
+void Client::on_connection_state(ConnectionState state, const std::string& reason) {
+  impl_->connection_state(state, reason);
+}
+const std::string& Client::name() const {
+  return impl_->options.name;
+}
+std::size_t Client::dropped() const {
+  return impl_->dropped;
+}
+std::size_t Client::running() const {
+  return impl_->pending.size();
+}
+
+}  // namespace lvmagp::actor
