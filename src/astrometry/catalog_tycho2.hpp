@@ -11,11 +11,16 @@
 // 1. The index is a *uniformized* subset of Tycho-2 (1,871,011 of 2.54 million stars): for each
 //    HEALPix cell at nside 156 (22.6') it keeps at most the 10 brightest stars (10 sweeps, 1"
 //    de-duplication). Where the sky is dense the faint end is cut, so the file is complete only to
-//    a position-dependent magnitude. Measured (catalog_tycho2_test.cpp, CompletenessByLatitude):
-//    see kTycho2IndexCompleteMag below; CatalogOptions::handover_mag defaults to it.
-// 2. Choice: the file is used in place, not converted. startree_open maps the file and takes
-//    ~TBD ms; a 0.5 deg cone takes ~TBD us (bench/astrometry_bench.cpp). A private HEALPix file
-//    would save neither noticeably and would add a set-up step.
+//    a position-dependent magnitude. Measured (catalog_tycho2_test.cpp,
+//    CompleteToTheHandOverMagnitude): 89,088 of the 292,032 cells are full (78% at |b| < 10,
+//    0.4% at |b| > 60); a full cell's faintest star is 10.7 (5th percentile) at |b| < 10 and
+//    11.5-11.7 at |b| > 30; only 136 cells (0.05%) are complete to less than VT 10.0, 949 to
+//    less than 10.5. Sparse cells reach Tycho-2's own limit (~11.5). Hence
+//    kTycho2IndexCompleteMag = 10.0, the default CatalogOptions::handover_mag.
+// 2. Choice: the file is used in place, not converted. startree_open maps the 140 MB file in
+//    ~2 ms (CPU); a 0.5 deg cone takes ~0.13 ms CPU for ~50 stars (bench/astrometry_bench.cpp,
+//    BM_Tycho2Open, BM_Tycho2Cone). A private HEALPix file would save neither noticeably and
+//    would add a set-up step.
 // 3. Positions: most stars carry Tycho-2's mean position at epoch J2000 (Barnard's star, 10"/yr,
 //    within 0.4"; Rigel 0.02"). Some bright stars carry a Hipparcos-epoch (J1991.25) position:
 //    Betelgeuse 0.27" off, Arcturus 20" off (its 2.3"/yr times 8.75 yr). The brightest stars of
