@@ -489,7 +489,12 @@ void write_dl(std::vector<std::string>& out,
 
 // Option.get_help_record.
 std::pair<std::string, std::string> option_record(const Param& p) {
-  auto write_opts = [&](const std::vector<std::string>& opts) {
+  auto write_opts = [&](std::vector<std::string> opts) {
+    // click.formatting.join_options: shorter prefixes first ("-c, --count").
+    std::stable_sort(opts.begin(), opts.end(), [](const std::string& a, const std::string& b) {
+      const auto prefix = [](const std::string& o) { return o.size() > 1 && o[1] == o[0] ? 2 : 1; };
+      return prefix(a) < prefix(b);
+    });
     std::string s = join(opts, ", ");
     if (!p.is_flag && !p.count) s += " " + metavar_of(p);
     return s;

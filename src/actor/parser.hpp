@@ -74,41 +74,41 @@ enum class ParamKind { kArgument, kOption };
 struct ParamAttrs {
   // Unset: guessed as click does, from flag_value or default_value (bool, int, float, string, or
   // a Tuple of those for an array default), else STRING.
-  std::optional<ParamType> type;
+  std::optional<ParamType> type{};
   // Unset: an argument is required unless it has a default or nargs == -1; an option is not.
-  std::optional<bool> required;
+  std::optional<bool> required{};
   // Values per occurrence; -1 (arguments only): variadic, collects every remaining argument.
   int nargs = 1;
   // Options only: may be repeated, the value is the list of occurrences.
   bool multiple = false;
   // The default (click's None = null). Converted by the type like a command-line value.
   Json default_value = nullptr;
-  std::string help;           // options: the help column; "" = none (null in the model)
+  std::string help{};         // options: the help column; "" = none (null in the model)
   bool is_flag = false;       // options: takes no value (implied by secondary opts or flag_value)
   Json flag_value = nullptr;  // flags: the value stored when given (bool flags: not default)
   bool count = false;         // options: -v -v -v counts to 3
   bool hidden = false;        // options: left out of the help text (still in the model)
-  std::string metavar;        // "" = click's default metavar
+  std::string metavar{};      // "" = click's default metavar
 };
 
 // One parameter, as click.Parameter holds it after parsing its declarations.
 struct Param {
   ParamKind kind = ParamKind::kOption;
-  std::string name;                         // the key in ParsedCommand::values
-  std::vector<std::string> opts;            // argument: {decl}; option: {"--count", "-c"}
-  std::vector<std::string> secondary_opts;  // "--shout/--no-shout" -> {"--no-shout"}
-  ParamType type;
+  std::string name{};                         // the key in ParsedCommand::values
+  std::vector<std::string> opts{};            // argument: {decl}; option: {"--count", "-c"}
+  std::vector<std::string> secondary_opts{};  // "--shout/--no-shout" -> {"--no-shout"}
+  ParamType type{};
   bool required = false;
   int nargs = 1;
   bool multiple = false;
   Json default_value = nullptr;
-  std::string help;
+  std::string help{};
   bool is_flag = false;
   bool is_bool_flag = false;
   Json flag_value = nullptr;
   bool count = false;
   bool hidden = false;
-  std::string metavar;
+  std::string metavar{};
   bool expose_value = true;  // false only for --help
 };
 
@@ -123,21 +123,21 @@ Param flag(std::initializer_list<std::string> decls, ParamAttrs attrs = {});
 
 // A command or a group of commands (click.Command / click.Group with CLU's settings).
 struct CommandDef {
-  std::string name;                  // exact, case-sensitive verb
-  std::string help;                  // docstring; its first sentence is the short help
-  std::vector<Param> params;         // arguments and options in declaration order
-  std::vector<std::string> aliases;  // ClickAliasedGroup aliases, resolved to `name`
-  std::string short_help;            // "" = derived from help
-  std::string epilog;
+  std::string name{};                  // exact, case-sensitive verb
+  std::string help{};                  // docstring; its first sentence is the short help
+  std::vector<Param> params{};         // arguments and options in declaration order
+  std::vector<std::string> aliases{};  // ClickAliasedGroup aliases, resolved to `name`
+  std::string short_help{};            // "" = derived from help
+  std::string epilog{};
   bool hidden = false;  // left out of help listings
   bool deprecated = false;
   // CluCommand sets click's ignore_unknown_options=True so "-0.5" is an argument (CLU #40);
   // an unknown "--opt" then becomes an argument too.
   bool ignore_unknown_options = true;
   bool is_group = false;
-  std::vector<CommandDef> commands;  // sub-commands of a group
+  std::vector<CommandDef> commands{};  // sub-commands of a group
   // The runtime's handler (any copyable callable); the parser never looks at it.
-  std::any handler;
+  std::any handler{};
 
   static CommandDef group(std::string name, std::string help = {});
   CommandDef& add(CommandDef sub);
@@ -147,7 +147,7 @@ struct CommandDef {
 // keyed by Param::name in declaration order. Values: string, int64, double, bool, array (nargs,
 // tuples, variadic, multiple), or null (an optional parameter that was not given).
 struct ParsedCommand {
-  std::vector<std::string> path;        // canonical names from the root, aliases resolved
+  std::vector<std::string> path{};      // canonical names from the root, aliases resolved
   const CommandDef* command = nullptr;  // into the parser's tree; lives as long as the parser
   Json values = Json::object();
 };
@@ -155,9 +155,9 @@ struct ParsedCommand {
 // A command string that cannot be parsed, as CLU reports it: `w` {"help": help} (skipped when
 // help is empty) then `f` {"error": error}.
 struct UsageError {
-  std::vector<std::string> help;  // usage line(s) then "<ClickException>: <message>" line(s)
-  std::string error;              // "Command '<body>' does not exist or cannot be parsed."
-  std::string message;            // click's message alone ("No such command 'foo'.")
+  std::vector<std::string> help{};  // usage line(s) then "<ClickException>: <message>" line(s)
+  std::string error{};              // "Command '<body>' does not exist or cannot be parsed."
+  std::string message{};            // click's message alone ("No such command 'foo'.")
 };
 
 using ParseResult = tl::expected<ParsedCommand, UsageError>;
