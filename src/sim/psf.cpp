@@ -220,37 +220,49 @@ int PixelPsf::stamp_radius_px(double flux_e) const {
   return std::clamp(static_cast<int>(std::ceil(r)), 1, radius_px_ - 1);
 }
 
-void PixelPsf::add_star(image::ImageF& image, double x, double y, double flux_e) const {
-  if (!(flux_e > 0.0) || !std::isfinite(x) || !std::isfinite(y)) return;
+PixelPsf::Stamp PixelPsf::stamp(double x, double y, double flux_e) const {
+  Stamp st;
+  // Non-finite or absurd positions (|x| > 1e8 px) and no light: an empty stamp.
+  if (!(flux_e > 0.0) || !(std::fabs(x) < 1e8) || !(std::fabs(y) < 1e8)) return st;
   const int rs = stamp_radius_px(flux_e);
-  const double cxd = std::floor(x + 0.5), cyd = std::floor(y + 0.5);
-  // Whole stamp off the image: nothing to draw (also keeps the int conversions in range).
-  if (cxd + rs < 0 || cyd + rs < 0 || cxd - rs >= image.width() || cyd - rs >= image.height())
-    return;
-  const int cx = static_cast<int>(cxd), cy = static_cast<int>(cyd);
+  const int cx = static_cast<int>(std::floor(x + 0.5)), cy = static_cast<int>(std::floor(y + 0.5));
+  st.x0 = cx - rs;
+  st.y0 = cy - rs;
+  st.size = 2 * rs + 1;
+  st.values.resize(static_cast<std::size_t>(st.size) * st.size);
   const int S = oversampling_;
   const int RS = radius_px_ * S;
   // Table coordinates of the stamp's first pixel; every later pixel is S grid steps further, so
   // the interpolation weights fx, fy are the same for the whole stamp.
-  const double tx0 = (cx - rs - x) * S + RS;
-  const double ty0 = (cy - rs - y) * S + RS;
+  const double tx0 = (st.x0 - x) * S + RS;
+  const double ty0 = (st.y0 - y) * S + RS;
   const int ix0 = static_cast<int>(std::floor(tx0));
   const int iy0 = static_cast<int>(std::floor(ty0));
   const float fx = static_cast<float>(tx0 - ix0), fy = static_cast<float>(ty0 - iy0);
-  const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
   const float flux = static_cast<float>(flux_e);
-  const int px_lo = std::max(cx - rs, 0), px_hi = std::min(cx + rs, image.width() - 1);
-  const int py_lo = std::max(cy - rs, 0), py_hi = std::min(cy + rs, image.height() - 1);
+  const float w00 = flux * (1 - fx) * (1 - fy), w10 = flux * fx * (1 - fy);
+  const float w01 = flux * (1 - fx) * fy, w11 = flux * fx * fy;
   const std::size_t n = static_cast<std::size_t>(size_);
-  for (int py = py_lo; py <= py_hi; ++py) {
-    const std::size_t ty = static_cast<std::size_t>(iy0 + (py - (cy - rs)) * S);
-    const float* r0 = &table_[ty * n];
+  for (int j = 0; j < st.size; ++j) {
+    const float* r0 = &table_[static_cast<std::size_t>(iy0 + j * S) * n + ix0];
     const float* r1 = r0 + n;
-    float* out = image.row(py).data();
-    for (int px = px_lo; px <= px_hi; ++px) {
-      const std::size_t tx = static_cast<std::size_t>(ix0 + (px - (cx - rs)) * S);
-      out[px] += flux * (w00 * r0[tx] + w10 * r0[tx + 1] + w01 * r1[tx] + w11 * r1[tx + 1]);
+    float* out = &st.values[static_cast<std::size_t>(j) * st.size];
+    for (int i = 0; i < st.size; ++i) {
+      const std::size_t t = static_cast<std::size_t>(i * S);
+      out[i] = w00 * r0[t] + w10 * r0[t + 1] + w01 * r1[t] + w11 * r1[t + 1];
     }
+  }
+  return st;
+}
+
+void PixelPsf::add_star(image::ImageF& image, double x, double y, double flux_e) const {
+  const Stamp st = stamp(x, y, flux_e);
+  const int px_lo = std::max(st.x0, 0), px_hi = std::min(st.x0 + st.size, image.width());
+  const int py_lo = std::max(st.y0, 0), py_hi = std::min(st.y0 + st.size, image.height());
+  for (int py = py_lo; py < py_hi; ++py) {
+    const float* in = &st.values[static_cast<std::size_t>(py - st.y0) * st.size];
+    float* out = image.row(py).data();
+    for (int px = px_lo; px < px_hi; ++px) out[px] += in[px - st.x0];
   }
 }
 

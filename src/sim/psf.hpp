@@ -39,8 +39,18 @@ class PixelPsf {
   // zero beyond radius_px(). Sums to 1 over any unit lattice of pixel centres.
   double pixel_fraction(double du, double dv) const;
 
-  // Adds flux_e electrons of a star at 0-based position (x, y) into image, over a square stamp of
-  // half-width stamp_radius_px(flux_e) pixels around the nearest pixel, clipped to the image.
+  // The pixels of a star of flux_e electrons at 0-based position (x, y): a square of size x size
+  // pixels, size = 2 stamp_radius_px(flux_e) + 1, around the nearest pixel, whose first pixel is
+  // (x0, y0) (0-based, may lie off any image); values row-major, electrons per pixel.
+  struct Stamp {
+    int x0 = 0;
+    int y0 = 0;
+    int size = 0;  // 0: empty (no light, or a non-finite or absurd position)
+    std::vector<float> values;
+  };
+  Stamp stamp(double x, double y, double flux_e) const;
+
+  // Adds the stamp of a star (as stamp()) into image, clipped to the image.
   void add_star(image::ImageF& image, double x, double y, double flux_e) const;
 
   // The continuous (not pixel-integrated) profile, per px^2, at radius r_px from the star.
@@ -65,7 +75,7 @@ class PixelPsf {
   std::vector<float> table_;    // pixel-integrated PSF on the 1/S px grid, centre at the middle
   std::vector<double> radial_;  // continuous profile K(r) at r = j * radial_step_px_
   double radial_step_px_ = 0.0;
-  double alpha_px_ = 0.0;  // Moffat core width: FWHM / (2 sqrt(2^(1/beta) - 1))
+  double alpha_px_ = 0.0;                    // Moffat core width: FWHM / (2 sqrt(2^(1/beta) - 1))
   double min_stamp_seeing_radius_px_ = 0.0;  // seeing radius holding all but 1e-3 of the light
 };
 

@@ -65,6 +65,50 @@ class PoissonTable {
   std::vector<std::size_t> guide_;
 };
 
+// Electrons above the uniform background, kept only in the 32x32 px tiles that stars or hot
+// pixels touch: a frame with ~100 stars fills ~5 % of the chip, and a full-frame float buffer
+// (7 MB, zeroed and page-faulted per frame) would cost more than the noise itself.
+class SparseSignal {
+ public:
+  static constexpr int kTile = 32;
+  SparseSignal(int width, int height)
+      : width_(width),
+        height_(height),
+        tiles_x_((width + kTile - 1) / kTile),
+        tiles_y_((height + kTile - 1) / kTile),
+        slot_(static_cast<std::size_t>(tiles_x_) * tiles_y_, -1) {}
+
+  void add(int ix, int iy, float electrons) {
+    if (ix < 0 || iy < 0 || ix >= width_ || iy >= height_) return;
+    const std::size_t t = static_cast<std::size_t>(iy / kTile) * tiles_x_ + ix / kTile;
+    if (slot_[t] < 0) {
+      slot_[t] = static_cast<int>(pool_.size() / (kTile * kTile));
+      pool_.resize(pool_.size() + kTile * kTile, 0.0f);
+    }
+    pool_[static_cast<std::size_t>(slot_[t]) * kTile * kTile + (iy % kTile) * kTile + ix % kTile] +=
+        electrons;
+  }
+  void add(const PixelPsf::Stamp& st) {
+    for (int j = 0; j < st.size; ++j)
+      for (int i = 0; i < st.size; ++i)
+        add(st.x0 + i, st.y0 + j, st.values[static_cast<std::size_t>(j) * st.size + i]);
+  }
+  // Row iy of tile column tx (kTile values), or nullptr when the tile holds nothing.
+  const float* tile_row(int tx, int iy) const {
+    const int s = slot_[static_cast<std::size_t>(iy / kTile) * tiles_x_ + tx];
+    if (s < 0) return nullptr;
+    return &pool_[static_cast<std::size_t>(s) * kTile * kTile + (iy % kTile) * kTile];
+  }
+  int width() const { return width_; }
+  int height() const { return height_; }
+  int tiles_x() const { return tiles_x_; }
+
+ private:
+  int width_, height_, tiles_x_, tiles_y_;
+  std::vector<int> slot_;
+  std::vector<float> pool_;
+};
+
 std::uint16_t to_adu(double adu, int max_adu) {
   const double rounded = std::floor(adu + 0.5);
   if (!(rounded > 0.0)) return 0;
@@ -72,8 +116,9 @@ std::uint16_t to_adu(double adu, int max_adu) {
   return static_cast<std::uint16_t>(rounded);
 }
 
-// The noise pass over the whole chip: signal holds the electrons above the uniform background.
-image::ImageU16 expose_noisy(const CameraModel& camera, const image::ImageF& signal,
+// The noise pass over the whole chip, row by row and tile by tile: tiles without signal take
+// the fast path of the uniform background.
+image::ImageU16 expose_noisy(const CameraModel& camera, const SparseSignal& signal,
                              double background_e, Rng& rng) {
   image::ImageU16 out(signal.width(), signal.height());
   const double rn = camera.read_noise_e;
@@ -84,35 +129,35 @@ image::ImageU16 expose_noisy(const CameraModel& camera, const image::ImageF& sig
   const double bg_sigma = std::sqrt(background_e + rn * rn);
   const bool bg_exact = background_e < kGaussianMinMean;
   const PoissonTable bg_table(bg_exact ? background_e : 0.0);
-  const float* s = signal.data();
-  std::uint16_t* o = out.data();
-  const std::size_t n = signal.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    double e = 0.0;
-    if (s[i] == 0.0f) {
-      e = bg_exact ? bg_table.draw(rng) + rn * rng.normal()
-                   : background_e + bg_sigma * rng.normal();
-    } else {
-      const double mean = background_e + s[i];
-      if (mean < kGaussianMinMean) {
-        e = static_cast<double>(rng.poisson(mean)) + rn * rng.normal();
-      } else {
-        e = mean + std::sqrt(mean + rn * rn) * rng.normal();
+  auto background_pixel = [&] {
+    const double e =
+        bg_exact ? bg_table.draw(rng) + rn * rng.normal() : background_e + bg_sigma * rng.normal();
+    return to_adu(bias + std::min(e, full_well) * inv_gain, max_adu);
+  };
+  for (int iy = 0; iy < signal.height(); ++iy) {
+    std::uint16_t* o = out.row(iy).data();
+    for (int tx = 0; tx < signal.tiles_x(); ++tx) {
+      const int x_lo = tx * SparseSignal::kTile;
+      const int x_hi = std::min(x_lo + SparseSignal::kTile, signal.width());
+      const float* s = signal.tile_row(tx, iy);
+      if (s == nullptr) {
+        for (int ix = x_lo; ix < x_hi; ++ix) o[ix] = background_pixel();
+        continue;
+      }
+      for (int ix = x_lo; ix < x_hi; ++ix) {
+        const double extra = s[ix - x_lo];
+        if (extra == 0.0) {
+          o[ix] = background_pixel();
+          continue;
+        }
+        const double mean = std::max(background_e + extra, 0.0);
+        const double e = mean < kGaussianMinMean
+                             ? static_cast<double>(rng.poisson(mean)) + rn * rng.normal()
+                             : mean + std::sqrt(mean + rn * rn) * rng.normal();
+        o[ix] = to_adu(bias + std::min(e, full_well) * inv_gain, max_adu);
       }
     }
-    o[i] = to_adu(bias + std::min(e, full_well) * inv_gain, max_adu);
   }
-  return out;
-}
-
-image::ImageF expose_noiseless(const CameraModel& camera, const image::ImageF& signal,
-                               double background_e) {
-  image::ImageF out(signal.width(), signal.height());
-  const double inv_gain = 1.0 / camera.gain_e_per_adu;
-  const float* s = signal.data();
-  float* o = out.data();
-  for (std::size_t i = 0; i < signal.size(); ++i)
-    o[i] = static_cast<float>(camera.bias_adu + (background_e + s[i]) * inv_gain);
   return out;
 }
 
@@ -210,7 +255,13 @@ core::Result<RenderedFrame> Renderer::render(const astrometry::Catalog& catalog,
   RenderedFrame frame;
   frame.noiseless = options.noiseless;
   frame.background_e = (sky_rate + camera_.dark_e_per_s) * exposure_s;
-  image::ImageF signal(width, height, 0.0f);
+  SparseSignal signal(width, height);
+  if (options.noiseless) {
+    // Expected ADU, stars added straight into it below.
+    frame.expected_adu = image::ImageF(
+        width, height,
+        static_cast<float>(camera_.bias_adu + frame.background_e / camera_.gain_e_per_adu));
+  }
 
   if (options.image_type == ImageType::kObject && exposure_s > 0.0) {
     auto psf = psf_for(options);
@@ -234,7 +285,12 @@ core::Result<RenderedFrame> Renderer::render(const astrometry::Catalog& catalog,
             y < height + 0.5 + margin))
         continue;
       const double flux_e = camera_.star_e_per_s(star.mag) * exposure_s;
-      psf->add_star(signal, image::from_fits(x), image::from_fits(y), flux_e);
+      if (options.noiseless) {
+        psf->add_star(frame.expected_adu, image::from_fits(x), image::from_fits(y),
+                      flux_e / camera_.gain_e_per_adu);
+      } else {
+        signal.add(psf->stamp(image::from_fits(x), image::from_fits(y), flux_e));
+      }
       ++frame.stars_drawn;
       if (x >= 0.5 && x < width + 0.5 && y >= 0.5 && y < height + 0.5) {
         frame.truth.push_back(
@@ -243,14 +299,12 @@ core::Result<RenderedFrame> Renderer::render(const astrometry::Catalog& catalog,
     }
   }
 
-  if (options.noiseless) {
-    frame.expected_adu = expose_noiseless(camera_, signal, frame.background_e);
-  } else {
+  if (!options.noiseless) {
     if (options.hot_pixels && !bias_only) {
       // A hot pixel's dark rate replaces the normal one.
       for (const HotPixel& hot : hot_pixels_)
-        signal.at(hot.x_px - 1, hot.y_px - 1) +=
-            static_cast<float>((hot.dark_e_per_s - camera_.dark_e_per_s) * exposure_s);
+        signal.add(hot.x_px - 1, hot.y_px - 1,
+                   static_cast<float>((hot.dark_e_per_s - camera_.dark_e_per_s) * exposure_s));
     }
     frame.image = expose_noisy(camera_, signal, frame.background_e, rng);
   }
