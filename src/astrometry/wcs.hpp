@@ -17,6 +17,8 @@
 //     up, east left when +y is north), det(CD) < 0; -1 is the mirror image, det(CD) > 0.
 //  3. Position angle: of the image +y axis, east of north, at the reference pixel:
 //     atan2(CD1_2, CD2_2), in [0, 360). from_pointing(..., pa, parity) gives back pa and parity.
+//  4. An AIPS-style header (CDELT1 = -s, CDELT2 = s, CROTA2 = rho) is parity +1 with PA = -rho
+//     (tested); mind the sign when comparing with tools that report CROTA2 as "the" PA.
 #pragma once
 
 #include <array>
@@ -31,7 +33,8 @@
 namespace lvmagp::astrometry {
 
 // Simple Imaging Polynomial distortion (Shupe et al. 2005): forward A/B and optionally inverse
-// AP/BP, coefficients a[p][q] of u^p v^q for p + q <= order, order 2..9.
+// AP/BP, coefficients a[p][q] of u^p v^q for p + q <= order, order 2..9, where (u, v) =
+// (x - CRPIX1, y - CRPIX2) in FITS pixels and the distorted pixel is (x + f(u, v), y + g(u, v)).
 struct Sip {
   int order = 0;
   std::vector<std::vector<double>> a, b;  // (order+1) x (order+1), zero above the order
