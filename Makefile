@@ -3,6 +3,9 @@
 .PHONY: setup build demo test asan bench format
 
 OUT ?= out
+# ccache hits across clones and build folders (CI builds in a fresh clone elsewhere).
+export CCACHE_BASEDIR := $(CURDIR)
+export CCACHE_NOHASHDIR := 1
 
 setup:
 	bash scripts/setup.sh
