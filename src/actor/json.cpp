@@ -257,9 +257,50 @@ void dump_value(std::string& out, const Json& v) {
   }
 }
 
+// RapidJSON 1.1.0 goes on to parse a fraction or exponent after NaN/Inf ("NaNe5") and then
+// asserts (or, with NDEBUG, reads out of bounds) in StrtodFullPrecision; found by fuzz_json.
+// Reject such tokens before RapidJSON sees them. Outside strings only N and I can start them.
+bool has_bad_nonfinite_token(std::string_view text) {
+  bool in_string = false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') {
+        ++i;
+      } else if (c == '"') {
+        in_string = false;
+      }
+      continue;
+    }
+    if (c == '"') {
+      in_string = true;
+      continue;
+    }
+    std::size_t len = 0;
+    if (text.substr(i, 3) == "NaN") {
+      len = 3;
+    } else if (text.substr(i, 8) == "Infinity") {
+      len = 8;
+    } else if (text.substr(i, 3) == "Inf") {
+      len = 3;
+    }
+    if (len == 0) continue;
+    const std::size_t j = i + len;
+    if (j < text.size() && (text[j] == '.' || text[j] == 'e' || text[j] == 'E' ||
+                            (text[j] >= '0' && text[j] <= '9'))) {
+      return true;
+    }
+    i = j - 1;
+  }
+  return false;
+}
+
 }  // namespace
 
 core::Result<Json> parse_json(std::string_view text) {
+  if (has_bad_nonfinite_token(text)) {
+    return core::fail(core::ErrorCode::kParse, "invalid JSON: a number follows NaN or Infinity");
+  }
   JsonBuilder builder;
   rapidjson::Reader reader;
   rapidjson::MemoryStream stream(text.data(), text.size());

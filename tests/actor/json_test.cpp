@@ -111,8 +111,10 @@ TEST(ParseJson, FloatsParseToTheNearestDouble) {
 }
 
 TEST(ParseJson, RejectsWhatPythonRejects) {
-  for (const char* bad : {"", "{", "{\"a\": }", "[1, 2", "{'a': 1}", "nan", "{\"a\": 1} x", "[1,]",
-                          "\"\xff\"", "tru"}) {
+  for (const char* bad :
+       {"", "{", "{\"a\": }", "[1, 2", "{'a': 1}", "nan", "{\"a\": 1} x", "[1,]", "\"\xff\"", "tru",
+        // fuzz_json: RapidJSON 1.1.0 asserted on an exponent after NaN
+        "[NaNe5]", "[Infinity.5]", "[-Inf1]"}) {
     auto v = parse_json(bad);
     EXPECT_FALSE(v) << bad;
     if (!v) {
