@@ -192,8 +192,20 @@ struct Lm {
       bool improved = false;
       while (lambda < 1e12) {
         Mat<M::N> a = jtj;
+        Vec<M::N> rhs = jtr;
         for (int k = 0; k < M::N; ++k) a(k, k) += lambda * std::max(jtj(k, k), 1e-12);
-        const Vec<M::N> step = a.ldlt().solve(jtr);
+        if constexpr (M::N == 8) {
+          // Active set: beta on a bound with the gradient pushing outward stays fixed.
+          const bool out_hi = p[7] >= o.max_beta && jtr[7] > 0,
+                     out_lo = p[7] <= o.min_beta && jtr[7] < 0;
+          if (out_hi || out_lo) {
+            a.row(7).setZero();
+            a.col(7).setZero();
+            a(7, 7) = 1.0;
+            rhs[7] = 0.0;
+          }
+        }
+        const Vec<M::N> step = a.ldlt().solve(rhs);
         Vec<M::N> pn = p + step;
         bool bound = false;
         if (!step.allFinite() || !project<M>(pn, c, o, &bound)) {
@@ -208,7 +220,10 @@ struct Lm {
           lambda = std::max(lambda * 0.1, 1e-9);
           chi2 = accumulate(p, &jtj, &jtr);
           improved = true;
-          if (change <= o.tolerance * std::max(chi2, 1e-300)) *converged = true;
+          // Converged: chi2 no longer moves, or the step is negligible against the parameters.
+          const double rel_step =
+              (step.cwiseAbs().array() / (p.cwiseAbs().array() + 1e-3)).maxCoeff();
+          if (change <= o.tolerance * std::max(chi2, 1e-300) || rel_step < 1e-7) *converged = true;
           break;
         }
         lambda *= 10;

@@ -47,8 +47,9 @@ struct PsfFitOptions {
   double read_noise_e = 5.6;
   // Iteration limit per pass. Default 60.
   int max_iterations = 60;
-  // Relative chi2 change that ends a pass. Default 1e-9.
-  double tolerance = 1e-9;
+  // Relative chi2 change that ends a pass (a relative step below 1e-7 ends it too). Default
+  // 1e-7: chi2 ~ 200 for a 15x15 box, so a change below 2e-5 is noise-free irrelevance.
+  double tolerance = 1e-7;
   // FWHM bounds, px, each principal axis. Defaults 0.5, 40.
   double min_fwhm_px = 0.5;
   double max_fwhm_px = 40.0;

@@ -1,0 +1,156 @@
+// Detection + measurement + selection on a 1600x1100 LVM-like frame, single thread, each
+// detector, plus the stages alone; then photutils DAOStarFinder (+ astropy Gaussian fits) and
+// SEP on the same frame (bench/detect_peers.py via /usr/bin/python3) and the ratios.
+// Run: build/<dir>/bench/detect_bench [--benchmark_repetitions=...]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "../tests/image/star_synth.hpp"
+#include "image/fits.hpp"
+#include "image/select.hpp"
+
+namespace {
+
+using namespace lvmagp::image;
+
+// LVM guider frame: 1600x1100, gain 5, read noise 5.6 e-, sky 200 ADU, FWHM 3 px, 150 stars of
+// SNR 5-3000 and 16 hot pixels (the count SEP reports per LVM frame).
+const ImageF& frame() {
+  static const ImageF f = [] {
+    std::mt19937_64 rng(1234);
+    std::vector<test::TruthStar> truth;
+    ImageD mean =
+        test::make_field(1600, 1100, 150, 3.0, 200.0, 5.0, 5.6, 5, 3000, 12, 5, rng, truth);
+    ImageF im = test::add_noise(mean, 5.0, 5.6, rng);
+    std::uniform_int_distribution<int> ux(5, 1594), uy(5, 1094);
+    for (int k = 0; k < 16; ++k) im.at(ux(rng), uy(rng)) += 3000.0f;
+    return im;
+  }();
+  return f;
+}
+
+FindStarsOptions options(DetectorKind kind) {
+  FindStarsOptions o;
+  o.detector = kind;
+  return o;
+}
+
+void BM_FindStars(benchmark::State& state) {
+  const auto o = options(state.range(0) == 0 ? DetectorKind::kDaofind : DetectorKind::kSep);
+  std::size_t n = 0;
+  for (auto _ : state) {
+    auto r = find_stars(frame(), o);
+    n = r ? r->n_detected : 0;
+    benchmark::DoNotOptimize(r);
+  }
+  state.SetLabel(std::string(to_string(o.detector)) + ", " + std::to_string(n) + " detections");
+}
+BENCHMARK(BM_FindStars)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_Background(benchmark::State& state) {
+  BackgroundOptions o;
+  o.method = state.range(0) == 0 ? BackgroundMethod::kMesh : BackgroundMethod::kSep;
+  for (auto _ : state) benchmark::DoNotOptimize(estimate_background(frame(), o));
+  state.SetLabel(state.range(0) == 0 ? "mesh" : "sep");
+}
+BENCHMARK(BM_Background)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_Detect(benchmark::State& state) {
+  const auto bkg = *estimate_background(frame(), {});
+  for (auto _ : state) {
+    if (state.range(0) == 0)
+      benchmark::DoNotOptimize(DaofindDetector({}).detect(frame(), bkg));
+    else
+      benchmark::DoNotOptimize(SepDetector({}).detect(frame(), bkg));
+  }
+  state.SetLabel(state.range(0) == 0 ? "daofind" : "sep");
+}
+BENCHMARK(BM_Detect)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_MeasureStar(benchmark::State& state) {
+  const auto bkg = *estimate_background(frame(), {});
+  const auto det = *DaofindDetector({}).detect(frame(), bkg);
+  std::size_t k = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(
+        measure_star(frame(), bkg, nullptr, det.stars[k % det.stars.size()], {}));
+    ++k;
+  }
+  state.SetLabel("Gaussian + Moffat fit, one star");
+}
+BENCHMARK(BM_MeasureStar)->Unit(benchmark::kMicrosecond);
+
+double median_ms(DetectorKind kind, int repeats) {
+  std::vector<double> t;
+  for (int i = 0; i < repeats; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto r = find_stars(frame(), options(kind));
+    benchmark::DoNotOptimize(r);
+    t.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+double json_number(const std::string& s, const std::string& key) {
+  const auto p = s.find("\"" + key + "\":");
+  return p == std::string::npos ? -1.0 : std::atof(s.c_str() + p + key.size() + 3);
+}
+
+void compare_with_peers() {
+  const std::string path = "/tmp/lvmagp_detect_bench_frame.fits";
+  FitsWriteOptions wo;
+  wo.overwrite = true;
+  if (auto s = write_fits(path, frame(), Header{}, wo); !s) {
+    std::printf("peers: cannot write %s: %s\n", path.c_str(), s.error().brief().c_str());
+    return;
+  }
+  const double ours_dao = median_ms(DetectorKind::kDaofind, 30);
+  const double ours_sep = median_ms(DetectorKind::kSep, 30);
+  const std::string cmd = std::string("/usr/bin/python3 ") + LVMAGP_BENCH_DIR +
+                          "/detect_peers.py " + path + " 3.0 5.0 5 20 2>&1";
+  std::string out;
+  if (FILE* p = popen(cmd.c_str(), "r")) {
+    char buf[4096];
+    while (fgets(buf, sizeof buf, p)) out += buf;
+    pclose(p);
+  }
+  std::printf("\nSide by side on the same 1600x1100 frame (median ms per frame, single thread):\n");
+  std::printf("  lvmagp daofind detect+measure+select: %8.2f ms\n", ours_dao);
+  std::printf("  lvmagp sep     detect+measure+select: %8.2f ms\n", ours_sep);
+  const double pu = json_number(out, "photutils_ms"), pf = json_number(out, "photutils_fit_ms");
+  const double se = json_number(out, "sep_ms");
+  if (pu > 0) {
+    std::printf(
+        "  photutils DAOStarFinder:              %8.2f ms (+ %.2f ms for %g astropy Gaussian "
+        "fits)\n",
+        pu, pf, json_number(out, "photutils_fit_n"));
+    std::printf("  ratio photutils(+fits) / lvmagp daofind: %.1fx\n",
+                (pu + std::max(pf, 0.0)) / ours_dao);
+  }
+  if (se > 0) {
+    std::printf("  python sep Background + extract:      %8.2f ms\n", se);
+    std::printf("  ratio sep / lvmagp daofind: %.1fx, sep / lvmagp sep: %.1fx\n", se / ours_dao,
+                se / ours_sep);
+  }
+  if (pu <= 0 && se <= 0) std::printf("  peers unavailable: %s\n", out.c_str());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  compare_with_peers();
+  return 0;
+}
