@@ -19,7 +19,7 @@ PACKAGES=(
   librabbitmq-dev rabbitmq-server libasio-dev libcpp-httplib-dev
   # tests and benchmarks (python peers measured side by side)
   libgtest-dev libgmock-dev libbenchmark-dev python3 python3-numpy python3-pika
-  python3-astropy python3-photutils python3-sep
+  python3-astropy python3-scipy python3-photutils python3-sep
 )
 
 missing=()
