@@ -266,7 +266,10 @@ asio::awaitable<CommandResult> Client::send_command(std::string consumer,
                                                     std::string command_string,
                                                     SendOptions options) {
   auto impl = impl_;  // keeps the state alive while the coroutine runs
-  co_return co_await impl->send(std::move(consumer), std::move(command_string), std::move(options));
+  // Two steps: GCC 12 mishandles by-value temporaries inside a co_await full-expression.
+  auto op = impl->send(std::move(consumer), std::move(command_string), std::move(options));
+  CommandResult r = co_await std::move(op);
+  co_return r;
 }
 
 void Client::send_command(std::string consumer, std::string command_string, SendOptions options,
@@ -275,8 +278,8 @@ void Client::send_command(std::string consumer, std::string command_string, Send
       impl_->executor.io(),
       [impl = impl_, consumer = std::move(consumer), cs = std::move(command_string),
        options = std::move(options), done = std::move(done)]() mutable -> asio::awaitable<void> {
-        CommandResult r =
-            co_await impl->send(std::move(consumer), std::move(cs), std::move(options));
+        auto op = impl->send(std::move(consumer), std::move(cs), std::move(options));
+        CommandResult r = co_await std::move(op);
         if (done) done(std::move(r));
       },
       asio::detached);
@@ -286,7 +289,8 @@ asio::awaitable<core::Status> Client::load_schema(std::string actor, double time
   SendOptions o;
   o.internal = true;
   o.time_limit_s = time_limit_s;
-  CommandResult r = co_await send_command(actor, "get_schema", o);
+  auto op = send_command(actor, "get_schema", o);
+  CommandResult r = co_await std::move(op);
   if (!r.ok()) {
     co_return core::fail(r.timed_out ? core::ErrorCode::kTimeout : core::ErrorCode::kUnavailable,
                          "Failed getting schema for " + actor + ": " + r.error_text());

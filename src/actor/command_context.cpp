@@ -88,8 +88,11 @@ asio::awaitable<CommandResult> CommandContext::send_command(std::string consumer
   if (options.commander_id.empty()) {
     options.commander_id = command_.commander_id + "." + consumer;
   }
-  co_return co_await runtime_.client().send_command(std::move(consumer), std::move(command_string),
-                                                    std::move(options));
+  // Two steps: GCC 12 mishandles by-value temporaries inside a co_await full-expression.
+  auto op = runtime_.client().send_command(std::move(consumer), std::move(command_string),
+                                           std::move(options));
+  CommandResult r = co_await std::move(op);
+  co_return r;
 }
 
 Actor& CommandContext::actor() {

@@ -68,7 +68,6 @@ std::size_t Executor::run_virtual(core::VirtualClock& clock, std::optional<core:
     }
     if (clock.step()) ++count;
   }
-  if (until && clock.now() < *until) clock.advance_to(*until);
   return count;
 }
 
