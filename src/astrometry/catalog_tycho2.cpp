@@ -43,13 +43,17 @@ bool has_column(startree_t* tree, const char* name) {
 struct Tycho2Catalog::Impl {
   std::string path;
   double faint_limit_mag = 0.0;
+  anqfits_t* fits = nullptr;
   startree_t* tree = nullptr;
   // libastrometry's kd-tree search and tag-along reads share file buffers and a global error
   // stack; nothing documents them as thread-safe, so every call into it holds this mutex.
   mutable std::mutex mutex;
 
+  // startree_open(path) leaks its anqfits_t (~100 kB per open, LeakSanitizer, libastrometry
+  // 0.93): so the file is opened here and closed after the tree.
   ~Impl() {
     if (tree != nullptr) startree_close(tree);
+    if (fits != nullptr) anqfits_close(fits);
   }
 };
 
@@ -72,7 +76,8 @@ core::Result<std::shared_ptr<Tycho2Catalog>> Tycho2Catalog::open(const std::stri
   auto impl = std::make_unique<Impl>();
   impl->path = path;
   impl->faint_limit_mag = faint_limit_mag;
-  impl->tree = startree_open(path.c_str());
+  impl->fits = anqfits_open(path.c_str());
+  if (impl->fits != nullptr) impl->tree = startree_open_fits(impl->fits);
   if (impl->tree == nullptr || impl->tree->tree == nullptr || startree_N(impl->tree) <= 0 ||
       startree_D(impl->tree) != 3) {
     return core::fail(ErrorCode::kIo,
