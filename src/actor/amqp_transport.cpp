@@ -395,6 +395,7 @@ struct AmqpTransport::Impl {
     StatusHandler on_bound;  // pending until the first successful declaration
     std::string consumer_tag;
     bool declared = false;
+    bool ever_bound = false;  // declared at least once: a later refusal is retried, not dropped
   };
   struct Pending {
     std::uint64_t tag = 0;
@@ -590,6 +591,13 @@ struct AmqpTransport::Impl {
         RpcOutcome r = declare(it->second);
         if (r.kind == RpcOutcome::kConnectionLost) return r;
         if (r.kind == RpcOutcome::kChannelClosed) {
+          if (it->second.ever_bound) {
+            // Our own queue, refused after a reconnection: most likely the broker has not yet
+            // dropped our previous connection (405 RESOURCE_LOCKED). Keep the subscription and
+            // retry the whole connection with backoff.
+            return {RpcOutcome::kConnectionLost, r.reply_code,
+                    "re-declaring queue '" + it->second.spec.name + "': " + r.message};
+          }
           drop_refused(it, r);
           retry = true;  // the channel is gone: start again on a new one
           break;
@@ -702,6 +710,7 @@ struct AmqpTransport::Impl {
 
   void report_bound() {
     for (auto& [id, sub] : subs) {
+      if (sub.declared) sub.ever_bound = true;
       if (sub.declared && sub.on_bound) {
         StatusHandler h = std::move(sub.on_bound);
         sub.on_bound = nullptr;

@@ -515,5 +515,32 @@ TEST_F(AmqpBroker, BrokerRestartIsReportedThenRecoveredWithoutHanging) {
   EXPECT_EQ(got.items()[1], "after");
 }
 
+TEST_F(AmqpBroker, FrozenBrokerIsDetectedByHeartbeatsThenRecovered) {
+  // A broker that stops answering without closing the socket: only heartbeats (2 s here) can
+  // tell. The loss must be reported, publishing must fail instead of hanging, and after the
+  // broker wakes up the transport reconnects and its queue works again.
+  Peer p = connect("lvm.test.frozen");
+  Inbox<std::string> got;
+  ASSERT_TRUE(
+      bind(*p.t, commands_queue("lvm.frozen"), [&](const Delivery& d) { got.push(d->body); }));
+  broker_->freeze();
+  const bool lost = p.states->wait(2, 30s);  // rabbitmq-c's limit is 2 heartbeats: ~4 s
+  Envelope e;
+  e.routing_key = "command.lvm.frozen";
+  e.body = "while frozen";
+  core::Status down = publish(*p.t, e, 10s);
+  broker_->thaw();
+  ASSERT_TRUE(lost);
+  EXPECT_EQ(p.states->items()[1], ConnectionState::kDisconnected);
+  ASSERT_FALSE(down);
+  EXPECT_EQ(down.error().code, core::ErrorCode::kUnavailable);
+  ASSERT_TRUE(p.states->wait(3, 60s));
+  EXPECT_EQ(p.states->items()[2], ConnectionState::kConnected);
+  e.body = "thawed";
+  ASSERT_TRUE(publish(*p.t, e));
+  ASSERT_TRUE(got.wait(1));
+  EXPECT_EQ(got.items().back(), "thawed");
+}
+
 }  // namespace
 }  // namespace lvmagp::actor

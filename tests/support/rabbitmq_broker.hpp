@@ -75,6 +75,10 @@ class RabbitMqBroker {
     return running_;
   }
 
+  // SIGSTOP / SIGCONT to the node's process group: a broker that hangs without closing sockets.
+  void freeze() { signal_group("STOP"); }
+  void thaw() { signal_group("CONT"); }
+
   int port() const { return port_; }
   std::string url() const { return "amqp://guest:guest@127.0.0.1:" + std::to_string(port_) + "/"; }
   const std::string& dir() const { return dir_; }
@@ -84,6 +88,11 @@ class RabbitMqBroker {
       : script_(std::move(script)), dir_(std::move(dir)) {}
 
   static std::string quote(const std::string& s) { return "'" + s + "'"; }
+  void signal_group(const std::string& sig) {
+    // bash's kill takes "--" and a negative pid (a process group); dash's (sh) does not.
+    std::system(
+        ("bash -c \"kill -" + sig + " -- -$(cat " + quote(dir_ + "/server.pid") + ")\"").c_str());
+  }
 
   // Ports the kernel hands out for 127.0.0.1:0, all held open until every one is chosen.
   static std::vector<int> free_ports(int n) {
