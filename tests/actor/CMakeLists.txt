@@ -1,0 +1,14 @@
+# RabbitMQ integration tests of the actor runtime (a private broker per run, python3-pika peers,
+# the lvmagp send CLI): a binary of their own with CTest label "broker", so the fast suite
+# (lvmagp_actor_tests, label "actor") stays fast. Enabled by add_subdirectory(actor) in
+# tests/CMakeLists.txt.
+file(GLOB broker_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/broker/*_test.cpp)
+get_filename_component(lvmagp_root ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
+add_executable(lvmagp_actor_broker_tests ${broker_sources})
+target_link_libraries(lvmagp_actor_broker_tests PRIVATE lvmagp_actor lvmagp_app GTest::gtest
+  GTest::gmock GTest::gtest_main)
+target_compile_definitions(lvmagp_actor_broker_tests PRIVATE
+  LVMAGP_SOURCE_DIR="${lvmagp_root}" LVMAGP_BINARY_DIR="${PROJECT_BINARY_DIR}")
+lvmagp_target_defaults(lvmagp_actor_broker_tests)
+gtest_discover_tests(lvmagp_actor_broker_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS broker TIMEOUT 300)
