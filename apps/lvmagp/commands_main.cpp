@@ -13,6 +13,9 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
   Context ctx{out, err};
   add_render_command(app, ctx);
   add_coords_command(app, ctx);
+  add_send_command(app, ctx);
+  add_shell_command(app, ctx);
+  add_actor_command(app, ctx);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {

@@ -1,0 +1,125 @@
+// apps/lvmagp/actor_cli.hpp: what `lvmagp send`, `lvmagp shell` and `lvmagp actor` share: the
+// broker URL rule, connecting with a time limit, and printing replies.
+#pragma once
+
+#include <unistd.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdlib>
+#include <iostream>
+#include <memory>
+#include <mutex>
+#include <ostream>
+#include <string>
+
+#include "actor/amqp_transport.hpp"
+#include "actor/codec.hpp"
+#include "actor/message.hpp"
+#include "core/clock.hpp"
+
+namespace lvmagp::app::actor_cli {
+
+inline constexpr int kExitCannotConnect = 4;
+
+// --amqp, else LVMAGP_AMQP_URL; empty when neither is given.
+inline std::string broker_url(const std::string& option) {
+  if (!option.empty()) return option;
+  const char* env = std::getenv("LVMAGP_AMQP_URL");
+  return env != nullptr ? std::string(env) : std::string();
+}
+
+inline std::string no_broker_message(const std::string& command) {
+  return "lvmagp " + command +
+         ": no broker given: pass --amqp amqp://user:password@host:port/vhost or set "
+         "LVMAGP_AMQP_URL (without a broker there is nobody to talk to)";
+}
+
+// Creates the transport and waits up to `timeout_s` for its first connection. nullptr and
+// `error` set when the URL is bad or the broker cannot be reached.
+inline std::unique_ptr<actor::AmqpTransport> connect(core::Clock& clock, const std::string& url,
+                                                     const std::string& name, double timeout_s,
+                                                     std::string* error) {
+  struct Wait {
+    std::mutex m;
+    std::condition_variable cv;
+    bool decided = false;
+    bool connected = false;
+    std::string reason;
+  };
+  auto wait = std::make_shared<Wait>();
+  actor::AmqpOptions o;
+  o.clock = &clock;
+  o.url = url;
+  o.connection_name = name;
+  o.connect_timeout_s = timeout_s;
+  o.on_state = [wait](actor::ConnectionState s, const std::string& reason) {
+    std::lock_guard lock(wait->m);
+    if (wait->decided) return;
+    if (s == actor::ConnectionState::kConnected) {
+      wait->decided = wait->connected = true;
+    } else if (s == actor::ConnectionState::kDisconnected || s == actor::ConnectionState::kClosed) {
+      wait->decided = true;
+      wait->reason = reason;
+    }
+    wait->cv.notify_all();
+  };
+  auto t = actor::AmqpTransport::create(o);
+  if (!t) {
+    *error = t.error().message;
+    return nullptr;
+  }
+  std::unique_lock lock(wait->m);
+  wait->cv.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return wait->decided; });
+  if (!wait->connected) {
+    *error = "cannot connect to " + (*t)->url().redacted() + ": " +
+             (wait->reason.empty() ? "no answer in time" : wait->reason);
+    return nullptr;
+  }
+  return std::move(*t);
+}
+
+inline bool is_terminal_stream(const std::ostream& out) {
+  return &out == &std::cout && isatty(STDOUT_FILENO) == 1;
+}
+
+// One line per reply: "sender code keywords" (coloured when `colour`), or a JSON object.
+inline void print_reply(std::ostream& out, const actor::Reply& r, bool json, bool colour) {
+  if (json) {
+    actor::Json j = actor::Json::object();
+    j["code"] = std::string(1, actor::to_char(r.code));
+    j["sender"] = r.sender;
+    j["command_id"] = r.command_id ? actor::Json(*r.command_id) : actor::Json(nullptr);
+    j["internal"] = r.internal;
+    j["keywords"] = r.keywords;
+    out << actor::dump_json(j) << "\n" << std::flush;
+    return;
+  }
+  const char* on = "";
+  if (colour) {
+    switch (r.code) {
+      case actor::MessageCode::kDone:
+        on = "\033[32m";
+        break;
+      case actor::MessageCode::kFailed:
+      case actor::MessageCode::kCritical:
+      case actor::MessageCode::kError:
+        on = "\033[31m";
+        break;
+      case actor::MessageCode::kWarning:
+        on = "\033[33m";
+        break;
+      case actor::MessageCode::kDebug:
+      case actor::MessageCode::kRunning:
+        on = "\033[2m";
+        break;
+      default:
+        break;
+    }
+  }
+  out << on << r.sender << " " << actor::to_char(r.code) << " " << actor::dump_json(r.keywords)
+      << (colour ? "\033[0m" : "") << "\n"
+      << std::flush;
+}
+
+}  // namespace lvmagp::app::actor_cli
