@@ -5,15 +5,23 @@
 #include <amqp.h>
 #include <amqp_tcp_socket.h>
 
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "../tests/support/rabbitmq_broker.hpp"
+#include "actor/actor.hpp"
 #include "actor/amqp_transport.hpp"
+#include "actor/client.hpp"
+#include "actor/executor.hpp"
 #include "actor/inprocess_bus.hpp"
 
 namespace {
@@ -234,6 +242,174 @@ void BM_RawRabbitmqC_RoundTrip(benchmark::State& state) {
 BENCHMARK(BM_RawRabbitmqC_RoundTrip)->UseRealTime();
 
 // ===== end of transports (amqp) ================================================================
+
+// ===== actor runtime (runtime): CLU ping through Actor and Client ===========================
+// A full CLU ping: client encodes the command, the actor decodes and parses it, replies `>` and
+// `:` (JSON, schema-free actor), the client decodes both and resolves the command.
+
+struct PingWorld {
+  core::VirtualClock clock{core::TimePoint{}};
+  Executor ex{clock};
+  InProcessBus bus;
+  std::unique_ptr<Transport> actor_transport = bus.connect("bench.actor");
+  std::unique_ptr<Transport> client_transport = bus.connect("bench.client");
+  std::unique_ptr<Actor> actor;
+  std::unique_ptr<Client> client;
+
+  bool start() {
+    ActorOptions ao;
+    ao.name = "bench.actor";
+    auto a = Actor::create(ao, *actor_transport, ex);
+    ClientOptions co;
+    co.name = "bench.client";
+    co.track_models = false;
+    auto c = Client::create(co, *client_transport, ex);
+    if (!a || !c) return false;
+    actor = std::move(*a);
+    client = std::move(*c);
+    int ready = 0;
+    actor->start([&](core::Status s) { ready += s ? 1 : 100; });
+    client->start([&](core::Status s) { ready += s ? 1 : 100; });
+    while (ready < 2) ex.poll();
+    return ready == 2;
+  }
+};
+
+double percentile_us(std::vector<double>& v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+}
+
+// Throughput: 1000 pings per iteration with 64 in flight, one thread (goal >= 200,000/s).
+void BM_ActorPing_InProcess_Throughput(benchmark::State& state) {
+  PingWorld w;
+  if (!w.start()) {
+    state.SkipWithError("start failed");
+    return;
+  }
+  constexpr int kBatch = 1000, kInFlight = 64;
+  int failed = 0;
+  for (auto _ : state) {
+    int sent = 0, done = 0;
+    std::function<void()> send_one = [&] {
+      ++sent;
+      w.client->send_command("bench.actor", "ping", {}, [&](CommandResult r) {
+        ++done;
+        if (!r.ok()) ++failed;
+        if (sent < kBatch) send_one();
+      });
+    };
+    for (int i = 0; i < kInFlight; ++i) send_one();
+    while (done < kBatch) w.ex.poll();
+  }
+  if (failed != 0) state.SkipWithError("a ping failed");
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * kBatch);
+}
+BENCHMARK(BM_ActorPing_InProcess_Throughput);
+
+// Latency: one ping at a time; p50/p99 of the round trip in microseconds as counters.
+void BM_ActorPing_InProcess_RoundTrip(benchmark::State& state) {
+  PingWorld w;
+  if (!w.start()) {
+    state.SkipWithError("start failed");
+    return;
+  }
+  std::vector<double> us;
+  us.reserve(1 << 20);
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    bool done = false;
+    w.client->send_command("bench.actor", "ping", {}, [&](CommandResult) { done = true; });
+    while (!done) w.ex.poll();
+    us.push_back(
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+  }
+  state.counters["p50_us"] = percentile_us(us, 0.50);
+  state.counters["p99_us"] = percentile_us(us, 0.99);
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
+}
+BENCHMARK(BM_ActorPing_InProcess_RoundTrip);
+
+// The same ping over RabbitMQ on loopback: actor and client each with their own AmqpTransport
+// (as separate CLU processes would), one executor thread; compare with BM_RawRabbitmqC_RoundTrip
+// (one message) in the same run: a ping is one command and two replies through the broker.
+void BM_ActorPing_Amqp_RoundTrip(benchmark::State& state) {
+  const std::string* url = bench_broker_url();
+  if (url == nullptr) {
+    state.SkipWithError("no RabbitMQ (rabbitmq-server not installed or did not start)");
+    return;
+  }
+  core::RealClock clock;
+  AmqpOptions o;
+  o.clock = &clock;
+  o.url = *url;
+  o.connection_name = "bench.ping.actor";
+  auto ta = AmqpTransport::create(o);
+  o.connection_name = "bench.ping.client";
+  auto tc = AmqpTransport::create(o);
+  if (!ta || !tc) {
+    state.SkipWithError("transport");
+    return;
+  }
+  Executor ex(clock);
+  ActorOptions ao;
+  ao.name = "bench.ping.actor";
+  auto a = Actor::create(ao, **ta, ex);
+  ClientOptions co;
+  co.name = "bench.ping.client";
+  co.track_models = false;
+  auto c = Client::create(co, **tc, ex);
+  std::atomic<int> ready{0};
+  (*a)->start([&](core::Status s) {
+    ready.fetch_add(s ? 1 : 100);
+    ready.notify_all();
+  });
+  (*c)->start([&](core::Status s) {
+    ready.fetch_add(s ? 1 : 100);
+    ready.notify_all();
+  });
+  std::thread io([&] { ex.run(); });
+  for (int v = ready.load(); v < 2; v = ready.load()) ready.wait(v);
+  std::vector<double> us;
+  int failed = ready.load() == 2 ? 0 : 1;
+  for (auto _ : state) {
+    if (failed != 0) break;
+    const auto t0 = std::chrono::steady_clock::now();
+    std::atomic<int> done{0};
+    ex.post([&] {
+      SendOptions so;
+      so.time_limit_s = 10;
+      (*c)->send_command("bench.ping.actor", "ping", so, [&](CommandResult r) {
+        done.store(r.ok() ? 1 : 2);
+        done.notify_one();
+      });
+    });
+    done.wait(0);
+    if (done.load() != 1) ++failed;
+    us.push_back(
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::atomic<bool> cleaned{false};
+  ex.post([&] {
+    a->reset();
+    c->reset();
+    cleaned = true;
+    cleaned.notify_one();
+  });
+  cleaned.wait(false);
+  ex.stop();
+  io.join();
+  (*ta)->close();
+  (*tc)->close();
+  if (failed != 0) state.SkipWithError("a ping failed");
+  state.counters["p50_us"] = percentile_us(us, 0.50);
+  state.counters["p99_us"] = percentile_us(us, 0.99);
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
+}
+BENCHMARK(BM_ActorPing_Amqp_RoundTrip)->UseRealTime();
+
+// ===== end of actor runtime (runtime) ==========================================================
 
 }  // namespace
 
