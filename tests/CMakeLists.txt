@@ -4,6 +4,8 @@ foreach(lib core image astrometry optics control actor sim devices agp)
   lvmagp_tests(${lib})
 endforeach()
 lvmagp_tests(apps DEPENDS lvmagp_app)
+# RabbitMQ end-to-end tests of the actors (CTest label "broker"): a private broker per run.
+add_subdirectory(actor)
 if(CMAKE_CXX_COMPILER_ID MATCHES Clang)
   add_subdirectory(fuzz)
 endif()
