@@ -1,0 +1,480 @@
+#include "astrometry/hinted_solver.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <numeric>
+
+#include <fmt/format.h>
+
+#include "astrometry/fit_tan.hpp"
+#include "astrometry/quad_hash.hpp"
+
+namespace lvmagp::astrometry {
+namespace {
+
+using core::ErrorCode;
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+double separation_deg(double ra1, double dec1, double ra2, double dec2) {
+  using core::Angle;
+  return core::separation(Angle::from_deg(ra1), Angle::from_deg(dec1), Angle::from_deg(ra2),
+                          Angle::from_deg(dec2))
+      .deg();
+}
+
+// Per-frame set-up, done once: stars by decreasing flux, the frame geometry and the scale range.
+struct Frame {
+  std::vector<ImageStar> stars;  // brightest first, at most max_verify_stars
+  std::vector<int> original;     // index into the caller's list
+  double crpix_x = 0.0, crpix_y = 0.0;
+  double width = 0.0, height = 0.0, area = 0.0;
+  double half_diagonal_px = 0.0;
+  double min_scale_deg = 0.0, max_scale_deg = 0.0;  // deg/px
+  double min_ab_px = 0.0, max_ab_px = 0.0;
+};
+
+Frame make_frame(std::span<const ImageStar> stars, const SolveOptions& o,
+                 const HintedSolverOptions& so) {
+  Frame f;
+  std::vector<int> idx(stars.size());
+  std::iota(idx.begin(), idx.end(), 0);
+  std::stable_sort(idx.begin(), idx.end(),
+                   [&](int a, int b) { return stars[a].flux > stars[b].flux; });
+  idx.resize(std::min<std::size_t>(idx.size(), static_cast<std::size_t>(o.max_verify_stars)));
+  for (int i : idx) {
+    f.stars.push_back(stars[i]);
+    f.original.push_back(i);
+  }
+  f.width = o.width_px;
+  f.height = o.height_px;
+  f.area = f.width * f.height;
+  f.crpix_x = (o.width_px + 1) / 2.0;
+  f.crpix_y = (o.height_px + 1) / 2.0;
+  f.half_diagonal_px = 0.5 * std::hypot(f.width, f.height);
+  f.min_scale_deg = o.scale_arcsec_per_px * (1.0 - o.scale_tolerance) / 3600.0;
+  f.max_scale_deg = o.scale_arcsec_per_px * (1.0 + o.scale_tolerance) / 3600.0;
+  f.min_ab_px = so.min_quad_fraction * f.height;
+  f.max_ab_px = so.max_quad_fraction * f.height;
+  return f;
+}
+
+SkyIndexOptions index_options(const SolveOptions& o, const HintedSolverOptions& so) {
+  SkyIndexOptions io;
+  const double h_deg = o.height_px * o.scale_arcsec_per_px / 3600.0;
+  io.min_quad_deg = so.min_quad_fraction * h_deg * (1.0 - o.scale_tolerance);
+  io.max_quad_deg = so.max_quad_fraction * h_deg * (1.0 + o.scale_tolerance);
+  io.cell_deg = so.cell_fraction_of_height * h_deg;
+  return io;
+}
+
+bool same_layout(const SkyIndexOptions& a, const SkyIndexOptions& b) {
+  auto close = [](double x, double y) { return std::abs(x - y) <= 0.01 * std::abs(y); };
+  return close(a.min_quad_deg, b.min_quad_deg) && close(a.max_quad_deg, b.max_quad_deg) &&
+         close(a.cell_deg, b.cell_deg);
+}
+
+struct RefPoint {
+  double x, y;
+  std::uint32_t star;
+};
+
+struct Verification {
+  double log_odds = -1e300;
+  std::vector<std::pair<int, std::uint32_t>> matches;  // (frame star, index star)
+};
+
+// Catalog stars of the index that fall on the frame under `model`, sorted by x.
+std::vector<RefPoint> project_refs(const SkyIndex& index, const TanModel& model, const Frame& f) {
+  double ra = 0.0, dec = 0.0;
+  model.pixel_to_sky(f.crpix_x, f.crpix_y, ra, dec);
+  const double scale = std::sqrt(std::abs(model.cd[0] * model.cd[3] - model.cd[1] * model.cd[2]));
+  std::vector<RefPoint> refs;
+  for (std::uint32_t i : index.stars_near(ra, dec, f.half_diagonal_px * scale * 1.02)) {
+    const auto& s = index.stars()[i].star;
+    double x = 0.0, y = 0.0;
+    if (!model.sky_to_pixel(s.ra_deg, s.dec_deg, x, y)) continue;
+    if (x < 0.5 || y < 0.5 || x > f.width + 0.5 || y > f.height + 0.5) continue;
+    refs.push_back({x, y, i});
+  }
+  std::sort(refs.begin(), refs.end(),
+            [](const RefPoint& a, const RefPoint& b) { return a.x < b.x; });
+  return refs;
+}
+
+// Lang et al. (2010) Sec. 2.3: each image star (brightest first) is either a catalog star seen
+// with Gaussian position error (weight 1 - d) or a distractor uniform over the frame (weight d);
+// the null hypothesis puts every star uniform over the frame. Nearest unused catalog star only.
+template <class SigmaFn>
+Verification verify(const std::vector<RefPoint>& refs, const Frame& f, double distractor,
+                    SigmaFn sigma_px) {
+  Verification v;
+  if (refs.empty()) return v;
+  const int n = static_cast<int>(
+      std::min<std::size_t>(f.stars.size(), std::max<std::size_t>(10, 2 * refs.size())));
+  std::vector<char> used(refs.size(), 0);
+  const double log_bg = -std::log(f.area);
+  double sum = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double sx = f.stars[i].x_px, sy = f.stars[i].y_px;
+    const double s = sigma_px(sx, sy);
+    const double rmax = 3.0 * s;
+    auto lo = std::lower_bound(refs.begin(), refs.end(), sx - rmax,
+                               [](const RefPoint& r, double x) { return r.x < x; });
+    int best = -1;
+    double best_r2 = rmax * rmax;
+    for (auto it = lo; it != refs.end() && it->x <= sx + rmax; ++it) {
+      const double r2 = (it->x - sx) * (it->x - sx) + (it->y - sy) * (it->y - sy);
+      const auto k = static_cast<std::size_t>(it - refs.begin());
+      if (r2 < best_r2 && !used[k]) {
+        best_r2 = r2;
+        best = static_cast<int>(k);
+      }
+    }
+    if (best >= 0) {
+      used[static_cast<std::size_t>(best)] = 1;
+      const double g = std::exp(-best_r2 / (2 * s * s)) / (2 * std::numbers::pi * s * s);
+      sum += std::log((1 - distractor) * g + distractor * std::exp(log_bg)) - log_bg;
+      v.matches.emplace_back(i, refs[static_cast<std::size_t>(best)].star);
+    } else {
+      sum += std::log(distractor);
+    }
+  }
+  v.log_odds = sum;
+  return v;
+}
+
+// The similarity (either parity) that maps four frame stars onto four catalog stars, on the
+// tangent plane at the catalog's star A. s = +1 fits (u, v) directly, s = -1 fits (-u, v).
+TanModel similarity(const Frame& f, const std::array<int, 4>& img,
+                    const std::array<const SkyIndex::Star*, 4>& cat, int s) {
+  TanModel m;
+  m.plane = TangentPlane(cat[0]->star.ra_deg, cat[0]->star.dec_deg);
+  m.crpix_x = f.crpix_x;
+  m.crpix_y = f.crpix_y;
+  std::array<double, 4> zr{}, zi{}, wr{}, wi{};
+  double mzr = 0, mzi = 0, mwr = 0, mwi = 0;
+  for (int k = 0; k < 4; ++k) {
+    zr[k] = s * (f.stars[img[k]].x_px - f.crpix_x);
+    zi[k] = f.stars[img[k]].y_px - f.crpix_y;
+    m.plane.sky_to_plane(cat[k]->star.ra_deg, cat[k]->star.dec_deg, wr[k], wi[k]);
+    mzr += zr[k] / 4;
+    mzi += zi[k] / 4;
+    mwr += wr[k] / 4;
+    mwi += wi[k] / 4;
+  }
+  // a = sum (w - w0) conj(z - z0) / sum |z - z0|^2; b = w0 - a z0.
+  double nr = 0, ni = 0, den = 0;
+  for (int k = 0; k < 4; ++k) {
+    const double dzr = zr[k] - mzr, dzi = zi[k] - mzi, dwr = wr[k] - mwr, dwi = wi[k] - mwi;
+    nr += dwr * dzr + dwi * dzi;
+    ni += dwi * dzr - dwr * dzi;
+    den += dzr * dzr + dzi * dzi;
+  }
+  const double ar = nr / den, ai = ni / den;
+  m.cd = {s * ar, -ai, s * ai, ar};
+  m.offset_xi_deg = mwr - (ar * mzr - ai * mzi);
+  m.offset_eta_deg = mwi - (ai * mzr + ar * mzi);
+  return m;
+}
+
+struct Candidate {
+  TanFit fit;
+  Verification verification;
+  double scale_deg = 0.0;
+};
+
+std::vector<FitPoint> fit_points(const Frame& f, const SkyIndex& index, const Verification& v) {
+  std::vector<FitPoint> pts;
+  pts.reserve(v.matches.size());
+  for (const auto& [i, k] : v.matches) {
+    const auto& s = index.stars()[k].star;
+    pts.push_back({f.stars[i].x_px, f.stars[i].y_px, s.ra_deg, s.dec_deg});
+  }
+  return pts;
+}
+
+// Chooses the SIP order by the Bayesian information criterion on the TAN fit's inliers, allowing
+// an order only with 10 points per coefficient and axis.
+TanFit choose_sip(const TanFit& tan, std::span<const FitPoint> pts, const SolveOptions& o,
+                  const Frame& f) {
+  std::vector<FitPoint> in;
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    if (tan.inlier[i]) in.push_back(pts[i]);
+  const double m = 2.0 * static_cast<double>(in.size());
+  auto bic = [&](const TanFit& fit, int k) {
+    double rss = 0.0;
+    for (std::size_t i = 0; i < fit.residual_arcsec.size(); ++i)
+      rss += fit.residual_arcsec[i] * fit.residual_arcsec[i];
+    return m * std::log(std::max(rss, 1e-30) / m) + k * std::log(m);
+  };
+  TanFit best = tan;
+  double best_bic = bic(tan, 6);
+  for (int order : {2, 3}) {
+    if (order > o.max_sip_order) break;
+    const int per_axis = min_points_for_sip_order(order);
+    if (static_cast<int>(in.size()) < 10 * per_axis) break;
+    TanFitOptions fo;
+    fo.crpix_x = f.crpix_x;
+    fo.crpix_y = f.crpix_y;
+    fo.width_px = static_cast<int>(f.width);
+    fo.height_px = static_cast<int>(f.height);
+    fo.sip_order = order;
+    fo.clip_sigma = 0.0;
+    fo.crval_guess = core::SkyPosition{core::Angle::from_deg(tan.model.plane.ra0_deg()),
+                                       core::Angle::from_deg(tan.model.plane.dec0_deg())};
+    auto fit = fit_tan(in, fo);
+    if (!fit) continue;
+    const double b = bic(*fit, 2 * per_axis + 2);
+    if (b < best_bic) {
+      best_bic = b;
+      fit->inlier.assign(in.size(), true);
+      best = std::move(*fit);
+    }
+  }
+  if (best.sip) {
+    // Report per input point: recompute the inlier mapping onto pts.
+    TanFit mapped = best;
+    mapped.residual_arcsec.assign(pts.size(), 0.0);
+    mapped.inlier.assign(pts.size(), false);
+    std::size_t j = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      if (tan.inlier[i]) {
+        mapped.residual_arcsec[i] = best.residual_arcsec[j++];
+        mapped.inlier[i] = true;
+      } else {
+        mapped.residual_arcsec[i] = tan.residual_arcsec[i];
+      }
+    return mapped;
+  }
+  return best;
+}
+
+}  // namespace
+
+core::Status HintedSolverOptions::validate() const {
+  auto bad = [](std::string m) { return core::fail(ErrorCode::kInvalidArgument, std::move(m)); };
+  if (cache_regions < 1) return bad(fmt::format("cache_regions {} must be >= 1", cache_regions));
+  if (!(region_margin_deg >= 0.0))
+    return bad(fmt::format("region_margin_deg {} must be >= 0", region_margin_deg));
+  if (!(cell_fraction_of_height > 0.0 && cell_fraction_of_height <= 1.0))
+    return bad(
+        fmt::format("cell_fraction_of_height {} must be in (0, 1]", cell_fraction_of_height));
+  if (!(min_quad_fraction > 0.0 && min_quad_fraction < max_quad_fraction &&
+        max_quad_fraction <= 2.0))
+    return bad(fmt::format("min/max_quad_fraction {}/{} must satisfy 0 < min < max <= 2",
+                           min_quad_fraction, max_quad_fraction));
+  if (!(code_tolerance > 0.0 && code_tolerance < 0.2))
+    return bad(fmt::format("code_tolerance {} must be in (0, 0.2)", code_tolerance));
+  if (!(distractor_fraction > 0.0 && distractor_fraction < 1.0))
+    return bad(fmt::format("distractor_fraction {} must be in (0, 1)", distractor_fraction));
+  if (!(hypothesis_sigma_px > 0.0) || !(sigma_growth_px >= 0.0))
+    return bad(fmt::format("hypothesis_sigma_px {} must be > 0 and sigma_growth_px {} >= 0",
+                           hypothesis_sigma_px, sigma_growth_px));
+  return core::ok();
+}
+
+core::Result<std::shared_ptr<HintedSolver>> HintedSolver::create(
+    std::shared_ptr<const Catalog> catalog, const HintedSolverOptions& options) {
+  if (!catalog) return core::fail(ErrorCode::kInvalidArgument, "HintedSolver: no catalog given");
+  if (auto v = options.validate(); !v) return tl::unexpected(v.error());
+  return std::shared_ptr<HintedSolver>(new HintedSolver(std::move(catalog), options));
+}
+
+core::Result<std::shared_ptr<const SkyIndex>> HintedSolver::index_for(const SolveOptions& o) const {
+  if (auto v = o.validate(); !v) return tl::unexpected(v.error());
+  if (!o.hint)
+    return core::fail(ErrorCode::kInvalidArgument,
+                      "the built-in solver needs a position hint (SolveOptions::hint)");
+  const SkyIndexOptions io = index_options(o, options_);
+  const double half_diag_deg = 0.5 * std::hypot(o.width_px, o.height_px) * o.scale_arcsec_per_px *
+                               (1.0 + o.scale_tolerance) / 3600.0;
+  const double needed = o.search_radius_deg + half_diag_deg;
+  const double ra = o.hint->ra.deg(), dec = o.hint->dec.deg();
+  std::lock_guard lock(cache_mutex_);
+  for (std::size_t i = 0; i < cache_.size(); ++i) {
+    const auto& r = cache_[i];
+    if (!same_layout(r->options(), io)) continue;
+    if (separation_deg(ra, dec, r->centre().ra.deg(), r->centre().dec.deg()) + needed >
+        r->radius_deg())
+      continue;
+    auto hit = r;
+    cache_.erase(cache_.begin() + static_cast<long>(i));
+    cache_.insert(cache_.begin(), hit);
+    return hit;
+  }
+  // Built under the lock: two threads asking for one region build it once.
+  auto built = SkyIndex::build(*catalog_, *o.hint, needed + options_.region_margin_deg, io);
+  if (!built) return tl::unexpected(built.error());
+  std::shared_ptr<const SkyIndex> index = std::move(*built);
+  cache_.insert(cache_.begin(), index);
+  if (static_cast<int>(cache_.size()) > options_.cache_regions) cache_.pop_back();
+  return index;
+}
+
+core::Result<SolveResult> HintedSolver::solve(std::span<const ImageStar> stars,
+                                              const SolveOptions& o,
+                                              const ElapsedSeconds& elapsed) const {
+  if (auto v = o.validate(); !v) return tl::unexpected(v.error());
+  if (auto v = validate_stars(stars, o); !v) return tl::unexpected(v.error());
+  if (!o.hint)
+    return core::fail(ErrorCode::kInvalidArgument,
+                      "the built-in solver needs a position hint (SolveOptions::hint)");
+  auto now = [&] { return elapsed ? elapsed() : 0.0; };
+  auto index_r = index_for(o);
+  if (!index_r) return tl::unexpected(index_r.error());
+  const SkyIndex& index = **index_r;
+  const Frame f = make_frame(stars, o, options_);
+  const double hint_ra = o.hint->ra.deg(), hint_dec = o.hint->dec.deg();
+
+  SolveResult result;
+  const int np = std::min<int>(o.max_pattern_stars, static_cast<int>(f.stars.size()));
+  std::vector<std::pair<std::uint32_t, double>> hits;
+  long quads_tried = 0;
+  bool timed_out = false;
+
+  // Refines a hypothesis that passed verification; returns true when it is accepted.
+  auto refine = [&](Verification v) -> bool {
+    TanFitOptions fo;
+    fo.crpix_x = f.crpix_x;
+    fo.crpix_y = f.crpix_y;
+    fo.width_px = o.width_px;
+    fo.height_px = o.height_px;
+    TanFit fit;
+    std::vector<FitPoint> pts;
+    for (int iter = 0; iter < 3; ++iter) {
+      pts = fit_points(f, index, v);
+      if (static_cast<int>(pts.size()) < 4) return false;
+      auto r = fit_tan(pts, fo);
+      if (!r) return false;
+      fit = std::move(*r);
+      fo.crval_guess = core::SkyPosition{core::Angle::from_deg(fit.model.plane.ra0_deg()),
+                                         core::Angle::from_deg(fit.model.plane.dec0_deg())};
+      const double scale_deg = std::sqrt(
+          std::abs(fit.model.cd[0] * fit.model.cd[3] - fit.model.cd[1] * fit.model.cd[2]));
+      const double sigma = std::max(2.0 * fit.rms_arcsec / 3600.0 / scale_deg, 0.5);
+      const auto refs = project_refs(index, fit.model, f);
+      v = verify(refs, f, options_.distractor_fraction, [&](double, double) { return sigma; });
+    }
+    pts = fit_points(f, index, v);
+    if (static_cast<int>(pts.size()) < o.min_matched || v.log_odds < o.min_log_odds) return false;
+    auto r = fit_tan(pts, fo);
+    if (!r) return false;
+    TanFit final_fit = choose_sip(*r, pts, o, f);
+    auto wcs = final_fit.wcs();
+    if (!wcs) return false;
+    const double scale = wcs->scale_arcsec_per_px();
+    if (scale < f.min_scale_deg * 3600.0 || scale > f.max_scale_deg * 3600.0) return false;
+    const double cra = final_fit.model.plane.ra0_deg(), cdec = final_fit.model.plane.dec0_deg();
+    if (separation_deg(cra, cdec, hint_ra, hint_dec) > o.search_radius_deg * 1.001) return false;
+    if (final_fit.n_inliers < o.min_matched) return false;
+    result.solved = true;
+    result.reason.clear();
+    result.centre = {core::Angle::from_deg(cra), core::Angle::from_deg(cdec)};
+    result.pa = wcs->position_angle();
+    result.scale_arcsec_per_px = scale;
+    result.parity = wcs->parity();
+    result.sip_order = final_fit.sip ? final_fit.sip->order : 0;
+    result.wcs = std::move(*wcs);
+    result.rms_arcsec = final_fit.rms_arcsec;
+    result.log_odds = v.log_odds;
+    for (std::size_t k = 0; k < pts.size(); ++k) {
+      if (!final_fit.inlier[k]) continue;
+      const auto& [fi, si] = v.matches[k];
+      StarMatch m;
+      m.image_index = f.original[static_cast<std::size_t>(fi)];
+      m.catalog_id = index.stars()[si].star.id;
+      m.x_px = pts[k].x_px;
+      m.y_px = pts[k].y_px;
+      m.ra_deg = pts[k].ra_deg;
+      m.dec_deg = pts[k].dec_deg;
+      m.residual_arcsec = final_fit.residual_arcsec[k];
+      result.matches.push_back(m);
+    }
+    return true;
+  };
+
+  // Tries one image quad (frame star indices) in parity s against the index.
+  auto try_quad = [&](const std::array<int, 4>& q, int s) -> bool {
+    std::array<QuadPoint, 4> p;
+    for (int k = 0; k < 4; ++k) p[k] = {s * f.stars[q[k]].x_px, f.stars[q[k]].y_px};
+    const QuadCode code = quad_code(p);
+    if (!code.c_and_d_inside || code.ab < f.min_ab_px || code.ab > f.max_ab_px) return false;
+    // Near a canonicalisation boundary noise may flip the order: query the alternatives too.
+    std::array<std::array<int, 4>, 4> orders;
+    int no = 0;
+    const auto& c = code.code;
+    const double tol = options_.code_tolerance;
+    orders[no++] = code.order;
+    const bool flip_ab = std::abs(c[0] + c[2] - 1.0) < tol;
+    const bool flip_cd = std::abs(c[0] - c[2]) < tol;
+    const auto [a, b, cc, d] = code.order;
+    if (flip_ab) orders[no++] = {b, a, cc, d};
+    if (flip_cd) orders[no++] = {a, b, d, cc};
+    if (flip_ab && flip_cd) orders[no++] = {b, a, d, cc};
+    for (int oi = 0; oi < no; ++oi) {
+      const auto& ord = orders[oi];
+      const auto qc = quad_code_for(p[ord[0]], p[ord[1]], p[ord[2]], p[ord[3]]);
+      index.find_quads(qc, tol, hits);
+      ++quads_tried;
+      for (const auto& [qi, d2] : hits) {
+        const auto& quad = index.quads()[qi];
+        const double scale = quad.ab_deg / code.ab;
+        if (scale < f.min_scale_deg || scale > f.max_scale_deg) continue;
+        const std::array<int, 4> img{q[ord[0]], q[ord[1]], q[ord[2]], q[ord[3]]};
+        const std::array<const SkyIndex::Star*, 4> cat{
+            &index.stars()[quad.star[0]], &index.stars()[quad.star[1]],
+            &index.stars()[quad.star[2]], &index.stars()[quad.star[3]]};
+        const TanModel model = similarity(f, img, cat, s);
+        double cra = 0.0, cdec = 0.0;
+        model.pixel_to_sky(f.crpix_x, f.crpix_y, cra, cdec);
+        if (separation_deg(cra, cdec, hint_ra, hint_dec) > o.search_radius_deg) continue;
+        ++result.hypotheses_tested;
+        const double qx = 0.25 * (f.stars[img[0]].x_px + f.stars[img[1]].x_px +
+                                  f.stars[img[2]].x_px + f.stars[img[3]].x_px);
+        const double qy = 0.25 * (f.stars[img[0]].y_px + f.stars[img[1]].y_px +
+                                  f.stars[img[2]].y_px + f.stars[img[3]].y_px);
+        const auto refs = project_refs(index, model, f);
+        const Verification v =
+            verify(refs, f, options_.distractor_fraction, [&](double x, double y) {
+              return options_.hypothesis_sigma_px +
+                     options_.sigma_growth_px * std::hypot(x - qx, y - qy) / code.ab;
+            });
+        if (v.log_odds < o.min_log_odds) continue;
+        if (refine(v)) return true;
+      }
+    }
+    return false;
+  };
+
+  // astrometry.net's order: add stars one by one (brightest first), trying every quad that
+  // includes the newest star, so a frame solves with the fewest stars that can solve it.
+  for (int k = 3; k < np && !result.solved && !timed_out; ++k) {
+    for (int i = 0; i < k && !result.solved && !timed_out; ++i)
+      for (int j = i + 1; j < k && !result.solved && !timed_out; ++j)
+        for (int l = j + 1; l < k && !result.solved; ++l) {
+          const std::array<int, 4> q{i, j, l, k};
+          if (try_quad(q, 1) || try_quad(q, -1)) break;
+          if ((quads_tried & 63) == 0 && now() > o.time_limit_s) {
+            timed_out = true;
+            break;
+          }
+        }
+  }
+  result.time_s = now();
+  if (!result.solved) {
+    if (timed_out)
+      result.reason = fmt::format("time limit {} s reached after {} quads, {} hypotheses",
+                                  o.time_limit_s, quads_tried, result.hypotheses_tested);
+    else
+      result.reason = fmt::format(
+          "no verified match within {} deg of RA {:.5f} Dec {:+.5f} at {:.4f}\"/px +- {:.0f}% "
+          "({} stars, {} quads, {} hypotheses, {} catalog stars to mag {:.1f})",
+          o.search_radius_deg, hint_ra, hint_dec, o.scale_arcsec_per_px, o.scale_tolerance * 100,
+          f.stars.size(), quads_tried, result.hypotheses_tested, index.stars().size(),
+          index.mag_limit());
+  }
+  return result;
+}
+
+}  // namespace lvmagp::astrometry

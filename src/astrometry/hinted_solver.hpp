@@ -1,0 +1,76 @@
+// astrometry/hinted_solver.hpp: the built-in plate solver for a frame with a scale and position
+// hint (PA and parity unknown).
+//
+// Method (after astrometry.net, Lang et al. 2010, AJ 139, 1782): quads of the brightest image
+// stars (quad_hash.hpp) are looked up, in both parities, in the SkyIndex of the hinted region
+// (pattern_match.hpp); a hit whose scale agrees with the hint and whose centre lies in the search
+// radius becomes a similarity hypothesis, verified by the log-odds of the image stars under "true
+// alignment" (Gaussian about a catalog star, or a distractor) against "random" (uniform over the
+// frame); a hypothesis above SolveOptions::min_log_odds is refined by TAN (and SIP) least squares
+// with outlier clipping (fit_tan.hpp) and re-verified. The first hypothesis that passes wins.
+// Thread safety: solve() is const and may run on many threads; the region cache is guarded by a
+// mutex (an index is built once per region and shared, read-only). Units as in solver.hpp.
+#pragma once
+
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include "astrometry/pattern_match.hpp"
+#include "astrometry/solver.hpp"
+
+namespace lvmagp::astrometry {
+
+struct HintedSolverOptions {
+  // SkyIndex regions kept (least recently used dropped). A solve reuses a region that contains
+  // its search cone, so repeated solves around one target build the index once. >= 1.
+  int cache_regions = 4;
+  // A new region's radius exceeds what the search needs by this much, deg, so hints that wander
+  // a little reuse it. >= 0.
+  double region_margin_deg = 0.25;
+  // Uniformisation cell size as a fraction of the frame height at the hinted scale.
+  double cell_fraction_of_height = 0.33;
+  // Quads' widest pair, as fractions of the frame height.
+  double min_quad_fraction = 0.15;
+  double max_quad_fraction = 0.9;
+  // Code-space match tolerance (4-D Euclidean). Centroid noise of 0.2 px on a 165 px quad moves
+  // a code by ~0.002.
+  double code_tolerance = 0.01;
+  // Fraction of image stars with no catalog counterpart in the verification model.
+  double distractor_fraction = 0.25;
+  // Initial verification sigma of a hypothesis, px, growing by sigma_growth_px per quad size of
+  // distance from the quad's centre (a 4-star similarity extrapolates its errors).
+  double hypothesis_sigma_px = 1.0;
+  double sigma_growth_px = 0.5;
+
+  core::Status validate() const;
+};
+
+class HintedSolver final : public Solver {
+ public:
+  // catalog: shared, immutable; the solver keeps it alive.
+  static core::Result<std::shared_ptr<HintedSolver>> create(
+      std::shared_ptr<const Catalog> catalog, const HintedSolverOptions& options = {});
+
+  core::Result<SolveResult> solve(std::span<const ImageStar> stars, const SolveOptions& options,
+                                  const ElapsedSeconds& elapsed = {}) const override;
+  SolverBackend backend() const override { return SolverBackend::kBuiltin; }
+
+  // The index of the region a solve with these options uses (built or from the cache). For
+  // benchmarks (to warm the cache) and for tracking's reference stars.
+  core::Result<std::shared_ptr<const SkyIndex>> index_for(const SolveOptions& options) const;
+
+  const Catalog& catalog() const { return *catalog_; }
+  std::shared_ptr<const Catalog> shared_catalog() const { return catalog_; }
+  const HintedSolverOptions& options() const { return options_; }
+
+ private:
+  HintedSolver(std::shared_ptr<const Catalog> catalog, const HintedSolverOptions& options)
+      : catalog_(std::move(catalog)), options_(options) {}
+  std::shared_ptr<const Catalog> catalog_;
+  HintedSolverOptions options_;
+  mutable std::mutex cache_mutex_;
+  mutable std::vector<std::shared_ptr<const SkyIndex>> cache_;  // most recently used first
+};
+
+}  // namespace lvmagp::astrometry

@@ -1,0 +1,112 @@
+// astrometry/pattern_match.hpp: the catalog side of the hinted solver: a SkyIndex of one region.
+//
+// A SkyIndex holds the catalog stars of a cone (to a magnitude limit chosen so that the region
+// has enough stars), a uniformised subset (the brightest stars_per_cell per grid cell, as
+// astrometry.net's index builder does) and the quads of that subset (quad_hash.hpp) whose widest
+// pair lies in [min_quad_deg, max_quad_deg], each pair with the brightest stars inside its
+// circle as C and D, in a 4-D k-d tree (nanoflann) of codes. Codes are computed in the exact
+// gnomonic plane at each pair's midpoint with xi east, eta north. Immutable once built; const
+// methods are thread-safe. Built by HintedSolver and cached per region (hinted_solver.hpp).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <nanoflann.hpp>
+
+#include "astrometry/catalog.hpp"
+#include "astrometry/fit_tan.hpp"
+#include "core/angle.hpp"
+#include "core/result.hpp"
+
+namespace lvmagp::astrometry {
+
+namespace detail {
+// A nanoflann dataset of D-dimensional double points.
+template <int D>
+struct PointCloud {
+  std::vector<std::array<double, D>> pts;
+  std::size_t kdtree_get_point_count() const { return pts.size(); }
+  double kdtree_get_pt(std::size_t i, std::size_t dim) const { return pts[i][dim]; }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const {
+    return false;
+  }
+};
+template <int D>
+using KdTree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointCloud<D>>,
+                                        PointCloud<D>, D, std::uint32_t>;
+}  // namespace detail
+
+struct SkyIndexOptions {
+  // Widest-pair separations of the quads, deg (the solver derives them from the frame: 0.15 to
+  // 0.9 of the frame height at the scale hint's extremes).
+  double min_quad_deg = 0.04;
+  double max_quad_deg = 0.30;
+  // Uniformisation: a grid of cells of this size (deg) in the region's tangent plane keeps the
+  // brightest stars_per_cell stars of each cell for quads.
+  double cell_deg = 0.08;
+  int stars_per_cell = 2;
+  // Quads per pair: C, D from the brightest three stars in the pair's circle, pairs (1,2), (1,3),
+  // (2,3) in that order, at most this many.
+  int quads_per_pair = 2;
+  // The magnitude limit is raised in steps (11, 12.5, 14, 15.5, 17) until the cone holds at least
+  // min_stars_per_cell stars per cell on average, or it reaches max_mag.
+  double min_stars_per_cell = 4.0;
+  double max_mag = 17.0;
+};
+
+class SkyIndex {
+ public:
+  struct Star {
+    CatalogStar star;
+    std::array<double, 3> unit{};  // ICRS unit vector
+    double plane_xi_deg = 0.0;     // in the region's tangent plane
+    double plane_eta_deg = 0.0;
+  };
+  struct Quad {
+    std::array<std::uint32_t, 4> star{};  // indices into stars(): A, B, C, D of the code
+    double ab_deg = 0.0;
+  };
+
+  // Builds the index of the cone (centre, radius_deg). Errors: the catalog's.
+  static core::Result<std::unique_ptr<SkyIndex>> build(const Catalog& catalog,
+                                                       core::SkyPosition centre, double radius_deg,
+                                                       const SkyIndexOptions& options);
+
+  core::SkyPosition centre() const { return centre_; }
+  double radius_deg() const { return radius_deg_; }
+  const SkyIndexOptions& options() const { return options_; }
+  double mag_limit() const { return mag_limit_; }
+  const std::vector<Star>& stars() const { return stars_; }  // sorted by magnitude
+  const std::vector<Quad>& quads() const { return quads_; }
+  const TangentPlane& plane() const { return plane_; }
+
+  // Indices of quads whose code lies within `tolerance` (4-D Euclidean) of `code`.
+  void find_quads(const std::array<double, 4>& code, double tolerance,
+                  std::vector<std::pair<std::uint32_t, double>>& out) const;
+  // Indices of stars within radius_deg (angular) of a sky position, brightest first.
+  std::vector<std::uint32_t> stars_near(double ra_deg, double dec_deg, double radius_deg) const;
+
+ private:
+  SkyIndex() = default;
+  void build_quads();
+
+  core::SkyPosition centre_;
+  double radius_deg_ = 0.0;
+  SkyIndexOptions options_;
+  double mag_limit_ = 0.0;
+  TangentPlane plane_;
+  std::vector<Star> stars_;
+  std::vector<std::uint32_t> uniform_;  // indices of the uniformised subset
+  std::vector<Quad> quads_;
+  detail::PointCloud<2> star_points_;
+  std::unique_ptr<detail::KdTree<2>> star_tree_;
+  detail::PointCloud<4> codes_;
+  std::unique_ptr<detail::KdTree<4>> code_tree_;
+};
+
+}  // namespace lvmagp::astrometry

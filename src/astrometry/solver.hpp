@@ -1,0 +1,137 @@
+// astrometry/solver.hpp: plate solving behind one interface (built-in hinted, astrometry.net).
+//
+// A Solver turns a star list (FITS pixels, (1, 1) = centre of the first pixel; flux in any unit,
+// only its order matters) and hints (scale, position) into a SolveResult: a TAN (or TAN-SIP) Wcs,
+// the centre RA/Dec of pixel ((W + 1) / 2, (H + 1) / 2), PA of the image +y axis east of north in
+// [0, 360), scale, parity (wcs.hpp Notes 2-3), the matched stars and a confidence. Bad input
+// (fewer than 4 stars, a Dec hint outside [-90, 90], a scale <= 0, non-finite values) is a
+// core::Error (kInvalidArgument) naming the field; a valid frame that does not solve is a
+// SolveResult with solved = false and a reason. Time is measured only through the injected
+// ElapsedSeconds function (no system clock here). Solvers are thread-safe (const solve()).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "astrometry/catalog.hpp"
+#include "astrometry/wcs.hpp"
+#include "core/angle.hpp"
+#include "core/clock.hpp"
+#include "core/result.hpp"
+
+namespace lvmagp::astrometry {
+
+// One detected star: FITS pixel position and a flux (brighter = larger; ADU, e-, any unit).
+struct ImageStar {
+  double x_px = 0.0;
+  double y_px = 0.0;
+  double flux = 0.0;
+};
+
+// Seconds elapsed since the solve started; the caller's clock (elapsed_seconds(core::Clock&)
+// below, or a fake in tests). An empty function disables the time limit and time_s is 0.
+using ElapsedSeconds = std::function<double()>;
+
+// An ElapsedSeconds reading `clock` (not owned; must outlive the function), zero at this call.
+ElapsedSeconds elapsed_seconds(const core::Clock& clock);
+
+enum class SolverBackend {
+  kBuiltin,        // HintedSolver (hinted_solver.hpp): quads + Bayesian verification + TAN fit
+  kAstrometryNet,  // Debian's astrometry.net (not built yet: make_solver returns kUnavailable)
+};
+std::string_view to_string(SolverBackend backend);  // "builtin" | "astrometry.net"
+core::Result<SolverBackend> parse_solver_backend(std::string_view name);
+
+struct SolveOptions {
+  // Image size in pixels (NAXIS1, NAXIS2); LVM guide cameras are 1600 x 1100. Both >= 16.
+  int width_px = 1600;
+  int height_px = 1100;
+  // Pixel-scale hint and its fractional tolerance: solutions with a scale outside
+  // scale_arcsec_per_px * (1 -+ scale_tolerance) are not considered. Default 1.009"/px (9 um
+  // pixels at f = 1839.8 mm) +- 10 %. scale > 0; tolerance in [0, 0.5].
+  double scale_arcsec_per_px = 1.009;
+  double scale_tolerance = 0.10;
+  // Position hint (ICRS, the image centre) and the radius around it that is searched, deg.
+  // Without a hint the built-in solver fails (it is not a blind solver). radius in (0, 10].
+  std::optional<core::SkyPosition> hint;
+  double search_radius_deg = 1.0;
+  // Brightest image stars used to build patterns (quads); more is slower but more robust.
+  // >= 4.
+  int max_pattern_stars = 30;
+  // Brightest image stars used in verification and the fit (the rest are ignored). >= 4.
+  int max_verify_stars = 150;
+  // Accept a match when its log-odds against a random alignment exceeds this (Lang et al. 2010,
+  // AJ 139, 1782, Sec. 2.3: astrometry.net accepts at odds 1e9, ln = 20.7).
+  double min_log_odds = 20.7;
+  // A solution needs at least this many matched stars after the final fit. >= 4.
+  int min_matched = 6;
+  // Highest SIP order fitted (0 = pure TAN, else 2 or 3); a SIP order is used only with at least
+  // 10 matched stars per fitted coefficient and when it lowers the residual by more than the
+  // Bayesian information criterion asks.
+  int max_sip_order = 3;
+  // Give up after this many seconds as measured by ElapsedSeconds (default 2 s). > 0.
+  double time_limit_s = 2.0;
+
+  // Checks every field; the message names the field, its value and the rule it breaks.
+  core::Status validate() const;
+};
+
+// A matched pair: image star (index into the input list) and catalog star.
+struct StarMatch {
+  int image_index = 0;
+  std::uint64_t catalog_id = 0;
+  double x_px = 0.0;  // image position (FITS)
+  double y_px = 0.0;
+  double ra_deg = 0.0;  // catalog position
+  double dec_deg = 0.0;
+  double residual_arcsec = 0.0;  // |fitted position - catalog position|
+};
+
+struct SolveResult {
+  bool solved = false;
+  // Why not solved ("no pattern match in 1.0 deg around ...", "time limit 2 s reached"); empty
+  // when solved.
+  std::string reason;
+  Wcs wcs;                   // valid only when solved
+  core::SkyPosition centre;  // ICRS of pixel ((W + 1) / 2, (H + 1) / 2)
+  core::Angle pa;            // of the image +y axis, east of north, [0, 360)
+  double scale_arcsec_per_px = 0.0;
+  int parity = 0;     // +1 or -1 (wcs.hpp Note 2); 0 when not solved
+  int sip_order = 0;  // 0 = pure TAN
+  std::vector<StarMatch> matches;
+  double rms_arcsec = 0.0;  // RMS of the matches' residuals
+  double log_odds = 0.0;    // confidence: ln(odds of a true match vs. a random alignment)
+  double time_s = 0.0;      // as measured by ElapsedSeconds
+  int hypotheses_tested = 0;
+
+  int n_matched() const { return static_cast<int>(matches.size()); }
+  // "solved: RA 123.456789 Dec -45.678901 PA 12.3456 scale 1.0091 parity +1, 42 stars,
+  // rms 0.08", log-odds 310, 4.1 ms" or "not solved: <reason>".
+  std::string brief() const;
+};
+
+class Solver {
+ public:
+  virtual ~Solver() = default;
+  // Solves one frame. elapsed (may be empty) enforces options.time_limit_s.
+  virtual core::Result<SolveResult> solve(std::span<const ImageStar> stars,
+                                          const SolveOptions& options,
+                                          const ElapsedSeconds& elapsed = {}) const = 0;
+  virtual SolverBackend backend() const = 0;
+};
+
+// Checks a star list against the options: at least 4 stars, finite values, not all on a line.
+core::Status validate_stars(std::span<const ImageStar> stars, const SolveOptions& options);
+
+// The solver of a backend over a catalog (shared, must be immutable). kAstrometryNet: kUnavailable
+// until its adapter exists.
+core::Result<std::shared_ptr<const Solver>> make_solver(SolverBackend backend,
+                                                        std::shared_ptr<const Catalog> catalog);
+
+}  // namespace lvmagp::astrometry
