@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <random>
 #include <string>
 #include <vector>
@@ -21,7 +22,8 @@ namespace {
 using namespace lvmagp::image;
 
 // LVM guider frame: 1600x1100, gain 5, read noise 5.6 e-, sky 200 ADU, FWHM 3 px, 150 stars of
-// SNR 5-3000 and 16 hot pixels (the count SEP reports per LVM frame).
+// SNR 5-3000 and 16 hot pixels (the count SEP reports per LVM frame). (A rendered frame from
+// sim::Renderer would be closer to the sky; this one keeps the benchmark independent of sim.)
 const ImageF& frame() {
   static const ImageF f = [] {
     std::mt19937_64 rng(1234);
@@ -87,17 +89,30 @@ void BM_MeasureStar(benchmark::State& state) {
 }
 BENCHMARK(BM_MeasureStar)->Unit(benchmark::kMicrosecond);
 
-double median_ms(DetectorKind kind, int repeats) {
-  std::vector<double> t;
+// Median wall and thread-CPU milliseconds of the whole chain (the machine may be loaded: CPU
+// time is the steadier figure).
+struct Timing {
+  double wall_ms = 0, cpu_ms = 0;
+};
+double thread_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+Timing median_ms(DetectorKind kind, int repeats) {
+  std::vector<double> t, c;
   for (int i = 0; i < repeats; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = thread_cpu_ms();
     auto r = find_stars(frame(), options(kind));
     benchmark::DoNotOptimize(r);
+    c.push_back(thread_cpu_ms() - c0);
     t.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   std::sort(t.begin(), t.end());
-  return t[t.size() / 2];
+  std::sort(c.begin(), c.end());
+  return {t[t.size() / 2], c[c.size() / 2]};
 }
 
 double json_number(const std::string& s, const std::string& key) {
@@ -113,33 +128,40 @@ void compare_with_peers() {
     std::printf("peers: cannot write %s: %s\n", path.c_str(), s.error().brief().c_str());
     return;
   }
-  const double ours_dao = median_ms(DetectorKind::kDaofind, 30);
-  const double ours_sep = median_ms(DetectorKind::kSep, 30);
-  const std::string cmd = std::string("/usr/bin/python3 ") + LVMAGP_BENCH_DIR +
-                          "/detect_peers.py " + path + " 3.0 5.0 5 20 2>&1";
+  const Timing dao = median_ms(DetectorKind::kDaofind, 30);
+  const Timing sep = median_ms(DetectorKind::kSep, 30);
+  const std::string cmd =
+      std::string("OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 /usr/bin/python3 ") + LVMAGP_BENCH_DIR +
+      "/detect_peers.py " + path + " 3.0 5.0 5 20 2>&1";
   std::string out;
   if (FILE* p = popen(cmd.c_str(), "r")) {
     char buf[4096];
     while (fgets(buf, sizeof buf, p)) out += buf;
     pclose(p);
   }
-  std::printf("\nSide by side on the same 1600x1100 frame (median ms per frame, single thread):\n");
-  std::printf("  lvmagp daofind detect+measure+select: %8.2f ms\n", ours_dao);
-  std::printf("  lvmagp sep     detect+measure+select: %8.2f ms\n", ours_sep);
+  std::printf(
+      "\nSide by side on the same 1600x1100 frame (median per frame, single thread;\n"
+      "wall ms / CPU ms):\n");
+  std::printf("  lvmagp daofind detect+measure+select: %8.2f / %8.2f\n", dao.wall_ms, dao.cpu_ms);
+  std::printf("  lvmagp sep     detect+measure+select: %8.2f / %8.2f\n", sep.wall_ms, sep.cpu_ms);
   const double pu = json_number(out, "photutils_ms"), pf = json_number(out, "photutils_fit_ms");
-  const double se = json_number(out, "sep_ms");
+  const double puc = json_number(out, "photutils_cpu_ms"),
+               pfc = json_number(out, "photutils_fit_cpu_ms");
+  const double se = json_number(out, "sep_ms"), sec = json_number(out, "sep_cpu_ms");
   if (pu > 0) {
     std::printf(
-        "  photutils DAOStarFinder:              %8.2f ms (+ %.2f ms for %g astropy Gaussian "
-        "fits)\n",
-        pu, pf, json_number(out, "photutils_fit_n"));
-    std::printf("  ratio photutils(+fits) / lvmagp daofind: %.1fx\n",
-                (pu + std::max(pf, 0.0)) / ours_dao);
+        "  photutils DAOStarFinder:              %8.2f / %8.2f (+ %.2f / %.2f for %g astropy "
+        "Gaussian fits)\n",
+        pu, puc, pf, pfc, json_number(out, "photutils_fit_n"));
+    std::printf("  ratio photutils(+fits) / lvmagp daofind: wall %.1fx, CPU %.1fx\n",
+                (pu + std::max(pf, 0.0)) / dao.wall_ms, (puc + std::max(pfc, 0.0)) / dao.cpu_ms);
   }
   if (se > 0) {
-    std::printf("  python sep Background + extract:      %8.2f ms\n", se);
-    std::printf("  ratio sep / lvmagp daofind: %.1fx, sep / lvmagp sep: %.1fx\n", se / ours_dao,
-                se / ours_sep);
+    std::printf("  python sep Background + extract:      %8.2f / %8.2f\n", se, sec);
+    std::printf(
+        "  ratio sep / lvmagp daofind: wall %.1fx, CPU %.1fx; sep / lvmagp sep: wall %.1fx, "
+        "CPU %.1fx\n",
+        se / dao.wall_ms, sec / dao.cpu_ms, se / sep.wall_ms, sec / sep.cpu_ms);
   }
   if (pu <= 0 && se <= 0) std::printf("  peers unavailable: %s\n", out.c_str());
 }

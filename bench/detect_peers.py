@@ -15,12 +15,14 @@ from astropy.stats import sigma_clipped_stats
 
 
 def median_ms(fn, repeats):
-    times, out = [], None
+    """Median wall and process-CPU milliseconds of fn() over repeats calls, and its last result."""
+    times, cpu, out = [], [], None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
+        cpu.append((time.process_time() - c0) * 1e3)
         times.append((time.perf_counter() - t0) * 1e3)
-    return float(np.median(times)), out
+    return float(np.median(times)), float(np.median(cpu)), out
 
 
 def main():
@@ -35,8 +37,9 @@ def main():
             finder = DAOStarFinder(fwhm=fwhm, threshold=thresh * std, sigma_radius=2.0)
             return finder(data - median)
 
-        ms, tab = median_ms(photutils_run, repeats)
+        ms, cpu, tab = median_ms(photutils_run, repeats)
         result["photutils_ms"] = ms
+        result["photutils_cpu_ms"] = cpu
         result["photutils_n"] = 0 if tab is None else len(tab)
         if tab is not None and n_fit > 0:
             from astropy.modeling import fitting, models
@@ -60,8 +63,9 @@ def main():
                         break
                 return done
 
-            ms_fit, done = median_ms(fit_run, max(1, repeats // 2))
+            ms_fit, cpu_fit, done = median_ms(fit_run, max(1, repeats // 2))
             result["photutils_fit_ms"] = ms_fit
+            result["photutils_fit_cpu_ms"] = cpu_fit
             result["photutils_fit_n"] = done
     except ImportError as exc:
         result["photutils_error"] = str(exc)
@@ -73,8 +77,9 @@ def main():
             bkg = sep.Background(d)
             return sep.extract(d - bkg, thresh, err=bkg.globalrms)
 
-        ms, objs = median_ms(sep_run, repeats)
+        ms, cpu, objs = median_ms(sep_run, repeats)
         result["sep_ms"] = ms
+        result["sep_cpu_ms"] = cpu
         result["sep_n"] = len(objs)
     except ImportError as exc:
         result["sep_error"] = str(exc)

@@ -66,8 +66,11 @@ void filter_grid(std::vector<float>& grid, int nx, int ny, int size) {
   for (int j = 0; j < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
       win.clear();
-      for (int dj = -h; dj <= h; ++dj)
-        for (int di = -h; di <= h; ++di) {
+      // The window shrinks symmetrically at the grid edges: a truncated one-sided window would
+      // bias the median of a sky gradient by half a mesh step.
+      const int hx = std::min({h, i, nx - 1 - i}), hy = std::min({h, j, ny - 1 - j});
+      for (int dj = -hy; dj <= hy; ++dj)
+        for (int di = -hx; di <= hx; ++di) {
           const int a = i + di, b = j + dj;
           if (a >= 0 && b >= 0 && a < nx && b < ny) win.push_back(grid[b * nx + a]);
         }
@@ -207,18 +210,24 @@ void Background::level_row(int iy, float* out) const {
     std::fill(out, out + width_, float(level_at(0, iy)));
     return;
   }
-  // Piecewise linear along x between mesh centres: evaluate per pixel (cheap, no allocation).
+  // The row through the mesh grid (vertical interpolation, nx values), then piecewise linear
+  // along x between mesh centres, clamped outside the outer centres; no per-pixel division.
   const double v = std::clamp((iy + 0.5) / mesh_px_ - 0.5, 0.0, double(ny_ - 1));
   const int j0 = std::min(int(v), ny_ - 1), j1 = std::min(j0 + 1, ny_ - 1);
   const double fv = v - j0;
-  for (int ix = 0; ix < width_; ++ix) {
-    const double u = std::clamp((ix + 0.5) / mesh_px_ - 0.5, 0.0, double(nx_ - 1));
-    const int i0 = std::min(int(u), nx_ - 1), i1 = std::min(i0 + 1, nx_ - 1);
-    const double fu = u - i0;
-    const double a = level_[j0 * nx_ + i0] * (1 - fu) + level_[j0 * nx_ + i1] * fu;
-    const double b = level_[j1 * nx_ + i0] * (1 - fu) + level_[j1 * nx_ + i1] * fu;
-    out[ix] = float(a * (1 - fv) + b * fv);
+  auto mesh = [&](int i) { return level_[j0 * nx_ + i] * (1 - fv) + level_[j1 * nx_ + i] * fv; };
+  const double m = mesh_px_;
+  int ix = 0;
+  // Left of the first centre ((0 + 0.5) m - 0.5): constant.
+  const double first = mesh(0);
+  for (; ix < width_ && ix <= 0.5 * m - 0.5; ++ix) out[ix] = float(first);
+  for (int i = 0; i + 1 < nx_ && ix < width_; ++i) {
+    const double a = mesh(i), b = mesh(i + 1), c0 = (i + 0.5) * m - 0.5, c1 = c0 + m;
+    const double slope = (b - a) / m;
+    for (; ix < width_ && ix <= c1; ++ix) out[ix] = float(a + slope * (ix - c0));
   }
+  const double last = mesh(nx_ - 1);
+  for (; ix < width_; ++ix) out[ix] = float(last);
 }
 
 ImageF Background::level_map() const {

@@ -29,13 +29,15 @@ enum class BackgroundMethod {
 
 struct BackgroundOptions {
   BackgroundMethod method = BackgroundMethod::kMesh;
-  // Mesh size in pixels, both axes. Default 64 (SExtractor BACK_SIZE).
-  int mesh_px = 64;
+  // Mesh size in pixels, both axes. Default 128 (SExtractor's BACK_SIZE is 64; the LVM guide
+  // sky is smooth on 2' scales, and 128 px meshes of 1024 samples cost a quarter of 64 px ones).
+  int mesh_px = 128;
   // Median filter over the mesh grid, in meshes (odd). Default 3 (SExtractor BACK_FILTERSIZE).
   int filter_meshes = 3;
-  // kMesh only: use every sample_stride-th pixel along both axes of a mesh. Default 2 (a 64 px
-  // mesh gives 1024 samples, plenty for a median; the tests show the result matches SEP).
-  int sample_stride = 2;
+  // kMesh only: use every sample_stride-th pixel along both axes of a mesh. Default 4 (a 128 px
+  // mesh gives 1024 samples: the mode scatters by ~0.07 sigma; background_test shows the result
+  // matches SEP's, which reads every pixel, to 0.2 sigma).
+  int sample_stride = 4;
   // kMesh only: clipping half-width in RMS units for the clipped mean. Default 3 (SExtractor).
   double clip_sigma = 3.0;
 

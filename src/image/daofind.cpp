@@ -1,7 +1,9 @@
 #include "image/daofind.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 
 #include <fmt/format.h>
 #include <Eigen/Dense>
@@ -71,6 +73,26 @@ DaofindKernel::DaofindKernel(const DaofindOptions& o) {
 }
 
 namespace {
+
+// Row kernels over n floats, n a multiple of 8, in blocks of 8 with no aliasing: GCC's -O2
+// vectoriser (very cheap cost model) turns each block into SIMD without epilogues or checks.
+constexpr int kBlock = 8;
+void row_scale(float* __restrict y, const float* __restrict a, float c, int n) {
+  for (int b = 0; b < n; b += kBlock)
+    for (int v = 0; v < kBlock; ++v) y[b + v] = c * a[b + v];
+}
+void row_axpy(float* __restrict y, const float* __restrict a, float c, int n) {
+  for (int b = 0; b < n; b += kBlock)
+    for (int v = 0; v < kBlock; ++v) y[b + v] += c * a[b + v];
+}
+void row_pair(float* __restrict y, const float* __restrict a, const float* __restrict b_, int n) {
+  for (int b = 0; b < n; b += kBlock)
+    for (int v = 0; v < kBlock; ++v) y[b + v] = a[b + v] + b_[b + v];
+}
+void row_add2(float* __restrict y, const float* __restrict a, const float* __restrict b_, int n) {
+  for (int b = 0; b < n; b += kBlock)
+    for (int v = 0; v < kBlock; ++v) y[b + v] += a[b + v] + b_[b + v];
+}
 
 // Weighted linear least squares of m(i) on the basis columns (up to 3), returns coefficients.
 template <int N>
@@ -216,77 +238,55 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   DetectionList result;
   if (w < 4 * kh + 1 || h < 4 * kh + 1) return result;  // too small for one kernel: no stars
 
-  // Distinct footprint row half-widths: one horizontal pass per width.
-  std::vector<int> widths;
-  std::vector<int> width_index(ks, -1);
-  for (int j = -kh; j <= kh; ++j) {
-    const int rw = kernel.row_half_width(j);
-    if (rw < 0) continue;
-    auto it = std::find(widths.begin(), widths.end(), rw);
-    if (it == widths.end()) {
-      widths.push_back(rw);
-      it = widths.end() - 1;
-    }
-    width_index[j + kh] = int(it - widths.begin());
-  }
-  // Kernel = (g - gbar) / denom on the footprint, g = g1(i) g1(j): out = sum_j [g1(j) H_w(j) -
-  // gbar S_w(j)] / denom, with H_w the g1-weighted and S_w the plain row sums of half-width w.
-  const double inv_denom = kernel.relerr() * kernel.relerr();
-  double gsum = 0.0;
-  int npix = 0;
-  for (int j = -kh; j <= kh; ++j)
-    for (int i = -kh; i <= kh; ++i)
-      if (kernel.in_footprint(i, j)) {
-        gsum += kernel.gauss_1d(i) * kernel.gauss_1d(j);
-        ++npix;
-      }
-  const float gbar = float(gsum / npix);
-  const std::size_t nw = widths.size();
-  std::vector<float> hbuf(nw * ks * w, 0.0f), sbuf(nw * ks * w, 0.0f), clean(w), levels(w);
-  std::vector<float> g1(ks);
-  for (int i = -kh; i <= kh; ++i) g1[i + kh] = float(kernel.gauss_1d(i));
+  // The kernel is symmetric in i and in j. Per input row, R_a(x) = sum_i K(i, a) src(x + i) for
+  // a = 0..kh, from the pair sums src(x - i) + src(x + i) shared by every a; the output row is
+  // R_0(y) + sum_a [R_a(y - a) + R_a(y + a)]: ~15 operations per pixel for a 5x5 kernel, and the
+  // same weights as DaofindKernel::weight (no background subtraction: the kernel sums to zero).
+  const int nrow = kh + 1;
+  std::vector<float> coef(std::size_t(nrow) * nrow, 0.0f);
+  for (int a = 0; a <= kh; ++a)
+    for (int i = 0; i <= kh; ++i)
+      if (kernel.in_footprint(i, a)) coef[a * nrow + i] = float(kernel.weight(i, a));
+  // Output columns kh .. w - kh - 1, computed in a padded span of n (a multiple of 8) floats;
+  // every buffer below is indexed from column kh and padded so reads stay inside it.
+  const int n = ((w - 2 * kh + kBlock - 1) / kBlock) * kBlock;
+  const std::size_t stride = std::size_t(n);
+  std::vector<float> rbuf(std::size_t(nrow) * ks * stride, 0.0f), pairs(std::size_t(nrow) * stride);
+  std::vector<float> clean(std::size_t(n) + 2 * kh, 0.0f), levels(w), outrow(stride);
   ImageF conv(w, h, 0.0f);
-  std::vector<float> acc(w);
   for (int y = 0; y < h; ++y) {
     // Clean row: masked or non-finite pixels take the local background (they add no signal).
     const float* row = image.data() + std::size_t(y) * w;
     const std::uint8_t* mrow = mask ? mask->data() + std::size_t(y) * w : nullptr;
-    bool need_levels = false;
-    for (int x = 0; x < w; ++x) need_levels |= !std::isfinite(row[x]) || (mrow && mrow[x]);
-    if (need_levels) bkg.level_row(y, levels.data());
+    // Any non-finite (exponent bits all set) or masked pixel in the row? Branch-free.
+    std::uint32_t special = 0;
     for (int x = 0; x < w; ++x)
-      clean[x] = (!std::isfinite(row[x]) || (mrow && mrow[x])) ? levels[x] : row[x];
+      special |= std::uint32_t((std::bit_cast<std::uint32_t>(row[x]) & 0x7f800000u) == 0x7f800000u);
+    if (mrow)
+      for (int x = 0; x < w; ++x) special |= mrow[x];
+    if (special) {
+      bkg.level_row(y, levels.data());
+      for (int x = 0; x < w; ++x)
+        clean[x] = (!std::isfinite(row[x]) || (mrow && mrow[x])) ? levels[x] : row[x];
+    } else {
+      std::copy(row, row + w, clean.begin());
+    }
+    const float* src = clean.data() + kh;  // src[k] = pixel kh + k; zero padding past w
+    for (int i = 1; i <= kh; ++i) row_pair(&pairs[i * stride], src - i, src + i, n);
     const int slot = y % ks;
-    for (std::size_t q = 0; q < nw; ++q) {
-      float* hr = &hbuf[(q * ks + slot) * w];
-      float* sr = &sbuf[(q * ks + slot) * w];
-      const int rw = widths[q];
-      std::fill(hr, hr + w, 0.0f);
-      std::fill(sr, sr + w, 0.0f);
-      for (int i = -rw; i <= rw; ++i) {
-        const float gi = g1[i + kh];
-        const float* src = clean.data() + i;
-        for (int x = kh; x < w - kh; ++x) {
-          hr[x] += gi * src[x];
-          sr[x] += src[x];
-        }
-      }
+    for (int a = 0; a <= kh; ++a) {
+      float* r = &rbuf[(std::size_t(a) * ks + slot) * stride];
+      row_scale(r, src, coef[a * nrow], n);
+      for (int i = 1; i <= kh; ++i)
+        if (coef[a * nrow + i] != 0.0f) row_axpy(r, &pairs[i * stride], coef[a * nrow + i], n);
     }
     if (y < 2 * kh) continue;
     const int yc = y - kh;  // output row: rows yc-kh .. yc+kh are in the ring
-    std::fill(acc.begin(), acc.end(), 0.0f);
-    for (int j = -kh; j <= kh; ++j) {
-      const int q = width_index[j + kh];
-      if (q < 0) continue;
-      const int s = (yc + j) % ks;
-      const float* hr = &hbuf[(q * ks + s) * w];
-      const float* sr = &sbuf[(q * ks + s) * w];
-      const float gj = g1[j + kh];
-      for (int x = kh; x < w - kh; ++x) acc[x] += gj * hr[x] - gbar * sr[x];
-    }
-    float* out = conv.row(yc).data();
-    const float f = float(inv_denom);
-    for (int x = kh; x < w - kh; ++x) out[x] = acc[x] * f;
+    std::copy_n(&rbuf[std::size_t(yc % ks) * stride], n, outrow.begin());
+    for (int a = 1; a <= kh; ++a)
+      row_add2(outrow.data(), &rbuf[(std::size_t(a) * ks + (yc - a) % ks) * stride],
+               &rbuf[(std::size_t(a) * ks + (yc + a) % ks) * stride], n);
+    std::copy_n(outrow.begin(), w - 2 * kh, conv.row(yc).data() + kh);
   }
 
   // Peaks: local maxima over the footprint above the local threshold, 2 kh from the edges.

@@ -42,8 +42,9 @@ struct DaofindOptions {
   // none (saturation is a selection rule, select.hpp).
   double peak_max_adu = std::numeric_limits<double>::infinity();
   // Reject a peak whose sharpness exceeds this fraction of a lone hot pixel's sharpness
-  // (1/K(0,0)). Default 0.8: a star at the kernel FWHM sits near 0.6 of it, a star of half the
-  // kernel FWHM near 0.73; a hot pixel at 1.0 (minus noise). 0 disables.
+  // (1/K(0,0)). Default 0.8. Measured for the default 3 px kernel (1/K(0,0) = 2.09, noiseless
+  // Gaussian stars): a star of the kernel FWHM sits at 0.29 of it, FWHM 1.5 px at 0.48, FWHM
+  // 1 px at 0.71; a hot pixel at 1.0 (minus noise). 0 disables.
   double hot_pixel_ratio = 0.8;
   // Keep only the brightest N by SNR (photutils brightest). Default 0 = all.
   int max_stars = 0;

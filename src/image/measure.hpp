@@ -1,13 +1,15 @@
 // image/measure.hpp: measurement of detected stars: PSF fits, FWHM, HFD/HFR, flux, SNR, peak.
 //
 // For each Detection a box of (2 cutout_half + 1)^2 pixels is fitted with the elliptical
-// Gaussian and (optionally) the elliptical Moffat of psf_fit.hpp. The reported position, FWHM
-// and flux come from the model that fits: the Moffat when its chi2 is lower by more than
-// moffat_aic_margin (Akaike's 2 per extra parameter), else the Gaussian (a Gaussian fit reads a
-// beta = 3 Moffat 10-12 % wide). HFR is the radius enclosing half the background-subtracted flux
-// inside the box (pixels sorted by distance from the fitted centre, linear interpolation), HFD =
-// 2 HFR. Positions in and out: FITS pixels. A fit that fails never throws: the star keeps the
-// detector's values and carries kStarFitFailed. Pure functions; thread-safe.
+// Gaussian and (optionally) the elliptical Moffat of psf_fit.hpp, the Moffat started from the
+// Gaussian solution (FWHM x 0.9, beta 3: a Gaussian fit reads a beta = 3 Moffat ~10 % wide). The
+// reported position, FWHM and flux come from the model that fits: the Moffat when its chi2 is lower
+// by more than moffat_aic_margin (Akaike's 2 per extra parameter), else the Gaussian (a Gaussian
+// fit reads a beta = 3 Moffat 10-12 % wide). HFR is the radius enclosing half the
+// background-subtracted flux inside the box (pixels sorted by distance from the fitted centre,
+// linear interpolation), HFD = 2 HFR. Positions in and out: FITS pixels. A fit that fails never
+// throws: the star keeps the detector's values and carries kStarFitFailed. Pure functions;
+// thread-safe.
 #pragma once
 
 #include <cstdint>
@@ -25,6 +27,7 @@ enum StarFlag : std::uint32_t {
   kStarMoffatFailed = 1u << 1,  // the Moffat fit was tried and is not usable
   kStarTruncated = 1u << 2,     // the fit box was clipped by the frame edge
   kStarMasked = 1u << 3,        // masked pixels inside the fit box
+  kStarMoffatTried = 1u << 4,   // a Moffat fit was run (usable or not)
 };
 
 struct MeasureOptions {
@@ -34,7 +37,8 @@ struct MeasureOptions {
   // Half-size of the fit box, px; 0 = automatic, ceil(2 * fwhm_guess_px) + 1, at least 5.
   // Default 0.
   int cutout_half_px = 0;
-  // Also fit a Moffat and report the better model. Default true.
+  // measure_star() also fits a Moffat (started from the Gaussian solution) and reports the better
+  // model. Default true. find_stars() sets it per star (FindStarsOptions::max_moffat).
   bool fit_moffat = true;
   // Moffat wins only if chi2_moffat + margin < chi2_gaussian. Default 2 (AIC).
   double moffat_aic_margin = 2.0;
@@ -68,6 +72,11 @@ double half_flux_radius(const Cutout& cutout, double cx, double cy, double backg
 
 Star measure_star(const ImageF& image, const Background& bkg, const Mask* mask,
                   const Detection& detection, const MeasureOptions& options);
+
+// Adds the Moffat fit to a star measured without it (started from its Gaussian solution) and
+// re-chooses the reported model; a star whose Gaussian fit failed is left as it is.
+void add_moffat_fit(const ImageF& image, const Background& bkg, const Mask* mask, Star& star,
+                    const MeasureOptions& options);
 
 std::vector<Star> measure_stars(const ImageF& image, const Background& bkg, const Mask* mask,
                                 std::span<const Detection> detections,

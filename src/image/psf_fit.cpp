@@ -39,28 +39,32 @@ struct GaussianModel {
   }
 };
 
+// Moffat as (1 + eta q')^(-1/eta), eta = 1/beta, q' = dx^T P' dx: P' = beta P stays finite as
+// beta -> infinity (the Gaussian exp(-q') is the eta -> 0 limit), so a Gaussian-like star fits in
+// a few iterations instead of crawling along the (beta, P) valley.
 struct MoffatModel {
   static constexpr int N = 8;
   static double eval(const Vec<N>& p, double x, double y, Vec<N>* g) {
     double m = 0.0;
     if (g) g->setZero();
-    const double beta = p[7];
+    const double eta = p[7], inv_eta = 1.0 / eta;
     for (int sj = 0; sj < 2; ++sj)
       for (int si = 0; si < 2; ++si) {
         const double dx = x + (si ? kGl : -kGl) - p[0], dy = y + (sj ? kGl : -kGl) - p[1];
-        const double u = 1.0 + p[4] * dx * dx + 2 * p[5] * dx * dy + p[6] * dy * dy;
+        const double q = p[4] * dx * dx + 2 * p[5] * dx * dy + p[6] * dy * dy;
+        const double u = 1.0 + eta * q;
         const double lu = std::log(u);
-        const double f = std::exp(-beta * lu);  // u^-beta
+        const double f = std::exp(-lu * inv_eta);  // u^(-1/eta)
         m += f;
         if (g) {
-          const double h = p[2] * beta * f / u;  // A beta u^(-beta-1)
+          const double h = p[2] * f / u;  // -d(A f)/dq'
           (*g)[0] += 2 * h * (p[4] * dx + p[5] * dy);
           (*g)[1] += 2 * h * (p[5] * dx + p[6] * dy);
           (*g)[2] += f;
           (*g)[4] -= h * dx * dx;
           (*g)[5] -= 2 * h * dx * dy;
           (*g)[6] -= h * dy * dy;
-          (*g)[7] -= p[2] * f * lu;
+          (*g)[7] += p[2] * f * (lu * inv_eta * inv_eta - q * inv_eta / u);
         }
       }
     if (g) {
@@ -93,11 +97,13 @@ Shape shape_of(const Vec<M::N>& p) {
     s -= kBoxVar * Eigen::Matrix2d::Identity();
     out.flux = 2 * std::numbers::pi * p[2] / std::sqrt(det);
   } else {
-    out.flux = std::numbers::pi * p[2] / ((p[7] - 1.0) * std::sqrt(det));
+    // P = eta P': alpha^2 = eigenvalues of P'^-1 / eta; flux = pi A / ((beta - 1) sqrt(det P)).
+    s /= p[7];
+    out.flux = std::numbers::pi * p[2] / ((1.0 - p[7]) * std::sqrt(det));
   }
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(s);
   const double l0 = std::max(es.eigenvalues()[0], 0.0), l1 = std::max(es.eigenvalues()[1], 0.0);
-  const double scale = M::N == 7 ? kFwhmPerSigma : 2.0 * std::sqrt(std::pow(2.0, 1.0 / p[7]) - 1.0);
+  const double scale = M::N == 7 ? kFwhmPerSigma : 2.0 * std::sqrt(std::pow(2.0, p[7]) - 1.0);
   out.major = scale * std::sqrt(l1);
   out.minor = scale * std::sqrt(l0);
   const Eigen::Vector2d v = es.eigenvectors().col(1);
@@ -117,9 +123,10 @@ bool project(Vec<M::N>& p, const Cutout& c, const PsfFitOptions& o, bool* at_bou
   p[2] = std::max(p[2], 1e-12);
   double beta = 0.0;
   if constexpr (M::N == 8) {
-    if (p[7] <= o.min_beta || p[7] >= o.max_beta) *at_bound = true;
-    p[7] = std::clamp(p[7], o.min_beta, o.max_beta);
-    beta = p[7];
+    const double eta_lo = 1.0 / o.max_beta, eta_hi = 1.0 / o.min_beta;
+    if (p[7] <= eta_lo || p[7] >= eta_hi) *at_bound = true;
+    p[7] = std::clamp(p[7], eta_lo, eta_hi);
+    beta = 1.0 / p[7];
   }
   Eigen::Matrix2d pm;
   pm << p[4], p[5], p[5], p[6];
@@ -130,8 +137,9 @@ bool project(Vec<M::N>& p, const Cutout& c, const PsfFitOptions& o, bool* at_bou
     lo = std::pow(o.min_fwhm_px / kFwhmPerSigma, 2) + kBoxVar;
     hi = std::pow(o.max_fwhm_px / kFwhmPerSigma, 2) + kBoxVar;
   } else {
-    lo = std::pow(moffat_alpha(o.min_fwhm_px, beta), 2);
-    hi = std::pow(moffat_alpha(o.max_fwhm_px, beta), 2);
+    // eigenvalues of P'^-1 = alpha^2 / beta
+    lo = std::pow(moffat_alpha(o.min_fwhm_px, beta), 2) / beta;
+    hi = std::pow(moffat_alpha(o.max_fwhm_px, beta), 2) / beta;
   }
   Eigen::Vector2d ev = es.eigenvalues();  // of P
   bool clipped = false;
@@ -154,28 +162,46 @@ bool project(Vec<M::N>& p, const Cutout& c, const PsfFitOptions& o, bool* at_bou
 template <class M>
 struct Lm {
   const Cutout& c;
-  const std::vector<double>& w;  // inverse variances (0 = excluded)
+  // Usable pixels (weight > 0) of the cutout, gathered once per pass.
+  std::vector<double> xs, ys, data, sqrt_w;
+  // Scratch: weighted Jacobian (one column per pixel) and weighted residuals.
+  mutable Eigen::Matrix<double, M::N, Eigen::Dynamic> jac;
+  mutable Eigen::VectorXd res;
 
-  // chi2 and optionally the normal equations at p.
-  double accumulate(const Vec<M::N>& p, Mat<M::N>* jtj, Vec<M::N>* jtr) const {
-    double chi2 = 0.0;
-    if (jtj) jtj->setZero();
-    if (jtr) jtr->setZero();
-    Vec<M::N> g;
+  Lm(const Cutout& cutout, const std::vector<double>& w) : c(cutout) {
     for (int j = 0; j < c.height; ++j)
       for (int i = 0; i < c.width; ++i) {
         const int k = j * c.width + i;
         if (w[k] <= 0.0) continue;
-        const double m = M::eval(p, i, j, jtj ? &g : nullptr);
-        const double r = c.data[k] - m;
-        chi2 += w[k] * r * r;
-        if (jtj) {
-          jtj->template selfadjointView<Eigen::Lower>().rankUpdate(g, w[k]);
-          *jtr += (w[k] * r) * g;
-        }
+        xs.push_back(i);
+        ys.push_back(j);
+        data.push_back(c.data[k]);
+        sqrt_w.push_back(std::sqrt(w[k]));
       }
-    if (jtj) *jtj = jtj->template selfadjointView<Eigen::Lower>();
-    return chi2;
+    jac.resize(M::N, Eigen::Index(xs.size()));
+    res.resize(Eigen::Index(xs.size()));
+  }
+
+  // chi2 and optionally the normal equations at p (one GEMM over the stacked Jacobian).
+  double accumulate(const Vec<M::N>& p, Mat<M::N>* jtj, Vec<M::N>* jtr) const {
+    const std::size_t n = xs.size();
+    if (!jtj) {
+      double chi2 = 0.0;
+      for (std::size_t k = 0; k < n; ++k) {
+        const double r = sqrt_w[k] * (data[k] - M::eval(p, xs[k], ys[k], nullptr));
+        chi2 += r * r;
+      }
+      return chi2;
+    }
+    Vec<M::N> g;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double m = M::eval(p, xs[k], ys[k], &g);
+      res[Eigen::Index(k)] = sqrt_w[k] * (data[k] - m);
+      jac.col(Eigen::Index(k)) = sqrt_w[k] * g;
+    }
+    jtj->noalias() = jac * jac.transpose();
+    jtr->noalias() = jac * res;
+    return res.squaredNorm();
   }
 
   // One pass of bounded Levenberg-Marquardt from p; returns iterations (< 0: failure).
@@ -196,8 +222,8 @@ struct Lm {
         for (int k = 0; k < M::N; ++k) a(k, k) += lambda * std::max(jtj(k, k), 1e-12);
         if constexpr (M::N == 8) {
           // Active set: beta on a bound with the gradient pushing outward stays fixed.
-          const bool out_hi = p[7] >= o.max_beta && jtr[7] > 0,
-                     out_lo = p[7] <= o.min_beta && jtr[7] < 0;
+          const bool out_hi = p[7] >= 1.0 / o.min_beta && jtr[7] > 0,
+                     out_lo = p[7] <= 1.0 / o.max_beta && jtr[7] < 0;
           if (out_hi || out_lo) {
             a.row(7).setZero();
             a.col(7).setZero();
@@ -262,16 +288,21 @@ PsfFit fit_model(const Cutout& c, const PsfStart& start, const PsfFitOptions& o)
   for (int j = std::max(0, cj - 1); j <= std::min(c.height - 1, cj + 1); ++j)
     for (int i = std::max(0, ci - 1); i <= std::min(c.width - 1, ci + 1); ++i)
       if (c.good[j * c.width + i]) peak = std::max(peak, c.data[j * c.width + i]);
-  p[2] = std::max(peak - b0, std::sqrt(var_bkg));
-  p[3] = b0;
+  const bool given_amp = std::isfinite(start.amplitude_adu) && start.amplitude_adu > 0;
+  p[2] = given_amp ? start.amplitude_adu : std::max(peak - b0, std::sqrt(var_bkg));
+  if (std::isfinite(start.background_adu))
+    p[3] = start.background_adu;
+  else
+    p[3] = b0;
   const double fwhm0 = std::clamp(start.fwhm_px, o.min_fwhm_px * 1.01, o.max_fwhm_px * 0.99);
   if constexpr (M::N == 7) {
     const double s2 = std::pow(fwhm0 / kFwhmPerSigma, 2) + kBoxVar;
     p[4] = p[6] = 1.0 / s2;
   } else {
-    p[7] = 3.0;
-    p[4] = p[6] = 1.0 / std::pow(moffat_alpha(fwhm0, 3.0), 2);
-    p[2] *= 1.1;  // the 2x2 average of a Moffat peak is below its centre value
+    const double beta0 = std::clamp(start.beta, o.min_beta * 1.01, o.max_beta * 0.99);
+    p[7] = 1.0 / beta0;
+    p[4] = p[6] = beta0 / std::pow(moffat_alpha(fwhm0, beta0), 2);
+    if (!given_amp) p[2] *= 1.1;  // the 2x2 average of a Moffat peak is below its centre value
   }
   // Pass 1: variance from the data; pass 2: from the pass-1 model.
   std::vector<double> w(c.data.size(), 0.0);
@@ -337,8 +368,8 @@ PsfFit fit_model(const Cutout& c, const PsfStart& start, const PsfFitOptions& o)
   out.flux_adu = sh.flux;
   out.flux_err_adu = std::sqrt(dcov(1, 1));
   if constexpr (M::N == 8) {
-    out.beta = p[7];
-    out.beta_err = std::sqrt(cov(7, 7));
+    out.beta = 1.0 / p[7];
+    out.beta_err = std::sqrt(cov(7, 7)) / (p[7] * p[7]);
   }
   out.chi2 = chi2;
   out.iterations = iters;

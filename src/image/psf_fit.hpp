@@ -10,9 +10,11 @@
 //   Gaussian: B + A exp(-q/2), P = (Sigma + I/12)^-1: pixel integration approximated by adding
 //             the box's variance 1/12 px^2 (FWHM reported from Sigma, i.e. deconvolved from the
 //             pixel); flux = 2 pi A / sqrt(det P).
-//   Moffat:   B + A <(1 + q)^-beta> averaged over 2x2 Gauss-Legendre points per pixel;
-//             FWHM = 2 alpha sqrt(2^(1/beta) - 1) per axis (alpha^2 = eigenvalues of P^-1);
-//             flux = pi A / ((beta - 1) sqrt(det P)).
+//   Moffat:   B + A <(1 + q/beta)^-beta>, q = dx^T P' dx, averaged over 2x2 Gauss-Legendre
+//             points per pixel; fitted in eta = 1/beta, so the Gaussian exp(-q) is the smooth
+//             eta -> 0 limit (beta on its upper bound = a Gaussian star: kAtBound);
+//             FWHM = 2 alpha sqrt(2^(1/beta) - 1) per axis (alpha^2 = beta x eigenvalues of P'^-1);
+//             flux = pi A alpha_1 alpha_2 / (beta - 1).
 // Uncertainties are sqrt(diag((J^T W J)^-1)) at the solution (not rescaled by chi2); derived ones
 // (FWHM, flux) by linear propagation. Positions in and out are FITS pixels. Nothing throws: a fit
 // that fails, diverges or hits a bound says so in PsfFit::status. Pure functions, thread-safe.
@@ -20,6 +22,7 @@
 // / var_i (mu_i the pixel-integrated model, var_i = mu_i/gain + (rn/gain)^2, all ADU).
 #pragma once
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -98,10 +101,13 @@ struct PsfFit {
 };
 
 // Starting point: FITS position and a FWHM guess (px); amplitude and background are estimated
-// from the cutout.
+// from the cutout unless given (e.g. a Moffat fit started from the Gaussian fit's solution).
 struct PsfStart {
   double x_px = 0.0, y_px = 0.0;
   double fwhm_px = 3.0;
+  double amplitude_adu = std::numeric_limits<double>::quiet_NaN();   // NaN: peak minus background
+  double background_adu = std::numeric_limits<double>::quiet_NaN();  // NaN: Cutout::background_adu
+  double beta = 3.0;  // Moffat only: start beta (typical atmospheric seeing)
 };
 
 PsfFit fit_psf(const Cutout& cutout, PsfModel model, const PsfStart& start,

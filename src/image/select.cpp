@@ -99,6 +99,9 @@ core::Status FindStarsOptions::validate() const {
   if (max_measured < 1)
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("FindStarsOptions.max_measured = {} must be >= 1", max_measured));
+  if (max_moffat < 0)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("FindStarsOptions.max_moffat = {} must be >= 0", max_moffat));
   return core::ok();
 }
 
@@ -137,11 +140,17 @@ Selection select_stars(std::span<const Star> stars, std::span<const Detection> a
     else if (radius > 0 && !all.empty() &&
              neighbours(tree, s.detection.x_px, s.detection.y_px, radius) > 0)
       r = RejectReason::kNeighbour;
-    if (r == RejectReason::kNone) {
-      ++sel.n_valid;
-      fwhms.push_back(s.fwhm_px);
-    }
+    if (r == RejectReason::kNone) ++sel.n_valid;
   }
+  // Frame FWHM from the shape stars (Moffat tried: their FWHM is the better model's) when any
+  // is valid, else from every valid star.
+  bool any_shape = false;
+  for (std::size_t k = 0; k < stars.size(); ++k)
+    any_shape |= sel.reasons[k] == RejectReason::kNone && (stars[k].flags & kStarMoffatTried);
+  for (std::size_t k = 0; k < stars.size(); ++k)
+    if (sel.reasons[k] == RejectReason::kNone &&
+        (!any_shape || (stars[k].flags & kStarMoffatTried)))
+      fwhms.push_back(stars[k].fwhm_px);
   frame_fwhm(fwhms, o.frame_fwhm_percentile, &sel.frame_fwhm_px, &sel.frame_fwhm_spread_px);
   std::vector<int> order;
   for (std::size_t k = 0; k < stars.size(); ++k)
@@ -195,15 +204,31 @@ core::Result<StarList> find_stars(const ImageF& image, const FindStarsOptions& o
   std::stable_sort(cand.begin(), cand.end(), [&](int a, int b) { return all[a].snr > all[b].snr; });
   if (int(cand.size()) > o.max_measured) cand.resize(o.max_measured);
   out.stars.reserve(cand.size());
-  for (int k : cand) out.stars.push_back(measure_star(image, *bkg, mask, all[k], o.measure));
+  MeasureOptions gaussian_only = o.measure;
+  gaussian_only.fit_moffat = false;
+  for (std::size_t n = 0; n < cand.size(); ++n) {
+    const bool shape = o.measure.fit_moffat && int(n) < o.max_moffat;
+    out.stars.push_back(
+        measure_star(image, *bkg, mask, all[cand[n]], shape ? o.measure : gaussian_only));
+  }
   // Final selection, isolation scaled by the measured frame FWHM when there is one.
   std::vector<double> fwhms;
   for (const Star& s : out.stars)
     if (s.measured()) fwhms.push_back(s.fwhm_px);
   double f = kNaN, spread = kNaN;
   frame_fwhm(fwhms, o.select.frame_fwhm_percentile, &f, &spread);
-  out.selection =
-      select_stars(out.stars, all, out.width, out.height, std::isfinite(f) ? f : guess, o.select);
+  const double iso = std::isfinite(f) ? f : guess;
+  out.selection = select_stars(out.stars, all, out.width, out.height, iso, o.select);
+  // The selected stars always get the Moffat (their FWHM feeds autofocus); re-rank after.
+  if (o.measure.fit_moffat) {
+    bool added = false;
+    for (int k : out.selection.selected)
+      if (!(out.stars[k].flags & kStarMoffatTried)) {
+        add_moffat_fit(image, *bkg, mask, out.stars[k], o.measure);
+        added = true;
+      }
+    if (added) out.selection = select_stars(out.stars, all, out.width, out.height, iso, o.select);
+  }
   return out;
 }
 

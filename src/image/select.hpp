@@ -5,7 +5,8 @@
 // or any other detection within isolation_fwhm (5) x FWHM excludes a star (neighbours from a
 // nanoflann k-d tree over every detection); the rest rank by SNR and the best n_best (3) are
 // selected. The frame FWHM is the frame_fwhm_percentile (25th, as lvmguider) of the valid stars'
-// FWHM, its spread the robust sigma (IQR / 1.349). find_stars() runs background -> detector ->
+// FWHM (only those with a Moffat fit, when any has one), its spread the robust sigma
+// (IQR / 1.349). find_stars() runs background -> detector ->
 // pre-selection -> measurement (the max_measured best candidates) -> selection on one frame.
 // Positions are FITS pixels. Pure functions, thread-safe; a frame without stars is an empty
 // StarList, an error only for bad options or a frame the background cannot be estimated on.
@@ -75,6 +76,10 @@ struct FindStarsOptions {
   // Fit at most this many candidates (best detector SNR first, after the edge, saturation and
   // isolation rules). Default 20: enough for a robust frame FWHM within the 10 ms budget.
   int max_measured = 20;
+  // Of those, the best max_moffat (and every selected star) also get the Moffat fit, and the frame
+  // FWHM comes from them. Default 5: the Moffat costs ~4x the Gaussian, and the frame FWHM
+  // (a percentile) needs a handful of well-measured stars, not all of them.
+  int max_moffat = 5;
 
   core::Status validate() const;
 };
