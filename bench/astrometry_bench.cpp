@@ -6,12 +6,18 @@
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <random>
+#include <vector>
 
 #include <erfa.h>
 
 #include "astrometry/catalog.hpp"
 #include "astrometry/catalog_synthetic.hpp"
 #include "astrometry/catalog_tycho2.hpp"
+#include "astrometry/hinted_solver.hpp"
+#include "astrometry/pattern_match.hpp"
+#include "astrometry/tracking.hpp"
+#include "../tests/astrometry/solver_test_util.hpp"
 
 namespace {
 
@@ -85,6 +91,112 @@ void BM_Tycho2Open(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_Tycho2Open)->Unit(benchmark::kMillisecond);
+
+// ---- Plate solving (owner: solver). Star lists from the catalog through a true WCS, as in
+// tests/astrometry/hinted_solver_test.cpp; extraction is excluded.
+
+// Twenty frames around one target (random PA, parity, hint <= 0.2 deg off), as repeated
+// acquisitions see them; the region index is built before timing (warm cache).
+struct SolveCase {
+  std::vector<ImageStar> stars;
+  SolveOptions options;
+  Wcs truth;
+};
+std::vector<SolveCase> solve_cases(double ra, double dec, int n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::vector<SolveCase> cases;
+  for (int i = 0; i < n; ++i) {
+    testing::FrameSpec spec;
+    spec.ra_deg = ra;
+    spec.dec_deg = dec;
+    spec.pa_deg = 360 * uni(rng);
+    spec.parity = uni(rng) < 0.5 ? 1 : -1;
+    spec.seeing_arcsec = 1 + 3 * uni(rng);
+    spec.centroid_sigma_px = 0.05 + 0.15 * uni(rng);
+    spec.mag_limit = 14 + 2.5 * uni(rng);
+    auto frame = testing::make_frame(combined(), spec, seed + i);
+    SolveCase c;
+    c.stars = frame.stars;
+    c.truth = frame.truth;
+    c.options.hint = testing::offset_position(ra, dec, 0.2 * uni(rng), 360 * uni(rng));
+    cases.push_back(std::move(c));
+  }
+  return cases;
+}
+
+void run_solves(benchmark::State& state, double ra, double dec) {
+  auto solver = HintedSolver::create(std::shared_ptr<const Catalog>(&combined(), [](auto*) {}));
+  if (!solver) {
+    state.SkipWithError(solver.error().brief().c_str());
+    return;
+  }
+  const auto cases = solve_cases(ra, dec, 20, 7);
+  (void)(*solver)->index_for(cases[0].options);
+  std::size_t i = 0;
+  int failed = 0;
+  for (auto _ : state) {
+    const auto& c = cases[i++ % cases.size()];
+    auto r = (*solver)->solve(c.stars, c.options);
+    failed += (!r || !r->solved) ? 1 : 0;
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["failed"] = failed;
+}
+
+// Median hinted solve with the region index cached (goal < 10 ms), high and low latitude.
+void BM_HintedSolve_HighLatitude(benchmark::State& state) { run_solves(state, 190.0, 30.0); }
+BENCHMARK(BM_HintedSolve_HighLatitude)->Unit(benchmark::kMillisecond);
+void BM_HintedSolve_GalacticPlane(benchmark::State& state) { run_solves(state, 280.0, -5.0); }
+BENCHMARK(BM_HintedSolve_GalacticPlane)->Unit(benchmark::kMillisecond);
+
+// Building the region index a 1 deg search needs (the cold part of a first solve).
+void BM_SkyIndexBuild(benchmark::State& state) {
+  const double dec = static_cast<double>(state.range(0));
+  std::size_t quads = 0, stars = 0;
+  for (auto _ : state) {
+    auto index = SkyIndex::build(combined(), {lvmagp::core::Angle::from_deg(100.0),
+                                              lvmagp::core::Angle::from_deg(dec)},
+                                 1.53, SkyIndexOptions{0.15 * 0.308 * 0.9, 0.9 * 0.308 * 1.1,
+                                                       0.33 * 0.308});
+    if (!index) {
+      state.SkipWithError(index.error().brief().c_str());
+      return;
+    }
+    quads = (*index)->quads().size();
+    stars = (*index)->stars().size();
+  }
+  state.counters["quads"] = static_cast<double>(quads);
+  state.counters["stars"] = static_cast<double>(stars);
+}
+BENCHMARK(BM_SkyIndexBuild)->Arg(60)->Arg(-20)->Unit(benchmark::kMillisecond);
+
+// Tracking refit: the previous WCS 3" and 0.02 deg off, reference stars prepared (goal < 1 ms).
+void BM_TrackingRefit(benchmark::State& state) {
+  const auto cases = solve_cases(190.0, 30.0, 1, 11);
+  const auto& truth = cases[0].truth;
+  auto t = truth.tan_parameters();
+  t.crval_ra_deg += 3.0 / 3600.0;
+  const double c = std::cos(0.02 * std::numbers::pi / 180), s = std::sin(0.02 * std::numbers::pi / 180);
+  t.cd = {c * t.cd[0] - s * t.cd[2], c * t.cd[1] - s * t.cd[3], s * t.cd[0] + c * t.cd[2],
+          s * t.cd[1] + c * t.cd[3]};
+  auto previous = Wcs::tan(t);
+  SolveOptions options;
+  auto reference = make_tracking_reference(combined(), *previous, options);
+  if (!previous || !reference) {
+    state.SkipWithError("set-up failed");
+    return;
+  }
+  int failed = 0;
+  for (auto _ : state) {
+    auto r = track(*reference, *previous, cases[0].stars, options);
+    failed += (!r || !r->solved) ? 1 : 0;
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["failed"] = failed;
+  state.counters["stars"] = static_cast<double>(cases[0].stars.size());
+}
+BENCHMARK(BM_TrackingRefit)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -16,6 +16,8 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
   add_send_command(app, ctx);
   add_shell_command(app, ctx);
   add_actor_command(app, ctx);
+  add_solve_command(app, ctx);
+  add_index_command(app, ctx);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {

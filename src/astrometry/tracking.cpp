@@ -41,6 +41,8 @@ core::Status TrackingOptions::validate() const {
     return bad(fmt::format("match_radius_px {} must be > 0", match_radius_px));
   if (min_matched < 4) return bad(fmt::format("min_matched {} must be >= 4", min_matched));
   if (max_stars < 4) return bad(fmt::format("max_stars {} must be >= 4", max_stars));
+  if (!(max_rms_arcsec > 0.0))
+    return bad(fmt::format("max_rms_arcsec {} must be > 0", max_rms_arcsec));
   if (!(reference_per_star >= 1.0))
     return bad(fmt::format("reference_per_star {} must be >= 1", reference_per_star));
   return core::ok();
@@ -171,14 +173,17 @@ core::Result<SolveResult> track(const TrackingReference& reference, const Wcs& p
   const double scale = wcs->scale_arcsec_per_px();
   const double lo = options.scale_arcsec_per_px * (1.0 - options.scale_tolerance);
   const double hi = options.scale_arcsec_per_px * (1.0 + options.scale_tolerance);
-  if (fit.n_inliers < tracking.min_matched || scale < lo || scale > hi) {
+  if (fit.n_inliers < tracking.min_matched || scale < lo || scale > hi ||
+      fit.rms_arcsec > tracking.max_rms_arcsec) {
     result.reason =
-        fmt::format("tracking refit rejected: {} inliers, scale {:.4f}\"/px", fit.n_inliers, scale);
+        fmt::format("tracking lost: refit rejected ({} inliers, scale {:.4f}\"/px, rms {:.2f}\")",
+                    fit.n_inliers, scale, fit.rms_arcsec);
     result.time_s = now();
     return result;
   }
   // Log-odds as in the hinted solver's verification, with sigma from the fit.
-  const double sigma_px = std::max(1.5 * fit.rms_arcsec / scale, 0.5);
+  // Sigma from the fit, floored at 0.3 px, never from a loose match radius.
+  const double sigma_px = std::max(fit.rms_arcsec / scale, 0.3);
   const double area = w * h;
   double log_odds = 0.0;
   for (std::size_t k = 0; k < pts.size(); ++k) {

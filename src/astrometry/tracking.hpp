@@ -30,6 +30,9 @@ struct TrackingOptions {
   // Catalog stars used: the brightest reference_per_star times the frame stars used (and at
   // least 30), so the catalog's depth roughly matches the frame's. >= 1.
   double reference_per_star = 3.0;
+  // A refit whose RMS residual exceeds this is a chance alignment, not the field: rejected.
+  // Guide-star centroids give 0.05-0.3". > 0.
+  double max_rms_arcsec = 1.0;
 
   core::Status validate() const;
 };

@@ -13,11 +13,12 @@ namespace {
 
 using core::Angle;
 
-// The truth moved by (dra_arcsec, ddec_arcsec) and rotated by rot_deg: a previous frame's WCS.
-Wcs perturbed(const Wcs& truth, double dra_arcsec, double ddec_arcsec, double rot_deg) {
+// The truth moved by (dx_px, dy_px) on the chip and rotated by rot_deg about the chip centre:
+// the WCS of a previous frame (well defined at the pole too).
+Wcs perturbed(const Wcs& truth, double dx_px, double dy_px, double rot_deg) {
   auto t = truth.tan_parameters();
-  t.crval_ra_deg += dra_arcsec / 3600.0 / std::cos(t.crval_dec_deg * M_PI / 180);
-  t.crval_dec_deg += ddec_arcsec / 3600.0;
+  t.crpix_x += dx_px;
+  t.crpix_y += dy_px;
   const double c = std::cos(rot_deg * M_PI / 180), s = std::sin(rot_deg * M_PI / 180);
   t.cd = {c * t.cd[0] - s * t.cd[2], c * t.cd[1] - s * t.cd[3], s * t.cd[0] + c * t.cd[2],
           s * t.cd[1] + c * t.cd[3]};
@@ -33,7 +34,7 @@ class TrackingTest : public ::testing::Test {
 };
 std::shared_ptr<const Catalog>* TrackingTest::catalog_ = nullptr;
 
-// A guide-frame step: 4" and 0.03 deg from the previous WCS; the refit finds the true centre.
+// A guide-frame step: 4 px and 0.03 deg from the previous WCS; the refit finds the true centre.
 TEST_F(TrackingTest, RefitsAfterASmallMove) {
   for (auto [ra, dec, parity] : {std::tuple{10.0, -40.0, 1}, {200.0, 89.99, -1}, {300.0, 5.0, 1}}) {
     testing::FrameSpec spec;
@@ -58,8 +59,8 @@ TEST_F(TrackingTest, RefitsAfterASmallMove) {
   }
 }
 
-// The previous WCS is 2' off (far beyond the match radius): tracking is lost and track_or_solve
-// falls back to the full solve, which finds the field.
+// The previous WCS is 120 px (2') off (far beyond the match radius): tracking is lost and
+// track_or_solve falls back to the full solve, which finds the field.
 TEST_F(TrackingTest, FallsBackToTheFullSolveWhenLost) {
   testing::FrameSpec spec;
   spec.ra_deg = 75.0;

@@ -1,0 +1,186 @@
+// lvmagp solve: plate-solve a FITS frame (stars by the image library's DAOFIND detector, then the
+// built-in hinted solver or, later, astrometry.net).
+//
+//   lvmagp solve FILE.fits [--hdu N|NAME] [--ra DEG --dec DEG --radius DEG]
+//                [--scale ARCSEC_PER_PX] [--scale-tolerance FRAC]
+//                [--backend builtin|astrometry.net] [--json]
+//
+// The position hint defaults to the RA/DEC header cards (degrees, or sexagesimal hours/degrees
+// strings). ra/dec printed are those of the image centre ((NAXIS1 + 1) / 2, (NAXIS2 + 1) / 2);
+// pa is the PA of the image +y axis east of north. A solved frame exits 0; an unsolvable one
+// prints "solved": false with a reason and exits 1; bad arguments or an unreadable file exit 2.
+// Time is measured on a RealClock (the library reads no clock itself).
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <optional>
+#include <ostream>
+#include <string>
+
+#include <fmt/format.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "astrometry/catalog.hpp"
+#include "astrometry/solver.hpp"
+#include "core/clock.hpp"
+#include "core/sexagesimal.hpp"
+#include "image/background.hpp"
+#include "image/daofind.hpp"
+#include "image/fits.hpp"
+#include "lvmagp/commands.hpp"
+
+namespace lvmagp::app {
+namespace {
+
+struct SolveArgs {
+  std::string file;
+  std::string hdu;
+  std::optional<double> ra_deg, dec_deg;
+  double radius_deg = astrometry::SolveOptions{}.search_radius_deg;
+  double scale_arcsec_per_px = astrometry::SolveOptions{}.scale_arcsec_per_px;
+  double scale_tolerance = astrometry::SolveOptions{}.scale_tolerance;
+  std::string backend = "builtin";
+  bool json = false;
+};
+
+int bad_argument(Context& ctx, const std::string& message) {
+  ctx.err << "lvmagp solve: " << message << "\n";
+  return 2;
+}
+
+image::HduSelector hdu_of(const std::string& text) {
+  if (text.empty()) return {};
+  try {
+    std::size_t used = 0;
+    const int index = std::stoi(text, &used);
+    if (used == text.size()) return index;
+  } catch (const std::exception&) {
+  }
+  return text;
+}
+
+// A header card as degrees: a number, or a sexagesimal string (hours for RA).
+std::optional<double> card_deg(const image::Header& h, const std::string& key, bool hours) {
+  if (auto d = h.get_double(key)) return *d;
+  if (auto s = h.get_string(key)) {
+    auto a = hours ? core::parse_hours(*s) : core::parse_degrees(*s);
+    if (a) return a->deg();
+  }
+  return std::nullopt;
+}
+
+nlohmann::json wcs_cards(const astrometry::Wcs& wcs) {
+  image::Header h;
+  wcs.to_header(h);
+  nlohmann::json cards = nlohmann::json::object();
+  for (const auto& c : h.cards()) std::visit([&](const auto& v) { cards[c.key] = v; }, c.value);
+  return cards;
+}
+
+int run_solve(const SolveArgs& a, Context& ctx) {
+  auto backend = astrometry::parse_solver_backend(a.backend);
+  if (!backend) return bad_argument(ctx, "--backend: " + backend.error().message);
+  if (a.ra_deg.has_value() != a.dec_deg.has_value())
+    return bad_argument(ctx, "--ra and --dec go together");
+  auto fits = image::read_fits_image(a.file, hdu_of(a.hdu));
+  if (!fits) return bad_argument(ctx, fits.error().brief());
+
+  astrometry::SolveOptions options;
+  options.width_px = fits->pixels.width();
+  options.height_px = fits->pixels.height();
+  options.search_radius_deg = a.radius_deg;
+  options.scale_arcsec_per_px = a.scale_arcsec_per_px;
+  options.scale_tolerance = a.scale_tolerance;
+  std::optional<double> ra = a.ra_deg, dec = a.dec_deg;
+  if (!ra) {
+    ra = card_deg(fits->header, "RA", true);
+    dec = card_deg(fits->header, "DEC", false);
+    if (!ra || !dec)
+      return bad_argument(ctx, "no --ra/--dec given and no RA/DEC cards in " + a.file);
+  }
+  options.hint = core::SkyPosition{core::Angle::from_deg(*ra), core::Angle::from_deg(*dec)};
+  if (auto v = options.validate(); !v) return bad_argument(ctx, v.error().message);
+
+  core::RealClock clock;
+  const auto elapsed = astrometry::elapsed_seconds(clock);
+  // Star extraction: background mesh + DAOFIND (image/), FITS pixels out.
+  auto background = image::estimate_background(fits->pixels, image::BackgroundOptions{});
+  if (!background) return bad_argument(ctx, "background: " + background.error().brief());
+  const image::DaofindDetector detector{image::DaofindOptions{}};
+  auto detections = detector.detect(fits->pixels, *background);
+  if (!detections) return bad_argument(ctx, "detection: " + detections.error().brief());
+  std::vector<astrometry::ImageStar> stars;
+  for (const auto& d : detections->stars) stars.push_back({d.x_px, d.y_px, d.flux_adu});
+  const double extract_s = elapsed();
+
+  nlohmann::json out;
+  auto unsolved = [&](const std::string& reason) {
+    out["solved"] = false;
+    out["reason"] = reason;
+    out["n_stars"] = stars.size();
+    if (a.json)
+      ctx.out << out.dump() << "\n";
+    else
+      ctx.out << a.file << ": not solved: " << reason << "\n";
+    return 1;
+  };
+  if (stars.size() < 4)
+    return unsolved(fmt::format("{} stars detected; a solve needs at least 4", stars.size()));
+
+  auto catalog = astrometry::default_catalog(astrometry::CatalogOptions{});
+  if (!catalog) return unsolved("catalog: " + catalog.error().brief());
+  if (!catalog->warning.empty()) ctx.err << "lvmagp solve: warning: " << catalog->warning << "\n";
+  auto solver = astrometry::make_solver(*backend, catalog->catalog);
+  if (!solver) return unsolved(solver.error().brief());
+  const double start_s = elapsed();
+  auto result = (*solver)->solve(stars, options, [&] { return elapsed() - start_s; });
+  if (!result) {
+    if (result.error().code == core::ErrorCode::kInvalidArgument)
+      return unsolved(result.error().message);
+    return unsolved(result.error().brief());
+  }
+  if (!result->solved) return unsolved(result->reason);
+
+  out["solved"] = true;
+  out["ra"] = result->centre.ra.deg();
+  out["dec"] = result->centre.dec.deg();
+  out["pa"] = result->pa.deg();
+  out["scale"] = result->scale_arcsec_per_px;
+  out["parity"] = result->parity;
+  out["rms_arcsec"] = result->rms_arcsec;
+  out["n_matched"] = result->n_matched();
+  out["n_stars"] = stars.size();
+  out["log_odds"] = result->log_odds;
+  out["time_ms"] = result->time_s * 1e3;
+  out["extract_ms"] = extract_s * 1e3;
+  out["backend"] = std::string(astrometry::to_string(*backend));
+  out["wcs"] = wcs_cards(result->wcs);
+  if (a.json)
+    ctx.out << out.dump() << "\n";
+  else
+    ctx.out << a.file << ": " << result->brief() << "\n";
+  return 0;
+}
+
+}  // namespace
+
+void add_solve_command(CLI::App& app, Context& ctx) {
+  auto a = std::make_shared<SolveArgs>();
+  CLI::App* cmd = app.add_subcommand("solve", "Plate-solve a FITS frame (hinted, built-in solver)");
+  cmd->add_option("file", a->file, "FITS file")->required();
+  cmd->add_option("--hdu", a->hdu, "HDU index (0 = primary) or EXTNAME; default: first image");
+  cmd->add_option("--ra", a->ra_deg, "hint: ICRS RA of the frame centre, deg (default: RA card)");
+  cmd->add_option("--dec", a->dec_deg, "hint: ICRS Dec, deg (default: DEC card)");
+  cmd->add_option("--radius", a->radius_deg, "search radius around the hint, deg")
+      ->capture_default_str();
+  cmd->add_option("--scale", a->scale_arcsec_per_px, "pixel-scale hint, arcsec/px")
+      ->capture_default_str();
+  cmd->add_option("--scale-tolerance", a->scale_tolerance, "fractional scale tolerance")
+      ->capture_default_str();
+  cmd->add_option("--backend", a->backend, "builtin | astrometry.net")->capture_default_str();
+  cmd->add_flag("--json", a->json, "print one JSON object");
+  cmd->callback([a, &ctx] { ctx.exit_code = run_solve(*a, ctx); });
+}
+
+}  // namespace lvmagp::app
