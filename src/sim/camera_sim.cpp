@@ -1,0 +1,256 @@
+#include "sim/camera_sim.hpp"
+
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "astrometry/wcs.hpp"
+#include "sim/atmosphere.hpp"
+
+namespace lvmagp::sim {
+
+namespace {
+
+core::Duration seconds(double s) {
+  return std::chrono::duration_cast<core::Duration>(std::chrono::duration<double>(s));
+}
+
+// Mean of two sky positions (through unit vectors) and of two PAs (the short way).
+core::SkyPosition mean_position(const core::SkyPosition& a, const core::SkyPosition& b) {
+  auto v = [](const core::SkyPosition& p) {
+    return std::array<double, 3>{p.dec.cos() * p.ra.cos(), p.dec.cos() * p.ra.sin(), p.dec.sin()};
+  };
+  const auto va = v(a), vb = v(b);
+  const double x = va[0] + vb[0], y = va[1] + vb[1], z = va[2] + vb[2];
+  return {core::Angle::from_rad(std::atan2(y, x)).wrap_0_360(),
+          core::Angle::from_rad(std::atan2(z, std::hypot(x, y)))};
+}
+
+Pointing mean_pointing(const Pointing& a, const Pointing& b) {
+  return {mean_position(a.centre, b.centre), a.pa + (b.pa - a.pa).wrap_pm180() / 2.0, a.parity};
+}
+
+CameraScene mean_scene(const CameraScene& a, const CameraScene& b) {
+  CameraScene s = a;  // reported state and header cards: at the start, as lvmcam's scraper
+  s.true_pointing = mean_pointing(a.true_pointing, b.true_pointing);
+  s.seeing_fwhm_arcsec = 0.5 * (a.seeing_fwhm_arcsec + b.seeing_fwhm_arcsec);
+  s.transparency = 0.5 * (a.transparency + b.transparency);
+  s.focus_offset_dt = 0.5 * (a.focus_offset_dt + b.focus_offset_dt);
+  s.sky_mag_per_arcsec2 = 0.5 * (a.sky_mag_per_arcsec2 + b.sky_mag_per_arcsec2);
+  return s;
+}
+
+void erase_wcs(image::Header& header) {
+  for (const char* key :
+       {"WCSAXES", "CTYPE1", "CTYPE2", "CUNIT1", "CUNIT2", "CRVAL1", "CRVAL2", "CRPIX1", "CRPIX2",
+        "CD1_1", "CD1_2", "CD2_1", "CD2_2", "LONPOLE", "LATPOLE", "RADESYS", "EQUINOX"})
+    header.erase(key);
+}
+
+}  // namespace
+
+std::string_view to_string(CameraState state) {
+  switch (state) {
+    case CameraState::kIdle:
+      return "idle";
+    case CameraState::kIntegrating:
+      return "integrating";
+    case CameraState::kReading:
+      return "reading";
+    case CameraState::kDone:
+      return "done";
+    case CameraState::kFailed:
+      return "failed";
+  }
+  return "unknown";
+}
+
+core::Status CameraSimOptions::validate() const {
+  if (auto s = model.validate(); !s) return s;
+  if (!(readout_s >= 0.0 && readout_s < 60.0))
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      fmt::format("camera.readout_s is {}, must be in [0, 60)", readout_s));
+  if (!(max_exptime_s > 0.0))
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      fmt::format("camera.max_exptime_s is {}, must be positive", max_exptime_s));
+  if (!(moffat_beta > 1.0 && moffat_beta <= 20.0))
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      fmt::format("camera.moffat_beta is {}, must be in (1, 20]", moffat_beta));
+  if (!std::isfinite(mag_limit))
+    return core::fail(core::ErrorCode::kInvalidArgument, "camera.mag_limit must be finite");
+  return core::ok();
+}
+
+CameraSim::CameraSim(const CameraSimOptions& options, core::Clock& clock,
+                     std::shared_ptr<const astrometry::Catalog> catalog, SceneProvider scene,
+                     std::uint64_t seed)
+    : options_(options),
+      clock_(&clock),
+      catalog_(std::move(catalog)),
+      scene_(std::move(scene)),
+      rng_(seed_from_name(options.model.name.c_str(), seed)) {}
+
+core::Result<std::unique_ptr<CameraSim>> CameraSim::create(
+    const CameraSimOptions& options, core::Clock& clock,
+    std::shared_ptr<const astrometry::Catalog> catalog, SceneProvider scene, std::uint64_t seed) {
+  if (auto s = options.validate(); !s) return tl::unexpected(s.error());
+  if (!catalog) return core::fail(core::ErrorCode::kInvalidArgument, "camera catalog is null");
+  if (!scene)
+    return core::fail(core::ErrorCode::kInvalidArgument, "camera scene provider is empty");
+  return std::unique_ptr<CameraSim>(
+      new CameraSim(options, clock, std::move(catalog), std::move(scene), seed));
+}
+
+CameraSim::~CameraSim() {
+  cancel_timers();
+}
+
+void CameraSim::cancel_timers() {
+  if (timer_ != 0) clock_->cancel(timer_);
+  timer_ = 0;
+}
+
+core::Status CameraSim::expose(double exptime_s, ImageType type, std::function<void()> on_done) {
+  if (!fault_.empty())
+    return core::fail(core::ErrorCode::kUnavailable,
+                      "camera " + name() + " is not responding: " + fault_);
+  if (state_ == CameraState::kIntegrating || state_ == CameraState::kReading)
+    return core::fail(core::ErrorCode::kBusy, "camera " + name() + " is already exposing (" +
+                                                  std::string(to_string(state_)) + ")");
+  if (type == ImageType::kBias) exptime_s = 0.0;
+  if (!(exptime_s >= 0.0 && exptime_s <= options_.max_exptime_s))
+    return core::fail(
+        core::ErrorCode::kInvalidArgument,
+        fmt::format("exposure time {} s is outside [0, {}] s", exptime_s, options_.max_exptime_s));
+  const core::TimePoint now = clock_->now();
+  auto scene = scene_(now);
+  if (!scene)
+    return core::fail(core::ErrorCode::kUnavailable,
+                      "camera " + name() + " cannot see the sky: " + scene.error().brief());
+  scene_start_ = std::move(*scene);
+  scene_end_.reset();
+  exptime_s_ = exptime_s;
+  type_ = type;
+  start_ = now;
+  end_ = now + seconds(exptime_s);
+  on_done_ = std::move(on_done);
+  state_ = CameraState::kIntegrating;
+  timer_ = clock_->schedule_at(end_, [this] { on_exposure_end(); });
+  return core::ok();
+}
+
+void CameraSim::on_exposure_end() {
+  timer_ = 0;
+  if (state_ != CameraState::kIntegrating) return;
+  auto scene = scene_(clock_->now());
+  scene_end_ = scene ? std::move(*scene) : *scene_start_;
+  state_ = CameraState::kReading;
+  timer_ = clock_->schedule_at(end_ + seconds(options_.readout_s), [this] { on_readout_end(); });
+}
+
+void CameraSim::on_readout_end() {
+  timer_ = 0;
+  if (state_ != CameraState::kReading) return;
+  state_ = fault_.empty() ? CameraState::kDone : CameraState::kFailed;
+  if (on_done_) {
+    auto done = std::move(on_done_);
+    on_done_ = nullptr;
+    done();
+  }
+}
+
+core::Status CameraSim::abort() {
+  cancel_timers();
+  if (state_ == CameraState::kIntegrating || state_ == CameraState::kReading)
+    state_ = CameraState::kIdle;
+  on_done_ = nullptr;
+  return core::ok();
+}
+
+void CameraSim::inject_fault(std::string message) {
+  fault_ = message.empty() ? "injected fault" : std::move(message);
+}
+
+void CameraSim::clear_fault() {
+  fault_.clear();
+  if (state_ == CameraState::kFailed) state_ = CameraState::kIdle;
+}
+
+core::Result<CameraFrame> CameraSim::read_frame() {
+  if (state_ == CameraState::kIntegrating || state_ == CameraState::kReading)
+    return core::fail(core::ErrorCode::kBusy, "camera " + name() + " is still exposing");
+  if (state_ == CameraState::kFailed) {
+    state_ = CameraState::kIdle;
+    return core::fail(core::ErrorCode::kUnavailable,
+                      "camera " + name() + " failed during the exposure: " + fault_);
+  }
+  if (state_ != CameraState::kDone)
+    return core::fail(core::ErrorCode::kNotFound, "camera " + name() + " has no frame to read");
+  state_ = CameraState::kIdle;
+
+  const CameraScene scene = mean_scene(*scene_start_, scene_end_ ? *scene_end_ : *scene_start_);
+  CameraModel model = options_.model;
+  // Clouds and extinction dim the stars only (the sky stays), as a thin cloud does at night.
+  model.zero_point_e_per_s_cm2 *= std::max(scene.transparency, 1e-12);
+  auto renderer = Renderer::create(model);
+  if (!renderer) return tl::unexpected(renderer.error());
+  RenderOptions ro;
+  ro.exposure_s = exptime_s_;
+  ro.seeing_fwhm_arcsec = scene.seeing_fwhm_arcsec;
+  ro.moffat_beta = options_.moffat_beta;
+  ro.focus_offset_dt = scene.focus_offset_dt;
+  ro.sky_mag_per_arcsec2 = scene.sky_mag_per_arcsec2;
+  ro.mag_limit = options_.mag_limit;
+  ro.noiseless = options_.noiseless;
+  ro.image_type = type_;
+  auto mid = core::Time::from_time_point(start_ + seconds(0.5 * exptime_s_));
+  if (!mid) return tl::unexpected(mid.error());
+  auto rendered = renderer->render(*catalog_, scene.true_pointing, ro, *mid, rng_);
+  if (!rendered) return tl::unexpected(rendered.error());
+
+  CameraFrame frame;
+  frame.frame_number = ++frames_;
+  frame.start = start_;
+  frame.exposure_s = exptime_s_;
+  frame.image_type = type_;
+  frame.image = std::move(rendered->image);
+  frame.expected_adu = std::move(rendered->expected_adu);
+  frame.header = rendered->header;
+  // The header describes what lvmcam knows: the reported pointing, never the true one.
+  if (scene.reported_pointing) {
+    auto wcs = astrometry::Wcs::from_pointing(
+        scene.reported_pointing->centre, 0.5 * (model.width_px + 1), 0.5 * (model.height_px + 1),
+        model.plate_scale_arcsec_per_px(), scene.reported_pointing->pa,
+        scene.reported_pointing->parity);
+    if (!wcs) return tl::unexpected(wcs.error());
+    wcs->to_header(frame.header);
+  } else {
+    erase_wcs(frame.header);
+  }
+  frame.header.merge(scene.telescope_cards);
+  if (auto t0 = core::Time::from_time_point(start_)) {
+    if (auto iso = t0->to_iso(3)) frame.header.set("DATE-OBS", *iso, "Start of the exposure (UTC)");
+  }
+  frame.header.set("TIMESYS", "UTC", "Time system of DATE-OBS");
+  frame.header.set("EXPTIMEN", exptime_s_, "Exposure time of one frame [s]");
+  frame.header.set("STACK", 1, "Frames stacked");
+
+  detail::CameraFrameTruth truth{scene, std::move(rendered->truth), std::move(rendered->header)};
+  truths_.emplace(frame.frame_number, std::move(truth));
+  while (truths_.size() > 16) truths_.erase(truths_.begin());
+  return frame;
+}
+
+CameraStatus CameraSim::status() const {
+  CameraStatus s;
+  s.state = state_;
+  s.exposure_time_s = exptime_s_;
+  if (state_ == CameraState::kIntegrating)
+    s.remaining_time_s = std::max(0.0, seconds_between(clock_->now(), end_));
+  s.temperature_degc = options_.temperature_degc;
+  s.frames_taken = frames_;
+  s.fault = fault_;
+  return s;
+}
+
+}  // namespace lvmagp::sim

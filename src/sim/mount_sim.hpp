@@ -1,0 +1,224 @@
+// sim/mount_sim.hpp: a simulated LVM siderostat mount (PlaneWave L-350 under PWI4, alt-alt).
+//
+// Commands follow PWI4/lvmpwi (reference/lvm-software.md §4.1): goto RA/Dec J2000 (which starts
+// tracking), goto alt/az, offsets (ra, dec, axis0, axis1 add_arcsec), tracking on/off, park,
+// find home, stop, connect/enable. Kinematics are optics/siderostat.hpp's; a slew moves each axis
+// with a trapezoidal velocity profile (velocity and acceleration limits), then the servo error
+// decays (ringing exponential; rms_error_arcsec is its envelope), then the mount tracks the
+// target's observed place (core/observed.hpp: refraction from MountOptions::conditions).
+// Everything is a function of the injected clock's now(): commands return at once, motion ends
+// at motion_end(), and the mount owns no timers or threads. Angles are core::Angle; axis angles
+// are PWI4 mechanical readings (geometric + SiderostatGeometry offsets).
+// Truth: the reported position is what the encoders and the pointing model say; the sky the
+// beam really reaches differs by a hidden, seeded misalignment (polar-axis tilt, axis
+// non-orthogonality, telescope optical-axis misalignment, mirror mounting tilts, encoder zero
+// points, mirror flexure varying with the axis angles as in the paper's FEA), scaled so the
+// blind-pointing error has the configured rms and maximum (few arcmin, <= 10'), plus, while
+// tracking, a slow drift, periodic error and wind jitter (default 34" rms over 7 min, paper
+// Sec. 5.3). Only sim/truth.hpp reads it. Errors (state unchanged): kInvalidArgument (Dec
+// outside [-90, 90], non-finite numbers), kOutOfRange (below the altitude limit, beyond the
+// axis limits, the siderostat's singular point), kUnavailable (not connected / axes disabled).
+// Not thread-safe: drive it from the clock's thread. No exceptions.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+
+#include "core/angle.hpp"
+#include "core/clock.hpp"
+#include "core/observed.hpp"
+#include "core/result.hpp"
+#include "core/site.hpp"
+#include "optics/siderostat.hpp"
+
+namespace lvmagp::sim {
+
+struct MountOptions {
+  // Siderostat geometry (polar axis north at LCO, mechanical offsets 0).
+  optics::SiderostatGeometry geometry;
+  // Refraction model the mount computes observed places with (PWI4 has its own fixed one).
+  // Default: the standard atmosphere at LCO's height.
+  core::ObservingConditions conditions;
+  // Targets below this observed altitude are refused. Default 20 deg.
+  double min_altitude_deg = 20.0;
+  // |axis1| (mechanical) limit, deg. Default 67.5 (PWI4.cfg Axis1 limits).
+  double axis1_limit_deg = 67.5;
+  // Per-axis slew limits. Defaults 5 deg/s and 2 deg/s^2 (a 90 deg slew takes ~20 s).
+  double max_velocity_deg_per_s = 5.0;
+  double acceleration_deg_per_s2 = 2.0;
+  // Servo error when a slew ends, arcsec per axis; it decays as exp(-t / settle_time_constant_s)
+  // ringing at settle_ringing_period_s. Defaults 30", 2 s, 1.5 s: below lvmpwi's 0.4" axis_error
+  // about 9 s after the slew.
+  double settle_amplitude_arcsec = 30.0;
+  double settle_time_constant_s = 2.0;
+  double settle_ringing_period_s = 1.5;
+  // rms_error_arcsec reported while tracking settled. Default 0.05.
+  double servo_floor_rms_arcsec = 0.05;
+  // Blind pointing: rms over the sky of |true - reported|, arcmin, and its maximum. Defaults 4'
+  // and 10' (the paper's proto-model left 9' rms after PointXP; LVM at LCO does better).
+  // 0 switches the misalignment off.
+  double blind_pointing_rms_arcmin = 4.0;
+  double blind_pointing_max_arcmin = 10.0;
+  // Unguided drift: rms displacement of the true pointing from where a track started, over
+  // drift_window_s. Default 34" over 420 s (paper Sec. 5.3: 13 px in 7 minutes). Made of a
+  // linear drift in a seeded direction per slew, periodic error and wind jitter below (the
+  // linear part takes what the other two leave of the total).
+  double drift_rms_arcsec = 34.0;
+  double drift_window_s = 420.0;
+  // Periodic error amplitude (axis0; half on axis1), arcsec, and period, s. Defaults 2", 300 s.
+  double periodic_error_arcsec = 2.0;
+  double periodic_error_period_s = 300.0;
+  // Wind jitter rms, arcsec, and correlation time, s. Defaults 0.3", 0.5 s.
+  double wind_jitter_rms_arcsec = 0.3;
+  double wind_correlation_time_s = 0.5;
+  // Home and park positions, geometric axis angles, deg: home at the zenith (0, 0); park as
+  // PWI4 at LVM, alt 30 az 180 (axes computed from it).
+  double home_axis0_deg = 0.0;
+  double home_axis1_deg = 0.0;
+  double park_altitude_deg = 30.0;
+  double park_azimuth_deg = 180.0;
+  // Start-up state: connected and enabled (a simulator ready to go; gort's setConnected /
+  // setEnabled / findHome still work).
+  bool start_connected = true;
+  bool start_enabled = true;
+
+  core::Status validate() const;
+};
+
+// A PWI4-style status snapshot: what lvmpwi's status command reports (reported, not true).
+struct MountAxisStatus {
+  bool is_enabled = true;
+  core::Angle position;  // mechanical
+  double rms_error_arcsec = 0.0;
+  double servo_error_arcsec = 0.0;
+  double dist_to_target_arcsec = 0.0;
+  core::TimePoint position_timestamp{};
+};
+
+struct MountStatus {
+  core::TimePoint timestamp{};
+  bool is_connected = true;
+  bool is_slewing = false;
+  bool is_tracking = false;
+  core::SkyPosition j2000;     // reported ICRS (ra_j2000_hours, dec_j2000_degs)
+  core::SkyPosition apparent;  // geocentric apparent, equinox-based
+  core::Angle altitude;        // observed, refracted
+  core::Angle azimuth;
+  std::optional<core::SkyPosition> target_j2000;
+  // Field angle (PA of the focal-plane +y axis before the K-mirror) at the reported position and
+  // at the target, and its rate for a tracked target (optics field_rotation_rate).
+  core::Angle field_angle_here;
+  core::Angle field_angle_at_target;
+  double field_angle_rate_deg_per_s = 0.0;
+  MountAxisStatus axis0, axis1;
+  // Accumulated offsets, arcsec (ra: on-sky towards east).
+  double offset_ra_arcsec = 0.0, offset_dec_arcsec = 0.0;
+  double offset_axis0_arcsec = 0.0, offset_axis1_arcsec = 0.0;
+};
+
+// A correction applied to commanded (geometric) axis angles before they reach the motors: the
+// pointing-model hook. Identity by default. Reported positions are the uncorrected ones, as
+// PWI4 reports the model-corrected sky position.
+using PointingCorrection = std::function<optics::SiderostatAxes(const optics::SiderostatAxes&)>;
+
+namespace detail {
+// The hidden mechanical truth of one mount (radians), drawn from the seed.
+struct Misalignment {
+  double polar_tilt_up = 0, polar_tilt_side = 0;  // polar axis azimuth / elevation error
+  double non_orthogonality = 0;                   // axis1 component along the polar axis
+  double collimation_a = 0, collimation_b = 0;    // telescope optical axis vs. polar axis
+  double m1_tilt_a = 0, m1_tilt_b = 0, m2_tilt_a = 0, m2_tilt_b = 0;      // mirror mounting
+  double zero0 = 0, zero1 = 0;                                            // encoder zero points
+  double m1_flex = 0, m1_flex_phase = 0, m2_flex = 0, m2_flex_phase = 0;  // flexure
+  Misalignment scaled(double k) const;
+};
+}  // namespace detail
+
+class MountSim {
+ public:
+  static core::Result<MountSim> create(const MountOptions& options, const core::Site& site,
+                                       core::Clock& clock, std::uint64_t seed);
+
+  // lvmpwi gotoRaDecJ2000: slews and then tracks; resets the offsets.
+  core::Status goto_ra_dec_j2000(core::SkyPosition target);
+  // lvmpwi gotoAltAzJ2000: slews to a fixed observed alt/az, tracking off.
+  core::Status goto_alt_az(core::Angle altitude, core::Angle azimuth);
+  // lvmpwi offset --ra/--dec/--axis0/--axis1_add_arcsec (ra on-sky towards east).
+  core::Status offset_add_arcsec(double ra_arcsec, double dec_arcsec, double axis0_arcsec,
+                                 double axis1_arcsec);
+  core::Status offset_reset();
+  core::Status set_tracking(bool on);
+  core::Status park();
+  core::Status find_home();
+  core::Status stop();
+  core::Status set_connected(bool connected);
+  core::Status set_enabled(bool enabled);
+
+  void set_pointing_correction(PointingCorrection correction);
+
+  MountStatus status() const;
+  bool is_slewing() const;
+  // When the running slew ends (nullopt when not slewing).
+  std::optional<core::TimePoint> motion_end() const;
+  // First instant at which both axes' rms_error_arcsec is below the threshold (lvmpwi offset's
+  // --axis_error); nullopt if the floor is not below it.
+  std::optional<core::TimePoint> settled_at(double axis_error_arcsec) const;
+  const MountOptions& options() const { return options_; }
+  const core::Site& site() const { return site_; }
+  // The local-frame direction (x east, y north, z up) the reported axes point at, at time t
+  // evaluated with the current state (t near now).
+  optics::Vector3 reported_direction(core::TimePoint t) const;
+
+ private:
+  friend struct TruthAccess;
+  MountSim(const MountOptions& options, const core::Site& site, core::Clock& clock,
+           std::uint64_t seed);
+
+  struct Slew {
+    core::TimePoint start{}, end{};
+    optics::SiderostatAxes from, to;
+  };
+  core::Status check_ready() const;
+  core::Result<optics::SiderostatAxes> target_axes(core::TimePoint t) const;
+  optics::SiderostatAxes base_axes(core::TimePoint t) const;  // no servo error, ideal
+  optics::SiderostatAxes servo_error(core::TimePoint t) const;
+  double servo_envelope_arcsec(core::TimePoint t) const;
+  optics::SiderostatAxes drift(core::TimePoint t) const;
+  core::Status check_reachable(const optics::SiderostatAxes& axes) const;
+  void start_slew(const optics::SiderostatAxes& from,
+                  const std::function<core::Result<optics::SiderostatAxes>(core::TimePoint)>& to);
+  void begin_settle(core::TimePoint at, double amplitude_arcsec);
+  void freeze(core::TimePoint t);
+  core::Result<core::ObservationContext> context(core::TimePoint t) const;
+
+  // Truth (through TruthAccess).
+  optics::SiderostatAxes true_motor_axes(core::TimePoint t) const;
+  optics::Vector3 true_direction(core::TimePoint t) const;
+  core::Result<optics::Matrix2> true_sky_to_focal_plane(core::TimePoint t) const;
+
+  MountOptions options_;
+  core::Site site_;
+  core::Clock* clock_;
+  optics::Siderostat siderostat_;
+  std::uint64_t seed_;
+  detail::Misalignment misalignment_;
+  PointingCorrection correction_;
+  bool connected_ = true, enabled_ = true;
+  bool tracking_ = false;
+  std::optional<core::SkyPosition> target_;
+  optics::SiderostatAxes fixed_;                                     // geometric, when not tracking
+  double off_ra_ = 0, off_dec_ = 0, off_axis0_ = 0, off_axis1_ = 0;  // arcsec
+  std::optional<Slew> slew_;
+  core::TimePoint settle_start_{};
+  double settle_amplitude_arcsec_ = 0.0;
+  double settle_phase0_ = 0.0, settle_phase1_ = 0.0;
+  core::TimePoint drift_start_{};
+  double drift_direction_rad_ = 0.0;
+  double drift_rate_arcsec_per_s_ = 0.0;
+  double pe_phase0_ = 0.0, pe_phase1_ = 0.0;
+  std::uint64_t slew_count_ = 0;
+  core::TimePoint epoch_{};
+};
+
+}  // namespace lvmagp::sim

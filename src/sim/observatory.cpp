@@ -1,0 +1,287 @@
+#include "sim/observatory.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include <Eigen/Dense>
+
+#include <fmt/format.h>
+
+#include "optics/kmirror.hpp"
+#include "sim/truth.hpp"
+
+namespace lvmagp::sim {
+
+namespace {
+
+using optics::Matrix2;
+using optics::Vector3;
+
+constexpr double kUnknown = -999.0;  // lvmcam's value for a keyword it has no data for
+
+// The chip's sky pointing for a beam direction, the sky -> focal-plane map before the K-mirror,
+// the K-mirror angle (if any) and the camera's full-frame placement: the camera centre's
+// full-frame offset from the IFU, mapped back to the sky through (K J)^-1; the PA from a second
+// point along the chip's +y axis, both converted to ICRS (so precession and refraction are in).
+core::Result<Pointing> camera_pointing(const Vector3& beam, const Matrix2& sky_to_plane,
+                                       std::optional<double> kmirror_deg,
+                                       const optics::CameraPlacement& placement,
+                                       const CameraModel& model,
+                                       const core::ObservationContext& ctx, core::Angle latitude) {
+  const Matrix2 m =
+      kmirror_deg ? Matrix2(optics::kmirror_map(core::Angle::from_deg(*kmirror_deg)) * sky_to_plane)
+                  : sky_to_plane;
+  const Matrix2 inv = m.inverse();
+  const double rad_per_px = model.pixel_size_um * 1e-3 / model.focal_length_mm;
+  const optics::FullFrame ff;
+  const double cx = 0.5 * (model.width_px + 1), cy = 0.5 * (model.height_px + 1);
+  const auto centre_ff = optics::camera_to_full_frame(placement, cx, cy);
+  const auto up_ff = optics::camera_to_full_frame(placement, cx, cy + 100.0);
+  auto sky_of = [&](double x_ff, double z_ff) -> core::Result<core::SkyPosition> {
+    const Eigen::Vector2d plane((x_ff - ff.centre_x) * rad_per_px,
+                                (z_ff - ff.centre_z) * rad_per_px);
+    const Eigen::Vector2d en = inv * plane;
+    const optics::SkyBasis basis = optics::sky_basis(beam, latitude);
+    const Vector3 d = (beam.normalized() + en.x() * basis.east + en.y() * basis.north).normalized();
+    const optics::AltAz aa = optics::altaz_from_direction(d);
+    return ctx.observed_to_icrs(core::AzAlt{aa.azimuth, aa.altitude});
+  };
+  auto centre = sky_of(centre_ff[0], centre_ff[1]);
+  if (!centre) return tl::unexpected(centre.error());
+  auto up = sky_of(up_ff[0], up_ff[1]);
+  if (!up) return tl::unexpected(up.error());
+  Pointing p;
+  p.centre = *centre;
+  p.pa = core::position_angle(centre->ra, centre->dec, up->ra, up->dec);
+  // The camera's rotation into the full frame keeps the handedness of K J.
+  p.parity = m.determinant() < 0 ? +1 : -1;
+  return p;
+}
+
+core::Result<core::ObservationContext> context_at(core::TimePoint t, const core::Site& site,
+                                                  const core::ObservingConditions& c) {
+  auto time = core::Time::from_time_point(t);
+  if (!time) return tl::unexpected(time.error());
+  return core::ObservationContext::make(*time, site, c);
+}
+
+}  // namespace
+
+core::Status SimulatedObservatoryOptions::validate() const {
+  if (auto s = mount.validate(); !s) return s;
+  if (auto s = focuser.validate(); !s) return s;
+  if (auto s = kmirror.validate(); !s) return s;
+  if (auto s = fiber_selector.validate(); !s) return s;
+  if (auto s = atmosphere.validate(); !s) return s;
+  if (auto s = weather.validate(); !s) return s;
+  if (auto s = camera.validate(); !s) return s;
+  if (!(extinction_mag_per_airmass >= 0.0 && extinction_mag_per_airmass < 5.0))
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      fmt::format("observatory.extinction_mag_per_airmass is {}, must be in [0, 5)",
+                                  extinction_mag_per_airmass));
+  if (!(seeing_airmass_exponent >= 0.0 && seeing_airmass_exponent <= 2.0))
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      fmt::format("observatory.seeing_airmass_exponent is {}, must be in [0, 2]",
+                                  seeing_airmass_exponent));
+  if (!std::isfinite(sky_mag_per_arcsec2))
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      "observatory.sky_mag_per_arcsec2 must be finite");
+  return core::ok();
+}
+
+SimulatedObservatory::SimulatedObservatory(const core::ObservatoryConfig& config,
+                                           const SimulatedObservatoryOptions& options,
+                                           core::Clock& clock, Atmosphere atmosphere,
+                                           Weather weather)
+    : config_(config),
+      options_(options),
+      clock_(&clock),
+      atmosphere_(std::move(atmosphere)),
+      weather_(std::move(weather)) {}
+
+core::Result<std::unique_ptr<SimulatedObservatory>> SimulatedObservatory::create(
+    const core::ObservatoryConfig& config, const SimulatedObservatoryOptions& options,
+    core::Clock& clock, std::shared_ptr<const astrometry::Catalog> catalog) {
+  if (auto s = config.validate(); !s) return tl::unexpected(s.error());
+  if (auto s = options.validate(); !s) return tl::unexpected(s.error());
+  if (!catalog) return core::fail(core::ErrorCode::kInvalidArgument, "observatory catalog is null");
+  const core::TimePoint start = clock.now();
+  auto atmosphere = Atmosphere::create(options.atmosphere, options.seed, start);
+  if (!atmosphere) return tl::unexpected(atmosphere.error());
+  auto weather = Weather::create(options.weather, options.seed, start);
+  if (!weather) return tl::unexpected(weather.error());
+  std::unique_ptr<SimulatedObservatory> obs(new SimulatedObservatory(
+      config, options, clock, std::move(*atmosphere), std::move(*weather)));
+  SimulatedObservatory* self = obs.get();
+
+  for (const auto& [name, tc] : config.telescopes) {
+    auto seed = [&](const char* device) {
+      return seed_from_name((name + "." + device).c_str(), options.seed);
+    };
+    auto tel = std::make_unique<TelescopeSim>();
+    tel->name = name;
+    tel->config = tc;
+    auto mount = MountSim::create(options.mount, config.site, clock, seed("mount"));
+    if (!mount) return tl::unexpected(mount.error());
+    tel->mount = std::make_unique<MountSim>(std::move(*mount));
+    auto focuser = FocuserSim::create(tc.focuser, options.focuser, clock, seed("focuser"));
+    if (!focuser) return tl::unexpected(focuser.error());
+    tel->focuser = std::make_unique<FocuserSim>(std::move(*focuser));
+    if (tc.has_kmirror) {
+      const MountSim* m = tel->mount.get();
+      auto km = KMirrorSim::create(options.kmirror, clock, seed("kmirror"), [m](core::TimePoint t) {
+        return TruthAccess::mount_true_sky_to_focal_plane(*m, t);
+      });
+      if (!km) return tl::unexpected(km.error());
+      tel->kmirror = std::move(*km);
+    }
+    if (tc.has_fiber_selector) {
+      auto fs = FiberSelectorSim::create(options.fiber_selector, clock);
+      if (!fs) return tl::unexpected(fs.error());
+      tel->fiber_selector = std::make_unique<FiberSelectorSim>(std::move(*fs));
+    }
+    TelescopeSim* tp = tel.get();
+    for (const std::string& cam : tc.cameras) {
+      auto placement = optics::lvm_camera_placement(name, cam);
+      if (!placement) return tl::unexpected(placement.error());
+      tel->placements.emplace(cam, *placement);
+      CameraSimOptions co = options.camera;
+      co.model.name = "lvm." + name + ".agcam." + cam;
+      auto camera = CameraSim::create(
+          co, clock, catalog,
+          [self, tp, cam](core::TimePoint t) { return self->scene(*tp, cam, t); },
+          seed(("camera." + cam).c_str()));
+      if (!camera) return tl::unexpected(camera.error());
+      tel->cameras.emplace(cam, std::move(*camera));
+    }
+    obs->telescopes_.emplace(name, std::move(tel));
+  }
+  return obs;
+}
+
+core::Result<TelescopeSim*> SimulatedObservatory::telescope(std::string_view name) {
+  auto it = telescopes_.find(name);
+  if (it == telescopes_.end()) {
+    std::string names;
+    for (const auto& [n, t] : telescopes_) names += (names.empty() ? "" : ", ") + n;
+    return core::fail(core::ErrorCode::kNotFound,
+                      "no telescope '" + std::string(name) + "' (known: " + names + ")");
+  }
+  return it->second.get();
+}
+
+std::vector<std::string> SimulatedObservatory::telescope_names() const {
+  std::vector<std::string> names;
+  for (const auto& [n, t] : telescopes_) names.push_back(n);
+  return names;
+}
+
+core::Result<CameraSim*> SimulatedObservatory::camera(std::string_view telescope,
+                                                      std::string_view camera) {
+  auto tel = this->telescope(telescope);
+  if (!tel) return tl::unexpected(tel.error());
+  auto it = (*tel)->cameras.find(camera);
+  if (it == (*tel)->cameras.end())
+    return core::fail(
+        core::ErrorCode::kNotFound,
+        "telescope '" + std::string(telescope) + "' has no camera '" + std::string(camera) + "'");
+  return it->second.get();
+}
+
+core::Result<image::Header> SimulatedObservatory::telescope_cards(std::string_view telescope,
+                                                                  core::TimePoint t) {
+  auto tel = this->telescope(telescope);
+  if (!tel) return tl::unexpected(tel.error());
+  const MountStatus ms = (*tel)->mount->status();
+  const WeatherState w = weather_.at(t);
+  image::Header h;
+  h.set("OBSERVAT", "LCO", "Observatory");
+  h.set("TELESCOP", std::string(telescope), "Telescope unit");
+  h.set("INSTRUME", "LVM", "Instrument");
+  h.set("RA", ms.j2000.ra.deg(), "Telescope RA (J2000, reported) [deg]");
+  h.set("DEC", ms.j2000.dec.deg(), "Telescope Dec (J2000, reported) [deg]");
+  h.set("ALT", ms.altitude.deg(), "Telescope altitude (reported) [deg]");
+  h.set("AZ", ms.azimuth.deg(), "Telescope azimuth (reported) [deg]");
+  h.set("FIELDROT", ms.field_angle_here.deg(), "Field angle at the telescope [deg]");
+  const double z = 90.0 - ms.altitude.deg();
+  h.set("AIRMASS", z < 89.0 ? 1.0 / std::cos(z * std::numbers::pi / 180.0) : kUnknown,
+        "Airmass (sec z)");
+  if (auto time = core::Time::from_time_point(t)) {
+    if (auto lmst = core::local_mean_sidereal_time(*time, config_.site))
+      h.set("LMST", lmst->hours(), "Local mean sidereal time [h]");
+  }
+  h.set("PWA0POS", ms.axis0.position.deg(), "Mount axis0 position [deg]");
+  h.set("PWA1POS", ms.axis1.position.deg(), "Mount axis1 position [deg]");
+  if ((*tel)->kmirror) {
+    const KMirrorStatus ks = (*tel)->kmirror->status();
+    h.set("KMIRDROT", ks.position_deg, "K-mirror mechanical angle [deg]");
+    h.set("KMIRSTEP", static_cast<double>(ks.position_steps), "K-mirror position [steps]");
+  } else {
+    h.set("KMIRDROT", kUnknown, "K-mirror mechanical angle [deg]");
+    h.set("KMIRSTEP", kUnknown, "K-mirror position [steps]");
+  }
+  h.set("FOCUSDT", (*tel)->focuser->position_dt(), "Focuser position [DT]");
+  h.set("BENTEMPI", w.bench_temperature_degc, "Bench temperature inside [C]");
+  h.set("BENHUMI", w.humidity_inside_percent, "Bench humidity inside [%]");
+  h.set("BENPRESI", w.pressure_hpa, "Bench pressure inside [hPa]");
+  h.set("BENTEMPO", w.outside_temperature_degc, "Bench temperature outside [C]");
+  h.set("BENHUMO", w.humidity_outside_percent, "Bench humidity outside [%]");
+  h.set("BENPRESO", w.pressure_hpa, "Bench pressure outside [hPa]");
+  return h;
+}
+
+core::Result<CameraScene> SimulatedObservatory::scene(TelescopeSim& tel, const std::string& camera,
+                                                      core::TimePoint t) {
+  auto placement = tel.placements.find(camera);
+  if (placement == tel.placements.end())
+    return core::fail(core::ErrorCode::kNotFound,
+                      "telescope '" + tel.name + "' has no camera '" + camera + "'");
+  const WeatherState w = weather_.at(t);
+  const AtmosphereState a = atmosphere_.at(t);
+  const core::Angle latitude = config_.site.latitude;
+  const CameraModel& model = options_.camera.model;
+  CameraScene s;
+
+  // The true sky, with the refraction of the real weather.
+  auto true_ctx = context_at(t, config_.site, w.conditions());
+  if (!true_ctx) return tl::unexpected(true_ctx.error());
+  const Vector3 beam = TruthAccess::mount_true_direction(*tel.mount, t);
+  auto j_true = TruthAccess::mount_true_sky_to_focal_plane(*tel.mount, t);
+  if (!j_true) return tl::unexpected(j_true.error());
+  std::optional<double> km_true;
+  if (tel.kmirror) km_true = TruthAccess::kmirror_true_deg(*tel.kmirror, t);
+  auto true_pointing =
+      camera_pointing(beam, *j_true, km_true, placement->second, model, *true_ctx, latitude);
+  if (!true_pointing) return tl::unexpected(true_pointing.error());
+  s.true_pointing = *true_pointing;
+
+  // What lvmcam would compute from the reported state (the mount's own refraction model).
+  auto rep_ctx = context_at(t, config_.site, tel.mount->options().conditions);
+  if (!rep_ctx) return tl::unexpected(rep_ctx.error());
+  const Vector3 rep_beam = tel.mount->reported_direction(t);
+  optics::Siderostat ideal(tel.mount->options().geometry);
+  if (auto j_rep = ideal.sky_to_focal_plane(rep_beam, latitude)) {
+    std::optional<double> km_rep;
+    if (tel.kmirror) km_rep = tel.kmirror->position_deg();
+    if (auto rp =
+            camera_pointing(rep_beam, *j_rep, km_rep, placement->second, model, *rep_ctx, latitude))
+      s.reported_pointing = *rp;
+  }
+
+  const double alt_deg = optics::altaz_from_direction(beam).altitude.deg();
+  const double airmass =
+      alt_deg > 1.0 ? core::airmass_pickering2002(core::Angle::from_deg(alt_deg)) : 40.0;
+  s.seeing_fwhm_arcsec = a.seeing_fwhm_arcsec * std::pow(airmass, options_.seeing_airmass_exponent);
+  s.transparency =
+      a.transparency * std::pow(10.0, -0.4 * options_.extinction_mag_per_airmass * airmass);
+  s.focus_offset_dt =
+      TruthAccess::focuser_true_position_dt(*tel.focuser, t) -
+      TruthAccess::focuser_true_best_focus_dt(*tel.focuser, w.bench_temperature_degc);
+  s.sky_mag_per_arcsec2 = options_.sky_mag_per_arcsec2;
+  auto cards = telescope_cards(tel.name, t);
+  if (!cards) return tl::unexpected(cards.error());
+  s.telescope_cards = std::move(*cards);
+  return s;
+}
+
+}  // namespace lvmagp::sim

@@ -1,0 +1,73 @@
+// sim/truth.hpp: what really happens in the simulated observatory, for tests and the demo report.
+//
+// DESIGN.md "Truth stays in the simulator": only the report of `lvmagp demo` and the tests may
+// include this header; nothing in agp/, control/, astrometry/ or devices/ does. The simulators
+// keep their hidden state private and name TruthAccess their friend; these functions read it.
+// Directions are unit vectors in the local horizontal frame (x east, y north, z up; observed,
+// i.e. refracted, places); the field PA is of the full-frame +y axis, east of north in the
+// local sky basis (optics::sky_basis: north towards the celestial pole of date). Reads only;
+// not thread-safe (like the simulators). Failures: core::Error.
+#pragma once
+
+#include <cstdint>
+#include <string_view>
+
+#include "core/angle.hpp"
+#include "core/result.hpp"
+#include "core/time.hpp"
+#include "optics/siderostat.hpp"
+#include "sim/camera_sim.hpp"
+#include "sim/focuser_sim.hpp"
+#include "sim/kmirror_sim.hpp"
+#include "sim/mount_sim.hpp"
+#include "sim/observatory.hpp"
+
+namespace lvmagp::sim {
+
+struct MountTruth {
+  optics::Vector3 true_direction;      // where the beam really goes
+  optics::Vector3 reported_direction;  // where the encoders and the model say it goes
+  core::SkyPosition true_j2000;        // ICRS of the true direction (mount's refraction model)
+  core::SkyPosition reported_j2000;
+  double pointing_error_arcsec = 0.0;      // angle between the two directions
+  optics::SiderostatAxes true_motor_axes;  // geometric angles incl. servo error and drift
+};
+
+struct FieldTruth {
+  optics::Matrix2 sky_to_full_frame;  // sky (east, north; rad) -> full frame (x, z; rad)
+  core::Angle pa;                     // PA of the full-frame +y axis, east of north
+  int parity = 1;
+  core::Angle kmirror_true_angle;  // true mechanical K-mirror angle (0 without one)
+};
+
+struct TruthAccess {
+  static core::Result<MountTruth> mount(const MountSim& mount, core::TimePoint t);
+  static optics::Vector3 mount_true_direction(const MountSim& mount, core::TimePoint t);
+  // Sky -> focal plane (before the K-mirror) through the true mirrors at the true pointing.
+  static core::Result<optics::Matrix2> mount_true_sky_to_focal_plane(const MountSim& mount,
+                                                                     core::TimePoint t);
+  static const detail::Misalignment& mount_misalignment(const MountSim& mount);
+
+  static double focuser_true_position_dt(const FocuserSim& focuser, core::TimePoint t);
+  static double focuser_true_best_focus_dt(const FocuserSim& focuser, double bench_degc);
+
+  // True mechanical angle: motor angle after the lost motion, plus the zero-point error.
+  static double kmirror_true_deg(const KMirrorSim& kmirror, core::TimePoint t);
+
+  // The truth of one of the camera's last 16 frames; nullptr if unknown.
+  static const detail::CameraFrameTruth* camera_frame(const CameraSim& camera,
+                                                      std::uint64_t frame_number);
+
+  // The telescope's true field on the full frame (mount truth + true K-mirror angle).
+  static core::Result<FieldTruth> field(SimulatedObservatory& observatory,
+                                        std::string_view telescope, core::TimePoint t);
+  // What a camera of the observatory would see at t (true and reported pointing, seeing, ...).
+  static core::Result<CameraScene> camera_scene(SimulatedObservatory& observatory,
+                                                std::string_view telescope, std::string_view camera,
+                                                core::TimePoint t);
+  // True focuser position minus the true best focus at the bench temperature of t.
+  static core::Result<double> defocus_dt(SimulatedObservatory& observatory,
+                                         std::string_view telescope, core::TimePoint t);
+};
+
+}  // namespace lvmagp::sim

@@ -1,0 +1,169 @@
+#include "sim/kmirror_sim.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "optics/kmirror.hpp"
+#include "sim/truth.hpp"
+#include "sim_test_util.hpp"
+
+namespace lvmagp::sim {
+namespace {
+
+using core::Angle;
+using optics::Matrix2;
+using simtest::night_start;
+using simtest::secs;
+
+constexpr double kRateDegPerS = 0.005;  // field rotation of the synthetic optics, 18 deg/h
+
+// A field that turns at a known rate: J(t) = R(omega t) * mirror. Hand-derived: a reflection at
+// theta after a rotation by phi is the reflection at theta - phi / 2, so the K-mirror must turn
+// at omega / 2 to hold the field.
+FieldMapProvider rotating_field(core::TimePoint t0) {
+  return [t0](core::TimePoint t) -> core::Result<Matrix2> {
+    const double phi = kRateDegPerS * seconds_between(t0, t) * std::numbers::pi / 180.0;
+    Matrix2 r;
+    r << std::cos(phi), -std::sin(phi), std::sin(phi), std::cos(phi);
+    Matrix2 mirror;
+    mirror << -1, 0, 0, 1;
+    return Matrix2(r * mirror);
+  };
+}
+
+double field_pa_deg(const KMirrorSim& km, const FieldMapProvider& map, core::TimePoint t) {
+  const Matrix2 j = *map(t);
+  return optics::orientation_of(
+             optics::kmirror_map(Angle::from_deg(TruthAccess::kmirror_true_deg(km, t))) * j)
+      .pa.deg();
+}
+
+std::unique_ptr<KMirrorSim> make(core::VirtualClock& clock, const KMirrorSimOptions& o = {}) {
+  auto km = KMirrorSim::create(o, clock, 9, rotating_field(clock.now()));
+  EXPECT_TRUE(km);
+  return std::move(*km);
+}
+
+TEST(KMirrorSim, DefaultsAreValidAndUnitsMatchLvmtan) {
+  EXPECT_TRUE(KMirrorSimOptions{}.validate());
+  EXPECT_DOUBLE_EQ(kmirror_steps_to_deg(0), -135.0);  // home
+  EXPECT_DOUBLE_EQ(kmirror_deg_to_steps(90.0), 225.0 * 18000.0);
+  EXPECT_NEAR(KMirrorSimOptions{}.max_deg, 4868000.0 / 18000.0 - 135.0, 1e-12);
+}
+
+TEST(KMirrorSim, DerotationHoldsTheFieldAndTurnsAtHalfTheRate) {
+  core::VirtualClock clock(night_start());
+  auto km = make(clock);
+  const FieldMapProvider map = rotating_field(clock.now());
+  ASSERT_TRUE(km->move_absolute_deg(0.0));
+  clock.advance_by(secs(80));
+  ASSERT_TRUE(km->slew_start(5.0, -30.0, 30.0));
+  clock.advance_by(secs(60));  // the approach move (up to ~90 deg at 2 deg/s) and settling in
+  ASSERT_TRUE(km->status().slewing);
+  const core::TimePoint t0 = clock.now();
+  const double pa0 = field_pa_deg(*km, map, t0), theta0 = km->position_deg();
+  // The field leaves at the requested PA, up to the hidden zero-point error (2 x ~0.02 deg) and
+  // half the backlash (2 x 75 steps).
+  EXPECT_NEAR(pa0, 30.0, 0.2);
+  double worst = 0;
+  for (int i = 1; i <= 360; ++i) {
+    clock.advance_by(secs(10));
+    worst = std::max(
+        worst, std::abs(std::remainder(field_pa_deg(*km, map, clock.now()) - pa0, 360.0)) * 3600.0);
+  }
+  EXPECT_LT(worst, 0.5);  // the segments are exact for a linear field rotation
+  const double turned = km->position_deg() - theta0;
+  EXPECT_NEAR(std::abs(turned), kRateDegPerS * 3600.0 / 2.0, 1e-6);
+}
+
+// slewStart approaches from behind by the 300-step margin, so the lost motion is taken up and
+// the mirror trails the motor by half the backlash in the direction of motion.
+TEST(KMirrorSim, ApproachTakesUpTheBacklash) {
+  core::VirtualClock clock(night_start());
+  KMirrorSimOptions o;
+  o.zero_error_sigma_deg = 0.0;
+  auto km = make(clock, o);
+  ASSERT_TRUE(km->move_absolute_deg(10.0));
+  clock.advance_by(secs(100));
+  ASSERT_TRUE(km->slew_start(5.0, -30.0, 0.0));
+  clock.advance_by(secs(20));
+  const KMirrorStatus s = km->status();
+  const int dir = s.moving_in_positive_direction ? +1 : -1;
+  const double lag = s.position_deg - TruthAccess::kmirror_true_deg(*km, clock.now());
+  EXPECT_NEAR(lag, dir * 0.5 * o.backlash_steps / 18000.0, 1e-9);
+}
+
+TEST(KMirrorSim, SlewAdjustOffsetsTheFieldOnce) {
+  core::VirtualClock clock(night_start());
+  auto km = make(clock);
+  const FieldMapProvider map = rotating_field(clock.now());
+  ASSERT_TRUE(km->slew_start(5.0, -30.0, 0.0));
+  clock.advance_by(secs(120));
+  const double before = field_pa_deg(*km, map, clock.now());
+  const bool positive = km->status().moving_in_positive_direction;
+  const double offset = positive ? 0.1 : -0.1;
+  auto against = km->slew_adjust(-offset);
+  ASSERT_FALSE(against);
+  EXPECT_EQ(against.error().code, core::ErrorCode::kInvalidArgument);
+  ASSERT_TRUE(km->slew_adjust(offset));
+  auto twice = km->slew_adjust(offset);
+  ASSERT_FALSE(twice);
+  EXPECT_EQ(twice.error().code, core::ErrorCode::kBusy);
+  clock.advance_by(secs(10));
+  EXPECT_FALSE(km->status().adjustment_pending);
+  // The image turns twice the mechanical 0.05 deg: 0.1 deg of sky.
+  EXPECT_NEAR(std::abs(std::remainder(field_pa_deg(*km, map, clock.now()) - before, 360.0)), 0.1,
+              1e-6);
+  EXPECT_NEAR(km->status().offset_in_sky_deg, offset, 1e-12);
+}
+
+TEST(KMirrorSim, MovesTakeTimeHomeAndPark) {
+  core::VirtualClock clock(night_start());
+  const KMirrorSimOptions o;
+  auto km = make(clock, o);
+  EXPECT_TRUE(km->status().at_home);
+  ASSERT_TRUE(km->park());
+  const auto end = km->motion_end();
+  ASSERT_TRUE(end);
+  EXPECT_NEAR(seconds_between(clock.now(), *end),
+              o.move_overhead_s + (o.park_deg - o.home_deg) / o.speed_deg_per_s, 1e-6);
+  clock.advance_to(*end);
+  EXPECT_DOUBLE_EQ(km->position_deg(), 90.0);
+  ASSERT_TRUE(km->move_to_home());
+  clock.advance_by(secs(200));
+  EXPECT_TRUE(km->status().at_home);
+}
+
+TEST(KMirrorSim, BadInputIsRefusedAndNothingChanges) {
+  core::VirtualClock clock(night_start());
+  auto km = make(clock);
+  ASSERT_TRUE(km->move_absolute_deg(20.0));
+  clock.advance_by(secs(1));
+  auto busy = km->move_absolute_deg(30.0);
+  ASSERT_FALSE(busy);
+  EXPECT_EQ(busy.error().code, core::ErrorCode::kBusy);
+  clock.advance_by(secs(200));
+  const KMirrorStatus before = km->status();
+  auto far = km->move_absolute_deg(150.0);
+  ASSERT_FALSE(far);
+  EXPECT_EQ(far.error().code, core::ErrorCode::kOutOfRange);
+  auto dec = km->slew_start(5.0, 95.0, 0.0);
+  ASSERT_FALSE(dec);
+  EXPECT_EQ(dec.error().code, core::ErrorCode::kInvalidArgument);
+  EXPECT_NE(dec.error().message.find("Dec"), std::string::npos);
+  auto ra = km->slew_start(24.5, 0.0, 0.0);
+  ASSERT_FALSE(ra);
+  auto adjust = km->slew_adjust(0.1);
+  ASSERT_FALSE(adjust);
+  EXPECT_EQ(adjust.error().code, core::ErrorCode::kUnavailable);
+  clock.advance_by(secs(5));
+  const KMirrorStatus after = km->status();
+  EXPECT_EQ(after.position_steps, before.position_steps);
+  EXPECT_FALSE(after.moving);
+  EXPECT_FALSE(after.slewing);
+}
+
+}  // namespace
+}  // namespace lvmagp::sim

@@ -1,0 +1,339 @@
+#include "sim/mount_sim.hpp"
+
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include <gtest/gtest.h>
+
+#include "optics/siderostat.hpp"
+#include "sim/truth.hpp"
+#include "sim_test_util.hpp"
+
+namespace lvmagp::sim {
+namespace {
+
+using core::Angle;
+using simtest::icrs_at;
+using simtest::night_start;
+using simtest::secs;
+
+double sep_arcsec(const core::SkyPosition& a, const core::SkyPosition& b) {
+  return core::separation(a.ra, a.dec, b.ra, b.dec).arcsec();
+}
+
+double angle_arcsec(const optics::Vector3& a, const optics::Vector3& b) {
+  return Angle::from_rad(std::atan2(a.cross(b).norm(), a.dot(b))).arcsec();
+}
+
+MountOptions ideal_options() {
+  MountOptions o;
+  o.blind_pointing_rms_arcmin = 0.0;
+  o.blind_pointing_max_arcmin = 0.0;
+  o.drift_rms_arcsec = 0.0;
+  o.periodic_error_arcsec = 0.0;
+  o.wind_jitter_rms_arcsec = 0.0;
+  return o;
+}
+
+// Advances until the mount has settled below lvmpwi's 0.4" axis_error.
+void settle(core::VirtualClock& clock, const MountSim& mount) {
+  auto when = mount.settled_at(0.4);
+  ASSERT_TRUE(when);
+  clock.advance_to(*when + secs(0.1));
+}
+
+TEST(MountSim, DefaultsAreValid) {
+  EXPECT_TRUE(MountOptions{}.validate());
+}
+
+TEST(MountSim, BadOptionsNameTheField) {
+  MountOptions o;
+  o.blind_pointing_max_arcmin = 1.0;  // below the rms of 4'
+  auto s = o.validate();
+  ASSERT_FALSE(s);
+  EXPECT_NE(s.error().message.find("blind_pointing_max_arcmin"), std::string::npos);
+}
+
+// With every error switched off, the traced mirrors are the ideal siderostat: an independent
+// check of the reflection code against optics::Siderostat (composition and field map).
+TEST(MountSim, WithoutMisalignmentTruthIsTheIdealSiderostat) {
+  core::VirtualClock clock(night_start());
+  MountOptions o = ideal_options();
+  o.settle_amplitude_arcsec = 0.0;
+  auto mount = MountSim::create(o, core::lco(), clock, 7);
+  ASSERT_TRUE(mount);
+  const optics::Siderostat ideal(o.geometry);
+  for (double az : {10.0, 95.0, 200.0, 300.0}) {
+    ASSERT_TRUE(mount->goto_alt_az(Angle::from_deg(55.0), Angle::from_deg(az)));
+    clock.advance_by(secs(60));
+    const auto truth = TruthAccess::mount(*mount, clock.now());
+    ASSERT_TRUE(truth);
+    EXPECT_LT(truth->pointing_error_arcsec, 1e-6);
+    const auto want = ideal.sky_to_focal_plane(truth->reported_direction, core::lco().latitude);
+    const auto got = TruthAccess::mount_true_sky_to_focal_plane(*mount, clock.now());
+    ASSERT_TRUE(want && got);
+    EXPECT_LT((*want - *got).cwiseAbs().maxCoeff(), 1e-12) << "az " << az;
+  }
+}
+
+// Issue 6: a slew lands within the configured blind-pointing error of the target, not on it.
+TEST(MountSim, SlewLandsWithinTheBlindPointingError) {
+  core::VirtualClock clock(night_start());
+  const MountOptions o;  // 4' rms, 10' max
+  auto mount = MountSim::create(o, core::lco(), clock, 11);
+  ASSERT_TRUE(mount);
+  std::vector<double> errors;
+  for (auto [az, alt] : std::vector<std::pair<double, double>>{
+           {20, 40}, {80, 60}, {150, 35}, {200, 75}, {250, 45}, {300, 30}, {340, 55}, {120, 80}}) {
+    const core::SkyPosition target = icrs_at(az, alt, clock.now() + secs(30));
+    ASSERT_TRUE(mount->goto_ra_dec_j2000(target));
+    EXPECT_TRUE(mount->is_slewing());
+    settle(clock, *mount);
+    const MountStatus s = mount->status();
+    EXPECT_FALSE(s.is_slewing);
+    EXPECT_TRUE(s.is_tracking);
+    // Reported: on the target (the mount believes it), up to the servo error left when the rms
+    // drops below 0.4" per axis (its ringing peaks at sqrt(2) x 0.4" per axis).
+    EXPECT_LT(sep_arcsec(s.j2000, target), 1.0);
+    const auto truth = TruthAccess::mount(*mount, clock.now());
+    ASSERT_TRUE(truth);
+    const double err = sep_arcsec(truth->true_j2000, target);
+    EXPECT_GT(err, 10.0) << "az " << az << " alt " << alt;     // not exactly on it
+    EXPECT_LT(err, o.blind_pointing_max_arcmin * 60.0 + 5.0);  // + drift over the settle
+    errors.push_back(err);
+  }
+  double sum2 = 0;
+  for (double e : errors) sum2 += e * e;
+  const double rms_arcmin = std::sqrt(sum2 / errors.size()) / 60.0;
+  // Eight directions sample the sky-wide 4' rms: loose bounds, a factor 2 either way.
+  EXPECT_GT(rms_arcmin, 2.0);
+  EXPECT_LT(rms_arcmin, 8.0);
+}
+
+TEST(MountSim, BlindPointingScalesWithTheOption) {
+  core::VirtualClock clock(night_start());
+  MountOptions o = ideal_options();
+  o.blind_pointing_rms_arcmin = 1.0;
+  o.blind_pointing_max_arcmin = 2.0;
+  auto mount = MountSim::create(o, core::lco(), clock, 11);
+  ASSERT_TRUE(mount);
+  double worst = 0;
+  for (double az = 0; az < 360; az += 45) {
+    ASSERT_TRUE(mount->goto_alt_az(Angle::from_deg(50), Angle::from_deg(az)));
+    clock.advance_by(secs(60));
+    worst = std::max(worst, TruthAccess::mount(*mount, clock.now())->pointing_error_arcsec);
+  }
+  EXPECT_GT(worst, 20.0);
+  EXPECT_LT(worst, 2.0 * 60.0 + 1e-6);
+}
+
+// A slew respects the velocity limit: a 60 deg move at 5 deg/s takes >= 12 s + accel time.
+TEST(MountSim, SlewTakesTimeAndSettles) {
+  core::VirtualClock clock(night_start());
+  const MountOptions o = ideal_options();
+  auto mount = MountSim::create(o, core::lco(), clock, 3);
+  ASSERT_TRUE(mount);
+  const Angle before = mount->status().axis0.position;
+  ASSERT_TRUE(mount->goto_alt_az(Angle::from_deg(30.0), Angle::from_deg(90.0)));
+  const auto end = mount->motion_end();
+  ASSERT_TRUE(end);
+  const double duration = seconds_between(clock.now(), *end);
+  const auto target_axes =
+      optics::Siderostat(o.geometry)
+          .axes_for(optics::direction_from_altaz(Angle::from_deg(90), Angle::from_deg(30)));
+  const double d0 = std::abs((target_axes->axis0 - before).deg());
+  // Trapezoid: d / vmax + vmax / amax when the cruise is reached.
+  EXPECT_NEAR(duration,
+              d0 / o.max_velocity_deg_per_s + o.max_velocity_deg_per_s / o.acceleration_deg_per_s2,
+              1e-6);
+  clock.advance_by(secs(duration / 2));
+  const MountStatus mid = mount->status();
+  EXPECT_TRUE(mid.is_slewing);
+  EXPECT_NEAR((mid.axis0.position - before).deg(), d0 / 2, 1e-6);  // symmetric profile
+  clock.advance_to(*end);
+  const MountStatus at_end = mount->status();
+  EXPECT_FALSE(at_end.is_slewing);
+  EXPECT_GT(at_end.axis0.rms_error_arcsec, 0.4);  // just arrived: ringing
+  const auto settled = mount->settled_at(0.4);
+  ASSERT_TRUE(settled);
+  // rms = A e^{-t/tau} / sqrt(2) + floor  ->  t = tau ln(A / sqrt(2) / (0.4 - floor)).
+  const double want =
+      o.settle_time_constant_s *
+      std::log(o.settle_amplitude_arcsec / std::sqrt(2.0) / (0.4 - o.servo_floor_rms_arcsec));
+  EXPECT_NEAR(seconds_between(*end, *settled), want, 1e-6);
+  clock.advance_to(*settled + secs(0.01));
+  EXPECT_LT(mount->status().axis0.rms_error_arcsec, 0.4);
+}
+
+// Issue 6: bad input fails with a clear error and leaves the state unchanged.
+TEST(MountSim, BadInputIsRefusedAndNothingMoves) {
+  core::VirtualClock clock(night_start());
+  auto mount = MountSim::create(MountOptions{}, core::lco(), clock, 5);
+  ASSERT_TRUE(mount);
+  ASSERT_TRUE(mount->goto_ra_dec_j2000(icrs_at(100, 60, clock.now())));
+  settle(clock, *mount);
+  const MountStatus before = mount->status();
+
+  auto dec = mount->goto_ra_dec_j2000({Angle::from_deg(10), Angle::from_deg(95)});
+  ASSERT_FALSE(dec);
+  EXPECT_EQ(dec.error().code, core::ErrorCode::kInvalidArgument);
+  EXPECT_NE(dec.error().message.find("Dec"), std::string::npos);
+
+  auto low = mount->goto_ra_dec_j2000(icrs_at(200, 10, clock.now()));
+  ASSERT_FALSE(low);
+  EXPECT_EQ(low.error().code, core::ErrorCode::kOutOfRange);
+  EXPECT_NE(low.error().message.find("below the 20 deg limit"), std::string::npos);
+
+  auto low_altaz = mount->goto_alt_az(Angle::from_deg(5), Angle::from_deg(90));
+  ASSERT_FALSE(low_altaz);
+  EXPECT_EQ(low_altaz.error().code, core::ErrorCode::kOutOfRange);
+
+  auto nan = mount->offset_add_arcsec(std::nan(""), 0, 0, 0);
+  ASSERT_FALSE(nan);
+  EXPECT_EQ(nan.error().code, core::ErrorCode::kInvalidArgument);
+
+  const MountStatus after = mount->status();
+  EXPECT_FALSE(after.is_slewing);
+  EXPECT_TRUE(after.is_tracking);
+  EXPECT_EQ(after.axis0.position, before.axis0.position);
+  EXPECT_EQ(after.axis1.position, before.axis1.position);
+  EXPECT_EQ(sep_arcsec(*after.target_j2000, *before.target_j2000), 0.0);
+
+  ASSERT_TRUE(mount->set_connected(false));
+  auto off = mount->goto_ra_dec_j2000(icrs_at(100, 60, clock.now()));
+  ASSERT_FALSE(off);
+  EXPECT_EQ(off.error().code, core::ErrorCode::kUnavailable);
+  EXPECT_NE(off.error().message.find("not connected"), std::string::npos);
+}
+
+// Issue 6 / paper Sec. 5.3: an unguided 7-minute track drifts by the configured rms.
+TEST(MountSim, UnguidedTrackDriftsByTheConfiguredAmount) {
+  for (double want : {34.0, 60.0}) {
+    core::VirtualClock clock(night_start());
+    MountOptions o;
+    o.drift_rms_arcsec = want;
+    auto mount = MountSim::create(o, core::lco(), clock, 21);
+    ASSERT_TRUE(mount);
+    ASSERT_TRUE(mount->goto_ra_dec_j2000(icrs_at(60, 55, clock.now())));
+    settle(clock, *mount);
+    const auto start = TruthAccess::mount(*mount, clock.now());
+    ASSERT_TRUE(start);
+    double sum2 = 0;
+    int n = 0;
+    for (int i = 1; i <= 84; ++i) {  // every 5 s for 420 s
+      clock.advance_by(secs(5));
+      const auto t = TruthAccess::mount(*mount, clock.now());
+      ASSERT_TRUE(t);
+      const double d = sep_arcsec(t->true_j2000, start->true_j2000);
+      sum2 += d * d;
+      ++n;
+    }
+    const double rms = std::sqrt(sum2 / n);
+    // The periodic error's phase and the misalignment's change along the track (next test:
+    // a few ") make it differ from the nominal: 20 % allowed.
+    EXPECT_NEAR(rms, want, 0.2 * want) << "configured " << want;
+  }
+}
+
+// With drift, periodic error and wind off, what is left is the misalignment's change along the
+// track: the pointing error is a smooth function of the axis angles (arcmin over radians).
+TEST(MountSim, MisalignmentAloneDriftsByAFewArcsec) {
+  core::VirtualClock clock(night_start());
+  MountOptions o;
+  o.drift_rms_arcsec = 0.0;
+  o.periodic_error_arcsec = 0.0;
+  o.wind_jitter_rms_arcsec = 0.0;
+  auto mount = MountSim::create(o, core::lco(), clock, 21);
+  ASSERT_TRUE(mount);
+  ASSERT_TRUE(mount->goto_ra_dec_j2000(icrs_at(60, 55, clock.now())));
+  settle(clock, *mount);
+  const auto start = TruthAccess::mount(*mount, clock.now());
+  clock.advance_by(secs(420));
+  const auto end = TruthAccess::mount(*mount, clock.now());
+  const double moved = sep_arcsec(end->true_j2000, start->true_j2000);
+  EXPECT_GT(moved, 0.05);
+  EXPECT_LT(moved, 15.0);
+}
+
+TEST(MountSim, OffsetsMoveThePointing) {
+  core::VirtualClock clock(night_start());
+  auto mount = MountSim::create(ideal_options(), core::lco(), clock, 5);
+  ASSERT_TRUE(mount);
+  ASSERT_TRUE(mount->goto_ra_dec_j2000(icrs_at(100, 60, clock.now())));
+  settle(clock, *mount);
+  const auto before = TruthAccess::mount(*mount, clock.now());
+  ASSERT_TRUE(mount->offset_add_arcsec(0.0, 60.0, 0.0, 0.0));
+  settle(clock, *mount);
+  const auto after = TruthAccess::mount(*mount, clock.now());
+  // Dec offset of 60": true Dec grows by 60" (the sky moved on for the settle; RA tracks).
+  // Tolerance: the servo error left at settling (< 0.4" rms per axis) at both ends.
+  EXPECT_NEAR((after->true_j2000.dec - before->true_j2000.dec).arcsec(), 60.0, 1.2);
+  EXPECT_NEAR(mount->status().offset_dec_arcsec, 60.0, 1e-12);
+  // On a fixed alt/az, an axis1 offset moves the beam by the offset itself.
+  ASSERT_TRUE(mount->goto_alt_az(Angle::from_deg(50), Angle::from_deg(120)));
+  clock.advance_by(secs(120));
+  const auto a = TruthAccess::mount(*mount, clock.now());
+  ASSERT_TRUE(mount->offset_add_arcsec(0.0, 0.0, 0.0, 30.0));
+  settle(clock, *mount);
+  const auto b = TruthAccess::mount(*mount, clock.now());
+  EXPECT_NEAR(angle_arcsec(a->true_direction, b->true_direction), 30.0, 0.6);
+}
+
+TEST(MountSim, PointingCorrectionMovesTheTrueBeamNotTheReport) {
+  core::VirtualClock clock(night_start());
+  auto mount = MountSim::create(ideal_options(), core::lco(), clock, 5);
+  ASSERT_TRUE(mount);
+  ASSERT_TRUE(mount->goto_alt_az(Angle::from_deg(50), Angle::from_deg(120)));
+  clock.advance_by(secs(60));
+  const auto before = TruthAccess::mount(*mount, clock.now());
+  mount->set_pointing_correction([](const optics::SiderostatAxes& a) {
+    return optics::SiderostatAxes{a.axis0, a.axis1 + Angle::from_arcsec(90.0)};
+  });
+  const auto after = TruthAccess::mount(*mount, clock.now());
+  EXPECT_NEAR(angle_arcsec(before->true_direction, after->true_direction), 90.0, 1e-6);
+  EXPECT_LT(angle_arcsec(before->reported_direction, after->reported_direction), 1e-9);
+}
+
+TEST(MountSim, StopParkAndHome) {
+  core::VirtualClock clock(night_start());
+  const MountOptions o = ideal_options();
+  auto mount = MountSim::create(o, core::lco(), clock, 5);
+  ASSERT_TRUE(mount);
+  ASSERT_TRUE(mount->park());
+  clock.advance_by(secs(2));
+  ASSERT_TRUE(mount->is_slewing());
+  ASSERT_TRUE(mount->stop());
+  EXPECT_FALSE(mount->status().is_slewing);
+  clock.advance_by(secs(30));  // the servo error of the sudden stop decays
+  const MountStatus stopped = mount->status();
+  clock.advance_by(secs(30));
+  EXPECT_NEAR(mount->status().axis0.position.arcsec(), stopped.axis0.position.arcsec(), 1e-3);
+  ASSERT_TRUE(mount->park());
+  clock.advance_by(secs(120));
+  EXPECT_NEAR(mount->status().altitude.deg(), o.park_altitude_deg, 1e-6);
+  EXPECT_NEAR(mount->status().azimuth.deg(), o.park_azimuth_deg, 1e-6);
+  ASSERT_TRUE(mount->find_home());
+  clock.advance_by(secs(120));
+  EXPECT_NEAR(mount->status().axis0.position.deg(), o.home_axis0_deg, 1e-9);
+  EXPECT_NEAR(mount->status().axis1.position.deg(), o.home_axis1_deg, 1e-9);
+  EXPECT_NEAR(mount->status().altitude.deg(), 90.0, 1e-6);
+}
+
+TEST(MountSim, DeterministicForASeed) {
+  auto run = [](std::uint64_t seed) {
+    core::VirtualClock clock(night_start());
+    auto mount = MountSim::create(MountOptions{}, core::lco(), clock, seed);
+    EXPECT_TRUE(mount->goto_ra_dec_j2000(icrs_at(230, 50, clock.now())));
+    clock.advance_by(secs(200));
+    return TruthAccess::mount(*mount, clock.now())->true_j2000;
+  };
+  const auto a = run(4), b = run(4), c = run(5);
+  EXPECT_EQ(a.ra.rad(), b.ra.rad());
+  EXPECT_EQ(a.dec.rad(), b.dec.rad());
+  EXPECT_GT(sep_arcsec(a, c), 1.0);
+}
+
+}  // namespace
+}  // namespace lvmagp::sim
