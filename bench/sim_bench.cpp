@@ -7,6 +7,8 @@
 #include <numbers>
 #include <vector>
 
+#include "core/observed.hpp"
+#include "sim/observatory.hpp"
 #include "sim/renderer.hpp"
 
 namespace lvmagp::sim {
@@ -86,6 +88,107 @@ BENCHMARK(BM_RenderFrameNoiseless)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RenderFrameNoisyDefocus2DT)->Unit(benchmark::kMillisecond);
 // Defocus disc diameters in px: focused, 1 DT (4.9 px at 500 um/DT, f/11.43), 4 DT (19.4 px).
 BENCHMARK(BM_PsfBuild)->Arg(0)->Arg(5)->Arg(19)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace lvmagp::sim
+
+// ---------------------------------------------------------------------------------------------
+// The simulated observatory (owner: observatory): 4 mounts tracking, 3 K-mirrors derotating,
+// 7 cameras exposing 3 s frames back to back, every instrument's status read once per virtual
+// second (lvmpwi's 1 s broadcast). Each benchmark reports cpu_s_per_virtual_s: CPU seconds per
+// simulated second (Google Benchmark's rate over CPU time, inverted).
+namespace lvmagp::sim {
+namespace {
+
+struct BenchObservatory {
+  core::VirtualClock clock;
+  std::unique_ptr<SimulatedObservatory> obs;
+  BenchObservatory() : clock(*(*core::Time::from_iso("2026-12-13T04:00:00Z")).to_time_point()) {
+    auto catalog = astrometry::default_catalog({});
+    SimulatedObservatoryOptions o;
+    auto created = SimulatedObservatory::create(core::default_observatory_config(), o, clock,
+                                                catalog ? catalog->catalog : nullptr);
+    if (!created) return;
+    obs = std::move(*created);
+    // Four fields 20 deg apart in azimuth, 55 deg up; K-mirrors derotating.
+    double az = 60.0;
+    for (const std::string& name : obs->telescope_names()) {
+      TelescopeSim& t = **obs->telescope(name);
+      auto when = core::Time::from_time_point(clock.now());
+      auto target = core::observed_to_icrs(
+          core::AzAlt{core::Angle::from_deg(az), core::Angle::from_deg(55.0)}, *when, core::lco(),
+          core::ObservingConditions::for_site(core::lco()));
+      az += 20.0;
+      if (target) (void)t.mount->goto_ra_dec_j2000(*target);
+    }
+    clock.advance_by(std::chrono::seconds(60));
+    for (const std::string& name : obs->telescope_names()) {
+      TelescopeSim& t = **obs->telescope(name);
+      const core::SkyPosition target = *t.mount->status().target_j2000;
+      if (t.kmirror) (void)t.kmirror->slew_start(target.ra.hours(), target.dec.deg(), 0.0);
+    }
+    clock.advance_by(std::chrono::seconds(120));
+  }
+
+  // One virtual second: status of every device; a new 3 s exposure on every idle camera
+  // (rendering the finished one if `render`).
+  int tick(bool render) {
+    int frames = 0;
+    clock.advance_by(std::chrono::seconds(1));
+    for (const std::string& name : obs->telescope_names()) {
+      TelescopeSim& t = **obs->telescope(name);
+      benchmark::DoNotOptimize(t.mount->status());
+      benchmark::DoNotOptimize(t.focuser->status());
+      if (t.kmirror) benchmark::DoNotOptimize(t.kmirror->status());
+      if (t.fiber_selector) benchmark::DoNotOptimize(t.fiber_selector->status());
+      for (auto& [cam, camera] : t.cameras) {
+        const CameraState st = camera->status().state;
+        if (st == CameraState::kIntegrating || st == CameraState::kReading) continue;
+        if (st == CameraState::kDone && render) {
+          auto frame = camera->read_frame();
+          if (frame) {
+            benchmark::DoNotOptimize(frame->image.data());
+            ++frames;
+          }
+        }
+        (void)camera->expose(2.5);  // + 0.5 s read-out: one frame every 3 s
+      }
+    }
+    return frames;
+  }
+};
+
+void BM_ObservatoryVirtualHourNoRender(benchmark::State& state) {
+  BenchObservatory b;
+  if (!b.obs) {
+    state.SkipWithError("observatory not created");
+    return;
+  }
+  for (auto _ : state) {
+    for (int s = 0; s < 3600; ++s) b.tick(false);
+  }
+  state.counters["cpu_s_per_virtual_s"] = benchmark::Counter(
+      3600.0, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
+void BM_ObservatoryVirtualMinuteWithFrames(benchmark::State& state) {
+  BenchObservatory b;
+  if (!b.obs) {
+    state.SkipWithError("observatory not created");
+    return;
+  }
+  int frames = 0;
+  for (auto _ : state) {
+    for (int s = 0; s < 60; ++s) frames += b.tick(true);
+  }
+  state.counters["cpu_s_per_virtual_s"] = benchmark::Counter(
+      60.0, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["frames_per_iteration"] =
+      static_cast<double>(frames) / static_cast<double>(state.iterations());
+}
+
+BENCHMARK(BM_ObservatoryVirtualHourNoRender)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_ObservatoryVirtualMinuteWithFrames)->Unit(benchmark::kMillisecond)->Iterations(2);
 
 }  // namespace
 }  // namespace lvmagp::sim
