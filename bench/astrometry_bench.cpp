@@ -3,7 +3,10 @@
 // --benchmark_report_aggregates_only=true]
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <memory>
 #include <numbers>
 #include <random>
@@ -11,6 +14,7 @@
 
 #include <erfa.h>
 
+#include "astrometry/astrometry_net.hpp"
 #include "astrometry/catalog.hpp"
 #include "astrometry/catalog_synthetic.hpp"
 #include "astrometry/catalog_tycho2.hpp"
@@ -199,5 +203,54 @@ void BM_TrackingRefit(benchmark::State& state) {
 BENCHMARK(BM_TrackingRefit)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
+
+// ---- astrometry.net peer (owner: anet). solve-field on the same 20 frames as
+// BM_HintedSolve_HighLatitude (solve_cases(190, 30, 20, 7): same star lists, same hints), with a
+// 2-deg patch index built from the same catalog before timing (cached in
+// $TMPDIR/lvmagp-bench-anet-index, reused across runs). Wall time (the work is in child
+// processes, so CPU time of this process means nothing); median_ms is over the frames.
+// Arg 0: lvmagp's defaults (solve-field's Python removelines/uniformize steps off);
+// Arg 1: solve-field's stock pre-processing (--uniformize 10, line removal on).
+void BM_AstrometryNetSolve_HighLatitude(benchmark::State& state) {
+  const char* tmp = std::getenv("TMPDIR");
+  AstrometryNetOptions options;
+  options.index.cache_dir = std::string(tmp && *tmp ? tmp : "/tmp") + "/lvmagp-bench-anet-index";
+  if (state.range(0) == 1) {
+    options.remove_lines = true;
+    options.uniformize_boxes = 10;
+  }
+  auto solver = AstrometryNetSolver::create(
+      std::shared_ptr<const Catalog>(&combined(), [](auto*) {}), options);
+  if (!solver) {
+    state.SkipWithError(solver.error().brief().c_str());
+    return;
+  }
+  const auto cases = solve_cases(190.0, 30.0, 20, 7);
+  if (auto index = (*solver)->prepare_index(cases[0].options); !index) {
+    state.SkipWithError(index.error().brief().c_str());
+    return;
+  }
+  std::size_t i = 0;
+  int failed = 0;
+  std::vector<double> ms;
+  for (auto _ : state) {
+    const auto& c = cases[i++ % cases.size()];
+    const auto t0 = std::chrono::steady_clock::now();
+    auto r = (*solver)->solve(c.stars, c.options);
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                     .count());
+    failed += (!r || !r->solved) ? 1 : 0;
+    benchmark::DoNotOptimize(r);
+  }
+  std::sort(ms.begin(), ms.end());
+  state.counters["median_ms"] = ms.empty() ? 0.0 : ms[ms.size() / 2];
+  state.counters["failed"] = failed;
+}
+BENCHMARK(BM_AstrometryNetSolve_HighLatitude)
+    ->Arg(0)
+    ->Arg(1)
+    ->Iterations(20)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

@@ -240,6 +240,8 @@ core::Status AstrometryNetOptions::validate() const {
     return bad(fmt::format("time_limit_s {} must be > 0", time_limit_s));
   if (tweak_order < 0 || tweak_order > 5)
     return bad(fmt::format("tweak_order {} must be in [0, 5]", tweak_order));
+  if (uniformize_boxes < 0 || uniformize_boxes > 100)
+    return bad(fmt::format("uniformize_boxes {} must be in [0, 100]", uniformize_boxes));
   if (max_stars < 4) return bad(fmt::format("max_stars {} must be >= 4", max_stars));
   if (!std::isfinite(catalog_match_arcsec) || catalog_match_arcsec <= 0.0)
     return bad(fmt::format("catalog_match_arcsec {} must be > 0", catalog_match_arcsec));
@@ -374,6 +376,9 @@ core::Result<AstrometryNetRun> AstrometryNetSolver::solve_run(std::span<const Im
                                    "--rdls",
                                    "none",
                                    "--temp-axy"};
+  if (!options_.remove_lines) argv.push_back("--no-remove-lines");
+  argv.push_back("--uniformize");
+  argv.push_back(std::to_string(options_.uniformize_boxes));
   if (options_.tweak_order == 0) {
     argv.push_back("--no-tweak");
   } else {

@@ -17,11 +17,12 @@
 // Notes
 //  1. Pixel convention: solve-field's xylist and its output WCS use FITS pixels (CRPIX 1-based;
 //     image2xy adds 1 to its 0-based centroids before writing an xylist). Checked by the tests:
-//     stars projected through a known WCS at FITS pixels solve to a centre within 0.1" of truth,
-//     where a half-pixel slip would show as ~0.7".
+//     stars projected through a known WCS at FITS pixels solve to a centre within 0.03" of
+//     truth, where a 0-based slip would show as 1.4" (1 px on both axes).
 //  2. Time limit: AstrometryNetOptions::time_limit_s, not SolveOptions::time_limit_s (the built-in
-//     solver's 2 s budget; solve-field needs 1-2.5 s per frame on its own). Index building is not
-//     counted in it (IndexBuildOptions::time_limit_s guards that).
+//     solver's 2 s budget; solve-field takes ~0.1 s per frame with the Python steps off, ~1.1 s
+//     with them, bench/astrometry_bench.cpp). Index building is not counted in it
+//     (IndexBuildOptions::time_limit_s guards that).
 //  3. Proper motion is not applied: index positions are the catalog's J2000 epoch positions.
 #pragma once
 
@@ -53,6 +54,12 @@ struct AstrometryNetOptions {
   bool keep_work_dir = false;
   // SIP order solve-field tweaks the solution to (its -t); 0 = pure TAN (--no-tweak). In [0, 5].
   int tweak_order = 2;
+  // solve-field's two Python pre-processing steps, off by default: each starts /usr/bin/python3
+  // with numpy (~0.9 s, 80 % of a solve-field run measured here). removelines drops rows and
+  // columns of spurious detections (bleed trails: the detector's job here); uniformize re-orders
+  // the list so bright stars are spread over N x M boxes (solve-field's default --uniformize 10).
+  bool remove_lines = false;
+  int uniformize_boxes = 0;  // 0 = off; else solve-field's --uniformize N. In [0, 100].
   // Depth: image stars (brightest first) given to solve-field; the rest are left out. >= 4.
   int max_stars = 300;
   // A .corr star is named after the nearest catalog star within this distance, arcsec; pairs

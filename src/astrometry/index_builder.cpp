@@ -12,6 +12,7 @@
 
 #include <chealpix.h>
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -22,6 +23,7 @@
 #include <numbers>
 #include <sstream>
 #include <system_error>
+#include <thread>
 
 #include <fitsio.h>
 #include <fmt/format.h>
@@ -250,6 +252,40 @@ std::string safe_name(std::string s) {
   return s;
 }
 
+std::string scale_file_name(int scale) {
+  return fmt::format("index-{:+03d}.fits", scale);
+}
+
+// One index file: build-astrometry-index -P scale on the input table.
+core::Status build_one_scale(const std::string& program, const std::string& input,
+                             const std::string& work, int scale, int id_base, std::size_t n_stars,
+                             const IndexBuildOptions& options) {
+  const std::string name = scale_file_name(scale);
+  const std::vector<std::string> argv = {
+      program, "-i", input, "-e", "1", "-o", work + "/" + name, "-P", std::to_string(scale),
+      // Sort by MAG ascending (brightest first), positions in RA/DEC, occupied cells only (-E:
+      // without it a 5000-star patch takes 118 s at -P 0 instead of 1.1 s, measured), in memory
+      // (-M), temp files in the build directory.
+      "-S", "MAG", "-A", "RA", "-D", "DEC", "-E", "-M", "-t", work, "-I",
+      std::to_string(id_base + scale)};
+  ProgramOptions po;
+  po.time_limit_s = options.time_limit_s;
+  po.search_path = options.search_path;
+  po.log_path = work + "/" + name + ".log";
+  auto run = run_program(argv, po);
+  if (!run) return tl::unexpected(run.error());
+  if (run->timed_out)
+    return core::fail(ErrorCode::kTimeout,
+                      fmt::format("build-astrometry-index -P {} for {} stars did not finish "
+                                  "within {} s (IndexBuildOptions::time_limit_s)",
+                                  scale, n_stars, options.time_limit_s));
+  if (run->exit_code != 0)
+    return core::fail(ErrorCode::kInternal,
+                      fmt::format("build-astrometry-index -P {} failed (exit {}, signal {}): {}",
+                                  scale, run->exit_code, run->signal, last_lines(run->output, 3)));
+  return core::ok();
+}
+
 // Builds one patch into a private directory under `root`, then renames it to `final_name`.
 core::Result<IndexPatch> build_patch(const Catalog& catalog, core::SkyPosition centre,
                                      double radius_deg, double mag_limit, const std::string& root,
@@ -287,38 +323,28 @@ core::Result<IndexPatch> build_patch(const Catalog& catalog, core::SkyPosition c
   patch.catalog_name = catalog.name();
   patch.scales = options.scales;
   patch.n_stars = static_cast<int>(stars->size());
-  for (int scale : options.scales) {
-    const std::string name = fmt::format("index-{:+03d}.fits", scale);
-    const std::vector<std::string> argv = {
-        *program, "-i", input, "-e", "1", "-o", work + "/" + name, "-P", std::to_string(scale),
-        // Sort by MAG ascending (brightest first), positions in RA/DEC, occupied cells only (-E),
-        // in memory (-M), temp files in the build directory.
-        "-S", "MAG", "-A", "RA", "-D", "DEC", "-E", "-M", "-t", work, "-I",
-        std::to_string(id_base + scale)};
-    ProgramOptions po;
-    po.time_limit_s = options.time_limit_s;
-    po.search_path = options.search_path;
-    po.log_path = work + "/" + name + ".log";
-    auto run = run_program(argv, po);
-    if (!run) {
+  // One build-astrometry-index run per scale, parallel_builds at a time (each is one thread).
+  const std::size_t n = options.scales.size();
+  std::vector<core::Status> status(n, core::ok());
+  std::atomic<std::size_t> next{0};
+  auto worker = [&] {
+    for (std::size_t i = next++; i < n; i = next++)
+      status[i] = build_one_scale(*program, input, work, options.scales[i], id_base, stars->size(),
+                                  options);
+  };
+  {
+    std::vector<std::jthread> pool;
+    const std::size_t threads =
+        std::min<std::size_t>(n, static_cast<std::size_t>(options.parallel_builds));
+    for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(worker);
+    worker();
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!status[i]) {
       cleanup();
-      return tl::unexpected(run.error());
+      return tl::unexpected(status[i].error());
     }
-    if (run->timed_out) {
-      cleanup();
-      return core::fail(ErrorCode::kTimeout,
-                        fmt::format("build-astrometry-index -P {} for {} stars did not finish "
-                                    "within {} s (IndexBuildOptions::time_limit_s)",
-                                    scale, stars->size(), options.time_limit_s));
-    }
-    if (run->exit_code != 0) {
-      cleanup();
-      return core::fail(
-          ErrorCode::kInternal,
-          fmt::format("build-astrometry-index -P {} failed (exit {}, signal {}): {}", scale,
-                      run->exit_code, run->signal, last_lines(run->output, 3)));
-    }
-    patch.files.push_back(work + "/" + name);
+    patch.files.push_back(work + "/" + scale_file_name(options.scales[i]));
   }
   std::error_code ec;
   fs::remove(input, ec);
@@ -511,6 +537,8 @@ core::Status IndexBuildOptions::validate() const {
   if (build_program.empty()) return bad("build_program is empty");
   if (!std::isfinite(time_limit_s) || time_limit_s <= 0.0)
     return bad(fmt::format("time_limit_s {} must be > 0", time_limit_s));
+  if (parallel_builds < 1 || parallel_builds > 64)
+    return bad(fmt::format("parallel_builds {} must be in [1, 64]", parallel_builds));
   const int n = all_sky_tile_nside;
   if (n < 1 || n > 16 || (n & (n - 1)) != 0)
     return bad(fmt::format("all_sky_tile_nside {} must be a power of two in [1, 16]", n));

@@ -86,8 +86,10 @@ struct IndexBuildOptions {
   std::string build_program = "build-astrometry-index";
   std::optional<std::string> search_path;
   // Wall-time limit of one build-astrometry-index run (one scale), s. A 2-deg patch takes
-  // ~0.1-1 s per scale (bench); all-sky tiles far longer. > 0.
+  // 0.1-2 s per scale (measured, 5000-70000 stars); all-sky tiles far longer. > 0.
   double time_limit_s = 300.0;
+  // build-astrometry-index runs (one per scale, each single-threaded) at once. In [1, 64].
+  int parallel_builds = 2;
   // All-sky set: HEALPix (NESTED) tiles of this Nside, one patch per tile covering it plus
   // all_sky_margin_deg. A power of two in [1, 16]. 2 = 48 tiles of ~29 deg.
   int all_sky_tile_nside = 2;

@@ -12,7 +12,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <iostream>
 #include <random>
 
 #include "astrometry/index_builder.hpp"
@@ -235,14 +234,15 @@ TEST_P(AstrometryNetSolveTest, SolvesAFrameOfKnownWcs) {
   auto truth_centre = frame.truth.pixel_to_sky(cx, cy);
   ASSERT_TRUE(truth_centre);
   // Centre: 1" is the issue's bound. With ~100 stars of 0.1 px (0.1") noise the fit is good to
-  // ~0.02"; a half-pixel convention slip (0.5 px = 0.5") would fail the tighter 0.25" here.
+  // ~0.02" (measured 0.024" and 0.027"); a 0-based/1-based slip (1 px on both axes, 1.4") or a
+  // pixel-edge/centre slip (0.5 px, 0.7") would fail the tighter 0.25" here.
   const double centre_err = separation_arcsec(r.centre, *truth_centre);
   RecordProperty("centre_error_arcsec", std::to_string(centre_err));
   std::cout << "centre error " << centre_err << "\" PA error "
             << angle_diff_deg(r.pa.deg(), t.pa_deg) << " deg, " << r.n_matched() << " matched, rms "
             << r.rms_arcsec << "\"\n";
   EXPECT_LT(centre_err, 1.0);
-  EXPECT_LT(centre_err, 0.25) << "a FITS/0-based pixel slip shows as ~0.5-0.7\"";
+  EXPECT_LT(centre_err, 0.25) << "pixel convention slip?";
   // PA and scale: the frame is 1600 px wide, 0.1 px over 800 px is 0.007 deg; scale to 1e-4.
   EXPECT_LT(angle_diff_deg(r.pa.deg(), t.pa_deg), 0.01) << r.pa.deg();
   EXPECT_NEAR(r.scale_arcsec_per_px, spec.scale_arcsec_per_px, 1e-4 * spec.scale_arcsec_per_px);
