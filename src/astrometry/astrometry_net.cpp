@@ -159,7 +159,7 @@ std::vector<StarMatch> read_matches(const std::string& corr_path, std::span<cons
                                     const SolveResult& result, const SolveOptions& options,
                                     double catalog_match_arcsec, double min_clip_arcsec) {
   std::vector<StarMatch> out;
-  if (!fs::exists(corr_path)) return out;
+  if (std::error_code ec; !fs::exists(corr_path, ec)) return out;
   auto cols = read_table_columns(corr_path, {"field_x", "field_y", "index_ra", "index_dec"});
   if (!cols || (*cols)[0].empty() || (*cols)[2].empty()) return out;
   const auto& fx = (*cols)[0];
@@ -413,7 +413,8 @@ core::Result<AstrometryNetRun> AstrometryNetSolver::solve_run(std::span<const Im
                       fmt::format("solve-field failed (exit {}, signal {}): {}", proc->exit_code,
                                   proc->signal, last_lines(proc->output, 4)));
   const std::string wcs_path = work.path + "/field.wcs";
-  if (!fs::exists(work.path + "/field.solved") || !fs::exists(wcs_path)) {
+  std::error_code exists_ec;
+  if (!fs::exists(work.path + "/field.solved", exists_ec) || !fs::exists(wcs_path, exists_ec)) {
     std::size_t n_files = 0;
     for (const auto& p : run.indexes) n_files += p.files.size();
     result.reason = fmt::format(

@@ -224,7 +224,7 @@ std::optional<IndexPatch> read_manifest(const fs::path& dir) {
   }
   if (!std::isfinite(ra) || !std::isfinite(dec) || p.files.empty()) return std::nullopt;
   for (const auto& f : p.files)
-    if (!fs::exists(f)) return std::nullopt;
+    if (std::error_code ec; !fs::exists(f, ec)) return std::nullopt;
   p.centre = {core::Angle::from_deg(ra), core::Angle::from_deg(dec)};
   p.reused = true;
   return p;
@@ -336,7 +336,11 @@ core::Result<IndexPatch> build_patch(const Catalog& catalog, core::SkyPosition c
     std::vector<std::jthread> pool;
     const std::size_t threads =
         std::min<std::size_t>(n, static_cast<std::size_t>(options.parallel_builds));
-    for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(worker);
+    try {
+      for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(worker);
+    } catch (const std::system_error&) {
+      // No more threads: the ones started and this one share the remaining scales.
+    }
     worker();
   }
   for (std::size_t i = 0; i < n; ++i) {
@@ -414,7 +418,8 @@ core::Result<std::string> find_program(const std::string& program,
     return ::stat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode) && ::access(p.c_str(), X_OK) == 0;
   };
   if (program.find('/') != std::string::npos) {
-    if (executable(program)) return fs::absolute(program).string();
+    std::error_code ec;
+    if (executable(program)) return fs::absolute(program, ec).string();
     return core::fail(
         ErrorCode::kUnavailable,
         fmt::format("{} is not an executable file (Debian package {})", program, package));
@@ -581,9 +586,10 @@ core::Result<IndexPatch> patch_index(const Catalog& catalog, core::SkyPosition c
     if (sep + needed_radius_deg > p->radius_deg) return;
     if (!best || p->radius_deg < best->radius_deg) best = *p;
   };
-  for (const auto& entry : fs::directory_iterator(*root, ec)) {
-    const std::string fname = entry.path().filename().string();
-    if (fname.rfind("patch_", 0) == 0) consider(entry.path(), options.mag_limit);
+  // The error_code overloads: a cache directory that cannot be listed is an empty cache.
+  for (fs::directory_iterator it(*root, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string fname = it->path().filename().string();
+    if (fname.rfind("patch_", 0) == 0) consider(it->path(), options.mag_limit);
   }
   if (best) return *best;
 
