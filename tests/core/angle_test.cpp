@@ -24,11 +24,13 @@ TEST(Angle, Wrapping) {
 TEST(Angle, SeparationAndPositionAngle) {
   const auto ra = Angle::from_deg(123.0), dec = Angle::from_deg(30.0);
   EXPECT_NEAR(separation(ra, dec, Angle::from_deg(0), Angle::from_deg(90)).deg(), 60.0, 1e-12);
-  EXPECT_NEAR(position_angle(ra, dec, Angle::from_deg(0), Angle::from_deg(90)).wrap_pm180().deg(), 0.0,
-              1e-9);
+  EXPECT_NEAR(position_angle(ra, dec, Angle::from_deg(0), Angle::from_deg(90)).wrap_pm180().deg(),
+              0.0, 1e-9);
   // A point a little east along the equator is at PA 90.
   EXPECT_NEAR(position_angle(Angle::from_deg(10), Angle::from_deg(0), Angle::from_deg(10.1),
-                             Angle::from_deg(0)).deg(), 90.0, 1e-9);
+                             Angle::from_deg(0))
+                  .deg(),
+              90.0, 1e-9);
 }
 
 }  // namespace
