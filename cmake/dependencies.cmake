@@ -33,6 +33,10 @@ add_library(asio::asio INTERFACE IMPORTED)
 set_target_properties(asio::asio PROPERTIES INTERFACE_INCLUDE_DIRECTORIES ${ASIO_INCLUDE_DIR}
   INTERFACE_COMPILE_DEFINITIONS "ASIO_STANDALONE;ASIO_NO_DEPRECATED")
 target_link_libraries(asio::asio INTERFACE Threads::Threads)
+find_path(HTTPLIB_INCLUDE_DIR httplib.h REQUIRED)
+add_library(httplib::httplib INTERFACE IMPORTED)
+set_target_properties(httplib::httplib PROPERTIES INTERFACE_INCLUDE_DIRECTORIES ${HTTPLIB_INCLUDE_DIR})
+target_link_libraries(httplib::httplib INTERFACE Threads::Threads)
 
 # libastrometry (astrometry.net's C library), for reading index files and the solver backend.
 find_path(ASTROMETRY_INCLUDE_DIR astrometry/starkd.h REQUIRED)

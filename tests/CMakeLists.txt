@@ -1,6 +1,6 @@
 # One GoogleTest binary per library, from tests/<lib>/*_test.cpp; each links only that library
 # (and so only the layers below it).
-foreach(lib core image astrometry optics control actor sim devices agp)
+foreach(lib core image astrometry optics control actor sim devices instruments agp)
   lvmagp_tests(${lib})
 endforeach()
 lvmagp_tests(apps DEPENDS lvmagp_app)

@@ -1,1 +1,1 @@
-lvmagp_library(agp DEPENDS lvmagp::devices lvmagp::control)
+lvmagp_library(agp DEPENDS lvmagp::devices lvmagp::control lvmagp::actor)

@@ -1,1 +1,1 @@
-lvmagp_library(devices DEPENDS lvmagp::actor lvmagp::image)
+lvmagp_library(devices DEPENDS lvmagp::actor lvmagp::sim lvmagp::image httplib::httplib)
