@@ -1,0 +1,122 @@
+// devices/sim_drivers.hpp: the device interfaces implemented directly over the simulated
+// observatory (sim::MountSim, FocuserSim, KMirrorSim, FiberSelectorSim, CameraSim).
+//
+// Each call forwards to the simulator and then waits on the Executor (so on the injected clock)
+// until the KNOWN end of the motion (motion_end(), settled_at(), the camera's read-out callback):
+// one clock timer per wait, no polling. The drivers report what the simulators REPORT and never
+// read sim/truth.hpp. Bad input fails as the simulator says (kInvalidArgument, kOutOfRange, kBusy,
+// kNotFound, kUnavailable) with the device unchanged. Threads: a driver, its simulator and its
+// Executor share one thread (the clock's under run_virtual, the executor's under run()); the
+// simulators and the Executor must outlive the drivers and any call in flight. No exceptions.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "actor/executor.hpp"
+#include "devices/telescope.hpp"
+#include "sim/observatory.hpp"
+
+namespace lvmagp::devices {
+
+class SimMount final : public Mount {
+ public:
+  SimMount(sim::MountSim& mount, actor::Executor& executor) : mount_(mount), ex_(executor) {}
+  Async<MountState> status() override;
+  AsyncStatus goto_ra_dec_j2000(core::SkyPosition target) override;
+  AsyncStatus goto_alt_az(core::Angle altitude, core::Angle azimuth) override;
+  AsyncStatus offset(const MountOffset& offset) override;
+  AsyncStatus wait_settled(double axis_error_arcsec, double timeout_s) override;
+  AsyncStatus set_tracking(bool on) override;
+  AsyncStatus park() override;
+  AsyncStatus stop() override;
+
+ private:
+  asio::awaitable<core::Status> wait_motion();
+  // ok when settled, kTimeout when `deadline` came first.
+  asio::awaitable<core::Status> wait_settled_until(double axis_error_arcsec,
+                                                   core::TimePoint deadline);
+  sim::MountSim& mount_;
+  actor::Executor& ex_;
+};
+
+class SimFocuser final : public Focuser {
+ public:
+  // `bench_temperature` (may be null) gives the bench sensor's reading at a time (the weather's
+  // reported BENTEMPI, not a truth).
+  SimFocuser(sim::FocuserSim& focuser, actor::Executor& executor,
+             std::function<double(core::TimePoint)> bench_temperature = {})
+      : focuser_(focuser), ex_(executor), bench_(std::move(bench_temperature)) {}
+  Async<FocuserState> status() override;
+  Async<FocuserState> move_absolute_dt(double position_dt) override;
+  Async<FocuserState> move_relative_dt(double delta_dt) override;
+  Async<FocuserState> move_to_home() override;
+  AsyncStatus stop() override;
+
+ private:
+  Async<FocuserState> finish(core::Status started);
+  FocuserState state() const;
+  sim::FocuserSim& focuser_;
+  actor::Executor& ex_;
+  std::function<double(core::TimePoint)> bench_;
+};
+
+class SimKMirror final : public KMirror {
+ public:
+  SimKMirror(sim::KMirrorSim& kmirror, actor::Executor& executor)
+      : kmirror_(kmirror), ex_(executor) {}
+  Async<KMirrorState> status() override;
+  Async<KMirrorState> move_absolute_deg(double position_deg) override;
+  // Returns as soon as the trajectory (approach move included) has been started.
+  AsyncStatus slew_start(core::SkyPosition target, double offset_angle_deg) override;
+  AsyncStatus slew_adjust(double offset_angle_deg) override;
+  AsyncStatus slew_stop() override;
+  Async<KMirrorState> move_to_home() override;
+  AsyncStatus park() override;
+
+ private:
+  Async<KMirrorState> finish(core::Status started);
+  KMirrorState state() const;
+  sim::KMirrorSim& kmirror_;
+  actor::Executor& ex_;
+};
+
+class SimFiberSelector final : public FiberSelector {
+ public:
+  SimFiberSelector(sim::FiberSelectorSim& selector, actor::Executor& executor)
+      : selector_(selector), ex_(executor) {}
+  Async<FiberSelectorState> status() override;
+  Async<FiberSelectorState> move_to(std::string position) override;
+  Async<std::vector<std::string>> positions() override;
+
+ private:
+  FiberSelectorState state() const;
+  sim::FiberSelectorSim& selector_;
+  actor::Executor& ex_;
+};
+
+class SimCamera final : public Camera {
+ public:
+  // `name` is the short camera name ("east").
+  SimCamera(std::string name, sim::CameraSim& camera, actor::Executor& executor)
+      : name_(std::move(name)), camera_(camera), ex_(executor) {}
+  const std::string& name() const override { return name_; }
+  Async<CameraState> status() override;
+  // Waits for the read-out end (the simulator's callback, posted into the Executor); a cancelled
+  // call aborts the exposure.
+  Async<Frame> expose(ExposeRequest request) override;
+
+ private:
+  std::string name_;
+  sim::CameraSim& camera_;
+  actor::Executor& ex_;
+};
+
+// The drivers of one telescope of `observatory`, in config order; kNotFound for an unknown
+// telescope. The observatory and the executor must outlive the returned devices.
+core::Result<TelescopeDevices> make_sim_devices(sim::SimulatedObservatory& observatory,
+                                                actor::Executor& executor,
+                                                std::string_view telescope);
+
+}  // namespace lvmagp::devices
