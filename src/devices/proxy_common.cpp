@@ -96,6 +96,32 @@ asio::awaitable<core::Result<actor::CommandResult>> send(ProxyLink& link, std::s
   co_return core::fail(code, fmt::format("{} {}: {}", link.actor, verb, text));
 }
 
+asio::awaitable<core::Status> poll_settled(actor::Executor& ex,
+                                           std::function<Async<MountState>()> status,
+                                           double axis_error_arcsec, double timeout_s,
+                                           double poll_s, std::string who) {
+  if (!(axis_error_arcsec > 0.0) || !(timeout_s >= 0.0))
+    co_return core::fail(core::ErrorCode::kInvalidArgument,
+                         fmt::format("axis_error {} arcsec must be > 0 and timeout {} s >= 0",
+                                     axis_error_arcsec, timeout_s));
+  const core::TimePoint deadline = ex.now() + actor::seconds(timeout_s);
+  for (;;) {
+    auto op = status();
+    auto st = co_await std::move(op);
+    if (!st) co_return tl::unexpected(st.error());
+    if (!st->slewing && st->axis0.rms_error_arcsec < axis_error_arcsec &&
+        st->axis1.rms_error_arcsec < axis_error_arcsec)
+      co_return core::ok();
+    const core::TimePoint now = ex.now();
+    if (now >= deadline)
+      co_return core::fail(core::ErrorCode::kTimeout,
+                           fmt::format("{}: axes not below {} arcsec rms error within {} s", who,
+                                       axis_error_arcsec, timeout_s));
+    auto sleep = actor::sleep_until(ex, std::min(deadline, now + actor::seconds(poll_s)));
+    if (core::Status s = co_await std::move(sleep); !s) co_return s;
+  }
+}
+
 const actor::Json* last_keyword(const actor::CommandResult& r, std::string_view name) {
   for (auto it = r.replies.rbegin(); it != r.replies.rend(); ++it)
     if (const actor::Json* v = it->keyword(name)) return v;

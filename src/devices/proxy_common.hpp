@@ -2,6 +2,7 @@
 // an instrument actor and turning its outcome into a core::Result, and reading keyword values.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -34,6 +35,15 @@ std::optional<double> as_number(const actor::Json* v);
 bool as_bool(const actor::Json* v, bool fallback = false);
 // A member of an object, or nullptr.
 const actor::Json* member(const actor::Json* object, std::string_view key);
+
+// Mount::wait_settled() for drivers that only see status: asks `status` every `poll_s` (on the
+// executor's clock) until the mount is not slewing and both axes' rms error is below
+// `axis_error_arcsec`; kTimeout after `timeout_s` (naming `who`), kInvalidArgument for bad
+// arguments.
+asio::awaitable<core::Status> poll_settled(actor::Executor& ex,
+                                           std::function<Async<MountState>()> status,
+                                           double axis_error_arcsec, double timeout_s,
+                                           double poll_s, std::string who);
 
 // The code an actor's error text suggests (see proxy_devices.hpp).
 core::ErrorCode guess_code(std::string_view text);

@@ -87,28 +87,9 @@ class ProxyMount final : public Mount {
   }
 
   AsyncStatus wait_settled(double axis_error_arcsec, double timeout_s) override {
-    if (!(axis_error_arcsec > 0.0) || !(timeout_s >= 0.0))
-      co_return core::fail(ErrorCode::kInvalidArgument,
-                           fmt::format("axis_error {} arcsec must be > 0 and timeout {} s >= 0",
-                                       axis_error_arcsec, timeout_s));
-    const core::TimePoint deadline = link_.ex.now() + actor::seconds(timeout_s);
-    for (;;) {
-      auto op = status();
-      auto st = co_await std::move(op);
-      if (!st) co_return tl::unexpected(st.error());
-      if (!st->slewing && st->axis0.rms_error_arcsec < axis_error_arcsec &&
-          st->axis1.rms_error_arcsec < axis_error_arcsec)
-        co_return core::ok();
-      const core::TimePoint now = link_.ex.now();
-      if (now >= deadline)
-        co_return core::fail(ErrorCode::kTimeout,
-                             fmt::format("{}: axes not below {} arcsec rms error within {} s",
-                                         link_.actor, axis_error_arcsec, timeout_s));
-      const core::TimePoint wake =
-          std::min(deadline, now + actor::seconds(link_.options.settle_poll_s));
-      auto sleep = actor::sleep_until(link_.ex, wake);
-      if (core::Status s = co_await std::move(sleep); !s) co_return s;
-    }
+    return detail::poll_settled(
+        link_.ex, [this] { return status(); }, axis_error_arcsec, timeout_s,
+        link_.options.settle_poll_s, link_.actor);
   }
 
   AsyncStatus set_tracking(bool on) override {

@@ -350,27 +350,10 @@ AsyncStatus Pwi4Mount::offset(const MountOffset& offset) {
 }
 
 AsyncStatus Pwi4Mount::wait_settled(double axis_error_arcsec, double timeout_s) {
-  if (!(axis_error_arcsec > 0.0) || !(timeout_s >= 0.0))
-    co_return core::fail(ErrorCode::kInvalidArgument,
-                         fmt::format("axis_error {} arcsec must be > 0 and timeout {} s >= 0",
-                                     axis_error_arcsec, timeout_s));
-  const core::TimePoint deadline = impl_->ex.now() + actor::seconds(timeout_s);
-  for (;;) {
-    auto op = status();
-    auto st = co_await std::move(op);
-    if (!st) co_return tl::unexpected(st.error());
-    if (!st->slewing && st->axis0.rms_error_arcsec < axis_error_arcsec &&
-        st->axis1.rms_error_arcsec < axis_error_arcsec)
-      co_return core::ok();
-    const core::TimePoint now = impl_->ex.now();
-    if (now >= deadline)
-      co_return core::fail(ErrorCode::kTimeout,
-                           fmt::format("PWI4 axes not below {} arcsec rms error within {} s",
-                                       axis_error_arcsec, timeout_s));
-    auto sleep = actor::sleep_until(
-        impl_->ex, std::min(deadline, now + actor::seconds(impl_->options.poll_period_s)));
-    if (core::Status s = co_await std::move(sleep); !s) co_return s;
-  }
+  return detail::poll_settled(
+      impl_->ex, [this] { return status(); }, axis_error_arcsec, timeout_s,
+      impl_->options.poll_period_s,
+      fmt::format("PWI4 at {}:{}", impl_->options.host, impl_->options.port));
 }
 
 AsyncStatus Pwi4Mount::set_tracking(bool on) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 #include <utility>
 
 #include <fmt/format.h>
@@ -25,6 +26,16 @@ asio::awaitable<core::Status> wait_until_idle(actor::Executor& ex, EndFn end) {
     core::Status s = co_await std::move(op);
     if (!s) co_return s;
   }
+}
+
+// Waits for the motion `started` began (if it did) to end, then returns the device's state.
+template <typename Sim, typename StateFn>
+Async<std::invoke_result_t<StateFn>> finish_motion(actor::Executor& ex, Sim& sim,
+                                                   core::Status started, StateFn state) {
+  if (!started) co_return tl::unexpected(started.error());
+  auto op = wait_until_idle(ex, [&sim] { return sim.motion_end(); });
+  if (core::Status s = co_await std::move(op); !s) co_return tl::unexpected(s.error());
+  co_return state();
 }
 
 core::Status check_finite(std::string_view what, double v) {
@@ -166,10 +177,7 @@ Async<FocuserState> SimFocuser::status() {
 }
 
 Async<FocuserState> SimFocuser::finish(core::Status started) {
-  if (!started) co_return tl::unexpected(started.error());
-  auto op = wait_until_idle(ex_, [this] { return focuser_.motion_end(); });
-  if (core::Status s = co_await std::move(op); !s) co_return tl::unexpected(s.error());
-  co_return state();
+  return finish_motion(ex_, focuser_, std::move(started), [this] { return state(); });
 }
 
 Async<FocuserState> SimFocuser::move_absolute_dt(double position_dt) {
@@ -210,10 +218,7 @@ Async<KMirrorState> SimKMirror::status() {
 }
 
 Async<KMirrorState> SimKMirror::finish(core::Status started) {
-  if (!started) co_return tl::unexpected(started.error());
-  auto op = wait_until_idle(ex_, [this] { return kmirror_.motion_end(); });
-  if (core::Status s = co_await std::move(op); !s) co_return tl::unexpected(s.error());
-  co_return state();
+  return finish_motion(ex_, kmirror_, std::move(started), [this] { return state(); });
 }
 
 Async<KMirrorState> SimKMirror::move_absolute_deg(double position_deg) {
@@ -259,11 +264,9 @@ Async<FiberSelectorState> SimFiberSelector::status() {
 }
 
 Async<FiberSelectorState> SimFiberSelector::move_to(std::string position) {
-  if (core::Status s = selector_.move_to_named_position(position); !s)
-    co_return tl::unexpected(s.error());
-  auto op = wait_until_idle(ex_, [this] { return selector_.motion_end(); });
-  if (core::Status s = co_await std::move(op); !s) co_return tl::unexpected(s.error());
-  co_return state();
+  auto op = finish_motion(ex_, selector_, selector_.move_to_named_position(position),
+                          [this] { return state(); });
+  co_return co_await std::move(op);
 }
 
 Async<std::vector<std::string>> SimFiberSelector::positions() {

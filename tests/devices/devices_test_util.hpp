@@ -10,44 +10,22 @@
 #include <gtest/gtest.h>
 #include <asio/co_spawn.hpp>
 
+#include "../sim/sim_test_util.hpp"
 #include "actor/executor.hpp"
 #include "astrometry/catalog_synthetic.hpp"
 #include "core/clock.hpp"
 #include "core/config.hpp"
-#include "core/observed.hpp"
-#include "core/site.hpp"
-#include "core/time.hpp"
 #include "sim/observatory.hpp"
 
 namespace lvmagp::devices::testutil {
 
-// 2026-12-13T04:00:00Z: about 01:00 local time at LCO, a dark night.
-inline core::TimePoint night_start() {
-  auto t = core::Time::from_iso("2026-12-13T04:00:00Z");
-  EXPECT_TRUE(t);
-  auto tp = t->to_time_point();
-  EXPECT_TRUE(tp);
-  return *tp;
-}
-
-inline core::Duration secs(double s) {
-  return std::chrono::duration_cast<core::Duration>(std::chrono::duration<double>(s));
-}
+// The night at LCO and the alt/az targets of the simulator tests.
+using sim::simtest::icrs_at;
+using sim::simtest::night_start;
+using sim::simtest::secs;
 
 inline double seconds_between(core::TimePoint a, core::TimePoint b) {
   return std::chrono::duration<double>(b - a).count();
-}
-
-// The ICRS position at (az, alt) observed from LCO at `when` (standard atmosphere).
-inline core::SkyPosition icrs_at(double az_deg, double alt_deg, core::TimePoint when) {
-  auto t = core::Time::from_time_point(when);
-  EXPECT_TRUE(t);
-  const core::Site site = core::lco();
-  auto p = core::observed_to_icrs(
-      core::AzAlt{core::Angle::from_deg(az_deg), core::Angle::from_deg(alt_deg)}, *t, site,
-      core::ObservingConditions::for_site(site));
-  EXPECT_TRUE(p) << (p ? "" : p.error().brief());
-  return *p;
 }
 
 inline std::unique_ptr<sim::SimulatedObservatory> make_observatory(
