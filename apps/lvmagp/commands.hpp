@@ -27,6 +27,8 @@ void add_shell_command(CLI::App& app, Context& ctx);
 void add_actor_command(CLI::App& app, Context& ctx);
 void add_solve_command(CLI::App& app, Context& ctx);
 void add_index_command(CLI::App& app, Context& ctx);
+void add_detect_command(CLI::App& app, Context& ctx);
+void add_darkmap_command(CLI::App& app, Context& ctx);
 
 // Parses argv and runs the chosen subcommand; returns the process exit code. Never throws.
 int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err);

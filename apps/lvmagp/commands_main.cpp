@@ -18,6 +18,8 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
   add_actor_command(app, ctx);
   add_solve_command(app, ctx);
   add_index_command(app, ctx);
+  add_detect_command(app, ctx);
+  add_darkmap_command(app, ctx);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {

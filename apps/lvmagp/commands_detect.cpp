@@ -1,0 +1,250 @@
+// lvmagp detect: stars of a FITS frame (background, DAOFIND or SEP, PSF fits, the paper's
+// selection), and lvmagp darkmap: a bad-pixel mask from dark frames.
+//
+//   lvmagp detect FILE.fits [--hdu N|NAME] [--detector daofind|sep] [--fwhm PX]
+//                 [--threshold SIGMA] [--select N] [--mask MASK.fits] [--json]
+//   lvmagp darkmap DARK.fits... -o MASK.fits [--hdu N|NAME] [--hot-sigma S] [--cold-sigma S]
+//                  [--json]
+//
+// detect prints every detection, each measured (the selection candidates with the Gaussian and
+// Moffat fits of image::find_stars, the others with a Gaussian fit), as
+//   {"stars":[{"x","y","flux","peak","fwhm","fwhm_x","fwhm_y","hfd","snr","selected"}],
+//    "fwhm_frame","n_detected","time_ms"}
+// x, y in FITS pixels (first pixel centre = 1), flux ADU above background, peak the raw ADU,
+// FWHMs and HFD in px (null when not measured), fwhm_frame null without a valid star. A frame
+// without stars is a valid empty list (exit 0). The mask: any image of the frame's size, non-zero
+// marks a bad pixel (what darkmap writes). darkmap median-combines the darks and writes a uint16
+// image of 0 (good) and 1 (bad) with cards NHOT, NCOLD, NNONFIN. Bad arguments or an unreadable
+// or unusable file: one line on stderr, exit 2; a mask that cannot be written: exit 1. time_ms is
+// measured on a RealClock (the library reads no clock).
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <memory>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "core/clock.hpp"
+#include "image/badpixel.hpp"
+#include "image/fits.hpp"
+#include "image/select.hpp"
+#include "lvmagp/commands.hpp"
+
+namespace lvmagp::app {
+namespace {
+
+struct DetectArgs {
+  std::string file;
+  std::string hdu;
+  std::string detector = "daofind";
+  double fwhm_px = image::DaofindOptions{}.fwhm_px;
+  double threshold_sigma = image::DaofindOptions{}.threshold_sigma;
+  int select = image::SelectOptions{}.n_best;
+  std::string mask;
+  bool json = false;
+};
+
+struct DarkmapArgs {
+  std::vector<std::string> files;
+  std::string output;
+  std::string hdu;
+  double hot_sigma = image::BadPixelOptions{}.hot_sigma;
+  double cold_sigma = image::BadPixelOptions{}.cold_sigma;
+  bool json = false;
+};
+
+int fail_with(Context& ctx, const char* command, const std::string& message, int code = 2) {
+  ctx.err << "lvmagp " << command << ": " << message << "\n";
+  return code;
+}
+
+// --hdu: an integer is an HDU index, anything else an EXTNAME; empty = the first image HDU.
+image::HduSelector hdu_selector(const std::string& text) {
+  if (text.empty()) return {};
+  char* end = nullptr;
+  const long index = std::strtol(text.c_str(), &end, 10);
+  if (end != text.c_str() && *end == '\0') return static_cast<int>(index);
+  return text;
+}
+
+// A number for JSON: non-finite values (a FWHM that was not measured) are null.
+nlohmann::json number(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
+}
+
+core::Result<image::Mask> read_mask(const std::string& path, int width, int height) {
+  auto fits = image::read_fits_image(path);
+  if (!fits) return tl::unexpected(fits.error());
+  if (fits->pixels.width() != width || fits->pixels.height() != height)
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      fmt::format("mask {} is {}x{}, the frame {}x{}", path, fits->pixels.width(),
+                                  fits->pixels.height(), width, height));
+  image::Mask mask(width, height, 0);
+  const auto src = fits->pixels.pixels();
+  auto dst = mask.pixels();
+  for (std::size_t i = 0; i < src.size(); ++i) dst[i] = (src[i] != 0.0f || std::isnan(src[i]));
+  return mask;
+}
+
+nlohmann::json star_json(const image::Star& s, bool selected) {
+  return {{"x", s.x_px},
+          {"y", s.y_px},
+          {"flux", number(s.flux_adu)},
+          {"peak", s.peak_adu},
+          {"fwhm", number(s.measured() ? s.fwhm_px : NAN)},
+          {"fwhm_x", number(s.measured() ? s.fwhm_x_px : NAN)},
+          {"fwhm_y", number(s.measured() ? s.fwhm_y_px : NAN)},
+          {"hfd", number(s.hfd_px)},
+          {"snr", number(s.snr)},
+          {"selected", selected}};
+}
+
+int run_detect(const DetectArgs& a, Context& ctx) {
+  auto kind = image::parse_detector_kind(a.detector);
+  if (!kind) return fail_with(ctx, "detect", "--detector: " + kind.error().message);
+  image::FindStarsOptions o;
+  o.detector = *kind;
+  o.daofind.fwhm_px = a.fwhm_px;
+  o.daofind.threshold_sigma = a.threshold_sigma;
+  o.sep.threshold_sigma = a.threshold_sigma;
+  o.sep.shape.fwhm_px = a.fwhm_px;
+  o.measure.fwhm_guess_px = a.fwhm_px;
+  o.select.n_best = a.select;
+  if (auto v = o.validate(); !v) return fail_with(ctx, "detect", v.error().message);
+
+  auto fits = image::read_fits_image(a.file, hdu_selector(a.hdu));
+  if (!fits) return fail_with(ctx, "detect", fits.error().brief());
+  const image::ImageF& im = fits->pixels;
+  std::unique_ptr<image::Mask> mask;
+  if (!a.mask.empty()) {
+    auto m = read_mask(a.mask, im.width(), im.height());
+    if (!m) return fail_with(ctx, "detect", "--mask: " + m.error().brief());
+    mask = std::make_unique<image::Mask>(std::move(*m));
+  }
+
+  core::RealClock clock;
+  const auto t0 = clock.now();
+  auto list = image::find_stars(im, o, mask.get());
+  if (!list) return fail_with(ctx, "detect", a.file + ": " + list.error().brief());
+  // Every detection gets a measurement: the candidates' from find_stars, the rest (edge,
+  // saturated, crowded or beyond max_measured) a Gaussian fit here.
+  std::vector<int> star_of(list->detections.stars.size(), -1);
+  for (std::size_t k = 0; k < list->stars.size(); ++k)
+    for (std::size_t d = 0; d < list->detections.stars.size(); ++d)
+      if (list->detections.stars[d].peak_ix == list->stars[k].detection.peak_ix &&
+          list->detections.stars[d].peak_iy == list->stars[k].detection.peak_iy)
+        star_of[d] = static_cast<int>(k);
+  std::vector<bool> selected(list->stars.size(), false);
+  for (int k : list->selection.selected) selected[k] = true;
+  image::MeasureOptions gaussian = o.measure;
+  gaussian.fit_moffat = false;
+  auto background = image::estimate_background(im, o.background, mask.get());
+  nlohmann::json stars = nlohmann::json::array();
+  for (std::size_t d = 0; d < list->detections.stars.size(); ++d) {
+    if (star_of[d] >= 0) {
+      stars.push_back(star_json(list->stars[star_of[d]], selected[star_of[d]]));
+    } else if (background) {
+      stars.push_back(star_json(
+          image::measure_star(im, *background, mask.get(), list->detections.stars[d], gaussian),
+          false));
+    }
+  }
+  const double time_ms = std::chrono::duration<double, std::milli>(clock.now() - t0).count();
+
+  if (a.json) {
+    nlohmann::json out;
+    out["stars"] = std::move(stars);
+    out["fwhm_frame"] = number(list->selection.frame_fwhm_px);
+    out["n_detected"] = list->n_detected;
+    out["time_ms"] = time_ms;
+    ctx.out << out.dump() << "\n";
+    return 0;
+  }
+  ctx.out << a.file << ": " << list->brief() << fmt::format(" ({:.1f} ms)\n", time_ms);
+  for (const auto& s : stars)
+    ctx.out << fmt::format("{:9.2f} {:9.2f}  flux {:10.1f}  fwhm {:5.2f}  snr {:7.1f}{}\n",
+                           s["x"].get<double>(), s["y"].get<double>(),
+                           s["flux"].is_null() ? NAN : s["flux"].get<double>(),
+                           s["fwhm"].is_null() ? NAN : s["fwhm"].get<double>(),
+                           s["snr"].is_null() ? NAN : s["snr"].get<double>(),
+                           s["selected"].get<bool>() ? "  selected" : "");
+  return 0;
+}
+
+int run_darkmap(const DarkmapArgs& a, Context& ctx) {
+  image::BadPixelOptions o;
+  o.hot_sigma = a.hot_sigma;
+  o.cold_sigma = a.cold_sigma;
+  if (auto v = o.validate(); !v) return fail_with(ctx, "darkmap", v.error().message);
+  std::vector<image::ImageF> darks;
+  for (const auto& f : a.files) {
+    auto fits = image::read_fits_image(f, hdu_selector(a.hdu));
+    if (!fits) return fail_with(ctx, "darkmap", fits.error().brief());
+    darks.push_back(std::move(fits->pixels));
+  }
+  auto map = image::build_bad_pixel_mask(darks, o);
+  if (!map) return fail_with(ctx, "darkmap", map.error().brief());
+  image::ImageU16 out(map->mask.width(), map->mask.height(), 0);
+  for (std::size_t i = 0; i < out.size(); ++i) out.pixels()[i] = map->mask.pixels()[i] ? 1 : 0;
+  image::Header h;
+  h.set("NHOT", map->n_hot, "hot pixels");
+  h.set("NCOLD", map->n_cold, "cold pixels");
+  h.set("NNONFIN", map->n_nonfinite, "non-finite pixels");
+  h.set("NDARKS", static_cast<int>(darks.size()), "dark frames combined");
+  h.add_comment("lvmagp darkmap: 1 = bad pixel");
+  image::FitsWriteOptions wo;
+  wo.overwrite = true;
+  if (auto s = image::write_fits(a.output, out, h, wo); !s)
+    return fail_with(ctx, "darkmap", s.error().brief(), 1);
+  if (a.json)
+    ctx.out << nlohmann::json{{"n_hot", map->n_hot},
+                              {"n_cold", map->n_cold},
+                              {"n_nonfinite", map->n_nonfinite},
+                              {"median", map->median_adu},
+                              {"sigma", map->sigma_adu},
+                              {"output", a.output}}
+                   .dump()
+            << "\n";
+  else
+    ctx.out << a.output << ": " << map->brief() << "\n";
+  return 0;
+}
+
+}  // namespace
+
+void add_detect_command(CLI::App& app, Context& ctx) {
+  auto a = std::make_shared<DetectArgs>();
+  CLI::App* cmd = app.add_subcommand("detect", "Detect, measure and select the stars of a frame");
+  cmd->add_option("file", a->file, "FITS file")->required();
+  cmd->add_option("--hdu", a->hdu, "HDU index (0 = primary) or EXTNAME; default: first image");
+  cmd->add_option("--detector", a->detector, "daofind | sep")->capture_default_str();
+  cmd->add_option("--fwhm", a->fwhm_px, "expected FWHM, px (kernel and fit start)")
+      ->capture_default_str();
+  cmd->add_option("--threshold", a->threshold_sigma, "detection threshold, background sigma")
+      ->capture_default_str();
+  cmd->add_option("--select", a->select, "number of guide stars selected")->capture_default_str();
+  cmd->add_option("--mask", a->mask, "bad-pixel mask FITS (non-zero = bad), e.g. from darkmap");
+  cmd->add_flag("--json", a->json, "print one JSON object");
+  cmd->callback([a, &ctx] { ctx.exit_code = run_detect(*a, ctx); });
+}
+
+void add_darkmap_command(CLI::App& app, Context& ctx) {
+  auto a = std::make_shared<DarkmapArgs>();
+  CLI::App* cmd = app.add_subcommand("darkmap", "Build a bad-pixel mask from dark frames");
+  cmd->add_option("darks", a->files, "dark FITS files (same size and exposure)")->required();
+  cmd->add_option("-o,--output", a->output, "mask FITS file to write (replaced)")->required();
+  cmd->add_option("--hdu", a->hdu, "HDU index or EXTNAME of every dark; default: first image");
+  cmd->add_option("--hot-sigma", a->hot_sigma, "hot: above median + S robust sigma")
+      ->capture_default_str();
+  cmd->add_option("--cold-sigma", a->cold_sigma, "cold: below median - S sigma (0: off)")
+      ->capture_default_str();
+  cmd->add_flag("--json", a->json, "print one JSON object");
+  cmd->callback([a, &ctx] { ctx.exit_code = run_darkmap(*a, ctx); });
+}
+
+}  // namespace lvmagp::app
