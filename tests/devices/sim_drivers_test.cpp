@@ -7,6 +7,8 @@
 #include <cmath>
 
 #include <gtest/gtest.h>
+#include <asio/bind_cancellation_slot.hpp>
+#include <asio/cancellation_signal.hpp>
 #include <asio/detached.hpp>
 
 #include "devices_test_util.hpp"
@@ -239,6 +241,37 @@ TEST(SimFocuser, MoveWhileMovingIsBusy) {
   EXPECT_EQ(second.value->error().code, ErrorCode::kBusy);
   f.ex.run_virtual(f.clock);
   EXPECT_TRUE(first_done);
+  EXPECT_NEAR((**run(f.ex, f.clock, foc.status()).value).position_dt, 50.0, 1e-6);
+}
+
+// devices/async.hpp: a cancelled call ends with kCancelled at once; the motion goes on and
+// status() says where the device is.
+TEST(SimFocuser, ACancelledMoveEndsAtOnceAndTheStageGoesOn) {
+  Fixture f;
+  Focuser& foc = *f.devices.focuser;
+  asio::cancellation_signal signal;
+  std::optional<core::Result<FocuserState>> result;
+  asio::co_spawn(
+      f.ex.io(),
+      [&]() -> asio::awaitable<void> {
+        auto op = foc.move_absolute_dt(50.0);  // 10 DT: 10.2 s
+        result = co_await std::move(op);
+      },
+      asio::bind_cancellation_slot(signal.slot(), asio::detached));
+  const core::TimePoint t0 = f.clock.now();
+  f.ex.run_virtual(f.clock, t0 + secs(3.0));
+  ASSERT_FALSE(result);
+  signal.emit(asio::cancellation_type::terminal);
+  f.ex.poll();
+  ASSERT_TRUE(result);
+  ASSERT_FALSE(*result);
+  EXPECT_EQ(result->error().code, ErrorCode::kCancelled);
+  EXPECT_EQ(f.clock.now(), t0 + secs(3.0));  // ended at the cancellation, not at the motion end
+  const FocuserState moving = **run(f.ex, f.clock, foc.status()).value;
+  EXPECT_TRUE(moving.moving);
+  EXPECT_GT(moving.position_dt, 40.0);
+  EXPECT_LT(moving.position_dt, 50.0);
+  f.clock.advance_to(t0 + secs(20.0));  // no timer is left: the sim moves on its own
   EXPECT_NEAR((**run(f.ex, f.clock, foc.status()).value).position_dt, 50.0, 1e-6);
 }
 
