@@ -1,0 +1,306 @@
+#include "agp/autofocus.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <utility>
+
+#include <fmt/format.h>
+
+#include "image/select.hpp"
+
+// GCC 12 at -O2 inlines asio's awaitable frame deallocation into the caller and then warns that
+// the class-specific operator delete does not match the global new (a false positive: asio pairs
+// its own operator new/delete for coroutine frames).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+
+namespace lvmagp::agp {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+core::Status invalid(const char* field, double value, const char* rule) {
+  return core::fail(core::ErrorCode::kInvalidArgument,
+                    fmt::format("autofocus option {} = {} {}", field, value, rule));
+}
+
+double seconds_between(core::TimePoint a, core::TimePoint b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+double plate_scale(const image::Header& header, double fallback) {
+  if (auto s = header.get_double("PIXSCALE"); s && std::isfinite(*s) && *s > 0.0) return *s;
+  return fallback;
+}
+
+// The FWHM of one step from the frames of all cameras.
+struct Measured {
+  double fwhm_arcsec = kNaN;
+  double error_arcsec = 0.0;
+  int n_stars = 0;
+};
+
+Measured measure_step(TelescopeUnit& unit, const std::vector<devices::Frame>& frames,
+                      const AutofocusOptions& o, std::vector<std::string>& failed) {
+  std::vector<double> values;  // per-star FWHMs, arcsec (kSelectedStars)
+  double weighted = 0.0, var_weighted = 0.0;
+  int n_total = 0;
+  for (const auto& frame : frames) {
+    const image::ImageF img = unit.calibrated(frame);
+    auto stars = image::find_stars(img, unit.options().find_stars, unit.mask(frame.camera));
+    if (!stars) {
+      failed.push_back(frame.camera + ": " + stars.error().message);
+      continue;
+    }
+    const double scale = plate_scale(frame.header, o.plate_scale_arcsec_per_px);
+    const auto& sel = stars->selection;
+    if (o.estimator == FwhmEstimator::kSelectedStars) {
+      for (int i : sel.selected) {
+        const auto& s = stars->stars[static_cast<std::size_t>(i)];
+        if (s.measured() && std::isfinite(s.fwhm_px) && s.fwhm_px > 0.0)
+          values.push_back(s.fwhm_px * scale);
+      }
+    } else if (sel.n_valid > 0 && std::isfinite(sel.frame_fwhm_px)) {
+      const double n = sel.n_valid;
+      weighted += n * sel.frame_fwhm_px * scale;
+      // Error of the percentile ~ spread / sqrt(n) (x1.25 for a quartile is within the noise).
+      const double err = sel.frame_fwhm_spread_px * scale / std::sqrt(n);
+      var_weighted += n * n * err * err;
+      n_total += sel.n_valid;
+    }
+  }
+  Measured m;
+  if (o.estimator == FwhmEstimator::kSelectedStars) {
+    m.n_stars = static_cast<int>(values.size());
+    if (values.empty()) return m;
+    const double mean = std::accumulate(values.begin(), values.end(), 0.0) / values.size();
+    double ss = 0.0;
+    for (double v : values) ss += (v - mean) * (v - mean);
+    m.fwhm_arcsec = mean;
+    m.error_arcsec =
+        values.size() > 1 ? std::sqrt(ss / (values.size() - 1)) / std::sqrt(values.size()) : 0.0;
+  } else {
+    m.n_stars = n_total;
+    if (n_total == 0) return m;
+    m.fwhm_arcsec = weighted / n_total;
+    m.error_arcsec = std::sqrt(var_weighted) / n_total;
+  }
+  return m;
+}
+
+// The reported focuser state after a move to `target_dt`.
+asio::awaitable<core::Result<devices::FocuserState>> move_to(devices::Focuser& focuser,
+                                                             double target_dt) {
+  auto op = focuser.move_absolute_dt(target_dt);
+  auto st = co_await std::move(op);
+  co_return st;
+}
+
+// One sweep around `centre_dt`; the steps are appended to `out`.
+asio::awaitable<core::Status> sweep(TelescopeUnit& unit, double centre_dt, double step_dt,
+                                    int sweep_no, const AutofocusOptions& o,
+                                    std::vector<FocusStep>& out,
+                                    const std::function<void(const FocusStep&)>& on_step) {
+  auto& focuser = *unit.devices().focuser;
+  const int half = o.steps / 2;
+  for (int i = -half; i <= half; ++i) {
+    if (auto st = unit.check_stop(); !st) co_return st;
+    const double target = centre_dt + i * step_dt;
+    auto move_op = move_to(focuser, target);
+    auto moved = co_await std::move(move_op);
+    if (!moved) co_return tl::unexpected(moved.error());
+    devices::ExposeRequest req;
+    req.exptime_s = o.exptime_s;
+    auto frames_op = unit.expose_all(req);
+    std::vector<core::Result<devices::Frame>> results = co_await std::move(frames_op);
+    if (auto st = unit.check_stop(); !st) co_return st;
+    FocusStep step;
+    step.sweep = sweep_no;
+    step.position_dt = moved->position_dt;
+    step.bench_temperature_degc = moved->bench_temperature_degc;
+    std::vector<devices::Frame> frames;
+    for (std::size_t c = 0; c < results.size(); ++c) {
+      if (!results[c]) {
+        const std::string name = c < unit.devices().cameras.size()
+                                     ? unit.devices().cameras[c]->name()
+                                     : fmt::format("camera {}", c);
+        step.failed_cameras.push_back(name + ": " + results[c].error().message);
+        continue;
+      }
+      if (!results[c]->filename.empty()) step.filenames.push_back(results[c]->filename);
+      frames.push_back(std::move(*results[c]));
+    }
+    if (frames.empty()) {
+      co_return core::fail(core::ErrorCode::kUnavailable,
+                           fmt::format("no camera delivered a frame at {:.3f} DT ({})", target,
+                                       step.failed_cameras.empty() ? std::string("no cameras")
+                                                                   : step.failed_cameras.front()));
+    }
+    const Measured m = measure_step(unit, frames, o, step.failed_cameras);
+    step.fwhm_arcsec = m.fwhm_arcsec;
+    step.fwhm_error_arcsec = m.error_arcsec;
+    step.n_stars = m.n_stars;
+    out.push_back(step);
+    if (on_step) on_step(out.back());
+  }
+  co_return core::ok();
+}
+
+control::FocusFit fit_sweep(const std::vector<FocusStep>& steps, int sweep_no,
+                            const AutofocusOptions& o, std::string* error) {
+  std::vector<control::FocusPoint> points;
+  for (const auto& s : steps) {
+    if (s.sweep != sweep_no || !std::isfinite(s.fwhm_arcsec) || s.n_stars < o.min_stars) continue;
+    points.push_back({s.position_dt, s.fwhm_arcsec, s.fwhm_error_arcsec, s.n_stars});
+  }
+  control::FocusFit fit;
+  fit.verdict = control::FocusVerdict::kTooFewPoints;
+  if (static_cast<int>(points.size()) < o.fit.min_points) {
+    fit.message = fmt::format("{} of {} steps had at least {} stars (clouds or no stars?)",
+                              points.size(), o.steps, o.min_stars);
+    return fit;
+  }
+  auto r = control::fit_focus_curve(points, o.fit);
+  if (!r) {
+    *error = r.error().message;
+    fit.verdict = control::FocusVerdict::kBadFit;
+    fit.message = r.error().message;
+    return fit;
+  }
+  return *r;
+}
+
+asio::awaitable<core::Result<AutofocusResult>> autofocus_body(
+    TelescopeUnit& unit, AutofocusRequest request, std::function<void(const FocusStep&)> on_step,
+    AutofocusResult& res) {
+  const AutofocusOptions& o = request.options;
+  const double centre = request.guess_dt.value_or(res.start_dt);
+  res.initial_guess_dt = centre;
+  auto first = sweep(unit, centre, o.step_dt, 1, o, res.steps, on_step);
+  if (auto st = co_await std::move(first); !st) co_return tl::unexpected(st.error());
+  std::string error;
+  res.fit = fit_sweep(res.steps, 1, o, &error);
+  if (res.fit.verdict == control::FocusVerdict::kOutsideSweep && o.repeat_step_factor > 0.0) {
+    // Around the best measured point of the first sweep, with the doubled step.
+    double best_pos = centre, best_fwhm = std::numeric_limits<double>::infinity();
+    for (const auto& s : res.steps)
+      if (std::isfinite(s.fwhm_arcsec) && s.n_stars >= o.min_stars && s.fwhm_arcsec < best_fwhm) {
+        best_fwhm = s.fwhm_arcsec;
+        best_pos = s.position_dt;
+      }
+    res.sweeps = 2;
+    const double step2 = o.step_dt * o.repeat_step_factor;
+    auto second = sweep(unit, best_pos, step2, 2, o, res.steps, on_step);
+    if (auto st = co_await std::move(second); !st) co_return tl::unexpected(st.error());
+    res.fit = fit_sweep(res.steps, 2, o, &error);
+  }
+  if (!res.fit.ok()) {
+    co_return core::fail(
+        core::ErrorCode::kNotConverged,
+        fmt::format("focus sweep failed ({}): {}", control::to_string(res.fit.verdict),
+                    res.fit.message.empty() ? error : res.fit.message));
+  }
+  res.best_focus_dt = res.fit.best_position_dt;
+  res.best_focus_error_dt = res.fit.best_position_error_dt;
+  res.fwhm_at_best_arcsec = res.fit.fwhm_at_best_arcsec;
+  res.r_squared = res.fit.r_squared;
+  res.model = res.fit.model;
+  auto best_op = move_to(*unit.devices().focuser, res.best_focus_dt);
+  auto moved = co_await std::move(best_op);
+  if (!moved) co_return tl::unexpected(moved.error());
+  res.final_dt = moved->position_dt;
+  res.bench_temperature_degc = moved->bench_temperature_degc;
+  co_return res;
+}
+
+}  // namespace
+
+core::Status AutofocusOptions::validate() const {
+  if (steps < 3 || steps % 2 == 0) return invalid("steps", steps, "must be odd and >= 3");
+  if (!(std::isfinite(step_dt) && step_dt > 0.0)) return invalid("step_dt", step_dt, "must be > 0");
+  if (!(std::isfinite(exptime_s) && exptime_s > 0.0))
+    return invalid("exptime_s", exptime_s, "must be > 0");
+  if (min_stars < 1) return invalid("min_stars", min_stars, "must be >= 1");
+  if (!(std::isfinite(repeat_step_factor) && repeat_step_factor >= 0.0))
+    return invalid("repeat_step_factor", repeat_step_factor, "must be >= 0");
+  if (!(std::isfinite(plate_scale_arcsec_per_px) && plate_scale_arcsec_per_px > 0.0))
+    return invalid("plate_scale_arcsec_per_px", plate_scale_arcsec_per_px, "must be > 0");
+  if (fit.min_points > steps)
+    return invalid("fit.min_points", fit.min_points, "must not exceed steps");
+  return fit.validate();
+}
+
+std::string AutofocusResult::brief() const {
+  return fmt::format(
+      "best {:.3f}+-{:.3f} DT fwhm {:.2f}\" R2 {:.3f} ({} sweep{}, {} steps, {:.0f} s)",
+      best_focus_dt, best_focus_error_dt, fwhm_at_best_arcsec, r_squared, sweeps,
+      sweeps == 1 ? "" : "s", steps.size(), seconds);
+}
+
+asio::awaitable<core::Result<AutofocusResult>> autofocus(
+    TelescopeUnit& unit, AutofocusRequest request, std::function<void(const FocusStep&)> on_step) {
+  if (auto st = request.options.validate(); !st) co_return tl::unexpected(st.error());
+  if (request.guess_dt && !std::isfinite(*request.guess_dt))
+    co_return core::fail(core::ErrorCode::kInvalidArgument, "focus guess must be finite");
+  if (!unit.devices().focuser)
+    co_return core::fail(core::ErrorCode::kUnavailable, unit.name() + " has no focuser");
+  if (unit.devices().cameras.empty())
+    co_return core::fail(core::ErrorCode::kUnavailable, unit.name() + " has no cameras");
+  auto& focuser = *unit.devices().focuser;
+  auto state_op = focuser.status();
+  auto state = co_await std::move(state_op);
+  if (!state) co_return tl::unexpected(state.error());
+  // The whole sweep must lie within the travel (the doubled one is clipped by the fit's verdict).
+  const double centre = request.guess_dt.value_or(state->position_dt);
+  const double half = (request.options.steps / 2) * request.options.step_dt;
+  if (centre - half < state->min_dt || centre + half > state->max_dt) {
+    co_return core::fail(core::ErrorCode::kOutOfRange,
+                         fmt::format("focus sweep {:.3f}..{:.3f} DT leaves the travel {}..{} DT",
+                                     centre - half, centre + half, state->min_dt, state->max_dt));
+  }
+  auto guard = unit.begin_sequence(kFocusing);
+  if (!guard) co_return tl::unexpected(guard.error());
+  AutofocusResult res;
+  res.start_dt = state->position_dt;
+  const core::TimePoint t0 = unit.executor().now();
+  auto body = autofocus_body(unit, std::move(request), std::move(on_step), res);
+  auto run = unit.run_cancellable<AutofocusResult>(std::move(body));
+  core::Result<AutofocusResult> r = co_await std::move(run);
+  if (!r) {
+    guard->fail();
+    // Back to where it started (not cancellable: the device must be left as it was).
+    auto back_op = move_to(focuser, res.start_dt);
+    auto back = co_await std::move(back_op);
+    core::Error e = r.error();
+    if (!back)
+      e.message += "; the focuser could not return to " + fmt::format("{:.3f}", res.start_dt) +
+                   " DT: " + back.error().message;
+    else
+      e.message += fmt::format("; focuser back at {:.3f} DT", back->position_dt);
+    co_return tl::unexpected(e);
+  }
+  r->seconds = seconds_between(t0, unit.executor().now());
+  co_return r;
+}
+
+asio::awaitable<core::Result<double>> move_focus(TelescopeUnit& unit, double target_dt,
+                                                 double deadband_dt) {
+  if (!std::isfinite(target_dt))
+    co_return core::fail(core::ErrorCode::kInvalidArgument, "focus target must be finite");
+  if (!unit.devices().focuser)
+    co_return core::fail(core::ErrorCode::kUnavailable, unit.name() + " has no focuser");
+  auto& focuser = *unit.devices().focuser;
+  auto state_op = focuser.status();
+  auto state = co_await std::move(state_op);
+  if (!state) co_return tl::unexpected(state.error());
+  if (std::fabs(state->position_dt - target_dt) <= deadband_dt) co_return state->position_dt;
+  auto op = move_to(focuser, target_dt);
+  auto moved = co_await std::move(op);
+  if (!moved) co_return tl::unexpected(moved.error());
+  co_return moved->position_dt;
+}
+
+}  // namespace lvmagp::agp

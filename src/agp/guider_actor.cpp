@@ -1,0 +1,789 @@
+#include "agp/guider_actor.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <utility>
+
+#include <fmt/format.h>
+
+#include "core/time.hpp"
+#include "image/select.hpp"
+
+// GCC 12 at -O2 inlines asio's awaitable frame deallocation into callers and then warns that the
+// class-specific operator delete does not match the global new (a false positive).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+
+namespace lvmagp::agp {
+
+using actor::CommandContext;
+using actor::Json;
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string iso(core::TimePoint t) {
+  auto time = core::Time::from_time_point(t);
+  if (!time) return "";
+  auto s = time->to_iso(3);
+  return s ? *s : "";
+}
+
+Json finite_or_null(double v) {
+  return std::isfinite(v) ? Json(v) : Json(nullptr);
+}
+
+std::string hex_status(std::uint32_t s) {
+  return fmt::format("0x{:x}", s);
+}
+
+Json status_keywords(std::uint32_t s) {
+  return Json{{"status", hex_status(s)}, {"status_labels", status_labels(s)}};
+}
+
+// Dec within [-90, 90], RA and PA finite: the actor's own check before anything moves.
+core::Status check_target(double ra, double dec, double pa) {
+  if (!std::isfinite(ra) || !std::isfinite(dec) || !std::isfinite(pa))
+    return core::fail(core::ErrorCode::kInvalidArgument, "RA, Dec and PA must be finite");
+  if (dec < -90.0 || dec > 90.0)
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      fmt::format("Dec {} deg is outside [-90, 90]", dec));
+  return core::ok();
+}
+
+core::SkyPosition sky(double ra_deg, double dec_deg) {
+  return core::SkyPosition{
+      core::Angle::from_deg(std::fmod(std::fmod(ra_deg, 360.0) + 360.0, 360.0)),
+      core::Angle::from_deg(dec_deg)};
+}
+
+Json focus_step_keyword(const FocusStep& s) {
+  return Json{{"focus", s.position_dt},
+              {"n_sources", s.n_stars},
+              {"fwhm", finite_or_null(s.fwhm_arcsec)},
+              {"fwhm_error", finite_or_null(s.fwhm_error_arcsec)},
+              {"sweep", s.sweep}};
+}
+
+std::string to_string_model(control::FocusCurveModel m) {
+  return m == control::FocusCurveModel::kQuadratic ? "parabola" : "hyperbola";
+}
+
+double param_double(const CommandContext& c, std::string_view name, double fallback) {
+  Json v = c.param(name);
+  return v.is_number() ? v.get<double>() : fallback;
+}
+
+}  // namespace
+
+struct GuiderActor::Impl {
+  TelescopeUnit* unit = nullptr;
+  GuiderActorOptions options;
+  std::unique_ptr<actor::Actor> actor;
+  control::FocusTemperatureModel model;
+  std::vector<AutofocusResult> focus_results;
+  std::vector<core::TimePoint> focus_times;
+  std::optional<GuideSummary> last_guide;
+  std::optional<AcquisitionResult> last_acquisition;
+  CommandContext* current = nullptr;  // the running guide/acquire command (keywords go there)
+  bool expose_loop_stop = false;
+  std::string csv_path;
+
+  // Replies of the running sequence go to its command; without one they are broadcast.
+  void emit(actor::MessageCode code, Json kw) {
+    if (current != nullptr && !current->done())
+      current->write(code, std::move(kw));
+    else if (actor)
+      actor->broadcast(code, std::move(kw));
+  }
+
+  void on_iteration(const GuideIteration& it) {
+    Json frame{{"seqno", it.iteration}, {"filenames", Json::array()}, {"flavour", "object"},
+               {"n_sources", 0},        {"focus_position", nullptr},  {"fwhm", nullptr}};
+    int n = 0;
+    double fwhm_sum = 0.0;
+    int fwhm_n = 0;
+    for (const auto& c : it.field.cameras) {
+      n += c.n_stars;
+      if (std::isfinite(c.fwhm_px) && c.fwhm_px > 0.0) {
+        fwhm_sum += c.fwhm_px;
+        ++fwhm_n;
+      }
+    }
+    frame["n_sources"] = n;
+    if (fwhm_n > 0) frame["fwhm"] = fwhm_sum / fwhm_n * unit->options().scale_arcsec_per_px;
+    emit(actor::MessageCode::kInfo, Json{{"frame", frame}});
+    const double sep = std::hypot(it.error_ra_arcsec, it.error_dec_arcsec);
+    Json mp{{"frameno", it.iteration},
+            {"ra", it.field.solved ? Json(it.field.pointing.ra.deg()) : Json(nullptr)},
+            {"dec", it.field.solved ? Json(it.field.pointing.dec.deg()) : Json(nullptr)},
+            {"radec_offset", Json::array({it.error_ra_arcsec, it.error_dec_arcsec})},
+            {"motax_offset", Json::array({it.correction_axis0_arcsec, it.correction_axis1_arcsec})},
+            {"separation", sep},
+            {"pa", it.field.solved ? Json(it.field.pa_deg) : Json(nullptr)},
+            {"pa_offset", it.error_pa_deg},
+            {"zero_point", nullptr},
+            {"mode", (it.status & kGuiding) ? "guide" : "acquisition"},
+            {"measured", it.measured},
+            {"note", it.note}};
+    emit(actor::MessageCode::kInfo, Json{{"measured_pointing", mp}});
+    if (it.corrected) {
+      Json ca{
+          {"frameno", it.iteration},
+          {"motax_applied", Json::array({it.correction_axis0_arcsec, it.correction_axis1_arcsec})},
+          {"radec_applied", Json::array({it.correction_ra_arcsec, it.correction_dec_arcsec})},
+          {"rot_applied", it.correction_pa_deg}};
+      emit(actor::MessageCode::kInfo, Json{{"correction_applied", ca}});
+    }
+    if (!options.products_dir.empty()) write_csv(it);
+  }
+
+  void write_csv(const GuideIteration& it) {
+    if (csv_path.empty()) {
+      std::error_code ec;
+      std::filesystem::create_directories(options.products_dir, ec);
+      std::string date = iso(it.time).substr(0, 10);
+      csv_path = (std::filesystem::path(options.products_dir) /
+                  fmt::format("{}_{}.csv", actor->name(), date))
+                     .string();
+      std::ofstream out(csv_path, std::ios::trunc);
+      out << guide_log_header() << "\n";
+    }
+    std::ofstream out(csv_path, std::ios::app);
+    out << it.csv_row() << "\n";
+  }
+
+  void on_step(const AcquisitionStep& s) {
+    Json kw{{"iteration", s.iteration},
+            {"solved", s.field.solved},
+            {"error", s.error_arcsec},
+            {"error_radec", Json::array({s.error_ra_arcsec, s.error_dec_arcsec})},
+            {"pa_error", s.pa_error_deg},
+            {"offset_radec", Json::array({s.offset_ra_arcsec, s.offset_dec_arcsec})},
+            {"kmirror_adjust", s.kmirror_adjust_deg}};
+    emit(actor::MessageCode::kInfo, Json{{"acquisition_step", kw}});
+  }
+
+  // The bench temperature the focuser reports now (NaN when unknown).
+  asio::awaitable<core::Result<devices::FocuserState>> focuser_state() {
+    if (!unit->devices().focuser)
+      co_return core::fail(core::ErrorCode::kUnavailable, unit->name() + " has no focuser");
+    auto op = unit->devices().focuser->status();
+    auto st = co_await std::move(op);
+    co_return st;
+  }
+
+  // Refits the temperature model from the night's results (a single result anchors the offset).
+  void refit_model() {
+    std::vector<control::FocusTemperatureSample> samples;
+    for (const auto& r : focus_results)
+      if (std::isfinite(r.bench_temperature_degc))
+        samples.push_back({r.bench_temperature_degc, r.best_focus_dt, r.best_focus_error_dt});
+    if (samples.empty()) return;
+    auto fit = control::refit_focus_temperature(samples, model);
+    if (fit && fit->refitted) {
+      model = fit->model;
+      return;
+    }
+    const auto& last = samples.back();
+    model.offset_dt = last.best_focus_dt - model.dt_per_degc * last.temperature_degc;
+  }
+
+  asio::awaitable<void> cmd_guide(CommandContext& c, bool acquire_only);
+  asio::awaitable<void> cmd_focus(CommandContext& c);
+  asio::awaitable<void> cmd_adjust_focus(CommandContext& c);
+  asio::awaitable<void> cmd_focus_info(CommandContext& c);
+  asio::awaitable<void> cmd_expose(CommandContext& c);
+  std::vector<actor::CommandDef> commands();
+};
+
+asio::awaitable<void> GuiderActor::Impl::cmd_guide(CommandContext& c, bool acquire_only) {
+  const double ra = c.param("ra").get<double>();
+  const double dec = c.param("dec").get<double>();
+  const double pa = param_double(c, "pa", 0.0);
+  if (auto st = check_target(ra, dec, pa); !st) {
+    c.fail(st.error().message);
+    co_return;
+  }
+  if (!unit->idle()) {
+    c.fail(fmt::format("Guider is not idle ({}). Stop the guide loop.",
+                       status_labels(unit->status())));
+    co_return;
+  }
+  std::optional<std::array<double, 2>> ref;
+  if (Json rp = c.param("reference_pixel"); rp.is_array() && rp.size() == 2)
+    ref = std::array<double, 2>{rp[0].get<double>(), rp[1].get<double>()};
+  const std::string fiber = c.param("fiber", "").get<std::string>();
+  current = &c;
+  if (acquire_only) {
+    AcquireRequest req;
+    req.target = sky(ra, dec);
+    req.pa_deg = pa;
+    req.exptime_s = param_double(c, "exposure_time", 5.0);
+    req.tolerance_arcsec = param_double(c, "tolerance", 0.0);
+    req.max_iterations = static_cast<int>(param_double(c, "max_iterations", 5));
+    req.reference_pixel = ref;
+    req.fiber = fiber;
+    if (auto st = req.validate(); !st) {
+      current = nullptr;
+      c.fail(st.error().message);
+      co_return;
+    }
+    auto op = unit->acquire(req);
+    core::Result<AcquisitionResult> r = co_await std::move(op);
+    current = nullptr;
+    if (!r) {
+      c.fail(r.error().message);
+      co_return;
+    }
+    last_acquisition = *r;
+    Json kw{{"converged", r->converged},
+            {"corrections", r->corrections},
+            {"seconds", r->seconds},
+            {"final_error", r->final_error_arcsec},
+            {"final_pa_error", r->final_pa_error_deg}};
+    if (!r->converged) {
+      c.fail(Json{{"acquisition", kw},
+                  {"error", fmt::format("acquisition did not converge in {} corrections "
+                                        "(final error {:.2f}\")",
+                                        r->corrections, r->final_error_arcsec)}});
+      co_return;
+    }
+    c.finish(Json{{"acquisition", kw}});
+    co_return;
+  }
+  GuideRequest req;
+  req.target = sky(ra, dec);
+  req.pa_deg = pa;
+  req.exptime_s = param_double(c, "exposure_time", 5.0);
+  req.reference_pixel = ref;
+  req.fiber = fiber;
+  req.apply_corrections = c.param("apply_corrections", true).get<bool>();
+  req.acquire = !c.param("no_acquire", false).get<bool>();
+  if (c.param("one", false).get<bool>()) req.max_iterations = 1;
+  req.duration_s = param_double(c, "duration", 0.0);
+  if (auto m = parse_guide_mode(c.param("mode", "full").get<std::string>()); m) req.mode = *m;
+  if (Json tol = c.param("guide_tolerance"); tol.is_number()) {
+    // lvmguider's guide tolerance is where guiding starts; ours is the revert threshold's floor.
+    req.revert_threshold_arcsec = std::max(req.revert_threshold_arcsec, tol.get<double>());
+  }
+  if (auto st = req.validate(); !st) {
+    current = nullptr;
+    c.fail(st.error().message);
+    co_return;
+  }
+  unit->set_corrections_enabled(req.apply_corrections);
+  auto op = unit->guide(req);
+  core::Result<GuideSummary> r = co_await std::move(op);
+  current = nullptr;
+  if (!r) {
+    c.fail(r.error().message);
+    co_return;
+  }
+  last_guide = *r;
+  c.finish(Json{{"guide_summary", Json{{"iterations", r->iterations},
+                                       {"measured", r->measured},
+                                       {"reacquisitions", r->reacquisitions},
+                                       {"rms_ra", r->rms_ra_arcsec},
+                                       {"rms_dec", r->rms_dec_arcsec},
+                                       {"rms_pa", r->rms_pa_deg},
+                                       {"end_reason", r->end_reason}}}});
+}
+
+asio::awaitable<void> GuiderActor::Impl::cmd_focus(CommandContext& c) {
+  AutofocusRequest req;
+  req.options = options.focus;
+  int steps = static_cast<int>(param_double(c, "steps", req.options.steps));
+  if (steps % 2 == 0) ++steps;  // lvmguider rounds to odd
+  req.options.steps = steps;
+  if (req.options.fit.min_points > steps) req.options.fit.min_points = steps;
+  req.options.step_dt = param_double(c, "step", req.options.step_dt);
+  req.options.exptime_s = param_double(c, "exposure_time", req.options.exptime_s);
+  const std::string method = c.param("method", "hyperbola").get<std::string>();
+  req.options.fit.model = (method == "parabola" || method == "quadratic")
+                              ? control::FocusCurveModel::kQuadratic
+                              : control::FocusCurveModel::kHyperbola;
+  if (auto st = req.options.validate(); !st) {
+    c.fail(st.error().message);
+    co_return;
+  }
+  auto state = co_await focuser_state();
+  if (!state) {
+    c.fail(state.error().message);
+    co_return;
+  }
+  if (Json g = c.param("guess"); g.is_number()) {
+    req.guess_dt = g.get<double>();
+  } else if (!focus_results.empty() && std::isfinite(state->bench_temperature_degc)) {
+    req.guess_dt = model.predict_dt(state->bench_temperature_degc);
+  }
+  const double initial = req.guess_dt.value_or(state->position_dt);
+  c.info(fmt::format("Focus sweep around {:.3f} DT: {} steps of {:.3f} DT, {:.1f} s exposures.",
+                     initial, req.options.steps, req.options.step_dt, req.options.exptime_s));
+  auto on_step = [&c](const FocusStep& s) { c.info(Json{{"focus_point", focus_step_keyword(s)}}); };
+  auto op = autofocus(*unit, req, on_step);
+  core::Result<AutofocusResult> r = co_await std::move(op);
+  if (!r) {
+    c.fail(r.error().message);
+    co_return;
+  }
+  focus_results.push_back(*r);
+  focus_times.push_back(c.now());
+  refit_model();
+  c.finish(
+      Json{{"best_focus", Json{{"focus", r->best_focus_dt},
+                               {"focus_error", r->best_focus_error_dt},
+                               {"fwhm", r->fwhm_at_best_arcsec},
+                               {"r2", r->r_squared},
+                               {"initial_guess", r->initial_guess_dt},
+                               {"bench_temperature", finite_or_null(r->bench_temperature_degc)},
+                               {"fit_method", to_string_model(r->model)},
+                               {"sweeps", r->sweeps}}}});
+}
+
+asio::awaitable<void> GuiderActor::Impl::cmd_adjust_focus(CommandContext& c) {
+  auto state = co_await focuser_state();
+  if (!state) {
+    c.fail(state.error().message);
+    co_return;
+  }
+  if (!unit->idle()) {
+    c.fail(fmt::format("Cannot adjust the focus while {}.", status_labels(unit->status())));
+    co_return;
+  }
+  double target = state->position_dt;
+  Json value = c.param("focus_value");
+  const bool relative = c.param("relative", false).get<bool>();
+  if (value.is_number()) {
+    target = relative ? state->position_dt + value.get<double>() : value.get<double>();
+  } else if (c.param("reference", false).get<bool>()) {
+    if (focus_results.empty()) {
+      c.fail("No reference focus: run focus first.");
+      co_return;
+    }
+    target = focus_results.back().best_focus_dt;
+  } else {
+    const double t = state->bench_temperature_degc;
+    if (!std::isfinite(t)) {
+      c.fail("The bench temperature is unknown: cannot apply the temperature model.");
+      co_return;
+    }
+    if (!focus_results.empty() && std::isfinite(focus_results.back().bench_temperature_degc)) {
+      const auto& ref = focus_results.back();
+      target = ref.best_focus_dt + model.change_dt(ref.bench_temperature_degc, t);
+    } else {
+      target = model.predict_dt(t);
+    }
+  }
+  if (std::fabs(target - state->position_dt) <= 0.01) {
+    c.finish(Json{{"text", fmt::format("Focus change {:.3f} DT is within 0.01 DT: not moving.",
+                                       target - state->position_dt)}});
+    co_return;
+  }
+  if (target < state->min_dt || target > state->max_dt) {
+    c.fail(fmt::format("Focus {:.3f} DT is outside the travel {}..{} DT.", target, state->min_dt,
+                       state->max_dt));
+    co_return;
+  }
+  auto op = move_focus(*unit, target, 0.01);
+  core::Result<double> moved = co_await std::move(op);
+  if (!moved) {
+    c.fail(moved.error().message);
+    co_return;
+  }
+  c.finish(Json{{"text", fmt::format("Focus moved to {:.3f} DT.", *moved)}});
+}
+
+asio::awaitable<void> GuiderActor::Impl::cmd_focus_info(CommandContext& c) {
+  auto state = co_await focuser_state();
+  if (!state) {
+    c.fail(state.error().message);
+    co_return;
+  }
+  Json ref = nullptr;
+  double dtemp = kNaN;
+  if (!focus_results.empty()) {
+    const auto& r = focus_results.back();
+    ref = Json{{"focus", r.best_focus_dt},
+               {"fwhm", r.fwhm_at_best_arcsec},
+               {"temperature", finite_or_null(r.bench_temperature_degc)},
+               {"timestamp", iso(focus_times.back())}};
+    dtemp = state->bench_temperature_degc - r.bench_temperature_degc;
+  }
+  c.finish(
+      Json{{"reference_focus", ref},
+           {"current_focus", Json{{"focus", state->position_dt},
+                                  {"temperature", finite_or_null(state->bench_temperature_degc)},
+                                  {"delta_temperature", finite_or_null(dtemp)},
+                                  {"timestamp", iso(c.now())}}},
+           {"focus_model", Json{{"offset", model.offset_dt}, {"slope", model.dt_per_degc}}}});
+}
+
+asio::awaitable<void> GuiderActor::Impl::cmd_expose(CommandContext& c) {
+  const double exptime = param_double(c, "exposure_time", 5.0);
+  const std::string flavour = c.param("flavour", "object").get<std::string>();
+  const bool loop = c.param("loop", false).get<bool>();
+  if (!(std::isfinite(exptime) && exptime >= 0.0)) {
+    c.fail(fmt::format("exposure time {} s must be >= 0", exptime));
+    co_return;
+  }
+  auto guard = unit->begin_sequence(kExposing);
+  if (!guard) {
+    c.fail(guard.error().message);
+    co_return;
+  }
+  devices::ExposeRequest req;
+  req.exptime_s = flavour == "bias" ? 0.0 : exptime;
+  req.type = flavour == "dark"   ? devices::ImageType::kDark
+             : flavour == "bias" ? devices::ImageType::kBias
+                                 : devices::ImageType::kObject;
+  expose_loop_stop = false;
+  std::uint64_t seqno = 0;
+  do {
+    auto op = unit->expose_all(req);
+    std::vector<core::Result<devices::Frame>> frames = co_await std::move(op);
+    ++seqno;
+    Json names = Json::array();
+    int n_sources = 0;
+    double fwhm_sum = 0.0;
+    int fwhm_n = 0;
+    double focus = kNaN;
+    for (auto& f : frames) {
+      if (!f) {
+        c.error(f.error().message);
+        continue;
+      }
+      names.push_back(f->filename);
+      focus = f->header.get_double_or("FOCUSDT", kNaN);
+      if (req.type == devices::ImageType::kDark) {
+        if (auto st = unit->set_dark(f->camera, image::to_float(f->image), f->exptime_s); !st)
+          c.error(st.error().message);
+        continue;
+      }
+      if (req.type != devices::ImageType::kObject) continue;
+      auto stars = image::find_stars(unit->calibrated(*f), unit->options().find_stars,
+                                     unit->mask(f->camera));
+      if (!stars) continue;
+      n_sources += static_cast<int>(stars->detections.stars.size());
+      if (std::isfinite(stars->selection.frame_fwhm_px)) {
+        fwhm_sum += stars->selection.frame_fwhm_px;
+        ++fwhm_n;
+      }
+    }
+    if (names.empty()) {
+      guard->fail();
+      c.fail("No camera delivered a frame.");
+      co_return;
+    }
+    c.info(Json{{"frame", Json{{"seqno", seqno},
+                               {"filenames", names},
+                               {"flavour", flavour},
+                               {"n_sources", n_sources},
+                               {"focus_position", finite_or_null(focus)},
+                               {"fwhm", fwhm_n > 0 ? Json(fwhm_sum / fwhm_n *
+                                                          unit->options().scale_arcsec_per_px)
+                                                   : Json(nullptr)}}}});
+  } while (loop && !expose_loop_stop && !c.cancel_requested() && !unit->stop_requested());
+  c.finish();
+}
+
+std::vector<actor::CommandDef> GuiderActor::Impl::commands() {
+  using actor::argument;
+  using actor::flag;
+  using actor::make_command;
+  using actor::make_sync_command;
+  using actor::option;
+  using actor::ParamType;
+  std::vector<actor::CommandDef> out;
+  const auto target_params = [] {
+    return std::vector<actor::Param>{
+        argument("RA", {.type = ParamType::float_type()}),
+        argument("DEC", {.type = ParamType::float_type()}),
+        argument("PA", {.type = ParamType::float_type(), .required = false, .default_value = 0.0}),
+        option(
+            {"--exposure-time", "-t"},
+            {.type = ParamType::float_type(), .default_value = 5.0, .help = "Exposure time, s."}),
+        option({"--reference-pixel"}, {.type = ParamType::float_type(),
+                                       .nargs = 2,
+                                       .help = "Full-frame pixel (FITS) to put the target on."}),
+        option({"--fiber"}, {.type = ParamType::string_type(),
+                             .help = "spec: the fiber to put the target on (e.g. P1-1)."})};
+  };
+  {
+    auto p = target_params();
+    p.push_back(option({"--guide-tolerance"},
+                       {.type = ParamType::float_type(), .help = "Guide tolerance, arcsec."}));
+    p.push_back(flag({"--apply-corrections/--no-apply-corrections"},
+                     {.default_value = true, .help = "Apply the corrections."}));
+    p.push_back(flag({"--one"}, {.help = "A single iteration."}));
+    p.push_back(option({"--sleep"}, {.type = ParamType::float_type(),
+                                     .help = "Wait between exposures, s (not used)."}));
+    p.push_back(option({"--mode"}, {.type = ParamType::choice({"full", "paper"}),
+                                    .default_value = "full",
+                                    .help = "Guide mode."}));
+    p.push_back(flag({"--no-acquire"}, {.help = "Guide from where the telescope points."}));
+    p.push_back(option({"--duration"},
+                       {.type = ParamType::float_type(), .help = "Stop after this many seconds."}));
+    out.push_back(make_command("guide", "Acquires RA DEC [PA] (deg) and guides until stopped.",
+                               std::move(p),
+                               [this](CommandContext& c) { return cmd_guide(c, false); }));
+  }
+  {
+    auto p = target_params();
+    p.push_back(option({"--tolerance"}, {.type = ParamType::float_type(),
+                                         .help = "Acquisition tolerance, arcsec."}));
+    p.push_back(
+        option({"--max-iterations"},
+               {.type = ParamType::int_type(), .default_value = 5, .help = "Most corrections."}));
+    out.push_back(make_command("acquire", "Acquires RA DEC [PA] (deg) without guiding.",
+                               std::move(p),
+                               [this](CommandContext& c) { return cmd_guide(c, true); }));
+  }
+  out.push_back(make_sync_command(
+      "offset", "Offsets the guide position while guiding (arcsec / pixels).",
+      {option({"--ra"}, {.type = ParamType::float_type(), .default_value = 0.0}),
+       option({"--dec"}, {.type = ParamType::float_type(), .default_value = 0.0}),
+       option(
+           {"--pa"},
+           {.type = ParamType::float_type(), .default_value = 0.0, .help = "PA offset, arcsec."}),
+       option({"--dx"}, {.type = ParamType::float_type(), .default_value = 0.0}),
+       option({"--dy"}, {.type = ParamType::float_type(), .default_value = 0.0})},
+      [this](CommandContext& c) {
+        GuideOffset o;
+        o.ra_arcsec = param_double(c, "ra", 0.0);
+        o.dec_arcsec = param_double(c, "dec", 0.0);
+        o.pa_arcsec = param_double(c, "pa", 0.0);
+        o.dx_px = param_double(c, "dx", 0.0);
+        o.dy_px = param_double(c, "dy", 0.0);
+        if (auto st = o.validate(); !st) return c.fail(st.error().message);
+        if (auto st = unit->offset(o); !st) return c.fail(st.error().message);
+        c.finish("Offset accepted.");
+      }));
+  out.push_back(
+      make_sync_command("stop", "Stops the running sequence (--soft: after the current iteration).",
+                        {flag({"--soft"})}, [this](CommandContext& c) {
+                          const bool soft = c.param("soft", false).get<bool>();
+                          expose_loop_stop = true;
+                          if (unit->idle()) return c.finish("Guider is idle.");
+                          unit->stop(soft);
+                          c.finish(soft ? "Stopping after the current iteration." : "Stopping.");
+                        }));
+  out.push_back(make_command(
+      "expose", "Exposes the cameras and extracts sources without guiding.",
+      {option({"--exposure-time", "-t"}, {.type = ParamType::float_type(), .default_value = 5.0}),
+       option({"--flavour", "-f"},
+              {.type = ParamType::choice({"object", "dark", "bias"}), .default_value = "object"}),
+       flag({"--loop"})},
+      [this](CommandContext& c) { return cmd_expose(c); }));
+  out.push_back(make_command(
+      "focus", "Focus sweep: fits the FWHM curve and moves to the best focus.",
+      {option({"--method", "-m"},
+              {.type = ParamType::choice({"hyperbola", "parabola", "quadratic", "spline"}),
+               .default_value = "hyperbola",
+               .help = "Curve (spline = hyperbola here)."}),
+       option({"--guess", "-g"}, {.type = ParamType::float_type(), .help = "Centre, DT."}),
+       option({"--step", "-s"}, {.type = ParamType::float_type(), .default_value = 0.2}),
+       option({"--steps", "-n"}, {.type = ParamType::int_type(), .default_value = 7}),
+       option({"--exposure-time", "-t"}, {.type = ParamType::float_type(), .default_value = 10.0})},
+      [this](CommandContext& c) { return cmd_focus(c); }));
+  out.push_back(
+      make_command("adjust-focus", "Moves the focus by the temperature model (or to a value).",
+                   {argument("FOCUS_VALUE", {.type = ParamType::float_type(), .required = false}),
+                    flag({"--relative"}), flag({"--reference"})},
+                   [this](CommandContext& c) { return cmd_adjust_focus(c); }));
+  out.push_back(make_command("focus-info", "Reference and current focus.", {},
+                             [this](CommandContext& c) { return cmd_focus_info(c); }));
+  out.push_back(make_sync_command("set-pixel", "Sets the guide pixel (reverts to acquisition).",
+                                  {argument("PIXEL_X", {.type = ParamType::float_type()}),
+                                   argument("PIXEL_Z", {.type = ParamType::float_type()})},
+                                  [this](CommandContext& c) {
+                                    const double x = c.param("pixel_x").get<double>(),
+                                                 z = c.param("pixel_z").get<double>();
+                                    if (auto st = unit->set_pixel(x, z); !st)
+                                      return c.fail(st.error().message);
+                                    c.finish(fmt::format("Guide pixel set to ({}, {}).", x, z));
+                                  }));
+  out.push_back(
+      make_sync_command("reset-pixel", "Resets the guide pixel.", {}, [this](CommandContext& c) {
+        if (auto st = unit->reset_pixel(); !st) return c.fail(st.error().message);
+        c.finish("Guide pixel reset.");
+      }));
+  out.push_back(
+      make_sync_command("corrections", "Enables or disables the guide corrections.",
+                        {argument("ENABLE", {.type = ParamType::choice({"enable", "disable"})})},
+                        [this](CommandContext& c) {
+                          const bool on = c.param("enable").get<std::string>() == "enable";
+                          unit->set_corrections_enabled(on);
+                          c.finish(on ? "Corrections enabled." : "Corrections disabled.");
+                        }));
+  out.push_back(make_sync_command("status", "The guider status.", {}, [this](CommandContext& c) {
+    c.finish(status_keywords(unit->status()));
+  }));
+  return out;
+}
+
+core::Status GuiderActorOptions::validate() const {
+  if (!std::isfinite(focus_model.offset_dt) || !std::isfinite(focus_model.dt_per_degc))
+    return core::fail(core::ErrorCode::kInvalidArgument, "focus_model must be finite");
+  return focus.validate();
+}
+
+Json guider_schema() {
+  const Json num = {{"type", {"number", "null"}}};
+  const Json pair = {
+      {"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 2}, {"maxItems", 2}};
+  Json props = {
+      {"status", {{"type", "string"}}},
+      {"status_labels", {{"type", "string"}}},
+      {"frame",
+       {{"type", "object"},
+        {"properties",
+         {{"seqno", {{"type", "integer"}}},
+          {"filenames", {{"type", "array"}, {"items", {{"type", "string"}}}}},
+          {"flavour", {{"type", "string"}}},
+          {"n_sources", {{"type", "integer"}}},
+          {"focus_position", num},
+          {"fwhm", num}}},
+        {"required", {"seqno", "filenames", "flavour", "n_sources"}}}},
+      {"measured_pointing",
+       {{"type", "object"},
+        {"properties",
+         {{"frameno", {{"type", "integer"}}},
+          {"ra", num},
+          {"dec", num},
+          {"radec_offset", pair},
+          {"motax_offset", pair},
+          {"separation", {{"type", "number"}}},
+          {"pa", num},
+          {"pa_offset", {{"type", "number"}}},
+          {"zero_point", num},
+          {"mode", {{"type", "string"}, {"enum", {"acquisition", "guide"}}}},
+          {"measured", {{"type", "boolean"}}},
+          {"note", {{"type", "string"}}}}},
+        {"required", {"frameno", "radec_offset", "separation", "mode"}}}},
+      {"correction_applied",
+       {{"type", "object"},
+        {"properties",
+         {{"frameno", {{"type", "integer"}}},
+          {"motax_applied", pair},
+          {"radec_applied", pair},
+          {"rot_applied", {{"type", "number"}}}}},
+        {"required", {"frameno", "motax_applied", "rot_applied"}}}},
+      {"focus_point",
+       {{"type", "object"},
+        {"properties",
+         {{"focus", {{"type", "number"}}},
+          {"n_sources", {{"type", "integer"}}},
+          {"fwhm", num},
+          {"fwhm_error", num},
+          {"sweep", {{"type", "integer"}}}}},
+        {"required", {"focus", "n_sources", "fwhm"}}}},
+      {"best_focus",
+       {{"type", "object"},
+        {"properties",
+         {{"focus", {{"type", "number"}}},
+          {"focus_error", {{"type", "number"}}},
+          {"fwhm", {{"type", "number"}}},
+          {"r2", {{"type", "number"}}},
+          {"initial_guess", {{"type", "number"}}},
+          {"bench_temperature", num},
+          {"fit_method", {{"type", "string"}}},
+          {"sweeps", {{"type", "integer"}}}}},
+        {"required", {"focus", "fwhm", "r2", "initial_guess", "fit_method"}}}},
+      {"reference_focus",
+       {{"type", {"object", "null"}},
+        {"properties",
+         {{"focus", {{"type", "number"}}},
+          {"fwhm", {{"type", "number"}}},
+          {"temperature", num},
+          {"timestamp", {{"type", "string"}}}}}}},
+      {"current_focus",
+       {{"type", "object"},
+        {"properties",
+         {{"focus", {{"type", "number"}}},
+          {"temperature", num},
+          {"delta_temperature", num},
+          {"timestamp", {{"type", "string"}}}}}}},
+      {"focus_model",
+       {{"type", "object"},
+        {"properties", {{"offset", {{"type", "number"}}}, {"slope", {{"type", "number"}}}}}}},
+      {"acquisition_step", {{"type", "object"}}},
+      {"acquisition",
+       {{"type", "object"},
+        {"properties",
+         {{"converged", {{"type", "boolean"}}},
+          {"corrections", {{"type", "integer"}}},
+          {"seconds", {{"type", "number"}}},
+          {"final_error", {{"type", "number"}}},
+          {"final_pa_error", {{"type", "number"}}}}}}},
+      {"guide_summary", {{"type", "object"}}},
+  };
+  return Json{{"type", "object"}, {"properties", props}};
+}
+
+GuiderActor::GuiderActor(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+GuiderActor::~GuiderActor() {
+  if (impl_) {
+    impl_->unit->on_status({});
+    impl_->unit->on_guide_iteration({});
+    impl_->unit->on_acquisition_step({});
+  }
+}
+
+core::Result<std::unique_ptr<GuiderActor>> GuiderActor::create(TelescopeUnit& unit,
+                                                               actor::Transport& transport,
+                                                               GuiderActorOptions options) {
+  if (auto st = options.validate(); !st) return tl::unexpected(st.error());
+  auto impl = std::make_unique<Impl>();
+  impl->unit = &unit;
+  impl->model = options.focus_model;
+  actor::ActorOptions ao;
+  ao.name = options.name.empty() ? fmt::format("lvm.{}.guider", unit.name()) : options.name;
+  ao.version = options.version;
+  ao.schema = guider_schema();
+  impl->options = std::move(options);
+  auto a = actor::Actor::create(std::move(ao), transport, unit.executor());
+  if (!a) return tl::unexpected(a.error());
+  impl->actor = std::move(*a);
+  for (auto& cmd : impl->commands())
+    if (auto st = impl->actor->add_command(std::move(cmd)); !st) return tl::unexpected(st.error());
+  Impl* p = impl.get();
+  unit.on_status([p](std::uint32_t s) {
+    if (p->actor) p->actor->broadcast(actor::MessageCode::kDebug, status_keywords(s));
+  });
+  unit.on_guide_iteration([p](const GuideIteration& it) { p->on_iteration(it); });
+  unit.on_acquisition_step([p](const AcquisitionStep& s) { p->on_step(s); });
+  return std::unique_ptr<GuiderActor>(new GuiderActor(std::move(impl)));
+}
+
+asio::awaitable<core::Status> GuiderActor::start(double time_limit_s) {
+  auto op = impl_->actor->start(time_limit_s);
+  co_return co_await std::move(op);
+}
+
+actor::Actor& GuiderActor::actor() {
+  return *impl_->actor;
+}
+TelescopeUnit& GuiderActor::unit() {
+  return *impl_->unit;
+}
+const std::vector<AutofocusResult>& GuiderActor::focus_results() const {
+  return impl_->focus_results;
+}
+const control::FocusTemperatureModel& GuiderActor::focus_model() const {
+  return impl_->model;
+}
+const std::optional<GuideSummary>& GuiderActor::last_guide() const {
+  return impl_->last_guide;
+}
+const std::optional<AcquisitionResult>& GuiderActor::last_acquisition() const {
+  return impl_->last_acquisition;
+}
+
+}  // namespace lvmagp::agp

@@ -1,0 +1,82 @@
+// agp/guider_actor.hpp: the guider actor lvm.<tel>.guider (lvmguider's command set and keywords,
+// reference/lvm-software.md §3.2, §3.4) driving one TelescopeUnit.
+//
+// Commands: guide RA DEC [PA] (lvmguider's options plus --mode paper|full, --fiber, --no-acquire),
+// acquire RA DEC [PA], offset (--ra/--dec/--pa arcsec, --dx/--dy px), stop [--soft], expose,
+// focus, adjust-focus, focus-info, set-pixel, reset-pixel, corrections enable|disable, status.
+// Keywords (draft-07 schema: guider_schema()): frame, measured_pointing, correction_applied,
+// focus_point, best_focus, reference_focus, current_focus, acquisition, guide_summary, status,
+// status_labels; every status change of the unit is broadcast as `d` {status, status_labels}.
+// Angles in degrees (RA, Dec, PA), offsets in arcsec, pixels in FITS full-frame pixels. Bad input
+// (Dec outside [-90, 90], a target below the altitude limit, offsets beyond limits, a sequence
+// while another runs, focus without stars) fails with `f` naming the problem, devices untouched
+// (the unit checks before it moves anything). Each guide iteration appends a row to
+// <products_dir>/lvm.<tel>.guider_<date>.csv when products_dir is set. Threads: the unit's
+// executor thread. Errors of create(): core::Error; nothing throws.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <asio/awaitable.hpp>
+
+#include "actor/actor.hpp"
+#include "actor/json.hpp"
+#include "actor/transport.hpp"
+#include "agp/autofocus.hpp"
+#include "agp/telescope_unit.hpp"
+#include "control/focus_temperature.hpp"
+#include "core/result.hpp"
+
+namespace lvmagp::agp {
+
+struct GuiderActorOptions {
+  // Actor name; empty: "lvm.<tel>.guider". Default empty.
+  std::string name;
+  std::string version = "0.1.0";
+  // Defaults of the focus command (its options override steps, step, exptime, method).
+  AutofocusOptions focus;
+  // The prior temperature model (lvmguider's focus.model a, b): focus = offset + slope T.
+  // Default slope 0 and offset 40 DT (lvmguider's guess) until the first sweep anchors it.
+  control::FocusTemperatureModel focus_model{40.0, 0.0};
+  // Directory for the per-night guide CSV; empty: no products. Default empty.
+  std::string products_dir;
+
+  core::Status validate() const;
+};
+
+// The keyword schema (draft-07, root object with properties).
+actor::Json guider_schema();
+
+class GuiderActor {
+ public:
+  // `unit` and `transport` are not owned and must outlive the actor.
+  static core::Result<std::unique_ptr<GuiderActor>> create(TelescopeUnit& unit,
+                                                           actor::Transport& transport,
+                                                           GuiderActorOptions options = {});
+  ~GuiderActor();
+  GuiderActor(const GuiderActor&) = delete;
+  GuiderActor& operator=(const GuiderActor&) = delete;
+
+  // Binds the actor's queues (actor::Actor::start).
+  asio::awaitable<core::Status> start(double time_limit_s = 10.0);
+
+  actor::Actor& actor();
+  TelescopeUnit& unit();
+  // Results of the night so far (for the report and the temperature refit).
+  const std::vector<AutofocusResult>& focus_results() const;
+  const control::FocusTemperatureModel& focus_model() const;
+  // The last guide summary / acquisition, if any.
+  const std::optional<GuideSummary>& last_guide() const;
+  const std::optional<AcquisitionResult>& last_acquisition() const;
+
+  struct Impl;
+
+ private:
+  explicit GuiderActor(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace lvmagp::agp
