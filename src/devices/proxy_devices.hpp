@@ -12,7 +12,8 @@
 // named by the `filename {camera, filename}` keyword is read, so the file system must be shared).
 // Units: as the interfaces. State the actors do not report is kept by the proxy: the mount
 // offsets summed since the proxy's last goto, the focuser travel (from the config), the K-mirror's
-// slewing flag when the actor sends no SkyPA. Errors: bad input caught before sending (Dec outside
+// slewing flag and SkyPA while the actor sends none (lvmtan has no Slewing keyword). Errors: bad
+// input caught before sending (Dec outside
 // [-90, 90], non-finite numbers, a focuser target beyond the configured travel, a fiber name not
 // in the LVM table, a camera that is already exposing through this proxy) with the interface's
 // code; a command the actor fails becomes an Error with its text, the code guessed from it

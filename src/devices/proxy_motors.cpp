@@ -194,7 +194,9 @@ class ProxyKMirror final : public KMirror {
     // lvmtan reports SkyPA / OffsetInSkyDeg once a slew has been adjusted; before, the proxy's own.
     const actor::Json* pa = last_keyword(*r, "SkyPA");
     const actor::Json* off = last_keyword(*r, "OffsetInSkyDeg");
-    k.slewing = slewing_;  // lvmtan has no keyword for it
+    // lvmtan has no keyword for it; our lvm.<tel>.km adds `Slewing`, read when present.
+    const actor::Json* slewing = last_keyword(*r, "Slewing");
+    k.slewing = slewing != nullptr ? as_bool(slewing) : slewing_;
     k.sky_pa_deg = as_number(pa).value_or(sky_pa_);
     k.offset_in_sky_deg = as_number(off).value_or(adjust_);
     co_return k;
@@ -247,7 +249,12 @@ class ProxyFiberSelector final : public FiberSelector {
     f.position_steps = as_number(member(enc, "Position"))
                            .value_or(as_number(last_keyword(*r, "Position")).value_or(NAN));
     f.moving = as_bool(last_keyword(*r, "Moving"));
-    if (!f.moving && std::isfinite(f.position_steps)) {
+    // Our lvm.spec.fibsel adds `NamedPosition`; lvmtan's status does not, so the LVM table is
+    // matched against the steps.
+    const actor::Json* np = last_keyword(*r, "NamedPosition");
+    if (!f.moving && np != nullptr && np->is_string()) {
+      f.named_position = np->get<std::string>();
+    } else if (!f.moving && std::isfinite(f.position_steps)) {
       const double wrapped =
           std::fmod(std::fmod(f.position_steps, sim::kFiberSelectorFullTurnSteps) +
                         sim::kFiberSelectorFullTurnSteps,
