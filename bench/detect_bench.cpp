@@ -1,30 +1,38 @@
-// Detection + measurement + selection on a 1600x1100 LVM-like frame, single thread, each
-// detector, plus the stages alone; then photutils DAOStarFinder (+ astropy Gaussian fits) and
-// SEP on the same frame (bench/detect_peers.py via /usr/bin/python3) and the ratios.
-// Run: build/<dir>/bench/detect_bench [--benchmark_repetitions=...]
+// Detection + measurement + selection on a 1600x1100 rendered LVM frame (sim::Renderer), single
+// thread, each detector, plus the stages alone and the chain on a synthetic frame; then photutils
+// DAOStarFinder (+ astropy Gaussian fits) and SEP on the same frame (bench/detect_peers.py via
+// /usr/bin/python3) and the ratios. Run: build/<dir>/bench/detect_bench
+// [--benchmark_repetitions=...]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <numbers>
 #include <random>
 #include <string>
 #include <vector>
 
 #include <benchmark/benchmark.h>
+#include <erfa.h>
 
 #include "../tests/image/star_synth.hpp"
+#include "astrometry/catalog.hpp"
 #include "image/fits.hpp"
 #include "image/select.hpp"
+#include "sim/renderer.hpp"
 
 namespace {
 
 using namespace lvmagp::image;
 
-// LVM guider frame: 1600x1100, gain 5, read noise 5.6 e-, sky 200 ADU, FWHM 3 px, 150 stars of
-// SNR 5-3000 and 16 hot pixels (the count SEP reports per LVM frame). (A rendered frame from
-// sim::Renderer would be closer to the sky; this one keeps the benchmark independent of sim.)
-const ImageF& frame() {
+// The LVM guider frame: sim::Renderer's 1600x1100 frame of the default sky (Tycho-2 + synthetic
+// stars to G 17) at Galactic (l, b) = (100, 30) deg, 5 s, 2.5" seeing, with the camera's 40 fixed
+// hot pixels, Poisson and read noise. Falls back to the synthetic frame below when the catalog
+// cannot be built.
+// The synthetic frame (tests/image/star_synth.hpp): gain 5, read noise 5.6 e-, sky 200 ADU, FWHM
+// 3 px, 150 Gaussian stars of SNR 5-3000 and 16 hot pixels (the count SEP reports per LVM frame).
+const ImageF& synthetic_frame() {
   static const ImageF f = [] {
     std::mt19937_64 rng(1234);
     std::vector<test::TruthStar> truth;
@@ -38,9 +46,51 @@ const ImageF& frame() {
   return f;
 }
 
-FindStarsOptions options(DetectorKind kind) {
+struct RenderedLvmFrame {
+  ImageF image;
+  int n_truth = 0;
+  bool rendered = false;
+};
+const RenderedLvmFrame& rendered_frame() {
+  static const RenderedLvmFrame f = [] {
+    RenderedLvmFrame out;
+    auto catalog = lvmagp::astrometry::default_catalog({});
+    auto renderer = lvmagp::sim::Renderer::create(lvmagp::sim::CameraModel{});
+    if (!catalog || !renderer) return out;
+    constexpr double k = std::numbers::pi / 180.0;
+    double ra = 0, dec = 0;
+    eraG2icrs(100.0 * k, 30.0 * k, &ra, &dec);
+    const lvmagp::sim::Pointing p{
+        {lvmagp::core::Angle::from_rad(ra), lvmagp::core::Angle::from_rad(dec)},
+        lvmagp::core::Angle::from_deg(0.0),
+        1};
+    lvmagp::sim::RenderOptions o;
+    o.seeing_fwhm_arcsec = 2.5;
+    lvmagp::sim::Rng rng(42);
+    auto frame = renderer->render(*catalog->catalog, p, o, std::nullopt, rng);
+    if (!frame) return out;
+    out.image = to_float(frame->image);
+    out.n_truth = int(frame->truth.size());
+    out.rendered = true;
+    return out;
+  }();
+  return f;
+}
+
+const ImageF& frame() {
+  return rendered_frame().rendered ? rendered_frame().image : synthetic_frame();
+}
+// The FWHM the detectors are told, px: the rendered seeing 2.5" / 1.009"/px, or the synthetic 3.
+double frame_fwhm_px() {
+  return rendered_frame().rendered ? 2.5 / 1.009 : 3.0;
+}
+
+FindStarsOptions options(DetectorKind kind, double fwhm_px = frame_fwhm_px()) {
   FindStarsOptions o;
   o.detector = kind;
+  o.daofind.fwhm_px = fwhm_px;
+  o.sep.shape.fwhm_px = fwhm_px;
+  o.measure.fwhm_guess_px = fwhm_px;
   return o;
 }
 
@@ -52,9 +102,24 @@ void BM_FindStars(benchmark::State& state) {
     n = r ? r->n_detected : 0;
     benchmark::DoNotOptimize(r);
   }
-  state.SetLabel(std::string(to_string(o.detector)) + ", " + std::to_string(n) + " detections");
+  state.SetLabel(std::string(to_string(o.detector)) + ", " +
+                 (rendered_frame().rendered ? "rendered" : "synthetic") + " frame, " +
+                 std::to_string(n) + " detections");
 }
 BENCHMARK(BM_FindStars)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_FindStarsSynthetic(benchmark::State& state) {
+  const auto o = options(state.range(0) == 0 ? DetectorKind::kDaofind : DetectorKind::kSep, 3.0);
+  std::size_t n = 0;
+  for (auto _ : state) {
+    auto r = find_stars(synthetic_frame(), o);
+    n = r ? r->n_detected : 0;
+    benchmark::DoNotOptimize(r);
+  }
+  state.SetLabel(std::string(to_string(o.detector)) + ", synthetic frame, " + std::to_string(n) +
+                 " detections");
+}
+BENCHMARK(BM_FindStarsSynthetic)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_Background(benchmark::State& state) {
   BackgroundOptions o;
@@ -68,9 +133,10 @@ void BM_Detect(benchmark::State& state) {
   const auto bkg = *estimate_background(frame(), {});
   for (auto _ : state) {
     if (state.range(0) == 0)
-      benchmark::DoNotOptimize(DaofindDetector({}).detect(frame(), bkg));
+      benchmark::DoNotOptimize(
+          DaofindDetector(options(DetectorKind::kDaofind).daofind).detect(frame(), bkg));
     else
-      benchmark::DoNotOptimize(SepDetector({}).detect(frame(), bkg));
+      benchmark::DoNotOptimize(SepDetector(options(DetectorKind::kSep).sep).detect(frame(), bkg));
   }
   state.SetLabel(state.range(0) == 0 ? "daofind" : "sep");
 }
@@ -78,11 +144,12 @@ BENCHMARK(BM_Detect)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_MeasureStar(benchmark::State& state) {
   const auto bkg = *estimate_background(frame(), {});
-  const auto det = *DaofindDetector({}).detect(frame(), bkg);
+  const auto o = options(DetectorKind::kDaofind);
+  const auto det = *DaofindDetector(o.daofind).detect(frame(), bkg);
   std::size_t k = 0;
   for (auto _ : state) {
     benchmark::DoNotOptimize(
-        measure_star(frame(), bkg, nullptr, det.stars[k % det.stars.size()], {}));
+        measure_star(frame(), bkg, nullptr, det.stars[k % det.stars.size()], o.measure));
     ++k;
   }
   state.SetLabel("Gaussian + Moffat fit, one star");
@@ -132,7 +199,7 @@ void compare_with_peers() {
   const Timing sep = median_ms(DetectorKind::kSep, 30);
   const std::string cmd =
       std::string("OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 /usr/bin/python3 ") + LVMAGP_BENCH_DIR +
-      "/detect_peers.py " + path + " 3.0 5.0 5 20 2>&1";
+      "/detect_peers.py " + path + " " + std::to_string(frame_fwhm_px()) + " 5.0 5 20 2>&1";
   std::string out;
   if (FILE* p = popen(cmd.c_str(), "r")) {
     char buf[4096];
@@ -140,8 +207,9 @@ void compare_with_peers() {
     pclose(p);
   }
   std::printf(
-      "\nSide by side on the same 1600x1100 frame (median per frame, single thread;\n"
-      "wall ms / CPU ms):\n");
+      "\nSide by side on the same 1600x1100 %s frame (median per frame, single thread;\n"
+      "wall ms / CPU ms):\n",
+      rendered_frame().rendered ? "rendered LVM" : "synthetic");
   std::printf("  lvmagp daofind detect+measure+select: %8.2f / %8.2f\n", dao.wall_ms, dao.cpu_ms);
   std::printf("  lvmagp sep     detect+measure+select: %8.2f / %8.2f\n", sep.wall_ms, sep.cpu_ms);
   const double pu = json_number(out, "photutils_ms"), pf = json_number(out, "photutils_fit_ms");
