@@ -19,7 +19,10 @@
 // (FWHM, flux) by linear propagation. Positions in and out are FITS pixels. Nothing throws: a fit
 // that fails, diverges or hits a bound says so in PsfFit::status. Pure functions, thread-safe.
 // Cramer-Rao bound used by the tests: var(x) >= [F^-1]_xx with F_kl = sum_i (dmu_i/dk)(dmu_i/dl)
-// / var_i (mu_i the pixel-integrated model, var_i = mu_i/gain + (rn/gain)^2, all ADU).
+// / var_i (mu_i the pixel-integrated model, var_i = mu_i/gain + (rn/gain)^2, all ADU). On rendered
+// frames (tests/sim/detect_on_rendered_test.cpp) theta = (x0, y0, flux, B) with the renderer's
+// PSF shape known, and var_i gains the renderer's ADU rounding, + 1/12 ADU^2; the fitted centroid
+// RMS must stay within 1.15x sqrt([F^-1]_xx) for SNR 20-1000.
 #pragma once
 
 #include <limits>
