@@ -473,8 +473,27 @@ core::Result<SolveResult> HintedSolver::solve(std::span<const ImageStar> stars,
           o.search_radius_deg, hint_ra, hint_dec, o.scale_arcsec_per_px, o.scale_tolerance * 100,
           f.stars.size(), quads_tried, result.hypotheses_tested, index.stars().size(),
           index.mag_limit());
+    if (options_.fallback) return solve_with_fallback(stars, o, elapsed, result);
   }
   return result;
+}
+
+core::Result<SolveResult> HintedSolver::solve_with_fallback(std::span<const ImageStar> stars,
+                                                            const SolveOptions& o,
+                                                            const ElapsedSeconds& elapsed,
+                                                            const SolveResult& builtin) const {
+  const std::string name{to_string(options_.fallback->backend())};
+  auto r = options_.fallback->solve(stars, o, elapsed);
+  if (!r)
+    return core::fail(r.error().code, fmt::format("built-in solver: {}; fallback {}: {}",
+                                                  builtin.reason, name, r.error().message));
+  r->used_fallback = true;
+  r->hypotheses_tested += builtin.hypotheses_tested;
+  if (elapsed) r->time_s = elapsed();
+  if (!r->solved)
+    r->reason =
+        fmt::format("built-in solver: {}; fallback {}: {}", builtin.reason, name, r->reason);
+  return r;
 }
 
 }  // namespace lvmagp::astrometry

@@ -8,6 +8,9 @@
 // alignment" (Gaussian about a catalog star, or a distractor) against "random" (uniform over the
 // frame); a hypothesis above SolveOptions::min_log_odds is refined by TAN (and SIP) least squares
 // with outlier clipping (fit_tan.hpp) and re-verified. The first hypothesis that passes wins.
+// A valid frame that does not solve (no match, or SolveOptions::time_limit_s reached) goes to
+// HintedSolverOptions::fallback when one is set (astrometry.net), whose errors, e.g. kUnavailable
+// for a missing solve-field, are then this solve's.
 // Thread safety: solve() is const and may run on many threads; the region cache is guarded by a
 // mutex (an index is built once per region and shared, read-only). Units as in solver.hpp.
 #pragma once
@@ -42,6 +45,12 @@ struct HintedSolverOptions {
   // distance from the quad's centre (a 4-star similarity extrapolates its errors).
   double hypothesis_sigma_px = 1.0;
   double sigma_growth_px = 0.5;
+  // Solver tried, with the same stars, options and clock, when this one does not solve a valid
+  // frame (typically an AstrometryNetSolver; make_solver's astrometry_net_fallback). Shared and
+  // immutable; null (default) = no fallback. Its result says used_fallback = true; when it does
+  // not solve either, the reason names both attempts; its errors are returned, prefixed with
+  // this solver's reason. Its time limit is its own (astrometry_net.hpp Note 2).
+  std::shared_ptr<const Solver> fallback;
 
   core::Status validate() const;
 };
@@ -67,6 +76,11 @@ class HintedSolver final : public Solver {
  private:
   HintedSolver(std::shared_ptr<const Catalog> catalog, const HintedSolverOptions& options)
       : catalog_(std::move(catalog)), options_(options) {}
+  // The fallback's solve after this solver's unsolved `builtin` result.
+  core::Result<SolveResult> solve_with_fallback(std::span<const ImageStar> stars,
+                                                const SolveOptions& options,
+                                                const ElapsedSeconds& elapsed,
+                                                const SolveResult& builtin) const;
   std::shared_ptr<const Catalog> catalog_;
   HintedSolverOptions options_;
   mutable std::mutex cache_mutex_;

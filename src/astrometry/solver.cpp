@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include "astrometry/astrometry_net.hpp"
 #include "astrometry/hinted_solver.hpp"
 
 namespace lvmagp::astrometry {
@@ -112,18 +113,28 @@ std::string SolveResult::brief() const {
 }
 
 core::Result<std::shared_ptr<const Solver>> make_solver(SolverBackend backend,
-                                                        std::shared_ptr<const Catalog> catalog) {
+                                                        std::shared_ptr<const Catalog> catalog,
+                                                        const MakeSolverOptions& options) {
   if (!catalog) return core::fail(ErrorCode::kInvalidArgument, "make_solver: no catalog given");
+  AstrometryNetOptions anet_options;
+  anet_options.index.cache_dir = options.astrometry_net_index_dir;
   switch (backend) {
     case SolverBackend::kBuiltin: {
-      auto s = HintedSolver::create(std::move(catalog));
+      HintedSolverOptions ho;
+      if (options.astrometry_net_fallback) {
+        auto fallback = AstrometryNetSolver::create(catalog, anet_options);
+        if (!fallback) return tl::unexpected(fallback.error());
+        ho.fallback = std::move(*fallback);
+      }
+      auto s = HintedSolver::create(std::move(catalog), ho);
       if (!s) return tl::unexpected(s.error());
       return std::shared_ptr<const Solver>(*s);
     }
-    case SolverBackend::kAstrometryNet:
-      return core::fail(ErrorCode::kUnavailable,
-                        "the astrometry.net backend is not built into this lvmagp yet; use "
-                        "--backend builtin");
+    case SolverBackend::kAstrometryNet: {
+      auto s = AstrometryNetSolver::create(std::move(catalog), anet_options);
+      if (!s) return tl::unexpected(s.error());
+      return std::shared_ptr<const Solver>(*s);
+    }
   }
   return core::fail(ErrorCode::kInvalidArgument, "unknown solver backend");
 }

@@ -43,7 +43,7 @@ ElapsedSeconds elapsed_seconds(const core::Clock& clock);
 
 enum class SolverBackend {
   kBuiltin,        // HintedSolver (hinted_solver.hpp): quads + Bayesian verification + TAN fit
-  kAstrometryNet,  // Debian's astrometry.net (not built yet: make_solver returns kUnavailable)
+  kAstrometryNet,  // Debian's astrometry.net: solve-field on an x/y list (astrometry_net.hpp)
 };
 std::string_view to_string(SolverBackend backend);  // "builtin" | "astrometry.net"
 core::Result<SolverBackend> parse_solver_backend(std::string_view name);
@@ -109,6 +109,9 @@ struct SolveResult {
   double log_odds = 0.0;    // confidence: ln(odds of a true match vs. a random alignment)
   double time_s = 0.0;      // as measured by ElapsedSeconds
   int hypotheses_tested = 0;
+  // True when the built-in solver did not solve the frame and its fallback (astrometry.net,
+  // HintedSolverOptions::fallback) produced this result.
+  bool used_fallback = false;
 
   int n_matched() const { return static_cast<int>(matches.size()); }
   // "solved: RA 123.456789 Dec -45.678901 PA 12.3456 scale 1.0091 parity +1, 42 stars,
@@ -129,9 +132,24 @@ class Solver {
 // Checks a star list against the options: at least 4 stars, finite values, not all on a line.
 core::Status validate_stars(std::span<const ImageStar> stars, const SolveOptions& options);
 
-// The solver of a backend over a catalog (shared, must be immutable). kAstrometryNet: kUnavailable
-// until its adapter exists.
+// How make_solver builds a backend.
+struct MakeSolverOptions {
+  // kBuiltin only: a frame the built-in solver does not solve is handed, with the same stars and
+  // hints, to astrometry.net (AstrometryNetSolver with default options but the cache below;
+  // its own 30 s limit). Default off. A missing solve-field then shows
+  // as a kUnavailable error of that solve (not of make_solver).
+  bool astrometry_net_fallback = false;
+  // Cache directory of the astrometry.net patch indexes (IndexBuildOptions::cache_dir); empty =
+  // default_index_cache_dir() ($XDG_CACHE_HOME/lvmagp/astrometry, ...).
+  std::string astrometry_net_index_dir;
+};
+
+// The solver of a backend over a catalog (shared, must be immutable). Neither backend looks for
+// external programs here: a missing Debian astrometry.net is the kUnavailable error of the first
+// solve that needs it (naming solve-field and the package). Errors: no catalog
+// (kInvalidArgument).
 core::Result<std::shared_ptr<const Solver>> make_solver(SolverBackend backend,
-                                                        std::shared_ptr<const Catalog> catalog);
+                                                        std::shared_ptr<const Catalog> catalog,
+                                                        const MakeSolverOptions& options = {});
 
 }  // namespace lvmagp::astrometry
