@@ -1,9 +1,14 @@
 // lvmagp solve: plate-solve a FITS frame (stars by the image library's DAOFIND detector, then the
-// built-in hinted solver or, later, astrometry.net).
+// built-in hinted solver or Debian's astrometry.net).
 //
 //   lvmagp solve FILE.fits [--hdu N|NAME] [--ra DEG --dec DEG --radius DEG]
 //                [--scale ARCSEC_PER_PX] [--scale-tolerance FRAC]
-//                [--backend builtin|astrometry.net] [--json]
+//                [--backend builtin|astrometry.net] [--fallback] [--index-dir DIR] [--json]
+//
+// --fallback hands a frame the built-in solver does not solve to astrometry.net; --index-dir is
+// the cache of astrometry.net's patch indexes (built on demand from the catalog; default
+// $XDG_CACHE_HOME/lvmagp/astrometry). A missing solve-field is an unsolved frame whose reason
+// names the program and the Debian package.
 //
 // The position hint defaults to the RA/DEC header cards (degrees, or sexagesimal hours/degrees
 // strings). ra/dec printed are those of the image centre ((NAXIS1 + 1) / 2, (NAXIS2 + 1) / 2);
@@ -41,6 +46,8 @@ struct SolveArgs {
   double scale_arcsec_per_px = astrometry::SolveOptions{}.scale_arcsec_per_px;
   double scale_tolerance = astrometry::SolveOptions{}.scale_tolerance;
   std::string backend = "builtin";
+  bool fallback = false;
+  std::string index_dir;
   bool json = false;
 };
 
@@ -131,7 +138,10 @@ int run_solve(const SolveArgs& a, Context& ctx) {
   auto catalog = astrometry::default_catalog(astrometry::CatalogOptions{});
   if (!catalog) return unsolved("catalog: " + catalog.error().brief());
   if (!catalog->warning.empty()) ctx.err << "lvmagp solve: warning: " << catalog->warning << "\n";
-  auto solver = astrometry::make_solver(*backend, catalog->catalog);
+  astrometry::MakeSolverOptions mo;
+  mo.astrometry_net_fallback = a.fallback;
+  mo.astrometry_net_index_dir = a.index_dir;
+  auto solver = astrometry::make_solver(*backend, catalog->catalog, mo);
   if (!solver) return unsolved(solver.error().brief());
   const double start_s = elapsed();
   auto result = (*solver)->solve(stars, options, [&] { return elapsed() - start_s; });
@@ -154,7 +164,8 @@ int run_solve(const SolveArgs& a, Context& ctx) {
   out["log_odds"] = result->log_odds;
   out["time_ms"] = result->time_s * 1e3;
   out["extract_ms"] = extract_s * 1e3;
-  out["backend"] = std::string(astrometry::to_string(*backend));
+  out["backend"] = std::string(astrometry::to_string(
+      result->used_fallback ? astrometry::SolverBackend::kAstrometryNet : *backend));
   out["wcs"] = wcs_cards(result->wcs);
   if (a.json)
     ctx.out << out.dump() << "\n";
@@ -167,7 +178,8 @@ int run_solve(const SolveArgs& a, Context& ctx) {
 
 void add_solve_command(CLI::App& app, Context& ctx) {
   auto a = std::make_shared<SolveArgs>();
-  CLI::App* cmd = app.add_subcommand("solve", "Plate-solve a FITS frame (hinted, built-in solver)");
+  CLI::App* cmd =
+      app.add_subcommand("solve", "Plate-solve a FITS frame (built-in or astrometry.net)");
   cmd->add_option("file", a->file, "FITS file")->required();
   cmd->add_option("--hdu", a->hdu, "HDU index (0 = primary) or EXTNAME; default: first image");
   cmd->add_option("--ra", a->ra_deg, "hint: ICRS RA of the frame centre, deg (default: RA card)");
@@ -179,6 +191,10 @@ void add_solve_command(CLI::App& app, Context& ctx) {
   cmd->add_option("--scale-tolerance", a->scale_tolerance, "fractional scale tolerance")
       ->capture_default_str();
   cmd->add_option("--backend", a->backend, "builtin | astrometry.net")->capture_default_str();
+  cmd->add_flag("--fallback", a->fallback,
+                "builtin: try astrometry.net on a frame it does not solve");
+  cmd->add_option("--index-dir", a->index_dir,
+                  "astrometry.net index cache (default $XDG_CACHE_HOME/lvmagp/astrometry)");
   cmd->add_flag("--json", a->json, "print one JSON object");
   cmd->callback([a, &ctx] { ctx.exit_code = run_solve(*a, ctx); });
 }
