@@ -357,8 +357,10 @@ class TelescopeUnit {
   template <class T>
   asio::awaitable<core::Result<T>> run_cancellable(asio::awaitable<core::Result<T>> body);
 
- private:
+  // The implementation (agp/unit_impl.hpp, private to agp's sources).
   struct Impl;
+
+ private:
   explicit TelescopeUnit(std::unique_ptr<Impl> impl);
   asio::cancellation_slot cancel_slot();
   void begin_cancellable();

@@ -1,0 +1,603 @@
+// agp/telescope_unit.cpp: the unit, its state, exposures and the full-frame field solution.
+#include "agp/telescope_unit.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+
+#include <fmt/format.h>
+#include <asio/co_spawn.hpp>
+
+#include "agp/unit_impl.hpp"
+#include "astrometry/fit_tan.hpp"
+#include "image/daofind.hpp"
+
+namespace lvmagp::agp {
+
+using core::ErrorCode;
+using core::fail;
+
+namespace {
+constexpr std::uint32_t kNonIdle = ~(kIdle | kFailed);
+
+bool finite_all(std::initializer_list<double> v) {
+  return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
+}
+}  // namespace
+
+std::string status_labels(std::uint32_t status) {
+  static constexpr std::pair<std::uint32_t, const char*> kNames[] = {
+      {kIdle, "IDLE"},         {kAcquiring, "ACQUIRING"},   {kGuiding, "GUIDING"},
+      {kExposing, "EXPOSING"}, {kProcessing, "PROCESSING"}, {kCorrecting, "CORRECTING"},
+      {kStopping, "STOPPING"}, {kFailed, "FAILED"},         {kWaiting, "WAITING"},
+      {kDrifting, "DRIFTING"}, {kFocusing, "FOCUSING"},     {kSlewing, "SLEWING"},
+      {kPaused, "PAUSED"}};
+  std::string out;
+  for (const auto& [bit, name] : kNames) {
+    if ((status & bit) == 0) continue;
+    if (!out.empty()) out += ",";
+    out += name;
+  }
+  return out;
+}
+
+std::string_view to_string(GuideMode mode) {
+  return mode == GuideMode::kPaper ? "paper" : "full";
+}
+
+core::Result<GuideMode> parse_guide_mode(std::string_view s) {
+  if (s == "paper") return GuideMode::kPaper;
+  if (s == "full") return GuideMode::kFull;
+  return fail(ErrorCode::kInvalidArgument,
+              fmt::format("guide mode '{}' is not one of paper, full", s));
+}
+
+core::Status UnitOptions::validate() const {
+  if (!(solve_search_radius_deg > 0 && solve_search_radius_deg <= 10))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("UnitOptions.solve_search_radius_deg {} must be in (0, 10]",
+                            solve_search_radius_deg));
+  if (!(scale_arcsec_per_px > 0))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("UnitOptions.scale_arcsec_per_px {} must be > 0", scale_arcsec_per_px));
+  if (!(min_altitude_deg >= 0 && min_altitude_deg < 90))
+    return fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("UnitOptions.min_altitude_deg {} must be in [0, 90)", min_altitude_deg));
+  if (!(settle_axis_error_arcsec > 0) || !(settle_timeout_s > 0) || !(guide_offset_timeout_s > 0))
+    return fail(ErrorCode::kInvalidArgument,
+                "UnitOptions.settle_axis_error_arcsec, settle_timeout_s and guide_offset_timeout_s "
+                "must be > 0");
+  for (const auto& [name, p] : fiber_pixels) {
+    if (!finite_all({p[0], p[1]}))
+      return fail(ErrorCode::kInvalidArgument,
+                  fmt::format("UnitOptions.fiber_pixels[{}] must be finite", name));
+  }
+  return find_stars.validate();
+}
+
+core::Status AcquireRequest::validate() const {
+  if (!finite_all({target.ra.deg(), target.dec.deg(), pa_deg, exptime_s, tolerance_arcsec,
+                   pa_tolerance_deg}))
+    return fail(ErrorCode::kInvalidArgument, "AcquireRequest: every number must be finite");
+  if (std::abs(target.dec.deg()) > 90.0)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("AcquireRequest.target Dec {} is outside [-90, 90]", target.dec.deg()));
+  if (!(exptime_s > 0))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("AcquireRequest.exptime_s {} must be > 0", exptime_s));
+  if (max_iterations < 1)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("AcquireRequest.max_iterations {} must be >= 1", max_iterations));
+  if (pa_tolerance_deg <= 0)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("AcquireRequest.pa_tolerance_deg {} must be > 0", pa_tolerance_deg));
+  if (reference_pixel && !finite_all({(*reference_pixel)[0], (*reference_pixel)[1]}))
+    return fail(ErrorCode::kInvalidArgument, "AcquireRequest.reference_pixel must be finite");
+  return core::ok();
+}
+
+core::Status GuideRequest::validate() const {
+  if (!finite_all({target.ra.deg(), target.dec.deg(), pa_deg, exptime_s, max_exptime_s,
+                   revert_threshold_arcsec, pa_deadband_deg, duration_s}))
+    return fail(ErrorCode::kInvalidArgument, "GuideRequest: every number must be finite");
+  if (std::abs(target.dec.deg()) > 90.0)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("GuideRequest.target Dec {} is outside [-90, 90]", target.dec.deg()));
+  if (!(exptime_s > 0) || max_exptime_s < exptime_s)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("GuideRequest.exptime_s {} must be > 0 and <= max_exptime_s {}",
+                            exptime_s, max_exptime_s));
+  if (!(revert_threshold_arcsec > 0))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("GuideRequest.revert_threshold_arcsec {} must be > 0",
+                            revert_threshold_arcsec));
+  if (max_iterations < 0 || duration_s < 0 || pa_deadband_deg < 0)
+    return fail(ErrorCode::kInvalidArgument,
+                "GuideRequest.max_iterations, duration_s and pa_deadband_deg must be >= 0");
+  return core::ok();
+}
+
+core::Status GuideOffset::validate() const {
+  if (!finite_all({ra_arcsec, dec_arcsec, pa_arcsec, dx_px, dy_px}))
+    return fail(ErrorCode::kInvalidArgument, "GuideOffset: every number must be finite");
+  if (std::hypot(ra_arcsec, dec_arcsec) > 3600.0 || std::abs(pa_arcsec) > 3600.0)
+    return fail(ErrorCode::kOutOfRange,
+                fmt::format("GuideOffset ({:.1f}, {:.1f}, PA {:.1f}) arcsec exceeds 3600 arcsec",
+                            ra_arcsec, dec_arcsec, pa_arcsec));
+  if (std::abs(dx_px) > 2000.0 || std::abs(dy_px) > 2000.0)
+    return fail(ErrorCode::kOutOfRange,
+                fmt::format("GuideOffset ({:.1f}, {:.1f}) px exceeds 2000 px", dx_px, dy_px));
+  return core::ok();
+}
+
+std::string guide_log_header() {
+  return "iteration,time_unix_s,mode,status,measured,n_matched,ra_deg,dec_deg,pa_deg,scale,"
+         "error_ra_arcsec,error_dec_arcsec,error_pa_deg,corrected,corr_ra_arcsec,corr_dec_arcsec,"
+         "corr_axis0_arcsec,corr_axis1_arcsec,corr_pa_deg,failed_cameras,note";
+}
+
+std::string GuideIteration::csv_row() const {
+  std::string failed;
+  for (const auto& c : failed_cameras) failed += (failed.empty() ? "" : ";") + c;
+  std::string clean_note = note;
+  std::replace(clean_note.begin(), clean_note.end(), ',', ';');
+  const double t = std::chrono::duration<double>(time.time_since_epoch()).count();
+  return fmt::format(
+      "{},{:.3f},{},0x{:x},{},{},{:.7f},{:.7f},{:.5f},{:.6f},{:.3f},{:.3f},{:.5f},{},{:.3f},{:.3f},"
+      "{:.3f},{:.3f},{:.5f},{},{}",
+      iteration, t, to_string(mode), status, measured ? 1 : 0, field.n_matched,
+      field.pointing.ra.deg(), field.pointing.dec.deg(), field.pa_deg, scale_arcsec_per_px,
+      error_ra_arcsec, error_dec_arcsec, error_pa_deg, corrected ? 1 : 0, correction_ra_arcsec,
+      correction_dec_arcsec, correction_axis0_arcsec, correction_axis1_arcsec, correction_pa_deg,
+      failed, clean_note);
+}
+
+// --- the unit ---------------------------------------------------------------------------------
+
+core::Result<std::unique_ptr<TelescopeUnit>> TelescopeUnit::create(
+    devices::TelescopeDevices devices, const core::ObservatoryConfig& config,
+    actor::Executor& executor, std::shared_ptr<const astrometry::Solver> solver,
+    std::shared_ptr<const astrometry::Catalog> catalog, UnitOptions options) {
+  if (auto s = options.validate(); !s) return tl::unexpected(s.error());
+  auto it = config.telescopes.find(devices.telescope);
+  if (it == config.telescopes.end())
+    return fail(ErrorCode::kNotFound,
+                fmt::format("telescope '{}' is not in the config", devices.telescope));
+  const core::TelescopeConfig& tc = it->second;
+  if (!devices.mount || !devices.focuser)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("telescope '{}': mount and focuser are required", devices.telescope));
+  if (tc.has_kmirror != (devices.kmirror != nullptr))
+    return fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("telescope '{}': config has_kmirror {} but the devices {} one",
+                    devices.telescope, tc.has_kmirror, devices.kmirror ? "have" : "have no"));
+  if (tc.has_fiber_selector != (devices.fiber_selector != nullptr))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("telescope '{}': config has_fiber_selector {} but the devices {} one",
+                            devices.telescope, tc.has_fiber_selector,
+                            devices.fiber_selector ? "have" : "have no"));
+  if (devices.cameras.size() != tc.cameras.size())
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("telescope '{}': {} cameras configured, {} given", devices.telescope,
+                            tc.cameras.size(), devices.cameras.size()));
+  if (!solver || !catalog)
+    return fail(ErrorCode::kInvalidArgument, "TelescopeUnit needs a solver and a catalog");
+  auto impl = std::make_unique<Impl>(executor);
+  for (std::size_t i = 0; i < devices.cameras.size(); ++i) {
+    if (!devices.cameras[i] || devices.cameras[i]->name() != tc.cameras[i])
+      return fail(ErrorCode::kInvalidArgument,
+                  fmt::format("telescope '{}': camera {} should be '{}'", devices.telescope, i,
+                              tc.cameras[i]));
+    auto p = optics::lvm_camera_placement(devices.telescope, tc.cameras[i]);
+    if (!p) return tl::unexpected(p.error());
+    impl->placements.push_back(*p);
+  }
+  // The paper's thresholds from the config drive the star selection.
+  options.find_stars.select.saturation_adu = config.thresholds.saturation_adu;
+  options.find_stars.select.edge_px = config.thresholds.edge_margin_px;
+  options.find_stars.select.isolation_fwhm = config.thresholds.isolation_fwhm;
+  options.find_stars.select.n_best = config.thresholds.guide_star_count;
+  impl->devices = std::move(devices);
+  impl->config = config;
+  impl->telescope = tc;
+  impl->solver = std::move(solver);
+  impl->catalog = std::move(catalog);
+  impl->options = std::move(options);
+  return std::unique_ptr<TelescopeUnit>(new TelescopeUnit(std::move(impl)));
+}
+
+TelescopeUnit::TelescopeUnit(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+TelescopeUnit::~TelescopeUnit() = default;
+
+const std::string& TelescopeUnit::name() const {
+  return impl_->devices.telescope;
+}
+const core::TelescopeConfig& TelescopeUnit::telescope_config() const {
+  return impl_->telescope;
+}
+const core::ObservatoryConfig& TelescopeUnit::config() const {
+  return impl_->config;
+}
+const UnitOptions& TelescopeUnit::options() const {
+  return impl_->options;
+}
+devices::TelescopeDevices& TelescopeUnit::devices() {
+  return impl_->devices;
+}
+actor::Executor& TelescopeUnit::executor() {
+  return impl_->executor;
+}
+const std::vector<optics::CameraPlacement>& TelescopeUnit::placements() const {
+  return impl_->placements;
+}
+
+std::uint32_t TelescopeUnit::status() const {
+  return impl_->status;
+}
+bool TelescopeUnit::idle() const {
+  return (impl_->status & kNonIdle) == 0;
+}
+void TelescopeUnit::on_status(std::function<void(std::uint32_t)> callback) {
+  impl_->status_cb = std::move(callback);
+}
+void TelescopeUnit::on_guide_iteration(std::function<void(const GuideIteration&)> callback) {
+  impl_->iteration_cb = std::move(callback);
+}
+void TelescopeUnit::on_acquisition_step(std::function<void(const AcquisitionStep&)> callback) {
+  impl_->step_cb = std::move(callback);
+}
+
+void TelescopeUnit::set_status_bits(std::uint32_t set, std::uint32_t clear) {
+  impl_->set_status((impl_->status & ~clear) | set);
+}
+
+void UnitImpl::set_status(std::uint32_t s) {
+  if (s == 0) s = kIdle;
+  if ((s & kNonIdle) != 0) s &= ~(kIdle | kFailed);
+  if (s == status) return;
+  status = s;
+  if (status_cb) status_cb(status);
+}
+
+core::Result<TelescopeUnit::SequenceGuard> TelescopeUnit::begin_sequence(std::uint32_t bit) {
+  if (!idle())
+    return fail(ErrorCode::kBusy, fmt::format("telescope {} is busy ({}); stop it first", name(),
+                                              status_labels(status())));
+  impl_->stop_hard = false;
+  impl_->stop_soft = false;
+  impl_->set_status(bit);
+  return SequenceGuard(this, bit);
+}
+
+TelescopeUnit::SequenceGuard::SequenceGuard(SequenceGuard&& o) noexcept
+    : unit_(o.unit_), bit_(o.bit_), failed_(o.failed_) {
+  o.unit_ = nullptr;
+}
+
+TelescopeUnit::SequenceGuard::~SequenceGuard() {
+  if (unit_ == nullptr) return;
+  unit_->impl_->set_status(failed_ ? kFailed : kIdle);
+}
+
+void TelescopeUnit::stop(bool soft) {
+  if (soft) {
+    impl_->stop_soft = true;
+    if (!idle()) set_status_bits(kStopping, 0);
+    return;
+  }
+  impl_->stop_hard = true;
+  if (!idle()) set_status_bits(kStopping, 0);
+  impl_->cancel.emit(asio::cancellation_type::terminal);
+  for (auto& s : impl_->child_signals) s->emit(asio::cancellation_type::terminal);
+}
+
+bool TelescopeUnit::stop_requested() const {
+  return impl_->stop_hard;
+}
+core::Status TelescopeUnit::check_stop() const {
+  if (impl_->stop_hard) return fail(ErrorCode::kCancelled, "stopped");
+  return core::ok();
+}
+asio::cancellation_slot TelescopeUnit::cancel_slot() {
+  return impl_->cancel.slot();
+}
+void TelescopeUnit::begin_cancellable() {}
+void TelescopeUnit::end_cancellable() {
+  impl_->cancel.slot().clear();
+}
+
+core::Status TelescopeUnit::offset(const GuideOffset& o) {
+  if ((impl_->status & kGuiding) == 0 && (impl_->status & kAcquiring) == 0)
+    return fail(ErrorCode::kUnavailable, fmt::format("telescope {} is not guiding", name()));
+  if (auto s = o.validate(); !s) return s;
+  impl_->pending_offsets.push_back(o);
+  return core::ok();
+}
+
+core::Status TelescopeUnit::set_pixel(double x_px, double z_px) {
+  if (!finite_all({x_px, z_px}) || x_px < 1 || z_px < 1 || x_px > 5000 || z_px > 2000)
+    return fail(
+        ErrorCode::kOutOfRange,
+        fmt::format("set-pixel ({}, {}) is outside the 5000 x 2000 full frame", x_px, z_px));
+  impl_->pending_pixel = std::array<double, 2>{x_px, z_px};
+  return core::ok();
+}
+
+core::Status TelescopeUnit::reset_pixel() {
+  const optics::FullFrame ff;
+  impl_->pending_pixel = std::array<double, 2>{ff.centre_x, ff.centre_z};
+  return core::ok();
+}
+
+void TelescopeUnit::set_corrections_enabled(bool enabled) {
+  impl_->corrections = enabled;
+}
+bool TelescopeUnit::corrections_enabled() const {
+  return impl_->corrections;
+}
+
+int UnitImpl::camera_index(std::string_view camera) const {
+  for (std::size_t i = 0; i < placements.size(); ++i)
+    if (placements[i].camera == camera) return static_cast<int>(i);
+  return -1;
+}
+
+core::Status TelescopeUnit::set_dark(std::string_view camera, image::ImageF dark,
+                                     double exptime_s) {
+  const int i = impl_->camera_index(camera);
+  if (i < 0) return fail(ErrorCode::kNotFound, fmt::format("no camera '{}' on {}", camera, name()));
+  const auto& p = impl_->placements[i];
+  if (dark.width() != p.width_px || dark.height() != p.height_px || !(exptime_s >= 0))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("dark of {}x{} px, {} s: must be {}x{} px and exptime >= 0",
+                            dark.width(), dark.height(), exptime_s, p.width_px, p.height_px));
+  impl_->darks[std::string(camera)] = Impl::Dark{std::move(dark), exptime_s};
+  return core::ok();
+}
+
+core::Status TelescopeUnit::set_bad_pixel_mask(std::string_view camera, image::Mask mask) {
+  const int i = impl_->camera_index(camera);
+  if (i < 0) return fail(ErrorCode::kNotFound, fmt::format("no camera '{}' on {}", camera, name()));
+  const auto& p = impl_->placements[i];
+  if (mask.width() != p.width_px || mask.height() != p.height_px)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("mask of {}x{} px must be {}x{} px", mask.width(), mask.height(),
+                            p.width_px, p.height_px));
+  impl_->masks[std::string(camera)] = std::move(mask);
+  return core::ok();
+}
+
+const std::vector<PointingRecord>& TelescopeUnit::pointing_records() const {
+  return impl_->records;
+}
+
+image::ImageF TelescopeUnit::calibrated(const devices::Frame& frame) const {
+  image::ImageF img = image::to_float(frame.image);
+  auto it = impl_->darks.find(frame.camera);
+  if (it == impl_->darks.end() || it->second.image.width() != img.width() ||
+      it->second.image.height() != img.height())
+    return img;
+  // A dark of another exposure time is scaled (dark current dominates the guide cameras' dark;
+  // the bias is a small constant the background estimate takes up).
+  const double k = it->second.exptime_s > 0 ? frame.exptime_s / it->second.exptime_s : 1.0;
+  auto out = img.pixels();
+  auto dk = it->second.image.pixels();
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] -= static_cast<float>(k * dk[i]);
+  return img;
+}
+
+const image::Mask* TelescopeUnit::mask(std::string_view camera) const {
+  auto it = impl_->masks.find(camera);
+  return it == impl_->masks.end() ? nullptr : &it->second;
+}
+
+asio::awaitable<std::vector<core::Result<devices::Frame>>> TelescopeUnit::expose_all(
+    devices::ExposeRequest request) {
+  const std::size_t n = impl_->devices.cameras.size();
+  struct Shared {
+    std::vector<core::Result<devices::Frame>> results;
+    std::size_t pending = 0;
+    actor::Event done;
+  };
+  auto shared = std::make_shared<Shared>();
+  shared->results.assign(n, fail(ErrorCode::kCancelled, "not exposed"));
+  shared->pending = n;
+  set_status_bits(kExposing, 0);
+  impl_->child_signals.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    auto sig = std::make_shared<asio::cancellation_signal>();
+    impl_->child_signals.push_back(sig);
+    auto cam = impl_->devices.cameras[i];
+    auto op = [](std::shared_ptr<devices::Camera> c,
+                 devices::ExposeRequest r) -> devices::Async<devices::Frame> {
+      co_await asio::this_coro::throw_if_cancelled(false);
+      auto e = c->expose(r);
+      co_return co_await std::move(e);
+    };
+    asio::co_spawn(
+        impl_->executor.get_executor(), op(cam, request),
+        asio::bind_cancellation_slot(
+            sig->slot(), [shared, i, sig](std::exception_ptr e, core::Result<devices::Frame> r) {
+              if (e)
+                shared->results[i] = fail(ErrorCode::kInternal, "exposure threw");
+              else
+                shared->results[i] = std::move(r);
+              if (--shared->pending == 0) shared->done.set();
+            }));
+  }
+  if (n > 0) {
+    auto w = shared->done.wait(impl_->executor);
+    core::Status st = co_await std::move(w);
+    if (!st) {
+      for (auto& s : impl_->child_signals) s->emit(asio::cancellation_type::terminal);
+    }
+  }
+  impl_->child_signals.clear();
+  set_status_bits(0, kExposing);
+  for (std::size_t i = 0; i < n; ++i) {
+    auto& r = shared->results[i];
+    if (r && r->camera.empty()) r->camera = impl_->placements[i].camera;
+  }
+  co_return shared->results;
+}
+
+// --- star lists and solving --------------------------------------------------------------------
+
+core::Result<std::vector<astrometry::ImageStar>> UnitImpl::detect(const image::ImageF& img,
+                                                                  const image::Mask* m,
+                                                                  int* n_detected) const {
+  const auto& fo = options.find_stars;
+  auto bkg = image::estimate_background(img, fo.background, m);
+  if (!bkg) return tl::unexpected(bkg.error());
+  image::DaofindDetector det(fo.daofind);
+  auto list = det.detect(img, *bkg, m);
+  if (!list) return tl::unexpected(list.error());
+  std::vector<astrometry::ImageStar> stars;
+  stars.reserve(list->stars.size());
+  const double edge = fo.select.edge_px;
+  for (const auto& d : list->stars) {
+    if (d.peak_adu >= fo.select.saturation_adu) continue;
+    if (d.x_px < edge || d.y_px < edge || d.x_px > img.width() - edge ||
+        d.y_px > img.height() - edge)
+      continue;
+    if ((d.flags & image::kDetectionMasked) != 0) continue;
+    stars.push_back({d.x_px, d.y_px, d.flux_adu});
+  }
+  std::sort(stars.begin(), stars.end(),
+            [](const auto& a, const auto& b) { return a.flux > b.flux; });
+  if (n_detected) *n_detected = static_cast<int>(list->stars.size());
+  return stars;
+}
+
+astrometry::SolveOptions UnitImpl::solve_options(const optics::CameraPlacement& p) const {
+  astrometry::SolveOptions so;
+  so.width_px = p.width_px;
+  so.height_px = p.height_px;
+  so.scale_arcsec_per_px = options.scale_arcsec_per_px;
+  so.search_radius_deg = options.solve_search_radius_deg;
+  so.max_sip_order = 0;
+  return so;
+}
+
+FieldSolution UnitImpl::combine(std::span<const CameraMatches> cams, std::array<double, 2> ref,
+                                core::TimePoint time) const {
+  FieldSolution out;
+  out.time = time;
+  std::vector<astrometry::FitPoint> pts;
+  std::optional<core::SkyPosition> guess;
+  for (const auto& c : cams) {
+    out.cameras.push_back(c.solution);
+    if (!c.solution.solved) continue;
+    const auto& p = placements[c.index];
+    for (const auto& m : c.matches) {
+      auto ff = optics::camera_to_full_frame(p, m.x_px, m.y_px);
+      pts.push_back({ff[0], ff[1], m.ra_deg, m.dec_deg});
+    }
+    if (!guess && c.wcs) {
+      auto ff_to_cam = optics::full_frame_to_camera(p, ref[0], ref[1]);
+      if (auto s = c.wcs->pixel_to_sky(ff_to_cam[0], ff_to_cam[1])) guess = *s;
+    }
+  }
+  if (pts.size() < 6) {
+    out.reason = fmt::format("{} matched stars over all cameras (need 6)", pts.size());
+    for (const auto& c : out.cameras)
+      if (!c.solved) out.reason += fmt::format("; {}: {}", c.camera, c.reason);
+    return out;
+  }
+  astrometry::TanFitOptions to;
+  to.crpix_x = ref[0];
+  to.crpix_y = ref[1];
+  to.crval_guess = guess;
+  auto fit = astrometry::fit_tan(pts, to);
+  if (!fit) {
+    out.reason = "full-frame fit: " + fit.error().message;
+    return out;
+  }
+  auto wcs = fit->wcs();
+  if (!wcs) {
+    out.reason = "full-frame WCS: " + wcs.error().message;
+    return out;
+  }
+  out.solved = true;
+  out.wcs = std::move(*wcs);
+  const auto tp = out.wcs.tan_parameters();
+  out.pointing = {core::Angle::from_deg(tp.crval_ra_deg), core::Angle::from_deg(tp.crval_dec_deg)};
+  out.pa_deg = out.wcs.position_angle().wrap_0_360().deg();
+  out.scale_arcsec_per_px = out.wcs.scale_arcsec_per_px();
+  out.parity = out.wcs.parity();
+  out.n_matched = fit->n_inliers;
+  out.rms_arcsec = fit->rms_arcsec;
+  return out;
+}
+
+UnitImpl::CameraMatches UnitImpl::solve_camera(const devices::Frame& frame,
+                                               const image::ImageF& img,
+                                               const image::Mask* m) const {
+  CameraMatches cm;
+  cm.index = camera_index(frame.camera);
+  cm.solution.camera = frame.camera;
+  cm.solution.frame_number = frame.frame_number;
+  if (cm.index < 0) {
+    cm.solution.reason = "unknown camera";
+    return cm;
+  }
+  auto stars = detect(img, m, &cm.solution.n_stars);
+  if (!stars) {
+    cm.solution.reason = stars.error().message;
+    return cm;
+  }
+  cm.stars = *stars;
+  auto header_wcs = astrometry::Wcs::from_header(frame.header);
+  if (!header_wcs) {
+    cm.solution.reason = "no WCS in the frame header: " + header_wcs.error().message;
+    return cm;
+  }
+  const auto& p = placements[cm.index];
+  auto so = solve_options(p);
+  auto hint = header_wcs->pixel_to_sky(0.5 * (p.width_px + 1), 0.5 * (p.height_px + 1));
+  if (!hint) {
+    cm.solution.reason = hint.error().message;
+    return cm;
+  }
+  so.hint = *hint;
+  if (cm.stars.size() < 4) {
+    cm.solution.reason = fmt::format("{} stars (need 4)", cm.stars.size());
+    return cm;
+  }
+  auto r = solver->solve(cm.stars, so);
+  if (!r) {
+    cm.solution.reason = r.error().message;
+    return cm;
+  }
+  take(cm, std::move(*r));
+  return cm;
+}
+
+void UnitImpl::take(CameraMatches& cm, astrometry::SolveResult r) const {
+  if (!r.solved) {
+    cm.solution.solved = false;
+    cm.solution.reason = r.reason;
+    return;
+  }
+  cm.solution.solved = true;
+  cm.solution.reason.clear();
+  cm.solution.n_matched = r.n_matched();
+  cm.solution.rms_arcsec = r.rms_arcsec;
+  cm.matches = std::move(r.matches);
+  cm.wcs = std::move(r.wcs);
+}
+
+FieldSolution TelescopeUnit::solve_field(std::span<const devices::Frame> frames,
+                                         std::array<double, 2> reference_pixel) const {
+  std::vector<Impl::CameraMatches> cams;
+  core::TimePoint t{};
+  for (const auto& f : frames) {
+    if (t == core::TimePoint{}) t = f.start;
+    cams.push_back(impl_->solve_camera(f, calibrated(f), mask(f.camera)));
+  }
+  return impl_->combine(cams, reference_pixel, t);
+}
+
+}  // namespace lvmagp::agp

@@ -1,0 +1,94 @@
+// agp/unit_impl.hpp: the state of a TelescopeUnit, shared by its sources (not a public API).
+//
+// Everything here runs on the unit's executor thread. The sequences (acquisition.cpp, guide.cpp)
+// are free functions over (TelescopeUnit&, Impl&).
+#pragma once
+
+#include <deque>
+#include <map>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "agp/telescope_unit.hpp"
+#include "astrometry/tracking.hpp"
+
+namespace lvmagp::agp {
+
+struct TelescopeUnit::Impl {
+  explicit Impl(actor::Executor& ex) : executor(ex) {}
+
+  actor::Executor& executor;
+  devices::TelescopeDevices devices;
+  core::ObservatoryConfig config;
+  core::TelescopeConfig telescope;
+  std::shared_ptr<const astrometry::Solver> solver;
+  std::shared_ptr<const astrometry::Catalog> catalog;
+  UnitOptions options;
+  std::vector<optics::CameraPlacement> placements;
+
+  std::uint32_t status = kIdle;
+  std::function<void(std::uint32_t)> status_cb;
+  std::function<void(const GuideIteration&)> iteration_cb;
+  std::function<void(const AcquisitionStep&)> step_cb;
+
+  asio::cancellation_signal cancel;
+  std::vector<std::shared_ptr<asio::cancellation_signal>> child_signals;
+  bool stop_hard = false;
+  bool stop_soft = false;
+  bool corrections = true;
+
+  struct Dark {
+    image::ImageF image;
+    double exptime_s = 0.0;
+  };
+  std::map<std::string, Dark, std::less<>> darks;
+  std::map<std::string, image::Mask, std::less<>> masks;
+  std::vector<PointingRecord> records;
+
+  // Requests while guiding, taken at the next iteration.
+  std::deque<GuideOffset> pending_offsets;
+  std::optional<std::array<double, 2>> pending_pixel;
+
+  // One camera's stars and solve of one frame.
+  struct CameraMatches {
+    int index = -1;
+    CameraSolution solution;
+    std::vector<astrometry::ImageStar> stars;  // brightest first
+    std::vector<astrometry::StarMatch> matches;
+    std::optional<astrometry::Wcs> wcs;
+  };
+
+  void set_status(std::uint32_t s);
+  int camera_index(std::string_view camera) const;
+  core::Result<std::vector<astrometry::ImageStar>> detect(const image::ImageF& img,
+                                                          const image::Mask* m,
+                                                          int* n_detected) const;
+  astrometry::SolveOptions solve_options(const optics::CameraPlacement& p) const;
+  CameraMatches solve_camera(const devices::Frame& frame, const image::ImageF& img,
+                             const image::Mask* m) const;
+  void take(CameraMatches& cm, astrometry::SolveResult r) const;
+  FieldSolution combine(std::span<const CameraMatches> cams, std::array<double, 2> ref,
+                        core::TimePoint time) const;
+};
+
+using UnitImpl = TelescopeUnit::Impl;
+
+// The acquisition body (acquisition.cpp): runs inside a sequence (the caller set the status).
+asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit& unit,
+                                                                  UnitImpl& impl,
+                                                                  AcquireRequest request);
+// The reference pixel of a request: explicit, else the fiber's, else the IFU centre.
+core::Result<std::array<double, 2>> reference_pixel_for(
+    const UnitImpl& impl, const std::optional<std::array<double, 2>>& explicit_pixel,
+    const std::string& fiber);
+// Target - pointing on the sky (east, north), arcsec, through the tangent plane at `pointing`.
+std::array<double, 2> sky_error_arcsec(core::SkyPosition target, core::SkyPosition pointing);
+
+// The guide loop body (guide.cpp).
+asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, UnitImpl& impl,
+                                                           GuideRequest request);
+
+}  // namespace lvmagp::agp
