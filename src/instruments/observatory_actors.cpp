@@ -1,0 +1,118 @@
+#include "instruments/observatory_actors.hpp"
+
+#include <algorithm>
+#include <utility>
+
+#include "devices/sim_drivers.hpp"
+#include "instruments/agcam_actor.hpp"
+#include "instruments/pwi_actor.hpp"
+#include "instruments/tan_actors.hpp"
+
+namespace lvmagp::instruments {
+
+core::Result<std::unique_ptr<ObservatoryActors>> ObservatoryActors::create(
+    sim::SimulatedObservatory& observatory, actor::Executor& executor, TransportFactory connect,
+    const ObservatoryActorsOptions& options) {
+  if (!connect)
+    return core::fail(core::ErrorCode::kInvalidArgument, "ObservatoryActors: no transport factory");
+  std::vector<std::string> tels = options.telescopes;
+  if (tels.empty()) tels = observatory.telescope_names();
+  std::unique_ptr<ObservatoryActors> out(new ObservatoryActors());
+  auto transport_for = [&](const std::string& name) -> core::Result<actor::Transport*> {
+    auto t = connect(name);
+    if (!t) return tl::unexpected(t.error());
+    if (!*t) return core::fail(core::ErrorCode::kUnavailable, "no transport for " + name);
+    out->transports_.push_back(std::move(*t));
+    return out->transports_.back().get();
+  };
+  auto add = [&](core::Result<std::unique_ptr<InstrumentActor>> a) -> core::Status {
+    if (!a) return tl::unexpected(a.error());
+    out->actors_.push_back(std::move(*a));
+    return core::ok();
+  };
+  for (const auto& tel : tels) {
+    auto devs = devices::make_sim_devices(observatory, executor, tel);
+    if (!devs) return tl::unexpected(devs.error());
+    out->devices_.push_back(*devs);
+    const devices::TelescopeDevices& d = out->devices_.back();
+    const std::string prefix = "lvm." + tel + ".";
+    {
+      PwiActorOptions o;
+      o.name = prefix + "pwi";
+      o.site = observatory.config().site;
+      o.status_period_s = options.status_period_s;
+      auto t = transport_for(o.name);
+      if (!t) return tl::unexpected(t.error());
+      if (auto st = add(make_pwi_actor(o, d.mount, **t, executor)); !st)
+        return tl::unexpected(st.error());
+    }
+    if (d.focuser) {
+      TanActorOptions o;
+      o.name = prefix + "foc";
+      auto t = transport_for(o.name);
+      if (!t) return tl::unexpected(t.error());
+      if (auto st = add(make_focuser_actor(o, d.focuser, **t, executor)); !st)
+        return tl::unexpected(st.error());
+    }
+    if (d.kmirror) {
+      TanActorOptions o;
+      o.name = prefix + "km";
+      auto t = transport_for(o.name);
+      if (!t) return tl::unexpected(t.error());
+      if (auto st = add(make_kmirror_actor(o, d.kmirror, **t, executor)); !st)
+        return tl::unexpected(st.error());
+    }
+    if (d.fiber_selector) {
+      TanActorOptions o;
+      o.name = prefix + "fibsel";
+      auto t = transport_for(o.name);
+      if (!t) return tl::unexpected(t.error());
+      if (auto st = add(make_fiber_selector_actor(o, d.fiber_selector, **t, executor)); !st) {
+        return tl::unexpected(st.error());
+      }
+    }
+    if (!d.cameras.empty()) {
+      AgcamActorOptions o;
+      o.name = prefix + "agcam";
+      o.telescope = tel;
+      o.data_dir = options.data_dir;
+      auto t = transport_for(o.name);
+      if (!t) return tl::unexpected(t.error());
+      if (auto st = add(make_agcam_actor(o, d.cameras, **t, executor)); !st)
+        return tl::unexpected(st.error());
+    }
+  }
+  return out;
+}
+
+ObservatoryActors::~ObservatoryActors() {
+  actors_.clear();
+  for (auto& t : transports_) t->close();
+  transports_.clear();
+}
+
+asio::awaitable<core::Status> ObservatoryActors::start(double time_limit_s) {
+  for (auto& a : actors_) {
+    auto op = a->start(time_limit_s);
+    core::Status st = co_await std::move(op);
+    if (!st) {
+      co_return core::fail(st.error().code, a->name() + ": " + st.error().message);
+    }
+  }
+  co_return core::ok();
+}
+
+std::vector<std::string> ObservatoryActors::actor_names() const {
+  std::vector<std::string> out;
+  for (const auto& a : actors_) out.push_back(a->name());
+  return out;
+}
+
+const devices::TelescopeDevices* ObservatoryActors::devices(std::string_view telescope) const {
+  for (const auto& d : devices_) {
+    if (d.telescope == telescope) return &d;
+  }
+  return nullptr;
+}
+
+}  // namespace lvmagp::instruments

@@ -1,0 +1,152 @@
+// Every instrument actor of a simulated observatory on the in-process bus, over the simulator
+// drivers: the actor set, and a frame from lvm.sci.agcam expose whose header WCS puts the
+// catalog stars on the rendered stars.
+#include "instruments/observatory_actors.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "astrometry/catalog.hpp"
+#include "astrometry/wcs.hpp"
+#include "core/config.hpp"
+#include "image/background.hpp"
+#include "image/daofind.hpp"
+#include "image/fits.hpp"
+#include "world.hpp"
+
+namespace lvmagp::instruments::testing {
+namespace {
+
+class ObservatoryTest : public ::testing::Test {
+ protected:
+  void make(std::vector<std::string> tels, bool perfect_mount) {
+    dir = std::filesystem::temp_directory_path() /
+          ("lvmagp-obs-" +
+           std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    std::filesystem::remove_all(dir);
+    auto cat = astrometry::default_catalog({});
+    ASSERT_TRUE(cat) << cat.error().message;
+    sim::SimulatedObservatoryOptions so;
+    so.seed = 3;
+    if (perfect_mount) {
+      // The header WCS comes from the REPORTED pointing; with no hidden pointing error, drift or
+      // jitter the reported and the true sky coincide, which is what this test checks.
+      so.mount.blind_pointing_rms_arcmin = 0.0;
+      so.mount.blind_pointing_max_arcmin = 0.0;
+      so.mount.drift_rms_arcsec = 0.0;
+      so.mount.periodic_error_arcsec = 0.0;
+      so.mount.wind_jitter_rms_arcsec = 0.0;
+    }
+    auto obs = sim::SimulatedObservatory::create(core::default_observatory_config(), so, w.clock,
+                                                 cat->catalog);
+    ASSERT_TRUE(obs) << obs.error().message;
+    observatory = std::move(*obs);
+    ObservatoryActorsOptions o;
+    o.telescopes = std::move(tels);
+    o.data_dir = dir.string();
+    auto a = ObservatoryActors::create(
+        *observatory, w.ex,
+        [this](const std::string& name) -> core::Result<std::unique_ptr<actor::Transport>> {
+          return w.bus.connect(name);
+        },
+        o);
+    ASSERT_TRUE(a) << a.error().message;
+    actors = std::move(*a);
+    core::Status st = w.run(actors->start());
+    ASSERT_TRUE(st) << st.error().message;
+  }
+  void TearDown() override {
+    actors.reset();
+    std::filesystem::remove_all(dir);
+  }
+  World w;
+  std::filesystem::path dir;
+  std::unique_ptr<sim::SimulatedObservatory> observatory;
+  std::unique_ptr<ObservatoryActors> actors;
+};
+
+TEST_F(ObservatoryTest, ElevenActorsForTheFourTelescopes) {
+  make({}, false);
+  auto names = actors->actor_names();
+  std::sort(names.begin(), names.end());
+  EXPECT_EQ(names, (std::vector<std::string>{
+                       "lvm.sci.agcam", "lvm.sci.foc", "lvm.sci.km", "lvm.sci.pwi",
+                       "lvm.skye.agcam", "lvm.skye.foc", "lvm.skye.km", "lvm.skye.pwi",
+                       "lvm.skyw.agcam", "lvm.skyw.foc", "lvm.skyw.km", "lvm.skyw.pwi",
+                       "lvm.spec.agcam", "lvm.spec.fibsel", "lvm.spec.foc", "lvm.spec.pwi"}));
+  // 4 mounts + 4 focusers + 3 K-mirrors + 1 fiber selector = the paper's 12 devices in 11
+  // lvmpwi/lvmtan actors... plus 4 lvmcam actors.
+  for (const auto& n : names) {
+    auto r = w.send(n, "ping");
+    EXPECT_EQ(codes(r), ">:") << n;
+  }
+  auto r = w.send("lvm.spec.fibsel", "moveToNamedPosition P1-9");
+  EXPECT_EQ(r.replies.back().code, actor::MessageCode::kDone) << r.error_text();
+  r = w.send("lvm.spec.fibsel", "moveToNamedPosition nowhere");
+  EXPECT_EQ(r.replies.back().code, actor::MessageCode::kFailed);
+  r = w.send("lvm.sci.foc", "moveAbsolute 500 DT");
+  EXPECT_EQ(r.replies.back().code, actor::MessageCode::kFailed);
+}
+
+TEST_F(ObservatoryTest, HeaderWcsLandsCatalogStarsOnRenderedStars) {
+  make({"sci"}, true);
+  // A field near the meridian at kT0.
+  auto t = core::Time::from_time_point(w.clock.now());
+  auto lmst = core::local_mean_sidereal_time(*t, core::lco());
+  char cmd[96];
+  std::snprintf(cmd, sizeof cmd, "gotoRaDecJ2000 %.6f -35", lmst->hours());
+  auto r = w.send("lvm.sci.pwi", cmd);
+  ASSERT_EQ(r.replies.back().code, actor::MessageCode::kDone) << r.error_text();
+  r = w.send("lvm.sci.agcam", "expose -n 1 --object east 5");
+  ASSERT_EQ(r.replies.back().code, actor::MessageCode::kDone) << r.error_text();
+  std::string file;
+  for (const auto& x : r.replies) {
+    if (x.keywords.contains("filename")) file = x.keywords["filename"]["filename"];
+  }
+  ASSERT_FALSE(file.empty());
+  auto raw = image::read_fits_image(file, "RAW");
+  ASSERT_TRUE(raw) << raw.error().message;
+  auto wcs = astrometry::Wcs::from_header(raw->header);
+  ASSERT_TRUE(wcs) << wcs.error().message;
+  auto bkg = image::estimate_background(raw->pixels, {});
+  ASSERT_TRUE(bkg);
+  image::DaofindOptions dopt;
+  dopt.fwhm_px = 2.5;
+  auto det = image::DaofindDetector(dopt).detect(raw->pixels, *bkg);
+  ASSERT_TRUE(det) << det.error().message;
+  const double w_px = raw->pixels.width(), h_px = raw->pixels.height();
+  auto centre = wcs->pixel_to_sky((w_px + 1) / 2, (h_px + 1) / 2);
+  ASSERT_TRUE(centre);
+  astrometry::ConeQuery q;
+  q.ra_deg = centre->ra.deg();
+  q.dec_deg = centre->dec.deg();
+  q.radius_deg = 0.3;
+  q.mag_limit = 14.0;  // bright stars: well detected, few chance neighbours
+  auto stars = observatory->config().telescopes.empty() ? nullptr : nullptr;
+  (void)stars;
+  auto cat = astrometry::default_catalog({});
+  auto cone = cat->catalog->cone(q);
+  ASSERT_TRUE(cone);
+  std::vector<double> dist;
+  for (const auto& s : *cone) {
+    auto p = wcs->sky_to_pixel({core::Angle::from_deg(s.ra_deg), core::Angle::from_deg(s.dec_deg)});
+    if (!p) continue;
+    const double x = (*p)[0], y = (*p)[1];
+    if (x < 20 || y < 20 || x > w_px - 20 || y > h_px - 20) continue;
+    double best = 1e9;
+    for (const auto& d : det->stars) best = std::min(best, std::hypot(d.x_px - x, d.y_px - y));
+    if (best < 5.0) dist.push_back(best);  // 5 px: the search radius, 10x the tolerance
+  }
+  ASSERT_GE(dist.size(), 5u) << "catalog stars on the chip: " << cone->size();
+  std::nth_element(dist.begin(), dist.begin() + dist.size() / 2, dist.end());
+  // Tolerance 0.5 px: centroid noise of bright stars (~0.05 px) plus the renderer's and the
+  // reported WCS's sub-pixel conventions; a wrong pixel convention gives 0.5-1 px, a wrong
+  // pointing or field angle tens of px.
+  EXPECT_LT(dist[dist.size() / 2], 0.5);
+}
+
+}  // namespace
+}  // namespace lvmagp::instruments::testing
