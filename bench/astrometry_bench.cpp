@@ -14,6 +14,7 @@
 
 #include <erfa.h>
 
+#include "../tests/astrometry/solver_test_util.hpp"
 #include "astrometry/astrometry_net.hpp"
 #include "astrometry/catalog.hpp"
 #include "astrometry/catalog_synthetic.hpp"
@@ -21,7 +22,6 @@
 #include "astrometry/hinted_solver.hpp"
 #include "astrometry/pattern_match.hpp"
 #include "astrometry/tracking.hpp"
-#include "../tests/astrometry/solver_test_util.hpp"
 
 namespace {
 
@@ -149,9 +149,13 @@ void run_solves(benchmark::State& state, double ra, double dec) {
 }
 
 // Median hinted solve with the region index cached (goal < 10 ms), high and low latitude.
-void BM_HintedSolve_HighLatitude(benchmark::State& state) { run_solves(state, 190.0, 30.0); }
+void BM_HintedSolve_HighLatitude(benchmark::State& state) {
+  run_solves(state, 190.0, 30.0);
+}
 BENCHMARK(BM_HintedSolve_HighLatitude)->Unit(benchmark::kMillisecond);
-void BM_HintedSolve_GalacticPlane(benchmark::State& state) { run_solves(state, 280.0, -5.0); }
+void BM_HintedSolve_GalacticPlane(benchmark::State& state) {
+  run_solves(state, 280.0, -5.0);
+}
 BENCHMARK(BM_HintedSolve_GalacticPlane)->Unit(benchmark::kMillisecond);
 
 // Building the region index a 1 deg search needs (the cold part of a first solve).
@@ -159,10 +163,9 @@ void BM_SkyIndexBuild(benchmark::State& state) {
   const double dec = static_cast<double>(state.range(0));
   std::size_t quads = 0, stars = 0;
   for (auto _ : state) {
-    auto index = SkyIndex::build(combined(), {lvmagp::core::Angle::from_deg(100.0),
-                                              lvmagp::core::Angle::from_deg(dec)},
-                                 1.53, SkyIndexOptions{0.15 * 0.308 * 0.9, 0.9 * 0.308 * 1.1,
-                                                       0.33 * 0.308});
+    auto index = SkyIndex::build(
+        combined(), {lvmagp::core::Angle::from_deg(100.0), lvmagp::core::Angle::from_deg(dec)},
+        1.53, SkyIndexOptions{0.15 * 0.308 * 0.9, 0.9 * 0.308 * 1.1, 0.33 * 0.308});
     if (!index) {
       state.SkipWithError(index.error().brief().c_str());
       return;
@@ -181,7 +184,8 @@ void BM_TrackingRefit(benchmark::State& state) {
   const auto& truth = cases[0].truth;
   auto t = truth.tan_parameters();
   t.crval_ra_deg += 3.0 / 3600.0;
-  const double c = std::cos(0.02 * std::numbers::pi / 180), s = std::sin(0.02 * std::numbers::pi / 180);
+  const double c = std::cos(0.02 * std::numbers::pi / 180),
+               s = std::sin(0.02 * std::numbers::pi / 180);
   t.cd = {c * t.cd[0] - s * t.cd[2], c * t.cd[1] - s * t.cd[3], s * t.cd[0] + c * t.cd[2],
           s * t.cd[1] + c * t.cd[3]};
   auto previous = Wcs::tan(t);
@@ -209,6 +213,8 @@ BENCHMARK(BM_TrackingRefit)->Unit(benchmark::kMicrosecond);
 // 2-deg patch index built from the same catalog before timing (cached in
 // $TMPDIR/lvmagp-bench-anet-index, reused across runs). Wall time (the work is in child
 // processes, so CPU time of this process means nothing); median_ms is over the frames.
+// hinted_median_ms: the built-in solver's median wall time on the same lists in the same run;
+// ratio = median_ms / hinted_median_ms.
 // Arg 0: lvmagp's defaults (solve-field's Python removelines/uniformize steps off);
 // Arg 1: solve-field's stock pre-processing (--uniformize 10, line removal on).
 void BM_AstrometryNetSolve_HighLatitude(benchmark::State& state) {
@@ -230,6 +236,23 @@ void BM_AstrometryNetSolve_HighLatitude(benchmark::State& state) {
     state.SkipWithError(index.error().brief().c_str());
     return;
   }
+  // The built-in solver on the same star lists and hints, in the same run (region index warm,
+  // as the patch index is): its median wall time per solve, and solve-field's ratio to it.
+  auto hinted = HintedSolver::create(std::shared_ptr<const Catalog>(&combined(), [](auto*) {}));
+  std::vector<double> hinted_ms;
+  if (hinted) {
+    (void)(*hinted)->index_for(cases[0].options);
+    for (int rep = 0; rep < 5; ++rep)
+      for (const auto& c : cases) {
+        const auto t0 = std::chrono::steady_clock::now();
+        auto r = (*hinted)->solve(c.stars, c.options);
+        hinted_ms.push_back(
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                .count());
+        benchmark::DoNotOptimize(r);
+      }
+    std::sort(hinted_ms.begin(), hinted_ms.end());
+  }
   std::size_t i = 0;
   int failed = 0;
   std::vector<double> ms;
@@ -237,14 +260,19 @@ void BM_AstrometryNetSolve_HighLatitude(benchmark::State& state) {
     const auto& c = cases[i++ % cases.size()];
     const auto t0 = std::chrono::steady_clock::now();
     auto r = (*solver)->solve(c.stars, c.options);
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
-                     .count());
+    ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     failed += (!r || !r->solved) ? 1 : 0;
     benchmark::DoNotOptimize(r);
   }
   std::sort(ms.begin(), ms.end());
   state.counters["median_ms"] = ms.empty() ? 0.0 : ms[ms.size() / 2];
   state.counters["failed"] = failed;
+  if (!hinted_ms.empty() && !ms.empty()) {
+    const double h = hinted_ms[hinted_ms.size() / 2];
+    state.counters["hinted_median_ms"] = h;
+    state.counters["ratio"] = ms[ms.size() / 2] / h;
+  }
 }
 BENCHMARK(BM_AstrometryNetSolve_HighLatitude)
     ->Arg(0)
