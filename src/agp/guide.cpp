@@ -74,6 +74,52 @@ double rms(const std::vector<double>& v) {
 
 }  // namespace
 
+UnitImpl::CameraMatches track_camera(const TelescopeUnit& unit, const UnitImpl& impl,
+                                     const devices::Frame& frame, int index,
+                                     const astrometry::Wcs& previous,
+                                     const astrometry::TrackingReference* reference) {
+  UnitImpl::CameraMatches cm;
+  cm.index = index;
+  cm.solution.camera = frame.camera;
+  cm.solution.frame_number = frame.frame_number;
+  auto st = impl.detect(unit.calibrated(frame), unit.mask(frame.camera), &cm.solution.n_stars);
+  if (st) cm.stars = std::move(*st);
+  if (reference == nullptr) return cm;
+  if (cm.stars.size() < 4) {
+    cm.solution.reason = fmt::format("{} stars", cm.stars.size());
+    return cm;
+  }
+  auto so = impl.solve_options(impl.placements[index]);
+  auto r = astrometry::track(*reference, previous, cm.stars, so);
+  if (r)
+    impl.take(cm, std::move(*r));
+  else
+    cm.solution.reason = r.error().message;
+  return cm;
+}
+
+core::Result<control::GuideSolution> fit_guide(const UnitImpl& impl,
+                                               std::span<const UnitImpl::CameraMatches> cams,
+                                               const astrometry::Wcs& reference_wcs,
+                                               std::array<double, 2> ref, int* n_pairs) {
+  std::vector<control::StarPair> pairs;
+  for (const auto& c : cams) {
+    if (!c.solution.solved) continue;
+    const auto& p = impl.placements[c.index];
+    std::vector<control::PixelPosition> meas;
+    std::vector<core::SkyPosition> cat;
+    for (const auto& m : c.matches) {
+      auto ff = optics::camera_to_full_frame(p, m.x_px, m.y_px);
+      meas.push_back({ff[0], ff[1]});
+      cat.push_back({core::Angle::from_deg(m.ra_deg), core::Angle::from_deg(m.dec_deg)});
+    }
+    auto pr = control::pairs_from_catalog(meas, cat, reference_wcs);
+    if (pr) pairs.insert(pairs.end(), pr->begin(), pr->end());
+  }
+  if (n_pairs) *n_pairs = static_cast<int>(pairs.size());
+  return control::solve_guide(pairs, reference_wcs, ref[0], ref[1]);
+}
+
 asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, UnitImpl& impl,
                                                            GuideRequest req) {
   if (auto s = req.validate(); !s) co_return tl::unexpected(s.error());
@@ -209,21 +255,9 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
       if (!have_reference || !cam_wcs[i]) {
         cm = impl.solve_camera(f, unit.calibrated(f), unit.mask(f.camera));
       } else {
-        cm.index = static_cast<int>(i);
-        cm.solution.camera = f.camera;
-        cm.solution.frame_number = f.frame_number;
-        auto st = impl.detect(unit.calibrated(f), unit.mask(f.camera), &cm.solution.n_stars);
-        if (st) cm.stars = std::move(*st);
-        if (req.mode == GuideMode::kFull && cam_ref[i] && cm.stars.size() >= 4) {
-          auto so = impl.solve_options(impl.placements[i]);
-          auto r = astrometry::track(*cam_ref[i], *cam_wcs[i], cm.stars, so);
-          if (r)
-            impl.take(cm, std::move(*r));
-          else
-            cm.solution.reason = r.error().message;
-        } else if (req.mode == GuideMode::kFull) {
-          cm.solution.reason = fmt::format("{} stars", cm.stars.size());
-        }
+        const astrometry::TrackingReference* tr =
+            req.mode == GuideMode::kFull && cam_ref[i] ? &*cam_ref[i] : nullptr;
+        cm = track_camera(unit, impl, f, static_cast<int>(i), *cam_wcs[i], tr);
       }
       cams.push_back(std::move(cm));
     }
@@ -269,27 +303,13 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
     double e_ra = 0, e_dec = 0, e_pa = 0;
     bool measured = false;
     if (req.mode == GuideMode::kFull) {
-      std::vector<control::StarPair> pairs;
-      int n_solved = 0;
       for (auto& c : cams) {
         gi.field.cameras.push_back(c.solution);
-        if (!c.solution.solved) continue;
-        ++n_solved;
-        cam_wcs[c.index] = c.wcs;
-        const auto& p = impl.placements[c.index];
-        std::vector<control::PixelPosition> meas;
-        std::vector<core::SkyPosition> cat;
-        for (const auto& m : c.matches) {
-          auto ff = optics::camera_to_full_frame(p, m.x_px, m.y_px);
-          meas.push_back({ff[0], ff[1]});
-          cat.push_back({core::Angle::from_deg(m.ra_deg), core::Angle::from_deg(m.dec_deg)});
-        }
-        auto pr = control::pairs_from_catalog(meas, cat, *reference_wcs);
-        if (pr) pairs.insert(pairs.end(), pr->begin(), pr->end());
+        if (c.solution.solved) cam_wcs[c.index] = c.wcs;
       }
-      if (n_solved > 0 && pairs.size() >= 6) {
-        control::GuideSolutionOptions go;
-        auto sol = control::solve_guide(pairs, *reference_wcs, ref[0], ref[1], go);
+      int n_pairs = 0;
+      auto sol = fit_guide(impl, cams, *reference_wcs, ref, &n_pairs);
+      if (n_pairs >= 6) {
         if (sol) {
           measured = true;
           // Errors as target - measured (the correction's sign).
@@ -309,7 +329,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
           gi.note += "guide fit: " + sol.error().message + "; ";
         }
       } else {
-        gi.note += fmt::format("stars lost ({} matched): corrections paused; ", pairs.size());
+        gi.note += fmt::format("stars lost ({} matched): corrections paused; ", n_pairs);
         for (auto& c : cams)
           if (!c.solution.solved && !c.solution.reason.empty())
             gi.note += c.solution.camera + ": " + c.solution.reason + "; ";

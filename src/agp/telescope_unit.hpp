@@ -357,8 +357,9 @@ class TelescopeUnit {
   template <class T>
   asio::awaitable<core::Result<T>> run_cancellable(asio::awaitable<core::Result<T>> body);
 
-  // The implementation (agp/unit_impl.hpp, private to agp's sources).
+  // The implementation (agp/unit_impl.hpp: for agp's own sources and bench/agp_bench.cpp).
   struct Impl;
+  Impl& impl() { return *impl_; }
 
  private:
   explicit TelescopeUnit(std::unique_ptr<Impl> impl);

@@ -14,6 +14,7 @@
 
 #include "agp/telescope_unit.hpp"
 #include "astrometry/tracking.hpp"
+#include "control/guide_solution.hpp"
 
 namespace lvmagp::agp {
 
@@ -86,6 +87,19 @@ core::Result<std::array<double, 2>> reference_pixel_for(
     const std::string& fiber);
 // Target - pointing on the sky (east, north), arcsec, through the tangent plane at `pointing`.
 std::array<double, 2> sky_error_arcsec(core::SkyPosition target, core::SkyPosition pointing);
+
+// Full mode, one camera: detect, then match to the catalog through the camera's previous WCS
+// (astrometry::track; no matching when reference is null, paper mode).
+UnitImpl::CameraMatches track_camera(const TelescopeUnit& unit, const UnitImpl& impl,
+                                     const devices::Frame& frame, int index,
+                                     const astrometry::Wcs& previous,
+                                     const astrometry::TrackingReference* reference);
+// Full mode: every solved camera's matches on the full frame against the reference WCS
+// (control::pairs_from_catalog), one control::solve_guide at the reference pixel.
+core::Result<control::GuideSolution> fit_guide(const UnitImpl& impl,
+                                               std::span<const UnitImpl::CameraMatches> cams,
+                                               const astrometry::Wcs& reference_wcs,
+                                               std::array<double, 2> ref, int* n_pairs = nullptr);
 
 // The guide loop body (guide.cpp).
 asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, UnitImpl& impl,
