@@ -227,7 +227,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
       pid_ra.reset();
       pid_dec.reset();
       pid_rot.reset();
-      unit.set_status_bits(0, kAcquiring | kDrifting);
+      unit.set_status_bits(kGuiding, kAcquiring | kDrifting);
     }
     unit.set_status_bits(kGuiding, 0);
 

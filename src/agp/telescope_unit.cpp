@@ -254,6 +254,8 @@ void TelescopeUnit::set_status_bits(std::uint32_t set, std::uint32_t clear) {
 }
 
 void UnitImpl::set_status(std::uint32_t s) {
+  // Between two steps of a sequence the unit is WAITING, never IDLE.
+  if ((s & kNonIdle) == 0 && in_sequence) s = kWaiting;
   if (s == 0) s = kIdle;
   if ((s & kNonIdle) != 0) s &= ~(kIdle | kFailed);
   if (s == status) return;
@@ -267,6 +269,7 @@ core::Result<TelescopeUnit::SequenceGuard> TelescopeUnit::begin_sequence(std::ui
                                               status_labels(status())));
   impl_->stop_hard = false;
   impl_->stop_soft = false;
+  impl_->in_sequence = true;
   impl_->set_status(bit);
   return SequenceGuard(this, bit);
 }
@@ -278,6 +281,7 @@ TelescopeUnit::SequenceGuard::SequenceGuard(SequenceGuard&& o) noexcept
 
 TelescopeUnit::SequenceGuard::~SequenceGuard() {
   if (unit_ == nullptr) return;
+  unit_->impl_->in_sequence = false;
   unit_->impl_->set_status(failed_ ? kFailed : kIdle);
 }
 

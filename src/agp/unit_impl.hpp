@@ -37,6 +37,7 @@ struct TelescopeUnit::Impl {
 
   asio::cancellation_signal cancel;
   std::vector<std::shared_ptr<asio::cancellation_signal>> child_signals;
+  bool in_sequence = false;  // between begin_sequence and the guard's end
   bool stop_hard = false;
   bool stop_soft = false;
   bool corrections = true;

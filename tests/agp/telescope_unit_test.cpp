@@ -217,8 +217,8 @@ TEST(TelescopeUnit, FullModeGuidesFifteenMinutesBelowPoint3ArcsecRms) {
   EXPECT_EQ(f.unit->status(), kIdle);
   // The CSV row has as many columns as the header.
   const std::string row = g.iterations.back().csv_row();
-  EXPECT_EQ(std::count(row.begin(), row.end(), ','),
-            std::count(guide_log_header().begin(), guide_log_header().end(), ','));
+  const std::string header = guide_log_header();
+  EXPECT_EQ(std::count(row.begin(), row.end(), ','), std::count(header.begin(), header.end(), ','));
 }
 
 // Paper mode (translation only, 3 stars per camera): Req. 12, RMS < 1" per axis.
