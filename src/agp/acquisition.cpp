@@ -6,7 +6,9 @@
 
 #include "agp/unit_impl.hpp"
 #include "astrometry/fit_tan.hpp"
+#include "control/offsets.hpp"
 #include "core/observed.hpp"
+#include "optics/siderostat.hpp"
 
 namespace lvmagp::agp {
 
@@ -41,6 +43,30 @@ core::Result<std::array<double, 2>> reference_pixel_for(
   }
   const optics::FullFrame ff;
   return std::array<double, 2>{ff.centre_x, ff.centre_z};
+}
+
+core::Status fill_mount_offset(const UnitImpl& impl, OffsetAxes axes, core::TimePoint now,
+                               core::SkyPosition pointing, double east_arcsec, double north_arcsec,
+                               devices::MountOffset& out) {
+  if (axes == OffsetAxes::kRaDec) {
+    out.ra_arcsec = east_arcsec;
+    out.dec_arcsec = north_arcsec;
+    return core::ok();
+  }
+  // Siderostat axes through control's Jacobian at the observed place of the pointing (LVM's
+  // default geometry, optics::SiderostatGeometry).
+  auto t = core::Time::from_time_point(now);
+  if (!t) return tl::unexpected(t.error());
+  auto ctx = core::ObservationContext::make(*t, impl.config.site,
+                                            core::ObservingConditions::for_site(impl.config.site));
+  if (!ctx) return tl::unexpected(ctx.error());
+  const optics::Siderostat siderostat;
+  auto ax = control::sky_to_axis_offset(siderostat, *ctx, pointing,
+                                        control::SkyOffset{east_arcsec, north_arcsec});
+  if (!ax) return tl::unexpected(ax.error());
+  out.axis0_arcsec = ax->axis0_arcsec;
+  out.axis1_arcsec = ax->axis1_arcsec;
+  return core::ok();
 }
 
 namespace {
@@ -166,15 +192,18 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
       devices::MountOffset mo;
       mo.axis_error_arcsec = impl.options.settle_axis_error_arcsec;
       mo.timeout_s = impl.options.settle_timeout_s;
-      mo.ra_arcsec = step.error_ra_arcsec;
-      mo.dec_arcsec = step.error_dec_arcsec;
-      step.offset_ra_arcsec = mo.ra_arcsec;
-      step.offset_dec_arcsec = mo.dec_arcsec;
+      if (auto fs =
+              fill_mount_offset(impl, req.offset_axes, impl.executor.now(), step.field.pointing,
+                                step.error_ra_arcsec, step.error_dec_arcsec, mo);
+          !fs)
+        co_return tl::unexpected(fs.error());
+      step.offset_ra_arcsec = step.error_ra_arcsec;
+      step.offset_dec_arcsec = step.error_dec_arcsec;
       auto off = mount.offset(mo);
       auto os = co_await std::move(off);
       if (!os) co_return tl::unexpected(os.error());
-      off_e += mo.ra_arcsec;
-      off_n += mo.dec_arcsec;
+      off_e += step.error_ra_arcsec;
+      off_n += step.error_dec_arcsec;
       // PA: the K-mirror's running trajectory keeps offset_angle; turning it by -error removes
       // the error (sky deg; applied within a few trajectory segments).
       if (impl.devices.kmirror && std::abs(step.pa_error_deg) > req.pa_tolerance_deg) {

@@ -418,16 +418,20 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
         if (cra && cdec) {
           unit.set_status_bits(kCorrecting, 0);
           devices::MountOffset mo;
-          mo.ra_arcsec = *cra;
-          mo.dec_arcsec = *cdec;
           mo.axis_error_arcsec = 1.0;  // lvmguider offset.axis_error
           mo.timeout_s = impl.options.guide_offset_timeout_s;
-          auto off = mount.offset(mo);
-          auto os = co_await std::move(off);
+          core::Status os =
+              fill_mount_offset(impl, req.offset_axes, gi.time, target, *cra, *cdec, mo);
+          if (os) {
+            auto off = mount.offset(mo);
+            os = co_await std::move(off);
+          }
           if (os) {
             gi.corrected = true;
-            gi.correction_ra_arcsec = mo.ra_arcsec;
-            gi.correction_dec_arcsec = mo.dec_arcsec;
+            gi.correction_ra_arcsec = *cra;
+            gi.correction_dec_arcsec = *cdec;
+            gi.correction_axis0_arcsec = mo.axis0_arcsec;
+            gi.correction_axis1_arcsec = mo.axis1_arcsec;
           } else {
             gi.note += "mount offset: " + os.error().message + "; ";
           }

@@ -102,6 +102,12 @@ core::Result<control::GuideSolution> fit_guide(const UnitImpl& impl,
                                                const astrometry::Wcs& reference_wcs,
                                                std::array<double, 2> ref, int* n_pairs = nullptr);
 
+// Fills `out` with the correction (east, north on-sky arcsec at `pointing`) in the requested
+// axes: ra/dec_arcsec, or axis0/axis1_arcsec through control::sky_to_axis_offset.
+core::Status fill_mount_offset(const UnitImpl& impl, OffsetAxes axes, core::TimePoint now,
+                               core::SkyPosition pointing, double east_arcsec, double north_arcsec,
+                               devices::MountOffset& out);
+
 // The guide loop body (guide.cpp).
 asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, UnitImpl& impl,
                                                            GuideRequest request);
