@@ -4,8 +4,8 @@ foreach(lib core image astrometry optics control actor sim devices instruments a
   lvmagp_tests(${lib})
 endforeach()
 lvmagp_tests(apps DEPENDS lvmagp_app)
-# RabbitMQ end-to-end tests of the actors (tests/actor/CMakeLists.txt, label "broker") are not built
-# yet: tests/actor/broker/actor_broker_test.cpp has never been compiled or run (issue 5).
+# RabbitMQ end-to-end tests of the actors: lvmagp_actor_broker_tests, CTest label "broker".
+add_subdirectory(actor)
 if(CMAKE_CXX_COMPILER_ID MATCHES Clang)
   add_subdirectory(fuzz)
 endif()

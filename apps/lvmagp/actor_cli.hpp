@@ -14,7 +14,9 @@
 #include <string>
 
 #include "actor/amqp_transport.hpp"
+#include "actor/client.hpp"
 #include "actor/codec.hpp"
+#include "actor/executor.hpp"
 #include "actor/message.hpp"
 #include "core/clock.hpp"
 
@@ -79,6 +81,41 @@ inline std::unique_ptr<actor::AmqpTransport> connect(core::Clock& clock, const s
   return std::move(*t);
 }
 
+// The transport of `lvmagp <command>`: the URL from --amqp (`amqp_option`) or LVMAGP_AMQP_URL,
+// connected as `name` within `timeout_s`. nullptr after writing "lvmagp <command>: <why>" to
+// `err` (exit with kExitCannotConnect then).
+inline std::unique_ptr<actor::AmqpTransport> open_transport(core::Clock& clock,
+                                                            const std::string& amqp_option,
+                                                            const std::string& command,
+                                                            const std::string& name,
+                                                            double timeout_s, std::ostream& err) {
+  const std::string url = broker_url(amqp_option);
+  if (url.empty()) {
+    err << no_broker_message(command) << "\n";
+    return nullptr;
+  }
+  std::string error;
+  auto transport = connect(clock, url, name, timeout_s, &error);
+  if (!transport) err << "lvmagp " << command << ": " << error << "\n";
+  return transport;
+}
+
+// A client named `name` without keyword models (a CLI only prints replies). nullptr after
+// writing "lvmagp <command>: <why>" to `err`.
+inline std::unique_ptr<actor::Client> make_client(actor::Transport& transport, actor::Executor& ex,
+                                                  const std::string& name,
+                                                  const std::string& command, std::ostream& err) {
+  actor::ClientOptions co;
+  co.name = name;
+  co.track_models = false;
+  auto client = actor::Client::create(co, transport, ex);
+  if (!client) {
+    err << "lvmagp " << command << ": " << client.error().message << "\n";
+    return nullptr;
+  }
+  return std::move(*client);
+}
+
 inline bool is_terminal_stream(const std::ostream& out) {
   return &out == &std::cout && isatty(STDOUT_FILENO) == 1;
 }
@@ -120,6 +157,15 @@ inline void print_reply(std::ostream& out, const actor::Reply& r, bool json, boo
   out << on << r.sender << " " << actor::to_char(r.code) << " " << actor::dump_json(r.keywords)
       << (colour ? "\033[0m" : "") << "\n"
       << std::flush;
+}
+
+// SendOptions with a time limit that print every reply to `out` as it arrives.
+inline actor::SendOptions printing_send_options(double time_limit_s, std::ostream& out, bool json,
+                                                bool colour) {
+  actor::SendOptions so;
+  so.time_limit_s = time_limit_s;
+  so.on_reply = [&out, json, colour](const actor::Reply& r) { print_reply(out, r, json, colour); };
+  return so;
 }
 
 }  // namespace lvmagp::app::actor_cli

@@ -30,50 +30,34 @@ struct SendCliOptions {
 };
 
 int run_send(const SendCliOptions& o, Context& ctx) {
-  const std::string url = actor_cli::broker_url(o.amqp);
-  if (url.empty()) {
-    ctx.err << actor_cli::no_broker_message("send") << "\n";
-    return actor_cli::kExitCannotConnect;
-  }
   if (!(o.timeout_s > 0)) {
     ctx.err << "lvmagp send: --timeout " << o.timeout_s << " must be > 0\n";
     return 3;
   }
   core::RealClock clock;
-  std::string error;
   const std::string name = "lvmagp.send";
-  auto transport = actor_cli::connect(clock, url, name, std::min(o.timeout_s, 10.0), &error);
-  if (!transport) {
-    ctx.err << "lvmagp send: " << error << "\n";
-    return actor_cli::kExitCannotConnect;
-  }
+  auto transport =
+      actor_cli::open_transport(clock, o.amqp, "send", name, std::min(o.timeout_s, 10.0), ctx.err);
+  if (!transport) return actor_cli::kExitCannotConnect;
   actor::Executor ex(clock);
-  actor::ClientOptions co;
-  co.name = name;
-  co.track_models = false;
-  auto client = actor::Client::create(co, *transport, ex);
-  if (!client) {
-    ctx.err << "lvmagp send: " << client.error().message << "\n";
-    return actor_cli::kExitCannotConnect;
-  }
+  auto client = actor_cli::make_client(*transport, ex, name, "send", ctx.err);
+  if (!client) return actor_cli::kExitCannotConnect;
   const bool colour = !o.json && actor_cli::is_terminal_stream(ctx.out);
   int exit_code = 3;
   asio::co_spawn(
       ex.io(),
       [&]() -> asio::awaitable<void> {
-        core::Status started = co_await (*client)->start(o.timeout_s);
+        auto start = client->start(o.timeout_s);
+        core::Status started = co_await std::move(start);
         if (!started) {
           ctx.err << "lvmagp send: " << started.error().message << "\n";
           exit_code = actor_cli::kExitCannotConnect;
           ex.stop();
           co_return;
         }
-        actor::SendOptions so;
-        so.time_limit_s = o.timeout_s;
-        so.on_reply = [&](const actor::Reply& r) {
-          actor_cli::print_reply(ctx.out, r, o.json, colour);
-        };
-        auto op = (*client)->send_command(o.actor, o.command, so);
+        auto op = client->send_command(
+            o.actor, o.command,
+            actor_cli::printing_send_options(o.timeout_s, ctx.out, o.json, colour));
         actor::CommandResult r = co_await std::move(op);
         if (r.timed_out) {
           ctx.err << "lvmagp send: no final reply from " << o.actor << " within " << o.timeout_s
@@ -90,7 +74,7 @@ int run_send(const SendCliOptions& o, Context& ctx) {
       },
       [](std::exception_ptr) {});
   ex.run();
-  client->reset();
+  client.reset();
   transport->close();
   return exit_code;
 }

@@ -13,6 +13,7 @@
 #include <asio/detached.hpp>
 
 #include "actor/codec.hpp"
+#include "actor/dispatch.hpp"
 
 namespace lvmagp::actor {
 
@@ -548,18 +549,14 @@ void Actor::start(std::function<void(core::Status)> done) {
       if (*shared_done) (*shared_done)(s);
       return;
     }
-    auto guard = impl_->executor.guard();
-    auto id = impl_->transport.bind(
+    auto id = bind_on_executor(
+        impl_->transport, impl_->executor,
         commands_queue(impl_->options.name, impl_->options.binding),
-        [alive, guard](const Delivery& d) {
-          guard->post([alive, env = d.envelope] {
-            if (auto p = alive.lock()) (*p)->on_command(*env);
-          });
+        [alive](const Envelope& env) {
+          if (auto p = alive.lock()) (*p)->on_command(env);
         },
-        [guard, shared_done](core::Status bs) {
-          guard->post([shared_done, bs] {
-            if (*shared_done) (*shared_done)(bs);
-          });
+        [shared_done](core::Status bs) {
+          if (*shared_done) (*shared_done)(bs);
         });
     if (!id) {
       if (*shared_done) (*shared_done)(tl::unexpected(id.error()));
@@ -570,19 +567,11 @@ void Actor::start(std::function<void(core::Status)> done) {
 }
 
 asio::awaitable<core::Status> Actor::start(double time_limit_s) {
-  auto ev = std::make_shared<Event>();
-  auto result = std::make_shared<core::Status>(core::ok());
-  start([ev, result](core::Status s) {
-    *result = std::move(s);
-    ev->set();
-  });
-  core::Status w =
-      co_await ev->wait(impl_->executor, impl_->executor.now() + seconds(time_limit_s));
-  if (!w) {
-    co_return core::fail(w.error().code, "actor " + impl_->options.name +
-                                             ": queues not bound: " + w.error().message);
-  }
-  co_return *result;
+  auto op = await_started(
+      impl_->executor, [this](std::function<void(core::Status)> done) { start(std::move(done)); },
+      time_limit_s, "actor " + impl_->options.name + ": queues not bound");
+  core::Status s = co_await std::move(op);
+  co_return s;
 }
 
 void Actor::broadcast(MessageCode code, Json keywords) {

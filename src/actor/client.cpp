@@ -11,6 +11,7 @@
 #include <asio/detached.hpp>
 
 #include "actor/codec.hpp"
+#include "actor/dispatch.hpp"
 
 namespace lvmagp::actor {
 
@@ -222,22 +223,17 @@ Client::~Client() {
 
 void Client::start(std::function<void(core::Status)> done) {
   std::weak_ptr<Impl> weak = impl_;
-  auto guard = impl_->executor.guard();
   auto shared_done = std::make_shared<std::function<void(core::Status)>>(std::move(done));
-  auto id = impl_->transport.bind(
-      replies_queue(impl_->options.name),
-      [weak, guard](const Delivery& d) {
-        guard->post([weak, env = d.envelope] {
-          if (auto i = weak.lock()) i->handle_envelope(*env);
-        });
+  auto id = bind_on_executor(
+      impl_->transport, impl_->executor, replies_queue(impl_->options.name),
+      [weak](const Envelope& env) {
+        if (auto i = weak.lock()) i->handle_envelope(env);
       },
-      [guard, shared_done](core::Status s) {
-        guard->post([shared_done, s] {
-          if (*shared_done) (*shared_done)(s);
-        });
+      [shared_done](core::Status s) {
+        if (*shared_done) (*shared_done)(s);
       });
   if (!id) {
-    guard->post([shared_done, e = id.error()] {
+    impl_->executor.post([shared_done, e = id.error()] {
       if (*shared_done) (*shared_done)(tl::unexpected(e));
     });
     return;
@@ -246,20 +242,11 @@ void Client::start(std::function<void(core::Status)> done) {
 }
 
 asio::awaitable<core::Status> Client::start(double time_limit_s) {
-  auto ev = std::make_shared<Event>();
-  auto result = std::make_shared<core::Status>(core::ok());
-  start([ev, result](core::Status s) {
-    *result = std::move(s);
-    ev->set();
-  });
-  core::Status w =
-      co_await ev->wait(impl_->executor, impl_->executor.now() + seconds(time_limit_s));
-  if (!w) {
-    co_return core::fail(w.error().code,
-                         "client " + impl_->options.name +
-                             ": the replies queue was not bound: " + w.error().message);
-  }
-  co_return *result;
+  auto op = await_started(
+      impl_->executor, [this](std::function<void(core::Status)> done) { start(std::move(done)); },
+      time_limit_s, "client " + impl_->options.name + ": the replies queue was not bound");
+  core::Status s = co_await std::move(op);
+  co_return s;
 }
 
 asio::awaitable<CommandResult> Client::send_command(std::string consumer,

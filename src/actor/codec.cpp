@@ -31,6 +31,16 @@ core::Result<bool> bool_header(const Envelope& wire, std::string_view name, bool
                                            std::string(v->type_name()) + ", expected bool");
 }
 
+// At most kQuotedBytes of `text` (cut at a UTF-8 character boundary), with a note of the full
+// size when cut: an error reply quotes the command without echoing megabytes back.
+constexpr std::size_t kQuotedBytes = 200;
+std::string clipped(std::string_view text) {
+  if (text.size() <= kQuotedBytes) return std::string(text);
+  std::size_t n = kQuotedBytes;
+  while (n > 0 && (static_cast<unsigned char>(text[n]) & 0xC0) == 0x80) --n;
+  return std::string(text.substr(0, n)) + "... (" + std::to_string(text.size()) + " bytes)";
+}
+
 FieldValue optional_string(const std::optional<std::string>& s) {
   if (s.has_value()) return FieldValue{*s};
   return FieldValue{Void{}};
@@ -101,14 +111,15 @@ Reply command_decode_failure(const Envelope& wire, std::string_view actor_name,
   // Keep whichever ids are readable so the sender's client can match the failure.
   if (auto id = id_header(wire, "command_id"); id && id->has_value()) r.command_id = **id;
   if (auto id = id_header(wire, "commander_id"); id && id->has_value()) r.commander_id = **id;
-  // CLU quotes the full command string (actor name and body text) with repr().
+  // CLU quotes the full command string (actor name and body text) with repr(); we quote at most
+  // kQuotedBytes of it, so a 10 MB command or garbage body is not echoed back whole.
   std::string text = std::string(actor_name) + " ";
   if (auto body = parse_json(wire.body); body && body->is_object() &&
                                          body->contains("command_string") &&
                                          (*body)["command_string"].is_string()) {
-    text += (*body)["command_string"].get<std::string>();
+    text += clipped((*body)["command_string"].get_ref<const std::string&>());
   } else {
-    text += wire.body.substr(0, 200);  // a 10 MB garbage body is not echoed whole
+    text += clipped(wire.body);
   }
   r.keywords = Json::object();
   r.keywords["error"] =

@@ -45,8 +45,9 @@ class FieldTable {
   bool erase(std::string_view name);
 
   const std::vector<Field>& fields() const { return fields_; }
-  std::size_t size() const { return fields_.size(); }
-  bool empty() const { return fields_.empty(); }
+  // Defined below Field: std::vector<Field>::size() needs the complete type (clang insists).
+  std::size_t size() const;
+  bool empty() const;
 
   friend bool operator==(const FieldTable& a, const FieldTable& b);
 
@@ -107,6 +108,13 @@ struct Field {
     return a.name == b.name && a.value == b.value;
   }
 };
+
+inline std::size_t FieldTable::size() const {
+  return fields_.size();
+}
+inline bool FieldTable::empty() const {
+  return fields_.empty();
+}
 
 // CLU's one exchange (reference/lvm-software.md §1.1).
 inline constexpr std::string_view kCluExchange = "sdss_exchange";

@@ -12,8 +12,9 @@ content_type text/json, timestamp; '>' {} internal first):
   add A B   -> 'i' {"text": "adding"}, ':' {"sum": A + B}
   nan       -> ':' {"value": NaN}
   fail      -> 'f' {"error": "asked to fail"}
+  quit      -> ':' {"text": "Bye."}, then the actor exits
   anything else -> 'f' {"error": "Command '<body>' does not exist or cannot be parsed."}
-Exits after LIFETIME_S seconds.
+Exits after LIFETIME_S seconds at the latest.
 """
 import json
 import sys
@@ -62,14 +63,18 @@ def main():
             write(props, headers, ":", {"value": float("nan")})
         elif words == ["fail"]:
             write(props, headers, "f", {"error": "asked to fail"})
+        elif words == ["quit"]:
+            write(props, headers, ":", {"text": "Bye."})
+            quitting.append(True)
         else:
             write(props, headers, "f",
                   {"error": "Command %r does not exist or cannot be parsed." % cmd})
 
+    quitting = []
     ch.basic_consume(name + "_commands", on_command)
     print("READY", flush=True)
     deadline = time.time() + lifetime
-    while time.time() < deadline:
+    while time.time() < deadline and not quitting:
         conn.process_data_events(time_limit=0.1)
     conn.close()
 

@@ -5,6 +5,7 @@
 // wait has a time limit.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,9 +13,10 @@
 #include <sstream>
 #include <thread>
 
+#include <CLI/CLI.hpp>
 #include <asio/co_spawn.hpp>
 
-#include "../../support/rabbitmq_broker.hpp"
+#include "../../support/broker_suite.hpp"
 #include "actor/actor.hpp"
 #include "actor/amqp_transport.hpp"
 #include "actor/client.hpp"
@@ -26,7 +28,6 @@ namespace {
 
 using namespace std::chrono_literals;
 
-const std::string kScript = std::string(LVMAGP_SOURCE_DIR) + "/tests/support/rabbitmq.sh";
 const std::string kPikaClient = std::string(LVMAGP_SOURCE_DIR) + "/tests/actor/pika_clu_client.py";
 const std::string kPikaActor = std::string(LVMAGP_SOURCE_DIR) + "/tests/actor/pika_clu_actor.py";
 
@@ -113,50 +114,18 @@ std::vector<CommandDef> test_commands() {
           make_command("wait", "Waits.", {argument("SECONDS", {.type = ParamType::float_type()})},
                        [](CommandContext& c) -> asio::awaitable<void> {
                          c.info("waiting");
-                         if (co_await c.sleep_for(seconds(c.param("seconds").get<double>()))) {
-                           c.finish("waited");
-                         }
-                       })};
+                         // No temporaries inside co_await (GCC 12): the awaitable first.
+                         const double wait_s = c.param("seconds").get<double>();
+                         auto sleep = c.sleep_for(seconds(wait_s));
+                         if (co_await std::move(sleep)) c.finish("waited");
+                       }),
+          make_sync_command("crash", "Ends with a critical failure.", {}, [](CommandContext& c) {
+            c.write(MessageCode::kCritical, Json{{"error", "on fire"}});
+          })};
 }
 
-class ActorBroker : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    if (!testing::RabbitMqBroker::available(kScript)) return;
-    std::string err;
-    broker_ = testing::RabbitMqBroker::start(kScript, &err).release();
-    error_ = err;
-  }
-  static void TearDownTestSuite() {
-    delete broker_;
-    broker_ = nullptr;
-  }
-  void SetUp() override {
-    if (!testing::RabbitMqBroker::available(kScript))
-      GTEST_SKIP() << "rabbitmq-server is not installed";
-    ASSERT_NE(broker_, nullptr) << "private RabbitMQ did not start: " << error_;
-  }
-  static std::vector<std::string> run_python(const std::string& script, const std::string& args,
-                                             int* status,
-                                             const std::function<void()>& after_ready = {}) {
-    const std::string cmd =
-        "/usr/bin/python3 '" + script + "' '" + broker_->url() + "' " + args + " 2>&1";
-    FILE* f = popen(cmd.c_str(), "r");
-    std::vector<std::string> lines;
-    if (f == nullptr) return lines;
-    char buf[65536];
-    while (std::fgets(buf, sizeof(buf), f) != nullptr) {
-      std::string line(buf);
-      if (!line.empty() && line.back() == '\n') line.pop_back();
-      lines.push_back(line);
-      if (line == "READY" && after_ready) after_ready();
-    }
-    *status = pclose(f);
-    return lines;
-  }
-  static inline testing::RabbitMqBroker* broker_ = nullptr;
-  static inline std::string error_;
-};
+// One broker for the whole suite (a node takes seconds to boot).
+class ActorBroker : public testing::BrokerSuite {};
 
 std::string joined(const std::vector<std::string>& lines) {
   std::string s;
@@ -215,7 +184,10 @@ TEST_F(ActorBroker, CppClientDrivesAPikaCluActor) {
   const KeywordModel* m = c.models().find("lvm.py.actor");
   ASSERT_NE(m, nullptr);
   EXPECT_DOUBLE_EQ(m->get("sum")->value.get<double>(), 5.5);
+  CommandResult quit = node.run(c.send_command("lvm.py.actor", "quit", o));
+  EXPECT_TRUE(quit.ok()) << quit.error_text();
   peer.join();
+  EXPECT_EQ(status, 0);
 }
 
 TEST_F(ActorBroker, BrokerRestartDuringACommandEndsItAndTheActorServesAfter) {
@@ -242,8 +214,9 @@ TEST_F(ActorBroker, BrokerRestartDuringACommandEndsItAndTheActorServesAfter) {
   CommandResult r = f.get();
   EXPECT_FALSE(r.timed_out);
   EXPECT_TRUE(r.ok() || r.status == CommandStatus::kFailed) << static_cast<int>(r.status);
-  if (!r.ok())
+  if (!r.ok()) {
     EXPECT_NE(r.error_text().find("Lost the connection"), std::string::npos) << r.error_text();
+  }
   ASSERT_TRUE(broker_->start_node());
   // Both reconnect with backoff; then the actor serves again (retry ping until it answers).
   bool served = false;
@@ -263,12 +236,22 @@ TEST_F(ActorBroker, SendCliPrintsRepliesAndMapsCodesToExitStatus) {
   o.name = "lvm.test.cli";
   node.actor(o, test_commands());
   auto send = [&](std::vector<std::string> args, std::string* out_text) {
-    std::vector<std::string> argv = {"lvmagp", "send"};
+    // `lvmagp send ARGS...` as commands_main.cpp runs it, with only the send subcommand.
+    std::vector<std::string> argv = {"send"};
     argv.insert(argv.end(), args.begin(), args.end());
-    std::vector<const char*> ptrs;
-    for (const auto& a : argv) ptrs.push_back(a.c_str());
+    std::reverse(argv.begin(), argv.end());  // CLI11 parses a reversed vector
     std::ostringstream out, err;
-    int code = app::run(static_cast<int>(ptrs.size()), ptrs.data(), out, err);
+    app::Context ctx{out, err};
+    CLI::App root("lvmagp");
+    root.require_subcommand(1);
+    app::add_send_command(root, ctx);
+    int code = 0;
+    try {
+      root.parse(argv);
+      code = ctx.exit_code;
+    } catch (const CLI::ParseError& e) {
+      code = root.exit(e, out, err) == 0 ? 0 : 2;
+    }
     *out_text = out.str() + err.str();
     return code;
   };
@@ -279,6 +262,10 @@ TEST_F(ActorBroker, SendCliPrintsRepliesAndMapsCodesToExitStatus) {
   EXPECT_EQ(send({"lvm.test.cli", "ping", "--amqp", url, "--json"}, &text), 0) << text;
   EXPECT_NE(text.find("\"code\": \":\""), std::string::npos) << text;
   EXPECT_EQ(send({"lvm.test.cli", "fly", "--amqp", url}, &text), 1) << text;
+  EXPECT_NE(text.find("Command 'fly' does not exist or cannot be parsed."), std::string::npos)
+      << text;
+  EXPECT_EQ(send({"lvm.test.cli", "crash", "--amqp", url}, &text), 2) << text;
+  EXPECT_NE(text.find("on fire"), std::string::npos) << text;
   EXPECT_EQ(send({"lvm.nobody", "ping", "--amqp", url}, &text), 1) << text;
   EXPECT_NE(text.find("Failed routing message to consumer 'lvm.nobody'."), std::string::npos);
   EXPECT_EQ(send({"lvm.test.cli", "wait 30", "--amqp", url, "--timeout", "1"}, &text), 3) << text;
