@@ -33,8 +33,15 @@ using FieldArray = std::vector<FieldValue>;
 // returns the first.
 class FieldTable {
  public:
-  FieldTable() = default;
+  // The special members are defined below Field: std::vector<Field> needs the complete type
+  // for them (clang instantiates them where FieldValue's variant first uses FieldTable).
+  FieldTable();
   FieldTable(std::initializer_list<Field> fields);
+  FieldTable(const FieldTable&);
+  FieldTable(FieldTable&&) noexcept;
+  FieldTable& operator=(const FieldTable&);
+  FieldTable& operator=(FieldTable&&) noexcept;
+  ~FieldTable();
 
   // The value of `name`, or nullptr.
   const FieldValue* find(std::string_view name) const;
@@ -109,6 +116,12 @@ struct Field {
   }
 };
 
+inline FieldTable::FieldTable() = default;
+inline FieldTable::FieldTable(const FieldTable&) = default;
+inline FieldTable::FieldTable(FieldTable&&) noexcept = default;
+inline FieldTable& FieldTable::operator=(const FieldTable&) = default;
+inline FieldTable& FieldTable::operator=(FieldTable&&) noexcept = default;
+inline FieldTable::~FieldTable() = default;
 inline std::size_t FieldTable::size() const {
   return fields_.size();
 }
