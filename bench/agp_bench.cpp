@@ -13,6 +13,9 @@
 #include "core/observed.hpp"
 #include "devices/sim_drivers.hpp"
 
+// GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
 namespace {
 
 using namespace lvmagp;

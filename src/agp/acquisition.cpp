@@ -10,6 +10,9 @@
 #include "core/observed.hpp"
 #include "optics/siderostat.hpp"
 
+// GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
 namespace lvmagp::agp {
 
 using core::ErrorCode;

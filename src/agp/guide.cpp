@@ -18,6 +18,9 @@
 #include "control/offsets.hpp"
 #include "control/pid.hpp"
 
+// GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
 namespace lvmagp::agp {
 
 using core::ErrorCode;

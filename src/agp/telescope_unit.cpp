@@ -12,6 +12,9 @@
 #include "astrometry/fit_tan.hpp"
 #include "image/daofind.hpp"
 
+// GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
 namespace lvmagp::agp {
 
 using core::ErrorCode;

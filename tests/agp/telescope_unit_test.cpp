@@ -15,6 +15,9 @@
 #include "devices/sim_drivers.hpp"
 #include "sim/truth.hpp"
 
+// GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
 namespace lvmagp::agp {
 namespace {
 
