@@ -184,15 +184,16 @@ double evaluate_fit(FocusCurveModel model, const Eigen::Vector3d& p, double u) {
   return hyperbola(p, u);
 }
 
-CurveFit fit_curve(FocusCurveModel model, const Data& d, int max_iterations) {
-  return model == FocusCurveModel::kQuadratic ? fit_quadratic(d) : fit_hyperbola(d, max_iterations);
+// d(FWHM)/d(params) at u.
+Eigen::Vector3d model_gradient(FocusCurveModel model, const Eigen::Vector3d& p, double u) {
+  if (model == FocusCurveModel::kQuadratic) return {1.0, u, u * u};
+  const double q = (u - p[1]) / p[2];
+  const double h = std::sqrt(1.0 + q * q);
+  return {h, -p[0] * q / (h * p[2]), -p[0] * q * q / (h * p[2])};
 }
 
-double median(std::vector<double> v) {
-  auto mid = v.begin() + v.size() / 2;
-  std::nth_element(v.begin(), mid, v.end());
-  if (v.size() % 2 == 1) return *mid;
-  return 0.5 * (*mid + *std::max_element(v.begin(), mid));
+CurveFit fit_curve(FocusCurveModel model, const Data& d, int max_iterations) {
+  return model == FocusCurveModel::kQuadratic ? fit_quadratic(d) : fit_hyperbola(d, max_iterations);
 }
 
 }  // namespace
@@ -296,7 +297,9 @@ core::Result<FocusFit> fit_focus_curve(std::span<const FocusPoint> points,
     return out;
   }
 
-  // Fit; clip the worst point while it is beyond clip_sigma of the robust scatter.
+  // Fit; clip the worst point while its deleted residual (against the fit without it, so an
+  // outlier cannot hide by pulling the curve) is beyond clip_sigma of its error combined with the
+  // prediction's, both scaled by max(1, reduced chi^2 of that fit).
   CurveFit fit;
   int n_used = n_usable;
   for (int round = 0;; ++round) {
@@ -304,24 +307,32 @@ core::Result<FocusFit> fit_focus_curve(std::span<const FocusPoint> points,
     if (!fit.converged || round >= options.max_clip_iterations || n_used - 1 < options.min_points) {
       break;
     }
-    std::vector<double> z;
     std::size_t worst = 0;
     double worst_z = -1.0;
     for (std::size_t i = 0; i < d.u.size(); ++i) {
       if (!d.used[i]) continue;
+      Data without = d;
+      without.used[i] = false;
+      const CurveFit loo = fit_curve(options.model, without, options.max_iterations);
+      if (!loo.converged) continue;
+      double chi2 = 0.0;
+      for (std::size_t k = 0; k < d.u.size(); ++k) {
+        if (!without.used[k]) continue;
+        const double r = (d.y[k] - evaluate_fit(options.model, loo.params, d.u[k])) / d.sigma[k];
+        chi2 += r * r;
+      }
+      const int loo_dof = n_used - 1 - 3;
+      const double scale = loo_dof > 0 ? std::max(1.0, chi2 / loo_dof) : 1.0;
+      const Eigen::Vector3d g = model_gradient(options.model, loo.params, d.u[i]);
+      const double var = (d.sigma[i] * d.sigma[i] + g.dot(loo.covariance * g)) * scale;
       const double zi =
-          std::abs(d.y[i] - evaluate_fit(options.model, fit.params, d.u[i])) / d.sigma[i];
-      z.push_back(zi);
+          std::abs(d.y[i] - evaluate_fit(options.model, loo.params, d.u[i])) / std::sqrt(var);
       if (zi > worst_z) {
         worst_z = zi;
         worst = i;
       }
     }
-    // 1.4826 MAD: the Gaussian sigma of the normalised residuals, never below 1 (the stated
-    // errors are trusted unless the scatter says they are too small).
-    const double mad = median(z);  // residuals scatter about 0: median |z| is the MAD
-    const double scale = std::max(1.0, 1.4826 * mad);
-    if (worst_z <= options.clip_sigma * scale) break;
+    if (worst_z <= options.clip_sigma) break;
     d.used[worst] = false;
     --n_used;
   }

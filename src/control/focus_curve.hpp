@@ -50,8 +50,9 @@ struct FocusFitOptions {
   int min_points = 3;
   // Points measured on fewer stars are not used. Default 1.
   int min_stars = 1;
-  // A point is clipped when |residual| / error > clip_sigma x max(1, robust scatter of the
-  // normalised residuals), the worst one per round. Default 3.
+  // The worst point is clipped, one per round, when its deleted residual (against the fit
+  // without it) exceeds clip_sigma x sqrt(error^2 + prediction variance), both scaled by
+  // max(1, that fit's reduced chi^2). Default 3.
   double clip_sigma = 3.0;
   // Clipping rounds. Default 2 (a 7-point sweep loses at most 2 points).
   int max_clip_iterations = 2;

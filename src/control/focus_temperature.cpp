@@ -24,6 +24,7 @@ void temperature_spread(std::span<const FocusTemperatureSample> s, const std::ve
 
 struct Line {
   double offset = 0, slope = 0, var_offset = 0, var_slope = 0, chi2 = 0;
+  double tbar = 0, var_mean = 0;  // weighted mean temperature, variance of the focus there
 };
 
 Line fit_line(std::span<const FocusTemperatureSample> s, const std::vector<bool>& used,
@@ -52,6 +53,8 @@ Line fit_line(std::span<const FocusTemperatureSample> s, const std::vector<bool>
   l.offset = ybar - l.slope * tbar;
   l.var_slope = 1.0 / stt;
   l.var_offset = 1.0 / sw + tbar * tbar / stt;
+  l.tbar = tbar;
+  l.var_mean = 1.0 / sw;
   for (std::size_t i = 0; i < s.size(); ++i) {
     if (!used[i]) continue;
     const double r = (s[i].best_focus_dt - (l.offset + l.slope * s[i].temperature_degc)) / sigma[i];
@@ -127,29 +130,33 @@ core::Result<FocusTemperatureFit> refit_focus_temperature(
     return out;
   }
 
+  // Clip the worst deleted residual (against the line fitted without the sample, so an outlier
+  // cannot hide by pulling the line), scaled by max(1, that fit's reduced chi^2).
   Line line = fit_line(samples, out.used, sigma);
   for (int round = 0; round < options.max_clip_iterations && out.n_used > 3; ++round) {
-    std::vector<double> z;
     std::size_t worst = 0;
     double worst_z = -1;
     for (std::size_t i = 0; i < samples.size(); ++i) {
       if (!out.used[i]) continue;
-      const double zi = std::abs(samples[i].best_focus_dt -
-                                 (line.offset + line.slope * samples[i].temperature_degc)) /
-                        sigma[i];
-      z.push_back(zi);
+      std::vector<bool> without = out.used;
+      without[i] = false;
+      if (!enough(without, nullptr)) continue;
+      const Line l = fit_line(samples, without, sigma);
+      const int dof = out.n_used - 1 - 2;
+      const double scale = dof > 0 ? std::max(1.0, l.chi2 / dof) : 1.0;
+      const double t = samples[i].temperature_degc;
+      // Prediction variance of the line at t: 1 / sum(w) + (t - tbar)^2 / sum(w dt^2).
+      const double var =
+          (sigma[i] * sigma[i] + l.var_mean + (t - l.tbar) * (t - l.tbar) * l.var_slope) * scale;
+      const double zi =
+          std::abs(samples[i].best_focus_dt - (l.offset + l.slope * t)) / std::sqrt(var);
       if (zi > worst_z) {
         worst_z = zi;
         worst = i;
       }
     }
-    auto mid = z.begin() + z.size() / 2;
-    std::nth_element(z.begin(), mid, z.end());
-    if (worst_z <= options.clip_sigma * std::max(1.0, 1.4826 * *mid)) break;
-    std::vector<bool> next = out.used;
-    next[worst] = false;
-    if (!enough(next, nullptr)) break;
-    out.used = std::move(next);
+    if (worst_z <= options.clip_sigma) break;
+    out.used[worst] = false;
     --out.n_used;
     line = fit_line(samples, out.used, sigma);
   }

@@ -43,7 +43,8 @@ struct FocusTemperatureFitOptions {
   // Smallest span of the used temperatures for a refit, deg C. Default 0.5 (a smaller span
   // leaves the slope to noise).
   double min_span_degc = 0.5;
-  // Samples beyond clip_sigma x max(1, robust scatter) of their error are rejected, one per round.
+  // The worst sample is rejected, one per round, when its deleted residual exceeds clip_sigma
+  // x its error (with the line's prediction error, scaled by max(1, reduced chi^2)).
   // Default 3.
   double clip_sigma = 3.0;
   int max_clip_iterations = 3;

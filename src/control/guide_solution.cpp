@@ -254,15 +254,19 @@ core::Result<GuideSolution> solve_guide(std::span<const StarPair> pairs,
   out.ra_error_arcsec = xi_eta[0] * kRadToArcsec;
   out.dec_error_arcsec = xi_eta[1] * kRadToArcsec;
 
-  // Measured CD = reference CD * A^-1 (wcs.hpp Note 3: PA = atan2(CD1_2, CD2_2)).
-  const auto& cd = reference_wcs.tan_parameters().cd;
-  const Complex inv = 1.0 / sim.a;  // A^-1 = [[u, -v], [v, u]] for inv = u + i v
-  const double u = inv.real(), v = inv.imag();
-  const double cd12 = cd[0] * -v + cd[1] * u;
-  const double cd22 = cd[2] * -v + cd[3] * u;
-  const double pa_measured = std::atan2(cd12, cd22);
-  const double pa_reference = std::atan2(cd[1], cd[3]);
-  out.pa_error = core::Angle::from_rad(pa_measured - pa_reference).wrap_pm180();
+  // PA of +y at each pointing, east of its own local north: the +y pixel line is a great
+  // circle in TAN, so the PA towards the sky one pixel up is its direction there. The measured
+  // +y step at g came from (i - t) / a in reference pixels.
+  const Complex source_up = g + (Complex(0.0, 1.0) - sim.t) / sim.a;
+  auto measured_up = reference_wcs.pixel_to_sky(source_up.real(), source_up.imag());
+  auto reference_up = reference_wcs.pixel_to_sky(guide_x_ff, guide_z_ff + 1.0);
+  if (!measured_up) return tl::unexpected(measured_up.error());
+  if (!reference_up) return tl::unexpected(reference_up.error());
+  const core::Angle pa_measured =
+      core::position_angle(measured->ra, measured->dec, measured_up->ra, measured_up->dec);
+  const core::Angle pa_reference =
+      core::position_angle(reference->ra, reference->dec, reference_up->ra, reference_up->dec);
+  out.pa_error = (pa_measured - pa_reference).wrap_pm180();
   return out;
 }
 

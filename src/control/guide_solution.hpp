@@ -81,9 +81,11 @@ struct GuideSolution {
   // At the guide pixel: the sky there now, and what the reference WCS puts there.
   core::SkyPosition measured_pointing;
   core::SkyPosition reference_pointing;
-  // measured - reference on the sky (Note 1): east (dRA cos Dec) and north, arcsec.
+  // measured - reference on the sky (Note 1): gnomonic standard coordinates of the measured
+  // pointing about the reference (east ~ dRA cos Dec, north), arcsec.
   double ra_error_arcsec = 0.0, dec_error_arcsec = 0.0;
-  // PA of the measured field's +y minus the reference's, wrapped to [-180, 180) deg.
+  // PA of the measured field's +y (east of north at the measured pointing) minus the
+  // reference's (at the reference pointing), wrapped to [-180, 180) deg.
   core::Angle pa_error;
   // Per pair, in input order.
   std::vector<StarResidual> residuals;

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <string>
 
+#include <Eigen/Geometry>
 #include <Eigen/LU>
 
 namespace lvmagp::control {
