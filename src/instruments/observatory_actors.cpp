@@ -21,7 +21,10 @@ core::Result<std::unique_ptr<ObservatoryActors>> ObservatoryActors::create(
   auto transport_for = [&](const std::string& name) -> core::Result<actor::Transport*> {
     auto t = connect(name);
     if (!t) return tl::unexpected(t.error());
-    if (!*t) return core::fail(core::ErrorCode::kUnavailable, "no transport for " + name);
+    if (!*t) {
+      if (options.skip_missing_transports) return static_cast<actor::Transport*>(nullptr);
+      return core::fail(core::ErrorCode::kUnavailable, "no transport for " + name);
+    }
     out->transports_.push_back(std::move(*t));
     return out->transports_.back().get();
   };
@@ -30,57 +33,52 @@ core::Result<std::unique_ptr<ObservatoryActors>> ObservatoryActors::create(
     out->actors_.push_back(std::move(*a));
     return core::ok();
   };
+  // Creates the actor `name` on its own connection (skipped when the factory gives none).
+  auto serve = [&](const std::string& name, const auto& make) -> core::Status {
+    auto t = transport_for(name);
+    if (!t) return tl::unexpected(t.error());
+    if (*t == nullptr) return core::ok();
+    return add(make(**t));
+  };
   for (const auto& tel : tels) {
     auto devs = devices::make_sim_devices(observatory, executor, tel);
     if (!devs) return tl::unexpected(devs.error());
     out->devices_.push_back(*devs);
     const devices::TelescopeDevices& d = out->devices_.back();
     const std::string prefix = "lvm." + tel + ".";
-    {
+    core::Status st = serve(prefix + "pwi", [&](actor::Transport& t) {
       PwiActorOptions o;
       o.name = prefix + "pwi";
       o.site = observatory.config().site;
       o.status_period_s = options.status_period_s;
-      auto t = transport_for(o.name);
-      if (!t) return tl::unexpected(t.error());
-      if (auto st = add(make_pwi_actor(o, d.mount, **t, executor)); !st)
-        return tl::unexpected(st.error());
+      return make_pwi_actor(o, d.mount, t, executor);
+    });
+    if (st && d.focuser) {
+      st = serve(prefix + "foc", [&](actor::Transport& t) {
+        return make_focuser_actor({.name = prefix + "foc"}, d.focuser, t, executor);
+      });
     }
-    if (d.focuser) {
-      TanActorOptions o;
-      o.name = prefix + "foc";
-      auto t = transport_for(o.name);
-      if (!t) return tl::unexpected(t.error());
-      if (auto st = add(make_focuser_actor(o, d.focuser, **t, executor)); !st)
-        return tl::unexpected(st.error());
+    if (st && d.kmirror) {
+      st = serve(prefix + "km", [&](actor::Transport& t) {
+        return make_kmirror_actor({.name = prefix + "km"}, d.kmirror, t, executor);
+      });
     }
-    if (d.kmirror) {
-      TanActorOptions o;
-      o.name = prefix + "km";
-      auto t = transport_for(o.name);
-      if (!t) return tl::unexpected(t.error());
-      if (auto st = add(make_kmirror_actor(o, d.kmirror, **t, executor)); !st)
-        return tl::unexpected(st.error());
+    if (st && d.fiber_selector) {
+      st = serve(prefix + "fibsel", [&](actor::Transport& t) {
+        return make_fiber_selector_actor({.name = prefix + "fibsel"}, d.fiber_selector, t,
+                                         executor);
+      });
     }
-    if (d.fiber_selector) {
-      TanActorOptions o;
-      o.name = prefix + "fibsel";
-      auto t = transport_for(o.name);
-      if (!t) return tl::unexpected(t.error());
-      if (auto st = add(make_fiber_selector_actor(o, d.fiber_selector, **t, executor)); !st) {
-        return tl::unexpected(st.error());
-      }
+    if (st && !d.cameras.empty()) {
+      st = serve(prefix + "agcam", [&](actor::Transport& t) {
+        AgcamActorOptions o;
+        o.name = prefix + "agcam";
+        o.telescope = tel;
+        o.data_dir = options.data_dir;
+        return make_agcam_actor(o, d.cameras, t, executor);
+      });
     }
-    if (!d.cameras.empty()) {
-      AgcamActorOptions o;
-      o.name = prefix + "agcam";
-      o.telescope = tel;
-      o.data_dir = options.data_dir;
-      auto t = transport_for(o.name);
-      if (!t) return tl::unexpected(t.error());
-      if (auto st = add(make_agcam_actor(o, d.cameras, **t, executor)); !st)
-        return tl::unexpected(st.error());
-    }
+    if (!st) return tl::unexpected(st.error());
   }
   return out;
 }

@@ -32,6 +32,9 @@ struct ObservatoryActorsOptions {
   std::string data_dir;
   // lvmpwi's status broadcast period, s; 0 disables it. Default 1.
   double status_period_s = 1.0;
+  // When `connect` returns a null transport for an actor, leave that actor out instead of
+  // failing (`lvmagp actor KIND` serves one actor). Default false.
+  bool skip_missing_transports = false;
 };
 
 class ObservatoryActors {

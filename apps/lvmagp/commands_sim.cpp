@@ -1,0 +1,211 @@
+// lvmagp sim: the simulated observatory's instrument actors; lvmagp actor pwi|foc|km|fibsel|agcam:
+// one of them, as a deployment container runs it.
+//
+//   lvmagp sim [--config FILE] [--telescopes sci,skye,skyw,spec] [--amqp URL] [--speed X]
+//              [--data-dir DIR] [--seed N]
+//   lvmagp actor KIND --telescope T [--amqp URL] [--config FILE] [--speed X] [--data-dir DIR]
+//
+// `sim` starts lvm.<tel>.pwi, .foc, .km, .agcam and lvm.spec.fibsel for the chosen telescopes of
+// a SimulatedObservatory (instruments/observatory_actors.hpp), on the in-process bus (the
+// default: an embedded observatory nobody outside the process reaches) or on RabbitMQ with
+// --amqp (or LVMAGP_AMQP_URL for `actor`), in real time or --speed X times faster (ScaledClock).
+// Both run until SIGINT or SIGTERM. Exit status: 0 after a signal, 1 when an actor of that name
+// already runs on the broker, 2 bad arguments or configuration, 4 no broker reachable.
+#include <csignal>
+#include <memory>
+#include <ostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <asio/co_spawn.hpp>
+#include <asio/signal_set.hpp>
+
+#include "actor/executor.hpp"
+#include "actor/inprocess_bus.hpp"
+#include "astrometry/catalog.hpp"
+#include "core/config.hpp"
+#include "instruments/observatory_actors.hpp"
+#include "lvmagp/actor_cli.hpp"
+#include "lvmagp/commands.hpp"
+#include "sim/observatory.hpp"
+
+namespace lvmagp::app {
+namespace {
+
+struct SimOptions {
+  std::string config;
+  std::string telescopes = "sci,skye,skyw,spec";
+  std::string amqp;
+  double speed = 1.0;
+  std::string data_dir;
+  std::uint64_t seed = 1;
+  // `actor` only:
+  std::string kind;
+  std::string telescope;
+};
+
+std::vector<std::string> split_csv(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+// Runs the chosen actors; `only_kind` empty: all of them (`sim`), else the one actor of that
+// kind (`actor KIND`).
+int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool require_broker,
+            const std::string& only_kind) {
+  const std::string url = require_broker ? actor_cli::broker_url(o.amqp) : o.amqp;
+  if (require_broker && url.empty()) {
+    ctx.err << actor_cli::no_broker_message(command) << "\n";
+    return actor_cli::kExitCannotConnect;
+  }
+  if (!(o.speed > 0.0)) {
+    ctx.err << "lvmagp " << command << ": --speed " << o.speed << " must be > 0\n";
+    return 2;
+  }
+  core::ObservatoryConfig config = core::default_observatory_config();
+  if (!o.config.empty()) {
+    auto c = core::load_observatory_config(o.config);
+    if (!c) {
+      ctx.err << "lvmagp " << command << ": " << c.error().message << "\n";
+      return 2;
+    }
+    config = *c;
+  }
+  std::vector<std::string> tels =
+      only_kind.empty() ? split_csv(o.telescopes) : std::vector<std::string>{o.telescope};
+  for (const auto& t : tels) {
+    if (config.telescopes.find(t) == config.telescopes.end()) {
+      ctx.err << "lvmagp " << command << ": unknown telescope '" << t << "' (known:";
+      for (const auto& [name, tc] : config.telescopes) ctx.err << " " << name;
+      ctx.err << ")\n";
+      return 2;
+    }
+  }
+  // Only the chosen telescopes are simulated.
+  for (auto it = config.telescopes.begin(); it != config.telescopes.end();) {
+    it = std::find(tels.begin(), tels.end(), it->first) == tels.end() ? config.telescopes.erase(it)
+                                                                      : std::next(it);
+  }
+  core::RealClock real;
+  std::unique_ptr<core::Clock> scaled;
+  core::Clock* clock = &real;
+  if (o.speed != 1.0) {
+    scaled = std::make_unique<core::ScaledClock>(real.now(), o.speed);
+    clock = scaled.get();
+  }
+  auto cat = astrometry::default_catalog({});
+  if (!cat) {
+    ctx.err << "lvmagp " << command << ": " << cat.error().message << "\n";
+    return 2;
+  }
+  if (!cat->warning.empty()) ctx.err << "lvmagp " << command << ": " << cat->warning << "\n";
+  sim::SimulatedObservatoryOptions so;
+  so.seed = o.seed;
+  auto obs = sim::SimulatedObservatory::create(config, so, *clock, cat->catalog);
+  if (!obs) {
+    ctx.err << "lvmagp " << command << ": " << obs.error().message << "\n";
+    return 2;
+  }
+  actor::InProcessBus bus;
+  std::string connect_error;
+  instruments::TransportFactory connect =
+      [&](const std::string& name) -> core::Result<std::unique_ptr<actor::Transport>> {
+    if (url.empty()) return bus.connect(name);
+    auto t = actor_cli::connect(*clock, url, name, 10.0, &connect_error);
+    if (!t) return core::fail(core::ErrorCode::kUnavailable, connect_error);
+    return std::unique_ptr<actor::Transport>(std::move(t));
+  };
+  if (!only_kind.empty()) {
+    // One actor: wrap the factory so only the chosen kind's connection is made.
+    const std::string wanted = "lvm." + o.telescope + "." + only_kind;
+    connect = [inner = connect,
+               wanted](const std::string& name) -> core::Result<std::unique_ptr<actor::Transport>> {
+      if (name != wanted) return std::unique_ptr<actor::Transport>();
+      return inner(name);
+    };
+  }
+  actor::Executor ex(*clock);
+  instruments::ObservatoryActorsOptions ao;
+  ao.telescopes = tels;
+  ao.data_dir = o.data_dir;
+  ao.skip_missing_transports = !only_kind.empty();
+  auto actors = instruments::ObservatoryActors::create(**obs, ex, connect, ao);
+  if (!actors) {
+    ctx.err << "lvmagp " << command << ": " << actors.error().message << "\n";
+    return actors.error().code == core::ErrorCode::kUnavailable ? actor_cli::kExitCannotConnect : 2;
+  }
+  if ((*actors)->size() == 0) {
+    ctx.err << "lvmagp " << command << ": telescope " << o.telescope << " has no " << only_kind
+            << "\n";
+    return 2;
+  }
+  int exit_code = 0;
+  asio::signal_set signals(ex.io(), SIGINT, SIGTERM);
+  signals.async_wait([&](const std::error_code& e, int) {
+    if (!e) ex.stop();
+  });
+  asio::co_spawn(
+      ex.io(),
+      [&]() -> asio::awaitable<void> {
+        auto op = (*actors)->start(10.0);
+        core::Status st = co_await std::move(op);
+        if (!st) {
+          ctx.err << "lvmagp " << command << ": " << st.error().message << "\n";
+          exit_code = st.error().code == core::ErrorCode::kBusy ? 1 : actor_cli::kExitCannotConnect;
+          ex.stop();
+          co_return;
+        }
+        ctx.out << "lvmagp " << command << ": " << (*actors)->size() << " actors running on "
+                << (url.empty() ? std::string("the in-process bus") : "amqp") << " at speed "
+                << o.speed << ":";
+        for (const auto& n : (*actors)->actor_names()) ctx.out << " " << n;
+        ctx.out << "\n" << std::flush;
+      },
+      [](std::exception_ptr) {});
+  ex.run();
+  signals.cancel();
+  actors->reset();
+  return exit_code;
+}
+
+void add_common(CLI::App* c, SimOptions& o) {
+  c->add_option("--config", o.config, "observatory YAML (default: LVM at LCO)");
+  c->add_option("--amqp", o.amqp,
+                "broker URL amqp://user:password@host:port/vhost (default: LVMAGP_AMQP_URL)");
+  c->add_option("--speed", o.speed, "simulated seconds per real second")->capture_default_str();
+  c->add_option("--data-dir", o.data_dir, "where lvm.<tel>.agcam writes frames (default: none)");
+  c->add_option("--seed", o.seed, "simulation seed")->capture_default_str();
+}
+
+}  // namespace
+
+void add_sim_command(CLI::App& app, Context& ctx) {
+  auto o = std::make_shared<SimOptions>();
+  CLI::App* c = app.add_subcommand(
+      "sim",
+      "Run the simulated observatory's instrument actors (in-process, or RabbitMQ with --amqp)");
+  add_common(c, *o);
+  c->add_option("--telescopes", o->telescopes, "comma-separated telescopes")->capture_default_str();
+  c->callback([o, &ctx] { ctx.exit_code = run_sim(*o, ctx, "sim", false, ""); });
+}
+
+void add_instrument_actor_commands(CLI::App& actor_group, Context& ctx) {
+  for (const char* kind : {"pwi", "foc", "km", "fibsel", "agcam"}) {
+    auto o = std::make_shared<SimOptions>();
+    o->kind = kind;
+    CLI::App* c = actor_group.add_subcommand(
+        kind, std::string("Run lvm.<telescope>.") + kind + " over the simulator on RabbitMQ");
+    add_common(c, *o);
+    c->add_option("--telescope", o->telescope, "sci, skye, skyw or spec")->required();
+    c->callback([o, &ctx] { ctx.exit_code = run_sim(*o, ctx, "actor " + o->kind, true, o->kind); });
+  }
+}
+
+}  // namespace lvmagp::app
