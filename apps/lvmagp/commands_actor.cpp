@@ -110,6 +110,7 @@ void add_actor_command(CLI::App& app, Context& ctx) {
   echo->add_option("--version", options->version, "version the actor reports")
       ->capture_default_str();
   echo->callback([options, &ctx] { ctx.exit_code = run_echo(*options, ctx); });
+  add_instrument_actor_commands(*group, ctx);
 }
 
 }  // namespace lvmagp::app
