@@ -16,8 +16,7 @@ build: setup
 
 demo: build
 	mkdir -p $(OUT)
-	build/dev/apps/lvmagp render --ra 83.822 --dec -5.391 --pa 0 --exptime 5 --seeing 1.5 \
-	  -o $(OUT)/render.fits --truth $(OUT)/render_truth.csv
+	build/dev/apps/lvmagp demo --out $(OUT)
 
 test: build
 	ctest --preset dev -j2

@@ -1,0 +1,93 @@
+// lvmagp demo, driven in-process: a short run (2 minutes of guiding instead of 15) prints the
+// JSON shape of issue 7 with finite numbers within the issue's bounds. The bounds are the
+// issue's: focus within 2 % of the true curve's minimum FWHM (the report's true FWHM at the final
+// position over the true minimum, both from the simulator's PSF), acquisition in at most 2
+// corrections to < 0.2" (the true error at the IFU centre where the report has it), guide RMS
+// < 0.3" per axis, and the whole run under 60 s of wall time.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "lvmagp/commands.hpp"
+
+namespace lvmagp::app {
+namespace {
+
+struct CliRun {
+  int code = -1;
+  std::string out, err;
+};
+
+CliRun run_cli(std::vector<std::string> args) {
+  args.insert(args.begin(), "lvmagp");
+  std::vector<const char*> argv;
+  for (const auto& a : args) argv.push_back(a.c_str());
+  std::ostringstream out, err;
+  CliRun r;
+  r.code = run(static_cast<int>(argv.size()), argv.data(), out, err);
+  r.out = out.str();
+  r.err = err.str();
+  return r;
+}
+
+double number(const nlohmann::json& o, const char* key) {
+  EXPECT_TRUE(o.contains(key)) << key << " missing in " << o.dump();
+  if (!o.contains(key) || !o[key].is_number()) {
+    ADD_FAILURE() << key << " is not a number in " << o.dump();
+    return std::nan("");
+  }
+  const double v = o[key].get<double>();
+  EXPECT_TRUE(std::isfinite(v)) << key;
+  return v;
+}
+
+TEST(Demo, ShortRunPrintsTheIssueShapeWithinBounds) {
+  const std::filesystem::path out = std::filesystem::path(LVMAGP_BINARY_DIR) / "demo_test_out";
+  std::filesystem::remove_all(out);
+  CliRun r =
+      run_cli({"demo", "--json", "--guide-minutes", "2", "--seed", "3", "--out", out.string()});
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_LT(number(j, "wall_seconds"), 60.0);
+  ASSERT_TRUE(j.contains("telescopes"));
+  for (const char* tel : {"sci", "skye", "skyw", "spec"}) {
+    SCOPED_TRACE(tel);
+    ASSERT_TRUE(j["telescopes"].contains(tel));
+    const auto& t = j["telescopes"][tel];
+    const auto& f = t["focus"];
+    number(f, "best_dt");
+    number(f, "true_dt");
+    number(f, "fwhm_at_best_arcsec");
+    const double fmin = number(f, "fwhm_min_true_arcsec");
+    EXPECT_LT(number(f, "fwhm_true_at_final_arcsec") / fmin, 1.02);
+    const auto& a = t["acquisition"];
+    EXPECT_LE(number(a, "iterations"), 2.0);
+    EXPECT_GT(number(a, "seconds"), 0.0);
+    number(a, "initial_error_arcsec");
+    EXPECT_LT(number(a, "final_error_arcsec"), 1.0);  // the guider's own tolerance (default 1")
+    if (a.contains("true_final_error_arcsec")) {
+      EXPECT_LT(number(a, "true_final_error_arcsec"), 0.2);
+    }
+    const auto& g = t["guide"];
+    EXPECT_GT(number(g, "frames"), 10.0);  // 2 min of 5 s frames
+    EXPECT_LT(number(g, "rms_ra_arcsec"), 0.3);
+    EXPECT_LT(number(g, "rms_dec_arcsec"), 0.3);
+    number(g, "rms_pa_deg");
+  }
+  EXPECT_TRUE(std::filesystem::exists(out / "demo.json"));
+  EXPECT_TRUE(std::filesystem::exists(out / "replies.log"));
+}
+
+TEST(Demo, BadArgumentsExitWith2) {
+  EXPECT_EQ(run_cli({"demo", "--guide-minutes", "0"}).code, 2);
+  EXPECT_EQ(run_cli({"demo", "--amqp", "amqp://localhost"}).code, 2);
+}
+
+}  // namespace
+}  // namespace lvmagp::app
