@@ -1,4 +1,4 @@
-// lvmagp solve: plate-solve a FITS frame (stars by the image library's DAOFIND detector, then the
+// lvmagp solve: plate-solve a FITS frame (stars by astrometry::extract_stars: DAOFIND, then the
 // built-in hinted solver or Debian's astrometry.net).
 //
 //   lvmagp solve FILE.fits [--hdu N|NAME] [--ra DEG --dec DEG --radius DEG]
@@ -27,11 +27,10 @@
 #include <nlohmann/json.hpp>
 
 #include "astrometry/catalog.hpp"
+#include "astrometry/extract.hpp"
 #include "astrometry/solver.hpp"
 #include "core/clock.hpp"
 #include "core/sexagesimal.hpp"
-#include "image/background.hpp"
-#include "image/daofind.hpp"
 #include "image/fits.hpp"
 #include "lvmagp/commands.hpp"
 
@@ -111,14 +110,10 @@ int run_solve(const SolveArgs& a, Context& ctx) {
 
   core::RealClock clock;
   const auto elapsed = astrometry::elapsed_seconds(clock);
-  // Star extraction: background mesh + DAOFIND (image/), FITS pixels out.
-  auto background = image::estimate_background(fits->pixels, image::BackgroundOptions{});
-  if (!background) return bad_argument(ctx, "background: " + background.error().brief());
-  const image::DaofindDetector detector{image::DaofindOptions{}};
-  auto detections = detector.detect(fits->pixels, *background);
-  if (!detections) return bad_argument(ctx, "detection: " + detections.error().brief());
-  std::vector<astrometry::ImageStar> stars;
-  for (const auto& d : detections->stars) stars.push_back({d.x_px, d.y_px, d.flux_adu});
+  // Star extraction: background mesh + DAOFIND (astrometry/extract.hpp), FITS pixels out.
+  auto extracted = astrometry::extract_stars(fits->pixels);
+  if (!extracted) return bad_argument(ctx, "star extraction: " + extracted.error().brief());
+  const std::vector<astrometry::ImageStar> stars = std::move(*extracted);
   const double extract_s = elapsed();
 
   nlohmann::json out;

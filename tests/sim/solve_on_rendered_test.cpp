@@ -15,10 +15,9 @@
 #include <fmt/format.h>
 
 #include "astrometry/catalog.hpp"
+#include "astrometry/extract.hpp"
 #include "astrometry/hinted_solver.hpp"
 #include "astrometry/solver.hpp"
-#include "image/background.hpp"
-#include "image/daofind.hpp"
 #include "sim/renderer.hpp"
 
 namespace lvmagp::sim {
@@ -137,18 +136,12 @@ class SolveOnRenderedTest : public ::testing::Test {
     return s;
   }
 
-  // What `lvmagp solve` does to a frame: mesh background, DAOFIND with its defaults, FITS pixels.
+  // What `lvmagp solve` does to a frame: astrometry::extract_stars (mesh background, DAOFIND
+  // without photutils' sharpness ceiling), FITS pixels.
   static std::vector<ImageStar> detect(const image::ImageU16& raw) {
-    const image::ImageF pixels = image::to_float(raw);
-    auto bkg = image::estimate_background(pixels, image::BackgroundOptions{});
-    EXPECT_TRUE(bkg) << bkg.error().brief();
-    if (!bkg) return {};
-    auto d = image::DaofindDetector{image::DaofindOptions{}}.detect(pixels, *bkg);
-    EXPECT_TRUE(d) << d.error().brief();
-    std::vector<ImageStar> stars;
-    if (d)
-      for (const auto& s : d->stars) stars.push_back({s.x_px, s.y_px, s.flux_adu});
-    return stars;
+    auto stars = astrometry::extract_stars(image::to_float(raw));
+    EXPECT_TRUE(stars) << stars.error().brief();
+    return stars ? std::move(*stars) : std::vector<ImageStar>{};
   }
 
   static const astrometry::HintedSolver& solver() { return **solver_; }
@@ -231,6 +224,46 @@ TEST_F(SolveOnRenderedTest, SurveyOfRenderedFrames) {
   RecordProperty("median_centre_error_arcsec", std::to_string(centre_err[centre_err.size() / 2]));
   RecordProperty("max_centre_error_arcsec", std::to_string(centre_err.back()));
   RecordProperty("median_pa_error_deg", std::to_string(pa_err[pa_err.size() / 2]));
+}
+
+// Stars narrower than DAOFIND's 3 px kernel (1" seeing is ~1 px FWHM here) are kept and hot
+// pixels still dropped. Found here: photutils' sharp_hi 1.0 removed 160 of the 214 stars of the
+// survey's 1.06" frame (they sit at sharpness 0.8-1.2, hot pixels at 2.0-2.1 = 1/K(0,0)), so the
+// solver saw only 86, mostly faint, and missed the field. Truth: the renderer's star list.
+TEST_F(SolveOnRenderedTest, OneArcsecSeeingKeepsStarsDropsHotPixels) {
+  const Pointing p{sky(161.368, -10.541), Angle::from_deg(278.22), -1};
+  const Shot shot = shoot(p, 1.0, 559);
+  int bright = 0, bright_found = 0, far = 0;
+  for (const auto& t : shot.frame.truth) {
+    // Well above the 5-sigma threshold (~2000 e- is SNR ~15 in a 1" PSF) and off the kernel's
+    // border band, so each must be found (1 px: DAOFIND's centroid is within ~0.3 px).
+    if (t.flux_e < 2000.0 || t.x_px < 6 || t.x_px > 1595 || t.y_px < 6 || t.y_px > 1095) continue;
+    ++bright;
+    for (const auto& s : shot.stars)
+      if (std::hypot(s.x_px - t.x_px, s.y_px - t.y_px) < 1.0) {
+        ++bright_found;
+        break;
+      }
+  }
+  for (const auto& s : shot.stars) {
+    bool near = false;
+    for (const auto& t : shot.frame.truth)
+      near |= std::hypot(s.x_px - t.x_px, s.y_px - t.y_px) < 2.0;
+    far += near ? 0 : 1;
+  }
+  ASSERT_GT(bright, 40) << shot.frame.brief();
+  // All but blends (two stars within the 3 px kernel give one peak): 97 %.
+  EXPECT_GE(bright_found, 0.97 * bright) << bright_found << " of " << bright;
+  // Detections at no catalog star: the ~40 hot pixels the camera draws must not pass (a faint
+  // star's noise peak or a blend's second peak may: at most 5 % of the list).
+  EXPECT_LE(far, 0.05 * static_cast<double>(shot.stars.size()))
+      << far << " of " << shot.stars.size() << " detections are at no star";
+  SolveOptions o;
+  o.hint = offset(p.centre, 0.87, 40.0);
+  auto r = solver().solve(shot.stars, o);
+  ASSERT_TRUE(r) << r.error().brief();
+  ASSERT_TRUE(r->solved) << r->reason;
+  EXPECT_LT(separation_arcsec(r->centre, p.centre), 0.5) << r->brief();
 }
 
 // The issue's wider case: the hint 2.9 deg off, searched with a 3 deg radius.
