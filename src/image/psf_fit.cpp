@@ -444,9 +444,9 @@ double PsfFit::reduced_chi2() const {
 }
 
 std::string PsfFit::brief() const {
-  return fmt::format("{} {}: x {:.3f} y {:.3f} fwhm {:.3f} px flux {:.1f} chi2/dof {:.2f}",
-                     to_string(model), to_string(status), x_px, y_px, fwhm_px, flux_adu,
-                     reduced_chi2());
+  return fmt::format("{} {}{}{}: x {:.3f} y {:.3f} fwhm {:.3f} px flux {:.1f} chi2/dof {:.2f}",
+                     to_string(model), to_string(status), message.empty() ? "" : " - ", message,
+                     x_px, y_px, fwhm_px, flux_adu, reduced_chi2());
 }
 
 Cutout make_cutout(const ImageF& image, const Background& bkg, const Mask* mask, int ix, int iy,

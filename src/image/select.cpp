@@ -219,15 +219,20 @@ core::Result<StarList> find_stars(const ImageF& image, const FindStarsOptions& o
   frame_fwhm(fwhms, o.select.frame_fwhm_percentile, &f, &spread);
   const double iso = std::isfinite(f) ? f : guess;
   out.selection = select_stars(out.stars, all, out.width, out.height, iso, o.select);
-  // The selected stars always get the Moffat (their FWHM feeds autofocus); re-rank after.
+  // The selected stars always get the Moffat (their FWHM feeds autofocus); re-rank after. The
+  // Moffat changes a star's SNR, so a re-ranking may select a star fitted with the Gaussian only:
+  // repeat until every selected star has had its Moffat (each round fits at least one more star,
+  // so this ends after at most stars.size() rounds).
   if (o.measure.fit_moffat) {
-    bool added = false;
-    for (int k : out.selection.selected)
-      if (!(out.stars[k].flags & kStarMoffatTried)) {
-        add_moffat_fit(image, *bkg, mask, out.stars[k], o.measure);
-        added = true;
-      }
-    if (added) out.selection = select_stars(out.stars, all, out.width, out.height, iso, o.select);
+    for (bool added = true; added;) {
+      added = false;
+      for (int k : out.selection.selected)
+        if (!(out.stars[k].flags & kStarMoffatTried) && out.stars[k].gaussian.usable()) {
+          add_moffat_fit(image, *bkg, mask, out.stars[k], o.measure);
+          added = true;
+        }
+      if (added) out.selection = select_stars(out.stars, all, out.width, out.height, iso, o.select);
+    }
   }
   return out;
 }

@@ -14,6 +14,26 @@ namespace {
 using core::ErrorCode;
 using core::fail;
 
+// True when pixel (ix, iy) stands alone: every good in-frame 4-neighbour is, above the local
+// background, below 0.2 of the pixel's own excess (a hot pixel, not a star of FWHM >= 1.5 px).
+bool lone_pixel(const ImageF& image, const Background& bkg, const Mask* mask, int ix, int iy) {
+  const double level = bkg.level_at(ix, iy);
+  const double peak = image.at(ix, iy) - level;
+  if (!(peak > 0)) return false;
+  constexpr int kDx[4] = {1, -1, 0, 0}, kDy[4] = {0, 0, 1, -1};
+  int n = 0;
+  for (int k = 0; k < 4; ++k) {
+    const int x = ix + kDx[k], y = iy + kDy[k];
+    if (x < 0 || y < 0 || x >= image.width() || y >= image.height()) continue;
+    if (mask && mask->at(x, y)) continue;
+    const double v = image.at(x, y) - level;
+    if (!std::isfinite(v)) continue;
+    if (v >= 0.2 * peak) return false;
+    ++n;
+  }
+  return n > 0;
+}
+
 // Owns a sep_catalog (freed on every path).
 struct CatalogDeleter {
   void operator()(sep_catalog* c) const { sep_catalog_free(c); }
@@ -106,6 +126,14 @@ core::Result<DetectionList> SepDetector::detect(const ImageF& image, const Backg
         ++result.n_rejected_peak;
         continue;
       }
+    }
+    if (!have_stats && options_.reject_hot_pixels && lone_pixel(image, bkg, mask, px, py)) {
+      // Too near the edge for DAOFIND's statistics: a peak whose in-frame 4-neighbours all stay
+      // below a fifth of it is a hot pixel (a Gaussian star's neighbours 1 px out sit at
+      // exp(-1 / (2 sigma^2)) of its peak: 0.29 at FWHM 1.5 px, 0.84 at 4 px; below 0.2 only
+      // for FWHM < 1.3 px, under LVM's sampling).
+      ++result.n_rejected_sharp;
+      continue;
     }
     if (!have_stats) {
       d = Detection{};

@@ -53,6 +53,7 @@ class DetectCommand : public ::testing::Test {
     ASSERT_TRUE(r);
     renderer_ = std::make_unique<sim::Renderer>(std::move(*r));
     opt_.seeing_fwhm_arcsec = 2.5;
+    opt_.mag_limit = 30.0;  // the placed stars go fainter than the survey's G 17
     auto psf = renderer_->psf_for(opt_);
     ASSERT_TRUE(psf);
     psf_ = std::make_unique<sim::PixelPsf>(std::move(*psf));

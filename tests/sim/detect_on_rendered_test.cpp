@@ -90,6 +90,7 @@ TEST(DetectOnRendered, CompletenessAndSpuriousOnAnUncrowdedField) {
   ASSERT_TRUE(renderer);
   for (double seeing : {2.5, 3.0}) {
     RenderOptions opt;
+    opt.mag_limit = 30.0;  // the placed stars go fainter than the survey's G 17
     opt.seeing_fwhm_arcsec = seeing;
     const auto psf = renderer->psf_for(opt);
     ASSERT_TRUE(psf);
@@ -117,7 +118,16 @@ TEST(DetectOnRendered, CompletenessAndSpuriousOnAnUncrowdedField) {
           if (psf_snr(*psf, t.flux_e, bkg_e, cam.read_noise_e) <= 10.0) continue;
           ++n_bright;
           // matched: a detection within 1 px (or half a FWHM) of the true centre
-          n_found += nearest(stars, dx, dy, t.x_px, t.y_px, std::max(1.0, 0.5 * fwhm_px)) >= 0;
+          const bool found =
+              nearest(stars, dx, dy, t.x_px, t.y_px, std::max(1.0, 0.5 * fwhm_px)) >= 0;
+          n_found += found;
+          if (!found) {
+            const int k = nearest(stars, dx, dy, t.x_px, t.y_px, 5.0 * fwhm_px);
+            std::printf("%s missed star (%.2f, %.2f) SNR %.1f, flux %.0f e-%s\n",
+                        std::string(image::to_string(kind)).c_str(), t.x_px, t.y_px,
+                        psf_snr(*psf, t.flux_e, bkg_e, cam.read_noise_e), t.flux_e,
+                        k < 0 ? "" : ", a detection nearby");
+          }
         }
         for (const auto& d : stars)
           n_spurious += nearest(frame.truth, tx, ty, d.x_px, d.y_px, std::max(1.5, fwhm_px)) < 0;
@@ -140,6 +150,7 @@ TEST(DetectOnRendered, FwhmWithinTwoPercentForSeeing1p5To4) {
   ASSERT_TRUE(renderer);
   for (double seeing : {1.5, 2.0, 3.0, 4.0}) {
     RenderOptions opt;
+    opt.mag_limit = 30.0;  // the placed stars go fainter than the survey's G 17
     opt.seeing_fwhm_arcsec = seeing;
     const auto psf = renderer->psf_for(opt);
     ASSERT_TRUE(psf);
@@ -161,7 +172,8 @@ TEST(DetectOnRendered, FwhmWithinTwoPercentForSeeing1p5To4) {
           << image::to_string(kind) << " seeing " << seeing << ": " << list->brief();
       for (int k : sel.selected) {
         const auto& s = list->stars[k];
-        EXPECT_EQ(s.model, image::PsfModel::kMoffat) << seeing;
+        EXPECT_EQ(s.model, image::PsfModel::kMoffat)
+            << seeing << ": Gaussian " << s.gaussian.brief() << "; Moffat " << s.moffat.brief();
         EXPECT_NEAR(s.fwhm_px / truth_fwhm, 1.0, 0.02) << seeing << " star at " << s.x_px;
       }
     }
@@ -279,6 +291,7 @@ TEST(DetectOnRendered, CentroidWithinCramerRaoBound) {
   auto renderer = Renderer::create(cam);
   ASSERT_TRUE(renderer);
   RenderOptions opt;
+  opt.mag_limit = 30.0;  // the placed stars go fainter than the survey's G 17
   opt.seeing_fwhm_arcsec = 2.5;
   opt.hot_pixels = false;
   opt.sky_e_per_px_s = 20.0;
@@ -340,6 +353,7 @@ TEST(DetectOnRendered, HotPixelsAreNeverStars) {
   auto renderer = Renderer::create(cam);
   ASSERT_TRUE(renderer);
   RenderOptions opt;
+  opt.mag_limit = 30.0;  // the placed stars go fainter than the survey's G 17
   opt.seeing_fwhm_arcsec = 2.5;
   const auto psf = renderer->psf_for(opt);
   ASSERT_TRUE(psf);
@@ -364,7 +378,15 @@ TEST(DetectOnRendered, HotPixelsAreNeverStars) {
   auto hot_detections = [&](const image::DetectionList& list) {
     int n = 0;
     for (const auto& d : list.stars)
-      for (const auto& h : lone) n += std::hypot(d.x_px - h.x_px, d.y_px - h.y_px) < 1.5;
+      for (const auto& h : lone)
+        if (std::hypot(d.x_px - h.x_px, d.y_px - h.y_px) < 1.5) {
+          ++n;
+          std::printf(
+              "hot pixel (%d, %d) %g e-/s detected at (%.2f, %.2f): peak %.1f ADU above "
+              "background, SNR %.1f, sharpness %.3f, roundness %.2f %.2f, flags %u\n",
+              h.x_px, h.y_px, h.dark_e_per_s, d.x_px, d.y_px, d.peak_above_bkg_adu, d.snr,
+              d.sharpness, d.roundness1, d.roundness2, d.flags);
+        }
     return n;
   };
   // the mask: median of three rendered darks of the same exposure
