@@ -14,7 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "../support/rabbitmq_broker.hpp"
+#include "../support/broker_suite.hpp"
 #include "topic_cases.hpp"
 
 namespace lvmagp::actor {
@@ -22,7 +22,6 @@ namespace {
 
 using namespace std::chrono_literals;
 
-const std::string kScript = std::string(LVMAGP_SOURCE_DIR) + "/tests/support/rabbitmq.sh";
 const std::string kPeer = std::string(LVMAGP_SOURCE_DIR) + "/tests/actor/pika_peer.py";
 
 // Collects values from handlers on the I/O thread; every wait has a time limit.
@@ -212,25 +211,8 @@ TEST(AmqpBackoff, RetriesOnlyWhenTheInjectedClockSaysSo) {
 // ---------------------------------------------------------------------------------------------
 // Against a private RabbitMQ node
 
-class AmqpBroker : public ::testing::Test {
+class AmqpBroker : public testing::BrokerSuite {
  protected:
-  static void SetUpTestSuite() {
-    if (!testing::RabbitMqBroker::available(kScript)) return;
-    std::string err;
-    broker_ = testing::RabbitMqBroker::start(kScript, &err).release();
-    start_error_ = err;
-  }
-  static void TearDownTestSuite() {
-    delete broker_;
-    broker_ = nullptr;
-  }
-  void SetUp() override {
-    if (!testing::RabbitMqBroker::available(kScript)) {
-      GTEST_SKIP() << "rabbitmq-server is not installed (/usr/lib/rabbitmq/bin/rabbitmq-server)";
-    }
-    ASSERT_NE(broker_, nullptr) << "private RabbitMQ did not start: " << start_error_;
-  }
-
   struct Peer {
     std::unique_ptr<AmqpTransport> t;
     std::shared_ptr<Inbox<ConnectionState>> states = std::make_shared<Inbox<ConnectionState>>();
@@ -265,25 +247,11 @@ class AmqpBroker : public ::testing::Test {
 
   // Runs the pika peer; returns its stdout lines. For "consume", `after_ready` runs once the
   // peer's queue is bound.
-  std::vector<std::string> run_peer(const std::string& args,
-                                    const std::function<void()>& after_ready = {}) {
-    const std::string cmd = "/usr/bin/python3 '" + kPeer + "' '" + broker_->url() + "' " + args;
-    FILE* f = popen(cmd.c_str(), "r");
-    std::vector<std::string> lines;
-    if (f == nullptr) return lines;
-    char buf[65536];
-    while (std::fgets(buf, sizeof(buf), f) != nullptr) {
-      std::string line(buf);
-      if (!line.empty() && line.back() == '\n') line.pop_back();
-      lines.push_back(line);
-      if (line == "READY" && after_ready) after_ready();
-    }
-    pclose(f);
-    return lines;
+  static std::vector<std::string> run_peer(const std::string& args,
+                                           const std::function<void()>& after_ready = {}) {
+    return run_python(kPeer, args, nullptr, after_ready);
   }
 
-  static inline testing::RabbitMqBroker* broker_ = nullptr;
-  static inline std::string start_error_;
   core::RealClock clock_;
 };
 

@@ -137,6 +137,28 @@ TEST(DecodeCommand, FailureReplyKeepsIdsAndQuotesTheCommand) {
   auto bd = decode_command(big, "echo");
   ASSERT_FALSE(bd);
   EXPECT_LT(dump_json(command_decode_failure(big, "echo", bd.error()).keywords).size(), 1000u);
+  // Nor is a 10 MB command string whose headers fail to decode: its first 200 bytes are quoted,
+  // then its full size.
+  Envelope huge;
+  huge.body = R"({"command_string": ")" + std::string(10 * 1024 * 1024, 'y') + "\"}";
+  huge.headers.set("command_id", FieldValue{"big"});
+  huge.headers.set("internal", FieldValue{"yes"});
+  auto hd = decode_command(huge, "echo");
+  ASSERT_FALSE(hd);
+  EXPECT_EQ(command_decode_failure(huge, "echo", hd.error()).keywords["error"],
+            "Could not parse the following as a command: 'echo " + std::string(200, 'y') +
+                "... (10485760 bytes)': header internal has type string, expected bool");
+  // The cut never splits a UTF-8 character: 199 'a' then a 2-byte e-acute across byte 200 is
+  // cut before the character.
+  Envelope utf8;
+  utf8.body = R"({"command_string": ")" + std::string(199, 'a') + "\u00e9zz\"}";
+  utf8.headers.set("command_id", FieldValue{"u"});
+  utf8.headers.set("internal", FieldValue{"yes"});
+  auto ud = decode_command(utf8, "echo");
+  ASSERT_FALSE(ud);
+  EXPECT_EQ(command_decode_failure(utf8, "echo", ud.error()).keywords["error"],
+            "Could not parse the following as a command: 'echo " + std::string(199, 'a') +
+                "... (203 bytes)': header internal has type string, expected bool");
 }
 
 TEST(EncodeReply, CluActorLayout) {
