@@ -12,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <thread>
@@ -21,15 +22,109 @@
 #include "actor/actor.hpp"
 #include "actor/amqp_transport.hpp"
 #include "actor/client.hpp"
+#include "actor/codec.hpp"
 #include "actor/executor.hpp"
 #include "actor/inprocess_bus.hpp"
+#include "actor/json.hpp"
+#include "actor/message.hpp"
+#include "actor/parser.hpp"
 
 namespace {
 
 using namespace lvmagp;
 using namespace lvmagp::actor;
 
+// ===== codec and parser (clu) ==================================================================
+
+lvmagp::actor::CommandParser make_guider_parser() {
+  using namespace lvmagp::actor;
+  using T = ParamType;
+  CommandDef root = CommandDef::group("command-parser");
+  for (const char* verb : {"ping", "version", "status", "stop", "corrections", "reset-pixel"}) {
+    root.add(
+        {.name = verb, .handler = std::function<int(const Json&)>([](const Json&) { return 0; })});
+  }
+  // lvmguider's `guide` shape.
+  root.add(
+      {.name = "guide",
+       .help = "Starts the guide loop.",
+       .params = {argument("RA", {.type = T::float_type(), .required = false}),
+                  argument("DEC", {.type = T::float_type(), .required = false}),
+                  option({"--exposure-time", "-t"},
+                         {.type = T::float_type(), .default_value = 5.0}),
+                  option({"--reference-pixel"}, {.type = T::float_type(), .nargs = 2}),
+                  option({"--guide-tolerance"}, {.type = T::float_type(), .default_value = 1.0}),
+                  flag({"--apply-corrections/--no-apply-corrections"}, {.default_value = true}),
+                  option({"--mode"},
+                         {.type = T::choice({"auto", "manual"}), .default_value = "auto"})},
+       .handler =
+           std::function<int(const Json&)>([](const Json& v) { return v.empty() ? 0 : 1; })});
+  return CommandParser("lvm.sci.guider", root);
+}
+
+// Parse + dispatch of a typical command: --help rewrite check, shlex, resolve, convert, call.
+void BM_Parser_ParseAndDispatchGuide(benchmark::State& state) {
+  using namespace lvmagp::actor;
+  const CommandParser parser = make_guider_parser();
+  const std::string body =
+      "guide 150.25 -20.5 -t 10 --reference-pixel 2500 1000 --no-apply-corrections";
+  for (auto _ : state) {
+    auto parsed = parser.parse(body);
+    const auto* h = std::any_cast<std::function<int(const Json&)>>(&parsed->command->handler);
+    benchmark::DoNotOptimize((*h)(parsed->values));
+  }
+}
+BENCHMARK(BM_Parser_ParseAndDispatchGuide);
+
+void BM_Parser_ParseAndDispatchPing(benchmark::State& state) {
+  using namespace lvmagp::actor;
+  const CommandParser parser = make_guider_parser();
+  for (auto _ : state) {
+    auto parsed = parser.parse("ping");
+    const auto* h = std::any_cast<std::function<int(const Json&)>>(&parsed->command->handler);
+    benchmark::DoNotOptimize((*h)(parsed->values));
+  }
+}
+BENCHMARK(BM_Parser_ParseAndDispatchPing);
+
+lvmagp::actor::Reply typical_guider_reply() {
+  using namespace lvmagp::actor;
+  Command c;
+  c.command_id = "6f1c2a9e-4b7d-4c1e-9a57-0d3e2b1f8c44";
+  c.commander_id = "lvm.sci.guider.lvm.sci.agcam";
+  Reply r = make_reply(c, "lvm.sci.guider", MessageCode::kInfo);
+  r.keywords["measured_pointing"] =
+      Json{{"ra", 150.2500123},  {"dec", -20.4999871}, {"radec_offset", Json::array({0.12, -0.34})},
+           {"separation", 0.36}, {"mode", "guide"},    {"fwhm", 1.42},
+           {"n_sources", 37}};
+  r.keywords["correction_applied"] =
+      Json::array({0.1, -0.3, std::numeric_limits<double>::quiet_NaN()});
+  r.timestamp_s = 1765620000;
+  return r;
+}
+
+void BM_Codec_EncodeReply(benchmark::State& state) {
+  const auto r = typical_guider_reply();
+  for (auto _ : state) benchmark::DoNotOptimize(lvmagp::actor::encode_reply(r));
+}
+BENCHMARK(BM_Codec_EncodeReply);
+
+void BM_Codec_DecodeReply(benchmark::State& state) {
+  const auto e = lvmagp::actor::encode_reply(typical_guider_reply());
+  for (auto _ : state) benchmark::DoNotOptimize(lvmagp::actor::decode_reply(e));
+}
+BENCHMARK(BM_Codec_DecodeReply);
+
+// ===== end of codec and parser (clu) ===========================================================
+
 // ===== transports (amqp): envelope round trips =================================================
+
+// The q-quantile of round trips in microseconds (sorts v).
+double percentile_us(std::vector<double>& v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+}
 
 Envelope bench_command(const std::string& consumer) {
   Envelope e;
@@ -241,6 +336,187 @@ void BM_RawRabbitmqC_RoundTrip(benchmark::State& state) {
 }
 BENCHMARK(BM_RawRabbitmqC_RoundTrip)->UseRealTime();
 
+// A CLU ping done with rabbitmq-c alone, the floor for BM_ActorPing_Amqp_RoundTrip: a client
+// connection publishes the command (mandatory, confirmed) and an actor connection on its own
+// thread answers with `>` {} and `:` {"text": "Pong."} (confirmed, as aio-pika does) with CLU's
+// headers; the round trip ends when the client has the confirm and both replies. No JSON, no
+// parser, no asio: the same broker work as the actor ping, nothing else.
+struct RawConn {
+  amqp_connection_state_t conn = nullptr;
+  bool ok = false;
+  explicit RawConn(const AmqpUrl& u) {
+    conn = amqp_new_connection();
+    amqp_socket_t* sock = amqp_tcp_socket_new(conn);
+    if (amqp_socket_open(sock, u.host.c_str(), u.port) != AMQP_STATUS_OK) return;
+    if (amqp_login(conn, u.vhost.c_str(), 0, 131072, 0, AMQP_SASL_METHOD_PLAIN, u.user.c_str(),
+                   u.password.c_str())
+            .reply_type != AMQP_RESPONSE_NORMAL) {
+      return;
+    }
+    amqp_channel_open(conn, 1);
+    amqp_confirm_select(conn, 1);
+    amqp_exchange_declare(conn, 1, amqp_cstring_bytes("sdss_exchange"), amqp_cstring_bytes("topic"),
+                          0, 0, 1, 0, amqp_empty_table);
+    ok = amqp_get_rpc_reply(conn).reply_type == AMQP_RESPONSE_NORMAL;
+  }
+  ~RawConn() {
+    amqp_channel_close(conn, 1, AMQP_REPLY_SUCCESS);
+    amqp_connection_close(conn, AMQP_REPLY_SUCCESS);
+    amqp_destroy_connection(conn);
+  }
+  bool consume(const char* queue, const char* key) {
+    amqp_queue_declare(conn, 1, amqp_cstring_bytes(queue), 0, 0, 1, 1, amqp_empty_table);
+    amqp_queue_bind(conn, 1, amqp_cstring_bytes(queue), amqp_cstring_bytes("sdss_exchange"),
+                    amqp_cstring_bytes(key), amqp_empty_table);
+    amqp_basic_consume(conn, 1, amqp_cstring_bytes(queue), amqp_empty_bytes, 0, 0, 1,
+                       amqp_empty_table);
+    return amqp_get_rpc_reply(conn).reply_type == AMQP_RESPONSE_NORMAL;
+  }
+  // One event: 1 a delivery (acked, its correlation id in *cid), 2 a confirm, 0 time-out,
+  // -1 an error.
+  int next(timeval* timeout, std::string* cid) {
+    amqp_maybe_release_buffers(conn);
+    amqp_envelope_t env;
+    amqp_rpc_reply_t r = amqp_consume_message(conn, &env, timeout, 0);
+    if (r.reply_type == AMQP_RESPONSE_NORMAL) {
+      if (cid != nullptr) {
+        const amqp_bytes_t& c = env.message.properties.correlation_id;
+        cid->assign(static_cast<const char*>(c.bytes), c.len);
+      }
+      amqp_basic_ack(conn, 1, env.delivery_tag, 0);
+      amqp_destroy_envelope(&env);
+      return 1;
+    }
+    if (r.reply_type == AMQP_RESPONSE_LIBRARY_EXCEPTION && r.library_error == AMQP_STATUS_TIMEOUT) {
+      return 0;
+    }
+    if (r.reply_type == AMQP_RESPONSE_LIBRARY_EXCEPTION &&
+        r.library_error == AMQP_STATUS_UNEXPECTED_STATE) {
+      amqp_frame_t f;
+      if (amqp_simple_wait_frame(conn, &f) != AMQP_STATUS_OK) return -1;
+      if (f.frame_type == AMQP_FRAME_METHOD && f.payload.method.id == AMQP_BASIC_ACK_METHOD) {
+        return 2;
+      }
+      return 0;  // basic.return or another method: not expected here
+    }
+    return -1;
+  }
+};
+
+void BM_RawRabbitmqC_CluPingRoundTrip(benchmark::State& state) {
+  const std::string* url = bench_broker_url();
+  if (url == nullptr) {
+    state.SkipWithError("no RabbitMQ (rabbitmq-server not installed or did not start)");
+    return;
+  }
+  auto parsed = parse_amqp_url(*url);
+  RawConn client(*parsed);
+  std::atomic<bool> stop{false};
+  std::atomic<int> actor_ready{0};
+  std::thread actor([&] {
+    RawConn a(*parsed);
+    if (!a.ok || !a.consume("bench.rawping_commands", "command.bench.rawping")) {
+      actor_ready = -1;
+      actor_ready.notify_one();
+      return;
+    }
+    actor_ready = 1;
+    actor_ready.notify_one();
+    amqp_table_entry_t h[5];
+    auto text = [](amqp_table_entry_t& e, const char* k, amqp_bytes_t v) {
+      e.key = amqp_cstring_bytes(k);
+      e.value.kind = AMQP_FIELD_KIND_UTF8;
+      e.value.value.bytes = v;
+    };
+    std::string cid;
+    while (!stop.load()) {
+      timeval tv{0, 100000};
+      const int ev = a.next(&tv, &cid);
+      if (ev < 0) break;
+      if (ev != 1) continue;
+      for (const char* code : {">", ":"}) {
+        text(h[0], "message_code", amqp_cstring_bytes(code));
+        text(h[1], "commander_id", amqp_cstring_bytes("bench.rawclient.bench.rawping"));
+        text(h[2], "command_id", amqp_bytes_t{cid.size(), cid.data()});
+        text(h[3], "sender", amqp_cstring_bytes("bench.rawping"));
+        h[4].key = amqp_cstring_bytes("internal");
+        h[4].value.kind = AMQP_FIELD_KIND_BOOLEAN;
+        h[4].value.value.boolean = code[0] == '>';
+        amqp_basic_properties_t props;
+        std::memset(&props, 0, sizeof(props));
+        props._flags = AMQP_BASIC_CONTENT_TYPE_FLAG | AMQP_BASIC_CORRELATION_ID_FLAG |
+                       AMQP_BASIC_HEADERS_FLAG | AMQP_BASIC_TIMESTAMP_FLAG;
+        props.content_type = amqp_cstring_bytes("text/json");
+        props.correlation_id = amqp_bytes_t{cid.size(), cid.data()};
+        props.timestamp = 1765620000;
+        props.headers = amqp_table_t{5, h};
+        amqp_basic_publish(a.conn, 1, amqp_cstring_bytes("sdss_exchange"),
+                           amqp_cstring_bytes("reply.bench.rawclient.bench.rawping"), 0, 0, &props,
+                           amqp_cstring_bytes(code[0] == '>' ? "{}" : R"({"text": "Pong."})"));
+      }
+    }
+  });
+  actor_ready.wait(0);
+  if (!client.ok || actor_ready.load() != 1 ||
+      !client.consume("bench.rawclient_replies", "reply.bench.rawclient.#")) {
+    stop = true;
+    actor.join();
+    state.SkipWithError("raw setup failed");
+    return;
+  }
+  const std::string body = R"({"command_string": "ping"})";
+  bool ok = true;
+  std::uint64_t n = 0;
+  std::vector<double> us;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::string cid = std::to_string(++n);
+    amqp_table_entry_t h[4];
+    h[0].key = amqp_cstring_bytes("command_id");
+    h[0].value.kind = AMQP_FIELD_KIND_UTF8;
+    h[0].value.value.bytes = amqp_cstring_bytes(cid.c_str());
+    h[1].key = amqp_cstring_bytes("commander_id");
+    h[1].value.kind = AMQP_FIELD_KIND_UTF8;
+    h[1].value.value.bytes = amqp_cstring_bytes("bench.rawclient.bench.rawping");
+    h[2].key = amqp_cstring_bytes("internal");
+    h[2].value.kind = AMQP_FIELD_KIND_BOOLEAN;
+    h[2].value.value.boolean = 0;
+    h[3].key = amqp_cstring_bytes("write_to_log");
+    h[3].value.kind = AMQP_FIELD_KIND_BOOLEAN;
+    h[3].value.value.boolean = 1;
+    amqp_basic_properties_t props;
+    std::memset(&props, 0, sizeof(props));
+    props._flags = AMQP_BASIC_CONTENT_TYPE_FLAG | AMQP_BASIC_CORRELATION_ID_FLAG |
+                   AMQP_BASIC_REPLY_TO_FLAG | AMQP_BASIC_HEADERS_FLAG;
+    props.content_type = amqp_cstring_bytes("text/json");
+    props.correlation_id = amqp_cstring_bytes(cid.c_str());
+    props.reply_to = amqp_cstring_bytes("bench.rawclient_replies");
+    props.headers = amqp_table_t{4, h};
+    amqp_basic_publish(client.conn, 1, amqp_cstring_bytes("sdss_exchange"),
+                       amqp_cstring_bytes("command.bench.rawping"), 1, 0, &props,
+                       amqp_cstring_bytes(body.c_str()));
+    int replies = 0;
+    bool confirmed = false;
+    std::string got;
+    while (ok && !(confirmed && replies == 2)) {
+      timeval tv{10, 0};
+      const int ev = client.next(&tv, &got);
+      if (ev == 1 && got == cid) ++replies;
+      if (ev == 2) confirmed = true;
+      if (ev <= 0) ok = false;
+    }
+    us.push_back(
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+  }
+  stop = true;
+  actor.join();
+  if (!ok) state.SkipWithError("raw ping failed");
+  state.counters["p50_us"] = percentile_us(us, 0.50);
+  state.counters["p99_us"] = percentile_us(us, 0.99);
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
+}
+BENCHMARK(BM_RawRabbitmqC_CluPingRoundTrip)->UseRealTime();
+
 // ===== end of transports (amqp) ================================================================
 
 // ===== actor runtime (runtime): CLU ping through Actor and Client ===========================
@@ -274,12 +550,6 @@ struct PingWorld {
     return ready == 2;
   }
 };
-
-double percentile_us(std::vector<double>& v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
-}
 
 // Throughput: 1000 pings per iteration with 64 in flight, one thread (goal >= 200,000/s).
 void BM_ActorPing_InProcess_Throughput(benchmark::State& state) {
@@ -332,55 +602,94 @@ void BM_ActorPing_InProcess_RoundTrip(benchmark::State& state) {
 BENCHMARK(BM_ActorPing_InProcess_RoundTrip);
 
 // The same ping over RabbitMQ on loopback: actor and client each with their own AmqpTransport
-// (as separate CLU processes would), one executor thread; compare with BM_RawRabbitmqC_RoundTrip
-// (one message) in the same run: a ping is one command and two replies through the broker.
+// (as separate CLU processes would), one executor thread; compare with
+// BM_RawRabbitmqC_CluPingRoundTrip (the same messages with rabbitmq-c alone) in the same run.
+struct AmqpPingWorld {
+  core::RealClock clock;
+  std::unique_ptr<AmqpTransport> ta, tc;
+  Executor ex{clock};
+  std::unique_ptr<Actor> actor;
+  std::unique_ptr<Client> client;
+  std::thread io;
+  std::string error;
+
+  explicit AmqpPingWorld(const std::string& url) {
+    AmqpOptions o;
+    o.clock = &clock;
+    o.url = url;
+    o.connection_name = "bench.ping.actor";
+    auto a_t = AmqpTransport::create(o);
+    o.connection_name = "bench.ping.client";
+    auto c_t = AmqpTransport::create(o);
+    if (!a_t || !c_t) {
+      error = "transport";
+      return;
+    }
+    ta = std::move(*a_t);
+    tc = std::move(*c_t);
+    ActorOptions ao;
+    ao.name = "bench.ping.actor";
+    ClientOptions co;
+    co.name = "bench.ping.client";
+    co.track_models = false;
+    auto a = Actor::create(ao, *ta, ex);
+    auto c = Client::create(co, *tc, ex);
+    if (!a || !c) {
+      error = "create";
+      return;
+    }
+    actor = std::move(*a);
+    client = std::move(*c);
+    std::atomic<int> ready{0};
+    auto count = [&](core::Status s) {
+      ready.fetch_add(s ? 1 : 100);
+      ready.notify_all();
+    };
+    actor->start(count);
+    client->start(count);
+    io = std::thread([this] { ex.run(); });
+    for (int v = ready.load(); v < 2; v = ready.load()) ready.wait(v);
+    if (ready.load() != 2) error = "start";
+  }
+  ~AmqpPingWorld() {
+    if (io.joinable()) {
+      std::atomic<bool> cleaned{false};
+      ex.post([&] {
+        actor.reset();
+        client.reset();
+        cleaned = true;
+        cleaned.notify_one();
+      });
+      cleaned.wait(false);
+      ex.stop();
+      io.join();
+    }
+    if (ta) ta->close();
+    if (tc) tc->close();
+  }
+};
+
 void BM_ActorPing_Amqp_RoundTrip(benchmark::State& state) {
   const std::string* url = bench_broker_url();
   if (url == nullptr) {
     state.SkipWithError("no RabbitMQ (rabbitmq-server not installed or did not start)");
     return;
   }
-  core::RealClock clock;
-  AmqpOptions o;
-  o.clock = &clock;
-  o.url = *url;
-  o.connection_name = "bench.ping.actor";
-  auto ta = AmqpTransport::create(o);
-  o.connection_name = "bench.ping.client";
-  auto tc = AmqpTransport::create(o);
-  if (!ta || !tc) {
-    state.SkipWithError("transport");
+  AmqpPingWorld w(*url);
+  if (!w.error.empty()) {
+    state.SkipWithError(w.error.c_str());
     return;
   }
-  Executor ex(clock);
-  ActorOptions ao;
-  ao.name = "bench.ping.actor";
-  auto a = Actor::create(ao, **ta, ex);
-  ClientOptions co;
-  co.name = "bench.ping.client";
-  co.track_models = false;
-  auto c = Client::create(co, **tc, ex);
-  std::atomic<int> ready{0};
-  (*a)->start([&](core::Status s) {
-    ready.fetch_add(s ? 1 : 100);
-    ready.notify_all();
-  });
-  (*c)->start([&](core::Status s) {
-    ready.fetch_add(s ? 1 : 100);
-    ready.notify_all();
-  });
-  std::thread io([&] { ex.run(); });
-  for (int v = ready.load(); v < 2; v = ready.load()) ready.wait(v);
   std::vector<double> us;
-  int failed = ready.load() == 2 ? 0 : 1;
+  int failed = 0;
+  std::atomic<int> done{0};  // outlives the loop: the last callback may still be notifying
   for (auto _ : state) {
-    if (failed != 0) break;
     const auto t0 = std::chrono::steady_clock::now();
-    std::atomic<int> done{0};
-    ex.post([&] {
+    done = 0;
+    w.ex.post([&] {
       SendOptions so;
       so.time_limit_s = 10;
-      (*c)->send_command("bench.ping.actor", "ping", so, [&](CommandResult r) {
+      w.client->send_command("bench.ping.actor", "ping", so, [&](CommandResult r) {
         done.store(r.ok() ? 1 : 2);
         done.notify_one();
       });
@@ -390,24 +699,51 @@ void BM_ActorPing_Amqp_RoundTrip(benchmark::State& state) {
     us.push_back(
         std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
   }
-  std::atomic<bool> cleaned{false};
-  ex.post([&] {
-    a->reset();
-    c->reset();
-    cleaned = true;
-    cleaned.notify_one();
-  });
-  cleaned.wait(false);
-  ex.stop();
-  io.join();
-  (*ta)->close();
-  (*tc)->close();
   if (failed != 0) state.SkipWithError("a ping failed");
   state.counters["p50_us"] = percentile_us(us, 0.50);
   state.counters["p99_us"] = percentile_us(us, 0.99);
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
 }
 BENCHMARK(BM_ActorPing_Amqp_RoundTrip)->UseRealTime();
+
+// Throughput over RabbitMQ: 1000 pings per iteration with 64 in flight.
+void BM_ActorPing_Amqp_Throughput(benchmark::State& state) {
+  const std::string* url = bench_broker_url();
+  if (url == nullptr) {
+    state.SkipWithError("no RabbitMQ (rabbitmq-server not installed or did not start)");
+    return;
+  }
+  AmqpPingWorld w(*url);
+  if (!w.error.empty()) {
+    state.SkipWithError(w.error.c_str());
+    return;
+  }
+  constexpr int kBatch = 1000, kInFlight = 64;
+  std::atomic<int> failed{0};
+  std::atomic<int> done{0};  // outlives the loop: the last callback may still be notifying
+  for (auto _ : state) {
+    done = 0;
+    int sent = 0;  // on the executor thread only
+    std::function<void()> send_one = [&] {
+      ++sent;
+      SendOptions so;
+      so.time_limit_s = 30;
+      w.client->send_command("bench.ping.actor", "ping", so, [&](CommandResult r) {
+        if (!r.ok()) failed.fetch_add(1);
+        if (sent < kBatch) send_one();
+        done.fetch_add(1);
+        done.notify_one();
+      });
+    };
+    w.ex.post([&] {
+      for (int i = 0; i < kInFlight; ++i) send_one();
+    });
+    for (int v = done.load(); v < kBatch; v = done.load()) done.wait(v);
+  }
+  if (failed.load() != 0) state.SkipWithError("a ping failed");
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * kBatch);
+}
+BENCHMARK(BM_ActorPing_Amqp_Throughput)->UseRealTime();
 
 // ===== end of actor runtime (runtime) ==========================================================
 
