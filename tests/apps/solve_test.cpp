@@ -8,7 +8,6 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -19,31 +18,15 @@
 #include "astrometry/wcs.hpp"
 #include "core/sexagesimal.hpp"
 #include "image/fits.hpp"
-#include "lvmagp/commands.hpp"
 #include "sim/renderer.hpp"
+
+#include "cli_test_util.hpp"
 
 namespace lvmagp::app {
 namespace {
 
 namespace fs = std::filesystem;
 using core::Angle;
-
-struct CliRun {
-  int code = -1;
-  std::string out, err;
-};
-
-CliRun run_cli(std::vector<std::string> args) {
-  args.insert(args.begin(), "lvmagp");
-  std::vector<const char*> argv;
-  for (const auto& a : args) argv.push_back(a.c_str());
-  std::ostringstream out, err;
-  CliRun r;
-  r.code = run(static_cast<int>(argv.size()), argv.data(), out, err);
-  r.out = out.str();
-  r.err = err.str();
-  return r;
-}
 
 double separation_arcsec(double ra1, double dec1, double ra2, double dec2) {
   return core::separation(Angle::from_deg(ra1), Angle::from_deg(dec1), Angle::from_deg(ra2),
