@@ -81,7 +81,10 @@ void BM_ObservatoryActors(benchmark::State& state) {
       return;
     }
     auto ct = bus.connect("bench");
-    auto client = actor::Client::create({.name = "bench", .track_models = false}, *ct, ex);
+    actor::ClientOptions co;
+    co.name = "bench";
+    co.track_models = false;
+    auto client = actor::Client::create(co, *ct, ex);
     bool started = false;
     asio::co_spawn(
         ex.io(),
