@@ -44,18 +44,9 @@ actor::CommandDef echo_command() {
 }
 
 int run_echo(const EchoOptions& o, Context& ctx) {
-  const std::string url = actor_cli::broker_url(o.amqp);
-  if (url.empty()) {
-    ctx.err << actor_cli::no_broker_message("actor echo") << "\n";
-    return actor_cli::kExitCannotConnect;
-  }
   core::RealClock clock;
-  std::string error;
-  auto transport = actor_cli::connect(clock, url, o.name, 10.0, &error);
-  if (!transport) {
-    ctx.err << "lvmagp actor echo: " << error << "\n";
-    return actor_cli::kExitCannotConnect;
-  }
+  auto transport = actor_cli::open_transport(clock, o.amqp, "actor echo", o.name, 10.0, ctx.err);
+  if (!transport) return actor_cli::kExitCannotConnect;
   actor::Executor ex(clock);
   actor::ActorOptions ao;
   ao.name = o.name;
