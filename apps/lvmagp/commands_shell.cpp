@@ -44,28 +44,13 @@ std::string trim(const std::string& s) {
 }
 
 int run_shell(const ShellOptions& o, Context& ctx) {
-  const std::string url = actor_cli::broker_url(o.amqp);
-  if (url.empty()) {
-    ctx.err << actor_cli::no_broker_message("shell") << "\n";
-    return actor_cli::kExitCannotConnect;
-  }
   core::RealClock clock;
-  std::string error;
   const std::string name = "lvmagp.shell." + std::to_string(getpid());
-  auto transport = actor_cli::connect(clock, url, name, 10.0, &error);
-  if (!transport) {
-    ctx.err << "lvmagp shell: " << error << "\n";
-    return actor_cli::kExitCannotConnect;
-  }
+  auto transport = actor_cli::open_transport(clock, o.amqp, "shell", name, 10.0, ctx.err);
+  if (!transport) return actor_cli::kExitCannotConnect;
   actor::Executor ex(clock);
-  actor::ClientOptions co;
-  co.name = name;
-  co.track_models = false;
-  auto client = actor::Client::create(co, *transport, ex);
-  if (!client) {
-    ctx.err << "lvmagp shell: " << client.error().message << "\n";
-    return actor_cli::kExitCannotConnect;
-  }
+  auto client = actor_cli::make_client(*transport, ex, name, "shell", ctx.err);
+  if (!client) return actor_cli::kExitCannotConnect;
   std::thread io([&ex] { ex.run(); });
   auto on_io = [&](auto make) {
     using R = decltype(make());
@@ -75,7 +60,7 @@ int run_shell(const ShellOptions& o, Context& ctx) {
                    [&p](std::exception_ptr, auto v) { p.set_value(std::move(v)); });
     return f.get();
   };
-  core::Status started = on_io([&] { return (*client)->start(10.0); });
+  core::Status started = on_io([&] { return client->start(10.0); });
   if (!started) {
     ctx.err << "lvmagp shell: " << started.error().message << "\n";
     ex.stop();
@@ -106,17 +91,14 @@ int run_shell(const ShellOptions& o, Context& ctx) {
     const auto space = line.find_first_of(" \t");
     const std::string target = line.substr(0, space);
     const std::string command = space == std::string::npos ? "" : trim(line.substr(space));
-    actor::SendOptions so;
-    so.time_limit_s = o.timeout_s;
-    so.on_reply = [&](const actor::Reply& r) {
-      actor_cli::print_reply(ctx.out, r, o.json, colour);
-    };
-    actor::CommandResult r = on_io([&] { return (*client)->send_command(target, command, so); });
+    const actor::SendOptions so =
+        actor_cli::printing_send_options(o.timeout_s, ctx.out, o.json, colour);
+    actor::CommandResult r = on_io([&] { return client->send_command(target, command, so); });
     if (r.timed_out) ctx.err << "lvmagp shell: no final reply within " << o.timeout_s << " s\n";
   }
   ex.stop();
   io.join();
-  client->reset();  // the executor no longer runs: safe on this thread
+  client.reset();  // the executor no longer runs: safe on this thread
   transport->close();
   return 0;
 }
