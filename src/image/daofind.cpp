@@ -68,8 +68,12 @@ DaofindKernel::DaofindKernel(const DaofindOptions& o) {
   gbar_ = gsum / npix_;
   denom_ = g2sum - gsum * gsum / npix_;
   relerr_ = 1.0 / std::sqrt(denom_);
-  for (int k = 0; k < size_ * size_; ++k)
+  match_.assign(size_ * size_, 0.0);
+  match_relerr_ = 1.0 / std::sqrt(g2sum);
+  for (int k = 0; k < size_ * size_; ++k) {
     kernel_[k] = mask_[k] ? (gauss_[k] - gbar_) / denom_ : 0.0;
+    match_[k] = mask_[k] ? gauss_[k] / g2sum : 0.0;
+  }
 }
 
 namespace {
@@ -135,6 +139,30 @@ bool DaofindKernel::measure(const ImageF& image, const Background& bkg, const Ma
       d[(j + reach) * big + (i + reach)] = bad ? 0.0 : v - level;
       if (!bad && std::abs(i) <= h && std::abs(j) <= h && in_footprint(i, j))
         peak_raw = std::max(peak_raw, double(v));
+    }
+  // Cosmetics: a lone hot pixel off the peak (its 4-neighbours all below 0.2 of its excess, the
+  // excess above 10 rms) takes the mean of its neighbours, so a saturating hot pixel a few px
+  // from a star does not dominate the star's convolved cutout (roundness1 read -1.93 for an
+  // SNR 53 star 4.5 px from one). The peak pixel itself is left: sharpness rejects hot peaks.
+  const double hot_floor = 10.0 * bkg.rms_at(ix, iy);
+  for (int j = -reach; j <= reach; ++j)
+    for (int i = -reach; i <= reach; ++i) {
+      if (i == 0 && j == 0) continue;
+      double& v = d[(j + reach) * big + (i + reach)];
+      if (!(v > hot_floor)) continue;
+      constexpr int kDx[4] = {1, -1, 0, 0}, kDy[4] = {0, 0, 1, -1};
+      int n = 0;
+      double sum = 0.0;
+      bool lone = true;
+      for (int k = 0; k < 4 && lone; ++k) {
+        const int a = i + kDx[k], b = j + kDy[k];
+        if (std::abs(a) > reach || std::abs(b) > reach) continue;  // box edge: 2-3 neighbours
+        const double u = d[(b + reach) * big + (a + reach)];
+        lone = u < 0.2 * v;
+        sum += u;
+        ++n;
+      }
+      if (lone && n >= 2) v = sum / n;
     }
   auto data = [&](int i, int j) { return d[(j + reach) * big + (i + reach)]; };
   auto conv_at = [&](int ci, int cj) {
@@ -241,12 +269,14 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   // The kernel is symmetric in i and in j. Per input row, R_a(x) = sum_i K(i, a) src(x + i) for
   // a = 0..kh, from the pair sums src(x - i) + src(x + i) shared by every a; the output row is
   // R_0(y) + sum_a [R_a(y - a) + R_a(y + a)]: ~15 operations per pixel for a 5x5 kernel, and the
-  // same weights as DaofindKernel::weight (no background subtraction: the kernel sums to zero).
+  // weights as DaofindKernel::match_weight (or ::weight with known_background off).
   const int nrow = kh + 1;
   std::vector<float> coef(std::size_t(nrow) * nrow, 0.0f);
   for (int a = 0; a <= kh; ++a)
     for (int i = 0; i <= kh; ++i)
-      if (kernel.in_footprint(i, a)) coef[a * nrow + i] = float(kernel.weight(i, a));
+      if (kernel.in_footprint(i, a))
+        coef[a * nrow + i] =
+            float(options_.known_background ? kernel.match_weight(i, a) : kernel.weight(i, a));
   // Output columns kh .. w - kh - 1, computed in a padded span of n (a multiple of 8) floats;
   // every buffer below is indexed from column kh and padded so reads stay inside it.
   const int n = ((w - 2 * kh + kBlock - 1) / kBlock) * kBlock;
@@ -255,7 +285,6 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   std::vector<float> clean(std::size_t(n) + 2 * kh, 0.0f), levels(w), outrow(stride);
   ImageF conv(w, h, 0.0f);
   for (int y = 0; y < h; ++y) {
-    // Clean row: masked or non-finite pixels take the local background (they add no signal).
     const float* row = image.data() + std::size_t(y) * w;
     const std::uint8_t* mrow = mask ? mask->data() + std::size_t(y) * w : nullptr;
     // Any non-finite (exponent bits all set) or masked pixel in the row? Branch-free.
@@ -264,12 +293,14 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
       special |= std::uint32_t((std::bit_cast<std::uint32_t>(row[x]) & 0x7f800000u) == 0x7f800000u);
     if (mrow)
       for (int x = 0; x < w; ++x) special |= mrow[x];
+    // The frame minus its background (the known-background filter does not sum to zero);
+    // masked or non-finite pixels become 0 (they add no signal).
+    bkg.level_row(y, levels.data());
     if (special) {
-      bkg.level_row(y, levels.data());
       for (int x = 0; x < w; ++x)
-        clean[x] = (!std::isfinite(row[x]) || (mrow && mrow[x])) ? levels[x] : row[x];
+        clean[x] = (!std::isfinite(row[x]) || (mrow && mrow[x])) ? 0.0f : row[x] - levels[x];
     } else {
-      std::copy(row, row + w, clean.begin());
+      for (int x = 0; x < w; ++x) clean[x] = row[x] - levels[x];
     }
     const float* src = clean.data() + kh;  // src[k] = pixel kh + k; zero padding past w
     for (int i = 1; i <= kh; ++i) row_pair(&pairs[i * stride], src - i, src + i, n);
@@ -290,7 +321,8 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   }
 
   // Peaks: local maxima over the footprint above the local threshold, 2 kh from the edges.
-  const double thr_scale = options_.threshold_sigma * kernel.relerr();
+  const double thr_scale = options_.threshold_sigma *
+                           (options_.known_background ? kernel.match_relerr() : kernel.relerr());
   const float thr_low = float(thr_scale * bkg.min_rms_adu());
   const int edge = 2 * kh;
   for (int y = edge; y < h - edge; ++y) {
@@ -313,6 +345,7 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
       if (!(c > thr_scale * bkg.rms_at(x, y))) continue;
       Detection det;
       if (!kernel.measure(image, bkg, mask, x, y, det)) continue;
+      if (options_.known_background && det.snr < options_.local_threshold_sigma) continue;
       switch (daofind_reject_reason(det, options_, kernel)) {
         case 0:
           result.stars.push_back(det);

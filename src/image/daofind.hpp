@@ -5,8 +5,9 @@
 // amplitude of a Gaussian-plus-constant at each pixel (photutils _StarFinderKernel). The circular
 // footprint is split into rows of equal half-width, so the convolution is separable per row width
 // (exactly the photutils kernel, ~2(2h+1) operations per pixel, no per-pixel allocation). Peaks
-// are local maxima over the footprint above threshold_sigma * rms * relerr (the photutils
-// threshold scaled by the local background RMS). Each peak gets sharpness, roundness1/2 and the
+// are local maxima over the footprint above threshold_sigma times the filter's amplitude noise
+// (photutils: rms * relerr of the zero-mean kernel; default: the known-background Gaussian
+// filter, DaofindOptions::known_background). Each peak gets sharpness, roundness1/2 and the
 // marginal-fit centroid, and is kept only inside the limits. Pixels within the kernel half-width
 // of the frame edge are never peaks (photutils exclude_border=True). Positions out are FITS
 // pixels. Notes: (1) DAOFIND's centroid is 1.4-6x above the Cramer-Rao bound; final positions
@@ -46,6 +47,21 @@ struct DaofindOptions {
   // Gaussian stars): a star of the kernel FWHM sits at 0.29 of it, FWHM 1.5 px at 0.48, FWHM
   // 1 px at 0.71; a hot pixel at 1.0 (minus noise). 0 disables.
   double hot_pixel_ratio = 0.8;
+  // Detection filter. true: peaks are found on the background-subtracted frame
+  // convolved with the footprint's Gaussian (not zero-mean), scaled to the least-squares
+  // amplitude with the background known, and threshold_sigma applies to that amplitude's noise
+  // (rms / sqrt(sum g^2)). false (default): photutils' zero-mean kernel (Gaussian plus a free
+  // constant), whose amplitude noise is rms * relerr(). Measured for Moffat (beta 3) stars of
+  // FWHM 2.5-3 px at sigma_radius 2: the zero-mean filter reaches only 0.32-0.41 of the optimal
+  // (PSF-fit) SNR, the known-background one 0.89-0.97, so at 5 sigma photutils' filter misses 2-4 %
+  // of stars of PSF SNR 10-14; but on the rendered uncrowded field the known-background filter at 5
+  // sigma also reports 11-22 noise peaks per frame (zero-mean SNR 2.6-4, far from any star), so it
+  // is not the default yet. The sharpness/roundness statistics always use the DAOFIND kernel.
+  bool known_background = false;
+  // With known_background: a peak must also stand out of its surroundings, its zero-mean
+  // (photutils) amplitude above local_threshold_sigma * rms * relerr() (a star's zero-mean SNR
+  // is ~0.4 of its known-background SNR; noise on a bright star's wings has no such contrast).
+  double local_threshold_sigma = 2.5;
   // Keep only the brightest N by SNR (photutils brightest). Default 0 = all.
   int max_stars = 0;
 
@@ -62,6 +78,10 @@ class DaofindKernel {
   double center_weight() const { return weight(0, 0); }
   // Masked, zero-mean kernel weight at offset (i, j), |i|,|j| <= half_size().
   double weight(int i, int j) const { return kernel_[(j + half_) * size_ + (i + half_)]; }
+  // Known-background matched filter over the same footprint: g / sum g^2 (0 outside), and its
+  // noise gain 1 / sqrt(sum g^2).
+  double match_weight(int i, int j) const { return match_[(j + half_) * size_ + (i + half_)]; }
+  double match_relerr() const { return match_relerr_; }
   bool in_footprint(int i, int j) const { return mask_[(j + half_) * size_ + (i + half_)] != 0; }
   // Half-width of footprint row j (-1 if the row is empty).
   int row_half_width(int j) const { return row_width_[j + half_]; }
@@ -76,8 +96,8 @@ class DaofindKernel {
  private:
   double sigma_ = 1.0;
   int half_ = 2, size_ = 5, npix_ = 0;
-  double denom_ = 1.0, relerr_ = 1.0, gbar_ = 0.0;
-  std::vector<double> g1_, gauss_, kernel_;
+  double denom_ = 1.0, relerr_ = 1.0, gbar_ = 0.0, match_relerr_ = 1.0;
+  std::vector<double> g1_, gauss_, kernel_, match_;
   std::vector<int> row_width_;
   std::vector<unsigned char> mask_;
 };
