@@ -6,8 +6,8 @@
 //   lvmagp darkmap DARK.fits... -o MASK.fits [--hdu N|NAME] [--hot-sigma S] [--cold-sigma S]
 //                  [--json]
 //
-// detect prints every detection, each measured (the selection candidates with the Gaussian and
-// Moffat fits of image::find_stars, the others with a Gaussian fit), as
+// detect prints every detection, each measured with the Gaussian and Moffat fits (the selection
+// candidates by image::find_stars, the others here; the better model reports), as
 //   {"stars":[{"x","y","flux","peak","fwhm","fwhm_x","fwhm_y","hfd","snr","selected"}],
 //    "fwhm_frame","n_detected","time_ms"}
 // x, y in FITS pixels (first pixel centre = 1), flux ADU above background, peak the raw ADU,
@@ -115,6 +115,10 @@ int run_detect(const DetectArgs& a, Context& ctx) {
   o.sep.shape.fwhm_px = a.fwhm_px;
   o.measure.fwhm_guess_px = a.fwhm_px;
   o.select.n_best = a.select;
+  // A CLI run is not the guide loop's 10 ms budget: every measured star gets the Moffat fit, so
+  // each printed FWHM comes from the model that fits (a Gaussian reads a beta-3 Moffat 20-30 %
+  // wide).
+  o.max_moffat = o.max_measured;
   if (auto v = o.validate(); !v) return fail_with(ctx, "detect", v.error().message);
 
   auto fits = image::read_fits_image(a.file, hdu_selector(a.hdu));
@@ -132,7 +136,7 @@ int run_detect(const DetectArgs& a, Context& ctx) {
   auto list = image::find_stars(im, o, mask.get());
   if (!list) return fail_with(ctx, "detect", a.file + ": " + list.error().brief());
   // Every detection gets a measurement: the candidates' from find_stars, the rest (edge,
-  // saturated, crowded or beyond max_measured) a Gaussian fit here.
+  // saturated, crowded or beyond max_measured) the same Gaussian + Moffat fit here.
   std::vector<int> star_of(list->detections.stars.size(), -1);
   for (std::size_t k = 0; k < list->stars.size(); ++k)
     for (std::size_t d = 0; d < list->detections.stars.size(); ++d)
@@ -141,8 +145,7 @@ int run_detect(const DetectArgs& a, Context& ctx) {
         star_of[d] = static_cast<int>(k);
   std::vector<bool> selected(list->stars.size(), false);
   for (int k : list->selection.selected) selected[k] = true;
-  image::MeasureOptions gaussian = o.measure;
-  gaussian.fit_moffat = false;
+  const image::MeasureOptions& both_models = o.measure;
   auto background = image::estimate_background(im, o.background, mask.get());
   nlohmann::json stars = nlohmann::json::array();
   for (std::size_t d = 0; d < list->detections.stars.size(); ++d) {
@@ -150,7 +153,7 @@ int run_detect(const DetectArgs& a, Context& ctx) {
       stars.push_back(star_json(list->stars[star_of[d]], selected[star_of[d]]));
     } else if (background) {
       stars.push_back(star_json(
-          image::measure_star(im, *background, mask.get(), list->detections.stars[d], gaussian),
+          image::measure_star(im, *background, mask.get(), list->detections.stars[d], both_models),
           false));
     }
   }

@@ -154,7 +154,11 @@ TEST_F(SolveCommandTest, HintFromTheHeaderCards) {
   // Plain text mode: one line naming the file.
   const CliRun t = run_cli({"solve", path});
   ASSERT_EQ(t.code, 0) << t.err;
-  EXPECT_NE(t.out.find("hercules.fits: solved: RA 250.0"), std::string::npos) << t.out;
+  const std::string lead = "hercules.fits: solved: RA ";
+  const auto at = t.out.find(lead);
+  ASSERT_NE(at, std::string::npos) << t.out;
+  // The text line rounds to 1e-6 deg; the frame's true centre is RA 250 (0.5" = 1.4e-4 deg).
+  EXPECT_NEAR(std::stod(t.out.substr(at + lead.size())), 250.0, 1.4e-4) << t.out;
 }
 
 // Unsolvable frames: "solved": false, a reason, exit status 1.

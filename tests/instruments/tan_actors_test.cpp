@@ -78,7 +78,8 @@ TEST_F(FocTest, StatusAndPositions) {
 TEST_F(FocTest, MovesStreamAndFinish) {
   auto r = send("moveAbsolute 45 DT");  // 5 DT at 10 DT/s: 0.5 s, streamed every 0.3 s
   ASSERT_EQ(r.replies.back().code, actor::MessageCode::kDone) << r.error_text();
-  EXPECT_GE(std::count(codes(r).begin(), codes(r).end(), 'i'), 1);
+  const std::string move_codes = codes(r);  // one string: begin() and end() of the same object
+  EXPECT_GE(std::count(move_codes.begin(), move_codes.end(), 'i'), 1);
   EXPECT_TRUE(r.replies[1].keywords["Moving"].get<bool>());
   EXPECT_DOUBLE_EQ(last(r)["Position"].get<double>(), 45.0);
   EXPECT_DOUBLE_EQ(dev->position(), 45.0);

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <memory>
 #include <numbers>
 #include <random>
@@ -33,11 +34,18 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 // Frames of the sky survey below: enough for the statistics, few enough for the test binary's
 // budget (~0.1 s a frame optimised: render 20-60 ms, detection 10 ms, region index 10-50 ms).
 // Unoptimised sanitizer builds are ~10x slower and run the fixed places only.
+// LVMAGP_SURVEY_FRAMES=200 runs the full 200-frame statistic (about 4x the test's time).
 #ifdef __OPTIMIZE__
-constexpr int kSurveyFrames = 60;
+constexpr int kDefaultSurveyFrames = 60;
 #else
-constexpr int kSurveyFrames = 14;
+constexpr int kDefaultSurveyFrames = 14;
 #endif
+int survey_frames() {
+  const char* env = std::getenv("LVMAGP_SURVEY_FRAMES");
+  const int n = env ? std::atoi(env) : 0;
+  return n > 0 ? n : kDefaultSurveyFrames;
+}
+const int kSurveyFrames = survey_frames();
 
 SkyPosition sky(double ra_deg, double dec_deg) {
   return {Angle::from_deg(ra_deg), Angle::from_deg(dec_deg)};
