@@ -136,22 +136,6 @@ core::Result<std::vector<std::vector<double>>> read_table_columns(
   return out;
 }
 
-std::string last_lines(const std::string& output, int n) {
-  std::size_t end = output.size();
-  while (end > 0 && output[end - 1] == '\n') --end;
-  std::size_t pos = end;
-  for (int i = 0; i < n && pos > 0; ++i) {
-    pos = output.rfind('\n', pos - 1);
-    if (pos == std::string::npos) {
-      pos = 0;
-      break;
-    }
-  }
-  std::string s = output.substr(pos, end - pos);
-  if (!s.empty() && s.front() == '\n') s.erase(0, 1);
-  return s;
-}
-
 // The matched stars of the .corr file: image star by position, catalog star by the nearest one
 // in the frame's cone, residual through the solved WCS.
 std::vector<StarMatch> read_matches(const std::string& corr_path, std::span<const ImageStar> stars,

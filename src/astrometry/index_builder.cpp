@@ -66,23 +66,6 @@ std::string tail_of_file(const std::string& path) {
   return s;
 }
 
-// The last few lines of a program's output, for an error message.
-std::string last_lines(const std::string& output, int n) {
-  std::size_t end = output.size();
-  while (end > 0 && output[end - 1] == '\n') --end;
-  std::size_t pos = end;
-  for (int i = 0; i < n && pos > 0; ++i) {
-    pos = output.rfind('\n', pos - 1);
-    if (pos == std::string::npos) {
-      pos = 0;
-      break;
-    }
-  }
-  std::string s = output.substr(pos, end - pos);
-  if (!s.empty() && s.front() == '\n') s.erase(0, 1);
-  return s;
-}
-
 // Waits for the child behind pidfd until it exits or the timerfd fires. True when it exited.
 bool wait_exit_or_deadline(int pidfd, int timerfd) {
   pollfd fds[2] = {{pidfd, POLLIN, 0}, {timerfd, POLLIN, 0}};
@@ -407,6 +390,22 @@ std::string all_sky_dir(const std::string& root, const std::string& catalog_name
 }
 
 }  // namespace
+
+std::string last_lines(const std::string& output, int n) {
+  std::size_t end = output.size();
+  while (end > 0 && output[end - 1] == '\n') --end;
+  std::size_t pos = end;
+  for (int i = 0; i < n && pos > 0; ++i) {
+    pos = output.rfind('\n', pos - 1);
+    if (pos == std::string::npos) {
+      pos = 0;
+      break;
+    }
+  }
+  std::string s = output.substr(pos, end - pos);
+  if (!s.empty() && s.front() == '\n') s.erase(0, 1);
+  return s;
+}
 
 // ---- public ------------------------------------------------------------------------------------
 

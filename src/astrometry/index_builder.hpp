@@ -65,6 +65,9 @@ core::Result<std::string> find_program(const std::string& program,
 core::Result<ProgramRun> run_program(const std::vector<std::string>& argv,
                                      const ProgramOptions& options);
 
+// The last `n` lines of a program's output (trailing newlines dropped), for an error message.
+std::string last_lines(const std::string& output, int n);
+
 // ---- index files
 // ---------------------------------------------------------------------------------
 
