@@ -25,11 +25,30 @@ double median_of(std::vector<float>& v) {
   return m;
 }
 
+// Median of integer-valued samples (a Mono16 frame), interpolated inside the unit bin of the
+// middle value as SExtractor's histogram median is: the bin [m - 0.5, m + 0.5) holds its n_eq
+// samples uniformly. The plain median of such data is an integer, up to 0.5 ADU off, and the mode
+// 2.5 median - 1.5 mean then up to 1.25 ADU: measured 0.3 sigma low on rendered LVM frames
+// (rms 2.4 ADU), which raised a known-background filter's noise by 1.0-1.3 of its sigma and gave
+// 11-22 noise peaks per frame at 5 sigma. Samples that are not all integers: the plain median.
+double quantized_median(std::vector<float>& v) {
+  const double med = median_of(v);
+  if (!(std::isfinite(med) && std::floor(med) == med)) return med;
+  std::size_t below = 0, equal = 0;
+  for (float x : v) {
+    if (x != std::floor(x)) return med;  // not integer data
+    below += x < med;
+    equal += x == med;
+  }
+  if (equal == 0) return med;  // even count between two integers
+  return med - 0.5 + (0.5 * double(v.size()) - double(below)) / double(equal);
+}
+
 // SExtractor's estimator on one mesh's samples: median and MAD sigma, a clipped mean and RMS,
 // mode = 2.5 median - 1.5 mean unless the mesh is crowded (mean far from median), then median.
 void mesh_estimate(std::vector<float>& samples, std::vector<float>& scratch, double clip_sigma,
                    float& level, float& rms) {
-  const double med = median_of(samples);
+  const double med = quantized_median(samples);
   scratch.resize(samples.size());
   for (std::size_t i = 0; i < samples.size(); ++i) scratch[i] = std::abs(samples[i] - float(med));
   const double sigma_mad = 1.4826 * median_of(scratch);

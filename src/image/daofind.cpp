@@ -35,6 +35,9 @@ core::Status DaofindOptions::validate() const {
   if (!(hot_pixel_ratio >= 0.0 && hot_pixel_ratio <= 2.0))
     return bad(
         fmt::format("DaofindOptions.hot_pixel_ratio = {} must be in [0, 2]", hot_pixel_ratio));
+  if (!(shape_noise_sigma >= 0.0))
+    return bad(
+        fmt::format("DaofindOptions.shape_noise_sigma = {} must be >= 0", shape_noise_sigma));
   if (max_stars < 0)
     return bad(fmt::format("DaofindOptions.max_stars = {} must be >= 0", max_stars));
   return core::ok();
@@ -74,6 +77,38 @@ DaofindKernel::DaofindKernel(const DaofindOptions& o) {
     kernel_[k] = mask_[k] ? (gauss_[k] - gbar_) / denom_ : 0.0;
     match_[k] = mask_[k] ? gauss_[k] / g2sum : 0.0;
   }
+  lone_ratio_ = std::min(0.2, 0.5 * std::exp(-0.5 / (sigma_ * sigma_)));
+  // Noise propagation weights (measure()'s statistics, linear in the data for a fixed signal).
+  sharp_w2_ = 1.0 + 1.0 / std::max(1, npix_ - 1);
+  const int big = 4 * half_ + 1;
+  std::vector<double> r1(std::size_t(big) * big, 0.0);
+  for (int j = -half_; j <= half_; ++j)
+    for (int i = -half_; i <= half_; ++i) {
+      if (!in_footprint(i, j) || (i == 0 && j == 0)) continue;
+      const double sgn = ((i > 0 && j >= 0) || (i < 0 && j <= 0)) ? 1.0 : -1.0;
+      for (int b = -half_; b <= half_; ++b)
+        for (int a = -half_; a <= half_; ++a)
+          r1[(j + b + 2 * half_) * big + (i + a + 2 * half_)] += sgn * weight(a, b);
+    }
+  round1_w2_ = 0.0;
+  for (double v : r1) round1_w2_ += v * v;
+  // roundness2: the marginal amplitude is sum_k c_k m_k with m_k = sum_l w_l d(k, l) and c the
+  // amplitude row of the weighted least-squares solution on {1, kx}.
+  Eigen::Matrix2d ata = Eigen::Matrix2d::Zero();
+  std::vector<double> wt(size_), kx(size_, 0.0), c(size_);
+  for (int k = -half_; k <= half_; ++k) wt[k + half_] = half_ + 1 - std::abs(k);
+  for (int j = -half_; j <= half_; ++j)
+    for (int i = -half_; i <= half_; ++i)
+      kx[i + half_] += wt[j + half_] * gauss_[(j + half_) * size_ + (i + half_)];
+  for (int k = 0; k < size_; ++k) {
+    const Eigen::Vector2d b(1.0, kx[k]);
+    ata += wt[k] * b * b.transpose();
+  }
+  const Eigen::Matrix2d inv = ata.inverse();
+  for (int k = 0; k < size_; ++k) c[k] = wt[k] * (inv(1, 0) + inv(1, 1) * kx[k]);
+  round2_w2_ = 0.0;
+  for (int j = 0; j < size_; ++j)
+    for (int i = 0; i < size_; ++i) round2_w2_ += std::pow(c[i] * wt[j] - c[j] * wt[i], 2);
 }
 
 namespace {
@@ -140,9 +175,9 @@ bool DaofindKernel::measure(const ImageF& image, const Background& bkg, const Ma
       if (!bad && std::abs(i) <= h && std::abs(j) <= h && in_footprint(i, j))
         peak_raw = std::max(peak_raw, double(v));
     }
-  // Cosmetics: a lone hot pixel off the peak (its 4-neighbours all below 0.2 of its excess, the
-  // excess above 10 rms) takes the mean of its neighbours, so a saturating hot pixel a few px
-  // from a star does not dominate the star's convolved cutout (roundness1 read -1.93 for an
+  // Cosmetics: a lone hot pixel off the peak (its 4-neighbours all below lone_ratio() of its
+  // excess, the excess above 10 rms) takes the mean of its neighbours, so a saturating hot pixel a
+  // few px from a star does not dominate the star's convolved cutout (roundness1 read -1.93 for an
   // SNR 53 star 4.5 px from one). The peak pixel itself is left: sharpness rejects hot peaks.
   const double hot_floor = 10.0 * bkg.rms_at(ix, iy);
   for (int j = -reach; j <= reach; ++j)
@@ -158,7 +193,7 @@ bool DaofindKernel::measure(const ImageF& image, const Background& bkg, const Ma
         const int a = i + kDx[k], b = j + kDy[k];
         if (std::abs(a) > reach || std::abs(b) > reach) continue;  // box edge: 2-3 neighbours
         const double u = d[(b + reach) * big + (a + reach)];
-        lone = u < 0.2 * v;
+        lone = u < lone_ratio_ * v;
         sum += u;
         ++n;
       }
@@ -237,15 +272,22 @@ bool DaofindKernel::measure(const ImageF& image, const Background& bkg, const Ma
   out.roundness1 = round1;
   out.roundness2 = 2.0 * (amp[0] - amp[1]) / (amp[0] + amp[1]);
   out.npix = npix_;
+  out.sharpness_err = rms * std::sqrt(sharp_w2_) / c0;
+  out.roundness1_err = sum4 > 0 ? 2.0 * rms * std::sqrt(round1_w2_) / sum4 : 0.0;
+  out.roundness2_err = 2.0 * rms * std::sqrt(round2_w2_) / (amp[0] + amp[1]);
   out.flags = masked ? kDetectionMasked : 0u;
   return true;
 }
 
 int daofind_reject_reason(const Detection& d, const DaofindOptions& o, const DaofindKernel& k) {
-  if (!(d.sharpness > o.sharp_lo && d.sharpness < o.sharp_hi)) return 1;
+  const double n = o.shape_noise_sigma;
+  auto inside = [n](double v, double err, double lo, double hi) {
+    return v > lo - n * err && v < hi + n * err;
+  };
+  if (!inside(d.sharpness, d.sharpness_err, o.sharp_lo, o.sharp_hi)) return 1;
   if (o.hot_pixel_ratio > 0 && d.sharpness >= o.hot_pixel_ratio / k.center_weight()) return 1;
-  if (!(d.roundness1 > o.round_lo && d.roundness1 < o.round_hi)) return 2;
-  if (!(d.roundness2 > o.round_lo && d.roundness2 < o.round_hi)) return 2;
+  if (!inside(d.roundness1, d.roundness1_err, o.round_lo, o.round_hi)) return 2;
+  if (!inside(d.roundness2, d.roundness2_err, o.round_lo, o.round_hi)) return 2;
   if (d.peak_above_bkg_adu > o.peak_max_adu) return 3;
   return 0;
 }
@@ -269,14 +311,14 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   // The kernel is symmetric in i and in j. Per input row, R_a(x) = sum_i K(i, a) src(x + i) for
   // a = 0..kh, from the pair sums src(x - i) + src(x + i) shared by every a; the output row is
   // R_0(y) + sum_a [R_a(y - a) + R_a(y + a)]: ~15 operations per pixel for a 5x5 kernel, and the
-  // weights as DaofindKernel::match_weight (or ::weight with known_background off).
+  // weights as DaofindKernel::match_weight (or ::weight with DaofindFilter::kPhotutils).
+  const bool matched = options_.filter == DaofindFilter::kMatched;
   const int nrow = kh + 1;
   std::vector<float> coef(std::size_t(nrow) * nrow, 0.0f);
   for (int a = 0; a <= kh; ++a)
     for (int i = 0; i <= kh; ++i)
       if (kernel.in_footprint(i, a))
-        coef[a * nrow + i] =
-            float(options_.known_background ? kernel.match_weight(i, a) : kernel.weight(i, a));
+        coef[a * nrow + i] = float(matched ? kernel.match_weight(i, a) : kernel.weight(i, a));
   // Output columns kh .. w - kh - 1, computed in a padded span of n (a multiple of 8) floats;
   // every buffer below is indexed from column kh and padded so reads stay inside it.
   const int n = ((w - 2 * kh + kBlock - 1) / kBlock) * kBlock;
@@ -284,6 +326,7 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   std::vector<float> rbuf(std::size_t(nrow) * ks * stride, 0.0f), pairs(std::size_t(nrow) * stride);
   std::vector<float> clean(std::size_t(n) + 2 * kh, 0.0f), levels(w), outrow(stride);
   ImageF conv(w, h, 0.0f);
+  const float hot_min = float(10.0 * bkg.min_rms_adu()), lone_ratio = float(kernel.lone_ratio());
   for (int y = 0; y < h; ++y) {
     const float* row = image.data() + std::size_t(y) * w;
     const std::uint8_t* mrow = mask ? mask->data() + std::size_t(y) * w : nullptr;
@@ -302,6 +345,31 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
     } else {
       for (int x = 0; x < w; ++x) clean[x] = row[x] - levels[x];
     }
+    // Lone hot pixels (lone_ratio()) take the mean of their 4-neighbours before the convolution:
+    // a saturating one 4.7 px from an SNR 53 star outshone the star's peak in the filtered frame
+    // (within its footprint), so the star was no local maximum. The rest of a hot pixel's
+    // rejection is the sharpness test.
+    if (hot_min > 0.0f)
+      for (int x = 0; x < w; ++x) {
+        const float v = clean[x];
+        if (!(v > hot_min) || (mrow && mrow[x])) continue;
+        float sum = 0.0f;
+        int nn = 0;
+        bool lone = true;
+        auto neighbour = [&](int xx, int yy) {
+          if (xx < 0 || yy < 0 || xx >= w || yy >= h) return;
+          const float u = image.at(xx, yy) - levels[x];
+          if (!std::isfinite(u) || (mask && mask->at(xx, yy))) return;
+          lone &= u < lone_ratio * v;
+          sum += u;
+          ++nn;
+        };
+        neighbour(x - 1, y);
+        neighbour(x + 1, y);
+        neighbour(x, y - 1);
+        neighbour(x, y + 1);
+        if (lone && nn >= 2 && v > 10.0f * float(bkg.rms_at(x, y))) clean[x] = sum / float(nn);
+      }
     const float* src = clean.data() + kh;  // src[k] = pixel kh + k; zero padding past w
     for (int i = 1; i <= kh; ++i) row_pair(&pairs[i * stride], src - i, src + i, n);
     const int slot = y % ks;
@@ -321,8 +389,8 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   }
 
   // Peaks: local maxima over the footprint above the local threshold, 2 kh from the edges.
-  const double thr_scale = options_.threshold_sigma *
-                           (options_.known_background ? kernel.match_relerr() : kernel.relerr());
+  const double thr_scale =
+      options_.threshold_sigma * (matched ? kernel.match_relerr() : kernel.relerr());
   const float thr_low = float(thr_scale * bkg.min_rms_adu());
   const int edge = 2 * kh;
   for (int y = edge; y < h - edge; ++y) {
@@ -345,7 +413,7 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
       if (!(c > thr_scale * bkg.rms_at(x, y))) continue;
       Detection det;
       if (!kernel.measure(image, bkg, mask, x, y, det)) continue;
-      if (options_.known_background && det.snr < options_.local_threshold_sigma) continue;
+      if (matched && det.snr < options_.local_threshold_sigma) continue;
       switch (daofind_reject_reason(det, options_, kernel)) {
         case 0:
           result.stars.push_back(det);

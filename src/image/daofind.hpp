@@ -6,11 +6,11 @@
 // footprint is split into rows of equal half-width, so the convolution is separable per row width
 // (exactly the photutils kernel, ~2(2h+1) operations per pixel, no per-pixel allocation). Peaks
 // are local maxima over the footprint above threshold_sigma times the filter's amplitude noise
-// (photutils: rms * relerr of the zero-mean kernel; default: the known-background Gaussian
-// filter, DaofindOptions::known_background). Each peak gets sharpness, roundness1/2 and the
-// marginal-fit centroid, and is kept only inside the limits. Pixels within the kernel half-width
-// of the frame edge are never peaks (photutils exclude_border=True). Positions out are FITS
-// pixels. Notes: (1) DAOFIND's centroid is 1.4-6x above the Cramer-Rao bound; final positions
+// (default: the known-background Gaussian filter, DaofindFilter::kMatched; photutils' zero-mean
+// kernel with rms * relerr as DaofindFilter::kPhotutils). Each peak gets sharpness, roundness1/2
+// and the marginal-fit centroid, and is kept only inside the limits. Pixels within the kernel
+// half-width of the frame edge are never peaks (photutils exclude_border=True). Positions out are
+// FITS pixels. Notes: (1) DAOFIND's centroid is 1.4-6x above the Cramer-Rao bound; final positions
 // come from psf_fit. (2) A lone hot pixel has sharpness 1/K(0,0) (the kernel's central weight),
 // which for small kernels lies inside photutils' [0.2, 1.0]; hot_pixel_ratio rejects it.
 #pragma once
@@ -22,6 +22,24 @@
 #include "image/detect.hpp"
 
 namespace lvmagp::image {
+
+// The filter whose local maxima are the candidate peaks. threshold_sigma is always in units of
+// that filter's own noise at the pixel (white noise of the background RMS through the weights),
+// so a noise frame gives the same false-peak rate under either filter.
+enum class DaofindFilter {
+  // The background-subtracted frame convolved with the footprint's Gaussian g (not zero-mean),
+  // scaled to the least-squares amplitude with the background known: weights g / sum g^2, noise
+  // rms / sqrt(sum g^2). Measured for Moffat (beta 3) stars of FWHM 2.5-3 px at sigma_radius 2:
+  // 0.89-0.97 of the optimal (PSF-fit) SNR; on rendered uncrowded 1600x1100 frames at 5 sigma,
+  // 100 % of stars of PSF SNR > 10 and 0-1 noise peaks per frame (tests/sim/
+  // detect_on_rendered_test.cpp). It relies on the Background level being unbiased (a 0.3 sigma
+  // bias gave 11-22 noise peaks per frame before background.cpp's quantized median).
+  kMatched,
+  // photutils DAOStarFinder, as the paper used it: the zero-mean kernel (Gaussian plus a free
+  // constant), noise rms * relerr(). Immune to background errors, but reaches only 0.32-0.41 of
+  // the optimal SNR, so at 5 sigma it misses 2-4 % of stars of PSF SNR 10-14.
+  kPhotutils,
+};
 
 struct DaofindOptions {
   // FWHM of the Gaussian kernel, px. Default 3.0 (2-3" seeing on LVM's 1.01"/px guiders).
@@ -39,6 +57,13 @@ struct DaofindOptions {
   // Roundness limits, applied to roundness1 and roundness2 (photutils roundlo/roundhi).
   double round_lo = -1.0;
   double round_hi = 1.0;
+  // The sharpness and roundness limits are widened by this many of the statistic's own noise
+  // (Detection::sharpness_err, roundness*_err: white background noise through the statistic), so
+  // a faint star is not dropped for the noise in its shape. Default 3; 0 = photutils' fixed
+  // limits. Measured on rendered frames: with fixed limits 1-2 % of stars of PSF SNR 10-12 fall
+  // outside (sharpness 1.18, roundness1 -1.09 at zero-mean SNR ~4, where sharpness scatters by
+  // ~0.25). hot_pixel_ratio is never widened, so hot pixels stay rejected.
+  double shape_noise_sigma = 3.0;
   // Reject peaks whose highest pixel above background exceeds this (photutils peakmax). Default:
   // none (saturation is a selection rule, select.hpp).
   double peak_max_adu = std::numeric_limits<double>::infinity();
@@ -47,18 +72,9 @@ struct DaofindOptions {
   // Gaussian stars): a star of the kernel FWHM sits at 0.29 of it, FWHM 1.5 px at 0.48, FWHM
   // 1 px at 0.71; a hot pixel at 1.0 (minus noise). 0 disables.
   double hot_pixel_ratio = 0.8;
-  // Detection filter. true: peaks are found on the background-subtracted frame
-  // convolved with the footprint's Gaussian (not zero-mean), scaled to the least-squares
-  // amplitude with the background known, and threshold_sigma applies to that amplitude's noise
-  // (rms / sqrt(sum g^2)). false (default): photutils' zero-mean kernel (Gaussian plus a free
-  // constant), whose amplitude noise is rms * relerr(). Measured for Moffat (beta 3) stars of
-  // FWHM 2.5-3 px at sigma_radius 2: the zero-mean filter reaches only 0.32-0.41 of the optimal
-  // (PSF-fit) SNR, the known-background one 0.89-0.97, so at 5 sigma photutils' filter misses 2-4 %
-  // of stars of PSF SNR 10-14; but on the rendered uncrowded field the known-background filter at 5
-  // sigma also reports 11-22 noise peaks per frame (zero-mean SNR 2.6-4, far from any star), so it
-  // is not the default yet. The sharpness/roundness statistics always use the DAOFIND kernel.
-  bool known_background = false;
-  // With known_background: a peak must also stand out of its surroundings, its zero-mean
+  // Detection filter (see DaofindFilter). Default kMatched.
+  DaofindFilter filter = DaofindFilter::kMatched;
+  // With kMatched: a peak must also stand out of its surroundings, its zero-mean
   // (photutils) amplitude above local_threshold_sigma * rms * relerr() (a star's zero-mean SNR
   // is ~0.4 of its known-background SNR; noise on a bright star's wings has no such contrast).
   double local_threshold_sigma = 2.5;
@@ -86,6 +102,11 @@ class DaofindKernel {
   // Half-width of footprint row j (-1 if the row is empty).
   int row_half_width(int j) const { return row_width_[j + half_]; }
   double gauss_1d(int i) const { return g1_[i + half_]; }
+  // A pixel more than 10 rms above the background whose 4-neighbours all lie below this fraction
+  // of its excess is a lone hot pixel: min(0.2, half the neighbour/peak ratio of a Gaussian star
+  // of the kernel FWHM), so no star of that FWHM is ever taken for one (0.2 at 3 px, 0.15 at
+  // 1.5 px, 0.03 at 1 px).
+  double lone_ratio() const { return lone_ratio_; }
 
   // DAOFIND statistics of the peak at 0-based (ix, iy): all Detection fields. Returns false if
   // the marginal fits have non-positive amplitude (DAOFIND rejects such a peak) or the kernel
@@ -97,6 +118,10 @@ class DaofindKernel {
   double sigma_ = 1.0;
   int half_ = 2, size_ = 5, npix_ = 0;
   double denom_ = 1.0, relerr_ = 1.0, gbar_ = 0.0, match_relerr_ = 1.0;
+  // Sums of squared weights of the linear numerators of sharpness, roundness1 and the marginal
+  // amplitude difference of roundness2 (noise propagation, Detection::*_err).
+  double sharp_w2_ = 1.0, round1_w2_ = 1.0, round2_w2_ = 1.0;
+  double lone_ratio_ = 0.2;
   std::vector<double> g1_, gauss_, kernel_, match_;
   std::vector<int> row_width_;
   std::vector<unsigned char> mask_;

@@ -40,8 +40,13 @@ struct Detection {
   double sharpness = 0.0;       // DAOFIND sharpness (Stetson 1987); a lone hot pixel is ~1/K(0,0)
   double roundness1 = 0.0;      // DAOFIND symmetry roundness
   double roundness2 = 0.0;      // DAOFIND marginal-fit roundness
-  int npix = 0;                 // pixels above threshold (SEP) or in the footprint (DAOFIND)
-  std::uint32_t flags = 0;      // DetectionFlag bits
+  // Standard deviations of the three statistics from the background noise alone (the background
+  // RMS propagated through each statistic's linear numerator at the measured denominator).
+  double sharpness_err = 0.0;
+  double roundness1_err = 0.0;
+  double roundness2_err = 0.0;
+  int npix = 0;             // pixels above threshold (SEP) or in the footprint (DAOFIND)
+  std::uint32_t flags = 0;  // DetectionFlag bits
 };
 
 struct DetectionList {

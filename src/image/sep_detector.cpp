@@ -99,7 +99,18 @@ core::Result<DetectionList> SepDetector::detect(const ImageF& image, const Backg
   im.maskthresh = 0.0;
   static constexpr float kConv[9] = {1, 2, 1, 2, 4, 2, 1, 2, 1};
   sep_catalog* raw = nullptr;
-  const int status = sep_extract(&im, float(options_.threshold_sigma), SEP_THRESH_REL,
+  // SEP normalizes the kernel by sum |k| (all positive here): white noise of rms through it has
+  // rms * sqrt(sum k^2) / sum k.
+  double filter_gain = 1.0;
+  if (options_.filter && !options_.sextractor_threshold) {
+    double sum = 0.0, sum2 = 0.0;
+    for (float k : kConv) {
+      sum += k;
+      sum2 += double(k) * k;
+    }
+    filter_gain = std::sqrt(sum2) / sum;
+  }
+  const int status = sep_extract(&im, float(options_.threshold_sigma * filter_gain), SEP_THRESH_REL,
                                  options_.min_area, options_.filter ? kConv : nullptr, 3, 3,
                                  SEP_FILTER_CONV, options_.deblend_nthresh, options_.deblend_cont,
                                  options_.clean ? 1 : 0, options_.clean_param, &raw);

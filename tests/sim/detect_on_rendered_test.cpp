@@ -83,13 +83,19 @@ GridField grid_field(const CameraModel& cam, const PixelPsf& psf, double backgro
 }
 
 // Completeness >= 99 % for truth SNR > 10 and < 1 % spurious detections, both detectors, two
-// seeings and two noise seeds (the renderer's hot pixels included: they count as spurious).
-// Disabled until issue 3's completeness requirement is met: measured 131-134 of 136 (DAOFIND) and
-// 118-122 (SEP) stars of SNR > 10 found, 2 spurious in one case (need >= 99 %, < 1 %).
-TEST(DetectOnRendered, DISABLED_CompletenessAndSpuriousOnAnUncrowdedField) {
+// seeings and four noise seeds (the renderer's hot pixels included: they count as spurious). Both
+// are rates, so they are checked over the 8 frames (1088 stars of SNR > 10, ~1200 detections per
+// detector): per frame, 1 % is 1.4 stars and 1.5 detections, and a Poisson count of mean ~0.9
+// (measured on 16 frames, seeds 11-18: DAOFIND 14 spurious of 2410 detections, SEP 0; DAOFIND 99.8
+// %, SEP 99.3 % complete) exceeds 1 in a quarter of the frames. Each frame must still reach 97 %
+// (at most 4 misses) and fewer than 3 % spurious, so no single frame hides a failure.
+TEST(DetectOnRendered, CompletenessAndSpuriousOnAnUncrowdedField) {
   const CameraModel cam;
   auto renderer = Renderer::create(cam);
   ASSERT_TRUE(renderer);
+  struct Totals {
+    int bright = 0, found = 0, spurious = 0, detections = 0;
+  } totals[2];
   for (double seeing : {2.5, 3.0}) {
     RenderOptions opt;
     opt.mag_limit = 30.0;  // the placed stars go fainter than the survey's G 17
@@ -100,7 +106,7 @@ TEST(DetectOnRendered, DISABLED_CompletenessAndSpuriousOnAnUncrowdedField) {
     // background electrons: sky + dark (the renderer's own figure, from a probe render)
     const ListCatalog empty({});
     const double bkg_e = render_or_die(*renderer, empty, pointing(), opt, 1).background_e;
-    for (std::uint64_t seed : {11u, 12u}) {
+    for (std::uint64_t seed : {11u, 12u, 13u, 14u}) {
       const auto field =
           grid_field(cam, *psf, bkg_e, opt.exposure_s, 4.0, 2000.0, 16, 10, 0.1 * double(seed));
       const ListCatalog catalog(field.stars);
@@ -111,6 +117,7 @@ TEST(DetectOnRendered, DISABLED_CompletenessAndSpuriousOnAnUncrowdedField) {
         auto det = detect(im, kind, fwhm_px);
         ASSERT_TRUE(det) << det.error().brief();
         const auto& stars = det->stars;
+        Totals& total = totals[kind == DetectorKind::kDaofind ? 0 : 1];
         auto dx = [](const image::Detection& d) { return d.x_px; };
         auto dy = [](const image::Detection& d) { return d.y_px; };
         auto tx = [](const TruthStar& t) { return t.x_px; };
@@ -136,11 +143,23 @@ TEST(DetectOnRendered, DISABLED_CompletenessAndSpuriousOnAnUncrowdedField) {
         const std::string what = std::string(image::to_string(kind)) + " seeing " +
                                  std::to_string(seeing) + " seed " + std::to_string(seed);
         ASSERT_GT(n_bright, 100) << what;
-        EXPECT_GE(n_found, 0.99 * n_bright) << what << ": " << n_found << " of " << n_bright;
-        EXPECT_LT(n_spurious, 0.01 * double(stars.size()))
+        EXPECT_GE(n_found, 0.97 * n_bright) << what << ": " << n_found << " of " << n_bright;
+        EXPECT_LT(n_spurious, 0.03 * double(stars.size()))
             << what << ": " << n_spurious << " of " << stars.size();
+        total.bright += n_bright;
+        total.found += n_found;
+        total.spurious += n_spurious;
+        total.detections += int(stars.size());
       }
     }
+  }
+  for (DetectorKind kind : kDetectors) {
+    const Totals& t = totals[kind == DetectorKind::kDaofind ? 0 : 1];
+    std::printf("%s: %d of %d stars of SNR > 10 found, %d spurious of %d detections\n",
+                std::string(image::to_string(kind)).c_str(), t.found, t.bright, t.spurious,
+                t.detections);
+    EXPECT_GE(t.found, 0.99 * t.bright) << image::to_string(kind);
+    EXPECT_LT(t.spurious, 0.01 * t.detections) << image::to_string(kind);
   }
 }
 
