@@ -151,6 +151,12 @@ struct Actor::Impl {
       : options(std::move(o)), transport(t), executor(e) {}
 
   void publish(const Reply& r) {
+    // The outcome is only logged at debug level: without it, no callback (and no copy of the
+    // name) per reply.
+    if (!spdlog::should_log(spdlog::level::debug)) {
+      transport.publish(encode_reply(r));
+      return;
+    }
     transport.publish(encode_reply(r), [name = options.name](core::Status s) {
       if (!s) spdlog::debug("actor {}: a reply was not delivered: {}", name, s.error().message);
     });
@@ -181,7 +187,7 @@ struct Actor::Impl {
       detail::ContextAccess::set_status(
           ctx, code == MessageCode::kDone ? CommandStatus::kDone : CommandStatus::kFailed);
     }
-    if (ctx.command().write_to_log) {
+    if (ctx.command().write_to_log && spdlog::should_log(spdlog::level::debug)) {
       spdlog::debug("actor {}: {} {} {}", options.name, r.command_id.value_or(""), to_char(code),
                     dump_json(r.keywords));
     }
@@ -242,6 +248,15 @@ struct Actor::Impl {
                                    " does not exist or cannot be parsed."}});
       return;
     }
+    if ((*bp)->sync && !(*bp)->options.unique && !(*bp)->options.cancellable) {
+      // The fast path of plain synchronous commands (the built-ins): the context lives on the
+      // stack for the call, with no CommandState (cancellation signal, event, timer) around it.
+      const BehaviourPtr behaviour = *bp;
+      CommandContext ctx(*self, std::move(cmd), std::move(parsed->path), std::move(parsed->values),
+                         behaviour->options.internal);
+      run_sync(ctx, *behaviour);
+      return;
+    }
     auto st = std::make_shared<CommandState>();
     st->behaviour = *bp;
     st->name = join(parsed->path);
@@ -263,32 +278,32 @@ struct Actor::Impl {
       }
     }
     if (st->behaviour->sync) {
-      run_sync(*st);
+      run_sync(*st->ctx, *st->behaviour);
       return;
     }
     start_async(st);
   }
 
-  void run_sync(CommandState& st) {
+  void run_sync(CommandContext& ctx, const Behaviour& behaviour) {
     try {
-      st.behaviour->sync(*st.ctx);
+      behaviour.sync(ctx);
     } catch (const std::exception& e) {
-      uncaught(st, e);
+      uncaught(ctx, e);
     } catch (...) {
-      uncaught(st, std::runtime_error("unknown exception"));
+      uncaught(ctx, std::runtime_error("unknown exception"));
     }
-    if (!st.ctx->done()) st.ctx->finish();
+    if (!ctx.done()) ctx.finish();
   }
 
-  void uncaught(CommandState& st, const std::exception& e) {
-    if (st.ctx->done()) return;
+  void uncaught(CommandContext& ctx, const std::exception& e) {
+    if (ctx.done()) return;
     const ExceptionInfo info = exception_info(e);
     spdlog::error("actor {}: command {} ({}) failed with an uncaught {}: {}", options.name,
-                  st.ctx->command().command_id, st.name, info.type, info.message);
-    st.ctx->error(Json{{"exception", exception_keyword(info)}});
-    st.ctx->fail("Command " + python_str_repr(st.ctx->command().command_string) +
-                 " failed because of an uncaught error '" + info.type + ": " + info.message +
-                 "'. See traceback in the log for more information.");
+                  ctx.command().command_id, join(ctx.path()), info.type, info.message);
+    ctx.error(Json{{"exception", exception_keyword(info)}});
+    ctx.fail("Command " + python_str_repr(ctx.command().command_string) +
+             " failed because of an uncaught error '" + info.type + ": " + info.message +
+             "'. See traceback in the log for more information.");
   }
 
   void start_async(const std::shared_ptr<CommandState>& st) {
@@ -340,9 +355,9 @@ struct Actor::Impl {
         try {
           std::rethrow_exception(error);
         } catch (const std::exception& e) {
-          uncaught(st, e);
+          uncaught(*st.ctx, e);
         } catch (...) {
-          uncaught(st, std::runtime_error("unknown exception"));
+          uncaught(*st.ctx, std::runtime_error("unknown exception"));
         }
       } else {
         st.ctx->finish();

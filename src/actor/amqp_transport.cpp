@@ -338,6 +338,7 @@ FieldValue decode_value(const amqp_field_value_t& v) {
 
 FieldTable decode_table(const amqp_table_t& table) {
   FieldTable out;
+  if (table.num_entries > 0) out.reserve(static_cast<std::size_t>(table.num_entries));
   for (int i = 0; i < table.num_entries; ++i) {
     out.append(string_of(table.entries[i].key), decode_value(table.entries[i].value));
   }
@@ -987,10 +988,22 @@ struct AmqpTransport::Impl {
     }
   }
 
-  // Reads what has arrived (at most a batch, so queued tasks are not starved). The 1 us time
-  // limit, not 0, lets rabbitmq-c notice missed heartbeats (a zero limit skips that check).
-  void read_available() {
+  // True when rabbitmq-c holds unread frames or bytes, or the socket has bytes to read now.
+  bool readable_now() {
+    if (amqp_frames_enqueued(conn) || amqp_data_in_buffer(conn)) return true;
+    pollfd p{amqp_get_sockfd(conn), POLLIN, 0};
+    return ::poll(&p, 1, 0) > 0 && p.revents != 0;
+  }
+
+  // Reads what has arrived (at most a batch, so queued tasks are not starved), and returns as
+  // soon as nothing more is readable: rabbitmq-c rounds any time limit up to a whole millisecond
+  // of poll() on the socket alone, so a call with nothing to read stalled the loop -- and every
+  // publish queued meanwhile -- for 1 ms (the envelope round trip measured 4.4 ms). The 1 us
+  // limit, not 0, lets rabbitmq-c notice missed heartbeats (a zero limit skips that check);
+  // `heartbeats` makes the first call even with nothing to read (the heartbeat tick).
+  void read_available(bool heartbeats = false) {
     for (int n = 0; n < 256 && connected; ++n) {
+      if (!(heartbeats && n == 0) && !readable_now()) return;
       amqp_maybe_release_buffers(conn);
       timeval tv{0, 1};
       amqp_envelope_t env;
@@ -1035,7 +1048,7 @@ struct AmqpTransport::Impl {
       } else {
         if (waker->tick_due.exchange(false)) {
           tick_timer = 0;
-          read_available();  // services heartbeats both ways
+          read_available(/*heartbeats=*/true);  // services heartbeats both ways
           if (connected) schedule_tick();
           continue;
         }

@@ -1,5 +1,6 @@
 #include "actor/client.hpp"
 
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <random>
@@ -34,12 +35,23 @@ std::string make_uuid4(std::uint64_t& rng_state) {
   std::uint64_t hi = splitmix64(rng_state), lo = splitmix64(rng_state);
   hi = (hi & 0xFFFFFFFFFFFF0FFFull) | 0x0000000000004000ull;  // version 4
   lo = (lo & 0x3FFFFFFFFFFFFFFFull) | 0x8000000000000000ull;  // variant 10
-  char buf[37];
-  std::snprintf(buf, sizeof(buf), "%08x-%04x-%04x-%04x-%012llx", static_cast<unsigned>(hi >> 32),
-                static_cast<unsigned>((hi >> 16) & 0xFFFF), static_cast<unsigned>(hi & 0xFFFF),
-                static_cast<unsigned>(lo >> 48),
-                static_cast<unsigned long long>(lo & 0xFFFFFFFFFFFFull));
-  return buf;
+  // 8-4-4-4-12 lower-case hex digits of hi then lo (what "%08x-%04x-%04x-%04x-%012llx" gives).
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out(36, '-');
+  std::size_t pos = 0;
+  auto put = [&](std::uint64_t v, int digits) {
+    for (int d = digits - 1; d >= 0; --d) out[pos++] = kHex[(v >> (4 * d)) & 0xF];
+  };
+  put(hi >> 32, 8);
+  ++pos;
+  put(hi >> 16, 4);
+  ++pos;
+  put(hi, 4);
+  ++pos;
+  put(lo >> 48, 4);
+  ++pos;
+  put(lo, 12);
+  return out;
 }
 
 core::Status ClientOptions::validate() const {
@@ -85,8 +97,16 @@ struct Pending {
   std::function<void(const Reply&)> on_reply;
 };
 
+// What the delivering thread may read to drop replies nobody here waits for (without a hop to
+// the executor): the executor thread updates it.
+struct DeliveryGate {
+  std::atomic<bool> wants_all{false};    // models are tracked or a reply listener is set
+  std::atomic<std::size_t> pending{0};  // commands awaiting replies
+};
+
 struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
   ClientOptions options;
+  std::shared_ptr<DeliveryGate> gate = std::make_shared<DeliveryGate>();
   Transport& transport;
   Executor& executor;
   ModelSet models;
@@ -115,10 +135,10 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
                     reply.error().message);
       return;
     }
-    handle_reply(*reply);
+    handle_reply(std::move(*reply));
   }
 
-  void handle_reply(const Reply& reply) {
+  void handle_reply(Reply reply) {
     if (options.track_models) models.update(reply, executor.now());
     if (listener) listener(reply);
     if (!reply.command_id) return;
@@ -126,10 +146,11 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     if (it == pending.end()) return;
     std::shared_ptr<Pending> p = it->second;
     if (p->done.is_set()) return;
-    p->result.replies.push_back(reply);
-    if (p->on_reply) p->on_reply(reply);
-    if (auto st = status_for_code(reply.code)) p->result.status = *st;
-    if (is_terminal(reply.code)) p->done.set();
+    const MessageCode code = reply.code;
+    p->result.replies.push_back(std::move(reply));
+    if (p->on_reply) p->on_reply(p->result.replies.back());
+    if (auto st = status_for_code(code)) p->result.status = *st;
+    if (is_terminal(code)) p->done.set();
   }
 
   // CLU's fake reply for a command that could not be delivered (client.py _publish_message).
@@ -139,7 +160,7 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     Reply fake = make_reply(it->second->result.command, it->second->result.command.consumer_id,
                             MessageCode::kFailed, Json{{"error", error}});
     fake.timestamp_s = unix_seconds(executor.now());
-    handle_reply(fake);
+    handle_reply(std::move(fake));
   }
 
   void connection_state(ConnectionState state, const std::string& reason) {
@@ -167,6 +188,7 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     p->on_reply = std::move(o.on_reply);
     const std::string id = c.command_id;
     pending[id] = p;
+    gate->pending.store(pending.size());
     std::weak_ptr<Impl> weak = self;
     auto guard = executor.guard();
     transport.publish(encode_command(c, options.name), [weak, guard, id](core::Status s) {
@@ -186,6 +208,7 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     }
     core::Status w = co_await p->done.wait(executor, deadline);
     pending.erase(id);
+    gate->pending.store(pending.size());
     if (!w) {
       if (w.error().code == core::ErrorCode::kTimeout) {
         p->result.status = CommandStatus::kTimedOut;
@@ -202,6 +225,7 @@ core::Result<std::unique_ptr<Client>> Client::create(ClientOptions options, Tran
                                                      Executor& executor) {
   if (auto st = options.validate(); !st) return tl::unexpected(st.error());
   auto impl = std::make_shared<Impl>(std::move(options), transport, executor);
+  impl->gate->wants_all.store(impl->options.track_models);
   if (impl->options.watch_connection) {
     std::weak_ptr<Impl> weak = impl;
     auto guard = executor.guard();
@@ -226,6 +250,9 @@ void Client::start(std::function<void(core::Status)> done) {
   auto shared_done = std::make_shared<std::function<void(core::Status)>>(std::move(done));
   auto id = bind_on_executor(
       impl_->transport, impl_->executor, replies_queue(impl_->options.name),
+      [gate = impl_->gate](const Envelope&) {
+        return gate->wants_all.load() || gate->pending.load() > 0;
+      },
       [weak](const Envelope& env) {
         if (auto i = weak.lock()) i->handle_envelope(env);
       },
@@ -298,6 +325,7 @@ ModelSet& Client::models() {
 }
 void Client::set_reply_listener(std::function<void(const Reply&)> listener) {
   impl_->listener = std::move(listener);
+  impl_->gate->wants_all.store(impl_->options.track_models || impl_->listener != nullptr);
 }
 void Client::on_connection_state(ConnectionState state, const std::string& reason) {
   impl_->connection_state(state, reason);

@@ -58,16 +58,20 @@ std::string commands_queue_name(std::string_view actor) {
 Envelope encode_command(const Command& command, std::string_view client_name) {
   Envelope w;
   w.routing_key = command_routing_key(command.consumer_id);
-  Json body = Json::object();
-  body["command_string"] = command.command_string;
-  w.body = dump_json(body);
+  // {"command_string": <json string>}, as json.dumps writes it, without building a Json tree.
+  w.body.reserve(command.command_string.size() + 22);
+  w.body = "{\"command_string\": ";
+  append_json_string(w.body, command.command_string);
+  w.body += '}';
   w.correlation_id = command.command_id;
   w.reply_to = replies_queue_name(client_name);
   w.content_type = std::string(kCluContentType);
-  w.headers.set("command_id", FieldValue{command.command_id});
-  w.headers.set("commander_id", FieldValue{command.commander_id});
-  w.headers.set("internal", FieldValue{command.internal});
-  w.headers.set("write_to_log", FieldValue{command.write_to_log});
+  // Distinct names in CLU's order: append, no look-ups.
+  w.headers.reserve(4);
+  w.headers.append("command_id", FieldValue{command.command_id});
+  w.headers.append("commander_id", FieldValue{command.commander_id});
+  w.headers.append("internal", FieldValue{command.internal});
+  w.headers.append("write_to_log", FieldValue{command.write_to_log});
   return w;
 }
 
@@ -136,11 +140,12 @@ Envelope encode_reply(const Reply& reply) {
     w.timestamp_s = static_cast<std::uint64_t>(*reply.timestamp_s);
   }
   w.content_type = std::string(kCluContentType);
-  w.headers.set("message_code", FieldValue{std::string(1, to_char(reply.code))});
-  w.headers.set("commander_id", optional_string(reply.commander_id));
-  w.headers.set("command_id", optional_string(reply.command_id));
-  w.headers.set("sender", FieldValue{reply.sender});
-  w.headers.set("internal", FieldValue{reply.internal});
+  w.headers.reserve(5);
+  w.headers.append("message_code", FieldValue{std::string(1, to_char(reply.code))});
+  w.headers.append("commander_id", optional_string(reply.commander_id));
+  w.headers.append("command_id", optional_string(reply.command_id));
+  w.headers.append("sender", FieldValue{reply.sender});
+  w.headers.append("internal", FieldValue{reply.internal});
   return w;
 }
 

@@ -9,13 +9,23 @@ core::Result<SubscriptionId> bind_on_executor(Transport& transport, Executor& ex
                                               QueueSpec spec,
                                               std::function<void(const Envelope&)> on_envelope,
                                               std::function<void(core::Status)> on_bound) {
+  return bind_on_executor(transport, executor, std::move(spec), {}, std::move(on_envelope),
+                          std::move(on_bound));
+}
+
+core::Result<SubscriptionId> bind_on_executor(Transport& transport, Executor& executor,
+                                              QueueSpec spec,
+                                              std::function<bool(const Envelope&)> wanted,
+                                              std::function<void(const Envelope&)> on_envelope,
+                                              std::function<void(core::Status)> on_bound) {
   auto guard = executor.guard();
   auto on_env = std::make_shared<std::function<void(const Envelope&)>>(std::move(on_envelope));
   auto done = std::make_shared<std::function<void(core::Status)>>(std::move(on_bound));
   return transport.bind(
       std::move(spec),
-      [guard, on_env](const Delivery& d) {
-        guard->post([on_env, env = d.envelope] { (*on_env)(*env); });
+      [guard, on_env, wanted = std::move(wanted)](const Delivery& d) {
+        if (wanted && !wanted(*d)) return;
+        guard->post_callable([on_env, env = d.envelope] { (*on_env)(*env); });
       },
       [guard, done](core::Status s) {
         guard->post([done, s] {

@@ -27,6 +27,14 @@ core::Result<SubscriptionId> bind_on_executor(Transport& transport, Executor& ex
                                               std::function<void(const Envelope&)> on_envelope,
                                               std::function<void(core::Status)> on_bound);
 
+// The same, with `wanted` run first on the delivering thread (it must be thread-safe and cheap):
+// an envelope it refuses is dropped there, without a hop to the executor.
+core::Result<SubscriptionId> bind_on_executor(Transport& transport, Executor& executor,
+                                              QueueSpec spec,
+                                              std::function<bool(const Envelope&)> wanted,
+                                              std::function<void(const Envelope&)> on_envelope,
+                                              std::function<void(core::Status)> on_bound);
+
 // Calls start(done) and waits for done's status, at most time_limit_s on the executor's clock.
 // A time-out is kTimeout "<what>: <the wait's message>"; otherwise done's status.
 asio::awaitable<core::Status> await_started(

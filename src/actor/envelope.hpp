@@ -50,6 +50,8 @@ class FieldTable {
   // Appends without looking for duplicates (decoders use it to keep the wire order exactly).
   void append(std::string name, FieldValue value);
   bool erase(std::string_view name);
+  // Room for `n` fields without reallocating (encoders know their header count).
+  void reserve(std::size_t n) { fields_.reserve(n); }
 
   const std::vector<Field>& fields() const { return fields_; }
   // Defined below Field: std::vector<Field>::size() needs the complete type (clang insists).

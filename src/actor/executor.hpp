@@ -34,6 +34,14 @@ class PostGuard {
  public:
   explicit PostGuard(asio::io_context* io) : io_(io) {}
   bool post(std::function<void()> fn);
+  // The same for any callable, handed to asio as it is (no std::function allocation).
+  template <class F>
+  bool post_callable(F&& fn) {
+    std::lock_guard lock(mutex_);
+    if (io_ == nullptr) return false;
+    asio::post(*io_, std::forward<F>(fn));
+    return true;
+  }
   void close();
 
  private:

@@ -317,6 +317,10 @@ core::Result<Json> parse_json(std::string_view text) {
   return builder.take();
 }
 
+void append_json_string(std::string& out, std::string_view text) {
+  dump_string(out, text);
+}
+
 std::string dump_json(const Json& value) {
   std::string out;
   dump_value(out, value);

@@ -38,6 +38,10 @@ core::Result<Json> parse_json(std::string_view text);
 // "1e+16"), non-finite floats as NaN / Infinity / -Infinity. Never fails.
 std::string dump_json(const Json& value);
 
+// Appends `text` as json.dumps writes a str (quoted, ASCII only, escapes as dump_json) to `out`:
+// for encoders that lay out a fixed object around one string without building a Json tree.
+void append_json_string(std::string& out, std::string_view text);
+
 // Python's repr(float): shortest round-trip digits, fixed notation for decimal exponents in
 // [-4, 16), otherwise "d.ddde+XX"; "nan", "inf", "-inf" for the non-finite values.
 std::string python_float_repr(double value);

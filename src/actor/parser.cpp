@@ -599,10 +599,43 @@ struct OptionRef {
   bool secondary;
 };
 
+// params_of(cmd) without copying: the command's own parameters, then click's --help option (one
+// immutable instance, built on first use).
+class ParamList {
+ public:
+  explicit ParamList(const std::vector<Param>& own) : own_(&own) {}
+  std::size_t size() const { return own_->size() + 1; }
+  const Param& operator[](std::size_t i) const { return i < own_->size() ? (*own_)[i] : help(); }
+
+  class iterator {
+   public:
+    iterator(const ParamList* list, std::size_t i) : list_(list), i_(i) {}
+    const Param& operator*() const { return (*list_)[i_]; }
+    iterator& operator++() {
+      ++i_;
+      return *this;
+    }
+    bool operator!=(const iterator& o) const { return i_ != o.i_; }
+
+   private:
+    const ParamList* list_;
+    std::size_t i_;
+  };
+  iterator begin() const { return iterator(this, 0); }
+  iterator end() const { return iterator(this, size()); }
+
+ private:
+  static const Param& help() {
+    static const Param p = help_option();
+    return p;
+  }
+  const std::vector<Param>* own_;
+};
+
 class CommandArgsParser {
  public:
   CommandArgsParser(const CommandDef& cmd, std::string prog)
-      : cmd_(cmd), params_(params_of(cmd)), prog_(std::move(prog)) {
+      : cmd_(cmd), params_(cmd.params), prog_(std::move(prog)) {
     for (std::size_t i = 0; i < params_.size(); ++i) {
       const Param& p = params_[i];
       if (p.kind != ParamKind::kOption) continue;
@@ -904,7 +937,7 @@ class CommandArgsParser {
   }
 
   const CommandDef& cmd_;
-  std::vector<Param> params_;
+  ParamList params_;
   std::string prog_;
   std::map<std::string, OptionRef> long_;
   std::map<std::string, OptionRef> short_;

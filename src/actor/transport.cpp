@@ -98,6 +98,30 @@ QueueSpec replies_queue(std::string_view client_name) {
 
 bool topic_matches(std::string_view pattern, std::string_view routing_key) {
   if (pattern == "#") return true;
+  // Fast paths for the bindings CLU uses, without splitting into words: a pattern without
+  // wildcard words is an exact key ("command.lvm.sci.pwi"); "<literal>.#" takes the literal
+  // itself and every key under it ("reply.#"). A literal may contain '*' or '#' only as parts of
+  // longer words ("a#b" is no wildcard), so only whole words are checked.
+  auto wildcard_word = [](std::string_view p) {
+    for (std::size_t start = 0;;) {
+      const std::size_t dot = p.find('.', start);
+      const std::size_t end = dot == std::string_view::npos ? p.size() : dot;
+      if (end - start == 1 && (p[start] == '*' || p[start] == '#')) return true;
+      if (dot == std::string_view::npos) return false;
+      start = dot + 1;
+    }
+  };
+  if (pattern.size() >= 2 && pattern.substr(pattern.size() - 2) == ".#") {
+    const std::string_view prefix = pattern.substr(0, pattern.size() - 2);
+    if (!wildcard_word(prefix)) {
+      if (routing_key.size() < prefix.size() || routing_key.substr(0, prefix.size()) != prefix) {
+        return false;
+      }
+      return routing_key.size() == prefix.size() || routing_key[prefix.size()] == '.';
+    }
+  } else if (!wildcard_word(pattern)) {
+    return pattern == routing_key;
+  }
   Words<16> pat(pattern);
   Words<16> key(routing_key);
   return match_words(pat, 0, key, 0);

@@ -44,6 +44,17 @@ inline const std::vector<TopicCase>& topic_cases() {
       {"reply.*.lvm.sci.pwi", "reply..lvm.sci.pwi", true},
       {"reply.#", "reply.broadcast", true},
       {"reply.#", "command.x", false},
+      // '*' and '#' inside longer words are literal characters, not wildcards.
+      {"a*.#", "a*.b", true},
+      {"a*.#", "ab.b", false},
+      {"a.b#", "a.b#", true},
+      {"a.b#", "a.bx", false},
+      {"a.#", "a.", true},  // "a." is the words "a" and ""
+      {".#", ".x", true},   // an empty first word
+      {".#", "x", false},
+      {"#.#", "a.b", true},
+      {"a.*.#", "a", false},  // '*' needs one word even before a '#'
+      {"a.*.#", "a.b", true},
   };
   return cases;
 }
