@@ -228,7 +228,14 @@ Async<KMirrorState> SimKMirror::move_absolute_deg(double position_deg) {
 
 AsyncStatus SimKMirror::slew_start(core::SkyPosition target, double offset_angle_deg) {
   const double ra_h = target.ra.wrap_0_360().hours();
-  co_return kmirror_.slew_start(ra_h, target.dec.deg(), offset_angle_deg);
+  core::Status st = kmirror_.slew_start(ra_h, target.dec.deg(), offset_angle_deg);
+  if (!st) co_return st;
+  // The approach move first: the field is derotated from trajectory_start() on.
+  if (auto when = kmirror_.trajectory_start(); when && *when > ex_.now()) {
+    auto op = actor::sleep_until(ex_, *when);
+    if (core::Status s = co_await std::move(op); !s) co_return s;
+  }
+  co_return core::ok();
 }
 
 AsyncStatus SimKMirror::slew_adjust(double offset_angle_deg) {

@@ -68,7 +68,7 @@ class SimKMirror final : public KMirror {
       : kmirror_(kmirror), ex_(executor) {}
   Async<KMirrorState> status() override;
   Async<KMirrorState> move_absolute_deg(double position_deg) override;
-  // Returns as soon as the trajectory (approach move included) has been started.
+  // Returns once the approach move is done and the derotation trajectory runs.
   AsyncStatus slew_start(core::SkyPosition target, double offset_angle_deg) override;
   AsyncStatus slew_adjust(double offset_angle_deg) override;
   AsyncStatus slew_stop() override;

@@ -65,8 +65,8 @@ core::Status AtmosphereOptions::validate() const {
     return invalid("seeing_log_sigma", seeing_log_sigma, "must be in [0, 3)");
   if (!(seeing_correlation_time_s > 0.0))
     return invalid("seeing_correlation_time_s", seeing_correlation_time_s, "must be positive");
-  if (!(cloud_fraction >= 0.0 && cloud_fraction < 1.0))
-    return invalid("cloud_fraction", cloud_fraction, "must be in [0, 1)");
+  if (!(cloud_fraction >= 0.0 && cloud_fraction <= 1.0))
+    return invalid("cloud_fraction", cloud_fraction, "must be in [0, 1]");
   if (!(cloud_max_extinction_mag >= 0.0 && cloud_max_extinction_mag < 30.0))
     return invalid("cloud_max_extinction_mag", cloud_max_extinction_mag, "must be in [0, 30)");
   if (!(cloud_correlation_time_s > 0.0))
@@ -82,8 +82,11 @@ Atmosphere::Atmosphere(const AtmosphereOptions& options, std::uint64_t seed, cor
               options.seeing_correlation_time_s),
       cloud_(seed_from_name("atmosphere.cloud", seed), options.step_s,
              options.cloud_correlation_time_s) {
-  cloud_threshold_ =
-      options.cloud_fraction > 0.0 ? normal_upper_quantile(options.cloud_fraction) : 1e300;
+  // 0: never clouded; 1: always behind thick cloud.
+  cloud_threshold_ = options.cloud_fraction <= 0.0 ? 1e300
+                     : options.cloud_fraction >= 1.0
+                         ? -1e300
+                         : normal_upper_quantile(options.cloud_fraction);
 }
 
 core::Result<Atmosphere> Atmosphere::create(const AtmosphereOptions& options, std::uint64_t seed,

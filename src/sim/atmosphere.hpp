@@ -46,7 +46,7 @@ struct AtmosphereOptions {
   double seeing_log_sigma = 0.25;
   // Correlation time of the seeing, s, > 0 (seeing changes over minutes). Default 600.
   double seeing_correlation_time_s = 600.0;
-  // Fraction of the time behind cloud, [0, 1). Default 0: a clear night; tests set it.
+  // Fraction of the time behind cloud, [0, 1] (1: always). Default 0: a clear night; tests set it.
   double cloud_fraction = 0.0;
   // Extinction of a thick cloud, mag, >= 0. Default 5 (stars to the guide limit vanish).
   double cloud_max_extinction_mag = 5.0;

@@ -190,6 +190,38 @@ core::Result<double> KMirrorSim::trajectory_deg(core::TimePoint t, double near_d
                                 base));
 }
 
+core::Result<double> KMirrorSim::start_solution_deg(core::TimePoint t, double from_deg) const {
+  auto map = field_map_(t);
+  if (!map) return tl::unexpected(map.error());
+  const double base = optics::kmirror_angle_for(*map, core::Angle::from_deg(target_pa_deg_)).deg();
+  // A new slew may start from any of the (one or two) solutions inside the travel: the nearest
+  // one that leaves kStartRoomDeg to both ends (an hour of the fastest field rotation), else the
+  // one with the most room.
+  constexpr double kStartRoomDeg = 30.0;
+  std::optional<double> best_near, best_room;
+  double best_near_dist = 0.0, best_room_margin = -1.0;
+  for (double k = std::floor((options_.min_deg - base) / 180.0);
+       base + 180.0 * k <= options_.max_deg; k += 1.0) {
+    const double theta = base + 180.0 * k;
+    if (theta < options_.min_deg) continue;
+    const double margin = std::min(theta - options_.min_deg, options_.max_deg - theta);
+    if (margin >= kStartRoomDeg && (!best_near || std::abs(theta - from_deg) < best_near_dist)) {
+      best_near = theta;
+      best_near_dist = std::abs(theta - from_deg);
+    }
+    if (margin > best_room_margin) {
+      best_room = theta;
+      best_room_margin = margin;
+    }
+  }
+  if (best_near) return *best_near;
+  if (best_room) return *best_room;
+  return core::fail(core::ErrorCode::kOutOfRange,
+                    fmt::format("the derotation angle {:.3f} deg (mod 180) has no solution in the "
+                                "K-mirror travel",
+                                base));
+}
+
 core::Status KMirrorSim::slew_start(double ra_hours, double dec_deg, double offset_angle_deg) {
   if (!(ra_hours >= 0.0 && ra_hours < 24.0))
     return invalid("slewStart RA (h)", ra_hours, "must be in [0, 24)");
@@ -214,7 +246,7 @@ core::Status KMirrorSim::slew_start(double ra_hours, double dec_deg, double offs
   int dir = 1;
   core::Status planned = core::ok();
   for (int i = 0; i < 3 && planned; ++i) {
-    auto a = trajectory_deg(t1, start);
+    auto a = i == 0 ? start_solution_deg(t1, from) : trajectory_deg(t1, start);
     auto b = a ? trajectory_deg(t1 + seg, *a) : a;
     if (!a || !b) {
       planned = tl::unexpected(a ? b.error() : a.error());
@@ -252,6 +284,7 @@ core::Status KMirrorSim::slew_start(double ra_hours, double dec_deg, double offs
   adjust_done_at_.reset();
   last_error_.clear();
   next_knot_time_ = t1 + (options_.segment_min_num + 1) * seg;
+  track_start_ = t1;
   timer_ = clock_->schedule_at(t1 + seg, [this] { on_segment(); });
   return core::ok();
 }
@@ -297,6 +330,11 @@ core::Status KMirrorSim::slew_adjust(double offset_angle_deg) {
   // Sky degrees to mechanical: lvmtan TRANS.SKY = 9000 steps per sky degree.
   pending_adjust_deg_ = offset_angle_deg / 2.0;
   return core::ok();
+}
+
+std::optional<core::TimePoint> KMirrorSim::trajectory_start() const {
+  if (!slewing_) return std::nullopt;
+  return track_start_;
 }
 
 KMirrorStatus KMirrorSim::status() const {

@@ -109,6 +109,8 @@ class KMirrorSim {
   KMirrorStatus status() const;
   double position_deg() const;
   std::optional<core::TimePoint> motion_end() const;  // nullopt when idle or slewing
+  // When the running slew's approach move ends and derotation begins (nullopt when not slewing).
+  std::optional<core::TimePoint> trajectory_start() const;
   const KMirrorSimOptions& options() const { return options_; }
 
  private:
@@ -126,6 +128,7 @@ class KMirrorSim {
   void append(core::TimePoint t, double motor_deg);
   core::Status start_move(double target_deg, bool homing);
   core::Result<double> trajectory_deg(core::TimePoint t, double near_deg) const;
+  core::Result<double> start_solution_deg(core::TimePoint t, double from_deg) const;
   void on_segment();
   void cancel_timer();
   bool busy_moving() const;
@@ -143,6 +146,7 @@ class KMirrorSim {
   double pending_adjust_deg_ = 0.0;
   std::optional<core::TimePoint> adjust_done_at_;
   core::TimePoint next_knot_time_{};
+  core::TimePoint track_start_{};
   int direction_ = 0;
   std::string last_error_;
   core::TimerId timer_ = 0;

@@ -105,15 +105,18 @@ TEST(GuiderActor, TargetBelowTheAltitudeLimitFailsAndTheMountStays) {
   EXPECT_TRUE(same_pointing(before, f.mount_state()));
 }
 
-TEST(GuiderActor, OffsetsBeyondTheLimitsAndPixelCommandsWhileIdleFail) {
+TEST(GuiderActor, OffsetsBeyondTheLimitsOrWhileIdleAndPixelsOffTheFrameFail) {
   Fixture f;
   CommandResult big = f.send("offset --ra 5000");
   EXPECT_EQ(big.status, actor::CommandStatus::kFailed);
   EXPECT_FALSE(big.error_text().empty());
   CommandResult idle = f.send("offset --ra 1");  // valid, but nothing is guiding
   EXPECT_EQ(idle.status, actor::CommandStatus::kFailed);
-  CommandResult px = f.send("set-pixel 2500 1000");
+  // set-pixel while idle is kept for the next guide (lvmguider); outside the full frame it fails.
+  EXPECT_TRUE(f.send("set-pixel 2500 1000").ok());
+  CommandResult px = f.send("set-pixel 6000 1000");
   EXPECT_EQ(px.status, actor::CommandStatus::kFailed);
+  EXPECT_NE(px.error_text().find("full frame"), std::string::npos) << px.error_text();
   CommandResult corr = f.send("corrections disable");
   EXPECT_TRUE(corr.ok());
   EXPECT_FALSE(f.unit->corrections_enabled());
