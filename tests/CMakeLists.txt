@@ -1,7 +1,6 @@
-# tests/agp (issue 7) compile but have not yet been run green, so they are not built yet.
 # One GoogleTest binary per library, from tests/<lib>/*_test.cpp; each links only that library
 # (and so only the layers below it).
-foreach(lib core image astrometry optics control actor sim devices instruments)
+foreach(lib core image astrometry optics control actor sim devices instruments agp)
   lvmagp_tests(${lib})
 endforeach()
 lvmagp_tests(apps DEPENDS lvmagp_app)

@@ -72,6 +72,26 @@ core::Status fill_mount_offset(const UnitImpl& impl, OffsetAxes axes, core::Time
   return core::ok();
 }
 
+asio::awaitable<core::Result<double>> correct_kmirror_pa(UnitImpl& impl, core::SkyPosition target,
+                                                         double pa_error_deg) {
+  devices::KMirror& km = *impl.devices.kmirror;
+  // slewAdjust(x) turns the field by +x (sky deg): -error removes it.
+  auto adj = km.slew_adjust(-pa_error_deg);
+  core::Status st = co_await std::move(adj);
+  if (st) co_return -pa_error_deg;
+  if (st.error().code != ErrorCode::kInvalidArgument) co_return tl::unexpected(st.error());
+  // lvmtan adjusts only along the mirror's motion; against it, restart the derotation with the
+  // corrected offset angle (the approach from behind takes up the backlash; a few seconds).
+  auto ks = km.status();
+  auto state = co_await std::move(ks);
+  if (!state) co_return tl::unexpected(state.error());
+  const double offset_angle = state->sky_pa_deg + state->offset_in_sky_deg - pa_error_deg;
+  auto restart = km.slew_start(target, offset_angle);
+  core::Status rs = co_await std::move(restart);
+  if (!rs) co_return tl::unexpected(rs.error());
+  co_return -pa_error_deg;
+}
+
 namespace {
 
 // The sky position `offset_arcsec` (east, north) away from `p` on the tangent plane.
@@ -140,6 +160,16 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
   if (auto s = unit.check_stop(); !s) co_return tl::unexpected(s.error());
 
   double off_e = 0, off_n = 0;  // offsets sent so far, on sky
+  // The unguided drift (LVM: ~0.1"/s) moves the pointing between a solve and the next exposure:
+  // from two solved steps and the offset sent between them, its velocity on the sky; each
+  // correction then leads it to the middle of the next exposure.
+  struct Solved {
+    core::TimePoint mid;
+    double error_e, error_n;    // target - solved
+    double offset_e, offset_n;  // the correction sent after it
+  };
+  std::optional<Solved> previous;
+  std::optional<std::array<double, 2>> drift;  // pointing velocity, arcsec/s (east, north)
   for (int it = 0;; ++it) {
     AcquisitionStep step;
     step.iteration = it;
@@ -189,33 +219,53 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
       result.converged = done;
     }
     const bool last = done || result.corrections >= req.max_iterations;
+    const core::TimePoint mid =
+        step.field.time + std::chrono::duration_cast<core::Duration>(
+                              std::chrono::duration<double>(0.5 * req.exptime_s));
+    if (step.field.solved && previous) {
+      const double dt = std::chrono::duration<double>(mid - previous->mid).count();
+      if (dt > 1.0) {
+        // error_k = error_{k-1} - offset_{k-1} - velocity dt
+        drift = std::array<double, 2>{
+            (previous->error_e - previous->offset_e - step.error_ra_arcsec) / dt,
+            (previous->error_n - previous->offset_n - step.error_dec_arcsec) / dt};
+      }
+    }
     if (!last && step.field.solved) {
-      // Translation: move the pointing by (target - solved) on the sky.
       unit.set_status_bits(kCorrecting, 0);
+      // PA first: the K-mirror's running trajectory keeps offset_angle; turning it by -error
+      // removes the error (sky deg), applied segment_min_num trajectory segments ahead.
+      if (impl.devices.kmirror && std::abs(step.pa_error_deg) > req.pa_tolerance_deg) {
+        auto pa = correct_kmirror_pa(impl, req.target, step.pa_error_deg);
+        auto applied = co_await std::move(pa);
+        if (applied) {
+          step.kmirror_adjust_deg = *applied;
+          auto w = actor::sleep_for(impl.executor, actor::seconds(4.0));
+          co_await std::move(w);
+        }
+      }
+      // Translation: move the pointing by (target - solved) on the sky, less the drift expected
+      // until the middle of the next exposure (the offset settles in about a second).
+      constexpr double kOffsetSettleS = 1.0;
+      const double lead_s = std::chrono::duration<double>(impl.executor.now() - mid).count() +
+                            kOffsetSettleS + 0.5 * req.exptime_s;
+      const double corr_e = step.error_ra_arcsec - (drift ? (*drift)[0] * lead_s : 0.0);
+      const double corr_n = step.error_dec_arcsec - (drift ? (*drift)[1] * lead_s : 0.0);
       devices::MountOffset mo;
       mo.axis_error_arcsec = impl.options.settle_axis_error_arcsec;
       mo.timeout_s = impl.options.settle_timeout_s;
-      if (auto fs =
-              fill_mount_offset(impl, req.offset_axes, impl.executor.now(), step.field.pointing,
-                                step.error_ra_arcsec, step.error_dec_arcsec, mo);
+      if (auto fs = fill_mount_offset(impl, req.offset_axes, impl.executor.now(),
+                                      step.field.pointing, corr_e, corr_n, mo);
           !fs)
         co_return tl::unexpected(fs.error());
-      step.offset_ra_arcsec = step.error_ra_arcsec;
-      step.offset_dec_arcsec = step.error_dec_arcsec;
+      step.offset_ra_arcsec = corr_e;
+      step.offset_dec_arcsec = corr_n;
       auto off = mount.offset(mo);
       auto os = co_await std::move(off);
       if (!os) co_return tl::unexpected(os.error());
-      off_e += step.error_ra_arcsec;
-      off_n += step.error_dec_arcsec;
-      // PA: the K-mirror's running trajectory keeps offset_angle; turning it by -error removes
-      // the error (sky deg; applied within a few trajectory segments).
-      if (impl.devices.kmirror && std::abs(step.pa_error_deg) > req.pa_tolerance_deg) {
-        auto adj = impl.devices.kmirror->slew_adjust(-step.pa_error_deg);
-        auto as = co_await std::move(adj);
-        if (as) step.kmirror_adjust_deg = -step.pa_error_deg;
-        auto w = actor::sleep_for(impl.executor, actor::seconds(4.0));
-        co_await std::move(w);
-      }
+      off_e += corr_e;
+      off_n += corr_n;
+      previous = Solved{mid, step.error_ra_arcsec, step.error_dec_arcsec, corr_e, corr_n};
       unit.set_status_bits(0, kCorrecting);
       ++result.corrections;
     } else if (!last) {

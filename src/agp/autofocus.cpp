@@ -183,17 +183,30 @@ asio::awaitable<core::Result<AutofocusResult>> autofocus_body(
   if (auto st = co_await std::move(first); !st) co_return tl::unexpected(st.error());
   std::string error;
   res.fit = fit_sweep(res.steps, 1, o, &error);
-  if (res.fit.verdict == control::FocusVerdict::kOutsideSweep && o.repeat_step_factor > 0.0) {
-    // Around the best measured point of the first sweep, with the doubled step.
-    double best_pos = centre, best_fwhm = std::numeric_limits<double>::infinity();
-    for (const auto& s : res.steps)
-      if (std::isfinite(s.fwhm_arcsec) && s.n_stars >= o.min_stars && s.fwhm_arcsec < best_fwhm) {
-        best_fwhm = s.fwhm_arcsec;
-        best_pos = s.position_dt;
-      }
+  // The best measured point of the first sweep; at an end of it, the minimum lies beyond (a
+  // curve falling across the whole sweep may also fail to fit: no curvature).
+  double best_pos = centre, best_fwhm = std::numeric_limits<double>::infinity();
+  // Far from focus a few noise peaks or hot pixels can pass as sharp "stars": points whose
+  // FWHM scatter is a quarter of the value or more do not count here.
+  for (const auto& s : res.steps)
+    if (std::isfinite(s.fwhm_arcsec) && s.n_stars >= o.min_stars && s.fwhm_arcsec < best_fwhm &&
+        s.fwhm_error_arcsec < 0.25 * s.fwhm_arcsec) {
+      best_fwhm = s.fwhm_arcsec;
+      best_pos = s.position_dt;
+    }
+  const double half1 = (o.steps / 2) * o.step_dt;
+  const int end_side = best_pos >= centre + half1 - 1e-9   ? 1
+                       : best_pos <= centre - half1 + 1e-9 ? -1
+                                                           : 0;
+  const bool outside = res.fit.verdict == control::FocusVerdict::kOutsideSweep ||
+                       (res.fit.verdict == control::FocusVerdict::kBadFit && end_side != 0);
+  if (outside && o.repeat_step_factor > 0.0) {
+    // Around the best point with the doubled step, moved half its reach further out when the
+    // best point was an end of the first sweep.
     res.sweeps = 2;
     const double step2 = o.step_dt * o.repeat_step_factor;
-    auto second = sweep(unit, best_pos, step2, 2, o, res.steps, on_step);
+    const double centre2 = best_pos + end_side * 0.5 * (o.steps / 2) * step2;
+    auto second = sweep(unit, centre2, step2, 2, o, res.steps, on_step);
     if (auto st = co_await std::move(second); !st) co_return tl::unexpected(st.error());
     res.fit = fit_sweep(res.steps, 2, o, &error);
   }

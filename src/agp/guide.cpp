@@ -146,6 +146,18 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
   std::optional<astrometry::Wcs> reference_wcs;  // full frame: target at ref, wanted PA
   std::vector<Registered> registered;            // paper mode
   control::ImageOrientation ff_orientation;      // paper mode: full-frame orientation
+  // Feed-forward of the unguided drift (LVM: ~0.1-0.3"/s, linear over minutes): its velocity
+  // from consecutive measured frames and the corrections sent between them (exponentially
+  // smoothed), so each correction leads it by one frame cycle; a P controller alone would trail
+  // a linear drift by velocity x cycle (~1.5").
+  struct LastMeasured {
+    core::TimePoint mid;
+    double e_ra, e_dec;              // measured error
+    double c_ra = 0.0, c_dec = 0.0;  // correction sent after it
+  };
+  std::optional<LastMeasured> last_measured;
+  std::optional<std::array<double, 2>> drift_velocity;  // d(target - pointing)/dt, arcsec/s
+  constexpr double kDriftSmoothing = 0.3;
   bool need_acquire = req.acquire;
   bool have_reference = false;
   double exptime = req.exptime_s;
@@ -215,6 +227,13 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
       ar.fiber = req.reference_pixel ? std::string() : req.fiber;
       ar.slew = summary.iterations == 0 && req.acquire && summary.reacquisitions == 0;
       ar.offset_axes = req.offset_axes;
+      if (!ar.slew) {
+        // Re-acquisition while guiding: back inside the guide loop's reach, quickly (the guide
+        // loop then holds position and PA).
+        ar.tolerance_arcsec = 0.5 * req.revert_threshold_arcsec;
+        ar.pa_tolerance_deg = 10.0 * ar.pa_tolerance_deg;
+        ar.max_iterations = 2;
+      }
       auto a = acquire_sequence(unit, impl, ar);
       auto acq = co_await std::move(a);
       if (!acq) {
@@ -225,6 +244,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
         co_return tl::unexpected(acq.error());
       }
       if (summary.iterations > 0) ++summary.reacquisitions;
+      last_measured.reset();  // the acquisition's offsets are not in the drift bookkeeping
       need_acquire = false;
       have_reference = false;
       pid_ra.reset();
@@ -402,6 +422,32 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
       }
     }
 
+    // --- drift ---
+    const core::TimePoint mid = gi.time + std::chrono::duration_cast<core::Duration>(
+                                              std::chrono::duration<double>(0.5 * exptime));
+    double lead_s = 0.0;
+    if (measured) {
+      if (last_measured) {
+        const double dt = std::chrono::duration<double>(mid - last_measured->mid).count();
+        if (dt > 0.5) {
+          // error_k = error_{k-1} - correction_{k-1} + velocity dt
+          const std::array<double, 2> v{
+              (e_ra - (last_measured->e_ra - last_measured->c_ra)) / dt,
+              (e_dec - (last_measured->e_dec - last_measured->c_dec)) / dt};
+          if (!drift_velocity)
+            drift_velocity = v;
+          else
+            for (int k = 0; k < 2; ++k)
+              (*drift_velocity)[k] += kDriftSmoothing * (v[k] - (*drift_velocity)[k]);
+          lead_s = dt;
+        }
+      }
+      last_measured = LastMeasured{mid, e_ra, e_dec};
+    }
+    // The error expected at the next frame's middle without a correction.
+    const double p_ra = e_ra + (drift_velocity ? (*drift_velocity)[0] * lead_s : 0.0);
+    const double p_dec = e_dec + (drift_velocity ? (*drift_velocity)[1] * lead_s : 0.0);
+
     // --- correct ---
     const double e_tot = std::hypot(e_ra, e_dec);
     if (measured && req.mode == GuideMode::kFull && e_tot > req.revert_threshold_arcsec) {
@@ -416,8 +462,8 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
                             ? 0.0
                             : std::chrono::duration<double>(gi.time - last_correction).count();
       if (!paper_small) {
-        auto cra = pid_ra.update(e_ra, dt);
-        auto cdec = pid_dec.update(e_dec, dt);
+        auto cra = pid_ra.update(p_ra, dt);
+        auto cdec = pid_dec.update(p_dec, dt);
         if (cra && cdec) {
           unit.set_status_bits(kCorrecting, 0);
           devices::MountOffset mo;
@@ -433,6 +479,10 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
             gi.corrected = true;
             gi.correction_ra_arcsec = *cra;
             gi.correction_dec_arcsec = *cdec;
+            if (last_measured) {
+              last_measured->c_ra = *cra;
+              last_measured->c_dec = *cdec;
+            }
             gi.correction_axis0_arcsec = mo.axis0_arcsec;
             gi.correction_axis1_arcsec = mo.axis1_arcsec;
           } else {
@@ -445,10 +495,10 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
           std::abs(e_pa) > req.pa_deadband_deg) {
         auto crot = pid_rot.update(e_pa, dt);
         if (crot) {
-          auto adj = impl.devices.kmirror->slew_adjust(-*crot);
+          auto adj = correct_kmirror_pa(impl, target, *crot);
           auto as = co_await std::move(adj);
           if (as)
-            gi.correction_pa_deg = -*crot;
+            gi.correction_pa_deg = *as;
           else
             gi.note += "K-mirror: " + as.error().message + "; ";
         }

@@ -108,6 +108,12 @@ core::Status fill_mount_offset(const UnitImpl& impl, OffsetAxes axes, core::Time
                                core::SkyPosition pointing, double east_arcsec, double north_arcsec,
                                devices::MountOffset& out);
 
+// Turns the field by -pa_error_deg with the K-mirror: slew_adjust, or, against the mirror's
+// motion (lvmtan refuses those), a new slew_start with the corrected offset angle. Returns the
+// sky deg applied.
+asio::awaitable<core::Result<double>> correct_kmirror_pa(UnitImpl& impl, core::SkyPosition target,
+                                                         double pa_error_deg);
+
 // The guide loop body (guide.cpp).
 asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, UnitImpl& impl,
                                                            GuideRequest request);

@@ -165,7 +165,7 @@ core::Status KMirrorSim::park() {
 core::Status KMirrorSim::stop() {
   cancel_timer();
   slewing_ = false;
-  pending_adjust_deg_ = 0.0;
+  pending_adjust_sky_deg_ = 0.0;
   adjust_done_at_.reset();
   truncate_at(clock_->now());
   return core::ok();
@@ -174,8 +174,11 @@ core::Status KMirrorSim::stop() {
 core::Result<double> KMirrorSim::trajectory_deg(core::TimePoint t, double near_deg) const {
   auto map = field_map_(t);
   if (!map) return tl::unexpected(map.error());
-  const double base = optics::kmirror_angle_for(*map, core::Angle::from_deg(target_pa_deg_)).deg() +
-                      adjust_total_deg_;
+  // slewAdjust offsets are sky degrees added to the target PA (as if slewStart had been given
+  // offset_angle + adjustments).
+  const double base =
+      optics::kmirror_angle_for(*map, core::Angle::from_deg(target_pa_deg_ + adjust_total_sky_deg_))
+          .deg();
   // The K-mirror repeats every 180 deg: the solution nearest the mirror that lies in the travel.
   const double k = std::round((near_deg - base) / 180.0);
   for (double dk : {0.0, 1.0, -1.0}) {
@@ -234,9 +237,9 @@ core::Status KMirrorSim::slew_start(double ra_hours, double dec_deg, double offs
                       "K-mirror is still moving (LvmTanMotorIsStillMoving); stop it first");
 
   // Plan with the new PA; a failure restores it so that nothing changes.
-  const double old_pa = target_pa_deg_, old_adjust = adjust_total_deg_;
+  const double old_pa = target_pa_deg_, old_adjust = adjust_total_sky_deg_;
   target_pa_deg_ = offset_angle_deg;
-  adjust_total_deg_ = 0.0;
+  adjust_total_sky_deg_ = 0.0;
   const core::TimePoint now = clock_->now();
   const double from = motor_at(now);
   const double margin = options_.backlash_margin_steps / kStepsPerDeg;
@@ -263,7 +266,7 @@ core::Status KMirrorSim::slew_start(double ra_hours, double dec_deg, double offs
                          fmt::format("K-mirror slew start {:.3f} deg is beyond the travel", start));
   if (!planned) {
     target_pa_deg_ = old_pa;
-    adjust_total_deg_ = old_adjust;
+    adjust_total_sky_deg_ = old_adjust;
     return planned;
   }
 
@@ -280,7 +283,7 @@ core::Status KMirrorSim::slew_start(double ra_hours, double dec_deg, double offs
   }
   slewing_ = true;
   homed_ = false;
-  pending_adjust_deg_ = 0.0;
+  pending_adjust_sky_deg_ = 0.0;
   adjust_done_at_.reset();
   last_error_.clear();
   next_knot_time_ = t1 + (options_.segment_min_num + 1) * seg;
@@ -292,9 +295,9 @@ core::Status KMirrorSim::slew_start(double ra_hours, double dec_deg, double offs
 void KMirrorSim::on_segment() {
   timer_ = 0;
   if (!slewing_) return;
-  if (pending_adjust_deg_ != 0.0) {
-    adjust_total_deg_ += pending_adjust_deg_;
-    pending_adjust_deg_ = 0.0;
+  if (pending_adjust_sky_deg_ != 0.0) {
+    adjust_total_sky_deg_ += pending_adjust_sky_deg_;
+    pending_adjust_sky_deg_ = 0.0;
     adjust_done_at_ = next_knot_time_;
   }
   auto theta = trajectory_deg(next_knot_time_, knots_.back().motor_deg);
@@ -319,16 +322,24 @@ core::Status KMirrorSim::slew_adjust(double offset_angle_deg) {
   if (!slewing_)
     return core::fail(core::ErrorCode::kUnavailable, "K-mirror is not slewing; slewStart first");
   const core::TimePoint now = clock_->now();
-  if (pending_adjust_deg_ != 0.0 || (adjust_done_at_ && now < *adjust_done_at_))
+  if (pending_adjust_sky_deg_ != 0.0 || (adjust_done_at_ && now < *adjust_done_at_))
     return core::fail(core::ErrorCode::kBusy,
                       "a K-mirror offset is still being applied (LvmTanOffsetNotDone)");
-  if (offset_angle_deg * direction_ < 0.0)
+  // Only in the current direction of motion (the mechanical effect of the sky offset: the PA
+  // turns at +-2x the mirror angle, the sign set by the optics).
+  auto map = field_map_(now);
+  if (!map) return tl::unexpected(map.error());
+  const double pa = target_pa_deg_ + adjust_total_sky_deg_;
+  const double mech_delta = std::remainder(
+      optics::kmirror_angle_for(*map, core::Angle::from_deg(pa + offset_angle_deg)).deg() -
+          optics::kmirror_angle_for(*map, core::Angle::from_deg(pa)).deg(),
+      180.0);
+  if (mech_delta * direction_ < 0.0)
     return core::fail(core::ErrorCode::kInvalidArgument,
                       fmt::format("slewAdjust {} deg is against the direction of motion "
-                                  "(LvmTanNotImplemented: only {} offsets)",
+                                  "(LvmTanNotImplemented: the mirror turns {})",
                                   offset_angle_deg, direction_ > 0 ? "positive" : "negative"));
-  // Sky degrees to mechanical: lvmtan TRANS.SKY = 9000 steps per sky degree.
-  pending_adjust_deg_ = offset_angle_deg / 2.0;
+  pending_adjust_sky_deg_ = offset_angle_deg;
   return core::ok();
 }
 
@@ -347,8 +358,9 @@ KMirrorStatus KMirrorSim::status() const {
   s.at_home = !s.moving && homed_ && std::abs(s.position_deg - options_.home_deg) < 1e-9;
   s.moving_in_positive_direction = s.moving && direction_ > 0;
   s.sky_pa_deg = target_pa_deg_;
-  s.offset_in_sky_deg = 2.0 * (adjust_total_deg_ + pending_adjust_deg_);
-  s.adjustment_pending = pending_adjust_deg_ != 0.0 || (adjust_done_at_ && now < *adjust_done_at_);
+  s.offset_in_sky_deg = adjust_total_sky_deg_ + pending_adjust_sky_deg_;
+  s.adjustment_pending =
+      pending_adjust_sky_deg_ != 0.0 || (adjust_done_at_ && now < *adjust_done_at_);
   s.last_error = last_error_;
   return s;
 }

@@ -142,8 +142,8 @@ class KMirrorSim {
   bool slewing_ = false;
   FieldMapProvider field_map_;
   double target_pa_deg_ = 0.0;
-  double adjust_total_deg_ = 0.0;  // mechanical
-  double pending_adjust_deg_ = 0.0;
+  double adjust_total_sky_deg_ = 0.0;  // sum of applied slewAdjust offsets, sky deg
+  double pending_adjust_sky_deg_ = 0.0;
   std::optional<core::TimePoint> adjust_done_at_;
   core::TimePoint next_knot_time_{};
   core::TimePoint track_start_{};

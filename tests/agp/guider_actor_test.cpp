@@ -213,7 +213,7 @@ TEST(GuiderActor, GuideEmitsMeasuredPointingAndCorrections) {
   Fixture f;
   const core::SkyPosition target = icrs_at(140.0, 55.0, f.clock.now() + secs(30));
   CommandResult r = f.send(
-      fmt::format("guide {} {} --duration 120 -t 5", target.ra.deg(), target.dec.deg()), 900.0);
+      fmt::format("guide {} {} --duration 240 -t 5", target.ra.deg(), target.dec.deg()), 900.0);
   ASSERT_TRUE(r.ok()) << r.error_text();
   const auto mp = keywords(r, "measured_pointing");
   ASSERT_GE(mp.size(), 5u);

@@ -102,21 +102,29 @@ TEST(KMirrorSim, SlewAdjustOffsetsTheFieldOnce) {
   ASSERT_TRUE(km->slew_start(5.0, -30.0, 0.0));
   clock.advance_by(secs(120));
   const double before = field_pa_deg(*km, map, clock.now());
-  const bool positive = km->status().moving_in_positive_direction;
-  const double offset = positive ? 0.1 : -0.1;
-  auto against = km->slew_adjust(-offset);
-  ASSERT_FALSE(against);
-  EXPECT_EQ(against.error().code, core::ErrorCode::kInvalidArgument);
-  ASSERT_TRUE(km->slew_adjust(offset));
+  // One sign turns the mirror along its motion (accepted), the other against it (refused).
+  core::Status plus = km->slew_adjust(0.1);
+  const double offset = plus ? 0.1 : -0.1;
+  if (!plus) {
+    EXPECT_EQ(plus.error().code, core::ErrorCode::kInvalidArgument);
+    ASSERT_TRUE(km->slew_adjust(offset));
+  } else {
+    clock.advance_by(secs(10));
+    auto against = km->slew_adjust(-offset);
+    ASSERT_FALSE(against);
+    EXPECT_EQ(against.error().code, core::ErrorCode::kInvalidArgument);
+    ASSERT_TRUE(km->slew_adjust(offset));  // a second one, once the first is done
+  }
   auto twice = km->slew_adjust(offset);
   ASSERT_FALSE(twice);
   EXPECT_EQ(twice.error().code, core::ErrorCode::kBusy);
   clock.advance_by(secs(10));
   EXPECT_FALSE(km->status().adjustment_pending);
-  // The image turns twice the mechanical 0.05 deg: 0.1 deg of sky.
-  EXPECT_NEAR(std::abs(std::remainder(field_pa_deg(*km, map, clock.now()) - before, 360.0)), 0.1,
-              1e-6);
-  EXPECT_NEAR(km->status().offset_in_sky_deg, offset, 1e-12);
+  // The sky PA moves by the signed offset (the mirror turns half of it), as if slewStart had been
+  // given offset_angle + offset: +0.1 deg (twice when the first was accepted).
+  const double total = plus ? 2.0 * offset : offset;
+  EXPECT_NEAR(std::remainder(field_pa_deg(*km, map, clock.now()) - before, 360.0), total, 1e-6);
+  EXPECT_NEAR(km->status().offset_in_sky_deg, total, 1e-12);
 }
 
 TEST(KMirrorSim, MovesTakeTimeHomeAndPark) {

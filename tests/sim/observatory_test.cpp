@@ -72,7 +72,10 @@ TEST(SimulatedObservatory, KMirrorHoldsTheFieldForAnHour) {
   TelescopeSim& sci = **obs->telescope("sci");
   const core::SkyPosition target = acquire(clock, *obs, "sci", 80.0, 50.0);
   ASSERT_TRUE(sci.kmirror->slew_start(target.ra.hours(), target.dec.deg(), 0.0));
-  clock.advance_by(secs(90));  // the move to the start and the first segments
+  // The move to the start (up to 180 deg at 2 deg/s) and the first segments.
+  const auto start = sci.kmirror->trajectory_start();
+  ASSERT_TRUE(start);
+  clock.advance_by((*start - clock.now()) + secs(5));
   ASSERT_TRUE(sci.kmirror->status().slewing) << sci.kmirror->status().last_error;
   const auto f0 = TruthAccess::field(*obs, "sci", clock.now());
   ASSERT_TRUE(f0);
