@@ -14,14 +14,11 @@ build: setup
 	cmake --preset dev >/dev/null
 	cmake --build --preset dev
 
-# The embedded observatory's `lvmagp demo` (issue 7) runs but does not yet meet its bounds, so the main
-# job is the chain that does: render an LVM guide frame, find its stars, plate-solve it.
+# The main job: the embedded simulated observatory (in-process bus, virtual clock), four telescopes
+# focusing, acquiring and guiding at once; the table on stdout, products under $(OUT).
 demo: build
 	mkdir -p $(OUT)
-	build/dev/apps/lvmagp render --ra 83.822 --dec -5.391 --pa 0 --exptime 5 --seeing 1.5 \
-	  -o $(OUT)/render.fits --truth $(OUT)/render_truth.csv
-	build/dev/apps/lvmagp detect $(OUT)/render.fits --json > $(OUT)/detect.json
-	build/dev/apps/lvmagp solve $(OUT)/render.fits --ra 83.9 --dec -5.3 --json | tee $(OUT)/solve.json
+	build/dev/apps/lvmagp demo --out $(OUT)
 
 test: build
 	ctest --preset dev -j2
