@@ -344,7 +344,8 @@ BENCHMARK(BM_RawRabbitmqC_RoundTrip)->UseRealTime();
 struct RawConn {
   amqp_connection_state_t conn = nullptr;
   bool ok = false;
-  explicit RawConn(const AmqpUrl& u) {
+  // prefetch: basic.qos prefetch_count of the channel (CLU: 1; 0: unlimited).
+  explicit RawConn(const AmqpUrl& u, int prefetch) {
     conn = amqp_new_connection();
     amqp_socket_t* sock = amqp_tcp_socket_new(conn);
     if (amqp_socket_open(sock, u.host.c_str(), u.port) != AMQP_STATUS_OK) return;
@@ -354,6 +355,7 @@ struct RawConn {
       return;
     }
     amqp_channel_open(conn, 1);
+    amqp_basic_qos(conn, 1, 0, static_cast<std::uint16_t>(prefetch), 0);
     amqp_confirm_select(conn, 1);
     amqp_exchange_declare(conn, 1, amqp_cstring_bytes("sdss_exchange"), amqp_cstring_bytes("topic"),
                           0, 0, 1, 0, amqp_empty_table);
@@ -410,11 +412,12 @@ void BM_RawRabbitmqC_CluPingRoundTrip(benchmark::State& state) {
     return;
   }
   auto parsed = parse_amqp_url(*url);
-  RawConn client(*parsed);
+  const int prefetch = static_cast<int>(state.range(0));
+  RawConn client(*parsed, prefetch);
   std::atomic<bool> stop{false};
   std::atomic<int> actor_ready{0};
   std::thread actor([&] {
-    RawConn a(*parsed);
+    RawConn a(*parsed, prefetch);
     if (!a.ok || !a.consume("bench.rawping_commands", "command.bench.rawping")) {
       actor_ready = -1;
       actor_ready.notify_one();
@@ -515,7 +518,9 @@ void BM_RawRabbitmqC_CluPingRoundTrip(benchmark::State& state) {
   state.counters["p99_us"] = percentile_us(us, 0.99);
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
 }
-BENCHMARK(BM_RawRabbitmqC_CluPingRoundTrip)->UseRealTime();
+// Argument: basic.qos prefetch_count of both connections, 1 as CLU (and AmqpOptions' default), 0
+// unlimited; compare with BM_ActorPing_Amqp_RoundTrip of the same argument.
+BENCHMARK(BM_RawRabbitmqC_CluPingRoundTrip)->Arg(1)->Arg(0)->UseRealTime();
 
 // ===== end of transports (amqp) ================================================================
 
@@ -613,10 +618,12 @@ struct AmqpPingWorld {
   std::thread io;
   std::string error;
 
-  explicit AmqpPingWorld(const std::string& url) {
+  // prefetch: AmqpOptions::prefetch_count of both transports (default 1, as CLU).
+  explicit AmqpPingWorld(const std::string& url, int prefetch = 1) {
     AmqpOptions o;
     o.clock = &clock;
     o.url = url;
+    o.prefetch_count = prefetch;
     o.connection_name = "bench.ping.actor";
     auto a_t = AmqpTransport::create(o);
     o.connection_name = "bench.ping.client";
@@ -675,36 +682,48 @@ void BM_ActorPing_Amqp_RoundTrip(benchmark::State& state) {
     state.SkipWithError("no RabbitMQ (rabbitmq-server not installed or did not start)");
     return;
   }
-  AmqpPingWorld w(*url);
+  AmqpPingWorld w(*url, static_cast<int>(state.range(0)));
   if (!w.error.empty()) {
     state.SkipWithError(w.error.c_str());
     return;
   }
+  // Each iteration is a chain of kChain pings, one at a time, sent and timed on the executor
+  // thread (the client's own thread, as the raw floor sends and times on its client thread); the
+  // benchmark thread only starts the chain and waits for its end, so its two wake-ups are not in
+  // the per-ping round trips (p50_us, p99_us). Time per iteration is kChain round trips.
+  constexpr int kChain = 10;
   std::vector<double> us;
-  int failed = 0;
+  int failed = 0;            // executor thread; read after the chain ended
   std::atomic<int> done{0};  // outlives the loop: the last callback may still be notifying
-  for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
-    done = 0;
-    w.ex.post([&] {
-      SendOptions so;
-      so.time_limit_s = 10;
-      w.client->send_command("bench.ping.actor", "ping", so, [&](CommandResult r) {
-        done.store(r.ok() ? 1 : 2);
-        done.notify_one();
-      });
+  std::chrono::steady_clock::time_point t0;
+  std::function<void(int)> ping = [&](int left) {
+    t0 = std::chrono::steady_clock::now();
+    SendOptions so;
+    so.time_limit_s = 10;
+    w.client->send_command("bench.ping.actor", "ping", so, [&, left](CommandResult r) {
+      us.push_back(
+          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+      if (!r.ok()) ++failed;
+      if (left > 1) {
+        ping(left - 1);
+        return;
+      }
+      done.store(1);
+      done.notify_one();
     });
+  };
+  for (auto _ : state) {
+    done = 0;
+    w.ex.post([&] { ping(kChain); });
     done.wait(0);
-    if (done.load() != 1) ++failed;
-    us.push_back(
-        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
   }
   if (failed != 0) state.SkipWithError("a ping failed");
   state.counters["p50_us"] = percentile_us(us, 0.50);
   state.counters["p99_us"] = percentile_us(us, 0.99);
-  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * kChain);
 }
-BENCHMARK(BM_ActorPing_Amqp_RoundTrip)->UseRealTime();
+// Argument: prefetch_count, as for BM_RawRabbitmqC_CluPingRoundTrip.
+BENCHMARK(BM_ActorPing_Amqp_RoundTrip)->Arg(1)->Arg(0)->UseRealTime();
 
 // Throughput over RabbitMQ: 1000 pings per iteration with 64 in flight.
 void BM_ActorPing_Amqp_Throughput(benchmark::State& state) {

@@ -425,7 +425,14 @@ struct AmqpTransport::Impl {
   std::thread thread;
   std::thread::id io_id;
 
-  // I/O thread only.
+  // The connection lock: the I/O thread holds it whenever it is not asleep in poll(), so a
+  // publish from another thread may use the connection itself while the I/O thread sleeps
+  // (publish_inline), instead of waking it with a task. `io_owner` is the thread holding it, so
+  // a publish from inside a handler (which runs under the lock) never locks it twice.
+  std::mutex io_m;
+  std::atomic<std::thread::id> io_owner{};
+
+  // I/O thread only (or the holder of io_m).
   amqp_connection_state_t conn = nullptr;
   amqp_channel_t channel = 0;
   bool connected = false;
@@ -444,6 +451,35 @@ struct AmqpTransport::Impl {
   ~Impl() { empty_amqp_pool(&pool); }
 
   // -- posting -------------------------------------------------------------------------------
+
+  // Bodies up to this size may be published on the caller's thread (a larger one could block
+  // it on a full socket buffer; the I/O thread writes those).
+  static constexpr std::size_t kInlinePublishBytes = 64 * 1024;
+
+  // Publishes on the calling thread when the I/O thread is asleep in poll() and nothing is
+  // queued before this message (so publishes keep their order); false: post a task instead.
+  // Saves the hand-off to the I/O thread (an eventfd wake-up and a thread switch) per message.
+  bool publish_inline(const Envelope& e, const StatusHandler& done) {
+    if (e.body.size() > kInlinePublishBytes) return false;
+    if (io_owner.load() == std::this_thread::get_id()) return false;  // inside a handler
+    std::unique_lock io(io_m, std::try_to_lock);
+    if (!io.owns_lock()) return false;
+    {
+      std::lock_guard lock(m);
+      if (!accepting || !tasks.empty()) return false;
+    }
+    if (closing || !connected) return false;
+    io_owner.store(std::this_thread::get_id());
+    do_publish(e, done, /*inline_call=*/true);
+    // rabbitmq-c may read incoming frames while it writes (when the socket would block); the
+    // poll() of the I/O thread would not see bytes already taken off the socket: wake it.
+    const bool buffered =
+        conn != nullptr && (amqp_frames_enqueued(conn) || amqp_data_in_buffer(conn));
+    io_owner.store(std::thread::id{});
+    io.unlock();
+    if (buffered) waker->wake();
+    return true;
+  }
 
   // Queues `task` for the I/O thread; false (task untouched) once the thread has shut down.
   bool post(std::function<void()>& task) {
@@ -753,7 +789,9 @@ struct AmqpTransport::Impl {
 
   // -- operations on the I/O thread ----------------------------------------------------------
 
-  void do_publish(const Envelope& e, const StatusHandler& done) {
+  // `inline_call`: on a publisher's thread (publish_inline); a failed write then leaves the
+  // connection's teardown (and its state handler) to the I/O thread, as every other change.
+  void do_publish(const Envelope& e, const StatusHandler& done, bool inline_call = false) {
     if (!connected) {
       call(done, core::fail(ErrorCode::kUnavailable,
                             "cannot publish to '" + e.routing_key + "': not connected to " +
@@ -793,7 +831,12 @@ struct AmqpTransport::Impl {
       const std::string why = amqp_error_string2(rc);
       call(done, core::fail(ErrorCode::kUnavailable,
                             "publish to '" + e.routing_key + "' failed: " + why));
-      connection_lost(why);
+      if (inline_call) {
+        std::function<void()> lost = [this, why] { connection_lost(why); };
+        post(lost);
+      } else {
+        connection_lost(why);
+      }
       return;
     }
     pending.push_back(
@@ -1036,6 +1079,8 @@ struct AmqpTransport::Impl {
   // -- the loop --------------------------------------------------------------------------------
 
   void run() {
+    std::unique_lock io(io_m);
+    io_owner.store(std::this_thread::get_id());
     while (true) {
       run_tasks();
       if (closing) break;
@@ -1060,12 +1105,18 @@ struct AmqpTransport::Impl {
       pollfd fds[2];
       fds[0] = pollfd{waker->fd, POLLIN, 0};
       fds[1] = pollfd{connected ? amqp_get_sockfd(conn) : -1, POLLIN, 0};
+      io_owner.store(std::thread::id{});
+      io.unlock();                       // asleep: publish_inline may use the connection meanwhile
       const int n = ::poll(fds, 2, -1);  // woken by a task, a clock timer or the socket
-      if (n < 0 && errno != EINTR) break;
+      const int poll_errno = errno;
+      io.lock();
+      io_owner.store(std::this_thread::get_id());
+      if (n < 0 && poll_errno != EINTR) break;
       if (fds[0].revents != 0) waker->drain();
       if (connected && fds[1].revents != 0) read_available();
     }
     shutdown();
+    io_owner.store(std::thread::id{});
   }
 
   void shutdown() {
@@ -1176,6 +1227,7 @@ void AmqpTransport::publish(Envelope envelope, StatusHandler on_done) {
                                                        "': the AMQP transport is closed"));
     return;
   }
+  if (impl_->publish_inline(envelope, on_done)) return;
   Impl* impl = impl_.get();
   std::function<void()> task = [impl, e = std::move(envelope), on_done] {
     if (impl->closing) {

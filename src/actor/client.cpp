@@ -100,7 +100,7 @@ struct Pending {
 // What the delivering thread may read to drop replies nobody here waits for (without a hop to
 // the executor): the executor thread updates it.
 struct DeliveryGate {
-  std::atomic<bool> wants_all{false};    // models are tracked or a reply listener is set
+  std::atomic<bool> wants_all{false};   // models are tracked or a reply listener is set
   std::atomic<std::size_t> pending{0};  // commands awaiting replies
 };
 

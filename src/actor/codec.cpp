@@ -75,23 +75,46 @@ Envelope encode_command(const Command& command, std::string_view client_name) {
   return w;
 }
 
+// The body as CLU's client writes it, {"command_string": "<text>"}, with printable ASCII text
+// that needs no unescaping: the text, read without a JSON tree. Anything else: std::nullopt
+// (the caller parses the body in full, with the same result for these bodies).
+std::optional<std::string_view> plain_command_string(std::string_view body) {
+  constexpr std::string_view kHead = "{\"command_string\": \"";
+  constexpr std::string_view kTail = "\"}";
+  if (body.size() < kHead.size() + kTail.size() || body.substr(0, kHead.size()) != kHead ||
+      body.substr(body.size() - kTail.size()) != kTail) {
+    return std::nullopt;
+  }
+  const std::string_view text =
+      body.substr(kHead.size(), body.size() - kHead.size() - kTail.size());
+  for (const char ch : text) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (u < 0x20 || u >= 0x7F || ch == '"' || ch == '\\') return std::nullopt;
+  }
+  return text;
+}
+
 core::Result<Command> decode_command(const Envelope& wire, std::string_view actor_name) {
-  auto body = parse_json(wire.body);
-  if (!body) return tl::unexpected(body.error());
-  if (!body->is_object()) {
-    return core::fail(ErrorCode::kParse, "the body is a JSON " + std::string(body->type_name()) +
-                                             ", expected an object");
-  }
   Command c;
-  c.consumer_id = std::string(actor_name);
-  if (const auto it = body->find("command_string"); it != body->end()) {
-    if (!it->is_string()) {
-      return core::fail(
-          ErrorCode::kParse,
-          "command_string is a JSON " + std::string(it->type_name()) + ", expected a string");
+  if (const auto plain = plain_command_string(wire.body)) {
+    c.command_string = std::string(*plain);
+  } else {
+    auto body = parse_json(wire.body);
+    if (!body) return tl::unexpected(body.error());
+    if (!body->is_object()) {
+      return core::fail(ErrorCode::kParse, "the body is a JSON " + std::string(body->type_name()) +
+                                               ", expected an object");
     }
-    c.command_string = it->get<std::string>();
+    if (const auto it = body->find("command_string"); it != body->end()) {
+      if (!it->is_string()) {
+        return core::fail(
+            ErrorCode::kParse,
+            "command_string is a JSON " + std::string(it->type_name()) + ", expected a string");
+      }
+      c.command_string = it->get<std::string>();
+    }
   }
+  c.consumer_id = std::string(actor_name);
   auto command_id = id_header(wire, "command_id");
   if (!command_id) return tl::unexpected(command_id.error());
   auto commander_id = id_header(wire, "commander_id");
@@ -150,7 +173,15 @@ Envelope encode_reply(const Reply& reply) {
 }
 
 core::Result<Reply> decode_reply(const Envelope& wire) {
-  Reply r;
+  // keywords null until the body is read (no empty object built first).
+  Reply r{.code = MessageCode::kInfo,
+          .keywords = Json(),
+          .sender = {},
+          .command_id = std::nullopt,
+          .commander_id = std::nullopt,
+          .internal = false,
+          .broadcast = false,
+          .timestamp_s = std::nullopt};
   const FieldValue* code = wire.headers.find("message_code");
   if (code == nullptr || code->is_void()) {
     return core::fail(ErrorCode::kParse, "reply without a message_code header");
@@ -193,14 +224,18 @@ core::Result<Reply> decode_reply(const Envelope& wire) {
         static_cast<std::int64_t>(std::min<std::uint64_t>(*wire.timestamp_s, INT64_MAX));
   }
 
-  auto body = parse_json(wire.body);
-  if (!body) return tl::unexpected(body.error());
-  if (!body->is_object()) {
-    return core::fail(
-        ErrorCode::kParse,
-        "the reply body is a JSON " + std::string(body->type_name()) + ", expected an object");
+  if (wire.body == "{}") {
+    r.keywords = Json::object();  // `>` and bare `:` replies: no parser needed
+  } else {
+    auto body = parse_json(wire.body);
+    if (!body) return tl::unexpected(body.error());
+    if (!body->is_object()) {
+      return core::fail(
+          ErrorCode::kParse,
+          "the reply body is a JSON " + std::string(body->type_name()) + ", expected an object");
+    }
+    r.keywords = std::move(*body);
   }
-  r.keywords = std::move(*body);
   r.broadcast = wire.routing_key == kBroadcastRoutingKey;
   return r;
 }

@@ -78,7 +78,8 @@ class Executor {
   // Discrete-event time: `clock` must be the VirtualClock this Executor was built with. Runs
   // ready handlers until none is left, then advances `clock` to its next timer, and so on, until
   // no handler and no timer is pending (the clock stays at the last timer), or the next timer
-  // lies after `until` (the clock is then left at `until`). Returns the number of handlers and timers run. Call from one thread only.
+  // lies after `until` (the clock is then left at `until`). Returns the number of handlers and
+  // timers run. Call from one thread only.
   std::size_t run_virtual(core::VirtualClock& clock, std::optional<core::TimePoint> until = {});
 
  private:

@@ -122,15 +122,20 @@ Json message_keywords(MessageCode code, std::string_view message) {
 }
 
 Reply make_reply(const Command& command, std::string_view sender, MessageCode code, Json keywords) {
-  Reply r;
-  r.code = code;
-  r.keywords = std::move(keywords);
-  r.sender = std::string(sender);
+  // Designated initialisers: keywords is not first default-built as an empty object.
   // CLU sends None (void) ids for a command that arrived without them.
-  if (!command.command_id.empty()) r.command_id = command.command_id;
-  if (!command.commander_id.empty()) r.commander_id = command.commander_id;
-  r.internal = command.internal;
-  return r;
+  return Reply{.code = code,
+               .keywords = std::move(keywords),
+               .sender = std::string(sender),
+               .command_id = command.command_id.empty()
+                                 ? std::nullopt
+                                 : std::optional<std::string>(command.command_id),
+               .commander_id = command.commander_id.empty()
+                                   ? std::nullopt
+                                   : std::optional<std::string>(command.commander_id),
+               .internal = command.internal,
+               .broadcast = false,
+               .timestamp_s = std::nullopt};
 }
 
 Json exception_keyword(const ExceptionInfo& info) {
