@@ -44,9 +44,11 @@ enum class DaofindFilter {
 struct DaofindOptions {
   // FWHM of the Gaussian kernel, px. Default 3.0 (2-3" seeing on LVM's 1.01"/px guiders).
   double fwhm_px = 3.0;
-  // Detection threshold in units of the local background RMS (photutils `threshold` / rms).
-  // Default 5.
-  double threshold_sigma = 5.0;
+  // Detection threshold in units of the detection filter's own noise at the pixel (DaofindFilter).
+  // Default 5.5: the matched filter reads stars of PSF SNR 10 at 9-9.7 sigma, and on rendered
+  // 1600x1100 frames 5 sigma let ~0.9 noise peaks per frame through (7 of 1203 detections over 8
+  // frames), 5.5 sigma 3 of 1196 with the same completeness (a blank sky: none).
+  double threshold_sigma = 5.5;
   // Kernel truncation radius in Gaussian sigmas (photutils sigma_radius). Default 2.0, not
   // photutils' 1.5: at 1.5 a 3 px FWHM footprint is only 3x3 and at 5 sigma misses ~12 % of SNR
   // 10-20 stars (tests/image/daofind_test.cpp measures 100 % with 2.0, no extra spurious).

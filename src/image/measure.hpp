@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -63,6 +64,9 @@ struct Star {
   PsfModel model = PsfModel::kGaussian;  // which fit the values above come from
   PsfFit gaussian, moffat;
   std::uint32_t flags = 0;  // StarFlag bits
+  // Significance of the strongest residual peak beside the star (select.hpp blend test), sigma;
+  // NaN when not tested.
+  double blend_snr = std::numeric_limits<double>::quiet_NaN();
   bool measured() const { return (flags & kStarFitFailed) == 0; }
 };
 

@@ -56,6 +56,72 @@ bool near_edge(double x, double y, int w, int h, double edge) {
   return d < edge;
 }
 
+// The blend test of SelectOptions::blend_sigma for a star centred at 0-based (cx, cy): the
+// largest significance of the Gaussian-filtered residual (data minus the star's radial median
+// profile) at pixels between r_in and r_out of the centre. NaN if the box leaves the frame.
+double blend_significance(const ImageF& image, const Background& bkg, const Mask* mask, double cx,
+                          double cy, double fwhm_px, double r_in, double r_out, double gain) {
+  const double sigma = std::max(0.5, fwhm_px * 0.42466090014400953);
+  const int kh = std::max(1, int(std::ceil(1.5 * sigma)));
+  const int half = int(std::ceil(r_out)) + kh;
+  const int ix = int(std::lround(cx)), iy = int(std::lround(cy));
+  if (ix - half < 0 || iy - half < 0 || ix + half >= image.width() || iy + half >= image.height())
+    return kNaN;
+  const int n = 2 * half + 1;
+  constexpr double kRing = 0.5;
+  const int nring = int(std::ceil((half * 1.5) / kRing)) + 1;
+  std::vector<std::vector<float>> rings(nring);
+  std::vector<double> d(std::size_t(n) * n), r(std::size_t(n) * n);
+  std::vector<unsigned char> ok(std::size_t(n) * n);
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const int x = ix - half + i, y = iy - half + j;
+      const float v = image.at(x, y);
+      const std::size_t k = std::size_t(j) * n + i;
+      ok[k] = std::isfinite(v) && !(mask && mask->at(x, y));
+      d[k] = v - bkg.level_at(x, y);
+      r[k] = std::hypot(x - cx, y - cy);
+      if (ok[k]) rings[std::min(nring - 1, int(r[k] / kRing))].push_back(float(d[k]));
+    }
+  std::vector<double> prof(nring, 0.0);
+  for (int b = 0; b < nring; ++b) {
+    auto& v = rings[b];
+    if (v.empty()) continue;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    prof[b] = v[v.size() / 2];
+  }
+  // profile at radius rr: linear between ring centres
+  auto profile = [&](double rr) {
+    const double t = rr / kRing - 0.5;
+    const int b = std::clamp(int(std::floor(t)), 0, nring - 2);
+    const double f = std::clamp(t - b, 0.0, 1.0);
+    return prof[b] * (1 - f) + prof[b + 1] * f;
+  };
+  const double rms2 = std::pow(bkg.rms_at(ix, iy), 2);
+  std::vector<double> res(std::size_t(n) * n), var(std::size_t(n) * n);
+  for (std::size_t k = 0; k < res.size(); ++k) {
+    const double p = profile(r[k]);
+    res[k] = ok[k] ? d[k] - p : 0.0;
+    var[k] = ok[k] ? rms2 + std::max(0.0, p) / gain : 0.0;
+  }
+  double best = 0.0;
+  for (int j = kh; j < n - kh; ++j)
+    for (int i = kh; i < n - kh; ++i) {
+      const double rr = r[std::size_t(j) * n + i];
+      if (rr < r_in || rr > r_out) continue;
+      double s = 0.0, v = 0.0;
+      for (int b = -kh; b <= kh; ++b)
+        for (int a = -kh; a <= kh; ++a) {
+          const double g = std::exp(-0.5 * (a * a + b * b) / (sigma * sigma));
+          const std::size_t k = std::size_t(j + b) * n + (i + a);
+          s += g * res[k];
+          v += g * g * var[k];
+        }
+      if (v > 0) best = std::max(best, s / std::sqrt(v));
+    }
+  return best;
+}
+
 }  // namespace
 
 std::string_view to_string(RejectReason r) {
@@ -68,6 +134,8 @@ std::string_view to_string(RejectReason r) {
       return "saturated";
     case RejectReason::kEdge:
       return "edge";
+    case RejectReason::kBlend:
+      return "blend";
     default:
       return "neighbour";
   }
@@ -81,6 +149,11 @@ core::Status SelectOptions::validate() const {
   if (!(isolation_fwhm >= 0))
     return bad(fmt::format("SelectOptions.isolation_fwhm = {} must be >= 0", isolation_fwhm));
   if (n_best < 1) return bad(fmt::format("SelectOptions.n_best = {} must be >= 1", n_best));
+  if (!(blend_sigma >= 0))
+    return bad(fmt::format("SelectOptions.blend_sigma = {} must be >= 0", blend_sigma));
+  if (!(blend_inner_fwhm >= 0 && blend_inner_fwhm < isolation_fwhm))
+    return bad(fmt::format("SelectOptions.blend_inner_fwhm = {} must be in [0, isolation_fwhm)",
+                           blend_inner_fwhm));
   if (!(frame_fwhm_percentile >= 0 && frame_fwhm_percentile <= 100))
     return bad(fmt::format("SelectOptions.frame_fwhm_percentile = {} must be in [0, 100]",
                            frame_fwhm_percentile));
@@ -140,6 +213,8 @@ Selection select_stars(std::span<const Star> stars, std::span<const Detection> a
     else if (radius > 0 && !all.empty() &&
              neighbours(tree, s.detection.x_px, s.detection.y_px, radius) > 0)
       r = RejectReason::kNeighbour;
+    else if (o.blend_sigma > 0 && s.blend_snr > o.blend_sigma)
+      r = RejectReason::kBlend;
     if (r == RejectReason::kNone) ++sel.n_valid;
   }
   // Frame FWHM from the shape stars (Moffat tried: their FWHM is the better model's) when any
@@ -218,6 +293,14 @@ core::Result<StarList> find_stars(const ImageF& image, const FindStarsOptions& o
   double f = kNaN, spread = kNaN;
   frame_fwhm(fwhms, o.select.frame_fwhm_percentile, &f, &spread);
   const double iso = std::isfinite(f) ? f : guess;
+  if (o.select.blend_sigma > 0 && o.select.isolation_fwhm > 0) {
+    const double gain = o.measure.fit.gain_e_per_adu;
+    for (Star& s : out.stars)
+      if (s.measured())
+        s.blend_snr = blend_significance(image, *bkg, mask, s.x_px - 1.0, s.y_px - 1.0, iso,
+                                         o.select.blend_inner_fwhm * iso,
+                                         o.select.isolation_fwhm * iso, gain);
+  }
   out.selection = select_stars(out.stars, all, out.width, out.height, iso, o.select);
   // The selected stars always get the Moffat (their FWHM feeds autofocus); re-rank after. The
   // Moffat changes a star's SNR, so a re-ranking may select a star fitted with the Gaussian only:

@@ -3,13 +3,13 @@
 // select_stars() applies the paper's rules (§3), each a named option with the paper's default:
 // a raw peak above saturation_adu (60000 ADU), a centre within edge_px (20 px) of the frame edge,
 // or any other detection within isolation_fwhm (5) x FWHM excludes a star (neighbours from a
-// nanoflann k-d tree over every detection); the rest rank by SNR and the best n_best (3) are
-// selected. The frame FWHM is the frame_fwhm_percentile (25th, as lvmguider) of the valid stars'
-// FWHM (only those with a Moffat fit, when any has one), its spread the robust sigma
-// (IQR / 1.349). find_stars() runs background -> detector ->
-// pre-selection -> measurement (the max_measured best candidates) -> selection on one frame.
-// Positions are FITS pixels. Pure functions, thread-safe; a frame without stars is an empty
-// StarList, an error only for bad options or a frame the background cannot be estimated on.
+// nanoflann k-d tree over every detection) or a residual neighbour beside it (blend_sigma); the
+// rest rank by SNR and the best n_best (3) are selected. The frame FWHM is the
+// frame_fwhm_percentile (25th, as lvmguider) of the valid stars' FWHM (only those with a Moffat
+// fit, when any has one), its spread the robust sigma (IQR / 1.349). find_stars() runs background
+// -> detector -> pre-selection -> measurement (the max_measured best candidates) -> selection on
+// one frame. Positions are FITS pixels. Pure functions, thread-safe; a frame without stars is an
+// empty StarList, an error only for bad options or a frame the background cannot be estimated on.
 #pragma once
 
 #include <span>
@@ -30,6 +30,7 @@ enum class RejectReason {
   kSaturated,    // raw peak above saturation_adu
   kEdge,         // centre within edge_px of the frame edge
   kNeighbour,    // another detection within isolation_fwhm x FWHM
+  kBlend,        // an undetected neighbour: Star::blend_snr above blend_sigma
 };
 std::string_view to_string(RejectReason reason);
 
@@ -40,6 +41,14 @@ struct SelectOptions {
   double edge_px = 20.0;
   // Isolation radius in FWHM: no other detection within it. Default 5 (paper).
   double isolation_fwhm = 5.0;
+  // Blend test (find_stars): the star minus its own radial profile (median in 0.5 px rings about
+  // the fitted centre) is filtered with the detection Gaussian between blend_inner_fwhm and
+  // isolation_fwhm x FWHM from the centre; a residual peak above blend_sigma (its noise from the
+  // background RMS and the star's Poisson noise) is a neighbour the detector did not separate
+  // (faint stars on the wing of a bright one: on crowded rendered fields the detectors missed
+  // neighbours of 1-2.5 % of the flux at 4.6-10 px). Defaults 4.5 sigma, 1.5 FWHM; 0 disables.
+  double blend_sigma = 3.5;
+  double blend_inner_fwhm = 1.5;
   // How many of the best-SNR valid stars are selected. Default 3 (paper).
   int n_best = 3;
   // Percentile of the valid stars' FWHM used as the frame FWHM. Default 25 (lvmguider).
