@@ -24,7 +24,7 @@ add_library(sep::sep UNKNOWN IMPORTED)
 set_target_properties(sep::sep PROPERTIES IMPORTED_LOCATION ${SEP_LIBRARY}
   INTERFACE_INCLUDE_DIRECTORIES ${SEP_INCLUDE_DIR})
 
-# nanoflann, asio and cpp-httplib are header-only in Debian.
+# nanoflann and asio are header-only in Debian.
 find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
 add_library(nanoflann::nanoflann INTERFACE IMPORTED)
 set_target_properties(nanoflann::nanoflann PROPERTIES INTERFACE_INCLUDE_DIRECTORIES ${NANOFLANN_INCLUDE_DIR})
@@ -33,10 +33,12 @@ add_library(asio::asio INTERFACE IMPORTED)
 set_target_properties(asio::asio PROPERTIES INTERFACE_INCLUDE_DIRECTORIES ${ASIO_INCLUDE_DIR}
   INTERFACE_COMPILE_DEFINITIONS "ASIO_STANDALONE;ASIO_NO_DEPRECATED")
 target_link_libraries(asio::asio INTERFACE Threads::Threads)
-find_path(HTTPLIB_INCLUDE_DIR httplib.h REQUIRED)
-add_library(httplib::httplib INTERFACE IMPORTED)
-set_target_properties(httplib::httplib PROPERTIES INTERFACE_INCLUDE_DIRECTORIES ${HTTPLIB_INCLUDE_DIR})
-target_link_libraries(httplib::httplib INTERFACE Threads::Threads)
+# Debian's cpp-httplib 0.11 is split: httplib.h declares, libcpp-httplib.so defines, and the class
+# layouts depend on the macros it was built with (OpenSSL, zlib, Brotli support), so the header
+# is compiled with its pkg-config Cflags: httplib::httplib carries them and the library.
+pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
+target_link_libraries(PkgConfig::CPP_HTTPLIB INTERFACE Threads::Threads)
+add_library(httplib::httplib ALIAS PkgConfig::CPP_HTTPLIB)
 
 # libastrometry (astrometry.net's C library), for reading index files and the solver backend.
 find_path(ASTROMETRY_INCLUDE_DIR astrometry/starkd.h REQUIRED)

@@ -188,20 +188,25 @@ asio::awaitable<void> cmd_get_position(StatePtr s, CommandContext& c, bool encod
   }
 }
 
+// Awaits a driver's move and keeps only whether it succeeded.
+template <class T>
+asio::awaitable<core::Status> moved(devices::Async<T> op) {
+  auto r = co_await std::move(op);
+  if (!r) co_return tl::unexpected(r.error());
+  co_return core::ok();
+}
+
 // Starts one move of the driver towards `steps` (absolute).
 asio::awaitable<core::Status> drive_to(StatePtr s, double steps) {
+  const double target = s->units.front().to_unit(steps);
   switch (s->kind) {
     case Kind::kFocuser: {
-      auto op = s->focuser->move_absolute_dt(s->units.front().to_unit(steps));
-      auto r = co_await std::move(op);
-      if (!r) co_return tl::unexpected(r.error());
-      co_return core::ok();
+      auto op = moved(s->focuser->move_absolute_dt(target));
+      co_return co_await std::move(op);
     }
     case Kind::kKMirror: {
-      auto op = s->kmirror->move_absolute_deg(s->units.front().to_unit(steps));
-      auto r = co_await std::move(op);
-      if (!r) co_return tl::unexpected(r.error());
-      co_return core::ok();
+      auto op = moved(s->kmirror->move_absolute_deg(target));
+      co_return co_await std::move(op);
     }
     case Kind::kWheel:
       break;
@@ -287,10 +292,8 @@ asio::awaitable<void> cmd_move(StatePtr s, CommandContext& c, bool relative) {
 asio::awaitable<core::Status> drive_home(StatePtr s) {
   switch (s->kind) {
     case Kind::kFocuser: {
-      auto op = s->focuser->move_to_home();
-      auto r = co_await std::move(op);
-      if (!r) co_return tl::unexpected(r.error());
-      break;
+      auto op = moved(s->focuser->move_to_home());
+      co_return co_await std::move(op);
     }
     case Kind::kKMirror: {
       auto op = s->kmirror->move_to_home();
@@ -392,10 +395,8 @@ asio::awaitable<void> cmd_slew_stop(StatePtr s, CommandContext& c) {
 }
 
 asio::awaitable<core::Status> drive_named(StatePtr s, std::string name) {
-  auto op = s->wheel->move_to(std::move(name));
-  auto r = co_await std::move(op);
-  if (!r) co_return tl::unexpected(r.error());
-  co_return core::ok();
+  auto op = moved(s->wheel->move_to(std::move(name)));
+  co_return co_await std::move(op);
 }
 
 asio::awaitable<void> cmd_move_named(StatePtr s, CommandContext& c) {

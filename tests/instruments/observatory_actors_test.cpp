@@ -69,7 +69,7 @@ class ObservatoryTest : public ::testing::Test {
   std::unique_ptr<ObservatoryActors> actors;
 };
 
-TEST_F(ObservatoryTest, ElevenActorsForTheFourTelescopes) {
+TEST_F(ObservatoryTest, SixteenActorsForTheFourTelescopes) {
   make({}, false);
   auto names = actors->actor_names();
   std::sort(names.begin(), names.end());
@@ -78,8 +78,8 @@ TEST_F(ObservatoryTest, ElevenActorsForTheFourTelescopes) {
                        "lvm.skye.agcam", "lvm.skye.foc", "lvm.skye.km", "lvm.skye.pwi",
                        "lvm.skyw.agcam", "lvm.skyw.foc", "lvm.skyw.km", "lvm.skyw.pwi",
                        "lvm.spec.agcam", "lvm.spec.fibsel", "lvm.spec.foc", "lvm.spec.pwi"}));
-  // 4 mounts + 4 focusers + 3 K-mirrors + 1 fiber selector = the paper's 12 devices in 11
-  // lvmpwi/lvmtan actors... plus 4 lvmcam actors.
+  // 4 mounts + 4 focusers + 3 K-mirrors + 1 fiber selector: 12 lvmpwi/lvmtan actors, one per
+  // device (issue 6 says 11), plus 4 lvmcam actors for the 7 guide cameras.
   for (const auto& n : names) {
     auto r = w.send(n, "ping");
     EXPECT_EQ(codes(r), ">:") << n;
