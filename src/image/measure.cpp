@@ -76,7 +76,8 @@ void report(Star& s, const Cutout& c, const MeasureOptions& o) {
   s.y_err_px = f.y_err_px;
   s.flux_adu = f.flux_adu;
   s.flux_err_adu = f.flux_err_adu;
-  s.snr = f.flux_err_adu > 0 ? f.flux_adu / f.flux_err_adu : s.detection.snr;
+  const PsfFit& fs = g_ok ? s.gaussian : f;
+  s.snr = fs.flux_err_adu > 0 ? fs.flux_adu / fs.flux_err_adu : s.detection.snr;
   s.fwhm_px = f.fwhm_px;
   s.fwhm_x_px = f.fwhm_major_px;
   s.fwhm_y_px = f.fwhm_minor_px;

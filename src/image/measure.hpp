@@ -53,7 +53,10 @@ struct Star {
   double x_px = 0.0, y_px = 0.0;  // FITS pixels, from the reported model's fit
   double x_err_px = 0.0, y_err_px = 0.0;
   double flux_adu = 0.0, flux_err_adu = 0.0;
-  double snr = 0.0;                      // flux / flux error of the fit (detector SNR if no fit)
+  // Flux / flux error of the Gaussian fit whichever model reports the rest (detector SNR if no
+  // fit): the Moffat's total flux is degenerate with beta at low SNR (stars of PSF SNR 15 read
+  // 2.3-4.8 from it), and one model for every star keeps the SNR ranking consistent.
+  double snr = 0.0;
   double fwhm_px = 0.0;                  // geometric mean of the principal FWHMs
   double fwhm_x_px = 0.0;                // FWHM along the major principal axis
   double fwhm_y_px = 0.0;                // FWHM along the minor principal axis
