@@ -104,6 +104,11 @@ double blend_significance(const ImageF& image, const Background& bkg, const Mask
     res[k] = ok[k] ? d[k] - p : 0.0;
     var[k] = ok[k] ? rms2 + std::max(0.0, p) / gain : 0.0;
   }
+  const int kw = 2 * kh + 1;
+  std::vector<double> gk(std::size_t(kw) * kw);
+  for (int b = -kh; b <= kh; ++b)
+    for (int a = -kh; a <= kh; ++a)
+      gk[std::size_t(b + kh) * kw + (a + kh)] = std::exp(-0.5 * (a * a + b * b) / (sigma * sigma));
   double best = 0.0;
   for (int j = kh; j < n - kh; ++j)
     for (int i = kh; i < n - kh; ++i) {
@@ -112,7 +117,7 @@ double blend_significance(const ImageF& image, const Background& bkg, const Mask
       double s = 0.0, v = 0.0;
       for (int b = -kh; b <= kh; ++b)
         for (int a = -kh; a <= kh; ++a) {
-          const double g = std::exp(-0.5 * (a * a + b * b) / (sigma * sigma));
+          const double g = gk[std::size_t(b + kh) * kw + (a + kh)];
           const std::size_t k = std::size_t(j + b) * n + (i + a);
           s += g * res[k];
           v += g * g * var[k];
