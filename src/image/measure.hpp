@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -52,7 +53,10 @@ struct Star {
   double x_px = 0.0, y_px = 0.0;  // FITS pixels, from the reported model's fit
   double x_err_px = 0.0, y_err_px = 0.0;
   double flux_adu = 0.0, flux_err_adu = 0.0;
-  double snr = 0.0;                      // flux / flux error of the fit (detector SNR if no fit)
+  // Flux / flux error of the Gaussian fit whichever model reports the rest (detector SNR if no
+  // fit): the Moffat's total flux is degenerate with beta at low SNR (stars of PSF SNR 15 read
+  // 2.3-4.8 from it), and one model for every star keeps the SNR ranking consistent.
+  double snr = 0.0;
   double fwhm_px = 0.0;                  // geometric mean of the principal FWHMs
   double fwhm_x_px = 0.0;                // FWHM along the major principal axis
   double fwhm_y_px = 0.0;                // FWHM along the minor principal axis
@@ -63,6 +67,9 @@ struct Star {
   PsfModel model = PsfModel::kGaussian;  // which fit the values above come from
   PsfFit gaussian, moffat;
   std::uint32_t flags = 0;  // StarFlag bits
+  // Significance of the strongest residual peak beside the star (select.hpp blend test), sigma;
+  // NaN when not tested.
+  double blend_snr = std::numeric_limits<double>::quiet_NaN();
   bool measured() const { return (flags & kStarFitFailed) == 0; }
 };
 
