@@ -212,12 +212,8 @@ struct GuideRun {
   core::Result<GuideSummary> summary = core::fail(ErrorCode::kInternal, "not run");
 };
 
-// Sanitized builds run ~10x slower: the long guide runs are shortened there.
-#if defined(__SANITIZE_ADDRESS__)
-constexpr double kGuideMinutes = 4.0;
-#else
+// Also under the sanitizers (~3 min there): shorter runs are mostly the first acquisitions.
 constexpr double kGuideMinutes = 15.0;
-#endif
 
 GuideRun guide_for(Fixture& f, GuideMode mode, double minutes,
                    std::function<void(const GuideIteration&)> extra = {}) {
