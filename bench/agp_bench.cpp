@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <exception>
 
+#include "agp/autofocus.hpp"
 #include "agp/unit_impl.hpp"
 #include "astrometry/catalog_synthetic.hpp"
 #include "core/observed.hpp"
@@ -63,11 +64,21 @@ struct Setup {
       std::fprintf(stderr, "acquisition failed: %s\n", acq.error().brief().c_str());
       return;
     }
+    // Focus first (the focuser starts at home, ~1.6 DT from the best focus: 6" stars).
+    auto focus = run(agp::autofocus(*unit, agp::AutofocusRequest{}));
+    if (!focus) {
+      std::fprintf(stderr, "autofocus failed: %s\n", focus.error().brief().c_str());
+      return;
+    }
     auto fr = run(unit->expose_all({5.0, devices::ImageType::kObject}));
     for (auto& f : fr)
       if (f) frames.push_back(std::move(*f));
     field = unit->solve_field(frames, ref);
-    if (!field.solved || frames.size() != 2) return;
+    if (!field.solved || frames.size() != 2) {
+      std::fprintf(stderr, "setup: %zu frames, field solved %d: %s\n", frames.size(),
+                   static_cast<int>(field.solved), field.reason.c_str());
+      return;
+    }
     reference_wcs =
         *astrometry::Wcs::from_pointing(*target, ref[0], ref[1], field.scale_arcsec_per_px,
                                         core::Angle::from_deg(0.0), field.parity);
@@ -75,7 +86,11 @@ struct Setup {
     auto& impl = impl_of();
     for (auto& f : frames) {
       auto cm = impl.solve_camera(f, unit->calibrated(f), unit->mask(f.camera));
-      if (!cm.solution.solved) return;
+      if (!cm.solution.solved) {
+        std::fprintf(stderr, "setup: camera %s not solved: %s\n", f.camera.c_str(),
+                     cm.solution.reason.c_str());
+        return;
+      }
       wcs.push_back(*cm.wcs);
       refs.push_back(*astrometry::make_tracking_reference(
           *catalog, *cm.wcs, impl.solve_options(impl.placements[cm.index])));
