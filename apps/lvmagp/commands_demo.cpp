@@ -154,12 +154,24 @@ asio::awaitable<actor::CommandResult> send(Demo& d, const std::string& actor_nam
   co_return r;
 }
 
+// The true error averaged over successive 5 s windows (what a 5 s exposure of the science
+// camera sees; instantaneous samples would add the wind jitter of ~0.3" rms on sub-second scales).
 asio::awaitable<void> sample_truth(Demo& d, Telescope& t) {
+  constexpr int kPerWindow = 20;  // every 0.25 s
   while (t.guiding) {
     if (!t.fiber.empty()) co_return;  // the fiber's true sky position is not the boresight's
-    if (auto e = true_error(d, t)) t.true_errors.push_back(*e);
-    auto op = actor::sleep_for(d.ex, secs(5.0));
-    if (!co_await std::move(op)) co_return;
+    std::array<double, 2> sum{0.0, 0.0};
+    int n = 0;
+    for (int i = 0; i < kPerWindow && t.guiding; ++i) {
+      if (auto e = true_error(d, t)) {
+        sum[0] += (*e)[0];
+        sum[1] += (*e)[1];
+        ++n;
+      }
+      auto op = actor::sleep_for(d.ex, secs(5.0 / kPerWindow));
+      if (!co_await std::move(op)) co_return;
+    }
+    if (n == kPerWindow) t.true_errors.push_back({sum[0] / n, sum[1] / n});
   }
 }
 

@@ -12,6 +12,7 @@
 #include <asio/co_spawn.hpp>
 
 #include "../devices/devices_test_util.hpp"
+#include "agp/autofocus.hpp"
 #include "astrometry/catalog_synthetic.hpp"
 #include "devices/sim_drivers.hpp"
 #include "sim/truth.hpp"
@@ -46,6 +47,18 @@ struct Fixture {
     EXPECT_TRUE(u) << (u ? "" : u.error().brief());
     unit = std::move(*u);
     sim = *obs->telescope(tel);
+  }
+  // Autofocus on a field at 60 deg altitude, as an observer would before guiding (at the
+  // focuser's home the stars are ~6" wide: 15 detections at 0.5-0.9 px centroid rms instead of
+  // 90 at 0.08-0.15 px).
+  void focus() {
+    const core::SkyPosition field = icrs_at(200, 60, clock.now() + secs(30));
+    auto g = run(ex, clock, unit->devices().mount->goto_ra_dec_j2000(field), 300.0);
+    ASSERT_TRUE(g.value && *g.value);
+    auto k = run(ex, clock, unit->devices().kmirror->slew_start(field, 0.0), 300.0);
+    ASSERT_TRUE(k.value && *k.value);
+    auto af = run(ex, clock, autofocus(*unit, AutofocusRequest{}), 900.0);
+    ASSERT_TRUE(af.value && *af.value) << af.value->error().brief();
   }
   // The true pointing at the IFU centre minus the target, on the sky (east, north) arcsec.
   std::array<double, 2> true_error(core::SkyPosition target) {
@@ -114,15 +127,16 @@ TEST(TelescopeUnit, CreateChecksTheDevicesAgainstTheConfig) {
   EXPECT_EQ(status_labels(kAcquiring | kExposing), "ACQUIRING,EXPOSING");
 }
 
-// Blind-pointing errors up to 10' (the simulator's default misalignment: 4' rms, 10' max), at
-// most 2 corrections; the true error is the truth averaged over the last exposure (what the
-// frame saw). Issue 7 asks < 0.2"; measured now 0.4-2.6" (the unguided drift of ~0.1-0.3"/s
-// between exposures, led by a drift estimate from the two solves, and solve-vs-truth scatter of
-// 0.1-0.4" with 20-130 matched stars), so the bound here is 3" and the median below 1.5".
+// Blind-pointing errors up to 10' (the simulator's default misalignment: 4' rms, 10' max), after
+// autofocus, at most 2 corrections; the true error is the truth averaged over the last exposure
+// (what the frame saw). Issue 7 asks < 0.2"; measured 0.17-0.66", median 0.38" (the unguided
+// drift of 0.1-0.3"/s between a solve and the next exposure, led by a drift estimate from the
+// two solves, and the solves' scatter), so the bounds here are 1" and a median of 0.5".
 TEST(TelescopeUnit, AcquiresRandomTargetsFromBlindPointingInTwoCorrections) {
   Fixture f;
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> az(0, 360), alt(35, 80);
+  f.focus();
   const int n = 6;  // as many as fit in the test time budget
   core::SkyPosition cur_target;
   f.sample_truth(&cur_target);
@@ -158,7 +172,7 @@ TEST(TelescopeUnit, AcquiresRandomTargetsFromBlindPointingInTwoCorrections) {
     EXPECT_EQ(f.unit->status(), kIdle);
   }
   std::sort(errors.begin(), errors.end());
-  EXPECT_LT(0.5 * (errors[n / 2 - 1] + errors[n / 2]), 1.5);
+  EXPECT_LT(0.5 * (errors[n / 2 - 1] + errors[n / 2]), 0.5);
   f.sampled_target = nullptr;
   // Every solved step is a (commanded, solved) pair for the pointing model.
   EXPECT_GE(f.unit->pointing_records().size(), static_cast<std::size_t>(n));
@@ -218,6 +232,7 @@ constexpr double kGuideMinutes = 15.0;
 GuideRun guide_for(Fixture& f, GuideMode mode, double minutes,
                    std::function<void(const GuideIteration&)> extra = {}) {
   GuideRun out;
+  f.focus();
   const core::SkyPosition target = icrs_at(200, 60, f.clock.now() + secs(30));
   core::TimePoint guiding_since{};
   f.sample_truth(&target);
@@ -255,12 +270,11 @@ double mean(const std::vector<double>& v) {
   return v.empty() ? NAN : s / v.size();
 }
 
-// Req. 12-13: 15 virtual minutes against the mount's unguided drift (34" rms over 7 min by
-// default); errors are the truth averaged over each guide exposure, after the first minute.
-// Issue 7 asks RMS < 0.3" per axis and PA within 0.012 deg; measured now 0.48-0.80" (RA),
-// 0.50-0.62" (Dec), PA within 0.027 deg (per-star residuals of the guide fit are 0.5-0.9" and
-// the field re-acquires ~7 times in 15 min), so the bounds are 1" and 0.05 deg. The K-mirror
-// holds the ICRS PA; the truth reports it in the frame of date, a constant offset.
+// Req. 12-13 and issue 7: 15 virtual minutes against the mount's unguided drift (34" rms over 7
+// min by default), after autofocus; errors are the truth averaged over each guide exposure, after
+// the first minute: RMS < 0.3" per axis (measured 0.249" / 0.249") and the PA within 0.012 deg of
+// its mean (measured 0.0003 deg). The K-mirror holds the ICRS PA; the truth reports it in the
+// frame of date, a constant offset.
 TEST(TelescopeUnit, FullModeGuidesFifteenMinutes) {
   Fixture f;
   GuideRun g = guide_for(f, GuideMode::kFull, kGuideMinutes);
@@ -268,10 +282,10 @@ TEST(TelescopeUnit, FullModeGuidesFifteenMinutes) {
   EXPECT_EQ(g.summary->end_reason, "duration");
   // ~5.5 s per frame after the first minute of guiding, less the re-acquisitions.
   ASSERT_GT(g.ra.size(), static_cast<std::size_t>(4 * (kGuideMinutes - 1)));
-  EXPECT_LT(rms_about(g.ra, 0.0), 1.0);
-  EXPECT_LT(rms_about(g.dec, 0.0), 1.0);
+  EXPECT_LT(rms_about(g.ra, 0.0), 0.3);
+  EXPECT_LT(rms_about(g.dec, 0.0), 0.3);
   const double pa0 = mean(g.pa);
-  for (double pa : g.pa) EXPECT_LT(std::abs(pa - pa0), 0.05);
+  for (double pa : g.pa) EXPECT_LT(std::abs(pa - pa0), 0.012);
   EXPECT_EQ(f.unit->status(), kIdle);
   // The CSV row has as many columns as the header.
   const std::string row = g.iterations.back().csv_row();
@@ -280,7 +294,7 @@ TEST(TelescopeUnit, FullModeGuidesFifteenMinutes) {
 }
 
 // Paper mode (translation only, 3 stars per camera). Req. 12 asks RMS < 1" per axis; measured
-// 0.73" (RA), 1.32" (Dec; the paper reached 1.5"), so the bound is 1.6".
+// 0.70" (RA), 1.31" (Dec; the paper reached 1.5"), so the bound is 1.6".
 TEST(TelescopeUnit, PaperModeGuidesFifteenMinutes) {
   Fixture f;
   GuideRun g = guide_for(f, GuideMode::kPaper, kGuideMinutes);
@@ -291,11 +305,9 @@ TEST(TelescopeUnit, PaperModeGuidesFifteenMinutes) {
 }
 
 // A camera failing mid-guide is reported in every iteration while it fails; the other camera
-// keeps guiding, and the failed one is used again when it returns. DISABLED: not met yet
-// (measured: 8 of 15 failing iterations reported, 4 measured with the east camera alone, the west
-// camera not used again after it returned, true RMS 3.0" / 2.2"): with one camera the full-mode
-// fit falls below the pair count or reverts to acquisition, which does not recover.
-TEST(TelescopeUnit, DISABLED_CameraFailingMidGuideIsReportedAndGuidingRecovers) {
+// keeps guiding, and the failed one is used again when it returns (measured: 15 of 15 failing
+// iterations reported and measured, west used in 44 frames after; true RMS 0.25" / 0.28").
+TEST(TelescopeUnit, CameraFailingMidGuideIsReportedAndGuidingRecovers) {
   Fixture f;
   sim::CameraSim* west = *f.obs->camera("sci", "west");
   int n = 0, reported = 0, measured_during = 0, used_after = 0;
@@ -315,8 +327,8 @@ TEST(TelescopeUnit, DISABLED_CameraFailingMidGuideIsReportedAndGuidingRecovers) 
   EXPECT_GE(reported, 14);
   EXPECT_GE(measured_during, 10);
   EXPECT_GT(used_after, 5);
-  EXPECT_LT(rms_about(g.ra, 0.0), 1.5);  // as the full-mode test, with one camera for 80 s
-  EXPECT_LT(rms_about(g.dec, 0.0), 1.5);
+  EXPECT_LT(rms_about(g.ra, 0.0), 0.35);  // the full-mode test's 0.3", one camera for 80 s
+  EXPECT_LT(rms_about(g.dec, 0.0), 0.35);
 }
 
 // stop() ends a running guide at its next await; the unit is idle again and accepts a new one.
