@@ -9,29 +9,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli_test_util.hpp"
 #include "core/observed.hpp"
 #include "core/time.hpp"
-#include "lvmagp/commands.hpp"
 
 namespace lvmagp::app {
 namespace {
-
-struct CliRun {
-  int code = -1;
-  std::string out, err;
-};
-
-CliRun run_cli(std::vector<std::string> args) {
-  args.insert(args.begin(), "lvmagp");
-  std::vector<const char*> argv;
-  for (const auto& a : args) argv.push_back(a.c_str());
-  std::ostringstream out, err;
-  CliRun r;
-  r.code = run(static_cast<int>(argv.size()), argv.data(), out, err);
-  r.out = out.str();
-  r.err = err.str();
-  return r;
-}
 
 // The place the command should print, from the core library with the same inputs.
 core::ObservedPlace expected_place(double ra_deg, double dec_deg, const char* utc,

@@ -15,27 +15,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "lvmagp/commands.hpp"
+#include "cli_test_util.hpp"
 
 namespace lvmagp::app {
 namespace {
-
-struct CliRun {
-  int code = -1;
-  std::string out, err;
-};
-
-CliRun run_cli(std::vector<std::string> args) {
-  args.insert(args.begin(), "lvmagp");
-  std::vector<const char*> argv;
-  for (const auto& a : args) argv.push_back(a.c_str());
-  std::ostringstream out, err;
-  CliRun r;
-  r.code = run(static_cast<int>(argv.size()), argv.data(), out, err);
-  r.out = out.str();
-  r.err = err.str();
-  return r;
-}
 
 double number(const nlohmann::json& o, const char* key) {
   EXPECT_TRUE(o.contains(key)) << key << " missing in " << o.dump();

@@ -16,31 +16,14 @@
 #include <nlohmann/json.hpp>
 
 #include "../sim/rendered_field.hpp"
+#include "cli_test_util.hpp"
 #include "image/fits.hpp"
-#include "lvmagp/commands.hpp"
 #include "sim/renderer.hpp"
 
 namespace lvmagp::app {
 namespace {
 
 using namespace sim::rendered;
-
-struct CliRun {
-  int code = -1;
-  std::string out, err;
-};
-
-CliRun run_cli(std::vector<std::string> args) {
-  args.insert(args.begin(), "lvmagp");
-  std::vector<const char*> argv;
-  for (const auto& a : args) argv.push_back(a.c_str());
-  std::ostringstream out, err;
-  CliRun r;
-  r.code = run(static_cast<int>(argv.size()), argv.data(), out, err);
-  r.out = out.str();
-  r.err = err.str();
-  return r;
-}
 
 class DetectCommand : public ::testing::Test {
  protected:
