@@ -20,6 +20,15 @@ core::Status invalid(const char* field, double value, const char* rule) {
 core::Duration seconds(double s) {
   return std::chrono::duration_cast<core::Duration>(std::chrono::duration<double>(s));
 }
+
+// The mechanical angle (one of its 180 deg solutions) that puts the field of `field_map` at time t
+// at sky PA `pa_deg` leaving the K-mirror.
+core::Result<double> angle_for_pa(const FieldMapProvider& field_map, core::TimePoint t,
+                                  double pa_deg) {
+  auto map = field_map(t);
+  if (!map) return tl::unexpected(map.error());
+  return optics::kmirror_angle_for(*map, core::Angle::from_deg(pa_deg)).deg();
+}
 }  // namespace
 
 double kmirror_steps_to_deg(double steps) {
@@ -172,13 +181,11 @@ core::Status KMirrorSim::stop() {
 }
 
 core::Result<double> KMirrorSim::trajectory_deg(core::TimePoint t, double near_deg) const {
-  auto map = field_map_(t);
-  if (!map) return tl::unexpected(map.error());
   // slewAdjust offsets are sky degrees added to the target PA (as if slewStart had been given
   // offset_angle + adjustments).
-  const double base =
-      optics::kmirror_angle_for(*map, core::Angle::from_deg(target_pa_deg_ + adjust_total_sky_deg_))
-          .deg();
+  auto solution = angle_for_pa(field_map_, t, target_pa_deg_ + adjust_total_sky_deg_);
+  if (!solution) return solution;
+  const double base = *solution;
   // The K-mirror repeats every 180 deg: the solution nearest the mirror that lies in the travel.
   const double k = std::round((near_deg - base) / 180.0);
   for (double dk : {0.0, 1.0, -1.0}) {
@@ -194,9 +201,9 @@ core::Result<double> KMirrorSim::trajectory_deg(core::TimePoint t, double near_d
 }
 
 core::Result<double> KMirrorSim::start_solution_deg(core::TimePoint t, double from_deg) const {
-  auto map = field_map_(t);
-  if (!map) return tl::unexpected(map.error());
-  const double base = optics::kmirror_angle_for(*map, core::Angle::from_deg(target_pa_deg_)).deg();
+  auto solution = angle_for_pa(field_map_, t, target_pa_deg_);
+  if (!solution) return solution;
+  const double base = *solution;
   // A new slew may start from any of the (one or two) solutions inside the travel: the nearest
   // one that leaves kStartRoomDeg to both ends (an hour of the fastest field rotation), else the
   // one with the most room.
@@ -327,13 +334,11 @@ core::Status KMirrorSim::slew_adjust(double offset_angle_deg) {
                       "a K-mirror offset is still being applied (LvmTanOffsetNotDone)");
   // Only in the current direction of motion (the mechanical effect of the sky offset: the PA
   // turns at +-2x the mirror angle, the sign set by the optics).
-  auto map = field_map_(now);
-  if (!map) return tl::unexpected(map.error());
   const double pa = target_pa_deg_ + adjust_total_sky_deg_;
-  const double mech_delta = std::remainder(
-      optics::kmirror_angle_for(*map, core::Angle::from_deg(pa + offset_angle_deg)).deg() -
-          optics::kmirror_angle_for(*map, core::Angle::from_deg(pa)).deg(),
-      180.0);
+  auto after = angle_for_pa(field_map_, now, pa + offset_angle_deg);
+  auto before = after ? angle_for_pa(field_map_, now, pa) : after;
+  if (!before) return tl::unexpected(before.error());
+  const double mech_delta = std::remainder(*after - *before, 180.0);
   if (mech_delta * direction_ < 0.0)
     return core::fail(core::ErrorCode::kInvalidArgument,
                       fmt::format("slewAdjust {} deg is against the direction of motion "
