@@ -2,17 +2,23 @@
 // match to the catalog through the previous WCS, one full-frame guide fit), goal < 20 ms; and
 // one acquisition's solve of both frames (hinted solve per camera + full-frame TAN fit).
 // Frames come from the simulated observatory on a virtual clock (rendering is not timed).
+// BM_AcquisitionSurvey (one iteration, ~2-4 min) is issue 7's acquisition survey: 100 random
+// targets from blind pointing, the true error over the last exposure, the share of solving.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <asio/co_spawn.hpp>
+#include <chrono>
 #include <cstdio>
 #include <exception>
+#include <random>
 
 #include "agp/autofocus.hpp"
 #include "agp/unit_impl.hpp"
 #include "astrometry/catalog_synthetic.hpp"
 #include "core/observed.hpp"
 #include "devices/sim_drivers.hpp"
+#include "sim/truth.hpp"
 
 // GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
@@ -20,6 +26,17 @@
 namespace {
 
 using namespace lvmagp;
+
+// Runs op on the executor, advancing the virtual clock, for at most an hour of clock time.
+template <class T>
+std::optional<T> run_virtual(actor::Executor& ex, core::VirtualClock& clock,
+                             asio::awaitable<T> op) {
+  std::optional<T> out;
+  asio::co_spawn(ex.io(), std::move(op), [&](std::exception_ptr, T v) { out = std::move(v); });
+  for (int i = 0; i < 3600 && !out; ++i)
+    ex.run_virtual(clock, clock.now() + std::chrono::seconds(1));
+  return out;
+}
 
 struct Setup {
   core::VirtualClock clock{core::Time::from_iso("2026-12-13T04:00:00Z")->to_time_point().value()};
@@ -37,11 +54,7 @@ struct Setup {
 
   template <class T>
   T run(asio::awaitable<T> op) {
-    std::optional<T> out;
-    asio::co_spawn(ex.io(), std::move(op), [&](std::exception_ptr, T v) { out = std::move(v); });
-    for (int i = 0; i < 2000 && !out; ++i)
-      ex.run_virtual(clock, clock.now() + std::chrono::seconds(1));
-    return std::move(*out);
+    return std::move(*run_virtual(ex, clock, std::move(op)));
   }
 
   Setup() {
@@ -139,6 +152,126 @@ void BM_AcquisitionSolveField(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_AcquisitionSolveField)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime();
+
+// A solver that adds up the wall time of its solves (the virtual clock does not move during them).
+class TimedSolver final : public astrometry::Solver {
+ public:
+  explicit TimedSolver(std::shared_ptr<const astrometry::Solver> inner)
+      : inner_(std::move(inner)) {}
+  core::Result<astrometry::SolveResult> solve(
+      std::span<const astrometry::ImageStar> stars, const astrometry::SolveOptions& options,
+      const astrometry::ElapsedSeconds& elapsed) const override {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto r = inner_->solve(stars, options, elapsed);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return r;
+  }
+  astrometry::SolverBackend backend() const override { return inner_->backend(); }
+  mutable double seconds = 0.0;
+
+ private:
+  std::shared_ptr<const astrometry::Solver> inner_;
+};
+
+double percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  const double i = q * static_cast<double>(v.size() - 1);
+  const auto lo = static_cast<std::size_t>(i);
+  const std::size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (i - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+// Issue 7: "acquisition from blind-pointing errors up to 10': final error < 0.2" in at most 2
+// corrections for >= 99 % of 100 random targets; the time is slew + settle + exposures, solving
+// < 1 % of it". sci, LVM defaults (seeing 1.5", the mount's errors on), autofocus first; targets
+// at random azimuth and altitude 30-80 deg; the error is the truth averaged over the last
+// exposure (sim::TruthRecorder). Counters: fraction under 0.2" / 0.5" / 1", median, p90 and p99
+// of the true error ("), median corrections and clock seconds, and solve wall time over the
+// acquisitions' clock time (%).
+void BM_AcquisitionSurvey(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  for (auto _ : state) {
+    core::VirtualClock clock{core::Time::from_iso("2026-12-13T03:00:00Z")->to_time_point().value()};
+    actor::Executor ex{clock};
+    auto run = [&](auto op) { return run_virtual(ex, clock, std::move(op)); };
+    std::shared_ptr<const astrometry::Catalog> catalog = *astrometry::SyntheticCatalog::create({});
+    auto obs =
+        sim::SimulatedObservatory::create(core::default_observatory_config(), {}, clock, catalog);
+    auto d = devices::make_sim_devices(**obs, ex, "sci");
+    auto timed = std::make_shared<TimedSolver>(
+        *astrometry::make_solver(astrometry::SolverBackend::kBuiltin, catalog));
+    auto unit = agp::TelescopeUnit::create(std::move(*d), (*obs)->config(), ex, timed, catalog);
+    if (!unit) {
+      state.SkipWithError(unit.error().brief().c_str());
+      return;
+    }
+    sim::TruthRecorder truth(clock, *(*(*obs)->telescope("sci"))->mount);
+    const core::Site site = core::lco();
+    std::mt19937 rng(2026);
+    std::uniform_real_distribution<double> az(0, 360), alt(30, 80);
+    auto icrs = [&](double a, double h) {
+      return *core::observed_to_icrs(
+          core::AzAlt{core::Angle::from_deg(a), core::Angle::from_deg(h)},
+          *core::Time::from_time_point(clock.now() + std::chrono::seconds(30)), site,
+          core::ObservingConditions::for_site(site));
+    };
+    // Focus first at 60 deg (at the focuser's home the stars are ~6").
+    agp::AcquireRequest first;
+    first.target = icrs(200, 60);
+    if (auto a = run((*unit)->acquire(first)); !a || !*a) {
+      state.SkipWithError("first acquisition failed");
+      return;
+    }
+    if (auto f = run(agp::autofocus(**unit, agp::AutofocusRequest{})); !f || !*f) {
+      state.SkipWithError("autofocus failed");
+      return;
+    }
+    timed->seconds = 0.0;
+    std::vector<double> errors, corrections, clock_s;
+    int failed = 0;
+    for (int i = 0; i < n; ++i) {
+      agp::AcquireRequest req;
+      req.target = icrs(az(rng), alt(rng));
+      req.tolerance_arcsec = 0.2;
+      req.max_iterations = 2;
+      truth.set_target(req.target);
+      auto r = run((*unit)->acquire(req));
+      if (!r || !*r || (*r)->steps.empty()) {
+        ++failed;
+        continue;
+      }
+      const agp::AcquisitionResult& a = **r;
+      const auto e = truth.mean_error(a.steps.back().field.time, req.exptime_s);
+      errors.push_back(std::hypot(e[0], e[1]));
+      corrections.push_back(a.corrections);
+      clock_s.push_back(a.seconds);
+    }
+    truth.set_target(std::nullopt);
+    if (errors.empty()) {
+      state.SkipWithError("no acquisition succeeded");
+      return;
+    }
+    auto fraction_below = [&](double x) {
+      return static_cast<double>(
+                 std::count_if(errors.begin(), errors.end(), [x](double e) { return e < x; })) /
+             static_cast<double>(errors.size());
+    };
+    double total_clock = 0;
+    for (double s : clock_s) total_clock += s;
+    state.counters["targets"] = static_cast<double>(errors.size());
+    state.counters["failed"] = failed;
+    state.counters["below_0.2"] = fraction_below(0.2);
+    state.counters["below_0.5"] = fraction_below(0.5);
+    state.counters["below_1.0"] = fraction_below(1.0);
+    state.counters["median_arcsec"] = percentile(errors, 0.5);
+    state.counters["p90_arcsec"] = percentile(errors, 0.9);
+    state.counters["p99_arcsec"] = percentile(errors, 0.99);
+    state.counters["corrections"] = percentile(corrections, 0.5);
+    state.counters["clock_s"] = percentile(clock_s, 0.5);
+    state.counters["solve_pct"] = 100.0 * timed->seconds / total_clock;
+  }
+}
+BENCHMARK(BM_AcquisitionSurvey)->Arg(100)->Iterations(1)->Unit(benchmark::kSecond);
 
 }  // namespace
 

@@ -6,6 +6,7 @@
 
 #include "agp/unit_impl.hpp"
 #include "astrometry/fit_tan.hpp"
+#include "control/drift.hpp"
 #include "control/offsets.hpp"
 #include "core/observed.hpp"
 #include "optics/siderostat.hpp"
@@ -161,15 +162,11 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
 
   double off_e = 0, off_n = 0;  // offsets sent so far, on sky
   // The unguided drift (LVM: ~0.1"/s) moves the pointing between a solve and the next exposure:
-  // from two solved steps and the offset sent between them, its velocity on the sky; each
-  // correction then leads it to the middle of the next exposure.
-  struct Solved {
-    core::TimePoint mid;
-    double error_e, error_n;    // target - solved
-    double offset_e, offset_n;  // the correction sent after it
-  };
-  std::optional<Solved> previous;
-  std::optional<std::array<double, 2>> drift;  // pointing velocity, arcsec/s (east, north)
+  // its velocity from two solved steps and the offset sent between them; each correction then
+  // leads it to the middle of the next exposure.
+  control::DriftEstimator drift(control::DriftOptions{1.0, 1.0});
+  constexpr int kMaxUnsolvedInARow = 3;
+  int unsolved_in_a_row = 0;
   for (int it = 0;; ++it) {
     AcquisitionStep step;
     step.iteration = it;
@@ -218,19 +215,15 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
       done = step.error_arcsec <= tol && pa_ok;
       result.converged = done;
     }
-    const bool last = done || result.corrections >= req.max_iterations;
+    // An unsolved frame (clouds, a failed solve) costs an exposure, not a correction; three in a
+    // row end the acquisition.
+    unsolved_in_a_row = step.field.solved ? 0 : unsolved_in_a_row + 1;
+    const bool last =
+        done || result.corrections >= req.max_iterations || unsolved_in_a_row >= kMaxUnsolvedInARow;
     const core::TimePoint mid =
         step.field.time + std::chrono::duration_cast<core::Duration>(
                               std::chrono::duration<double>(0.5 * req.exptime_s));
-    if (step.field.solved && previous) {
-      const double dt = std::chrono::duration<double>(mid - previous->mid).count();
-      if (dt > 1.0) {
-        // error_k = error_{k-1} - offset_{k-1} - velocity dt
-        drift = std::array<double, 2>{
-            (previous->error_e - previous->offset_e - step.error_ra_arcsec) / dt,
-            (previous->error_n - previous->offset_n - step.error_dec_arcsec) / dt};
-      }
-    }
+    if (step.field.solved) drift.measured(mid, step.error_ra_arcsec, step.error_dec_arcsec);
     if (!last && step.field.solved) {
       unit.set_status_bits(kCorrecting, 0);
       // PA first: the K-mirror's running trajectory keeps offset_angle; turning it by -error
@@ -247,10 +240,13 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
       // Translation: move the pointing by (target - solved) on the sky, less the drift expected
       // until the middle of the next exposure (the offset settles in about a second).
       constexpr double kOffsetSettleS = 1.0;
-      const double lead_s = std::chrono::duration<double>(impl.executor.now() - mid).count() +
-                            kOffsetSettleS + 0.5 * req.exptime_s;
-      const double corr_e = step.error_ra_arcsec - (drift ? (*drift)[0] * lead_s : 0.0);
-      const double corr_n = step.error_dec_arcsec - (drift ? (*drift)[1] * lead_s : 0.0);
+      const auto next_mid =
+          impl.executor.now() +
+          std::chrono::duration_cast<core::Duration>(
+              std::chrono::duration<double>(kOffsetSettleS + 0.5 * req.exptime_s));
+      const auto predicted = drift.predict(next_mid);
+      const double corr_e = predicted[0];
+      const double corr_n = predicted[1];
       devices::MountOffset mo;
       mo.axis_error_arcsec = impl.options.settle_axis_error_arcsec;
       mo.timeout_s = impl.options.settle_timeout_s;
@@ -265,11 +261,9 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
       if (!os) co_return tl::unexpected(os.error());
       off_e += corr_e;
       off_n += corr_n;
-      previous = Solved{mid, step.error_ra_arcsec, step.error_dec_arcsec, corr_e, corr_n};
+      drift.corrected(corr_e, corr_n);
       unit.set_status_bits(0, kCorrecting);
       ++result.corrections;
-    } else if (!last) {
-      ++result.corrections;  // an unsolved frame uses up an iteration
     }
     result.steps.push_back(step);
     if (impl.step_cb) impl.step_cb(step);

@@ -14,6 +14,7 @@
 
 #include "agp/unit_impl.hpp"
 #include "astrometry/fit_tan.hpp"
+#include "control/drift.hpp"
 #include "control/guide_solution.hpp"
 #include "control/offsets.hpp"
 #include "control/pid.hpp"
@@ -145,19 +146,14 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
   std::vector<std::optional<astrometry::TrackingReference>> cam_ref(n_cam);
   std::optional<astrometry::Wcs> reference_wcs;  // full frame: target at ref, wanted PA
   std::vector<Registered> registered;            // paper mode
-  control::ImageOrientation ff_orientation;      // paper mode: full-frame orientation
-  // Feed-forward of the unguided drift (LVM: ~0.1-0.3"/s, linear over minutes): its velocity
-  // from consecutive measured frames and the corrections sent between them (exponentially
-  // smoothed), so each correction leads it by one frame cycle; a P controller alone would trail
-  // a linear drift by velocity x cycle (~1.5").
-  struct LastMeasured {
-    core::TimePoint mid;
-    double e_ra, e_dec;              // measured error
-    double c_ra = 0.0, c_dec = 0.0;  // correction sent after it
-  };
-  std::optional<LastMeasured> last_measured;
-  std::optional<std::array<double, 2>> drift_velocity;  // d(target - pointing)/dt, arcsec/s
-  constexpr double kDriftSmoothing = 0.3;
+  // Paper mode: target - pointing when the stars were registered (the acquisition leaves up to
+  // its tolerance, 1"); the triangles then measure the motion since, so the sum is the error.
+  std::array<double, 2> registration_error{0.0, 0.0};
+  control::ImageOrientation ff_orientation;  // paper mode: full-frame orientation
+  // Feed-forward of the unguided drift (LVM: ~0.1-0.3"/s, linear over minutes), exponentially
+  // smoothed, so each correction leads it by one frame cycle.
+  control::DriftEstimator drift(control::DriftOptions{0.3, 0.5});
+  std::optional<core::TimePoint> last_mid;  // of the last measured frame
   bool need_acquire = req.acquire;
   bool have_reference = false;
   double exptime = req.exptime_s;
@@ -244,7 +240,8 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
         co_return tl::unexpected(acq.error());
       }
       if (summary.iterations > 0) ++summary.reacquisitions;
-      last_measured.reset();  // the acquisition's offsets are not in the drift bookkeeping
+      drift.forget_measurement();  // the acquisition's offsets are not in the bookkeeping
+      last_mid.reset();
       need_acquire = false;
       have_reference = false;
       pid_ra.reset();
@@ -291,6 +288,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
       gi.field = f;
       if (f.solved && make_reference(f)) {
         registered.clear();
+        registration_error = sky_error_arcsec(target, f.pointing);
         for (auto& c : cams) {
           if (!c.solution.solved || !c.wcs) continue;
           cam_wcs[c.index] = c.wcs;
@@ -394,9 +392,11 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
         auto d = control::pixel_to_sky_offset({sx, sz}, ff_orientation);
         if (d) {
           measured = true;
-          e_ra = d->ra_arcsec;  // target - pointing = +star motion's sky vector
-          e_dec = d->dec_arcsec;
-          if (std::hypot(sx, sz) <= impl.config.thresholds.min_correction_px) {
+          // target - pointing = the registration's error + the star motion's sky vector.
+          e_ra = registration_error[0] + d->ra_arcsec;
+          e_dec = registration_error[1] + d->dec_arcsec;
+          if (std::hypot(e_ra, e_dec) / ff_orientation.scale_arcsec_per_px <=
+              impl.config.thresholds.min_correction_px) {
             gi.note += "below the correction threshold; ";
           }
         }
@@ -425,28 +425,19 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
     // --- drift ---
     const core::TimePoint mid = gi.time + std::chrono::duration_cast<core::Duration>(
                                               std::chrono::duration<double>(0.5 * exptime));
-    double lead_s = 0.0;
+    // The error expected at the next frame's middle (one frame cycle on) without a correction.
+    double p_ra = e_ra, p_dec = e_dec;
     if (measured) {
-      if (last_measured) {
-        const double dt = std::chrono::duration<double>(mid - last_measured->mid).count();
-        if (dt > 0.5) {
-          // error_k = error_{k-1} - correction_{k-1} + velocity dt
-          const std::array<double, 2> v{
-              (e_ra - (last_measured->e_ra - last_measured->c_ra)) / dt,
-              (e_dec - (last_measured->e_dec - last_measured->c_dec)) / dt};
-          if (!drift_velocity)
-            drift_velocity = v;
-          else
-            for (int k = 0; k < 2; ++k)
-              (*drift_velocity)[k] += kDriftSmoothing * (v[k] - (*drift_velocity)[k]);
-          lead_s = dt;
-        }
+      const double cycle_s = last_mid ? std::chrono::duration<double>(mid - *last_mid).count() : 0;
+      drift.measured(mid, e_ra, e_dec);
+      last_mid = mid;
+      if (cycle_s > 0.5) {
+        const auto p = drift.predict(mid + std::chrono::duration_cast<core::Duration>(
+                                               std::chrono::duration<double>(cycle_s)));
+        p_ra = p[0];
+        p_dec = p[1];
       }
-      last_measured = LastMeasured{mid, e_ra, e_dec};
     }
-    // The error expected at the next frame's middle without a correction.
-    const double p_ra = e_ra + (drift_velocity ? (*drift_velocity)[0] * lead_s : 0.0);
-    const double p_dec = e_dec + (drift_velocity ? (*drift_velocity)[1] * lead_s : 0.0);
 
     // --- correct ---
     const double e_tot = std::hypot(e_ra, e_dec);
@@ -479,10 +470,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
             gi.corrected = true;
             gi.correction_ra_arcsec = *cra;
             gi.correction_dec_arcsec = *cdec;
-            if (last_measured) {
-              last_measured->c_ra = *cra;
-              last_measured->c_dec = *cdec;
-            }
+            drift.corrected(*cra, *cdec);
             gi.correction_axis0_arcsec = mo.axis0_arcsec;
             gi.correction_axis1_arcsec = mo.axis1_arcsec;
           } else {

@@ -167,6 +167,7 @@ struct GuiderActor::Impl {
             {"pa_error", s.pa_error_deg},
             {"offset_radec", Json::array({s.offset_ra_arcsec, s.offset_dec_arcsec})},
             {"kmirror_adjust", s.kmirror_adjust_deg}};
+    if (!s.field.solved) kw["reason"] = s.field.reason;
     emit(actor::MessageCode::kInfo, Json{{"acquisition_step", kw}});
   }
 

@@ -117,7 +117,7 @@ struct AcquireRequest {
   double tolerance_arcsec = 0.0;
   // PA tolerance, deg (lvmguider pa_tolerance 0.012). Only with a K-mirror.
   double pa_tolerance_deg = 0.012;
-  int max_iterations = 5;  // corrections, >= 1
+  int max_iterations = 5;  // corrections, >= 1 (an unsolved frame is not one; 3 in a row end it)
   OffsetAxes offset_axes = OffsetAxes::kRaDec;
   // spec: the fiber to put the target on (fiber selector moved first); empty = IFU centre.
   std::string fiber;

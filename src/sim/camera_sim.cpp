@@ -15,31 +15,6 @@ core::Duration seconds(double s) {
   return std::chrono::duration_cast<core::Duration>(std::chrono::duration<double>(s));
 }
 
-// Mean of two sky positions (through unit vectors) and of two PAs (the short way).
-core::SkyPosition mean_position(const core::SkyPosition& a, const core::SkyPosition& b) {
-  auto v = [](const core::SkyPosition& p) {
-    return std::array<double, 3>{p.dec.cos() * p.ra.cos(), p.dec.cos() * p.ra.sin(), p.dec.sin()};
-  };
-  const auto va = v(a), vb = v(b);
-  const double x = va[0] + vb[0], y = va[1] + vb[1], z = va[2] + vb[2];
-  return {core::Angle::from_rad(std::atan2(y, x)).wrap_0_360(),
-          core::Angle::from_rad(std::atan2(z, std::hypot(x, y)))};
-}
-
-Pointing mean_pointing(const Pointing& a, const Pointing& b) {
-  return {mean_position(a.centre, b.centre), a.pa + (b.pa - a.pa).wrap_pm180() / 2.0, a.parity};
-}
-
-CameraScene mean_scene(const CameraScene& a, const CameraScene& b) {
-  CameraScene s = a;  // reported state and header cards: at the start, as lvmcam's scraper
-  s.true_pointing = mean_pointing(a.true_pointing, b.true_pointing);
-  s.seeing_fwhm_arcsec = 0.5 * (a.seeing_fwhm_arcsec + b.seeing_fwhm_arcsec);
-  s.transparency = 0.5 * (a.transparency + b.transparency);
-  s.focus_offset_dt = 0.5 * (a.focus_offset_dt + b.focus_offset_dt);
-  s.sky_mag_per_arcsec2 = 0.5 * (a.sky_mag_per_arcsec2 + b.sky_mag_per_arcsec2);
-  return s;
-}
-
 void erase_wcs(image::Header& header) {
   for (const char* key :
        {"WCSAXES", "CTYPE1", "CTYPE2", "CUNIT1", "CUNIT2", "CRVAL1", "CRVAL2", "CRPIX1", "CRPIX2",
@@ -70,6 +45,9 @@ core::Status CameraSimOptions::validate() const {
   if (!(readout_s >= 0.0 && readout_s < 60.0))
     return core::fail(core::ErrorCode::kInvalidArgument,
                       fmt::format("camera.readout_s is {}, must be in [0, 60)", readout_s));
+  if (!(scene_sample_s > 0.0 && std::isfinite(scene_sample_s)))
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      fmt::format("camera.scene_sample_s is {}, must be positive", scene_sample_s));
   if (!(max_exptime_s > 0.0))
     return core::fail(core::ErrorCode::kInvalidArgument,
                       fmt::format("camera.max_exptime_s is {}, must be positive", max_exptime_s));
@@ -107,7 +85,36 @@ CameraSim::~CameraSim() {
 
 void CameraSim::cancel_timers() {
   if (timer_ != 0) clock_->cancel(timer_);
-  timer_ = 0;
+  if (sample_timer_ != 0) clock_->cancel(sample_timer_);
+  timer_ = sample_timer_ = 0;
+}
+
+void CameraSim::SceneSum::add(const CameraScene& s) {
+  const core::SkyPosition& p = s.true_pointing.centre;
+  centre[0] += p.dec.cos() * p.ra.cos();
+  centre[1] += p.dec.cos() * p.ra.sin();
+  centre[2] += p.dec.sin();
+  pa_cos += s.true_pointing.pa.cos();
+  pa_sin += s.true_pointing.pa.sin();
+  seeing += s.seeing_fwhm_arcsec;
+  transparency += s.transparency;
+  focus += s.focus_offset_dt;
+  sky += s.sky_mag_per_arcsec2;
+  ++n;
+}
+
+CameraScene CameraSim::SceneSum::mean(const CameraScene& start) const {
+  CameraScene s = start;  // reported state and header cards: at the start, as lvmcam's scraper
+  if (n == 0) return s;
+  s.true_pointing.centre = {
+      core::Angle::from_rad(std::atan2(centre[1], centre[0])).wrap_0_360(),
+      core::Angle::from_rad(std::atan2(centre[2], std::hypot(centre[0], centre[1])))};
+  s.true_pointing.pa = core::Angle::from_rad(std::atan2(pa_sin, pa_cos)).wrap_0_360();
+  s.seeing_fwhm_arcsec = seeing / n;
+  s.transparency = transparency / n;
+  s.focus_offset_dt = focus / n;
+  s.sky_mag_per_arcsec2 = sky / n;
+  return s;
 }
 
 core::Status CameraSim::expose(double exptime_s, ImageType type, std::function<void()> on_done) {
@@ -127,8 +134,9 @@ core::Status CameraSim::expose(double exptime_s, ImageType type, std::function<v
   if (!scene)
     return core::fail(core::ErrorCode::kUnavailable,
                       "camera " + name() + " cannot see the sky: " + scene.error().brief());
+  scene_sum_ = {};
+  scene_sum_.add(*scene);
   scene_start_ = std::move(*scene);
-  scene_end_.reset();
   exptime_s_ = exptime_s;
   type_ = type;
   start_ = now;
@@ -136,14 +144,27 @@ core::Status CameraSim::expose(double exptime_s, ImageType type, std::function<v
   on_done_ = std::move(on_done);
   state_ = CameraState::kIntegrating;
   timer_ = clock_->schedule_at(end_, [this] { on_exposure_end(); });
+  if (options_.scene_sample_s < exptime_s)
+    sample_timer_ =
+        clock_->schedule_at(now + seconds(options_.scene_sample_s), [this] { on_scene_sample(); });
   return core::ok();
+}
+
+void CameraSim::on_scene_sample() {
+  sample_timer_ = 0;
+  if (state_ != CameraState::kIntegrating) return;
+  const core::TimePoint now = clock_->now();
+  if (auto scene = scene_(now)) scene_sum_.add(*scene);
+  const core::TimePoint next = now + seconds(options_.scene_sample_s);
+  if (next < end_) sample_timer_ = clock_->schedule_at(next, [this] { on_scene_sample(); });
 }
 
 void CameraSim::on_exposure_end() {
   timer_ = 0;
   if (state_ != CameraState::kIntegrating) return;
-  auto scene = scene_(clock_->now());
-  scene_end_ = scene ? std::move(*scene) : *scene_start_;
+  if (sample_timer_ != 0) clock_->cancel(sample_timer_);
+  sample_timer_ = 0;
+  if (auto scene = scene_(clock_->now())) scene_sum_.add(*scene);
   state_ = CameraState::kReading;
   timer_ = clock_->schedule_at(end_ + seconds(options_.readout_s), [this] { on_readout_end(); });
 }
@@ -188,7 +209,7 @@ core::Result<CameraFrame> CameraSim::read_frame() {
     return core::fail(core::ErrorCode::kNotFound, "camera " + name() + " has no frame to read");
   state_ = CameraState::kIdle;
 
-  const CameraScene scene = mean_scene(*scene_start_, scene_end_ ? *scene_end_ : *scene_start_);
+  const CameraScene scene = scene_sum_.mean(*scene_start_);
   CameraModel model = options_.model;
   // Clouds and extinction dim the stars only (the sky stays), as a thin cloud does at night.
   model.zero_point_e_per_s_cm2 *= std::max(scene.transparency, 1e-12);

@@ -5,14 +5,16 @@
 // is ready, and read_frame() renders it (sim::Renderer, ~20 ms: call it from the actor's
 // executor, not from the clock callback). What the frame shows comes from a SceneProvider, the
 // observatory's view of the TRUE sky of this camera (true pointing, seeing, transparency, true
-// defocus), sampled at the start and at the end of the exposure and averaged. The header carries
-// the REPORTED telescope state (scene.telescope_cards, lvmcam's scraper keywords) and a WCS built
-// from the reported pointing, as lvmcam writes it; the true pointing and the rendered stars go
-// only to sim/truth.hpp. A second expose while one runs is refused (kBusy) and changes nothing;
-// inject_fault() makes the camera fail (kUnavailable) until clear_fault(). Not thread-safe; not
-// movable (timers hold `this`); the destructor cancels its timers. No exceptions.
+// defocus), sampled every scene_sample_s through the exposure and averaged, as the sensor
+// integrates the moving image (the wind jitter and drift blur in; their mean moves the stars). The
+// header carries the REPORTED telescope state (scene.telescope_cards, lvmcam's scraper keywords)
+// and a WCS built from the reported pointing, as lvmcam writes it; the true pointing and the
+// rendered stars go only to sim/truth.hpp. A second expose while one runs is refused (kBusy) and
+// changes nothing; inject_fault() makes the camera fail (kUnavailable) until clear_fault(). Not
+// thread-safe; not movable (timers hold `this`); the destructor cancels its timers. No exceptions.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -49,6 +51,10 @@ struct CameraSimOptions {
   double readout_s = 0.5;
   // Longest exposure, s. Default 600.
   double max_exptime_s = 600.0;
+  // Interval at which an exposure samples the scene, s, > 0 (and at its start and end). Default
+  // 0.25: half the mount's wind-jitter correlation time, so the frame's mean pointing is the
+  // exposure's (two samples left ~0.15" per axis of jitter in it).
+  double scene_sample_s = 0.25;
   // Faintest star drawn, Moffat beta, noise-free frames (renderer options).
   double mag_limit = 17.0;
   double moffat_beta = 3.0;
@@ -122,6 +128,7 @@ class CameraSim {
             std::shared_ptr<const astrometry::Catalog> catalog, SceneProvider scene,
             std::uint64_t seed);
   void on_exposure_end();
+  void on_scene_sample();
   void on_readout_end();
   void cancel_timers();
 
@@ -135,7 +142,18 @@ class CameraSim {
   double exptime_s_ = 0.0;
   ImageType type_ = ImageType::kObject;
   core::TimePoint start_{}, end_{};
-  std::optional<CameraScene> scene_start_, scene_end_;
+  // The scene at the exposure's start (reported state, header cards) and the running sums of what
+  // it showed since.
+  struct SceneSum {
+    std::array<double, 3> centre{};  // unit vectors
+    double pa_cos = 0, pa_sin = 0, seeing = 0, transparency = 0, focus = 0, sky = 0;
+    int n = 0;
+    void add(const CameraScene& s);
+    CameraScene mean(const CameraScene& start) const;
+  };
+  std::optional<CameraScene> scene_start_;
+  SceneSum scene_sum_;
+  core::TimerId sample_timer_ = 0;
   std::function<void()> on_done_;
   core::TimerId timer_ = 0;
   std::uint64_t frames_ = 0;

@@ -1,5 +1,8 @@
 #include "sim/truth.hpp"
 
+#include <chrono>
+#include <cmath>
+
 #include <Eigen/Dense>
 
 #include "optics/kmirror.hpp"
@@ -100,6 +103,53 @@ core::Result<double> TruthAccess::defocus_dt(SimulatedObservatory& observatory,
   if (!tel) return tl::unexpected(tel.error());
   const double bench = observatory.weather_at(t).bench_temperature_degc;
   return (*tel)->focuser->true_position_dt(t) - (*tel)->focuser->true_best_focus_dt(bench);
+}
+
+TruthRecorder::TruthRecorder(core::Clock& clock, const MountSim& mount, double interval_s)
+    : clock_(&clock),
+      mount_(&mount),
+      interval_(std::chrono::duration_cast<core::Duration>(
+          std::chrono::duration<double>(interval_s > 0.0 ? interval_s : 0.25))) {}
+
+TruthRecorder::~TruthRecorder() {
+  if (timer_ != 0) clock_->cancel(timer_);
+}
+
+void TruthRecorder::set_target(std::optional<core::SkyPosition> target) {
+  target_ = target;
+  if (target_ && timer_ == 0)
+    timer_ = clock_->schedule_at(clock_->now() + interval_, [this] { on_sample(); });
+}
+
+core::Result<std::array<double, 2>> TruthRecorder::error_at(core::TimePoint t) const {
+  if (!target_) return core::fail(core::ErrorCode::kNotFound, "truth recorder has no target");
+  auto m = TruthAccess::mount(*mount_, t);
+  if (!m) return tl::unexpected(m.error());
+  const core::SkyPosition& p = m->true_j2000;
+  return std::array<double, 2>{(p.ra - target_->ra).wrap_pm180().arcsec() * target_->dec.cos(),
+                               (p.dec - target_->dec).arcsec()};
+}
+
+void TruthRecorder::on_sample() {
+  timer_ = 0;
+  if (!target_) return;
+  const core::TimePoint now = clock_->now();
+  if (auto e = error_at(now)) samples_.emplace_back(now, *e);
+  timer_ = clock_->schedule_at(now + interval_, [this] { on_sample(); });
+}
+
+std::array<double, 2> TruthRecorder::mean_error(core::TimePoint t0, double length_s) const {
+  const core::TimePoint t1 =
+      t0 + std::chrono::duration_cast<core::Duration>(std::chrono::duration<double>(length_s));
+  double e = 0, n = 0;
+  int k = 0;
+  for (const auto& [t, v] : samples_)
+    if (t >= t0 && t <= t1) {
+      e += v[0];
+      n += v[1];
+      ++k;
+    }
+  return k ? std::array<double, 2>{e / k, n / k} : std::array<double, 2>{NAN, NAN};
 }
 
 }  // namespace lvmagp::sim

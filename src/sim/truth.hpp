@@ -9,8 +9,12 @@
 // not thread-safe (like the simulators). Failures: core::Error.
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <optional>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include "core/angle.hpp"
 #include "core/result.hpp"
@@ -68,6 +72,38 @@ struct TruthAccess {
   // True focuser position minus the true best focus at the bench temperature of t.
   static core::Result<double> defocus_dt(SimulatedObservatory& observatory,
                                          std::string_view telescope, core::TimePoint t);
+};
+
+// Samples a mount's true pointing error against a target every interval_s of clock time, so an
+// exposure's error can be averaged over it as the frame saw it (the truth has no history: a later
+// offset moves it; instantaneous samples carry the wind jitter, ~0.3" rms on sub-second scales).
+// Errors are true pointing - target, (east, north) arcsec on the sky. Drive it from the clock's
+// thread; the destructor cancels its timer. Keep the mount alive while it records.
+class TruthRecorder {
+ public:
+  TruthRecorder(core::Clock& clock, const MountSim& mount, double interval_s = 0.25);
+  ~TruthRecorder();
+  TruthRecorder(const TruthRecorder&) = delete;
+  TruthRecorder& operator=(const TruthRecorder&) = delete;
+
+  // Records against `target` from now on; nullopt pauses. Earlier samples stay.
+  void set_target(std::optional<core::SkyPosition> target);
+  // The true error at t (now or later than the last offset: the truth has no history).
+  core::Result<std::array<double, 2>> error_at(core::TimePoint t) const;
+  // Mean of the samples in [t0, t0 + length_s]; NaN when there are none.
+  std::array<double, 2> mean_error(core::TimePoint t0, double length_s) const;
+  const std::vector<std::pair<core::TimePoint, std::array<double, 2>>>& samples() const {
+    return samples_;
+  }
+
+ private:
+  void on_sample();
+  core::Clock* clock_;
+  const MountSim* mount_;
+  core::Duration interval_;
+  std::optional<core::SkyPosition> target_;
+  std::vector<std::pair<core::TimePoint, std::array<double, 2>>> samples_;
+  core::TimerId timer_ = 0;
 };
 
 }  // namespace lvmagp::sim

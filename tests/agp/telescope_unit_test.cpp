@@ -6,7 +6,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
+#include <tuple>
 
 #include <gtest/gtest.h>
 #include <asio/co_spawn.hpp>
@@ -29,6 +31,22 @@ using devices::testutil::night_start;
 using devices::testutil::run;
 using devices::testutil::secs;
 
+// Autofocus on a field at 60 deg altitude, as an observer would before guiding (at the focuser's
+// home the stars are ~6" wide: 15 detections at 0.5-0.9 px centroid rms instead of 90 at
+// 0.08-0.15 px).
+void focus_unit(actor::Executor& ex, core::VirtualClock& clock, TelescopeUnit& unit,
+                double az_deg = 200.0) {
+  const core::SkyPosition field = icrs_at(az_deg, 60, clock.now() + secs(30));
+  auto g = run(ex, clock, unit.devices().mount->goto_ra_dec_j2000(field), 300.0);
+  ASSERT_TRUE(g.value && *g.value);
+  if (unit.devices().kmirror) {
+    auto k = run(ex, clock, unit.devices().kmirror->slew_start(field, 0.0), 300.0);
+    ASSERT_TRUE(k.value && *k.value);
+  }
+  auto af = run(ex, clock, autofocus(unit, AutofocusRequest{}), 900.0);
+  ASSERT_TRUE(af.value && *af.value) << af.value->error().brief();
+}
+
 struct Fixture {
   explicit Fixture(std::string tel = "sci", sim::SimulatedObservatoryOptions o = {})
       : clock(night_start()), ex(clock), name(tel) {
@@ -47,58 +65,14 @@ struct Fixture {
     EXPECT_TRUE(u) << (u ? "" : u.error().brief());
     unit = std::move(*u);
     sim = *obs->telescope(tel);
+    truth = std::make_unique<sim::TruthRecorder>(clock, *sim->mount);
   }
-  // Autofocus on a field at 60 deg altitude, as an observer would before guiding (at the
-  // focuser's home the stars are ~6" wide: 15 detections at 0.5-0.9 px centroid rms instead of
-  // 90 at 0.08-0.15 px).
-  void focus() {
-    const core::SkyPosition field = icrs_at(200, 60, clock.now() + secs(30));
-    auto g = run(ex, clock, unit->devices().mount->goto_ra_dec_j2000(field), 300.0);
-    ASSERT_TRUE(g.value && *g.value);
-    auto k = run(ex, clock, unit->devices().kmirror->slew_start(field, 0.0), 300.0);
-    ASSERT_TRUE(k.value && *k.value);
-    auto af = run(ex, clock, autofocus(*unit, AutofocusRequest{}), 900.0);
-    ASSERT_TRUE(af.value && *af.value) << af.value->error().brief();
-  }
-  // The true pointing at the IFU centre minus the target, on the sky (east, north) arcsec.
-  std::array<double, 2> true_error(core::SkyPosition target) {
-    return true_error_at(target, clock.now());
-  }
-  std::array<double, 2> true_error_at(core::SkyPosition target, core::TimePoint t) {
-    auto m = sim::TruthAccess::mount(*sim->mount, t);
-    EXPECT_TRUE(m);
-    const core::SkyPosition p = m->true_j2000;
-    const double dra = (p.ra - target.ra).wrap_pm180().arcsec() * target.dec.cos();
-    const double ddec = (p.dec - target.dec).arcsec();
-    return {dra, ddec};
-  }
-  // Samples the true error every 0.25 s of clock time from now on (the truth has no history:
-  // a later offset moves it), so a step's error can be averaged over its exposure.
-  void sample_truth(const core::SkyPosition* target) {
-    sampled_target = target;
-    sample_timer = clock.schedule_at(clock.now() + secs(0.25), [this] { on_sample(); });
-  }
-  void on_sample() {
-    if (sampled_target) samples.push_back({clock.now(), true_error(*sampled_target)});
-    sample_timer = clock.schedule_at(clock.now() + secs(0.25), [this] { on_sample(); });
-  }
-  // The mean true error over [t0, t0 + length_s].
+  void focus() { focus_unit(ex, clock, *unit); }
+  // The true pointing minus the target (east, north arcsec), sampled every 0.25 s once a target
+  // is set, averaged over an exposure as the frame saw it.
   std::array<double, 2> mean_true_error(core::TimePoint t0, double length_s) const {
-    double e = 0, n = 0;
-    int k = 0;
-    for (const auto& [t, v] : samples)
-      if (t >= t0 && t <= t0 + secs(length_s)) {
-        e += v[0];
-        n += v[1];
-        ++k;
-      }
-    return k ? std::array<double, 2>{e / k, n / k} : std::array<double, 2>{NAN, NAN};
+    return truth->mean_error(t0, length_s);
   }
-  ~Fixture() { clock.cancel(sample_timer); }
-  const core::SkyPosition* sampled_target = nullptr;
-  std::vector<std::pair<core::TimePoint, std::array<double, 2>>> samples;
-  core::TimerId sample_timer = 0;
-
   double true_pa_deg() {
     auto f = sim::TruthAccess::field(*obs, name, clock.now());
     EXPECT_TRUE(f);
@@ -112,6 +86,7 @@ struct Fixture {
   std::unique_ptr<sim::SimulatedObservatory> obs;
   std::unique_ptr<TelescopeUnit> unit;
   sim::TelescopeSim* sim = nullptr;
+  std::unique_ptr<sim::TruthRecorder> truth;  // last: it holds timers on the clock
 };
 
 TEST(TelescopeUnit, CreateChecksTheDevicesAgainstTheConfig) {
@@ -129,23 +104,23 @@ TEST(TelescopeUnit, CreateChecksTheDevicesAgainstTheConfig) {
 
 // Blind-pointing errors up to 10' (the simulator's default misalignment: 4' rms, 10' max), after
 // autofocus, at most 2 corrections; the true error is the truth averaged over the last exposure
-// (what the frame saw). Issue 7 asks < 0.2"; measured 0.17-0.66", median 0.38" (the unguided
-// drift of 0.1-0.3"/s between a solve and the next exposure, led by a drift estimate from the
-// two solves, and the solves' scatter), so the bounds here are 1" and a median of 0.5".
+// (what the frame saw). Issue 7 asks < 0.2" for 99 % of targets; here 0.09-0.39" (median 0.24"),
+// and agp_bench's survey of 100 targets: 47 % < 0.2", 97 % < 0.5", all < 1" (median 0.21", p99
+// 0.54"). The floor is the wind jitter a 5 s exposure averages to 0.08" rms per axis, which no
+// correction can anticipate (alone it leaves ~5 % above 0.2"), plus the drift velocity's estimate
+// from two solves across the first, large offset. Bounds: 1" each, a median of 0.35".
 TEST(TelescopeUnit, AcquiresRandomTargetsFromBlindPointingInTwoCorrections) {
   Fixture f;
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> az(0, 360), alt(35, 80);
   f.focus();
   const int n = 6;  // as many as fit in the test time budget
-  core::SkyPosition cur_target;
-  f.sample_truth(&cur_target);
   std::vector<double> errors;
   for (int i = 0; i < n; ++i) {
     const core::SkyPosition target = icrs_at(az(rng), alt(rng), f.clock.now() + secs(30));
     AcquireRequest req;
     req.target = target;
-    cur_target = target;
+    f.truth->set_target(target);
     req.pa_deg = 0.0;
     req.tolerance_arcsec = 0.2;
     req.max_iterations = 2;
@@ -165,15 +140,15 @@ TEST(TelescopeUnit, AcquiresRandomTargetsFromBlindPointingInTwoCorrections) {
     EXPECT_NEAR(a.steps.front().error_ra_arcsec, -e0[0], 1.0);
     EXPECT_NEAR(a.steps.front().error_dec_arcsec, -e0[1], 1.0);
     EXPECT_LE(a.corrections, 2);
-    EXPECT_LT(err, 3.0) << "target " << i << " true error " << err << "\", solved "
+    EXPECT_LT(err, 1.0) << "target " << i << " true error " << err << "\", solved "
                         << a.final_error_arcsec << "\" after " << a.corrections;
     // PA: the K-mirror's hidden zero-point error (~0.04 deg of sky) corrected to 0.05 deg.
     EXPECT_LT(std::abs(a.final_pa_error_deg), 0.05);
     EXPECT_EQ(f.unit->status(), kIdle);
   }
   std::sort(errors.begin(), errors.end());
-  EXPECT_LT(0.5 * (errors[n / 2 - 1] + errors[n / 2]), 0.5);
-  f.sampled_target = nullptr;
+  EXPECT_LT(0.5 * (errors[n / 2 - 1] + errors[n / 2]), 0.35);
+  f.truth->set_target(std::nullopt);
   // Every solved step is a (commanded, solved) pair for the pointing model.
   EXPECT_GE(f.unit->pointing_records().size(), static_cast<std::size_t>(n));
 }
@@ -224,6 +199,19 @@ struct GuideRun {
   std::vector<double> ra, dec, pa;  // true errors after the first 60 s of guiding
   std::vector<GuideIteration> iterations;
   core::Result<GuideSummary> summary = core::fail(ErrorCode::kInternal, "not run");
+  core::TimePoint guiding_since{};
+  // What a guided frame saw after the first minute: the true error averaged over its exposure,
+  // and the true PA (when pa_deg is given).
+  void add_truth(const GuideIteration& gi, const sim::TruthRecorder& truth, double exptime_s,
+                 const std::function<double()>& pa_deg = {}) {
+    if ((gi.status & kGuiding) == 0 || !gi.measured) return;
+    if (guiding_since == core::TimePoint{}) guiding_since = gi.time;
+    if (gi.time - guiding_since < secs(60)) return;
+    const auto e = truth.mean_error(gi.time, exptime_s);
+    ra.push_back(e[0]);
+    dec.push_back(e[1]);
+    if (pa_deg) pa.push_back(pa_deg());
+  }
 };
 
 // Also under the sanitizers (~3 min there): shorter runs are mostly the first acquisitions.
@@ -234,19 +222,11 @@ GuideRun guide_for(Fixture& f, GuideMode mode, double minutes,
   GuideRun out;
   f.focus();
   const core::SkyPosition target = icrs_at(200, 60, f.clock.now() + secs(30));
-  core::TimePoint guiding_since{};
-  f.sample_truth(&target);
+  f.truth->set_target(target);
   f.unit->on_guide_iteration([&](const GuideIteration& gi) {
     out.iterations.push_back(gi);
     if (extra) extra(gi);
-    if ((gi.status & kGuiding) == 0 || !gi.measured) return;
-    if (guiding_since == core::TimePoint{}) guiding_since = gi.time;
-    if (gi.time - guiding_since < secs(60)) return;
-    // What the frame saw: the true error averaged over its exposure.
-    const auto e = f.mean_true_error(gi.time, 5.0);
-    out.ra.push_back(e[0]);
-    out.dec.push_back(e[1]);
-    out.pa.push_back(f.true_pa_deg());
+    out.add_truth(gi, *f.truth, 5.0, [&] { return f.true_pa_deg(); });
   });
   GuideRequest req;
   req.target = target;
@@ -255,7 +235,7 @@ GuideRun guide_for(Fixture& f, GuideMode mode, double minutes,
   auto r = run(f.ex, f.clock, f.unit->guide(req), minutes * 60.0 + 900.0);
   if (r.value) out.summary = std::move(*r.value);
   f.unit->on_guide_iteration({});
-  f.sampled_target = nullptr;
+  f.truth->set_target(std::nullopt);
   return out;
 }
 
@@ -293,15 +273,17 @@ TEST(TelescopeUnit, FullModeGuidesFifteenMinutes) {
   EXPECT_EQ(std::count(row.begin(), row.end(), ','), std::count(header.begin(), header.end(), ','));
 }
 
-// Paper mode (translation only, 3 stars per camera). Req. 12 asks RMS < 1" per axis; measured
-// 0.70" (RA), 1.31" (Dec; the paper reached 1.5"), so the bound is 1.6".
+// Paper mode (translation only, 3 stars per camera, the 0.3 px dead band). Req. 12: RMS < 1" per
+// axis (the paper reached 1.5"); measured 0.34" (RA), 0.51" (Dec). The triangles measure the
+// motion since the registration, so the loop adds the registration frame's solved error (it held
+// the acquisition's residual before: 0.70" / 1.31").
 TEST(TelescopeUnit, PaperModeGuidesFifteenMinutes) {
   Fixture f;
   GuideRun g = guide_for(f, GuideMode::kPaper, kGuideMinutes);
   ASSERT_TRUE(g.summary) << g.summary.error().brief();
   ASSERT_GT(g.ra.size(), static_cast<std::size_t>(4 * (kGuideMinutes - 1)));
-  EXPECT_LT(rms_about(g.ra, 0.0), 1.6);
-  EXPECT_LT(rms_about(g.dec, 0.0), 1.6);
+  EXPECT_LT(rms_about(g.ra, 0.0), 1.0);
+  EXPECT_LT(rms_about(g.dec, 0.0), 1.0);
 }
 
 // A camera failing mid-guide is reported in every iteration while it fails; the other camera
@@ -346,6 +328,95 @@ TEST(TelescopeUnit, StopEndsTheGuideLoop) {
   EXPECT_EQ((*r.value)->end_reason, "stopped");
   EXPECT_EQ(n, 3);
   EXPECT_EQ(f.unit->status(), kIdle);
+}
+
+// Issue 7: the four telescopes guide at once on one observatory (one clock, one executor) while
+// skye's east camera fails for 15 guide iterations (~80 s): skye reports the failure in each of
+// them, keeps guiding on west, and uses east again when it returns; the other three keep their
+// RMS: < 0.3" per axis on sci and skyw (K-mirrors), < 1" (Req. 12) on spec (no K-mirror: its
+// field turns and only translation is guided); skye itself < 0.5" (one camera for 80 s of the 4
+// minutes counted). 5 minutes of guiding after autofocus. Measured: sci 0.11"/0.16", skye
+// 0.38"/0.15", skyw 0.22"/0.12", spec 0.23"/0.42".
+TEST(TelescopeUnit, FourTelescopesGuideAtOnceWhileACameraOnSkyeFails) {
+  core::VirtualClock clock(night_start());
+  actor::Executor ex(clock);
+  std::shared_ptr<const astrometry::Catalog> catalog = *astrometry::SyntheticCatalog::create({});
+  auto obs =
+      sim::SimulatedObservatory::create(core::default_observatory_config(), {}, clock, catalog);
+  ASSERT_TRUE(obs) << obs.error().brief();
+  auto solver = astrometry::make_solver(astrometry::SolverBackend::kBuiltin, catalog);
+  ASSERT_TRUE(solver);
+  struct Tel {
+    std::string name;
+    double az_deg, alt_deg;
+    std::unique_ptr<TelescopeUnit> unit;
+    std::unique_ptr<sim::TruthRecorder> truth;
+    GuideRun run;
+    bool done = false;
+    int n = 0;
+  };
+  std::vector<Tel> tels;
+  for (auto [name, az, alt] : {std::tuple{"sci", 200.0, 60.0}, std::tuple{"skye", 100.0, 50.0},
+                               std::tuple{"skyw", 260.0, 55.0}, std::tuple{"spec", 160.0, 70.0}}) {
+    auto d = devices::make_sim_devices(**obs, ex, name);
+    ASSERT_TRUE(d);
+    auto u = TelescopeUnit::create(std::move(*d), (*obs)->config(), ex, *solver, catalog);
+    ASSERT_TRUE(u) << u.error().brief();
+    Tel t{name, az, alt, std::move(*u), nullptr, {}};
+    t.truth = std::make_unique<sim::TruthRecorder>(clock, *(*(*obs)->telescope(name))->mount);
+    tels.push_back(std::move(t));
+  }
+  for (auto& t : tels) focus_unit(ex, clock, *t.unit, t.az_deg);
+  sim::CameraSim* east = *(*obs)->camera("skye", "east");
+  int reported = 0, used_after = 0;
+  for (auto& t : tels) {
+    GuideRequest req;
+    req.target = icrs_at(t.az_deg, t.alt_deg, clock.now() + secs(30));
+    req.duration_s = 300.0;
+    t.truth->set_target(req.target);
+    const bool skye = t.name == "skye";
+    t.unit->on_guide_iteration([&, skye, tp = &t,
+                                exptime = req.exptime_s](const GuideIteration& gi) {
+      tp->run.iterations.push_back(gi);
+      tp->run.add_truth(gi, *tp->truth, exptime);
+      if (!skye) return;
+      ++tp->n;
+      if (tp->n == 20) east->inject_fault("test: cable unplugged");
+      if (tp->n == 35) east->clear_fault();
+      if (tp->n > 20 && tp->n <= 35 && !gi.failed_cameras.empty() && gi.failed_cameras[0] == "east")
+        ++reported;
+      if (tp->n > 37)
+        for (const auto& c : gi.field.cameras)
+          if (c.camera == "east" && c.solved) ++used_after;
+    });
+    asio::co_spawn(ex.io(), t.unit->guide(req),
+                   [tp = &t](std::exception_ptr e, core::Result<GuideSummary> r) {
+                     EXPECT_FALSE(e);
+                     tp->run.summary = std::move(r);
+                     tp->done = true;
+                   });
+  }
+  const core::TimePoint limit = clock.now() + secs(1800);
+  auto all_done = [&] {
+    return std::all_of(tels.begin(), tels.end(), [](const Tel& t) { return t.done; });
+  };
+  while (!all_done() && clock.now() < limit) ex.run_virtual(clock, clock.now() + secs(1.0));
+  ASSERT_TRUE(all_done());
+  for (auto& t : tels) {
+    t.unit->on_guide_iteration({});
+    t.truth->set_target(std::nullopt);
+    SCOPED_TRACE(t.name);
+    ASSERT_TRUE(t.run.summary) << t.run.summary.error().brief();
+    EXPECT_EQ(t.run.summary->end_reason, "duration");
+    ASSERT_GT(t.run.ra.size(), 30u);  // ~5.5 s per frame over the last 4 minutes
+    const double bound = t.name == "spec" ? 1.0 : t.name == "skye" ? 0.5 : 0.3;
+    EXPECT_LT(rms_about(t.run.ra, 0.0), bound);
+    EXPECT_LT(rms_about(t.run.dec, 0.0), bound);
+    std::printf("%s: %zu frames, true RMS %.3f\" / %.3f\"\n", t.name.c_str(), t.run.ra.size(),
+                rms_about(t.run.ra, 0.0), rms_about(t.run.dec, 0.0));
+  }
+  EXPECT_GE(reported, 14);
+  EXPECT_GT(used_after, 5);
 }
 
 }  // namespace
