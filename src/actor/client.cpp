@@ -8,8 +8,6 @@
 #include <utility>
 
 #include <spdlog/spdlog.h>
-#include <asio/co_spawn.hpp>
-#include <asio/detached.hpp>
 
 #include "actor/codec.hpp"
 #include "actor/dispatch.hpp"
@@ -91,10 +89,24 @@ std::string CommandResult::error_text() const {
   return {};
 }
 
+// What a publish's failure handler needs to reach the client from the delivering thread: one
+// per client, shared by its pending commands (so the handler captures one pointer-sized weak
+// reference and std::function needs no allocation).
+struct ClientLink {
+  std::weak_ptr<Client::Impl> impl;
+  std::shared_ptr<detail::PostGuard> guard;
+};
+
+// One command awaiting its replies. Either a coroutine waits on `done` (the awaitable API) or
+// `callback` is called when it ends (the callback API: no coroutine frame, no event, no timer
+// unless there is a time limit).
 struct Pending {
   CommandResult result;
-  Event done;
+  std::optional<Event> done;                    // awaitable API
+  std::function<void(CommandResult)> callback;  // callback API
+  core::TimerId timer = 0;                      // the callback API's time limit on the clock
   std::function<void(const Reply&)> on_reply;
+  std::shared_ptr<ClientLink> link;  // set at creation, then only read (also off-thread)
 };
 
 // What the delivering thread may read to drop replies nobody here waits for (without a hop to
@@ -109,6 +121,7 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
   std::shared_ptr<DeliveryGate> gate = std::make_shared<DeliveryGate>();
   Transport& transport;
   Executor& executor;
+  std::shared_ptr<ClientLink> link;  // set by create()
   ModelSet models;
   std::uint64_t rng = 0;
   std::unordered_map<std::string, std::shared_ptr<Pending>> pending;
@@ -145,18 +158,44 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     auto it = pending.find(*reply.command_id);
     if (it == pending.end()) return;
     std::shared_ptr<Pending> p = it->second;
-    if (p->done.is_set()) return;
+    if (p->done && p->done->is_set()) return;
     const MessageCode code = reply.code;
     p->result.replies.push_back(std::move(reply));
     if (p->on_reply) p->on_reply(p->result.replies.back());
     if (auto st = status_for_code(code)) p->result.status = *st;
-    if (is_terminal(code)) p->done.set();
+    if (!is_terminal(code)) return;
+    if (p->done) {
+      p->done->set();
+    } else {
+      end_callback(*p);
+    }
+  }
+
+  // Ends a callback-API command: forgets it, then calls its callback with the result.
+  void end_callback(Pending& p) {
+    if (p.timer != 0) executor.clock().cancel(p.timer);
+    std::function<void(CommandResult)> callback = std::move(p.callback);
+    CommandResult result = std::move(p.result);
+    pending.erase(result.command.command_id);
+    gate->pending.store(pending.size());
+    if (callback) callback(std::move(result));
+  }
+
+  // The callback API's time limit passed.
+  void time_out(const std::string& command_id) {
+    auto it = pending.find(command_id);
+    if (it == pending.end() || it->second->done) return;
+    std::shared_ptr<Pending> p = it->second;
+    p->timer = 0;
+    p->result.status = CommandStatus::kTimedOut;
+    p->result.timed_out = true;
+    end_callback(*p);
   }
 
   // CLU's fake reply for a command that could not be delivered (client.py _publish_message).
   void fail_locally(const std::string& command_id, const std::string& error) {
     auto it = pending.find(command_id);
-    if (it == pending.end() || it->second->done.is_set()) return;
+    if (it == pending.end() || (it->second->done && it->second->done->is_set())) return;
     Reply fake = make_reply(it->second->result.command, it->second->result.command.consumer_id,
                             MessageCode::kFailed, Json{{"error", error}});
     fake.timestamp_s = unix_seconds(executor.now());
@@ -173,40 +212,67 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     }
   }
 
-  asio::awaitable<CommandResult> send(std::string consumer, std::string command_string,
-                                      SendOptions o) {
-    auto self = shared_from_this();
+  // Registers a command and publishes it; the caller then waits on `done` or gets `callback`.
+  std::shared_ptr<Pending> begin(std::string consumer, std::string command_string, SendOptions o) {
     auto p = std::make_shared<Pending>();
+    p->link = link;
     Command& c = p->result.command;
-    c.command_id = o.command_id.empty() ? make_uuid4(rng) : o.command_id;
-    c.commander_id = o.commander_id.empty() ? options.name + "." + consumer : o.commander_id;
-    c.consumer_id = consumer;
+    c.command_id = o.command_id.empty() ? make_uuid4(rng) : std::move(o.command_id);
+    if (o.commander_id.empty()) {
+      c.commander_id.reserve(options.name.size() + 1 + consumer.size());
+      c.commander_id = options.name;
+      c.commander_id += '.';
+      c.commander_id += consumer;
+    } else {
+      c.commander_id = std::move(o.commander_id);
+    }
+    c.consumer_id = std::move(consumer);
     c.command_string = std::move(command_string);
     c.internal = o.internal;
     c.write_to_log = o.write_to_log;
     p->result.status = CommandStatus::kRunning;
     p->on_reply = std::move(o.on_reply);
-    const std::string id = c.command_id;
-    pending[id] = p;
+    pending.insert_or_assign(c.command_id, p);
     gate->pending.store(pending.size());
-    std::weak_ptr<Impl> weak = self;
-    auto guard = executor.guard();
-    transport.publish(encode_command(c, options.name), [weak, guard, id](core::Status s) {
-      if (s) return;
-      guard->post([weak, id, err = s.error()] {
-        if (auto impl = weak.lock()) {
-          const std::string text = err.code == core::ErrorCode::kNotFound
-                                       ? err.message
-                                       : "Failed sending the command: " + err.message;
-          impl->fail_locally(id, text);
-        }
-      });
-    });
+    return p;
+  }
+
+  // Publishes p's command; a failure (on whatever thread the transport reports it) comes back to
+  // the executor as CLU's fake `f` reply. The handler holds one weak reference: no allocation.
+  void publish(const std::shared_ptr<Pending>& p) {
+    transport.publish(
+        encode_command(p->result.command, options.name),
+        [weak = std::weak_ptr<Pending>(p)](core::Status s) {
+          if (s) return;
+          auto pending = weak.lock();
+          if (!pending) return;
+          // The id and the link are not changed after creation: safe to read here.
+          pending->link->guard->post([impl_weak = pending->link->impl,
+                                      id = pending->result.command.command_id, err = s.error()] {
+            if (auto impl = impl_weak.lock()) {
+              const std::string text = err.code == core::ErrorCode::kNotFound
+                                           ? err.message
+                                           : "Failed sending the command: " + err.message;
+              impl->fail_locally(id, text);
+            }
+          });
+        });
+  }
+
+  asio::awaitable<CommandResult> send(std::string consumer, std::string command_string,
+                                      SendOptions o) {
+    auto self = shared_from_this();
+    const std::optional<double> time_limit_s = o.time_limit_s;
+    std::shared_ptr<Pending> p =
+        begin(std::move(consumer), std::move(command_string), std::move(o));
+    p->done.emplace();
+    const std::string id = p->result.command.command_id;
+    publish(p);
     std::optional<core::TimePoint> deadline;
-    if (o.time_limit_s && *o.time_limit_s > 0) {
-      deadline = executor.now() + seconds(*o.time_limit_s);
+    if (time_limit_s && *time_limit_s > 0) {
+      deadline = executor.now() + seconds(*time_limit_s);
     }
-    core::Status w = co_await p->done.wait(executor, deadline);
+    core::Status w = co_await p->done->wait(executor, deadline);
     pending.erase(id);
     gate->pending.store(pending.size());
     if (!w) {
@@ -219,12 +285,33 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     }
     co_return std::move(p->result);
   }
+
+  // The callback API without a coroutine: the callback runs from the reply handler (or the time
+  // limit's posted handler) on the executor thread.
+  void send(std::string consumer, std::string command_string, SendOptions o,
+            std::function<void(CommandResult)> done) {
+    const std::optional<double> time_limit_s = o.time_limit_s;
+    std::shared_ptr<Pending> p =
+        begin(std::move(consumer), std::move(command_string), std::move(o));
+    p->callback = std::move(done);
+    if (time_limit_s && *time_limit_s > 0) {
+      p->timer = executor.clock().schedule_after(
+          seconds(*time_limit_s),
+          [impl_weak = link->impl, guard = link->guard, id = p->result.command.command_id] {
+            guard->post([impl_weak, id] {
+              if (auto impl = impl_weak.lock()) impl->time_out(id);
+            });
+          });
+    }
+    publish(p);
+  }
 };
 
 core::Result<std::unique_ptr<Client>> Client::create(ClientOptions options, Transport& transport,
                                                      Executor& executor) {
   if (auto st = options.validate(); !st) return tl::unexpected(st.error());
   auto impl = std::make_shared<Impl>(std::move(options), transport, executor);
+  impl->link = std::make_shared<ClientLink>(ClientLink{impl, executor.guard()});
   impl->gate->wants_all.store(impl->options.track_models);
   if (impl->options.watch_connection) {
     std::weak_ptr<Impl> weak = impl;
@@ -241,8 +328,23 @@ core::Result<std::unique_ptr<Client>> Client::create(ClientOptions options, Tran
 Client::~Client() {
   if (impl_->subscription) impl_->transport.unbind(*impl_->subscription);
   if (impl_->options.watch_connection) impl_->transport.set_state_handler({});
-  for (auto& [id, p] : impl_->pending) p->done.set();  // waiters see kRunning: mark cancelled
-  for (auto& [id, p] : impl_->pending) p->result.status = CommandStatus::kCancelled;
+  // Coroutine waiters wake up (later, on the executor) and see kCancelled; callbacks are posted
+  // with kCancelled results, so neither runs inside this destructor.
+  std::vector<std::shared_ptr<Pending>> callbacks;
+  for (auto& [id, p] : impl_->pending) {
+    p->result.status = CommandStatus::kCancelled;
+    if (p->done) {
+      p->done->set();
+    } else {
+      callbacks.push_back(p);
+    }
+  }
+  for (auto& p : callbacks) {
+    if (p->timer != 0) impl_->executor.clock().cancel(p->timer);
+    impl_->pending.erase(p->result.command.command_id);
+    if (!p->callback) continue;
+    impl_->executor.post([p] { p->callback(std::move(p->result)); });
+  }
 }
 
 void Client::start(std::function<void(core::Status)> done) {
@@ -288,15 +390,7 @@ asio::awaitable<CommandResult> Client::send_command(std::string consumer,
 
 void Client::send_command(std::string consumer, std::string command_string, SendOptions options,
                           std::function<void(CommandResult)> done) {
-  asio::co_spawn(
-      impl_->executor.io(),
-      [impl = impl_, consumer = std::move(consumer), cs = std::move(command_string),
-       options = std::move(options), done = std::move(done)]() mutable -> asio::awaitable<void> {
-        auto op = impl->send(std::move(consumer), std::move(cs), std::move(options));
-        CommandResult r = co_await std::move(op);
-        if (done) done(std::move(r));
-      },
-      asio::detached);
+  impl_->send(std::move(consumer), std::move(command_string), std::move(options), std::move(done));
 }
 
 asio::awaitable<core::Status> Client::load_schema(std::string actor, double time_limit_s) {
