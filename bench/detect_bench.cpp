@@ -2,7 +2,7 @@
 // thread, each detector, plus the stages alone and the chain on a synthetic frame; then photutils
 // DAOStarFinder (+ astropy Gaussian fits) and SEP on the same frame (bench/detect_peers.py via
 // /usr/bin/python3) and the ratios. Run: build/<dir>/bench/detect_bench
-// [--benchmark_repetitions=...]
+// [--benchmark_repetitions=...] [--no_peers]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -237,10 +237,19 @@ void compare_with_peers() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // --no_peers: skip the side-by-side run (for profiling the benchmarks alone).
+  bool peers = true;
+  for (int i = 1; i < argc; ++i)
+    if (std::string(argv[i]) == "--no_peers") {
+      peers = false;
+      for (int k = i; k + 1 < argc; ++k) argv[k] = argv[k + 1];
+      --argc;
+      break;
+    }
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
-  compare_with_peers();
+  if (peers) compare_with_peers();
   return 0;
 }

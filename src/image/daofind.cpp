@@ -1,7 +1,6 @@
 #include "image/daofind.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <cstdint>
 
@@ -131,6 +130,34 @@ void row_pair(float* __restrict y, const float* __restrict a, const float* __res
 void row_add2(float* __restrict y, const float* __restrict a, const float* __restrict b_, int n) {
   for (int b = 0; b < n; b += kBlock)
     for (int v = 0; v < kBlock; ++v) y[b + v] += a[b + v] + b_[b + v];
+}
+
+// clean[x] = a[x] - level[x] for x < n, 0 where a is non-finite (x - x is NaN for Inf/NaN) or
+// the mask is set; branch-free blocks of 8 and a scalar tail, so it vectorises at -O2.
+inline float clean_px(float a, float l) {
+  const float c = a - l;
+  return c - c == 0.0f ? c : 0.0f;
+}
+void clean_row(float* __restrict o, const float* __restrict a, const float* __restrict l,
+               const std::uint8_t* __restrict m, int n) {
+  const int nb = n / kBlock * kBlock;
+  if (m) {
+    for (int b = 0; b < nb; b += kBlock)
+      for (int v = 0; v < kBlock; ++v) o[b + v] = m[b + v] ? 0.0f : clean_px(a[b + v], l[b + v]);
+    for (int x = nb; x < n; ++x) o[x] = m[x] ? 0.0f : clean_px(a[x], l[x]);
+  } else {
+    for (int b = 0; b < nb; b += kBlock)
+      for (int v = 0; v < kBlock; ++v) o[b + v] = clean_px(a[b + v], l[b + v]);
+    for (int x = nb; x < n; ++x) o[x] = clean_px(a[x], l[x]);
+  }
+}
+// Whether any of the kBlock floats at a exceeds t (vectorised compare, one branch per block).
+inline bool any_above(const float* __restrict a, float t) {
+  int acc[kBlock] = {};
+  for (int v = 0; v < kBlock; ++v) acc[v] |= a[v] > t;
+  int r = 0;
+  for (int v = 0; v < kBlock; ++v) r |= acc[v];
+  return r != 0;
 }
 
 // Weighted linear least squares of m(i) on the basis columns (up to 3), returns coefficients.
@@ -308,6 +335,10 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   DetectionList result;
   if (w < 4 * kh + 1 || h < 4 * kh + 1) return result;  // too small for one kernel: no stars
 
+  // One pass over the rows, nothing of frame size allocated: each input row is cleaned
+  // (background subtracted, bad pixels zeroed, lone hot pixels replaced), convolved along x into
+  // a ring of ks rows per kernel row, summed along y into a ring of ks convolved rows, and the
+  // convolved row kh above it (its footprint now complete) is searched for peaks.
   // The kernel is symmetric in i and in j. Per input row, R_a(x) = sum_i K(i, a) src(x + i) for
   // a = 0..kh, from the pair sums src(x - i) + src(x + i) shared by every a; the output row is
   // R_0(y) + sum_a [R_a(y - a) + R_a(y + a)]: ~15 operations per pixel for a 5x5 kernel, and the
@@ -322,53 +353,97 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   // Output columns kh .. w - kh - 1, computed in a padded span of n (a multiple of 8) floats;
   // every buffer below is indexed from column kh and padded so reads stay inside it.
   const int n = ((w - 2 * kh + kBlock - 1) / kBlock) * kBlock;
-  const std::size_t stride = std::size_t(n);
+  const std::size_t stride = std::size_t(n) + kBlock;
   std::vector<float> rbuf(std::size_t(nrow) * ks * stride, 0.0f), pairs(std::size_t(nrow) * stride);
-  std::vector<float> clean(std::size_t(n) + 2 * kh, 0.0f), levels(w), outrow(stride);
-  ImageF conv(w, h, 0.0f);
+  std::vector<float> clean(std::size_t(n) + 2 * kh + kBlock, 0.0f), levels(w);
+  std::vector<float> conv(std::size_t(ks) * stride, 0.0f);  // ring of convolved rows
+  // conv_row(y)[x] = convolved value at column x of row y (kh <= x < w - kh), while in the ring.
+  auto conv_row = [&](int y) { return conv.data() + std::size_t(y % ks) * stride - kh; };
   const float hot_min = float(10.0 * bkg.min_rms_adu()), lone_ratio = float(kernel.lone_ratio());
+  const double thr_scale =
+      options_.threshold_sigma * (matched ? kernel.match_relerr() : kernel.relerr());
+  const float thr_low = float(thr_scale * bkg.min_rms_adu());
+  const int edge = 2 * kh;
+
+  // Peaks of convolved row y: local maxima over the footprint above the local threshold, 2 kh
+  // from the edges, in raster order.
+  auto find_peaks = [&](int y) {
+    const float* crow = conv_row(y);
+    for (int x0 = edge; x0 < w - edge; x0 += kBlock) {
+      if (!any_above(crow + x0, thr_low)) continue;
+      for (int x = x0; x < std::min(x0 + kBlock, w - edge); ++x) {
+        const float c = crow[x];
+        if (!(c > thr_low)) continue;
+        bool is_max = true;
+        for (int j = -kh; j <= kh && is_max; ++j) {
+          const float* nrow_ = conv_row(y + j);
+          for (int i = -kh; i <= kh; ++i) {
+            if ((i == 0 && j == 0) || !kernel.in_footprint(i, j)) continue;
+            const float nb = nrow_[x + i];
+            // ties: the first in raster order wins
+            if (nb > c || (nb == c && (j < 0 || (j == 0 && i < 0)))) {
+              is_max = false;
+              break;
+            }
+          }
+        }
+        if (!is_max) continue;
+        if (!(c > thr_scale * bkg.rms_at(x, y))) continue;
+        Detection det;
+        if (!kernel.measure(image, bkg, mask, x, y, det)) continue;
+        if (matched && det.snr < options_.local_threshold_sigma) continue;
+        switch (daofind_reject_reason(det, options_, kernel)) {
+          case 0:
+            result.stars.push_back(det);
+            break;
+          case 1:
+            ++result.n_rejected_sharp;
+            break;
+          case 2:
+            ++result.n_rejected_round;
+            break;
+          default:
+            ++result.n_rejected_peak;
+            break;
+        }
+      }
+    }
+  };
+
   for (int y = 0; y < h; ++y) {
     const float* row = image.data() + std::size_t(y) * w;
     const std::uint8_t* mrow = mask ? mask->data() + std::size_t(y) * w : nullptr;
-    // Any non-finite (exponent bits all set) or masked pixel in the row? Branch-free.
-    std::uint32_t special = 0;
-    for (int x = 0; x < w; ++x)
-      special |= std::uint32_t((std::bit_cast<std::uint32_t>(row[x]) & 0x7f800000u) == 0x7f800000u);
-    if (mrow)
-      for (int x = 0; x < w; ++x) special |= mrow[x];
     // The frame minus its background (the known-background filter does not sum to zero);
     // masked or non-finite pixels become 0 (they add no signal).
     bkg.level_row(y, levels.data());
-    if (special) {
-      for (int x = 0; x < w; ++x)
-        clean[x] = (!std::isfinite(row[x]) || (mrow && mrow[x])) ? 0.0f : row[x] - levels[x];
-    } else {
-      for (int x = 0; x < w; ++x) clean[x] = row[x] - levels[x];
-    }
+    clean_row(clean.data(), row, levels.data(), mrow, w);
     // Lone hot pixels (lone_ratio()) take the mean of their 4-neighbours before the convolution:
     // a saturating one 4.7 px from an SNR 53 star outshone the star's peak in the filtered frame
     // (within its footprint), so the star was no local maximum. The rest of a hot pixel's
     // rejection is the sharpness test.
     if (hot_min > 0.0f)
-      for (int x = 0; x < w; ++x) {
-        const float v = clean[x];
-        if (!(v > hot_min) || (mrow && mrow[x])) continue;
-        float sum = 0.0f;
-        int nn = 0;
-        bool lone = true;
-        auto neighbour = [&](int xx, int yy) {
-          if (xx < 0 || yy < 0 || xx >= w || yy >= h) return;
-          const float u = image.at(xx, yy) - levels[x];
-          if (!std::isfinite(u) || (mask && mask->at(xx, yy))) return;
-          lone &= u < lone_ratio * v;
-          sum += u;
-          ++nn;
-        };
-        neighbour(x - 1, y);
-        neighbour(x + 1, y);
-        neighbour(x, y - 1);
-        neighbour(x, y + 1);
-        if (lone && nn >= 2 && v > 10.0f * float(bkg.rms_at(x, y))) clean[x] = sum / float(nn);
+      for (int x0 = 0; x0 < w; x0 += kBlock) {
+        if (!any_above(clean.data() + x0, hot_min)) continue;
+        for (int x = x0; x < std::min(x0 + kBlock, w); ++x) {
+          const float v = clean[x];
+          if (!(v > hot_min) || (mrow && mrow[x])) continue;
+          float sum = 0.0f;
+          int nn = 0;
+          bool lone = true;
+          auto neighbour = [&](int xx, int yy) {
+            if (xx < 0 || yy < 0 || xx >= w || yy >= h) return;
+            const float u = image.at(xx, yy) - levels[x];
+            if (!std::isfinite(u) || (mask && mask->at(xx, yy))) return;
+            lone &= u < lone_ratio * v;
+            sum += u;
+            ++nn;
+          };
+          neighbour(x - 1, y);
+          neighbour(x + 1, y);
+          neighbour(x, y - 1);
+          neighbour(x, y + 1);
+          if (lone && nn >= 2 && v > 10.0f * float(bkg.rms_at(x, y))) clean[x] = sum / float(nn);
+        }
       }
     const float* src = clean.data() + kh;  // src[k] = pixel kh + k; zero padding past w
     for (int i = 1; i <= kh; ++i) row_pair(&pairs[i * stride], src - i, src + i, n);
@@ -381,54 +456,13 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
     }
     if (y < 2 * kh) continue;
     const int yc = y - kh;  // output row: rows yc-kh .. yc+kh are in the ring
-    std::copy_n(&rbuf[std::size_t(yc % ks) * stride], n, outrow.begin());
+    float* out = conv.data() + std::size_t(yc % ks) * stride;
+    std::copy_n(&rbuf[std::size_t(yc % ks) * stride], n, out);
     for (int a = 1; a <= kh; ++a)
-      row_add2(outrow.data(), &rbuf[(std::size_t(a) * ks + (yc - a) % ks) * stride],
+      row_add2(out, &rbuf[(std::size_t(a) * ks + (yc - a) % ks) * stride],
                &rbuf[(std::size_t(a) * ks + (yc + a) % ks) * stride], n);
-    std::copy_n(outrow.begin(), w - 2 * kh, conv.row(yc).data() + kh);
-  }
-
-  // Peaks: local maxima over the footprint above the local threshold, 2 kh from the edges.
-  const double thr_scale =
-      options_.threshold_sigma * (matched ? kernel.match_relerr() : kernel.relerr());
-  const float thr_low = float(thr_scale * bkg.min_rms_adu());
-  const int edge = 2 * kh;
-  for (int y = edge; y < h - edge; ++y) {
-    const float* crow = conv.row(y).data();
-    for (int x = edge; x < w - edge; ++x) {
-      const float c = crow[x];
-      if (!(c > thr_low)) continue;
-      bool is_max = true;
-      for (int j = -kh; j <= kh && is_max; ++j)
-        for (int i = -kh; i <= kh; ++i) {
-          if ((i == 0 && j == 0) || !kernel.in_footprint(i, j)) continue;
-          const float n = conv.at(x + i, y + j);
-          // ties: the first in raster order wins
-          if (n > c || (n == c && (j < 0 || (j == 0 && i < 0)))) {
-            is_max = false;
-            break;
-          }
-        }
-      if (!is_max) continue;
-      if (!(c > thr_scale * bkg.rms_at(x, y))) continue;
-      Detection det;
-      if (!kernel.measure(image, bkg, mask, x, y, det)) continue;
-      if (matched && det.snr < options_.local_threshold_sigma) continue;
-      switch (daofind_reject_reason(det, options_, kernel)) {
-        case 0:
-          result.stars.push_back(det);
-          break;
-        case 1:
-          ++result.n_rejected_sharp;
-          break;
-        case 2:
-          ++result.n_rejected_round;
-          break;
-        default:
-          ++result.n_rejected_peak;
-          break;
-      }
-    }
+    // Convolved rows yc - 2 kh .. yc are in the ring: row yc - kh has its whole footprint.
+    if (const int yp = yc - kh; yp >= edge && yp < h - edge) find_peaks(yp);
   }
   std::stable_sort(result.stars.begin(), result.stars.end(),
                    [](const Detection& a, const Detection& b) { return a.snr > b.snr; });
