@@ -405,7 +405,7 @@ struct Actor::Impl {
 
 void Actor::Impl::add_builtins() {
   root.add(make_sync_command("ping", "Pings the actor.", {}, [](CommandContext& c) {
-    c.finish(Json{{"text", "Pong."}});
+    c.finish("Pong.");  // {"text": "Pong."}, without an initializer-list Json
   }));
   root.add(make_sync_command("version", "Reports the version.", {}, [this](CommandContext& c) {
     c.finish(Json{{"version", options.version.empty() ? "?" : options.version}});

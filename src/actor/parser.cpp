@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <deque>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <set>
@@ -657,7 +658,7 @@ class CommandArgsParser {
 
   tl::expected<Json, ClickError> parse(std::vector<std::string> tokens) {
     ParseState st;
-    st.rargs.assign(tokens.begin(), tokens.end());
+    st.rargs.assign(std::make_move_iterator(tokens.begin()), std::make_move_iterator(tokens.end()));
     if (auto r = process_options(st); !r) return tl::unexpected(r.error());
     // The remaining positionals: largs + rargs, distributed over the arguments.
     std::vector<std::string> positional = st.largs;
@@ -1237,31 +1238,36 @@ std::string replace_all(std::string s, std::string_view from, std::string_view t
 }  // namespace
 
 ParseResult CommandParser::parse(std::string_view command_string) const {
-  std::string body(command_string);
-  if (body.empty()) {
+  if (command_string.empty()) {
     UsageError u;
     u.error = "Command '' does not exist or cannot be parsed.";
     u.message = "Empty command string.";
     return tl::unexpected(u);
   }
+  // The text parsed: the command string itself unless the --help rewrite below changes it (then
+  // it lives in `rewritten`).
+  std::string rewritten;
+  std::string_view body = command_string;
   const CommandDef* help_cmd = find_sub(root_, "help");
   std::vector<std::string> tokens;
   if (help_cmd != nullptr) {
     // ClickParser.parse_command: "X --help" becomes "help X", "--help" the root's help.
-    if (body.find("--help") != std::string::npos && body != "--help") {
-      body = replace_all("help " + body, " --help", "");
+    if (body.find("--help") != std::string_view::npos && body != "--help") {
+      rewritten = replace_all("help " + std::string(body), " --help", "");
+      body = rewritten;
     }
     if (body == "--help") {
       tokens = {"help", ""};
-    } else if (body == "help" || body.rfind("help ", 0) == 0) {
-      tokens = {"help", body.size() > 5 ? body.substr(5) : std::string()};
+    } else if (body == "help" || body.substr(0, 5) == "help ") {
+      tokens = {"help", body.size() > 5 ? std::string(body.substr(5)) : std::string()};
     }
   }
   if (tokens.empty()) {
     auto split = shlex_split(body);
     if (!split) {
       return tl::unexpected(make_usage_error(
-          body, ClickError{"ValueError", split.error().message, usage_lines(actor_name_, root_)}));
+          std::string(body),
+          ClickError{"ValueError", split.error().message, usage_lines(actor_name_, root_)}));
     }
     tokens = std::move(*split);
   }
@@ -1269,37 +1275,50 @@ ParseResult CommandParser::parse(std::string_view command_string) const {
   // Group.parse_args / resolve_command down the tree (groups do not intersperse options).
   const CommandDef* node = &root_;
   ParsedCommand parsed;
-  std::string prog = actor_name_;
+  // The usage line's program name, "<actor> <path...>": only error texts need it.
+  auto prog = [&] {
+    std::string out = actor_name_;
+    for (const std::string& p : parsed.path) {
+      out += ' ';
+      out += p;
+    }
+    return out;
+  };
   std::size_t k = 0;
   while (node->is_group) {
     if (k < tokens.size() && tokens[k] == "--") ++k;
     if (k >= tokens.size()) {
       return tl::unexpected(make_usage_error(
-          body, ClickError{"UsageError", "Missing command.", usage_lines(prog, *node)}));
+          std::string(body),
+          ClickError{"UsageError", "Missing command.", usage_lines(prog(), *node)}));
     }
     const std::string& name = tokens[k];
     if (name.size() > 1 && name[0] == '-') {
       // Groups know only --help: "--x=1" reports "--x", "-xy" reports its first letter "-x".
       const std::string opt = name[1] == '-' ? name.substr(0, name.find('=')) : name.substr(0, 2);
       return tl::unexpected(make_usage_error(
-          body, ClickError{"NoSuchOption", "No such option: " + opt, usage_lines(prog, *node)}));
+          std::string(body),
+          ClickError{"NoSuchOption", "No such option: " + opt, usage_lines(prog(), *node)}));
     }
     const CommandDef* sub = find_sub(*node, name);
     if (sub == nullptr) {
       return tl::unexpected(make_usage_error(
-          body, ClickError{"UsageError", "No such command " + python_str_repr(name) + ".",
-                           usage_lines(prog, *node)}));
+          std::string(body),
+          ClickError{"UsageError", "No such command " + python_str_repr(name) + ".",
+                     usage_lines(prog(), *node)}));
     }
     parsed.path.push_back(sub->name);
-    prog += " " + sub->name;
     node = sub;
     ++k;
   }
-  CommandArgsParser args_parser(*node, prog);
-  auto values = args_parser.parse(
-      std::vector<std::string>(tokens.begin() + static_cast<long>(k), tokens.end()));
-  if (!values) return tl::unexpected(make_usage_error(body, values.error()));
   parsed.command = node;
+  // A command without parameters and nothing after its name: click's ctx.params is {} (what the
+  // full parse below gives too), without building its option tables.
+  if (node->params.empty() && k == tokens.size()) return parsed;
+  CommandArgsParser args_parser(*node, prog());
+  tokens.erase(tokens.begin(), tokens.begin() + static_cast<long>(k));
+  auto values = args_parser.parse(std::move(tokens));
+  if (!values) return tl::unexpected(make_usage_error(std::string(body), values.error()));
   parsed.values = std::move(*values);
   return parsed;
 }
