@@ -150,14 +150,15 @@ struct Actor::Impl {
   Impl(ActorOptions o, Transport& t, Executor& e)
       : options(std::move(o)), transport(t), executor(e) {}
 
-  void publish(const Reply& r) {
+  // Sends `r` (moved from: the envelope takes its strings).
+  void publish(Reply& r) {
     // The outcome is only logged at debug level: without it, no callback (and no copy of the
     // name) per reply.
     if (!spdlog::should_log(spdlog::level::debug)) {
-      transport.publish(encode_reply(r));
+      transport.publish(encode_reply(std::move(r)));
       return;
     }
-    transport.publish(encode_reply(r), [name = options.name](core::Status s) {
+    transport.publish(encode_reply(std::move(r)), [name = options.name](core::Status s) {
       if (!s) spdlog::debug("actor {}: a reply was not delivered: {}", name, s.error().message);
     });
   }

@@ -154,22 +154,45 @@ Reply command_decode_failure(const Envelope& wire, std::string_view actor_name,
   return r;
 }
 
-Envelope encode_reply(const Reply& reply) {
+namespace {
+
+// The body of a reply: json.dumps(keywords), "{}" for an empty (or non-object) body without the
+// serialiser.
+std::string reply_body(const Json& keywords) {
+  if (!keywords.is_object() || keywords.empty()) return "{}";
+  return dump_json(keywords);
+}
+
+// encode_reply for both overloads: with `movable`, the strings of `reply` are moved into the
+// envelope instead of copied (the reply is left valid but unspecified).
+Envelope encode_reply_impl(Reply& reply, bool movable) {
+  auto take = [movable](std::string& s) { return movable ? std::move(s) : s; };
   Envelope w;
   w.routing_key = reply.routing_key();
-  w.body = dump_json(reply.keywords.is_object() ? reply.keywords : Json::object());
-  w.correlation_id = reply.command_id;
+  w.body = reply_body(reply.keywords);
   if (reply.timestamp_s.has_value() && *reply.timestamp_s >= 0) {
     w.timestamp_s = static_cast<std::uint64_t>(*reply.timestamp_s);
   }
   w.content_type = std::string(kCluContentType);
   w.headers.reserve(5);
   w.headers.append("message_code", FieldValue{std::string(1, to_char(reply.code))});
-  w.headers.append("commander_id", optional_string(reply.commander_id));
+  w.headers.append("commander_id",
+                   reply.commander_id ? FieldValue{take(*reply.commander_id)} : FieldValue{Void{}});
   w.headers.append("command_id", optional_string(reply.command_id));
-  w.headers.append("sender", FieldValue{reply.sender});
+  w.headers.append("sender", FieldValue{take(reply.sender)});
   w.headers.append("internal", FieldValue{reply.internal});
+  if (reply.command_id) w.correlation_id = take(*reply.command_id);
   return w;
+}
+
+}  // namespace
+
+Envelope encode_reply(const Reply& reply) {
+  return encode_reply_impl(const_cast<Reply&>(reply), false);
+}
+
+Envelope encode_reply(Reply&& reply) {
+  return encode_reply_impl(reply, true);
 }
 
 core::Result<Reply> decode_reply(const Envelope& wire) {

@@ -46,6 +46,8 @@ Reply command_decode_failure(const Envelope& wire, std::string_view actor_name,
 // body json.dumps(keywords), correlation_id = command_id (absent without a command), timestamp,
 // headers message_code, commander_id, command_id, sender, internal (ids void without a command).
 Envelope encode_reply(const Reply& reply);
+// The same, moving the reply's ids and sender into the envelope instead of copying them.
+Envelope encode_reply(Reply&& reply);
 
 // A reply as AMQPReply (client.py) reads it. Errors (kParse), i.e. messages a CLU client drops:
 // no message_code header or an unknown code; a non-empty command_id header that differs from
