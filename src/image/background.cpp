@@ -71,6 +71,16 @@ void mesh_estimate(std::vector<float>& samples, std::vector<float>& scratch, dou
   level = (sd > 0 && std::abs(mean_d) >= 0.3 * sd) ? float(med) : float(med - 1.5 * mean_d);
 }
 
+// o = ga a + fb b over n floats, in blocks of 8 and a tail (vectorised at -O2).
+void blend_rows(float* __restrict o, const float* __restrict a, const float* __restrict b, float ga,
+                float fb, int n) {
+  constexpr int kBlock = 8;
+  const int nb = n / kBlock * kBlock;
+  for (int x0 = 0; x0 < nb; x0 += kBlock)
+    for (int v = 0; v < kBlock; ++v) o[x0 + v] = a[x0 + v] * ga + b[x0 + v] * fb;
+  for (int x = nb; x < n; ++x) o[x] = a[x] * ga + b[x] * fb;
+}
+
 // Median filter of the mesh grid (NaN = missing mesh), then fill missing meshes with the median.
 void filter_grid(std::vector<float>& grid, int nx, int ny, int size) {
   std::vector<float> good;
@@ -204,6 +214,7 @@ Background::Background(int width, int height, int mesh_px, int nx, int ny, std::
   tmp = rms_;
   global_rms_ = median_of(tmp);
   min_rms_ = rms_.empty() ? 0.0 : *std::min_element(rms_.begin(), rms_.end());
+  fill_xrows();
 }
 
 Background Background::constant(int width, int height, double level_adu, double rms_adu) {
@@ -229,24 +240,38 @@ void Background::level_row(int iy, float* out) const {
     std::fill(out, out + width_, float(level_at(0, iy)));
     return;
   }
-  // The row through the mesh grid (vertical interpolation, nx values), then piecewise linear
-  // along x between mesh centres, clamped outside the outer centres; no per-pixel division.
+  if (xrows_.empty()) {  // an inconsistent grid (tests): the general interpolation
+    for (int x = 0; x < width_; ++x) out[x] = float(level_at(x, iy));
+    return;
+  }
+  // Bilinear is separable: the row is the blend of the two mesh rows' x-interpolated levels
+  // (xrows_), a vectorisable loop with no per-pixel division.
   const double v = std::clamp((iy + 0.5) / mesh_px_ - 0.5, 0.0, double(ny_ - 1));
   const int j0 = std::min(int(v), ny_ - 1), j1 = std::min(j0 + 1, ny_ - 1);
-  const double fv = v - j0;
-  auto mesh = [&](int i) { return level_[j0 * nx_ + i] * (1 - fv) + level_[j1 * nx_ + i] * fv; };
+  const float fv = float(v - j0), gv = 1.0f - fv;
+  const float* a = xrows_.data() + std::size_t(j0) * width_;
+  const float* b = xrows_.data() + std::size_t(j1) * width_;
+  blend_rows(out, a, b, gv, fv, width_);
+}
+
+void Background::fill_xrows() {
+  if (nx_ <= 1 || level_.size() != std::size_t(nx_) * ny_) return;
+  xrows_.assign(std::size_t(ny_) * width_, 0.0f);
+  // Piecewise linear along x between mesh centres ((i + 0.5) m - 0.5), constant outside the
+  // outer centres, for each mesh row.
   const double m = mesh_px_;
-  int ix = 0;
-  // Left of the first centre ((0 + 0.5) m - 0.5): constant.
-  const double first = mesh(0);
-  for (; ix < width_ && ix <= 0.5 * m - 0.5; ++ix) out[ix] = float(first);
-  for (int i = 0; i + 1 < nx_ && ix < width_; ++i) {
-    const double a = mesh(i), b = mesh(i + 1), c0 = (i + 0.5) * m - 0.5, c1 = c0 + m;
-    const double slope = (b - a) / m;
-    for (; ix < width_ && ix <= c1; ++ix) out[ix] = float(a + slope * (ix - c0));
+  for (int j = 0; j < ny_; ++j) {
+    const float* g = level_.data() + std::size_t(j) * nx_;
+    float* out = xrows_.data() + std::size_t(j) * width_;
+    int ix = 0;
+    for (; ix < width_ && ix <= 0.5 * m - 0.5; ++ix) out[ix] = g[0];
+    for (int i = 0; i + 1 < nx_ && ix < width_; ++i) {
+      const double a = g[i], b = g[i + 1], c0 = (i + 0.5) * m - 0.5, c1 = c0 + m;
+      const double slope = (b - a) / m;
+      for (; ix < width_ && ix <= c1; ++ix) out[ix] = float(a + slope * (ix - c0));
+    }
+    for (; ix < width_; ++ix) out[ix] = g[nx_ - 1];
   }
-  const double last = mesh(nx_ - 1);
-  for (; ix < width_; ++ix) out[ix] = float(last);
 }
 
 ImageF Background::level_map() const {
@@ -281,9 +306,12 @@ core::Result<Background> estimate_background(const ImageF& image, const Backgrou
 
 ImageF to_float(const ImageU16& image) {
   ImageF out(image.width(), image.height());
-  const auto in = image.pixels();
-  auto o = out.pixels();
-  for (std::size_t i = 0; i < in.size(); ++i) o[i] = float(in[i]);
+  const std::uint16_t* __restrict in = image.data();
+  float* __restrict o = out.data();
+  const std::size_t n = image.size(), nb = n / 16 * 16;  // blocks of 16: vectorised at -O2
+  for (std::size_t b = 0; b < nb; b += 16)
+    for (std::size_t v = 0; v < 16; ++v) o[b + v] = float(in[b + v]);
+  for (std::size_t i = nb; i < n; ++i) o[i] = float(in[i]);
   return out;
 }
 

@@ -75,8 +75,10 @@ class Background {
 
  private:
   double interpolate(const std::vector<float>& grid, double ix, double iy) const;
+  void fill_xrows();
   int width_ = 0, height_ = 0, mesh_px_ = 1, nx_ = 0, ny_ = 0;
   std::vector<float> level_, rms_;
+  std::vector<float> xrows_;  // ny_ rows of width_: level_ interpolated along x (level_row)
   double global_level_ = 0.0, global_rms_ = 0.0, min_rms_ = 0.0;
 };
 

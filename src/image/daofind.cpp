@@ -113,23 +113,47 @@ DaofindKernel::DaofindKernel(const DaofindOptions& o) {
 namespace {
 
 // Row kernels over n floats, n a multiple of 8, in blocks of 8 with no aliasing: GCC's -O2
-// vectoriser (very cheap cost model) turns each block into SIMD without epilogues or checks.
+// vectoriser (very cheap cost model, SLP) turns each block into SIMD without epilogues or checks.
 constexpr int kBlock = 8;
-void row_scale(float* __restrict y, const float* __restrict a, float c, int n) {
-  for (int b = 0; b < n; b += kBlock)
-    for (int v = 0; v < kBlock; ++v) y[b + v] = c * a[b + v];
+// R(x) = c[0] src(x) + sum_{i=1..kh} c[i] (src(x - i) + src(x + i)) over n floats (n a multiple
+// of 8), accumulated in registers block by block: one pass instead of one per weight. KH > 0 is
+// the compile-time half-width (unrolled; the common 2-4), 0 the run-time kh.
+template <int KH>
+void row_symmetric(float* __restrict y, const float* __restrict src, const float* c, int kh,
+                   int n) {
+  if constexpr (KH > 0) kh = KH;
+  for (int b = 0; b < n; b += kBlock) {
+    float acc[kBlock];
+    for (int v = 0; v < kBlock; ++v) acc[v] = c[0] * src[b + v];
+    for (int i = 1; i <= kh; ++i) {
+      const float ci = c[i];
+      for (int v = 0; v < kBlock; ++v) acc[v] += ci * (src[b + v - i] + src[b + v + i]);
+    }
+    for (int v = 0; v < kBlock; ++v) y[b + v] = acc[v];
+  }
 }
-void row_axpy(float* __restrict y, const float* __restrict a, float c, int n) {
-  for (int b = 0; b < n; b += kBlock)
-    for (int v = 0; v < kBlock; ++v) y[b + v] += c * a[b + v];
+void row_symmetric(float* y, const float* src, const float* c, int kh, int n) {
+  switch (kh) {
+    case 2:
+      return row_symmetric<2>(y, src, c, kh, n);
+    case 3:
+      return row_symmetric<3>(y, src, c, kh, n);
+    case 4:
+      return row_symmetric<4>(y, src, c, kh, n);
+    default:
+      return row_symmetric<0>(y, src, c, kh, n);
+  }
 }
-void row_pair(float* __restrict y, const float* __restrict a, const float* __restrict b_, int n) {
-  for (int b = 0; b < n; b += kBlock)
-    for (int v = 0; v < kBlock; ++v) y[b + v] = a[b + v] + b_[b + v];
-}
-void row_add2(float* __restrict y, const float* __restrict a, const float* __restrict b_, int n) {
-  for (int b = 0; b < n; b += kBlock)
-    for (int v = 0; v < kBlock; ++v) y[b + v] += a[b + v] + b_[b + v];
+// y(x) = r[0](x) + sum_{a=1..kh} (lo[a](x) + hi[a](x)) over n floats, one pass.
+void row_column_sum(float* __restrict y, const float* const* lo, const float* const* hi, int kh,
+                    int n) {
+  for (int b = 0; b < n; b += kBlock) {
+    float acc[kBlock];
+    for (int v = 0; v < kBlock; ++v) acc[v] = lo[0][b + v];
+    for (int a = 1; a <= kh; ++a)
+      for (int v = 0; v < kBlock; ++v) acc[v] += lo[a][b + v] + hi[a][b + v];
+    for (int v = 0; v < kBlock; ++v) y[b + v] = acc[v];
+  }
 }
 
 // clean[x] = a[x] - level[x] for x < n, 0 where a is non-finite (x - x is NaN for Inf/NaN) or
@@ -340,8 +364,9 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   // a ring of ks rows per kernel row, summed along y into a ring of ks convolved rows, and the
   // convolved row kh above it (its footprint now complete) is searched for peaks.
   // The kernel is symmetric in i and in j. Per input row, R_a(x) = sum_i K(i, a) src(x + i) for
-  // a = 0..kh, from the pair sums src(x - i) + src(x + i) shared by every a; the output row is
-  // R_0(y) + sum_a [R_a(y - a) + R_a(y + a)]: ~15 operations per pixel for a 5x5 kernel, and the
+  // a = 0..kh, each in one pass over the row from the pair sums src(x - i) + src(x + i); the
+  // output row is R_0(y) + sum_a [R_a(y - a) + R_a(y + a)], one pass: ~25 operations per pixel
+  // for a 5x5 kernel, all in registers, and the
   // weights as DaofindKernel::match_weight (or ::weight with DaofindFilter::kPhotutils).
   const bool matched = options_.filter == DaofindFilter::kMatched;
   const int nrow = kh + 1;
@@ -354,7 +379,8 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   // every buffer below is indexed from column kh and padded so reads stay inside it.
   const int n = ((w - 2 * kh + kBlock - 1) / kBlock) * kBlock;
   const std::size_t stride = std::size_t(n) + kBlock;
-  std::vector<float> rbuf(std::size_t(nrow) * ks * stride, 0.0f), pairs(std::size_t(nrow) * stride);
+  std::vector<float> rbuf(std::size_t(nrow) * ks * stride, 0.0f);
+  std::vector<const float*> lo(nrow), hi(nrow);
   std::vector<float> clean(std::size_t(n) + 2 * kh + kBlock, 0.0f), levels(w);
   std::vector<float> conv(std::size_t(ks) * stride, 0.0f);  // ring of convolved rows
   // conv_row(y)[x] = convolved value at column x of row y (kh <= x < w - kh), while in the ring.
@@ -446,21 +472,17 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
         }
       }
     const float* src = clean.data() + kh;  // src[k] = pixel kh + k; zero padding past w
-    for (int i = 1; i <= kh; ++i) row_pair(&pairs[i * stride], src - i, src + i, n);
     const int slot = y % ks;
-    for (int a = 0; a <= kh; ++a) {
-      float* r = &rbuf[(std::size_t(a) * ks + slot) * stride];
-      row_scale(r, src, coef[a * nrow], n);
-      for (int i = 1; i <= kh; ++i)
-        if (coef[a * nrow + i] != 0.0f) row_axpy(r, &pairs[i * stride], coef[a * nrow + i], n);
-    }
+    for (int a = 0; a <= kh; ++a)
+      row_symmetric(&rbuf[(std::size_t(a) * ks + slot) * stride], src, &coef[a * nrow], kh, n);
     if (y < 2 * kh) continue;
     const int yc = y - kh;  // output row: rows yc-kh .. yc+kh are in the ring
     float* out = conv.data() + std::size_t(yc % ks) * stride;
-    std::copy_n(&rbuf[std::size_t(yc % ks) * stride], n, out);
-    for (int a = 1; a <= kh; ++a)
-      row_add2(out, &rbuf[(std::size_t(a) * ks + (yc - a) % ks) * stride],
-               &rbuf[(std::size_t(a) * ks + (yc + a) % ks) * stride], n);
+    for (int a = 0; a <= kh; ++a) {
+      lo[a] = &rbuf[(std::size_t(a) * ks + (yc - a) % ks) * stride];
+      hi[a] = &rbuf[(std::size_t(a) * ks + (yc + a) % ks) * stride];
+    }
+    row_column_sum(out, lo.data(), hi.data(), kh, n);
     // Convolved rows yc - 2 kh .. yc are in the ring: row yc - kh has its whole footprint.
     if (const int yp = yc - kh; yp >= edge && yp < h - edge) find_peaks(yp);
   }
