@@ -44,14 +44,101 @@ double quantized_median(std::vector<float>& v) {
   return med - 0.5 + (0.5 * double(v.size()) - double(below)) / double(equal);
 }
 
+constexpr int kHistWidth = 1024;  // integer values around the rough median (histogram_median)
+
+// The exact quantized_median and MAD of integer-valued samples from a histogram of kHistWidth
+// values around a rough median (33 spread samples), the same numbers as the nth_element path in
+// O(n): median, below/equal counts and the deviations |x - med| (float arithmetic, as
+// mesh_estimate's scratch) walked outward from the median. Returns false (caller falls back)
+// when a sample is not an integer or an order statistic lies outside the window.
+bool histogram_median_mad(const std::vector<float>& v, std::vector<int>& counts, double* med_out,
+                          double* mad_out) {
+  const std::size_t n = v.size();
+  if (n < 64) return false;
+  float sub[33];
+  for (int i = 0; i < 33; ++i) sub[i] = v[std::size_t(i) * (n - 1) / 32];
+  std::nth_element(sub, sub + 16, sub + 33);
+  if (!(std::abs(sub[16]) < 1e7f)) return false;
+  const int base = int(sub[16]) - kHistWidth / 2;
+  counts.assign(kHistWidth, 0);
+  std::size_t under = 0, over = 0;
+  for (float x : v) {
+    if (x != std::floor(x)) return false;
+    const float k = x - float(base);
+    if (k < 0.0f)
+      ++under;
+    else if (k >= float(kHistWidth))
+      ++over;
+    else
+      ++counts[int(k)];
+  }
+  const std::size_t khi = n / 2, klo = n % 2 == 0 ? n / 2 - 1 : n / 2;
+  if (under > klo || n - over <= khi) return false;
+  // Median: values at ranks klo, khi.
+  std::size_t cum = under;
+  int vlo = -1, vhi = -1;
+  for (int k = 0; k < kHistWidth; ++k) {
+    if (vlo < 0 && cum + counts[k] > klo) vlo = k;
+    if (cum + counts[k] > khi) {
+      vhi = k;
+      break;
+    }
+    cum += counts[k];
+  }
+  if (vlo < 0 || vhi < 0) return false;
+  double med = 0.5 * (double(vlo + base) + double(vhi + base));
+  if (vlo == vhi) {
+    // quantized_median: the unit bin of the middle value holds its samples uniformly.
+    std::size_t below = under;
+    for (int k = 0; k < vhi; ++k) below += counts[k];
+    med = med - 0.5 + (0.5 * double(n) - double(below)) / double(counts[vhi]);
+  }
+  // MAD: deviations d(x) = |float(x) - float(med)|, ascending on each side of the median.
+  const float fm = float(med);
+  auto dev = [&](int k) { return std::abs(float(k + base) - fm); };
+  int l = int(std::floor(double(fm) - base)), r = l + 1;  // left: values <= fm, right: > fm
+  if (float(l + base) > fm) --l, --r;
+  if (l >= kHistWidth) return false;
+  std::size_t taken = 0;
+  float dlo = 0.0f, dhi = 0.0f;
+  bool have_lo = false;
+  int cl = l >= 0 ? counts[l] : 0, cr = r < kHistWidth && r >= 0 ? counts[r] : 0;
+  while (true) {
+    // skip empty bins
+    while (l >= 0 && cl == 0) cl = --l >= 0 ? counts[l] : 0;
+    while (r < kHistWidth && cr == 0) cr = ++r < kHistWidth ? counts[r] : 0;
+    if (l < 0 || r >= kHistWidth) return false;  // the next deviation may lie outside the window
+    const bool left = dev(l) <= dev(r);
+    const float d = left ? dev(l) : dev(r);
+    const std::size_t c = std::size_t(left ? cl : cr);
+    if (!have_lo && taken + c > klo) {
+      dlo = d;
+      have_lo = true;
+    }
+    if (taken + c > khi) {
+      dhi = d;
+      break;
+    }
+    taken += c;
+    (left ? cl : cr) = 0;
+  }
+  *med_out = med;
+  *mad_out = n % 2 == 0 ? 0.5 * (double(dhi) + double(dlo)) : double(dhi);
+  return true;
+}
+
 // SExtractor's estimator on one mesh's samples: median and MAD sigma, a clipped mean and RMS,
 // mode = 2.5 median - 1.5 mean unless the mesh is crowded (mean far from median), then median.
-void mesh_estimate(std::vector<float>& samples, std::vector<float>& scratch, double clip_sigma,
-                   float& level, float& rms) {
-  const double med = quantized_median(samples);
-  scratch.resize(samples.size());
-  for (std::size_t i = 0; i < samples.size(); ++i) scratch[i] = std::abs(samples[i] - float(med));
-  const double sigma_mad = 1.4826 * median_of(scratch);
+void mesh_estimate(std::vector<float>& samples, std::vector<float>& scratch,
+                   std::vector<int>& counts, double clip_sigma, float& level, float& rms) {
+  double med = 0.0, mad = 0.0;
+  if (!histogram_median_mad(samples, counts, &med, &mad)) {
+    med = quantized_median(samples);
+    scratch.resize(samples.size());
+    for (std::size_t i = 0; i < samples.size(); ++i) scratch[i] = std::abs(samples[i] - float(med));
+    mad = median_of(scratch);
+  }
+  const double sigma_mad = 1.4826 * mad;
   const double lim = clip_sigma * sigma_mad;
   double s = 0.0, s2 = 0.0;
   std::size_t n = 0;
@@ -114,6 +201,7 @@ core::Result<Background> mesh_background(const ImageF& image, const BackgroundOp
   const int w = image.width(), h = image.height(), m = o.mesh_px, st = o.sample_stride;
   const int nx = (w + m - 1) / m, ny = (h + m - 1) / m;
   std::vector<float> level(nx * ny), rms(nx * ny), samples, scratch;
+  std::vector<int> counts;
   samples.reserve((m / st + 1) * (m / st + 1));
   std::size_t used = 0;
   for (int j = 0; j < ny; ++j) {
@@ -132,7 +220,7 @@ core::Result<Background> mesh_background(const ImageF& image, const BackgroundOp
         continue;
       }
       used += samples.size();
-      mesh_estimate(samples, scratch, o.clip_sigma, level[j * nx + i], rms[j * nx + i]);
+      mesh_estimate(samples, scratch, counts, o.clip_sigma, level[j * nx + i], rms[j * nx + i]);
     }
   }
   if (used == 0)
