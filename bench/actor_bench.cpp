@@ -4,6 +4,8 @@
 
 #include <amqp.h>
 #include <amqp_tcp_socket.h>
+#include <asio/co_spawn.hpp>
+#include <asio/detached.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -582,6 +584,39 @@ void BM_ActorPing_InProcess_Throughput(benchmark::State& state) {
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * kBatch);
 }
 BENCHMARK(BM_ActorPing_InProcess_Throughput);
+
+// The same throughput through the awaitable send_command (as the device proxies call it): 64
+// coroutines, each awaiting its pings one after the other, 1000 pings per iteration.
+void BM_ActorPing_InProcess_AwaitThroughput(benchmark::State& state) {
+  PingWorld w;
+  if (!w.start()) {
+    state.SkipWithError("start failed");
+    return;
+  }
+  constexpr int kBatch = 1000, kInFlight = 64;
+  int failed = 0;
+  for (auto _ : state) {
+    int sent = 0, done = 0;
+    for (int i = 0; i < kInFlight; ++i) {
+      asio::co_spawn(
+          w.ex.io(),
+          [&]() -> asio::awaitable<void> {
+            while (sent < kBatch) {
+              ++sent;
+              auto op = w.client->send_command("bench.actor", "ping");
+              CommandResult r = co_await std::move(op);
+              ++done;
+              if (!r.ok()) ++failed;
+            }
+          },
+          asio::detached);
+    }
+    while (done < kBatch) w.ex.poll();
+  }
+  if (failed != 0) state.SkipWithError("a ping failed");
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * kBatch);
+}
+BENCHMARK(BM_ActorPing_InProcess_AwaitThroughput);
 
 // Latency: one ping at a time; p50/p99 of the round trip in microseconds as counters.
 void BM_ActorPing_InProcess_RoundTrip(benchmark::State& state) {

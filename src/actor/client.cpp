@@ -8,6 +8,11 @@
 #include <utility>
 
 #include <spdlog/spdlog.h>
+#include <asio/associated_cancellation_slot.hpp>
+#include <asio/associated_executor.hpp>
+#include <asio/async_result.hpp>
+#include <asio/post.hpp>
+#include <asio/use_awaitable.hpp>
 
 #include "actor/codec.hpp"
 #include "actor/dispatch.hpp"
@@ -97,14 +102,13 @@ struct ClientLink {
   std::shared_ptr<detail::PostGuard> guard;
 };
 
-// One command awaiting its replies. Either a coroutine waits on `done` (the awaitable API) or
-// `callback` is called when it ends (the callback API: no coroutine frame, no event, no timer
-// unless there is a time limit).
+// One command awaiting its replies; `callback` gets the result when it ends (the awaitable API
+// wraps its coroutine's completion handler in one): no coroutine frame, event or asio timer per
+// command, and a clock timer only with a time limit.
 struct Pending {
   CommandResult result;
-  std::optional<Event> done;                    // awaitable API
-  std::function<void(CommandResult)> callback;  // callback API
-  core::TimerId timer = 0;                      // the callback API's time limit on the clock
+  std::function<void(CommandResult)> callback;
+  core::TimerId timer = 0;  // the time limit on the clock, 0 without one
   std::function<void(const Reply&)> on_reply;
   std::shared_ptr<ClientLink> link;  // set at creation, then only read (also off-thread)
 };
@@ -158,21 +162,15 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     auto it = pending.find(*reply.command_id);
     if (it == pending.end()) return;
     std::shared_ptr<Pending> p = it->second;
-    if (p->done && p->done->is_set()) return;
     const MessageCode code = reply.code;
     p->result.replies.push_back(std::move(reply));
     if (p->on_reply) p->on_reply(p->result.replies.back());
     if (auto st = status_for_code(code)) p->result.status = *st;
-    if (!is_terminal(code)) return;
-    if (p->done) {
-      p->done->set();
-    } else {
-      end_callback(*p);
-    }
+    if (is_terminal(code)) end(*p);
   }
 
-  // Ends a callback-API command: forgets it, then calls its callback with the result.
-  void end_callback(Pending& p) {
+  // Ends a command: forgets it, then calls its callback with the result.
+  void end(Pending& p) {
     if (p.timer != 0) executor.clock().cancel(p.timer);
     std::function<void(CommandResult)> callback = std::move(p.callback);
     CommandResult result = std::move(p.result);
@@ -181,21 +179,21 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     if (callback) callback(std::move(result));
   }
 
-  // The callback API's time limit passed.
-  void time_out(const std::string& command_id) {
+  // The time limit passed (timed_out) or the awaiting coroutine was cancelled.
+  void abandon(const std::string& command_id, bool timed_out) {
     auto it = pending.find(command_id);
-    if (it == pending.end() || it->second->done) return;
+    if (it == pending.end()) return;
     std::shared_ptr<Pending> p = it->second;
-    p->timer = 0;
-    p->result.status = CommandStatus::kTimedOut;
-    p->result.timed_out = true;
-    end_callback(*p);
+    if (timed_out) p->timer = 0;
+    p->result.status = timed_out ? CommandStatus::kTimedOut : CommandStatus::kCancelled;
+    p->result.timed_out = timed_out;
+    end(*p);
   }
 
   // CLU's fake reply for a command that could not be delivered (client.py _publish_message).
   void fail_locally(const std::string& command_id, const std::string& error) {
     auto it = pending.find(command_id);
-    if (it == pending.end() || (it->second->done && it->second->done->is_set())) return;
+    if (it == pending.end()) return;
     Reply fake = make_reply(it->second->result.command, it->second->result.command.consumer_id,
                             MessageCode::kFailed, Json{{"error", error}});
     fake.timestamp_s = unix_seconds(executor.now());
@@ -212,7 +210,7 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     }
   }
 
-  // Registers a command and publishes it; the caller then waits on `done` or gets `callback`.
+  // Registers a command (its callback is set by the caller).
   std::shared_ptr<Pending> begin(std::string consumer, std::string command_string, SendOptions o) {
     auto p = std::make_shared<Pending>();
     p->link = link;
@@ -259,37 +257,10 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
         });
   }
 
-  asio::awaitable<CommandResult> send(std::string consumer, std::string command_string,
-                                      SendOptions o) {
-    auto self = shared_from_this();
-    const std::optional<double> time_limit_s = o.time_limit_s;
-    std::shared_ptr<Pending> p =
-        begin(std::move(consumer), std::move(command_string), std::move(o));
-    p->done.emplace();
-    const std::string id = p->result.command.command_id;
-    publish(p);
-    std::optional<core::TimePoint> deadline;
-    if (time_limit_s && *time_limit_s > 0) {
-      deadline = executor.now() + seconds(*time_limit_s);
-    }
-    core::Status w = co_await p->done->wait(executor, deadline);
-    pending.erase(id);
-    gate->pending.store(pending.size());
-    if (!w) {
-      if (w.error().code == core::ErrorCode::kTimeout) {
-        p->result.status = CommandStatus::kTimedOut;
-        p->result.timed_out = true;
-      } else {
-        p->result.status = CommandStatus::kCancelled;
-      }
-    }
-    co_return std::move(p->result);
-  }
-
-  // The callback API without a coroutine: the callback runs from the reply handler (or the time
-  // limit's posted handler) on the executor thread.
-  void send(std::string consumer, std::string command_string, SendOptions o,
-            std::function<void(CommandResult)> done) {
+  // Sends a command; `done` runs on the executor thread when it ends, from the handler of its
+  // final reply (or of the time limit, a routing failure, a lost connection).
+  std::shared_ptr<Pending> send(std::string consumer, std::string command_string, SendOptions o,
+                                std::function<void(CommandResult)> done) {
     const std::optional<double> time_limit_s = o.time_limit_s;
     std::shared_ptr<Pending> p =
         begin(std::move(consumer), std::move(command_string), std::move(o));
@@ -299,13 +270,54 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
           seconds(*time_limit_s),
           [impl_weak = link->impl, guard = link->guard, id = p->result.command.command_id] {
             guard->post([impl_weak, id] {
-              if (auto impl = impl_weak.lock()) impl->time_out(id);
+              if (auto impl = impl_weak.lock()) impl->abandon(id, true);
             });
           });
     }
     publish(p);
+    return p;
   }
 };
+
+namespace {
+
+// The awaitable send_command's initiation: the coroutine's completion handler becomes the
+// pending command's callback, posted (never resumed inside a reply handler); a cancellation of
+// the awaiting coroutine (a command's --stop or time-out) ends the command as kCancelled.
+struct SendInitiation {
+  std::shared_ptr<Client::Impl> impl;
+  std::string consumer;
+  std::string command_string;
+  SendOptions options;
+
+  template <class Handler>
+  void operator()(Handler handler) {
+    struct Waiter {
+      Handler handler;
+      asio::cancellation_slot slot;
+      bool ended = false;
+    };
+    auto slot = asio::get_associated_cancellation_slot(handler);
+    auto w = std::make_shared<Waiter>(Waiter{std::move(handler), slot});
+    std::shared_ptr<Pending> p = impl->send(
+        std::move(consumer), std::move(command_string), std::move(options), [w](CommandResult r) {
+          w->ended = true;
+          if (w->slot.is_connected()) w->slot.clear();
+          auto ex = asio::get_associated_executor(w->handler);
+          asio::post(ex, [w, r = std::move(r)]() mutable { w->handler(std::move(r)); });
+        });
+    if (slot.is_connected() && !w->ended) {
+      // Posted, so the slot's handler is not cleared (destroyed) while it runs.
+      slot.assign([link = impl->link, id = p->result.command.command_id](asio::cancellation_type) {
+        link->guard->post([impl_weak = link->impl, id] {
+          if (auto i = impl_weak.lock()) i->abandon(id, false);
+        });
+      });
+    }
+  }
+};
+
+}  // namespace
 
 core::Result<std::unique_ptr<Client>> Client::create(ClientOptions options, Transport& transport,
                                                      Executor& executor) {
@@ -328,20 +340,14 @@ core::Result<std::unique_ptr<Client>> Client::create(ClientOptions options, Tran
 Client::~Client() {
   if (impl_->subscription) impl_->transport.unbind(*impl_->subscription);
   if (impl_->options.watch_connection) impl_->transport.set_state_handler({});
-  // Coroutine waiters wake up (later, on the executor) and see kCancelled; callbacks are posted
-  // with kCancelled results, so neither runs inside this destructor.
-  std::vector<std::shared_ptr<Pending>> callbacks;
-  for (auto& [id, p] : impl_->pending) {
-    p->result.status = CommandStatus::kCancelled;
-    if (p->done) {
-      p->done->set();
-    } else {
-      callbacks.push_back(p);
-    }
-  }
-  for (auto& p : callbacks) {
+  // Running commands end as kCancelled, their callbacks (and awaiting coroutines) posted, so
+  // none runs inside this destructor.
+  auto pending = std::move(impl_->pending);
+  impl_->pending.clear();
+  impl_->gate->pending.store(0);
+  for (auto& [id, p] : pending) {
     if (p->timer != 0) impl_->executor.clock().cancel(p->timer);
-    impl_->pending.erase(p->result.command.command_id);
+    p->result.status = CommandStatus::kCancelled;
     if (!p->callback) continue;
     impl_->executor.post([p] { p->callback(std::move(p->result)); });
   }
@@ -381,11 +387,10 @@ asio::awaitable<core::Status> Client::start(double time_limit_s) {
 asio::awaitable<CommandResult> Client::send_command(std::string consumer,
                                                     std::string command_string,
                                                     SendOptions options) {
-  auto impl = impl_;  // keeps the state alive while the coroutine runs
-  // Two steps: GCC 12 mishandles by-value temporaries inside a co_await full-expression.
-  auto op = impl->send(std::move(consumer), std::move(command_string), std::move(options));
-  CommandResult r = co_await std::move(op);
-  co_return r;
+  // No coroutine of its own: the initiation runs when the result is awaited.
+  return asio::async_initiate<const asio::use_awaitable_t<>&, void(CommandResult)>(
+      SendInitiation{impl_, std::move(consumer), std::move(command_string), std::move(options)},
+      asio::use_awaitable);
 }
 
 void Client::send_command(std::string consumer, std::string command_string, SendOptions options,

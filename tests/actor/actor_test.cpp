@@ -208,6 +208,35 @@ TEST(Actor, ChildCommandToAnotherActorCarriesTheCommanderChain) {
   EXPECT_DOUBLE_EQ(w.elapsed_s(), 0.0);
 }
 
+// A command awaiting a child command that never ends is cancelled by its own time-out: the
+// awaited send_command returns kCancelled at once (the child is forgotten by the actor's client,
+// no clock timer is left) and the command fails with CLU's time-out text.
+TEST(Actor, TimeoutCancelsAnAwaitedChildCommand) {
+  World w;
+  Transport& silent = w.raw("silent");
+  int received = 0;
+  ASSERT_TRUE(silent.bind(commands_queue("lvm.silent"), [&](const Delivery&) { ++received; }));
+  std::optional<CommandStatus> child_status;
+  auto a = w.actor(opts("lvm.a"), {make_command("relay", "", {},
+                                                [&](CommandContext& c) -> asio::awaitable<void> {
+                                                  auto op = c.send_command("lvm.silent", "ping");
+                                                  CommandResult child = co_await std::move(op);
+                                                  child_status = child.status;
+                                                  co_return;
+                                                },
+                                                {.timeout_s = 3})});
+  auto c = w.client();
+  CommandResult r = w.run(c->send_command("lvm.a", "relay"));
+  EXPECT_EQ(received, 1);
+  ASSERT_EQ(codes(r), (std::vector<char>{'>', 'f'}));
+  EXPECT_EQ(r.replies.back().keywords, Json({{"error", "Command timed out after 3 seconds."}}));
+  EXPECT_DOUBLE_EQ(w.elapsed_s(), 3.0);
+  EXPECT_EQ(child_status, CommandStatus::kCancelled);
+  EXPECT_EQ(a->running(), 0u);
+  EXPECT_EQ(a->client().running(), 0u);
+  EXPECT_EQ(w.clock.pending(), 0u);
+}
+
 TEST(Actor, RepliesThatFailTheSchemaBecomeErrorsAndTheFinalOneStillEnds) {
   World w;
   ActorOptions o = opts();
