@@ -115,33 +115,38 @@ namespace {
 // Row kernels over n floats, n a multiple of 8, in blocks of 8 with no aliasing: GCC's -O2
 // vectoriser (very cheap cost model, SLP) turns each block into SIMD without epilogues or checks.
 constexpr int kBlock = 8;
-// R(x) = c[0] src(x) + sum_{i=1..kh} c[i] (src(x - i) + src(x + i)) over n floats (n a multiple
-// of 8), accumulated in registers block by block: one pass instead of one per weight. KH > 0 is
-// the compile-time half-width (unrolled; the common 2-4), 0 the run-time kh.
-template <int KH>
-void row_symmetric(float* __restrict y, const float* __restrict src, const float* c, int kh,
+// R(x) = c[0] src(x) + sum_{i=1..taps} c[i] (src(x - i) + src(x + i)) over n floats (n a multiple
+// of 8), accumulated in registers block by block: one pass instead of one per weight. TAPS >= 0
+// is the compile-time tap count (unrolled: a footprint row's half-width, 0-4 for the usual
+// kernels), -1 the run-time taps.
+template <int TAPS>
+void row_symmetric(float* __restrict y, const float* __restrict src, const float* c, int taps,
                    int n) {
-  if constexpr (KH > 0) kh = KH;
+  if constexpr (TAPS >= 0) taps = TAPS;
   for (int b = 0; b < n; b += kBlock) {
     float acc[kBlock];
     for (int v = 0; v < kBlock; ++v) acc[v] = c[0] * src[b + v];
-    for (int i = 1; i <= kh; ++i) {
+    for (int i = 1; i <= taps; ++i) {
       const float ci = c[i];
       for (int v = 0; v < kBlock; ++v) acc[v] += ci * (src[b + v - i] + src[b + v + i]);
     }
     for (int v = 0; v < kBlock; ++v) y[b + v] = acc[v];
   }
 }
-void row_symmetric(float* y, const float* src, const float* c, int kh, int n) {
-  switch (kh) {
+void row_symmetric(float* y, const float* src, const float* c, int taps, int n) {
+  switch (taps) {
+    case 0:
+      return row_symmetric<0>(y, src, c, taps, n);
+    case 1:
+      return row_symmetric<1>(y, src, c, taps, n);
     case 2:
-      return row_symmetric<2>(y, src, c, kh, n);
+      return row_symmetric<2>(y, src, c, taps, n);
     case 3:
-      return row_symmetric<3>(y, src, c, kh, n);
+      return row_symmetric<3>(y, src, c, taps, n);
     case 4:
-      return row_symmetric<4>(y, src, c, kh, n);
+      return row_symmetric<4>(y, src, c, taps, n);
     default:
-      return row_symmetric<0>(y, src, c, kh, n);
+      return row_symmetric<-1>(y, src, c, taps, n);
   }
 }
 // y(x) = r[0](x) + sum_{a=1..kh} (lo[a](x) + hi[a](x)) over n floats, one pass.
@@ -381,6 +386,8 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   const std::size_t stride = std::size_t(n) + kBlock;
   std::vector<float> rbuf(std::size_t(nrow) * ks * stride, 0.0f);
   std::vector<const float*> lo(nrow), hi(nrow);
+  std::vector<int> taps(nrow, 0);  // weights beyond the footprint row's half-width are zero
+  for (int a = 0; a <= kh; ++a) taps[a] = std::max(0, kernel.row_half_width(a));
   std::vector<float> clean(std::size_t(n) + 2 * kh + kBlock, 0.0f), levels(w);
   std::vector<float> conv(std::size_t(ks) * stride, 0.0f);  // ring of convolved rows
   // conv_row(y)[x] = convolved value at column x of row y (kh <= x < w - kh), while in the ring.
@@ -474,7 +481,7 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
     const float* src = clean.data() + kh;  // src[k] = pixel kh + k; zero padding past w
     const int slot = y % ks;
     for (int a = 0; a <= kh; ++a)
-      row_symmetric(&rbuf[(std::size_t(a) * ks + slot) * stride], src, &coef[a * nrow], kh, n);
+      row_symmetric(&rbuf[(std::size_t(a) * ks + slot) * stride], src, &coef[a * nrow], taps[a], n);
     if (y < 2 * kh) continue;
     const int yc = y - kh;  // output row: rows yc-kh .. yc+kh are in the ring
     float* out = conv.data() + std::size_t(yc % ks) * stride;

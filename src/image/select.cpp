@@ -68,27 +68,43 @@ double blend_significance(const ImageF& image, const Background& bkg, const Mask
   if (ix - half < 0 || iy - half < 0 || ix + half >= image.width() || iy + half >= image.height())
     return kNaN;
   const int n = 2 * half + 1;
+  const std::size_t nn = std::size_t(n) * n;
   constexpr double kRing = 0.5;
   const int nring = int(std::ceil((half * 1.5) / kRing)) + 1;
-  std::vector<std::vector<float>> rings(nring);
-  std::vector<double> d(std::size_t(n) * n), r(std::size_t(n) * n);
-  std::vector<unsigned char> ok(std::size_t(n) * n);
-  for (int j = 0; j < n; ++j)
+  // Pixels grouped by ring (a counting sort into one buffer): the ring medians of the profile.
+  std::vector<double> d(nn), r(nn);
+  std::vector<int> ring(nn), start(nring + 1, 0);
+  std::vector<unsigned char> ok(nn);
+  for (int j = 0; j < n; ++j) {
+    const int y = iy - half + j;
+    const float* row = image.data() + std::size_t(y) * image.width();
+    const double dy = y - cy;
     for (int i = 0; i < n; ++i) {
-      const int x = ix - half + i, y = iy - half + j;
-      const float v = image.at(x, y);
+      const int x = ix - half + i;
+      const float v = row[x];
       const std::size_t k = std::size_t(j) * n + i;
       ok[k] = std::isfinite(v) && !(mask && mask->at(x, y));
       d[k] = v - bkg.level_at(x, y);
-      r[k] = std::hypot(x - cx, y - cy);
-      if (ok[k]) rings[std::min(nring - 1, int(r[k] / kRing))].push_back(float(d[k]));
+      const double dx = x - cx;
+      r[k] = std::sqrt(dx * dx + dy * dy);
+      ring[k] = ok[k] ? std::min(nring - 1, int(r[k] / kRing)) : -1;
+      if (ok[k]) ++start[ring[k] + 1];
     }
+  }
+  for (int b = 0; b < nring; ++b) start[b + 1] += start[b];
+  std::vector<float> sorted(std::size_t(start[nring]));
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (std::size_t k = 0; k < nn; ++k)
+      if (ring[k] >= 0) sorted[std::size_t(fill[ring[k]]++)] = float(d[k]);
+  }
   std::vector<double> prof(nring, 0.0);
   for (int b = 0; b < nring; ++b) {
-    auto& v = rings[b];
-    if (v.empty()) continue;
-    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-    prof[b] = v[v.size() / 2];
+    const auto first = sorted.begin() + start[b], last = sorted.begin() + start[b + 1];
+    if (first == last) continue;
+    const auto mid = first + (last - first) / 2;
+    std::nth_element(first, mid, last);
+    prof[b] = *mid;
   }
   // profile at radius rr: linear between ring centres
   auto profile = [&](double rr) {
@@ -98,30 +114,43 @@ double blend_significance(const ImageF& image, const Background& bkg, const Mask
     return prof[b] * (1 - f) + prof[b + 1] * f;
   };
   const double rms2 = std::pow(bkg.rms_at(ix, iy), 2);
-  std::vector<double> res(std::size_t(n) * n), var(std::size_t(n) * n);
-  for (std::size_t k = 0; k < res.size(); ++k) {
+  std::vector<double> res(nn), var(nn);
+  for (std::size_t k = 0; k < nn; ++k) {
     const double p = profile(r[k]);
     res[k] = ok[k] ? d[k] - p : 0.0;
     var[k] = ok[k] ? rms2 + std::max(0.0, p) / gain : 0.0;
   }
+  // The Gaussian filter exp(-(a^2 + b^2) / 2 sigma^2) is separable: filter the rows (the
+  // residual with g, its variance with g^2), then the columns at the annulus pixels.
   const int kw = 2 * kh + 1;
-  std::vector<double> gk(std::size_t(kw) * kw);
-  for (int b = -kh; b <= kh; ++b)
-    for (int a = -kh; a <= kh; ++a)
-      gk[std::size_t(b + kh) * kw + (a + kh)] = std::exp(-0.5 * (a * a + b * b) / (sigma * sigma));
+  std::vector<double> g1(kw), g2(kw);
+  for (int a = -kh; a <= kh; ++a) {
+    g1[a + kh] = std::exp(-0.5 * a * a / (sigma * sigma));
+    g2[a + kh] = g1[a + kh] * g1[a + kh];
+  }
+  std::vector<double> hs(nn, 0.0), hv(nn, 0.0);
+  for (int j = 0; j < n; ++j)
+    for (int i = kh; i < n - kh; ++i) {
+      const std::size_t k = std::size_t(j) * n + i;
+      double s = 0.0, v = 0.0;
+      for (int a = -kh; a <= kh; ++a) {
+        s += g1[a + kh] * res[k + a];
+        v += g2[a + kh] * var[k + a];
+      }
+      hs[k] = s;
+      hv[k] = v;
+    }
   double best = 0.0;
   for (int j = kh; j < n - kh; ++j)
     for (int i = kh; i < n - kh; ++i) {
-      const double rr = r[std::size_t(j) * n + i];
+      const std::size_t k = std::size_t(j) * n + i;
+      const double rr = r[k];
       if (rr < r_in || rr > r_out) continue;
       double s = 0.0, v = 0.0;
-      for (int b = -kh; b <= kh; ++b)
-        for (int a = -kh; a <= kh; ++a) {
-          const double g = gk[std::size_t(b + kh) * kw + (a + kh)];
-          const std::size_t k = std::size_t(j + b) * n + (i + a);
-          s += g * res[k];
-          v += g * g * var[k];
-        }
+      for (int b = -kh; b <= kh; ++b) {
+        s += g1[b + kh] * hs[k + std::ptrdiff_t(b) * n];
+        v += g2[b + kh] * hv[k + std::ptrdiff_t(b) * n];
+      }
       if (v > 0) best = std::max(best, s / std::sqrt(v));
     }
   return best;
