@@ -46,6 +46,15 @@ FieldValue optional_string(const std::optional<std::string>& s) {
   return FieldValue{Void{}};
 }
 
+// Printable ASCII without '"' and '\\': JSON string contents that need no unescaping.
+bool plain_text(std::string_view text) {
+  for (const char ch : text) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (u < 0x20 || u >= 0x7F || ch == '"' || ch == '\\') return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 std::string replies_queue_name(std::string_view client) {
@@ -87,12 +96,30 @@ std::optional<std::string_view> plain_command_string(std::string_view body) {
   }
   const std::string_view text =
       body.substr(kHead.size(), body.size() - kHead.size() - kTail.size());
-  for (const char ch : text) {
-    const auto u = static_cast<unsigned char>(ch);
-    if (u < 0x20 || u >= 0x7F || ch == '"' || ch == '\\') return std::nullopt;
-  }
+  if (!plain_text(text)) return std::nullopt;
   return text;
 }
+
+namespace {
+
+// A body with one string keyword as json.dumps writes it, {"<key>": "<value>"}, both plain
+// text: the key and the value, read without a JSON tree. Anything else: std::nullopt (the
+// caller parses the body in full, with the same result for these bodies).
+std::optional<std::pair<std::string_view, std::string_view>> plain_string_keyword(
+    std::string_view body) {
+  if (body.size() < 8 || body.substr(0, 2) != "{\"" || body.substr(body.size() - 2) != "\"}") {
+    return std::nullopt;
+  }
+  const std::string_view inner = body.substr(2, body.size() - 4);  // key": "value
+  const std::size_t sep = inner.find("\": \"");
+  if (sep == std::string_view::npos) return std::nullopt;
+  const std::string_view key = inner.substr(0, sep);
+  const std::string_view value = inner.substr(sep + 4);
+  if (!plain_text(key) || !plain_text(value)) return std::nullopt;
+  return std::pair{key, value};
+}
+
+}  // namespace
 
 core::Result<Command> decode_command(const Envelope& wire, std::string_view actor_name) {
   Command c;
@@ -249,6 +276,9 @@ core::Result<Reply> decode_reply(const Envelope& wire) {
 
   if (wire.body == "{}") {
     r.keywords = Json::object();  // `>` and bare `:` replies: no parser needed
+  } else if (const auto one = plain_string_keyword(wire.body)) {
+    r.keywords = Json::object();  // {"text": "Pong."} and the like: no parser needed
+    r.keywords[std::string(one->first)] = std::string(one->second);
   } else {
     auto body = parse_json(wire.body);
     if (!body) return tl::unexpected(body.error());

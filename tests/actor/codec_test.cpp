@@ -194,6 +194,47 @@ TEST(EncodeReply, BroadcastHasVoidIdsAndNoCorrelation) {
   EXPECT_EQ(e.body, R"({"is_slewing": false})");
 }
 
+// The rvalue overload moves the strings but must lay out the same message.
+TEST(EncodeReply, MovingOverloadGivesTheSameEnvelope) {
+  Reply r = make_reply(sample_command(), "lvm.sci.pwi-with-a-long-name", MessageCode::kInfo,
+                       Json{{"ra", 10.5}, {"text", "slewing"}});
+  r.timestamp_s = 1765620000;
+  Reply b;
+  b.sender = "lvm.sci.pwi";
+  b.keywords = Json::object();
+  for (const Reply& reply : {r, b}) {
+    const Envelope copied = encode_reply(reply);
+    Reply moved = reply;
+    EXPECT_EQ(encode_reply(std::move(moved)), copied);
+  }
+}
+
+// Bodies of one plain string keyword are read without the JSON parser; these cases sit on and
+// just off that path, each against the value written out by hand.
+TEST(DecodeReply, OneStringKeywordBodiesOnAndOffTheFastPath) {
+  const std::vector<std::pair<std::string, Json>> cases = {
+      {R"({"text": "Pong."})", Json{{"text", "Pong."}}},
+      {R"({"": ""})", Json{{"", ""}}},
+      {R"({"text": "a\"b"})", Json{{"text", "a\"b"}}},              // escaped quote
+      {R"({"text": "caf\u00e9"})", Json{{"text", "caf\xc3\xa9"}}},  // \u escape -> UTF-8
+      {R"({"a": "b", "c": "d"})", Json{{"a", "b"}, {"c", "d"}}},    // two keywords, in order
+      {R"({"text":"x"})", Json{{"text", "x"}}},                     // no space after the colon
+      {R"({"n": "1"} )", Json{{"n", "1"}}},                         // trailing whitespace
+  };
+  Command c = sample_command();
+  for (const auto& [body, want] : cases) {
+    Envelope e = encode_reply(make_reply(c, "lvm.sci.pwi", MessageCode::kInfo));
+    e.body = body;
+    auto d = decode_reply(e);
+    ASSERT_TRUE(d) << body << ": " << d.error().message;
+    EXPECT_EQ(d->keywords, want) << body;
+  }
+  // Looks like one keyword at both ends, but is not JSON: still an error.
+  Envelope bad = encode_reply(make_reply(c, "lvm.sci.pwi", MessageCode::kInfo));
+  bad.body = R"({"a": "b"}"})";
+  EXPECT_FALSE(decode_reply(bad));
+}
+
 TEST(DecodeReply, RoundTripWithNonFinite) {
   Reply r = make_reply(sample_command(), "lvm.sci.foc", MessageCode::kError);
   r.keywords["position"] = std::numeric_limits<double>::quiet_NaN();
