@@ -128,6 +128,58 @@ double percentile_us(std::vector<double>& v, double q) {
   return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
 }
 
+// The round trips of one latency benchmark: start() as a round trip begins, stop() when it
+// ends; report() sets the counters p50_us and p99_us (microseconds, wall).
+class LatencyLog {
+ public:
+  LatencyLog() { us_.reserve(1 << 16); }
+  void start() { t0_ = std::chrono::steady_clock::now(); }
+  void stop() {
+    us_.push_back(
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0_).count());
+  }
+  void report(benchmark::State& state) {
+    state.counters["p50_us"] = percentile_us(us_, 0.50);
+    state.counters["p99_us"] = percentile_us(us_, 0.99);
+  }
+
+ private:
+  std::vector<double> us_;
+  std::chrono::steady_clock::time_point t0_;
+};
+
+// A CLU command's properties and headers for rabbitmq-c, as bench_command() has them
+// (command_id = correlation id, commander_id, internal false, write_to_log true). Points into
+// `cid`, `commander_id` and `reply_to`, which must outlive every publish of it.
+struct RawCommandProps {
+  amqp_table_entry_t headers[4];
+  amqp_basic_properties_t props;
+
+  RawCommandProps(const std::string& cid, const char* commander_id, const char* reply_to) {
+    auto set = [](amqp_table_entry_t& e, const char* key, amqp_field_value_kind_t kind) {
+      e.key = amqp_cstring_bytes(key);
+      e.value.kind = kind;
+    };
+    set(headers[0], "command_id", AMQP_FIELD_KIND_UTF8);
+    headers[0].value.value.bytes = amqp_cstring_bytes(cid.c_str());
+    set(headers[1], "commander_id", AMQP_FIELD_KIND_UTF8);
+    headers[1].value.value.bytes = amqp_cstring_bytes(commander_id);
+    set(headers[2], "internal", AMQP_FIELD_KIND_BOOLEAN);
+    headers[2].value.value.boolean = 0;
+    set(headers[3], "write_to_log", AMQP_FIELD_KIND_BOOLEAN);
+    headers[3].value.value.boolean = 1;
+    std::memset(&props, 0, sizeof(props));
+    props._flags = AMQP_BASIC_CONTENT_TYPE_FLAG | AMQP_BASIC_CORRELATION_ID_FLAG |
+                   AMQP_BASIC_REPLY_TO_FLAG | AMQP_BASIC_HEADERS_FLAG;
+    props.content_type = amqp_cstring_bytes("text/json");
+    props.correlation_id = amqp_cstring_bytes(cid.c_str());
+    props.reply_to = amqp_cstring_bytes(reply_to);
+    props.headers = amqp_table_t{4, headers};
+  }
+  RawCommandProps(const RawCommandProps&) = delete;  // props points into headers
+  RawCommandProps& operator=(const RawCommandProps&) = delete;
+};
+
 Envelope bench_command(const std::string& consumer) {
   Envelope e;
   e.routing_key = command_routing_key(consumer);
@@ -192,16 +244,22 @@ const std::string* bench_broker_url() {
   return url.empty() ? nullptr : &url;
 }
 
+// bench_broker_url(), or nullptr after marking the benchmark skipped.
+const std::string* broker_url_or_skip(benchmark::State& state) {
+  const std::string* url = bench_broker_url();
+  if (url == nullptr) {
+    state.SkipWithError("no RabbitMQ (rabbitmq-server not installed or did not start)");
+  }
+  return url;
+}
+
 // One message through RabbitMQ on loopback with AmqpTransport: mandatory publish with publisher
 // confirm, delivery to a queue of the same connection, manual ack. Waits for both the delivery
 // and the confirm, so it does exactly the protocol work of BM_RawRabbitmqC_RoundTrip below plus
 // the hand-offs to and from the I/O thread.
 void BM_AmqpTransport_RoundTrip(benchmark::State& state) {
-  const std::string* url = bench_broker_url();
-  if (url == nullptr) {
-    state.SkipWithError("no RabbitMQ (rabbitmq-server not installed or did not start)");
-    return;
-  }
+  const std::string* url = broker_url_or_skip(state);
+  if (url == nullptr) return;
   core::RealClock clock;
   AmqpOptions o;
   o.clock = &clock;
@@ -248,11 +306,8 @@ BENCHMARK(BM_AmqpTransport_RoundTrip)->UseRealTime();
 // The same round trip with rabbitmq-c alone, on one thread: the floor AmqpTransport is compared
 // with (issue 5: within 2x).
 void BM_RawRabbitmqC_RoundTrip(benchmark::State& state) {
-  const std::string* url = bench_broker_url();
-  if (url == nullptr) {
-    state.SkipWithError("no RabbitMQ (rabbitmq-server not installed or did not start)");
-    return;
-  }
+  const std::string* url = broker_url_or_skip(state);
+  if (url == nullptr) return;
   auto parsed = parse_amqp_url(*url);
   amqp_connection_state_t conn = amqp_new_connection();
   amqp_socket_t* sock = amqp_tcp_socket_new(conn);
@@ -283,31 +338,11 @@ void BM_RawRabbitmqC_RoundTrip(benchmark::State& state) {
   // The same properties and headers as bench_command(), encoded by hand.
   const std::string body = R"({"command_string": "ping"})";
   const std::string cid = "0123456789abcdef0123456789abcdef";
-  amqp_table_entry_t entries[4];
-  entries[0].key = amqp_cstring_bytes("command_id");
-  entries[0].value.kind = AMQP_FIELD_KIND_UTF8;
-  entries[0].value.value.bytes = amqp_cstring_bytes(cid.c_str());
-  entries[1].key = amqp_cstring_bytes("commander_id");
-  entries[1].value.kind = AMQP_FIELD_KIND_UTF8;
-  entries[1].value.value.bytes = amqp_cstring_bytes("bench.client.bench.raw");
-  entries[2].key = amqp_cstring_bytes("internal");
-  entries[2].value.kind = AMQP_FIELD_KIND_BOOLEAN;
-  entries[2].value.value.boolean = 0;
-  entries[3].key = amqp_cstring_bytes("write_to_log");
-  entries[3].value.kind = AMQP_FIELD_KIND_BOOLEAN;
-  entries[3].value.value.boolean = 1;
-  amqp_basic_properties_t props;
-  std::memset(&props, 0, sizeof(props));
-  props._flags = AMQP_BASIC_CONTENT_TYPE_FLAG | AMQP_BASIC_CORRELATION_ID_FLAG |
-                 AMQP_BASIC_REPLY_TO_FLAG | AMQP_BASIC_HEADERS_FLAG;
-  props.content_type = amqp_cstring_bytes("text/json");
-  props.correlation_id = amqp_cstring_bytes(cid.c_str());
-  props.reply_to = amqp_cstring_bytes("bench.client_replies");
-  props.headers = amqp_table_t{4, entries};
+  const RawCommandProps command(cid, "bench.client.bench.raw", "bench.client_replies");
   bool ok = true;
   for (auto _ : state) {
     amqp_basic_publish(conn, 1, amqp_cstring_bytes("sdss_exchange"),
-                       amqp_cstring_bytes("command.bench.raw"), 1, 0, &props,
+                       amqp_cstring_bytes("command.bench.raw"), 1, 0, &command.props,
                        amqp_cstring_bytes(body.c_str()));
     bool delivered = false, confirmed = false;
     while (ok && !(delivered && confirmed)) {
@@ -408,11 +443,8 @@ struct RawConn {
 };
 
 void BM_RawRabbitmqC_CluPingRoundTrip(benchmark::State& state) {
-  const std::string* url = bench_broker_url();
-  if (url == nullptr) {
-    state.SkipWithError("no RabbitMQ (rabbitmq-server not installed or did not start)");
-    return;
-  }
+  const std::string* url = broker_url_or_skip(state);
+  if (url == nullptr) return;
   auto parsed = parse_amqp_url(*url);
   const int prefetch = static_cast<int>(state.range(0));
   RawConn client(*parsed, prefetch);
@@ -472,33 +504,13 @@ void BM_RawRabbitmqC_CluPingRoundTrip(benchmark::State& state) {
   const std::string body = R"({"command_string": "ping"})";
   bool ok = true;
   std::uint64_t n = 0;
-  std::vector<double> us;
+  LatencyLog latency;
   for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
+    latency.start();
     const std::string cid = std::to_string(++n);
-    amqp_table_entry_t h[4];
-    h[0].key = amqp_cstring_bytes("command_id");
-    h[0].value.kind = AMQP_FIELD_KIND_UTF8;
-    h[0].value.value.bytes = amqp_cstring_bytes(cid.c_str());
-    h[1].key = amqp_cstring_bytes("commander_id");
-    h[1].value.kind = AMQP_FIELD_KIND_UTF8;
-    h[1].value.value.bytes = amqp_cstring_bytes("bench.rawclient.bench.rawping");
-    h[2].key = amqp_cstring_bytes("internal");
-    h[2].value.kind = AMQP_FIELD_KIND_BOOLEAN;
-    h[2].value.value.boolean = 0;
-    h[3].key = amqp_cstring_bytes("write_to_log");
-    h[3].value.kind = AMQP_FIELD_KIND_BOOLEAN;
-    h[3].value.value.boolean = 1;
-    amqp_basic_properties_t props;
-    std::memset(&props, 0, sizeof(props));
-    props._flags = AMQP_BASIC_CONTENT_TYPE_FLAG | AMQP_BASIC_CORRELATION_ID_FLAG |
-                   AMQP_BASIC_REPLY_TO_FLAG | AMQP_BASIC_HEADERS_FLAG;
-    props.content_type = amqp_cstring_bytes("text/json");
-    props.correlation_id = amqp_cstring_bytes(cid.c_str());
-    props.reply_to = amqp_cstring_bytes("bench.rawclient_replies");
-    props.headers = amqp_table_t{4, h};
+    const RawCommandProps command(cid, "bench.rawclient.bench.rawping", "bench.rawclient_replies");
     amqp_basic_publish(client.conn, 1, amqp_cstring_bytes("sdss_exchange"),
-                       amqp_cstring_bytes("command.bench.rawping"), 1, 0, &props,
+                       amqp_cstring_bytes("command.bench.rawping"), 1, 0, &command.props,
                        amqp_cstring_bytes(body.c_str()));
     int replies = 0;
     bool confirmed = false;
@@ -510,14 +522,12 @@ void BM_RawRabbitmqC_CluPingRoundTrip(benchmark::State& state) {
       if (ev == 2) confirmed = true;
       if (ev <= 0) ok = false;
     }
-    us.push_back(
-        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    latency.stop();
   }
   stop = true;
   actor.join();
   if (!ok) state.SkipWithError("raw ping failed");
-  state.counters["p50_us"] = percentile_us(us, 0.50);
-  state.counters["p99_us"] = percentile_us(us, 0.99);
+  latency.report(state);
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
 }
 // Argument: basic.qos prefetch_count of both connections, 1 as CLU (and AmqpOptions' default), 0
@@ -558,63 +568,73 @@ struct PingWorld {
   }
 };
 
-// Throughput: 1000 pings per iteration with 64 in flight, one thread (goal >= 200,000/s).
-void BM_ActorPing_InProcess_Throughput(benchmark::State& state) {
+// The pings of one iteration of a throughput benchmark.
+struct PingBatch {
+  int sent = 0;    // counted before each send
+  int done = 0;    // counted as each ends
+  int failed = 0;  // the ones that did not end with `:`
+};
+
+// kBatch pings per iteration, with kInFlight of them in flight, on one thread. start(w, batch)
+// begins the kInFlight senders and returns what must live until the batch is done.
+constexpr int kBatch = 1000, kInFlight = 64;
+template <class StartSenders>
+void run_inprocess_throughput(benchmark::State& state, StartSenders start) {
   PingWorld w;
   if (!w.start()) {
     state.SkipWithError("start failed");
     return;
   }
-  constexpr int kBatch = 1000, kInFlight = 64;
   int failed = 0;
   for (auto _ : state) {
-    int sent = 0, done = 0;
-    std::function<void()> send_one = [&] {
-      ++sent;
-      w.client->send_command("bench.actor", "ping", {}, [&](CommandResult r) {
-        ++done;
-        if (!r.ok()) ++failed;
-        if (sent < kBatch) send_one();
-      });
-    };
-    for (int i = 0; i < kInFlight; ++i) send_one();
-    while (done < kBatch) w.ex.poll();
+    PingBatch batch;
+    [[maybe_unused]] auto keep = start(w, batch);
+    while (batch.done < kBatch) w.ex.poll();
+    failed += batch.failed;
   }
   if (failed != 0) state.SkipWithError("a ping failed");
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * kBatch);
+}
+
+// Throughput: 1000 pings per iteration with 64 in flight, one thread (goal >= 200,000/s); each
+// ping's callback sends the next one.
+void BM_ActorPing_InProcess_Throughput(benchmark::State& state) {
+  run_inprocess_throughput(state, [](PingWorld& w, PingBatch& b) {
+    auto send_one = std::make_unique<std::function<void()>>();
+    *send_one = [&w, &b, self = send_one.get()] {
+      ++b.sent;
+      w.client->send_command("bench.actor", "ping", {}, [&b, self](CommandResult r) {
+        ++b.done;
+        if (!r.ok()) ++b.failed;
+        if (b.sent < kBatch) (*self)();
+      });
+    };
+    for (int i = 0; i < kInFlight; ++i) (*send_one)();
+    return send_one;
+  });
 }
 BENCHMARK(BM_ActorPing_InProcess_Throughput);
 
 // The same throughput through the awaitable send_command (as the device proxies call it): 64
 // coroutines, each awaiting its pings one after the other, 1000 pings per iteration.
 void BM_ActorPing_InProcess_AwaitThroughput(benchmark::State& state) {
-  PingWorld w;
-  if (!w.start()) {
-    state.SkipWithError("start failed");
-    return;
-  }
-  constexpr int kBatch = 1000, kInFlight = 64;
-  int failed = 0;
-  for (auto _ : state) {
-    int sent = 0, done = 0;
+  run_inprocess_throughput(state, [](PingWorld& w, PingBatch& b) {
     for (int i = 0; i < kInFlight; ++i) {
       asio::co_spawn(
           w.ex.io(),
-          [&]() -> asio::awaitable<void> {
-            while (sent < kBatch) {
-              ++sent;
+          [&w, &b]() -> asio::awaitable<void> {
+            while (b.sent < kBatch) {
+              ++b.sent;
               auto op = w.client->send_command("bench.actor", "ping");
               CommandResult r = co_await std::move(op);
-              ++done;
-              if (!r.ok()) ++failed;
+              ++b.done;
+              if (!r.ok()) ++b.failed;
             }
           },
           asio::detached);
     }
-    while (done < kBatch) w.ex.poll();
-  }
-  if (failed != 0) state.SkipWithError("a ping failed");
-  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * kBatch);
+    return 0;  // nothing to keep: the coroutines end with the batch
+  });
 }
 BENCHMARK(BM_ActorPing_InProcess_AwaitThroughput);
 
@@ -625,18 +645,15 @@ void BM_ActorPing_InProcess_RoundTrip(benchmark::State& state) {
     state.SkipWithError("start failed");
     return;
   }
-  std::vector<double> us;
-  us.reserve(1 << 20);
+  LatencyLog latency;
   for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
+    latency.start();
     bool done = false;
     w.client->send_command("bench.actor", "ping", {}, [&](CommandResult) { done = true; });
     while (!done) w.ex.poll();
-    us.push_back(
-        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    latency.stop();
   }
-  state.counters["p50_us"] = percentile_us(us, 0.50);
-  state.counters["p99_us"] = percentile_us(us, 0.99);
+  latency.report(state);
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
 }
 BENCHMARK(BM_ActorPing_InProcess_RoundTrip);
@@ -712,11 +729,8 @@ struct AmqpPingWorld {
 };
 
 void BM_ActorPing_Amqp_RoundTrip(benchmark::State& state) {
-  const std::string* url = bench_broker_url();
-  if (url == nullptr) {
-    state.SkipWithError("no RabbitMQ (rabbitmq-server not installed or did not start)");
-    return;
-  }
+  const std::string* url = broker_url_or_skip(state);
+  if (url == nullptr) return;
   AmqpPingWorld w(*url, static_cast<int>(state.range(0)));
   if (!w.error.empty()) {
     state.SkipWithError(w.error.c_str());
@@ -727,17 +741,15 @@ void BM_ActorPing_Amqp_RoundTrip(benchmark::State& state) {
   // benchmark thread only starts the chain and waits for its end, so its two wake-ups are not in
   // the per-ping round trips (p50_us, p99_us). Time per iteration is kChain round trips.
   constexpr int kChain = 10;
-  std::vector<double> us;
+  LatencyLog latency;        // executor thread; reported after the last chain ended
   int failed = 0;            // executor thread; read after the chain ended
   std::atomic<int> done{0};  // outlives the loop: the last callback may still be notifying
-  std::chrono::steady_clock::time_point t0;
   std::function<void(int)> ping = [&](int left) {
-    t0 = std::chrono::steady_clock::now();
+    latency.start();
     SendOptions so;
     so.time_limit_s = 10;
     w.client->send_command("bench.ping.actor", "ping", so, [&, left](CommandResult r) {
-      us.push_back(
-          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+      latency.stop();
       if (!r.ok()) ++failed;
       if (left > 1) {
         ping(left - 1);
@@ -753,8 +765,7 @@ void BM_ActorPing_Amqp_RoundTrip(benchmark::State& state) {
     done.wait(0);
   }
   if (failed != 0) state.SkipWithError("a ping failed");
-  state.counters["p50_us"] = percentile_us(us, 0.50);
-  state.counters["p99_us"] = percentile_us(us, 0.99);
+  latency.report(state);
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * kChain);
 }
 // Argument: prefetch_count, as for BM_RawRabbitmqC_CluPingRoundTrip.
@@ -762,11 +773,8 @@ BENCHMARK(BM_ActorPing_Amqp_RoundTrip)->Arg(1)->Arg(0)->UseRealTime();
 
 // Throughput over RabbitMQ: 1000 pings per iteration with 64 in flight.
 void BM_ActorPing_Amqp_Throughput(benchmark::State& state) {
-  const std::string* url = bench_broker_url();
-  if (url == nullptr) {
-    state.SkipWithError("no RabbitMQ (rabbitmq-server not installed or did not start)");
-    return;
-  }
+  const std::string* url = broker_url_or_skip(state);
+  if (url == nullptr) return;
   AmqpPingWorld w(*url);
   if (!w.error.empty()) {
     state.SkipWithError(w.error.c_str());
