@@ -392,6 +392,46 @@ core::Result<Background> estimate_background(const ImageF& image, const Backgrou
   return mesh_background(image, options, mask);
 }
 
+namespace {
+// x - x is 0 for a finite x, NaN for Inf or NaN.
+inline bool finite_px(float x) {
+  return x - x == 0.0f;
+}
+}  // namespace
+
+int subtract_level_row(const float* __restrict in, const float* __restrict level,
+                       const std::uint8_t* __restrict mask, float* __restrict out, int n) {
+  constexpr int kBlock = 8;
+  const int nb = n / kBlock * kBlock;
+  int bad[kBlock] = {};
+  auto px = [&](int x) {
+    const float c = in[x] - level[x];
+    return finite_px(c) && !(mask && mask[x]) ? c : 0.0f;
+  };
+  if (mask) {
+    for (int b = 0; b < nb; b += kBlock)
+      for (int v = 0; v < kBlock; ++v) {
+        const float c = in[b + v] - level[b + v];
+        bad[v] += !finite_px(c);
+        out[b + v] = mask[b + v] ? 0.0f : (finite_px(c) ? c : 0.0f);
+      }
+  } else {
+    for (int b = 0; b < nb; b += kBlock)
+      for (int v = 0; v < kBlock; ++v) {
+        const float c = in[b + v] - level[b + v];
+        bad[v] += !finite_px(c);
+        out[b + v] = finite_px(c) ? c : 0.0f;
+      }
+  }
+  int total = 0;
+  for (int v = 0; v < kBlock; ++v) total += bad[v];
+  for (int x = nb; x < n; ++x) {
+    total += !finite_px(in[x] - level[x]);
+    out[x] = px(x);
+  }
+  return total;
+}
+
 ImageF to_float(const ImageU16& image) {
   ImageF out(image.width(), image.height());
   const std::uint16_t* __restrict in = image.data();

@@ -87,6 +87,12 @@ class Background {
 core::Result<Background> estimate_background(const ImageF& image, const BackgroundOptions& options,
                                              const Mask* mask = nullptr);
 
+// out[x] = in[x] - level[x] for x < n, 0 where in[x] is non-finite or mask[x] != 0 (mask may be
+// null); returns how many in[x] were non-finite. Branch-free and vectorised (the detectors' row
+// cleaning); the four arrays must not overlap.
+int subtract_level_row(const float* in, const float* level, const std::uint8_t* mask, float* out,
+                       int n);
+
 // Converts a Mono16 frame to float (the type every detector works on).
 ImageF to_float(const ImageU16& image);
 

@@ -161,25 +161,6 @@ void row_column_sum(float* __restrict y, const float* const* lo, const float* co
   }
 }
 
-// clean[x] = a[x] - level[x] for x < n, 0 where a is non-finite (x - x is NaN for Inf/NaN) or
-// the mask is set; branch-free blocks of 8 and a scalar tail, so it vectorises at -O2.
-inline float clean_px(float a, float l) {
-  const float c = a - l;
-  return c - c == 0.0f ? c : 0.0f;
-}
-void clean_row(float* __restrict o, const float* __restrict a, const float* __restrict l,
-               const std::uint8_t* __restrict m, int n) {
-  const int nb = n / kBlock * kBlock;
-  if (m) {
-    for (int b = 0; b < nb; b += kBlock)
-      for (int v = 0; v < kBlock; ++v) o[b + v] = m[b + v] ? 0.0f : clean_px(a[b + v], l[b + v]);
-    for (int x = nb; x < n; ++x) o[x] = m[x] ? 0.0f : clean_px(a[x], l[x]);
-  } else {
-    for (int b = 0; b < nb; b += kBlock)
-      for (int v = 0; v < kBlock; ++v) o[b + v] = clean_px(a[b + v], l[b + v]);
-    for (int x = nb; x < n; ++x) o[x] = clean_px(a[x], l[x]);
-  }
-}
 // Whether any of the kBlock floats at a exceeds t (vectorised compare, one branch per block).
 inline bool any_above(const float* __restrict a, float t) {
   int acc[kBlock] = {};
@@ -449,7 +430,7 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
     // The frame minus its background (the known-background filter does not sum to zero);
     // masked or non-finite pixels become 0 (they add no signal).
     bkg.level_row(y, levels.data());
-    clean_row(clean.data(), row, levels.data(), mrow, w);
+    subtract_level_row(row, levels.data(), mrow, clean.data(), w);
     // Lone hot pixels (lone_ratio()) take the mean of their 4-neighbours before the convolution:
     // a saturating one 4.7 px from an SNR 53 star outshone the star's peak in the filtered frame
     // (within its footprint), so the star was no local maximum. The rest of a hot pixel's

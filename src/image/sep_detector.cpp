@@ -68,28 +68,30 @@ core::Result<DetectionList> SepDetector::detect(const ImageF& image, const Backg
   DetectionList result;
   const double rms = bkg.global_rms_adu();
   if (image.empty() || !(rms > 0.0)) return result;  // a flat frame has no stars
-  // Background-subtracted copy; non-finite pixels become masked.
+  // Background-subtracted copy (vectorised rows); non-finite pixels become 0 and masked: the
+  // caller's mask is passed as is unless the frame has non-finite pixels.
   ImageF sub(w, h);
-  Mask bad(w, h, 0);
-  bool any_bad = mask != nullptr;
+  std::vector<float> levels(w);
+  int nonfinite = 0;
   for (int y = 0; y < h; ++y) {
-    float* out = sub.row(y).data();
-    bkg.level_row(y, out);
-    const float* in = image.row(y).data();
-    for (int x = 0; x < w; ++x) {
-      if (!std::isfinite(in[x]) || (mask && mask->at(x, y))) {
-        out[x] = 0.0f;
-        bad.at(x, y) = 1;
-        any_bad = true;
-      } else {
-        out[x] = in[x] - out[x];
-      }
-    }
+    bkg.level_row(y, levels.data());
+    nonfinite += subtract_level_row(image.row(y).data(), levels.data(),
+                                    mask ? mask->row(y).data() : nullptr, sub.row(y).data(), w);
+  }
+  Mask bad;
+  const std::uint8_t* sep_mask = mask ? mask->data() : nullptr;
+  if (nonfinite > 0) {
+    bad = Mask(w, h, 0);
+    const auto in = image.pixels();
+    auto b = bad.pixels();
+    for (std::size_t k = 0; k < in.size(); ++k)
+      b[k] = !std::isfinite(in[k]) || (mask && mask->pixels()[k]) ? 1 : 0;
+    sep_mask = bad.data();
   }
   sep_image im{};
   im.data = sub.data();
   im.dtype = SEP_TFLOAT;
-  im.mask = any_bad ? bad.data() : nullptr;
+  im.mask = sep_mask;
   im.mdtype = SEP_TBYTE;
   im.w = w;
   im.h = h;
