@@ -236,7 +236,9 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
   }
 
   // Publishes p's command; a failure (on whatever thread the transport reports it) comes back to
-  // the executor as CLU's fake `f` reply. The handler holds one weak reference: no allocation.
+  // the executor as CLU's fake `f` reply. The handler holds one weak reference (no allocation)
+  // and reads only p's link off the executor thread (set before, never changed); the command
+  // id is read on the executor thread, where the command may meanwhile have ended.
   void publish(const std::shared_ptr<Pending>& p) {
     transport.publish(
         encode_command(p->result.command, options.name),
@@ -244,15 +246,16 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
           if (s) return;
           auto pending = weak.lock();
           if (!pending) return;
-          // The id and the link are not changed after creation: safe to read here.
-          pending->link->guard->post([impl_weak = pending->link->impl,
-                                      id = pending->result.command.command_id, err = s.error()] {
-            if (auto impl = impl_weak.lock()) {
-              const std::string text = err.code == core::ErrorCode::kNotFound
-                                           ? err.message
-                                           : "Failed sending the command: " + err.message;
-              impl->fail_locally(id, text);
-            }
+          pending->link->guard->post([weak, err = s.error()] {
+            auto p = weak.lock();
+            if (!p) return;  // already ended
+            auto impl = p->link->impl.lock();
+            if (!impl) return;
+            const std::string text = err.code == core::ErrorCode::kNotFound
+                                         ? err.message
+                                         : "Failed sending the command: " + err.message;
+            const std::string id = p->result.command.command_id;  // end() moves the result
+            impl->fail_locally(id, text);
           });
         });
   }
