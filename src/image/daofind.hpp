@@ -53,7 +53,11 @@ struct DaofindOptions {
   // photutils' 1.5: at 1.5 a 3 px FWHM footprint is only 3x3 and at 5 sigma misses ~12 % of SNR
   // 10-20 stars (tests/image/daofind_test.cpp measures 100 % with 2.0, no extra spurious).
   double sigma_radius = 2.0;
-  // Sharpness limits (photutils sharplo/sharphi). Defaults 0.2, 1.0.
+  // Sharpness limits (photutils sharplo/sharphi). Defaults 0.2, 1.0. DAOFIND's sharp_hi = 1 also
+  // cuts undersampled stars: against a 3 px kernel a FWHM 1 px star reads sharpness 0.98-1.41
+  // (photutils and this port alike; 2/25 kept by photutils, 3/25 here), FWHM 1.5 px 0.73-0.98.
+  // For such seeing pass the stars' FWHM as fwhm_px, or raise sharp_hi (2.0 keeps them all;
+  // hot_pixel_ratio still rejects hot pixels: tests/image/daofind_test.cpp).
   double sharp_lo = 0.2;
   double sharp_hi = 1.0;
   // Roundness limits, applied to roundness1 and roundness2 (photutils roundlo/roundhi).

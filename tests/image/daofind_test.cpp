@@ -1,5 +1,6 @@
 #include "image/daofind.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -163,6 +164,67 @@ TEST(Daofind, BadFramesGiveClearResults) {
   }
   const auto bkg = Background::constant(10, 10, 0, 1);
   EXPECT_FALSE(DaofindDetector({}).detect(ImageF(20, 20, 0.0f), bkg).has_value());  // size mismatch
+}
+
+// Issue 3: stars of FWHM ~1 px against the default 3 px kernel. DAOFIND's sharpness of such a star
+// is ~1.25, so photutils' default sharp_hi = 1.0 removes most of them: the cut is DAOFIND's own
+// semantics, not a bug of this port. Measured with photutils' DAOStarFinder (fwhm=3,
+// sigma_radius=2) on the same kind of frame (25 pixel-integrated FWHM 1 px stars, flux 5000 ADU,
+// sky 200): sharpness 0.98-1.41 (median 1.25), 2/25 kept at sharphi=1.0, 25/25 at sharphi=2.0
+// (FWHM 1.5 px: 0.73-0.98, all kept either way). Raising sharp_hi keeps them while
+// hot_pixel_ratio (0.8 of a lone hot pixel's 1/K(0,0) = 2.09, i.e. 1.67) still rejects every hot
+// pixel.
+TEST(Daofind, UndersampledStarsNeedSharpHiAboveOne) {
+  std::mt19937_64 rng(11);
+  const double sigma = 1.0 * test::kSigmaPerFwhm;
+  ImageD mean(400, 400, kSky);
+  std::vector<std::pair<double, double>> truth;
+  std::uniform_real_distribution<double> sub(-0.5, 0.5);
+  for (int k = 0; k < 25; ++k) {
+    const double x = 40 + 80 * (k % 5) + sub(rng), y = 40 + 80 * (k / 5) + sub(rng);
+    // flux 5000 ADU on sky 200: SNR ~ 150, far above threshold
+    test::add_gaussian(mean, 5000.0, x, y, sigma);
+    truth.push_back({x, y});
+  }
+  ImageF im = test::add_noise(mean, kGain, kReadNoise, rng);
+  std::vector<std::pair<int, int>> hot;
+  for (int k = 0; k < 10; ++k) {  // between the stars
+    const int x = 80 + 80 * (k % 4), y = 80 + 80 * (k / 4 % 3);
+    im.at(x, y) += 3000.0f;
+    hot.push_back({x, y});
+  }
+  const auto bkg = *estimate_background(im, {});
+  auto count = [&](const DetectionList& list, int* n_hot) {
+    int found = 0;
+    *n_hot = 0;
+    for (const auto& [x, y] : truth)
+      for (const auto& d : list.stars)
+        if (std::hypot(d.x_px - 1 - x, d.y_px - 1 - y) < 1.5) {
+          ++found;
+          break;
+        }
+    for (const auto& [x, y] : hot)
+      for (const auto& d : list.stars)
+        if (std::hypot(d.x_px - 1 - x, d.y_px - 1 - y) < 1.5) ++*n_hot;
+    return found;
+  };
+  DaofindOptions o;  // fwhm 3 px, sharp_hi 1.0 (photutils)
+  int n_hot = 0;
+  const auto cut = *DaofindDetector(o).detect(im, bkg);
+  // photutils kept 2/25; shape_noise_sigma widens the limit by 3 sigma of the sharpness noise,
+  // which lets a few more through (3 here): allow up to 5.
+  EXPECT_LE(count(cut, &n_hot), 5) << "photutils' sharp_hi = 1 keeps FWHM 1 px stars?";
+  EXPECT_EQ(n_hot, 0);
+  EXPECT_GE(cut.n_rejected_sharp, 20);
+  o.sharp_hi = 2.0;
+  const auto kept = *DaofindDetector(o).detect(im, bkg);
+  EXPECT_EQ(count(kept, &n_hot), 25);
+  EXPECT_EQ(n_hot, 0) << "hot_pixel_ratio must still reject the hot pixels";
+  std::vector<double> sharp;
+  for (const auto& d : kept.stars) sharp.push_back(d.sharpness);
+  std::nth_element(sharp.begin(), sharp.begin() + sharp.size() / 2, sharp.end());
+  // photutils' median 1.25 on its own realisation: within 0.1
+  EXPECT_NEAR(sharp[sharp.size() / 2], 1.25, 0.1);
 }
 
 }  // namespace
