@@ -95,7 +95,9 @@ asio::awaitable<core::Status> SimMount::wait_settled_until(double axis_error_arc
     const std::optional<core::TimePoint> end = mount_.motion_end();
     const std::optional<core::TimePoint> at =
         end ? std::nullopt : mount_.settled_at(axis_error_arcsec);
-    if (at && *at <= now) co_return core::ok();
+    // ex_.now() again: settled_at() is never before the clock's now at its call, which on a
+    // real or scaled clock is later than `now` (comparing with `now` waited out the deadline).
+    if (at && *at <= ex_.now()) co_return core::ok();
     if (now >= deadline)
       co_return core::fail(
           ErrorCode::kTimeout,
