@@ -1,6 +1,7 @@
 // lvmagp demo: the four LVM telescopes at LCO, at once, in one process (issue 7 §6).
 //
-//   lvmagp demo [--out DIR] [--json] [--seed N] [--guide-minutes M] [--amqp URL]
+//   lvmagp demo [--out DIR] [--json] [--seed N] [--guide-minutes M] [--telescopes LIST]
+//               [--amqp URL [--speed X] [--no-spawn]]
 //
 // On the in-process bus and a virtual clock: a simulated observatory (sim/), one TelescopeUnit
 // and one guider actor lvm.<tel>.guider per telescope, and a client that sends each guider, all
@@ -9,14 +10,37 @@
 // with --out, writes DIR/demo.json (the table), DIR/replies.log (every reply on the bus) and
 // DIR/<tel>/lvm.<tel>.guider_<date>.csv (the guide log). --json prints the table as JSON on
 // stdout. Only this report reads the simulator's truth (true best focus, true seeing, true
-// pointing during guiding); the guiders see frames and device status. --amqp is not supported
-// yet (exit 2). Exit status: 0 when every telescope finished its sequence, 1 otherwise.
+// pointing during guiding); the guiders see frames and device status.
+//
+// --amqp URL runs the same units and guider actors in this process against the instrument
+// actors of `lvmagp sim` on RabbitMQ, through the device proxies (devices/proxy_devices.hpp):
+// - the demo spawns `lvmagp sim --amqp URL --telescopes LIST --speed X --start START --seed N
+//   --catalog synthetic --truth-actor --data-dir W/frames` (this executable, /proc/self/exe) as
+//   a child process (W = DIR/sim with --out, else a temporary directory removed at the end;
+//   its output in W/sim.log). It dies with the demo (PR_SET_PDEATHSIG) and is ended by
+//   SIGTERM, then SIGKILL. --no-spawn attaches to a `lvmagp sim --truth-actor` already running
+//   on the broker (default config, shared file system for the frames; its speed and catalog
+//   are used).
+// - Clock: both processes run a core::ScaledClock at speed X (default 10; at 10 the sim's seven
+//   cameras and the four guiders use about one of two cores). The demo asks lvm.sim `clock` for
+//   the simulated time and starts its own ScaledClock there (plus X times half the round trip),
+//   so the two agree to X * (round-trip asymmetry), well under a millisecond of real time.
+// - Truth: the sim process owns it; the report asks lvm.sim (`focus TEL`, `pointing TEL`,
+//   apps/lvmagp/demo_truth.hpp). No unit, proxy or guider talks to lvm.sim.
+// - Frames: the agcam actors write FITS files the camera proxies read; the demo deletes those
+//   older than 20 s of real time (a 15-minute run would otherwise leave ~1300 frames).
+// Table, demo.json and --json are as in-process ("transport": "amqp"; virtual_seconds is the
+// simulated time). No broker URL or no broker: exit 4 (as `lvmagp send`); the sim child exiting
+// early: its status and log tail, exit 1.
+// Exit status: 0 when every telescope finished its sequence, 1 otherwise, 2 bad arguments.
 #include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iomanip>
 #include <map>
 #include <memory>
@@ -25,6 +49,8 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <unistd.h>
 
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
@@ -45,11 +71,13 @@
 #include "core/observed.hpp"
 #include "core/site.hpp"
 #include "core/time.hpp"
+#include "devices/proxy_devices.hpp"
 #include "devices/sim_drivers.hpp"
+#include "lvmagp/actor_cli.hpp"
+#include "lvmagp/child_process.hpp"
 #include "lvmagp/commands.hpp"
+#include "lvmagp/demo_truth.hpp"
 #include "sim/observatory.hpp"
-#include "sim/renderer.hpp"
-#include "sim/truth.hpp"
 
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"  // GCC 12 false positive (asio frames)
@@ -64,6 +92,9 @@ struct DemoOptions {
   std::string out;
   bool json = false;
   std::string amqp;
+  double speed = 10.0;  // --amqp: simulated seconds per real second
+  bool no_spawn = false;
+  std::vector<std::string> telescopes = {"sci", "skye", "skyw", "spec"};
   std::uint64_t seed = 1;
   double guide_minutes = 15.0;
   double guide_exptime_s = 5.0;
@@ -76,9 +107,6 @@ core::Duration secs(double s) {
 }
 double seconds_between(core::TimePoint a, core::TimePoint b) {
   return std::chrono::duration<double>(b - a).count();
-}
-Json finite_or_null(double v) {
-  return std::isfinite(v) ? Json(v) : Json(nullptr);
 }
 
 struct Telescope {
@@ -97,16 +125,18 @@ struct Telescope {
 };
 
 struct Demo {
-  core::VirtualClock clock;
+  std::unique_ptr<core::Clock> clock;  // VirtualClock in-process, ScaledClock with --amqp
   actor::Executor ex;
   actor::InProcessBus bus;
   std::shared_ptr<const astrometry::Catalog> catalog;
-  std::unique_ptr<sim::SimulatedObservatory> obs;
+  std::unique_ptr<sim::SimulatedObservatory> obs;  // in-process only (else the truth is lvm.sim's)
+  core::ObservatoryConfig config;
   std::unique_ptr<actor::Transport> client_transport;
   std::unique_ptr<actor::Client> client;
   std::vector<Telescope> tels;
   std::ofstream log;
-  explicit Demo(core::TimePoint t0) : clock(t0), ex(clock) {}
+  explicit Demo(std::unique_ptr<core::Clock> c) : clock(std::move(c)), ex(*clock) {}
+  core::TimePoint now() const { return clock->now(); }
 };
 
 core::Result<core::SkyPosition> icrs_at(double az_deg, double alt_deg, core::TimePoint when) {
@@ -118,32 +148,47 @@ core::Result<core::SkyPosition> icrs_at(double az_deg, double alt_deg, core::Tim
       core::ObservingConditions::for_site(site));
 }
 
-// FWHM (arcsec) of the simulator's true PSF (Moffat seeing * defocus disc) at a defocus.
-double true_fwhm_arcsec(const sim::SimulatedObservatory& obs, double defocus_dt,
-                        double seeing_arcsec) {
-  auto renderer = sim::Renderer::create(obs.options().camera.model);
-  if (!renderer) return std::nan("");
-  sim::RenderOptions ro;
-  ro.seeing_fwhm_arcsec = seeing_arcsec;
-  ro.moffat_beta = obs.options().camera.moffat_beta;
-  ro.focus_offset_dt = defocus_dt;
-  auto psf = renderer->psf_for(ro);
-  if (!psf) return std::nan("");
-  double peak = 0.0, last = 0.0;
-  for (double r = 0.0; r < psf->radius_px(); r += 0.002) peak = std::max(peak, psf->profile(r));
-  for (double r = 0.0; r < psf->radius_px(); r += 0.002)
-    if (psf->profile(r) >= 0.5 * peak) last = r;
-  return 2.0 * last * obs.options().camera.model.plate_scale_arcsec_per_px();
+// A truth query to lvm.sim (--amqp): the keyword `key` of its `:` reply, or nullopt.
+asio::awaitable<std::optional<Json>> ask_truth(Demo& d, std::string cmd, const char* key) {
+  actor::SendOptions so;
+  so.time_limit_s = 30.0;
+  auto op = d.client->send_command(demo_truth::kTruthActor, cmd, std::move(so));
+  actor::CommandResult r = co_await std::move(op);
+  const Json* k = r.keyword(key);
+  if (!r.ok() || k == nullptr) co_return std::nullopt;
+  co_return *k;
+}
+
+// The simulator's true focus now (demo_truth::focus's keys), in-process or from lvm.sim.
+asio::awaitable<Json> focus_truth(Demo& d, const Telescope& t) {
+  if (d.obs) {
+    auto f = demo_truth::focus(*d.obs, t.name, d.now());
+    co_return f ? *f : Json::object();
+  }
+  auto op = ask_truth(d, "focus " + t.name, "focus_truth");
+  auto f = co_await std::move(op);
+  co_return f ? *f : Json::object();
 }
 
 // True pointing error at the IFU centre (target - true), on-sky arcsec (east, north).
-std::optional<std::array<double, 2>> true_error(Demo& d, Telescope& t) {
-  auto* tel = *d.obs->telescope(t.name);
-  auto m = sim::TruthAccess::mount(*tel->mount, d.clock.now());
-  if (!m) return std::nullopt;
-  const core::SkyPosition p = m->true_j2000;
-  return std::array<double, 2>{(p.ra - t.target.ra).wrap_pm180().arcsec() * t.target.dec.cos(),
-                               (p.dec - t.target.dec).arcsec()};
+asio::awaitable<std::optional<std::array<double, 2>>> true_error(Demo& d, Telescope& t) {
+  std::optional<core::SkyPosition> p;
+  if (d.obs) {
+    if (auto m = demo_truth::pointing(*d.obs, t.name, d.now())) p = *m;
+  } else {
+    auto op = ask_truth(d, "pointing " + t.name, "pointing");
+    auto j = co_await std::move(op);
+    if (j && (*j)["ra_deg"].is_number() && (*j)["dec_deg"].is_number())
+      p = core::SkyPosition{core::Angle::from_deg((*j)["ra_deg"].get<double>()),
+                            core::Angle::from_deg((*j)["dec_deg"].get<double>())};
+  }
+  if (!p) co_return std::nullopt;
+  co_return std::array<double, 2>{(p->ra - t.target.ra).wrap_pm180().arcsec() * t.target.dec.cos(),
+                                  (p->dec - t.target.dec).arcsec()};
+}
+
+Json get(const Json& o, const char* key) {
+  return o.is_object() && o.contains(key) ? o[key] : Json(nullptr);
 }
 
 asio::awaitable<actor::CommandResult> send(Demo& d, const std::string& actor_name,
@@ -163,7 +208,8 @@ asio::awaitable<void> sample_truth(Demo& d, Telescope& t) {
     std::array<double, 2> sum{0.0, 0.0};
     int n = 0;
     for (int i = 0; i < kPerWindow && t.guiding; ++i) {
-      if (auto e = true_error(d, t)) {
+      auto te = true_error(d, t);
+      if (auto e = co_await std::move(te)) {
         sum[0] += (*e)[0];
         sum[1] += (*e)[1];
         ++n;
@@ -177,7 +223,6 @@ asio::awaitable<void> sample_truth(Demo& d, Telescope& t) {
 
 asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o) {
   const std::string guider = fmt::format("lvm.{}.guider", t.name);
-  auto* tel = *d.obs->telescope(t.name);
   // Point at the field first (what gort does before focusing), derotating it.
   {
     auto g = t.unit->devices().mount->goto_ra_dec_j2000(t.target);
@@ -198,22 +243,17 @@ asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o)
   // 1. autofocus around where the focuser stands.
   const std::string fcmd = fmt::format("focus -t {}", o.focus_exptime_s);
   actor::CommandResult f = co_await send(d, guider, fcmd);
-  const double bench = d.obs->weather_at(d.clock.now()).bench_temperature_degc;
-  const double true_dt = sim::TruthAccess::focuser_true_best_focus_dt(*tel->focuser, bench);
-  auto scene =
-      sim::TruthAccess::camera_scene(*d.obs, t.name, tel->config.cameras.front(), d.clock.now());
-  const double seeing = scene ? scene->seeing_fwhm_arcsec : std::nan("");
-  t.focus["true_dt"] = true_dt;
-  t.focus["fwhm_min_true_arcsec"] = finite_or_null(true_fwhm_arcsec(*d.obs, 0.0, seeing));
+  auto ftop = focus_truth(d, t);
+  const Json truth = co_await std::move(ftop);
+  t.focus["true_dt"] = get(truth, "true_dt");
+  t.focus["fwhm_min_true_arcsec"] = get(truth, "fwhm_min_true_arcsec");
   if (const Json* best = f.keyword("best_focus"); f.ok() && best) {
     t.focus["best_dt"] = (*best)["focus"];
     t.focus["fwhm_at_best_arcsec"] = (*best)["fwhm"];
     t.focus["r2"] = (*best)["r2"];
     t.focus["sweeps"] = (*best)["sweeps"];
-    auto defocus = sim::TruthAccess::defocus_dt(*d.obs, t.name, d.clock.now());
-    if (defocus)
-      t.focus["fwhm_true_at_final_arcsec"] =
-          finite_or_null(true_fwhm_arcsec(*d.obs, *defocus, seeing));
+    if (!get(truth, "fwhm_true_at_final_arcsec").is_null())
+      t.focus["fwhm_true_at_final_arcsec"] = truth["fwhm_true_at_final_arcsec"];
   } else {
     t.focus["best_dt"] = nullptr;
     t.focus["fwhm_at_best_arcsec"] = nullptr;
@@ -223,10 +263,10 @@ asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o)
   std::string acmd = fmt::format("acquire {:.6f} {:.6f} 0 -t {}", t.target.ra.deg(),
                                  t.target.dec.deg(), o.guide_exptime_s);
   if (!t.fiber.empty()) acmd += " --fiber " + t.fiber;
-  const core::TimePoint a0 = d.clock.now();
+  const core::TimePoint a0 = d.now();
   actor::CommandResult a = co_await send(d, guider, acmd);
   const auto& last_acq = t.guider->last_acquisition();
-  t.acquisition["seconds"] = seconds_between(a0, d.clock.now());
+  t.acquisition["seconds"] = seconds_between(a0, d.now());
   if (last_acq) {
     t.acquisition["iterations"] = last_acq->corrections;
     t.acquisition["seconds"] = last_acq->seconds;
@@ -242,7 +282,8 @@ asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o)
   }
   if (!a.ok()) t.acquisition["error"] = a.error_text();
   if (t.fiber.empty()) {
-    if (auto e = true_error(d, t))
+    auto te = true_error(d, t);
+    if (auto e = co_await std::move(te))
       t.acquisition["true_final_error_arcsec"] = std::hypot((*e)[0], (*e)[1]);
   }
   // 3. guide the exposure.
@@ -290,12 +331,11 @@ std::string cell(const Json& v, int decimals) {
   if (v.is_null()) return "-";
   return v.dump();
 }
-Json get(const Json& o, const char* key) {
-  return o.contains(key) ? o[key] : Json(nullptr);
-}
 
 void print_table(std::ostream& out, const Json& report) {
-  out << fmt::format("lvmagp demo: 4 telescopes at LCO, {:.1f} s wall, {:.0f} s virtual\n",
+  out << fmt::format("lvmagp demo: {} telescopes at LCO{}, {:.1f} s wall, {:.0f} s virtual\n",
+                     report["telescopes"].size(),
+                     report.value("transport", "") == "amqp" ? " over RabbitMQ" : "",
                      report["wall_seconds"].get<double>(), report["virtual_seconds"].get<double>());
   for (const auto& [name, t] : report["telescopes"].items()) {
     out << fmt::format("\n{} ({})\n", name, t["role"].get<std::string>());
@@ -322,76 +362,56 @@ void print_table(std::ostream& out, const Json& report) {
   }
 }
 
-int run_demo(const DemoOptions& o, Context& ctx) {
-  const auto wall0 = std::chrono::steady_clock::now();  // the report's wall time (app layer)
-  if (!o.amqp.empty()) {
-    ctx.err << "lvmagp demo: --amqp is not supported yet (the demo runs on the in-process bus)\n";
-    return 2;
+// Targets 30 s after t0: sci a science field, skye/skyw sky fields, spec the brightest star (a
+// "standard") near its pointing, on fiber P1-1.
+struct Plan {
+  const char* name;
+  const char* role;
+  double az, alt;
+};
+constexpr Plan kPlans[] = {{"sci", "science field", 150.0, 65.0},
+                           {"skye", "sky field east", 80.0, 50.0},
+                           {"skyw", "sky field west", 280.0, 50.0},
+                           {"spec", "standard star on P1-1", 210.0, 60.0}};
+
+using DevicesFor = std::function<core::Result<devices::TelescopeDevices>(const std::string& tel)>;
+using ConnectFor =
+    std::function<core::Result<std::unique_ptr<actor::Transport>>(const std::string& name)>;
+
+core::Status fail_with(const std::string& what, const core::Error& e) {
+  return core::fail(e.code, what + e.message);
+}
+
+// The demo's client, then per chosen telescope its target, unit (over `devices_for`) and guider
+// actor (on a connection from `connect`); d.catalog and d.config are set.
+core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
+                              const DevicesFor& devices_for, const ConnectFor& connect) {
+  auto ct = connect("lvmagp.demo");
+  if (!ct) return fail_with("client: ", ct.error());
+  d.client_transport = std::move(*ct);
+  actor::ClientOptions co;
+  co.name = "lvmagp.demo";
+  co.seed = o.seed;
+  auto client = actor::Client::create(co, *d.client_transport, d.ex);
+  if (!client) return fail_with("client: ", client.error());
+  d.client = std::move(*client);
+  if (d.log) {
+    d.client->set_reply_listener([&d](const actor::Reply& r) {
+      if (r.sender == demo_truth::kTruthActor) return;  // the report's own questions
+      d.log << r.sender << " " << actor::to_char(r.code) << " " << actor::dump_json(r.keywords)
+            << "\n";
+    });
   }
-  if (!(o.guide_minutes > 0.0) || !(o.guide_exptime_s > 0.0) || !(o.focus_exptime_s > 0.0)) {
-    ctx.err << "lvmagp demo: --guide-minutes and the exposure times must be > 0\n";
-    return 2;
-  }
-  auto start = core::Time::from_iso(o.start);
-  if (!start) {
-    ctx.err << "lvmagp demo: --start: " << start.error().message << "\n";
-    return 2;
-  }
-  auto t0 = start->to_time_point();
-  if (!t0) {
-    ctx.err << "lvmagp demo: --start: " << t0.error().message << "\n";
-    return 2;
-  }
-  Demo d(*t0);
-  if (!o.out.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(o.out, ec);
-    if (ec) {
-      ctx.err << "lvmagp demo: cannot create " << o.out << ": " << ec.message() << "\n";
-      return 2;
-    }
-    d.log.open(std::filesystem::path(o.out) / "replies.log");
-  }
-  auto cat = astrometry::SyntheticCatalog::create({});
-  if (!cat) {
-    ctx.err << "lvmagp demo: catalog: " << cat.error().message << "\n";
-    return 1;
-  }
-  d.catalog = *cat;
-  sim::SimulatedObservatoryOptions so;
-  so.seed = o.seed;
-  auto obs =
-      sim::SimulatedObservatory::create(core::default_observatory_config(), so, d.clock, d.catalog);
-  if (!obs) {
-    ctx.err << "lvmagp demo: observatory: " << obs.error().message << "\n";
-    return 1;
-  }
-  d.obs = std::move(*obs);
   auto solver = astrometry::make_solver(astrometry::SolverBackend::kBuiltin, d.catalog);
-  if (!solver) {
-    ctx.err << "lvmagp demo: solver: " << solver.error().message << "\n";
-    return 1;
-  }
-  // Targets 30 s after the start: sci a science field, skye/skyw sky fields, spec the brightest
-  // star (a "standard") near its pointing, on fiber P1-1.
-  struct Plan {
-    const char* name;
-    const char* role;
-    double az, alt;
-  };
-  const Plan plans[] = {{"sci", "science field", 150.0, 65.0},
-                        {"skye", "sky field east", 80.0, 50.0},
-                        {"skyw", "sky field west", 280.0, 50.0},
-                        {"spec", "standard star on P1-1", 210.0, 60.0}};
-  for (const Plan& p : plans) {
+  if (!solver) return fail_with("solver: ", solver.error());
+  const std::vector<std::string>& chosen = o.telescopes;
+  for (const Plan& p : kPlans) {
+    if (std::find(chosen.begin(), chosen.end(), p.name) == chosen.end()) continue;
     Telescope t;
     t.name = p.name;
     t.role = p.role;
-    auto target = icrs_at(p.az, p.alt, *t0 + secs(30));
-    if (!target) {
-      ctx.err << "lvmagp demo: target: " << target.error().message << "\n";
-      return 1;
-    }
+    auto target = icrs_at(p.az, p.alt, t0 + secs(30));
+    if (!target) return fail_with("target: ", target.error());
     t.target = *target;
     if (t.name == "spec") {
       astrometry::ConeQuery q{target->ra.deg(), target->dec.deg(), 1.0, 9.0};
@@ -404,88 +424,62 @@ int run_demo(const DemoOptions& o, Context& ctx) {
       }
       t.fiber = "P1-1";
     }
-    auto devs = devices::make_sim_devices(*d.obs, d.ex, t.name);
-    if (!devs) {
-      ctx.err << "lvmagp demo: devices: " << devs.error().message << "\n";
-      return 1;
-    }
-    auto unit =
-        agp::TelescopeUnit::create(std::move(*devs), d.obs->config(), d.ex, *solver, d.catalog);
-    if (!unit) {
-      ctx.err << "lvmagp demo: " << t.name << ": " << unit.error().message << "\n";
-      return 1;
-    }
+    auto devs = devices_for(t.name);
+    if (!devs) return fail_with("devices: ", devs.error());
+    auto unit = agp::TelescopeUnit::create(std::move(*devs), d.config, d.ex, *solver, d.catalog);
+    if (!unit) return fail_with(t.name + ": ", unit.error());
     t.unit = std::move(*unit);
-    t.transport = d.bus.connect("lvm." + t.name + ".guider");
+    auto gt = connect("lvm." + t.name + ".guider");
+    if (!gt) return fail_with(t.name + ": ", gt.error());
+    t.transport = std::move(*gt);
     agp::GuiderActorOptions go;
     if (!o.out.empty()) go.products_dir = (std::filesystem::path(o.out) / t.name).string();
     auto g = agp::GuiderActor::create(*t.unit, *t.transport, go);
-    if (!g) {
-      ctx.err << "lvmagp demo: " << t.name << ": " << g.error().message << "\n";
-      return 1;
-    }
+    if (!g) return fail_with(t.name + ": ", g.error());
     t.guider = std::move(*g);
     d.tels.push_back(std::move(t));
   }
-  d.client_transport = d.bus.connect("lvmagp.demo");
-  actor::ClientOptions co;
-  co.name = "lvmagp.demo";
-  co.seed = o.seed;
-  auto client = actor::Client::create(co, *d.client_transport, d.ex);
-  if (!client) {
-    ctx.err << "lvmagp demo: client: " << client.error().message << "\n";
-    return 1;
+  if (d.tels.empty()) return core::fail(core::ErrorCode::kInvalidArgument, "--telescopes: none");
+  return core::ok();
+}
+
+// Starts the guiders and the client, then every telescope's sequence.
+asio::awaitable<void> start_all(Demo& d, const DemoOptions& o, bool& started,
+                                std::string& start_error) {
+  for (auto& t : d.tels) {
+    auto op = t.guider->start();
+    if (auto st = co_await std::move(op); !st) {
+      start_error = t.name + " guider: " + st.error().message;
+      co_return;
+    }
   }
-  d.client = std::move(*client);
-  if (d.log) {
-    d.client->set_reply_listener([&d](const actor::Reply& r) {
-      d.log << r.sender << " " << actor::to_char(r.code) << " " << actor::dump_json(r.keywords)
-            << "\n";
-    });
+  auto op = d.client->start();
+  if (auto st = co_await std::move(op); !st) {
+    start_error = "client: " + st.error().message;
+    co_return;
   }
-  bool started = false;
-  std::string start_error;
-  asio::co_spawn(
-      d.ex.io(),
-      [&]() -> asio::awaitable<void> {
-        for (auto& t : d.tels) {
-          auto op = t.guider->start();
-          if (auto st = co_await std::move(op); !st) {
-            start_error = st.error().message;
-            co_return;
-          }
-        }
-        auto op = d.client->start();
-        if (auto st = co_await std::move(op); !st) {
-          start_error = st.error().message;
-          co_return;
-        }
-        started = true;
-        for (auto& t : d.tels)
-          asio::co_spawn(d.ex.io(), run_telescope(d, t, o), [](std::exception_ptr) {});
-      },
-      [](std::exception_ptr) {});
-  // Discrete-event time, a virtual second at a time (the K-mirror trajectories never end).
-  const core::TimePoint limit = *t0 + secs(o.guide_minutes * 60.0 + 3600.0);
-  auto all_done = [&] {
-    for (const auto& t : d.tels)
-      if (!t.done) return false;
-    return true;
-  };
-  while (d.clock.now() < limit) {
-    d.ex.run_virtual(d.clock, d.clock.now() + secs(1.0));
-    if (!start_error.empty() || (started && all_done())) break;
-  }
-  if (!start_error.empty()) {
-    ctx.err << "lvmagp demo: " << start_error << "\n";
-    return 1;
-  }
+  started = true;
+  for (auto& t : d.tels)
+    asio::co_spawn(d.ex.io(), run_telescope(d, t, o), [](std::exception_ptr) {});
+}
+
+bool all_done(const Demo& d) {
+  for (const auto& t : d.tels)
+    if (!t.done) return false;
+  return true;
+}
+
+// The report (table or JSON on ctx.out, DIR/demo.json); the exit status.
+int report(Demo& d, const DemoOptions& o, Context& ctx, std::chrono::steady_clock::time_point wall0,
+           core::TimePoint t0) {
   Json report;
   report["wall_seconds"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  report["virtual_seconds"] = seconds_between(*t0, d.clock.now());
+  report["virtual_seconds"] = seconds_between(t0, d.now());
   report["seed"] = o.seed;
   report["guide_minutes"] = o.guide_minutes;
+  report["transport"] = o.amqp.empty() ? "in-process" : "amqp";
+  if (!o.amqp.empty()) report["speed"] = o.speed;
   Json tels = Json::object();
   bool ok = true;
   for (auto& t : d.tels) {
@@ -495,7 +489,7 @@ int run_demo(const DemoOptions& o, Context& ctx) {
            {"acquisition", t.acquisition},
            {"guide", t.guide}};
     if (!t.fiber.empty()) j["fiber"] = t.fiber;
-    if (!t.done) t.error = "did not finish within the time limit";
+    if (!t.done && t.error.empty()) t.error = "did not finish within the time limit";
     if (!t.error.empty()) {
       j["error"] = t.error;
       ok = false;
@@ -514,6 +508,328 @@ int run_demo(const DemoOptions& o, Context& ctx) {
   return ok ? 0 : 1;
 }
 
+// --- --amqp: the same units and guiders against `lvmagp sim` on RabbitMQ -------------------
+
+bool known_telescopes(const std::vector<std::string>& names, std::ostream& err) {
+  for (const std::string& name : names) {
+    if (std::none_of(std::begin(kPlans), std::end(kPlans),
+                     [&](const Plan& p) { return name == p.name; })) {
+      err << "lvmagp demo: --telescopes: unknown telescope '" << name
+          << "' (sci, skye, skyw, spec)\n";
+      return false;
+    }
+  }
+  return !names.empty();
+}
+
+std::string log_tail(const std::filesystem::path& p, std::size_t lines) {
+  std::ifstream in(p);
+  std::vector<std::string> all;
+  for (std::string line; std::getline(in, line);) all.push_back(line);
+  std::string out;
+  for (std::size_t i = all.size() > lines ? all.size() - lines : 0; i < all.size(); ++i)
+    out += "  " + all[i] + "\n";
+  return out;
+}
+
+// What lvm.sim's `clock` said, and when (steady time, half-way through the round trip).
+struct SimClock {
+  core::TimePoint sim_time;
+  std::chrono::steady_clock::time_point at;
+  double speed = 1.0;
+  std::string catalog;
+  // The simulated time now, extrapolated at `speed`.
+  core::TimePoint now() const {
+    return sim_time +
+           secs(speed *
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - at).count());
+  }
+};
+
+// Asks lvm.sim for its clock over `transport` (on a real-time executor), every 0.5 s until it
+// answers, `limit_s` passes, or `dead()` returns a reason (the sim child ended).
+core::Result<SimClock> query_sim_clock(core::Clock& real, actor::Transport& transport,
+                                       double limit_s, const std::function<std::string()>& dead) {
+  actor::Executor ex(real);
+  actor::ClientOptions co;
+  co.name = "lvmagp.demo.clock";
+  co.track_models = false;
+  auto client = actor::Client::create(co, transport, ex);
+  if (!client) return tl::unexpected(client.error());
+  core::Result<SimClock> result =
+      core::fail(core::ErrorCode::kTimeout,
+                 fmt::format("no answer from {} within {} s", demo_truth::kTruthActor, limit_s));
+  asio::co_spawn(
+      ex.io(),
+      [&]() -> asio::awaitable<void> {
+        auto sop = (*client)->start(10.0);
+        if (auto st = co_await std::move(sop); !st) {
+          result = tl::unexpected(st.error());
+          ex.stop();
+          co_return;
+        }
+        const auto end = std::chrono::steady_clock::now() + secs(limit_s);
+        while (std::chrono::steady_clock::now() < end) {
+          if (std::string why = dead(); !why.empty()) {
+            result = core::fail(core::ErrorCode::kUnavailable, why);
+            break;
+          }
+          actor::SendOptions so;
+          so.time_limit_s = 2.0;
+          const auto t1 = std::chrono::steady_clock::now();
+          auto op = (*client)->send_command(demo_truth::kTruthActor, "clock", std::move(so));
+          actor::CommandResult r = co_await std::move(op);
+          const auto t2 = std::chrono::steady_clock::now();
+          const Json* k = r.keyword("sim_clock");
+          if (r.ok() && k != nullptr && (*k)["time_unix_ns"].is_number_integer() &&
+              (*k)["speed"].is_number()) {
+            SimClock c;
+            c.sim_time =
+                core::TimePoint(std::chrono::nanoseconds((*k)["time_unix_ns"].get<std::int64_t>()));
+            c.at = t1 + (t2 - t1) / 2;
+            c.speed = (*k)["speed"].get<double>();
+            c.catalog = k->value("catalog", "default");
+            result = c;
+            break;
+          }
+          auto wait = actor::sleep_for(ex, secs(0.5));
+          co_await std::move(wait);
+        }
+        ex.stop();
+      },
+      [](std::exception_ptr) {});
+  ex.run();
+  return result;
+}
+
+// Deletes the agcam frames under `dir` written more than 20 s (real time) ago: the proxies read
+// each frame as soon as its expose finishes.
+void prune_frames(const std::filesystem::path& dir) {
+  std::error_code ec;
+  const auto cutoff = std::filesystem::file_time_type::clock::now() - std::chrono::seconds(20);
+  for (auto it = std::filesystem::recursive_directory_iterator(dir, ec);
+       !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
+    if (!it->is_regular_file(ec) || it->path().extension() != ".fits") continue;
+    if (it->last_write_time(ec) < cutoff) std::filesystem::remove(it->path(), ec);
+  }
+}
+
+int run_demo_amqp(const DemoOptions& opts, Context& ctx,
+                  std::chrono::steady_clock::time_point wall0) {
+  DemoOptions o = opts;
+  const std::string url = o.no_spawn ? actor_cli::broker_url(o.amqp) : o.amqp;
+  if (url.empty()) {
+    ctx.err << actor_cli::no_broker_message("demo") << "\n";
+    return actor_cli::kExitCannotConnect;
+  }
+  // The broker first (exit 4 without one, before anything is spawned).
+  core::RealClock real;
+  std::string error;
+  auto probe = actor_cli::connect(real, url, "lvmagp.demo.clock", 10.0, &error);
+  if (!probe) {
+    ctx.err << "lvmagp demo: " << error << "\n";
+    return actor_cli::kExitCannotConnect;
+  }
+  // The sim child's directory: its log and the agcam frames.
+  std::filesystem::path work;
+  bool remove_work = false;
+  if (!o.out.empty()) {
+    work = std::filesystem::path(o.out) / "sim";
+  } else {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "lvmagp-demo-XXXXXX").string();
+    if (mkdtemp(tmpl.data()) == nullptr) {
+      ctx.err << "lvmagp demo: mkdtemp failed\n";
+      return 1;
+    }
+    work = tmpl;
+    remove_work = true;
+  }
+  struct RemoveWork {
+    std::filesystem::path dir;
+    bool whole;
+    ~RemoveWork() {
+      std::error_code ec;
+      std::filesystem::remove_all(whole ? dir : dir / "frames", ec);
+    }
+  } cleanup{work, remove_work};
+  const std::filesystem::path frames = work / "frames", sim_log = work / "sim.log";
+  std::unique_ptr<ChildProcess> child;
+  if (!o.no_spawn) {
+    std::error_code ec;
+    std::filesystem::create_directories(frames, ec);
+    char self[4096];
+    const ssize_t n = readlink("/proc/self/exe", self, sizeof(self) - 1);
+    if (ec || n <= 0) {
+      ctx.err << "lvmagp demo: cannot prepare " << work.string() << " or find this executable\n";
+      return 1;
+    }
+    std::string tels;
+    for (const auto& t : o.telescopes) tels += (tels.empty() ? "" : ",") + t;
+    auto c = ChildProcess::spawn({std::string(self, static_cast<std::size_t>(n)), "sim", "--amqp",
+                                  url, "--telescopes", tels, "--speed", fmt::format("{}", o.speed),
+                                  "--start", o.start, "--seed", std::to_string(o.seed), "--catalog",
+                                  "synthetic", "--truth-actor", "--data-dir", frames.string()},
+                                 sim_log.string());
+    if (!c) {
+      ctx.err << "lvmagp demo: cannot start lvmagp sim: " << c.error().message << "\n";
+      return 1;
+    }
+    child = std::move(*c);
+  }
+  auto child_dead = [&]() -> std::string {
+    if (!child) return "";
+    auto st = child->exit_status();
+    if (!st) return "";
+    return fmt::format("lvmagp sim (pid {}) exited with status {}; {} ends:\n{}", child->pid(), *st,
+                       sim_log.string(), log_tail(sim_log, 20));
+  };
+  // Agree on the simulated time: ask lvm.sim (the sim starts it after every instrument actor).
+  auto sc = query_sim_clock(real, *probe, o.no_spawn ? 30.0 : 120.0, child_dead);
+  probe.reset();
+  if (!sc) {
+    ctx.err << "lvmagp demo: " << sc.error().message
+            << (o.no_spawn ? " (is `lvmagp sim --amqp URL --truth-actor` running?)" : "") << "\n";
+    return 1;
+  }
+  o.speed = sc->speed;
+  const core::TimePoint now = sc->now();
+  Demo d(std::make_unique<core::ScaledClock>(now, sc->speed));
+  const core::TimePoint t0 = d.now();
+  if (!o.out.empty()) d.log.open(std::filesystem::path(o.out) / "replies.log");
+  if (sc->catalog == "synthetic") {
+    auto cat = astrometry::SyntheticCatalog::create({});
+    if (cat) d.catalog = *cat;
+  } else {
+    auto cat = astrometry::default_catalog({});
+    if (cat) d.catalog = cat->catalog;
+  }
+  if (!d.catalog) {
+    ctx.err << "lvmagp demo: catalog " << sc->catalog << " did not load\n";
+    return 1;
+  }
+  d.config = core::default_observatory_config();
+  auto st = setup_telescopes(
+      d, o, t0,
+      [&d](const std::string& tel) {
+        return devices::make_proxy_devices(*d.client, d.ex, d.config, tel);
+      },
+      [&d, &url](const std::string& name) -> core::Result<std::unique_ptr<actor::Transport>> {
+        std::string why;
+        auto t = actor_cli::connect(*d.clock, url, name, 10.0, &why);
+        if (!t) return core::fail(core::ErrorCode::kUnavailable, why);
+        return std::unique_ptr<actor::Transport>(std::move(t));
+      });
+  if (!st) {
+    ctx.err << "lvmagp demo: " << st.error().message << "\n";
+    return 1;
+  }
+  bool started = false;
+  std::string start_error, fatal;
+  asio::co_spawn(d.ex.io(), start_all(d, o, started, start_error), [](std::exception_ptr) {});
+  // Once a real second: done? the sim child alive? the time limit? stale frames.
+  const core::TimePoint limit = t0 + secs(o.guide_minutes * 60.0 + 3600.0);
+  asio::co_spawn(
+      d.ex.io(),
+      [&]() -> asio::awaitable<void> {
+        for (int tick = 0;; ++tick) {
+          auto op = actor::sleep_for(d.ex, secs(o.speed));
+          co_await std::move(op);
+          if (std::string why = child_dead(); !why.empty()) fatal = why;
+          if (!fatal.empty() || !start_error.empty() || (started && all_done(d)) || d.now() > limit)
+            break;
+          if (child && tick % 5 == 4) prune_frames(frames);
+        }
+        d.ex.stop();
+      },
+      [](std::exception_ptr) {});
+  d.ex.run();
+  if (!start_error.empty() || !fatal.empty()) {
+    ctx.err << "lvmagp demo: " << (fatal.empty() ? start_error : fatal) << "\n";
+    if (!fatal.empty()) {
+      for (auto& t : d.tels)
+        if (!t.done) t.error = "lvmagp sim exited";
+      report(d, o, ctx, wall0, t0);
+    }
+    return 1;
+  }
+  return report(d, o, ctx, wall0, t0);
+}
+
+int run_demo(const DemoOptions& o, Context& ctx) {
+  const auto wall0 = std::chrono::steady_clock::now();  // the report's wall time (app layer)
+  if (!(o.guide_minutes > 0.0) || !(o.guide_exptime_s > 0.0) || !(o.focus_exptime_s > 0.0)) {
+    ctx.err << "lvmagp demo: --guide-minutes and the exposure times must be > 0\n";
+    return 2;
+  }
+  if (!(o.speed > 0.0)) {
+    ctx.err << "lvmagp demo: --speed " << o.speed << " must be > 0\n";
+    return 2;
+  }
+  auto start = core::Time::from_iso(o.start);
+  if (!start) {
+    ctx.err << "lvmagp demo: --start: " << start.error().message << "\n";
+    return 2;
+  }
+  auto t0 = start->to_time_point();
+  if (!t0) {
+    ctx.err << "lvmagp demo: --start: " << t0.error().message << "\n";
+    return 2;
+  }
+  if (!o.out.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(o.out, ec);
+    if (ec) {
+      ctx.err << "lvmagp demo: cannot create " << o.out << ": " << ec.message() << "\n";
+      return 2;
+    }
+  }
+  if (!known_telescopes(o.telescopes, ctx.err)) return 2;
+  if (!o.amqp.empty() || o.no_spawn) return run_demo_amqp(o, ctx, wall0);
+  Demo d(std::make_unique<core::VirtualClock>(*t0));
+  if (!o.out.empty()) d.log.open(std::filesystem::path(o.out) / "replies.log");
+  auto cat = astrometry::SyntheticCatalog::create({});
+  if (!cat) {
+    ctx.err << "lvmagp demo: catalog: " << cat.error().message << "\n";
+    return 1;
+  }
+  d.catalog = *cat;
+  sim::SimulatedObservatoryOptions so;
+  so.seed = o.seed;
+  auto obs = sim::SimulatedObservatory::create(core::default_observatory_config(), so, *d.clock,
+                                               d.catalog);
+  if (!obs) {
+    ctx.err << "lvmagp demo: observatory: " << obs.error().message << "\n";
+    return 1;
+  }
+  d.obs = std::move(*obs);
+  d.config = d.obs->config();
+  auto st = setup_telescopes(
+      d, o, *t0,
+      [&d](const std::string& tel) { return devices::make_sim_devices(*d.obs, d.ex, tel); },
+      [&d](const std::string& name) -> core::Result<std::unique_ptr<actor::Transport>> {
+        return d.bus.connect(name);
+      });
+  if (!st) {
+    ctx.err << "lvmagp demo: " << st.error().message << "\n";
+    return 1;
+  }
+  bool started = false;
+  std::string start_error;
+  asio::co_spawn(d.ex.io(), start_all(d, o, started, start_error), [](std::exception_ptr) {});
+  // Discrete-event time, a virtual second at a time (the K-mirror trajectories never end).
+  auto& vclock = static_cast<core::VirtualClock&>(*d.clock);
+  const core::TimePoint limit = *t0 + secs(o.guide_minutes * 60.0 + 3600.0);
+  while (vclock.now() < limit) {
+    d.ex.run_virtual(vclock, vclock.now() + secs(1.0));
+    if (!start_error.empty() || (started && all_done(d))) break;
+  }
+  if (!start_error.empty()) {
+    ctx.err << "lvmagp demo: " << start_error << "\n";
+    return 1;
+  }
+  return report(d, o, ctx, wall0, *t0);
+}
+
 }  // namespace
 
 void add_demo_command(CLI::App& app, Context& ctx) {
@@ -522,7 +838,17 @@ void add_demo_command(CLI::App& app, Context& ctx) {
       "demo", "Autofocus, acquisition and guiding on the four simulated LVM telescopes at once");
   cmd->add_option("--out", o->out, "directory for demo.json, replies.log and guide logs");
   cmd->add_flag("--json", o->json, "print the table as JSON");
-  cmd->add_option("--amqp", o->amqp, "run against RabbitMQ (not supported yet)");
+  cmd->add_option("--amqp", o->amqp,
+                  "run against `lvmagp sim` on RabbitMQ (amqp://user:password@host:port/vhost; "
+                  "with --no-spawn also LVMAGP_AMQP_URL)");
+  cmd->add_option("--speed", o->speed, "--amqp: simulated seconds per real second")
+      ->capture_default_str();
+  cmd->add_flag("--no-spawn", o->no_spawn,
+                "--amqp: attach to a running `lvmagp sim --amqp URL --truth-actor` instead of "
+                "starting one");
+  cmd->add_option("--telescopes", o->telescopes, "comma-separated telescopes to run")
+      ->delimiter(',')
+      ->capture_default_str();
   cmd->add_option("--seed", o->seed, "simulation seed")->capture_default_str();
   cmd->add_option("--guide-minutes", o->guide_minutes, "length of the guided exposure, min")
       ->capture_default_str();

@@ -2,17 +2,25 @@
 // one of them, as a deployment container runs it.
 //
 //   lvmagp sim [--config FILE] [--telescopes sci,skye,skyw,spec] [--amqp URL] [--speed X]
-//              [--data-dir DIR] [--seed N]
+//              [--start ISO] [--catalog default|synthetic] [--data-dir DIR] [--seed N]
+//              [--truth-actor]
 //   lvmagp actor KIND --telescope T [--amqp URL] [--config FILE] [--speed X] [--data-dir DIR]
 //
 // `sim` starts lvm.<tel>.pwi, .foc, .km, .agcam and lvm.spec.fibsel for the chosen telescopes of
 // a SimulatedObservatory (instruments/observatory_actors.hpp), on the in-process bus (the
 // default: an embedded observatory nobody outside the process reaches) or on RabbitMQ with
 // --amqp (or LVMAGP_AMQP_URL for `actor`), in real time or --speed X times faster (ScaledClock).
+// --start sets the simulated time at start-up (default: now); --catalog synthetic renders the
+// synthetic sky only (what the in-process demo uses), default Tycho-2 + synthetic.
+// --truth-actor (sim only) also serves lvm.sim, the simulator's truth for the report of
+// `lvmagp demo --amqp` (apps/lvmagp/demo_truth.hpp; no guider asks it), started after the
+// instrument actors, so an answer from lvm.sim means every actor is consuming.
 // Both run until SIGINT or SIGTERM. Exit status: 0 after a signal, 1 when an actor of that name
 // already runs on the broker, 2 bad arguments or configuration, 4 no broker reachable.
+#include <algorithm>
 #include <csignal>
 #include <memory>
+#include <optional>
 #include <ostream>
 #include <sstream>
 #include <string>
@@ -25,10 +33,13 @@
 #include "actor/executor.hpp"
 #include "actor/inprocess_bus.hpp"
 #include "astrometry/catalog.hpp"
+#include "astrometry/catalog_synthetic.hpp"
 #include "core/config.hpp"
+#include "core/time.hpp"
 #include "instruments/observatory_actors.hpp"
 #include "lvmagp/actor_cli.hpp"
 #include "lvmagp/commands.hpp"
+#include "lvmagp/demo_truth.hpp"
 #include "sim/observatory.hpp"
 
 namespace lvmagp::app {
@@ -41,6 +52,9 @@ struct SimOptions {
   double speed = 1.0;
   std::string data_dir;
   std::uint64_t seed = 1;
+  std::string start;                // ISO UTC; empty: now
+  std::string catalog = "default";  // "default" or "synthetic"
+  bool truth_actor = false;         // `sim` only
   // `actor` only:
   std::string kind;
   std::string telescope;
@@ -93,22 +107,49 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
     it = std::find(tels.begin(), tels.end(), it->first) == tels.end() ? config.telescopes.erase(it)
                                                                       : std::next(it);
   }
+  if (o.catalog != "default" && o.catalog != "synthetic") {
+    ctx.err << "lvmagp " << command << ": --catalog " << o.catalog
+            << " must be default or synthetic\n";
+    return 2;
+  }
+  std::optional<core::TimePoint> start;
+  if (!o.start.empty()) {
+    auto t = core::Time::from_iso(o.start);
+    auto tp = t ? t->to_time_point() : core::Result<core::TimePoint>(tl::unexpected(t.error()));
+    if (!tp) {
+      ctx.err << "lvmagp " << command << ": --start: " << tp.error().message << "\n";
+      return 2;
+    }
+    start = *tp;
+  }
+  std::shared_ptr<const astrometry::Catalog> catalog;
+  if (o.catalog == "synthetic") {
+    auto cat = astrometry::SyntheticCatalog::create({});
+    if (!cat) {
+      ctx.err << "lvmagp " << command << ": " << cat.error().message << "\n";
+      return 2;
+    }
+    catalog = *cat;
+  } else {
+    auto cat = astrometry::default_catalog({});
+    if (!cat) {
+      ctx.err << "lvmagp " << command << ": " << cat.error().message << "\n";
+      return 2;
+    }
+    if (!cat->warning.empty()) ctx.err << "lvmagp " << command << ": " << cat->warning << "\n";
+    catalog = cat->catalog;
+  }
+  // The clock starts after the catalog is loaded, so --start is the time the actors come up.
   core::RealClock real;
   std::unique_ptr<core::Clock> scaled;
   core::Clock* clock = &real;
-  if (o.speed != 1.0) {
-    scaled = std::make_unique<core::ScaledClock>(real.now(), o.speed);
+  if (o.speed != 1.0 || start) {
+    scaled = std::make_unique<core::ScaledClock>(start.value_or(real.now()), o.speed);
     clock = scaled.get();
   }
-  auto cat = astrometry::default_catalog({});
-  if (!cat) {
-    ctx.err << "lvmagp " << command << ": " << cat.error().message << "\n";
-    return 2;
-  }
-  if (!cat->warning.empty()) ctx.err << "lvmagp " << command << ": " << cat->warning << "\n";
   sim::SimulatedObservatoryOptions so;
   so.seed = o.seed;
-  auto obs = sim::SimulatedObservatory::create(config, so, *clock, cat->catalog);
+  auto obs = sim::SimulatedObservatory::create(config, so, *clock, catalog);
   if (!obs) {
     ctx.err << "lvmagp " << command << ": " << obs.error().message << "\n";
     return 2;
@@ -141,6 +182,22 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
     ctx.err << "lvmagp " << command << ": " << actors.error().message << "\n";
     return actors.error().code == core::ErrorCode::kUnavailable ? actor_cli::kExitCannotConnect : 2;
   }
+  std::unique_ptr<actor::Transport> truth_transport;
+  std::unique_ptr<instruments::InstrumentActor> truth;
+  if (o.truth_actor) {
+    auto t = connect(demo_truth::kTruthActor);
+    if (!t) {
+      ctx.err << "lvmagp " << command << ": " << t.error().message << "\n";
+      return actor_cli::kExitCannotConnect;
+    }
+    truth_transport = std::move(*t);
+    auto a = demo_truth::make_truth_actor(**obs, o.speed, o.catalog, *truth_transport, ex);
+    if (!a) {
+      ctx.err << "lvmagp " << command << ": " << a.error().message << "\n";
+      return 2;
+    }
+    truth = std::move(*a);
+  }
   if ((*actors)->size() == 0) {
     ctx.err << "lvmagp " << command << ": telescope " << o.telescope << " has no " << only_kind
             << "\n";
@@ -167,10 +224,26 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
                 << o.speed << ":";
         for (const auto& n : (*actors)->actor_names()) ctx.out << " " << n;
         ctx.out << "\n" << std::flush;
+        if (truth) {
+          auto top = truth->start(10.0);
+          core::Status tst = co_await std::move(top);
+          if (!tst) {
+            ctx.err << "lvmagp " << command << ": " << truth->name() << ": " << tst.error().message
+                    << "\n";
+            exit_code =
+                tst.error().code == core::ErrorCode::kBusy ? 1 : actor_cli::kExitCannotConnect;
+            ex.stop();
+            co_return;
+          }
+          ctx.out << "lvmagp " << command << ": truth actor " << truth->name()
+                  << " running (for the demo's report only)\n"
+                  << std::flush;
+        }
       },
       [](std::exception_ptr) {});
   ex.run();
   signals.cancel();
+  truth.reset();
   actors->reset();
   return exit_code;
 }
@@ -182,6 +255,11 @@ void add_common(CLI::App* c, SimOptions& o) {
   c->add_option("--speed", o.speed, "simulated seconds per real second")->capture_default_str();
   c->add_option("--data-dir", o.data_dir, "where lvm.<tel>.agcam writes frames (default: none)");
   c->add_option("--seed", o.seed, "simulation seed")->capture_default_str();
+  c->add_option("--start", o.start, "simulated UTC at start-up, ISO (default: now)");
+  c->add_option("--catalog", o.catalog,
+                "sky the cameras render: default (Tycho-2 + synthetic) "
+                "or synthetic")
+      ->capture_default_str();
 }
 
 }  // namespace
@@ -193,6 +271,8 @@ void add_sim_command(CLI::App& app, Context& ctx) {
       "Run the simulated observatory's instrument actors (in-process, or RabbitMQ with --amqp)");
   add_common(c, *o);
   c->add_option("--telescopes", o->telescopes, "comma-separated telescopes")->capture_default_str();
+  c->add_flag("--truth-actor", o->truth_actor,
+              "also serve lvm.sim, the simulator's truth (for `lvmagp demo --amqp`'s report)");
   c->callback([o, &ctx] { ctx.exit_code = run_sim(*o, ctx, "sim", false, ""); });
 }
 

@@ -1,0 +1,100 @@
+// apps/lvmagp/child_process.hpp: one child process of the lvmagp CLI (`lvmagp demo --amqp`
+// spawns `lvmagp sim`), never outliving its parent.
+//
+// spawn() forks and execs argv (argv[0] a path) with stdin from /dev/null and stdout and stderr
+// appended to `log_path`; the child gets PR_SET_PDEATHSIG SIGKILL, so it dies with the parent
+// even when the parent is killed. The destructor ends it: SIGTERM, up to `grace` for it to exit,
+// then SIGKILL, and reaps it. App-layer code (fork, signals, the real clock for the grace wait).
+// Not thread-safe; nothing throws.
+#pragma once
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <memory>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/result.hpp"
+
+namespace lvmagp::app {
+
+class ChildProcess {
+ public:
+  static core::Result<std::unique_ptr<ChildProcess>> spawn(std::vector<std::string> argv,
+                                                           const std::string& log_path) {
+    if (argv.empty()) return core::fail(core::ErrorCode::kInvalidArgument, "spawn: no program");
+    const int log = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (log < 0) {
+      return core::fail(core::ErrorCode::kUnavailable,
+                        "cannot open " + log_path + ": " + std::strerror(errno));
+    }
+    std::vector<char*> cargv;
+    for (auto& a : argv) cargv.push_back(a.data());
+    cargv.push_back(nullptr);
+    const pid_t parent = getpid();
+    const pid_t pid = fork();
+    if (pid == 0) {
+      prctl(PR_SET_PDEATHSIG, SIGKILL);
+      if (getppid() != parent) _exit(127);  // the parent died before prctl
+      const int in = open("/dev/null", O_RDONLY);
+      if (in >= 0) dup2(in, STDIN_FILENO);
+      dup2(log, STDOUT_FILENO);
+      dup2(log, STDERR_FILENO);
+      execv(cargv[0], cargv.data());
+      _exit(127);
+    }
+    close(log);
+    if (pid < 0) {
+      return core::fail(core::ErrorCode::kUnavailable,
+                        std::string("fork failed: ") + std::strerror(errno));
+    }
+    return std::unique_ptr<ChildProcess>(new ChildProcess(pid));
+  }
+
+  ~ChildProcess() { stop(std::chrono::seconds(10)); }
+  ChildProcess(const ChildProcess&) = delete;
+  ChildProcess& operator=(const ChildProcess&) = delete;
+
+  pid_t pid() const { return pid_; }
+
+  // The exit status once the child has ended (128 + the signal's number if a signal ended it),
+  // without waiting; nullopt while it runs.
+  std::optional<int> exit_status() {
+    if (status_) return status_;
+    int st = 0;
+    if (waitpid(pid_, &st, WNOHANG) == pid_)
+      status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    return status_;
+  }
+
+  // SIGTERM, then SIGKILL after `grace`; returns once the child is reaped.
+  void stop(std::chrono::steady_clock::duration grace) {
+    if (exit_status()) return;
+    kill(pid_, SIGTERM);
+    const auto end = std::chrono::steady_clock::now() + grace;
+    while (!exit_status() && std::chrono::steady_clock::now() < end)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));  // app layer: reaping a child
+    if (!exit_status()) {
+      kill(pid_, SIGKILL);
+      int st = 0;
+      waitpid(pid_, &st, 0);
+      status_ = 128 + SIGKILL;
+    }
+  }
+
+ private:
+  explicit ChildProcess(pid_t pid) : pid_(pid) {}
+  pid_t pid_;
+  std::optional<int> status_;
+};
+
+}  // namespace lvmagp::app
