@@ -42,7 +42,9 @@ enum class DaofindFilter {
 };
 
 struct DaofindOptions {
-  // FWHM of the Gaussian kernel, px. Default 3.0 (2-3" seeing on LVM's 1.01"/px guiders).
+  // FWHM of the Gaussian kernel, px. Default 3.0 (2-3" seeing on LVM's 1.01"/px guiders). The
+  // footprint is r <= sigma_radius sigma: below fwhm_px = 2.36 / sigma_radius (1.18 px at the
+  // default 2) it is the centre pixel alone and nothing is ever detected (no sharpness).
   double fwhm_px = 3.0;
   // Detection threshold in units of the detection filter's own noise at the pixel (DaofindFilter).
   // Default 5.5: the matched filter reads stars of PSF SNR 10 at 9-9.7 sigma, and on rendered
@@ -56,8 +58,9 @@ struct DaofindOptions {
   // Sharpness limits (photutils sharplo/sharphi). Defaults 0.2, 1.0. DAOFIND's sharp_hi = 1 also
   // cuts undersampled stars: against a 3 px kernel a FWHM 1 px star reads sharpness 0.98-1.41
   // (photutils and this port alike; 2/25 kept by photutils, 3/25 here), FWHM 1.5 px 0.73-0.98.
-  // For such seeing pass the stars' FWHM as fwhm_px, or raise sharp_hi (2.0 keeps them all;
-  // hot_pixel_ratio still rejects hot pixels: tests/image/daofind_test.cpp).
+  // For such seeing raise sharp_hi (2.0 keeps them all; hot_pixel_ratio still rejects hot
+  // pixels: tests/image/daofind_test.cpp); a kernel of the stars' own 1 px FWHM does not help
+  // (see fwhm_px).
   double sharp_lo = 0.2;
   double sharp_hi = 1.0;
   // Roundness limits, applied to roundness1 and roundness2 (photutils roundlo/roundhi).

@@ -225,6 +225,13 @@ TEST(Daofind, UndersampledStarsNeedSharpHiAboveOne) {
   std::nth_element(sharp.begin(), sharp.begin() + sharp.size() / 2, sharp.end());
   // photutils' median 1.25 on its own realisation: within 0.1
   EXPECT_NEAR(sharp[sharp.size() / 2], 1.25, 0.1);
+  // A kernel of the stars' own FWHM is no way out: at sigma_radius 2 a 1 px kernel's footprint
+  // is its centre pixel alone (r <= 0.85 px), which has no sharpness, so nothing is detected
+  // (documented at DaofindOptions::fwhm_px).
+  DaofindOptions o1;
+  o1.fwhm_px = 1.0;
+  EXPECT_EQ(DaofindKernel(o1).npix(), 1);
+  EXPECT_EQ(DaofindDetector(o1).detect(im, bkg)->stars.size(), 0u);
 }
 
 }  // namespace
