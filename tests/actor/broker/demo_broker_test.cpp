@@ -1,0 +1,139 @@
+// `lvmagp demo --amqp URL` end to end over a private RabbitMQ node: the demo (the lvmagp binary,
+// a child of this test) spawns `lvmagp sim --amqp URL --truth-actor` itself and runs the sci
+// telescope's unit and guider against its instrument actors through the device proxies, at
+// speed 10, with 1 minute of guiding. The JSON is the in-process demo's shape; focus is held to
+// issue 7's bound (true FWHM at the final position within 2 % of the true minimum), acquisition
+// to the guider's tolerance, guiding to "frames were measured". After the demo, nobody answers
+// as lvm.sim (the demo ended its sim child). No broker: exit 4 with the reason. Every child runs
+// under coreutils' timeout (killed after its limit; the demo kills its own child with SIGTERM,
+// then SIGKILL, and PR_SET_PDEATHSIG).
+#include <sys/wait.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "../../support/broker_suite.hpp"
+#include "actor/json.hpp"
+
+namespace lvmagp::actor {
+namespace {
+
+const std::string kCli = LVMAGP_CLI;
+
+struct DemoRun {
+  int status = -1;  // exit status; 124 when timeout killed it
+  std::string out, err;
+};
+
+// `timeout -k 10 LIMIT lvmagp ARGS` to its end: exit status, stdout, stderr.
+DemoRun run_lvmagp(const std::string& args, int limit_s) {
+  char tmpl[] = "/tmp/lvmagp-demo-broker-XXXXXX";
+  DemoRun r;
+  if (mkdtemp(tmpl) == nullptr) return r;
+  const std::filesystem::path dir = tmpl;
+  const std::string cmd = "timeout -k 10 " + std::to_string(limit_s) + " '" + kCli + "' " + args +
+                          " 2>'" + (dir / "stderr").string() + "'";
+  FILE* f = popen(cmd.c_str(), "r");
+  if (f != nullptr) {
+    char buf[65536];
+    while (std::fgets(buf, sizeof(buf), f) != nullptr) r.out += buf;
+    const int st = pclose(f);
+    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  }
+  std::ifstream in(dir / "stderr");
+  std::stringstream s;
+  s << in.rdbuf();
+  r.err = s.str();
+  std::error_code ec;
+  std::filesystem::remove_all(dir, ec);
+  return r;
+}
+
+double number(const Json& o, const char* key) {
+  if (!o.is_object() || !o.contains(key) || !o[key].is_number()) {
+    ADD_FAILURE() << key << " is not a number in " << o.dump();
+    return std::nan("");
+  }
+  const double v = o[key].get<double>();
+  EXPECT_TRUE(std::isfinite(v)) << key;
+  return v;
+}
+
+class DemoBroker : public testing::BrokerSuite {};
+
+TEST_F(DemoBroker, DemoRunsTheSciTelescopeAgainstLvmagpSimOverRabbitMq) {
+  const std::string url = broker_->url();
+  // 60 s of guiding at speed 10 after focus and acquisition: ~40 s of wall time measured.
+  DemoRun r = run_lvmagp(
+      "demo --amqp '" + url + "' --telescopes sci --guide-minutes 1 --speed 10 --seed 1 --json",
+      240);
+  ASSERT_EQ(r.status, 0) << r.out << r.err;
+  const Json j = Json::parse(r.out, nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << r.out;
+  EXPECT_EQ(j.value("transport", ""), "amqp");
+  number(j, "wall_seconds");
+  EXPECT_GT(number(j, "virtual_seconds"), 60.0);  // at least the guided minute
+  ASSERT_TRUE(j["telescopes"].is_object());
+  ASSERT_EQ(j["telescopes"].size(), 1u) << j.dump();
+  const Json& t = j["telescopes"]["sci"];
+  EXPECT_FALSE(t.contains("error")) << t.dump();
+  // Focus: the truth comes from lvm.sim in the sim process (demo_truth::focus).
+  const Json& f = t["focus"];
+  number(f, "best_dt");
+  number(f, "true_dt");
+  number(f, "fwhm_at_best_arcsec");
+  const double fmin = number(f, "fwhm_min_true_arcsec");
+  // Issue 7: within 2 % of the true curve's minimum (measured 1.000-1.005).
+  EXPECT_LT(number(f, "fwhm_true_at_final_arcsec") / fmin, 1.02);
+  // Acquisition: converged within the guider's 1" tolerance in at most its 5 corrections
+  // (measured 2-3 corrections, 0.40-0.95" final, 0.44-1.11" true).
+  const Json& a = t["acquisition"];
+  EXPECT_TRUE(a.value("converged", false)) << a.dump();
+  EXPECT_LE(number(a, "iterations"), 5.0);
+  EXPECT_GT(number(a, "seconds"), 0.0);
+  EXPECT_LT(number(a, "final_error_arcsec"), 1.0);
+  EXPECT_LT(number(a, "true_final_error_arcsec"), 2.0);  // the pointing drifts after the solve
+  // Guiding: frames were taken and measured over the minute (measured 5 frames, 1-2 measured;
+  // over RabbitMQ the guider reverts to acquisition 1-2 times a minute: RMS 2-4", far from the
+  // in-process 0.4-0.6"; see README's demo section).
+  const Json& g = t["guide"];
+  EXPECT_GE(number(g, "frames"), 3.0);
+  EXPECT_GE(g.value("measured", 0), 1) << g.dump();
+  number(g, "rms_ra_arcsec");
+  number(g, "rms_dec_arcsec");
+  number(g, "rms_pa_deg");
+  // The demo ended its sim child: nobody answers as lvm.sim (send: 1 no such actor, 3 no reply).
+  DemoRun after =
+      run_lvmagp("send lvm.sim clock --amqp '" + url + "' --json --timeout 3 >/dev/null", 30);
+  EXPECT_TRUE(after.status == 1 || after.status == 3) << after.status << after.err;
+}
+
+TEST_F(DemoBroker, NoBrokerExitsWith4) {
+  // A closed port: nothing to connect to, before any sim is spawned.
+  DemoRun r = run_lvmagp("demo --amqp amqp://guest:guest@127.0.0.1:1/ --telescopes sci --json", 60);
+  EXPECT_EQ(r.status, 4) << r.out << r.err;
+  EXPECT_NE(r.err.find("cannot connect"), std::string::npos) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  // No URL at all (--no-spawn reads LVMAGP_AMQP_URL, unset for the child).
+  unsetenv("LVMAGP_AMQP_URL");
+  DemoRun none = run_lvmagp("demo --no-spawn --telescopes sci", 60);
+  EXPECT_EQ(none.status, 4) << none.out << none.err;
+  EXPECT_NE(none.err.find("no broker given"), std::string::npos) << none.err;
+}
+
+TEST_F(DemoBroker, UnknownTelescopeIsABadArgument) {
+  DemoRun r = run_lvmagp("demo --amqp '" + broker_->url() + "' --telescopes north", 60);
+  EXPECT_EQ(r.status, 2) << r.out << r.err;
+  EXPECT_NE(r.err.find("unknown telescope 'north'"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace lvmagp::actor
