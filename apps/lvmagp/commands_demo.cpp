@@ -538,6 +538,7 @@ struct SimClock {
   std::chrono::steady_clock::time_point at;
   double speed = 1.0;
   std::string catalog;
+  std::int64_t pid = 0;  // of the sim process that answered
   // The simulated time now, extrapolated at `speed`.
   core::TimePoint now() const {
     return sim_time +
@@ -589,6 +590,7 @@ core::Result<SimClock> query_sim_clock(core::Clock& real, actor::Transport& tran
             c.at = t1 + (t2 - t1) / 2;
             c.speed = (*k)["speed"].get<double>();
             c.catalog = k->value("catalog", "default");
+            c.pid = k->value("pid", std::int64_t{0});
             result = c;
             break;
           }
@@ -689,6 +691,12 @@ int run_demo_amqp(const DemoOptions& opts, Context& ctx,
   if (!sc) {
     ctx.err << "lvmagp demo: " << sc.error().message
             << (o.no_spawn ? " (is `lvmagp sim --amqp URL --truth-actor` running?)" : "") << "\n";
+    return 1;
+  }
+  if (child && sc->pid != child->pid()) {
+    ctx.err << "lvmagp demo: another lvmagp sim (pid " << sc->pid << ") serves "
+            << demo_truth::kTruthActor
+            << " on this broker; stop it, or attach to it with --no-spawn\n";
     return 1;
   }
   o.speed = sc->speed;

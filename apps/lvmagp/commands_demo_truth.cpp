@@ -1,5 +1,7 @@
 // The simulator's truth for the `lvmagp demo` report, and lvm.sim, the actor that serves it from
 // `lvmagp sim --truth-actor` (apps/lvmagp/demo_truth.hpp). Only the report reads it.
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <memory>
@@ -89,6 +91,7 @@ core::Result<std::unique_ptr<instruments::InstrumentActor>> make_truth_actor(
         c.finish(Json{{"sim_clock",
                        {{"time_unix_ns", static_cast<std::int64_t>(ns)},
                         {"speed", s->speed},
+                        {"pid", static_cast<std::int64_t>(getpid())},
                         {"catalog", s->catalog}}}});
       }));
   cmds.push_back(actor::make_sync_command(
