@@ -103,7 +103,8 @@ TEST_F(DemoBroker, DemoRunsTheSciTelescopeAgainstLvmagpSimOverRabbitMq) {
   EXPECT_LT(number(a, "true_final_error_arcsec"), 2.0);  // the pointing drifts after the solve
   // Guiding: frames were taken and measured over the minute (measured 5 frames, 1-2 measured;
   // over RabbitMQ the guider reverts to acquisition 1-2 times a minute: RMS 2-4", far from the
-  // in-process 0.4-0.6"; see README's demo section).
+  // in-process 0.4-0.6": frames every 7.7 s instead of 5.5 s let the drift pass the 2" revert
+  // threshold before the first correction; README's demo section).
   const Json& g = t["guide"];
   EXPECT_GE(number(g, "frames"), 3.0);
   EXPECT_GE(g.value("measured", 0), 1) << g.dump();
