@@ -5,14 +5,20 @@
 namespace lvmagp::image {
 
 namespace {
-bool repeatable(const std::string& key) { return key == "COMMENT" || key == "HISTORY" || key.empty(); }
+bool repeatable(const std::string& key) {
+  return key == "COMMENT" || key == "HISTORY" || key.empty();
+}
 
 const char* type_name(const HeaderCard::Value& v) {
   switch (v.index()) {
-    case 0: return "a string";
-    case 1: return "a real number";
-    case 2: return "an integer";
-    default: return "a logical";
+    case 0:
+      return "a string";
+    case 1:
+      return "a real number";
+    case 2:
+      return "an integer";
+    default:
+      return "a logical";
   }
 }
 
@@ -39,8 +45,12 @@ void Header::set(const std::string& key, HeaderCard::Value value, std::string co
   cards_.push_back(HeaderCard{key, std::move(value), std::move(comment)});
 }
 
-void Header::add_comment(std::string text) { cards_.push_back({"COMMENT", std::move(text), {}}); }
-void Header::add_history(std::string text) { cards_.push_back({"HISTORY", std::move(text), {}}); }
+void Header::add_comment(std::string text) {
+  cards_.push_back({"COMMENT", std::move(text), {}});
+}
+void Header::add_history(std::string text) {
+  cards_.push_back({"HISTORY", std::move(text), {}});
+}
 
 bool Header::erase(const std::string& key) {
   const auto before = cards_.size();

@@ -44,7 +44,9 @@ class Image {
   const T& at(int ix, int iy) const { return pixels_[index(ix, iy)]; }
   bool contains(int ix, int iy) const { return ix >= 0 && iy >= 0 && ix < width_ && iy < height_; }
 
-  std::span<T> row(int iy) { return {pixels_.data() + index(0, iy), static_cast<std::size_t>(width_)}; }
+  std::span<T> row(int iy) {
+    return {pixels_.data() + index(0, iy), static_cast<std::size_t>(width_)};
+  }
   std::span<const T> row(int iy) const {
     return {pixels_.data() + index(0, iy), static_cast<std::size_t>(width_)};
   }
@@ -68,8 +70,12 @@ using ImageF = Image<float>;
 using ImageD = Image<double>;
 
 // FITS pixel coordinate (first pixel centre = 1) from a 0-based array coordinate, and back.
-constexpr double to_fits(double zero_based) { return zero_based + 1.0; }
-constexpr double from_fits(double fits) { return fits - 1.0; }
+constexpr double to_fits(double zero_based) {
+  return zero_based + 1.0;
+}
+constexpr double from_fits(double fits) {
+  return fits - 1.0;
+}
 
 // One FITS header card. A card with an empty key and a string value is a COMMENT/HISTORY line.
 struct HeaderCard {
