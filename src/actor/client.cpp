@@ -8,8 +8,11 @@
 #include <utility>
 
 #include <spdlog/spdlog.h>
-#include <asio/co_spawn.hpp>
-#include <asio/detached.hpp>
+#include <asio/associated_cancellation_slot.hpp>
+#include <asio/associated_executor.hpp>
+#include <asio/async_result.hpp>
+#include <asio/post.hpp>
+#include <asio/use_awaitable.hpp>
 
 #include "actor/codec.hpp"
 #include "actor/dispatch.hpp"
@@ -91,10 +94,23 @@ std::string CommandResult::error_text() const {
   return {};
 }
 
+// What a publish's failure handler needs to reach the client from the delivering thread: one
+// per client, shared by its pending commands (so the handler captures one pointer-sized weak
+// reference and std::function needs no allocation).
+struct ClientLink {
+  std::weak_ptr<Client::Impl> impl;
+  std::shared_ptr<detail::PostGuard> guard;
+};
+
+// One command awaiting its replies; `callback` gets the result when it ends (the awaitable API
+// wraps its coroutine's completion handler in one): no coroutine frame, event or asio timer per
+// command, and a clock timer only with a time limit.
 struct Pending {
   CommandResult result;
-  Event done;
+  std::function<void(CommandResult)> callback;
+  core::TimerId timer = 0;  // the time limit on the clock, 0 without one
   std::function<void(const Reply&)> on_reply;
+  std::shared_ptr<ClientLink> link;  // set at creation, then only read (also off-thread)
 };
 
 // What the delivering thread may read to drop replies nobody here waits for (without a hop to
@@ -109,6 +125,7 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
   std::shared_ptr<DeliveryGate> gate = std::make_shared<DeliveryGate>();
   Transport& transport;
   Executor& executor;
+  std::shared_ptr<ClientLink> link;  // set by create()
   ModelSet models;
   std::uint64_t rng = 0;
   std::unordered_map<std::string, std::shared_ptr<Pending>> pending;
@@ -145,18 +162,38 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     auto it = pending.find(*reply.command_id);
     if (it == pending.end()) return;
     std::shared_ptr<Pending> p = it->second;
-    if (p->done.is_set()) return;
     const MessageCode code = reply.code;
     p->result.replies.push_back(std::move(reply));
     if (p->on_reply) p->on_reply(p->result.replies.back());
     if (auto st = status_for_code(code)) p->result.status = *st;
-    if (is_terminal(code)) p->done.set();
+    if (is_terminal(code)) end(*p);
+  }
+
+  // Ends a command: forgets it, then calls its callback with the result.
+  void end(Pending& p) {
+    if (p.timer != 0) executor.clock().cancel(p.timer);
+    std::function<void(CommandResult)> callback = std::move(p.callback);
+    CommandResult result = std::move(p.result);
+    pending.erase(result.command.command_id);
+    gate->pending.store(pending.size());
+    if (callback) callback(std::move(result));
+  }
+
+  // The time limit passed (timed_out) or the awaiting coroutine was cancelled.
+  void abandon(const std::string& command_id, bool timed_out) {
+    auto it = pending.find(command_id);
+    if (it == pending.end()) return;
+    std::shared_ptr<Pending> p = it->second;
+    if (timed_out) p->timer = 0;
+    p->result.status = timed_out ? CommandStatus::kTimedOut : CommandStatus::kCancelled;
+    p->result.timed_out = timed_out;
+    end(*p);
   }
 
   // CLU's fake reply for a command that could not be delivered (client.py _publish_message).
   void fail_locally(const std::string& command_id, const std::string& error) {
     auto it = pending.find(command_id);
-    if (it == pending.end() || it->second->done.is_set()) return;
+    if (it == pending.end()) return;
     Reply fake = make_reply(it->second->result.command, it->second->result.command.consumer_id,
                             MessageCode::kFailed, Json{{"error", error}});
     fake.timestamp_s = unix_seconds(executor.now());
@@ -173,58 +210,123 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     }
   }
 
-  asio::awaitable<CommandResult> send(std::string consumer, std::string command_string,
-                                      SendOptions o) {
-    auto self = shared_from_this();
+  // Registers a command (its callback is set by the caller).
+  std::shared_ptr<Pending> begin(std::string consumer, std::string command_string, SendOptions o) {
     auto p = std::make_shared<Pending>();
+    p->link = link;
     Command& c = p->result.command;
-    c.command_id = o.command_id.empty() ? make_uuid4(rng) : o.command_id;
-    c.commander_id = o.commander_id.empty() ? options.name + "." + consumer : o.commander_id;
-    c.consumer_id = consumer;
+    c.command_id = o.command_id.empty() ? make_uuid4(rng) : std::move(o.command_id);
+    if (o.commander_id.empty()) {
+      c.commander_id.reserve(options.name.size() + 1 + consumer.size());
+      c.commander_id = options.name;
+      c.commander_id += '.';
+      c.commander_id += consumer;
+    } else {
+      c.commander_id = std::move(o.commander_id);
+    }
+    c.consumer_id = std::move(consumer);
     c.command_string = std::move(command_string);
     c.internal = o.internal;
     c.write_to_log = o.write_to_log;
     p->result.status = CommandStatus::kRunning;
     p->on_reply = std::move(o.on_reply);
-    const std::string id = c.command_id;
-    pending[id] = p;
+    pending.insert_or_assign(c.command_id, p);
     gate->pending.store(pending.size());
-    std::weak_ptr<Impl> weak = self;
-    auto guard = executor.guard();
-    transport.publish(encode_command(c, options.name), [weak, guard, id](core::Status s) {
-      if (s) return;
-      guard->post([weak, id, err = s.error()] {
-        if (auto impl = weak.lock()) {
-          const std::string text = err.code == core::ErrorCode::kNotFound
-                                       ? err.message
-                                       : "Failed sending the command: " + err.message;
-          impl->fail_locally(id, text);
-        }
-      });
-    });
-    std::optional<core::TimePoint> deadline;
-    if (o.time_limit_s && *o.time_limit_s > 0) {
-      deadline = executor.now() + seconds(*o.time_limit_s);
+    return p;
+  }
+
+  // Publishes p's command; a failure (on whatever thread the transport reports it) comes back to
+  // the executor as CLU's fake `f` reply. The handler holds one weak reference (no allocation)
+  // and reads only p's link off the executor thread (set before, never changed); the command
+  // id is read on the executor thread, where the command may meanwhile have ended.
+  void publish(const std::shared_ptr<Pending>& p) {
+    transport.publish(
+        encode_command(p->result.command, options.name),
+        [weak = std::weak_ptr<Pending>(p)](core::Status s) {
+          if (s) return;
+          auto pending = weak.lock();
+          if (!pending) return;
+          pending->link->guard->post([weak, err = s.error()] {
+            auto p = weak.lock();
+            if (!p) return;  // already ended
+            auto impl = p->link->impl.lock();
+            if (!impl) return;
+            const std::string text = err.code == core::ErrorCode::kNotFound
+                                         ? err.message
+                                         : "Failed sending the command: " + err.message;
+            const std::string id = p->result.command.command_id;  // end() moves the result
+            impl->fail_locally(id, text);
+          });
+        });
+  }
+
+  // Sends a command; `done` runs on the executor thread when it ends, from the handler of its
+  // final reply (or of the time limit, a routing failure, a lost connection).
+  std::shared_ptr<Pending> send(std::string consumer, std::string command_string, SendOptions o,
+                                std::function<void(CommandResult)> done) {
+    const std::optional<double> time_limit_s = o.time_limit_s;
+    std::shared_ptr<Pending> p =
+        begin(std::move(consumer), std::move(command_string), std::move(o));
+    p->callback = std::move(done);
+    if (time_limit_s && *time_limit_s > 0) {
+      p->timer = executor.clock().schedule_after(
+          seconds(*time_limit_s),
+          [impl_weak = link->impl, guard = link->guard, id = p->result.command.command_id] {
+            guard->post([impl_weak, id] {
+              if (auto impl = impl_weak.lock()) impl->abandon(id, true);
+            });
+          });
     }
-    core::Status w = co_await p->done.wait(executor, deadline);
-    pending.erase(id);
-    gate->pending.store(pending.size());
-    if (!w) {
-      if (w.error().code == core::ErrorCode::kTimeout) {
-        p->result.status = CommandStatus::kTimedOut;
-        p->result.timed_out = true;
-      } else {
-        p->result.status = CommandStatus::kCancelled;
-      }
-    }
-    co_return std::move(p->result);
+    publish(p);
+    return p;
   }
 };
+
+namespace {
+
+// The awaitable send_command's initiation: the coroutine's completion handler becomes the
+// pending command's callback, posted (never resumed inside a reply handler); a cancellation of
+// the awaiting coroutine (a command's --stop or time-out) ends the command as kCancelled.
+struct SendInitiation {
+  std::shared_ptr<Client::Impl> impl;
+  std::string consumer;
+  std::string command_string;
+  SendOptions options;
+
+  template <class Handler>
+  void operator()(Handler handler) {
+    struct Waiter {
+      Handler handler;
+      asio::cancellation_slot slot;
+      bool ended = false;
+    };
+    auto slot = asio::get_associated_cancellation_slot(handler);
+    auto w = std::make_shared<Waiter>(Waiter{std::move(handler), slot});
+    std::shared_ptr<Pending> p = impl->send(
+        std::move(consumer), std::move(command_string), std::move(options), [w](CommandResult r) {
+          w->ended = true;
+          if (w->slot.is_connected()) w->slot.clear();
+          auto ex = asio::get_associated_executor(w->handler);
+          asio::post(ex, [w, r = std::move(r)]() mutable { w->handler(std::move(r)); });
+        });
+    if (slot.is_connected() && !w->ended) {
+      // Posted, so the slot's handler is not cleared (destroyed) while it runs.
+      slot.assign([link = impl->link, id = p->result.command.command_id](asio::cancellation_type) {
+        link->guard->post([impl_weak = link->impl, id] {
+          if (auto i = impl_weak.lock()) i->abandon(id, false);
+        });
+      });
+    }
+  }
+};
+
+}  // namespace
 
 core::Result<std::unique_ptr<Client>> Client::create(ClientOptions options, Transport& transport,
                                                      Executor& executor) {
   if (auto st = options.validate(); !st) return tl::unexpected(st.error());
   auto impl = std::make_shared<Impl>(std::move(options), transport, executor);
+  impl->link = std::make_shared<ClientLink>(ClientLink{impl, executor.guard()});
   impl->gate->wants_all.store(impl->options.track_models);
   if (impl->options.watch_connection) {
     std::weak_ptr<Impl> weak = impl;
@@ -241,8 +343,17 @@ core::Result<std::unique_ptr<Client>> Client::create(ClientOptions options, Tran
 Client::~Client() {
   if (impl_->subscription) impl_->transport.unbind(*impl_->subscription);
   if (impl_->options.watch_connection) impl_->transport.set_state_handler({});
-  for (auto& [id, p] : impl_->pending) p->done.set();  // waiters see kRunning: mark cancelled
-  for (auto& [id, p] : impl_->pending) p->result.status = CommandStatus::kCancelled;
+  // Running commands end as kCancelled, their callbacks (and awaiting coroutines) posted, so
+  // none runs inside this destructor.
+  auto pending = std::move(impl_->pending);
+  impl_->pending.clear();
+  impl_->gate->pending.store(0);
+  for (auto& [id, p] : pending) {
+    if (p->timer != 0) impl_->executor.clock().cancel(p->timer);
+    p->result.status = CommandStatus::kCancelled;
+    if (!p->callback) continue;
+    impl_->executor.post([p] { p->callback(std::move(p->result)); });
+  }
 }
 
 void Client::start(std::function<void(core::Status)> done) {
@@ -279,24 +390,15 @@ asio::awaitable<core::Status> Client::start(double time_limit_s) {
 asio::awaitable<CommandResult> Client::send_command(std::string consumer,
                                                     std::string command_string,
                                                     SendOptions options) {
-  auto impl = impl_;  // keeps the state alive while the coroutine runs
-  // Two steps: GCC 12 mishandles by-value temporaries inside a co_await full-expression.
-  auto op = impl->send(std::move(consumer), std::move(command_string), std::move(options));
-  CommandResult r = co_await std::move(op);
-  co_return r;
+  // No coroutine of its own: the initiation runs when the result is awaited.
+  return asio::async_initiate<const asio::use_awaitable_t<>&, void(CommandResult)>(
+      SendInitiation{impl_, std::move(consumer), std::move(command_string), std::move(options)},
+      asio::use_awaitable);
 }
 
 void Client::send_command(std::string consumer, std::string command_string, SendOptions options,
                           std::function<void(CommandResult)> done) {
-  asio::co_spawn(
-      impl_->executor.io(),
-      [impl = impl_, consumer = std::move(consumer), cs = std::move(command_string),
-       options = std::move(options), done = std::move(done)]() mutable -> asio::awaitable<void> {
-        auto op = impl->send(std::move(consumer), std::move(cs), std::move(options));
-        CommandResult r = co_await std::move(op);
-        if (done) done(std::move(r));
-      },
-      asio::detached);
+  impl_->send(std::move(consumer), std::move(command_string), std::move(options), std::move(done));
 }
 
 asio::awaitable<core::Status> Client::load_schema(std::string actor, double time_limit_s) {

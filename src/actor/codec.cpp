@@ -46,6 +46,15 @@ FieldValue optional_string(const std::optional<std::string>& s) {
   return FieldValue{Void{}};
 }
 
+// Printable ASCII without '"' and '\\': JSON string contents that need no unescaping.
+bool plain_text(std::string_view text) {
+  for (const char ch : text) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (u < 0x20 || u >= 0x7F || ch == '"' || ch == '\\') return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 std::string replies_queue_name(std::string_view client) {
@@ -87,12 +96,30 @@ std::optional<std::string_view> plain_command_string(std::string_view body) {
   }
   const std::string_view text =
       body.substr(kHead.size(), body.size() - kHead.size() - kTail.size());
-  for (const char ch : text) {
-    const auto u = static_cast<unsigned char>(ch);
-    if (u < 0x20 || u >= 0x7F || ch == '"' || ch == '\\') return std::nullopt;
-  }
+  if (!plain_text(text)) return std::nullopt;
   return text;
 }
+
+namespace {
+
+// A body with one string keyword as json.dumps writes it, {"<key>": "<value>"}, both plain
+// text: the key and the value, read without a JSON tree. Anything else: std::nullopt (the
+// caller parses the body in full, with the same result for these bodies).
+std::optional<std::pair<std::string_view, std::string_view>> plain_string_keyword(
+    std::string_view body) {
+  if (body.size() < 8 || body.substr(0, 2) != "{\"" || body.substr(body.size() - 2) != "\"}") {
+    return std::nullopt;
+  }
+  const std::string_view inner = body.substr(2, body.size() - 4);  // key": "value
+  const std::size_t sep = inner.find("\": \"");
+  if (sep == std::string_view::npos) return std::nullopt;
+  const std::string_view key = inner.substr(0, sep);
+  const std::string_view value = inner.substr(sep + 4);
+  if (!plain_text(key) || !plain_text(value)) return std::nullopt;
+  return std::pair{key, value};
+}
+
+}  // namespace
 
 core::Result<Command> decode_command(const Envelope& wire, std::string_view actor_name) {
   Command c;
@@ -154,22 +181,45 @@ Reply command_decode_failure(const Envelope& wire, std::string_view actor_name,
   return r;
 }
 
-Envelope encode_reply(const Reply& reply) {
+namespace {
+
+// The body of a reply: json.dumps(keywords), "{}" for an empty (or non-object) body without the
+// serialiser.
+std::string reply_body(const Json& keywords) {
+  if (!keywords.is_object() || keywords.empty()) return "{}";
+  return dump_json(keywords);
+}
+
+// encode_reply for both overloads: with `movable`, the strings of `reply` are moved into the
+// envelope instead of copied (the reply is left valid but unspecified).
+Envelope encode_reply_impl(Reply& reply, bool movable) {
+  auto take = [movable](std::string& s) { return movable ? std::move(s) : s; };
   Envelope w;
   w.routing_key = reply.routing_key();
-  w.body = dump_json(reply.keywords.is_object() ? reply.keywords : Json::object());
-  w.correlation_id = reply.command_id;
+  w.body = reply_body(reply.keywords);
   if (reply.timestamp_s.has_value() && *reply.timestamp_s >= 0) {
     w.timestamp_s = static_cast<std::uint64_t>(*reply.timestamp_s);
   }
   w.content_type = std::string(kCluContentType);
   w.headers.reserve(5);
   w.headers.append("message_code", FieldValue{std::string(1, to_char(reply.code))});
-  w.headers.append("commander_id", optional_string(reply.commander_id));
+  w.headers.append("commander_id",
+                   reply.commander_id ? FieldValue{take(*reply.commander_id)} : FieldValue{Void{}});
   w.headers.append("command_id", optional_string(reply.command_id));
-  w.headers.append("sender", FieldValue{reply.sender});
+  w.headers.append("sender", FieldValue{take(reply.sender)});
   w.headers.append("internal", FieldValue{reply.internal});
+  if (reply.command_id) w.correlation_id = take(*reply.command_id);
   return w;
+}
+
+}  // namespace
+
+Envelope encode_reply(const Reply& reply) {
+  return encode_reply_impl(const_cast<Reply&>(reply), false);
+}
+
+Envelope encode_reply(Reply&& reply) {
+  return encode_reply_impl(reply, true);
 }
 
 core::Result<Reply> decode_reply(const Envelope& wire) {
@@ -226,6 +276,9 @@ core::Result<Reply> decode_reply(const Envelope& wire) {
 
   if (wire.body == "{}") {
     r.keywords = Json::object();  // `>` and bare `:` replies: no parser needed
+  } else if (const auto one = plain_string_keyword(wire.body)) {
+    r.keywords = Json::object();  // {"text": "Pong."} and the like: no parser needed
+    r.keywords[std::string(one->first)] = std::string(one->second);
   } else {
     auto body = parse_json(wire.body);
     if (!body) return tl::unexpected(body.error());

@@ -44,14 +44,101 @@ double quantized_median(std::vector<float>& v) {
   return med - 0.5 + (0.5 * double(v.size()) - double(below)) / double(equal);
 }
 
+constexpr int kHistWidth = 1024;  // integer values around the rough median (histogram_median)
+
+// The exact quantized_median and MAD of integer-valued samples from a histogram of kHistWidth
+// values around a rough median (33 spread samples), the same numbers as the nth_element path in
+// O(n): median, below/equal counts and the deviations |x - med| (float arithmetic, as
+// mesh_estimate's scratch) walked outward from the median. Returns false (caller falls back)
+// when a sample is not an integer or an order statistic lies outside the window.
+bool histogram_median_mad(const std::vector<float>& v, std::vector<int>& counts, double* med_out,
+                          double* mad_out) {
+  const std::size_t n = v.size();
+  if (n < 64) return false;
+  float sub[33];
+  for (int i = 0; i < 33; ++i) sub[i] = v[std::size_t(i) * (n - 1) / 32];
+  std::nth_element(sub, sub + 16, sub + 33);
+  if (!(std::abs(sub[16]) < 1e7f)) return false;
+  const int base = int(sub[16]) - kHistWidth / 2;
+  counts.assign(kHistWidth, 0);
+  std::size_t under = 0, over = 0;
+  for (float x : v) {
+    if (x != std::floor(x)) return false;
+    const float k = x - float(base);
+    if (k < 0.0f)
+      ++under;
+    else if (k >= float(kHistWidth))
+      ++over;
+    else
+      ++counts[int(k)];
+  }
+  const std::size_t khi = n / 2, klo = n % 2 == 0 ? n / 2 - 1 : n / 2;
+  if (under > klo || n - over <= khi) return false;
+  // Median: values at ranks klo, khi.
+  std::size_t cum = under;
+  int vlo = -1, vhi = -1;
+  for (int k = 0; k < kHistWidth; ++k) {
+    if (vlo < 0 && cum + counts[k] > klo) vlo = k;
+    if (cum + counts[k] > khi) {
+      vhi = k;
+      break;
+    }
+    cum += counts[k];
+  }
+  if (vlo < 0 || vhi < 0) return false;
+  double med = 0.5 * (double(vlo + base) + double(vhi + base));
+  if (vlo == vhi) {
+    // quantized_median: the unit bin of the middle value holds its samples uniformly.
+    std::size_t below = under;
+    for (int k = 0; k < vhi; ++k) below += counts[k];
+    med = med - 0.5 + (0.5 * double(n) - double(below)) / double(counts[vhi]);
+  }
+  // MAD: deviations d(x) = |float(x) - float(med)|, ascending on each side of the median.
+  const float fm = float(med);
+  auto dev = [&](int k) { return std::abs(float(k + base) - fm); };
+  int l = int(std::floor(double(fm) - base)), r = l + 1;  // left: values <= fm, right: > fm
+  if (float(l + base) > fm) --l, --r;
+  if (l >= kHistWidth) return false;
+  std::size_t taken = 0;
+  float dlo = 0.0f, dhi = 0.0f;
+  bool have_lo = false;
+  int cl = l >= 0 ? counts[l] : 0, cr = r < kHistWidth && r >= 0 ? counts[r] : 0;
+  while (true) {
+    // skip empty bins
+    while (l >= 0 && cl == 0) cl = --l >= 0 ? counts[l] : 0;
+    while (r < kHistWidth && cr == 0) cr = ++r < kHistWidth ? counts[r] : 0;
+    if (l < 0 || r >= kHistWidth) return false;  // the next deviation may lie outside the window
+    const bool left = dev(l) <= dev(r);
+    const float d = left ? dev(l) : dev(r);
+    const std::size_t c = std::size_t(left ? cl : cr);
+    if (!have_lo && taken + c > klo) {
+      dlo = d;
+      have_lo = true;
+    }
+    if (taken + c > khi) {
+      dhi = d;
+      break;
+    }
+    taken += c;
+    (left ? cl : cr) = 0;
+  }
+  *med_out = med;
+  *mad_out = n % 2 == 0 ? 0.5 * (double(dhi) + double(dlo)) : double(dhi);
+  return true;
+}
+
 // SExtractor's estimator on one mesh's samples: median and MAD sigma, a clipped mean and RMS,
 // mode = 2.5 median - 1.5 mean unless the mesh is crowded (mean far from median), then median.
-void mesh_estimate(std::vector<float>& samples, std::vector<float>& scratch, double clip_sigma,
-                   float& level, float& rms) {
-  const double med = quantized_median(samples);
-  scratch.resize(samples.size());
-  for (std::size_t i = 0; i < samples.size(); ++i) scratch[i] = std::abs(samples[i] - float(med));
-  const double sigma_mad = 1.4826 * median_of(scratch);
+void mesh_estimate(std::vector<float>& samples, std::vector<float>& scratch,
+                   std::vector<int>& counts, double clip_sigma, float& level, float& rms) {
+  double med = 0.0, mad = 0.0;
+  if (!histogram_median_mad(samples, counts, &med, &mad)) {
+    med = quantized_median(samples);
+    scratch.resize(samples.size());
+    for (std::size_t i = 0; i < samples.size(); ++i) scratch[i] = std::abs(samples[i] - float(med));
+    mad = median_of(scratch);
+  }
+  const double sigma_mad = 1.4826 * mad;
   const double lim = clip_sigma * sigma_mad;
   double s = 0.0, s2 = 0.0;
   std::size_t n = 0;
@@ -69,6 +156,16 @@ void mesh_estimate(std::vector<float>& samples, std::vector<float>& scratch, dou
   const double sd = std::sqrt(var);
   // SExtractor: a mean more than 0.3 sigma above the median means crowding; keep the median.
   level = (sd > 0 && std::abs(mean_d) >= 0.3 * sd) ? float(med) : float(med - 1.5 * mean_d);
+}
+
+// o = ga a + fb b over n floats, in blocks of 8 and a tail (vectorised at -O2).
+void blend_rows(float* __restrict o, const float* __restrict a, const float* __restrict b, float ga,
+                float fb, int n) {
+  constexpr int kBlock = 8;
+  const int nb = n / kBlock * kBlock;
+  for (int x0 = 0; x0 < nb; x0 += kBlock)
+    for (int v = 0; v < kBlock; ++v) o[x0 + v] = a[x0 + v] * ga + b[x0 + v] * fb;
+  for (int x = nb; x < n; ++x) o[x] = a[x] * ga + b[x] * fb;
 }
 
 // Median filter of the mesh grid (NaN = missing mesh), then fill missing meshes with the median.
@@ -104,6 +201,7 @@ core::Result<Background> mesh_background(const ImageF& image, const BackgroundOp
   const int w = image.width(), h = image.height(), m = o.mesh_px, st = o.sample_stride;
   const int nx = (w + m - 1) / m, ny = (h + m - 1) / m;
   std::vector<float> level(nx * ny), rms(nx * ny), samples, scratch;
+  std::vector<int> counts;
   samples.reserve((m / st + 1) * (m / st + 1));
   std::size_t used = 0;
   for (int j = 0; j < ny; ++j) {
@@ -122,7 +220,7 @@ core::Result<Background> mesh_background(const ImageF& image, const BackgroundOp
         continue;
       }
       used += samples.size();
-      mesh_estimate(samples, scratch, o.clip_sigma, level[j * nx + i], rms[j * nx + i]);
+      mesh_estimate(samples, scratch, counts, o.clip_sigma, level[j * nx + i], rms[j * nx + i]);
     }
   }
   if (used == 0)
@@ -204,6 +302,7 @@ Background::Background(int width, int height, int mesh_px, int nx, int ny, std::
   tmp = rms_;
   global_rms_ = median_of(tmp);
   min_rms_ = rms_.empty() ? 0.0 : *std::min_element(rms_.begin(), rms_.end());
+  fill_xrows();
 }
 
 Background Background::constant(int width, int height, double level_adu, double rms_adu) {
@@ -229,24 +328,38 @@ void Background::level_row(int iy, float* out) const {
     std::fill(out, out + width_, float(level_at(0, iy)));
     return;
   }
-  // The row through the mesh grid (vertical interpolation, nx values), then piecewise linear
-  // along x between mesh centres, clamped outside the outer centres; no per-pixel division.
+  if (xrows_.empty()) {  // an inconsistent grid (tests): the general interpolation
+    for (int x = 0; x < width_; ++x) out[x] = float(level_at(x, iy));
+    return;
+  }
+  // Bilinear is separable: the row is the blend of the two mesh rows' x-interpolated levels
+  // (xrows_), a vectorisable loop with no per-pixel division.
   const double v = std::clamp((iy + 0.5) / mesh_px_ - 0.5, 0.0, double(ny_ - 1));
   const int j0 = std::min(int(v), ny_ - 1), j1 = std::min(j0 + 1, ny_ - 1);
-  const double fv = v - j0;
-  auto mesh = [&](int i) { return level_[j0 * nx_ + i] * (1 - fv) + level_[j1 * nx_ + i] * fv; };
+  const float fv = float(v - j0), gv = 1.0f - fv;
+  const float* a = xrows_.data() + std::size_t(j0) * width_;
+  const float* b = xrows_.data() + std::size_t(j1) * width_;
+  blend_rows(out, a, b, gv, fv, width_);
+}
+
+void Background::fill_xrows() {
+  if (nx_ <= 1 || level_.size() != std::size_t(nx_) * ny_) return;
+  xrows_.assign(std::size_t(ny_) * width_, 0.0f);
+  // Piecewise linear along x between mesh centres ((i + 0.5) m - 0.5), constant outside the
+  // outer centres, for each mesh row.
   const double m = mesh_px_;
-  int ix = 0;
-  // Left of the first centre ((0 + 0.5) m - 0.5): constant.
-  const double first = mesh(0);
-  for (; ix < width_ && ix <= 0.5 * m - 0.5; ++ix) out[ix] = float(first);
-  for (int i = 0; i + 1 < nx_ && ix < width_; ++i) {
-    const double a = mesh(i), b = mesh(i + 1), c0 = (i + 0.5) * m - 0.5, c1 = c0 + m;
-    const double slope = (b - a) / m;
-    for (; ix < width_ && ix <= c1; ++ix) out[ix] = float(a + slope * (ix - c0));
+  for (int j = 0; j < ny_; ++j) {
+    const float* g = level_.data() + std::size_t(j) * nx_;
+    float* out = xrows_.data() + std::size_t(j) * width_;
+    int ix = 0;
+    for (; ix < width_ && ix <= 0.5 * m - 0.5; ++ix) out[ix] = g[0];
+    for (int i = 0; i + 1 < nx_ && ix < width_; ++i) {
+      const double a = g[i], b = g[i + 1], c0 = (i + 0.5) * m - 0.5, c1 = c0 + m;
+      const double slope = (b - a) / m;
+      for (; ix < width_ && ix <= c1; ++ix) out[ix] = float(a + slope * (ix - c0));
+    }
+    for (; ix < width_; ++ix) out[ix] = g[nx_ - 1];
   }
-  const double last = mesh(nx_ - 1);
-  for (; ix < width_; ++ix) out[ix] = float(last);
 }
 
 ImageF Background::level_map() const {
@@ -279,11 +392,54 @@ core::Result<Background> estimate_background(const ImageF& image, const Backgrou
   return mesh_background(image, options, mask);
 }
 
+namespace {
+// x - x is 0 for a finite x, NaN for Inf or NaN.
+inline bool finite_px(float x) {
+  return x - x == 0.0f;
+}
+}  // namespace
+
+int subtract_level_row(const float* __restrict in, const float* __restrict level,
+                       const std::uint8_t* __restrict mask, float* __restrict out, int n) {
+  constexpr int kBlock = 8;
+  const int nb = n / kBlock * kBlock;
+  int bad[kBlock] = {};
+  auto px = [&](int x) {
+    const float c = in[x] - level[x];
+    return finite_px(c) && !(mask && mask[x]) ? c : 0.0f;
+  };
+  if (mask) {
+    for (int b = 0; b < nb; b += kBlock)
+      for (int v = 0; v < kBlock; ++v) {
+        const float c = in[b + v] - level[b + v];
+        bad[v] += !finite_px(c);
+        out[b + v] = mask[b + v] ? 0.0f : (finite_px(c) ? c : 0.0f);
+      }
+  } else {
+    for (int b = 0; b < nb; b += kBlock)
+      for (int v = 0; v < kBlock; ++v) {
+        const float c = in[b + v] - level[b + v];
+        bad[v] += !finite_px(c);
+        out[b + v] = finite_px(c) ? c : 0.0f;
+      }
+  }
+  int total = 0;
+  for (int v = 0; v < kBlock; ++v) total += bad[v];
+  for (int x = nb; x < n; ++x) {
+    total += !finite_px(in[x] - level[x]);
+    out[x] = px(x);
+  }
+  return total;
+}
+
 ImageF to_float(const ImageU16& image) {
   ImageF out(image.width(), image.height());
-  const auto in = image.pixels();
-  auto o = out.pixels();
-  for (std::size_t i = 0; i < in.size(); ++i) o[i] = float(in[i]);
+  const std::uint16_t* __restrict in = image.data();
+  float* __restrict o = out.data();
+  const std::size_t n = image.size(), nb = n / 16 * 16;  // blocks of 16: vectorised at -O2
+  for (std::size_t b = 0; b < nb; b += 16)
+    for (std::size_t v = 0; v < 16; ++v) o[b + v] = float(in[b + v]);
+  for (std::size_t i = nb; i < n; ++i) o[i] = float(in[i]);
   return out;
 }
 

@@ -75,8 +75,10 @@ class Background {
 
  private:
   double interpolate(const std::vector<float>& grid, double ix, double iy) const;
+  void fill_xrows();
   int width_ = 0, height_ = 0, mesh_px_ = 1, nx_ = 0, ny_ = 0;
   std::vector<float> level_, rms_;
+  std::vector<float> xrows_;  // ny_ rows of width_: level_ interpolated along x (level_row)
   double global_level_ = 0.0, global_rms_ = 0.0, min_rms_ = 0.0;
 };
 
@@ -84,6 +86,12 @@ class Background {
 // ignored too). Meshes with fewer than half their samples usable take the median of the others.
 core::Result<Background> estimate_background(const ImageF& image, const BackgroundOptions& options,
                                              const Mask* mask = nullptr);
+
+// out[x] = in[x] - level[x] for x < n, 0 where in[x] is non-finite or mask[x] != 0 (mask may be
+// null); returns how many in[x] were non-finite. Branch-free and vectorised (the detectors' row
+// cleaning); the four arrays must not overlap.
+int subtract_level_row(const float* in, const float* level, const std::uint8_t* mask, float* out,
+                       int n);
 
 // Converts a Mono16 frame to float (the type every detector works on).
 ImageF to_float(const ImageU16& image);

@@ -1,7 +1,6 @@
 #include "image/daofind.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <cstdint>
 
@@ -114,23 +113,61 @@ DaofindKernel::DaofindKernel(const DaofindOptions& o) {
 namespace {
 
 // Row kernels over n floats, n a multiple of 8, in blocks of 8 with no aliasing: GCC's -O2
-// vectoriser (very cheap cost model) turns each block into SIMD without epilogues or checks.
+// vectoriser (very cheap cost model, SLP) turns each block into SIMD without epilogues or checks.
 constexpr int kBlock = 8;
-void row_scale(float* __restrict y, const float* __restrict a, float c, int n) {
-  for (int b = 0; b < n; b += kBlock)
-    for (int v = 0; v < kBlock; ++v) y[b + v] = c * a[b + v];
+// R(x) = c[0] src(x) + sum_{i=1..taps} c[i] (src(x - i) + src(x + i)) over n floats (n a multiple
+// of 8), accumulated in registers block by block: one pass instead of one per weight. TAPS >= 0
+// is the compile-time tap count (unrolled: a footprint row's half-width, 0-4 for the usual
+// kernels), -1 the run-time taps.
+template <int TAPS>
+void row_symmetric(float* __restrict y, const float* __restrict src, const float* c, int taps,
+                   int n) {
+  if constexpr (TAPS >= 0) taps = TAPS;
+  for (int b = 0; b < n; b += kBlock) {
+    float acc[kBlock];
+    for (int v = 0; v < kBlock; ++v) acc[v] = c[0] * src[b + v];
+    for (int i = 1; i <= taps; ++i) {
+      const float ci = c[i];
+      for (int v = 0; v < kBlock; ++v) acc[v] += ci * (src[b + v - i] + src[b + v + i]);
+    }
+    for (int v = 0; v < kBlock; ++v) y[b + v] = acc[v];
+  }
 }
-void row_axpy(float* __restrict y, const float* __restrict a, float c, int n) {
-  for (int b = 0; b < n; b += kBlock)
-    for (int v = 0; v < kBlock; ++v) y[b + v] += c * a[b + v];
+void row_symmetric(float* y, const float* src, const float* c, int taps, int n) {
+  switch (taps) {
+    case 0:
+      return row_symmetric<0>(y, src, c, taps, n);
+    case 1:
+      return row_symmetric<1>(y, src, c, taps, n);
+    case 2:
+      return row_symmetric<2>(y, src, c, taps, n);
+    case 3:
+      return row_symmetric<3>(y, src, c, taps, n);
+    case 4:
+      return row_symmetric<4>(y, src, c, taps, n);
+    default:
+      return row_symmetric<-1>(y, src, c, taps, n);
+  }
 }
-void row_pair(float* __restrict y, const float* __restrict a, const float* __restrict b_, int n) {
-  for (int b = 0; b < n; b += kBlock)
-    for (int v = 0; v < kBlock; ++v) y[b + v] = a[b + v] + b_[b + v];
+// y(x) = r[0](x) + sum_{a=1..kh} (lo[a](x) + hi[a](x)) over n floats, one pass.
+void row_column_sum(float* __restrict y, const float* const* lo, const float* const* hi, int kh,
+                    int n) {
+  for (int b = 0; b < n; b += kBlock) {
+    float acc[kBlock];
+    for (int v = 0; v < kBlock; ++v) acc[v] = lo[0][b + v];
+    for (int a = 1; a <= kh; ++a)
+      for (int v = 0; v < kBlock; ++v) acc[v] += lo[a][b + v] + hi[a][b + v];
+    for (int v = 0; v < kBlock; ++v) y[b + v] = acc[v];
+  }
 }
-void row_add2(float* __restrict y, const float* __restrict a, const float* __restrict b_, int n) {
-  for (int b = 0; b < n; b += kBlock)
-    for (int v = 0; v < kBlock; ++v) y[b + v] += a[b + v] + b_[b + v];
+
+// Whether any of the kBlock floats at a exceeds t (vectorised compare, one branch per block).
+inline bool any_above(const float* __restrict a, float t) {
+  int acc[kBlock] = {};
+  for (int v = 0; v < kBlock; ++v) acc[v] |= a[v] > t;
+  int r = 0;
+  for (int v = 0; v < kBlock; ++v) r |= acc[v];
+  return r != 0;
 }
 
 // Weighted linear least squares of m(i) on the basis columns (up to 3), returns coefficients.
@@ -308,9 +345,14 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   DetectionList result;
   if (w < 4 * kh + 1 || h < 4 * kh + 1) return result;  // too small for one kernel: no stars
 
+  // One pass over the rows, nothing of frame size allocated: each input row is cleaned
+  // (background subtracted, bad pixels zeroed, lone hot pixels replaced), convolved along x into
+  // a ring of ks rows per kernel row, summed along y into a ring of ks convolved rows, and the
+  // convolved row kh above it (its footprint now complete) is searched for peaks.
   // The kernel is symmetric in i and in j. Per input row, R_a(x) = sum_i K(i, a) src(x + i) for
-  // a = 0..kh, from the pair sums src(x - i) + src(x + i) shared by every a; the output row is
-  // R_0(y) + sum_a [R_a(y - a) + R_a(y + a)]: ~15 operations per pixel for a 5x5 kernel, and the
+  // a = 0..kh, each in one pass over the row from the pair sums src(x - i) + src(x + i); the
+  // output row is R_0(y) + sum_a [R_a(y - a) + R_a(y + a)], one pass: ~25 operations per pixel
+  // for a 5x5 kernel, all in registers, and the
   // weights as DaofindKernel::match_weight (or ::weight with DaofindFilter::kPhotutils).
   const bool matched = options_.filter == DaofindFilter::kMatched;
   const int nrow = kh + 1;
@@ -322,113 +364,115 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   // Output columns kh .. w - kh - 1, computed in a padded span of n (a multiple of 8) floats;
   // every buffer below is indexed from column kh and padded so reads stay inside it.
   const int n = ((w - 2 * kh + kBlock - 1) / kBlock) * kBlock;
-  const std::size_t stride = std::size_t(n);
-  std::vector<float> rbuf(std::size_t(nrow) * ks * stride, 0.0f), pairs(std::size_t(nrow) * stride);
-  std::vector<float> clean(std::size_t(n) + 2 * kh, 0.0f), levels(w), outrow(stride);
-  ImageF conv(w, h, 0.0f);
+  const std::size_t stride = std::size_t(n) + kBlock;
+  std::vector<float> rbuf(std::size_t(nrow) * ks * stride, 0.0f);
+  std::vector<const float*> lo(nrow), hi(nrow);
+  std::vector<int> taps(nrow, 0);  // weights beyond the footprint row's half-width are zero
+  for (int a = 0; a <= kh; ++a) taps[a] = std::max(0, kernel.row_half_width(a));
+  std::vector<float> clean(std::size_t(n) + 2 * kh + kBlock, 0.0f), levels(w);
+  std::vector<float> conv(std::size_t(ks) * stride, 0.0f);  // ring of convolved rows
+  // conv_row(y)[x] = convolved value at column x of row y (kh <= x < w - kh), while in the ring.
+  auto conv_row = [&](int y) { return conv.data() + std::size_t(y % ks) * stride - kh; };
   const float hot_min = float(10.0 * bkg.min_rms_adu()), lone_ratio = float(kernel.lone_ratio());
+  const double thr_scale =
+      options_.threshold_sigma * (matched ? kernel.match_relerr() : kernel.relerr());
+  const float thr_low = float(thr_scale * bkg.min_rms_adu());
+  const int edge = 2 * kh;
+
+  // Peaks of convolved row y: local maxima over the footprint above the local threshold, 2 kh
+  // from the edges, in raster order.
+  auto find_peaks = [&](int y) {
+    const float* crow = conv_row(y);
+    for (int x0 = edge; x0 < w - edge; x0 += kBlock) {
+      if (!any_above(crow + x0, thr_low)) continue;
+      for (int x = x0; x < std::min(x0 + kBlock, w - edge); ++x) {
+        const float c = crow[x];
+        if (!(c > thr_low)) continue;
+        bool is_max = true;
+        for (int j = -kh; j <= kh && is_max; ++j) {
+          const float* nrow_ = conv_row(y + j);
+          for (int i = -kh; i <= kh; ++i) {
+            if ((i == 0 && j == 0) || !kernel.in_footprint(i, j)) continue;
+            const float nb = nrow_[x + i];
+            // ties: the first in raster order wins
+            if (nb > c || (nb == c && (j < 0 || (j == 0 && i < 0)))) {
+              is_max = false;
+              break;
+            }
+          }
+        }
+        if (!is_max) continue;
+        if (!(c > thr_scale * bkg.rms_at(x, y))) continue;
+        Detection det;
+        if (!kernel.measure(image, bkg, mask, x, y, det)) continue;
+        if (matched && det.snr < options_.local_threshold_sigma) continue;
+        switch (daofind_reject_reason(det, options_, kernel)) {
+          case 0:
+            result.stars.push_back(det);
+            break;
+          case 1:
+            ++result.n_rejected_sharp;
+            break;
+          case 2:
+            ++result.n_rejected_round;
+            break;
+          default:
+            ++result.n_rejected_peak;
+            break;
+        }
+      }
+    }
+  };
+
   for (int y = 0; y < h; ++y) {
     const float* row = image.data() + std::size_t(y) * w;
     const std::uint8_t* mrow = mask ? mask->data() + std::size_t(y) * w : nullptr;
-    // Any non-finite (exponent bits all set) or masked pixel in the row? Branch-free.
-    std::uint32_t special = 0;
-    for (int x = 0; x < w; ++x)
-      special |= std::uint32_t((std::bit_cast<std::uint32_t>(row[x]) & 0x7f800000u) == 0x7f800000u);
-    if (mrow)
-      for (int x = 0; x < w; ++x) special |= mrow[x];
     // The frame minus its background (the known-background filter does not sum to zero);
     // masked or non-finite pixels become 0 (they add no signal).
     bkg.level_row(y, levels.data());
-    if (special) {
-      for (int x = 0; x < w; ++x)
-        clean[x] = (!std::isfinite(row[x]) || (mrow && mrow[x])) ? 0.0f : row[x] - levels[x];
-    } else {
-      for (int x = 0; x < w; ++x) clean[x] = row[x] - levels[x];
-    }
+    subtract_level_row(row, levels.data(), mrow, clean.data(), w);
     // Lone hot pixels (lone_ratio()) take the mean of their 4-neighbours before the convolution:
     // a saturating one 4.7 px from an SNR 53 star outshone the star's peak in the filtered frame
     // (within its footprint), so the star was no local maximum. The rest of a hot pixel's
     // rejection is the sharpness test.
     if (hot_min > 0.0f)
-      for (int x = 0; x < w; ++x) {
-        const float v = clean[x];
-        if (!(v > hot_min) || (mrow && mrow[x])) continue;
-        float sum = 0.0f;
-        int nn = 0;
-        bool lone = true;
-        auto neighbour = [&](int xx, int yy) {
-          if (xx < 0 || yy < 0 || xx >= w || yy >= h) return;
-          const float u = image.at(xx, yy) - levels[x];
-          if (!std::isfinite(u) || (mask && mask->at(xx, yy))) return;
-          lone &= u < lone_ratio * v;
-          sum += u;
-          ++nn;
-        };
-        neighbour(x - 1, y);
-        neighbour(x + 1, y);
-        neighbour(x, y - 1);
-        neighbour(x, y + 1);
-        if (lone && nn >= 2 && v > 10.0f * float(bkg.rms_at(x, y))) clean[x] = sum / float(nn);
+      for (int x0 = 0; x0 < w; x0 += kBlock) {
+        if (!any_above(clean.data() + x0, hot_min)) continue;
+        for (int x = x0; x < std::min(x0 + kBlock, w); ++x) {
+          const float v = clean[x];
+          if (!(v > hot_min) || (mrow && mrow[x])) continue;
+          float sum = 0.0f;
+          int nn = 0;
+          bool lone = true;
+          auto neighbour = [&](int xx, int yy) {
+            if (xx < 0 || yy < 0 || xx >= w || yy >= h) return;
+            const float u = image.at(xx, yy) - levels[x];
+            if (!std::isfinite(u) || (mask && mask->at(xx, yy))) return;
+            lone &= u < lone_ratio * v;
+            sum += u;
+            ++nn;
+          };
+          neighbour(x - 1, y);
+          neighbour(x + 1, y);
+          neighbour(x, y - 1);
+          neighbour(x, y + 1);
+          if (lone && nn >= 2 && v > 10.0f * float(bkg.rms_at(x, y))) clean[x] = sum / float(nn);
+        }
       }
     const float* src = clean.data() + kh;  // src[k] = pixel kh + k; zero padding past w
-    for (int i = 1; i <= kh; ++i) row_pair(&pairs[i * stride], src - i, src + i, n);
     const int slot = y % ks;
-    for (int a = 0; a <= kh; ++a) {
-      float* r = &rbuf[(std::size_t(a) * ks + slot) * stride];
-      row_scale(r, src, coef[a * nrow], n);
-      for (int i = 1; i <= kh; ++i)
-        if (coef[a * nrow + i] != 0.0f) row_axpy(r, &pairs[i * stride], coef[a * nrow + i], n);
-    }
+    for (int a = 0; a <= kh; ++a)
+      row_symmetric(&rbuf[(std::size_t(a) * ks + slot) * stride], src, &coef[a * nrow], taps[a], n);
     if (y < 2 * kh) continue;
     const int yc = y - kh;  // output row: rows yc-kh .. yc+kh are in the ring
-    std::copy_n(&rbuf[std::size_t(yc % ks) * stride], n, outrow.begin());
-    for (int a = 1; a <= kh; ++a)
-      row_add2(outrow.data(), &rbuf[(std::size_t(a) * ks + (yc - a) % ks) * stride],
-               &rbuf[(std::size_t(a) * ks + (yc + a) % ks) * stride], n);
-    std::copy_n(outrow.begin(), w - 2 * kh, conv.row(yc).data() + kh);
-  }
-
-  // Peaks: local maxima over the footprint above the local threshold, 2 kh from the edges.
-  const double thr_scale =
-      options_.threshold_sigma * (matched ? kernel.match_relerr() : kernel.relerr());
-  const float thr_low = float(thr_scale * bkg.min_rms_adu());
-  const int edge = 2 * kh;
-  for (int y = edge; y < h - edge; ++y) {
-    const float* crow = conv.row(y).data();
-    for (int x = edge; x < w - edge; ++x) {
-      const float c = crow[x];
-      if (!(c > thr_low)) continue;
-      bool is_max = true;
-      for (int j = -kh; j <= kh && is_max; ++j)
-        for (int i = -kh; i <= kh; ++i) {
-          if ((i == 0 && j == 0) || !kernel.in_footprint(i, j)) continue;
-          const float n = conv.at(x + i, y + j);
-          // ties: the first in raster order wins
-          if (n > c || (n == c && (j < 0 || (j == 0 && i < 0)))) {
-            is_max = false;
-            break;
-          }
-        }
-      if (!is_max) continue;
-      if (!(c > thr_scale * bkg.rms_at(x, y))) continue;
-      Detection det;
-      if (!kernel.measure(image, bkg, mask, x, y, det)) continue;
-      if (matched && det.snr < options_.local_threshold_sigma) continue;
-      switch (daofind_reject_reason(det, options_, kernel)) {
-        case 0:
-          result.stars.push_back(det);
-          break;
-        case 1:
-          ++result.n_rejected_sharp;
-          break;
-        case 2:
-          ++result.n_rejected_round;
-          break;
-        default:
-          ++result.n_rejected_peak;
-          break;
-      }
+    float* out = conv.data() + std::size_t(yc % ks) * stride;
+    for (int a = 0; a <= kh; ++a) {
+      lo[a] = &rbuf[(std::size_t(a) * ks + (yc - a) % ks) * stride];
+      hi[a] = &rbuf[(std::size_t(a) * ks + (yc + a) % ks) * stride];
     }
+    row_column_sum(out, lo.data(), hi.data(), kh, n);
+    // Convolved rows yc - 2 kh .. yc are in the ring: row yc - kh has its whole footprint.
+    if (const int yp = yc - kh; yp >= edge && yp < h - edge) find_peaks(yp);
   }
   std::stable_sort(result.stars.begin(), result.stars.end(),
                    [](const Detection& a, const Detection& b) { return a.snr > b.snr; });
