@@ -270,6 +270,7 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
     if (auto s = unit.check_stop(); !s) co_return tl::unexpected(s.error());
     if (last) break;
   }
+  result.drift_arcsec_per_s = drift.velocity();
   unit.set_status_bits(0, kAcquiring);
   result.seconds = std::chrono::duration<double>(impl.executor.now() - t0).count();
   co_return result;

@@ -240,7 +240,10 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
         co_return tl::unexpected(acq.error());
       }
       if (summary.iterations > 0) ++summary.reacquisitions;
-      drift.forget_measurement();  // the acquisition's offsets are not in the bookkeeping
+      // The acquisition's offsets are not in the bookkeeping; its drift velocity is the best
+      // guess until the guide frames measure one.
+      drift.forget_measurement();
+      if (acq->drift_arcsec_per_s) drift.set_velocity(*acq->drift_arcsec_per_s);
       last_mid.reset();
       need_acquire = false;
       have_reference = false;
@@ -253,6 +256,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
 
     GuideIteration gi;
     gi.iteration = iter;
+    bool reference_frame = false;  // this frame set the reference
     gi.mode = req.mode;
     auto exp = unit.expose_all({exptime, devices::ImageType::kObject});
     auto frames = co_await std::move(exp);
@@ -313,17 +317,26 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
         gi.note += "field not solved: " + f.reason + "; ";
         exptime = std::min(exptime * 1.5, req.max_exptime_s);
       }
-      gi.status = unit.status();
-      summary.iterations = iter;
-      unit.set_status_bits(0, kProcessing);
-      if (impl.iteration_cb) impl.iteration_cb(gi);
-      continue;
+      if (!have_reference) {
+        gi.status = unit.status();
+        summary.iterations = iter;
+        unit.set_status_bits(0, kProcessing);
+        if (impl.iteration_cb) impl.iteration_cb(gi);
+        continue;
+      }
+      reference_frame = true;
     }
 
     // --- measure ---
     double e_ra = 0, e_dec = 0, e_pa = 0;
     bool measured = false;
-    if (req.mode == GuideMode::kFull) {
+    if (reference_frame) {
+      // The reference frame's own solve: corrected at once (the next frame would find the drift
+      // of a whole cycle more).
+      measured = true;
+      e_ra = registration_error[0];
+      e_dec = registration_error[1];
+    } else if (req.mode == GuideMode::kFull) {
       for (auto& c : cams) {
         gi.field.cameras.push_back(c.solution);
         if (c.solution.solved) cam_wcs[c.index] = c.wcs;
@@ -413,7 +426,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
       unit.set_status_bits(0, kPaused);
       err_ra.push_back(e_ra);
       err_dec.push_back(e_dec);
-      if (req.mode == GuideMode::kFull) err_pa.push_back(e_pa);
+      if (req.mode == GuideMode::kFull && !reference_frame) err_pa.push_back(e_pa);
       ++summary.measured;
     } else {
       unit.set_status_bits(kPaused, 0);
@@ -431,12 +444,17 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
       const double cycle_s = last_mid ? std::chrono::duration<double>(mid - *last_mid).count() : 0;
       drift.measured(mid, e_ra, e_dec);
       last_mid = mid;
-      if (cycle_s > 0.5) {
-        const auto p = drift.predict(mid + std::chrono::duration_cast<core::Duration>(
-                                               std::chrono::duration<double>(cycle_s)));
-        p_ra = p[0];
-        p_dec = p[1];
-      }
+      // The next frame's middle: a cycle on, or (no cycle yet) after the offset's second of
+      // settling and half an exposure.
+      const core::TimePoint next_mid =
+          cycle_s > 0.5
+              ? mid + std::chrono::duration_cast<core::Duration>(
+                          std::chrono::duration<double>(cycle_s))
+              : impl.executor.now() + std::chrono::duration_cast<core::Duration>(
+                                          std::chrono::duration<double>(1.0 + 0.5 * exptime));
+      const auto p = drift.predict(next_mid);
+      p_ra = p[0];
+      p_dec = p[1];
     }
 
     // --- correct ---

@@ -179,6 +179,8 @@ struct AcquisitionResult {
   double final_pa_error_deg = 0.0;
   std::array<double, 2> reference_pixel{2501.0, 1001.0};
   std::vector<AcquisitionStep> steps;
+  // The unguided drift the acquisition measured: d(target - pointing)/dt, (east, north) arcsec/s.
+  std::optional<std::array<double, 2>> drift_arcsec_per_s;
 };
 
 // A (commanded, solved) pair for the pointing model (kept over the unit's life).

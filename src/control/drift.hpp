@@ -39,6 +39,8 @@ class DriftEstimator {
   // The error expected at t: the last measurement, less the corrections since, plus the velocity
   // times the time since (no velocity yet: none). Zero before any measurement.
   std::array<double, 2> predict(core::TimePoint t) const;
+  // Sets the velocity (e.g. from an earlier estimate); the next pair smooths from it.
+  void set_velocity(std::array<double, 2> v_arcsec_per_s) { velocity_ = v_arcsec_per_s; }
   // Forgets the last measurement (offsets the bookkeeping does not know were sent); keeps the
   // velocity.
   void forget_measurement() { last_.reset(); }

@@ -58,6 +58,10 @@ TEST(DriftEstimator, SmoothsVelocitiesAndSkipsShortPairsAndBadInput) {
   d.measured(at(40.2), 0.0, 0.0);
   EXPECT_NEAR((*d.velocity())[0], 0.13, 1e-12);
   EXPECT_NEAR(d.predict(at(50.2))[0], 1.3, 1e-12);
+  // A velocity from elsewhere (the acquisition's) replaces the estimate.
+  d.set_velocity({-0.2, 0.05});
+  EXPECT_NEAR(d.predict(at(50.2))[0], -2.0, 1e-12);
+  EXPECT_NEAR(d.predict(at(50.2))[1], 0.5, 1e-12);
 }
 
 }  // namespace
