@@ -52,9 +52,9 @@ struct CameraSimOptions {
   // Longest exposure, s. Default 600.
   double max_exptime_s = 600.0;
   // Interval at which an exposure samples the scene, s, > 0 (and at its start and end). Default
-  // 0.25: half the mount's wind-jitter correlation time, so the frame's mean pointing is the
-  // exposure's (two samples left ~0.15" per axis of jitter in it).
-  double scene_sample_s = 0.25;
+  // 0.5: the mount's wind-jitter correlation time, so the frame's mean pointing is the exposure's
+  // (two samples left ~0.15" per axis of jitter in it; 0.25 s cost the demo 25 % more CPU).
+  double scene_sample_s = 0.5;
   // Faintest star drawn, Moffat beta, noise-free frames (renderer options).
   double mag_limit = 17.0;
   double moffat_beta = 3.0;

@@ -83,7 +83,7 @@ TEST(CameraSim, ExposureTimePassesOnTheClock) {
   EXPECT_EQ(frame->frame_number, 1u);
   EXPECT_DOUBLE_EQ(frame->exposure_s, 5.0);
   EXPECT_EQ(f.camera->status().state, CameraState::kIdle);
-  EXPECT_EQ(f.scene_calls, 21);  // start, every 0.25 s, end
+  EXPECT_EQ(f.scene_calls, 11);  // start, every 0.5 s, end
   EXPECT_DOUBLE_EQ(*frame->header.get_double("FOCUSDT"), 40.0);
   auto again = f.camera->read_frame();
   ASSERT_FALSE(again);
@@ -91,8 +91,8 @@ TEST(CameraSim, ExposureTimePassesOnTheClock) {
 }
 
 // The frame shows the pointing integrated over the exposure: after a 2" step north 1 s into a 5 s
-// exposure, 17 of the 21 samples (every 0.25 s from 1.0 s to the end) see the new pointing, so the
-// rendered field moves by 2" x 17/21 = 1.619" (the two samples of start and end said 1").
+// exposure, 9 of the 11 samples (every 0.5 s from 1.0 s, and the end) see the new pointing, so the
+// rendered field moves by 2" x 9/11 = 1.636" (the two samples of start and end said 1").
 TEST(CameraSim, FrameIntegratesThePointingOverTheExposure) {
   Fixture f;
   ASSERT_TRUE(f.camera->expose(5.0));
@@ -103,7 +103,7 @@ TEST(CameraSim, FrameIntegratesThePointingOverTheExposure) {
   ASSERT_TRUE(frame) << frame.error().brief();
   const auto* t = TruthAccess::camera_frame(*f.camera, frame->frame_number);
   ASSERT_NE(t, nullptr);
-  EXPECT_NEAR((t->scene.true_pointing.centre.dec.deg() + 30.0) * 3600.0, 2.0 * 17.0 / 21.0, 1e-6);
+  EXPECT_NEAR((t->scene.true_pointing.centre.dec.deg() + 30.0) * 3600.0, 2.0 * 9.0 / 11.0, 1e-6);
   EXPECT_NEAR(t->scene.true_pointing.centre.ra.deg(), 150.0, 1e-9);
   EXPECT_NEAR(t->scene.true_pointing.pa.deg(), 20.0, 1e-9);
 }
