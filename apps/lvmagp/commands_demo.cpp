@@ -78,6 +78,7 @@
 #include "lvmagp/commands.hpp"
 #include "lvmagp/demo_truth.hpp"
 #include "sim/observatory.hpp"
+#include "sim/truth.hpp"
 
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"  // GCC 12 false positive (asio frames)
@@ -170,7 +171,7 @@ asio::awaitable<Json> focus_truth(Demo& d, const Telescope& t) {
   co_return f ? *f : Json::object();
 }
 
-// True pointing error at the IFU centre (target - true), on-sky arcsec (east, north).
+// True pointing error at the IFU centre (true - target), on-sky arcsec (east, north).
 asio::awaitable<std::optional<std::array<double, 2>>> true_error(Demo& d, Telescope& t) {
   std::optional<core::SkyPosition> p;
   if (d.obs) {
@@ -183,8 +184,7 @@ asio::awaitable<std::optional<std::array<double, 2>>> true_error(Demo& d, Telesc
                             core::Angle::from_deg((*j)["dec_deg"].get<double>())};
   }
   if (!p) co_return std::nullopt;
-  co_return std::array<double, 2>{(p->ra - t.target.ra).wrap_pm180().arcsec() * t.target.dec.cos(),
-                                  (p->dec - t.target.dec).arcsec()};
+  co_return sim::pointing_error_arcsec(*p, t.target);
 }
 
 Json get(const Json& o, const char* key) {

@@ -240,11 +240,8 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
       // Translation: move the pointing by (target - solved) on the sky, less the drift expected
       // until the middle of the next exposure (the offset settles in about a second).
       constexpr double kOffsetSettleS = 1.0;
-      const auto next_mid =
-          impl.executor.now() +
-          std::chrono::duration_cast<core::Duration>(
-              std::chrono::duration<double>(kOffsetSettleS + 0.5 * req.exptime_s));
-      const auto predicted = drift.predict(next_mid);
+      const auto predicted =
+          drift.predict(impl.executor.now() + actor::seconds(kOffsetSettleS + 0.5 * req.exptime_s));
       const double corr_e = predicted[0];
       const double corr_n = predicted[1];
       devices::MountOffset mo;

@@ -153,7 +153,6 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
   // Feed-forward of the unguided drift (LVM: ~0.1-0.3"/s, linear over minutes), exponentially
   // smoothed, so each correction leads it by one frame cycle.
   control::DriftEstimator drift(control::DriftOptions{0.3, 0.5});
-  std::optional<core::TimePoint> last_mid;  // of the last measured frame
   bool need_acquire = req.acquire;
   bool have_reference = false;
   double exptime = req.exptime_s;
@@ -244,7 +243,6 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
       // guess until the guide frames measure one.
       drift.forget_measurement();
       if (acq->drift_arcsec_per_s) drift.set_velocity(*acq->drift_arcsec_per_s);
-      last_mid.reset();
       need_acquire = false;
       have_reference = false;
       pid_ra.reset();
@@ -441,17 +439,14 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
     // The error expected at the next frame's middle (one frame cycle on) without a correction.
     double p_ra = e_ra, p_dec = e_dec;
     if (measured) {
+      const auto last_mid = drift.last_measured_at();
       const double cycle_s = last_mid ? std::chrono::duration<double>(mid - *last_mid).count() : 0;
       drift.measured(mid, e_ra, e_dec);
-      last_mid = mid;
       // The next frame's middle: a cycle on, or (no cycle yet) after the offset's second of
       // settling and half an exposure.
       const core::TimePoint next_mid =
-          cycle_s > 0.5
-              ? mid + std::chrono::duration_cast<core::Duration>(
-                          std::chrono::duration<double>(cycle_s))
-              : impl.executor.now() + std::chrono::duration_cast<core::Duration>(
-                                          std::chrono::duration<double>(1.0 + 0.5 * exptime));
+          cycle_s > 0.5 ? mid + actor::seconds(cycle_s)
+                        : impl.executor.now() + actor::seconds(1.0 + 0.5 * exptime);
       const auto p = drift.predict(next_mid);
       p_ra = p[0];
       p_dec = p[1];

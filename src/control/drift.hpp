@@ -36,6 +36,10 @@ class DriftEstimator {
   void corrected(double east_arcsec, double north_arcsec);
   // The error's velocity, arcsec/s (east, north), once two measurements were far enough apart.
   std::optional<std::array<double, 2>> velocity() const { return velocity_; }
+  // The middle of the last measurement's exposure (none after forget_measurement()).
+  std::optional<core::TimePoint> last_measured_at() const {
+    return last_ ? std::optional<core::TimePoint>(last_->mid) : std::nullopt;
+  }
   // The error expected at t: the last measurement, less the corrections since, plus the velocity
   // times the time since (no velocity yet: none). Zero before any measurement.
   std::array<double, 2> predict(core::TimePoint t) const;

@@ -121,13 +121,16 @@ void TruthRecorder::set_target(std::optional<core::SkyPosition> target) {
     timer_ = clock_->schedule_at(clock_->now() + interval_, [this] { on_sample(); });
 }
 
+std::array<double, 2> pointing_error_arcsec(core::SkyPosition pointing, core::SkyPosition target) {
+  return {(pointing.ra - target.ra).wrap_pm180().arcsec() * target.dec.cos(),
+          (pointing.dec - target.dec).arcsec()};
+}
+
 core::Result<std::array<double, 2>> TruthRecorder::error_at(core::TimePoint t) const {
   if (!target_) return core::fail(core::ErrorCode::kNotFound, "truth recorder has no target");
   auto m = TruthAccess::mount(*mount_, t);
   if (!m) return tl::unexpected(m.error());
-  const core::SkyPosition& p = m->true_j2000;
-  return std::array<double, 2>{(p.ra - target_->ra).wrap_pm180().arcsec() * target_->dec.cos(),
-                               (p.dec - target_->dec).arcsec()};
+  return pointing_error_arcsec(m->true_j2000, *target_);
 }
 
 void TruthRecorder::on_sample() {

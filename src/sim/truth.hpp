@@ -74,6 +74,9 @@ struct TruthAccess {
                                          std::string_view telescope, core::TimePoint t);
 };
 
+// pointing - target on the sky, (east, north) arcsec (RA difference times cos Dec of the target).
+std::array<double, 2> pointing_error_arcsec(core::SkyPosition pointing, core::SkyPosition target);
+
 // Samples a mount's true pointing error against a target every interval_s of clock time, so an
 // exposure's error can be averaged over it as the frame saw it (the truth has no history: a later
 // offset moves it; instantaneous samples carry the wind jitter, ~0.3" rms on sub-second scales).

@@ -53,8 +53,10 @@ TEST(DriftEstimator, SmoothsVelocitiesAndSkipsShortPairsAndBadInput) {
   d.corrected(INFINITY, 0.0);
   EXPECT_NEAR((*d.velocity())[0], 0.13, 1e-12);
   EXPECT_NEAR(d.predict(at(20.2))[0], 8.0, 1e-12);
+  EXPECT_EQ(d.last_measured_at(), at(20.2));  // the NaN measurement was not taken
   // Forgetting the measurement keeps the velocity; the next one starts a new pair.
   d.forget_measurement();
+  EXPECT_FALSE(d.last_measured_at());
   d.measured(at(40.2), 0.0, 0.0);
   EXPECT_NEAR((*d.velocity())[0], 0.13, 1e-12);
   EXPECT_NEAR(d.predict(at(50.2))[0], 1.3, 1e-12);
