@@ -6,7 +6,12 @@ set(LVMAGP_SANITIZERS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-
 function(lvmagp_target_defaults target)
   target_compile_options(${target} PRIVATE ${LVMAGP_WARNINGS})
   if(LVMAGP_SANITIZE)
-    target_compile_options(${target} PRIVATE ${LVMAGP_SANITIZERS})
+    # The sanitizer build is -O1 (CMakePresets.json; -O0 made its tests slow). There GCC 12 warns
+    # inside the libraries it inlines: maybe-uninitialized in libstdc++'s <regex> (_State moves),
+    # mismatched-new-delete in asio's awaitable frames (aligned_alloc matched by its own delete).
+    # The dev build (-O2, no sanitizers) keeps both warnings.
+    target_compile_options(${target} PRIVATE ${LVMAGP_SANITIZERS} -Wno-maybe-uninitialized
+                                             -Wno-mismatched-new-delete)
     target_link_options(${target} PRIVATE ${LVMAGP_SANITIZERS})
   endif()
 endfunction()

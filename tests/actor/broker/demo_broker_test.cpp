@@ -71,10 +71,20 @@ class DemoBroker : public testing::BrokerSuite {};
 
 TEST_F(DemoBroker, DemoRunsTheSciTelescopeAgainstLvmagpSimOverRabbitMq) {
   const std::string url = broker_->url();
-  // 60 s of guiding at speed 10 after focus and acquisition: ~40 s of wall time measured.
-  DemoRun r = run_lvmagp(
-      "demo --amqp '" + url + "' --telescopes sci --guide-minutes 1 --speed 10 --seed 1 --json",
-      240);
+  // 60 s of guiding at speed 10 after focus and acquisition: ~40 s of wall time measured. The
+  // sanitizers make both processes ~3x slower; at speed 10 a frame's rendering then took more
+  // simulated time than its exposure's time-out allowed, and the sweep failed (CI: the focuser
+  // went back to its start, 3.5x the minimum FWHM). Speed 3 keeps simulated time ahead of them.
+#if defined(__SANITIZE_ADDRESS__)
+  const std::string speed = "3";
+  constexpr int kLimitS = 600;
+#else
+  const std::string speed = "10";
+  constexpr int kLimitS = 240;
+#endif
+  DemoRun r = run_lvmagp("demo --amqp '" + url + "' --telescopes sci --guide-minutes 1 --speed " +
+                             speed + " --seed 1 --json",
+                         kLimitS);
   ASSERT_EQ(r.status, 0) << r.out << r.err;
   const Json j = Json::parse(r.out, nullptr, false);
   ASSERT_FALSE(j.is_discarded()) << r.out;
