@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include <fmt/format.h>
+
+#include "image/simd.hpp"
 extern "C" {
 #include <sep.h>
 }
@@ -158,13 +161,19 @@ void mesh_estimate(std::vector<float>& samples, std::vector<float>& scratch,
   level = (sd > 0 && std::abs(mean_d) >= 0.3 * sd) ? float(med) : float(med - 1.5 * mean_d);
 }
 
-// o = ga a + fb b over n floats, in blocks of 8 and a tail (vectorised at -O2).
-void blend_rows(float* __restrict o, const float* __restrict a, const float* __restrict b, float ga,
-                float fb, int n) {
-  constexpr int kBlock = 8;
+// o = ga a + fb b over n floats, in blocks of 8 and a tail.
+LVMAGP_ROW_KERNEL void blend_rows(float* __restrict o, const float* __restrict a,
+                                  const float* __restrict b, float ga, float fb, int n) {
+  using simd::FloatBlock;
+  constexpr int kBlock = simd::kBlock;
   const int nb = n / kBlock * kBlock;
-  for (int x0 = 0; x0 < nb; x0 += kBlock)
-    for (int v = 0; v < kBlock; ++v) o[x0 + v] = a[x0 + v] * ga + b[x0 + v] * fb;
+  for (int x0 = 0; x0 < nb; x0 += kBlock) {
+    FloatBlock va, vb;
+    std::memcpy(&va, a + x0, sizeof va);
+    std::memcpy(&vb, b + x0, sizeof vb);
+    const FloatBlock r = va * ga + vb * fb;
+    std::memcpy(o + x0, &r, sizeof r);
+  }
   for (int x = nb; x < n; ++x) o[x] = a[x] * ga + b[x] * fb;
 }
 
@@ -323,6 +332,27 @@ double Background::interpolate(const std::vector<float>& g, double ix, double iy
   return a * (1 - fv) + b * fv;
 }
 
+void Background::level_span(int iy, int x0, int n, double* out) const {
+  if (level_.empty()) {
+    std::fill(out, out + n, 0.0);
+    return;
+  }
+  // interpolate()'s arithmetic, the row's v terms hoisted.
+  const double v = std::clamp((iy + 0.5) / mesh_px_ - 0.5, 0.0, double(ny_ - 1));
+  const int j0 = std::min(int(v), ny_ - 1), j1 = std::min(j0 + 1, ny_ - 1);
+  const double fv = v - j0;
+  const float* g0 = level_.data() + std::size_t(j0) * nx_;
+  const float* g1 = level_.data() + std::size_t(j1) * nx_;
+  for (int k = 0; k < n; ++k) {
+    const double u = std::clamp((x0 + k + 0.5) / mesh_px_ - 0.5, 0.0, double(nx_ - 1));
+    const int i0 = std::min(int(u), nx_ - 1), i1 = std::min(i0 + 1, nx_ - 1);
+    const double fu = u - i0;
+    const double a = g0[i0] * (1 - fu) + g0[i1] * fu;
+    const double b = g1[i0] * (1 - fu) + g1[i1] * fu;
+    out[k] = a * (1 - fv) + b * fv;
+  }
+}
+
 void Background::level_row(int iy, float* out) const {
   if (nx_ == 1) {
     std::fill(out, out + width_, float(level_at(0, iy)));
@@ -399,35 +429,39 @@ inline bool finite_px(float x) {
 }
 }  // namespace
 
-int subtract_level_row(const float* __restrict in, const float* __restrict level,
-                       const std::uint8_t* __restrict mask, float* __restrict out, int n) {
-  constexpr int kBlock = 8;
+LVMAGP_ROW_KERNEL int subtract_level_row(const float* __restrict in, const float* __restrict level,
+                                         const std::uint8_t* __restrict mask, float* __restrict out,
+                                         int n) {
+  using simd::ByteBlock;
+  using simd::FloatBlock;
+  using simd::MaskBlock;
+  constexpr int kBlock = simd::kBlock;
   const int nb = n / kBlock * kBlock;
-  int bad[kBlock] = {};
-  auto px = [&](int x) {
-    const float c = in[x] - level[x];
-    return finite_px(c) && !(mask && mask[x]) ? c : 0.0f;
-  };
-  if (mask) {
-    for (int b = 0; b < nb; b += kBlock)
-      for (int v = 0; v < kBlock; ++v) {
-        const float c = in[b + v] - level[b + v];
-        bad[v] += !finite_px(c);
-        out[b + v] = mask[b + v] ? 0.0f : (finite_px(c) ? c : 0.0f);
-      }
-  } else {
-    for (int b = 0; b < nb; b += kBlock)
-      for (int v = 0; v < kBlock; ++v) {
-        const float c = in[b + v] - level[b + v];
-        bad[v] += !finite_px(c);
-        out[b + v] = finite_px(c) ? c : 0.0f;
-      }
+  // Lanes: c = in - level; finite where c - c == 0 (all ones), then masked lanes cleared; the
+  // output keeps c's bits where the lane is good, else 0.0f.
+  MaskBlock bad = {};
+  for (int b = 0; b < nb; b += kBlock) {
+    FloatBlock vi, vl;
+    std::memcpy(&vi, in + b, sizeof vi);
+    std::memcpy(&vl, level + b, sizeof vl);
+    const FloatBlock c = vi - vl;
+    const MaskBlock finite = (c - c) == 0.0f;
+    bad -= ~finite;  // + 1 per non-finite lane (~finite is -1 there)
+    MaskBlock good = finite;
+    if (mask) {
+      ByteBlock m;
+      std::memcpy(&m, mask + b, sizeof m);
+      good &= __builtin_convertvector(m, MaskBlock) == 0;
+    }
+    const MaskBlock r = (MaskBlock)c & good;  // a bit cast (GNU vectors)
+    std::memcpy(out + b, &r, sizeof r);
   }
   int total = 0;
   for (int v = 0; v < kBlock; ++v) total += bad[v];
   for (int x = nb; x < n; ++x) {
-    total += !finite_px(in[x] - level[x]);
-    out[x] = px(x);
+    const float c = in[x] - level[x];
+    total += !finite_px(c);
+    out[x] = finite_px(c) && !(mask && mask[x]) ? c : 0.0f;
   }
   return total;
 }

@@ -70,6 +70,9 @@ class Background {
   ImageF rms_map() const;
   // Writes row iy of level into out (width floats), for streaming subtraction.
   void level_row(int iy, float* out) const;
+  // out[k] = level_at(x0 + k, iy) for k < n, the same values at a fraction of the cost (the
+  // row's interpolation weights once); any x0, n.
+  void level_span(int iy, int x0, int n, double* out) const;
 
   std::string brief() const;
 

@@ -3,9 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 #include <fmt/format.h>
 #include <Eigen/Dense>
+
+#include "image/simd.hpp"
 
 namespace lvmagp::image {
 
@@ -112,25 +115,29 @@ DaofindKernel::DaofindKernel(const DaofindOptions& o) {
 
 namespace {
 
-// Row kernels over n floats, n a multiple of 8, in blocks of 8 with no aliasing: GCC's -O2
-// vectoriser (very cheap cost model, SLP) turns each block into SIMD without epilogues or checks.
-constexpr int kBlock = 8;
+// Row kernels over n floats, n a multiple of 8, in blocks of 8 floats held in one GNU vector (an
+// AVX register in the AVX2 clone, two SSE registers in the baseline one), loaded and stored with
+// memcpy (unaligned, no aliasing): the accumulators stay in registers.
+using simd::kBlock;
+using Block = simd::FloatBlock;
 // R(x) = c[0] src(x) + sum_{i=1..taps} c[i] (src(x - i) + src(x + i)) over n floats (n a multiple
 // of 8), accumulated in registers block by block: one pass instead of one per weight. TAPS >= 0
 // is the compile-time tap count (unrolled: a footprint row's half-width, 0-4 for the usual
 // kernels), -1 the run-time taps.
 template <int TAPS>
-void row_symmetric(float* __restrict y, const float* __restrict src, const float* c, int taps,
-                   int n) {
+LVMAGP_ROW_KERNEL void row_symmetric(float* __restrict y, const float* __restrict src,
+                                     const float* c, int taps, int n) {
   if constexpr (TAPS >= 0) taps = TAPS;
   for (int b = 0; b < n; b += kBlock) {
-    float acc[kBlock];
-    for (int v = 0; v < kBlock; ++v) acc[v] = c[0] * src[b + v];
+    Block s, l, r;
+    std::memcpy(&s, src + b, sizeof s);
+    Block acc = c[0] * s;
     for (int i = 1; i <= taps; ++i) {
-      const float ci = c[i];
-      for (int v = 0; v < kBlock; ++v) acc[v] += ci * (src[b + v - i] + src[b + v + i]);
+      std::memcpy(&l, src + b - i, sizeof l);
+      std::memcpy(&r, src + b + i, sizeof r);
+      acc += c[i] * (l + r);
     }
-    for (int v = 0; v < kBlock; ++v) y[b + v] = acc[v];
+    std::memcpy(y + b, &acc, sizeof acc);
   }
 }
 void row_symmetric(float* y, const float* src, const float* c, int taps, int n) {
@@ -150,24 +157,39 @@ void row_symmetric(float* y, const float* src, const float* c, int taps, int n) 
   }
 }
 // y(x) = r[0](x) + sum_{a=1..kh} (lo[a](x) + hi[a](x)) over n floats, one pass.
-void row_column_sum(float* __restrict y, const float* const* lo, const float* const* hi, int kh,
-                    int n) {
+LVMAGP_ROW_KERNEL void row_column_sum(float* __restrict y, const float* const* lo,
+                                      const float* const* hi, int kh, int n) {
   for (int b = 0; b < n; b += kBlock) {
-    float acc[kBlock];
-    for (int v = 0; v < kBlock; ++v) acc[v] = lo[0][b + v];
-    for (int a = 1; a <= kh; ++a)
-      for (int v = 0; v < kBlock; ++v) acc[v] += lo[a][b + v] + hi[a][b + v];
-    for (int v = 0; v < kBlock; ++v) y[b + v] = acc[v];
+    Block acc, l, h;
+    std::memcpy(&acc, lo[0] + b, sizeof acc);
+    for (int a = 1; a <= kh; ++a) {
+      std::memcpy(&l, lo[a] + b, sizeof l);
+      std::memcpy(&h, hi[a] + b, sizeof h);
+      acc += l + h;
+    }
+    std::memcpy(y + b, &acc, sizeof acc);
   }
 }
 
-// Whether any of the kBlock floats at a exceeds t (vectorised compare, one branch per block).
-inline bool any_above(const float* __restrict a, float t) {
-  int acc[kBlock] = {};
-  for (int v = 0; v < kBlock; ++v) acc[v] |= a[v] > t;
-  int r = 0;
-  for (int v = 0; v < kBlock; ++v) r |= acc[v];
-  return r != 0;
+// The row scans below look at pixels one by one only inside a group of kGroup floats that has
+// one above the threshold: flags[g] = whether any of a[kGroup g .. kGroup g + kGroup - 1]
+// exceeds t, for g < ngroups (one horizontal test per group; stars are rare).
+constexpr int kGroup = 4 * kBlock;
+LVMAGP_ROW_KERNEL void groups_above(const float* __restrict a, float t, int ngroups,
+                                    unsigned char* __restrict flags) {
+  for (int g = 0; g < ngroups; ++g) {
+    simd::MaskBlock any = {};
+    for (int k = 0; k < kGroup / kBlock; ++k) {
+      Block v;
+      std::memcpy(&v, a + g * kGroup + k * kBlock, sizeof v);
+      any |= v > t;
+    }
+    std::uint64_t q[sizeof any / sizeof(std::uint64_t)];
+    std::memcpy(q, &any, sizeof q);
+    std::uint64_t r = 0;
+    for (std::uint64_t u : q) r |= u;
+    flags[g] = r != 0;
+  }
 }
 
 // Weighted linear least squares of m(i) on the basis columns (up to 3), returns coefficients.
@@ -364,12 +386,12 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
   // Output columns kh .. w - kh - 1, computed in a padded span of n (a multiple of 8) floats;
   // every buffer below is indexed from column kh and padded so reads stay inside it.
   const int n = ((w - 2 * kh + kBlock - 1) / kBlock) * kBlock;
-  const std::size_t stride = std::size_t(n) + kBlock;
+  const std::size_t stride = std::size_t(n) + kGroup;  // padding: groups_above reads whole groups
   std::vector<float> rbuf(std::size_t(nrow) * ks * stride, 0.0f);
   std::vector<const float*> lo(nrow), hi(nrow);
   std::vector<int> taps(nrow, 0);  // weights beyond the footprint row's half-width are zero
   for (int a = 0; a <= kh; ++a) taps[a] = std::max(0, kernel.row_half_width(a));
-  std::vector<float> clean(std::size_t(n) + 2 * kh + kBlock, 0.0f), levels(w);
+  std::vector<float> clean(std::size_t(n) + 2 * kh + kGroup, 0.0f), levels(w);
   std::vector<float> conv(std::size_t(ks) * stride, 0.0f);  // ring of convolved rows
   // conv_row(y)[x] = convolved value at column x of row y (kh <= x < w - kh), while in the ring.
   auto conv_row = [&](int y) { return conv.data() + std::size_t(y % ks) * stride - kh; };
@@ -381,11 +403,14 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
 
   // Peaks of convolved row y: local maxima over the footprint above the local threshold, 2 kh
   // from the edges, in raster order.
+  const int peak_groups = (w - 2 * edge + kGroup - 1) / kGroup;
+  std::vector<unsigned char> flags(std::size_t(std::max(peak_groups, (w + kGroup - 1) / kGroup)));
   auto find_peaks = [&](int y) {
     const float* crow = conv_row(y);
-    for (int x0 = edge; x0 < w - edge; x0 += kBlock) {
-      if (!any_above(crow + x0, thr_low)) continue;
-      for (int x = x0; x < std::min(x0 + kBlock, w - edge); ++x) {
+    groups_above(crow + edge, thr_low, peak_groups, flags.data());
+    for (int x0 = edge; x0 < w - edge; x0 += kGroup) {
+      if (!flags[std::size_t((x0 - edge) / kGroup)]) continue;
+      for (int x = x0; x < std::min(x0 + kGroup, w - edge); ++x) {
         const float c = crow[x];
         if (!(c > thr_low)) continue;
         bool is_max = true;
@@ -436,9 +461,11 @@ core::Result<DetectionList> DaofindDetector::detect(const ImageF& image, const B
     // (within its footprint), so the star was no local maximum. The rest of a hot pixel's
     // rejection is the sharpness test.
     if (hot_min > 0.0f)
-      for (int x0 = 0; x0 < w; x0 += kBlock) {
-        if (!any_above(clean.data() + x0, hot_min)) continue;
-        for (int x = x0; x < std::min(x0 + kBlock, w); ++x) {
+      groups_above(clean.data(), hot_min, (w + kGroup - 1) / kGroup, flags.data());
+    if (hot_min > 0.0f)
+      for (int x0 = 0; x0 < w; x0 += kGroup) {
+        if (!flags[std::size_t(x0 / kGroup)]) continue;
+        for (int x = x0; x < std::min(x0 + kGroup, w); ++x) {
           const float v = clean[x];
           if (!(v > hot_min) || (mrow && mrow[x])) continue;
           float sum = 0.0f;

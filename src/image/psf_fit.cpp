@@ -25,17 +25,52 @@ template <int N>
 using Mat = Eigen::Matrix<double, N, N>;
 
 // Parameters: x0, y0 (cutout-local, 0-based), A, B, then P = [[a, b], [b, c]], Moffat: beta.
+// Each model gives eval() at one pixel and grid(): the model and its gradient at every pixel of
+// a width x height box, as f(k, model, gradient) with k = j * width + i.
 struct GaussianModel {
   static constexpr int N = 7;
+  static constexpr bool kTrialGradient = true;
   static double eval(const Vec<N>& p, double x, double y, Vec<N>* g) {
     const double dx = x - p[0], dy = y - p[1];
     const double q = p[4] * dx * dx + 2 * p[5] * dx * dy + p[6] * dy * dy;
     const double e = std::exp(-0.5 * q), ae = p[2] * e;
-    if (g) {
-      (*g) << ae * (p[4] * dx + p[5] * dy), ae * (p[5] * dx + p[6] * dy), e, 1.0,
-          -0.5 * ae * dx * dx, -ae * dx * dy, -0.5 * ae * dy * dy;
-    }
+    if (g) gradient(p, dx, dy, e, *g);
     return p[3] + ae;
+  }
+  static void gradient(const Vec<N>& p, double dx, double dy, double e, Vec<N>& g) {
+    const double ae = p[2] * e;
+    g << ae * (p[4] * dx + p[5] * dy), ae * (p[5] * dx + p[6] * dy), e, 1.0, -0.5 * ae * dx * dx,
+        -ae * dx * dy, -0.5 * ae * dy * dy;
+  }
+  // exp(-q/2) along a row is a product recurrence (q is quadratic in dx: consecutive ratios
+  // shrink by exp(-a)), three exp per row instead of one per pixel; it runs outward from the
+  // pixel nearest the row's maximum, so an underflow only reaches values that are smaller still.
+  // Relative error ~1e-15 (a product of at most width factors).
+  template <bool kGrad, class F>
+  static void grid(const Vec<N>& p, int width, int height, F&& f) {
+    const double a = p[4], b = p[5], c = p[6];
+    const double decay = std::exp(-a);
+    Vec<N> g;
+    double stack[64];
+    std::vector<double> heap(width > 64 ? width : 0);
+    double* e = width > 64 ? heap.data() : stack;
+    for (int j = 0; j < height; ++j) {
+      const double dy = j - p[1];
+      const double peak = a > 0 ? p[0] - b * dy / a : p[0];
+      const int ic =
+          std::clamp(int(std::lround(std::clamp(peak, -1.0, double(width)))), 0, width - 1);
+      auto q = [&](double dx) { return a * dx * dx + 2 * b * dx * dy + c * dy * dy; };
+      const double dxc = ic - p[0];
+      e[ic] = std::exp(-0.5 * q(dxc));
+      double r = std::exp(-0.5 * (a * (2 * dxc + 1) + 2 * b * dy));  // e[i + 1] / e[i] at ic
+      for (int i = ic + 1; i < width; ++i, r *= decay) e[i] = e[i - 1] * r;
+      r = std::exp(-0.5 * (a * (1 - 2 * dxc) - 2 * b * dy));  // e[i - 1] / e[i] at ic
+      for (int i = ic - 1; i >= 0; --i, r *= decay) e[i] = e[i + 1] * r;
+      for (int i = 0; i < width; ++i) {
+        if constexpr (kGrad) gradient(p, i - p[0], dy, e[i], g);
+        f(j * width + i, p[3] + p[2] * e[i], g);
+      }
+    }
   }
 };
 
@@ -44,6 +79,7 @@ struct GaussianModel {
 // a few iterations instead of crawling along the (beta, P) valley.
 struct MoffatModel {
   static constexpr int N = 8;
+  static constexpr bool kTrialGradient = true;
   static double eval(const Vec<N>& p, double x, double y, Vec<N>* g) {
     double m = 0.0;
     if (g) g->setZero();
@@ -72,6 +108,15 @@ struct MoffatModel {
       (*g)[3] = 1.0;
     }
     return p[3] + p[2] * 0.25 * m;
+  }
+  template <bool kGrad, class F>
+  static void grid(const Vec<N>& p, int width, int height, F&& f) {
+    Vec<N> g;
+    for (int j = 0; j < height; ++j)
+      for (int i = 0; i < width; ++i) {
+        const double m = eval(p, i, j, kGrad ? &g : nullptr);
+        f(j * width + i, m, g);
+      }
   }
 };
 
@@ -162,45 +207,41 @@ bool project(Vec<M::N>& p, const Cutout& c, const PsfFitOptions& o, bool* at_bou
 template <class M>
 struct Lm {
   const Cutout& c;
-  // Usable pixels (weight > 0) of the cutout, gathered once per pass.
-  std::vector<double> xs, ys, data, sqrt_w;
-  // Scratch: weighted Jacobian (one column per pixel) and weighted residuals.
-  mutable Eigen::Matrix<double, M::N, Eigen::Dynamic> jac;
+  // sqrt of the weight per cutout pixel, 0 for an excluded (masked) one: the normal equations
+  // sum over the whole box, excluded pixels adding nothing.
+  std::vector<double> sqrt_w;
+  // Scratch: the weighted Jacobian, one row per parameter (contiguous: J^T J is N(N+1)/2
+  // vectorised dot products), and the weighted residuals.
+  mutable Eigen::Matrix<double, M::N, Eigen::Dynamic, Eigen::RowMajor> jac;
   mutable Eigen::VectorXd res;
 
-  Lm(const Cutout& cutout, const std::vector<double>& w) : c(cutout) {
-    for (int j = 0; j < c.height; ++j)
-      for (int i = 0; i < c.width; ++i) {
-        const int k = j * c.width + i;
-        if (w[k] <= 0.0) continue;
-        xs.push_back(i);
-        ys.push_back(j);
-        data.push_back(c.data[k]);
-        sqrt_w.push_back(std::sqrt(w[k]));
-      }
-    jac.resize(M::N, Eigen::Index(xs.size()));
-    res.resize(Eigen::Index(xs.size()));
+  Lm(const Cutout& cutout, const std::vector<double>& w)
+      : c(cutout),
+        sqrt_w(w.size()),
+        jac(M::N, Eigen::Index(w.size())),
+        res(Eigen::Index(w.size())) {
+    for (std::size_t k = 0; k < w.size(); ++k) sqrt_w[k] = w[k] > 0.0 ? std::sqrt(w[k]) : 0.0;
   }
 
-  // chi2 and optionally the normal equations at p (one GEMM over the stacked Jacobian).
+  // chi2 and optionally the normal equations at p.
   double accumulate(const Vec<M::N>& p, Mat<M::N>* jtj, Vec<M::N>* jtr) const {
-    const std::size_t n = xs.size();
     if (!jtj) {
       double chi2 = 0.0;
-      for (std::size_t k = 0; k < n; ++k) {
-        const double r = sqrt_w[k] * (data[k] - M::eval(p, xs[k], ys[k], nullptr));
+      M::template grid<false>(p, c.width, c.height, [&](int k, double m, const Vec<M::N>&) {
+        const double r = sqrt_w[k] * (c.data[k] - m);
         chi2 += r * r;
-      }
+      });
       return chi2;
     }
-    Vec<M::N> g;
-    for (std::size_t k = 0; k < n; ++k) {
-      const double m = M::eval(p, xs[k], ys[k], &g);
-      res[Eigen::Index(k)] = sqrt_w[k] * (data[k] - m);
-      jac.col(Eigen::Index(k)) = sqrt_w[k] * g;
+    M::template grid<true>(p, c.width, c.height, [&](int k, double m, const Vec<M::N>& g) {
+      const double s = sqrt_w[k];
+      res[k] = s * (c.data[k] - m);
+      jac.col(k) = s * g;
+    });
+    for (int a = 0; a < M::N; ++a) {
+      for (int b = 0; b <= a; ++b) (*jtj)(a, b) = (*jtj)(b, a) = jac.row(a).dot(jac.row(b));
+      (*jtr)[a] = jac.row(a).dot(res);
     }
-    jtj->noalias() = jac * jac.transpose();
-    jtr->noalias() = jac * res;
     return res.squaredNorm();
   }
 
@@ -238,13 +279,24 @@ struct Lm {
           lambda *= 10;
           continue;
         }
-        const double chi2n = accumulate(pn, nullptr, nullptr);
+        // With M::kTrialGradient the trial point's normal equations come with its chi2 (most
+        // steps are accepted, and the model's exp/log dominate either evaluation).
+        Mat<M::N> jtjn;
+        Vec<M::N> jtrn;
+        const double chi2n =
+            M::kTrialGradient ? accumulate(pn, &jtjn, &jtrn) : accumulate(pn, nullptr, nullptr);
         if (std::isfinite(chi2n) && chi2n <= chi2) {
           const double change = chi2 - chi2n;
           p = pn;
           *at_bound = bound;
           lambda = std::max(lambda * 0.1, 1e-9);
-          chi2 = accumulate(p, &jtj, &jtr);
+          if constexpr (M::kTrialGradient) {
+            jtj = jtjn;
+            jtr = jtrn;
+            chi2 = chi2n;
+          } else {
+            chi2 = accumulate(p, &jtj, &jtr);
+          }
           improved = true;
           // Converged: chi2 no longer moves, or the step is negligible against the parameters.
           const double rel_step =

@@ -75,16 +75,18 @@ double blend_significance(const ImageF& image, const Background& bkg, const Mask
   std::vector<double> d(nn), r(nn);
   std::vector<int> ring(nn), start(nring + 1, 0);
   std::vector<unsigned char> ok(nn);
+  std::vector<double> level(n);
   for (int j = 0; j < n; ++j) {
     const int y = iy - half + j;
     const float* row = image.data() + std::size_t(y) * image.width();
     const double dy = y - cy;
+    bkg.level_span(y, ix - half, n, level.data());
     for (int i = 0; i < n; ++i) {
       const int x = ix - half + i;
       const float v = row[x];
       const std::size_t k = std::size_t(j) * n + i;
       ok[k] = std::isfinite(v) && !(mask && mask->at(x, y));
-      d[k] = v - bkg.level_at(x, y);
+      d[k] = v - level[i];
       const double dx = x - cx;
       r[k] = std::sqrt(dx * dx + dy * dy);
       ring[k] = ok[k] ? std::min(nring - 1, int(r[k] / kRing)) : -1;
