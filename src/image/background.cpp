@@ -19,9 +19,74 @@ namespace {
 using core::ErrorCode;
 using core::fail;
 
+// The order statistics of ranks r0 <= r1 (0-based) of v, exactly nth_element's values, in O(n)
+// for a mesh's samples: a histogram over the central range of a 33-value subsample finds the bins
+// holding r0 and r1 (the bin index is monotone in the value, so ranks between bins are exact) and
+// only those bins' values are ordered. Returns false (the caller uses nth_element) when v is small
+// or a rank lies outside the range. Dark-subtracted frames are not integers, so the histogram path
+// of histogram_median_mad does not apply to them; this one does.
+bool order_statistics(const std::vector<float>& v, std::size_t r0, std::size_t r1, float* o0,
+                      float* o1) {
+  const std::size_t n = v.size();
+  constexpr int kBins = 256;
+  if (n < 128 || r1 >= n) return false;
+  float sub[33];
+  for (int i = 0; i < 33; ++i) sub[i] = v[std::size_t(i) * (n - 1) / 32];
+  std::sort(sub, sub + 33);
+  const float lo = sub[4], hi = sub[28];
+  if (!(hi > lo) || !std::isfinite(hi - lo)) return false;
+  const float scale = float(kBins) / (hi - lo);
+  // Bucket 0: below lo; 1..kBins: the range; kBins + 1: at or above hi (and the rare value just
+  // below hi that rounds up; a NaN goes to 0). Branch-free: the comparisons against lo and hi
+  // are coin flips.
+  auto bucket = [&](float x) {
+    float t = (x - lo) * scale;
+    t = t > -1.0f ? t : -1.0f;
+    t = t < float(kBins) ? t : float(kBins);
+    return int(t + 1.0f);
+  };
+  // Two interleaved histograms: consecutive samples often share a bucket, and one counter would
+  // serialise on its own store.
+  int counts[kBins + 2] = {}, odd[kBins + 2] = {};
+  std::size_t i = 0;
+  for (; i + 1 < n; i += 2) {
+    ++counts[bucket(v[i])];
+    ++odd[bucket(v[i + 1])];
+  }
+  if (i < n) ++counts[bucket(v[i])];
+  for (int b = 0; b < kBins + 2; ++b) counts[b] += odd[b];
+  // Buckets b0 <= b1 holding ranks r0 and r1; base = rank of the first value in b0.
+  std::size_t cum = 0, base = 0, inside = 0;
+  int b0 = -1, b1 = -1;
+  for (int b = 0; b < kBins + 2 && b1 < 0; ++b) {
+    if (b0 < 0 && cum + counts[b] > r0) {
+      b0 = b;
+      base = cum;
+    }
+    if (b0 >= 0) inside += std::size_t(counts[b]);
+    if (cum + counts[b] > r1) b1 = b;
+    cum += counts[b];
+  }
+  float pick[513];  // one spare: the branch-free fill writes one past the last pick
+  if (b0 <= 0 || b1 < 0 || b1 > kBins || inside >= sizeof pick / sizeof pick[0]) return false;
+  std::size_t m = 0;
+  for (float x : v) {
+    const int b = bucket(x);
+    pick[m] = x;
+    m += b >= b0 && b <= b1;
+  }
+  std::sort(pick, pick + m);
+  *o0 = pick[r0 - base];
+  *o1 = pick[r1 - base];
+  return true;
+}
+
 double median_of(std::vector<float>& v) {
   if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  const std::size_t k = v.size() / 2;
+  if (float lo = 0, hi = 0; order_statistics(v, v.size() % 2 == 0 ? k - 1 : k, k, &lo, &hi))
+    return v.size() % 2 == 0 ? 0.5 * (double(hi) + double(lo)) : double(hi);
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(k);
   std::nth_element(v.begin(), mid, v.end());
   double m = *mid;
   if (v.size() % 2 == 0) m = 0.5 * (m + *std::max_element(v.begin(), mid));
@@ -474,6 +539,24 @@ ImageF to_float(const ImageU16& image) {
   for (std::size_t b = 0; b < nb; b += 16)
     for (std::size_t v = 0; v < 16; ++v) o[b + v] = float(in[b + v]);
   for (std::size_t i = nb; i < n; ++i) o[i] = float(in[i]);
+  return out;
+}
+
+namespace {
+LVMAGP_ROW_KERNEL void minus_scaled(const std::uint16_t* __restrict in,
+                                    const float* __restrict dark, double k, float* __restrict o,
+                                    std::size_t n) {
+  const std::size_t nb = n / 8 * 8;  // blocks of 8: vectorised
+  for (std::size_t b = 0; b < nb; b += 8)
+    for (std::size_t v = 0; v < 8; ++v) o[b + v] = float(in[b + v]) - float(k * dark[b + v]);
+  for (std::size_t i = nb; i < n; ++i) o[i] = float(in[i]) - float(k * dark[i]);
+}
+}  // namespace
+
+ImageF to_float(const ImageU16& image, const ImageF& dark, double dark_scale) {
+  if (dark.width() != image.width() || dark.height() != image.height()) return ImageF{};
+  ImageF out(image.width(), image.height());
+  minus_scaled(image.data(), dark.data(), dark_scale, out.data(), image.size());
   return out;
 }
 

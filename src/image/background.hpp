@@ -98,5 +98,8 @@ int subtract_level_row(const float* in, const float* level, const std::uint8_t* 
 
 // Converts a Mono16 frame to float (the type every detector works on).
 ImageF to_float(const ImageU16& image);
+// The same minus a scaled dark (same size, else an empty image), in one pass: each pixel is
+// float(frame) - float(dark_scale * dark), as subtracting from to_float(image) would give.
+ImageF to_float(const ImageU16& image, const ImageF& dark, double dark_scale);
 
 }  // namespace lvmagp::image

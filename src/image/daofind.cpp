@@ -194,11 +194,11 @@ LVMAGP_ROW_KERNEL void groups_above(const float* __restrict a, float t, int ngro
 
 // Weighted linear least squares of m(i) on the basis columns (up to 3), returns coefficients.
 template <int N>
-Eigen::Matrix<double, N, 1> linear_fit(const std::vector<double>& w, const std::vector<double>& m,
-                                       const std::vector<Eigen::Matrix<double, N, 1>>& basis) {
+Eigen::Matrix<double, N, 1> linear_fit(const double* w, const double* m,
+                                       const Eigen::Matrix<double, N, 1>* basis, int n) {
   Eigen::Matrix<double, N, N> a = Eigen::Matrix<double, N, N>::Zero();
   Eigen::Matrix<double, N, 1> b = Eigen::Matrix<double, N, 1>::Zero();
-  for (std::size_t i = 0; i < m.size(); ++i) {
+  for (int i = 0; i < n; ++i) {
     a += w[i] * basis[i] * basis[i].transpose();
     b += w[i] * m[i] * basis[i];
   }
@@ -289,7 +289,27 @@ bool DaofindKernel::measure(const ImageF& image, const Background& bkg, const Ma
     }
   const double round1 = sum4 > 0 ? 2.0 * sum2 / sum4 : 0.0;
   // roundness2 and centroid: DAOFIND marginal fits with triangular weights (1 at the box edge).
-  std::vector<double> w(size_), mx(size_, 0.0), my(size_, 0.0), kx(size_, 0.0);
+  // Per-axis scratch (size_ values each), on the stack for the usual kernels.
+  constexpr int kStack = 33;
+  double stack[4 * kStack];
+  Eigen::Vector2d stack_b2[kStack];
+  Eigen::Vector3d stack_b3[kStack];
+  std::vector<double> heap_d;
+  std::vector<Eigen::Vector2d> heap_b2;
+  std::vector<Eigen::Vector3d> heap_b3;
+  double* scratch = stack;
+  Eigen::Vector2d* b2 = stack_b2;
+  Eigen::Vector3d* b3 = stack_b3;
+  if (size_ > kStack) {
+    heap_d.resize(4 * std::size_t(size_));
+    heap_b2.resize(size_);
+    heap_b3.resize(size_);
+    scratch = heap_d.data();
+    b2 = heap_b2.data();
+    b3 = heap_b3.data();
+  }
+  double *w = scratch, *mx = scratch + size_, *my = scratch + 2 * size_, *kx = scratch + 3 * size_;
+  std::fill(mx, mx + 3 * size_, 0.0);
   for (int k = -h; k <= h; ++k) w[k + h] = h + 1 - std::abs(k);
   for (int j = -h; j <= h; ++j)
     for (int i = -h; i <= h; ++i) {
@@ -299,18 +319,16 @@ bool DaofindKernel::measure(const ImageF& image, const Background& bkg, const Ma
     }
   double amp[2], shift[2];
   const double s2 = sigma_ * sigma_;
+  for (int k = -h; k <= h; ++k) {
+    const double kv = kx[k + h];  // the kernel is round: same marginal on both axes
+    b2[k + h] = {1.0, kv};
+    b3[k + h] = {1.0, kv, kv * k / s2};
+  }
   for (int axis = 0; axis < 2; ++axis) {
-    const std::vector<double>& m = axis == 0 ? mx : my;
-    std::vector<Eigen::Vector2d> b2(size_);
-    std::vector<Eigen::Vector3d> b3(size_);
-    for (int k = -h; k <= h; ++k) {
-      const double kv = kx[k + h];  // the kernel is round: same marginal on both axes
-      b2[k + h] = {1.0, kv};
-      b3[k + h] = {1.0, kv, kv * k / s2};
-    }
-    const Eigen::Vector2d a2 = linear_fit<2>(w, m, b2);
+    const double* m = axis == 0 ? mx : my;
+    const Eigen::Vector2d a2 = linear_fit<2>(w, m, b2, size_);
     if (!(a2(1) > 0.0)) return false;
-    const Eigen::Vector3d a3 = linear_fit<3>(w, m, b3);
+    const Eigen::Vector3d a3 = linear_fit<3>(w, m, b3, size_);
     amp[axis] = a2(1);
     double dx = a3(1) > 0.0 ? a3(2) / a3(1) : 0.0;
     if (!(std::abs(dx) <= h)) dx = 0.0;  // DAOFIND: a shift beyond the box is not trusted

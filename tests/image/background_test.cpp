@@ -105,6 +105,62 @@ TEST(Background, LevelRowMatchesLevelAt) {
   }
 }
 
+// A dark-subtracted frame is not integer-valued (the histogram median does not apply): the
+// mesh estimator's other order-statistics path still agrees with SEP and the truth as above.
+TEST(Background, MeshAgreesWithSepOnDarkSubtractedFrame) {
+  GradientFrame f = gradient_frame(7);
+  std::mt19937_64 rng(8);
+  std::uniform_real_distribution<float> dark(10.0f, 14.0f);  // dark current, ADU
+  for (float& v : f.image.pixels()) v -= dark(rng);
+  BackgroundOptions os;
+  os.method = BackgroundMethod::kSep;
+  auto mesh = estimate_background(f.image, {});
+  auto sep = estimate_background(f.image, os);
+  ASSERT_TRUE(mesh.has_value() && sep.has_value());
+  const double rms = sep->global_rms_adu();
+  for (int y = 64; y < 384; y += 13)
+    for (int x = 64; x < 576; x += 17) {
+      EXPECT_NEAR(mesh->level_at(x, y), sep->level_at(x, y), 0.2 * rms) << x << "," << y;
+      EXPECT_NEAR(mesh->level_at(x, y), f.level(x, y) - 12.0, 0.25 * rms) << x << "," << y;
+      EXPECT_NEAR(mesh->rms_at(x, y) / sep->rms_at(x, y), 1.0, 0.05) << x << "," << y;
+    }
+}
+
+// level_span gives level_at's values exactly, also for spans reaching past the frame.
+TEST(Background, LevelSpanMatchesLevelAt) {
+  const GradientFrame f = gradient_frame(6);
+  auto b = estimate_background(f.image, {});
+  ASSERT_TRUE(b.has_value());
+  std::vector<double> span(700);
+  for (int y : {-3, 0, 31, 200, 447, 460})
+    for (int x0 : {-20, 0, 97}) {
+      b->level_span(y, x0, int(span.size()), span.data());
+      for (int k = 0; k < int(span.size()); ++k)
+        ASSERT_EQ(span[k], b->level_at(x0 + k, y)) << x0 + k << "," << y;
+    }
+}
+
+// to_float minus a scaled dark: pixel for pixel what subtracting from to_float gives (an odd
+// size, so the blocked loop's tail is covered); a dark of another size gives an empty image.
+TEST(Background, ToFloatMinusScaledDark) {
+  std::mt19937_64 rng(9);
+  std::uniform_int_distribution<int> adu(0, 65535);
+  std::uniform_real_distribution<float> dk(0.0f, 300.0f);
+  ImageU16 raw(37, 5);
+  ImageF dark(37, 5);
+  for (auto& v : raw.pixels()) v = std::uint16_t(adu(rng));
+  for (auto& v : dark.pixels()) v = dk(rng);
+  const double k = 2.5 / 3.0;
+  const ImageF got = to_float(raw, dark, k);
+  ImageF want = to_float(raw);
+  for (std::size_t i = 0; i < want.size(); ++i)
+    want.pixels()[i] -= static_cast<float>(k * dark.pixels()[i]);
+  ASSERT_EQ(got.width(), 37);
+  ASSERT_EQ(got.height(), 5);
+  for (std::size_t i = 0; i < want.size(); ++i) ASSERT_EQ(got.pixels()[i], want.pixels()[i]) << i;
+  EXPECT_TRUE(to_float(raw, ImageF(36, 5), k).empty());
+}
+
 // Masked and NaN pixels are ignored: a bright masked block does not raise the level.
 TEST(Background, MaskAndNanIgnored) {
   std::mt19937_64 rng(12);
