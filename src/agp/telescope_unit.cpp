@@ -76,6 +76,10 @@ core::Status UnitOptions::validate() const {
       return fail(ErrorCode::kInvalidArgument,
                   fmt::format("UnitOptions.fiber_pixels[{}] must be finite", name));
   }
+  if (!(solve_sharp_hi > 0 && std::isfinite(solve_sharp_hi)))
+    return fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("UnitOptions.solve_sharp_hi {} must be finite and > 0", solve_sharp_hi));
   return find_stars.validate();
 }
 
@@ -381,18 +385,15 @@ const std::vector<PointingRecord>& TelescopeUnit::pointing_records() const {
 }
 
 image::ImageF TelescopeUnit::calibrated(const devices::Frame& frame) const {
-  image::ImageF img = image::to_float(frame.image);
   auto it = impl_->darks.find(frame.camera);
-  if (it == impl_->darks.end() || it->second.image.width() != img.width() ||
-      it->second.image.height() != img.height())
-    return img;
+  if (it == impl_->darks.end() || it->second.image.width() != frame.image.width() ||
+      it->second.image.height() != frame.image.height())
+    return image::to_float(frame.image);
   // A dark of another exposure time is scaled (dark current dominates the guide cameras' dark;
-  // the bias is a small constant the background estimate takes up).
+  // the bias is a small constant the background estimate takes up). One pass: conversion and
+  // subtraction together.
   const double k = it->second.exptime_s > 0 ? frame.exptime_s / it->second.exptime_s : 1.0;
-  auto out = img.pixels();
-  auto dk = it->second.image.pixels();
-  for (std::size_t i = 0; i < out.size(); ++i) out[i] -= static_cast<float>(k * dk[i]);
-  return img;
+  return image::to_float(frame.image, it->second.image, k);
 }
 
 const image::Mask* TelescopeUnit::mask(std::string_view camera) const {
@@ -454,11 +455,14 @@ asio::awaitable<std::vector<core::Result<devices::Frame>>> TelescopeUnit::expose
 
 core::Result<std::vector<astrometry::ImageStar>> UnitImpl::detect(const image::ImageF& img,
                                                                   const image::Mask* m,
-                                                                  int* n_detected) const {
+                                                                  int* n_detected,
+                                                                  bool blind_solve) const {
   const auto& fo = options.find_stars;
   auto bkg = image::estimate_background(img, fo.background, m);
   if (!bkg) return tl::unexpected(bkg.error());
-  image::DaofindDetector det(fo.daofind);
+  image::DaofindOptions dao = fo.daofind;
+  if (blind_solve) dao.sharp_hi = std::max(dao.sharp_hi, options.solve_sharp_hi);
+  image::DaofindDetector det(dao);
   auto list = det.detect(img, *bkg, m);
   if (!list) return tl::unexpected(list.error());
   std::vector<astrometry::ImageStar> stars;
@@ -550,7 +554,7 @@ UnitImpl::CameraMatches UnitImpl::solve_camera(const devices::Frame& frame,
     cm.solution.reason = "unknown camera";
     return cm;
   }
-  auto stars = detect(img, m, &cm.solution.n_stars);
+  auto stars = detect(img, m, &cm.solution.n_stars, true);
   if (!stars) {
     cm.solution.reason = stars.error().message;
     return cm;
