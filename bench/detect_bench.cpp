@@ -1,7 +1,8 @@
 // Detection + measurement + selection on a 1600x1100 rendered LVM frame (sim::Renderer), single
 // thread, each detector, plus the stages alone and the chain on a synthetic frame; then photutils
 // DAOStarFinder (+ astropy Gaussian fits) and SEP on the same frame (bench/detect_peers.py via
-// /usr/bin/python3) and the ratios. Run: build/<dir>/bench/detect_bench
+// /usr/bin/python3) and the ratios, in 3 rounds of ours then theirs (the median ratio is the
+// figure: the loaded machine moves both sides). Run: build/<dir>/bench/detect_bench
 // [--benchmark_repetitions=...] [--no_peers]
 #include <algorithm>
 #include <chrono>
@@ -187,6 +188,40 @@ double json_number(const std::string& s, const std::string& key) {
   return p == std::string::npos ? -1.0 : std::atof(s.c_str() + p + key.size() + 3);
 }
 
+// One side-by-side round: our two chains (median of 10 each) and the python peers (median of 5)
+// back to back, so a change of the machine's load between rounds hits both sides alike.
+struct Round {
+  Timing dao, sep;
+  double pu = -1, pf = -1, puc = -1, pfc = -1, se = -1, sec = -1, nfit = 0;
+  std::string out;
+};
+Round run_round(const std::string& path) {
+  Round r;
+  r.dao = median_ms(DetectorKind::kDaofind, 10);
+  r.sep = median_ms(DetectorKind::kSep, 10);
+  const std::string cmd =
+      std::string("OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 /usr/bin/python3 ") + LVMAGP_BENCH_DIR +
+      "/detect_peers.py " + path + " " + std::to_string(frame_fwhm_px()) + " 5.0 5 20 2>&1";
+  if (FILE* p = popen(cmd.c_str(), "r")) {
+    char buf[4096];
+    while (fgets(buf, sizeof buf, p)) r.out += buf;
+    pclose(p);
+  }
+  r.pu = json_number(r.out, "photutils_ms");
+  r.pf = json_number(r.out, "photutils_fit_ms");
+  r.puc = json_number(r.out, "photutils_cpu_ms");
+  r.pfc = json_number(r.out, "photutils_fit_cpu_ms");
+  r.nfit = json_number(r.out, "photutils_fit_n");
+  r.se = json_number(r.out, "sep_ms");
+  r.sec = json_number(r.out, "sep_cpu_ms");
+  return r;
+}
+
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? -1.0 : v[v.size() / 2];
+}
+
 void compare_with_peers() {
   const std::string path = "/tmp/lvmagp_detect_bench_frame.fits";
   FitsWriteOptions wo;
@@ -195,43 +230,57 @@ void compare_with_peers() {
     std::printf("peers: cannot write %s: %s\n", path.c_str(), s.error().brief().c_str());
     return;
   }
-  const Timing dao = median_ms(DetectorKind::kDaofind, 30);
-  const Timing sep = median_ms(DetectorKind::kSep, 30);
-  const std::string cmd =
-      std::string("OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 /usr/bin/python3 ") + LVMAGP_BENCH_DIR +
-      "/detect_peers.py " + path + " " + std::to_string(frame_fwhm_px()) + " 5.0 5 20 2>&1";
-  std::string out;
-  if (FILE* p = popen(cmd.c_str(), "r")) {
-    char buf[4096];
-    while (fgets(buf, sizeof buf, p)) out += buf;
-    pclose(p);
-  }
   std::printf(
       "\nSide by side on the same 1600x1100 %s frame (median per frame, single thread;\n"
-      "wall ms / CPU ms):\n",
+      "wall ms / CPU ms), in 3 rounds of lvmagp then the python peers:\n",
       rendered_frame().rendered ? "rendered LVM" : "synthetic");
-  std::printf("  lvmagp daofind detect+measure+select: %8.2f / %8.2f\n", dao.wall_ms, dao.cpu_ms);
-  std::printf("  lvmagp sep     detect+measure+select: %8.2f / %8.2f\n", sep.wall_ms, sep.cpu_ms);
-  const double pu = json_number(out, "photutils_ms"), pf = json_number(out, "photutils_fit_ms");
-  const double puc = json_number(out, "photutils_cpu_ms"),
-               pfc = json_number(out, "photutils_fit_cpu_ms");
-  const double se = json_number(out, "sep_ms"), sec = json_number(out, "sep_cpu_ms");
-  if (pu > 0) {
-    std::printf(
-        "  photutils DAOStarFinder:              %8.2f / %8.2f (+ %.2f / %.2f for %g astropy "
-        "Gaussian fits)\n",
-        pu, puc, pf, pfc, json_number(out, "photutils_fit_n"));
-    std::printf("  ratio photutils(+fits) / lvmagp daofind: wall %.1fx, CPU %.1fx\n",
-                (pu + std::max(pf, 0.0)) / dao.wall_ms, (puc + std::max(pfc, 0.0)) / dao.cpu_ms);
+  constexpr int kRounds = 3;
+  std::vector<double> pu_w, pu_c, se_dw, se_dc, se_sw, se_sc, dao_c, sep_c;
+  for (int k = 0; k < kRounds; ++k) {
+    const Round r = run_round(path);
+    std::printf("round %d:\n", k + 1);
+    std::printf("  lvmagp daofind detect+measure+select: %8.2f / %8.2f\n", r.dao.wall_ms,
+                r.dao.cpu_ms);
+    std::printf("  lvmagp sep     detect+measure+select: %8.2f / %8.2f\n", r.sep.wall_ms,
+                r.sep.cpu_ms);
+    dao_c.push_back(r.dao.cpu_ms);
+    sep_c.push_back(r.sep.cpu_ms);
+    if (r.pu > 0) {
+      std::printf(
+          "  photutils DAOStarFinder:              %8.2f / %8.2f (+ %.2f / %.2f for %g astropy "
+          "Gaussian fits)\n",
+          r.pu, r.puc, r.pf, r.pfc, r.nfit);
+      pu_w.push_back((r.pu + std::max(r.pf, 0.0)) / r.dao.wall_ms);
+      pu_c.push_back((r.puc + std::max(r.pfc, 0.0)) / r.dao.cpu_ms);
+      std::printf("  ratio photutils(+fits) / lvmagp daofind: wall %.1fx, CPU %.1fx\n", pu_w.back(),
+                  pu_c.back());
+    }
+    if (r.se > 0) {
+      std::printf("  python sep Background + extract:      %8.2f / %8.2f\n", r.se, r.sec);
+      se_dw.push_back(r.se / r.dao.wall_ms);
+      se_dc.push_back(r.sec / r.dao.cpu_ms);
+      se_sw.push_back(r.se / r.sep.wall_ms);
+      se_sc.push_back(r.sec / r.sep.cpu_ms);
+      std::printf(
+          "  ratio sep / lvmagp daofind: wall %.1fx, CPU %.1fx; sep / lvmagp sep: wall %.1fx, "
+          "CPU %.1fx\n",
+          se_dw.back(), se_dc.back(), se_sw.back(), se_sc.back());
+    }
+    if (r.pu <= 0 && r.se <= 0) {
+      std::printf("  peers unavailable: %s\n", r.out.c_str());
+      return;
+    }
   }
-  if (se > 0) {
-    std::printf("  python sep Background + extract:      %8.2f / %8.2f\n", se, sec);
+  std::printf("median over the rounds: lvmagp daofind %.2f ms CPU, sep %.2f ms CPU\n",
+              median_of(dao_c), median_of(sep_c));
+  if (!pu_c.empty())
+    std::printf("  photutils(+fits) / lvmagp daofind: wall %.1fx, CPU %.1fx\n", median_of(pu_w),
+                median_of(pu_c));
+  if (!se_dc.empty())
     std::printf(
-        "  ratio sep / lvmagp daofind: wall %.1fx, CPU %.1fx; sep / lvmagp sep: wall %.1fx, "
-        "CPU %.1fx\n",
-        se / dao.wall_ms, sec / dao.cpu_ms, se / sep.wall_ms, sec / sep.cpu_ms);
-  }
-  if (pu <= 0 && se <= 0) std::printf("  peers unavailable: %s\n", out.c_str());
+        "  python sep / lvmagp daofind: wall %.1fx, CPU %.1fx; python sep / lvmagp sep: wall "
+        "%.1fx, CPU %.1fx\n",
+        median_of(se_dw), median_of(se_dc), median_of(se_sw), median_of(se_sc));
 }
 
 }  // namespace
