@@ -122,13 +122,29 @@ void BM_FindStarsSynthetic(benchmark::State& state) {
 }
 BENCHMARK(BM_FindStarsSynthetic)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
+// The frame minus a dark of 10-14 ADU (uniform, seeded): no longer integer-valued, as the guide
+// loop's calibrated frames (TelescopeUnit::calibrated) are.
+const ImageF& dark_subtracted_frame() {
+  static const ImageF f = [] {
+    ImageF out = frame();
+    std::mt19937_64 rng(77);
+    std::uniform_real_distribution<float> dark(10.0f, 14.0f);
+    for (float& v : out.pixels()) v -= dark(rng);
+    return out;
+  }();
+  return f;
+}
+
 void BM_Background(benchmark::State& state) {
   BackgroundOptions o;
-  o.method = state.range(0) == 0 ? BackgroundMethod::kMesh : BackgroundMethod::kSep;
-  for (auto _ : state) benchmark::DoNotOptimize(estimate_background(frame(), o));
-  state.SetLabel(state.range(0) == 0 ? "mesh" : "sep");
+  o.method = state.range(0) == 1 ? BackgroundMethod::kSep : BackgroundMethod::kMesh;
+  const ImageF& im = state.range(0) == 2 ? dark_subtracted_frame() : frame();
+  for (auto _ : state) benchmark::DoNotOptimize(estimate_background(im, o));
+  state.SetLabel(state.range(0) == 0   ? "mesh"
+                 : state.range(0) == 1 ? "sep"
+                                       : "mesh, dark-subtracted");
 }
-BENCHMARK(BM_Background)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Background)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 void BM_Detect(benchmark::State& state) {
   const auto bkg = *estimate_background(frame(), {});

@@ -19,6 +19,21 @@ namespace {
 using core::ErrorCode;
 using core::fail;
 
+// idx[k] = the histogram bucket of x[k] (order_statistics), in blocks of 8 lanes.
+LVMAGP_ROW_KERNEL void bucket_indices(const float* __restrict x, float lo, float scale, float top,
+                                      std::int32_t* __restrict idx, std::size_t n) {
+  auto one = [&](float v) {
+    float t = (v - lo) * scale;
+    t = t > -1.0f ? t : -1.0f;
+    t = t < top ? t : top;
+    return std::int32_t(t + 1.0f);
+  };
+  const std::size_t nb = n / 8 * 8;
+  for (std::size_t b = 0; b < nb; b += 8)
+    for (std::size_t k = 0; k < 8; ++k) idx[b + k] = one(x[b + k]);
+  for (std::size_t k = nb; k < n; ++k) idx[k] = one(x[k]);
+}
+
 // The order statistics of ranks r0 <= r1 (0-based) of v, exactly nth_element's values, in O(n)
 // for a mesh's samples: a histogram over the central range of a 33-value subsample finds the bins
 // holding r0 and r1 (the bin index is monotone in the value, so ranks between bins are exact) and
@@ -37,23 +52,19 @@ bool order_statistics(const std::vector<float>& v, std::size_t r0, std::size_t r
   if (!(hi > lo) || !std::isfinite(hi - lo)) return false;
   const float scale = float(kBins) / (hi - lo);
   // Bucket 0: below lo; 1..kBins: the range; kBins + 1: at or above hi (and the rare value just
-  // below hi that rounds up; a NaN goes to 0). Branch-free: the comparisons against lo and hi
-  // are coin flips.
-  auto bucket = [&](float x) {
-    float t = (x - lo) * scale;
-    t = t > -1.0f ? t : -1.0f;
-    t = t < float(kBins) ? t : float(kBins);
-    return int(t + 1.0f);
-  };
+  // below hi that rounds up; a NaN goes to 0), computed for all samples first (a vectorised
+  // loop), then counted.
+  std::vector<std::int32_t> idx(n);
+  bucket_indices(v.data(), lo, scale, float(kBins), idx.data(), n);
   // Two interleaved histograms: consecutive samples often share a bucket, and one counter would
   // serialise on its own store.
   int counts[kBins + 2] = {}, odd[kBins + 2] = {};
   std::size_t i = 0;
   for (; i + 1 < n; i += 2) {
-    ++counts[bucket(v[i])];
-    ++odd[bucket(v[i + 1])];
+    ++counts[idx[i]];
+    ++odd[idx[i + 1]];
   }
-  if (i < n) ++counts[bucket(v[i])];
+  if (i < n) ++counts[idx[i]];
   for (int b = 0; b < kBins + 2; ++b) counts[b] += odd[b];
   // Buckets b0 <= b1 holding ranks r0 and r1; base = rank of the first value in b0.
   std::size_t cum = 0, base = 0, inside = 0;
@@ -70,10 +81,9 @@ bool order_statistics(const std::vector<float>& v, std::size_t r0, std::size_t r
   float pick[513];  // one spare: the branch-free fill writes one past the last pick
   if (b0 <= 0 || b1 < 0 || b1 > kBins || inside >= sizeof pick / sizeof pick[0]) return false;
   std::size_t m = 0;
-  for (float x : v) {
-    const int b = bucket(x);
-    pick[m] = x;
-    m += b >= b0 && b <= b1;
+  for (std::size_t k = 0; k < n; ++k) {
+    pick[m] = v[k];
+    m += idx[k] >= b0 && idx[k] <= b1;
   }
   std::sort(pick, pick + m);
   *o0 = pick[r0 - base];
