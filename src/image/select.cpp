@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <numeric>
 
 #include <fmt/format.h>
@@ -71,6 +72,10 @@ double blend_significance(const ImageF& image, const Background& bkg, const Mask
   const std::size_t nn = std::size_t(n) * n;
   constexpr double kRing = 0.5;
   const int nring = int(std::ceil((half * 1.5) / kRing)) + 1;
+  // The answer reads the residual only within r_out + kh sqrt 2 of the centre (the filter's reach
+  // from the annulus), whose profile needs the rings up to used_ring: the corner rings beyond are
+  // neither sorted nor filled (their pixels' residuals are never read).
+  const int used_ring = std::min(nring - 1, int((r_out + kh * std::numbers::sqrt2) / kRing) + 2);
   // Pixels grouped by ring (a counting sort into one buffer): the ring medians of the profile.
   std::vector<double> d(nn), r(nn);
   std::vector<int> ring(nn), start(nring + 1, 0);
@@ -90,6 +95,7 @@ double blend_significance(const ImageF& image, const Background& bkg, const Mask
       const double dx = x - cx;
       r[k] = std::sqrt(dx * dx + dy * dy);
       ring[k] = ok[k] ? std::min(nring - 1, int(r[k] / kRing)) : -1;
+      if (ring[k] > used_ring) ring[k] = -1;
       if (ok[k]) ++start[ring[k] + 1];
     }
   }
