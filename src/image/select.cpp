@@ -100,7 +100,7 @@ double blend_significance(const ImageF& image, const Background& bkg, const Mask
     }
   }
   for (int b = 0; b < nring; ++b) start[b + 1] += start[b];
-  std::vector<float> sorted(std::size_t(start[nring]));
+  std::vector<float> sorted(static_cast<std::size_t>(start[nring]));
   {
     std::vector<int> fill(start.begin(), start.end() - 1);
     for (std::size_t k = 0; k < nn; ++k)
