@@ -426,7 +426,10 @@ core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
     }
     auto devs = devices_for(t.name);
     if (!devs) return fail_with("devices: ", devs.error());
-    auto unit = agp::TelescopeUnit::create(std::move(*devs), d.config, d.ex, *solver, d.catalog);
+    agp::UnitOptions uo;
+    uo.solve_sharp_hi = 2.0;  // the seeing reaches 1": solve FWHM ~1 px frames (issue 7)
+    auto unit = agp::TelescopeUnit::create(std::move(*devs), d.config, d.ex, *solver, d.catalog,
+                                           std::move(uo));
     if (!unit) return fail_with(t.name + ": ", unit.error());
     t.unit = std::move(*unit);
     auto gt = connect("lvm." + t.name + ".guider");

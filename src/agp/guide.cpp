@@ -158,6 +158,16 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
   double exptime = req.exptime_s;
   core::TimePoint last_correction{};
 
+  // The catalog stars a solved camera is tracked against (nullopt if none).
+  auto tracking_reference =
+      [&](const UnitImpl::CameraMatches& c) -> std::optional<astrometry::TrackingReference> {
+    auto so = impl.solve_options(impl.placements[c.index]);
+    auto tr = astrometry::make_tracking_reference(*impl.catalog, *c.wcs, so,
+                                                  impl.options.catalog_mag_limit);
+    if (!tr) return std::nullopt;
+    return std::move(*tr);
+  };
+
   auto make_reference = [&](const FieldSolution& f) -> bool {
     // Reference WCS: the target at the reference pixel, the wanted PA with a K-mirror (else the
     // measured one: spec's field turns and only translation is guided), the measured scale.
@@ -274,7 +284,11 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
       const devices::Frame& f = *frames[i];
       if (gi.time == core::TimePoint{}) gi.time = f.start;
       UnitImpl::CameraMatches cm;
-      if (!have_reference || !cam_wcs[i]) {
+      // A camera without a tracking reference (not solved on the reference frame) is solved
+      // afresh until it is, then tracked: it was dropped for good, and one camera half a degree
+      // off axis extrapolates the centre with its own field distortion (0.4" in the demo).
+      const bool untracked = req.mode == GuideMode::kFull && !cam_ref[i];
+      if (!have_reference || !cam_wcs[i] || untracked) {
         cm = impl.solve_camera(f, unit.calibrated(f), unit.mask(f.camera));
       } else {
         const astrometry::TrackingReference* tr =
@@ -294,10 +308,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
         for (auto& c : cams) {
           if (!c.solution.solved || !c.wcs) continue;
           cam_wcs[c.index] = c.wcs;
-          auto so = impl.solve_options(impl.placements[c.index]);
-          auto tr = astrometry::make_tracking_reference(*impl.catalog, *c.wcs, so,
-                                                        impl.options.catalog_mag_limit);
-          if (tr) cam_ref[c.index] = std::move(*tr);
+          cam_ref[c.index] = tracking_reference(c);
           if (req.mode == GuideMode::kPaper) {
             const auto& p = impl.placements[c.index];
             const double fwhm = impl.options.find_stars.daofind.fwhm_px;
@@ -337,7 +348,9 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
     } else if (req.mode == GuideMode::kFull) {
       for (auto& c : cams) {
         gi.field.cameras.push_back(c.solution);
-        if (c.solution.solved) cam_wcs[c.index] = c.wcs;
+        if (!c.solution.solved) continue;
+        cam_wcs[c.index] = c.wcs;
+        if (!cam_ref[c.index] && c.wcs) cam_ref[c.index] = tracking_reference(c);
       }
       int n_pairs = 0;
       auto sol = fit_guide(impl, cams, *reference_wcs, ref, &n_pairs);

@@ -554,7 +554,7 @@ UnitImpl::CameraMatches UnitImpl::solve_camera(const devices::Frame& frame,
     cm.solution.reason = "unknown camera";
     return cm;
   }
-  auto stars = detect(img, m, &cm.solution.n_stars, true);
+  auto stars = detect(img, m, &cm.solution.n_stars);
   if (!stars) {
     cm.solution.reason = stars.error().message;
     return cm;
@@ -578,6 +578,19 @@ UnitImpl::CameraMatches UnitImpl::solve_camera(const devices::Frame& frame,
     return cm;
   }
   auto r = solver->solve(cm.stars, so);
+  if (r && !r->solved && options.solve_sharp_hi > options.find_stars.daofind.sharp_hi) {
+    // Unsolved: again with the undersampled stars of good seeing (UnitOptions::solve_sharp_hi).
+    int n_wide = 0;
+    auto wide = detect(img, m, &n_wide, true);
+    if (wide && wide->size() > cm.stars.size()) {
+      auto r2 = solver->solve(*wide, so);
+      if (r2 && r2->solved) {
+        cm.stars = std::move(*wide);
+        cm.solution.n_stars = n_wide;
+        r = std::move(r2);
+      }
+    }
+  }
   if (!r) {
     cm.solution.reason = r.error().message;
     return cm;

@@ -65,9 +65,11 @@ struct TelescopeUnit::Impl {
 
   void set_status(std::uint32_t s);
   int camera_index(std::string_view camera) const;
+  // The frame's stars, brightest first; blind_solve widens DAOFIND's sharp_hi to
+  // options.solve_sharp_hi (solve_camera's second try).
   core::Result<std::vector<astrometry::ImageStar>> detect(const image::ImageF& img,
-                                                          const image::Mask* m,
-                                                          int* n_detected) const;
+                                                          const image::Mask* m, int* n_detected,
+                                                          bool blind_solve = false) const;
   astrometry::SolveOptions solve_options(const optics::CameraPlacement& p) const;
   CameraMatches solve_camera(const devices::Frame& frame, const image::ImageF& img,
                              const image::Mask* m) const;

@@ -48,7 +48,8 @@ void focus_unit(actor::Executor& ex, core::VirtualClock& clock, TelescopeUnit& u
 }
 
 struct Fixture {
-  explicit Fixture(std::string tel = "sci", sim::SimulatedObservatoryOptions o = {})
+  explicit Fixture(std::string tel = "sci", sim::SimulatedObservatoryOptions o = {},
+                   UnitOptions uo = {})
       : clock(night_start()), ex(clock), name(tel) {
     auto cat = astrometry::SyntheticCatalog::create({});
     EXPECT_TRUE(cat);
@@ -61,7 +62,8 @@ struct Fixture {
     EXPECT_TRUE(d);
     auto solver = astrometry::make_solver(astrometry::SolverBackend::kBuiltin, catalog);
     EXPECT_TRUE(solver);
-    auto u = TelescopeUnit::create(std::move(*d), obs->config(), ex, *solver, catalog);
+    auto u =
+        TelescopeUnit::create(std::move(*d), obs->config(), ex, *solver, catalog, std::move(uo));
     EXPECT_TRUE(u) << (u ? "" : u.error().brief());
     unit = std::move(*u);
     sim = *obs->telescope(tel);
@@ -311,6 +313,95 @@ TEST(TelescopeUnit, CameraFailingMidGuideIsReportedAndGuidingRecovers) {
   EXPECT_GT(used_after, 5);
   EXPECT_LT(rms_about(g.ra, 0.0), 0.35);  // the full-mode test's 0.3", one camera for 80 s
   EXPECT_LT(rms_about(g.dec, 0.0), 0.35);
+}
+
+// Issue 7: a camera that missed the reference frame (its exposure failed) is solved afresh on the
+// next frames, then tracked with the other. It was dropped for the whole guide (no tracking
+// reference), leaving the other camera, half a degree off axis, to extrapolate the centre with
+// its field distortion: a 0.4" RA bias on sci in the demo. At the demo's sci field, 4 minutes
+// after the acquisition: west solved in every frame after its return; true RMS < 0.3" per axis
+// after the first minute (the full-mode test's bound). Measured: 43 of 43 frames, 0.15" / 0.14"
+// (before: 1 of 43, 0.43" / 0.15").
+TEST(TelescopeUnit, CameraMissingTheReferenceFrameJoinsTheGuideFit) {
+  Fixture f;
+  f.focus();
+  const core::SkyPosition target = icrs_at(150, 65, f.clock.now() + secs(30));
+  AcquireRequest ar;
+  ar.target = target;
+  auto a = run(f.ex, f.clock, f.unit->acquire(ar), 900.0);
+  ASSERT_TRUE(a.value);
+  ASSERT_TRUE(*a.value) << a.value->error().brief();
+  sim::CameraSim* west = *f.obs->camera("sci", "west");
+  west->inject_fault("test: west misses the reference frame");
+  f.truth->set_target(target);
+  GuideRun g;
+  int n = 0, after = 0, west_solved = 0;
+  f.unit->on_guide_iteration([&](const GuideIteration& gi) {
+    g.add_truth(gi, *f.truth, 5.0);
+    if (++n == 1) {
+      EXPECT_EQ(gi.failed_cameras, std::vector<std::string>{"west"});
+      west->clear_fault();
+      return;
+    }
+    ++after;
+    for (const auto& c : gi.field.cameras)
+      if (c.camera == "west" && c.solved) ++west_solved;
+  });
+  GuideRequest req;
+  req.target = target;
+  req.acquire = false;
+  req.duration_s = 240.0;
+  auto r = run(f.ex, f.clock, f.unit->guide(req), 900.0);
+  f.unit->on_guide_iteration({});
+  f.truth->set_target(std::nullopt);
+  ASSERT_TRUE(r.value);
+  ASSERT_TRUE(*r.value) << r.value->error().brief();
+  EXPECT_EQ((*r.value)->reacquisitions, 0);
+  ASSERT_GT(after, 30);
+  EXPECT_EQ(west_solved, after);
+  ASSERT_GT(g.ra.size(), 20u);
+  EXPECT_LT(rms_about(g.ra, 0.0), 0.3);
+  EXPECT_LT(rms_about(g.dec, 0.0), 0.3);
+  std::printf("west solved in %d of %d frames; true RMS %.3f\" / %.3f\"\n", west_solved, after,
+              rms_about(g.ra, 0.0), rms_about(g.dec, 0.0));
+}
+
+// Issue 7: in 1" seeing (FWHM ~1 px on the 1.01"/px guiders) every acquisition frame solves on
+// both cameras with UnitOptions::solve_sharp_hi = 2 (the demo's). DAOFIND's sharp_hi = 1 cuts such
+// stars by their pixel phase, and the solver failed ("no verified match") on 19 of 32 frames of
+// the demo's sci in 1.0-1.06" seeing; here on 13 of 14 with solve_sharp_hi = 1 (now 12 of 12).
+TEST(TelescopeUnit, AcquisitionSolvesBothCamerasInOneArcsecondSeeing) {
+  sim::SimulatedObservatoryOptions o;
+  o.atmosphere.seeing_median_arcsec = 0.9;
+  o.atmosphere.seeing_log_sigma = 0.05;
+  UnitOptions uo;
+  uo.solve_sharp_hi = 2.0;
+  Fixture f("sci", o, uo);
+  f.focus();
+  int frames = 0, solved = 0;
+  double worst_seeing = 0.0;
+  for (double az : {150.0, 250.0}) {
+    const core::SkyPosition target = icrs_at(az, 65, f.clock.now() + secs(30));
+    AcquireRequest req;
+    req.target = target;
+    auto r = run(f.ex, f.clock, f.unit->acquire(req), 900.0);
+    ASSERT_TRUE(r.value);
+    ASSERT_TRUE(*r.value) << r.value->error().brief();
+    for (const auto& step : (*r.value)->steps) {
+      ASSERT_EQ(step.field.cameras.size(), 2u);
+      for (const auto& c : step.field.cameras) {
+        ++frames;
+        if (c.solved) ++solved;
+        const auto* t =
+            sim::TruthAccess::camera_frame(**f.obs->camera("sci", c.camera), c.frame_number);
+        if (t) worst_seeing = std::max(worst_seeing, t->scene.seeing_fwhm_arcsec);
+      }
+    }
+  }
+  ASSERT_GE(frames, 8);
+  EXPECT_LT(worst_seeing, 1.2);  // the seeing this test is about
+  EXPECT_EQ(solved, frames);
+  std::printf("%d of %d frames solved, seeing up to %.2f\"\n", solved, frames, worst_seeing);
 }
 
 // stop() ends a running guide at its next await; the unit is idle again and accepts a new one.
