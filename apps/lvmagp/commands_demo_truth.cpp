@@ -72,11 +72,7 @@ core::Result<Json> focus(sim::SimulatedObservatory& obs, std::string_view tel, c
 
 core::Result<core::SkyPosition> pointing(sim::SimulatedObservatory& obs, std::string_view tel,
                                          core::TimePoint t) {
-  auto ts = obs.telescope(tel);
-  if (!ts) return tl::unexpected(ts.error());
-  auto m = sim::TruthAccess::mount(*(*ts)->mount, t);
-  if (!m) return tl::unexpected(m.error());
-  return m->true_j2000;
+  return sim::TruthAccess::sky_pointing(obs, tel, t);
 }
 
 core::Result<std::unique_ptr<instruments::InstrumentActor>> make_truth_actor(

@@ -36,7 +36,8 @@ inline constexpr const char* kTruthActor = "lvm.sim";
 core::Result<actor::Json> focus(sim::SimulatedObservatory& obs, std::string_view tel,
                                 core::TimePoint t);
 
-// Where the beam of `tel` really points at `t` (ICRS).
+// Where the beam of `tel` really points at `t` (ICRS through the real weather: the sky at the IFU
+// centre as the cameras see it).
 core::Result<core::SkyPosition> pointing(sim::SimulatedObservatory& obs, std::string_view tel,
                                          core::TimePoint t);
 

@@ -11,10 +11,11 @@ namespace lvmagp::sim {
 
 namespace {
 core::Result<core::SkyPosition> icrs_of(const MountSim& mount, const optics::Vector3& d,
-                                        core::TimePoint t) {
+                                        core::TimePoint t,
+                                        const core::ObservingConditions& conditions) {
   auto time = core::Time::from_time_point(t);
   if (!time) return tl::unexpected(time.error());
-  auto ctx = core::ObservationContext::make(*time, mount.site(), mount.options().conditions);
+  auto ctx = core::ObservationContext::make(*time, mount.site(), conditions);
   if (!ctx) return tl::unexpected(ctx.error());
   const optics::AltAz aa = optics::altaz_from_direction(d);
   return ctx->observed_to_icrs(core::AzAlt{aa.azimuth, aa.altitude});
@@ -30,9 +31,9 @@ core::Result<MountTruth> TruthAccess::mount(const MountSim& mount, core::TimePoi
       core::Angle::from_rad(std::atan2(m.true_direction.cross(m.reported_direction).norm(),
                                        m.true_direction.dot(m.reported_direction)))
           .arcsec();
-  auto tj = icrs_of(mount, m.true_direction, t);
+  auto tj = icrs_of(mount, m.true_direction, t, mount.options().conditions);
   if (!tj) return tl::unexpected(tj.error());
-  auto rj = icrs_of(mount, m.reported_direction, t);
+  auto rj = icrs_of(mount, m.reported_direction, t, mount.options().conditions);
   if (!rj) return tl::unexpected(rj.error());
   m.true_j2000 = *tj;
   m.reported_j2000 = *rj;
@@ -95,6 +96,15 @@ core::Result<CameraScene> TruthAccess::camera_scene(SimulatedObservatory& observ
   auto tel = observatory.telescope(telescope);
   if (!tel) return tl::unexpected(tel.error());
   return observatory.scene(**tel, std::string(camera), t);
+}
+
+core::Result<core::SkyPosition> TruthAccess::sky_pointing(SimulatedObservatory& observatory,
+                                                          std::string_view telescope,
+                                                          core::TimePoint t) {
+  auto tel = observatory.telescope(telescope);
+  if (!tel) return tl::unexpected(tel.error());
+  const MountSim& mount = *(*tel)->mount;
+  return icrs_of(mount, mount.true_direction(t), t, observatory.weather_at(t).conditions());
 }
 
 core::Result<double> TruthAccess::defocus_dt(SimulatedObservatory& observatory,

@@ -69,6 +69,12 @@ struct TruthAccess {
   static core::Result<CameraScene> camera_scene(SimulatedObservatory& observatory,
                                                 std::string_view telescope, std::string_view camera,
                                                 core::TimePoint t);
+  // ICRS of the telescope's true beam through the real weather's refraction: the sky at the IFU
+  // centre as the cameras see it (MountTruth::true_j2000 takes the mount's own refraction model,
+  // 0.1-0.2" off at 50 deg altitude when the night is a degree warmer than that model).
+  static core::Result<core::SkyPosition> sky_pointing(SimulatedObservatory& observatory,
+                                                      std::string_view telescope,
+                                                      core::TimePoint t);
   // True focuser position minus the true best focus at the bench temperature of t.
   static core::Result<double> defocus_dt(SimulatedObservatory& observatory,
                                          std::string_view telescope, core::TimePoint t);

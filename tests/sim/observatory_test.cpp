@@ -1,6 +1,7 @@
 #include "sim/observatory.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <memory>
 
 #include <gtest/gtest.h>
@@ -174,6 +175,47 @@ TEST(SimulatedObservatory, CameraSeesItsTrueSkyAndReportsTheReportedOne) {
   auto xy = wcs->sky_to_pixel({Angle::from_deg(s.ra_deg), Angle::from_deg(s.dec_deg)});
   ASSERT_TRUE(xy);
   EXPECT_GT(std::hypot((*xy)[0] - s.x_px, (*xy)[1] - s.y_px), 10.0);
+}
+
+// Issue 7: the sky truth of the IFU centre is the beam through the real weather's refraction.
+// Independent: each camera's true chip pointing (what it renders) extrapolated to the IFU centre
+// by the chip's TAN; the two cameras' mean cancels the differential refraction across the
+// 1 deg baseline. On a night 14 C warmer than the mount's refraction model, at 45 deg altitude,
+// the mount-model truth is ~2" off; the sky truth within 0.1" of the cameras' mean.
+TEST(SimulatedObservatory, SkyPointingIsWhereTheCamerasSeeTheIfuCentre) {
+  core::VirtualClock clock(night_start());
+  SimulatedObservatoryOptions o;
+  o.weather.bench_start_degc = 25.0;
+  auto obs = make(clock, o);
+  acquire(clock, *obs, "sci", 200.0, 45.0);
+  TelescopeSim& sci = **obs->telescope("sci");
+  const CameraModel& model = obs->options().camera.model;
+  const optics::FullFrame ff;
+  double x = 0, y = 0, z = 0;
+  for (const std::string cam : {"east", "west"}) {
+    const auto scene = TruthAccess::camera_scene(*obs, "sci", cam, clock.now());
+    ASSERT_TRUE(scene) << scene.error().brief();
+    auto wcs = astrometry::Wcs::from_pointing(
+        scene->true_pointing.centre, 0.5 * (model.width_px + 1), 0.5 * (model.height_px + 1),
+        model.plate_scale_arcsec_per_px(), scene->true_pointing.pa, scene->true_pointing.parity);
+    ASSERT_TRUE(wcs) << wcs.error().brief();
+    const auto px = optics::full_frame_to_camera(sci.placements.at(cam), ff.centre_x, ff.centre_z);
+    auto p = wcs->pixel_to_sky(px[0], px[1]);
+    ASSERT_TRUE(p) << p.error().brief();
+    x += p->dec.cos() * p->ra.cos();
+    y += p->dec.cos() * p->ra.sin();
+    z += p->dec.sin();
+  }
+  const core::SkyPosition cameras{core::Angle::from_rad(std::atan2(y, x)).wrap_0_360(),
+                                  core::Angle::from_rad(std::atan2(z, std::hypot(x, y)))};
+  auto sky = TruthAccess::sky_pointing(*obs, "sci", clock.now());
+  ASSERT_TRUE(sky) << sky.error().brief();
+  auto mount = TruthAccess::mount(*sci.mount, clock.now());
+  ASSERT_TRUE(mount);
+  EXPECT_LT(sep_arcsec(*sky, cameras), 0.1);
+  EXPECT_GT(sep_arcsec(mount->true_j2000, cameras), 1.0);
+  std::printf("sky truth %.3f\", mount-model truth %.3f\" from the cameras' IFU centre\n",
+              sep_arcsec(*sky, cameras), sep_arcsec(mount->true_j2000, cameras));
 }
 
 TEST(SimulatedObservatory, DefocusIsFocuserMinusTheTrueBestFocus) {
