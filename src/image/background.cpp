@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include <fmt/format.h>
+
+#include "image/simd.hpp"
 extern "C" {
 #include <sep.h>
 }
@@ -16,9 +19,84 @@ namespace {
 using core::ErrorCode;
 using core::fail;
 
+// idx[k] = the histogram bucket of x[k] (order_statistics), in blocks of 8 lanes.
+LVMAGP_ROW_KERNEL void bucket_indices(const float* __restrict x, float lo, float scale, float top,
+                                      std::int32_t* __restrict idx, std::size_t n) {
+  auto one = [&](float v) {
+    float t = (v - lo) * scale;
+    t = t > -1.0f ? t : -1.0f;
+    t = t < top ? t : top;
+    return std::int32_t(t + 1.0f);
+  };
+  const std::size_t nb = n / 8 * 8;
+  for (std::size_t b = 0; b < nb; b += 8)
+    for (std::size_t k = 0; k < 8; ++k) idx[b + k] = one(x[b + k]);
+  for (std::size_t k = nb; k < n; ++k) idx[k] = one(x[k]);
+}
+
+// The order statistics of ranks r0 <= r1 (0-based) of v, exactly nth_element's values, in O(n)
+// for a mesh's samples: a histogram over the central range of a 33-value subsample finds the bins
+// holding r0 and r1 (the bin index is monotone in the value, so ranks between bins are exact) and
+// only those bins' values are ordered. Returns false (the caller uses nth_element) when v is small
+// or a rank lies outside the range. Dark-subtracted frames are not integers, so the histogram path
+// of histogram_median_mad does not apply to them; this one does.
+bool order_statistics(const std::vector<float>& v, std::size_t r0, std::size_t r1, float* o0,
+                      float* o1) {
+  const std::size_t n = v.size();
+  constexpr int kBins = 256;
+  if (n < 128 || r1 >= n) return false;
+  float sub[33];
+  for (int i = 0; i < 33; ++i) sub[i] = v[std::size_t(i) * (n - 1) / 32];
+  std::sort(sub, sub + 33);
+  const float lo = sub[4], hi = sub[28];
+  if (!(hi > lo) || !std::isfinite(hi - lo)) return false;
+  const float scale = float(kBins) / (hi - lo);
+  // Bucket 0: below lo; 1..kBins: the range; kBins + 1: at or above hi (and the rare value just
+  // below hi that rounds up; a NaN goes to 0), computed for all samples first (a vectorised
+  // loop), then counted.
+  std::vector<std::int32_t> idx(n);
+  bucket_indices(v.data(), lo, scale, float(kBins), idx.data(), n);
+  // Two interleaved histograms: consecutive samples often share a bucket, and one counter would
+  // serialise on its own store.
+  int counts[kBins + 2] = {}, odd[kBins + 2] = {};
+  std::size_t i = 0;
+  for (; i + 1 < n; i += 2) {
+    ++counts[idx[i]];
+    ++odd[idx[i + 1]];
+  }
+  if (i < n) ++counts[idx[i]];
+  for (int b = 0; b < kBins + 2; ++b) counts[b] += odd[b];
+  // Buckets b0 <= b1 holding ranks r0 and r1; base = rank of the first value in b0.
+  std::size_t cum = 0, base = 0, inside = 0;
+  int b0 = -1, b1 = -1;
+  for (int b = 0; b < kBins + 2 && b1 < 0; ++b) {
+    if (b0 < 0 && cum + counts[b] > r0) {
+      b0 = b;
+      base = cum;
+    }
+    if (b0 >= 0) inside += std::size_t(counts[b]);
+    if (cum + counts[b] > r1) b1 = b;
+    cum += counts[b];
+  }
+  float pick[513];  // one spare: the branch-free fill writes one past the last pick
+  if (b0 <= 0 || b1 < 0 || b1 > kBins || inside >= sizeof pick / sizeof pick[0]) return false;
+  std::size_t m = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    pick[m] = v[k];
+    m += idx[k] >= b0 && idx[k] <= b1;
+  }
+  std::sort(pick, pick + m);
+  *o0 = pick[r0 - base];
+  *o1 = pick[r1 - base];
+  return true;
+}
+
 double median_of(std::vector<float>& v) {
   if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  const std::size_t k = v.size() / 2;
+  if (float lo = 0, hi = 0; order_statistics(v, v.size() % 2 == 0 ? k - 1 : k, k, &lo, &hi))
+    return v.size() % 2 == 0 ? 0.5 * (double(hi) + double(lo)) : double(hi);
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(k);
   std::nth_element(v.begin(), mid, v.end());
   double m = *mid;
   if (v.size() % 2 == 0) m = 0.5 * (m + *std::max_element(v.begin(), mid));
@@ -158,13 +236,19 @@ void mesh_estimate(std::vector<float>& samples, std::vector<float>& scratch,
   level = (sd > 0 && std::abs(mean_d) >= 0.3 * sd) ? float(med) : float(med - 1.5 * mean_d);
 }
 
-// o = ga a + fb b over n floats, in blocks of 8 and a tail (vectorised at -O2).
-void blend_rows(float* __restrict o, const float* __restrict a, const float* __restrict b, float ga,
-                float fb, int n) {
-  constexpr int kBlock = 8;
+// o = ga a + fb b over n floats, in blocks of 8 and a tail.
+LVMAGP_ROW_KERNEL void blend_rows(float* __restrict o, const float* __restrict a,
+                                  const float* __restrict b, float ga, float fb, int n) {
+  using simd::FloatBlock;
+  constexpr int kBlock = simd::kBlock;
   const int nb = n / kBlock * kBlock;
-  for (int x0 = 0; x0 < nb; x0 += kBlock)
-    for (int v = 0; v < kBlock; ++v) o[x0 + v] = a[x0 + v] * ga + b[x0 + v] * fb;
+  for (int x0 = 0; x0 < nb; x0 += kBlock) {
+    FloatBlock va, vb;
+    std::memcpy(&va, a + x0, sizeof va);
+    std::memcpy(&vb, b + x0, sizeof vb);
+    const FloatBlock r = va * ga + vb * fb;
+    std::memcpy(o + x0, &r, sizeof r);
+  }
   for (int x = nb; x < n; ++x) o[x] = a[x] * ga + b[x] * fb;
 }
 
@@ -323,6 +407,27 @@ double Background::interpolate(const std::vector<float>& g, double ix, double iy
   return a * (1 - fv) + b * fv;
 }
 
+void Background::level_span(int iy, int x0, int n, double* out) const {
+  if (level_.empty()) {
+    std::fill(out, out + n, 0.0);
+    return;
+  }
+  // interpolate()'s arithmetic, the row's v terms hoisted.
+  const double v = std::clamp((iy + 0.5) / mesh_px_ - 0.5, 0.0, double(ny_ - 1));
+  const int j0 = std::min(int(v), ny_ - 1), j1 = std::min(j0 + 1, ny_ - 1);
+  const double fv = v - j0;
+  const float* g0 = level_.data() + std::size_t(j0) * nx_;
+  const float* g1 = level_.data() + std::size_t(j1) * nx_;
+  for (int k = 0; k < n; ++k) {
+    const double u = std::clamp((x0 + k + 0.5) / mesh_px_ - 0.5, 0.0, double(nx_ - 1));
+    const int i0 = std::min(int(u), nx_ - 1), i1 = std::min(i0 + 1, nx_ - 1);
+    const double fu = u - i0;
+    const double a = g0[i0] * (1 - fu) + g0[i1] * fu;
+    const double b = g1[i0] * (1 - fu) + g1[i1] * fu;
+    out[k] = a * (1 - fv) + b * fv;
+  }
+}
+
 void Background::level_row(int iy, float* out) const {
   if (nx_ == 1) {
     std::fill(out, out + width_, float(level_at(0, iy)));
@@ -399,35 +504,39 @@ inline bool finite_px(float x) {
 }
 }  // namespace
 
-int subtract_level_row(const float* __restrict in, const float* __restrict level,
-                       const std::uint8_t* __restrict mask, float* __restrict out, int n) {
-  constexpr int kBlock = 8;
+LVMAGP_ROW_KERNEL int subtract_level_row(const float* __restrict in, const float* __restrict level,
+                                         const std::uint8_t* __restrict mask, float* __restrict out,
+                                         int n) {
+  using simd::ByteBlock;
+  using simd::FloatBlock;
+  using simd::MaskBlock;
+  constexpr int kBlock = simd::kBlock;
   const int nb = n / kBlock * kBlock;
-  int bad[kBlock] = {};
-  auto px = [&](int x) {
-    const float c = in[x] - level[x];
-    return finite_px(c) && !(mask && mask[x]) ? c : 0.0f;
-  };
-  if (mask) {
-    for (int b = 0; b < nb; b += kBlock)
-      for (int v = 0; v < kBlock; ++v) {
-        const float c = in[b + v] - level[b + v];
-        bad[v] += !finite_px(c);
-        out[b + v] = mask[b + v] ? 0.0f : (finite_px(c) ? c : 0.0f);
-      }
-  } else {
-    for (int b = 0; b < nb; b += kBlock)
-      for (int v = 0; v < kBlock; ++v) {
-        const float c = in[b + v] - level[b + v];
-        bad[v] += !finite_px(c);
-        out[b + v] = finite_px(c) ? c : 0.0f;
-      }
+  // Lanes: c = in - level; finite where c - c == 0 (all ones), then masked lanes cleared; the
+  // output keeps c's bits where the lane is good, else 0.0f.
+  MaskBlock bad = {};
+  for (int b = 0; b < nb; b += kBlock) {
+    FloatBlock vi, vl;
+    std::memcpy(&vi, in + b, sizeof vi);
+    std::memcpy(&vl, level + b, sizeof vl);
+    const FloatBlock c = vi - vl;
+    const MaskBlock finite = (c - c) == 0.0f;
+    bad -= ~finite;  // + 1 per non-finite lane (~finite is -1 there)
+    MaskBlock good = finite;
+    if (mask) {
+      ByteBlock m;
+      std::memcpy(&m, mask + b, sizeof m);
+      good &= __builtin_convertvector(m, MaskBlock) == 0;
+    }
+    const MaskBlock r = (MaskBlock)c & good;  // a bit cast (GNU vectors)
+    std::memcpy(out + b, &r, sizeof r);
   }
   int total = 0;
   for (int v = 0; v < kBlock; ++v) total += bad[v];
   for (int x = nb; x < n; ++x) {
-    total += !finite_px(in[x] - level[x]);
-    out[x] = px(x);
+    const float c = in[x] - level[x];
+    total += !finite_px(c);
+    out[x] = finite_px(c) && !(mask && mask[x]) ? c : 0.0f;
   }
   return total;
 }
@@ -440,6 +549,24 @@ ImageF to_float(const ImageU16& image) {
   for (std::size_t b = 0; b < nb; b += 16)
     for (std::size_t v = 0; v < 16; ++v) o[b + v] = float(in[b + v]);
   for (std::size_t i = nb; i < n; ++i) o[i] = float(in[i]);
+  return out;
+}
+
+namespace {
+LVMAGP_ROW_KERNEL void minus_scaled(const std::uint16_t* __restrict in,
+                                    const float* __restrict dark, double k, float* __restrict o,
+                                    std::size_t n) {
+  const std::size_t nb = n / 8 * 8;  // blocks of 8: vectorised
+  for (std::size_t b = 0; b < nb; b += 8)
+    for (std::size_t v = 0; v < 8; ++v) o[b + v] = float(in[b + v]) - float(k * dark[b + v]);
+  for (std::size_t i = nb; i < n; ++i) o[i] = float(in[i]) - float(k * dark[i]);
+}
+}  // namespace
+
+ImageF to_float(const ImageU16& image, const ImageF& dark, double dark_scale) {
+  if (dark.width() != image.width() || dark.height() != image.height()) return ImageF{};
+  ImageF out(image.width(), image.height());
+  minus_scaled(image.data(), dark.data(), dark_scale, out.data(), image.size());
   return out;
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <numeric>
 
 #include <fmt/format.h>
@@ -71,28 +72,35 @@ double blend_significance(const ImageF& image, const Background& bkg, const Mask
   const std::size_t nn = std::size_t(n) * n;
   constexpr double kRing = 0.5;
   const int nring = int(std::ceil((half * 1.5) / kRing)) + 1;
+  // The answer reads the residual only within r_out + kh sqrt 2 of the centre (the filter's reach
+  // from the annulus), whose profile needs the rings up to used_ring: the corner rings beyond are
+  // neither sorted nor filled (their pixels' residuals are never read).
+  const int used_ring = std::min(nring - 1, int((r_out + kh * std::numbers::sqrt2) / kRing) + 2);
   // Pixels grouped by ring (a counting sort into one buffer): the ring medians of the profile.
   std::vector<double> d(nn), r(nn);
   std::vector<int> ring(nn), start(nring + 1, 0);
   std::vector<unsigned char> ok(nn);
+  std::vector<double> level(n);
   for (int j = 0; j < n; ++j) {
     const int y = iy - half + j;
     const float* row = image.data() + std::size_t(y) * image.width();
     const double dy = y - cy;
+    bkg.level_span(y, ix - half, n, level.data());
     for (int i = 0; i < n; ++i) {
       const int x = ix - half + i;
       const float v = row[x];
       const std::size_t k = std::size_t(j) * n + i;
       ok[k] = std::isfinite(v) && !(mask && mask->at(x, y));
-      d[k] = v - bkg.level_at(x, y);
+      d[k] = v - level[i];
       const double dx = x - cx;
       r[k] = std::sqrt(dx * dx + dy * dy);
       ring[k] = ok[k] ? std::min(nring - 1, int(r[k] / kRing)) : -1;
+      if (ring[k] > used_ring) ring[k] = -1;
       if (ok[k]) ++start[ring[k] + 1];
     }
   }
   for (int b = 0; b < nring; ++b) start[b + 1] += start[b];
-  std::vector<float> sorted(std::size_t(start[nring]));
+  std::vector<float> sorted(static_cast<std::size_t>(start[nring]));
   {
     std::vector<int> fill(start.begin(), start.end() - 1);
     for (std::size_t k = 0; k < nn; ++k)
