@@ -72,9 +72,9 @@ class DemoBroker : public testing::BrokerSuite {};
 TEST_F(DemoBroker, DemoRunsTheSciTelescopeAgainstLvmagpSimOverRabbitMq) {
   const std::string url = broker_->url();
   // 60 s of guiding at speed 10 after focus and acquisition: ~40 s of wall time measured. The
-  // sanitizers make both processes ~3x slower; at speed 10 a frame's rendering then took more
-  // simulated time than its exposure's time-out allowed, and the sweep failed (CI: the focuser
-  // went back to its start, 3.5x the minimum FWHM). Speed 3 keeps simulated time ahead of them.
+  // sanitizers make both processes ~3x slower: at speed 10 the simulated time ran ahead of them
+  // and a CI run's sweep failed (the focuser back at its start, 3.5x the minimum FWHM; the cause
+  // inside the sweep was not isolated). At speed 3 it passed (124 s wall under the sanitizers).
 #if defined(__SANITIZE_ADDRESS__)
   const std::string speed = "3";
   constexpr int kLimitS = 600;
