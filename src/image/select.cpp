@@ -96,7 +96,7 @@ double blend_significance(const ImageF& image, const Background& bkg, const Mask
       r[k] = std::sqrt(dx * dx + dy * dy);
       ring[k] = ok[k] ? std::min(nring - 1, int(r[k] / kRing)) : -1;
       if (ring[k] > used_ring) ring[k] = -1;
-      if (ok[k]) ++start[ring[k] + 1];
+      if (ring[k] >= 0) ++start[ring[k] + 1];
     }
   }
   for (int b = 0; b < nring; ++b) start[b + 1] += start[b];
