@@ -174,6 +174,7 @@ class TimedSolver final : public astrometry::Solver {
 };
 
 double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
   std::sort(v.begin(), v.end());
   const double i = q * static_cast<double>(v.size() - 1);
   const auto lo = static_cast<std::size_t>(i);
@@ -187,16 +188,21 @@ double percentile(std::vector<double> v, double q) {
 // at random azimuth and altitude 30-80 deg; the error is the truth averaged over the last
 // exposure (sim::TruthRecorder). Counters: fraction under 0.2" / 0.5" / 1", median, p90 and p99
 // of the true error ("), median corrections and clock seconds, and solve wall time over the
-// acquisitions' clock time (%).
+// acquisitions' clock time (%); the median error of the last solve against the same truth.
+// The second argument 0 switches the mount's wind jitter off (its drift and periodic error stay):
+// what is left is the correction's own error.
 void BM_AcquisitionSurvey(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
+  const bool wind = state.range(1) != 0;
   for (auto _ : state) {
     core::VirtualClock clock{core::Time::from_iso("2026-12-13T03:00:00Z")->to_time_point().value()};
     actor::Executor ex{clock};
     auto run = [&](auto op) { return run_virtual(ex, clock, std::move(op)); };
     std::shared_ptr<const astrometry::Catalog> catalog = *astrometry::SyntheticCatalog::create({});
-    auto obs =
-        sim::SimulatedObservatory::create(core::default_observatory_config(), {}, clock, catalog);
+    sim::SimulatedObservatoryOptions options;
+    if (!wind) options.mount.wind_jitter_rms_arcsec = 0.0;
+    auto obs = sim::SimulatedObservatory::create(core::default_observatory_config(), options, clock,
+                                                 catalog);
     auto d = devices::make_sim_devices(**obs, ex, "sci");
     auto timed = std::make_shared<TimedSolver>(
         *astrometry::make_solver(astrometry::SolverBackend::kBuiltin, catalog));
@@ -205,7 +211,7 @@ void BM_AcquisitionSurvey(benchmark::State& state) {
       state.SkipWithError(unit.error().brief().c_str());
       return;
     }
-    sim::TruthRecorder truth(clock, *(*(*obs)->telescope("sci"))->mount);
+    sim::TruthRecorder truth(clock, **obs, "sci");
     const core::Site site = core::lco();
     std::mt19937 rng(2026);
     std::uniform_real_distribution<double> az(0, 360), alt(30, 80);
@@ -227,7 +233,7 @@ void BM_AcquisitionSurvey(benchmark::State& state) {
       return;
     }
     timed->seconds = 0.0;
-    std::vector<double> errors, corrections, clock_s;
+    std::vector<double> errors, solve_errors, corrections, clock_s;
     int failed = 0;
     for (int i = 0; i < n; ++i) {
       agp::AcquireRequest req;
@@ -243,6 +249,11 @@ void BM_AcquisitionSurvey(benchmark::State& state) {
       const agp::AcquisitionResult& a = **r;
       const auto e = truth.mean_error(a.steps.back().field.time, req.exptime_s);
       errors.push_back(std::hypot(e[0], e[1]));
+      // The last solve against the same truth (its error is target - pointing).
+      const agp::AcquisitionStep& last = a.steps.back();
+      if (last.field.solved)
+        solve_errors.push_back(
+            std::hypot(last.error_ra_arcsec + e[0], last.error_dec_arcsec + e[1]));
       corrections.push_back(a.corrections);
       clock_s.push_back(a.seconds);
     }
@@ -266,12 +277,18 @@ void BM_AcquisitionSurvey(benchmark::State& state) {
     state.counters["median_arcsec"] = percentile(errors, 0.5);
     state.counters["p90_arcsec"] = percentile(errors, 0.9);
     state.counters["p99_arcsec"] = percentile(errors, 0.99);
+    state.counters["solve_error_median_arcsec"] = percentile(solve_errors, 0.5);
     state.counters["corrections"] = percentile(corrections, 0.5);
     state.counters["clock_s"] = percentile(clock_s, 0.5);
     state.counters["solve_pct"] = 100.0 * timed->seconds / total_clock;
   }
 }
-BENCHMARK(BM_AcquisitionSurvey)->Arg(100)->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_AcquisitionSurvey)
+    ->ArgNames({"targets", "wind"})
+    ->Args({100, 1})
+    ->Args({100, 0})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 
 }  // namespace
 

@@ -233,7 +233,7 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
         auto applied = co_await std::move(pa);
         if (applied) {
           step.kmirror_adjust_deg = *applied;
-          auto w = actor::sleep_for(impl.executor, actor::seconds(4.0));
+          auto w = actor::sleep_for(impl.executor, actor::seconds(kKMirrorSettleS));
           co_await std::move(w);
         }
       }

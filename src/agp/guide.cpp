@@ -105,10 +105,14 @@ UnitImpl::CameraMatches track_camera(const TelescopeUnit& unit, const UnitImpl& 
 core::Result<control::GuideSolution> fit_guide(const UnitImpl& impl,
                                                std::span<const UnitImpl::CameraMatches> cams,
                                                const astrometry::Wcs& reference_wcs,
-                                               std::array<double, 2> ref, int* n_pairs) {
+                                               std::array<double, 2> ref,
+                                               const control::GuideSolution* last_full,
+                                               int* n_pairs, bool* all_cameras) {
   std::vector<control::StarPair> pairs;
+  int n_cameras = 0;
   for (const auto& c : cams) {
     if (!c.solution.solved) continue;
+    ++n_cameras;
     const auto& p = impl.placements[c.index];
     std::vector<control::PixelPosition> meas;
     std::vector<core::SkyPosition> cat;
@@ -121,7 +125,24 @@ core::Result<control::GuideSolution> fit_guide(const UnitImpl& impl,
     if (pr) pairs.insert(pairs.end(), pr->begin(), pr->end());
   }
   if (n_pairs) *n_pairs = static_cast<int>(pairs.size());
-  return control::solve_guide(pairs, reference_wcs, ref[0], ref[1]);
+  // One camera of two: translation only, the rotation and scale held at the last two-camera
+  // fit's. Its stars sit ~0.5 deg off the guide pixel, where a rotation or scale change about it
+  // looks like a translation, and its own orientation differs from the two-camera field's by the
+  // differential refraction's shear (up to ~0.02 deg at 35 deg altitude): fitting them moved
+  // the guided pixel by ~0.6", holding the reference's by ~0.3" (skye, one camera for 80 s).
+  control::GuideSolutionOptions options;
+  const bool all = n_cameras >= 2 || impl.placements.size() < 2;
+  if (all_cameras) *all_cameras = all;
+  if (!all) {
+    options.fit_rotation = false;
+    options.fit_scale = false;
+    options.min_stars = 1;
+    if (last_full) {
+      options.held_rotation = last_full->rotation;
+      options.held_scale = last_full->scale;
+    }
+  }
+  return control::solve_guide(pairs, reference_wcs, ref[0], ref[1], options);
 }
 
 asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, UnitImpl& impl,
@@ -157,6 +178,12 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
   bool have_reference = false;
   double exptime = req.exptime_s;
   core::TimePoint last_correction{};
+  // When the last K-mirror correction turns the field (kKMirrorSettleS after it was sent): a frame
+  // exposed before that still sees the old PA error, and correcting it again would overshoot.
+  core::TimePoint pa_settled_at{};
+  // The last fit on every camera against the current reference (its rotation and scale are held
+  // while a camera is missing).
+  std::optional<control::GuideSolution> last_full_fit;
 
   // The catalog stars a solved camera is tracked against (nullopt if none).
   auto tracking_reference =
@@ -304,6 +331,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
       gi.field = f;
       if (f.solved && make_reference(f)) {
         registered.clear();
+        last_full_fit.reset();
         registration_error = sky_error_arcsec(target, f.pointing);
         for (auto& c : cams) {
           if (!c.solution.solved || !c.wcs) continue;
@@ -353,14 +381,17 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
         if (!cam_ref[c.index] && c.wcs) cam_ref[c.index] = tracking_reference(c);
       }
       int n_pairs = 0;
-      auto sol = fit_guide(impl, cams, *reference_wcs, ref, &n_pairs);
+      bool all_cameras = true;
+      auto sol = fit_guide(impl, cams, *reference_wcs, ref,
+                           last_full_fit ? &*last_full_fit : nullptr, &n_pairs, &all_cameras);
       if (n_pairs >= 6) {
         if (sol) {
           measured = true;
-          // Errors as target - measured (the correction's sign).
+          // Errors as target - measured (the correction's sign). One camera measures no PA.
           e_ra = -sol->ra_error_arcsec;
           e_dec = -sol->dec_error_arcsec;
-          e_pa = sol->pa_error.deg();
+          e_pa = all_cameras ? sol->pa_error.deg() : 0.0;
+          if (all_cameras) last_full_fit = *sol;
           gi.scale_arcsec_per_px = reference_wcs->scale_arcsec_per_px() / sol->scale;
           gi.field.solved = true;
           gi.field.pointing = sol->measured_pointing;
@@ -506,15 +537,17 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
         }
       }
       if (req.mode == GuideMode::kFull && impl.devices.kmirror &&
-          std::abs(e_pa) > req.pa_deadband_deg) {
+          std::abs(e_pa) > req.pa_deadband_deg && gi.time >= pa_settled_at) {
         auto crot = pid_rot.update(e_pa, dt);
         if (crot) {
           auto adj = correct_kmirror_pa(impl, target, *crot);
           auto as = co_await std::move(adj);
-          if (as)
+          if (as) {
             gi.correction_pa_deg = *as;
-          else
+            pa_settled_at = impl.executor.now() + actor::seconds(kKMirrorSettleS);
+          } else {
             gi.note += "K-mirror: " + as.error().message + "; ";
+          }
         }
       }
       unit.set_status_bits(0, kCorrecting);

@@ -87,11 +87,8 @@ struct UnitOptions {
   // reference); not above find_stars' own = no second try. In 1" seeing LVM's 1.01"/px guiders
   // see FWHM ~1 px stars, which sharp_hi = 1 cuts by pixel phase (image/daofind.hpp), and the
   // solver failed ("no verified match") without the brightest stars its quads are built from;
-  // 2 keeps them (hot pixels stay rejected by hot_pixel_ratio; `lvmagp demo` uses 2). Default 1
-  // (off) for now: the second try saves FullModeGuidesFifteenMinutes' first acquisition frame,
-  // and the 15 minutes it then guides hold the true PA to 0.0126 deg, not 0.012 (the truth's PA
-  // has no differential refraction, ~0.01 deg across the cameras' 1 deg baseline).
-  double solve_sharp_hi = 1.0;
+  // 2 keeps them (hot pixels stay rejected by hot_pixel_ratio). Default 2.
+  double solve_sharp_hi = 2.0;
   // Plate-solver hints: scale and its tolerance, and the search radius around the pointing the
   // frame header reports. Default radius 0.4 deg: blind-pointing errors up to 10' plus the
   // camera's half-diagonal margin. > 0.

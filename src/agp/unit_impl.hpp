@@ -98,11 +98,15 @@ UnitImpl::CameraMatches track_camera(const TelescopeUnit& unit, const UnitImpl& 
                                      const astrometry::Wcs& previous,
                                      const astrometry::TrackingReference* reference);
 // Full mode: every solved camera's matches on the full frame against the reference WCS
-// (control::pairs_from_catalog), one control::solve_guide at the reference pixel.
+// (control::pairs_from_catalog), one control::solve_guide at the reference pixel. With fewer
+// solved cameras than the unit has, translation only, at last_full's rotation and scale (none:
+// the reference's). n_pairs: the pairs fitted; all_cameras: whether every camera was in.
 core::Result<control::GuideSolution> fit_guide(const UnitImpl& impl,
                                                std::span<const UnitImpl::CameraMatches> cams,
                                                const astrometry::Wcs& reference_wcs,
-                                               std::array<double, 2> ref, int* n_pairs = nullptr);
+                                               std::array<double, 2> ref,
+                                               const control::GuideSolution* last_full = nullptr,
+                                               int* n_pairs = nullptr, bool* all_cameras = nullptr);
 
 // Fills `out` with the correction (east, north on-sky arcsec at `pointing`) in the requested
 // axes: ra/dec_arcsec, or axis0/axis1_arcsec through control::sky_to_axis_offset.
@@ -112,7 +116,10 @@ core::Status fill_mount_offset(const UnitImpl& impl, OffsetAxes axes, core::Time
 
 // Turns the field by -pa_error_deg with the K-mirror: slew_adjust, or, against the mirror's
 // motion (lvmtan refuses those), a new slew_start with the corrected offset angle. Returns the
-// sky deg applied.
+// sky deg applied. The field turns kKMirrorSettleS later: lvmtan adds an adjustment to the
+// segment it computes segment_min_num (3) segments of 1 s ahead; a restart takes up the backlash
+// in about as long.
+inline constexpr double kKMirrorSettleS = 4.0;
 asio::awaitable<core::Result<double>> correct_kmirror_pa(UnitImpl& impl, core::SkyPosition target,
                                                          double pa_error_deg);
 

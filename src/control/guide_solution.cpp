@@ -44,12 +44,15 @@ Similarity fit_similarity(std::span<const Complex> ref, std::span<const Complex>
     rr += w[i] * std::norm(rc);
   }
   Similarity s;
+  const Complex turn = std::polar(1.0, o.held_rotation.rad());
   if (o.fit_rotation && o.fit_scale) {
     s.a = cross / rr;
   } else if (o.fit_rotation) {
-    s.a = std::polar(1.0, std::arg(cross));
+    s.a = std::polar(o.held_scale, std::arg(cross));
   } else if (o.fit_scale) {
-    s.a = Complex(cross.real() / rr, 0.0);
+    s.a = turn * ((cross * std::conj(turn)).real() / rr);
+  } else {
+    s.a = o.held_scale * turn;
   }
   s.t = m_mean - s.a * r_mean;
   return s;
@@ -108,6 +111,10 @@ core::Status GuideSolutionOptions::validate() const {
   if (!(std::isfinite(min_spread_px) && min_spread_px > 0)) {
     return bad("min_spread_px", min_spread_px, "must be > 0");
   }
+  if (!std::isfinite(held_rotation.rad()))
+    return bad("held_rotation", held_rotation.rad(), "must be finite");
+  if (!(std::isfinite(held_scale) && held_scale > 0))
+    return bad("held_scale", held_scale, "must be > 0");
   return core::ok();
 }
 

@@ -50,6 +50,10 @@ struct GuideSolutionOptions {
   bool fit_rotation = true;
   // Fit the scale. Default true.
   bool fit_scale = true;
+  // The rotation (counter-clockwise in the pixel axes) and scale held when not fitted, e.g. a
+  // two-camera fit's while one camera is left. Defaults 0 and 1 (the reference's).
+  core::Angle held_rotation;
+  double held_scale = 1.0;
   // A star is rejected when its residual exceeds clip_sigma x the robust per-axis scatter
   // sigma = sqrt(median(|r|^2) / ln 4), which is never taken below min_clip_scale_px. Default 3.
   double clip_sigma = 3.0;

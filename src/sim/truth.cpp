@@ -87,6 +87,19 @@ core::Result<FieldTruth> TruthAccess::field(SimulatedObservatory& observatory,
   const optics::FieldOrientation o = optics::orientation_of(f.sky_to_full_frame);
   f.pa = o.pa;
   f.parity = o.parity;
+  // ICRS PA: the beam and a point 1' up the full frame's +y axis, both through the real weather.
+  const MountSim& mount = *(*tel)->mount;
+  const optics::Vector3 beam = mount.true_direction(t).normalized();
+  const double up_rad = core::Angle::from_arcsec(60.0).rad();
+  const Eigen::Vector2d en = f.sky_to_full_frame.inverse() * Eigen::Vector2d(0.0, up_rad);
+  const optics::SkyBasis basis = optics::sky_basis(beam, mount.site().latitude);
+  const optics::Vector3 up = (beam + en.x() * basis.east + en.y() * basis.north).normalized();
+  const core::ObservingConditions weather = observatory.weather_at(t).conditions();
+  auto c = icrs_of(mount, beam, t, weather);
+  if (!c) return tl::unexpected(c.error());
+  auto u = icrs_of(mount, up, t, weather);
+  if (!u) return tl::unexpected(u.error());
+  f.sky_pa = core::position_angle(c->ra, c->dec, u->ra, u->dec);
   return f;
 }
 
@@ -115,9 +128,11 @@ core::Result<double> TruthAccess::defocus_dt(SimulatedObservatory& observatory,
   return (*tel)->focuser->true_position_dt(t) - (*tel)->focuser->true_best_focus_dt(bench);
 }
 
-TruthRecorder::TruthRecorder(core::Clock& clock, const MountSim& mount, double interval_s)
+TruthRecorder::TruthRecorder(core::Clock& clock, SimulatedObservatory& observatory,
+                             std::string telescope, double interval_s)
     : clock_(&clock),
-      mount_(&mount),
+      observatory_(&observatory),
+      telescope_(std::move(telescope)),
       interval_(std::chrono::duration_cast<core::Duration>(
           std::chrono::duration<double>(interval_s > 0.0 ? interval_s : 0.25))) {}
 
@@ -138,9 +153,9 @@ std::array<double, 2> pointing_error_arcsec(core::SkyPosition pointing, core::Sk
 
 core::Result<std::array<double, 2>> TruthRecorder::error_at(core::TimePoint t) const {
   if (!target_) return core::fail(core::ErrorCode::kNotFound, "truth recorder has no target");
-  auto m = TruthAccess::mount(*mount_, t);
-  if (!m) return tl::unexpected(m.error());
-  return pointing_error_arcsec(m->true_j2000, *target_);
+  auto p = TruthAccess::sky_pointing(*observatory_, telescope_, t);
+  if (!p) return tl::unexpected(p.error());
+  return pointing_error_arcsec(*p, *target_);
 }
 
 void TruthRecorder::on_sample() {

@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <string_view>
 #include <utility>
 #include <vector>
@@ -40,6 +41,9 @@ struct MountTruth {
 struct FieldTruth {
   optics::Matrix2 sky_to_full_frame;  // sky (east, north; rad) -> full frame (x, z; rad)
   core::Angle pa;                     // PA of the full-frame +y axis, east of north
+  // The same PA in ICRS as the cameras see it (the real weather's refraction turns the field by
+  // up to ~0.01 deg as the altitude changes): what a solved WCS of the full frame reports.
+  core::Angle sky_pa;
   int parity = 1;
   core::Angle kmirror_true_angle;  // true mechanical K-mirror angle (0 without one)
 };
@@ -83,14 +87,17 @@ struct TruthAccess {
 // pointing - target on the sky, (east, north) arcsec (RA difference times cos Dec of the target).
 std::array<double, 2> pointing_error_arcsec(core::SkyPosition pointing, core::SkyPosition target);
 
-// Samples a mount's true pointing error against a target every interval_s of clock time, so an
-// exposure's error can be averaged over it as the frame saw it (the truth has no history: a later
-// offset moves it; instantaneous samples carry the wind jitter, ~0.3" rms on sub-second scales).
-// Errors are true pointing - target, (east, north) arcsec on the sky. Drive it from the clock's
-// thread; the destructor cancels its timer. Keep the mount alive while it records.
+// Samples a telescope's true pointing error against a target every interval_s of clock time, so
+// an exposure's error can be averaged over it as the frame saw it (the truth has no history: a
+// later offset moves it; instantaneous samples carry the wind jitter, ~0.3" rms on sub-second
+// scales). The pointing is TruthAccess::sky_pointing: the sky at the IFU centre through the real
+// weather's refraction, as the cameras see it. Errors are true pointing - target, (east, north)
+// arcsec on the sky. Drive it from the clock's thread; the destructor cancels its timer. Keep the
+// observatory alive while it records.
 class TruthRecorder {
  public:
-  TruthRecorder(core::Clock& clock, const MountSim& mount, double interval_s = 0.25);
+  TruthRecorder(core::Clock& clock, SimulatedObservatory& observatory, std::string telescope,
+                double interval_s = 0.25);
   ~TruthRecorder();
   TruthRecorder(const TruthRecorder&) = delete;
   TruthRecorder& operator=(const TruthRecorder&) = delete;
@@ -108,7 +115,8 @@ class TruthRecorder {
  private:
   void on_sample();
   core::Clock* clock_;
-  const MountSim* mount_;
+  SimulatedObservatory* observatory_;
+  std::string telescope_;
   core::Duration interval_;
   std::optional<core::SkyPosition> target_;
   std::vector<std::pair<core::TimePoint, std::array<double, 2>>> samples_;

@@ -67,7 +67,7 @@ struct Fixture {
     EXPECT_TRUE(u) << (u ? "" : u.error().brief());
     unit = std::move(*u);
     sim = *obs->telescope(tel);
-    truth = std::make_unique<sim::TruthRecorder>(clock, *sim->mount);
+    truth = std::make_unique<sim::TruthRecorder>(clock, *obs, tel);
   }
   void focus() { focus_unit(ex, clock, *unit); }
   // The true pointing minus the target (east, north arcsec), sampled every 0.25 s once a target
@@ -75,10 +75,11 @@ struct Fixture {
   std::array<double, 2> mean_true_error(core::TimePoint t0, double length_s) const {
     return truth->mean_error(t0, length_s);
   }
-  double true_pa_deg() {
-    auto f = sim::TruthAccess::field(*obs, name, clock.now());
+  // The field's true ICRS PA (as a solved WCS reports it) at t, deg in (-180, 180].
+  double true_pa_deg(std::optional<core::TimePoint> t = std::nullopt) {
+    auto f = sim::TruthAccess::field(*obs, name, t.value_or(clock.now()));
     EXPECT_TRUE(f);
-    return f->pa.deg();
+    return f ? f->sky_pa.wrap_pm180().deg() : NAN;
   }
 
   core::VirtualClock clock;
@@ -144,8 +145,13 @@ TEST(TelescopeUnit, AcquiresRandomTargetsFromBlindPointingInTwoCorrections) {
     EXPECT_LE(a.corrections, 2);
     EXPECT_LT(err, 1.0) << "target " << i << " true error " << err << "\", solved "
                         << a.final_error_arcsec << "\" after " << a.corrections;
-    // PA: the K-mirror's hidden zero-point error (~0.04 deg of sky) corrected to 0.05 deg.
+    // PA: the K-mirror's hidden zero-point error (~0.04 deg of sky) corrected to 0.05 deg, solved
+    // and true. They differ by up to 0.025 deg at 35 deg altitude: differential refraction
+    // compresses the field vertically by ~0.1 %, which turns the cameras' 1 deg baseline (the
+    // two-camera fit's PA) against the field's +y axis at the IFU centre (the truth's).
     EXPECT_LT(std::abs(a.final_pa_error_deg), 0.05);
+    const double true_pa = f.true_pa_deg(a.steps.back().field.time + secs(0.5 * req.exptime_s));
+    EXPECT_LT(std::abs(true_pa), 0.05);
     EXPECT_EQ(f.unit->status(), kIdle);
   }
   std::sort(errors.begin(), errors.end());
@@ -254,9 +260,11 @@ double mean(const std::vector<double>& v) {
 
 // Req. 12-13 and issue 7: 15 virtual minutes against the mount's unguided drift (34" rms over 7
 // min by default), after autofocus; errors are the truth averaged over each guide exposure, after
-// the first minute: RMS < 0.3" per axis (measured 0.249" / 0.249") and the PA within 0.012 deg of
-// its mean (measured 0.0003 deg). The K-mirror holds the ICRS PA; the truth reports it in the
-// frame of date, a constant offset.
+// the first minute: RMS < 0.3" per axis (measured 0.249" / 0.249") and the true ICRS PA within
+// 0.012 deg of the requested 0 (measured 0.0033-0.0047 deg: the solved two-camera PA the K-mirror
+// holds differs from the field's +y axis by the differential refraction's shear). A K-mirror
+// correction turns the field ~4 s after it is sent; correcting again on the frame exposed before
+// that overshot into a three-frame cycle of +-0.013 deg.
 TEST(TelescopeUnit, FullModeGuidesFifteenMinutes) {
   Fixture f;
   GuideRun g = guide_for(f, GuideMode::kFull, kGuideMinutes);
@@ -266,8 +274,10 @@ TEST(TelescopeUnit, FullModeGuidesFifteenMinutes) {
   ASSERT_GT(g.ra.size(), static_cast<std::size_t>(4 * (kGuideMinutes - 1)));
   EXPECT_LT(rms_about(g.ra, 0.0), 0.3);
   EXPECT_LT(rms_about(g.dec, 0.0), 0.3);
-  const double pa0 = mean(g.pa);
-  for (double pa : g.pa) EXPECT_LT(std::abs(pa - pa0), 0.012);
+  double worst_pa = 0;
+  for (double pa : g.pa) worst_pa = std::max(worst_pa, std::abs(pa));
+  std::printf("true PA: worst %.4f deg, mean %.4f deg\n", worst_pa, mean(g.pa));
+  for (double pa : g.pa) EXPECT_LT(std::abs(pa), 0.012);
   EXPECT_EQ(f.unit->status(), kIdle);
   // The CSV row has as many columns as the header.
   const std::string row = g.iterations.back().csv_row();
@@ -423,11 +433,11 @@ TEST(TelescopeUnit, StopEndsTheGuideLoop) {
 
 // Issue 7: the four telescopes guide at once on one observatory (one clock, one executor) while
 // skye's east camera fails for 15 guide iterations (~80 s): skye reports the failure in each of
-// them, keeps guiding on west, and uses east again when it returns; the other three keep their
-// RMS: < 0.3" per axis on sci and skyw (K-mirrors), < 1" (Req. 12) on spec (no K-mirror: its
-// field turns and only translation is guided); skye itself < 0.5" (one camera for 80 s of the 4
-// minutes counted). 5 minutes of guiding after autofocus. Measured: sci 0.11"/0.16", skye
-// 0.38"/0.15", skyw 0.22"/0.12", spec 0.23"/0.42".
+// them, keeps guiding on west (translation only, at the last two-camera rotation and scale), and
+// uses east again when it returns; all keep their RMS: < 0.3" per axis on sci, skye and skyw
+// (K-mirrors), < 1" (Req. 12) on spec (no K-mirror: its field turns and only translation is
+// guided). 5 minutes of guiding after autofocus. Measured: sci 0.14"/0.14", skye 0.15"/0.12" (was
+// 0.44" in RA fitting rotation and scale on west alone), skyw 0.16"/0.12", spec 0.21"/0.37".
 TEST(TelescopeUnit, FourTelescopesGuideAtOnceWhileACameraOnSkyeFails) {
   core::VirtualClock clock(night_start());
   actor::Executor ex(clock);
@@ -454,7 +464,7 @@ TEST(TelescopeUnit, FourTelescopesGuideAtOnceWhileACameraOnSkyeFails) {
     auto u = TelescopeUnit::create(std::move(*d), (*obs)->config(), ex, *solver, catalog);
     ASSERT_TRUE(u) << u.error().brief();
     Tel t{name, az, alt, std::move(*u), nullptr, {}};
-    t.truth = std::make_unique<sim::TruthRecorder>(clock, *(*(*obs)->telescope(name))->mount);
+    t.truth = std::make_unique<sim::TruthRecorder>(clock, **obs, name);
     tels.push_back(std::move(t));
   }
   for (auto& t : tels) focus_unit(ex, clock, *t.unit, t.az_deg);
@@ -500,11 +510,12 @@ TEST(TelescopeUnit, FourTelescopesGuideAtOnceWhileACameraOnSkyeFails) {
     ASSERT_TRUE(t.run.summary) << t.run.summary.error().brief();
     EXPECT_EQ(t.run.summary->end_reason, "duration");
     ASSERT_GT(t.run.ra.size(), 30u);  // ~5.5 s per frame over the last 4 minutes
-    const double bound = t.name == "spec" ? 1.0 : t.name == "skye" ? 0.5 : 0.3;
+    const double bound = t.name == "spec" ? 1.0 : 0.3;
     EXPECT_LT(rms_about(t.run.ra, 0.0), bound);
     EXPECT_LT(rms_about(t.run.dec, 0.0), bound);
-    std::printf("%s: %zu frames, true RMS %.3f\" / %.3f\"\n", t.name.c_str(), t.run.ra.size(),
-                rms_about(t.run.ra, 0.0), rms_about(t.run.dec, 0.0));
+    std::printf("%s: %zu frames, true RMS %.3f\" / %.3f\" (mean %.3f\" / %.3f\")\n", t.name.c_str(),
+                t.run.ra.size(), rms_about(t.run.ra, 0.0), rms_about(t.run.dec, 0.0),
+                mean(t.run.ra), mean(t.run.dec));
   }
   EXPECT_GE(reported, 14);
   EXPECT_GT(used_after, 5);

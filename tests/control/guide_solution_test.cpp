@@ -188,6 +188,44 @@ TEST(GuideSolution, TranslationOnlyNeedsOneStar) {
   EXPECT_DOUBLE_EQ(sol->rotation.rad(), 0.0);
 }
 
+// One camera's stars, ~1800 px east of the guide pixel: a rotation and scale change about the
+// guide pixel move them like a translation. Held at the true values the translation is exact;
+// held at the reference's (0, 1) it is off by the lever arm x the change (~0.36 px and ~0.54 px).
+TEST(GuideSolution, HeldRotationAndScaleGiveOneCameraItsTranslation) {
+  const Truth truth{2e-4, 1.0003, 0.7, -0.4};
+  std::vector<StarPair> east;
+  for (const auto& p : make_pairs(truth, 30, 9))
+    if (p.ref_x_ff > 3000.0) east.push_back(p);
+  ASSERT_GE(east.size(), 10u);
+  GuideSolutionOptions o;
+  o.fit_rotation = false;
+  o.fit_scale = false;
+  o.held_rotation = Angle::from_rad(truth.theta_rad);
+  o.held_scale = truth.scale;
+  auto held = solve_guide(east, reference_wcs(+1), kGuideX, kGuideZ, o);
+  ASSERT_TRUE(held);
+  EXPECT_NEAR(held->translation_x_px, truth.tx, 1e-9);
+  EXPECT_NEAR(held->translation_z_px, truth.tz, 1e-9);
+  EXPECT_NEAR(held->rotation.rad(), truth.theta_rad, 1e-15);
+  EXPECT_NEAR(held->scale, truth.scale, 1e-15);
+  // Scale fitted along the held rotation.
+  o.fit_scale = true;
+  auto scaled = solve_guide(east, reference_wcs(+1), kGuideX, kGuideZ, o);
+  ASSERT_TRUE(scaled);
+  EXPECT_NEAR(scaled->scale, truth.scale, 1e-9);
+  EXPECT_NEAR(scaled->translation_x_px, truth.tx, 1e-6);
+  // Held at the reference's: the change leaks into the translation.
+  GuideSolutionOptions plain;
+  plain.fit_rotation = false;
+  plain.fit_scale = false;
+  auto biased = solve_guide(east, reference_wcs(+1), kGuideX, kGuideZ, plain);
+  ASSERT_TRUE(biased);
+  EXPECT_GT(std::abs(biased->translation_x_px - truth.tx), 0.3);
+  EXPECT_GT(std::abs(biased->translation_z_px - truth.tz), 0.2);
+  o.held_scale = 0.0;
+  EXPECT_FALSE(solve_guide(east, reference_wcs(+1), kGuideX, kGuideZ, o));
+}
+
 TEST(GuideSolution, DegenerateInputsAreErrors) {
   const auto wcs = reference_wcs(+1);
   const Truth truth{0.0, 1.0, 0.5, 0.5};
