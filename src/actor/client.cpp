@@ -16,17 +16,11 @@
 
 #include "actor/codec.hpp"
 #include "actor/dispatch.hpp"
+#include "core/rng.hpp"
 
 namespace lvmagp::actor {
 
 namespace {
-
-std::uint64_t splitmix64(std::uint64_t& x) {
-  std::uint64_t z = (x += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
 
 std::int64_t unix_seconds(core::TimePoint t) {
   return std::chrono::duration_cast<std::chrono::seconds>(t.time_since_epoch()).count();
@@ -35,7 +29,7 @@ std::int64_t unix_seconds(core::TimePoint t) {
 }  // namespace
 
 std::string make_uuid4(std::uint64_t& rng_state) {
-  std::uint64_t hi = splitmix64(rng_state), lo = splitmix64(rng_state);
+  std::uint64_t hi = core::splitmix64(rng_state), lo = core::splitmix64(rng_state);
   hi = (hi & 0xFFFFFFFFFFFF0FFFull) | 0x0000000000004000ull;  // version 4
   lo = (lo & 0x3FFFFFFFFFFFFFFFull) | 0x8000000000000000ull;  // variant 10
   // 8-4-4-4-12 lower-case hex digits of hi then lo (what "%08x-%04x-%04x-%04x-%012llx" gives).

@@ -10,6 +10,8 @@
 
 #include <chealpix.h>
 
+#include "core/rng.hpp"
+
 namespace lvmagp::astrometry {
 namespace {
 
@@ -42,47 +44,20 @@ double log10_plane_to_pole(double mag) {
 
 // ---- deterministic random numbers, identical on every platform --------------------------------
 
-std::uint64_t splitmix64(std::uint64_t& state) {
-  std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
+// The seed of one (seed, nside, cell, magnitude bin) generator: the keys mixed through splitmix64.
+std::uint64_t keyed_seed(std::initializer_list<std::uint64_t> keys) {
+  std::uint64_t h = 0x6C766D616770ull;  // "lvmagp"
+  for (std::uint64_t k : keys) {
+    h ^= k;
+    h = core::splitmix64(h);
+  }
+  return h;
 }
 
-// xoshiro256** (Blackman & Vigna 2018), seeded through splitmix64 as its authors recommend.
-class Rng {
- public:
-  explicit Rng(std::initializer_list<std::uint64_t> keys) {
-    std::uint64_t h = 0x6C766D616770ull;  // "lvmagp"
-    for (std::uint64_t k : keys) {
-      h ^= k;
-      h = splitmix64(h);
-    }
-    for (auto& word : s_) word = splitmix64(h);
-  }
-  std::uint64_t next() {
-    const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
-    const std::uint64_t t = s_[1] << 17;
-    s_[2] ^= s_[0];
-    s_[3] ^= s_[1];
-    s_[1] ^= s_[2];
-    s_[0] ^= s_[3];
-    s_[2] ^= t;
-    s_[3] = rotl(s_[3], 45);
-    return result;
-  }
-  // Uniform in [0, 1).
-  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
-  // Standard normal from two uniforms u1, u2 in [0, 1) (Box-Muller).
-  static double normal(double u1, double u2) {
-    return std::sqrt(-2.0 * std::log(1.0 - u1)) * std::cos(2.0 * kPi * u2);
-  }
-  std::int64_t poisson(double mean);
-
- private:
-  static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-  std::array<std::uint64_t, 4> s_{};
-};
+// Standard normal from two uniforms u1, u2 in [0, 1) (Box-Muller).
+double box_muller(double u1, double u2) {
+  return std::sqrt(-2.0 * std::log(1.0 - u1)) * std::cos(2.0 * kPi * u2);
+}
 
 // log(k!) without std::lgamma (which writes the global signgam).
 double log_factorial(std::int64_t k) {
@@ -100,15 +75,15 @@ double log_factorial(std::int64_t k) {
 
 // Poisson deviate: multiplication method below 30, else PTRS (Hoermann 1993, "The transformed
 // rejection method for generating Poisson random variables").
-std::int64_t Rng::poisson(double mean) {
+std::int64_t poisson(core::Rng& rng, double mean) {
   if (mean <= 0.0) return 0;
   if (mean < 30.0) {
     const double limit = std::exp(-mean);
     std::int64_t k = 0;
-    double product = uniform();
+    double product = rng.uniform();
     while (product > limit) {
       ++k;
-      product *= uniform();
+      product *= rng.uniform();
     }
     return k;
   }
@@ -119,8 +94,8 @@ std::int64_t Rng::poisson(double mean) {
   const double invalpha = 1.1239 + 1.1328 / (b - 3.4);
   const double vr = 0.9277 - 3.6224 / (b - 2.0);
   for (;;) {
-    const double u = uniform() - 0.5;
-    const double v = uniform();
+    const double u = rng.uniform() - 0.5;
+    const double v = rng.uniform();
     const double us = 0.5 - std::fabs(u);
     const auto k = static_cast<std::int64_t>(std::floor((2.0 * a / us + b) * u + mean + 0.43));
     if (us >= 0.07 && v <= vr) return k;
@@ -211,7 +186,7 @@ CellFrame cell_frame(const Vec3& c) {
 // A point uniform inside the cell: drawn uniformly in the cap cos(angle) >= cos_cap around the
 // cell centre (z uniform, azimuth from a point uniform in the unit disc, which avoids sin/cos)
 // and kept when it falls in the cell.
-Vec3 point_in_cell(Rng& rng, std::int64_t nside, std::int64_t cell, const CellFrame& f,
+Vec3 point_in_cell(core::Rng& rng, std::int64_t nside, std::int64_t cell, const CellFrame& f,
                    double cos_cap) {
   for (;;) {
     const double z = 1.0 - rng.uniform() * (1.0 - cos_cap);
@@ -321,9 +296,9 @@ core::Result<std::vector<CatalogStar>> SyntheticCatalog::cone(const ConeQuery& q
       const auto bin = static_cast<std::uint64_t>(std::floor(lo));
       const double n_lo = synthetic_cumulative_density_per_deg2(b_deg, lo);
       const double n_hi = synthetic_cumulative_density_per_deg2(b_deg, hi);
-      Rng rng({options_.seed, static_cast<std::uint64_t>(nside), static_cast<std::uint64_t>(cell),
-               bin});
-      const std::int64_t count = rng.poisson(std::max(0.0, n_hi - n_lo) * cell_area_deg2);
+      core::Rng rng(keyed_seed({options_.seed, static_cast<std::uint64_t>(nside),
+                                static_cast<std::uint64_t>(cell), bin}));
+      const std::int64_t count = poisson(rng, std::max(0.0, n_hi - n_lo) * cell_area_deg2);
       // Within the bin N(<m) grows as 10^(slope m): inverse-CDF sampling of that.
       const double width = hi - lo;
       const double slope = std::log10(std::max(n_hi, 1e-300) / std::max(n_lo, 1e-300)) / width;
@@ -351,8 +326,8 @@ core::Result<std::vector<CatalogStar>> SyntheticCatalog::cone(const ConeQuery& q
                                                               static_cast<std::uint64_t>(k));
         star.ra_deg = star_ra;
         star.dec_deg = std::atan2(p[2], std::hypot(p[0], p[1])) / kDegToRad;
-        star.pmra_mas_yr = options_.pm_sigma_mas_yr * Rng::normal(u_pm[0], u_pm[1]);
-        star.pmdec_mas_yr = options_.pm_sigma_mas_yr * Rng::normal(u_pm[2], u_pm[3]);
+        star.pmra_mas_yr = options_.pm_sigma_mas_yr * box_muller(u_pm[0], u_pm[1]);
+        star.pmdec_mas_yr = options_.pm_sigma_mas_yr * box_muller(u_pm[2], u_pm[3]);
         star.mag = mag;
         stars.push_back(star);
       }

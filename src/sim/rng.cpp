@@ -7,17 +7,6 @@ namespace lvmagp::sim {
 
 namespace {
 
-std::uint64_t splitmix64(std::uint64_t& state) {
-  std::uint64_t z = (state += 0x9E3779B97F4A7C15ULL);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  return z ^ (z >> 31);
-}
-
-constexpr std::uint64_t rotl(std::uint64_t x, int k) {
-  return (x << k) | (x >> (64 - k));
-}
-
 // ZIGNOR tables (Doornik 2005, "An Improved Ziggurat Method to Generate Normal Random Samples"):
 // 128 blocks, R = 3.442619855899 the start of the tail, V = 9.91256303526217e-3 each block's area.
 constexpr int kZigBlocks = 128;
@@ -49,27 +38,6 @@ const ZigguratTables& ziggurat() {
 }
 
 }  // namespace
-
-Rng::Rng(std::uint64_t seed) {
-  std::uint64_t state = seed;
-  for (auto& word : s_) word = splitmix64(state);
-}
-
-std::uint64_t Rng::next_u64() {
-  const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
-  const std::uint64_t t = s_[1] << 17;
-  s_[2] ^= s_[0];
-  s_[3] ^= s_[1];
-  s_[1] ^= s_[2];
-  s_[0] ^= s_[3];
-  s_[2] ^= t;
-  s_[3] = rotl(s_[3], 45);
-  return result;
-}
-
-double Rng::uniform() {
-  return static_cast<double>(next_u64() >> 11) * 0x1.0p-53;
-}
 
 double Rng::normal() {
   const ZigguratTables& z = ziggurat();
@@ -120,7 +88,7 @@ std::uint64_t seed_from_name(const char* text, std::uint64_t salt) {
     hash *= 0x100000001B3ULL;
   }
   std::uint64_t state = hash ^ salt;
-  return splitmix64(state);
+  return core::splitmix64(state);
 }
 
 }  // namespace lvmagp::sim
