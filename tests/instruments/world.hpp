@@ -1,21 +1,17 @@
-// tests/instruments/world.hpp: a deterministic world for the instrument-actor tests: a
-// VirtualClock, an Executor driven by it, an InProcessBus, a client, and helpers to run a
-// command to completion on virtual time and to check replies against the actor's schema.
+// tests/instruments/world.hpp: a deterministic world for the instrument-actor tests: the shared
+// VirtualWorld (tests/support/virtual_world.hpp: a VirtualClock, an Executor driven by it, an
+// InProcessBus, run() to completion with a 2 h limit, advance()) plus a client, and helpers to
+// run a command to completion on virtual time and to check replies against the actor's schema.
 #pragma once
 
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <memory>
-#include <optional>
 #include <string>
-#include <vector>
 
-#include <asio/co_spawn.hpp>
-
+#include "../support/virtual_world.hpp"
 #include "actor/client.hpp"
-#include "actor/executor.hpp"
-#include "actor/inprocess_bus.hpp"
 #include "actor/schema.hpp"
 #include "core/clock.hpp"
 #include "instruments/instrument_actor.hpp"
@@ -25,53 +21,19 @@ namespace lvmagp::instruments::testing {
 // 2026-03-01T04:00:00Z: night at LCO.
 inline const core::TimePoint kT0 = core::TimePoint(std::chrono::seconds(1772337600));
 
-class World {
+class World : public actor::testing::VirtualWorld {
  public:
-  core::VirtualClock clock{kT0};
-  actor::Executor ex{clock};
-  actor::InProcessBus bus;
-
-  template <class T>
-  T run(asio::awaitable<T> coro) {
-    std::optional<T> out;
-    asio::co_spawn(ex.io(), std::move(coro), [&](std::exception_ptr e, T v) {
-      if (e) std::rethrow_exception(e);
-      out = std::move(v);
-    });
-    const core::TimePoint limit = clock.now() + std::chrono::hours(2);
-    while (!out) {
-      if (ex.poll() > 0) continue;
-      auto next = clock.next_due();
-      if (!next || *next > limit || !clock.step()) break;
-    }
-    EXPECT_TRUE(out.has_value()) << "coroutine did not complete";
-    if (!out) return T{};
-    return std::move(*out);
-  }
-  // Advances virtual time by `s` seconds, running everything due.
-  void advance(double s) {
-    const core::TimePoint until = clock.now() + actor::seconds(s);
-    for (;;) {
-      if (ex.poll() > 0) continue;
-      auto next = clock.next_due();
-      if (!next || *next > until) break;
-      clock.step();
-    }
-    clock.advance_to(until);
-    ex.poll();
-  }
-
-  double elapsed_s() const { return std::chrono::duration<double>(clock.now() - kT0).count(); }
+  World() : VirtualWorld(kT0, std::chrono::hours(2)) {}
 
   std::unique_ptr<actor::Transport> connect(const std::string& name) { return bus.connect(name); }
 
   actor::Client& client() {
     if (!client_) {
-      transports_.push_back(bus.connect("tester"));
+      actor::Transport& transport = attach("tester");
       actor::ClientOptions o;
       o.name = "tester";
       o.seed = 7;
-      auto c = actor::Client::create(o, *transports_.back(), ex);
+      auto c = actor::Client::create(o, transport, ex);
       EXPECT_TRUE(c);
       client_ = std::move(*c);
       core::Status s = run(client_->start());
@@ -90,7 +52,6 @@ class World {
     ASSERT_TRUE(s) << s.error().message;
   }
 
-  std::vector<std::unique_ptr<actor::Transport>> transports_;
   std::unique_ptr<actor::Client> client_;
 };
 
