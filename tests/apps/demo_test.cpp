@@ -15,21 +15,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../support/demo_json_checks.hpp"
 #include "cli_test_util.hpp"
 
 namespace lvmagp::app {
 namespace {
 
-double number(const nlohmann::json& o, const char* key) {
-  EXPECT_TRUE(o.contains(key)) << key << " missing in " << o.dump();
-  if (!o.contains(key) || !o[key].is_number()) {
-    ADD_FAILURE() << key << " is not a number in " << o.dump();
-    return std::nan("");
-  }
-  const double v = o[key].get<double>();
-  EXPECT_TRUE(std::isfinite(v)) << key;
-  return v;
-}
+using lvmagp::testing::check_demo_telescope;
+using lvmagp::testing::demo_number;
+using lvmagp::testing::DemoBounds;
 
 TEST(Demo, ShortRunPrintsTheIssueShape) {
   const std::filesystem::path out = std::filesystem::path(LVMAGP_BINARY_DIR) / "demo_test_out";
@@ -39,37 +33,21 @@ TEST(Demo, ShortRunPrintsTheIssueShape) {
   ASSERT_EQ(r.code, 0) << r.err << r.out;
   const auto j = nlohmann::json::parse(r.out);
 #if !defined(__SANITIZE_ADDRESS__)
-  EXPECT_LT(number(j, "wall_seconds"), 60.0);  // 18 s measured with 2 minutes of guiding
+  EXPECT_LT(demo_number(j, "wall_seconds"), 60.0);  // 18 s measured with 2 minutes of guiding
 #endif
   ASSERT_TRUE(j.contains("telescopes"));
+  DemoBounds bounds;                       // focus within issue 7's 2 %, at most 5 corrections
+  bounds.min_initial_error_arcsec = 10.0;  // blind pointing is arcminutes off
+  bounds.max_final_error_arcsec = 1.0;     // the guider's own tolerance (1")
+  bounds.max_true_final_error_arcsec = 1.5;
+  bounds.min_frames = 11.0;  // more than 10: 2 min of 5 s frames
+  bounds.max_rms_arcsec = 1.0;
+  bounds.max_true_rms_arcsec = 1.5;
   for (const char* tel : {"sci", "skye", "skyw", "spec"}) {
     SCOPED_TRACE(tel);
     ASSERT_TRUE(j["telescopes"].contains(tel));
     const auto& t = j["telescopes"][tel];
-    EXPECT_FALSE(t.contains("error")) << t.dump();
-    const auto& f = t["focus"];
-    number(f, "best_dt");
-    number(f, "true_dt");
-    number(f, "fwhm_at_best_arcsec");
-    const double fmin = number(f, "fwhm_min_true_arcsec");
-    EXPECT_LT(number(f, "fwhm_true_at_final_arcsec") / fmin, 1.02);
-    const auto& a = t["acquisition"];
-    EXPECT_LE(number(a, "iterations"), 5.0);  // the demo's limit; issue 7 asks <= 2
-    EXPECT_GT(number(a, "seconds"), 0.0);
-    EXPECT_GT(number(a, "initial_error_arcsec"), 10.0);  // blind pointing is arcminutes off
-    EXPECT_LT(number(a, "final_error_arcsec"), 1.0);     // the guider's own tolerance (1")
-    if (a.contains("true_final_error_arcsec")) {
-      EXPECT_LT(number(a, "true_final_error_arcsec"), 1.5);
-    }
-    const auto& g = t["guide"];
-    EXPECT_GT(number(g, "frames"), 10.0);  // 2 min of 5 s frames
-    EXPECT_LT(number(g, "rms_ra_arcsec"), 1.0);
-    EXPECT_LT(number(g, "rms_dec_arcsec"), 1.0);
-    if (g.contains("true_rms_ra_arcsec")) {
-      EXPECT_LT(number(g, "true_rms_ra_arcsec"), 1.5);
-      EXPECT_LT(number(g, "true_rms_dec_arcsec"), 1.5);
-    }
-    number(g, "rms_pa_deg");
+    check_demo_telescope(t, bounds);
   }
   EXPECT_TRUE(std::filesystem::exists(out / "demo.json"));
   EXPECT_TRUE(std::filesystem::exists(out / "replies.log"));

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "../../support/broker_suite.hpp"
+#include "../../support/demo_json_checks.hpp"
 #include "actor/json.hpp"
 
 namespace lvmagp::actor {
@@ -57,15 +58,9 @@ DemoRun run_lvmagp(const std::string& args, int limit_s) {
   return r;
 }
 
-double number(const Json& o, const char* key) {
-  if (!o.is_object() || !o.contains(key) || !o[key].is_number()) {
-    ADD_FAILURE() << key << " is not a number in " << o.dump();
-    return std::nan("");
-  }
-  const double v = o[key].get<double>();
-  EXPECT_TRUE(std::isfinite(v)) << key;
-  return v;
-}
+using lvmagp::testing::check_demo_telescope;
+using lvmagp::testing::demo_number;
+using lvmagp::testing::DemoBounds;
 
 class DemoBroker : public testing::BrokerSuite {};
 
@@ -89,46 +84,36 @@ TEST_F(DemoBroker, DemoRunsTheSciTelescopeAgainstLvmagpSimOverRabbitMq) {
   const Json j = Json::parse(r.out, nullptr, false);
   ASSERT_FALSE(j.is_discarded()) << r.out;
   EXPECT_EQ(j.value("transport", ""), "amqp");
-  number(j, "wall_seconds");
-  EXPECT_GT(number(j, "virtual_seconds"), 60.0);  // at least the guided minute
+  demo_number(j, "wall_seconds");
+  EXPECT_GT(demo_number(j, "virtual_seconds"), 60.0);  // at least the guided minute
   ASSERT_TRUE(j["telescopes"].is_object());
   ASSERT_EQ(j["telescopes"].size(), 1u) << j.dump();
-  const Json& t = j["telescopes"]["sci"];
-  EXPECT_FALSE(t.contains("error")) << t.dump();
-  // Focus: the truth comes from lvm.sim in the sim process (demo_truth::focus).
-  const Json& f = t["focus"];
-  number(f, "best_dt");
-  number(f, "true_dt");
-  number(f, "fwhm_at_best_arcsec");
-  const double fmin = number(f, "fwhm_min_true_arcsec");
-  // Issue 7: within 2 % of the true curve's minimum (measured 1.000-1.005).
-  EXPECT_LT(number(f, "fwhm_true_at_final_arcsec") / fmin, 1.02);
+  // Focus: the truth comes from lvm.sim in the sim process (demo_truth::focus); issue 7: within
+  // 2 % of the true curve's minimum (measured 1.000-1.005).
+  DemoBounds bounds;
+  bounds.max_fwhm_ratio = 1.02;
   // Acquisition: converged within the guider's 1" tolerance in at most its 5 corrections
   // (measured 2-3 corrections, 0.40-0.95" final, 0.44-1.11" true).
-  const Json& a = t["acquisition"];
-  EXPECT_TRUE(a.value("converged", false)) << a.dump();
-  EXPECT_LE(number(a, "iterations"), 5.0);
-  EXPECT_GT(number(a, "seconds"), 0.0);
-  EXPECT_LT(number(a, "final_error_arcsec"), 1.0);
+  bounds.require_converged = true;
+  bounds.max_iterations = 5.0;
+  bounds.max_final_error_arcsec = 1.0;
   // The pointing drifts after the solve. Under the sanitizers both processes are ~3x slower at
   // the same speed 10, so each step's processing costs more simulated time (measured 4.8" true,
   // 2 guide frames): those runs check the mechanics only.
 #if defined(__SANITIZE_ADDRESS__)
-  constexpr double kTrueFinalLimitArcsec = 10.0, kMinFrames = 1.0;
+  bounds.max_true_final_error_arcsec = 10.0;
+  bounds.min_frames = 1.0;
 #else
-  constexpr double kTrueFinalLimitArcsec = 2.0, kMinFrames = 3.0;
+  bounds.max_true_final_error_arcsec = 2.0;
+  bounds.min_frames = 3.0;
 #endif
-  EXPECT_LT(number(a, "true_final_error_arcsec"), kTrueFinalLimitArcsec);
+  bounds.require_truth = true;
   // Guiding: frames were taken and measured over the minute (measured 5 frames, 1-2 measured;
   // over RabbitMQ the guider reverts to acquisition 1-2 times a minute: RMS 2-4", far from the
   // in-process 0.4-0.6": frames every 7.7 s instead of 5.5 s let the drift pass the 2" revert
-  // threshold before the first correction; README's demo section).
-  const Json& g = t["guide"];
-  EXPECT_GE(number(g, "frames"), kMinFrames);
-  EXPECT_GE(g.value("measured", 0), 1) << g.dump();
-  number(g, "rms_ra_arcsec");
-  number(g, "rms_dec_arcsec");
-  number(g, "rms_pa_deg");
+  // threshold before the first correction; README's demo section): the RMS only finite.
+  bounds.require_measured = true;
+  check_demo_telescope(j["telescopes"]["sci"], bounds);
   // The demo ended its sim child: nobody answers as lvm.sim (send: 1 no such actor, 3 no reply).
   DemoRun after =
       run_lvmagp("send lvm.sim clock --amqp '" + url + "' --json --timeout 3 >/dev/null", 30);
