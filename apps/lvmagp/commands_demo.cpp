@@ -121,8 +121,10 @@ struct Telescope {
   bool done = false;
   std::string error;
   Json focus = Json::object(), acquisition = Json::object(), guide = Json::object();
-  bool guiding = false;
-  std::vector<std::array<double, 2>> true_errors;  // sampled while guiding, arcsec
+  // The true error (true - target, east/north arcsec) every 0.25 s from the acquisition to the
+  // end of the guide, averaged afterwards over what an exposure saw.
+  bool sampling = false;
+  std::vector<std::pair<core::TimePoint, std::array<double, 2>>> truth_samples;
 };
 
 struct Demo {
@@ -199,26 +201,36 @@ asio::awaitable<actor::CommandResult> send(Demo& d, const std::string& actor_nam
   co_return r;
 }
 
-// The true error averaged over successive 5 s windows (what a 5 s exposure of the science
-// camera sees; instantaneous samples would add the wind jitter of ~0.3" rms on sub-second scales).
+constexpr double kTruthSampleS = 0.25;
+
+// Samples the true error while t.sampling (the fiber's true sky position is not the boresight's:
+// no truth on spec). Instantaneous samples carry the wind jitter, ~0.3" rms on sub-second
+// scales, so they are only ever reported as means over an exposure.
 asio::awaitable<void> sample_truth(Demo& d, Telescope& t) {
-  constexpr int kPerWindow = 20;  // every 0.25 s
-  while (t.guiding) {
-    if (!t.fiber.empty()) co_return;  // the fiber's true sky position is not the boresight's
-    std::array<double, 2> sum{0.0, 0.0};
-    int n = 0;
-    for (int i = 0; i < kPerWindow && t.guiding; ++i) {
-      auto te = true_error(d, t);
-      if (auto e = co_await std::move(te)) {
-        sum[0] += (*e)[0];
-        sum[1] += (*e)[1];
-        ++n;
-      }
-      auto op = actor::sleep_for(d.ex, secs(5.0 / kPerWindow));
-      if (!co_await std::move(op)) co_return;
-    }
-    if (n == kPerWindow) t.true_errors.push_back({sum[0] / n, sum[1] / n});
+  if (!t.fiber.empty()) co_return;
+  while (t.sampling) {
+    const core::TimePoint now = d.now();
+    auto te = true_error(d, t);
+    if (auto e = co_await std::move(te)) t.truth_samples.emplace_back(now, *e);
+    auto op = actor::sleep_for(d.ex, secs(kTruthSampleS));
+    if (!co_await std::move(op)) co_return;
   }
+}
+
+// The mean true error over [t0, t0 + length_s], when at least 80 % of its samples were taken.
+std::optional<std::array<double, 2>> mean_truth(const Telescope& t, core::TimePoint t0,
+                                                double length_s) {
+  const core::TimePoint t1 = t0 + secs(length_s);
+  std::array<double, 2> sum{0.0, 0.0};
+  int n = 0;
+  for (const auto& [when, e] : t.truth_samples)
+    if (when >= t0 && when <= t1) {
+      sum[0] += e[0];
+      sum[1] += e[1];
+      ++n;
+    }
+  if (n == 0 || n < 0.8 * length_s / kTruthSampleS) return std::nullopt;
+  return std::array<double, 2>{sum[0] / n, sum[1] / n};
 }
 
 asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o) {
@@ -264,6 +276,8 @@ asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o)
                                  t.target.dec.deg(), o.guide_exptime_s);
   if (!t.fiber.empty()) acmd += " --fiber " + t.fiber;
   const core::TimePoint a0 = d.now();
+  t.sampling = true;
+  asio::co_spawn(d.ex.io(), sample_truth(d, t), [](std::exception_ptr) {});
   actor::CommandResult a = co_await send(d, guider, acmd);
   const auto& last_acq = t.guider->last_acquisition();
   t.acquisition["seconds"] = seconds_between(a0, d.now());
@@ -281,20 +295,18 @@ asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o)
     t.acquisition["final_error_arcsec"] = nullptr;
   }
   if (!a.ok()) t.acquisition["error"] = a.error_text();
-  if (t.fiber.empty()) {
-    auto te = true_error(d, t);
-    if (auto e = co_await std::move(te))
+  // The truth over the last acquisition exposure (the one its final error was solved from).
+  if (last_acq && !last_acq->steps.empty())
+    if (auto e = mean_truth(t, last_acq->steps.back().field.time, o.guide_exptime_s))
       t.acquisition["true_final_error_arcsec"] = std::hypot((*e)[0], (*e)[1]);
-  }
   // 3. guide the exposure.
   std::string gcmd =
       fmt::format("guide {:.6f} {:.6f} 0 --no-acquire --duration {} -t {}", t.target.ra.deg(),
                   t.target.dec.deg(), o.guide_minutes * 60.0, o.guide_exptime_s);
   if (!t.fiber.empty()) gcmd += " --fiber " + t.fiber;
-  t.guiding = true;
-  asio::co_spawn(d.ex.io(), sample_truth(d, t), [](std::exception_ptr) {});
+  const core::TimePoint g0 = d.now();
   actor::CommandResult g = co_await send(d, guider, gcmd);
-  t.guiding = false;
+  t.sampling = false;
   if (const Json* s = g.keyword("guide_summary"); g.ok() && s) {
     t.guide["frames"] = (*s)["iterations"];
     t.guide["measured"] = (*s)["measured"];
@@ -309,15 +321,19 @@ asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o)
     t.guide["rms_pa_deg"] = nullptr;
     t.guide["error"] = g.error_text();
   }
-  if (!t.true_errors.empty()) {
-    double sx = 0.0, sy = 0.0;
-    for (const auto& e : t.true_errors) {
-      sx += e[0] * e[0];
-      sy += e[1] * e[1];
+  // The guide's truth: the mean over successive 5 s windows (what a 5 s exposure of the science
+  // camera sees), their RMS.
+  double sx = 0.0, sy = 0.0;
+  int windows = 0;
+  for (core::TimePoint w = g0; w + secs(5.0) <= d.now(); w += secs(5.0))
+    if (auto e = mean_truth(t, w, 5.0)) {
+      sx += (*e)[0] * (*e)[0];
+      sy += (*e)[1] * (*e)[1];
+      ++windows;
     }
-    const double n = static_cast<double>(t.true_errors.size());
-    t.guide["true_rms_ra_arcsec"] = std::sqrt(sx / n);
-    t.guide["true_rms_dec_arcsec"] = std::sqrt(sy / n);
+  if (windows > 0) {
+    t.guide["true_rms_ra_arcsec"] = std::sqrt(sx / windows);
+    t.guide["true_rms_dec_arcsec"] = std::sqrt(sy / windows);
   }
   if (!f.ok() || !a.ok() || !g.ok())
     t.error = !f.ok() ? "focus: " + f.error_text()
