@@ -107,11 +107,12 @@ TEST(TelescopeUnit, CreateChecksTheDevicesAgainstTheConfig) {
 
 // Blind-pointing errors up to 10' (the simulator's default misalignment: 4' rms, 10' max), after
 // autofocus, at most 2 corrections; the true error is the truth averaged over the last exposure
-// (what the frame saw). Issue 7 asks < 0.2" for 99 % of targets; here 0.09-0.39" (median 0.24"),
-// and agp_bench's survey of 100 targets: 47 % < 0.2", 97 % < 0.5", all < 1" (median 0.21", p99
-// 0.54"). The floor is the wind jitter a 5 s exposure averages to 0.08" rms per axis, which no
-// correction can anticipate (alone it leaves ~5 % above 0.2"), plus the drift velocity's estimate
-// from two solves across the first, large offset. Bounds: 1" each, a median of 0.35".
+// (what the frame saw). Issue 7 asks < 0.2" for 99 % of targets; agp_bench's survey of 100
+// targets: 54 % < 0.2", 99 % < 0.5", all < 1" (median 0.19", p99 0.49"), the last solve within
+// 0.04" of that truth. The floor is the wind jitter a 5 s exposure averages to 0.08" rms per axis,
+// in the final exposure and in the one the last correction came from, which no correction can
+// anticipate, plus the drift velocity's estimate from two solves across the first, large offset.
+// Bounds: 1" each, a median of 0.35".
 TEST(TelescopeUnit, AcquiresRandomTargetsFromBlindPointingInTwoCorrections) {
   Fixture f;
   std::mt19937 rng(7);
@@ -276,7 +277,8 @@ TEST(TelescopeUnit, FullModeGuidesFifteenMinutes) {
   EXPECT_LT(rms_about(g.dec, 0.0), 0.3);
   double worst_pa = 0;
   for (double pa : g.pa) worst_pa = std::max(worst_pa, std::abs(pa));
-  std::printf("true PA: worst %.4f deg, mean %.4f deg\n", worst_pa, mean(g.pa));
+  std::printf("true RMS %.3f\" / %.3f\"; true PA: worst %.4f deg, mean %.4f deg\n",
+              rms_about(g.ra, 0.0), rms_about(g.dec, 0.0), worst_pa, mean(g.pa));
   for (double pa : g.pa) EXPECT_LT(std::abs(pa), 0.012);
   EXPECT_EQ(f.unit->status(), kIdle);
   // The CSV row has as many columns as the header.
