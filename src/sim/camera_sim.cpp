@@ -96,6 +96,10 @@ void CameraSim::SceneSum::add(const CameraScene& s) {
   centre[2] += p.dec.sin();
   pa_cos += s.true_pointing.pa.cos();
   pa_sin += s.true_pointing.pa.sin();
+  if (n == 0) has_cd = s.true_pointing.cd.has_value();
+  has_cd = has_cd && s.true_pointing.cd.has_value();
+  if (has_cd)
+    for (int k = 0; k < 4; ++k) cd[k] += (*s.true_pointing.cd)[k];
   seeing += s.seeing_fwhm_arcsec;
   transparency += s.transparency;
   focus += s.focus_offset_dt;
@@ -110,6 +114,9 @@ CameraScene CameraSim::SceneSum::mean(const CameraScene& start) const {
       core::Angle::from_rad(std::atan2(centre[1], centre[0])).wrap_0_360(),
       core::Angle::from_rad(std::atan2(centre[2], std::hypot(centre[0], centre[1])))};
   s.true_pointing.pa = core::Angle::from_rad(std::atan2(pa_sin, pa_cos)).wrap_0_360();
+  s.true_pointing.cd.reset();
+  if (has_cd)
+    s.true_pointing.cd = std::array<double, 4>{cd[0] / n, cd[1] / n, cd[2] / n, cd[3] / n};
   s.seeing_fwhm_arcsec = seeing / n;
   s.transparency = transparency / n;
   s.focus_offset_dt = focus / n;

@@ -147,6 +147,8 @@ class CameraSim {
   struct SceneSum {
     std::array<double, 3> centre{};  // unit vectors
     double pa_cos = 0, pa_sin = 0, seeing = 0, transparency = 0, focus = 0, sky = 0;
+    std::array<double, 4> cd{};  // summed while every sample has one
+    bool has_cd = false;
     int n = 0;
     void add(const CameraScene& s);
     CameraScene mean(const CameraScene& start) const;

@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "astrometry/fit_tan.hpp"
 #include "optics/kmirror.hpp"
 #include "sim/truth.hpp"
 
@@ -22,7 +23,9 @@ constexpr double kUnknown = -999.0;  // lvmcam's value for a keyword it has no d
 // The chip's sky pointing for a beam direction, the sky -> focal-plane map before the K-mirror,
 // the K-mirror angle (if any) and the camera's full-frame placement: the camera centre's
 // full-frame offset from the IFU, mapped back to the sky through (K J)^-1; the PA from a second
-// point along the chip's +y axis, both converted to ICRS (so precession and refraction are in).
+// point along the chip's +y axis, both converted to ICRS (so precession and refraction are in);
+// the chip's CD from points along both of its axes, so the differential refraction within the
+// chip is the same as between the chip and the IFU (a 0.5 deg lever: ~1" at 45 deg altitude).
 core::Result<Pointing> camera_pointing(const Vector3& beam, const Matrix2& sky_to_plane,
                                        std::optional<double> kmirror_deg,
                                        const optics::CameraPlacement& placement,
@@ -53,6 +56,15 @@ core::Result<Pointing> camera_pointing(const Vector3& beam, const Matrix2& sky_t
   Pointing p;
   p.centre = *centre;
   p.pa = core::position_angle(centre->ra, centre->dec, up->ra, up->dec);
+  constexpr double kStepPx = 100.0;
+  const auto right_ff = optics::camera_to_full_frame(placement, cx + kStepPx, cy);
+  auto right = sky_of(right_ff[0], right_ff[1]);
+  if (!right) return tl::unexpected(right.error());
+  const astrometry::TangentPlane tp(centre->ra.deg(), centre->dec.deg());
+  double xr = 0, er = 0, xu = 0, eu = 0;
+  if (tp.sky_to_plane(right->ra.deg(), right->dec.deg(), xr, er) &&
+      tp.sky_to_plane(up->ra.deg(), up->dec.deg(), xu, eu))
+    p.cd = std::array<double, 4>{xr / kStepPx, xu / kStepPx, er / kStepPx, eu / kStepPx};
   // The camera's rotation into the full frame keeps the handedness of K J.
   p.parity = m.determinant() < 0 ? +1 : -1;
   return p;

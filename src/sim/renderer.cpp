@@ -240,9 +240,13 @@ core::Result<RenderedFrame> Renderer::render(const astrometry::Catalog& catalog,
 
   const int width = camera_.width_px, height = camera_.height_px;
   const double scale = camera_.plate_scale_arcsec_per_px();
-  auto wcs = astrometry::Wcs::from_pointing({pointing.centre.ra.wrap_0_360(), pointing.centre.dec},
-                                            0.5 * (width + 1), 0.5 * (height + 1), scale,
-                                            pointing.pa, pointing.parity);
+  auto wcs =
+      pointing.cd
+          ? astrometry::Wcs::tan({pointing.centre.ra.wrap_0_360().deg(), pointing.centre.dec.deg(),
+                                  0.5 * (width + 1), 0.5 * (height + 1), *pointing.cd})
+          : astrometry::Wcs::from_pointing({pointing.centre.ra.wrap_0_360(), pointing.centre.dec},
+                                           0.5 * (width + 1), 0.5 * (height + 1), scale,
+                                           pointing.pa, pointing.parity);
   if (!wcs) return tl::unexpected(wcs.error());
 
   const bool bias_only = options.image_type == ImageType::kBias;

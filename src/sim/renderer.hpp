@@ -26,6 +26,7 @@
 //    noise, no hot pixels, no clipping; the truth image of the noisy frames.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -52,6 +53,10 @@ struct Pointing {
   core::Angle pa;
   // +1: east is to the left of north when +y is up (the sky as seen on the sky); -1: mirrored.
   int parity = 1;
+  // The chip's CD matrix (CD1_1, CD1_2, CD2_1, CD2_2, deg/px) when the sky reaches it distorted
+  // (the observatory's: the differential refraction compresses the field by ~0.03-0.06 % along
+  // the vertical); none: the camera's plate scale at pa and parity.
+  std::optional<std::array<double, 4>> cd = std::nullopt;
 };
 
 enum class ImageType {

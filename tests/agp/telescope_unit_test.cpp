@@ -436,10 +436,11 @@ TEST(TelescopeUnit, StopEndsTheGuideLoop) {
 // Issue 7: the four telescopes guide at once on one observatory (one clock, one executor) while
 // skye's east camera fails for 15 guide iterations (~80 s): skye reports the failure in each of
 // them, keeps guiding on west (translation only, at the last two-camera rotation and scale), and
-// uses east again when it returns; all keep their RMS: < 0.3" per axis on sci, skye and skyw
-// (K-mirrors), < 1" (Req. 12) on spec (no K-mirror: its field turns and only translation is
-// guided). 5 minutes of guiding after autofocus. Measured: sci 0.14"/0.14", skye 0.15"/0.12" (was
-// 0.44" in RA fitting rotation and scale on west alone), skyw 0.16"/0.12", spec 0.21"/0.37".
+// uses east again when it returns; all keep their RMS < 0.3" per axis, spec too (no K-mirror:
+// its field turns; one camera). 5 minutes of guiding after autofocus. Measured: sci 0.14"/0.14",
+// skye 0.15"/0.12" (0.44" in RA fitting rotation and scale on west alone), skyw 0.16"/0.12", spec
+// 0.16"/0.14" (0.21"/0.37" while the simulator rendered each chip without the differential
+// refraction within it: spec's one camera, 0.4 deg off the IFU, then put the IFU ~0.4" off).
 TEST(TelescopeUnit, FourTelescopesGuideAtOnceWhileACameraOnSkyeFails) {
   core::VirtualClock clock(night_start());
   actor::Executor ex(clock);
@@ -512,9 +513,8 @@ TEST(TelescopeUnit, FourTelescopesGuideAtOnceWhileACameraOnSkyeFails) {
     ASSERT_TRUE(t.run.summary) << t.run.summary.error().brief();
     EXPECT_EQ(t.run.summary->end_reason, "duration");
     ASSERT_GT(t.run.ra.size(), 30u);  // ~5.5 s per frame over the last 4 minutes
-    const double bound = t.name == "spec" ? 1.0 : 0.3;
-    EXPECT_LT(rms_about(t.run.ra, 0.0), bound);
-    EXPECT_LT(rms_about(t.run.dec, 0.0), bound);
+    EXPECT_LT(rms_about(t.run.ra, 0.0), 0.3);
+    EXPECT_LT(rms_about(t.run.dec, 0.0), 0.3);
     std::printf("%s: %zu frames, true RMS %.3f\" / %.3f\" (mean %.3f\" / %.3f\")\n", t.name.c_str(),
                 t.run.ra.size(), rms_about(t.run.ra, 0.0), rms_about(t.run.dec, 0.0),
                 mean(t.run.ra), mean(t.run.dec));

@@ -60,7 +60,7 @@ void check_demo_telescope(const Json& t, const DemoBounds& b) {
   demo_number(f, "true_dt");
   demo_number(f, "fwhm_at_best_arcsec");
   const double fmin = demo_number(f, "fwhm_min_true_arcsec");
-  EXPECT_LT(demo_number(f, "fwhm_true_at_final_arcsec") / fmin, b.max_fwhm_ratio);
+  EXPECT_LT(demo_number(f, "fwhm_true_at_final_arcsec") / fmin, b.max_fwhm_ratio) << f.dump();
 
   const Json& a = t["acquisition"];
   if (b.require_converged) {

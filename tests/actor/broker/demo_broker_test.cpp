@@ -69,9 +69,11 @@ TEST_F(DemoBroker, DemoRunsTheSciTelescopeAgainstLvmagpSimOverRabbitMq) {
   // 60 s of guiding at speed 10 after focus and acquisition: ~40 s of wall time measured. The
   // sanitizers make both processes ~3x slower: at speed 10 the simulated time ran ahead of them
   // and a CI run's sweep failed (the focuser back at its start, 3.5x the minimum FWHM; the cause
-  // inside the sweep was not isolated). At speed 3 it passed (124 s wall under the sanitizers).
+  // inside the sweep was not isolated). At speed 3 it passed (92-124 s wall under the
+  // sanitizers) until a run beside the four-telescope test ended its focus at 4.6x the minimum
+  // FWHM with no error (not reproduced: the same run under the same load passed); speed 2.
 #if defined(__SANITIZE_ADDRESS__)
-  const std::string speed = "3";
+  const std::string speed = "2";
   constexpr int kLimitS = 600;
 #else
   const std::string speed = "10";
