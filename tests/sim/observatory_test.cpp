@@ -3,8 +3,11 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <numbers>
 
+#include <erfa.h>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "astrometry/catalog_synthetic.hpp"
 #include "astrometry/wcs.hpp"
@@ -251,6 +254,35 @@ TEST(SimulatedObservatory, DeterministicForASeed) {
       std::equal(a.first.pixels().begin(), a.first.pixels().end(), b.first.pixels().begin()));
   EXPECT_EQ(a.second.ra.rad(), b.second.ra.rad());
   EXPECT_GT(sep_arcsec(a.second, c.second), 1.0);
+}
+
+// The chips see the refracted sky: refraction R = A tan z + B tan^3 z (ERFA's eraRefco constants
+// for the night's weather; the simulator converts through eraAtco13) compresses the field by
+// dR/dz along the vertical and by R / tan z across it, so the chip's CD is anisotropic by
+// A t^2 + 2 B t^2 + 3 B t^4 (t = tan z). The annual aberration (v/c ~ 1e-4) adds its own
+// differential stretch of a few 1e-5 over a 0.4 deg lever: a 25 % tolerance.
+TEST(SimulatedObservatory, ChipsSeeTheDifferentialRefraction) {
+  for (double alt : {45.0, 30.0}) {
+    core::VirtualClock clock(night_start());
+    auto obs = make(clock);
+    acquire(clock, *obs, "spec", 160.0, alt);
+    auto scene = TruthAccess::camera_scene(*obs, "spec", "east", clock.now());
+    ASSERT_TRUE(scene);
+    ASSERT_TRUE(scene->true_pointing.cd);
+    const auto& cd = *scene->true_pointing.cd;
+    Eigen::Matrix2d m;
+    m << cd[0], cd[1], cd[2], cd[3];
+    const Eigen::Vector2d sv = Eigen::JacobiSVD<Eigen::Matrix2d>(m).singularValues();
+    const core::ObservingConditions c = obs->weather_at(clock.now()).conditions();
+    double a = 0, b = 0;
+    eraRefco(c.pressure_hpa, c.temperature_degc, c.relative_humidity, c.wavelength_um, &a, &b);
+    const double t = std::tan((90.0 - alt) * std::numbers::pi / 180.0);
+    const double expected = a * t * t + 2.0 * b * t * t + 3.0 * b * t * t * t * t;
+    EXPECT_NEAR(1.0 - sv(1) / sv(0), expected, 0.25 * expected) << "alt " << alt;
+    // Near the plate scale (the ICRS sky is larger than the refracted one by ~R / tan z).
+    const double plate_deg = obs->options().camera.model.plate_scale_arcsec_per_px() / 3600.0;
+    EXPECT_NEAR(sv(0) / plate_deg, 1.0, 2e-3);
+  }
 }
 
 }  // namespace
