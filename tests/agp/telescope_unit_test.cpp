@@ -108,8 +108,8 @@ TEST(TelescopeUnit, CreateChecksTheDevicesAgainstTheConfig) {
 // Blind-pointing errors up to 10' (the simulator's default misalignment: 4' rms, 10' max), after
 // autofocus, at most 2 corrections; the true error is the truth averaged over the last exposure
 // (what the frame saw). Issue 7 asks < 0.2" for 99 % of targets; agp_bench's survey of 100
-// targets: 54 % < 0.2", 99 % < 0.5", all < 1" (median 0.19", p99 0.49"), the last solve within
-// 0.04" of that truth. The floor is the wind jitter a 5 s exposure averages to 0.08" rms per axis,
+// targets: 57 % < 0.2", 98 % < 0.5", all < 1" (median 0.19", p99 0.57"), the last solve within
+// 0.03" of that truth. The floor is the wind jitter a 5 s exposure averages to 0.08" rms per axis,
 // in the final exposure and in the one the last correction came from, which no correction can
 // anticipate, plus the drift velocity's estimate from two solves across the first, large offset.
 // Bounds: 1" each, a median of 0.35".
