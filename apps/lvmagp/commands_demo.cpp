@@ -124,7 +124,7 @@ struct Telescope {
   // The true error (true - target, east/north arcsec) every 0.25 s from the acquisition to the
   // end of the guide, averaged afterwards over what an exposure saw.
   bool sampling = false;
-  std::vector<std::pair<core::TimePoint, std::array<double, 2>>> truth_samples;
+  sim::TruthSamples truth_samples;
 };
 
 struct Demo {
@@ -217,20 +217,16 @@ asio::awaitable<void> sample_truth(Demo& d, Telescope& t) {
   }
 }
 
-// The mean true error over [t0, t0 + length_s], when at least 80 % of its samples were taken.
+// The mean true error over [t0, t0 + length_s], when its samples span the window to within 20 %
+// at either end. Over RabbitMQ each lvm.sim query also costs its round trip, so the samples come
+// less often than every kTruthSampleS (at speed 10 a count-based 80 % rule lost whole windows).
 std::optional<std::array<double, 2>> mean_truth(const Telescope& t, core::TimePoint t0,
                                                 double length_s) {
-  const core::TimePoint t1 = t0 + secs(length_s);
-  std::array<double, 2> sum{0.0, 0.0};
-  int n = 0;
-  for (const auto& [when, e] : t.truth_samples)
-    if (when >= t0 && when <= t1) {
-      sum[0] += e[0];
-      sum[1] += e[1];
-      ++n;
-    }
-  if (n == 0 || n < 0.8 * length_s / kTruthSampleS) return std::nullopt;
-  return std::array<double, 2>{sum[0] / n, sum[1] / n};
+  const sim::WindowMean w = sim::window_mean(t.truth_samples, t0, length_s);
+  const core::Duration slack = secs(0.2 * length_s);
+  if (w.count < 3 || w.first - t0 > slack || t0 + secs(length_s) - w.last > slack)
+    return std::nullopt;
+  return w.mean;
 }
 
 asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o) {
@@ -442,10 +438,7 @@ core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
     }
     auto devs = devices_for(t.name);
     if (!devs) return fail_with("devices: ", devs.error());
-    agp::UnitOptions uo;
-    uo.solve_sharp_hi = 2.0;  // the seeing reaches 1": solve FWHM ~1 px frames (issue 7)
-    auto unit = agp::TelescopeUnit::create(std::move(*devs), d.config, d.ex, *solver, d.catalog,
-                                           std::move(uo));
+    auto unit = agp::TelescopeUnit::create(std::move(*devs), d.config, d.ex, *solver, d.catalog);
     if (!unit) return fail_with(t.name + ": ", unit.error());
     t.unit = std::move(*unit);
     auto gt = connect("lvm." + t.name + ".guider");

@@ -107,7 +107,7 @@ core::Result<control::GuideSolution> fit_guide(const UnitImpl& impl,
                                                const astrometry::Wcs& reference_wcs,
                                                std::array<double, 2> ref,
                                                const control::GuideSolution* last_full,
-                                               int* n_pairs, bool* all_cameras) {
+                                               int* n_pairs, bool* rotation_fitted) {
   std::vector<control::StarPair> pairs;
   int n_cameras = 0;
   for (const auto& c : cams) {
@@ -131,9 +131,9 @@ core::Result<control::GuideSolution> fit_guide(const UnitImpl& impl,
   // differential refraction's shear (up to ~0.02 deg at 35 deg altitude): fitting them moved
   // the guided pixel by ~0.6", holding the reference's by ~0.3" (skye, one camera for 80 s).
   control::GuideSolutionOptions options;
-  const bool all = n_cameras >= 2 || impl.placements.size() < 2;
-  if (all_cameras) *all_cameras = all;
-  if (!all) {
+  const bool fit_rotation = n_cameras >= 2 || impl.placements.size() < 2;
+  if (rotation_fitted) *rotation_fitted = fit_rotation;
+  if (!fit_rotation) {
     options.fit_rotation = false;
     options.fit_scale = false;
     options.min_stars = 1;
@@ -381,17 +381,17 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
         if (!cam_ref[c.index] && c.wcs) cam_ref[c.index] = tracking_reference(c);
       }
       int n_pairs = 0;
-      bool all_cameras = true;
+      bool rotation_fitted = true;
       auto sol = fit_guide(impl, cams, *reference_wcs, ref,
-                           last_full_fit ? &*last_full_fit : nullptr, &n_pairs, &all_cameras);
+                           last_full_fit ? &*last_full_fit : nullptr, &n_pairs, &rotation_fitted);
       if (n_pairs >= 6) {
         if (sol) {
           measured = true;
           // Errors as target - measured (the correction's sign). One camera measures no PA.
           e_ra = -sol->ra_error_arcsec;
           e_dec = -sol->dec_error_arcsec;
-          e_pa = all_cameras ? sol->pa_error.deg() : 0.0;
-          if (all_cameras) last_full_fit = *sol;
+          e_pa = rotation_fitted ? sol->pa_error.deg() : 0.0;
+          if (rotation_fitted) last_full_fit = *sol;
           gi.scale_arcsec_per_px = reference_wcs->scale_arcsec_per_px() / sol->scale;
           gi.field.solved = true;
           gi.field.pointing = sol->measured_pointing;

@@ -98,15 +98,16 @@ UnitImpl::CameraMatches track_camera(const TelescopeUnit& unit, const UnitImpl& 
                                      const astrometry::Wcs& previous,
                                      const astrometry::TrackingReference* reference);
 // Full mode: every solved camera's matches on the full frame against the reference WCS
-// (control::pairs_from_catalog), one control::solve_guide at the reference pixel. With fewer
-// solved cameras than the unit has, translation only, at last_full's rotation and scale (none:
-// the reference's). n_pairs: the pairs fitted; all_cameras: whether every camera was in.
+// (control::pairs_from_catalog), one control::solve_guide at the reference pixel. With one solved
+// camera on a unit of two or more, translation only, at last_full's rotation and scale (none:
+// the reference's). n_pairs: the pairs fitted; rotation_fitted: whether rotation and scale were.
 core::Result<control::GuideSolution> fit_guide(const UnitImpl& impl,
                                                std::span<const UnitImpl::CameraMatches> cams,
                                                const astrometry::Wcs& reference_wcs,
                                                std::array<double, 2> ref,
                                                const control::GuideSolution* last_full = nullptr,
-                                               int* n_pairs = nullptr, bool* all_cameras = nullptr);
+                                               int* n_pairs = nullptr,
+                                               bool* rotation_fitted = nullptr);
 
 // Fills `out` with the correction (east, north on-sky arcsec at `pointing`) in the requested
 // axes: ra/dec_arcsec, or axis0/axis1_arcsec through control::sky_to_axis_offset.

@@ -96,8 +96,7 @@ void CameraSim::SceneSum::add(const CameraScene& s) {
   centre[2] += p.dec.sin();
   pa_cos += s.true_pointing.pa.cos();
   pa_sin += s.true_pointing.pa.sin();
-  if (n == 0) has_cd = s.true_pointing.cd.has_value();
-  has_cd = has_cd && s.true_pointing.cd.has_value();
+  has_cd = (n == 0 || has_cd) && s.true_pointing.cd.has_value();
   if (has_cd)
     for (int k = 0; k < 4; ++k) cd[k] += (*s.true_pointing.cd)[k];
   seeing += s.seeing_fwhm_arcsec;

@@ -39,7 +39,8 @@ core::Result<Pointing> camera_pointing(const Vector3& beam, const Matrix2& sky_t
   const optics::FullFrame ff;
   const double cx = 0.5 * (model.width_px + 1), cy = 0.5 * (model.height_px + 1);
   const auto centre_ff = optics::camera_to_full_frame(placement, cx, cy);
-  const auto up_ff = optics::camera_to_full_frame(placement, cx, cy + 100.0);
+  constexpr double kStepPx = 100.0;  // to the points along the chip's axes
+  const auto up_ff = optics::camera_to_full_frame(placement, cx, cy + kStepPx);
   auto sky_of = [&](double x_ff, double z_ff) -> core::Result<core::SkyPosition> {
     const Eigen::Vector2d plane((x_ff - ff.centre_x) * rad_per_px,
                                 (z_ff - ff.centre_z) * rad_per_px);
@@ -56,7 +57,6 @@ core::Result<Pointing> camera_pointing(const Vector3& beam, const Matrix2& sky_t
   Pointing p;
   p.centre = *centre;
   p.pa = core::position_angle(centre->ra, centre->dec, up->ra, up->dec);
-  constexpr double kStepPx = 100.0;
   const auto right_ff = optics::camera_to_full_frame(placement, cx + kStepPx, cy);
   auto right = sky_of(right_ff[0], right_ff[1]);
   if (!right) return tl::unexpected(right.error());

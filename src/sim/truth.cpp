@@ -166,18 +166,24 @@ void TruthRecorder::on_sample() {
   timer_ = clock_->schedule_at(now + interval_, [this] { on_sample(); });
 }
 
-std::array<double, 2> TruthRecorder::mean_error(core::TimePoint t0, double length_s) const {
+WindowMean window_mean(const TruthSamples& samples, core::TimePoint t0, double length_s) {
   const core::TimePoint t1 =
       t0 + std::chrono::duration_cast<core::Duration>(std::chrono::duration<double>(length_s));
-  double e = 0, n = 0;
-  int k = 0;
-  for (const auto& [t, v] : samples_)
+  std::array<double, 2> sum{0.0, 0.0};
+  WindowMean out;
+  for (const auto& [t, v] : samples)
     if (t >= t0 && t <= t1) {
-      e += v[0];
-      n += v[1];
-      ++k;
+      sum[0] += v[0];
+      sum[1] += v[1];
+      if (out.count++ == 0) out.first = t;
+      out.last = t;
     }
-  return k ? std::array<double, 2>{e / k, n / k} : std::array<double, 2>{NAN, NAN};
+  if (out.count > 0) out.mean = {sum[0] / out.count, sum[1] / out.count};
+  return out;
+}
+
+std::array<double, 2> TruthRecorder::mean_error(core::TimePoint t0, double length_s) const {
+  return window_mean(samples_, t0, length_s).mean;
 }
 
 }  // namespace lvmagp::sim

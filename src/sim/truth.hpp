@@ -10,6 +10,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -87,6 +88,17 @@ struct TruthAccess {
 // pointing - target on the sky, (east, north) arcsec (RA difference times cos Dec of the target).
 std::array<double, 2> pointing_error_arcsec(core::SkyPosition pointing, core::SkyPosition target);
 
+// Timed true errors (east, north arcsec), as a TruthRecorder or the demo's lvm.sim queries take
+// them.
+using TruthSamples = std::vector<std::pair<core::TimePoint, std::array<double, 2>>>;
+struct WindowMean {
+  std::array<double, 2> mean{NAN, NAN};  // NaN when count is 0
+  int count = 0;
+  core::TimePoint first{}, last{};  // the first and last sample taken in the window
+};
+// The mean of the samples in [t0, t0 + length_s] (an exposure, as the frame saw it).
+WindowMean window_mean(const TruthSamples& samples, core::TimePoint t0, double length_s);
+
 // Samples a telescope's true pointing error against a target every interval_s of clock time, so
 // an exposure's error can be averaged over it as the frame saw it (the truth has no history: a
 // later offset moves it; instantaneous samples carry the wind jitter, ~0.3" rms on sub-second
@@ -108,9 +120,7 @@ class TruthRecorder {
   core::Result<std::array<double, 2>> error_at(core::TimePoint t) const;
   // Mean of the samples in [t0, t0 + length_s]; NaN when there are none.
   std::array<double, 2> mean_error(core::TimePoint t0, double length_s) const;
-  const std::vector<std::pair<core::TimePoint, std::array<double, 2>>>& samples() const {
-    return samples_;
-  }
+  const TruthSamples& samples() const { return samples_; }
 
  private:
   void on_sample();
@@ -119,7 +129,7 @@ class TruthRecorder {
   std::string telescope_;
   core::Duration interval_;
   std::optional<core::SkyPosition> target_;
-  std::vector<std::pair<core::TimePoint, std::array<double, 2>>> samples_;
+  TruthSamples samples_;
   core::TimerId timer_ = 0;
 };
 
