@@ -198,8 +198,10 @@ asio::awaitable<core::Result<AutofocusResult>> autofocus_body(
   const int end_side = best_pos >= centre + half1 - 1e-9   ? 1
                        : best_pos <= centre - half1 + 1e-9 ? -1
                                                            : 0;
-  const bool outside = res.fit.verdict == control::FocusVerdict::kOutsideSweep ||
-                       (res.fit.verdict == control::FocusVerdict::kBadFit && end_side != 0);
+  // A best point at an end is not bracketed whatever the fit says: a hyperbola through a curve
+  // falling across the whole sweep can put its vertex just inside the end (the demo over
+  // RabbitMQ once took 39.403 DT in a 39.4-40.6 sweep, the true minimum at 38.46: 4.6x its FWHM).
+  const bool outside = res.fit.verdict == control::FocusVerdict::kOutsideSweep || end_side != 0;
   if (outside && o.repeat_step_factor > 0.0) {
     // Around the best point with the doubled step, moved half its reach further out when the
     // best point was an end of the first sweep.
