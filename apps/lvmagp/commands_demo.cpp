@@ -100,6 +100,10 @@ struct DemoOptions {
   double guide_minutes = 15.0;
   double guide_exptime_s = 5.0;
   double focus_exptime_s = 5.0;
+  // Tighter than the paper's 1": a 5' first offset lands 0.3-0.8" off (the mount's offset
+  // accuracy), which 1" would accept; 0.2" (issue 7's goal) is at the wind's floor for a 5 s
+  // exposure, and spec's fiber P1-1, 0.4 deg from its one camera, missed it 5 times running.
+  double acquire_tolerance_arcsec = 0.3;
   std::string start = "2026-12-13T04:00:00Z";
 };
 
@@ -268,8 +272,8 @@ asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o)
     t.focus["error"] = f.error_text();
   }
   // 2. acquisition.
-  std::string acmd = fmt::format("acquire {:.6f} {:.6f} 0 -t {}", t.target.ra.deg(),
-                                 t.target.dec.deg(), o.guide_exptime_s);
+  std::string acmd = fmt::format("acquire {:.6f} {:.6f} 0 -t {} --tolerance {}", t.target.ra.deg(),
+                                 t.target.dec.deg(), o.guide_exptime_s, o.acquire_tolerance_arcsec);
   if (!t.fiber.empty()) acmd += " --fiber " + t.fiber;
   const core::TimePoint a0 = d.now();
   t.sampling = true;
@@ -777,8 +781,10 @@ int run_demo_amqp(const DemoOptions& opts, Context& ctx,
 
 int run_demo(const DemoOptions& o, Context& ctx) {
   const auto wall0 = std::chrono::steady_clock::now();  // the report's wall time (app layer)
-  if (!(o.guide_minutes > 0.0) || !(o.guide_exptime_s > 0.0) || !(o.focus_exptime_s > 0.0)) {
-    ctx.err << "lvmagp demo: --guide-minutes and the exposure times must be > 0\n";
+  if (!(o.guide_minutes > 0.0) || !(o.guide_exptime_s > 0.0) || !(o.focus_exptime_s > 0.0) ||
+      !(o.acquire_tolerance_arcsec > 0.0)) {
+    ctx.err << "lvmagp demo: --guide-minutes, the exposure times and --acquire-tolerance must be "
+               "> 0\n";
     return 2;
   }
   if (!(o.speed > 0.0)) {
@@ -875,6 +881,9 @@ void add_demo_command(CLI::App& app, Context& ctx) {
   cmd->add_option("--guide-exptime", o->guide_exptime_s, "guide exposure, s")
       ->capture_default_str();
   cmd->add_option("--focus-exptime", o->focus_exptime_s, "focus sweep exposure, s")
+      ->capture_default_str();
+  cmd->add_option("--acquire-tolerance", o->acquire_tolerance_arcsec,
+                  "acquisition tolerance, arcsec")
       ->capture_default_str();
   cmd->add_option("--start", o->start, "UTC start of the simulated night (ISO)")
       ->capture_default_str();

@@ -162,14 +162,15 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
 
   double off_e = 0, off_n = 0;  // offsets sent so far, on sky
   // The unguided drift (LVM: ~0.1"/s) moves the pointing between a solve and the next exposure:
-  // its velocity from two solved steps and the offset sent between them; each correction then
-  // leads it to the middle of the next exposure.
-  control::DriftEstimator drift(control::DriftOptions{1.0, 1.0});
+  // a line through every solved step (control::DriftFit), req.drift_exposures of them at each
+  // pointing; each correction then leads it to the middle of the next exposure.
+  control::DriftFit drift(impl.options.acquisition_drift);
   constexpr int kMaxUnsolvedInARow = 3;
   int unsolved_in_a_row = 0;
-  for (int it = 0;; ++it) {
+  int solved_here = 0;  // solved exposures since the last correction
+  for (;;) {
     AcquisitionStep step;
-    step.iteration = it;
+    step.iteration = result.corrections;
     auto exp = unit.expose_all({req.exptime_s, devices::ImageType::kObject});
     auto frames_r = co_await std::move(exp);
     if (auto s = unit.check_stop(); !s) co_return tl::unexpected(s.error());
@@ -223,8 +224,11 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
     const core::TimePoint mid =
         step.field.time + std::chrono::duration_cast<core::Duration>(
                               std::chrono::duration<double>(0.5 * req.exptime_s));
-    if (step.field.solved) drift.measured(mid, step.error_ra_arcsec, step.error_dec_arcsec);
-    if (!last && step.field.solved) {
+    if (step.field.solved) {
+      drift.measured(mid, step.error_ra_arcsec, step.error_dec_arcsec);
+      ++solved_here;
+    }
+    if (!last && step.field.solved && solved_here >= req.drift_exposures) {
       unit.set_status_bits(kCorrecting, 0);
       // PA first: the K-mirror's running trajectory keeps offset_angle; turning it by -error
       // removes the error (sky deg), applied segment_min_num trajectory segments ahead.
@@ -238,27 +242,44 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
         }
       }
       // Translation: move the pointing by (target - solved) on the sky, less the drift expected
-      // until the middle of the next exposure (the offset settles in about a second).
+      // until the middle of the next exposure, which starts kOffsetSettleS after the offset is
+      // sent (small offsets settle in 0-1 s; an exposure started at once would come up to a
+      // second early, 0.1" of drift off the lead). A large offset settles for longer (a 5' one
+      // ~8 s): then a top-up of the same correction, computed when it is done, leads the drift
+      // of that time too (0.14"/s x 7 s left 0.8" to the next correction).
       constexpr double kOffsetSettleS = 1.0;
-      const auto predicted =
-          drift.predict(impl.executor.now() + actor::seconds(kOffsetSettleS + 0.5 * req.exptime_s));
-      const double corr_e = predicted[0];
-      const double corr_n = predicted[1];
-      devices::MountOffset mo;
-      mo.axis_error_arcsec = impl.options.settle_axis_error_arcsec;
-      mo.timeout_s = impl.options.settle_timeout_s;
-      if (auto fs = fill_mount_offset(impl, req.offset_axes, impl.executor.now(),
-                                      step.field.pointing, corr_e, corr_n, mo);
-          !fs)
-        co_return tl::unexpected(fs.error());
-      step.offset_ra_arcsec = corr_e;
-      step.offset_dec_arcsec = corr_n;
-      auto off = mount.offset(mo);
-      auto os = co_await std::move(off);
-      if (!os) co_return tl::unexpected(os.error());
-      off_e += corr_e;
-      off_n += corr_n;
-      drift.corrected(corr_e, corr_n);
+      double sent_e = 0.0, sent_n = 0.0;
+      for (int part = 0; part < 2; ++part) {
+        const core::TimePoint sent = impl.executor.now();
+        const auto predicted =
+            drift.predict(sent + actor::seconds(kOffsetSettleS + 0.5 * req.exptime_s));
+        if (part == 1 && std::hypot(predicted[0], predicted[1]) < 0.02) break;
+        devices::MountOffset mo;
+        mo.axis_error_arcsec = impl.options.settle_axis_error_arcsec;
+        mo.timeout_s = impl.options.settle_timeout_s;
+        if (auto fs = fill_mount_offset(impl, req.offset_axes, sent, step.field.pointing,
+                                        predicted[0], predicted[1], mo);
+            !fs)
+          co_return tl::unexpected(fs.error());
+        auto off = mount.offset(mo);
+        auto os = co_await std::move(off);
+        if (!os) co_return tl::unexpected(os.error());
+        drift.corrected(predicted[0], predicted[1]);
+        sent_e += predicted[0];
+        sent_n += predicted[1];
+        const auto left = sent + actor::seconds(kOffsetSettleS) - impl.executor.now();
+        if (left > core::Duration::zero()) {
+          auto w = actor::sleep_for(impl.executor, left);
+          co_await std::move(w);
+          break;
+        }
+        if (!drift.velocity()) break;
+      }
+      step.offset_ra_arcsec = sent_e;
+      step.offset_dec_arcsec = sent_n;
+      off_e += sent_e;
+      off_n += sent_n;
+      solved_here = 0;
       unit.set_status_bits(0, kCorrecting);
       ++result.corrections;
     }

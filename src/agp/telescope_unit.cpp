@@ -80,6 +80,8 @@ core::Status UnitOptions::validate() const {
     return fail(
         ErrorCode::kInvalidArgument,
         fmt::format("UnitOptions.solve_sharp_hi {} must be finite and > 0", solve_sharp_hi));
+  if (auto s = acquisition_drift.validate(); !s)
+    return fail(ErrorCode::kInvalidArgument, "UnitOptions.acquisition_drift." + s.error().message);
   return find_stars.validate();
 }
 
@@ -96,6 +98,9 @@ core::Status AcquireRequest::validate() const {
   if (max_iterations < 1)
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("AcquireRequest.max_iterations {} must be >= 1", max_iterations));
+  if (drift_exposures < 1)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("AcquireRequest.drift_exposures {} must be >= 1", drift_exposures));
   if (pa_tolerance_deg <= 0)
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("AcquireRequest.pa_tolerance_deg {} must be > 0", pa_tolerance_deg));

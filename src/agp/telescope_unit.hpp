@@ -34,6 +34,7 @@
 #include "astrometry/catalog.hpp"
 #include "astrometry/solver.hpp"
 #include "astrometry/wcs.hpp"
+#include "control/drift.hpp"
 #include "core/angle.hpp"
 #include "core/config.hpp"
 #include "core/result.hpp"
@@ -89,6 +90,10 @@ struct UnitOptions {
   // solver failed ("no verified match") without the brightest stars its quads are built from;
   // 2 keeps them (hot pixels stay rejected by hot_pixel_ratio). Default 2.
   double solve_sharp_hi = 2.0;
+  // The acquisition's drift fit (control/drift.hpp): the noise of one solved exposure and the
+  // mount's offset accuracy weigh the velocity taken at one pointing against the one across an
+  // offset.
+  control::DriftFitOptions acquisition_drift;
   // Plate-solver hints: scale and its tolerance, and the search radius around the pointing the
   // frame header reports. Default radius 0.4 deg: blind-pointing errors up to 10' plus the
   // camera's half-diagonal margin. > 0.
@@ -124,6 +129,11 @@ struct AcquireRequest {
   // PA tolerance, deg (lvmguider pa_tolerance 0.012). Only with a K-mirror.
   double pa_tolerance_deg = 0.012;
   int max_iterations = 5;  // corrections, >= 1 (an unsolved frame is not one; 3 in a row end it)
+  // Solved exposures at each pointing before a correction, >= 1. The unguided drift (~0.1"/s)
+  // is led to the next exposure by a velocity; from two exposures at one pointing it is free of
+  // the execution error of the offset before them (0.1 % of a 5' first offset is 0.3", 0.03"/s
+  // over 10 s). Costs an exposure per correction; 1 = one per correction. Default 2.
+  int drift_exposures = 2;
   OffsetAxes offset_axes = OffsetAxes::kRaDec;
   // spec: the fiber to put the target on (fiber selector moved first); empty = IFU centre.
   std::string fiber;

@@ -6,6 +6,7 @@
 // the true stage position come from sim/truth.hpp (the code under test never reads them).
 #include "agp/autofocus.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -119,6 +120,40 @@ TEST(Autofocus, GuessOutsideTheSweepTakesTwoSweepsAndStillEndsWithinTwoPercent) 
   const AutofocusResult& a = **r.value;
   EXPECT_EQ(a.sweeps, 2);
   EXPECT_EQ(a.steps.size(), 14u);
+  const double ratio = true_fwhm_ratio(f);
+  EXPECT_LT(ratio, 1.02) << a.brief() << " true best " << truth << " defocus "
+                         << f.true_defocus_dt();
+}
+
+// Guess 0.55 DT below the true best focus: the minimum lies inside the sweep, 0.05 DT from its
+// upper end, so the end is the sharpest point measured. Its fit has a vertex inside the sweep,
+// but a best point at an end is not bracketed: a second sweep, centred beyond it, brackets it
+// (without the rule a curve falling across the whole sweep ended at 4.6x the minimum FWHM).
+TEST(Autofocus, BestPointAtAnEndOfTheSweepTakesASecondSweep) {
+  Fixture f;
+  f.point();
+  const double truth = f.true_best_dt();
+  AutofocusRequest req;
+  req.guess_dt = truth - 0.55;
+  auto r = run(f.ex, f.clock, autofocus(*f.unit, req), 1800.0);
+  ASSERT_TRUE(r.value);
+  ASSERT_TRUE(*r.value) << r.value->error().brief();
+  const AutofocusResult& a = **r.value;
+  // The first sweep's sharpest point is its upper end.
+  const FocusStep* sharpest = nullptr;
+  for (const auto& s : a.steps)
+    if (s.sweep == 1 && (!sharpest || s.fwhm_arcsec < sharpest->fwhm_arcsec)) sharpest = &s;
+  ASSERT_NE(sharpest, nullptr);
+  EXPECT_NEAR(sharpest->position_dt, *req.guess_dt + 0.6, 0.02);
+  EXPECT_EQ(a.sweeps, 2);
+  // The second sweep lies above the first one's end by half its reach (3 x 0.4 / 2 DT).
+  double lo2 = 1e9, hi2 = -1e9;
+  for (const auto& s : a.steps)
+    if (s.sweep == 2) {
+      lo2 = std::min(lo2, s.position_dt);
+      hi2 = std::max(hi2, s.position_dt);
+    }
+  EXPECT_NEAR(0.5 * (lo2 + hi2), *req.guess_dt + 0.6 + 0.6, 0.02);
   const double ratio = true_fwhm_ratio(f);
   EXPECT_LT(ratio, 1.02) << a.brief() << " true best " << truth << " defocus "
                          << f.true_defocus_dt();
