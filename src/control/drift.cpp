@@ -52,8 +52,8 @@ core::Status DriftFitOptions::validate() const {
     return bad("measurement_noise_arcsec", measurement_noise_arcsec, "must be > 0");
   if (!(std::isfinite(offset_accuracy) && offset_accuracy >= 0))
     return bad("offset_accuracy", offset_accuracy, "must be >= 0");
-  if (!(std::isfinite(offset_floor_arcsec) && offset_floor_arcsec >= 0))
-    return bad("offset_floor_arcsec", offset_floor_arcsec, "must be >= 0");
+  if (!(std::isfinite(offset_floor_arcsec) && offset_floor_arcsec > 0))
+    return bad("offset_floor_arcsec", offset_floor_arcsec, "must be > 0");
   if (!(std::isfinite(velocity_prior_arcsec_per_s) && velocity_prior_arcsec_per_s > 0))
     return bad("velocity_prior_arcsec_per_s", velocity_prior_arcsec_per_s, "must be > 0");
   if (!(std::isfinite(acceleration_prior_arcsec_per_s2) && acceleration_prior_arcsec_per_s2 > 0))
@@ -99,8 +99,8 @@ DriftFit::Solution DriftFit::solve() const {
   }
   for (int k = 0; k < nk; ++k) {
     const auto& c = corrections_[k];
-    const double w = 1.0 / (options_.offset_accuracy * std::hypot(c[0], c[1]) +
-                            options_.offset_floor_arcsec + 1e-9);
+    const double w =
+        1.0 / (options_.offset_accuracy * std::hypot(c[0], c[1]) + options_.offset_floor_arcsec);
     a(r, 3 + k) = w;
     b(r, 0) = w * c[0];
     b(r, 1) = w * c[1];

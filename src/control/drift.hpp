@@ -78,7 +78,7 @@ struct DriftFitOptions {
   double measurement_noise_arcsec = 0.07;
   // rms per axis of a correction's execution error: offset_accuracy x its size plus
   // offset_floor_arcsec (the pointing model's local scale and rotation, the servo). Defaults
-  // 1e-3 and 0.02". >= 0.
+  // 1e-3 and 0.02". offset_accuracy >= 0, offset_floor_arcsec > 0.
   double offset_accuracy = 1e-3;
   double offset_floor_arcsec = 0.02;
   // Prior rms of the drift velocity, arcsec/s: what one measurement alone predicts with (zero

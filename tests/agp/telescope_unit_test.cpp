@@ -108,11 +108,12 @@ TEST(TelescopeUnit, CreateChecksTheDevicesAgainstTheConfig) {
 // Blind-pointing errors up to 10' (the simulator's default misalignment: 4' rms, 10' max), after
 // autofocus, at most 2 corrections; the true error is the truth averaged over the last exposure
 // (what the frame saw). Issue 7 asks < 0.2" for 99 % of targets; agp_bench's survey of 100
-// targets: 57 % < 0.2", 98 % < 0.5", all < 1" (median 0.19", p99 0.57"), the last solve within
-// 0.03" of that truth. The floor is the wind jitter a 5 s exposure averages to 0.08" rms per axis,
-// in the final exposure and in the one the last correction came from, which no correction can
-// anticipate, plus the drift velocity's estimate from two solves across the first, large offset.
-// Bounds: 1" each, a median of 0.35".
+// targets: 67 % < 0.2", all < 0.5" (median 0.155", p99 0.36"), the last solve within 0.03" of
+// that truth. The floor is the wind jitter a 5 s exposure averages to 0.08" rms per axis, in the
+// final exposure and in the two the last correction came from, which no correction can
+// anticipate. Bounds: 1" each, a median of 0.35". Two solved exposures at each pointing precede
+// its correction, and the mount's accumulated offset is what the steps say was sent (a large
+// offset's top-up included).
 TEST(TelescopeUnit, AcquiresRandomTargetsFromBlindPointingInTwoCorrections) {
   Fixture f;
   std::mt19937 rng(7);
@@ -144,6 +145,21 @@ TEST(TelescopeUnit, AcquiresRandomTargetsFromBlindPointingInTwoCorrections) {
     EXPECT_NEAR(a.steps.front().error_ra_arcsec, -e0[0], 1.0);
     EXPECT_NEAR(a.steps.front().error_dec_arcsec, -e0[1], 1.0);
     EXPECT_LE(a.corrections, 2);
+    double sent_e = 0.0, sent_n = 0.0;
+    for (std::size_t k = 0; k < a.steps.size(); ++k) {
+      const AcquisitionStep& s = a.steps[k];
+      sent_e += s.offset_ra_arcsec;
+      sent_n += s.offset_dec_arcsec;
+      if (s.offset_ra_arcsec == 0.0 && s.offset_dec_arcsec == 0.0) continue;
+      int solved_here = 0;
+      for (std::size_t j = 0; j <= k; ++j)
+        if (a.steps[j].iteration == s.iteration && a.steps[j].field.solved) ++solved_here;
+      EXPECT_EQ(solved_here, req.drift_exposures) << "step " << k;
+    }
+    auto mount = run(f.ex, f.clock, f.unit->devices().mount->status());
+    ASSERT_TRUE(mount.value && *mount.value);
+    EXPECT_NEAR((*mount.value)->offset_ra_arcsec, sent_e, 1e-6);
+    EXPECT_NEAR((*mount.value)->offset_dec_arcsec, sent_n, 1e-6);
     EXPECT_LT(err, 1.0) << "target " << i << " true error " << err << "\", solved "
                         << a.final_error_arcsec << "\" after " << a.corrections;
     // PA: the K-mirror's hidden zero-point error (~0.04 deg of sky) corrected to 0.05 deg, solved

@@ -258,6 +258,9 @@ TEST(DriftFit, OneMeasurementBadInputAndOptions) {
   o.offset_accuracy = -1.0;
   EXPECT_FALSE(o.validate());
   o = {};
+  o.offset_floor_arcsec = 0.0;
+  EXPECT_FALSE(o.validate());
+  o = {};
   o.velocity_prior_arcsec_per_s = NAN;
   EXPECT_FALSE(o.validate());
   o = {};
