@@ -162,7 +162,7 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
 
   double off_e = 0, off_n = 0;  // offsets sent so far, on sky
   // The unguided drift (LVM: ~0.1"/s) moves the pointing between a solve and the next exposure:
-  // a line through every solved step (control::DriftFit), req.drift_exposures of them at each
+  // one fit through every solved step (control::DriftFit), req.drift_exposures of them at each
   // pointing; each correction then leads it to the middle of the next exposure.
   control::DriftFit drift(impl.options.acquisition_drift);
   constexpr int kMaxUnsolvedInARow = 3;
