@@ -14,7 +14,8 @@
 #include <random>
 
 #include "agp/autofocus.hpp"
-#include "agp/unit_impl.hpp"
+#include "agp/guide.hpp"
+#include "agp/telescope_unit.hpp"
 #include "astrometry/catalog_synthetic.hpp"
 #include "core/observed.hpp"
 #include "devices/sim_drivers.hpp"
@@ -96,21 +97,18 @@ struct Setup {
         *astrometry::Wcs::from_pointing(*target, ref[0], ref[1], field.scale_arcsec_per_px,
                                         core::Angle::from_deg(0.0), field.parity);
     // Each camera's WCS from its own solve (what the guide loop keeps between frames).
-    auto& impl = impl_of();
     for (auto& f : frames) {
-      auto cm = impl.solve_camera(f, unit->calibrated(f), unit->mask(f.camera));
+      auto cm = unit->solve_camera(f);
       if (!cm.solution.solved) {
         std::fprintf(stderr, "setup: camera %s not solved: %s\n", f.camera.c_str(),
                      cm.solution.reason.c_str());
         return;
       }
       wcs.push_back(*cm.wcs);
-      refs.push_back(*astrometry::make_tracking_reference(
-          *catalog, *cm.wcs, impl.solve_options(impl.placements[cm.index])));
+      refs.push_back(*unit->tracking_reference(cm));
     }
     ok = true;
   }
-  agp::UnitImpl& impl_of() { return unit->impl(); }
 };
 
 Setup& setup() {
@@ -126,13 +124,11 @@ void BM_FullModeGuideFrame(benchmark::State& state) {
     state.SkipWithError("setup failed (acquisition or solve)");
     return;
   }
-  auto& impl = s.impl_of();
   for (auto _ : state) {
-    std::vector<agp::UnitImpl::CameraMatches> cams;
+    std::vector<agp::CameraMatches> cams;
     for (std::size_t i = 0; i < s.frames.size(); ++i)
-      cams.push_back(
-          agp::track_camera(*s.unit, impl, s.frames[i], static_cast<int>(i), s.wcs[i], &s.refs[i]));
-    auto sol = agp::fit_guide(impl, cams, *s.reference_wcs, s.ref);
+      cams.push_back(s.unit->track_camera(s.frames[i], static_cast<int>(i), s.wcs[i], &s.refs[i]));
+    auto sol = agp::fit_guide(s.unit->placements(), cams, *s.reference_wcs, s.ref);
     if (!sol) state.SkipWithError(sol.error().message.c_str());
     benchmark::DoNotOptimize(sol);
   }

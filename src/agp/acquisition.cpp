@@ -1,5 +1,6 @@
-// agp/acquisition.cpp: field acquisition (Reqs. 9, 11, 12): slew, derotate, settle, expose all
-// cameras, solve into one full-frame solution, offset the mount and the K-mirror, iterate.
+// agp/acquisition.cpp: the acquisition's coroutine (Reqs. 9, 11, 12): slew, derotate, settle,
+// expose all cameras, solve into one full-frame solution, offset the mount and the K-mirror,
+// iterate; every rule is a step of agp/acquisition.hpp.
 #include <cmath>
 
 #include <fmt/format.h>
@@ -18,13 +19,6 @@ namespace lvmagp::agp {
 
 using core::ErrorCode;
 using core::fail;
-
-std::array<double, 2> sky_error_arcsec(core::SkyPosition target, core::SkyPosition pointing) {
-  astrometry::TangentPlane tp(pointing.ra.deg(), pointing.dec.deg());
-  double xi = 0, eta = 0;
-  if (!tp.sky_to_plane(target.ra.deg(), target.dec.deg(), xi, eta)) return {NAN, NAN};
-  return {xi * 3600.0, eta * 3600.0};
-}
 
 core::Result<std::array<double, 2>> reference_pixel_for(
     const UnitImpl& impl, const std::optional<std::array<double, 2>>& explicit_pixel,
@@ -95,14 +89,6 @@ asio::awaitable<core::Result<double>> correct_kmirror_pa(UnitImpl& impl, core::S
 
 namespace {
 
-// The sky position `offset_arcsec` (east, north) away from `p` on the tangent plane.
-core::SkyPosition shifted(core::SkyPosition p, double east_arcsec, double north_arcsec) {
-  astrometry::TangentPlane tp(p.ra.deg(), p.dec.deg());
-  double ra = 0, dec = 0;
-  tp.plane_to_sky(east_arcsec / 3600.0, north_arcsec / 3600.0, ra, dec);
-  return {core::Angle::from_deg(ra), core::Angle::from_deg(dec)};
-}
-
 core::Status check_altitude(const UnitImpl& impl, core::SkyPosition target, core::TimePoint now) {
   auto t = core::Time::from_time_point(now);
   if (!t) return tl::unexpected(t.error());
@@ -121,6 +107,122 @@ core::Status check_altitude(const UnitImpl& impl, core::SkyPosition target, core
 
 }  // namespace
 
+namespace {
+
+// Fiber, slew, K-mirror start and settle before the first exposure.
+asio::awaitable<core::Status> prepare(TelescopeUnit& unit, UnitImpl& impl,
+                                      const AcquireRequest& req) {
+  devices::Mount& mount = *impl.devices.mount;
+  if (!req.fiber.empty()) {
+    auto mv = impl.devices.fiber_selector->move_to(req.fiber);
+    if (auto st = co_await std::move(mv); !st) co_return tl::unexpected(st.error());
+  }
+  if (!req.slew) co_return core::ok();
+  unit.set_status_bits(kSlewing, 0);
+  auto go = mount.goto_ra_dec_j2000(req.target);
+  if (auto st = co_await std::move(go); !st) co_return tl::unexpected(st.error());
+  if (impl.devices.kmirror) {
+    auto km = impl.devices.kmirror->slew_start(req.target, req.pa_deg);
+    if (auto ks = co_await std::move(km); !ks) co_return tl::unexpected(ks.error());
+  }
+  auto settle =
+      mount.wait_settled(impl.options.settle_axis_error_arcsec, impl.options.settle_timeout_s);
+  auto ss = co_await std::move(settle);
+  unit.set_status_bits(0, kSlewing);
+  if (!ss && ss.error().code != ErrorCode::kTimeout) co_return tl::unexpected(ss.error());
+  co_return core::ok();
+}
+
+// One exposure of every camera, solved into the step's field; the mount's reported pointing.
+asio::awaitable<core::Status> expose_and_solve(TelescopeUnit& unit, UnitImpl& impl,
+                                               const AcquireRequest& req, std::array<double, 2> ref,
+                                               AcquisitionStep& step,
+                                               std::optional<devices::MountState>& mount_state) {
+  auto exp = unit.expose_all({req.exptime_s, devices::ImageType::kObject});
+  auto frames_r = co_await std::move(exp);
+  if (auto s = unit.check_stop(); !s) co_return s;
+  std::vector<devices::Frame> frames;
+  std::string failed;
+  for (auto& f : frames_r) {
+    if (f)
+      frames.push_back(std::move(*f));
+    else
+      failed += (failed.empty() ? "" : "; ") + f.error().message;
+  }
+  auto ms = impl.devices.mount->status();
+  auto mstate = co_await std::move(ms);
+  if (mstate) mount_state = *mstate;
+  unit.set_status_bits(kProcessing, 0);
+  step.field = unit.solve_field(frames, ref);
+  unit.set_status_bits(0, kProcessing);
+  step.time = step.field.time;
+  if (mount_state) step.reported = mount_state->j2000;
+  if (!step.field.solved && step.field.reason.empty()) step.field.reason = failed;
+  co_return core::ok();
+}
+
+PointingRecord pointing_record(const AcquisitionStep& step,
+                               const std::optional<devices::MountState>& mount_state) {
+  PointingRecord rec;
+  rec.time = step.time;
+  rec.commanded = step.commanded;
+  rec.solved = step.field.pointing;
+  if (mount_state) {
+    rec.altitude = mount_state->altitude;
+    rec.azimuth = mount_state->azimuth;
+    rec.axis0_deg = mount_state->axis0.position_deg;
+    rec.axis1_deg = mount_state->axis1.position_deg;
+  }
+  return rec;
+}
+
+// The correction: the PA first (then its settling), then the translation led to the next
+// exposure, with a top-up when a large offset settled past the lead's assumed settling.
+asio::awaitable<core::Status> correct(TelescopeUnit& unit, UnitImpl& impl,
+                                      const AcquireRequest& req, AcquisitionState& state,
+                                      AcquisitionStep& step, bool correct_pa) {
+  const AcquisitionOptions& ao = impl.options.acquisition;
+  unit.set_status_bits(kCorrecting, 0);
+  if (correct_pa) {
+    auto pa = correct_kmirror_pa(impl, req.target, step.pa_error_deg);
+    if (auto applied = co_await std::move(pa)) {
+      step.kmirror_adjust_deg = *applied;
+      auto w = actor::sleep_for(impl.executor, actor::seconds(impl.options.kmirror_settle_s));
+      co_await std::move(w);
+    }
+  }
+  std::array<double, 2> sent{0.0, 0.0};
+  for (int part = 0; part < 2; ++part) {
+    const core::TimePoint t_sent = impl.executor.now();
+    auto offset = acquisition_plan_offset(state, req, ao, t_sent, part);
+    if (!offset) break;
+    devices::MountOffset mo;
+    mo.axis_error_arcsec = impl.options.settle_axis_error_arcsec;
+    mo.timeout_s = impl.options.settle_timeout_s;
+    if (auto fs = fill_mount_offset(impl, req.offset_axes, t_sent, step.field.pointing,
+                                    (*offset)[0], (*offset)[1], mo);
+        !fs)
+      co_return fs;
+    auto off = impl.devices.mount->offset(mo);
+    if (auto os = co_await std::move(off); !os) co_return os;
+    acquisition_offset_sent(state, *offset);
+    sent[0] += (*offset)[0];
+    sent[1] += (*offset)[1];
+    const auto left = t_sent + actor::seconds(ao.offset_settle_s) - impl.executor.now();
+    if (left > core::Duration::zero()) {
+      auto w = actor::sleep_for(impl.executor, left);
+      co_await std::move(w);
+      break;
+    }
+    if (!state.drift.velocity()) break;
+  }
+  acquisition_corrected(state, step, sent);
+  unit.set_status_bits(0, kCorrecting);
+  co_return core::ok();
+}
+
+}  // namespace
+
 asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit& unit,
                                                                   UnitImpl& impl,
                                                                   AcquireRequest req) {
@@ -131,167 +233,33 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
   if (auto s = check_altitude(impl, req.target, t0); !s) co_return tl::unexpected(s.error());
   const double tol = req.tolerance_arcsec > 0 ? req.tolerance_arcsec
                                               : impl.config.thresholds.acquisition_tolerance_arcsec;
-  devices::Mount& mount = *impl.devices.mount;
-
-  AcquisitionResult result;
-  result.reference_pixel = *ref;
+  AcquisitionState state(impl.options.acquisition.drift);
+  state.result.reference_pixel = *ref;
   unit.set_status_bits(kAcquiring, 0);
-
-  if (!req.fiber.empty()) {
-    auto mv = impl.devices.fiber_selector->move_to(req.fiber);
-    auto st = co_await std::move(mv);
-    if (!st) co_return tl::unexpected(st.error());
-  }
-  if (req.slew) {
-    unit.set_status_bits(kSlewing, 0);
-    auto go = mount.goto_ra_dec_j2000(req.target);
-    auto st = co_await std::move(go);
-    if (!st) co_return tl::unexpected(st.error());
-    if (impl.devices.kmirror) {
-      auto km = impl.devices.kmirror->slew_start(req.target, req.pa_deg);
-      auto ks = co_await std::move(km);
-      if (!ks) co_return tl::unexpected(ks.error());
-    }
-    auto settle =
-        mount.wait_settled(impl.options.settle_axis_error_arcsec, impl.options.settle_timeout_s);
-    auto ss = co_await std::move(settle);
-    unit.set_status_bits(0, kSlewing);
-    if (!ss && ss.error().code != ErrorCode::kTimeout) co_return tl::unexpected(ss.error());
-  }
+  auto prep = prepare(unit, impl, req);
+  if (auto st = co_await std::move(prep); !st) co_return tl::unexpected(st.error());
   if (auto s = unit.check_stop(); !s) co_return tl::unexpected(s.error());
-
-  double off_e = 0, off_n = 0;  // offsets sent so far, on sky
-  // The unguided drift (LVM: ~0.1"/s) moves the pointing between a solve and the next exposure:
-  // one fit through every solved step (control::DriftFit), req.drift_exposures of them at each
-  // pointing; each correction then leads it to the middle of the next exposure.
-  control::DriftFit drift(impl.options.acquisition_drift);
-  constexpr int kMaxUnsolvedInARow = 3;
-  int unsolved_in_a_row = 0;
-  int solved_here = 0;  // solved exposures since the last correction
   for (;;) {
     AcquisitionStep step;
-    step.iteration = result.corrections;
-    auto exp = unit.expose_all({req.exptime_s, devices::ImageType::kObject});
-    auto frames_r = co_await std::move(exp);
-    if (auto s = unit.check_stop(); !s) co_return tl::unexpected(s.error());
-    std::vector<devices::Frame> frames;
-    std::string failed;
-    for (auto& f : frames_r) {
-      if (f)
-        frames.push_back(std::move(*f));
-      else
-        failed += (failed.empty() ? "" : "; ") + f.error().message;
+    std::optional<devices::MountState> mount_state;
+    auto es = expose_and_solve(unit, impl, req, *ref, step, mount_state);
+    if (auto st = co_await std::move(es); !st) co_return tl::unexpected(st.error());
+    const AcquisitionVerdict v = acquisition_judge(state, step, req, impl.options.acquisition, tol,
+                                                   impl.devices.kmirror != nullptr);
+    if (step.field.solved) impl.records.push_back(pointing_record(step, mount_state));
+    if (v.correct) {
+      auto c = correct(unit, impl, req, state, step, v.correct_pa);
+      if (auto st = co_await std::move(c); !st) co_return tl::unexpected(st.error());
     }
-    auto ms = mount.status();
-    auto mstate = co_await std::move(ms);
-    unit.set_status_bits(kProcessing, 0);
-    step.field = unit.solve_field(frames, *ref);
-    unit.set_status_bits(0, kProcessing);
-    step.time = step.field.time;
-    step.commanded = shifted(req.target, off_e, off_n);
-    if (mstate) step.reported = mstate->j2000;
-    if (!step.field.solved && step.field.reason.empty()) step.field.reason = failed;
-    bool done = false;
-    if (step.field.solved) {
-      auto e = sky_error_arcsec(req.target, step.field.pointing);
-      step.error_ra_arcsec = e[0];
-      step.error_dec_arcsec = e[1];
-      step.error_arcsec = std::hypot(e[0], e[1]);
-      step.pa_error_deg = core::Angle::from_deg(step.field.pa_deg - req.pa_deg).wrap_pm180().deg();
-      PointingRecord rec;
-      rec.time = step.time;
-      rec.commanded = step.commanded;
-      rec.solved = step.field.pointing;
-      if (mstate) {
-        rec.altitude = mstate->altitude;
-        rec.azimuth = mstate->azimuth;
-        rec.axis0_deg = mstate->axis0.position_deg;
-        rec.axis1_deg = mstate->axis1.position_deg;
-      }
-      impl.records.push_back(rec);
-      const bool pa_ok =
-          !impl.devices.kmirror || std::abs(step.pa_error_deg) <= req.pa_tolerance_deg;
-      result.final_error_arcsec = step.error_arcsec;
-      result.final_pa_error_deg = step.pa_error_deg;
-      done = step.error_arcsec <= tol && pa_ok;
-      result.converged = done;
-    }
-    // An unsolved frame (clouds, a failed solve) costs an exposure, not a correction; three in a
-    // row end the acquisition.
-    unsolved_in_a_row = step.field.solved ? 0 : unsolved_in_a_row + 1;
-    const bool last =
-        done || result.corrections >= req.max_iterations || unsolved_in_a_row >= kMaxUnsolvedInARow;
-    const core::TimePoint mid =
-        step.field.time + std::chrono::duration_cast<core::Duration>(
-                              std::chrono::duration<double>(0.5 * req.exptime_s));
-    if (step.field.solved) {
-      drift.measured(mid, step.error_ra_arcsec, step.error_dec_arcsec);
-      ++solved_here;
-    }
-    if (!last && step.field.solved && solved_here >= req.drift_exposures) {
-      unit.set_status_bits(kCorrecting, 0);
-      // PA first: the K-mirror's running trajectory keeps offset_angle; turning it by -error
-      // removes the error (sky deg), applied segment_min_num trajectory segments ahead.
-      if (impl.devices.kmirror && std::abs(step.pa_error_deg) > req.pa_tolerance_deg) {
-        auto pa = correct_kmirror_pa(impl, req.target, step.pa_error_deg);
-        auto applied = co_await std::move(pa);
-        if (applied) {
-          step.kmirror_adjust_deg = *applied;
-          auto w = actor::sleep_for(impl.executor, actor::seconds(kKMirrorSettleS));
-          co_await std::move(w);
-        }
-      }
-      // Translation: move the pointing by (target - solved) on the sky, less the drift expected
-      // until the middle of the next exposure, which starts kOffsetSettleS after the offset is
-      // sent (small offsets settle in 0-1 s; an exposure started at once would come up to a
-      // second early, 0.1" of drift off the lead). A large offset settles for longer (a 5' one
-      // ~8 s): then a top-up of the same correction, computed when it is done, leads the drift
-      // of that time too (0.14"/s x 7 s left 0.8" to the next correction).
-      constexpr double kOffsetSettleS = 1.0;
-      double sent_e = 0.0, sent_n = 0.0;
-      for (int part = 0; part < 2; ++part) {
-        const core::TimePoint sent = impl.executor.now();
-        const auto predicted =
-            drift.predict(sent + actor::seconds(kOffsetSettleS + 0.5 * req.exptime_s));
-        if (part == 1 && std::hypot(predicted[0], predicted[1]) < 0.02) break;
-        devices::MountOffset mo;
-        mo.axis_error_arcsec = impl.options.settle_axis_error_arcsec;
-        mo.timeout_s = impl.options.settle_timeout_s;
-        if (auto fs = fill_mount_offset(impl, req.offset_axes, sent, step.field.pointing,
-                                        predicted[0], predicted[1], mo);
-            !fs)
-          co_return tl::unexpected(fs.error());
-        auto off = mount.offset(mo);
-        auto os = co_await std::move(off);
-        if (!os) co_return tl::unexpected(os.error());
-        drift.corrected(predicted[0], predicted[1]);
-        sent_e += predicted[0];
-        sent_n += predicted[1];
-        const auto left = sent + actor::seconds(kOffsetSettleS) - impl.executor.now();
-        if (left > core::Duration::zero()) {
-          auto w = actor::sleep_for(impl.executor, left);
-          co_await std::move(w);
-          break;
-        }
-        if (!drift.velocity()) break;
-      }
-      step.offset_ra_arcsec = sent_e;
-      step.offset_dec_arcsec = sent_n;
-      off_e += sent_e;
-      off_n += sent_n;
-      solved_here = 0;
-      unit.set_status_bits(0, kCorrecting);
-      ++result.corrections;
-    }
-    result.steps.push_back(step);
+    state.result.steps.push_back(step);
     if (impl.step_cb) impl.step_cb(step);
     if (auto s = unit.check_stop(); !s) co_return tl::unexpected(s.error());
-    if (last) break;
+    if (v.last) break;
   }
-  result.drift_arcsec_per_s = drift.velocity();
+  state.result.drift_arcsec_per_s = state.drift.velocity();
   unit.set_status_bits(0, kAcquiring);
-  result.seconds = std::chrono::duration<double>(impl.executor.now() - t0).count();
-  co_return result;
+  state.result.seconds = std::chrono::duration<double>(impl.executor.now() - t0).count();
+  co_return std::move(state.result);
 }
 
 asio::awaitable<core::Result<AcquisitionResult>> TelescopeUnit::acquire(AcquireRequest request) {

@@ -197,74 +197,98 @@ struct GuiderActor::Impl {
   }
 
   asio::awaitable<void> cmd_guide(CommandContext& c, bool acquire_only);
+  // The target, reference pixel and fiber of a guide or acquire command; a bad target or a busy
+  // unit is replied (failed) and gives nullopt.
+  struct TargetParams {
+    double ra = 0.0, dec = 0.0, pa = 0.0;
+    std::optional<std::array<double, 2>> reference_pixel;
+    std::string fiber;
+  };
+  std::optional<TargetParams> target_params(CommandContext& c);
+  asio::awaitable<void> run_acquire(CommandContext& c, TargetParams t);
+  asio::awaitable<void> run_guide(CommandContext& c, TargetParams t);
   asio::awaitable<void> cmd_focus(CommandContext& c);
   asio::awaitable<void> cmd_adjust_focus(CommandContext& c);
   asio::awaitable<void> cmd_focus_info(CommandContext& c);
   asio::awaitable<void> cmd_expose(CommandContext& c);
   std::vector<actor::CommandDef> commands();
+  std::vector<actor::CommandDef> guide_commands();
+  std::vector<actor::CommandDef> focus_commands();
+  std::vector<actor::CommandDef> pixel_commands();
 };
 
-asio::awaitable<void> GuiderActor::Impl::cmd_guide(CommandContext& c, bool acquire_only) {
-  const double ra = c.param("ra").get<double>();
-  const double dec = c.param("dec").get<double>();
-  const double pa = param_double(c, "pa", 0.0);
-  if (auto st = check_target(ra, dec, pa); !st) {
+std::optional<GuiderActor::Impl::TargetParams> GuiderActor::Impl::target_params(CommandContext& c) {
+  TargetParams t;
+  t.ra = c.param("ra").get<double>();
+  t.dec = c.param("dec").get<double>();
+  t.pa = param_double(c, "pa", 0.0);
+  if (auto st = check_target(t.ra, t.dec, t.pa); !st) {
     c.fail(st.error().message);
-    co_return;
+    return std::nullopt;
   }
   if (!unit->idle()) {
     c.fail(fmt::format("Guider is not idle ({}). Stop the guide loop.",
                        status_labels(unit->status())));
-    co_return;
+    return std::nullopt;
   }
-  std::optional<std::array<double, 2>> ref;
   if (Json rp = c.param("reference_pixel"); rp.is_array() && rp.size() == 2)
-    ref = std::array<double, 2>{rp[0].get<double>(), rp[1].get<double>()};
-  const std::string fiber = c.param("fiber", "").get<std::string>();
+    t.reference_pixel = std::array<double, 2>{rp[0].get<double>(), rp[1].get<double>()};
+  t.fiber = c.param("fiber", "").get<std::string>();
+  return t;
+}
+
+asio::awaitable<void> GuiderActor::Impl::cmd_guide(CommandContext& c, bool acquire_only) {
+  auto t = target_params(c);
+  if (!t) co_return;
   current = &c;
-  if (acquire_only) {
-    AcquireRequest req;
-    req.target = sky(ra, dec);
-    req.pa_deg = pa;
-    req.exptime_s = param_double(c, "exposure_time", 5.0);
-    req.tolerance_arcsec = param_double(c, "tolerance", 0.0);
-    req.max_iterations = static_cast<int>(param_double(c, "max_iterations", 5));
-    req.reference_pixel = ref;
-    req.fiber = fiber;
-    if (auto st = req.validate(); !st) {
-      current = nullptr;
-      c.fail(st.error().message);
-      co_return;
-    }
-    auto op = unit->acquire(req);
-    core::Result<AcquisitionResult> r = co_await std::move(op);
+  auto run = acquire_only ? run_acquire(c, *t) : run_guide(c, *t);
+  co_await std::move(run);
+}
+
+asio::awaitable<void> GuiderActor::Impl::run_acquire(CommandContext& c, TargetParams t) {
+  AcquireRequest req;
+  req.target = sky(t.ra, t.dec);
+  req.pa_deg = t.pa;
+  req.exptime_s = param_double(c, "exposure_time", 5.0);
+  req.tolerance_arcsec = param_double(c, "tolerance", 0.0);
+  req.max_iterations = static_cast<int>(param_double(c, "max_iterations", 5));
+  req.reference_pixel = t.reference_pixel;
+  req.fiber = t.fiber;
+  if (auto st = req.validate(); !st) {
     current = nullptr;
-    if (!r) {
-      c.fail(r.error().message);
-      co_return;
-    }
-    last_acquisition = *r;
-    Json kw{{"converged", r->converged},
-            {"corrections", r->corrections},
-            {"seconds", r->seconds},
-            {"final_error", r->final_error_arcsec},
-            {"final_pa_error", r->final_pa_error_deg}};
-    if (!r->converged) {
-      c.fail(Json{{"acquisition", kw},
-                  {"error", fmt::format("acquisition did not converge in {} corrections "
-                                        "(final error {:.2f}\")",
-                                        r->corrections, r->final_error_arcsec)}});
-      co_return;
-    }
-    c.finish(Json{{"acquisition", kw}});
+    c.fail(st.error().message);
     co_return;
   }
+  auto op = unit->acquire(req);
+  core::Result<AcquisitionResult> r = co_await std::move(op);
+  current = nullptr;
+  if (!r) {
+    c.fail(r.error().message);
+    co_return;
+  }
+  last_acquisition = *r;
+  Json kw{{"converged", r->converged},
+          {"corrections", r->corrections},
+          {"seconds", r->seconds},
+          {"final_error", r->final_error_arcsec},
+          {"final_pa_error", r->final_pa_error_deg}};
+  if (!r->converged) {
+    c.fail(Json{{"acquisition", kw},
+                {"error", fmt::format("acquisition did not converge in {} corrections "
+                                      "(final error {:.2f}\")",
+                                      r->corrections, r->final_error_arcsec)}});
+    co_return;
+  }
+  c.finish(Json{{"acquisition", kw}});
+}
+
+asio::awaitable<void> GuiderActor::Impl::run_guide(CommandContext& c, TargetParams t) {
   GuideRequest req;
-  req.target = sky(ra, dec);
-  req.pa_deg = pa;
+  req.target = sky(t.ra, t.dec);
+  req.pa_deg = t.pa;
   req.exptime_s = param_double(c, "exposure_time", 5.0);
-  req.reference_pixel = ref;
-  req.fiber = fiber;
+  req.reference_pixel = t.reference_pixel;
+  req.fiber = t.fiber;
   req.apply_corrections = c.param("apply_corrections", true).get<bool>();
   req.acquire = !c.param("no_acquire", false).get<bool>();
   if (c.param("one", false).get<bool>()) req.max_iterations = 1;
@@ -494,30 +518,38 @@ asio::awaitable<void> GuiderActor::Impl::cmd_expose(CommandContext& c) {
   c.finish();
 }
 
-std::vector<actor::CommandDef> GuiderActor::Impl::commands() {
-  using actor::argument;
-  using actor::flag;
-  using actor::make_command;
-  using actor::make_sync_command;
-  using actor::option;
-  using actor::ParamType;
+// The command model's vocabulary (actor/parser.hpp).
+using actor::argument;
+using actor::flag;
+using actor::make_command;
+using actor::make_sync_command;
+using actor::option;
+using actor::ParamType;
+
+namespace {
+
+// The parameters guide and acquire share: the target, exposure, reference pixel, fiber.
+std::vector<actor::Param> target_param_model() {
+  return std::vector<actor::Param>{
+      argument("RA", {.type = ParamType::float_type()}),
+      argument("DEC", {.type = ParamType::float_type()}),
+      argument("PA", {.type = ParamType::float_type(), .required = false, .default_value = 0.0}),
+      option({"--exposure-time", "-t"},
+             {.type = ParamType::float_type(), .default_value = 5.0, .help = "Exposure time, s."}),
+      option({"--reference-pixel"}, {.type = ParamType::float_type(),
+                                     .nargs = 2,
+                                     .help = "Full-frame pixel (FITS) to put the target on."}),
+      option({"--fiber"}, {.type = ParamType::string_type(),
+                           .help = "spec: the fiber to put the target on (e.g. P1-1)."})};
+}
+
+}  // namespace
+
+// guide, acquire, offset, stop.
+std::vector<actor::CommandDef> GuiderActor::Impl::guide_commands() {
   std::vector<actor::CommandDef> out;
-  const auto target_params = [] {
-    return std::vector<actor::Param>{
-        argument("RA", {.type = ParamType::float_type()}),
-        argument("DEC", {.type = ParamType::float_type()}),
-        argument("PA", {.type = ParamType::float_type(), .required = false, .default_value = 0.0}),
-        option(
-            {"--exposure-time", "-t"},
-            {.type = ParamType::float_type(), .default_value = 5.0, .help = "Exposure time, s."}),
-        option({"--reference-pixel"}, {.type = ParamType::float_type(),
-                                       .nargs = 2,
-                                       .help = "Full-frame pixel (FITS) to put the target on."}),
-        option({"--fiber"}, {.type = ParamType::string_type(),
-                             .help = "spec: the fiber to put the target on (e.g. P1-1)."})};
-  };
   {
-    auto p = target_params();
+    auto p = target_param_model();
     p.push_back(option({"--guide-tolerance"},
                        {.type = ParamType::float_type(), .help = "Guide tolerance, arcsec."}));
     p.push_back(flag({"--apply-corrections/--no-apply-corrections"},
@@ -536,7 +568,7 @@ std::vector<actor::CommandDef> GuiderActor::Impl::commands() {
                                [this](CommandContext& c) { return cmd_guide(c, false); }));
   }
   {
-    auto p = target_params();
+    auto p = target_param_model();
     p.push_back(option({"--tolerance"}, {.type = ParamType::float_type(),
                                          .help = "Acquisition tolerance, arcsec."}));
     p.push_back(
@@ -575,6 +607,12 @@ std::vector<actor::CommandDef> GuiderActor::Impl::commands() {
                           unit->stop(soft);
                           c.finish(soft ? "Stopping after the current iteration." : "Stopping.");
                         }));
+  return out;
+}
+
+// expose, focus, adjust-focus, focus-info.
+std::vector<actor::CommandDef> GuiderActor::Impl::focus_commands() {
+  std::vector<actor::CommandDef> out;
   out.push_back(make_command(
       "expose", "Exposes the cameras and extracts sources without guiding.",
       {option({"--exposure-time", "-t"}, {.type = ParamType::float_type(), .default_value = 5.0}),
@@ -600,6 +638,12 @@ std::vector<actor::CommandDef> GuiderActor::Impl::commands() {
                    [this](CommandContext& c) { return cmd_adjust_focus(c); }));
   out.push_back(make_command("focus-info", "Reference and current focus.", {},
                              [this](CommandContext& c) { return cmd_focus_info(c); }));
+  return out;
+}
+
+// set-pixel, reset-pixel, corrections, status.
+std::vector<actor::CommandDef> GuiderActor::Impl::pixel_commands() {
+  std::vector<actor::CommandDef> out;
   out.push_back(make_sync_command("set-pixel", "Sets the guide pixel (reverts to acquisition).",
                                   {argument("PIXEL_X", {.type = ParamType::float_type()}),
                                    argument("PIXEL_Z", {.type = ParamType::float_type()})},
@@ -629,11 +673,67 @@ std::vector<actor::CommandDef> GuiderActor::Impl::commands() {
   return out;
 }
 
+std::vector<actor::CommandDef> GuiderActor::Impl::commands() {
+  std::vector<actor::CommandDef> out = guide_commands();
+  for (auto part : {focus_commands(), pixel_commands()})
+    for (auto& c : part) out.push_back(std::move(c));
+  return out;
+}
+
 core::Status GuiderActorOptions::validate() const {
   if (!std::isfinite(focus_model.offset_dt) || !std::isfinite(focus_model.dt_per_degc))
     return core::fail(core::ErrorCode::kInvalidArgument, "focus_model must be finite");
   return focus.validate();
 }
+
+namespace {
+
+// The focus keywords of the guider's schema.
+Json focus_keyword_schema() {
+  const Json num = {{"type", {"number", "null"}}};
+  return Json{
+      {"focus_point",
+       {{"type", "object"},
+        {"properties",
+         {{"focus", {{"type", "number"}}},
+          {"n_sources", {{"type", "integer"}}},
+          {"fwhm", num},
+          {"fwhm_error", num},
+          {"sweep", {{"type", "integer"}}}}},
+        {"required", {"focus", "n_sources", "fwhm"}}}},
+      {"best_focus",
+       {{"type", "object"},
+        {"properties",
+         {{"focus", {{"type", "number"}}},
+          {"focus_error", {{"type", "number"}}},
+          {"fwhm", {{"type", "number"}}},
+          {"r2", {{"type", "number"}}},
+          {"initial_guess", {{"type", "number"}}},
+          {"bench_temperature", num},
+          {"fit_method", {{"type", "string"}}},
+          {"sweeps", {{"type", "integer"}}}}},
+        {"required", {"focus", "fwhm", "r2", "initial_guess", "fit_method"}}}},
+      {"reference_focus",
+       {{"type", {"object", "null"}},
+        {"properties",
+         {{"focus", {{"type", "number"}}},
+          {"fwhm", {{"type", "number"}}},
+          {"temperature", num},
+          {"timestamp", {{"type", "string"}}}}}}},
+      {"current_focus",
+       {{"type", "object"},
+        {"properties",
+         {{"focus", {{"type", "number"}}},
+          {"temperature", num},
+          {"delta_temperature", num},
+          {"timestamp", {{"type", "string"}}}}}}},
+      {"focus_model",
+       {{"type", "object"},
+        {"properties", {{"offset", {{"type", "number"}}}, {"slope", {{"type", "number"}}}}}}},
+  };
+}
+
+}  // namespace
 
 Json guider_schema() {
   const Json num = {{"type", {"number", "null"}}};
@@ -676,44 +776,6 @@ Json guider_schema() {
           {"radec_applied", pair},
           {"rot_applied", {{"type", "number"}}}}},
         {"required", {"frameno", "motax_applied", "rot_applied"}}}},
-      {"focus_point",
-       {{"type", "object"},
-        {"properties",
-         {{"focus", {{"type", "number"}}},
-          {"n_sources", {{"type", "integer"}}},
-          {"fwhm", num},
-          {"fwhm_error", num},
-          {"sweep", {{"type", "integer"}}}}},
-        {"required", {"focus", "n_sources", "fwhm"}}}},
-      {"best_focus",
-       {{"type", "object"},
-        {"properties",
-         {{"focus", {{"type", "number"}}},
-          {"focus_error", {{"type", "number"}}},
-          {"fwhm", {{"type", "number"}}},
-          {"r2", {{"type", "number"}}},
-          {"initial_guess", {{"type", "number"}}},
-          {"bench_temperature", num},
-          {"fit_method", {{"type", "string"}}},
-          {"sweeps", {{"type", "integer"}}}}},
-        {"required", {"focus", "fwhm", "r2", "initial_guess", "fit_method"}}}},
-      {"reference_focus",
-       {{"type", {"object", "null"}},
-        {"properties",
-         {{"focus", {{"type", "number"}}},
-          {"fwhm", {{"type", "number"}}},
-          {"temperature", num},
-          {"timestamp", {{"type", "string"}}}}}}},
-      {"current_focus",
-       {{"type", "object"},
-        {"properties",
-         {{"focus", {{"type", "number"}}},
-          {"temperature", num},
-          {"delta_temperature", num},
-          {"timestamp", {{"type", "string"}}}}}}},
-      {"focus_model",
-       {{"type", "object"},
-        {"properties", {{"offset", {{"type", "number"}}}, {"slope", {{"type", "number"}}}}}}},
       {"acquisition_step", {{"type", "object"}}},
       {"acquisition",
        {{"type", "object"},
@@ -725,6 +787,7 @@ Json guider_schema() {
           {"final_pa_error", {{"type", "number"}}}}}}},
       {"guide_summary", {{"type", "object"}}},
   };
+  props.update(focus_keyword_schema());
   return Json{{"type", "object"}, {"properties", props}};
 }
 

@@ -44,17 +44,6 @@ std::string status_labels(std::uint32_t status) {
   return out;
 }
 
-std::string_view to_string(GuideMode mode) {
-  return mode == GuideMode::kPaper ? "paper" : "full";
-}
-
-core::Result<GuideMode> parse_guide_mode(std::string_view s) {
-  if (s == "paper") return GuideMode::kPaper;
-  if (s == "full") return GuideMode::kFull;
-  return fail(ErrorCode::kInvalidArgument,
-              fmt::format("guide mode '{}' is not one of paper, full", s));
-}
-
 core::Status UnitOptions::validate() const {
   if (!(solve_search_radius_deg > 0 && solve_search_radius_deg <= 10))
     return fail(ErrorCode::kInvalidArgument,
@@ -80,89 +69,13 @@ core::Status UnitOptions::validate() const {
     return fail(
         ErrorCode::kInvalidArgument,
         fmt::format("UnitOptions.solve_sharp_hi {} must be finite and > 0", solve_sharp_hi));
-  if (auto s = acquisition_drift.validate(); !s)
-    return fail(ErrorCode::kInvalidArgument, "UnitOptions.acquisition_drift." + s.error().message);
+  if (!(kmirror_settle_s >= 0 && std::isfinite(kmirror_settle_s)))
+    return fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("UnitOptions.kmirror_settle_s {} must be finite and >= 0", kmirror_settle_s));
+  if (auto s = acquisition.validate(); !s) return s;
+  if (auto s = guide.validate(); !s) return s;
   return find_stars.validate();
-}
-
-core::Status AcquireRequest::validate() const {
-  if (!finite_all({target.ra.deg(), target.dec.deg(), pa_deg, exptime_s, tolerance_arcsec,
-                   pa_tolerance_deg}))
-    return fail(ErrorCode::kInvalidArgument, "AcquireRequest: every number must be finite");
-  if (std::abs(target.dec.deg()) > 90.0)
-    return fail(ErrorCode::kInvalidArgument,
-                fmt::format("AcquireRequest.target Dec {} is outside [-90, 90]", target.dec.deg()));
-  if (!(exptime_s > 0))
-    return fail(ErrorCode::kInvalidArgument,
-                fmt::format("AcquireRequest.exptime_s {} must be > 0", exptime_s));
-  if (max_iterations < 1)
-    return fail(ErrorCode::kInvalidArgument,
-                fmt::format("AcquireRequest.max_iterations {} must be >= 1", max_iterations));
-  if (drift_exposures < 1)
-    return fail(ErrorCode::kInvalidArgument,
-                fmt::format("AcquireRequest.drift_exposures {} must be >= 1", drift_exposures));
-  if (pa_tolerance_deg <= 0)
-    return fail(ErrorCode::kInvalidArgument,
-                fmt::format("AcquireRequest.pa_tolerance_deg {} must be > 0", pa_tolerance_deg));
-  if (reference_pixel && !finite_all({(*reference_pixel)[0], (*reference_pixel)[1]}))
-    return fail(ErrorCode::kInvalidArgument, "AcquireRequest.reference_pixel must be finite");
-  return core::ok();
-}
-
-core::Status GuideRequest::validate() const {
-  if (!finite_all({target.ra.deg(), target.dec.deg(), pa_deg, exptime_s, max_exptime_s,
-                   revert_threshold_arcsec, pa_deadband_deg, duration_s}))
-    return fail(ErrorCode::kInvalidArgument, "GuideRequest: every number must be finite");
-  if (std::abs(target.dec.deg()) > 90.0)
-    return fail(ErrorCode::kInvalidArgument,
-                fmt::format("GuideRequest.target Dec {} is outside [-90, 90]", target.dec.deg()));
-  if (!(exptime_s > 0) || max_exptime_s < exptime_s)
-    return fail(ErrorCode::kInvalidArgument,
-                fmt::format("GuideRequest.exptime_s {} must be > 0 and <= max_exptime_s {}",
-                            exptime_s, max_exptime_s));
-  if (!(revert_threshold_arcsec > 0))
-    return fail(ErrorCode::kInvalidArgument,
-                fmt::format("GuideRequest.revert_threshold_arcsec {} must be > 0",
-                            revert_threshold_arcsec));
-  if (max_iterations < 0 || duration_s < 0 || pa_deadband_deg < 0)
-    return fail(ErrorCode::kInvalidArgument,
-                "GuideRequest.max_iterations, duration_s and pa_deadband_deg must be >= 0");
-  return core::ok();
-}
-
-core::Status GuideOffset::validate() const {
-  if (!finite_all({ra_arcsec, dec_arcsec, pa_arcsec, dx_px, dy_px}))
-    return fail(ErrorCode::kInvalidArgument, "GuideOffset: every number must be finite");
-  if (std::hypot(ra_arcsec, dec_arcsec) > 3600.0 || std::abs(pa_arcsec) > 3600.0)
-    return fail(ErrorCode::kOutOfRange,
-                fmt::format("GuideOffset ({:.1f}, {:.1f}, PA {:.1f}) arcsec exceeds 3600 arcsec",
-                            ra_arcsec, dec_arcsec, pa_arcsec));
-  if (std::abs(dx_px) > 2000.0 || std::abs(dy_px) > 2000.0)
-    return fail(ErrorCode::kOutOfRange,
-                fmt::format("GuideOffset ({:.1f}, {:.1f}) px exceeds 2000 px", dx_px, dy_px));
-  return core::ok();
-}
-
-std::string guide_log_header() {
-  return "iteration,time_unix_s,mode,status,measured,n_matched,ra_deg,dec_deg,pa_deg,scale,"
-         "error_ra_arcsec,error_dec_arcsec,error_pa_deg,corrected,corr_ra_arcsec,corr_dec_arcsec,"
-         "corr_axis0_arcsec,corr_axis1_arcsec,corr_pa_deg,failed_cameras,note";
-}
-
-std::string GuideIteration::csv_row() const {
-  std::string failed;
-  for (const auto& c : failed_cameras) failed += (failed.empty() ? "" : ";") + c;
-  std::string clean_note = note;
-  std::replace(clean_note.begin(), clean_note.end(), ',', ';');
-  const double t = std::chrono::duration<double>(time.time_since_epoch()).count();
-  return fmt::format(
-      "{},{:.3f},{},0x{:x},{},{},{:.7f},{:.7f},{:.5f},{:.6f},{:.3f},{:.3f},{:.5f},{},{:.3f},{:.3f},"
-      "{:.3f},{:.3f},{:.5f},{},{}",
-      iteration, t, to_string(mode), status, measured ? 1 : 0, field.n_matched,
-      field.pointing.ra.deg(), field.pointing.dec.deg(), field.pa_deg, scale_arcsec_per_px,
-      error_ra_arcsec, error_dec_arcsec, error_pa_deg, corrected ? 1 : 0, correction_ra_arcsec,
-      correction_dec_arcsec, correction_axis0_arcsec, correction_axis1_arcsec, correction_pa_deg,
-      failed, clean_note);
 }
 
 // --- the unit ---------------------------------------------------------------------------------
@@ -548,9 +461,8 @@ FieldSolution UnitImpl::combine(std::span<const CameraMatches> cams, std::array<
   return out;
 }
 
-UnitImpl::CameraMatches UnitImpl::solve_camera(const devices::Frame& frame,
-                                               const image::ImageF& img,
-                                               const image::Mask* m) const {
+CameraMatches UnitImpl::solve_camera(const devices::Frame& frame, const image::ImageF& img,
+                                     const image::Mask* m) const {
   CameraMatches cm;
   cm.index = camera_index(frame.camera);
   cm.solution.camera = frame.camera;
@@ -604,6 +516,67 @@ UnitImpl::CameraMatches UnitImpl::solve_camera(const devices::Frame& frame,
   return cm;
 }
 
+CameraMatches TelescopeUnit::solve_camera(const devices::Frame& frame) const {
+  return impl_->solve_camera(frame, calibrated(frame), mask(frame.camera));
+}
+
+CameraMatches TelescopeUnit::track_camera(const devices::Frame& frame, int index,
+                                          const astrometry::Wcs& previous,
+                                          const astrometry::TrackingReference* reference) const {
+  CameraMatches cm;
+  cm.index = index;
+  cm.solution.camera = frame.camera;
+  cm.solution.frame_number = frame.frame_number;
+  auto st = impl_->detect(calibrated(frame), mask(frame.camera), &cm.solution.n_stars);
+  if (st) cm.stars = std::move(*st);
+  if (reference == nullptr) return cm;
+  if (cm.stars.size() < 4) {
+    cm.solution.reason = fmt::format("{} stars", cm.stars.size());
+    return cm;
+  }
+  auto so = impl_->solve_options(impl_->placements[index]);
+  auto r = astrometry::track(*reference, previous, cm.stars, so);
+  if (r)
+    impl_->take(cm, std::move(*r));
+  else
+    cm.solution.reason = r.error().message;
+  return cm;
+}
+
+std::optional<astrometry::TrackingReference> TelescopeUnit::tracking_reference(
+    const CameraMatches& c) const {
+  if (!c.wcs || c.index < 0) return std::nullopt;
+  auto so = impl_->solve_options(impl_->placements[c.index]);
+  auto tr = astrometry::make_tracking_reference(*impl_->catalog, *c.wcs, so,
+                                                impl_->options.catalog_mag_limit);
+  if (!tr) return std::nullopt;
+  return std::move(*tr);
+}
+
+std::vector<control::GuideStar> TelescopeUnit::paper_guide_stars(const devices::Frame& frame,
+                                                                 const CameraMatches& c) const {
+  std::vector<control::GuideStar> out;
+  auto list = image::find_stars(calibrated(frame), impl_->options.find_stars, mask(frame.camera));
+  if (!list) return out;
+  // Each selected star at its detection among c.stars: the next frames re-find detections, so a
+  // fitted centre would show its offset from the detector's centroid as a motion.
+  constexpr double kSameStarPx = 1.5;
+  for (int k : list->selection.selected) {
+    const image::Star& s = list->stars[k];
+    const astrometry::ImageStar* best = nullptr;
+    double best_d = kSameStarPx;
+    for (const auto& d : c.stars) {
+      const double r = std::hypot(d.x_px - s.x_px, d.y_px - s.y_px);
+      if (r < best_d) {
+        best_d = r;
+        best = &d;
+      }
+    }
+    if (best) out.push_back({best->x_px, best->y_px, best->flux});
+  }
+  return out;
+}
+
 void UnitImpl::take(CameraMatches& cm, astrometry::SolveResult r) const {
   if (!r.solved) {
     cm.solution.solved = false;
@@ -620,7 +593,7 @@ void UnitImpl::take(CameraMatches& cm, astrometry::SolveResult r) const {
 
 FieldSolution TelescopeUnit::solve_field(std::span<const devices::Frame> frames,
                                          std::array<double, 2> reference_pixel) const {
-  std::vector<Impl::CameraMatches> cams;
+  std::vector<CameraMatches> cams;
   core::TimePoint t{};
   for (const auto& f : frames) {
     if (t == core::TimePoint{}) t = f.start;

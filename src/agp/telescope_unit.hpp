@@ -31,10 +31,11 @@
 #include <asio/use_awaitable.hpp>
 
 #include "actor/executor.hpp"
+#include "agp/acquisition.hpp"
+#include "agp/guide.hpp"
 #include "astrometry/catalog.hpp"
 #include "astrometry/solver.hpp"
 #include "astrometry/wcs.hpp"
-#include "control/drift.hpp"
 #include "core/angle.hpp"
 #include "core/config.hpp"
 #include "core/result.hpp"
@@ -67,19 +68,6 @@ enum GuiderStatus : std::uint32_t {
 // "IDLE", "ACQUIRING,EXPOSING", ... in bit order.
 std::string status_labels(std::uint32_t status);
 
-enum class GuideMode {
-  kPaper,  // 3 isolated bright stars per camera, 30x30 windows, triangle centroid (paper Sec. 4)
-  kFull,   // all good stars of all cameras matched to the catalog, RA/Dec/PA/scale every frame
-};
-std::string_view to_string(GuideMode mode);                    // "paper" | "full"
-core::Result<GuideMode> parse_guide_mode(std::string_view s);  // kInvalidArgument otherwise
-
-// How a translation correction is sent to the mount.
-enum class OffsetAxes {
-  kRaDec,      // MountOffset::ra_arcsec / dec_arcsec (PWI4 ra/dec_add_arcsec)
-  kMountAxes,  // MountOffset::axis0/axis1_arcsec through control's siderostat Jacobian
-};
-
 struct UnitOptions {
   // Star finding on every frame (image/select.hpp); the selection thresholds are taken from the
   // config's ThresholdsConfig at construction (saturation, edge, isolation, guide_star_count).
@@ -90,10 +78,14 @@ struct UnitOptions {
   // solver failed ("no verified match") without the brightest stars its quads are built from;
   // 2 keeps them (hot pixels stay rejected by hot_pixel_ratio). Default 2.
   double solve_sharp_hi = 2.0;
-  // The acquisition's drift fit (control/drift.hpp): the noise of one solved exposure and the
-  // mount's offset accuracy weigh the velocity taken at one pointing against the one across an
-  // offset.
-  control::DriftFitOptions acquisition_drift;
+  // The constants of the acquisition loop and of the guide loop (agp/acquisition.hpp,
+  // agp/guide.hpp).
+  AcquisitionOptions acquisition;
+  GuideLoopOptions guide;
+  // The field turns this long after a K-mirror correction is sent, s, >= 0: lvmtan adds an
+  // adjustment to the segment it computes segment_min_num (3) segments of 1 s ahead; a restart
+  // takes up the backlash in about as long. Default 4.
+  double kmirror_settle_s = 4.0;
   // Plate-solver hints: scale and its tolerance, and the search radius around the pointing the
   // frame header reports. Default radius 0.4 deg: blind-pointing errors up to 10' plus the
   // camera's half-diagonal margin. > 0.
@@ -115,163 +107,6 @@ struct UnitOptions {
       {"P1-1", {2659.7, 1571.6}}, {"P2-12", {2310.8, 1737.5}}};
 
   core::Status validate() const;
-};
-
-// --- acquisition ------------------------------------------------------------------------------
-
-struct AcquireRequest {
-  core::SkyPosition target;  // ICRS
-  double pa_deg = 0.0;       // wanted PA of the full-frame +y axis, east of north
-  double exptime_s = 5.0;    // > 0
-  // Tolerance on the target-to-reference-pixel separation, arcsec; <= 0 takes the config's
-  // thresholds.acquisition_tolerance_arcsec (1", paper).
-  double tolerance_arcsec = 0.0;
-  // PA tolerance, deg (lvmguider pa_tolerance 0.012). Only with a K-mirror.
-  double pa_tolerance_deg = 0.012;
-  int max_iterations = 5;  // corrections, >= 1 (an unsolved frame is not one; 3 in a row end it)
-  // Solved exposures at each pointing before a correction, >= 1. The unguided drift (~0.1"/s)
-  // is led to the next exposure by a velocity; from two exposures at one pointing it is free of
-  // the execution error of the offset before them (0.1 % of a 5' first offset is 0.3", 0.03"/s
-  // over 10 s). Costs an exposure per correction; 1 = one per correction. Default 2.
-  int drift_exposures = 2;
-  OffsetAxes offset_axes = OffsetAxes::kRaDec;
-  // spec: the fiber to put the target on (fiber selector moved first); empty = IFU centre.
-  std::string fiber;
-  // Explicit reference pixel (FITS full frame); overrides fiber and the IFU centre.
-  std::optional<std::array<double, 2>> reference_pixel;
-  bool slew = true;  // false: start from where the mount points (re-acquisition while guiding)
-
-  core::Status validate() const;
-};
-
-// One camera's solve of one frame.
-struct CameraSolution {
-  std::string camera;
-  std::uint64_t frame_number = 0;
-  bool solved = false;
-  std::string reason;  // why not, when not solved
-  int n_stars = 0;     // detected
-  int n_matched = 0;
-  double rms_arcsec = 0.0;
-  double fwhm_px = 0.0;  // frame FWHM (NaN when none measured)
-};
-
-// The field of all cameras of one exposure, as one full-frame solution.
-struct FieldSolution {
-  core::TimePoint time{};  // exposure start
-  bool solved = false;
-  std::string reason;
-  astrometry::Wcs wcs;         // full-frame TAN WCS (valid when solved)
-  core::SkyPosition pointing;  // ICRS at the reference pixel
-  double pa_deg = 0.0;         // of the full-frame +y axis, [0, 360)
-  double scale_arcsec_per_px = 0.0;
-  int parity = 0;
-  int n_matched = 0;  // over all cameras
-  double rms_arcsec = 0.0;
-  std::vector<CameraSolution> cameras;
-};
-
-// One acquisition step: what was commanded and what the frames said.
-struct AcquisitionStep {
-  int iteration = 0;  // 0 = after the slew, k = after k corrections
-  core::TimePoint time{};
-  core::SkyPosition commanded;   // where the mount was told to point (target + offsets)
-  core::SkyPosition reported;    // where the mount said it pointed
-  FieldSolution field;           // solved pointing at the reference pixel
-  double error_ra_arcsec = 0.0;  // target - solved, on sky (east)
-  double error_dec_arcsec = 0.0;
-  double error_arcsec = 0.0;      // separation
-  double pa_error_deg = 0.0;      // solved PA - wanted PA, wrapped to +-180
-  double offset_ra_arcsec = 0.0;  // the correction then sent (0 when within tolerance)
-  double offset_dec_arcsec = 0.0;
-  double kmirror_adjust_deg = 0.0;  // slew_adjust sent
-};
-
-struct AcquisitionResult {
-  bool converged = false;  // within tolerance (position and, with a K-mirror, PA)
-  int corrections = 0;     // offsets sent
-  double seconds = 0.0;    // clock time from the start to the end
-  double final_error_arcsec = 0.0;
-  double final_pa_error_deg = 0.0;
-  std::array<double, 2> reference_pixel{2501.0, 1001.0};
-  std::vector<AcquisitionStep> steps;
-  // The unguided drift the acquisition measured: d(target - pointing)/dt, (east, north) arcsec/s.
-  std::optional<std::array<double, 2>> drift_arcsec_per_s;
-};
-
-// A (commanded, solved) pair for the pointing model (kept over the unit's life).
-struct PointingRecord {
-  core::TimePoint time{};
-  core::SkyPosition commanded;              // mount target incl. offsets (what the mount believed)
-  core::SkyPosition solved;                 // solved pointing at the reference pixel
-  core::Angle altitude, azimuth;            // reported
-  double axis0_deg = 0.0, axis1_deg = 0.0;  // reported mechanical
-};
-
-// --- guiding ----------------------------------------------------------------------------------
-
-struct GuideRequest {
-  core::SkyPosition target;  // ICRS
-  double pa_deg = 0.0;
-  GuideMode mode = GuideMode::kFull;
-  double exptime_s = 5.0;       // > 0; multiplied by 1.5 (up to max_exptime_s) when too few stars
-  double max_exptime_s = 18.0;  // lvmguider
-  // Acquire first (slew + iterations) before guiding. Default true.
-  bool acquire = true;
-  OffsetAxes offset_axes = OffsetAxes::kRaDec;
-  std::optional<std::array<double, 2>> reference_pixel;  // default as AcquireRequest
-  std::string fiber;
-  // Full mode: revert to acquisition above this error, arcsec (lvmguider 2).
-  double revert_threshold_arcsec = 2.0;
-  // Full mode: correct the PA with the K-mirror when |error| exceeds this, deg. Default 0.002.
-  double pa_deadband_deg = 0.002;
-  bool apply_corrections = true;
-  // Stop after this many iterations (0 = until stop()) or this much clock time (0 = no limit).
-  int max_iterations = 0;
-  double duration_s = 0.0;
-
-  core::Status validate() const;
-};
-
-// What the unit did with one guide frame.
-struct GuideIteration {
-  std::uint64_t iteration = 0;
-  core::TimePoint time{};  // exposure start
-  GuideMode mode = GuideMode::kFull;
-  std::uint32_t status = 0;  // GuiderStatus bits during the iteration
-  bool measured = false;     // a usable measurement (else paused or failed, see note)
-  std::string note;          // "stars lost: corrections paused", "camera west: ...", ...
-  FieldSolution field;       // full mode; paper mode fills pointing-free fields only
-  // Measured error: where the target lies with respect to the reference pixel, on sky arcsec
-  // (target - measured pointing), and the PA error, deg.
-  double error_ra_arcsec = 0.0, error_dec_arcsec = 0.0, error_pa_deg = 0.0;
-  double scale_arcsec_per_px = 0.0;  // full mode
-  // Applied corrections.
-  bool corrected = false;
-  double correction_ra_arcsec = 0.0, correction_dec_arcsec = 0.0;
-  double correction_axis0_arcsec = 0.0, correction_axis1_arcsec = 0.0;
-  double correction_pa_deg = 0.0;
-  std::vector<std::string> failed_cameras;
-  // One CSV row (guide_log_header() names the columns).
-  std::string csv_row() const;
-};
-std::string guide_log_header();
-
-struct GuideSummary {
-  std::uint64_t iterations = 0;
-  std::uint64_t measured = 0;
-  std::uint64_t reacquisitions = 0;
-  double rms_ra_arcsec = 0.0, rms_dec_arcsec = 0.0, rms_pa_deg = 0.0;  // of measured errors
-  std::string end_reason;  // "stopped", "max iterations", "duration"
-};
-
-// An offset requested while guiding (Req. 10), applied at the next iteration: it moves the
-// reference (target stays), so the guide loop then holds the new position.
-struct GuideOffset {
-  double ra_arcsec = 0.0, dec_arcsec = 0.0;  // on sky
-  double pa_arcsec = 0.0;                    // PA, arcsec
-  double dx_px = 0.0, dy_px = 0.0;           // full-frame pixels (reference pixel moves)
-  core::Status validate() const;             // finite, |on-sky| <= 3600", |px| <= 2000
 };
 
 // --- the unit ---------------------------------------------------------------------------------
@@ -375,9 +210,25 @@ class TelescopeUnit {
   template <class T>
   asio::awaitable<core::Result<T>> run_cancellable(asio::awaitable<core::Result<T>> body);
 
-  // The implementation (agp/unit_impl.hpp: for agp's own sources and bench/agp_bench.cpp).
-  struct Impl;
-  Impl& impl() { return *impl_; }
+  // One camera's frame: its stars (image::find_sources on the calibrated frame) solved with the
+  // hint of the frame header's WCS; a frame that does not solve is tried again with DAOFIND's
+  // sharp_hi widened to UnitOptions::solve_sharp_hi. Not solved (with the reason) is a value.
+  CameraMatches solve_camera(const devices::Frame& frame) const;
+  // One camera's frame (camera `index`) tracked: its stars matched to `reference` through the
+  // camera's previous WCS (astrometry::track); no matching when reference is null (paper mode).
+  CameraMatches track_camera(const devices::Frame& frame, int index,
+                             const astrometry::Wcs& previous,
+                             const astrometry::TrackingReference* reference) const;
+  // The catalog stars a solved camera is tracked against (to catalog_mag_limit); nullopt when
+  // the camera has no WCS or the catalog fails.
+  std::optional<astrometry::TrackingReference> tracking_reference(const CameraMatches& c) const;
+  // Paper mode: the guide stars of one camera's frame, image::find_stars' selection (the paper's
+  // rules: isolated, unsaturated, off the edge, best SNR, thresholds.guide_star_count of them),
+  // each at the position and flux of its detection in c.stars (what the next frames re-find).
+  std::vector<control::GuideStar> paper_guide_stars(const devices::Frame& frame,
+                                                    const CameraMatches& c) const;
+
+  struct Impl;  // agp/unit_impl.hpp: agp's own sources only
 
  private:
   explicit TelescopeUnit(std::unique_ptr<Impl> impl);

@@ -1,7 +1,8 @@
 // agp/unit_impl.hpp: the state of a TelescopeUnit, shared by its sources (not a public API).
 //
 // Everything here runs on the unit's executor thread. The sequences (acquisition.cpp, guide.cpp)
-// are free functions over (TelescopeUnit&, Impl&).
+// are coroutines over (TelescopeUnit&, Impl&) around the pure steps of agp/acquisition.hpp and
+// agp/guide.hpp.
 #pragma once
 
 #include <deque>
@@ -54,19 +55,10 @@ struct TelescopeUnit::Impl {
   std::deque<GuideOffset> pending_offsets;
   std::optional<std::array<double, 2>> pending_pixel;
 
-  // One camera's stars and solve of one frame.
-  struct CameraMatches {
-    int index = -1;
-    CameraSolution solution;
-    std::vector<astrometry::ImageStar> stars;  // brightest first
-    std::vector<astrometry::StarMatch> matches;
-    std::optional<astrometry::Wcs> wcs;
-  };
-
   void set_status(std::uint32_t s);
   int camera_index(std::string_view camera) const;
-  // The frame's stars, brightest first; blind_solve widens DAOFIND's sharp_hi to
-  // options.solve_sharp_hi (solve_camera's second try).
+  // The frame's stars for astrometry (image::find_sources), brightest first; blind_solve widens
+  // DAOFIND's sharp_hi to options.solve_sharp_hi (solve_camera's second try).
   core::Result<std::vector<astrometry::ImageStar>> detect(const image::ImageF& img,
                                                           const image::Mask* m, int* n_detected,
                                                           bool blind_solve = false) const;
@@ -88,27 +80,6 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
 core::Result<std::array<double, 2>> reference_pixel_for(
     const UnitImpl& impl, const std::optional<std::array<double, 2>>& explicit_pixel,
     const std::string& fiber);
-// Target - pointing on the sky (east, north), arcsec, through the tangent plane at `pointing`.
-std::array<double, 2> sky_error_arcsec(core::SkyPosition target, core::SkyPosition pointing);
-
-// Full mode, one camera: detect, then match to the catalog through the camera's previous WCS
-// (astrometry::track; no matching when reference is null, paper mode).
-UnitImpl::CameraMatches track_camera(const TelescopeUnit& unit, const UnitImpl& impl,
-                                     const devices::Frame& frame, int index,
-                                     const astrometry::Wcs& previous,
-                                     const astrometry::TrackingReference* reference);
-// Full mode: every solved camera's matches on the full frame against the reference WCS
-// (control::pairs_from_catalog), one control::solve_guide at the reference pixel. With one solved
-// camera on a unit of two or more, translation only, at last_full's rotation and scale (none:
-// the reference's). n_pairs: the pairs fitted; rotation_fitted: whether rotation and scale were.
-core::Result<control::GuideSolution> fit_guide(const UnitImpl& impl,
-                                               std::span<const UnitImpl::CameraMatches> cams,
-                                               const astrometry::Wcs& reference_wcs,
-                                               std::array<double, 2> ref,
-                                               const control::GuideSolution* last_full = nullptr,
-                                               int* n_pairs = nullptr,
-                                               bool* rotation_fitted = nullptr);
-
 // Fills `out` with the correction (east, north on-sky arcsec at `pointing`) in the requested
 // axes: ra/dec_arcsec, or axis0/axis1_arcsec through control::sky_to_axis_offset.
 core::Status fill_mount_offset(const UnitImpl& impl, OffsetAxes axes, core::TimePoint now,
@@ -117,10 +88,7 @@ core::Status fill_mount_offset(const UnitImpl& impl, OffsetAxes axes, core::Time
 
 // Turns the field by -pa_error_deg with the K-mirror: slew_adjust, or, against the mirror's
 // motion (lvmtan refuses those), a new slew_start with the corrected offset angle. Returns the
-// sky deg applied. The field turns kKMirrorSettleS later: lvmtan adds an adjustment to the
-// segment it computes segment_min_num (3) segments of 1 s ahead; a restart takes up the backlash
-// in about as long.
-inline constexpr double kKMirrorSettleS = 4.0;
+// sky deg applied; the field turns UnitOptions::kmirror_settle_s later.
 asio::awaitable<core::Result<double>> correct_kmirror_pa(UnitImpl& impl, core::SkyPosition target,
                                                          double pa_error_deg);
 

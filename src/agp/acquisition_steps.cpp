@@ -1,0 +1,108 @@
+// agp/acquisition_steps.cpp: the acquisition loop's rules as pure steps (agp/acquisition.hpp).
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "actor/executor.hpp"
+#include "agp/acquisition.hpp"
+#include "astrometry/fit_tan.hpp"
+
+namespace lvmagp::agp {
+
+using core::ErrorCode;
+using core::fail;
+
+core::Status AcquisitionOptions::validate() const {
+  if (max_unsolved_in_a_row < 1)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("AcquisitionOptions.max_unsolved_in_a_row {} must be >= 1",
+                            max_unsolved_in_a_row));
+  if (!(offset_settle_s >= 0 && std::isfinite(offset_settle_s)) ||
+      !(top_up_min_arcsec >= 0 && std::isfinite(top_up_min_arcsec)))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("AcquisitionOptions.offset_settle_s {} and top_up_min_arcsec {} must "
+                            "be finite and >= 0",
+                            offset_settle_s, top_up_min_arcsec));
+  if (auto s = drift.validate(); !s)
+    return fail(ErrorCode::kInvalidArgument, "AcquisitionOptions.drift." + s.error().message);
+  return core::ok();
+}
+
+std::array<double, 2> sky_error_arcsec(core::SkyPosition target, core::SkyPosition pointing) {
+  astrometry::TangentPlane tp(pointing.ra.deg(), pointing.dec.deg());
+  double xi = 0, eta = 0;
+  if (!tp.sky_to_plane(target.ra.deg(), target.dec.deg(), xi, eta)) return {NAN, NAN};
+  return {xi * 3600.0, eta * 3600.0};
+}
+
+core::SkyPosition shifted(core::SkyPosition p, double east_arcsec, double north_arcsec) {
+  astrometry::TangentPlane tp(p.ra.deg(), p.dec.deg());
+  double ra = 0, dec = 0;
+  tp.plane_to_sky(east_arcsec / 3600.0, north_arcsec / 3600.0, ra, dec);
+  return {core::Angle::from_deg(ra), core::Angle::from_deg(dec)};
+}
+
+AcquisitionVerdict acquisition_judge(AcquisitionState& state, AcquisitionStep& step,
+                                     const AcquireRequest& req, const AcquisitionOptions& options,
+                                     double tolerance_arcsec, bool has_kmirror) {
+  AcquisitionResult& result = state.result;
+  step.iteration = result.corrections;
+  step.commanded = shifted(req.target, state.offset_east_arcsec, state.offset_north_arcsec);
+  bool done = false;
+  if (step.field.solved) {
+    auto e = sky_error_arcsec(req.target, step.field.pointing);
+    step.error_ra_arcsec = e[0];
+    step.error_dec_arcsec = e[1];
+    step.error_arcsec = std::hypot(e[0], e[1]);
+    step.pa_error_deg = core::Angle::from_deg(step.field.pa_deg - req.pa_deg).wrap_pm180().deg();
+    const bool pa_ok = !has_kmirror || std::abs(step.pa_error_deg) <= req.pa_tolerance_deg;
+    result.final_error_arcsec = step.error_arcsec;
+    result.final_pa_error_deg = step.pa_error_deg;
+    done = step.error_arcsec <= tolerance_arcsec && pa_ok;
+    result.converged = done;
+  }
+  state.unsolved_in_a_row = step.field.solved ? 0 : state.unsolved_in_a_row + 1;
+  AcquisitionVerdict v;
+  v.last = done || result.corrections >= req.max_iterations ||
+           state.unsolved_in_a_row >= options.max_unsolved_in_a_row;
+  if (step.field.solved) {
+    const core::TimePoint mid =
+        step.field.time + std::chrono::duration_cast<core::Duration>(
+                              std::chrono::duration<double>(0.5 * req.exptime_s));
+    state.drift.measured(mid, step.error_ra_arcsec, step.error_dec_arcsec);
+    ++state.solved_here;
+  }
+  v.correct = !v.last && step.field.solved && state.solved_here >= req.drift_exposures;
+  // PA first: the K-mirror's running trajectory keeps offset_angle; turning it by -error removes
+  // the error (sky deg), applied segment_min_num trajectory segments ahead.
+  v.correct_pa = v.correct && has_kmirror && std::abs(step.pa_error_deg) > req.pa_tolerance_deg;
+  return v;
+}
+
+std::optional<std::array<double, 2>> acquisition_plan_offset(const AcquisitionState& state,
+                                                             const AcquireRequest& req,
+                                                             const AcquisitionOptions& options,
+                                                             core::TimePoint now, int part) {
+  const auto predicted =
+      state.drift.predict(now + actor::seconds(options.offset_settle_s + 0.5 * req.exptime_s));
+  if (part == 1 && std::hypot(predicted[0], predicted[1]) < options.top_up_min_arcsec)
+    return std::nullopt;
+  return predicted;
+}
+
+void acquisition_offset_sent(AcquisitionState& state, std::array<double, 2> offset) {
+  state.drift.corrected(offset[0], offset[1]);
+}
+
+void acquisition_corrected(AcquisitionState& state, AcquisitionStep& step,
+                           std::array<double, 2> sent) {
+  step.offset_ra_arcsec = sent[0];
+  step.offset_dec_arcsec = sent[1];
+  state.offset_east_arcsec += sent[0];
+  state.offset_north_arcsec += sent[1];
+  state.solved_here = 0;
+  ++state.result.corrections;
+}
+
+}  // namespace lvmagp::agp

@@ -1,0 +1,434 @@
+// agp/guide_steps.cpp: the guide loop's rules as pure steps over GuideState (agp/guide.hpp).
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "actor/executor.hpp"
+#include "agp/guide.hpp"
+#include "astrometry/fit_tan.hpp"
+
+namespace lvmagp::agp {
+
+using core::ErrorCode;
+using core::fail;
+
+namespace {
+
+// The brightest star of `stars` inside the box of side `box_px` around (x, y); nullopt if none.
+std::optional<control::GuideStar> find_in_box(std::span<const astrometry::ImageStar> stars,
+                                              double x, double y, double box_px) {
+  std::optional<control::GuideStar> best;
+  for (const auto& s : stars) {
+    if (std::abs(s.x_px - x) > 0.5 * box_px || std::abs(s.y_px - y) > 0.5 * box_px) continue;
+    if (!best || s.flux > best->flux_adu) best = control::GuideStar{s.x_px, s.y_px, s.flux};
+  }
+  return best;
+}
+
+double rms(const std::vector<double>& v) {
+  if (v.empty()) return 0.0;
+  double s = 0;
+  for (double x : v) s += x * x;
+  return std::sqrt(s / v.size());
+}
+
+core::TimePoint after(core::TimePoint t, double seconds) {
+  return t + std::chrono::duration_cast<core::Duration>(std::chrono::duration<double>(seconds));
+}
+
+// Paper mode: the re-found triangle's shift of one camera, in full-frame pixels.
+std::optional<std::array<double, 2>> paper_shift(const RegisteredStars& reg, const CameraMatches& c,
+                                                 const GuideContext& context) {
+  const auto& th = context.thresholds;
+  std::vector<control::GuideStar> cur;
+  for (const auto& s : reg.stars) {
+    auto f = find_in_box(c.stars, s.x_px, s.y_px, th.search_box_px);
+    if (!f) return std::nullopt;
+    cur.push_back(*f);
+  }
+  control::PaperGuideOptions po;
+  po.max_flux_change = th.max_flux_change_fraction;
+  po.correction_threshold_px = th.min_correction_px;
+  po.search_box_px = th.search_box_px;
+  auto step = control::paper_guide_step(reg.stars, cur, po);
+  if (!step || !step->flux_ok) return std::nullopt;
+  // Camera pixel shift -> full-frame shift (rotation of the placement).
+  const auto& p = context.placements[reg.camera];
+  auto a = optics::camera_to_full_frame(p, 0.0, 0.0);
+  auto b = optics::camera_to_full_frame(p, step->dx_px, step->dy_px);
+  return std::array<double, 2>{b[0] - a[0], b[1] - a[1]};
+}
+
+}  // namespace
+
+core::Status GuideLoopOptions::validate() const {
+  if (auto s = pid.validate(); !s)
+    return fail(ErrorCode::kInvalidArgument, "GuideLoopOptions.pid." + s.error().message);
+  if (!(drift.smoothing > 0 && drift.smoothing <= 1) || !(drift.min_interval_s >= 0))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("GuideLoopOptions.drift: smoothing {} must be in (0, 1] and "
+                            "min_interval_s {} >= 0",
+                            drift.smoothing, drift.min_interval_s));
+  if (min_pairs < 3)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("GuideLoopOptions.min_pairs {} must be >= 3", min_pairs));
+  if (!(exptime_growth >= 1 && std::isfinite(exptime_growth)))
+    return fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("GuideLoopOptions.exptime_growth {} must be finite and >= 1", exptime_growth));
+  if (!(offset_axis_error_arcsec > 0) || !(first_cycle_settle_s >= 0) || !(min_cycle_s >= 0))
+    return fail(ErrorCode::kInvalidArgument,
+                "GuideLoopOptions.offset_axis_error_arcsec must be > 0, first_cycle_settle_s and "
+                "min_cycle_s >= 0");
+  if (!(reacquire_tolerance_fraction > 0) || !(reacquire_pa_tolerance_factor > 0) ||
+      reacquire_max_iterations < 1)
+    return fail(ErrorCode::kInvalidArgument,
+                "GuideLoopOptions.reacquire_tolerance_fraction and reacquire_pa_tolerance_factor "
+                "must be > 0, reacquire_max_iterations >= 1");
+  return core::ok();
+}
+
+GuideState::GuideState(const GuideRequest& request, const GuideLoopOptions& options,
+                       std::array<double, 2> reference_pixel, std::size_t n_cameras)
+    : target(request.target),
+      wanted_pa_deg(request.pa_deg),
+      ref(reference_pixel),
+      exptime_s(request.exptime_s),
+      need_acquire(request.acquire),
+      camera_wcs(n_cameras),
+      camera_reference(n_cameras),
+      drift(options.drift),
+      pid_ra(options.pid.axis0),
+      pid_dec(options.pid.axis1),
+      pid_rot(options.pid.rotation) {}
+
+std::optional<std::string> guide_end_reason(const GuideRequest& request, std::uint64_t iteration,
+                                            double elapsed_s) {
+  if (request.max_iterations > 0 && iteration > static_cast<std::uint64_t>(request.max_iterations))
+    return "max iterations";
+  if (request.duration_s > 0 && elapsed_s >= request.duration_s) return "duration";
+  return std::nullopt;
+}
+
+void guide_take_offset(GuideState& state, const GuideOffset& o) {
+  state.target = shifted(state.target, o.ra_arcsec, o.dec_arcsec);
+  state.ref[0] += o.dx_px;
+  state.ref[1] += o.dy_px;
+  state.wanted_pa_deg += o.pa_arcsec / 3600.0;
+  state.have_reference = false;
+  state.need_acquire = true;
+}
+
+void guide_take_pixel(GuideState& state, std::array<double, 2> pixel) {
+  state.ref = pixel;
+  state.need_acquire = true;
+}
+
+AcquireRequest guide_reacquire_request(const GuideState& state, const GuideRequest& request,
+                                       const GuideLoopOptions& options) {
+  AcquireRequest ar;
+  ar.target = state.target;
+  ar.pa_deg = state.wanted_pa_deg;
+  ar.exptime_s = state.exptime_s;
+  ar.reference_pixel = state.ref;
+  ar.fiber = request.reference_pixel ? std::string() : request.fiber;
+  ar.slew = state.summary.iterations == 0 && request.acquire && state.summary.reacquisitions == 0;
+  ar.offset_axes = request.offset_axes;
+  if (!ar.slew) {
+    ar.tolerance_arcsec = options.reacquire_tolerance_fraction * request.revert_threshold_arcsec;
+    ar.pa_tolerance_deg = options.reacquire_pa_tolerance_factor * ar.pa_tolerance_deg;
+    ar.max_iterations = options.reacquire_max_iterations;
+  }
+  return ar;
+}
+
+void guide_acquired(GuideState& state, const AcquisitionResult& acquisition) {
+  if (state.summary.iterations > 0) ++state.summary.reacquisitions;
+  state.drift.forget_measurement();
+  if (acquisition.drift_arcsec_per_s) state.drift.set_velocity(*acquisition.drift_arcsec_per_s);
+  state.need_acquire = false;
+  state.have_reference = false;
+  state.pid_ra.reset();
+  state.pid_dec.reset();
+  state.pid_rot.reset();
+}
+
+bool guide_solve_afresh(const GuideState& state, GuideMode mode, std::size_t camera) {
+  const bool untracked = mode == GuideMode::kFull && !state.camera_reference[camera];
+  return !state.have_reference || !state.camera_wcs[camera] || untracked;
+}
+
+bool guide_set_reference(GuideState& state, const GuideContext& context,
+                         const GuideRequest& request, const FieldSolution& field,
+                         std::span<const CameraMatches> cams,
+                         std::span<const std::optional<astrometry::TrackingReference>> references,
+                         std::span<const std::vector<control::GuideStar>> registered) {
+  std::optional<astrometry::Wcs> w;
+  if (field.solved) {
+    const double pa = context.has_kmirror ? state.wanted_pa_deg : field.pa_deg;
+    auto r = astrometry::Wcs::from_pointing(state.target, state.ref[0], state.ref[1],
+                                            field.scale_arcsec_per_px, core::Angle::from_deg(pa),
+                                            field.parity);
+    if (r) w = std::move(*r);
+  }
+  if (!w) {
+    state.exptime_s =
+        std::min(state.exptime_s * context.options.exptime_growth, request.max_exptime_s);
+    return false;
+  }
+  state.reference_wcs = std::move(*w);
+  state.full_frame_orientation.scale_arcsec_per_px = field.scale_arcsec_per_px;
+  state.full_frame_orientation.pa = core::Angle::from_deg(field.pa_deg);
+  state.full_frame_orientation.parity = field.parity;
+  state.registered.clear();
+  state.last_full_fit.reset();
+  state.registration_error = sky_error_arcsec(state.target, field.pointing);
+  for (std::size_t k = 0; k < cams.size(); ++k) {
+    const CameraMatches& c = cams[k];
+    if (!c.solution.solved || !c.wcs) continue;
+    state.camera_wcs[c.index] = c.wcs;
+    state.camera_reference[c.index] = k < references.size() ? references[k] : std::nullopt;
+    if (request.mode == GuideMode::kPaper && k < registered.size() && !registered[k].empty())
+      state.registered.push_back({c.index, registered[k]});
+  }
+  state.have_reference = true;
+  return true;
+}
+
+GuideMeasurement guide_measure_reference(const GuideState& state) {
+  GuideMeasurement m;
+  m.measured = true;
+  m.ra_arcsec = state.registration_error[0];
+  m.dec_arcsec = state.registration_error[1];
+  return m;
+}
+
+core::Result<control::GuideSolution> fit_guide(std::span<const optics::CameraPlacement> placements,
+                                               std::span<const CameraMatches> cams,
+                                               const astrometry::Wcs& reference_wcs,
+                                               std::array<double, 2> ref,
+                                               const control::GuideSolution* last_full,
+                                               int* n_pairs, bool* rotation_fitted) {
+  std::vector<control::StarPair> pairs;
+  int n_cameras = 0;
+  for (const auto& c : cams) {
+    if (!c.solution.solved) continue;
+    ++n_cameras;
+    const auto& p = placements[c.index];
+    std::vector<control::PixelPosition> meas;
+    std::vector<core::SkyPosition> cat;
+    for (const auto& m : c.matches) {
+      auto ff = optics::camera_to_full_frame(p, m.x_px, m.y_px);
+      meas.push_back({ff[0], ff[1]});
+      cat.push_back({core::Angle::from_deg(m.ra_deg), core::Angle::from_deg(m.dec_deg)});
+    }
+    auto pr = control::pairs_from_catalog(meas, cat, reference_wcs);
+    if (pr) pairs.insert(pairs.end(), pr->begin(), pr->end());
+  }
+  if (n_pairs) *n_pairs = static_cast<int>(pairs.size());
+  // One camera of two: translation only, the rotation and scale held at the last two-camera
+  // fit's. Its stars sit ~0.5 deg off the guide pixel, where a rotation or scale change about it
+  // looks like a translation, and its own orientation differs from the two-camera field's by the
+  // differential refraction's shear (up to ~0.02 deg at 35 deg altitude): fitting them moved
+  // the guided pixel by ~0.6", holding the reference's by ~0.3" (skye, one camera for 80 s).
+  control::GuideSolutionOptions options;
+  const bool fit_rotation = n_cameras >= 2 || placements.size() < 2;
+  if (rotation_fitted) *rotation_fitted = fit_rotation;
+  if (!fit_rotation) {
+    options.fit_rotation = false;
+    options.fit_scale = false;
+    options.min_stars = 1;
+    if (last_full) {
+      options.held_rotation = last_full->rotation;
+      options.held_scale = last_full->scale;
+    }
+  }
+  return control::solve_guide(pairs, reference_wcs, ref[0], ref[1], options);
+}
+
+GuideMeasurement guide_measure_full(
+    GuideState& state, const GuideContext& context, std::span<const CameraMatches> cams,
+    std::span<const std::optional<astrometry::TrackingReference>> references, GuideIteration& gi) {
+  for (std::size_t k = 0; k < cams.size(); ++k) {
+    const CameraMatches& c = cams[k];
+    gi.field.cameras.push_back(c.solution);
+    if (!c.solution.solved) continue;
+    state.camera_wcs[c.index] = c.wcs;
+    if (!state.camera_reference[c.index] && c.wcs && k < references.size())
+      state.camera_reference[c.index] = references[k];
+  }
+  int n_pairs = 0;
+  GuideMeasurement m;
+  const control::GuideSolution* last = state.last_full_fit ? &*state.last_full_fit : nullptr;
+  auto sol = fit_guide(context.placements, cams, *state.reference_wcs, state.ref, last, &n_pairs,
+                       &m.rotation_fitted);
+  if (n_pairs < context.options.min_pairs) {
+    gi.note += fmt::format("stars lost ({} matched): corrections paused; ", n_pairs);
+    for (const auto& c : cams)
+      if (!c.solution.solved && !c.solution.reason.empty())
+        gi.note += c.solution.camera + ": " + c.solution.reason + "; ";
+    return m;
+  }
+  if (!sol) {
+    gi.note += "guide fit: " + sol.error().message + "; ";
+    return m;
+  }
+  m.measured = true;
+  // Errors as target - measured (the correction's sign). One camera measures no PA.
+  m.ra_arcsec = -sol->ra_error_arcsec;
+  m.dec_arcsec = -sol->dec_error_arcsec;
+  m.pa_deg = m.rotation_fitted ? sol->pa_error.deg() : 0.0;
+  if (m.rotation_fitted) state.last_full_fit = *sol;
+  const astrometry::Wcs& rw = *state.reference_wcs;
+  gi.scale_arcsec_per_px = rw.scale_arcsec_per_px() / sol->scale;
+  gi.field.solved = true;
+  gi.field.pointing = sol->measured_pointing;
+  gi.field.pa_deg = core::Angle::from_deg(rw.position_angle().deg() + m.pa_deg).wrap_0_360().deg();
+  gi.field.n_matched = sol->n_used;
+  gi.field.rms_arcsec = sol->rms_arcsec;
+  gi.field.scale_arcsec_per_px = gi.scale_arcsec_per_px;
+  return m;
+}
+
+GuideMeasurement guide_measure_paper(const GuideState& state, const GuideContext& context,
+                                     std::span<const CameraMatches> cams, GuideIteration& gi) {
+  GuideMeasurement m;
+  double sx = 0, sz = 0;
+  int n_ok = 0;
+  for (const auto& reg : state.registered) {
+    auto c = std::find_if(cams.begin(), cams.end(),
+                          [&](const CameraMatches& cm) { return cm.index == reg.camera; });
+    if (c == cams.end()) continue;
+    auto shift = paper_shift(reg, *c, context);
+    if (!shift) continue;
+    sx += (*shift)[0];
+    sz += (*shift)[1];
+    ++n_ok;
+  }
+  if (n_ok == 0) {
+    gi.note += "stars lost or flux changed: corrections paused; ";
+    return m;
+  }
+  // The stars moved by (sx, sz): the pointing moved by minus their sky vector (Note 2).
+  auto d = control::pixel_to_sky_offset({sx / n_ok, sz / n_ok}, state.full_frame_orientation);
+  if (!d) return m;
+  m.measured = true;
+  // target - pointing = the registration's error + the star motion's sky vector.
+  m.ra_arcsec = state.registration_error[0] + d->ra_arcsec;
+  m.dec_arcsec = state.registration_error[1] + d->dec_arcsec;
+  if (std::hypot(m.ra_arcsec, m.dec_arcsec) / state.full_frame_orientation.scale_arcsec_per_px <=
+      context.thresholds.min_correction_px)
+    gi.note += "below the correction threshold; ";
+  return m;
+}
+
+void guide_record(GuideState& state, const GuideMeasurement& m, GuideMode mode,
+                  bool reference_frame, GuideIteration& gi) {
+  gi.measured = m.measured;
+  gi.error_ra_arcsec = m.ra_arcsec;
+  gi.error_dec_arcsec = m.dec_arcsec;
+  gi.error_pa_deg = m.pa_deg;
+  if (!m.measured) return;
+  state.errors_ra.push_back(m.ra_arcsec);
+  state.errors_dec.push_back(m.dec_arcsec);
+  if (mode == GuideMode::kFull && !reference_frame) state.errors_pa.push_back(m.pa_deg);
+  ++state.summary.measured;
+}
+
+namespace {
+
+// The error expected at the next frame's middle without a correction (drift feed-forward).
+std::array<double, 2> predict_next(GuideState& state, const GuideContext& context,
+                                   const GuideMeasurement& m, core::TimePoint frame_start,
+                                   core::TimePoint now) {
+  const core::TimePoint mid = after(frame_start, 0.5 * state.exptime_s);
+  const auto last_mid = state.drift.last_measured_at();
+  const double cycle_s = last_mid ? std::chrono::duration<double>(mid - *last_mid).count() : 0;
+  state.drift.measured(mid, m.ra_arcsec, m.dec_arcsec);
+  // The next frame's middle: a cycle on, or (no cycle yet) after the offset's settling and half
+  // an exposure.
+  const core::TimePoint next_mid =
+      cycle_s > context.options.min_cycle_s
+          ? mid + actor::seconds(cycle_s)
+          : now + actor::seconds(context.options.first_cycle_settle_s + 0.5 * state.exptime_s);
+  return state.drift.predict(next_mid);
+}
+
+}  // namespace
+
+GuidePlan guide_plan(GuideState& state, const GuideContext& context, const GuideRequest& request,
+                     const GuideMeasurement& m, core::TimePoint frame_start, core::TimePoint now,
+                     bool corrections_enabled) {
+  GuidePlan plan;
+  if (!m.measured) return plan;
+  const auto predicted = predict_next(state, context, m, frame_start, now);
+  const double e_tot = std::hypot(m.ra_arcsec, m.dec_arcsec);
+  if (request.mode == GuideMode::kFull && e_tot > request.revert_threshold_arcsec) {
+    plan.revert = true;
+    plan.note = fmt::format("error {:.2f}\" exceeds {:.1f}\": reverting to acquisition; ", e_tot,
+                            request.revert_threshold_arcsec);
+    return plan;
+  }
+  if (!request.apply_corrections || !corrections_enabled) return plan;
+  const bool paper_small = request.mode == GuideMode::kPaper &&
+                           e_tot / state.full_frame_orientation.scale_arcsec_per_px <=
+                               context.thresholds.min_correction_px;
+  const double dt =
+      state.last_correction == core::TimePoint{}
+          ? 0.0
+          : std::chrono::duration<double>(frame_start - state.last_correction).count();
+  if (!paper_small) {
+    auto cra = state.pid_ra.update(predicted[0], dt);
+    auto cdec = state.pid_dec.update(predicted[1], dt);
+    if (cra && cdec) {
+      plan.send_offset = true;
+      plan.ra_arcsec = *cra;
+      plan.dec_arcsec = *cdec;
+      state.last_correction = frame_start;
+    }
+  }
+  if (request.mode == GuideMode::kFull && context.has_kmirror &&
+      std::abs(m.pa_deg) > request.pa_deadband_deg && frame_start >= state.pa_settled_at) {
+    auto crot = state.pid_rot.update(m.pa_deg, dt);
+    if (crot) {
+      plan.send_pa = true;
+      plan.pa_deg = *crot;
+    }
+  }
+  return plan;
+}
+
+void guide_offset_applied(GuideState& state, const GuidePlan& plan, const core::Status& status,
+                          double axis0_arcsec, double axis1_arcsec, GuideIteration& gi) {
+  if (!status) {
+    gi.note += "mount offset: " + status.error().message + "; ";
+    return;
+  }
+  gi.corrected = true;
+  gi.correction_ra_arcsec = plan.ra_arcsec;
+  gi.correction_dec_arcsec = plan.dec_arcsec;
+  state.drift.corrected(plan.ra_arcsec, plan.dec_arcsec);
+  gi.correction_axis0_arcsec = axis0_arcsec;
+  gi.correction_axis1_arcsec = axis1_arcsec;
+}
+
+void guide_pa_applied(GuideState& state, const core::Result<double>& applied_deg,
+                      core::TimePoint now, double kmirror_settle_s, GuideIteration& gi) {
+  if (!applied_deg) {
+    gi.note += "K-mirror: " + applied_deg.error().message + "; ";
+    return;
+  }
+  gi.correction_pa_deg = *applied_deg;
+  state.pa_settled_at = now + actor::seconds(kmirror_settle_s);
+}
+
+GuideSummary guide_summary(const GuideState& state) {
+  GuideSummary s = state.summary;
+  s.rms_ra_arcsec = rms(state.errors_ra);
+  s.rms_dec_arcsec = rms(state.errors_dec);
+  s.rms_pa_deg = rms(state.errors_pa);
+  return s;
+}
+
+}  // namespace lvmagp::agp

@@ -1,0 +1,442 @@
+// The guide loop's and the acquisition's rules, one test each, on the pure steps of
+// agp/guide.hpp and agp/acquisition.hpp (no devices, no clock: frames are hand-made matches).
+#include "agp/guide.hpp"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+namespace {
+
+using namespace lvmagp;
+using agp::CameraMatches;
+using agp::GuideMeasurement;
+using agp::GuideMode;
+using agp::GuideRequest;
+using agp::GuideState;
+
+const core::TimePoint kT0 = core::TimePoint{} + std::chrono::hours(500000);
+
+core::TimePoint at(double s) {
+  return kT0 + std::chrono::duration_cast<core::Duration>(std::chrono::duration<double>(s));
+}
+
+core::SkyPosition sky(double ra, double dec) {
+  return {core::Angle::from_deg(ra), core::Angle::from_deg(dec)};
+}
+
+struct Loop {
+  std::vector<optics::CameraPlacement> placements{*optics::lvm_camera_placement("sci", "east"),
+                                                  *optics::lvm_camera_placement("sci", "west")};
+  GuideRequest request;
+  agp::GuideContext context;
+  std::optional<GuideState> state;
+
+  explicit Loop(GuideMode mode = GuideMode::kFull) {
+    request.target = sky(83.8, -5.4);
+    request.mode = mode;
+    context.placements = placements;
+    context.has_kmirror = true;
+    state.emplace(request, context.options, std::array<double, 2>{2501.0, 1001.0},
+                  placements.size());
+    state->need_acquire = false;
+    state->have_reference = true;
+    state->full_frame_orientation.scale_arcsec_per_px = 1.0;
+  }
+  GuideMeasurement measured(double ra, double dec, double pa = 0.0) const {
+    GuideMeasurement m;
+    m.measured = true;
+    m.ra_arcsec = ra;
+    m.dec_arcsec = dec;
+    m.pa_deg = pa;
+    m.rotation_fitted = true;
+    return m;
+  }
+  agp::GuidePlan plan(const GuideMeasurement& m, double frame_start_s, double now_s,
+                      bool corrections = true) {
+    return agp::guide_plan(*state, context, request, m, at(frame_start_s), at(now_s), corrections);
+  }
+};
+
+TEST(GuideSteps, AnErrorAboveTheRevertThresholdReacquiresAndSendsNothing) {
+  Loop loop;
+  const auto over = loop.plan(loop.measured(1.5, 1.5), 0, 5);  // 2.12" > 2"
+  EXPECT_TRUE(over.revert);
+  EXPECT_FALSE(over.send_offset);
+  EXPECT_FALSE(over.send_pa);
+  EXPECT_NE(over.note.find("reverting to acquisition"), std::string::npos);
+  Loop under;
+  const auto ok = under.plan(under.measured(1.4, 1.4), 0, 5);  // 1.98"
+  EXPECT_FALSE(ok.revert);
+  EXPECT_TRUE(ok.send_offset);
+}
+
+TEST(GuideSteps, PaperModeNeverRevertsAndSkipsCorrectionsBelowTheThreshold) {
+  Loop loop(GuideMode::kPaper);
+  const auto big = loop.plan(loop.measured(10.0, 0.0), 0, 5);
+  EXPECT_FALSE(big.revert);
+  EXPECT_TRUE(big.send_offset);
+  Loop small(GuideMode::kPaper);
+  // 0.2" at 1"/px is below min_correction_px 0.3: no offset, and the PID keeps no history.
+  const auto s = small.plan(small.measured(0.2, 0.0), 0, 5);
+  EXPECT_FALSE(s.send_offset);
+  EXPECT_FALSE(small.state->pid_ra.has_previous());
+}
+
+TEST(GuideSteps, TheCorrectionIsTheGainTimesTheErrorLedToTheNextFrame) {
+  Loop loop;
+  agp::AcquisitionResult acq;
+  acq.drift_arcsec_per_s = std::array<double, 2>{0.1, -0.05};
+  agp::guide_acquired(*loop.state, acq);
+  // Frame 0-5 s: mid 2.5 s. No cycle yet: the next frame's middle is now (5 s) + 1 s settling +
+  // 2.5 s, 6 s after this one's; Kp 0.99.
+  const auto p = loop.plan(loop.measured(1.0, 0.5), 0, 5);
+  ASSERT_TRUE(p.send_offset);
+  EXPECT_NEAR(p.ra_arcsec, 0.99 * (1.0 + 0.1 * 6.0), 1e-9);
+  EXPECT_NEAR(p.dec_arcsec, 0.99 * (0.5 - 0.05 * 6.0), 1e-9);
+  agp::GuideIteration gi;
+  agp::guide_offset_applied(*loop.state, p, core::ok(), 0, 0, gi);
+  EXPECT_TRUE(gi.corrected);
+  // Next frame 5.5-10.5 s: a cycle of 5.5 s is known; the drift estimator subtracts the sent
+  // correction from its pair: measured (0.2, 0) after sending p leaves a velocity smoothed at 0.3.
+  const auto q = loop.plan(loop.measured(0.2, 0.0), 5.5, 10.5);
+  ASSERT_TRUE(q.send_offset);
+  const double v_pair = (0.2 - (1.0 - p.ra_arcsec)) / 5.5;
+  const double v = 0.7 * 0.1 + 0.3 * v_pair;
+  EXPECT_NEAR(q.ra_arcsec, 0.99 * (0.2 + v * 5.5), 1e-9);
+}
+
+TEST(GuideSteps, ThePaIsCorrectedAboveTheDeadbandOnlyOnceTheLastTurnSettled) {
+  Loop loop;
+  loop.request.pa_deadband_deg = 0.002;
+  EXPECT_FALSE(loop.plan(loop.measured(0.1, 0.1, 0.0015), 0, 5).send_pa);
+  const auto p = loop.plan(loop.measured(0.1, 0.1, 0.01), 5.5, 10.5);
+  ASSERT_TRUE(p.send_pa);
+  EXPECT_NEAR(p.pa_deg, 0.9 * 0.01, 1e-12);  // rotation Kp 0.9, no integral
+  agp::GuideIteration gi;
+  agp::guide_pa_applied(*loop.state, core::Result<double>(-p.pa_deg), at(10.6), 4.0, gi);
+  EXPECT_DOUBLE_EQ(gi.correction_pa_deg, -p.pa_deg);
+  // A frame started before 14.6 s still sees the old PA error: no second turn.
+  EXPECT_FALSE(loop.plan(loop.measured(0.1, 0.1, 0.01), 11.0, 16.0).send_pa);
+  EXPECT_TRUE(loop.plan(loop.measured(0.1, 0.1, 0.01), 16.5, 21.5).send_pa);
+  // Without a K-mirror (spec) the PA is never corrected.
+  Loop spec;
+  spec.context.has_kmirror = false;
+  EXPECT_FALSE(spec.plan(spec.measured(0.1, 0.1, 0.05), 0, 5).send_pa);
+}
+
+TEST(GuideSteps, CorrectionsOffMeasureButSendNothing) {
+  Loop loop;
+  const auto p = loop.plan(loop.measured(1.0, 1.0, 0.05), 0, 5, false);
+  EXPECT_FALSE(p.send_offset);
+  EXPECT_FALSE(p.send_pa);
+  EXPECT_FALSE(p.revert);
+  loop.request.apply_corrections = false;
+  EXPECT_FALSE(loop.plan(loop.measured(1.0, 1.0), 5.5, 10.5).send_offset);
+  EXPECT_FALSE(loop.plan(GuideMeasurement{}, 11, 16).send_offset);  // unmeasured: nothing
+}
+
+TEST(GuideSteps, AMidGuideOffsetMovesTargetPixelAndPaAndReacquires) {
+  Loop loop;
+  agp::GuideOffset o;
+  o.ra_arcsec = 10.0;
+  o.dec_arcsec = -4.0;
+  o.pa_arcsec = 36.0;
+  o.dx_px = 3.0;
+  o.dy_px = -2.0;
+  const auto before = loop.state->target;
+  agp::guide_take_offset(*loop.state, o);
+  const auto moved = agp::sky_error_arcsec(loop.state->target, before);
+  EXPECT_NEAR(moved[0], 10.0, 1e-6);
+  EXPECT_NEAR(moved[1], -4.0, 1e-6);
+  EXPECT_DOUBLE_EQ(loop.state->ref[0], 2504.0);
+  EXPECT_DOUBLE_EQ(loop.state->ref[1], 999.0);
+  EXPECT_NEAR(loop.state->wanted_pa_deg, 0.01, 1e-12);
+  EXPECT_TRUE(loop.state->need_acquire);
+  EXPECT_FALSE(loop.state->have_reference);
+  Loop pixel;
+  agp::guide_take_pixel(*pixel.state, {2400.0, 1100.0});
+  EXPECT_TRUE(pixel.state->need_acquire);
+  EXPECT_DOUBLE_EQ(pixel.state->ref[0], 2400.0);
+}
+
+TEST(GuideSteps, AReacquisitionStartsWhereTheMountPointsWithTheLooseTolerances) {
+  Loop loop;
+  auto first = agp::guide_reacquire_request(*loop.state, loop.request, loop.context.options);
+  EXPECT_TRUE(first.slew);
+  EXPECT_DOUBLE_EQ(first.tolerance_arcsec, 0.0);  // the config's
+  loop.state->summary.iterations = 12;
+  auto again = agp::guide_reacquire_request(*loop.state, loop.request, loop.context.options);
+  EXPECT_FALSE(again.slew);
+  EXPECT_DOUBLE_EQ(again.tolerance_arcsec, 1.0);  // half the 2" revert threshold
+  EXPECT_DOUBLE_EQ(again.pa_tolerance_deg, 0.12);
+  EXPECT_EQ(again.max_iterations, 2);
+  agp::guide_acquired(*loop.state, agp::AcquisitionResult{});
+  EXPECT_EQ(loop.state->summary.reacquisitions, 1u);
+  EXPECT_FALSE(loop.state->have_reference);
+  EXPECT_FALSE(loop.state->drift.last_measured_at());
+}
+
+TEST(GuideSteps, AnUnsolvedReferenceGrowsTheExposureUpToItsLimit) {
+  Loop loop;
+  loop.state->have_reference = false;
+  agp::FieldSolution unsolved;
+  unsolved.reason = "clouds";
+  std::vector<double> seen;
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_FALSE(
+        agp::guide_set_reference(*loop.state, loop.context, loop.request, unsolved, {}, {}, {}));
+    seen.push_back(loop.state->exptime_s);
+  }
+  EXPECT_EQ(seen, (std::vector<double>{7.5, 11.25, 16.875, 18.0, 18.0}));
+  EXPECT_FALSE(loop.state->have_reference);
+}
+
+TEST(GuideSteps, TheLoopEndsOnItsIterationOrTimeLimit) {
+  GuideRequest r;
+  EXPECT_FALSE(agp::guide_end_reason(r, 1000, 1e6));
+  r.max_iterations = 3;
+  EXPECT_FALSE(agp::guide_end_reason(r, 3, 0));
+  EXPECT_EQ(agp::guide_end_reason(r, 4, 0), "max iterations");
+  r.max_iterations = 0;
+  r.duration_s = 60;
+  EXPECT_FALSE(agp::guide_end_reason(r, 10, 59.9));
+  EXPECT_EQ(agp::guide_end_reason(r, 10, 60.0), "duration");
+}
+
+TEST(GuideSteps, ACameraWithoutATrackingReferenceIsSolvedAfresh) {
+  Loop loop;
+  loop.state->camera_wcs[0] =
+      *astrometry::Wcs::from_pointing(sky(10, 10), 800, 550, 1.0, core::Angle::from_deg(0), 1);
+  loop.state->camera_reference[0] = astrometry::TrackingReference{};
+  loop.state->camera_wcs[1] = loop.state->camera_wcs[0];
+  EXPECT_FALSE(agp::guide_solve_afresh(*loop.state, GuideMode::kFull, 0));
+  EXPECT_TRUE(agp::guide_solve_afresh(*loop.state, GuideMode::kFull, 1));
+  EXPECT_FALSE(agp::guide_solve_afresh(*loop.state, GuideMode::kPaper, 1));
+  loop.state->have_reference = false;
+  EXPECT_TRUE(agp::guide_solve_afresh(*loop.state, GuideMode::kFull, 0));
+}
+
+// Matches of a camera whose stars are where `truth` (a full-frame WCS) puts the catalog.
+CameraMatches camera_seeing(const optics::CameraPlacement& p, int index,
+                            const astrometry::Wcs& truth, int n) {
+  CameraMatches c;
+  c.index = index;
+  c.solution.camera = p.camera;
+  c.solution.solved = true;
+  for (int k = 0; k < n; ++k) {
+    const double x = 100.0 + 1400.0 * ((k * 37) % n) / n, y = 80.0 + 900.0 * ((k * 53) % n) / n;
+    const auto ff = optics::camera_to_full_frame(p, x, y);
+    const auto s = *truth.pixel_to_sky(ff[0], ff[1]);
+    astrometry::StarMatch m;
+    m.x_px = x;
+    m.y_px = y;
+    m.ra_deg = s.ra.deg();
+    m.dec_deg = s.dec.deg();
+    c.matches.push_back(m);
+  }
+  return c;
+}
+
+TEST(GuideSteps, FullModeMeasuresTheHandPlacedPointingAndPa) {
+  Loop loop;
+  const std::array<double, 2> ref = loop.state->ref;
+  loop.state->reference_wcs = *astrometry::Wcs::from_pointing(loop.request.target, ref[0], ref[1],
+                                                              1.009, core::Angle::from_deg(0.0), 1);
+  // The telescope points 1.2" east and 0.7" south of the target, its field turned by 0.01 deg.
+  const auto pointing = agp::shifted(loop.request.target, 1.2, -0.7);
+  const auto truth = *astrometry::Wcs::from_pointing(pointing, ref[0], ref[1], 1.009,
+                                                     core::Angle::from_deg(0.01), 1);
+  std::vector<CameraMatches> cams{camera_seeing(loop.placements[0], 0, truth, 12),
+                                  camera_seeing(loop.placements[1], 1, truth, 12)};
+  agp::GuideIteration gi;
+  const auto m = agp::guide_measure_full(*loop.state, loop.context, cams, {}, gi);
+  ASSERT_TRUE(m.measured) << gi.note;
+  const auto want = agp::sky_error_arcsec(loop.request.target, pointing);
+  EXPECT_NEAR(m.ra_arcsec, want[0], 0.01);
+  EXPECT_NEAR(m.dec_arcsec, want[1], 0.01);
+  EXPECT_TRUE(m.rotation_fitted);
+  EXPECT_NEAR(std::abs(m.pa_deg), 0.01, 1e-4);
+  EXPECT_TRUE(loop.state->last_full_fit);
+  // One camera of two: translation only, at the held rotation; still the same pointing.
+  cams[1].solution.solved = false;
+  agp::GuideIteration one;
+  const auto m1 = agp::guide_measure_full(*loop.state, loop.context, cams, {}, one);
+  ASSERT_TRUE(m1.measured) << one.note;
+  EXPECT_FALSE(m1.rotation_fitted);
+  EXPECT_EQ(m1.pa_deg, 0.0);
+  EXPECT_NEAR(m1.ra_arcsec, want[0], 0.05);
+  EXPECT_NEAR(m1.dec_arcsec, want[1], 0.05);
+}
+
+TEST(GuideSteps, FullModeWithFewerPairsThanTheMinimumPausesTheCorrections) {
+  Loop loop;
+  const std::array<double, 2> ref = loop.state->ref;
+  loop.state->reference_wcs = *astrometry::Wcs::from_pointing(loop.request.target, ref[0], ref[1],
+                                                              1.009, core::Angle::from_deg(0.0), 1);
+  std::vector<CameraMatches> cams{
+      camera_seeing(loop.placements[0], 0, *loop.state->reference_wcs, 3),
+      camera_seeing(loop.placements[1], 1, *loop.state->reference_wcs, 2)};
+  agp::GuideIteration gi;
+  EXPECT_FALSE(agp::guide_measure_full(*loop.state, loop.context, cams, {}, gi).measured);
+  EXPECT_NE(gi.note.find("stars lost (5 matched)"), std::string::npos) << gi.note;
+  loop.context.options.min_pairs = 5;
+  agp::GuideIteration gi5;
+  EXPECT_TRUE(agp::guide_measure_full(*loop.state, loop.context, cams, {}, gi5).measured);
+}
+
+TEST(GuideSteps, PaperModeMeasuresTheTriangleShiftAndRejectsAFluxChange) {
+  Loop loop(GuideMode::kPaper);
+  loop.state->registration_error = {0.3, -0.2};
+  loop.state->full_frame_orientation.scale_arcsec_per_px = 1.0;
+  loop.state->full_frame_orientation.pa = core::Angle::from_deg(0.0);
+  loop.state->full_frame_orientation.parity = 1;
+  loop.state->registered = {{0, {{500, 400, 1000}, {700, 600, 800}, {900, 300, 1200}}}};
+  const auto& p = loop.placements[0];
+  // The stars moved by (2, -1) camera pixels.
+  CameraMatches c;
+  c.index = 0;
+  for (const auto& s : loop.state->registered[0].stars)
+    c.stars.push_back({s.x_px + 2.0, s.y_px - 1.0, s.flux_adu * 1.1});
+  agp::GuideIteration gi;
+  const auto m = agp::guide_measure_paper(*loop.state, loop.context, std::span(&c, 1), gi);
+  ASSERT_TRUE(m.measured) << gi.note;
+  const auto a = optics::camera_to_full_frame(p, 0, 0), b = optics::camera_to_full_frame(p, 2, -1);
+  const auto d =
+      *control::pixel_to_sky_offset({b[0] - a[0], b[1] - a[1]}, loop.state->full_frame_orientation);
+  EXPECT_NEAR(m.ra_arcsec, 0.3 + d.ra_arcsec, 1e-9);
+  EXPECT_NEAR(m.dec_arcsec, -0.2 + d.dec_arcsec, 1e-9);
+  EXPECT_NEAR(std::hypot(m.ra_arcsec - 0.3, m.dec_arcsec + 0.2), std::sqrt(5.0), 1e-6);
+  c.stars[1].flux = 800 * 1.5;  // 50 % brighter: not the same star
+  agp::GuideIteration lost;
+  EXPECT_FALSE(
+      agp::guide_measure_paper(*loop.state, loop.context, std::span(&c, 1), lost).measured);
+  EXPECT_NE(lost.note.find("flux changed"), std::string::npos);
+}
+
+TEST(GuideSteps, TheSummaryIsTheRmsOfTheMeasuredErrors) {
+  Loop loop;
+  agp::GuideIteration gi;
+  agp::guide_record(*loop.state, loop.measured(3.0, 0.0, 0.02), GuideMode::kFull, true, gi);
+  agp::guide_record(*loop.state, loop.measured(-4.0, 1.0, 0.01), GuideMode::kFull, false, gi);
+  agp::guide_record(*loop.state, GuideMeasurement{}, GuideMode::kFull, false, gi);
+  const auto s = agp::guide_summary(*loop.state);
+  EXPECT_EQ(s.measured, 2u);
+  EXPECT_NEAR(s.rms_ra_arcsec, std::sqrt(12.5), 1e-12);
+  EXPECT_NEAR(s.rms_dec_arcsec, std::sqrt(0.5), 1e-12);
+  EXPECT_NEAR(s.rms_pa_deg, 0.01, 1e-12);  // the reference frame measures no PA
+}
+
+TEST(GuideSteps, LoopOptionsValidateNamesTheField) {
+  agp::GuideLoopOptions o;
+  EXPECT_TRUE(o.validate());
+  o.min_pairs = 2;
+  EXPECT_NE(o.validate().error().message.find("min_pairs"), std::string::npos);
+  o = {};
+  o.exptime_growth = 0.5;
+  EXPECT_NE(o.validate().error().message.find("exptime_growth"), std::string::npos);
+  o = {};
+  o.reacquire_max_iterations = 0;
+  EXPECT_NE(o.validate().error().message.find("reacquire_max_iterations"), std::string::npos);
+}
+
+// --- acquisition ---
+
+struct Acq {
+  agp::AcquireRequest request;
+  agp::AcquisitionOptions options;
+  agp::AcquisitionState state{options.drift};
+  Acq() { request.target = sky(120.0, -30.0); }
+  agp::AcquisitionStep step_at(double t_s, double east, double north, double pa = 0.0) const {
+    agp::AcquisitionStep s;
+    s.field.solved = true;
+    s.field.time = at(t_s);
+    s.field.pointing = agp::shifted(request.target, -east, -north);
+    s.field.pa_deg = core::Angle::from_deg(request.pa_deg + pa).wrap_0_360().deg();
+    return s;
+  }
+};
+
+TEST(AcquisitionSteps, CorrectsAfterTheDriftExposuresAndEndsWithinTolerance) {
+  Acq a;
+  auto s1 = a.step_at(0, 30.0, -20.0);
+  auto v1 = agp::acquisition_judge(a.state, s1, a.request, a.options, 1.0, true);
+  // (The step is shifted on the target's tangent plane, the error read on the pointing's.)
+  EXPECT_NEAR(s1.error_ra_arcsec, 30.0, 0.01);
+  EXPECT_NEAR(s1.error_dec_arcsec, -20.0, 0.01);
+  EXPECT_FALSE(v1.last);
+  EXPECT_FALSE(v1.correct);  // one of drift_exposures = 2
+  auto s2 = a.step_at(6, 30.6, -20.0);
+  auto v2 = agp::acquisition_judge(a.state, s2, a.request, a.options, 1.0, true);
+  EXPECT_TRUE(v2.correct);
+  EXPECT_FALSE(v2.correct_pa);
+  // The lead: the fit's error at the next exposure's middle, 1 s settling + 2.5 s after now;
+  // between the two exposures the error grew by 0.1"/s east.
+  const auto off = agp::acquisition_plan_offset(a.state, a.request, a.options, at(11), 0);
+  ASSERT_TRUE(off);
+  EXPECT_GT((*off)[0], 30.6);
+  EXPECT_LT((*off)[0], 30.6 + 0.1 * (14.5 - 8.5) + 0.05);
+  agp::acquisition_offset_sent(a.state, *off);
+  agp::acquisition_corrected(a.state, s2, *off);
+  EXPECT_EQ(a.state.result.corrections, 1);
+  EXPECT_EQ(a.state.solved_here, 0);
+  // After the offset the fit expects the error it left: a top-up below 0.02" is not sent.
+  EXPECT_FALSE(agp::acquisition_plan_offset(a.state, a.request, a.options, at(11), 1));
+  auto s3 = a.step_at(12, 0.3, 0.2);
+  auto v3 = agp::acquisition_judge(a.state, s3, a.request, a.options, 1.0, true);
+  EXPECT_TRUE(v3.last);
+  EXPECT_TRUE(a.state.result.converged);
+  EXPECT_NEAR(a.state.result.final_error_arcsec, std::hypot(0.3, 0.2), 1e-4);
+}
+
+TEST(AcquisitionSteps, APaErrorIsCorrectedOnlyWithAKMirrorAndNotConvergedWithout) {
+  Acq a;
+  a.request.drift_exposures = 1;
+  auto s = a.step_at(0, 0.1, 0.1, 0.05);
+  auto v = agp::acquisition_judge(a.state, s, a.request, a.options, 1.0, true);
+  EXPECT_FALSE(a.state.result.converged);  // position fine, PA 0.05 > 0.012
+  EXPECT_TRUE(v.correct_pa);
+  Acq b;
+  b.request.drift_exposures = 1;
+  auto t = b.step_at(0, 0.1, 0.1, 0.05);
+  auto w = agp::acquisition_judge(b.state, t, b.request, b.options, 1.0, false);
+  EXPECT_TRUE(b.state.result.converged);
+  EXPECT_TRUE(w.last);
+  EXPECT_FALSE(w.correct_pa);
+}
+
+TEST(AcquisitionSteps, UnsolvedFramesInARowEndItWithoutCostingACorrection) {
+  Acq a;
+  agp::AcquisitionStep unsolved;
+  EXPECT_FALSE(agp::acquisition_judge(a.state, unsolved, a.request, a.options, 1, true).last);
+  EXPECT_FALSE(agp::acquisition_judge(a.state, unsolved, a.request, a.options, 1, true).last);
+  auto v = agp::acquisition_judge(a.state, unsolved, a.request, a.options, 1, true);
+  EXPECT_TRUE(v.last);
+  EXPECT_FALSE(v.correct);
+  EXPECT_EQ(a.state.result.corrections, 0);
+  // A solved frame between resets the count.
+  Acq b;
+  agp::acquisition_judge(b.state, unsolved, b.request, b.options, 1, true);
+  agp::acquisition_judge(b.state, unsolved, b.request, b.options, 1, true);
+  auto solved = b.step_at(10, 20, 0);
+  agp::acquisition_judge(b.state, solved, b.request, b.options, 1, true);
+  EXPECT_FALSE(agp::acquisition_judge(b.state, unsolved, b.request, b.options, 1, true).last);
+}
+
+TEST(AcquisitionSteps, OutOfCorrectionsIsTheLastStep) {
+  Acq a;
+  a.request.max_iterations = 1;
+  a.request.drift_exposures = 1;
+  auto s = a.step_at(0, 10, 0);
+  auto v = agp::acquisition_judge(a.state, s, a.request, a.options, 1, true);
+  ASSERT_TRUE(v.correct);
+  agp::acquisition_corrected(a.state, s, {10, 0});
+  auto s2 = a.step_at(7, 5, 0);
+  auto v2 = agp::acquisition_judge(a.state, s2, a.request, a.options, 1, true);
+  EXPECT_TRUE(v2.last);
+  EXPECT_FALSE(v2.correct);
+  EXPECT_FALSE(a.state.result.converged);
+  EXPECT_EQ(s2.iteration, 1);
+}
+
+}  // namespace
