@@ -10,7 +10,6 @@
 
 #include "agp/unit_impl.hpp"
 #include "astrometry/fit_tan.hpp"
-#include "image/daofind.hpp"
 
 // GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
@@ -375,28 +374,14 @@ core::Result<std::vector<astrometry::ImageStar>> UnitImpl::detect(const image::I
                                                                   const image::Mask* m,
                                                                   int* n_detected,
                                                                   bool blind_solve) const {
-  const auto& fo = options.find_stars;
-  auto bkg = image::estimate_background(img, fo.background, m);
-  if (!bkg) return tl::unexpected(bkg.error());
-  image::DaofindOptions dao = fo.daofind;
-  if (blind_solve) dao.sharp_hi = std::max(dao.sharp_hi, options.solve_sharp_hi);
-  image::DaofindDetector det(dao);
-  auto list = det.detect(img, *bkg, m);
+  image::FindStarsOptions fo = options.find_stars;
+  if (blind_solve) fo.daofind.sharp_hi = std::max(fo.daofind.sharp_hi, options.solve_sharp_hi);
+  auto list = image::find_sources(img, fo, m);
   if (!list) return tl::unexpected(list.error());
   std::vector<astrometry::ImageStar> stars;
-  stars.reserve(list->stars.size());
-  const double edge = fo.select.edge_px;
-  for (const auto& d : list->stars) {
-    if (d.peak_adu >= fo.select.saturation_adu) continue;
-    if (d.x_px < edge || d.y_px < edge || d.x_px > img.width() - edge ||
-        d.y_px > img.height() - edge)
-      continue;
-    if ((d.flags & image::kDetectionMasked) != 0) continue;
-    stars.push_back({d.x_px, d.y_px, d.flux_adu});
-  }
-  std::sort(stars.begin(), stars.end(),
-            [](const auto& a, const auto& b) { return a.flux > b.flux; });
-  if (n_detected) *n_detected = static_cast<int>(list->stars.size());
+  stars.reserve(list->sources.size());
+  for (const auto& d : list->sources) stars.push_back({d.x_px, d.y_px, d.flux_adu});
+  if (n_detected) *n_detected = list->n_detected;
   return stars;
 }
 
@@ -495,7 +480,8 @@ CameraMatches UnitImpl::solve_camera(const devices::Frame& frame, const image::I
     return cm;
   }
   auto r = solver->solve(cm.stars, so);
-  if (r && !r->solved && options.solve_sharp_hi > options.find_stars.daofind.sharp_hi) {
+  if (r && !r->solved && options.find_stars.detector == image::DetectorKind::kDaofind &&
+      options.solve_sharp_hi > options.find_stars.daofind.sharp_hi) {
     // Unsolved: again with the undersampled stars of good seeing (UnitOptions::solve_sharp_hi).
     int n_wide = 0;
     auto wide = detect(img, m, &n_wide, true);

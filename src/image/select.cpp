@@ -286,20 +286,53 @@ std::string StarList::brief() const {
       selection.frame_fwhm_spread_px);
 }
 
+namespace {
+
+// Background and the detector of o.detector on one frame.
+core::Result<DetectionList> detect_all(const ImageF& image, const FindStarsOptions& o,
+                                       const Mask* mask, core::Result<Background>& bkg) {
+  bkg = estimate_background(image, o.background, mask);
+  if (!bkg) return tl::unexpected(bkg.error());
+  return o.detector == DetectorKind::kSep ? SepDetector(o.sep).detect(image, *bkg, mask)
+                                          : DaofindDetector(o.daofind).detect(image, *bkg, mask);
+}
+
+// The rules of the pre-selection that need no fit (SourceList).
+bool usable_source(const Detection& d, int w, int h, const SelectOptions& o) {
+  if (d.peak_adu >= o.saturation_adu) return false;
+  if (d.x_px < o.edge_px || d.y_px < o.edge_px || d.x_px > w - o.edge_px || d.y_px > h - o.edge_px)
+    return false;
+  return (d.flags & kDetectionMasked) == 0;
+}
+
+}  // namespace
+
+core::Result<SourceList> find_sources(const ImageF& image, const FindStarsOptions& o,
+                                      const Mask* mask) {
+  if (auto s = o.validate(); !s) return tl::unexpected(s.error());
+  core::Result<Background> bkg = tl::unexpected(core::Error{});
+  auto det = detect_all(image, o, mask, bkg);
+  if (!det) return tl::unexpected(det.error());
+  SourceList out;
+  out.n_detected = static_cast<int>(det->stars.size());
+  for (const Detection& d : det->stars)
+    if (usable_source(d, image.width(), image.height(), o.select)) out.sources.push_back(d);
+  std::stable_sort(out.sources.begin(), out.sources.end(),
+                   [](const Detection& a, const Detection& b) { return a.flux_adu > b.flux_adu; });
+  return out;
+}
+
 core::Result<StarList> find_stars(const ImageF& image, const FindStarsOptions& o,
                                   const Mask* mask) {
   if (auto s = o.validate(); !s) return tl::unexpected(s.error());
   StarList out;
   out.width = image.width();
   out.height = image.height();
-  auto bkg = estimate_background(image, o.background, mask);
-  if (!bkg) return tl::unexpected(bkg.error());
+  core::Result<Background> bkg = tl::unexpected(core::Error{});
+  core::Result<DetectionList> det = detect_all(image, o, mask, bkg);
+  if (!det) return tl::unexpected(det.error());
   out.background_adu = bkg->global_level_adu();
   out.background_rms_adu = bkg->global_rms_adu();
-  core::Result<DetectionList> det = o.detector == DetectorKind::kSep
-                                        ? SepDetector(o.sep).detect(image, *bkg, mask)
-                                        : DaofindDetector(o.daofind).detect(image, *bkg, mask);
-  if (!det) return tl::unexpected(det.error());
   out.detections = std::move(*det);
   out.n_detected = int(out.detections.stars.size());
   const auto& all = out.detections.stars;
@@ -311,8 +344,7 @@ core::Result<StarList> find_stars(const ImageF& image, const FindStarsOptions& o
   std::vector<int> cand;
   for (std::size_t k = 0; k < all.size(); ++k) {
     const Detection& d = all[k];
-    if (d.peak_adu > o.select.saturation_adu) continue;
-    if (near_edge(d.x_px, d.y_px, out.width, out.height, o.select.edge_px)) continue;
+    if (!usable_source(d, out.width, out.height, o.select)) continue;
     if (o.select.isolation_fwhm > 0 &&
         neighbours(tree, d.x_px, d.y_px, o.select.isolation_fwhm * guess) > 0)
       continue;

@@ -106,4 +106,16 @@ struct StarList {
 core::Result<StarList> find_stars(const ImageF& image, const FindStarsOptions& options,
                                   const Mask* mask = nullptr);
 
+// The detections a plate solver matches: find_stars' first stage (background, the detector of
+// options.detector) and its rules that need no fit: a raw peak at or above
+// select.saturation_adu, a centre within select.edge_px of the frame edge, a masked pixel in the
+// footprint. No isolation rule (a crowded star's centroid still matches), no cap; brightest
+// (detector flux) first. n_detected counts the detections before the rules.
+struct SourceList {
+  int n_detected = 0;
+  std::vector<Detection> sources;
+};
+core::Result<SourceList> find_sources(const ImageF& image, const FindStarsOptions& options,
+                                      const Mask* mask = nullptr);
+
 }  // namespace lvmagp::image

@@ -1,5 +1,6 @@
 #include "image/select.hpp"
 
+#include <array>
 #include <cmath>
 #include <random>
 
@@ -97,6 +98,44 @@ TEST(Select, PapersRulesOnAHandBuiltFrame) {
   EXPECT_TRUE(sel.selected.empty());
   stars[0].flags = kStarFitFailed;
   EXPECT_EQ(select_stars(stars, all, 400, 300, 3.0, {}).reasons[0], RejectReason::kNotMeasured);
+}
+
+// The solver's sources on the hand-built frame of the rules above, with either detector: every
+// star but the saturated one and the one 12 px from the edge, the crowded pair included (no
+// isolation rule), brightest first; a masked footprint drops its star.
+TEST(Select, SourcesKeepCrowdedStarsAndDropSaturatedEdgeAndMaskedOnes) {
+  const double sigma = 3.0 * test::kSigmaPerFwhm;
+  ImageD mean(400, 300, kSky);
+  const std::vector<std::array<double, 3>> kept{
+      {60.3, 60.2, 4000},    {160.4, 70.1, 8000},   {260.2, 60.7, 16000}, {80.6, 200.3, 32000},
+      {200.1, 220.4, 64000}, {300.0, 250.0, 30000}, {309.0, 250.0, 30000}};
+  for (const auto& p : kept) test::add_gaussian(mean, p[2], p[0], p[1], sigma);
+  test::add_gaussian(mean, 2.0e6, 330.2, 150.3, sigma);
+  test::add_gaussian(mean, 30000, 12.0, 150.0, sigma);
+  std::mt19937_64 rng(8);
+  const ImageF im = test::add_noise(mean, kGain, kReadNoise, rng);
+  for (auto kind : {DetectorKind::kDaofind, DetectorKind::kSep}) {
+    FindStarsOptions o;
+    o.detector = kind;
+    auto r = find_sources(im, o);
+    ASSERT_TRUE(r.has_value()) << r.error().brief();
+    auto found = [&](double x, double y) {
+      for (const auto& d : r->sources)
+        if (std::hypot(d.x_px - to_fits(x), d.y_px - to_fits(y)) < 1.5) return true;
+      return false;
+    };
+    for (const auto& p : kept) EXPECT_TRUE(found(p[0], p[1])) << p[0] << "," << p[1];
+    EXPECT_FALSE(found(330.2, 150.3));
+    EXPECT_FALSE(found(12.0, 150.0));
+    EXPECT_GE(r->n_detected, static_cast<int>(r->sources.size()));
+    for (std::size_t k = 1; k < r->sources.size(); ++k)
+      EXPECT_GE(r->sources[k - 1].flux_adu, r->sources[k].flux_adu);
+    Mask m(400, 300, 0);
+    m.at(199, 219) = 1;  // the 0-based pixel under the brightest kept star's centre
+    auto masked = find_sources(im, o, &m);
+    ASSERT_TRUE(masked.has_value());
+    EXPECT_EQ(masked->sources.size() + 1, r->sources.size());
+  }
 }
 
 // No stars is an answer: a flat noisy frame gives an empty, valid StarList with a NaN frame FWHM.
