@@ -7,6 +7,12 @@ foreach(file ${benches})
     lvmagp_bench(${lib} DEPENDS lvmagp_${lib})
   endif()
 endforeach()
+# The guider's and the instrument actors' benchmarks run over the simulated observatory.
+foreach(lib agp instruments)
+  if(TARGET ${lib}_bench)
+    target_link_libraries(${lib}_bench PRIVATE lvmagp_sim_devices)
+  endif()
+endforeach()
 # Detection benchmark (owner: image detection): links the renderer's library for LVM frames.
 if(TARGET lvmagp_sim)
   lvmagp_bench(detect DEPENDS lvmagp_image lvmagp_sim)

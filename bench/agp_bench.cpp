@@ -17,8 +17,8 @@
 #include "agp/unit_impl.hpp"
 #include "astrometry/catalog_synthetic.hpp"
 #include "core/observed.hpp"
-#include "devices/sim_drivers.hpp"
 #include "sim/truth.hpp"
+#include "sim_devices/sim_drivers.hpp"
 
 // GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
@@ -61,7 +61,7 @@ struct Setup {
     catalog = *astrometry::SyntheticCatalog::create({});
     obs = std::move(
         *sim::SimulatedObservatory::create(core::default_observatory_config(), {}, clock, catalog));
-    auto d = devices::make_sim_devices(*obs, ex, "sci");
+    auto d = sim_devices::make_sim_devices(*obs, ex, "sci");
     auto solver = astrometry::make_solver(astrometry::SolverBackend::kBuiltin, catalog);
     unit =
         std::move(*agp::TelescopeUnit::create(std::move(*d), obs->config(), ex, *solver, catalog));
@@ -203,7 +203,7 @@ void BM_AcquisitionSurvey(benchmark::State& state) {
     if (!wind) options.mount.wind_jitter_rms_arcsec = 0.0;
     auto obs = sim::SimulatedObservatory::create(core::default_observatory_config(), options, clock,
                                                  catalog);
-    auto d = devices::make_sim_devices(**obs, ex, "sci");
+    auto d = sim_devices::make_sim_devices(**obs, ex, "sci");
     auto timed = std::make_shared<TimedSolver>(
         *astrometry::make_solver(astrometry::SolverBackend::kBuiltin, catalog));
     auto unit = agp::TelescopeUnit::create(std::move(*d), (*obs)->config(), ex, timed, catalog);

@@ -28,8 +28,8 @@
 #include "astrometry/catalog.hpp"
 #include "core/clock.hpp"
 #include "core/config.hpp"
-#include "instruments/observatory_actors.hpp"
 #include "sim/observatory.hpp"
+#include "sim_devices/observatory_actors.hpp"
 
 namespace {
 
@@ -114,9 +114,9 @@ double observatory_load(benchmark::State& state, core::Clock& clock,
     state.SkipWithError(obs.error().message.c_str());
     return 0.0;
   }
-  instruments::ObservatoryActorsOptions ao;
+  sim_devices::ObservatoryActorsOptions ao;
   ao.data_dir = dir.string();
-  auto actors = instruments::ObservatoryActors::create(
+  auto actors = sim_devices::ObservatoryActors::create(
       **obs, ex,
       [&](const std::string& n) -> core::Result<std::unique_ptr<actor::Transport>> {
         return bus.connect(n);

@@ -72,13 +72,13 @@
 #include "core/site.hpp"
 #include "core/time.hpp"
 #include "devices/proxy_devices.hpp"
-#include "devices/sim_drivers.hpp"
 #include "lvmagp/actor_cli.hpp"
 #include "lvmagp/child_process.hpp"
 #include "lvmagp/commands.hpp"
 #include "lvmagp/demo_truth.hpp"
 #include "sim/observatory.hpp"
 #include "sim/truth.hpp"
+#include "sim_devices/sim_drivers.hpp"
 
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"  // GCC 12 false positive (asio frames)
@@ -831,7 +831,7 @@ int run_demo(const DemoOptions& o, Context& ctx) {
   d.config = d.obs->config();
   auto st = setup_telescopes(
       d, o, *t0,
-      [&d](const std::string& tel) { return devices::make_sim_devices(*d.obs, d.ex, tel); },
+      [&d](const std::string& tel) { return sim_devices::make_sim_devices(*d.obs, d.ex, tel); },
       [&d](const std::string& name) -> core::Result<std::unique_ptr<actor::Transport>> {
         return d.bus.connect(name);
       });

@@ -7,7 +7,7 @@
 //   lvmagp actor KIND --telescope T [--amqp URL] [--config FILE] [--speed X] [--data-dir DIR]
 //
 // `sim` starts lvm.<tel>.pwi, .foc, .km, .agcam and lvm.spec.fibsel for the chosen telescopes of
-// a SimulatedObservatory (instruments/observatory_actors.hpp), on the in-process bus (the
+// a SimulatedObservatory (sim_devices/observatory_actors.hpp), on the in-process bus (the
 // default: an embedded observatory nobody outside the process reaches) or on RabbitMQ with
 // --amqp (or LVMAGP_AMQP_URL for `actor`), in real time or --speed X times faster (ScaledClock).
 // --start sets the simulated time at start-up (default: now); --catalog synthetic renders the
@@ -36,11 +36,11 @@
 #include "astrometry/catalog_synthetic.hpp"
 #include "core/config.hpp"
 #include "core/time.hpp"
-#include "instruments/observatory_actors.hpp"
 #include "lvmagp/actor_cli.hpp"
 #include "lvmagp/commands.hpp"
 #include "lvmagp/demo_truth.hpp"
 #include "sim/observatory.hpp"
+#include "sim_devices/observatory_actors.hpp"
 
 namespace lvmagp::app {
 namespace {
@@ -156,7 +156,7 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
   }
   actor::InProcessBus bus;
   std::string connect_error;
-  instruments::TransportFactory connect =
+  sim_devices::TransportFactory connect =
       [&](const std::string& name) -> core::Result<std::unique_ptr<actor::Transport>> {
     if (url.empty()) return bus.connect(name);
     auto t = actor_cli::connect(*clock, url, name, 10.0, &connect_error);
@@ -173,11 +173,11 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
     };
   }
   actor::Executor ex(*clock);
-  instruments::ObservatoryActorsOptions ao;
+  sim_devices::ObservatoryActorsOptions ao;
   ao.telescopes = tels;
   ao.data_dir = o.data_dir;
   ao.skip_missing_transports = !only_kind.empty();
-  auto actors = instruments::ObservatoryActors::create(**obs, ex, connect, ao);
+  auto actors = sim_devices::ObservatoryActors::create(**obs, ex, connect, ao);
   if (!actors) {
     ctx.err << "lvmagp " << command << ": " << actors.error().message << "\n";
     return actors.error().code == core::ErrorCode::kUnavailable ? actor_cli::kExitCannotConnect : 2;

@@ -1,1 +1,1 @@
-lvmagp_library(instruments DEPENDS lvmagp::devices lvmagp::actor lvmagp::sim httplib::httplib)
+lvmagp_library(instruments DEPENDS lvmagp::devices lvmagp::actor)

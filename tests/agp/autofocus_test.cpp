@@ -19,10 +19,10 @@ namespace lvmagp::agp {
 namespace {
 
 using core::ErrorCode;
-using devices::testutil::icrs_at;
-using devices::testutil::night_start;
-using devices::testutil::run;
-using devices::testutil::secs;
+using sim_devices::testutil::icrs_at;
+using sim_devices::testutil::night_start;
+using sim_devices::testutil::run;
+using sim_devices::testutil::secs;
 
 struct Fixture : testutil::SimUnit {
   explicit Fixture(sim::SimulatedObservatoryOptions o = {}) : SimUnit(o) {}

@@ -21,10 +21,10 @@ namespace {
 using actor::CommandResult;
 using actor::Json;
 using actor::MessageCode;
-using devices::testutil::icrs_at;
-using devices::testutil::night_start;
-using devices::testutil::run;
-using devices::testutil::secs;
+using sim_devices::testutil::icrs_at;
+using sim_devices::testutil::night_start;
+using sim_devices::testutil::run;
+using sim_devices::testutil::secs;
 
 struct Fixture : testutil::SimUnit {
   explicit Fixture(sim::SimulatedObservatoryOptions o = {}) : SimUnit(o) {

@@ -7,17 +7,17 @@
 
 #include <gtest/gtest.h>
 
-#include "../devices/devices_test_util.hpp"
+#include "../sim_devices/sim_devices_test_util.hpp"
 #include "agp/telescope_unit.hpp"
 #include "astrometry/catalog_synthetic.hpp"
 #include "astrometry/solver.hpp"
-#include "devices/sim_drivers.hpp"
+#include "sim_devices/sim_drivers.hpp"
 
 namespace lvmagp::agp::testutil {
 
 struct SimUnit {
   explicit SimUnit(sim::SimulatedObservatoryOptions o = {}, std::string tel = "sci")
-      : clock(devices::testutil::night_start()), ex(clock), name(std::move(tel)) {
+      : clock(sim_devices::testutil::night_start()), ex(clock), name(std::move(tel)) {
     auto cat = astrometry::SyntheticCatalog::create({});
     EXPECT_TRUE(cat);
     catalog = *cat;
@@ -25,7 +25,7 @@ struct SimUnit {
         sim::SimulatedObservatory::create(core::default_observatory_config(), o, clock, catalog);
     EXPECT_TRUE(ob) << (ob ? "" : ob.error().brief());
     obs = std::move(*ob);
-    auto d = devices::make_sim_devices(*obs, ex, name);
+    auto d = sim_devices::make_sim_devices(*obs, ex, name);
     EXPECT_TRUE(d);
     auto solver = astrometry::make_solver(astrometry::SolverBackend::kBuiltin, catalog);
     EXPECT_TRUE(solver);
@@ -37,7 +37,7 @@ struct SimUnit {
   // Points at `target` and derotates it (no acquisition: focus needs stars, not an exact
   // pointing; without derotation stars 30' off axis would trail by ~1" in 10 s).
   void point(core::SkyPosition target) {
-    using devices::testutil::run;
+    using sim_devices::testutil::run;
     auto g = run(ex, clock, unit->devices().mount->goto_ra_dec_j2000(target), 300.0);
     ASSERT_TRUE(g.value && *g.value) << g.value->error().brief();
     if (!unit->devices().kmirror) return;
@@ -45,7 +45,7 @@ struct SimUnit {
     ASSERT_TRUE(k.value && *k.value) << k.value->error().brief();
   }
   double focuser_dt() {
-    auto r = devices::testutil::run(ex, clock, unit->devices().focuser->status());
+    auto r = sim_devices::testutil::run(ex, clock, unit->devices().focuser->status());
     EXPECT_TRUE(r.value && *r.value);
     return (*r.value)->position_dt;
   }

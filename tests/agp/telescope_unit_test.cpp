@@ -13,11 +13,11 @@
 #include <gtest/gtest.h>
 #include <asio/co_spawn.hpp>
 
-#include "../devices/devices_test_util.hpp"
+#include "../sim_devices/sim_devices_test_util.hpp"
 #include "agp/autofocus.hpp"
 #include "astrometry/catalog_synthetic.hpp"
-#include "devices/sim_drivers.hpp"
 #include "sim/truth.hpp"
+#include "sim_devices/sim_drivers.hpp"
 
 // GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
@@ -26,10 +26,10 @@ namespace lvmagp::agp {
 namespace {
 
 using core::ErrorCode;
-using devices::testutil::icrs_at;
-using devices::testutil::night_start;
-using devices::testutil::run;
-using devices::testutil::secs;
+using sim_devices::testutil::icrs_at;
+using sim_devices::testutil::night_start;
+using sim_devices::testutil::run;
+using sim_devices::testutil::secs;
 
 // Autofocus on a field at 60 deg altitude, as an observer would before guiding (at the focuser's
 // home the stars are ~6" wide: 15 detections at 0.5-0.9 px centroid rms instead of 90 at
@@ -58,7 +58,7 @@ struct Fixture {
         sim::SimulatedObservatory::create(core::default_observatory_config(), o, clock, catalog);
     EXPECT_TRUE(ob) << (ob ? "" : ob.error().brief());
     obs = std::move(*ob);
-    auto d = devices::make_sim_devices(*obs, ex, tel);
+    auto d = sim_devices::make_sim_devices(*obs, ex, tel);
     EXPECT_TRUE(d);
     auto solver = astrometry::make_solver(astrometry::SolverBackend::kBuiltin, catalog);
     EXPECT_TRUE(solver);
@@ -94,7 +94,7 @@ struct Fixture {
 
 TEST(TelescopeUnit, CreateChecksTheDevicesAgainstTheConfig) {
   Fixture f;
-  auto d = devices::make_sim_devices(*f.obs, f.ex, "sci");
+  auto d = sim_devices::make_sim_devices(*f.obs, f.ex, "sci");
   ASSERT_TRUE(d);
   d->kmirror.reset();  // config says sci has a K-mirror
   auto solver = astrometry::make_solver(astrometry::SolverBackend::kBuiltin, f.catalog);
@@ -478,7 +478,7 @@ TEST(TelescopeUnit, FourTelescopesGuideAtOnceWhileACameraOnSkyeFails) {
   std::vector<Tel> tels;
   for (auto [name, az, alt] : {std::tuple{"sci", 200.0, 60.0}, std::tuple{"skye", 100.0, 50.0},
                                std::tuple{"skyw", 260.0, 55.0}, std::tuple{"spec", 160.0, 70.0}}) {
-    auto d = devices::make_sim_devices(**obs, ex, name);
+    auto d = sim_devices::make_sim_devices(**obs, ex, name);
     ASSERT_TRUE(d);
     auto u = TelescopeUnit::create(std::move(*d), (*obs)->config(), ex, *solver, catalog);
     ASSERT_TRUE(u) << u.error().brief();

@@ -4,7 +4,7 @@
 // bad target that fails with exit status 1 and leaves the mount where it was, a focuser move
 // beyond its travel likewise, a second `sim` of the same telescope on the same broker (exit 1),
 // and a `sim` with no broker (exit 4). The same actors on the in-process bus:
-// tests/instruments/observatory_actors_test.cpp. Every wait has a time limit; every child is
+// tests/sim_devices/observatory_actors_test.cpp. Every wait has a time limit; every child is
 // killed (SIGTERM, then SIGKILL) when its test ends, and dies with this process
 // (PR_SET_PDEATHSIG).
 #include <fcntl.h>

@@ -1,7 +1,7 @@
 // Every instrument actor of a simulated observatory on the in-process bus, over the simulator
 // drivers: the actor set, and a frame from lvm.sci.agcam expose whose header WCS puts the
 // catalog stars on the rendered stars.
-#include "instruments/observatory_actors.hpp"
+#include "sim_devices/observatory_actors.hpp"
 
 #include <gtest/gtest.h>
 
@@ -9,16 +9,19 @@
 #include <cmath>
 #include <filesystem>
 
+#include "../instruments/world.hpp"
 #include "astrometry/catalog.hpp"
 #include "astrometry/wcs.hpp"
 #include "core/config.hpp"
 #include "image/background.hpp"
 #include "image/daofind.hpp"
 #include "image/fits.hpp"
-#include "world.hpp"
 
-namespace lvmagp::instruments::testing {
+namespace lvmagp::sim_devices {
 namespace {
+
+using instruments::testing::codes;
+using instruments::testing::World;
 
 class ObservatoryTest : public ::testing::Test {
  protected:
@@ -155,4 +158,4 @@ TEST_F(ObservatoryTest, HeaderWcsLandsCatalogStarsOnRenderedStars) {
 }
 
 }  // namespace
-}  // namespace lvmagp::instruments::testing
+}  // namespace lvmagp::sim_devices

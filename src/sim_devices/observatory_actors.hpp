@@ -1,7 +1,7 @@
-// instruments/observatory_actors.hpp: every instrument actor of the chosen telescopes of a
+// sim_devices/observatory_actors.hpp: every instrument actor of the chosen telescopes of a
 // sim::SimulatedObservatory (the embedded observatory of `lvmagp sim`, `lvmagp demo` and the
 // guider tests): lvm.<tel>.pwi, .foc, .km (with a K-mirror), .agcam, and lvm.spec.fibsel (with a
-// fiber selector), each over the devices/sim_drivers.hpp drivers of that telescope and each on
+// fiber selector), each over the sim_devices/sim_drivers.hpp drivers of that telescope and each on
 // its own connection from `connect` (one InProcessBus connection, or one AMQP connection, per
 // actor, as each deployed actor has its own). Threads: as InstrumentActor (the executor's thread);
 // the observatory, executor and bus/broker must outlive this object. Errors: core::Result.
@@ -19,7 +19,7 @@
 #include "instruments/instrument_actor.hpp"
 #include "sim/observatory.hpp"
 
-namespace lvmagp::instruments {
+namespace lvmagp::sim_devices {
 
 // A new connection for the actor `actor_name`.
 using TransportFactory =
@@ -58,7 +58,7 @@ class ObservatoryActors {
   ObservatoryActors() = default;
   std::vector<std::unique_ptr<actor::Transport>> transports_;
   std::vector<devices::TelescopeDevices> devices_;
-  std::vector<std::unique_ptr<InstrumentActor>> actors_;
+  std::vector<std::unique_ptr<instruments::InstrumentActor>> actors_;
 };
 
-}  // namespace lvmagp::instruments
+}  // namespace lvmagp::sim_devices

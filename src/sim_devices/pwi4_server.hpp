@@ -1,4 +1,4 @@
-// instruments/pwi4_server.hpp: a simulated mount serving PlaneWave PWI4's HTTP API on loopback,
+// sim_devices/pwi4_server.hpp: a simulated mount serving PlaneWave PWI4's HTTP API on loopback,
 // so devices::Pwi4Mount (the real driver) is tested, and can run, against sim::MountSim.
 //
 // Endpoints (reference/lvm-software.md §4.1): /status, /mount/connect, /mount/disconnect,
@@ -22,7 +22,7 @@
 #include "core/result.hpp"
 #include "sim/mount_sim.hpp"
 
-namespace lvmagp::instruments {
+namespace lvmagp::sim_devices {
 
 struct Pwi4ServerOptions {
   // Address to listen on. Default "127.0.0.1" (loopback only).
@@ -59,4 +59,4 @@ class Pwi4Server {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace lvmagp::instruments
+}  // namespace lvmagp::sim_devices

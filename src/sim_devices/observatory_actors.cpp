@@ -1,14 +1,16 @@
-#include "instruments/observatory_actors.hpp"
+#include "sim_devices/observatory_actors.hpp"
 
 #include <algorithm>
 #include <utility>
 
-#include "devices/sim_drivers.hpp"
 #include "instruments/agcam_actor.hpp"
 #include "instruments/pwi_actor.hpp"
 #include "instruments/tan_actors.hpp"
+#include "sim_devices/sim_drivers.hpp"
 
-namespace lvmagp::instruments {
+namespace lvmagp::sim_devices {
+
+using instruments::InstrumentActor;
 
 core::Result<std::unique_ptr<ObservatoryActors>> ObservatoryActors::create(
     sim::SimulatedObservatory& observatory, actor::Executor& executor, TransportFactory connect,
@@ -41,41 +43,41 @@ core::Result<std::unique_ptr<ObservatoryActors>> ObservatoryActors::create(
     return add(make(**t));
   };
   for (const auto& tel : tels) {
-    auto devs = devices::make_sim_devices(observatory, executor, tel);
+    auto devs = make_sim_devices(observatory, executor, tel);
     if (!devs) return tl::unexpected(devs.error());
     out->devices_.push_back(*devs);
     const devices::TelescopeDevices& d = out->devices_.back();
     const std::string prefix = "lvm." + tel + ".";
     core::Status st = serve(prefix + "pwi", [&](actor::Transport& t) {
-      PwiActorOptions o;
+      instruments::PwiActorOptions o;
       o.name = prefix + "pwi";
       o.site = observatory.config().site;
       o.status_period_s = options.status_period_s;
-      return make_pwi_actor(o, d.mount, t, executor);
+      return instruments::make_pwi_actor(o, d.mount, t, executor);
     });
     if (st && d.focuser) {
       st = serve(prefix + "foc", [&](actor::Transport& t) {
-        return make_focuser_actor({.name = prefix + "foc"}, d.focuser, t, executor);
+        return instruments::make_focuser_actor({.name = prefix + "foc"}, d.focuser, t, executor);
       });
     }
     if (st && d.kmirror) {
       st = serve(prefix + "km", [&](actor::Transport& t) {
-        return make_kmirror_actor({.name = prefix + "km"}, d.kmirror, t, executor);
+        return instruments::make_kmirror_actor({.name = prefix + "km"}, d.kmirror, t, executor);
       });
     }
     if (st && d.fiber_selector) {
       st = serve(prefix + "fibsel", [&](actor::Transport& t) {
-        return make_fiber_selector_actor({.name = prefix + "fibsel"}, d.fiber_selector, t,
-                                         executor);
+        return instruments::make_fiber_selector_actor({.name = prefix + "fibsel"}, d.fiber_selector,
+                                                      t, executor);
       });
     }
     if (st && !d.cameras.empty()) {
       st = serve(prefix + "agcam", [&](actor::Transport& t) {
-        AgcamActorOptions o;
+        instruments::AgcamActorOptions o;
         o.name = prefix + "agcam";
         o.telescope = tel;
         o.data_dir = options.data_dir;
-        return make_agcam_actor(o, d.cameras, t, executor);
+        return instruments::make_agcam_actor(o, d.cameras, t, executor);
       });
     }
     if (!st) return tl::unexpected(st.error());
@@ -113,4 +115,4 @@ const devices::TelescopeDevices* ObservatoryActors::devices(std::string_view tel
   return nullptr;
 }
 
-}  // namespace lvmagp::instruments
+}  // namespace lvmagp::sim_devices

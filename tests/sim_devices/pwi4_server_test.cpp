@@ -1,10 +1,10 @@
 // The PWI4 HTTP API end to end: devices::Pwi4Mount (the real mount driver) against
-// instruments::Pwi4Server (a sim::MountSim behind cpp-httplib on an ephemeral loopback port), on a
+// sim_devices::Pwi4Server (a sim::MountSim behind cpp-httplib on an ephemeral loopback port), on a
 // ScaledClock running 40 times faster than real time. The server posts every request into the
 // same Executor the client's coroutines run on, so these tests also show that the client never
 // blocks the Executor thread with its HTTP calls (if it did, every request would wait for itself
 // and end as 503 after the server's reply time-out).
-#include "instruments/pwi4_server.hpp"
+#include "sim_devices/pwi4_server.hpp"
 
 #include <chrono>
 #include <future>
@@ -13,16 +13,16 @@
 #include <gtest/gtest.h>
 #include <asio/co_spawn.hpp>
 
-#include "../devices/devices_test_util.hpp"
 #include "devices/pwi4_mount.hpp"
+#include "sim_devices_test_util.hpp"
 
-namespace lvmagp::instruments {
+namespace lvmagp::sim_devices {
 namespace {
 
 using core::ErrorCode;
-using devices::testutil::icrs_at;
-using devices::testutil::night_start;
-using devices::testutil::secs;
+using testutil::icrs_at;
+using testutil::night_start;
+using testutil::secs;
 
 double sep_arcsec(const core::SkyPosition& a, const core::SkyPosition& b) {
   return core::separation(a.ra, a.dec, b.ra, b.dec).arcsec();
@@ -199,4 +199,4 @@ TEST(Pwi4Server, ErrorsBecomeClearCoreErrors) {
 }
 
 }  // namespace
-}  // namespace lvmagp::instruments
+}  // namespace lvmagp::sim_devices

@@ -17,7 +17,7 @@
 #include "core/config.hpp"
 #include "sim/observatory.hpp"
 
-namespace lvmagp::devices::testutil {
+namespace lvmagp::sim_devices::testutil {
 
 // The night at LCO and the alt/az targets of the simulator tests.
 using sim::simtest::icrs_at;
@@ -72,4 +72,4 @@ Ran<T> run(actor::Executor& ex, core::VirtualClock& clock, asio::awaitable<T> op
   return ran;
 }
 
-}  // namespace lvmagp::devices::testutil
+}  // namespace lvmagp::sim_devices::testutil

@@ -2,7 +2,7 @@
 // clock timer per wait, no polling), land where the simulator reports, and refuse bad input
 // with clear errors and the device unchanged. The truth (sim/truth.hpp) is read by the test
 // only, to check that a slew lands within the blind-pointing error but not on the target.
-#include "devices/sim_drivers.hpp"
+#include "sim_devices/sim_drivers.hpp"
 
 #include <cmath>
 
@@ -11,13 +11,26 @@
 #include <asio/cancellation_signal.hpp>
 #include <asio/detached.hpp>
 
-#include "devices_test_util.hpp"
 #include "sim/truth.hpp"
+#include "sim_devices_test_util.hpp"
 
-namespace lvmagp::devices {
+namespace lvmagp::sim_devices {
 namespace {
 
 using core::ErrorCode;
+using devices::Camera;
+using devices::FiberSelector;
+using devices::FiberSelectorState;
+using devices::Focuser;
+using devices::FocuserState;
+using devices::Frame;
+using devices::ImageType;
+using devices::KMirror;
+using devices::KMirrorState;
+using devices::Mount;
+using devices::MountOffset;
+using devices::MountState;
+using devices::TelescopeDevices;
 using testutil::icrs_at;
 using testutil::night_start;
 using testutil::run;
@@ -399,4 +412,4 @@ TEST(SimCamera, AFaultyCameraFailsNamingIt) {
 }
 
 }  // namespace
-}  // namespace lvmagp::devices
+}  // namespace lvmagp::sim_devices

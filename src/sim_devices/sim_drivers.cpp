@@ -1,4 +1,4 @@
-#include "devices/sim_drivers.hpp"
+#include "sim_devices/sim_drivers.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,21 @@
 
 #include <fmt/format.h>
 
-namespace lvmagp::devices {
+namespace lvmagp::sim_devices {
+
+using devices::Async;
+using devices::AsyncStatus;
+using devices::CameraState;
+using devices::ExposeRequest;
+using devices::FiberSelectorState;
+using devices::FocuserState;
+using devices::Frame;
+using devices::ImageType;
+using devices::KMirrorState;
+using devices::MountAxisState;
+using devices::MountOffset;
+using devices::MountState;
+using devices::TelescopeDevices;
 
 namespace {
 
@@ -379,4 +393,4 @@ core::Result<TelescopeDevices> make_sim_devices(sim::SimulatedObservatory& obser
   return d;
 }
 
-}  // namespace lvmagp::devices
+}  // namespace lvmagp::sim_devices

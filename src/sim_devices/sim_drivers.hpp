@@ -1,4 +1,4 @@
-// devices/sim_drivers.hpp: the device interfaces implemented directly over the simulated
+// sim_devices/sim_drivers.hpp: the device interfaces implemented directly over the simulated
 // observatory (sim::MountSim, FocuserSim, KMirrorSim, FiberSelectorSim, CameraSim).
 //
 // Each call forwards to the simulator and then waits on the Executor (so on the injected clock)
@@ -18,19 +18,19 @@
 #include "devices/telescope.hpp"
 #include "sim/observatory.hpp"
 
-namespace lvmagp::devices {
+namespace lvmagp::sim_devices {
 
-class SimMount final : public Mount {
+class SimMount final : public devices::Mount {
  public:
   SimMount(sim::MountSim& mount, actor::Executor& executor) : mount_(mount), ex_(executor) {}
-  Async<MountState> status() override;
-  AsyncStatus goto_ra_dec_j2000(core::SkyPosition target) override;
-  AsyncStatus goto_alt_az(core::Angle altitude, core::Angle azimuth) override;
-  AsyncStatus offset(const MountOffset& offset) override;
-  AsyncStatus wait_settled(double axis_error_arcsec, double timeout_s) override;
-  AsyncStatus set_tracking(bool on) override;
-  AsyncStatus park() override;
-  AsyncStatus stop() override;
+  devices::Async<devices::MountState> status() override;
+  devices::AsyncStatus goto_ra_dec_j2000(core::SkyPosition target) override;
+  devices::AsyncStatus goto_alt_az(core::Angle altitude, core::Angle azimuth) override;
+  devices::AsyncStatus offset(const devices::MountOffset& offset) override;
+  devices::AsyncStatus wait_settled(double axis_error_arcsec, double timeout_s) override;
+  devices::AsyncStatus set_tracking(bool on) override;
+  devices::AsyncStatus park() override;
+  devices::AsyncStatus stop() override;
 
  private:
   asio::awaitable<core::Status> wait_motion();
@@ -41,71 +41,71 @@ class SimMount final : public Mount {
   actor::Executor& ex_;
 };
 
-class SimFocuser final : public Focuser {
+class SimFocuser final : public devices::Focuser {
  public:
   // `bench_temperature` (may be null) gives the bench sensor's reading at a time (the weather's
   // reported BENTEMPI, not a truth).
   SimFocuser(sim::FocuserSim& focuser, actor::Executor& executor,
              std::function<double(core::TimePoint)> bench_temperature = {})
       : focuser_(focuser), ex_(executor), bench_(std::move(bench_temperature)) {}
-  Async<FocuserState> status() override;
-  Async<FocuserState> move_absolute_dt(double position_dt) override;
-  Async<FocuserState> move_relative_dt(double delta_dt) override;
-  Async<FocuserState> move_to_home() override;
-  AsyncStatus stop() override;
+  devices::Async<devices::FocuserState> status() override;
+  devices::Async<devices::FocuserState> move_absolute_dt(double position_dt) override;
+  devices::Async<devices::FocuserState> move_relative_dt(double delta_dt) override;
+  devices::Async<devices::FocuserState> move_to_home() override;
+  devices::AsyncStatus stop() override;
 
  private:
-  Async<FocuserState> finish(core::Status started);
-  FocuserState state() const;
+  devices::Async<devices::FocuserState> finish(core::Status started);
+  devices::FocuserState state() const;
   sim::FocuserSim& focuser_;
   actor::Executor& ex_;
   std::function<double(core::TimePoint)> bench_;
 };
 
-class SimKMirror final : public KMirror {
+class SimKMirror final : public devices::KMirror {
  public:
   SimKMirror(sim::KMirrorSim& kmirror, actor::Executor& executor)
       : kmirror_(kmirror), ex_(executor) {}
-  Async<KMirrorState> status() override;
-  Async<KMirrorState> move_absolute_deg(double position_deg) override;
+  devices::Async<devices::KMirrorState> status() override;
+  devices::Async<devices::KMirrorState> move_absolute_deg(double position_deg) override;
   // Returns once the approach move is done and the derotation trajectory runs.
-  AsyncStatus slew_start(core::SkyPosition target, double offset_angle_deg) override;
-  AsyncStatus slew_adjust(double offset_angle_deg) override;
-  AsyncStatus slew_stop() override;
-  Async<KMirrorState> move_to_home() override;
-  AsyncStatus park() override;
+  devices::AsyncStatus slew_start(core::SkyPosition target, double offset_angle_deg) override;
+  devices::AsyncStatus slew_adjust(double offset_angle_deg) override;
+  devices::AsyncStatus slew_stop() override;
+  devices::Async<devices::KMirrorState> move_to_home() override;
+  devices::AsyncStatus park() override;
 
  private:
-  Async<KMirrorState> finish(core::Status started);
-  KMirrorState state() const;
+  devices::Async<devices::KMirrorState> finish(core::Status started);
+  devices::KMirrorState state() const;
   sim::KMirrorSim& kmirror_;
   actor::Executor& ex_;
 };
 
-class SimFiberSelector final : public FiberSelector {
+class SimFiberSelector final : public devices::FiberSelector {
  public:
   SimFiberSelector(sim::FiberSelectorSim& selector, actor::Executor& executor)
       : selector_(selector), ex_(executor) {}
-  Async<FiberSelectorState> status() override;
-  Async<FiberSelectorState> move_to(std::string position) override;
-  Async<std::vector<std::string>> positions() override;
+  devices::Async<devices::FiberSelectorState> status() override;
+  devices::Async<devices::FiberSelectorState> move_to(std::string position) override;
+  devices::Async<std::vector<std::string>> positions() override;
 
  private:
-  FiberSelectorState state() const;
+  devices::FiberSelectorState state() const;
   sim::FiberSelectorSim& selector_;
   actor::Executor& ex_;
 };
 
-class SimCamera final : public Camera {
+class SimCamera final : public devices::Camera {
  public:
   // `name` is the short camera name ("east").
   SimCamera(std::string name, sim::CameraSim& camera, actor::Executor& executor)
       : name_(std::move(name)), camera_(camera), ex_(executor) {}
   const std::string& name() const override { return name_; }
-  Async<CameraState> status() override;
+  devices::Async<devices::CameraState> status() override;
   // Waits for the read-out end (the simulator's callback, posted into the Executor); a cancelled
   // call aborts the exposure.
-  Async<Frame> expose(ExposeRequest request) override;
+  devices::Async<devices::Frame> expose(devices::ExposeRequest request) override;
 
  private:
   std::string name_;
@@ -115,8 +115,8 @@ class SimCamera final : public Camera {
 
 // The drivers of one telescope of `observatory`, in config order; kNotFound for an unknown
 // telescope. The observatory and the executor must outlive the returned devices.
-core::Result<TelescopeDevices> make_sim_devices(sim::SimulatedObservatory& observatory,
-                                                actor::Executor& executor,
-                                                std::string_view telescope);
+core::Result<devices::TelescopeDevices> make_sim_devices(sim::SimulatedObservatory& observatory,
+                                                         actor::Executor& executor,
+                                                         std::string_view telescope);
 
-}  // namespace lvmagp::devices
+}  // namespace lvmagp::sim_devices

@@ -1,4 +1,4 @@
-#include "instruments/pwi4_server.hpp"
+#include "sim_devices/pwi4_server.hpp"
 
 #include <atomic>
 #include <charconv>
@@ -12,7 +12,7 @@
 
 #include "core/time.hpp"
 
-namespace lvmagp::instruments {
+namespace lvmagp::sim_devices {
 
 namespace {
 
@@ -245,4 +245,4 @@ void Pwi4Server::stop() {
   impl_->listener.join();
 }
 
-}  // namespace lvmagp::instruments
+}  // namespace lvmagp::sim_devices

@@ -1,5 +1,5 @@
 // The device proxies (devices/proxy_devices.hpp) end to end against our instrument actors
-// (instruments/observatory_actors.hpp) over the in-process bus, on a VirtualClock: the guider's
+// (sim_devices/observatory_actors.hpp) over the in-process bus, on a VirtualClock: the guider's
 // view (proxy -> lvm.<tel>.pwi/.foc/.km/.agcam, lvm.spec.fibsel -> sim drivers -> simulated
 // observatory) behaves as the devices do when driven directly, and the truth (read by the test
 // only) shows that the whole chain points where the simulated mount really points.
@@ -11,21 +11,21 @@
 #include <gtest/gtest.h>
 #include <asio/detached.hpp>
 
-#include "../devices/devices_test_util.hpp"
 #include "actor/inprocess_bus.hpp"
 #include "devices/proxy_devices.hpp"
-#include "instruments/observatory_actors.hpp"
 #include "sim/truth.hpp"
+#include "sim_devices/observatory_actors.hpp"
+#include "sim_devices_test_util.hpp"
 
-namespace lvmagp::instruments {
+namespace lvmagp::sim_devices {
 namespace {
 
 using core::ErrorCode;
-using devices::testutil::icrs_at;
-using devices::testutil::night_start;
-using devices::testutil::run;
-using devices::testutil::seconds_between;
-using devices::testutil::secs;
+using testutil::icrs_at;
+using testutil::night_start;
+using testutil::run;
+using testutil::seconds_between;
+using testutil::secs;
 
 double sep_arcsec(const core::SkyPosition& a, const core::SkyPosition& b) {
   return core::separation(a.ra, a.dec, b.ra, b.dec).arcsec();
@@ -36,7 +36,7 @@ struct Chain {
     dir = std::filesystem::temp_directory_path() /
           fmt::format("lvmagp_proxy_chain_{}", static_cast<long>(::getpid()));
     std::filesystem::create_directories(dir);
-    obs = devices::testutil::make_observatory(clock);
+    obs = testutil::make_observatory(clock);
     ObservatoryActorsOptions o;
     o.telescopes = {"sci", "spec"};
     o.data_dir = dir.string();
@@ -174,4 +174,4 @@ TEST(ProxyChain, BothCamerasThroughLvmcamAsOneExpose) {
 }
 
 }  // namespace
-}  // namespace lvmagp::instruments
+}  // namespace lvmagp::sim_devices
