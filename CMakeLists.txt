@@ -3,7 +3,8 @@ project(lvmagp VERSION 0.1.0 LANGUAGES C CXX)
 
 # lvmagp: acquisition, focusing and guiding for multi-telescope observatories.
 # One folder under src/ is one library (lvmagp_<folder>); layers only link downwards:
-# core -> image -> astrometry/optics -> control -> actor -> sim -> devices -> agp -> apps.
+# core -> image -> astrometry/optics -> control -> actor -> devices -> instruments -> agp -> apps;
+# sim (over astrometry/optics) is linked only by sim_devices (over instruments) and the apps.
 
 option(LVMAGP_BUILD_TESTS "Build the GoogleTest suites under tests/" ON)
 option(LVMAGP_BUILD_BENCH "Build the Google Benchmark programs under bench/" OFF)

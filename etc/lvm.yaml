@@ -45,12 +45,41 @@ telescopes:
       home_dt: 40
   spec:
     has_kmirror: false         # no K-mirror on spec
-    has_fiber_selector: true   # lvm.spec.fibsel, 24 positions
+    has_fiber_selector: true   # lvm.spec.fibsel
     cameras: [east]            # one guide camera only
     focuser:
       travel_min_dt: -2
       travel_max_dt: 82
       home_dt: 40
+    # The wheel as built (any telescope may set it; used with has_fiber_selector). lvmtan's
+    # status gives motor steps only, so the guider names the holes from this table.
+    fiber_selector:
+      full_turn_steps: 17939   # motor steps per turn (lvmtan FULLTURN)
+      positions:               # NAME: steps in [0, full_turn_steps), listing order; replaces the
+        P1-1: 1650             # whole table (lvm.spec.fibsel-dev.conf, gort mask_positions)
+        P1-2: 215
+        P1-3: 16610
+        P1-4: 15180
+        P1-5: 13640
+        P1-6: 12205
+        P1-7: 10645
+        P1-8: 9205
+        P1-9: 7665
+        P1-10: 6205
+        P1-11: 4645
+        P1-12: 3210
+        P2-1: 15885
+        P2-2: 14335
+        P2-3: 12885
+        P2-4: 11375
+        P2-5: 9915
+        P2-6: 8395
+        P2-7: 6940
+        P2-8: 5405
+        P2-9: 3945
+        P2-10: 2395
+        P2-11: 935
+        P2-12: 17340
 
 # The paper's thresholds (Sec. 3).
 thresholds:

@@ -195,16 +195,52 @@ struct FocuserConfig {
   bool operator==(const FocuserConfig&) const = default;
 };
 
+// One named hole of a fiber selector wheel ("P1-1"), at a motor step count.
+struct FiberPosition {
+  std::string name;
+  int steps = 0;
+  bool operator==(const FiberPosition&) const = default;
+};
+
+// The 24 holes P1-1 ... P2-12 of LVM's wheel, in lvmtan's order (lvm.spec.fibsel-dev.conf, gort
+// telescopes.mask_positions; reference/lvm-software.md §4.2).
+std::vector<FiberPosition> lvm_fiber_positions();
+
+// A fiber selector wheel (lvmtan, a PI rotation stage) as built: where its named holes are.
+// lvmtan's status reports steps only, so whoever drives the wheel needs this table to name them.
+struct FiberSelectorConfig {
+  // Motor steps per turn of the wheel (lvmtan FULLTURN), > 0. Default 17939.
+  int full_turn_steps = 17939;
+  // The named holes in listing order. YAML: a map `positions: {P1-1: 1650, P1-2: 215, ...}` in
+  // that order, which replaces the whole table. At least one; names unique, non-empty and
+  // without white space (moveToNamedPosition NAME); steps unique, in [0, full_turn_steps).
+  // Default: lvm_fiber_positions().
+  std::vector<FiberPosition> positions = lvm_fiber_positions();
+
+  // Errors name the field under `path` ("telescopes.spec.fiber_selector"), its value and the rule.
+  Status validate(std::string_view path) const;
+  // The hole called `name`; nullptr if there is none.
+  const FiberPosition* find(std::string_view name) const;
+  // The hole within half a step of `steps` (taken round the wheel); nullptr if there is none.
+  const FiberPosition* at_steps(double steps) const;
+  // The hole names in order, "P1-1, P1-2, ...", for messages.
+  std::string names() const;
+  bool operator==(const FiberSelectorConfig&) const = default;
+};
+
 // One telescope unit (siderostat + refractor + focuser + optional K-mirror/fiber selector).
 struct TelescopeConfig {
   // A K-mirror derotator follows the field (lvm.<tel>.km). Default true; LVM's spec has none.
   bool has_kmirror = true;
-  // A fiber selector (lvm.spec.fibsel, 24 positions). Default false; true on LVM's spec.
+  // A fiber selector (lvm.spec.fibsel). Default false; true on LVM's spec.
   bool has_fiber_selector = false;
   // Guide camera names, each an lvm.<tel>.agcam device ("east", "west"). Default empty: a
   // telescope needs at least one, so a misspelt telescope name fails validate().
   std::vector<std::string> cameras;
   FocuserConfig focuser;
+  // The fiber selector's wheel; read (and validated) on every telescope, used only with
+  // has_fiber_selector. Default: the LVM wheel.
+  FiberSelectorConfig fiber_selector;
 
   Status validate(std::string_view path) const;
   bool operator==(const TelescopeConfig&) const = default;
@@ -258,6 +294,7 @@ Result<ObservatoryConfig> load_observatory_config(const std::string& path);
 std::string to_yaml(const ObservatoryConfig& config);
 
 Status decode(const ConfigNode& node, FocuserConfig& out);
+Status decode(const ConfigNode& node, FiberSelectorConfig& out);
 Status decode(const ConfigNode& node, TelescopeConfig& out);
 Status decode(const ConfigNode& node, ThresholdsConfig& out);
 Status decode(const ConfigNode& node, ObservatoryConfig& out);

@@ -1,5 +1,6 @@
 // ObservatoryConfig: LVM defaults, decoding, validation and YAML output.
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <string>
 
@@ -77,6 +78,63 @@ Status FocuserConfig::validate(std::string_view path) const {
   return ok();
 }
 
+Status FiberSelectorConfig::validate(std::string_view path) const {
+  if (full_turn_steps <= 0) {
+    return invalid(fmt::format("{} = {} must be positive", join_path(path, "full_turn_steps"),
+                               full_turn_steps));
+  }
+  const std::string where = join_path(path, "positions");
+  if (positions.empty()) return invalid(where + " is empty: a wheel needs a named position");
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    const FiberPosition& p = positions[i];
+    const bool blank = std::any_of(p.name.begin(), p.name.end(), [](char c) {
+      return std::isspace(static_cast<unsigned char>(c)) ||
+             std::iscntrl(static_cast<unsigned char>(c));
+    });
+    if (p.name.empty() || blank) {
+      return invalid(
+          fmt::format("{}[{}] name '{}' must be non-empty, without white space", where, i, p.name));
+    }
+    if (p.steps < 0 || p.steps >= full_turn_steps) {
+      return invalid(fmt::format("{}.{} = {} steps is outside [0, {})", where, p.name, p.steps,
+                                 full_turn_steps));
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      if (positions[j].name == p.name) {
+        return invalid(fmt::format("{}.{} is listed twice", where, p.name));
+      }
+      if (positions[j].steps == p.steps) {
+        return invalid(fmt::format("{}.{} and {} are both at {} steps", where, positions[j].name,
+                                   p.name, p.steps));
+      }
+    }
+  }
+  return ok();
+}
+
+const FiberPosition* FiberSelectorConfig::find(std::string_view name) const {
+  for (const FiberPosition& p : positions) {
+    if (p.name == name) return &p;
+  }
+  return nullptr;
+}
+
+const FiberPosition* FiberSelectorConfig::at_steps(double steps) const {
+  if (!std::isfinite(steps) || full_turn_steps <= 0) return nullptr;
+  const double full = full_turn_steps;
+  for (const FiberPosition& p : positions) {
+    const double d = std::abs(std::remainder(steps - p.steps, full));
+    if (d < 0.5) return &p;
+  }
+  return nullptr;
+}
+
+std::string FiberSelectorConfig::names() const {
+  std::string out;
+  for (const FiberPosition& p : positions) out += (out.empty() ? "" : ", ") + p.name;
+  return out;
+}
+
 Status TelescopeConfig::validate(std::string_view path) const {
   if (cameras.empty()) {
     return invalid(
@@ -95,7 +153,8 @@ Status TelescopeConfig::validate(std::string_view path) const {
           fmt::format("{}[{}] = '{}' is listed twice", join_path(path, "cameras"), i, cameras[i]));
     }
   }
-  return focuser.validate(join_path(path, "focuser"));
+  if (Status st = focuser.validate(join_path(path, "focuser")); !st) return st;
+  return fiber_selector.validate(join_path(path, "fiber_selector"));
 }
 
 Status ThresholdsConfig::validate(std::string_view path) const {
@@ -158,6 +217,14 @@ bool ObservatoryConfig::operator==(const ObservatoryConfig& o) const {
 // ---------------------------------------------------------------------------------------------
 // Defaults
 
+std::vector<FiberPosition> lvm_fiber_positions() {
+  return {{"P1-1", 1650},  {"P1-2", 215},   {"P1-3", 16610}, {"P1-4", 15180}, {"P1-5", 13640},
+          {"P1-6", 12205}, {"P1-7", 10645}, {"P1-8", 9205},  {"P1-9", 7665},  {"P1-10", 6205},
+          {"P1-11", 4645}, {"P1-12", 3210}, {"P2-1", 15885}, {"P2-2", 14335}, {"P2-3", 12885},
+          {"P2-4", 11375}, {"P2-5", 9915},  {"P2-6", 8395},  {"P2-7", 6940},  {"P2-8", 5405},
+          {"P2-9", 3945},  {"P2-10", 2395}, {"P2-11", 935},  {"P2-12", 17340}};
+}
+
 ObservatoryConfig default_observatory_config() {
   ObservatoryConfig config;
   // sci, skye, skyw: K-mirror, cameras east and west; spec: fiber selector, camera east only
@@ -186,12 +253,32 @@ Status decode(const ConfigNode& node, FocuserConfig& out) {
   return r.finish();
 }
 
+Status decode(const ConfigNode& node, FiberSelectorConfig& out) {
+  // A map in the wheel's listing order (ConfigNode keeps document order; keys are unique).
+  auto positions = [&out](const ConfigNode& n) -> Status {
+    if (!n.is_map())
+      return tl::unexpected(n.error("expected a map NAME: STEPS, got " + n.describe()));
+    std::vector<FiberPosition> table;
+    for (const ConfigEntry& entry : n.entries()) {
+      FiberPosition p{entry.key, 0};
+      if (Status s = decode(entry.value, p.steps); !s) return s;
+      table.push_back(std::move(p));
+    }
+    out.positions = std::move(table);
+    return ok();
+  };
+  ConfigReader r(node);
+  r.read("full_turn_steps", out.full_turn_steps).read_with("positions", positions);
+  return r.finish();
+}
+
 Status decode(const ConfigNode& node, TelescopeConfig& out) {
   ConfigReader r(node);
   r.read("has_kmirror", out.has_kmirror)
       .read("has_fiber_selector", out.has_fiber_selector)
       .read("cameras", out.cameras)
-      .read("focuser", out.focuser);
+      .read("focuser", out.focuser)
+      .read("fiber_selector", out.fiber_selector);
   return r.finish();
 }
 
@@ -279,6 +366,15 @@ std::string to_yaml(const ObservatoryConfig& config) {
     line(6, "travel_min_dt", number(t.focuser.travel_min_dt));
     line(6, "travel_max_dt", number(t.focuser.travel_max_dt));
     line(6, "home_dt", number(t.focuser.home_dt));
+    // Only where it matters or differs: the parse starts every telescope from the LVM wheel.
+    if (t.has_fiber_selector || t.fiber_selector != FiberSelectorConfig{}) {
+      line(4, "fiber_selector", "");
+      line(6, "full_turn_steps", std::to_string(t.fiber_selector.full_turn_steps));
+      line(6, "positions", "");
+      for (const FiberPosition& p : t.fiber_selector.positions) {
+        line(8, quoted(p.name), std::to_string(p.steps));
+      }
+    }
   }
 
   const ThresholdsConfig& th = config.thresholds;

@@ -1,1 +1,1 @@
-lvmagp_library(devices DEPENDS lvmagp::actor lvmagp::sim lvmagp::image httplib::httplib)
+lvmagp_library(devices DEPENDS lvmagp::actor lvmagp::image httplib::httplib)

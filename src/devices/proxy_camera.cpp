@@ -271,6 +271,7 @@ core::Result<TelescopeDevices> make_proxy_devices(actor::Client& client, actor::
   const core::TelescopeConfig& tc = it->second;
   ProxyOptions o = options;
   o.focuser = tc.focuser;
+  o.fiber_selector = tc.fiber_selector;
   TelescopeDevices d;
   d.telescope = std::string(telescope);
   d.mount = make_proxy_mount(client, executor, pwi_actor(telescope), o);

@@ -23,7 +23,8 @@ core::Status ProxyOptions::validate() const {
     return core::fail(
         core::ErrorCode::kInvalidArgument,
         fmt::format("ProxyOptions.kmirror_park_deg = {} must be finite", kmirror_park_deg));
-  return focuser.validate("ProxyOptions.focuser");
+  if (auto s = focuser.validate("ProxyOptions.focuser"); !s) return s;
+  return fiber_selector.validate("ProxyOptions.fiber_selector");
 }
 
 std::string pwi_actor(std::string_view tel) {

@@ -15,9 +15,9 @@
 // slewing flag and SkyPA while the actor sends none (lvmtan has no Slewing keyword). Errors: bad
 // input caught before sending (Dec outside
 // [-90, 90], non-finite numbers, a focuser target beyond the configured travel, a fiber name not
-// in the LVM table, a camera that is already exposing through this proxy) with the interface's
-// code; a command the actor fails becomes an Error with its text, the code guessed from it
-// (kBusy "still moving"/"already running", kNotFound, kOutOfRange, kInvalidArgument, otherwise
+// in the configured wheel, a camera that is already exposing through this proxy) with the
+// interface's code; a command the actor fails becomes an Error with its text, the code guessed from
+// it (kBusy "still moving"/"already running", kNotFound, kOutOfRange, kInvalidArgument, otherwise
 // kUnavailable); no reply within the time limit is kTimeout; no such actor is kUnavailable.
 // Threads: everything on the Client's Executor thread. The Client, the Executor and (for
 // cameras) the file system must outlive the proxies. Nothing throws.
@@ -52,6 +52,10 @@ struct ProxyOptions {
   core::FocuserConfig focuser;
   // K-mirror park angle, mechanical deg (gort: moveAbsolute 90 DEG). Default 90.
   double kmirror_park_deg = 90.0;
+  // The fiber selector's named holes, which lvmtan's status does not name. Default:
+  // core::FiberSelectorConfig (the LVM wheel); make_proxy_devices() takes it from the
+  // telescope's config instead.
+  core::FiberSelectorConfig fiber_selector;
 
   core::Status validate() const;
 };

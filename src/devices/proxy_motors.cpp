@@ -7,7 +7,6 @@
 #include <fmt/format.h>
 
 #include "devices/proxy_common.hpp"
-#include "sim/fiber_selector_sim.hpp"  // the LVM hole table (a constant of the hardware, not truth)
 
 namespace lvmagp::devices {
 
@@ -212,28 +211,23 @@ class ProxyFiberSelector final : public FiberSelector {
  public:
   ProxyFiberSelector(actor::Client& client, actor::Executor& ex, std::string actor,
                      const ProxyOptions& options)
-      : link_{client, ex, std::move(actor), options}, table_(sim::lvm_fiber_positions()) {}
+      : link_{client, ex, std::move(actor), options}, wheel_(options.fiber_selector) {}
 
   Async<FiberSelectorState> status() override {
     auto op = run("status", false);
     co_return co_await std::move(op);
   }
   Async<FiberSelectorState> move_to(std::string position) override {
-    std::string known;
-    bool found = false;
-    for (const sim::NamedPosition& p : table_) {
-      found = found || p.name == position;
-      known += (known.empty() ? "" : ", ") + p.name;
-    }
-    if (!found)
-      co_return core::fail(ErrorCode::kNotFound,
-                           fmt::format("unknown fiber position '{}'; known: {}", position, known));
+    if (wheel_.find(position) == nullptr)
+      co_return core::fail(
+          ErrorCode::kNotFound,
+          fmt::format("unknown fiber position '{}'; known: {}", position, wheel_.names()));
     auto op = run("moveToNamedPosition " + position, true);
     co_return co_await std::move(op);
   }
   Async<std::vector<std::string>> positions() override {
     std::vector<std::string> names;
-    for (const sim::NamedPosition& p : table_) names.push_back(p.name);
+    for (const core::FiberPosition& p : wheel_.positions) names.push_back(p.name);
     co_return names;
   }
 
@@ -249,23 +243,19 @@ class ProxyFiberSelector final : public FiberSelector {
     f.position_steps = as_number(member(enc, "Position"))
                            .value_or(as_number(last_keyword(*r, "Position")).value_or(NAN));
     f.moving = as_bool(last_keyword(*r, "Moving"));
-    // Our lvm.spec.fibsel adds `NamedPosition`; lvmtan's status does not, so the LVM table is
-    // matched against the steps.
+    // Our lvm.spec.fibsel adds `NamedPosition`; lvmtan's status does not, so the configured
+    // wheel's table is matched against the steps.
     const actor::Json* np = last_keyword(*r, "NamedPosition");
     if (!f.moving && np != nullptr && np->is_string()) {
       f.named_position = np->get<std::string>();
-    } else if (!f.moving && std::isfinite(f.position_steps)) {
-      const double wrapped =
-          std::fmod(std::fmod(f.position_steps, sim::kFiberSelectorFullTurnSteps) +
-                        sim::kFiberSelectorFullTurnSteps,
-                    sim::kFiberSelectorFullTurnSteps);
-      for (const sim::NamedPosition& p : table_)
-        if (std::abs(wrapped - static_cast<double>(p.steps)) < 0.5) f.named_position = p.name;
+    } else if (const core::FiberPosition* p = wheel_.at_steps(f.position_steps);
+               !f.moving && p != nullptr) {
+      f.named_position = p->name;
     }
     co_return f;
   }
   detail::ProxyLink link_;
-  std::vector<sim::NamedPosition> table_;
+  core::FiberSelectorConfig wheel_;
 };
 
 }  // namespace

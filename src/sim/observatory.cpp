@@ -148,7 +148,7 @@ core::Result<std::unique_ptr<SimulatedObservatory>> SimulatedObservatory::create
       tel->kmirror = std::move(*km);
     }
     if (tc.has_fiber_selector) {
-      auto fs = FiberSelectorSim::create(options.fiber_selector, clock);
+      auto fs = FiberSelectorSim::create(tc.fiber_selector, options.fiber_selector, clock);
       if (!fs) return tl::unexpected(fs.error());
       tel->fiber_selector = std::make_unique<FiberSelectorSim>(std::move(*fs));
     }

@@ -294,7 +294,7 @@ Async<FiberSelectorState> SimFiberSelector::move_to(std::string position) {
 
 Async<std::vector<std::string>> SimFiberSelector::positions() {
   std::vector<std::string> names;
-  for (const sim::NamedPosition& p : selector_.positions()) names.push_back(p.name);
+  for (const core::FiberPosition& p : selector_.positions()) names.push_back(p.name);
   co_return names;
 }
 

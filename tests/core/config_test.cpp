@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -49,6 +50,12 @@ TEST(ObservatoryConfig, DefaultsAreValidAndAreLvm) {
   EXPECT_DOUBLE_EQ(spec.focuser.travel_min_dt, 0.002 * (-21000 + 20000));
   EXPECT_DOUBLE_EQ(spec.focuser.travel_max_dt, 0.002 * (21000 + 20000));
   EXPECT_EQ(spec.focuser.home_dt, 40.0);
+  // lvmtan's wheel: FULLTURN 17939 steps, the 24 holes P1-1 ... P2-12.
+  EXPECT_EQ(spec.fiber_selector.full_turn_steps, 17939);
+  ASSERT_EQ(spec.fiber_selector.positions.size(), 24u);
+  EXPECT_EQ(spec.fiber_selector.positions.front(), (FiberPosition{"P1-1", 1650}));
+  EXPECT_EQ(spec.fiber_selector.positions.back(), (FiberPosition{"P2-12", 17340}));
+  EXPECT_EQ(spec.fiber_selector, FiberSelectorConfig{});
 
   // The paper's thresholds (Sec. 3).
   EXPECT_EQ(c.thresholds.saturation_adu, 60000.0);
@@ -84,6 +91,10 @@ TEST(ObservatoryConfig, EtcLvmYamlSetsEveryKeyOfToYaml) {
                           "travel_min_dt:",
                           "travel_max_dt:",
                           "home_dt:",
+                          "fiber_selector:",
+                          "full_turn_steps:",
+                          "positions:",
+                          "P2-12:",
                           "saturation_adu:",
                           "edge_margin_px:",
                           "isolation_fwhm:",
@@ -151,7 +162,7 @@ TEST(ObservatoryConfig, UnknownKeyNamesFileLineAndPath) {
   EXPECT_EQ(c.error().code, ErrorCode::kParse);
   EXPECT_EQ(c.error().message,
             "etc/test.yaml:5: telescopes.sci.kmiror: unknown key (known keys: has_kmirror, "
-            "has_fiber_selector, cameras, focuser)");
+            "has_fiber_selector, cameras, focuser, fiber_selector)");
 
   c = parse_observatory_config("thresholds:\n  saturation: 1\n", "top.yaml");
   EXPECT_THAT(error_of(c), StartsWith("top.yaml:2: thresholds.saturation: unknown key"));
@@ -248,6 +259,51 @@ TEST(ObservatoryConfig, ValidationNamesFieldValueAndRule) {
   EXPECT_THAT(error_of(c), HasSubstr("telescopes.sci.cameras[1] = 'east' is listed twice"));
 }
 
+TEST(ObservatoryConfig, FiberSelectorWheelIsReadInItsOrderAndReplacesTheTable) {
+  auto c = parse_observatory_config(
+      "telescopes:\n  spec:\n    fiber_selector:\n      full_turn_steps: 1000\n"
+      "      positions: {open: 990, P1-10: 20, P1-2: 500}\n",
+      "w.yaml");
+  ASSERT_TRUE(c) << c.error().message;
+  const FiberSelectorConfig& wheel = c->telescopes.at("spec").fiber_selector;
+  EXPECT_EQ(wheel.full_turn_steps, 1000);
+  EXPECT_EQ(wheel.positions,
+            (std::vector<FiberPosition>{{"open", 990}, {"P1-10", 20}, {"P1-2", 500}}));
+  EXPECT_EQ(wheel.names(), "open, P1-10, P1-2");
+  ASSERT_NE(wheel.find("P1-2"), nullptr);
+  EXPECT_EQ(wheel.find("P1-2")->steps, 500);
+  EXPECT_EQ(wheel.find("P1-1"), nullptr);
+  // Within half a step, round the wheel either way.
+  ASSERT_NE(wheel.at_steps(20.4), nullptr);
+  EXPECT_EQ(wheel.at_steps(20.4)->name, "P1-10");
+  EXPECT_EQ(wheel.at_steps(1020.0)->name, "P1-10");
+  EXPECT_EQ(wheel.at_steps(-10.2)->name, "open");
+  EXPECT_EQ(wheel.at_steps(20.6), nullptr);
+  EXPECT_EQ(wheel.at_steps(std::nan("")), nullptr);
+  // The other telescopes keep the LVM wheel.
+  EXPECT_EQ(c->telescopes.at("sci").fiber_selector, FiberSelectorConfig{});
+
+  auto bad = [](const std::string& wheel_yaml) {
+    return error_of(parse_observatory_config(
+        "telescopes:\n  spec:\n    fiber_selector:\n" + wheel_yaml, "w.yaml"));
+  };
+  EXPECT_EQ(bad("      positions: {P1-1: 17939}\n"),
+            "w.yaml: telescopes.spec.fiber_selector.positions.P1-1 = 17939 steps is outside [0, "
+            "17939)");
+  EXPECT_THAT(bad("      positions: {a: 1, b: 1}\n"),
+              HasSubstr("telescopes.spec.fiber_selector.positions.a and b are both at 1 steps"));
+  EXPECT_THAT(bad("      positions: {}\n"),
+              HasSubstr("telescopes.spec.fiber_selector.positions is empty"));
+  EXPECT_THAT(bad("      positions: {\"a b\": 3}\n"), HasSubstr("without white space"));
+  EXPECT_THAT(bad("      full_turn_steps: 0\n"),
+              HasSubstr("telescopes.spec.fiber_selector.full_turn_steps = 0 must be positive"));
+  EXPECT_EQ(bad("      positions: [P1-1]\n"),
+            "w.yaml:4: telescopes.spec.fiber_selector.positions: expected a map NAME: STEPS, got "
+            "a list");
+  EXPECT_THAT(bad("      positions: {P1-1: x}\n"),
+              HasSubstr("telescopes.spec.fiber_selector.positions.P1-1: expected an integer"));
+}
+
 TEST(ObservatoryConfig, MisspeltTelescopeFailsButANewOneWithCamerasIsAdded) {
   auto c = parse_observatory_config("telescopes:\n  sxi:\n    has_kmirror: false\n", "m.yaml");
   EXPECT_THAT(error_of(c), HasSubstr("telescopes.sxi.cameras is empty"));
@@ -273,6 +329,9 @@ TEST(ObservatoryConfig, ToYamlRoundTrips) {
   custom.telescopes.at("spec").focuser.travel_max_dt = 60.125;
   custom.thresholds.min_correction_px = 0.15;
   custom.thresholds.guide_star_count = 7;
+  custom.telescopes.at("spec").fiber_selector = {360, {{"open", 0}, {"P#1:x", 359}}};
+  // A wheel that differs is written even where there is no fiber selector.
+  custom.telescopes.at("skye").fiber_selector.positions.pop_back();
   back = parse_observatory_config(to_yaml(custom), "to_yaml");
   ASSERT_TRUE(back) << back.error().message << "\n" << to_yaml(custom);
   // Degrees written with the shortest round-trip digits, then back to radians: equal to within

@@ -493,6 +493,39 @@ TEST(ProxyFiberSelector, NamedPositionsFromTheLvmTable) {
   EXPECT_EQ(fake.verbs.size(), sent);
 }
 
+TEST(ProxyFiberSelector, NamesComeFromTheConfiguredWheel) {
+  World w;
+  FakeTan fake{w};
+  fake.steps_per_unit = 1.0;
+  fake.unit_offset_steps = 0.0;
+  fake.steps = 1100.0;  // "sky" one turn on: lvmtan's steps need not be wrapped
+  fake.named = {{"sky", 100.0}, {"P1-1", 1650.0}};
+  auto act = w.actor(named("lvm.spec.fibsel"), fake.commands_());
+  auto cl = w.client("guider");
+  core::ObservatoryConfig config = core::default_observatory_config();
+  config.telescopes.at("spec").fiber_selector = {1000, {{"dark", 900}, {"sky", 100}}};
+  auto devs = make_proxy_devices(*cl, w.ex, config, "spec");
+  ASSERT_TRUE(devs) << devs.error().brief();
+  FiberSelector& fs = *devs->fiber_selector;
+
+  auto st = w.run(fs.status());
+  ASSERT_TRUE(st);
+  EXPECT_EQ(st->named_position, "sky");
+  EXPECT_EQ(*w.run(fs.positions()), (std::vector<std::string>{"dark", "sky"}));
+  const std::size_t sent = fake.verbs.size();
+  auto lvm = w.run(fs.move_to("P1-1"));  // an LVM hole, but not on this wheel
+  ASSERT_FALSE(lvm);
+  EXPECT_EQ(lvm.error().code, ErrorCode::kNotFound);
+  EXPECT_NE(lvm.error().message.find("known: dark, sky"), std::string::npos);
+  EXPECT_EQ(fake.verbs.size(), sent);
+
+  ProxyOptions bad;
+  bad.fiber_selector.positions.clear();
+  auto b = make_proxy_devices(*cl, w.ex, config, "spec", bad);
+  ASSERT_FALSE(b);
+  EXPECT_NE(b.error().message.find("ProxyOptions.fiber_selector.positions"), std::string::npos);
+}
+
 // --- lvm.sci.agcam stand-in -------------------------------------------------------------------
 struct FakeAgcam {
   explicit FakeAgcam(World& world) : w(world) {}

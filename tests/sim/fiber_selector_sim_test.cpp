@@ -10,20 +10,44 @@ namespace {
 using simtest::night_start;
 using simtest::secs;
 
-FiberSelectorSim make(core::VirtualClock& clock, const FiberSelectorOptions& o = {}) {
-  auto f = FiberSelectorSim::create(o, clock);
-  EXPECT_TRUE(f);
+FiberSelectorSim make(core::VirtualClock& clock, const FiberSelectorOptions& o = {},
+                      const core::FiberSelectorConfig& wheel = {}) {
+  auto f = FiberSelectorSim::create(wheel, o, clock);
+  EXPECT_TRUE(f) << (f ? "" : f.error().message);
   return std::move(*f);
 }
 
-TEST(FiberSelectorSim, LvmTableHas24Positions) {
-  const auto positions = lvm_fiber_positions();
-  ASSERT_EQ(positions.size(), 24u);
-  EXPECT_EQ(positions.front().name, "P1-1");
-  EXPECT_EQ(positions.front().steps, 1650);
-  EXPECT_EQ(positions.back().name, "P2-12");
-  EXPECT_EQ(positions.back().steps, 17340);
+TEST(FiberSelectorSim, TheWheelIsTheConfiguredOne) {
+  core::VirtualClock clock(night_start());
   EXPECT_TRUE(FiberSelectorOptions{}.validate());
+  FiberSelectorSim lvm = make(clock);
+  EXPECT_EQ(lvm.positions(), core::lvm_fiber_positions());
+  EXPECT_EQ(lvm.status().position_steps, 1650);  // P1-1
+
+  // A wheel of 1000 steps with two holes: names, wrap and the short way come from it.
+  const core::FiberSelectorConfig wheel{1000, {{"dark", 900}, {"sky", 100}}};
+  FiberSelectorOptions o;
+  o.initial_position = "dark";
+  FiberSelectorSim f = make(clock, o, wheel);
+  EXPECT_EQ(f.status().named_position, "dark");
+  ASSERT_TRUE(f.move_to_named_position("sky"));  // 200 steps forward through 0
+  const auto end = f.motion_end();
+  ASSERT_TRUE(end);
+  EXPECT_NEAR(seconds_between(clock.now(), *end), o.move_overhead_s + 200.0 / o.speed_steps_per_s,
+              1e-6);
+  clock.advance_to(*end);
+  EXPECT_EQ(f.status().position_steps, 100);
+  EXPECT_EQ(f.status().named_position, "sky");
+  auto p1 = f.move_to_named_position("P1-1");
+  ASSERT_FALSE(p1);
+  EXPECT_NE(p1.error().message.find("known: dark, sky"), std::string::npos);
+
+  o.initial_position = "P1-1";  // not on this wheel
+  auto bad = FiberSelectorSim::create(wheel, o, clock);
+  ASSERT_FALSE(bad);
+  EXPECT_EQ(bad.error().code, core::ErrorCode::kInvalidArgument);
+  EXPECT_NE(bad.error().message.find("dark, sky"), std::string::npos);
+  EXPECT_FALSE(FiberSelectorSim::create(core::FiberSelectorConfig{1000, {}}, {}, clock));
 }
 
 TEST(FiberSelectorSim, MovesToANamedPositionTheShortWay) {
