@@ -6,6 +6,19 @@ endforeach()
 # The guider's tests drive it over the simulator-backed drivers, which agp itself never links.
 lvmagp_tests(agp DEPENDS lvmagp::sim_devices)
 lvmagp_tests(apps DEPENDS lvmagp_app)
+# What every library but sim and sim_devices links, one "lib: target target ..." line each, for
+# tests/devices/no_simulator_test.cpp (no simulator in a hardware build).
+set(link_closures "")
+file(GLOB lib_dirs LIST_DIRECTORIES true ${PROJECT_SOURCE_DIR}/src/*)
+foreach(dir ${lib_dirs})
+  get_filename_component(lib ${dir} NAME)
+  if(TARGET lvmagp_${lib} AND NOT lib MATCHES "^(sim|sim_devices)$")
+    lvmagp_link_closure(lvmagp_${lib} closure)
+    list(JOIN closure " " closure)
+    string(APPEND link_closures "${lib}: ${closure}\n")
+  endif()
+endforeach()
+file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/tests/link_closures.txt CONTENT "${link_closures}" @ONLY)
 # RabbitMQ end-to-end tests of the actors: lvmagp_actor_broker_tests, CTest label "broker".
 add_subdirectory(actor)
 if(CMAKE_CXX_COMPILER_ID MATCHES Clang)
