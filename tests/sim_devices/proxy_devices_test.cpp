@@ -26,10 +26,7 @@ using testutil::night_start;
 using testutil::run;
 using testutil::seconds_between;
 using testutil::secs;
-
-double sep_arcsec(const core::SkyPosition& a, const core::SkyPosition& b) {
-  return core::separation(a.ra, a.dec, b.ra, b.dec).arcsec();
-}
+using testutil::sep_arcsec;
 
 struct Chain {
   Chain() {

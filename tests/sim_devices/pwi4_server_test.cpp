@@ -23,10 +23,7 @@ using core::ErrorCode;
 using testutil::icrs_at;
 using testutil::night_start;
 using testutil::secs;
-
-double sep_arcsec(const core::SkyPosition& a, const core::SkyPosition& b) {
-  return core::separation(a.ra, a.dec, b.ra, b.dec).arcsec();
-}
+using testutil::sep_arcsec;
 
 class Pwi4World {
  public:

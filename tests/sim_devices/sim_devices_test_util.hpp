@@ -13,6 +13,7 @@
 #include "../sim/sim_test_util.hpp"
 #include "actor/executor.hpp"
 #include "astrometry/catalog_synthetic.hpp"
+#include "core/angle.hpp"
 #include "core/clock.hpp"
 #include "core/config.hpp"
 #include "sim/observatory.hpp"
@@ -26,6 +27,10 @@ using sim::simtest::secs;
 
 inline double seconds_between(core::TimePoint a, core::TimePoint b) {
   return std::chrono::duration<double>(b - a).count();
+}
+
+inline double sep_arcsec(const core::SkyPosition& a, const core::SkyPosition& b) {
+  return core::separation(a.ra, a.dec, b.ra, b.dec).arcsec();
 }
 
 inline std::unique_ptr<sim::SimulatedObservatory> make_observatory(

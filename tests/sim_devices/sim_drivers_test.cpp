@@ -36,10 +36,7 @@ using testutil::night_start;
 using testutil::run;
 using testutil::seconds_between;
 using testutil::secs;
-
-double sep_arcsec(const core::SkyPosition& a, const core::SkyPosition& b) {
-  return core::separation(a.ra, a.dec, b.ra, b.dec).arcsec();
-}
+using testutil::sep_arcsec;
 
 struct Fixture {
   explicit Fixture(const sim::SimulatedObservatoryOptions& o = {}, std::string tel = "sci")
