@@ -13,11 +13,12 @@
 #include "../sim/sim_test_util.hpp"
 #include "actor/executor.hpp"
 #include "astrometry/catalog_synthetic.hpp"
+#include "core/angle.hpp"
 #include "core/clock.hpp"
 #include "core/config.hpp"
 #include "sim/observatory.hpp"
 
-namespace lvmagp::devices::testutil {
+namespace lvmagp::sim_devices::testutil {
 
 // The night at LCO and the alt/az targets of the simulator tests.
 using sim::simtest::icrs_at;
@@ -26,6 +27,10 @@ using sim::simtest::secs;
 
 inline double seconds_between(core::TimePoint a, core::TimePoint b) {
   return std::chrono::duration<double>(b - a).count();
+}
+
+inline double sep_arcsec(const core::SkyPosition& a, const core::SkyPosition& b) {
+  return core::separation(a.ra, a.dec, b.ra, b.dec).arcsec();
 }
 
 inline std::unique_ptr<sim::SimulatedObservatory> make_observatory(
@@ -72,4 +77,4 @@ Ran<T> run(actor::Executor& ex, core::VirtualClock& clock, asio::awaitable<T> op
   return ran;
 }
 
-}  // namespace lvmagp::devices::testutil
+}  // namespace lvmagp::sim_devices::testutil
