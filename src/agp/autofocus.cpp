@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <span>
 #include <utility>
 
 #include <fmt/format.h>
@@ -101,11 +102,11 @@ asio::awaitable<core::Result<devices::FocuserState>> move_to(devices::Focuser& f
 
 // One sweep around `centre_dt`; the steps are appended to `out`.
 asio::awaitable<core::Status> sweep(TelescopeUnit& unit, double centre_dt, double step_dt,
-                                    int sweep_no, const AutofocusOptions& o,
+                                    int steps, int sweep_no, const AutofocusOptions& o,
                                     std::vector<FocusStep>& out,
                                     const std::function<void(const FocusStep&)>& on_step) {
   auto& focuser = *unit.devices().focuser;
-  const int half = o.steps / 2;
+  const int half = steps / 2;
   for (int i = -half; i <= half; ++i) {
     if (auto st = unit.check_stop(); !st) co_return st;
     const double target = centre_dt + i * step_dt;
@@ -152,7 +153,9 @@ asio::awaitable<core::Status> sweep(TelescopeUnit& unit, double centre_dt, doubl
 control::FocusFit fit_sweep(const std::vector<FocusStep>& steps, int sweep_no,
                             const AutofocusOptions& o, std::string* error) {
   std::vector<control::FocusPoint> points;
+  int n_steps = 0;
   for (const auto& s : steps) {
+    if (s.sweep == sweep_no) ++n_steps;
     if (s.sweep != sweep_no || !std::isfinite(s.fwhm_arcsec) || s.n_stars < o.min_stars) continue;
     points.push_back({s.position_dt, s.fwhm_arcsec, s.fwhm_error_arcsec, s.n_stars});
   }
@@ -160,7 +163,7 @@ control::FocusFit fit_sweep(const std::vector<FocusStep>& steps, int sweep_no,
   fit.verdict = control::FocusVerdict::kTooFewPoints;
   if (static_cast<int>(points.size()) < o.fit.min_points) {
     fit.message = fmt::format("{} of {} steps had at least {} stars (clouds or no stars?)",
-                              points.size(), o.steps, o.min_stars);
+                              points.size(), n_steps, o.min_stars);
     return fit;
   }
   auto r = control::fit_focus_curve(points, o.fit);
@@ -173,50 +176,178 @@ control::FocusFit fit_sweep(const std::vector<FocusStep>& steps, int sweep_no,
   return *r;
 }
 
+// The measured points of one sweep, as the search reads them.
+struct SweepSummary {
+  int n_valid = 0;  // points with a usable FWHM
+  bool have_best = false;
+  double best_dt = 0.0, best_fwhm = 0.0;
+  int end_side = 0;     // the best point is the sweep's lowest (-1) or highest (+1) step
+  double slope = kNaN;  // d FWHM / d DT of a line through the valid points, arcsec/DT
+  bool have_most = false;
+  double most_stars_dt = 0.0;  // the step with the most stars (the sharpest of equals)
+};
+
+bool usable(const FocusStep& p, const AutofocusOptions& o) {
+  // Far from focus a few noise peaks or fragments of a defocused ring can pass as sharp
+  // "stars": points whose FWHM scatter is a quarter of the value or more do not count.
+  return std::isfinite(p.fwhm_arcsec) && p.n_stars >= o.min_stars &&
+         p.fwhm_error_arcsec < 0.25 * p.fwhm_arcsec;
+}
+
+SweepSummary summarize(std::span<const FocusStep> sweep, const AutofocusOptions& o) {
+  SweepSummary s;
+  double best = std::numeric_limits<double>::infinity();
+  std::size_t best_i = 0;
+  int most = 0;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  for (std::size_t i = 0; i < sweep.size(); ++i) {
+    const FocusStep& p = sweep[i];
+    if (p.n_stars >= o.min_stars && p.n_stars > most) {
+      most = p.n_stars;
+      s.have_most = true;
+      s.most_stars_dt = p.position_dt;
+    }
+    if (!usable(p, o)) continue;
+    ++s.n_valid;
+    sx += p.position_dt;
+    sy += p.fwhm_arcsec;
+    sxx += p.position_dt * p.position_dt;
+    sxy += p.position_dt * p.fwhm_arcsec;
+    if (p.fwhm_arcsec < best) {
+      best = p.fwhm_arcsec;
+      best_i = i;
+    }
+  }
+  if (s.n_valid == 0) return s;
+  s.have_best = true;
+  s.best_dt = sweep[best_i].position_dt;
+  s.best_fwhm = best;
+  s.end_side = best_i == 0 ? -1 : best_i + 1 == sweep.size() ? 1 : 0;
+  const double n = s.n_valid, den = n * sxx - sx * sx;
+  if (s.n_valid >= 2 && den > 0) s.slope = (n * sxy - sx * sy) / den;
+  return s;
+}
+
+// A sweep of `step` around `centre` moved inside the travel (narrowed when the travel is short).
+void clip_to_travel(double& centre, double& step, int steps, double min_dt, double max_dt) {
+  const int half = steps / 2;
+  if (2.0 * half * step > max_dt - min_dt) step = (max_dt - min_dt) / (2.0 * half);
+  centre = std::clamp(centre, min_dt + half * step, max_dt - half * step);
+}
+
+SweepPlan stop_plan(bool failed, std::string reason = {}) {
+  SweepPlan p;
+  p.stop = true;
+  p.failed = failed;
+  p.reason = std::move(reason);
+  return p;
+}
+
+SweepPlan sweep_plan(double centre, double step, int steps) {
+  SweepPlan p;
+  p.centre_dt = centre;
+  p.step_dt = step;
+  p.steps = steps;
+  return p;
+}
+
+// After a sweep with usable FWHMs that did not end the search: refine a bracketed minimum, or
+// follow the falling FWHM as far as the FWHM line says focus is (an overestimate: the line
+// through a hyperbola's arm meets zero beyond its vertex), so the next sweep brackets it.
+SweepPlan follow_fwhm(const SweepSummary& s, const AutofocusOptions& o, double step_dt,
+                      double fine) {
+  const int half = o.steps / 2;
+  if (s.end_side == 0) {
+    if (step_dt >= fine - 1e-9 && step_dt <= fine + 1e-9) return stop_plan(true);
+    return sweep_plan(s.best_dt, fine, o.steps);
+  }
+  const int dir = s.end_side;
+  const double reach =
+      std::isfinite(s.slope) && s.slope * dir < 0 ? s.best_fwhm / std::abs(s.slope) : 0.0;
+  const double step = std::clamp(reach / 3.5, fine, std::max(fine, o.max_search_step_dt));
+  return sweep_plan(s.best_dt + dir * 0.5 * half * step, step, o.steps);
+}
+
+}  // namespace
+
+SweepPlan autofocus_next_sweep(std::span<const FocusStep> sweep, const control::FocusFit& fit,
+                               const AutofocusOptions& o, int sweep_no, double centre_dt,
+                               double step_dt, double guess_dt, double min_dt, double max_dt,
+                               bool scanned) {
+  const SweepSummary s = summarize(sweep, o);
+  const double fine = o.step_dt * std::max(o.repeat_step_factor, 1.0);
+  const bool bracketed = s.have_best && s.end_side == 0;
+  if (bracketed && fit.ok() && step_dt <= fine + 1e-9) return stop_plan(false);
+  if (o.repeat_step_factor <= 0.0 || sweep_no >= o.max_sweeps)
+    return stop_plan(!(fit.ok() && bracketed), fit.ok() && !bracketed
+                                                   ? "the best point is an end of the last sweep"
+                                                   : std::string());
+  const double scan_step = std::max(fine, o.max_search_step_dt);
+  const int scan_half = o.scan_steps / 2;
+  const bool was_scan = static_cast<int>(sweep.size()) == o.scan_steps && scanned;
+  SweepPlan p;
+  if (was_scan) {
+    // The scan: refine where most stars were seen (a ring far from focus hides its stars).
+    if (!s.have_most)
+      return stop_plan(true, fmt::format("no stars within {:.2f} DT of the guess {:.3f} DT",
+                                         scan_half * scan_step, guess_dt));
+    p = sweep_plan(s.most_stars_dt, fine, o.steps);
+  } else if (s.n_valid < o.fit.min_points) {
+    // Too few usable points to follow: far from focus (or clouds). One scan around the guess.
+    if (scanned)
+      return stop_plan(true, fmt::format("{} of {} steps had a usable FWHM near {:.3f} DT",
+                                         s.n_valid, sweep.size(), centre_dt));
+    p = sweep_plan(guess_dt, scan_step, o.scan_steps);
+    p.scan = true;
+  } else {
+    p = follow_fwhm(s, o, step_dt, fine);
+    if (p.stop) return p;
+  }
+  clip_to_travel(p.centre_dt, p.step_dt, p.steps, min_dt, max_dt);
+  if (std::abs(p.centre_dt - centre_dt) < 1e-6 && std::abs(p.step_dt - step_dt) < 1e-9)
+    return stop_plan(true, fmt::format("the minimum lies beyond the focuser's travel {}..{} DT",
+                                       min_dt, max_dt));
+  return p;
+}
+
+namespace {
+
+std::span<const FocusStep> steps_of_sweep(const std::vector<FocusStep>& steps, int sweep_no) {
+  auto first = std::find_if(steps.begin(), steps.end(),
+                            [&](const FocusStep& s) { return s.sweep == sweep_no; });
+  return {first, steps.end()};
+}
+
 asio::awaitable<core::Result<AutofocusResult>> autofocus_body(
     TelescopeUnit& unit, AutofocusRequest request, std::function<void(const FocusStep&)> on_step,
-    AutofocusResult& res) {
+    AutofocusResult& res, double min_dt, double max_dt) {
   const AutofocusOptions& o = request.options;
-  const double centre = request.guess_dt.value_or(res.start_dt);
-  res.initial_guess_dt = centre;
-  auto first = sweep(unit, centre, o.step_dt, 1, o, res.steps, on_step);
-  if (auto st = co_await std::move(first); !st) co_return tl::unexpected(st.error());
+  const double guess = request.guess_dt.value_or(res.start_dt);
+  res.initial_guess_dt = guess;
+  double centre = guess, step = o.step_dt;
+  int steps = o.steps;
+  bool scanned = false;
   std::string error;
-  res.fit = fit_sweep(res.steps, 1, o, &error);
-  // The best measured point of the first sweep; at an end of it, the minimum lies beyond (a
-  // curve falling across the whole sweep may also fail to fit: no curvature).
-  double best_pos = centre, best_fwhm = std::numeric_limits<double>::infinity();
-  // Far from focus a few noise peaks or hot pixels can pass as sharp "stars": points whose
-  // FWHM scatter is a quarter of the value or more do not count here.
-  for (const auto& s : res.steps)
-    if (std::isfinite(s.fwhm_arcsec) && s.n_stars >= o.min_stars && s.fwhm_arcsec < best_fwhm &&
-        s.fwhm_error_arcsec < 0.25 * s.fwhm_arcsec) {
-      best_fwhm = s.fwhm_arcsec;
-      best_pos = s.position_dt;
+  for (int n = 1;; ++n) {
+    res.sweeps = n;
+    auto sw = sweep(unit, centre, step, steps, n, o, res.steps, on_step);
+    if (auto st = co_await std::move(sw); !st) co_return tl::unexpected(st.error());
+    res.fit = fit_sweep(res.steps, n, o, &error);
+    const SweepPlan plan = autofocus_next_sweep(steps_of_sweep(res.steps, n), res.fit, o, n, centre,
+                                                step, guess, min_dt, max_dt, scanned);
+    if (plan.stop && (plan.failed || !res.fit.ok())) {
+      const std::string why = !plan.reason.empty()       ? plan.reason
+                              : !res.fit.message.empty() ? res.fit.message
+                                                         : error;
+      co_return core::fail(
+          core::ErrorCode::kNotConverged,
+          fmt::format("focus sweep failed ({}): {}", control::to_string(res.fit.verdict), why));
     }
-  const double half1 = (o.steps / 2) * o.step_dt;
-  const int end_side = best_pos >= centre + half1 - 1e-9   ? 1
-                       : best_pos <= centre - half1 + 1e-9 ? -1
-                                                           : 0;
-  // A best point at an end is not bracketed whatever the fit says: a hyperbola through a curve
-  // falling across the whole sweep can put its vertex just inside the end (the demo over
-  // RabbitMQ once took 39.403 DT in a 39.4-40.6 sweep, the true minimum at 38.46: 4.6x its FWHM).
-  const bool outside = res.fit.verdict == control::FocusVerdict::kOutsideSweep || end_side != 0;
-  if (outside && o.repeat_step_factor > 0.0) {
-    // Around the best point with the doubled step, moved half its reach further out when the
-    // best point was an end of the first sweep.
-    res.sweeps = 2;
-    const double step2 = o.step_dt * o.repeat_step_factor;
-    const double centre2 = best_pos + end_side * 0.5 * (o.steps / 2) * step2;
-    auto second = sweep(unit, centre2, step2, 2, o, res.steps, on_step);
-    if (auto st = co_await std::move(second); !st) co_return tl::unexpected(st.error());
-    res.fit = fit_sweep(res.steps, 2, o, &error);
-  }
-  if (!res.fit.ok()) {
-    co_return core::fail(
-        core::ErrorCode::kNotConverged,
-        fmt::format("focus sweep failed ({}): {}", control::to_string(res.fit.verdict),
-                    res.fit.message.empty() ? error : res.fit.message));
+    if (plan.stop) break;
+    scanned = scanned || plan.scan;
+    centre = plan.centre_dt;
+    step = plan.step_dt;
+    steps = plan.steps;
   }
   res.best_focus_dt = res.fit.best_position_dt;
   res.best_focus_error_dt = res.fit.best_position_error_dt;
@@ -241,6 +372,11 @@ core::Status AutofocusOptions::validate() const {
   if (min_stars < 1) return invalid("min_stars", min_stars, "must be >= 1");
   if (!(std::isfinite(repeat_step_factor) && repeat_step_factor >= 0.0))
     return invalid("repeat_step_factor", repeat_step_factor, "must be >= 0");
+  if (!(std::isfinite(max_search_step_dt) && max_search_step_dt > 0.0))
+    return invalid("max_search_step_dt", max_search_step_dt, "must be > 0");
+  if (max_sweeps < 1) return invalid("max_sweeps", max_sweeps, "must be >= 1");
+  if (scan_steps < 3 || scan_steps % 2 == 0 || scan_steps == steps)
+    return invalid("scan_steps", scan_steps, "must be odd, >= 3 and differ from steps");
   if (!(std::isfinite(plate_scale_arcsec_per_px) && plate_scale_arcsec_per_px > 0.0))
     return invalid("plate_scale_arcsec_per_px", plate_scale_arcsec_per_px, "must be > 0");
   if (fit.min_points > steps)
@@ -281,7 +417,8 @@ asio::awaitable<core::Result<AutofocusResult>> autofocus(
   AutofocusResult res;
   res.start_dt = state->position_dt;
   const core::TimePoint t0 = unit.executor().now();
-  auto body = autofocus_body(unit, std::move(request), std::move(on_step), res);
+  auto body = autofocus_body(unit, std::move(request), std::move(on_step), res, state->min_dt,
+                             state->max_dt);
   auto run = unit.run_cancellable<AutofocusResult>(std::move(body));
   core::Result<AutofocusResult> r = co_await std::move(run);
   if (!r) {

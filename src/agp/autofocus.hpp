@@ -5,17 +5,20 @@
 // one direction (lowest first, so the stage's lost motion is the same at every step); at each it
 // exposes every camera of the unit at once, finds and measures the stars (image/select.hpp: 2-D
 // PSF fits, isolated stars) and records the FWHM, arcsec: the robust frame FWHM (default) or the
-// paper's mean of the best 3 isolated stars per camera. control/focus_curve.hpp fits the curve;
-// a minimum beyond the sweep repeats it once around the best point with twice the step. It then
-// moves to the best focus. Any failure (clouds, no stars, a bad fit, a device error, stop())
-// moves the focuser back to where it started and says why. Positions in DT, temperatures deg C.
-// Waits only through the unit's Executor (the injected clock); never reads the simulator's truth.
-// Threads: the unit's executor thread only. Failures: core::Result (kNotConverged for a sweep
-// that gave no usable focus, the device's error otherwise, kBusy when the unit is not idle).
+// paper's mean of the best 3 isolated stars per camera. control/focus_curve.hpp fits the curve.
+// A sweep that does not bracket the minimum (no minimum, too few stars, a best point at an end)
+// starts a search (autofocus_next_sweep): further sweeps towards falling FWHM, or more stars,
+// with larger steps far from focus, until the minimum is bracketed and a fine sweep around it
+// fits. It then moves to the best focus. Any failure (clouds, no stars, a bad fit, a device error,
+// stop()) moves the focuser back to where it started and says why. Positions in DT, temperatures
+// deg C. Waits only through the unit's Executor (the injected clock); never reads the simulator's
+// truth. Threads: the unit's executor thread only. Failures: core::Result (kNotConverged for a
+// sweep that gave no usable focus, the device's error otherwise, kBusy when the unit is not idle).
 #pragma once
 
 #include <functional>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -50,8 +53,20 @@ struct AutofocusOptions {
     o.min_points = 5;
     return o;
   }();
-  // Repeat once with step_dt x this when the minimum lies outside the sweep; 0 disables. Default 2.
+  // The sweep that brackets the minimum after a first sweep that did not: step_dt x this, centred
+  // on the best point (moved out by half its reach when that point was an end); 0: no search.
+  // Default 2.
   double repeat_step_factor = 2.0;
+  // The search when a sweep does not bracket the minimum. With fit.min_points usable FWHMs or
+  // more: sweeps from the best point towards falling FWHM, each step (distance to focus on the
+  // FWHM line's slope) / 3.5 within [step_dt x repeat_step_factor, max_search_step_dt]. With
+  // fewer (far from focus a star is a ring the detector misses, or breaks into sharp fragments):
+  // one scan of scan_steps (odd, != steps) at max_search_step_dt around the guess, then a fine
+  // sweep where it saw the most stars. At most max_sweeps sweeps in all (>= 1), within the
+  // focuser's travel. Defaults 1.0 DT, 11 (a +-5 DT scan), 6.
+  double max_search_step_dt = 1.0;
+  int scan_steps = 11;
+  int max_sweeps = 6;
   // Plate scale when a frame header has no PIXSCALE, arcsec/px. Default 1.009 (LVM).
   double plate_scale_arcsec_per_px = 1.009;
 
@@ -93,6 +108,30 @@ struct AutofocusRequest {
   std::optional<double> guess_dt;
   AutofocusOptions options;
 };
+
+// What the search does after a sweep: stop (the last sweep's fit is the focus, or fail with
+// the reason), or sweep again around centre_dt with step_dt.
+struct SweepPlan {
+  bool stop = false;
+  bool failed = false;
+  std::string reason;  // failed: why no focus was found
+  double centre_dt = 0.0;
+  double step_dt = 0.0;
+  int steps = 0;      // positions of the next sweep
+  bool scan = false;  // the next sweep is the scan around the guess
+};
+
+// The plan after sweep number `sweep_no` (its steps `sweep`, their fit `fit`, centred at
+// centre_dt with step_dt): done when the fit is good and the best measured point lies inside the
+// sweep at the fine steps (step_dt <= options.step_dt x repeat_step_factor); a bracketed coarse
+// sweep is refined around its best point; otherwise the search goes on as AutofocusOptions
+// describes, clipped to the travel [min_dt, max_dt]. scanned: the scan was made (a sweep of
+// scan_steps after it is taken for the scan).
+// Pure.
+SweepPlan autofocus_next_sweep(std::span<const FocusStep> sweep, const control::FocusFit& fit,
+                               const AutofocusOptions& options, int sweep_no, double centre_dt,
+                               double step_dt, double guess_dt, double min_dt, double max_dt,
+                               bool scanned);
 
 // The sweep. on_step (may be empty) is called after every step (the actor's focus_point).
 // The unit is marked kFocusing while it runs.

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include "sim/renderer.hpp"
@@ -157,6 +158,147 @@ TEST(Autofocus, BestPointAtAnEndOfTheSweepTakesASecondSweep) {
   const double ratio = true_fwhm_ratio(f);
   EXPECT_LT(ratio, 1.02) << a.brief() << " true best " << truth << " defocus "
                          << f.true_defocus_dt();
+}
+
+// Far from focus (a night's temperature alone moves it 2-2.5 DT): the first sweep sees a curve
+// falling towards one end, or too few stars; the search follows the falling FWHM with larger
+// steps until the minimum is bracketed, then a fine sweep fits it. Within 2 % of the true minimum
+// from 2.5 and 4.5 DT below and above the true focus, never back at the start.
+TEST(Autofocus, FarFromFocusTheSearchBracketsTheMinimumAndEndsWithinTwoPercent) {
+  for (double off : {-4.5, -2.5, 2.5, 4.5}) {
+    Fixture f;
+    f.point();
+    const double truth = f.true_best_dt();
+    AutofocusRequest req;
+    req.guess_dt = truth + off;
+    std::vector<FocusStep> seen;
+    auto r = run(f.ex, f.clock,
+                 autofocus(*f.unit, req, [&](const FocusStep& s) { seen.push_back(s); }), 3600.0);
+    ASSERT_TRUE(r.value) << off;
+    if (!*r.value || true_fwhm_ratio(f) >= 1.02) {  // the sweeps, to see where it went
+      std::string t;
+      for (const auto& s : seen)
+        t += fmt::format("{} {:.2f} {:.2f}+-{:.2f} n{}\n", s.sweep, s.position_dt, s.fwhm_arcsec,
+                         s.fwhm_error_arcsec, s.n_stars);
+      std::printf("off %.1f truth %.2f\n%s", off, truth, t.c_str());
+    }
+    ASSERT_TRUE(*r.value) << off << ": " << r.value->error().brief();
+    const AutofocusResult& a = **r.value;
+    EXPECT_GE(a.sweeps, 2) << off;
+    EXPECT_LE(a.sweeps, AutofocusOptions{}.max_sweeps) << off;
+    const double ratio = true_fwhm_ratio(f);
+    EXPECT_LT(ratio, 1.02) << off << ": " << a.brief() << " true best " << truth << " defocus "
+                           << f.true_defocus_dt();
+  }
+}
+
+FocusStep point_at(int sweep, double dt, double fwhm, int n_stars = 20) {
+  FocusStep s;
+  s.sweep = sweep;
+  s.position_dt = dt;
+  s.fwhm_arcsec = fwhm;
+  s.fwhm_error_arcsec = 0.02 * fwhm;
+  s.n_stars = n_stars;
+  return s;
+}
+
+// A V of slope 2"/DT with its vertex at `vertex` (FWHM 1" there), sampled on a sweep.
+std::vector<FocusStep> v_sweep(double centre, double step, double vertex, int n_stars = 20) {
+  std::vector<FocusStep> out;
+  for (int i = -3; i <= 3; ++i) {
+    const double x = centre + i * step;
+    out.push_back(point_at(1, x, std::hypot(1.0, 2.0 * (x - vertex)), n_stars));
+  }
+  return out;
+}
+
+control::FocusFit fit_of(control::FocusVerdict v) {
+  control::FocusFit f;
+  f.verdict = v;
+  return f;
+}
+
+TEST(Autofocus, TheSearchPlanFollowsTheFallingFwhmWithStepsFromItsSlope) {
+  const AutofocusOptions o;
+  using control::FocusVerdict;
+  // Bracketed at the fine step with a good fit: done.
+  auto done = autofocus_next_sweep(v_sweep(40, 0.2, 40.1), fit_of(FocusVerdict::kOk), o, 1, 40, 0.2,
+                                   40, 0, 80, false);
+  EXPECT_TRUE(done.stop);
+  EXPECT_FALSE(done.failed);
+  // Falling towards the low end, focus 3 DT below it: downwards, a step from the line's reach
+  // (the line through the arm meets zero ~ FWHM / slope below the end), clipped to the maximum.
+  auto down = autofocus_next_sweep(v_sweep(40, 0.2, 36.4), fit_of(FocusVerdict::kOutsideSweep), o,
+                                   1, 40, 0.2, 40, 0, 80, false);
+  ASSERT_FALSE(down.stop);
+  EXPECT_LT(down.centre_dt, 39.4);
+  EXPECT_GT(down.step_dt, 0.4);
+  EXPECT_LE(down.step_dt, o.max_search_step_dt);
+  EXPECT_LE(down.centre_dt - 3 * down.step_dt, 36.4);  // the next sweep reaches the focus
+  // Close beyond the end: the doubled step, half its reach further out.
+  auto near = autofocus_next_sweep(v_sweep(40, 0.2, 39.3), fit_of(FocusVerdict::kOutsideSweep), o,
+                                   1, 40, 0.2, 40, 0, 80, false);
+  ASSERT_FALSE(near.stop);
+  EXPECT_NEAR(near.step_dt, 0.4, 1e-9);
+  EXPECT_NEAR(near.centre_dt, 39.4 - 0.6, 1e-9);
+  // A bracketed coarse sweep is refined at the fine step around its best point.
+  auto refine = autofocus_next_sweep(v_sweep(37, 1.0, 36.9), fit_of(FocusVerdict::kOk), o, 2, 37,
+                                     1.0, 40, 0, 80, false);
+  ASSERT_FALSE(refine.stop);
+  EXPECT_NEAR(refine.centre_dt, 37.0, 1e-9);
+  EXPECT_NEAR(refine.step_dt, 0.4, 1e-9);
+}
+
+TEST(Autofocus, TooFewStarsScanAroundTheGuessThenRefineWhereMostStarsWere) {
+  const AutofocusOptions o;
+  using control::FocusVerdict;
+  auto none = v_sweep(40, 0.2, 40, 0);
+  auto scan = autofocus_next_sweep(none, fit_of(FocusVerdict::kTooFewPoints), o, 1, 40, 0.2, 40, 0,
+                                   80, false);
+  ASSERT_FALSE(scan.stop);
+  EXPECT_TRUE(scan.scan);
+  EXPECT_EQ(scan.steps, o.scan_steps);
+  EXPECT_NEAR(scan.centre_dt, 40.0, 1e-9);
+  EXPECT_NEAR(scan.step_dt, o.max_search_step_dt, 1e-9);
+  // The scan saw stars 3 DT below the guess only: a fine sweep there.
+  std::vector<FocusStep> scanned;
+  for (int i = -5; i <= 5; ++i)
+    scanned.push_back(point_at(2, 40 + i, 3.0, i == -3 ? 25 : i == -2 ? 12 : 1));
+  auto refine = autofocus_next_sweep(scanned, fit_of(FocusVerdict::kTooFewPoints), o, 2, 40, 1.0,
+                                     40, 0, 80, true);
+  ASSERT_FALSE(refine.stop);
+  EXPECT_NEAR(refine.centre_dt, 37.0, 1e-9);
+  EXPECT_NEAR(refine.step_dt, 0.4, 1e-9);
+  EXPECT_EQ(refine.steps, o.steps);
+  // A scan without a star anywhere: no focus, said so.
+  std::vector<FocusStep> empty(11, point_at(2, 40, std::nan(""), 0));
+  auto fail = autofocus_next_sweep(empty, fit_of(FocusVerdict::kTooFewPoints), o, 2, 40, 1.0, 40, 0,
+                                   80, true);
+  EXPECT_TRUE(fail.stop);
+  EXPECT_TRUE(fail.failed);
+  EXPECT_NE(fail.reason.find("no stars"), std::string::npos);
+}
+
+TEST(Autofocus, TheSearchPlanStaysInsideTheTravelAndStopsAtItsEnd) {
+  const AutofocusOptions o;
+  using control::FocusVerdict;
+  // Falling towards the low end at the bottom of the travel: the next sweep is clipped to it.
+  auto clipped = autofocus_next_sweep(v_sweep(2, 0.2, -5), fit_of(FocusVerdict::kOutsideSweep), o,
+                                      1, 2, 0.2, 2, 0, 80, false);
+  ASSERT_FALSE(clipped.stop);
+  EXPECT_GE(clipped.centre_dt - 3 * clipped.step_dt, -1e-9);
+  // The same sweep again (already at the travel's end): the minimum is beyond the travel.
+  auto beyond = autofocus_next_sweep(v_sweep(clipped.centre_dt, clipped.step_dt, -5),
+                                     fit_of(FocusVerdict::kOutsideSweep), o, 2, clipped.centre_dt,
+                                     clipped.step_dt, 2, 0, 80, false);
+  EXPECT_TRUE(beyond.stop);
+  EXPECT_TRUE(beyond.failed);
+  EXPECT_NE(beyond.reason.find("travel"), std::string::npos);
+  // The sweep budget ends the search.
+  auto spent = autofocus_next_sweep(v_sweep(40, 0.2, 30), fit_of(FocusVerdict::kOutsideSweep), o,
+                                    o.max_sweeps, 40, 0.2, 40, 0, 80, false);
+  EXPECT_TRUE(spent.stop);
+  EXPECT_TRUE(spent.failed);
 }
 
 // Thick clouds everywhere (10 mag): no stars, a clear failure, the focuser back at its start.
