@@ -314,6 +314,7 @@ asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o)
     t.guide["rms_ra_arcsec"] = (*s)["rms_ra"];
     t.guide["rms_dec_arcsec"] = (*s)["rms_dec"];
     t.guide["rms_pa_deg"] = (*s)["rms_pa"];
+    t.guide["uncorrected_seconds"] = (*s)["seconds_not_guiding"];
   } else {
     t.guide["frames"] = nullptr;
     t.guide["rms_ra_arcsec"] = nullptr;
@@ -506,6 +507,8 @@ int report(Demo& d, const DemoOptions& o, Context& ctx, std::chrono::steady_cloc
            {"guide", t.guide}};
     if (!t.fiber.empty()) j["fiber"] = t.fiber;
     if (!t.done && t.error.empty()) t.error = "did not finish within the time limit";
+    // A failure says where it happened ("focus: ...", "guide: ...") and sets one flag.
+    j["failed"] = !t.error.empty();
     if (!t.error.empty()) {
       j["error"] = t.error;
       ok = false;

@@ -25,9 +25,9 @@ GuideContext context_of(const UnitImpl& impl) {
 }
 
 // Each camera's frame solved afresh or tracked through its last WCS (full mode: against its
-// catalog reference; paper mode: stars only).
+// catalog reference; paper mode: stars only); a rejected tracking refit solves the camera afresh.
 std::vector<CameraMatches> measure_cameras(TelescopeUnit& unit, const UnitImpl& impl,
-                                           const GuideState& state, const GuideRequest& req,
+                                           GuideState& state, const GuideRequest& req,
                                            std::vector<core::Result<devices::Frame>>& frames,
                                            GuideIteration& gi) {
   std::vector<CameraMatches> cams;
@@ -40,13 +40,21 @@ std::vector<CameraMatches> measure_cameras(TelescopeUnit& unit, const UnitImpl& 
     }
     const devices::Frame& f = *frames[i];
     if (gi.time == core::TimePoint{}) gi.time = f.start;
-    if (guide_solve_afresh(state, req.mode, i)) {
-      cams.push_back(unit.solve_camera(f));
-    } else {
+    CameraMatches cm;
+    if (!guide_solve_afresh(state, req.mode, i)) {
       const astrometry::TrackingReference* tr =
           req.mode == GuideMode::kFull ? &*state.camera_reference[i] : nullptr;
-      cams.push_back(unit.track_camera(f, static_cast<int>(i), *state.camera_wcs[i], tr));
+      cm = unit.track_camera(f, static_cast<int>(i), *state.camera_wcs[i], tr,
+                             guide_tracking_options(state, impl.options.guide, i));
+      if (tr == nullptr || cm.solution.solved) {
+        cams.push_back(std::move(cm));
+        continue;
+      }
+      gi.note += fmt::format("camera {}: {}: solved afresh; ", f.camera, cm.solution.reason);
     }
+    cm = unit.solve_camera(f);
+    guide_solved_afresh(state, cm);
+    cams.push_back(std::move(cm));
   }
   return cams;
 }
@@ -117,10 +125,16 @@ asio::awaitable<void> apply_plan(TelescopeUnit& unit, UnitImpl& impl, GuideState
 // Re-acquisition (and the first acquisition): kCancelled and failures end the guide.
 asio::awaitable<core::Status> reacquire(TelescopeUnit& unit, UnitImpl& impl, GuideState& state,
                                         const GuideRequest& req) {
+  if (auto why = guide_give_up(state, impl.options.guide))
+    co_return core::fail(ErrorCode::kNotConverged, *why);
+  const core::TimePoint t0 = impl.executor.now();
   unit.set_status_bits(kAcquiring | (state.summary.iterations > 0 ? kDrifting : 0u), kGuiding);
   auto a = acquire_sequence(unit, impl, guide_reacquire_request(state, req, impl.options.guide));
   auto acq = co_await std::move(a);
   if (!acq) co_return tl::unexpected(acq.error());
+  if (state.summary.iterations > 0)
+    state.summary.seconds_not_guiding +=
+        std::chrono::duration<double>(impl.executor.now() - t0).count();
   guide_acquired(state, *acq);
   unit.set_status_bits(kGuiding, kAcquiring | kDrifting);
   co_return core::ok();
@@ -175,6 +189,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
       }
     }
     unit.set_status_bits(kGuiding, 0);
+    const core::TimePoint frame_t0 = impl.executor.now();
     GuideIteration gi;
     gi.iteration = iter;
     gi.mode = req.mode;
@@ -188,6 +203,9 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
     auto cams = measure_cameras(unit, impl, state, req, frames, gi);
     const bool reference_frame = !state.have_reference;
     if (reference_frame && !set_reference(unit, impl, state, req, cams, frames, gi)) {
+      guide_escalate(state, impl.options.guide, false, true, false, gi);
+      state.summary.seconds_not_guiding +=
+          std::chrono::duration<double>(impl.executor.now() - frame_t0).count();
       publish(unit, impl, state, gi, kProcessing);
       continue;
     }
@@ -206,8 +224,12 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
         guide_plan(state, context, req, m, gi.time, impl.executor.now(), impl.corrections);
     gi.note += plan.note;
     if (plan.revert) state.need_acquire = true;
+    guide_escalate(state, impl.options.guide, m.measured, reference_frame, plan.revert, gi);
     auto apply = apply_plan(unit, impl, state, req, plan, gi);
     co_await std::move(apply);
+    if (!m.measured)
+      state.summary.seconds_not_guiding +=
+          std::chrono::duration<double>(impl.executor.now() - frame_t0).count();
     publish(unit, impl, state, gi);
   }
   unit.set_status_bits(0, kGuiding | kPaused | kStopping);

@@ -101,6 +101,18 @@ struct GuideLoopOptions {
   double reacquire_tolerance_fraction = 0.5;
   double reacquire_pa_tolerance_factor = 10.0;
   int reacquire_max_iterations = 2;
+  // Escalation instead of a silent pause: this many frames in a row without a measurement
+  // (stars lost, the reference unsolved, every camera failed) re-acquire, >= 1 (default 3); more
+  // than max_reacquisitions_in_a_row re-acquisitions without a frame held inside the revert
+  // threshold between them end the guide with kNotConverged and the reason, >= 1 (default 3).
+  int max_unmeasured_frames = 3;
+  int max_reacquisitions_in_a_row = 3;
+  // Tracking refits (astrometry/tracking.hpp): a refit is a chance alignment when its RMS exceeds
+  // the larger of tracking.max_rms_arcsec and tracking_rms_factor x the RMS of the camera's
+  // last fresh solve, so defocused or blurred stars (centroid errors of 1-2") are still tracked.
+  // A rejected refit solves that camera afresh. Factor >= 1, default 3.
+  astrometry::TrackingOptions tracking;
+  double tracking_rms_factor = 3.0;
 
   core::Status validate() const;  // kInvalidArgument naming the field
 };
@@ -134,6 +146,8 @@ struct GuideSummary {
   std::uint64_t measured = 0;
   std::uint64_t reacquisitions = 0;
   double rms_ra_arcsec = 0.0, rms_dec_arcsec = 0.0, rms_pa_deg = 0.0;  // of measured errors
+  // Clock time of the frames that measured nothing and of the re-acquisitions, s.
+  double seconds_not_guiding = 0.0;
   std::string end_reason;  // "stopped", "max iterations", "duration"
 };
 
@@ -176,6 +190,7 @@ struct GuideState {
   // Per camera: the last WCS (tracking) and the catalog stars it is tracked against.
   std::vector<std::optional<astrometry::Wcs>> camera_wcs;
   std::vector<std::optional<astrometry::TrackingReference>> camera_reference;
+  std::vector<double> camera_solve_rms_arcsec;   // of each camera's last fresh solve
   std::optional<astrometry::Wcs> reference_wcs;  // full frame: target at ref, wanted PA
   std::vector<RegisteredStars> registered;       // paper mode
   // Paper mode: target - pointing when the stars were registered (the acquisition leaves up to
@@ -193,6 +208,8 @@ struct GuideState {
   std::optional<control::GuideSolution> last_full_fit;
   GuideSummary summary;
   std::vector<double> errors_ra, errors_dec, errors_pa;  // measured, for the summary's RMS
+  int unmeasured_in_a_row = 0;
+  int reacquisitions_in_a_row = 0;  // since the last frame held inside the revert threshold
 };
 
 // Why the loop ends before frame `iteration` (1-based): "max iterations", "duration"; nullopt
@@ -213,6 +230,23 @@ AcquireRequest guide_reacquire_request(const GuideState& state, const GuideReque
 // After an acquisition: its drift velocity seeds the feed-forward (its offsets are not in the
 // bookkeeping, so the last measurement is forgotten), the PIDs restart, a new reference is due.
 void guide_acquired(GuideState& state, const AcquisitionResult& acquisition);
+
+// The tracking options of camera i: GuideLoopOptions::tracking with its RMS gate widened to the
+// camera's own centroid errors.
+astrometry::TrackingOptions guide_tracking_options(const GuideState& state,
+                                                   const GuideLoopOptions& options,
+                                                   std::size_t camera);
+// Books a fresh solve of camera i (its RMS sets the tracking gate).
+void guide_solved_afresh(GuideState& state, const CameraMatches& c);
+
+// Escalation after a frame (measured or not): counts the frames without a measurement and sets
+// need_acquire (with a note) at GuideLoopOptions::max_unmeasured_frames; a measured frame held
+// inside the revert threshold (not `reverting`) ends a run of re-acquisitions.
+void guide_escalate(GuideState& state, const GuideLoopOptions& options, bool measured,
+                    bool reference_frame, bool reverting, GuideIteration& iteration);
+// Why the guide gives up before re-acquiring again (more than max_reacquisitions_in_a_row
+// re-acquisitions held no frame); nullopt to go on.
+std::optional<std::string> guide_give_up(const GuideState& state, const GuideLoopOptions& options);
 
 // Whether camera i is solved afresh (blind, hinted) rather than tracked: before the reference,
 // without a WCS, or (full mode) without a tracking reference, so a camera that missed the

@@ -81,6 +81,16 @@ core::Status GuideLoopOptions::validate() const {
     return fail(ErrorCode::kInvalidArgument,
                 "GuideLoopOptions.offset_axis_error_arcsec must be > 0, first_cycle_settle_s and "
                 "min_cycle_s >= 0");
+  if (max_unmeasured_frames < 1 || max_reacquisitions_in_a_row < 1)
+    return fail(ErrorCode::kInvalidArgument,
+                "GuideLoopOptions.max_unmeasured_frames and max_reacquisitions_in_a_row must be "
+                ">= 1");
+  if (!(tracking_rms_factor >= 1 && std::isfinite(tracking_rms_factor)))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("GuideLoopOptions.tracking_rms_factor {} must be finite and >= 1",
+                            tracking_rms_factor));
+  if (auto s = tracking.validate(); !s)
+    return fail(ErrorCode::kInvalidArgument, "GuideLoopOptions.tracking." + s.error().message);
   if (!(reacquire_tolerance_fraction > 0) || !(reacquire_pa_tolerance_factor > 0) ||
       reacquire_max_iterations < 1)
     return fail(ErrorCode::kInvalidArgument,
@@ -98,6 +108,7 @@ GuideState::GuideState(const GuideRequest& request, const GuideLoopOptions& opti
       need_acquire(request.acquire),
       camera_wcs(n_cameras),
       camera_reference(n_cameras),
+      camera_solve_rms_arcsec(n_cameras, 0.0),
       drift(options.drift),
       pid_ra(options.pid.axis0),
       pid_dec(options.pid.axis1),
@@ -144,7 +155,11 @@ AcquireRequest guide_reacquire_request(const GuideState& state, const GuideReque
 }
 
 void guide_acquired(GuideState& state, const AcquisitionResult& acquisition) {
-  if (state.summary.iterations > 0) ++state.summary.reacquisitions;
+  if (state.summary.iterations > 0) {
+    ++state.summary.reacquisitions;
+    ++state.reacquisitions_in_a_row;
+  }
+  state.unmeasured_in_a_row = 0;
   state.drift.forget_measurement();
   if (acquisition.drift_arcsec_per_s) state.drift.set_velocity(*acquisition.drift_arcsec_per_s);
   state.need_acquire = false;
@@ -152,6 +167,43 @@ void guide_acquired(GuideState& state, const AcquisitionResult& acquisition) {
   state.pid_ra.reset();
   state.pid_dec.reset();
   state.pid_rot.reset();
+}
+
+astrometry::TrackingOptions guide_tracking_options(const GuideState& state,
+                                                   const GuideLoopOptions& options,
+                                                   std::size_t camera) {
+  astrometry::TrackingOptions t = options.tracking;
+  if (camera < state.camera_solve_rms_arcsec.size())
+    t.max_rms_arcsec = std::max(
+        t.max_rms_arcsec, options.tracking_rms_factor * state.camera_solve_rms_arcsec[camera]);
+  return t;
+}
+
+void guide_solved_afresh(GuideState& state, const CameraMatches& c) {
+  if (c.solution.solved && c.index >= 0 &&
+      static_cast<std::size_t>(c.index) < state.camera_solve_rms_arcsec.size())
+    state.camera_solve_rms_arcsec[c.index] = c.solution.rms_arcsec;
+}
+
+void guide_escalate(GuideState& state, const GuideLoopOptions& options, bool measured,
+                    bool reference_frame, bool reverting, GuideIteration& gi) {
+  if (measured) {
+    state.unmeasured_in_a_row = 0;
+    if (!reference_frame && !reverting) state.reacquisitions_in_a_row = 0;
+    return;
+  }
+  if (++state.unmeasured_in_a_row < options.max_unmeasured_frames) return;
+  gi.note +=
+      fmt::format("{} frames without a measurement: re-acquiring; ", state.unmeasured_in_a_row);
+  state.need_acquire = true;
+}
+
+std::optional<std::string> guide_give_up(const GuideState& state, const GuideLoopOptions& options) {
+  if (state.reacquisitions_in_a_row < options.max_reacquisitions_in_a_row) return std::nullopt;
+  return fmt::format(
+      "guiding lost: {} re-acquisitions in a row held no frame inside the revert "
+      "threshold",
+      state.reacquisitions_in_a_row);
 }
 
 bool guide_solve_afresh(const GuideState& state, GuideMode mode, std::size_t camera) {

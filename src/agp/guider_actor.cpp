@@ -318,6 +318,7 @@ asio::awaitable<void> GuiderActor::Impl::run_guide(CommandContext& c, TargetPara
                                        {"rms_ra", r->rms_ra_arcsec},
                                        {"rms_dec", r->rms_dec_arcsec},
                                        {"rms_pa", r->rms_pa_deg},
+                                       {"seconds_not_guiding", r->seconds_not_guiding},
                                        {"end_reason", r->end_reason}}}});
 }
 

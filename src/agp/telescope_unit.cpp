@@ -508,7 +508,8 @@ CameraMatches TelescopeUnit::solve_camera(const devices::Frame& frame) const {
 
 CameraMatches TelescopeUnit::track_camera(const devices::Frame& frame, int index,
                                           const astrometry::Wcs& previous,
-                                          const astrometry::TrackingReference* reference) const {
+                                          const astrometry::TrackingReference* reference,
+                                          const astrometry::TrackingOptions& tracking) const {
   CameraMatches cm;
   cm.index = index;
   cm.solution.camera = frame.camera;
@@ -521,7 +522,7 @@ CameraMatches TelescopeUnit::track_camera(const devices::Frame& frame, int index
     return cm;
   }
   auto so = impl_->solve_options(impl_->placements[index]);
-  auto r = astrometry::track(*reference, previous, cm.stars, so);
+  auto r = astrometry::track(*reference, previous, cm.stars, so, tracking);
   if (r)
     impl_->take(cm, std::move(*r));
   else

@@ -35,6 +35,7 @@
 #include "agp/guide.hpp"
 #include "astrometry/catalog.hpp"
 #include "astrometry/solver.hpp"
+#include "astrometry/tracking.hpp"
 #include "astrometry/wcs.hpp"
 #include "core/angle.hpp"
 #include "core/config.hpp"
@@ -218,7 +219,8 @@ class TelescopeUnit {
   // camera's previous WCS (astrometry::track); no matching when reference is null (paper mode).
   CameraMatches track_camera(const devices::Frame& frame, int index,
                              const astrometry::Wcs& previous,
-                             const astrometry::TrackingReference* reference) const;
+                             const astrometry::TrackingReference* reference,
+                             const astrometry::TrackingOptions& tracking = {}) const;
   // The catalog stars a solved camera is tracked against (to catalog_mag_limit); nullopt when
   // the camera has no WCS or the catalog fails.
   std::optional<astrometry::TrackingReference> tracking_reference(const CameraMatches& c) const;

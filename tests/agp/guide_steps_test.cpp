@@ -327,6 +327,60 @@ TEST(GuideSteps, TheSummaryIsTheRmsOfTheMeasuredErrors) {
   EXPECT_NEAR(s.rms_pa_deg, 0.01, 1e-12);  // the reference frame measures no PA
 }
 
+TEST(GuideSteps, FramesWithoutAMeasurementReacquireAfterTheLimit) {
+  Loop loop;
+  agp::GuideIteration gi;
+  agp::guide_escalate(*loop.state, loop.context.options, false, false, false, gi);
+  agp::guide_escalate(*loop.state, loop.context.options, false, false, false, gi);
+  EXPECT_FALSE(loop.state->need_acquire);
+  agp::guide_escalate(*loop.state, loop.context.options, true, false, false, gi);  // resets
+  for (int i = 0; i < 2; ++i)
+    agp::guide_escalate(*loop.state, loop.context.options, false, false, false, gi);
+  EXPECT_FALSE(loop.state->need_acquire);
+  agp::guide_escalate(*loop.state, loop.context.options, false, false, false, gi);
+  EXPECT_TRUE(loop.state->need_acquire);
+  EXPECT_NE(gi.note.find("3 frames without a measurement"), std::string::npos) << gi.note;
+}
+
+TEST(GuideSteps, ReacquisitionsThatHoldNothingEndTheGuide) {
+  Loop loop;
+  loop.state->summary.iterations = 10;
+  agp::GuideIteration gi;
+  for (int i = 0; i < 2; ++i) {
+    agp::guide_acquired(*loop.state, agp::AcquisitionResult{});
+    // The reference frame is measured, the next one reverts: nothing held.
+    agp::guide_escalate(*loop.state, loop.context.options, true, true, false, gi);
+    agp::guide_escalate(*loop.state, loop.context.options, true, false, true, gi);
+  }
+  EXPECT_FALSE(agp::guide_give_up(*loop.state, loop.context.options));
+  agp::guide_acquired(*loop.state, agp::AcquisitionResult{});
+  const auto why = agp::guide_give_up(*loop.state, loop.context.options);
+  ASSERT_TRUE(why);
+  EXPECT_NE(why->find("guiding lost: 3 re-acquisitions"), std::string::npos) << *why;
+  // A frame held inside the threshold clears the run.
+  agp::guide_escalate(*loop.state, loop.context.options, true, false, false, gi);
+  EXPECT_FALSE(agp::guide_give_up(*loop.state, loop.context.options));
+}
+
+TEST(GuideSteps, TheTrackingGateFollowsTheCamerasOwnSolveRms) {
+  Loop loop;
+  EXPECT_DOUBLE_EQ(agp::guide_tracking_options(*loop.state, loop.context.options, 0).max_rms_arcsec,
+                   1.0);
+  CameraMatches sharp, blurred;
+  sharp.index = 0;
+  sharp.solution.solved = true;
+  sharp.solution.rms_arcsec = 0.1;
+  blurred.index = 1;
+  blurred.solution.solved = true;
+  blurred.solution.rms_arcsec = 0.7;
+  agp::guide_solved_afresh(*loop.state, sharp);
+  agp::guide_solved_afresh(*loop.state, blurred);
+  EXPECT_DOUBLE_EQ(agp::guide_tracking_options(*loop.state, loop.context.options, 0).max_rms_arcsec,
+                   1.0);
+  EXPECT_NEAR(agp::guide_tracking_options(*loop.state, loop.context.options, 1).max_rms_arcsec, 2.1,
+              1e-12);
+}
+
 TEST(GuideSteps, LoopOptionsValidateNamesTheField) {
   agp::GuideLoopOptions o;
   EXPECT_TRUE(o.validate());

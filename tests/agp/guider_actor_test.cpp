@@ -154,7 +154,9 @@ TEST(GuiderActor, FocusWithoutStarsFailsAndTheFocuserReturns) {
   CommandResult r = f.send(fmt::format("focus -g {} -t 5", start + 0.2), 900.0);
   EXPECT_EQ(r.status, actor::CommandStatus::kFailed);
   EXPECT_NE(r.error_text().find("stars"), std::string::npos) << r.error_text();
-  EXPECT_EQ(keywords(r, "focus_point").size(), 7u);
+  // The sweep, then the scan around the guess that looks for stars further out.
+  const AutofocusOptions ao;
+  EXPECT_EQ(keywords(r, "focus_point").size(), static_cast<std::size_t>(ao.steps + ao.scan_steps));
   EXPECT_NEAR(f.focuser_dt(), start, 1e-6);
 }
 

@@ -433,6 +433,85 @@ TEST(TelescopeUnit, AcquisitionSolvesBothCamerasInOneArcsecondSeeing) {
 }
 
 // stop() ends a running guide at its next await; the unit is idle again and accepts a new one.
+// 1.5 DT from focus (a night's temperature change gives 2-2.5 DT): 2.5-3" stars, fewer of them;
+// guiding measures every frame (measured: 48 of 48, 2 re-acquisitions, true 0.33" / 0.21"). At
+// 1.8 DT the solves here are off by 4-19" and the guide ends with "guiding lost" after three
+// re-acquisitions: it is autofocus's job to keep the unit nearer than that.
+TEST(TelescopeUnit, OneAndAHalfDtFromFocusTheGuideMeasuresEveryFrame) {
+  Fixture f;
+  const double bench = f.obs->weather_at(f.clock.now()).bench_temperature_degc;
+  const double best = sim::TruthAccess::focuser_true_best_focus_dt(*f.sim->focuser, bench);
+  auto moved = run(f.ex, f.clock, f.unit->devices().focuser->move_absolute_dt(best + 1.5), 300.0);
+  ASSERT_TRUE(moved.value && *moved.value);
+  const core::SkyPosition target = icrs_at(200, 60, f.clock.now() + secs(30));
+  f.truth->set_target(target);
+  GuideRun g;
+  f.unit->on_guide_iteration([&](const GuideIteration& gi) {
+    g.iterations.push_back(gi);
+    g.add_truth(gi, *f.truth, 5.0);
+  });
+  GuideRequest req;
+  req.target = target;
+  req.duration_s = 480.0;
+  auto r = run(f.ex, f.clock, f.unit->guide(req), 1500.0);
+  f.unit->on_guide_iteration({});
+  f.truth->set_target(std::nullopt);
+  ASSERT_TRUE(r.value);
+  if (!*r.value)
+    for (const auto& gi : g.iterations)
+      std::printf("%llu measured %d err %.2f %.2f: %s\n",
+                  static_cast<unsigned long long>(gi.iteration), gi.measured ? 1 : 0,
+                  gi.error_ra_arcsec, gi.error_dec_arcsec, gi.note.c_str());
+  ASSERT_TRUE(*r.value) << r.value->error().brief();
+  const GuideSummary& s = **r.value;
+  std::printf(
+      "defocused: %llu of %llu frames measured, %llu re-acquisitions, true RMS %.2f\" / "
+      "%.2f\"\n",
+      static_cast<unsigned long long>(s.measured), static_cast<unsigned long long>(s.iterations),
+      static_cast<unsigned long long>(s.reacquisitions), rms_about(g.ra, 0.0),
+      rms_about(g.dec, 0.0));
+  EXPECT_GE(s.measured, 0.95 * s.iterations);
+  ASSERT_FALSE(g.ra.empty());
+  EXPECT_LT(rms_about(g.ra, 0.0), 1.0);
+  EXPECT_LT(rms_about(g.dec, 0.0), 1.0);
+}
+
+// Both cameras lost for good mid-guide: three frames without a measurement re-acquire (no silent
+// pause), and after three re-acquisitions that hold nothing the guide ends with kNotConverged, the
+// reason, and the FAILED status, within a bounded time.
+TEST(TelescopeUnit, LostCamerasReacquireThenTheGuideFailsWithTheReason) {
+  Fixture f;
+  f.focus();
+  std::vector<sim::CameraSim*> cams{*f.obs->camera("sci", "east"), *f.obs->camera("sci", "west")};
+  int n = 0, lost_at = 0, reacquire_notes = 0;
+  std::uint32_t last_status = 0;
+  f.unit->on_status([&](std::uint32_t s) { last_status = s; });
+  f.unit->on_guide_iteration([&](const GuideIteration& gi) {
+    if (++n == 8) {
+      for (auto* c : cams) c->inject_fault("test: network switch down");
+      lost_at = n;
+    }
+    if (gi.note.find("frames without a measurement: re-acquiring") != std::string::npos)
+      ++reacquire_notes;
+  });
+  GuideRequest req;
+  req.target = icrs_at(200, 60, f.clock.now() + secs(30));
+  req.duration_s = 1800.0;
+  const core::TimePoint t0 = f.clock.now();
+  auto r = run(f.ex, f.clock, f.unit->guide(req), 2400.0);
+  f.unit->on_guide_iteration({});
+  ASSERT_TRUE(r.value);
+  ASSERT_FALSE(*r.value);
+  EXPECT_EQ(r.value->error().code, ErrorCode::kNotConverged);
+  EXPECT_NE(r.value->error().message.find("guiding lost"), std::string::npos)
+      << r.value->error().brief();
+  EXPECT_GE(reacquire_notes, 1);
+  EXPECT_LT(n - lost_at, 30);  // frames after the loss before it gave up
+  EXPECT_LT(std::chrono::duration<double>(f.clock.now() - t0).count(), 900.0);
+  EXPECT_NE(f.unit->status() & kFailed, 0u);
+  EXPECT_NE(last_status & kFailed, 0u);
+}
+
 TEST(TelescopeUnit, StopEndsTheGuideLoop) {
   Fixture f;
   GuideRequest req;
