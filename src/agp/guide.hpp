@@ -102,9 +102,10 @@ struct GuideLoopOptions {
   double reacquire_pa_tolerance_factor = 10.0;
   int reacquire_max_iterations = 2;
   // Escalation instead of a silent pause: this many frames in a row without a measurement
-  // (stars lost, the reference unsolved, every camera failed) re-acquire, >= 1 (default 3); more
-  // than max_reacquisitions_in_a_row re-acquisitions without a frame held inside the revert
-  // threshold between them end the guide with kNotConverged and the reason, >= 1 (default 3).
+  // (stars lost, the reference unsolved, every camera failed) re-acquire, >= 1 (default 3);
+  // after max_reacquisitions_in_a_row re-acquisitions in a row with no frame held inside the
+  // revert threshold, the next one is not made: the guide ends with kNotConverged and the reason,
+  // >= 1 (default 3).
   int max_unmeasured_frames = 3;
   int max_reacquisitions_in_a_row = 3;
   // Tracking refits (astrometry/tracking.hpp): a refit is a chance alignment when its RMS exceeds
@@ -244,8 +245,8 @@ void guide_solved_afresh(GuideState& state, const CameraMatches& c);
 // inside the revert threshold (not `reverting`) ends a run of re-acquisitions.
 void guide_escalate(GuideState& state, const GuideLoopOptions& options, bool measured,
                     bool reference_frame, bool reverting, GuideIteration& iteration);
-// Why the guide gives up before re-acquiring again (more than max_reacquisitions_in_a_row
-// re-acquisitions held no frame); nullopt to go on.
+// Why the guide gives up instead of re-acquiring again (max_reacquisitions_in_a_row in a row held
+// no frame); nullopt to go on.
 std::optional<std::string> guide_give_up(const GuideState& state, const GuideLoopOptions& options);
 
 // Whether camera i is solved afresh (blind, hinted) rather than tracked: before the reference,
