@@ -16,5 +16,4 @@ endforeach()
 # Detection benchmark (owner: image detection): links the renderer's library for LVM frames.
 if(TARGET lvmagp_sim)
   lvmagp_bench(detect DEPENDS lvmagp_image lvmagp_sim)
-  target_compile_definitions(detect_bench PRIVATE LVMAGP_BENCH_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 endif()

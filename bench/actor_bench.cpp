@@ -12,7 +12,6 @@
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
-#include <filesystem>
 #include <functional>
 #include <limits>
 #include <memory>
@@ -232,9 +231,9 @@ const std::string* bench_broker_url() {
     if (const char* env = std::getenv("LVMAGP_AMQP_URL"); env && *env) {
       url = env;
     } else {
-      const std::string script = (std::filesystem::path(__FILE__).parent_path().parent_path() /
-                                  "tests/support/rabbitmq.sh")
-                                     .string();
+      // The source root from the build (LVMAGP_SOURCE_DIR), not __FILE__: under ccache's
+      // CCACHE_BASEDIR __FILE__ is relative to the build directory, so it only resolved from there.
+      const std::string script = std::string(LVMAGP_SOURCE_DIR) + "/tests/support/rabbitmq.sh";
       std::string err;
       if (testing::RabbitMqBroker::available(script))
         broker = testing::RabbitMqBroker::start(script, &err);

@@ -216,8 +216,9 @@ Round run_round(const std::string& path) {
   r.dao = median_ms(DetectorKind::kDaofind, 10);
   r.sep = median_ms(DetectorKind::kSep, 10);
   const std::string cmd =
-      std::string("OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 /usr/bin/python3 ") + LVMAGP_BENCH_DIR +
-      "/detect_peers.py " + path + " " + std::to_string(frame_fwhm_px()) + " 5.0 5 20 2>&1";
+      std::string("OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 /usr/bin/python3 ") +
+      LVMAGP_SOURCE_DIR + "/bench/detect_peers.py " + path + " " + std::to_string(frame_fwhm_px()) +
+      " 5.0 5 20 2>&1";
   if (FILE* p = popen(cmd.c_str(), "r")) {
     char buf[4096];
     while (fgets(buf, sizeof buf, p)) r.out += buf;

@@ -58,10 +58,13 @@ function(lvmagp_tests name)
 endfunction()
 
 # lvmagp_bench(<name> [DEPENDS <targets>...]): bench/<name>_bench.cpp, never registered with CTest.
+# LVMAGP_SOURCE_DIR is the absolute source root, for every file a benchmark opens there: a
+# benchmark runs from any directory (`make bench` from the root, by hand from build/dev/bench).
 function(lvmagp_bench name)
   cmake_parse_arguments(ARG "" "" "DEPENDS" ${ARGN})
   add_executable(${name}_bench ${CMAKE_CURRENT_SOURCE_DIR}/${name}_bench.cpp)
   target_link_libraries(${name}_bench PRIVATE ${ARG_DEPENDS} benchmark::benchmark)
+  target_compile_definitions(${name}_bench PRIVATE LVMAGP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   lvmagp_target_defaults(${name}_bench)
 endfunction()
 
