@@ -1,11 +1,12 @@
 // apps/lvmagp/child_process.hpp: one child process of the lvmagp CLI (`lvmagp demo --amqp`
-// spawns `lvmagp sim`), never outliving its parent.
+// spawns `lvmagp sim`, `lvmagp survey` spawns `lvmagp demo`), never outliving its parent.
 //
 // spawn() forks and execs argv (argv[0] a path) with stdin from /dev/null and stdout and stderr
-// appended to `log_path`; the child gets PR_SET_PDEATHSIG SIGKILL, so it dies with the parent
-// even when the parent is killed. The destructor ends it: SIGTERM, up to `grace` for it to exit,
-// then SIGKILL, and reaps it. App-layer code (fork, signals, the real clock for the grace wait).
-// Not thread-safe; nothing throws.
+// appended to `log_path` (or to two files); the child gets PR_SET_PDEATHSIG SIGKILL, so it dies
+// with the parent even when the parent is killed. The destructor ends it: SIGTERM, up to `grace`
+// for it to exit, then SIGKILL, and reaps it. self_executable() is this program's path, for
+// spawning itself; wait_for_any_child() blocks until some child has ended. App-layer code (fork,
+// signals, the real clock for the grace wait). Not thread-safe; nothing throws.
 #pragma once
 
 #include <fcntl.h>
@@ -31,11 +32,24 @@ class ChildProcess {
  public:
   static core::Result<std::unique_ptr<ChildProcess>> spawn(std::vector<std::string> argv,
                                                            const std::string& log_path) {
+    return spawn(std::move(argv), log_path, log_path);
+  }
+
+  // As spawn(argv, log_path), stdout appended to `out_path` and stderr to `err_path`.
+  static core::Result<std::unique_ptr<ChildProcess>> spawn(std::vector<std::string> argv,
+                                                           const std::string& out_path,
+                                                           const std::string& err_path) {
     if (argv.empty()) return core::fail(core::ErrorCode::kInvalidArgument, "spawn: no program");
-    const int log = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    const int log = open_log(out_path);
     if (log < 0) {
       return core::fail(core::ErrorCode::kUnavailable,
-                        "cannot open " + log_path + ": " + std::strerror(errno));
+                        "cannot open " + out_path + ": " + std::strerror(errno));
+    }
+    const int err_log = err_path == out_path ? dup(log) : open_log(err_path);
+    if (err_log < 0) {
+      const std::string why = std::strerror(errno);
+      close(log);
+      return core::fail(core::ErrorCode::kUnavailable, "cannot open " + err_path + ": " + why);
     }
     std::vector<char*> cargv;
     for (auto& a : argv) cargv.push_back(a.data());
@@ -48,11 +62,12 @@ class ChildProcess {
       const int in = open("/dev/null", O_RDONLY);
       if (in >= 0) dup2(in, STDIN_FILENO);
       dup2(log, STDOUT_FILENO);
-      dup2(log, STDERR_FILENO);
+      dup2(err_log, STDERR_FILENO);
       execv(cargv[0], cargv.data());
       _exit(127);
     }
     close(log);
+    close(err_log);
     if (pid < 0) {
       return core::fail(core::ErrorCode::kUnavailable,
                         std::string("fork failed: ") + std::strerror(errno));
@@ -93,8 +108,30 @@ class ChildProcess {
 
  private:
   explicit ChildProcess(pid_t pid) : pid_(pid) {}
+  static int open_log(const std::string& path) {
+    return open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  }
   pid_t pid_;
   std::optional<int> status_;
 };
+
+// This program's own path (/proc/self/exe), to spawn itself; nullopt when it cannot be read.
+inline std::optional<std::string> self_executable() {
+  char self[4096];
+  const ssize_t n = readlink("/proc/self/exe", self, sizeof(self) - 1);
+  if (n <= 0) return std::nullopt;
+  return std::string(self, static_cast<std::size_t>(n));
+}
+
+// Blocks until a child of this process has ended and returns its pid, leaving it unreaped so
+// that its ChildProcess::exit_status() still reads its status; nullopt when there is no child.
+// A pid no ChildProcess of the caller owns must be reaped by the caller (waitpid), or this
+// returns it again.
+inline std::optional<pid_t> wait_for_any_child() {
+  siginfo_t info{};
+  while (waitid(P_ALL, 0, &info, WEXITED | WNOWAIT) != 0)
+    if (errno != EINTR) return std::nullopt;
+  return info.si_pid;
+}
 
 }  // namespace lvmagp::app
