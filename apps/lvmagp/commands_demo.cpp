@@ -1,7 +1,7 @@
 // lvmagp demo: the four LVM telescopes at LCO, at once, in one process (issue 7 §6).
 //
 //   lvmagp demo [--out DIR] [--json] [--seed N] [--guide-minutes M] [--telescopes LIST]
-//               [--amqp URL [--speed X] [--no-spawn]]
+//               [--config FILE] [--amqp URL [--speed X] [--no-spawn]]
 //
 // On the in-process bus and a virtual clock: a simulated observatory (sim/), one TelescopeUnit
 // and one guider actor lvm.<tel>.guider per telescope, and a client that sends each guider, all
@@ -9,8 +9,10 @@
 // star on fiber P1-1); guide for M minutes (default 15). It prints a table per telescope and,
 // with --out, writes DIR/demo.json (the table), DIR/replies.log (every reply on the bus) and
 // DIR/<tel>/lvm.<tel>.guider_<date>.csv (the guide log). --json prints the table as JSON on
-// stdout. Only this report reads the simulator's truth (true best focus, true seeing, true
-// pointing during guiding); the guiders see frames and device status.
+// stdout. --config FILE is the observatory YAML (core::load_observatory_config; default LVM at
+// LCO) of the simulator and the units, also passed to a spawned `lvmagp sim`; every telescope of
+// --telescopes must be in it. Only this report reads the simulator's truth (true best focus, true
+// seeing, true pointing during guiding); the guiders see frames and device status.
 //
 // --amqp URL runs the same units and guider actors in this process against the instrument
 // actors of `lvmagp sim` on RabbitMQ, through the device proxies (devices/proxy_devices.hpp):
@@ -96,6 +98,7 @@ struct DemoOptions {
   double speed = 10.0;  // --amqp: simulated seconds per real second
   bool no_spawn = false;
   std::vector<std::string> telescopes = {"sci", "skye", "skyw", "spec"};
+  std::string config;  // observatory YAML; empty: core::default_observatory_config()
   std::uint64_t seed = 1;
   double guide_minutes = 15.0;
   double guide_exptime_s = 5.0;
@@ -526,12 +529,29 @@ int report(Demo& d, const DemoOptions& o, Context& ctx, std::chrono::steady_cloc
 
 // --- --amqp: the same units and guiders against `lvmagp sim` on RabbitMQ -------------------
 
-bool known_telescopes(const std::vector<std::string>& names, std::ostream& err) {
+// The observatory of --config (LVM at LCO without one), or nullopt after saying why on `err`.
+std::optional<core::ObservatoryConfig> demo_config(const DemoOptions& o, std::ostream& err) {
+  if (o.config.empty()) return core::default_observatory_config();
+  auto c = core::load_observatory_config(o.config);
+  if (!c) {
+    err << "lvmagp demo: --config: " << c.error().message << "\n";
+    return std::nullopt;
+  }
+  return *c;
+}
+
+// True when every name has a plan here and is a telescope of `config`; else says which on `err`.
+bool known_telescopes(const std::vector<std::string>& names, const core::ObservatoryConfig& config,
+                      std::ostream& err) {
   for (const std::string& name : names) {
     if (std::none_of(std::begin(kPlans), std::end(kPlans),
                      [&](const Plan& p) { return name == p.name; })) {
       err << "lvmagp demo: --telescopes: unknown telescope '" << name
           << "' (sci, skye, skyw, spec)\n";
+      return false;
+    }
+    if (config.telescopes.find(name) == config.telescopes.end()) {
+      err << "lvmagp demo: --telescopes: '" << name << "' is not in the observatory config\n";
       return false;
     }
   }
@@ -632,7 +652,7 @@ void prune_frames(const std::filesystem::path& dir) {
   }
 }
 
-int run_demo_amqp(const DemoOptions& opts, Context& ctx,
+int run_demo_amqp(const DemoOptions& opts, const core::ObservatoryConfig& config, Context& ctx,
                   std::chrono::steady_clock::time_point wall0) {
   DemoOptions o = opts;
   const std::string url = o.no_spawn ? actor_cli::broker_url(o.amqp) : o.amqp;
@@ -675,19 +695,21 @@ int run_demo_amqp(const DemoOptions& opts, Context& ctx,
   if (!o.no_spawn) {
     std::error_code ec;
     std::filesystem::create_directories(frames, ec);
-    char self[4096];
-    const ssize_t n = readlink("/proc/self/exe", self, sizeof(self) - 1);
-    if (ec || n <= 0) {
+    const std::optional<std::string> self = self_executable();
+    if (ec || !self) {
       ctx.err << "lvmagp demo: cannot prepare " << work.string() << " or find this executable\n";
       return 1;
     }
     std::string tels;
     for (const auto& t : o.telescopes) tels += (tels.empty() ? "" : ",") + t;
-    auto c = ChildProcess::spawn({std::string(self, static_cast<std::size_t>(n)), "sim", "--amqp",
-                                  url, "--telescopes", tels, "--speed", fmt::format("{}", o.speed),
-                                  "--start", o.start, "--seed", std::to_string(o.seed), "--catalog",
-                                  "synthetic", "--truth-actor", "--data-dir", frames.string()},
-                                 sim_log.string());
+    std::vector<std::string> argv = {
+        *self,          "sim",       "--amqp",        url,
+        "--telescopes", tels,        "--speed",       fmt::format("{}", o.speed),
+        "--start",      o.start,     "--seed",        std::to_string(o.seed),
+        "--catalog",    "synthetic", "--truth-actor", "--data-dir",
+        frames.string()};
+    if (!o.config.empty()) argv.insert(argv.end(), {"--config", o.config});
+    auto c = ChildProcess::spawn(std::move(argv), sim_log.string());
     if (!c) {
       ctx.err << "lvmagp demo: cannot start lvmagp sim: " << c.error().message << "\n";
       return 1;
@@ -731,7 +753,7 @@ int run_demo_amqp(const DemoOptions& opts, Context& ctx,
     ctx.err << "lvmagp demo: catalog " << sc->catalog << " did not load\n";
     return 1;
   }
-  d.config = core::default_observatory_config();
+  d.config = config;
   auto st = setup_telescopes(
       d, o, t0,
       [&d](const std::string& tel) {
@@ -809,8 +831,9 @@ int run_demo(const DemoOptions& o, Context& ctx) {
       return 2;
     }
   }
-  if (!known_telescopes(o.telescopes, ctx.err)) return 2;
-  if (!o.amqp.empty() || o.no_spawn) return run_demo_amqp(o, ctx, wall0);
+  const std::optional<core::ObservatoryConfig> config = demo_config(o, ctx.err);
+  if (!config || !known_telescopes(o.telescopes, *config, ctx.err)) return 2;
+  if (!o.amqp.empty() || o.no_spawn) return run_demo_amqp(o, *config, ctx, wall0);
   Demo d(std::make_unique<core::VirtualClock>(*t0));
   if (!o.out.empty()) d.log.open(std::filesystem::path(o.out) / "replies.log");
   auto cat = astrometry::SyntheticCatalog::create({});
@@ -821,8 +844,7 @@ int run_demo(const DemoOptions& o, Context& ctx) {
   d.catalog = *cat;
   sim::SimulatedObservatoryOptions so;
   so.seed = o.seed;
-  auto obs = sim::SimulatedObservatory::create(core::default_observatory_config(), so, *d.clock,
-                                               d.catalog);
+  auto obs = sim::SimulatedObservatory::create(*config, so, *d.clock, d.catalog);
   if (!obs) {
     ctx.err << "lvmagp demo: observatory: " << obs.error().message << "\n";
     return 1;
@@ -875,6 +897,7 @@ void add_demo_command(CLI::App& app, Context& ctx) {
   cmd->add_option("--telescopes", o->telescopes, "comma-separated telescopes to run")
       ->delimiter(',')
       ->capture_default_str();
+  cmd->add_option("--config", o->config, "observatory YAML (default: LVM at LCO)");
   cmd->add_option("--seed", o->seed, "simulation seed")->capture_default_str();
   cmd->add_option("--guide-minutes", o->guide_minutes, "length of the guided exposure, min")
       ->capture_default_str();

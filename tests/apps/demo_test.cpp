@@ -55,6 +55,9 @@ TEST(Demo, ShortRunPrintsTheIssueShape) {
 
 TEST(Demo, BadArgumentsExitWith2) {
   EXPECT_EQ(run_cli({"demo", "--guide-minutes", "0"}).code, 2);
+  const CliRun no_config = run_cli({"demo", "--config", "/nonexistent/lvm.yaml"});
+  EXPECT_EQ(no_config.code, 2);
+  EXPECT_NE(no_config.err.find("--config"), std::string::npos) << no_config.err;
   // No broker listens on 127.0.0.1:1: exit 4, as `lvmagp send`
   // (tests/actor/broker/demo_broker_test.cpp).
   EXPECT_EQ(run_cli({"demo", "--amqp", "amqp://guest:guest@127.0.0.1:1/"}).code, 4);
