@@ -1,6 +1,8 @@
-# The one lvmagp binary: apps/lvmagp/main.cpp plus one commands_<name>.cpp per subcommand, built
-# as a library (lvmagp_app) so tests can drive the subcommands in-process.
-file(GLOB app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/lvmagp/commands_*.cpp)
+# The one lvmagp binary: apps/lvmagp/main.cpp plus one commands_<name>.cpp per subcommand (and
+# the files they share), built as a library (lvmagp_app) so tests can drive the subcommands
+# in-process.
+file(GLOB app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/lvmagp/*.cpp)
+list(REMOVE_ITEM app_sources ${CMAKE_CURRENT_SOURCE_DIR}/lvmagp/main.cpp)
 add_library(lvmagp_app STATIC ${app_sources})
 target_include_directories(lvmagp_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(lvmagp_app PUBLIC lvmagp::agp lvmagp::sim_devices lvmagp::instruments lvmagp::devices lvmagp::actor lvmagp::sim lvmagp::astrometry lvmagp::image lvmagp::core
