@@ -6,6 +6,9 @@ endforeach()
 # The guider's tests drive it over the simulator-backed drivers, which agp itself never links.
 lvmagp_tests(agp DEPENDS lvmagp::sim_devices)
 lvmagp_tests(apps DEPENDS lvmagp_app)
+# survey_test.cpp runs the lvmagp binary itself: `lvmagp survey` spawns its own executable.
+add_dependencies(lvmagp_apps_tests lvmagp)
+target_compile_definitions(lvmagp_apps_tests PRIVATE LVMAGP_CLI="$<TARGET_FILE:lvmagp>")
 # What every library but sim and sim_devices links, one "lib: target target ..." line each, for
 # tests/devices/no_simulator_test.cpp (no simulator in a hardware build).
 set(link_closures "")
