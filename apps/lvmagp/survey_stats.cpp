@@ -149,6 +149,8 @@ ChildResult read_child(const ChildOutput& child) {
     std::string why = fmt::format("exit {}", child.exit_code);
     if (!has_report)
       why += report.is_discarded() ? ", unparseable JSON" : ", no \"telescopes\" in its report";
+    for (const TelescopeRun& r : result.runs)  // the demo's own account of a non-zero exit
+      if (!r.error.empty()) why += fmt::format("; {}: {}", r.telescope, r.error);
     result.failure = ChildFailure{child.seed, child.exit_code, why, last_line(child.err)};
   }
   return result;

@@ -61,7 +61,7 @@ struct ChildOutput {
 struct ChildFailure {
   std::uint64_t seed = 0;
   int exit_code = 0;
-  std::string why;               // "exit 1", "exit 0, unparseable JSON", ...
+  std::string why;  // "exit 1; sci: acquire: ..." (the report's errors), "exit 0, unparseable JSON"
   std::string last_stderr_line;  // the last non-blank line it printed on stderr
 };
 

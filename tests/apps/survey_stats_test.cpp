@@ -108,11 +108,13 @@ TEST(SurveyChild, ReadsEveryTelescopeAndListsAFailingChild) {
   EXPECT_EQ(ok.runs[0].telescope, "sci");
   EXPECT_EQ(ok.runs[1].telescope, "spec");
   EXPECT_FALSE(ok.failure);
-  // Exit 1 with a report: its runs count, and the child is listed.
+  // Exit 1 with a report: its runs count, and the child is listed with the report's errors.
+  tels["spec"]["error"] = "acquire: did not converge";
   ChildResult one = read_child(child(2, tels, 1));
   EXPECT_EQ(one.runs.size(), 2u);
   ASSERT_TRUE(one.failure);
   EXPECT_EQ(one.failure->exit_code, 1);
+  EXPECT_EQ(one.failure->why, "exit 1; spec: acquire: did not converge");
   EXPECT_EQ(one.failure->last_stderr_line, "log line");
   // Unparseable stdout: no runs, listed with the last stderr line.
   ChildResult bad = read_child(ChildOutput{3, 0, "{\"telescopes\": {", "first\nlast words\n\n"});
