@@ -197,7 +197,7 @@ bool usable(const FocusStep& p, const AutofocusOptions& o) {
 SweepSummary summarize(std::span<const FocusStep> sweep, const AutofocusOptions& o) {
   SweepSummary s;
   double best = std::numeric_limits<double>::infinity();
-  std::size_t best_i = 0;
+  std::size_t best_i = 0, first_i = sweep.size(), last_i = 0;
   int most = 0;
   double sx = 0, sy = 0, sxx = 0, sxy = 0;
   for (std::size_t i = 0; i < sweep.size(); ++i) {
@@ -209,6 +209,8 @@ SweepSummary summarize(std::span<const FocusStep> sweep, const AutofocusOptions&
     }
     if (!usable(p, o)) continue;
     ++s.n_valid;
+    first_i = std::min(first_i, i);
+    last_i = i;
     sx += p.position_dt;
     sy += p.fwhm_arcsec;
     sxx += p.position_dt * p.position_dt;
@@ -222,7 +224,8 @@ SweepSummary summarize(std::span<const FocusStep> sweep, const AutofocusOptions&
   s.have_best = true;
   s.best_dt = sweep[best_i].position_dt;
   s.best_fwhm = best;
-  s.end_side = best_i == 0 ? -1 : best_i + 1 == sweep.size() ? 1 : 0;
+  // Bracketed only between usable points: an unusable neighbour says nothing about the curve.
+  s.end_side = best_i == first_i ? -1 : best_i == last_i ? 1 : 0;
   const double n = s.n_valid, den = n * sxx - sx * sx;
   if (s.n_valid >= 2 && den > 0) s.slope = (n * sxy - sx * sy) / den;
   return s;
@@ -277,7 +280,11 @@ SweepPlan autofocus_next_sweep(std::span<const FocusStep> sweep, const control::
   const SweepSummary s = summarize(sweep, o);
   const double fine = o.step_dt * std::max(o.repeat_step_factor, 1.0);
   const bool bracketed = s.have_best && s.end_side == 0;
-  if (bracketed && fit.ok() && step_dt <= fine + 1e-9) return stop_plan(false);
+  // Done on a fine sweep whose fit is good, whose best point lies between usable points and which
+  // has as many usable points as the fit needs (a flat row of noisy ~7" values far from focus
+  // once fitted a vertex with R^2 0.67).
+  if (bracketed && fit.ok() && step_dt <= fine + 1e-9 && s.n_valid >= o.fit.min_points)
+    return stop_plan(false);
   if (o.repeat_step_factor <= 0.0 || sweep_no >= o.max_sweeps)
     return stop_plan(!(fit.ok() && bracketed), fit.ok() && !bracketed
                                                    ? "the best point is an end of the last sweep"

@@ -279,6 +279,25 @@ TEST(Autofocus, TooFewStarsScanAroundTheGuessThenRefineWhereMostStarsWere) {
   EXPECT_NE(fail.reason.find("no stars"), std::string::npos);
 }
 
+// Far from focus a sweep of noisy ~7" values can fit a "minimum" (seed 14's sci: R^2 0.67, 8x the
+// true minimum FWHM): with fewer usable points than the fit needs it is not accepted; the scan
+// follows.
+TEST(Autofocus, AFlatNoisySweepIsNotAFocusEvenWhenItFits) {
+  const AutofocusOptions o;
+  std::vector<FocusStep> flat;
+  const double fwhm[7] = {7.99, 7.27, 7.02, 7.95, 12.4, 8.30, 3.65};
+  const double err[7] = {0.74, 2.04, 2.12, 1.97, 0.0, 4.61, 2.57};
+  const int n[7] = {11, 6, 7, 8, 1, 3, 2};
+  for (int i = 0; i < 7; ++i) {
+    flat.push_back(point_at(1, 39.4 + 0.2 * i, fwhm[i], n[i]));
+    flat.back().fwhm_error_arcsec = err[i];
+  }
+  auto p = autofocus_next_sweep(flat, fit_of(control::FocusVerdict::kOk), o, 1, 40, 0.2, 40, 0, 80,
+                                false);
+  EXPECT_FALSE(p.stop);
+  EXPECT_TRUE(p.scan);
+}
+
 TEST(Autofocus, TheSearchPlanStaysInsideTheTravelAndStopsAtItsEnd) {
   const AutofocusOptions o;
   using control::FocusVerdict;
