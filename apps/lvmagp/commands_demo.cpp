@@ -327,17 +327,22 @@ asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o)
   }
   // The guide's truth: the mean over successive 5 s windows (what a 5 s exposure of the science
   // camera sees), their RMS.
+  // Also the longest run of windows more than 2" off (lvmguider's revert threshold): how long the
+  // telescope stayed lost before a re-acquisition or a reported failure.
   double sx = 0.0, sy = 0.0;
-  int windows = 0;
+  int windows = 0, off_run = 0, longest_off = 0;
   for (core::TimePoint w = g0; w + secs(5.0) <= d.now(); w += secs(5.0))
     if (auto e = mean_truth(t, w, 5.0)) {
       sx += (*e)[0] * (*e)[0];
       sy += (*e)[1] * (*e)[1];
       ++windows;
+      off_run = std::hypot((*e)[0], (*e)[1]) > 2.0 ? off_run + 1 : 0;
+      longest_off = std::max(longest_off, off_run);
     }
   if (windows > 0) {
     t.guide["true_rms_ra_arcsec"] = std::sqrt(sx / windows);
     t.guide["true_rms_dec_arcsec"] = std::sqrt(sy / windows);
+    t.guide["true_longest_over_2arcsec_s"] = 5.0 * longest_off;
   }
   if (!f.ok() || !a.ok() || !g.ok())
     t.error = !f.ok() ? "focus: " + f.error_text()

@@ -50,6 +50,7 @@ void read_guide(const Json& guide, TelescopeRun& r) {
   r.measured = number(guide, {"measured"});
   if (r.frames && r.measured && *r.frames > 0.0) r.measured_share = *r.measured / *r.frames;
   r.reacquisitions = static_cast<std::int64_t>(number(guide, {"reacquisitions"}).value_or(0.0));
+  r.longest_over_2arcsec_s = number(guide, {"true_longest_over_2arcsec_s"});
 }
 
 // Every present value of `field` over `runs`.
@@ -178,6 +179,22 @@ double Count::rate() const {
   return of == 0 ? std::nan("") : static_cast<double>(count) / static_cast<double>(of);
 }
 
+std::string silent_failure(const TelescopeRun& r) {
+  if (r.failed) return {};
+  std::string why;
+  auto add = [&](const std::string& w) { why += (why.empty() ? "" : "; ") + w; };
+  if (!r.focus_ok)
+    add(r.focus_ratio ? fmt::format("focus {:.3f}x the true minimum FWHM", *r.focus_ratio)
+                      : std::string("no focus"));
+  if (!r.converged) add("acquisition not converged");
+  if (!r.measured_share || *r.measured_share < kMeasuredShareLimit)
+    add(r.measured_share ? fmt::format("{:.0f} % of guide frames measured", 100 * *r.measured_share)
+                         : std::string("no guide summary"));
+  if (r.longest_over_2arcsec_s && *r.longest_over_2arcsec_s > kLostLimitSeconds)
+    add(fmt::format("{:.0f} s more than 2\" off", *r.longest_over_2arcsec_s));
+  return why;
+}
+
 SurveyStats summarize(const std::vector<TelescopeRun>& runs,
                       std::vector<ChildFailure> failed_children) {
   SurveyStats s;
@@ -190,7 +207,9 @@ SurveyStats summarize(const std::vector<TelescopeRun>& runs,
     s.converged.count += r.converged ? 1 : 0;
     s.reacquisitions += r.reacquisitions;
     if (r.failed) s.failed_runs.push_back(r);
+    if (!silent_failure(r).empty()) s.silent_failures.push_back(r);
   }
+  s.longest_over_2arcsec = percentiles(present(runs, &TelescopeRun::longest_over_2arcsec_s));
   s.focus_ok.of = s.converged.of = runs.size();
   s.focus_within = count_of(ratios, [](double v) { return v <= kFocusRatioLimit; });
   s.focus_ratio = percentiles(ratios);
@@ -215,6 +234,9 @@ Json survey_json(const SurveyStats& s) {
                                {"exit_code", c.exit_code},
                                {"why", c.why},
                                {"last_stderr_line", c.last_stderr_line}});
+  Json silent = Json::array();
+  for (const TelescopeRun& r : s.silent_failures)
+    silent.push_back({{"seed", r.seed}, {"telescope", r.telescope}, {"why", silent_failure(r)}});
   return Json{{"telescope_runs", s.runs},
               {"focus",
                {{"success", count_json(s.focus_ok)},
@@ -230,8 +252,10 @@ Json survey_json(const SurveyStats& s) {
                 {"true_rms_dec_arcsec", percentiles_json(s.rms_dec)},
                 {"measured_per_frame", percentiles_json(s.measured_share)},
                 {"measured_at_least_0_95", count_json(s.measured_enough)},
-                {"reacquisitions", s.reacquisitions}}},
-              {"failures", {{"runs", failed_runs}, {"children", failed_children}}}};
+                {"reacquisitions", s.reacquisitions},
+                {"true_longest_over_2arcsec_s", percentiles_json(s.longest_over_2arcsec)}}},
+              {"failures", {{"runs", failed_runs}, {"children", failed_children}}},
+              {"silent_failures", silent}};
 }
 
 Json run_json(const TelescopeRun& r) {
@@ -266,6 +290,11 @@ std::string survey_table(const SurveyStats& s) {
   out += percentile_row("true RMS RA, arcsec", s.rms_ra);
   out += percentile_row("true RMS Dec, arcsec", s.rms_dec);
   out += percentile_row("measured / frames", s.measured_share);
+  out += percentile_row("longest true > 2\" off, s", s.longest_over_2arcsec);
+  out += fmt::format("silent       {} telescope runs went wrong without a reported failure\n",
+                     s.silent_failures.size());
+  for (const TelescopeRun& r : s.silent_failures)
+    out += fmt::format("  seed {} {}: {}\n", r.seed, r.telescope, silent_failure(r));
   return out + failures_table(s);
 }
 

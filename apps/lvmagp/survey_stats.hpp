@@ -27,8 +27,15 @@ using actor::Json;
 inline constexpr double kFocusRatioLimit = 1.02;
 // A guided exposure is well measured when at least this share of its frames gave a solution.
 inline constexpr double kMeasuredShareLimit = 0.95;
+// A telescope more than 2" off for longer than two frame cycles (5.5 s each) without a
+// re-acquisition putting it back or a reported failure is lost silently.
+inline constexpr double kLostLimitSeconds = 11.0;
 
 // One telescope's entry of one demo report; a value the entry lacks is nullopt (or false, 0, "").
+struct TelescopeRun;
+// Why a run that did not report a failure went wrong ("focus 1.07x", ...); "" when it did not.
+std::string silent_failure(const TelescopeRun& run);
+
 struct TelescopeRun {
   std::uint64_t seed = 0;
   std::string telescope;
@@ -42,9 +49,10 @@ struct TelescopeRun {
   std::optional<double> frames, measured;  // guide: frames taken, frames with a solution
   std::optional<double> measured_share;    // measured / frames, when frames > 0
   std::int64_t reacquisitions = 0;
-  bool failed = false;  // the entry's "failed" (missing: false)
-  std::string failure;  // the entry's "failure", if any
-  std::string error;    // the entry's "error" (the sequence that did not finish), if any
+  std::optional<double> longest_over_2arcsec_s;  // guide: true_longest_over_2arcsec_s
+  bool failed = false;                           // the entry's "failed" (missing: false)
+  std::string failure;                           // the entry's "failure", if any
+  std::string error;  // the entry's "error" (the sequence that did not finish), if any
 };
 
 // The entry `entry` of telescope `telescope` in the report of seed `seed`.
@@ -103,7 +111,11 @@ struct SurveyStats {
   Percentiles rms_ra, rms_dec, measured_share;
   Count measured_enough;
   std::int64_t reacquisitions = 0;
+  Percentiles longest_over_2arcsec;
   std::vector<TelescopeRun> failed_runs;  // "failed": true
+  // Not failed, yet focus beyond 2 %, not converged, under 95 % measured or lost more than
+  // kLostLimitSeconds: a failure nobody reported.
+  std::vector<TelescopeRun> silent_failures;
   std::vector<ChildFailure> failed_children;
 };
 

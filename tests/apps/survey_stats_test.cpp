@@ -188,6 +188,36 @@ TEST(SurveySummary, RatesAndPercentilesOverEveryTelescopeRun) {
   EXPECT_EQ(s.failed_runs[0].failure, "guide: aborted");
 }
 
+// A run that reports no failure but went wrong is a silent failure, with each reason; a run that
+// reported its failure, or went right, is not.
+TEST(SurveySummary, RunsThatWentWrongWithoutSayingSoAreSilentFailures) {
+  Json good = entry_json(Entry{});
+  good["guide"]["true_longest_over_2arcsec_s"] = 10.0;  // within two frame cycles
+  Json lost = entry_json(Entry{});
+  lost["guide"]["true_longest_over_2arcsec_s"] = 60.0;
+  Entry paused;
+  paused.measured = 1;  // 1 of 20 frames: the pause nobody reported
+  Entry blurred;
+  blurred.fwhm_at_final = 2.1;  // 1.05x
+  Json reported = entry_json(blurred);
+  reported["failed"] = true;
+  std::vector<TelescopeRun> runs{
+      read_run(good, "sci", 1), read_run(lost, "skye", 1), read_run(entry_json(paused), "skyw", 1),
+      read_run(entry_json(blurred), "spec", 1), read_run(reported, "sci", 2)};
+  EXPECT_EQ(silent_failure(runs[0]), "");
+  EXPECT_NE(silent_failure(runs[1]).find("60 s more than 2\" off"), std::string::npos);
+  EXPECT_NE(silent_failure(runs[2]).find("5 % of guide frames measured"), std::string::npos)
+      << silent_failure(runs[2]);
+  EXPECT_NE(silent_failure(runs[3]).find("focus 1.050x"), std::string::npos);
+  EXPECT_EQ(silent_failure(runs[4]), "");
+  const SurveyStats s = summarize(runs, {});
+  ASSERT_EQ(s.silent_failures.size(), 3u);
+  EXPECT_EQ(s.longest_over_2arcsec.n, 2u);
+  EXPECT_DOUBLE_EQ(s.longest_over_2arcsec.max, 60.0);
+  EXPECT_EQ(survey_json(s)["silent_failures"].size(), 3u);
+  EXPECT_NE(survey_table(s).find("3 telescope runs went wrong"), std::string::npos);
+}
+
 TEST(SurveySummary, JsonAndTableCarryTheNumbersAndTheFailures) {
   const SurveyStats s =
       summarize(four_runs(), {ChildFailure{7, 1, "exit 1, unparseable JSON", "boom"}});
