@@ -106,7 +106,9 @@ std::string failures_table(const SurveyStats& s) {
                                 s.failed_runs.size(), s.failed_children.size());
   for (const TelescopeRun& r : s.failed_runs)
     out += fmt::format("  seed {} {}: {}\n", r.seed, r.telescope,
-                       r.failure.empty() ? "(no failure text)" : r.failure);
+                       !r.failure.empty() ? r.failure
+                       : !r.error.empty() ? r.error
+                                          : std::string("(no failure text)"));
   for (const ChildFailure& c : s.failed_children)
     out += fmt::format("  seed {} (lvmagp demo): {}; stderr: {}\n", c.seed, c.why,
                        c.last_stderr_line.empty() ? "(empty)" : c.last_stderr_line);
@@ -228,7 +230,9 @@ SurveyStats summarize(const std::vector<TelescopeRun>& runs,
 Json survey_json(const SurveyStats& s) {
   Json failed_runs = Json::array(), failed_children = Json::array();
   for (const TelescopeRun& r : s.failed_runs)
-    failed_runs.push_back({{"seed", r.seed}, {"telescope", r.telescope}, {"failure", r.failure}});
+    failed_runs.push_back({{"seed", r.seed},
+                           {"telescope", r.telescope},
+                           {"failure", r.failure.empty() ? r.error : r.failure}});
   for (const ChildFailure& c : s.failed_children)
     failed_children.push_back({{"seed", c.seed},
                                {"exit_code", c.exit_code},

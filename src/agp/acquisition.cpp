@@ -180,16 +180,21 @@ PointingRecord pointing_record(const AcquisitionStep& step,
 // exposure, with a top-up when a large offset settled past the lead's assumed settling.
 asio::awaitable<core::Status> correct(TelescopeUnit& unit, UnitImpl& impl,
                                       const AcquireRequest& req, AcquisitionState& state,
-                                      AcquisitionStep& step, bool correct_pa) {
+                                      AcquisitionStep& step, const AcquisitionVerdict& v) {
   const AcquisitionOptions& ao = impl.options.acquisition;
   unit.set_status_bits(kCorrecting, 0);
-  if (correct_pa) {
+  if (v.correct_pa) {
     auto pa = correct_kmirror_pa(impl, req.target, step.pa_error_deg);
     if (auto applied = co_await std::move(pa)) {
       step.kmirror_adjust_deg = *applied;
       auto w = actor::sleep_for(impl.executor, actor::seconds(impl.options.kmirror_settle_s));
       co_await std::move(w);
     }
+  }
+  if (!v.correct) {
+    acquisition_pa_corrected(state);
+    unit.set_status_bits(0, kCorrecting);
+    co_return core::ok();
   }
   std::array<double, 2> sent{0.0, 0.0};
   for (int part = 0; part < 2; ++part) {
@@ -247,8 +252,8 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
     const AcquisitionVerdict v = acquisition_judge(state, step, req, impl.options.acquisition, tol,
                                                    impl.devices.kmirror != nullptr);
     if (step.field.solved) impl.records.push_back(pointing_record(step, mount_state));
-    if (v.correct) {
-      auto c = correct(unit, impl, req, state, step, v.correct_pa);
+    if (v.correct || v.correct_pa) {
+      auto c = correct(unit, impl, req, state, step, v);
       if (auto st = co_await std::move(c); !st) co_return tl::unexpected(st.error());
     }
     state.result.steps.push_back(step);

@@ -174,8 +174,9 @@ struct AcquisitionState {
 // What to do after one exposure.
 struct AcquisitionVerdict {
   bool last = false;     // the loop ends after this step (converged, out of corrections, unsolved)
-  bool correct = false;  // send a correction now
-  bool correct_pa = false;  // with it, turn the K-mirror by -step.pa_error_deg first
+  bool correct = false;  // send a translation now
+  bool correct_pa = false;  // turn the K-mirror by -step.pa_error_deg (before the translation, or
+                            // alone when the position is within tolerance)
 };
 
 // Judges one exposure: fills the step's errors from its field (target - solved, PA error), the
@@ -196,6 +197,8 @@ std::optional<std::array<double, 2>> acquisition_plan_offset(const AcquisitionSt
                                                              core::TimePoint now, int part);
 // Books an offset that the mount executed (east, north arcsec) into the drift fit.
 void acquisition_offset_sent(AcquisitionState& state, std::array<double, 2> offset);
+// Books a K-mirror turn sent alone (a correction; the exposures at this pointing go on counting).
+void acquisition_pa_corrected(AcquisitionState& state);
 // Books the end of a correction: the step's offsets, the running sum, the correction count.
 void acquisition_corrected(AcquisitionState& state, AcquisitionStep& step,
                            std::array<double, 2> sent);

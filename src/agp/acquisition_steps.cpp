@@ -75,8 +75,13 @@ AcquisitionVerdict acquisition_judge(AcquisitionState& state, AcquisitionStep& s
   }
   v.correct = !v.last && step.field.solved && state.solved_here >= req.drift_exposures;
   // PA first: the K-mirror's running trajectory keeps offset_angle; turning it by -error removes
-  // the error (sky deg), applied segment_min_num trajectory segments ahead.
-  v.correct_pa = v.correct && has_kmirror && std::abs(step.pa_error_deg) > req.pa_tolerance_deg;
+  // the error (sky deg), applied segment_min_num trajectory segments ahead. A position within
+  // tolerance with the PA outside it turns the K-mirror alone at once: judged only with the
+  // translations, a PA near the tolerance passed on the exposure that corrected and failed on
+  // the one that judged, five times over (seed 36's skyw).
+  const bool pa_off = has_kmirror && std::abs(step.pa_error_deg) > req.pa_tolerance_deg;
+  const bool position_ok = step.field.solved && step.error_arcsec <= tolerance_arcsec;
+  v.correct_pa = pa_off && !v.last && (v.correct || position_ok);
   return v;
 }
 
@@ -93,6 +98,10 @@ std::optional<std::array<double, 2>> acquisition_plan_offset(const AcquisitionSt
 
 void acquisition_offset_sent(AcquisitionState& state, std::array<double, 2> offset) {
   state.drift.corrected(offset[0], offset[1]);
+}
+
+void acquisition_pa_corrected(AcquisitionState& state) {
+  ++state.result.corrections;
 }
 
 void acquisition_corrected(AcquisitionState& state, AcquisitionStep& step,

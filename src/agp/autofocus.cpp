@@ -202,8 +202,11 @@ SweepSummary summarize(std::span<const FocusStep> sweep, const AutofocusOptions&
   double sx = 0, sy = 0, sxx = 0, sxy = 0;
   for (std::size_t i = 0; i < sweep.size(); ++i) {
     const FocusStep& p = sweep[i];
-    if (p.n_stars >= o.min_stars && p.n_stars > most) {
-      most = p.n_stars;
+    // The most stars among the usable points (a defocused ring's fragments are many, sharp and
+    // scattered: seed 87's skye scan saw 15 at 4 DT out against 14 near focus), else among all.
+    const int score = p.n_stars + (usable(p, o) ? 1 << 20 : 0);
+    if (p.n_stars >= o.min_stars && score > most) {
+      most = score;
       s.have_most = true;
       s.most_stars_dt = p.position_dt;
     }

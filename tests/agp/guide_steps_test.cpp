@@ -459,6 +459,22 @@ TEST(AcquisitionSteps, APaErrorIsCorrectedOnlyWithAKMirrorAndNotConvergedWithout
   EXPECT_FALSE(w.correct_pa);
 }
 
+TEST(AcquisitionSteps, APositionWithinToleranceWithThePaOutsideTurnsTheKMirrorAlone) {
+  Acq a;  // drift_exposures 2: no translation on the first exposure at a pointing
+  auto s = a.step_at(0, 0.2, 0.1, 0.0135);
+  auto v = agp::acquisition_judge(a.state, s, a.request, a.options, 0.3, true);
+  EXPECT_FALSE(v.last);
+  EXPECT_FALSE(v.correct);
+  EXPECT_TRUE(v.correct_pa);
+  agp::acquisition_pa_corrected(a.state);
+  EXPECT_EQ(a.state.result.corrections, 1);
+  EXPECT_EQ(a.state.solved_here, 1);  // the pair at this pointing goes on
+  // Out of tolerance in position too: no PA turn before the pair is complete.
+  Acq b;
+  auto t = b.step_at(0, 3.0, 0.0, 0.0135);
+  EXPECT_FALSE(agp::acquisition_judge(b.state, t, b.request, b.options, 0.3, true).correct_pa);
+}
+
 TEST(AcquisitionSteps, UnsolvedFramesInARowEndItWithoutCostingACorrection) {
   Acq a;
   agp::AcquisitionStep unsolved;
