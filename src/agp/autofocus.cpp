@@ -197,7 +197,7 @@ bool usable(const FocusStep& p, const AutofocusOptions& o) {
 SweepSummary summarize(std::span<const FocusStep> sweep, const AutofocusOptions& o) {
   SweepSummary s;
   double best = std::numeric_limits<double>::infinity();
-  std::size_t best_i = 0, first_i = sweep.size(), last_i = 0;
+  std::size_t best_i = 0, first_i = sweep.size(), last_i = 0, most_i = 0;
   int most = 0;
   double sx = 0, sy = 0, sxx = 0, sxy = 0;
   for (std::size_t i = 0; i < sweep.size(); ++i) {
@@ -205,7 +205,10 @@ SweepSummary summarize(std::span<const FocusStep> sweep, const AutofocusOptions&
     // The most stars among the usable points (a defocused ring's fragments are many, sharp and
     // scattered: seed 87's skye scan saw 15 at 4 DT out against 14 near focus), else among all.
     const int score = p.n_stars + (usable(p, o) ? 1 << 20 : 0);
-    if (p.n_stars >= o.min_stars && score > most) {
+    const bool sharper = score == most && std::isfinite(p.fwhm_arcsec) &&
+                         !(sweep[most_i].fwhm_arcsec <= p.fwhm_arcsec);
+    if (p.n_stars >= o.min_stars && (score > most || sharper)) {
+      most_i = i;
       most = score;
       s.have_most = true;
       s.most_stars_dt = p.position_dt;
@@ -288,10 +291,12 @@ SweepPlan autofocus_next_sweep(std::span<const FocusStep> sweep, const control::
   // once fitted a vertex with R^2 0.67).
   if (bracketed && fit.ok() && step_dt <= fine + 1e-9 && s.n_valid >= o.fit.min_points)
     return stop_plan(false);
-  if (o.repeat_step_factor <= 0.0 || sweep_no >= o.max_sweeps)
+  if (o.repeat_step_factor <= 0.0)  // no search: the one sweep's fit decides
     return stop_plan(!(fit.ok() && bracketed), fit.ok() && !bracketed
-                                                   ? "the best point is an end of the last sweep"
+                                                   ? "the best point is an end of the sweep"
                                                    : std::string());
+  if (sweep_no >= o.max_sweeps)
+    return stop_plan(true, fmt::format("no bracketed fine sweep in {} sweeps", o.max_sweeps));
   const double scan_step = std::max(fine, o.max_search_step_dt);
   const int scan_half = o.scan_steps / 2;
   const bool was_scan = static_cast<int>(sweep.size()) == o.scan_steps && scanned;
@@ -414,7 +419,7 @@ asio::awaitable<core::Result<AutofocusResult>> autofocus(
   auto state_op = focuser.status();
   auto state = co_await std::move(state_op);
   if (!state) co_return tl::unexpected(state.error());
-  // The whole sweep must lie within the travel (the doubled one is clipped by the fit's verdict).
+  // The first sweep must lie within the travel (the search clips the later ones to it).
   const double centre = request.guess_dt.value_or(state->position_dt);
   const double half = (request.options.steps / 2) * request.options.step_dt;
   if (centre - half < state->min_dt || centre + half > state->max_dt) {

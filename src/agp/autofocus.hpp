@@ -75,7 +75,7 @@ struct AutofocusOptions {
 
 // One step of a sweep.
 struct FocusStep {
-  int sweep = 1;             // 1, or 2 for the repeated sweep
+  int sweep = 1;             // 1, 2, ... in the order the search made them
   double position_dt = 0.0;  // reported by the focuser after the move
   double fwhm_arcsec = 0.0;  // NaN when no star was measured
   double fwhm_error_arcsec = 0.0;

@@ -53,6 +53,7 @@ std::vector<CameraMatches> measure_cameras(TelescopeUnit& unit, const UnitImpl& 
       gi.note += fmt::format("camera {}: {}: solved afresh; ", f.camera, cm.solution.reason);
     }
     cm = unit.solve_camera(f);
+    cm.index = static_cast<int>(i);  // the frame's own slot, whatever its header names
     guide_solved_afresh(state, cm);
     cams.push_back(std::move(cm));
   }
@@ -128,7 +129,8 @@ asio::awaitable<core::Status> reacquire(TelescopeUnit& unit, UnitImpl& impl, Gui
   if (auto why = guide_give_up(state, impl.options.guide))
     co_return core::fail(ErrorCode::kNotConverged, *why);
   const core::TimePoint t0 = impl.executor.now();
-  unit.set_status_bits(kAcquiring | (state.summary.iterations > 0 ? kDrifting : 0u), kGuiding);
+  unit.set_status_bits(kAcquiring | (state.summary.iterations > 0 ? kDrifting : 0u),
+                       kGuiding | kPaused);
   auto a = acquire_sequence(unit, impl, guide_reacquire_request(state, req, impl.options.guide));
   auto acq = co_await std::move(a);
   if (!acq) co_return tl::unexpected(acq.error());
@@ -203,7 +205,9 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
     auto cams = measure_cameras(unit, impl, state, req, frames, gi);
     const bool reference_frame = !state.have_reference;
     if (reference_frame && !set_reference(unit, impl, state, req, cams, frames, gi)) {
-      guide_escalate(state, impl.options.guide, false, true, false, gi);
+      unit.set_status_bits(kPaused, 0);
+      guide_escalate(state, impl.options.guide, false, true, false,
+                     req.apply_corrections && impl.corrections, gi);
       state.summary.seconds_not_guiding +=
           std::chrono::duration<double>(impl.executor.now() - frame_t0).count();
       publish(unit, impl, state, gi, kProcessing);
@@ -224,7 +228,8 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
         guide_plan(state, context, req, m, gi.time, impl.executor.now(), impl.corrections);
     gi.note += plan.note;
     if (plan.revert) state.need_acquire = true;
-    guide_escalate(state, impl.options.guide, m.measured, reference_frame, plan.revert, gi);
+    guide_escalate(state, impl.options.guide, m.measured, reference_frame, plan.revert,
+                   req.apply_corrections && impl.corrections, gi);
     auto apply = apply_plan(unit, impl, state, req, plan, gi);
     co_await std::move(apply);
     if (!m.measured)

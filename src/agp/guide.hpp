@@ -242,9 +242,11 @@ void guide_solved_afresh(GuideState& state, const CameraMatches& c);
 
 // Escalation after a frame (measured or not): counts the frames without a measurement and sets
 // need_acquire (with a note) at GuideLoopOptions::max_unmeasured_frames; a measured frame held
-// inside the revert threshold (not `reverting`) ends a run of re-acquisitions.
+// inside the revert threshold (not `reverting`) ends a run of re-acquisitions. With corrections
+// off (not `correcting`) nothing escalates: the loop only measures and never moves the mount.
 void guide_escalate(GuideState& state, const GuideLoopOptions& options, bool measured,
-                    bool reference_frame, bool reverting, GuideIteration& iteration);
+                    bool reference_frame, bool reverting, bool correcting,
+                    GuideIteration& iteration);
 // Why the guide gives up instead of re-acquiring again (max_reacquisitions_in_a_row in a row held
 // no frame); nullopt to go on.
 std::optional<std::string> guide_give_up(const GuideState& state, const GuideLoopOptions& options);
@@ -318,13 +320,14 @@ struct GuidePlan {
   std::string note;
 };
 
-// Plans the correction of a measured frame exposed from frame_start for exptime_s, at clock
-// time now: the drift estimator takes the error at the frame's middle and predicts it at the next
-// frame's middle (a cycle on; before a cycle is known, first_cycle_settle_s plus half an exposure
-// after now); above the revert threshold (full mode) the loop re-acquires; otherwise, with
-// corrections on, the PIDs run (paper mode: not below thresholds.min_correction_px) and the PA
-// is corrected when |error| > request.pa_deadband_deg and the last K-mirror correction has
-// settled. Updates the PIDs and the drift estimator; an unmeasured frame plans nothing.
+// Plans the correction of a measured frame (with corrections off: nothing, not even a revert)
+// exposed from frame_start for exptime_s, at clock time now: the drift estimator takes the error at
+// the frame's middle and predicts it at the next frame's middle (a cycle on; before a cycle is
+// known, first_cycle_settle_s plus half an exposure after now); above the revert threshold (full
+// mode) the loop re-acquires; otherwise, with corrections on, the PIDs run (paper mode: not below
+// thresholds.min_correction_px) and the PA is corrected when |error| > request.pa_deadband_deg and
+// the last K-mirror correction has settled. Updates the PIDs and the drift estimator; an unmeasured
+// frame plans nothing.
 GuidePlan guide_plan(GuideState& state, const GuideContext& context, const GuideRequest& request,
                      const GuideMeasurement& m, core::TimePoint frame_start, core::TimePoint now,
                      bool corrections_enabled);

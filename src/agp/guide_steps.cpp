@@ -123,6 +123,7 @@ std::optional<std::string> guide_end_reason(const GuideRequest& request, std::ui
 }
 
 void guide_take_offset(GuideState& state, const GuideOffset& o) {
+  state.reacquisitions_in_a_row = 0;  // a requested move is not a lost guide
   state.target = shifted(state.target, o.ra_arcsec, o.dec_arcsec);
   state.ref[0] += o.dx_px;
   state.ref[1] += o.dy_px;
@@ -132,6 +133,7 @@ void guide_take_offset(GuideState& state, const GuideOffset& o) {
 }
 
 void guide_take_pixel(GuideState& state, std::array<double, 2> pixel) {
+  state.reacquisitions_in_a_row = 0;
   state.ref = pixel;
   state.need_acquire = true;
 }
@@ -186,8 +188,8 @@ void guide_solved_afresh(GuideState& state, const CameraMatches& c) {
 }
 
 void guide_escalate(GuideState& state, const GuideLoopOptions& options, bool measured,
-                    bool reference_frame, bool reverting, GuideIteration& gi) {
-  if (measured) {
+                    bool reference_frame, bool reverting, bool correcting, GuideIteration& gi) {
+  if (measured || !correcting) {
     state.unmeasured_in_a_row = 0;
     if (!reference_frame && !reverting) state.reacquisitions_in_a_row = 0;
     return;
@@ -235,6 +237,10 @@ bool guide_set_reference(GuideState& state, const GuideContext& context,
   state.full_frame_orientation.parity = field.parity;
   state.registered.clear();
   state.last_full_fit.reset();
+  // A camera that did not solve on this frame is solved afresh until it does (its old WCS and
+  // catalog stars may be of another field).
+  std::fill(state.camera_wcs.begin(), state.camera_wcs.end(), std::nullopt);
+  std::fill(state.camera_reference.begin(), state.camera_reference.end(), std::nullopt);
   state.registration_error = sky_error_arcsec(state.target, field.pointing);
   for (std::size_t k = 0; k < cams.size(); ++k) {
     const CameraMatches& c = cams[k];
@@ -416,13 +422,15 @@ GuidePlan guide_plan(GuideState& state, const GuideContext& context, const Guide
   if (!m.measured) return plan;
   const auto predicted = predict_next(state, context, m, frame_start, now);
   const double e_tot = std::hypot(m.ra_arcsec, m.dec_arcsec);
-  if (request.mode == GuideMode::kFull && e_tot > request.revert_threshold_arcsec) {
+  const bool correcting = request.apply_corrections && corrections_enabled;
+  // Reverting moves the mount: not while corrections are off (the loop only measures then).
+  if (correcting && request.mode == GuideMode::kFull && e_tot > request.revert_threshold_arcsec) {
     plan.revert = true;
     plan.note = fmt::format("error {:.2f}\" exceeds {:.1f}\": reverting to acquisition; ", e_tot,
                             request.revert_threshold_arcsec);
     return plan;
   }
-  if (!request.apply_corrections || !corrections_enabled) return plan;
+  if (!correcting) return plan;
   const bool paper_small = request.mode == GuideMode::kPaper &&
                            e_tot / state.full_frame_orientation.scale_arcsec_per_px <=
                                context.thresholds.min_correction_px;

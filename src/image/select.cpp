@@ -300,8 +300,7 @@ core::Result<DetectionList> detect_all(const ImageF& image, const FindStarsOptio
 // The rules of the pre-selection that need no fit (SourceList).
 bool usable_source(const Detection& d, int w, int h, const SelectOptions& o) {
   if (d.peak_adu >= o.saturation_adu) return false;
-  if (d.x_px < o.edge_px || d.y_px < o.edge_px || d.x_px > w - o.edge_px || d.y_px > h - o.edge_px)
-    return false;
+  if (near_edge(d.x_px, d.y_px, w, h, o.edge_px)) return false;
   return (d.flags & kDetectionMasked) == 0;
 }
 

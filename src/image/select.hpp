@@ -109,7 +109,8 @@ core::Result<StarList> find_stars(const ImageF& image, const FindStarsOptions& o
 // The detections a plate solver matches: find_stars' first stage (background, the detector of
 // options.detector) and its rules that need no fit: a raw peak at or above
 // select.saturation_adu, a centre within select.edge_px of the frame edge, a masked pixel in the
-// footprint. No isolation rule (a crowded star's centroid still matches), no cap; brightest
+// footprint (distances from the frame's edge at 0.5 and w + 0.5, as select_stars measures them;
+// find_stars applies the same rules before its isolation test). No isolation rule (a crowded star's centroid still matches), no cap; brightest
 // (detector flux) first. n_detected counts the detections before the rules.
 struct SourceList {
   int n_detected = 0;

@@ -330,14 +330,14 @@ TEST(GuideSteps, TheSummaryIsTheRmsOfTheMeasuredErrors) {
 TEST(GuideSteps, FramesWithoutAMeasurementReacquireAfterTheLimit) {
   Loop loop;
   agp::GuideIteration gi;
-  agp::guide_escalate(*loop.state, loop.context.options, false, false, false, gi);
-  agp::guide_escalate(*loop.state, loop.context.options, false, false, false, gi);
+  agp::guide_escalate(*loop.state, loop.context.options, false, false, false, true, gi);
+  agp::guide_escalate(*loop.state, loop.context.options, false, false, false, true, gi);
   EXPECT_FALSE(loop.state->need_acquire);
-  agp::guide_escalate(*loop.state, loop.context.options, true, false, false, gi);  // resets
+  agp::guide_escalate(*loop.state, loop.context.options, true, false, false, true, gi);  // resets
   for (int i = 0; i < 2; ++i)
-    agp::guide_escalate(*loop.state, loop.context.options, false, false, false, gi);
+    agp::guide_escalate(*loop.state, loop.context.options, false, false, false, true, gi);
   EXPECT_FALSE(loop.state->need_acquire);
-  agp::guide_escalate(*loop.state, loop.context.options, false, false, false, gi);
+  agp::guide_escalate(*loop.state, loop.context.options, false, false, false, true, gi);
   EXPECT_TRUE(loop.state->need_acquire);
   EXPECT_NE(gi.note.find("3 frames without a measurement"), std::string::npos) << gi.note;
 }
@@ -349,8 +349,8 @@ TEST(GuideSteps, ReacquisitionsThatHoldNothingEndTheGuide) {
   for (int i = 0; i < 2; ++i) {
     agp::guide_acquired(*loop.state, agp::AcquisitionResult{});
     // The reference frame is measured, the next one reverts: nothing held.
-    agp::guide_escalate(*loop.state, loop.context.options, true, true, false, gi);
-    agp::guide_escalate(*loop.state, loop.context.options, true, false, true, gi);
+    agp::guide_escalate(*loop.state, loop.context.options, true, true, false, true, gi);
+    agp::guide_escalate(*loop.state, loop.context.options, true, false, true, true, gi);
   }
   EXPECT_FALSE(agp::guide_give_up(*loop.state, loop.context.options));
   agp::guide_acquired(*loop.state, agp::AcquisitionResult{});
@@ -358,7 +358,28 @@ TEST(GuideSteps, ReacquisitionsThatHoldNothingEndTheGuide) {
   ASSERT_TRUE(why);
   EXPECT_NE(why->find("guiding lost: 3 re-acquisitions"), std::string::npos) << *why;
   // A frame held inside the threshold clears the run.
-  agp::guide_escalate(*loop.state, loop.context.options, true, false, false, gi);
+  agp::guide_escalate(*loop.state, loop.context.options, true, false, false, true, gi);
+  EXPECT_FALSE(agp::guide_give_up(*loop.state, loop.context.options));
+}
+
+TEST(GuideSteps, WithCorrectionsOffNothingMovesTheMount) {
+  Loop loop;
+  const auto far = loop.plan(loop.measured(5.0, 0.0), 0, 5, false);  // above the 2" threshold
+  EXPECT_FALSE(far.revert);
+  EXPECT_FALSE(far.send_offset);
+  agp::GuideIteration gi;
+  for (int i = 0; i < 5; ++i)
+    agp::guide_escalate(*loop.state, loop.context.options, false, false, false, false, gi);
+  EXPECT_FALSE(loop.state->need_acquire);
+}
+
+TEST(GuideSteps, RequestedMovesDoNotCountAsALostGuide) {
+  Loop loop;
+  loop.state->summary.iterations = 10;
+  for (int i = 0; i < 5; ++i) {
+    agp::guide_take_offset(*loop.state, agp::GuideOffset{1.0, 0.0, 0.0, 0.0, 0.0});
+    agp::guide_acquired(*loop.state, agp::AcquisitionResult{});
+  }
   EXPECT_FALSE(agp::guide_give_up(*loop.state, loop.context.options));
 }
 
