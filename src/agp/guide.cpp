@@ -15,6 +15,10 @@ using core::ErrorCode;
 
 namespace {
 
+double seconds_since(const UnitImpl& impl, core::TimePoint t) {
+  return std::chrono::duration<double>(impl.executor.now() - t).count();
+}
+
 GuideContext context_of(const UnitImpl& impl) {
   GuideContext c;
   c.placements = impl.placements;
@@ -134,9 +138,7 @@ asio::awaitable<core::Status> reacquire(TelescopeUnit& unit, UnitImpl& impl, Gui
   auto a = acquire_sequence(unit, impl, guide_reacquire_request(state, req, impl.options.guide));
   auto acq = co_await std::move(a);
   if (!acq) co_return tl::unexpected(acq.error());
-  if (state.summary.iterations > 0)
-    state.summary.seconds_not_guiding +=
-        std::chrono::duration<double>(impl.executor.now() - t0).count();
+  if (state.summary.iterations > 0) state.summary.seconds_not_guiding += seconds_since(impl, t0);
   guide_acquired(state, *acq);
   unit.set_status_bits(kGuiding, kAcquiring | kDrifting);
   co_return core::ok();
@@ -154,9 +156,11 @@ void take_requests(UnitImpl& impl, GuideState& state) {
   }
 }
 
-// The iteration's status is taken before `clear` bits are cleared; listeners hear of it after.
+// The iteration's status is taken before `clear` bits are cleared; listeners hear of it after. A
+// frame that measured nothing counts as time not guiding from frame_t0 on.
 void publish(TelescopeUnit& unit, UnitImpl& impl, GuideState& state, GuideIteration& gi,
-             std::uint32_t clear = 0) {
+             core::TimePoint frame_t0, std::uint32_t clear = 0) {
+  if (!gi.measured) state.summary.seconds_not_guiding += seconds_since(impl, frame_t0);
   gi.status = unit.status();
   state.summary.iterations = gi.iteration;
   unit.set_status_bits(0, clear);
@@ -174,8 +178,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
   const GuideContext context = context_of(impl);
   GuideState state(req, impl.options.guide, *ref, impl.placements.size());
   for (std::uint64_t iter = 1;; ++iter) {
-    const double elapsed = std::chrono::duration<double>(impl.executor.now() - t_start).count();
-    auto end = guide_end_reason(req, iter, elapsed);
+    auto end = guide_end_reason(req, iter, seconds_since(impl, t_start));
     if (!unit.check_stop() || impl.stop_soft) end = "stopped";
     if (end) {
       state.summary.end_reason = *end;
@@ -208,9 +211,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
       unit.set_status_bits(kPaused, 0);
       guide_escalate(state, impl.options.guide, false, true, false,
                      req.apply_corrections && impl.corrections, gi);
-      state.summary.seconds_not_guiding +=
-          std::chrono::duration<double>(impl.executor.now() - frame_t0).count();
-      publish(unit, impl, state, gi, kProcessing);
+      publish(unit, impl, state, gi, frame_t0, kProcessing);
       continue;
     }
     GuideMeasurement m;
@@ -232,10 +233,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
                    req.apply_corrections && impl.corrections, gi);
     auto apply = apply_plan(unit, impl, state, req, plan, gi);
     co_await std::move(apply);
-    if (!m.measured)
-      state.summary.seconds_not_guiding +=
-          std::chrono::duration<double>(impl.executor.now() - frame_t0).count();
-    publish(unit, impl, state, gi);
+    publish(unit, impl, state, gi, frame_t0);
   }
   unit.set_status_bits(0, kGuiding | kPaused | kStopping);
   co_return guide_summary(state);

@@ -33,10 +33,6 @@ double rms(const std::vector<double>& v) {
   return std::sqrt(s / v.size());
 }
 
-core::TimePoint after(core::TimePoint t, double seconds) {
-  return t + std::chrono::duration_cast<core::Duration>(std::chrono::duration<double>(seconds));
-}
-
 // Paper mode: the re-found triangle's shift of one camera, in full-frame pixels.
 std::optional<std::array<double, 2>> paper_shift(const RegisteredStars& reg, const CameraMatches& c,
                                                  const GuideContext& context) {
@@ -400,7 +396,7 @@ namespace {
 std::array<double, 2> predict_next(GuideState& state, const GuideContext& context,
                                    const GuideMeasurement& m, core::TimePoint frame_start,
                                    core::TimePoint now) {
-  const core::TimePoint mid = after(frame_start, 0.5 * state.exptime_s);
+  const core::TimePoint mid = frame_start + actor::seconds(0.5 * state.exptime_s);
   const auto last_mid = state.drift.last_measured_at();
   const double cycle_s = last_mid ? std::chrono::duration<double>(mid - *last_mid).count() : 0;
   state.drift.measured(mid, m.ra_arcsec, m.dec_arcsec);

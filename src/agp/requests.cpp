@@ -6,17 +6,16 @@
 #include <fmt/format.h>
 
 #include "agp/guide.hpp"
+#include "agp/unit_impl.hpp"
 
 namespace lvmagp::agp {
 
 using core::ErrorCode;
 using core::fail;
 
-namespace {
 bool finite_all(std::initializer_list<double> v) {
   return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
 }
-}  // namespace
 
 std::string_view to_string(GuideMode mode) {
   return mode == GuideMode::kPaper ? "paper" : "full";

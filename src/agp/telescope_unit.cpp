@@ -21,10 +21,6 @@ using core::fail;
 
 namespace {
 constexpr std::uint32_t kNonIdle = ~(kIdle | kFailed);
-
-bool finite_all(std::initializer_list<double> v) {
-  return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
-}
 }  // namespace
 
 std::string status_labels(std::uint32_t status) {

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <deque>
+#include <initializer_list>
 #include <map>
 #include <memory>
 #include <optional>
@@ -71,6 +72,9 @@ struct TelescopeUnit::Impl {
 };
 
 using UnitImpl = TelescopeUnit::Impl;
+
+// Whether every value is finite (the requests' and options' validation; requests.cpp).
+bool finite_all(std::initializer_list<double> v);
 
 // The acquisition body (acquisition.cpp): runs inside a sequence (the caller set the status).
 asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit& unit,
