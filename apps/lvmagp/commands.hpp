@@ -27,6 +27,7 @@ void add_shell_command(CLI::App& app, Context& ctx);
 void add_actor_command(CLI::App& app, Context& ctx);
 void add_solve_command(CLI::App& app, Context& ctx);
 void add_index_command(CLI::App& app, Context& ctx);
+void add_catalog_command(CLI::App& app, Context& ctx);
 void add_sim_command(CLI::App& app, Context& ctx);
 // The instrument kinds of `lvmagp actor` (commands_sim.cpp), added to its group.
 void add_instrument_actor_commands(CLI::App& actor_group, Context& ctx);

@@ -18,6 +18,7 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
   add_actor_command(app, ctx);
   add_solve_command(app, ctx);
   add_index_command(app, ctx);
+  add_catalog_command(app, ctx);
   add_sim_command(app, ctx);
   add_detect_command(app, ctx);
   add_darkmap_command(app, ctx);

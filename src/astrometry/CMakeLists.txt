@@ -1,1 +1,2 @@
-lvmagp_library(astrometry DEPENDS lvmagp::image PkgConfig::WCSLIB PkgConfig::CHEALPIX nanoflann::nanoflann astrometry::astrometry)
+lvmagp_library(astrometry DEPENDS lvmagp::image PkgConfig::WCSLIB PkgConfig::CHEALPIX nanoflann::nanoflann astrometry::astrometry
+  nlohmann_json::nlohmann_json)

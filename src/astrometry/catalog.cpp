@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include <fmt/format.h>
 
@@ -9,6 +10,76 @@
 #include "astrometry/catalog_tycho2.hpp"
 
 namespace lvmagp::astrometry {
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+constexpr double kMasToRad = kDegToRad / 3.6e6;
+
+struct Moved {
+  double ra_rad, dec_rad;
+  double pmra_mas_yr, pmdec_mas_yr;  // on the new position's east/north axes
+};
+
+// The straight line in space p + t v (|p| = 1, v tangent at p) at t = years.
+Moved move_along_line(const CatalogStar& star, double years) {
+  const double ra = star.ra_deg * kDegToRad, dec = star.dec_deg * kDegToRad;
+  const double ca = std::cos(ra), sa = std::sin(ra), cd = std::cos(dec), sd = std::sin(dec);
+  // Unit vector, and the local east and north unit vectors of the tangent plane.
+  const double p[3] = {cd * ca, cd * sa, sd};
+  const double east[3] = {-sa, ca, 0.0};
+  const double north[3] = {-sd * ca, -sd * sa, cd};
+  const double de = star.pmra_mas_yr * kMasToRad * years;
+  const double dn = star.pmdec_mas_yr * kMasToRad * years;
+  double q[3], v[3];
+  for (int i = 0; i < 3; ++i) {
+    q[i] = p[i] + de * east[i] + dn * north[i];
+    v[i] = star.pmra_mas_yr * east[i] + star.pmdec_mas_yr * north[i];  // mas/yr
+  }
+  const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
+  Moved m;
+  m.ra_rad = std::atan2(q[1], q[0]);
+  m.dec_rad = std::asin(std::clamp(q[2] / norm, -1.0, 1.0));
+  // The angular velocity at the new place is the velocity over the new distance |q|; its
+  // radial part is dropped (a catalog lists no radial velocity).
+  const double ca2 = std::cos(m.ra_rad), sa2 = std::sin(m.ra_rad);
+  const double cd2 = std::cos(m.dec_rad), sd2 = std::sin(m.dec_rad);
+  const double east2[3] = {-sa2, ca2, 0.0};
+  const double north2[3] = {-sd2 * ca2, -sd2 * sa2, cd2};
+  double ve2 = 0.0, vn2 = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    ve2 += v[i] * east2[i];
+    vn2 += v[i] * north2[i];
+  }
+  m.pmra_mas_yr = ve2 / norm;
+  m.pmdec_mas_yr = vn2 / norm;
+  return m;
+}
+
+bool at_rest(const CatalogStar& star, double years) {
+  return years == 0.0 || (star.pmra_mas_yr == 0.0 && star.pmdec_mas_yr == 0.0);
+}
+
+}  // namespace
+
+core::SkyPosition apply_proper_motion(const CatalogStar& star, double years) {
+  if (at_rest(star, years))
+    return {core::Angle::from_deg(star.ra_deg), core::Angle::from_deg(star.dec_deg)};
+  const Moved m = move_along_line(star, years);
+  return {core::Angle::from_rad(m.ra_rad).wrap_0_360(), core::Angle::from_rad(m.dec_rad)};
+}
+
+CatalogStar propagate_star(const CatalogStar& star, double years) {
+  if (at_rest(star, years)) return star;
+  const Moved m = move_along_line(star, years);
+  CatalogStar out = star;
+  out.ra_deg = core::Angle::from_rad(m.ra_rad).wrap_0_360().deg();
+  // 360 - 1 ulp in radians can come back as 360.0 in degrees.
+  if (out.ra_deg >= 360.0) out.ra_deg -= 360.0;
+  out.dec_deg = m.dec_rad / kDegToRad;
+  out.pmra_mas_yr = m.pmra_mas_yr;
+  out.pmdec_mas_yr = m.pmdec_mas_yr;
+  return out;
+}
 
 core::Status validate(const ConeQuery& q) {
   using core::ErrorCode;

@@ -2,8 +2,10 @@
 //
 // A Catalog answers cone searches with stars at ICRS J2000 positions (epoch J2000.0) with proper
 // motions and a magnitude in the guide band (V for Tycho-2, G-like for the synthetic stars).
-// Implementations (catalog_tycho2.hpp, catalog_synthetic.hpp, CombinedCatalog below) are
-// immutable after construction: cone() is const and safe to call from many threads. Results are
+// Implementations (catalog_tycho2.hpp, catalog_synthetic.hpp, catalog_table.hpp,
+// catalog_healpix.hpp, catalog_index.hpp, CombinedCatalog below; catalog_spec.hpp opens one from a
+// spec string) answer the same cone the same way for their lifetime: cone() is const and safe to
+// call from many threads (a lazy cache, where there is one, is guarded inside). Results are
 // deterministic: the same query gives the same stars in the same order (sorted by id).
 // Failures (a missing or corrupt catalog file, a bad query) come back as core::Error.
 #pragma once
@@ -40,6 +42,23 @@ struct ConeQuery {
 // Checks a query: a message names the field, its value and the rule it breaks.
 core::Status validate(const ConeQuery& query);
 
+// The Julian epoch of every CatalogStar position (J2000.0 = JD 2451545.0 TT).
+inline constexpr double kCatalogEpochYr = 2000.0;
+
+// A star's ICRS position moved by its proper motion over `years` Julian years (negative: back in
+// time). The star moves on a straight line in space with its velocity tangent at the catalog
+// epoch (zero radial velocity, the parallax ignored): the tangent-plane step renormalised, as
+// ERFA's eraStarpm does for a distant star; valid at the poles.
+core::SkyPosition apply_proper_motion(const CatalogStar& star, double years);
+
+// The star as a catalog of epoch +years would list it: position moved as apply_proper_motion
+// does and the proper motion turned to the new position's east/north axes (the same straight
+// line in space, no radial velocity), so propagating by -years comes back to the star's position
+// to third order in the displacement (0.1 mas for Barnard's star over 16 years) and to its proper
+// motion to second order (0.013 mas/yr of Barnard's 10362). Other fields are copied;
+// with years == 0 or no proper motion the star comes back bit for bit.
+CatalogStar propagate_star(const CatalogStar& star, double years);
+
 class Catalog {
  public:
   virtual ~Catalog() = default;
@@ -50,7 +69,15 @@ class Catalog {
 };
 
 // Which catalog a star came from: the top 8 bits of CatalogStar::id.
-enum class CatalogSource : std::uint8_t { kTycho2 = 1, kSynthetic = 2, kCsv = 3 };
+// kTable: a user's table file or a HEALPix directory built from such files (catalog_table.hpp,
+// catalog_healpix.hpp); kIndex: astrometry.net index files other than Tycho-2 (catalog_index.hpp).
+enum class CatalogSource : std::uint8_t {
+  kTycho2 = 1,
+  kSynthetic = 2,
+  kCsv = 3,
+  kTable = 4,
+  kIndex = 5,
+};
 constexpr std::uint64_t make_star_id(CatalogSource source, std::uint64_t local_id) {
   return (static_cast<std::uint64_t>(source) << 56) | (local_id & ((std::uint64_t{1} << 56) - 1));
 }

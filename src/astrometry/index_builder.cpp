@@ -29,6 +29,8 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "astrometry/catalog_table_detail.hpp"
+
 extern char** environ;
 
 namespace lvmagp::astrometry {
@@ -94,18 +96,7 @@ bool wait_exit_or_deadline_polling(pid_t pid, int timerfd) {
 // ---- FITS tables
 // ---------------------------------------------------------------------------------
 
-std::string fits_error_text(int status) {
-  char text[FLEN_STATUS] = {0};
-  fits_get_errstatus(status, text);
-  return text;
-}
-
-struct FitsCloser {
-  void operator()(fitsfile* f) const {
-    int status = 0;
-    fits_close_file(f, &status);
-  }
-};
+using detail::fits_error_text;
 
 // Writes RA, DEC (deg) and MAG columns as a binary table in HDU 1, replacing the file.
 core::Status write_star_table(const std::string& path, const std::vector<CatalogStar>& stars) {
@@ -116,7 +107,7 @@ core::Status write_star_table(const std::string& path, const std::vector<Catalog
   if (status)
     return core::fail(ErrorCode::kIo, fmt::format("cannot create FITS table {}: {}", path,
                                                   fits_error_text(status)));
-  std::unique_ptr<fitsfile, FitsCloser> f(raw);
+  detail::FitsFile f(raw);
   char c_ra[] = "RA", c_dec[] = "DEC", c_mag[] = "MAG";
   char f_d[] = "1D", f_e[] = "1E";
   char u_deg[] = "deg", u_mag[] = "mag";

@@ -11,8 +11,6 @@ namespace lvmagp::sim {
 
 namespace {
 
-constexpr double kDegToRad = std::numbers::pi / 180.0;
-constexpr double kMasToRad = kDegToRad / 3.6e6;
 // Below this mean a pixel's electrons are drawn from the exact Poisson law (Note 1).
 constexpr double kGaussianMinMean = 30.0;
 constexpr double kJ2000Jd = 2451545.0;
@@ -206,25 +204,6 @@ core::Result<PixelPsf> Renderer::psf_for(const RenderOptions& options) const {
   return PixelPsf::build(psf);
 }
 
-core::SkyPosition apply_proper_motion(const astrometry::CatalogStar& star, double years) {
-  const double ra = star.ra_deg * kDegToRad, dec = star.dec_deg * kDegToRad;
-  if (years == 0.0 || (star.pmra_mas_yr == 0.0 && star.pmdec_mas_yr == 0.0))
-    return {core::Angle::from_rad(ra), core::Angle::from_rad(dec)};
-  const double ca = std::cos(ra), sa = std::sin(ra), cd = std::cos(dec), sd = std::sin(dec);
-  // Unit vector, and the local east and north unit vectors of the tangent plane.
-  const double p[3] = {cd * ca, cd * sa, sd};
-  const double east[3] = {-sa, ca, 0.0};
-  const double north[3] = {-sd * ca, -sd * sa, cd};
-  const double de = star.pmra_mas_yr * kMasToRad * years;
-  const double dn = star.pmdec_mas_yr * kMasToRad * years;
-  double q[3];
-  for (int i = 0; i < 3; ++i) q[i] = p[i] + de * east[i] + dn * north[i];
-  const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
-  const double ra_new = std::atan2(q[1], q[0]);
-  const double dec_new = std::asin(std::clamp(q[2] / norm, -1.0, 1.0));
-  return {core::Angle::from_rad(ra_new).wrap_0_360(), core::Angle::from_rad(dec_new)};
-}
-
 core::Result<RenderedFrame> Renderer::render(const astrometry::Catalog& catalog,
                                              const Pointing& pointing, const RenderOptions& options,
                                              const std::optional<core::Time>& time,
@@ -281,7 +260,7 @@ core::Result<RenderedFrame> Renderer::render(const astrometry::Catalog& catalog,
     const double years = time ? (time->jd() - kJ2000Jd) / 365.25 : 0.0;
     const double margin = psf->radius_px();
     for (const auto& star : *stars) {
-      const core::SkyPosition sky = apply_proper_motion(star, years);
+      const core::SkyPosition sky = astrometry::apply_proper_motion(star, years);
       auto xy = wcs->sky_to_pixel(sky);
       if (!xy) continue;  // behind the tangent plane: not in this frame
       const double x = (*xy)[0], y = (*xy)[1];

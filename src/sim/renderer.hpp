@@ -150,8 +150,4 @@ class Renderer {
 // (FITS pixels, full double precision).
 std::string truth_to_csv(std::span<const TruthStar> truth);
 
-// A star's ICRS position moved by its proper motion over `years` Julian years (tangent-plane
-// linear motion, renormalised; fine at the poles).
-core::SkyPosition apply_proper_motion(const astrometry::CatalogStar& star, double years);
-
 }  // namespace lvmagp::sim

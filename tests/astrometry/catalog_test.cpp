@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <erfa.h>
+
 #include "catalog_test_util.hpp"
 
 namespace lvmagp::astrometry {
@@ -140,6 +142,87 @@ TEST(DefaultCatalog, TychoBrightEndAndSyntheticFaintEndMeetWithoutOverlap) {
   EXPECT_EQ(testing::compare_with_union(*r->catalog, {0.0, 5.0, 0.3, 17},
                                         {{359.8, 5.0, 0.4, 17}, {0.2, 5.0, 0.4, 17}}),
             "");
+}
+
+}  // namespace
+}  // namespace lvmagp::astrometry
+
+namespace lvmagp::astrometry {
+namespace {
+
+constexpr double kMasPerRad = 180.0 / 3.14159265358979323846 * 3.6e6;
+
+// ERFA's rigorous space motion (eraStarpm, zero radial velocity) from J2000 over `years`: the
+// independent truth for apply_proper_motion and propagate_star. The parallax is 1", not zero:
+// eraPmsafe replaces a zero parallax by one that makes the transverse speed 1% of c, and at that
+// invented distance the light-time terms move a 5"/yr star by 7 mas in 26 years. For Barnard's
+// star eraStarpm gives the same place and proper motion (to 1e-5 mas/yr) at its own parallax
+// (0.547") and at 1" (measured); at 0.01"-0.1" its proper motion wanders by up to 1.6 mas/yr.
+CatalogStar erfa_propagate(const CatalogStar& s, double years) {
+  const double ra = s.ra_deg / 180.0 * 3.14159265358979323846;
+  const double dec = s.dec_deg / 180.0 * 3.14159265358979323846;
+  const double pmr = s.pmra_mas_yr / kMasPerRad / std::cos(dec);  // dRA/dt, rad/yr
+  const double pmd = s.pmdec_mas_yr / kMasPerRad;
+  double ra2 = 0, dec2 = 0, pmr2 = 0, pmd2 = 0, px2 = 0, rv2 = 0;
+  const int status = eraStarpm(ra, dec, pmr, pmd, 1.0, 0.0, 2451545.0, 0.0, 2451545.0,
+                               years * 365.25, &ra2, &dec2, &pmr2, &pmd2, &px2, &rv2);
+  EXPECT_EQ(status, 0) << "eraStarpm status " << status;
+  CatalogStar out = s;
+  out.ra_deg = eraAnp(ra2) * 180.0 / 3.14159265358979323846;
+  out.dec_deg = dec2 * 180.0 / 3.14159265358979323846;
+  out.pmra_mas_yr = pmr2 * std::cos(dec2) * kMasPerRad;
+  out.pmdec_mas_yr = pmd2 * kMasPerRad;
+  return out;
+}
+
+TEST(ProperMotion, HighProperMotionStarsOver26YearsMatchErfa) {
+  // Barnard's star (Gaia DR3 proper motion), a fast star near the pole, one at RA ~ 0.
+  struct Case {
+    const char* name;
+    CatalogStar star;
+  };
+  for (const Case& c :
+       {Case{"Barnard's star", {1, 269.45207513, 4.69339089, -801.551, 10362.394, 9.5}},
+        Case{"near the pole", {2, 120.0, 89.99, 4000.0, -3000.0, 10.0}},
+        Case{"RA 0", {3, 359.9999, -40.0, 5000.0, 2000.0, 11.0}},
+        Case{"south pole", {4, 10.0, -89.995, -2500.0, 2500.0, 12.0}}}) {
+    SCOPED_TRACE(c.name);
+    const double years = 26.0;
+    const CatalogStar want = erfa_propagate(c.star, years);
+    const core::SkyPosition got = apply_proper_motion(c.star, years);
+    const double miss_mas =
+        testing::separation_deg(got.ra.deg(), got.dec.deg(), want.ra_deg, want.dec_deg) * 3.6e6;
+    EXPECT_LT(miss_mas, 1.0) << "want " << want.ra_deg << " " << want.dec_deg << " got "
+                             << got.ra.deg() << " " << got.dec.deg();
+    const CatalogStar moved = propagate_star(c.star, years);
+    EXPECT_LT(
+        testing::separation_deg(moved.ra_deg, moved.dec_deg, want.ra_deg, want.dec_deg) * 3.6e6,
+        1.0);
+    // The proper motion on the new place's axes: 1e-3 mas/yr is 0.03 mas over 26 years.
+    EXPECT_NEAR(moved.pmra_mas_yr, want.pmra_mas_yr, 1e-3);
+    EXPECT_NEAR(moved.pmdec_mas_yr, want.pmdec_mas_yr, 1e-3);
+    EXPECT_EQ(moved.id, c.star.id);
+    EXPECT_EQ(moved.mag, c.star.mag);
+  }
+}
+
+TEST(ProperMotion, NoMotionOrNoTimeKeepsTheStarBitForBit) {
+  const CatalogStar still{7, 123.456789012345, -12.3456789, 0.0, 0.0, 10.0};
+  const CatalogStar moving{8, 0.000001, 45.0, 100.0, 100.0, 10.0};
+  EXPECT_TRUE(testing::same_star(propagate_star(still, 16.0), still));
+  EXPECT_TRUE(testing::same_star(propagate_star(moving, 0.0), moving));
+  EXPECT_DOUBLE_EQ(apply_proper_motion(still, 16.0).ra.deg(), still.ra_deg);
+}
+
+TEST(ProperMotion, ThereAndBackReturnsToThirdOrder) {
+  const CatalogStar barnard{1, 269.45207513, 4.69339089, -801.551, 10362.394, 9.5};
+  const CatalogStar back = propagate_star(propagate_star(barnard, 16.0), -16.0);
+  // Third order in the 166" displacement (8e-4 rad): 0.1 mas (header).
+  EXPECT_LT(
+      testing::separation_deg(back.ra_deg, back.dec_deg, barnard.ra_deg, barnard.dec_deg) * 3.6e6,
+      0.2);
+  // Second order for the proper motion (header): 0.013 mas/yr of 10362.
+  EXPECT_NEAR(back.pmdec_mas_yr, barnard.pmdec_mas_yr, 0.03);
 }
 
 }  // namespace

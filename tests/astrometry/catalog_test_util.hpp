@@ -3,7 +3,12 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <map>
+#include <random>
+#include <string>
 #include <vector>
 
 #include "astrometry/catalog.hpp"
@@ -71,6 +76,72 @@ inline std::string compare_with_union(const Catalog& catalog, const ConeQuery& c
     if (!want.contains(id)) return "star " + std::to_string(id) + " not in the covering cones";
   }
   return "";
+}
+
+// A fresh directory under the system temp dir, removed with everything in it at scope exit.
+class TempDir {
+ public:
+  TempDir() {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "lvmagp_catalog_XXXXXX").string();
+    if (::mkdtemp(tmpl.data()) != nullptr) path_ = tmpl;
+  }
+  ~TempDir() {
+    std::error_code ec;
+    if (!path_.empty()) std::filesystem::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::string& path() const { return path_; }
+  std::string file(const std::string& name) const { return path_ + "/" + name; }
+
+ private:
+  std::string path_;
+};
+
+// n stars uniform on the sphere (or in the cone when given), seeded; ids 1..n (source kTable),
+// mags uniform in [mag_lo, mag_hi), proper motions normal with sigma pm_sigma_mas_yr.
+inline std::vector<CatalogStar> random_stars(std::size_t n, std::uint64_t seed, double mag_lo,
+                                             double mag_hi, double pm_sigma_mas_yr,
+                                             const ConeQuery* within = nullptr) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> pm(0.0, pm_sigma_mas_yr);
+  std::vector<CatalogStar> stars;
+  while (stars.size() < n) {
+    CatalogStar s;
+    constexpr double kDeg = 3.14159265358979323846 / 180.0;
+    s.ra_deg = 360.0 * u(rng);
+    s.dec_deg = std::asin(2.0 * u(rng) - 1.0) / kDeg;
+    if (within != nullptr) {
+      // Uniform on the cap: cos(r) uniform, then the spherical triangle from the centre.
+      const double r = std::acos(1.0 - u(rng) * (1.0 - std::cos(within->radius_deg * kDeg)));
+      const double az = 2.0 * 3.14159265358979323846 * u(rng);
+      const double d0 = within->dec_deg * kDeg;
+      const double sin_dec = std::sin(d0) * std::cos(r) + std::cos(d0) * std::sin(r) * std::cos(az);
+      const double dec = std::asin(std::clamp(sin_dec, -1.0, 1.0));
+      const double dra = std::atan2(std::sin(az) * std::sin(r) * std::cos(d0),
+                                    std::cos(r) - std::sin(d0) * sin_dec);
+      s.ra_deg = std::fmod(within->ra_deg + dra / kDeg + 720.0, 360.0);
+      s.dec_deg = dec / kDeg;
+      if (separation_deg(s, *within) > within->radius_deg) continue;  // rounding at the border
+    }
+    if (s.ra_deg >= 360.0) continue;
+    s.id = make_star_id(CatalogSource::kTable, stars.size() + 1);
+    s.mag = mag_lo + (mag_hi - mag_lo) * u(rng);
+    s.pmra_mas_yr = pm(rng);
+    s.pmdec_mas_yr = pm(rng);
+    stars.push_back(s);
+  }
+  return stars;
+}
+
+// The stars of `stars` inside the cone, by Vincenty separation (brute force), sorted by id;
+// `ambiguous` counts those within 1e-7 deg of the border (left out).
+inline std::vector<CatalogStar> brute_force_cone(const std::vector<CatalogStar>& stars,
+                                                 const ConeQuery& q, int* ambiguous) {
+  std::vector<CatalogStar> out;
+  for (const auto& [id, s] : inside(stars, q, 1e-7, ambiguous)) out.push_back(s);
+  return out;
 }
 
 }  // namespace lvmagp::astrometry::testing

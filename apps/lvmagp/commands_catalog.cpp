@@ -1,0 +1,106 @@
+// lvmagp catalog build: a HEALPix-partitioned catalog directory from star tables
+// (astrometry/catalog_healpix.hpp), for --catalog DIR and the observatory's catalogs.
+//
+//   lvmagp catalog build IN... -o DIR [--max-mag 17] [--nside 32] [--ref-epoch 2016]
+//                        [--ra-column NAME] [--dec-column NAME] [--mag-column NAME]
+//                        [--pmra-column NAME] [--pmdec-column NAME] [--id-column NAME] [--json]
+//
+// Inputs are FITS binary tables, CSV, ECSV or plain tables as exported from the Gaia archive
+// (docs/catalogs.md); a column option replaces the default names looked for (ra, dec,
+// phot_g_mean_mag or mag, ...). Prints what was written: stars, cells, rows read, rows skipped
+// (null magnitude or position), stars fainter than --max-mag and duplicate ids left out; --json
+// as one object. Bad arguments, an unreadable input or an unwritable DIR: one line on stderr,
+// exit 2.
+#include <memory>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "astrometry/catalog_healpix.hpp"
+#include "lvmagp/commands.hpp"
+
+namespace lvmagp::app {
+namespace {
+
+struct CatalogBuildArgs {
+  std::vector<std::string> inputs;
+  std::string dir;
+  astrometry::HealpixBuildOptions options;
+  std::string ra_column, dec_column, mag_column, pmra_column, pmdec_column, id_column;
+  bool json = false;
+};
+
+// A column option given on the command line replaces the default names.
+void set_column(const std::string& name, std::vector<std::string>& names) {
+  if (!name.empty()) names = {name};
+}
+
+int run_catalog_build(CatalogBuildArgs a, Context& ctx) {
+  auto& columns = a.options.read.columns;
+  set_column(a.ra_column, columns.ra);
+  set_column(a.dec_column, columns.dec);
+  set_column(a.mag_column, columns.mag);
+  set_column(a.pmra_column, columns.pmra);
+  set_column(a.pmdec_column, columns.pmdec);
+  set_column(a.id_column, columns.id);
+  auto summary = astrometry::build_healpix_catalog(a.inputs, a.dir, a.options);
+  if (!summary) {
+    ctx.err << "lvmagp catalog build: " << summary.error().brief() << "\n";
+    return 2;
+  }
+  const auto& s = *summary;
+  if (a.json) {
+    nlohmann::json out = {{"dir", s.dir},
+                          {"nside", s.nside},
+                          {"stars", s.stars},
+                          {"cells", s.cells},
+                          {"rows", s.rows},
+                          {"skipped", s.skipped},
+                          {"fainter", s.fainter},
+                          {"duplicates", s.duplicates},
+                          {"max_mag", a.options.max_mag}};
+    ctx.out << out.dump() << "\n";
+    return 0;
+  }
+  ctx.out << fmt::format(
+      "wrote {}: {} stars in {} cells (nside {}, mag <= {}); {} rows read, {} skipped (null "
+      "magnitude or position), {} fainter, {} duplicates\n",
+      s.dir, s.stars, s.cells, s.nside, a.options.max_mag, s.rows, s.skipped, s.fainter,
+      s.duplicates);
+  return 0;
+}
+
+}  // namespace
+
+void add_catalog_command(CLI::App& app, Context& ctx) {
+  CLI::App* catalog = app.add_subcommand("catalog", "star catalogs for the plate solver");
+  catalog->require_subcommand(1);
+  auto a = std::make_shared<CatalogBuildArgs>();
+  CLI::App* build = catalog->add_subcommand(
+      "build", "Write a HEALPix-partitioned catalog directory from star tables (Gaia exports)");
+  build->add_option("inputs", a->inputs, "FITS, CSV, ECSV or plain star tables")->required();
+  build->add_option("-o,--output", a->dir, "directory to write (created; index.json replaced)")
+      ->required();
+  build->add_option("--max-mag", a->options.max_mag, "faintest star kept")->capture_default_str();
+  build->add_option("--nside", a->options.nside, "HEALPix NESTED nside of the cells")
+      ->capture_default_str();
+  build
+      ->add_option("--ref-epoch", a->options.read.ref_epoch_yr,
+                   "Julian year of the positions when a table has no ref_epoch column")
+      ->capture_default_str();
+  build->add_option("--ra-column", a->ra_column, "RA column (default: ra)");
+  build->add_option("--dec-column", a->dec_column, "Dec column (default: dec)");
+  build->add_option("--mag-column", a->mag_column,
+                    "magnitude column (default: phot_g_mean_mag, mag)");
+  build->add_option("--pmra-column", a->pmra_column, "pm RA*cos(Dec) column (default: pmra)");
+  build->add_option("--pmdec-column", a->pmdec_column, "pm Dec column (default: pmdec)");
+  build->add_option("--id-column", a->id_column, "id column (default: source_id)");
+  build->add_flag("--json", a->json, "print one JSON object");
+  build->callback([a, &ctx] { ctx.exit_code = run_catalog_build(*a, ctx); });
+}
+
+}  // namespace lvmagp::app
