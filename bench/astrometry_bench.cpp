@@ -41,7 +41,7 @@ ConeQuery galactic_cone(double l_deg, double b_deg, double radius_deg) {
 // Built once per benchmark process; the catalog is immutable and shared like in the renderer.
 const Catalog& combined() {
   static const std::shared_ptr<const Catalog> catalog = [] {
-    auto result = default_catalog(CatalogOptions{});
+    auto result = simulated_sky(CatalogOptions{});
     return result ? result->catalog : nullptr;
   }();
   return *catalog;
@@ -129,23 +129,28 @@ std::vector<SolveCase> solve_cases(double ra, double dec, int n, std::uint64_t s
   return cases;
 }
 
+// Solves the cases in turn, the region index warm; counter "failed" of the solves timed.
+void time_solves(benchmark::State& state, const HintedSolver& solver,
+                 const std::vector<SolveCase>& cases) {
+  (void)solver.index_for(cases[0].options);
+  std::size_t i = 0;
+  int failed = 0;
+  for (auto _ : state) {
+    const auto& c = cases[i++ % cases.size()];
+    auto r = solver.solve(c.stars, c.options);
+    failed += (!r || !r->solved) ? 1 : 0;
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["failed"] = failed;
+}
+
 void run_solves(benchmark::State& state, double ra, double dec) {
   auto solver = HintedSolver::create(std::shared_ptr<const Catalog>(&combined(), [](auto*) {}));
   if (!solver) {
     state.SkipWithError(solver.error().brief().c_str());
     return;
   }
-  const auto cases = solve_cases(ra, dec, 20, 7);
-  (void)(*solver)->index_for(cases[0].options);
-  std::size_t i = 0;
-  int failed = 0;
-  for (auto _ : state) {
-    const auto& c = cases[i++ % cases.size()];
-    auto r = (*solver)->solve(c.stars, c.options);
-    failed += (!r || !r->solved) ? 1 : 0;
-    benchmark::DoNotOptimize(r);
-  }
-  state.counters["failed"] = failed;
+  time_solves(state, **solver, solve_cases(ra, dec, 20, 7));
 }
 
 // Median hinted solve with the region index cached (goal < 10 ms), high and low latitude.
@@ -157,6 +162,45 @@ void BM_HintedSolve_GalacticPlane(benchmark::State& state) {
   run_solves(state, 280.0, -5.0);
 }
 BENCHMARK(BM_HintedSolve_GalacticPlane)->Unit(benchmark::kMillisecond);
+
+// The solver holding Tycho-2 alone (the default `--catalog tycho2`) on frames of a sky whose
+// faint stars (synthetic, from 11.5) it does not hold: 5-10 catalog stars on the chip at b ~ -5,
+// 90 % of the detections absent from the catalog. Region index warm.
+void BM_HintedSolve_Tycho2Only(benchmark::State& state) {
+  auto tycho = Tycho2Catalog::open(kIndex);
+  SyntheticCatalogOptions faint;
+  faint.seed = 1001;
+  faint.bright_mag = 11.5;
+  auto synthetic = SyntheticCatalog::create(faint);
+  if (!tycho || !synthetic) {
+    state.SkipWithError("no Tycho-2 index");
+    return;
+  }
+  const CombinedCatalog sky({*tycho, *synthetic});
+  auto solver = HintedSolver::create(*tycho);
+  if (!solver) {
+    state.SkipWithError(solver.error().brief().c_str());
+    return;
+  }
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::vector<SolveCase> cases;
+  for (int i = 0; i < 20; ++i) {
+    testing::FrameSpec spec;
+    spec.ra_deg = 160.0;
+    spec.dec_deg = -60.0;
+    spec.pa_deg = 360 * uni(rng);
+    spec.parity = uni(rng) < 0.5 ? 1 : -1;
+    spec.scale_arcsec_per_px = 1.0;
+    auto frame = testing::make_frame(sky, spec, 300 + i);
+    SolveCase c;
+    c.stars = frame.stars;
+    c.options.hint = testing::offset_position(160.0, -60.0, 0.3 * uni(rng), 360 * uni(rng));
+    cases.push_back(std::move(c));
+  }
+  time_solves(state, **solver, cases);
+}
+BENCHMARK(BM_HintedSolve_Tycho2Only)->Unit(benchmark::kMillisecond);
 
 // Building the region index a 1 deg search needs (the cold part of a first solve).
 void BM_SkyIndexBuild(benchmark::State& state) {

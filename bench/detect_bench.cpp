@@ -55,7 +55,7 @@ struct RenderedLvmFrame {
 const RenderedLvmFrame& rendered_frame() {
   static const RenderedLvmFrame f = [] {
     RenderedLvmFrame out;
-    auto catalog = lvmagp::astrometry::default_catalog({});
+    auto catalog = lvmagp::astrometry::simulated_sky({});
     auto renderer = lvmagp::sim::Renderer::create(lvmagp::sim::CameraModel{});
     if (!catalog || !renderer) return out;
     constexpr double k = std::numbers::pi / 180.0;

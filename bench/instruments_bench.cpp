@@ -233,7 +233,7 @@ double observatory_load(benchmark::State& state, core::Clock& clock,
 // Discrete-event (VirtualClock): CPU seconds per simulated second (= cores at speed 1, without
 // waiting); real time (RealClock): CPU seconds per wall-clock second, the goal's figure.
 void run_observatory(benchmark::State& state, bool real_time) {
-  auto cat = astrometry::default_catalog({});
+  auto cat = astrometry::simulated_sky({});
   if (!cat) {
     state.SkipWithError(cat.error().message.c_str());
     return;

@@ -104,7 +104,7 @@ struct BenchObservatory {
   core::VirtualClock clock;
   std::unique_ptr<SimulatedObservatory> obs;
   BenchObservatory() : clock(*(*core::Time::from_iso("2026-12-13T04:00:00Z")).to_time_point()) {
-    auto catalog = astrometry::default_catalog({});
+    auto catalog = astrometry::simulated_sky({});
     SimulatedObservatoryOptions o;
     auto created = SimulatedObservatory::create(core::default_observatory_config(), o, clock,
                                                 catalog ? catalog->catalog : nullptr);

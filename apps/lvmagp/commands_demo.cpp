@@ -66,7 +66,9 @@
 #include "actor/message.hpp"
 #include "agp/guider_actor.hpp"
 #include "agp/telescope_unit.hpp"
+#include "astrometry/catalog_spec.hpp"
 #include "astrometry/catalog_synthetic.hpp"
+#include "astrometry/hinted_solver.hpp"
 #include "astrometry/solver.hpp"
 #include "core/clock.hpp"
 #include "core/config.hpp"
@@ -79,6 +81,7 @@
 #include "lvmagp/commands.hpp"
 #include "lvmagp/demo_truth.hpp"
 #include "sim/observatory.hpp"
+#include "sim/sky_export.hpp"
 #include "sim/truth.hpp"
 #include "sim_devices/sim_drivers.hpp"
 
@@ -407,6 +410,56 @@ core::Status fail_with(const std::string& what, const core::Error& e) {
   return core::fail(e.code, what + e.message);
 }
 
+// The simulated sky exported around each target: the search radius, the frame and the
+// acquisition's first offsets.
+constexpr double kSkyExportRadiusDeg = 1.5;
+
+// The guider's catalog: the simulated sky as a survey lists it (sim/sky_export.hpp), written as a
+// Gaia-style table and read back through astrometry::open_catalog, as a user's extract is. The
+// file is kept under --out (sky_export.fits), else written to a temporary file and removed once
+// read.
+core::Result<std::shared_ptr<const astrometry::Catalog>> guider_catalog(
+    const astrometry::Catalog& sky, const std::vector<astrometry::ConeQuery>& cones,
+    const DemoOptions& o) {
+  sim::SkyExportOptions eo;
+  eo.seed = o.seed;
+  auto stars = sim::export_sky(sky, cones, eo);
+  if (!stars) return tl::unexpected(stars.error());
+  const bool keep = !o.out.empty();
+  const std::filesystem::path path =
+      keep ? std::filesystem::path(o.out) / "sky_export.fits"
+           : std::filesystem::temp_directory_path() /
+                 fmt::format("lvmagp-sky-{}-{}.fits", ::getpid(), o.seed);
+  if (auto w = astrometry::write_catalog_table(path.string(), *stars); !w)
+    return tl::unexpected(w.error());
+  auto catalog = astrometry::open_catalog(path.string());
+  if (!keep) {
+    std::error_code ec;
+    std::filesystem::remove(path, ec);
+  }
+  return catalog;
+}
+
+// The guider's catalogs: the config's `catalogs:` when it names its own, else (the default
+// Tycho-2 alone, which holds none of the simulated sky's faint stars) the sky export.
+core::Result<std::vector<std::shared_ptr<const astrometry::Catalog>>> guider_catalogs(
+    const astrometry::Catalog& sky, const std::vector<astrometry::ConeQuery>& cones,
+    const DemoOptions& o, const core::ObservatoryConfig& config) {
+  std::vector<std::shared_ptr<const astrometry::Catalog>> out;
+  if (config.catalogs == core::ObservatoryConfig{}.catalogs) {
+    auto exported = guider_catalog(sky, cones, o);
+    if (!exported) return tl::unexpected(exported.error());
+    out.push_back(std::move(*exported));
+    return out;
+  }
+  for (const std::string& spec : config.catalogs) {
+    auto c = astrometry::open_catalog(spec);
+    if (!c) return tl::unexpected(c.error());
+    out.push_back(std::move(*c));
+  }
+  return out;
+}
+
 // The demo's client, then per chosen telescope its target, unit (over `devices_for`) and guider
 // actor (on a connection from `connect`); d.catalog and d.config are set.
 core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
@@ -427,9 +480,19 @@ core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
             << "\n";
     });
   }
-  auto solver = astrometry::make_solver(astrometry::SolverBackend::kBuiltin, d.catalog);
-  if (!solver) return fail_with("solver: ", solver.error());
   const std::vector<std::string>& chosen = o.telescopes;
+  std::vector<astrometry::ConeQuery> cones;
+  for (const Plan& p : kPlans) {
+    if (std::find(chosen.begin(), chosen.end(), p.name) == chosen.end()) continue;
+    auto target = icrs_at(p.az, p.alt, t0 + secs(30));
+    if (!target) return fail_with("target: ", target.error());
+    cones.push_back({target->ra.deg(), target->dec.deg(), kSkyExportRadiusDeg, 17.0});
+  }
+  auto catalogs = guider_catalogs(*d.catalog, cones, o, d.config);
+  if (!catalogs) return fail_with("catalog: ", catalogs.error());
+  const std::shared_ptr<const astrometry::Catalog> catalog = catalogs->front();
+  auto solver = astrometry::make_chained_solver(*catalogs);
+  if (!solver) return fail_with("solver: ", solver.error());
   for (const Plan& p : kPlans) {
     if (std::find(chosen.begin(), chosen.end(), p.name) == chosen.end()) continue;
     Telescope t;
@@ -440,7 +503,7 @@ core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
     t.target = *target;
     if (t.name == "spec") {
       astrometry::ConeQuery q{target->ra.deg(), target->dec.deg(), 1.0, 9.0};
-      auto stars = d.catalog->cone(q);
+      auto stars = catalog->cone(q);
       if (stars && !stars->empty()) {
         auto best = std::min_element(stars->begin(), stars->end(),
                                      [](const auto& a, const auto& b) { return a.mag < b.mag; });
@@ -451,7 +514,7 @@ core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
     }
     auto devs = devices_for(t.name);
     if (!devs) return fail_with("devices: ", devs.error());
-    auto unit = agp::TelescopeUnit::create(std::move(*devs), d.config, d.ex, *solver, d.catalog);
+    auto unit = agp::TelescopeUnit::create(std::move(*devs), d.config, d.ex, *solver, catalog);
     if (!unit) return fail_with(t.name + ": ", unit.error());
     t.unit = std::move(*unit);
     auto gt = connect("lvm." + t.name + ".guider");
@@ -754,7 +817,7 @@ int run_demo_amqp(const DemoOptions& opts, const core::ObservatoryConfig& config
     auto cat = astrometry::SyntheticCatalog::create({});
     if (cat) d.catalog = *cat;
   } else {
-    auto cat = astrometry::default_catalog({});
+    auto cat = astrometry::simulated_sky({});
     if (cat) d.catalog = cat->catalog;
   }
   if (!d.catalog) {

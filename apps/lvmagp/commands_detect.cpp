@@ -2,7 +2,8 @@
 // selection), and lvmagp darkmap: a bad-pixel mask from dark frames.
 //
 //   lvmagp detect FILE.fits [--hdu N|NAME] [--detector daofind|sep] [--fwhm PX]
-//                 [--threshold SIGMA] [--select N] [--mask MASK.fits] [--json]
+//                 [--threshold SIGMA] [--select N] [--mask MASK.fits]
+//                 [--catalog SPEC [--match-radius PX]] [--json]
 //   lvmagp darkmap DARK.fits... -o MASK.fits [--hdu N|NAME] [--hot-sigma S] [--cold-sigma S]
 //                  [--json]
 //
@@ -11,7 +12,10 @@
 //   {"stars":[{"x","y","flux","peak","fwhm","fwhm_x","fwhm_y","hfd","snr","selected"}],
 //    "fwhm_frame","n_detected","time_ms"}
 // x, y in FITS pixels (first pixel centre = 1), flux ADU above background, peak the raw ADU,
-// FWHMs and HFD in px (null when not measured), fwhm_frame null without a valid star. A frame
+// FWHMs and HFD in px (null when not measured), fwhm_frame null without a valid star. With
+// --catalog each star also carries "catalog" (its catalog star through the header's WCS within
+// --match-radius: {"id","mag","sep_arcsec"}, or null) and the object "catalog" (the name),
+// "n_catalog_on_chip", "n_catalog_matched". A frame
 // without stars is a valid empty list (exit 0). The mask: any image of the frame's size, non-zero
 // marks a bad pixel (what darkmap writes). darkmap median-combines the darks and writes a uint16
 // image of 0 (good) and 1 (bad) with cards NHOT, NCOLD, NNONFIN. Bad arguments or an unreadable
@@ -29,7 +33,10 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "astrometry/catalog_spec.hpp"
+#include "astrometry/wcs.hpp"
 #include "core/clock.hpp"
+#include "core/time.hpp"
 #include "image/badpixel.hpp"
 #include "image/fits.hpp"
 #include "image/select.hpp"
@@ -46,6 +53,8 @@ struct DetectArgs {
   double threshold_sigma = image::DaofindOptions{}.threshold_sigma;
   int select = image::SelectOptions{}.n_best;
   std::string mask;
+  std::string catalog;  // cross-match with this catalog through the header's WCS
+  double match_radius_px = 2.0;
   bool json = false;
 };
 
@@ -104,6 +113,67 @@ nlohmann::json star_json(const image::Star& s, bool selected) {
           {"selected", selected}};
 }
 
+// Each detection's nearest catalog star within radius_px through the header's WCS (proper
+// motions to DATE-OBS): "catalog" per star ({"id", "mag", "sep_arcsec"} or null), and the counts
+// of catalog stars on the chip and matched. Errors: no WCS, an unreadable catalog or DATE-OBS.
+core::Status cross_match(nlohmann::json& out, const image::FitsImage& fits, const DetectArgs& a) {
+  auto wcs = astrometry::Wcs::from_header(fits.header);
+  if (!wcs)
+    return core::fail(wcs.error().code,
+                      "--catalog needs a WCS in " + a.file + ": " + wcs.error().message);
+  auto catalog = astrometry::open_catalog(a.catalog);
+  if (!catalog)
+    return core::fail(catalog.error().code,
+                      "--catalog " + a.catalog + ": " + catalog.error().message);
+  double years = 0.0;
+  if (auto date = fits.header.get_string("DATE-OBS")) {
+    auto t = core::Time::from_iso(*date);
+    if (!t) return core::fail(t.error().code, "DATE-OBS: " + t.error().message);
+    years = (t->jd1() - 2451545.0 + t->jd2()) / 365.25;
+  }
+  const int w = fits.pixels.width(), h = fits.pixels.height();
+  auto centre = wcs->pixel_to_sky(0.5 * (w + 1), 0.5 * (h + 1));
+  if (!centre) return core::fail(centre.error().code, centre.error().message);
+  const double radius_deg = 0.5 * std::hypot(w, h) * wcs->scale_arcsec_per_px() / 3600.0 * 1.05;
+  auto stars = (*catalog)->cone({centre->ra.deg(), centre->dec.deg(), radius_deg, 30.0});
+  if (!stars) return core::fail(stars.error().code, stars.error().message);
+  struct OnChip {
+    double x, y;
+    const astrometry::CatalogStar* star;
+  };
+  std::vector<OnChip> on_chip;
+  for (const auto& c : *stars) {
+    auto p = wcs->sky_to_pixel(astrometry::apply_proper_motion(c, years));
+    if (p && (*p)[0] >= 0.5 && (*p)[1] >= 0.5 && (*p)[0] <= w + 0.5 && (*p)[1] <= h + 0.5)
+      on_chip.push_back({(*p)[0], (*p)[1], &c});
+  }
+  int matched = 0;
+  for (auto& s : out["stars"]) {
+    const double x = s["x"].get<double>(), y = s["y"].get<double>();
+    const OnChip* best = nullptr;
+    double best_r = a.match_radius_px;
+    for (const auto& c : on_chip) {
+      const double r = std::hypot(c.x - x, c.y - y);
+      if (r <= best_r) {
+        best_r = r;
+        best = &c;
+      }
+    }
+    if (!best) {
+      s["catalog"] = nullptr;
+      continue;
+    }
+    ++matched;
+    s["catalog"] = {{"id", best->star->id & ((std::uint64_t{1} << 56) - 1)},
+                    {"mag", best->star->mag},
+                    {"sep_arcsec", best_r * wcs->scale_arcsec_per_px()}};
+  }
+  out["catalog"] = (*catalog)->name();
+  out["n_catalog_on_chip"] = on_chip.size();
+  out["n_catalog_matched"] = matched;
+  return core::ok();
+}
+
 int run_detect(const DetectArgs& a, Context& ctx) {
   auto kind = image::parse_detector_kind(a.detector);
   if (!kind) return fail_with(ctx, "detect", "--detector: " + kind.error().message);
@@ -159,9 +229,12 @@ int run_detect(const DetectArgs& a, Context& ctx) {
   }
   const double time_ms = std::chrono::duration<double, std::milli>(clock.now() - t0).count();
 
+  nlohmann::json out;
+  out["stars"] = std::move(stars);
+  if (!a.catalog.empty()) {
+    if (auto m = cross_match(out, *fits, a); !m) return fail_with(ctx, "detect", m.error().message);
+  }
   if (a.json) {
-    nlohmann::json out;
-    out["stars"] = std::move(stars);
     out["fwhm_frame"] = number(list->selection.frame_fwhm_px);
     out["n_detected"] = list->n_detected;
     out["time_ms"] = time_ms;
@@ -169,7 +242,12 @@ int run_detect(const DetectArgs& a, Context& ctx) {
     return 0;
   }
   ctx.out << a.file << ": " << list->brief() << fmt::format(" ({:.1f} ms)\n", time_ms);
-  for (const auto& s : stars)
+  if (!a.catalog.empty())
+    ctx.out << fmt::format("{}: {} of {} catalog stars on the chip detected\n",
+                           out["catalog"].get<std::string>(), out["n_catalog_matched"].get<int>(),
+                           out["n_catalog_on_chip"].get<int>());
+  const auto& stars_out = out["stars"];
+  for (const auto& s : stars_out)
     ctx.out << fmt::format("{:9.2f} {:9.2f}  flux {:10.1f}  fwhm {:5.2f}  snr {:7.1f}{}\n",
                            s["x"].get<double>(), s["y"].get<double>(),
                            s["flux"].is_null() ? NAN : s["flux"].get<double>(),
@@ -232,6 +310,11 @@ void add_detect_command(CLI::App& app, Context& ctx) {
       ->capture_default_str();
   cmd->add_option("--select", a->select, "number of guide stars selected")->capture_default_str();
   cmd->add_option("--mask", a->mask, "bad-pixel mask FITS (non-zero = bad), e.g. from darkmap");
+  cmd->add_option("--catalog", a->catalog,
+                  "cross-match with a catalog spec (docs/catalogs.md) through the header's WCS");
+  cmd->add_option("--match-radius", a->match_radius_px, "cross-match radius, px")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   cmd->add_flag("--json", a->json, "print one JSON object");
   cmd->callback([a, &ctx] { ctx.exit_code = run_detect(*a, ctx); });
 }

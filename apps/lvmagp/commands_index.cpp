@@ -2,15 +2,15 @@
 // the astrometry.net solver backend reads (astrometry/index_builder.hpp).
 //
 //   lvmagp index build --ra DEG --dec DEG [--radius DEG] [--dir DIR] [--mag-limit MAG]
-//                      [--scales 0,1,...] [--json]
-//   lvmagp index build --all-sky [--dir DIR] [--json]
+//                      [--scales 0,1,...] [--catalog SPEC] [--json]
+//   lvmagp index build --all-sky [--dir DIR] [--catalog SPEC] [--json]
 //
-// A patch is a cone (default radius 2 deg) of the default catalog (Tycho-2 + synthetic faint
-// stars) built with build-astrometry-index for the -P presets 0..7 (quads of 2'-32'); a patch
-// already in the cache that contains the cone is reused. --all-sky builds one patch per HEALPix
-// tile (slow: hours). Prints the directory, files, star count, whether it was reused and the wall
-// time (read through core::RealClock). Exit 0 on success, 1 when the build fails (astrometry.net
-// missing, a time limit), 2 on bad arguments.
+// A patch is a cone (default radius 2 deg) of the catalog (--catalog, a spec of
+// astrometry/catalog_spec.hpp; default tycho2) built with build-astrometry-index for the -P presets
+// 0..7 (quads of 2'-32'); a patch already in the cache that contains the cone is reused. --all-sky
+// builds one patch per HEALPix tile (slow: hours). Prints the directory, files, star count, whether
+// it was reused and the wall time (read through core::RealClock). Exit 0 on success, 1 when the
+// build fails (astrometry.net missing, a time limit), 2 on bad arguments.
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -23,6 +23,7 @@
 #include <nlohmann/json.hpp>
 
 #include "astrometry/catalog.hpp"
+#include "astrometry/catalog_spec.hpp"
 #include "astrometry/index_builder.hpp"
 #include "core/clock.hpp"
 #include "lvmagp/commands.hpp"
@@ -38,6 +39,7 @@ struct IndexBuildArgs {
   std::vector<int> scales = astrometry::IndexBuildOptions{}.scales;
   bool all_sky = false;
   std::string dir;
+  std::string catalog = "tycho2";
   bool json = false;
 };
 
@@ -76,19 +78,14 @@ int run_index_build(const IndexBuildArgs& a, Context& ctx) {
   options.scales = a.scales;
   if (auto v = options.validate(); !v) return bad(v.error().message);
 
-  auto catalog = astrometry::default_catalog(astrometry::CatalogOptions{});
-  if (!catalog) {
-    ctx.err << "lvmagp index build: catalog: " << catalog.error().brief() << "\n";
-    return 1;
-  }
-  if (!catalog->warning.empty())
-    ctx.err << "lvmagp index build: warning: " << catalog->warning << "\n";
+  auto catalog = astrometry::open_catalog(a.catalog);
+  if (!catalog) return bad("--catalog " + a.catalog + ": " + catalog.error().message);
 
   core::RealClock clock;
   const auto start = clock.now();
   std::vector<astrometry::IndexPatch> patches;
   if (a.all_sky) {
-    auto all = astrometry::build_all_sky_index(*catalog->catalog, options);
+    auto all = astrometry::build_all_sky_index(**catalog, options);
     if (!all) {
       ctx.err << "lvmagp index build: " << all.error().brief() << "\n";
       return 1;
@@ -97,7 +94,7 @@ int run_index_build(const IndexBuildArgs& a, Context& ctx) {
   } else {
     const core::SkyPosition centre{core::Angle::from_deg(a.ra_deg),
                                    core::Angle::from_deg(a.dec_deg)};
-    auto patch = astrometry::patch_index(*catalog->catalog, centre, a.radius_deg, options);
+    auto patch = astrometry::patch_index(**catalog, centre, a.radius_deg, options);
     if (!patch) {
       ctx.err << "lvmagp index build: " << patch.error().brief() << "\n";
       return 1;
@@ -138,6 +135,8 @@ void add_index_command(CLI::App& app, Context& ctx) {
   build->add_option("--ra", a->ra_deg, "patch centre, ICRS RA, deg");
   build->add_option("--dec", a->dec_deg, "patch centre, ICRS Dec, deg");
   build->add_option("--radius", a->radius_deg, "patch radius, deg")->capture_default_str();
+  build->add_option("--catalog", a->catalog, "catalog spec (docs/catalogs.md)")
+      ->capture_default_str();
   build->add_option("--mag-limit", a->mag_limit, "faintest catalog star in a patch")
       ->capture_default_str();
   build->add_option("--scales", a->scales, "build-astrometry-index -P presets")

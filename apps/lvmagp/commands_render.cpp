@@ -104,7 +104,7 @@ int run_render(const RenderArgs& a, Context& ctx) {
   options.noiseless = a.noiseless;
   if (auto s = options.validate(); !s) return bad_argument(ctx, s.error().message);
 
-  auto catalog = astrometry::default_catalog(astrometry::CatalogOptions{});
+  auto catalog = astrometry::simulated_sky(astrometry::CatalogOptions{});
   if (!catalog) return failure(ctx, "catalog: " + catalog.error().brief());
   if (!catalog->warning.empty()) ctx.err << "lvmagp render: warning: " << catalog->warning << "\n";
 

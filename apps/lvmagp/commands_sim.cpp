@@ -131,7 +131,7 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
     }
     catalog = *cat;
   } else {
-    auto cat = astrometry::default_catalog({});
+    auto cat = astrometry::simulated_sky({});
     if (!cat) {
       ctx.err << "lvmagp " << command << ": " << cat.error().message << "\n";
       return 2;

@@ -3,8 +3,13 @@
 //
 //   lvmagp solve FILE.fits [--hdu N|NAME] [--ra DEG --dec DEG --radius DEG]
 //                [--scale ARCSEC_PER_PX] [--scale-tolerance FRAC]
-//                [--backend builtin|astrometry.net] [--fallback] [--index-dir DIR] [--json]
+//                [--backend builtin|astrometry.net] [--fallback] [--index-dir DIR]
+//                [--catalog SPEC]... [--json]
 //
+// --catalog names the star catalog (astrometry/catalog_spec.hpp; default tycho2, the Tycho-2
+// stars of Debian's astrometry.net index); given several times, a frame the first does not solve
+// is tried with the next. The JSON says which one solved it ("catalog") and how many stars
+// matched ("matched").
 // --fallback hands a frame the built-in solver does not solve to astrometry.net; --index-dir is
 // the cache of astrometry.net's patch indexes (built on demand from the catalog; default
 // $XDG_CACHE_HOME/lvmagp/astrometry). A missing solve-field is an unsolved frame whose reason
@@ -27,10 +32,13 @@
 #include <nlohmann/json.hpp>
 
 #include "astrometry/catalog.hpp"
+#include "astrometry/catalog_spec.hpp"
 #include "astrometry/extract.hpp"
+#include "astrometry/hinted_solver.hpp"
 #include "astrometry/solver.hpp"
 #include "core/clock.hpp"
 #include "core/sexagesimal.hpp"
+#include "core/time.hpp"
 #include "image/fits.hpp"
 #include "lvmagp/commands.hpp"
 
@@ -47,6 +55,7 @@ struct SolveArgs {
   std::string backend = "builtin";
   bool fallback = false;
   std::string index_dir;
+  std::vector<std::string> catalogs{"tycho2"};
   bool json = false;
 };
 
@@ -84,6 +93,23 @@ nlohmann::json wcs_cards(const astrometry::Wcs& wcs) {
   return cards;
 }
 
+// The built-in solver over the catalogs in order, astrometry.net (on the first catalog) last when
+// asked for.
+core::Result<std::shared_ptr<const astrometry::Solver>> chained_solver(
+    const std::vector<std::shared_ptr<const astrometry::Catalog>>& catalogs,
+    const astrometry::MakeSolverOptions& mo) {
+  astrometry::HintedSolverOptions ho;
+  if (mo.astrometry_net_fallback) {
+    astrometry::MakeSolverOptions last = mo;
+    last.astrometry_net_fallback = false;
+    auto a =
+        astrometry::make_solver(astrometry::SolverBackend::kAstrometryNet, catalogs.front(), last);
+    if (!a) return tl::unexpected(a.error());
+    ho.fallback = std::move(*a);
+  }
+  return astrometry::make_chained_solver(catalogs, ho);
+}
+
 int run_solve(const SolveArgs& a, Context& ctx) {
   auto backend = astrometry::parse_solver_backend(a.backend);
   if (!backend) return bad_argument(ctx, "--backend: " + backend.error().message);
@@ -106,8 +132,21 @@ int run_solve(const SolveArgs& a, Context& ctx) {
       return bad_argument(ctx, "no --ra/--dec given and no RA/DEC cards in " + a.file);
   }
   options.hint = core::SkyPosition{core::Angle::from_deg(*ra), core::Angle::from_deg(*dec)};
+  // Proper motions to the frame's epoch (DATE-OBS); without the card, the catalog's J2000.
+  if (auto date = fits->header.get_string("DATE-OBS")) {
+    auto t = core::Time::from_iso(*date);
+    if (!t)
+      return bad_argument(ctx, "DATE-OBS '" + *date + "' in " + a.file + ": " + t.error().message);
+    options.epoch_jyear = 2000.0 + (t->jd1() - 2451545.0 + t->jd2()) / 365.25;
+  }
   if (auto v = options.validate(); !v) return bad_argument(ctx, v.error().message);
 
+  std::vector<std::shared_ptr<const astrometry::Catalog>> catalogs;
+  for (const std::string& spec : a.catalogs) {
+    auto catalog = astrometry::open_catalog(spec);
+    if (!catalog) return bad_argument(ctx, "--catalog " + spec + ": " + catalog.error().message);
+    catalogs.push_back(std::move(*catalog));
+  }
   core::RealClock clock;
   const auto elapsed = astrometry::elapsed_seconds(clock);
   // Star extraction: background mesh + DAOFIND (astrometry/extract.hpp), FITS pixels out.
@@ -130,13 +169,12 @@ int run_solve(const SolveArgs& a, Context& ctx) {
   if (stars.size() < 4)
     return unsolved(fmt::format("{} stars detected; a solve needs at least 4", stars.size()));
 
-  auto catalog = astrometry::default_catalog(astrometry::CatalogOptions{});
-  if (!catalog) return unsolved("catalog: " + catalog.error().brief());
-  if (!catalog->warning.empty()) ctx.err << "lvmagp solve: warning: " << catalog->warning << "\n";
   astrometry::MakeSolverOptions mo;
   mo.astrometry_net_fallback = a.fallback;
   mo.astrometry_net_index_dir = a.index_dir;
-  auto solver = astrometry::make_solver(*backend, catalog->catalog, mo);
+  auto solver = *backend == astrometry::SolverBackend::kBuiltin
+                    ? chained_solver(catalogs, mo)
+                    : astrometry::make_solver(*backend, catalogs.front(), mo);
   if (!solver) return unsolved(solver.error().brief());
   const double start_s = elapsed();
   auto result = (*solver)->solve(stars, options, [&] { return elapsed() - start_s; });
@@ -155,12 +193,15 @@ int run_solve(const SolveArgs& a, Context& ctx) {
   out["parity"] = result->parity;
   out["rms_arcsec"] = result->rms_arcsec;
   out["n_matched"] = result->n_matched();
+  out["matched"] = result->n_matched();
+  out["catalog"] = result->catalog.empty() ? catalogs.front()->name() : result->catalog;
   out["n_stars"] = stars.size();
   out["log_odds"] = result->log_odds;
   out["time_ms"] = result->time_s * 1e3;
   out["extract_ms"] = extract_s * 1e3;
   out["backend"] = std::string(astrometry::to_string(
-      result->used_fallback ? astrometry::SolverBackend::kAstrometryNet : *backend));
+      result->used_fallback && result->catalog.empty() ? astrometry::SolverBackend::kAstrometryNet
+                                                       : *backend));
   out["wcs"] = wcs_cards(result->wcs);
   if (a.json)
     ctx.out << out.dump() << "\n";
@@ -190,6 +231,11 @@ void add_solve_command(CLI::App& app, Context& ctx) {
                 "builtin: try astrometry.net on a frame it does not solve");
   cmd->add_option("--index-dir", a->index_dir,
                   "astrometry.net index cache (default $XDG_CACHE_HOME/lvmagp/astrometry)");
+  cmd->add_option("--catalog", a->catalogs,
+                  "catalog spec, repeatable: tried in order (tycho2, tycho2:PATH, index:PATH, a "
+                  "Gaia export .fits/.csv/.ecsv, a plain RA/Dec/mag table, a HEALPix directory; "
+                  "docs/catalogs.md)")
+      ->capture_default_str();
   cmd->add_flag("--json", a->json, "print one JSON object");
   cmd->callback([a, &ctx] { ctx.exit_code = run_solve(*a, ctx); });
 }

@@ -381,8 +381,18 @@ core::Result<std::vector<astrometry::ImageStar>> UnitImpl::detect(const image::I
   return stars;
 }
 
-astrometry::SolveOptions UnitImpl::solve_options(const optics::CameraPlacement& p) const {
+namespace {
+// The middle of a frame's exposure: the epoch its stars are seen at.
+core::TimePoint mid_exposure(const devices::Frame& frame) {
+  return frame.start + std::chrono::duration_cast<core::Duration>(
+                           std::chrono::duration<double>(0.5 * frame.exptime_s));
+}
+}  // namespace
+
+astrometry::SolveOptions UnitImpl::solve_options(const optics::CameraPlacement& p,
+                                                 core::TimePoint when) const {
   astrometry::SolveOptions so;
+  so.epoch_jyear = astrometry::julian_epoch(when);
   so.width_px = p.width_px;
   so.height_px = p.height_px;
   so.scale_arcsec_per_px = options.scale_arcsec_per_px;
@@ -464,7 +474,7 @@ CameraMatches UnitImpl::solve_camera(const devices::Frame& frame, const image::I
     return cm;
   }
   const auto& p = placements[cm.index];
-  auto so = solve_options(p);
+  auto so = solve_options(p, mid_exposure(frame));
   auto hint = header_wcs->pixel_to_sky(0.5 * (p.width_px + 1), 0.5 * (p.height_px + 1));
   if (!hint) {
     cm.solution.reason = hint.error().message;
@@ -517,7 +527,7 @@ CameraMatches TelescopeUnit::track_camera(const devices::Frame& frame, int index
     cm.solution.reason = fmt::format("{} stars", cm.stars.size());
     return cm;
   }
-  auto so = impl_->solve_options(impl_->placements[index]);
+  auto so = impl_->solve_options(impl_->placements[index], mid_exposure(frame));
   auto r = astrometry::track(*reference, previous, cm.stars, so, tracking);
   if (r)
     impl_->take(cm, std::move(*r));
@@ -529,7 +539,7 @@ CameraMatches TelescopeUnit::track_camera(const devices::Frame& frame, int index
 std::optional<astrometry::TrackingReference> TelescopeUnit::tracking_reference(
     const CameraMatches& c) const {
   if (!c.wcs || c.index < 0) return std::nullopt;
-  auto so = impl_->solve_options(impl_->placements[c.index]);
+  auto so = impl_->solve_options(impl_->placements[c.index], impl_->executor.now());
   auto tr = astrometry::make_tracking_reference(*impl_->catalog, *c.wcs, so,
                                                 impl_->options.catalog_mag_limit);
   if (!tr) return std::nullopt;

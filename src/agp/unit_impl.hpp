@@ -63,7 +63,9 @@ struct TelescopeUnit::Impl {
   core::Result<std::vector<astrometry::ImageStar>> detect(const image::ImageF& img,
                                                           const image::Mask* m, int* n_detected,
                                                           bool blind_solve = false) const;
-  astrometry::SolveOptions solve_options(const optics::CameraPlacement& p) const;
+  // The solver's options for a camera's frame taken at `when` (its proper-motion epoch).
+  astrometry::SolveOptions solve_options(const optics::CameraPlacement& p,
+                                         core::TimePoint when) const;
   CameraMatches solve_camera(const devices::Frame& frame, const image::ImageF& img,
                              const image::Mask* m) const;
   void take(CameraMatches& cm, astrometry::SolveResult r) const;

@@ -145,7 +145,7 @@ core::Status validate(const CatalogOptions& o) {
   return core::ok();
 }
 
-core::Result<DefaultCatalog> default_catalog(const CatalogOptions& options) {
+core::Result<SimulatedSky> simulated_sky(const CatalogOptions& options) {
   if (auto valid = validate(options); !valid) return tl::unexpected(valid.error());
   SyntheticCatalogOptions synthetic_options;
   synthetic_options.seed = options.synthetic_seed;
@@ -155,7 +155,7 @@ core::Result<DefaultCatalog> default_catalog(const CatalogOptions& options) {
   auto synthetic = SyntheticCatalog::create(synthetic_options);
   if (!synthetic) return tl::unexpected(synthetic.error());
 
-  DefaultCatalog result;
+  SimulatedSky result;
   auto tycho2 = Tycho2Catalog::open(options.tycho2_path, options.handover_mag);
   if (!tycho2) {
     if (tycho2.error().code != core::ErrorCode::kNotFound || options.require_tycho2) {

@@ -98,9 +98,11 @@ class CombinedCatalog final : public Catalog {
   std::vector<std::shared_ptr<const Catalog>> members_;
 };
 
-// The project's default sky: real Tycho-2 stars brighter than handover_mag plus synthetic stars
-// from handover_mag to faint_mag (see catalog_tycho2.hpp for why 10.0 is where the index stops
-// being complete). Maps 1:1 onto the `catalog:` section of the observatory YAML.
+// The simulator's sky: real Tycho-2 stars brighter than handover_mag plus synthetic stars from
+// handover_mag to faint_mag (see catalog_tycho2.hpp for why 10.0 is where the index stops being
+// complete). The synthetic stars exist only in the simulation, so this is never a solver's
+// catalog: the guider and `lvmagp solve` take real catalogs (catalog_spec.hpp), and in
+// simulation a survey-like export of this sky (sim/sky_export.hpp).
 struct CatalogOptions {
   // The astrometry.net Tycho-2 index (Debian astrometry-data-tycho2-07-littleendian).
   std::string tycho2_path = "/usr/share/astrometry/index-tycho2-07.littleendian.fits";
@@ -120,8 +122,8 @@ struct CatalogOptions {
 // Checks the options: a message names the field, its value and the rule it breaks.
 core::Status validate(const CatalogOptions& options);
 
-// What default_catalog built; warning is empty when Tycho-2 was loaded.
-struct DefaultCatalog {
+// What simulated_sky built; warning is empty when Tycho-2 was loaded.
+struct SimulatedSky {
   std::shared_ptr<const Catalog> catalog;
   bool has_tycho2 = false;
   // Warning-level note for the log, e.g. "Tycho-2 index /usr/... not found: synthetic stars only
@@ -132,6 +134,6 @@ struct DefaultCatalog {
 // Tycho-2 + synthetic as one CombinedCatalog ("tycho2+synthetic"), or synthetic only (full range
 // handover_mag..faint_mag is NOT extended to the bright end) when the index file is absent and
 // require_tycho2 is false. Errors: invalid options; a corrupt index; a missing one if required.
-core::Result<DefaultCatalog> default_catalog(const CatalogOptions& options);
+core::Result<SimulatedSky> simulated_sky(const CatalogOptions& options);
 
 }  // namespace lvmagp::astrometry

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <numbers>
 #include <numeric>
 
@@ -23,15 +24,27 @@ double separation_deg(double ra1, double dec1, double ra2, double dec2) {
       .deg();
 }
 
+struct Point {
+  double x, y;
+};
+
+struct RefPoint {
+  double x, y;
+  std::uint32_t star;  // index into SkyIndex::stars() (or into Frame::stars)
+  int rank;            // brightness order, 0 = brightest
+};
+
 // Per-frame set-up, done once: stars by decreasing flux, the frame geometry and the scale range.
 struct Frame {
-  std::vector<ImageStar> stars;  // brightest first, at most max_verify_stars
-  std::vector<int> original;     // index into the caller's list
+  std::vector<ImageStar> stars;      // brightest first, at most max_verify_stars
+  std::vector<int> original;         // index into the caller's list
+  std::vector<Point> points;         // the stars' positions, brightest first
+  std::vector<RefPoint> image_refs;  // the stars as references, sorted by x
   double crpix_x = 0.0, crpix_y = 0.0;
   double width = 0.0, height = 0.0, area = 0.0;
   double half_diagonal_px = 0.0;
   double min_scale_deg = 0.0, max_scale_deg = 0.0;  // deg/px
-  double min_ab_px = 0.0, max_ab_px = 0.0;
+  double min_ab_px = 0.0, max_ab_px = 0.0, max_wide_ab_px = 0.0;
 };
 
 Frame make_frame(std::span<const ImageStar> stars, const SolveOptions& o,
@@ -43,9 +56,15 @@ Frame make_frame(std::span<const ImageStar> stars, const SolveOptions& o,
                    [&](int a, int b) { return stars[a].flux > stars[b].flux; });
   idx.resize(std::min<std::size_t>(idx.size(), static_cast<std::size_t>(o.max_verify_stars)));
   for (int i : idx) {
+    f.image_refs.push_back({stars[i].x_px, stars[i].y_px,
+                            static_cast<std::uint32_t>(f.stars.size()),
+                            static_cast<int>(f.stars.size())});
+    f.points.push_back({stars[i].x_px, stars[i].y_px});
     f.stars.push_back(stars[i]);
     f.original.push_back(i);
   }
+  std::sort(f.image_refs.begin(), f.image_refs.end(),
+            [](const RefPoint& a, const RefPoint& b) { return a.x < b.x; });
   f.width = o.width_px;
   f.height = o.height_px;
   f.area = f.width * f.height;
@@ -56,6 +75,7 @@ Frame make_frame(std::span<const ImageStar> stars, const SolveOptions& o,
   f.max_scale_deg = o.scale_arcsec_per_px * (1.0 + o.scale_tolerance) / 3600.0;
   f.min_ab_px = so.min_quad_fraction * f.height;
   f.max_ab_px = so.max_quad_fraction * f.height;
+  f.max_wide_ab_px = so.wide_quad_fraction * f.height;
   return f;
 }
 
@@ -65,26 +85,29 @@ SkyIndexOptions index_options(const SolveOptions& o, const HintedSolverOptions& 
   io.min_quad_deg = so.min_quad_fraction * h_deg * (1.0 - o.scale_tolerance);
   io.max_quad_deg = so.max_quad_fraction * h_deg * (1.0 + o.scale_tolerance);
   io.cell_deg = so.cell_fraction_of_height * h_deg;
+  io.wide_max_quad_deg = so.wide_quad_fraction * h_deg * (1.0 + o.scale_tolerance);
+  io.wide_cell_deg = 2.0 * io.cell_deg;
+  if (o.epoch_jyear) io.epoch_jyear = *o.epoch_jyear;
   return io;
 }
 
 bool same_layout(const SkyIndexOptions& a, const SkyIndexOptions& b) {
   auto close = [](double x, double y) { return std::abs(x - y) <= 0.01 * std::abs(y); };
   return close(a.min_quad_deg, b.min_quad_deg) && close(a.max_quad_deg, b.max_quad_deg) &&
-         close(a.cell_deg, b.cell_deg);
+         close(a.cell_deg, b.cell_deg) && close(a.wide_max_quad_deg, b.wide_max_quad_deg) &&
+         close(a.wide_cell_deg, b.wide_cell_deg) &&
+         // A tenth of a year moves a 1"/yr star by 0.1": a region is reused within it.
+         (std::isnan(a.epoch_jyear) ? std::isnan(b.epoch_jyear)
+                                    : std::abs(a.epoch_jyear - b.epoch_jyear) <= 0.1);
 }
-
-struct RefPoint {
-  double x, y;
-  std::uint32_t star;
-};
 
 struct Verification {
   double log_odds = -1e300;
   std::vector<std::pair<int, std::uint32_t>> matches;  // (frame star, index star)
 };
 
-// Catalog stars of the index that fall on the frame under `model`, sorted by x.
+// Catalog stars of the index that fall on the frame under `model`, sorted by x, ranked by
+// brightness (SkyIndex::stars() is sorted by magnitude).
 std::vector<RefPoint> project_refs(const SkyIndex& index, const TanModel& model, const Frame& f) {
   double ra = 0.0, dec = 0.0;
   model.pixel_to_sky(f.crpix_x, f.crpix_y, ra, dec);
@@ -95,53 +118,148 @@ std::vector<RefPoint> project_refs(const SkyIndex& index, const TanModel& model,
     double x = 0.0, y = 0.0;
     if (!model.sky_to_pixel(s.ra_deg, s.dec_deg, x, y)) continue;
     if (x < 0.5 || y < 0.5 || x > f.width + 0.5 || y > f.height + 0.5) continue;
-    refs.push_back({x, y, i});
+    refs.push_back({x, y, i, static_cast<int>(refs.size())});
   }
   std::sort(refs.begin(), refs.end(),
             [](const RefPoint& a, const RefPoint& b) { return a.x < b.x; });
   return refs;
 }
 
-// Lang et al. (2010) Sec. 2.3: each image star (brightest first) is either a catalog star seen
-// with Gaussian position error (weight 1 - d) or a distractor uniform over the frame (weight d);
-// the null hypothesis puts every star uniform over the frame. Nearest unused catalog star only.
-template <class SigmaFn>
-Verification verify(const std::vector<RefPoint>& refs, const Frame& f, double distractor,
-                    SigmaFn sigma_px) {
-  Verification v;
-  if (refs.empty()) return v;
-  const int n = static_cast<int>(
-      std::min<std::size_t>(f.stars.size(), std::max<std::size_t>(10, 2 * refs.size())));
-  std::vector<char> used(refs.size(), 0);
-  const double log_bg = -std::log(f.area);
-  double sum = 0.0;
-  for (int i = 0; i < n; ++i) {
-    const double sx = f.stars[i].x_px, sy = f.stars[i].y_px;
-    const double s = sigma_px(sx, sy);
-    const double rmax = 3.0 * s;
-    auto lo = std::lower_bound(refs.begin(), refs.end(), sx - rmax,
-                               [](const RefPoint& r, double x) { return r.x < x; });
-    int best = -1;
-    double best_r2 = rmax * rmax;
-    for (auto it = lo; it != refs.end() && it->x <= sx + rmax; ++it) {
-      const double r2 = (it->x - sx) * (it->x - sx) + (it->y - sy) * (it->y - sy);
-      const auto k = static_cast<std::size_t>(it - refs.begin());
-      if (r2 < best_r2 && !used[k]) {
-        best_r2 = r2;
-        best = static_cast<int>(k);
-      }
-    }
-    if (best >= 0) {
-      used[static_cast<std::size_t>(best)] = 1;
-      const double g = std::exp(-best_r2 / (2 * s * s)) / (2 * std::numbers::pi * s * s);
-      sum += std::log((1 - distractor) * g + distractor * std::exp(log_bg)) - log_bg;
-      v.matches.emplace_back(i, refs[static_cast<std::size_t>(best)].star);
-    } else {
-      sum += std::log(distractor);
+// Stars that verification does not count: a hypothesis' own quad, which matches by construction.
+struct Excluded {
+  std::array<int, 4> image{-1, -1, -1, -1};
+  std::array<std::uint32_t, 4> catalog{};
+  bool any = false;
+  bool has_image(int i) const {
+    return any && std::find(image.begin(), image.end(), i) != image.end();
+  }
+  bool has_catalog(std::uint32_t k) const {
+    return any && std::find(catalog.begin(), catalog.end(), k) != catalog.end();
+  }
+};
+
+// The nearest reference within rmax of (x, y) that `usable` accepts (refs sorted by x), its
+// squared distance in r2; -1 when none.
+template <class Usable>
+int nearest_ref(const std::vector<RefPoint>& refs, double x, double y, double rmax, double& r2,
+                Usable usable) {
+  auto it = std::lower_bound(refs.begin(), refs.end(), x - rmax,
+                             [](const RefPoint& r, double v) { return r.x < v; });
+  int found = -1;
+  r2 = rmax * rmax;
+  for (; it != refs.end() && it->x <= x + rmax; ++it) {
+    const double d2 = (it->x - x) * (it->x - x) + (it->y - y) * (it->y - y);
+    if (d2 < r2 && usable(*it)) {
+      r2 = d2;
+      found = static_cast<int>(it - refs.begin());
     }
   }
-  v.log_odds = sum;
+  return found;
+}
+
+// Lang et al. (2010) Sec. 2.3: each test star (brightest first) is either one of the R reference
+// stars seen with Gaussian position error (weight (1 - d) / R) or a distractor uniform over the
+// frame (weight d); the null hypothesis puts every test star uniform over the frame. Nearest
+// unused reference only. The two lists need not reach the same depth, so, as astrometry.net does,
+// the odds are those of the best prefix of the test stars, against the brightest R references
+// for R doubling from 8 to all of them. skip_test(i) and skip_ref(id) drop stars from the count.
+template <class SigmaFn, class SkipTest, class SkipRef>
+Verification verify_lists(const std::vector<Point>& tests, const std::vector<RefPoint>& refs,
+                          double area, double distractor, SigmaFn sigma_px, SkipTest skip_test,
+                          SkipRef skip_ref) {
+  Verification best;
+  std::vector<char> usable_rank(refs.size(), 0);
+  int n_refs = 0;
+  for (const auto& r : refs) {
+    usable_rank[static_cast<std::size_t>(r.rank)] = !skip_ref(r.star);
+    n_refs += !skip_ref(r.star);
+  }
+  if (n_refs == 0) return best;
+  std::vector<char> used(refs.size(), 0);
+  std::vector<std::pair<int, std::uint32_t>> matches;
+  for (int cut = std::min(8, n_refs);; cut = std::min(2 * cut, n_refs)) {
+    // The brightest `cut` usable references end before this rank.
+    int rank_limit = 0;
+    for (int usable = 0; usable < cut; ++rank_limit)
+      usable += usable_rank[static_cast<std::size_t>(rank_limit)];
+    const int n = static_cast<int>(
+        std::min<std::size_t>(tests.size(), static_cast<std::size_t>(std::max(10, 3 * cut))));
+    std::fill(used.begin(), used.end(), 0);
+    matches.clear();
+    // At most `cut` of the n test stars can be references: the rest are distractors.
+    const double d = std::clamp(1.0 - static_cast<double>(cut) / n, distractor, 0.98);
+    const double log_distractor = std::log(d);
+    const double gain = (1.0 - d) * area / cut;
+    double sum = 0.0;
+    for (int i = 0; i < n; ++i) {
+      if (skip_test(i)) continue;
+      const double sx = tests[i].x, sy = tests[i].y;
+      const double s = sigma_px(sx, sy);
+      double best_r2 = 0.0;
+      const int found = nearest_ref(refs, sx, sy, 3.0 * s, best_r2, [&](const RefPoint& r) {
+        return !used[static_cast<std::size_t>(&r - refs.data())] && r.rank < rank_limit &&
+               !skip_ref(r.star);
+      });
+      if (found >= 0) {
+        used[static_cast<std::size_t>(found)] = 1;
+        const double g = std::exp(-best_r2 / (2 * s * s)) / (2 * std::numbers::pi * s * s);
+        sum += std::log(gain * g + d);
+        matches.emplace_back(i, refs[static_cast<std::size_t>(found)].star);
+      } else {
+        sum += log_distractor;
+      }
+      if (sum > best.log_odds) {
+        best.log_odds = sum;
+        best.matches = matches;
+      }
+    }
+    if (cut == n_refs) break;
+  }
+  return best;
+}
+
+// The image stars against the catalog's (matches: frame star, index star). With `both_ways` the
+// odds are the lower of that and the catalog's brightest stars tested against the image's: a
+// chance alignment of a deep catalog matches a few faint image stars but misses its own bright
+// stars, which a true alignment finds in the frame.
+template <class SigmaFn>
+Verification verify(const std::vector<RefPoint>& refs, const Frame& f, double distractor,
+                    SigmaFn sigma_px, const Excluded& excluded = {}, bool both_ways = false) {
+  auto skip_image = [&](auto i) { return excluded.has_image(static_cast<int>(i)); };
+  auto skip_catalog = [&](std::uint32_t k) { return excluded.has_catalog(k); };
+  Verification v =
+      verify_lists(f.points, refs, f.area, distractor, sigma_px, skip_image, skip_catalog);
+  if (!both_ways || v.log_odds < -1e299) return v;
+  std::vector<Point> tests(refs.size());
+  std::vector<std::uint32_t> star_of_rank(refs.size());
+  for (const auto& r : refs) {
+    tests[static_cast<std::size_t>(r.rank)] = {r.x, r.y};
+    star_of_rank[static_cast<std::size_t>(r.rank)] = r.star;
+  }
+  const Verification back = verify_lists(
+      tests, f.image_refs, f.area, distractor, sigma_px,
+      [&](int i) { return excluded.has_catalog(star_of_rank[static_cast<std::size_t>(i)]); },
+      skip_image);
+  v.log_odds = std::min(v.log_odds, back.log_odds);
   return v;
+}
+
+// Every image star's nearest unused reference within 3 sigma (a fitted model's matches, for the
+// final fit: all the stars that agree, not only the best prefix's).
+std::vector<std::pair<int, std::uint32_t>> match_all(const std::vector<RefPoint>& refs,
+                                                     const Frame& f, double sigma_px) {
+  std::vector<std::pair<int, std::uint32_t>> out;
+  std::vector<char> used(refs.size(), 0);
+  for (int i = 0; i < static_cast<int>(f.stars.size()); ++i) {
+    double r2 = 0.0;
+    const int found = nearest_ref(
+        refs, f.stars[i].x_px, f.stars[i].y_px, 3.0 * sigma_px, r2,
+        [&](const RefPoint& r) { return !used[static_cast<std::size_t>(&r - refs.data())]; });
+    if (found < 0) continue;
+    used[static_cast<std::size_t>(found)] = 1;
+    out.emplace_back(i, refs[static_cast<std::size_t>(found)].star);
+  }
+  return out;
 }
 
 // The similarity (either parity) that maps four frame stars onto four catalog stars, on the
@@ -264,6 +382,9 @@ core::Status HintedSolverOptions::validate() const {
         max_quad_fraction <= 2.0))
     return bad(fmt::format("min/max_quad_fraction {}/{} must satisfy 0 < min < max <= 2",
                            min_quad_fraction, max_quad_fraction));
+  if (!(wide_quad_fraction > 0.0 && wide_quad_fraction <= 3.0) || wide_pattern_stars < 4)
+    return bad(fmt::format("wide_quad_fraction {} must be in (0, 3] and wide_pattern_stars {} >= 4",
+                           wide_quad_fraction, wide_pattern_stars));
   if (!(code_tolerance > 0.0 && code_tolerance < 0.2))
     return bad(fmt::format("code_tolerance {} must be in (0, 0.2)", code_tolerance));
   if (!(distractor_fraction > 0.0 && distractor_fraction < 1.0))
@@ -334,7 +455,7 @@ core::Result<SolveResult> HintedSolver::solve(std::span<const ImageStar> stars,
   bool timed_out = false;
 
   // Refines a hypothesis that passed verification; returns true when it is accepted.
-  auto refine = [&](Verification v) -> bool {
+  auto refine = [&](Verification v, const Excluded& quad_stars) -> bool {
     TanFitOptions fo;
     fo.crpix_x = f.crpix_x;
     fo.crpix_y = f.crpix_y;
@@ -342,6 +463,8 @@ core::Result<SolveResult> HintedSolver::solve(std::span<const ImageStar> stars,
     fo.height_px = o.height_px;
     TanFit fit;
     std::vector<FitPoint> pts;
+    std::vector<RefPoint> refs;
+    double sigma = 1.0;
     for (int iter = 0; iter < 3; ++iter) {
       pts = fit_points(f, index, v);
       if (static_cast<int>(pts.size()) < 4) return false;
@@ -352,12 +475,21 @@ core::Result<SolveResult> HintedSolver::solve(std::span<const ImageStar> stars,
                                          core::Angle::from_deg(fit.model.plane.dec0_deg())};
       const double scale_deg = std::sqrt(
           std::abs(fit.model.cd[0] * fit.model.cd[3] - fit.model.cd[1] * fit.model.cd[2]));
-      const double sigma = std::max(2.0 * fit.rms_arcsec / 3600.0 / scale_deg, 0.5);
-      const auto refs = project_refs(index, fit.model, f);
+      sigma = std::clamp(2.0 * fit.rms_arcsec / 3600.0 / scale_deg, 0.5, 3.0);
+      refs = project_refs(index, fit.model, f);
       v = verify(refs, f, options_.distractor_fraction, [&](double, double) { return sigma; });
     }
+    if (v.log_odds < o.min_log_odds) return false;
+    // The fitted model, its quad left out, must still find the other stars both ways.
+    const auto sigma_fn = [&](double, double) { return sigma; };
+    if (verify(refs, f, options_.distractor_fraction, sigma_fn, quad_stars, true).log_odds <
+        o.min_hypothesis_log_odds)
+      return false;
+    // The final fit uses every star that agrees with the model, not only the best prefix's.
+    const double log_odds = v.log_odds;
+    v.matches = match_all(refs, f, sigma);
     pts = fit_points(f, index, v);
-    if (static_cast<int>(pts.size()) < o.min_matched || v.log_odds < o.min_log_odds) return false;
+    if (static_cast<int>(pts.size()) < o.min_matched) return false;
     auto r = fit_tan(pts, fo);
     if (!r) return false;
     TanFit final_fit = choose_sip(*r, pts, o, f);
@@ -368,7 +500,9 @@ core::Result<SolveResult> HintedSolver::solve(std::span<const ImageStar> stars,
     const double cra = final_fit.model.plane.ra0_deg(), cdec = final_fit.model.plane.dec0_deg();
     if (separation_deg(cra, cdec, hint_ra, hint_dec) > o.search_radius_deg * 1.001) return false;
     if (final_fit.n_inliers < o.min_matched) return false;
+    if (final_fit.rms_arcsec > o.max_rms_px * scale) return false;
     result.solved = true;
+    result.catalog = catalog_->name();
     result.reason.clear();
     result.centre = {core::Angle::from_deg(cra), core::Angle::from_deg(cdec)};
     result.pa = wcs->position_angle();
@@ -377,7 +511,7 @@ core::Result<SolveResult> HintedSolver::solve(std::span<const ImageStar> stars,
     result.sip_order = final_fit.sip ? final_fit.sip->order : 0;
     result.wcs = std::move(*wcs);
     result.rms_arcsec = final_fit.rms_arcsec;
-    result.log_odds = v.log_odds;
+    result.log_odds = log_odds;
     for (std::size_t k = 0; k < pts.size(); ++k) {
       if (!final_fit.inlier[k]) continue;
       const auto& [fi, si] = v.matches[k];
@@ -399,7 +533,9 @@ core::Result<SolveResult> HintedSolver::solve(std::span<const ImageStar> stars,
     std::array<QuadPoint, 4> p;
     for (int k = 0; k < 4; ++k) p[k] = {s * f.stars[q[k]].x_px, f.stars[q[k]].y_px};
     const QuadCode code = quad_code(p);
-    if (!code.c_and_d_inside || code.ab < f.min_ab_px || code.ab > f.max_ab_px) return false;
+    const bool wide_ok = q[3] < options_.wide_pattern_stars && code.ab <= f.max_wide_ab_px;
+    if (!code.c_and_d_inside || code.ab < f.min_ab_px || (code.ab > f.max_ab_px && !wide_ok))
+      return false;
     // Near a canonicalisation boundary noise may flip the order: query the alternatives too.
     std::array<std::array<int, 4>, 4> orders;
     int no = 0;
@@ -435,13 +571,23 @@ core::Result<SolveResult> HintedSolver::solve(std::span<const ImageStar> stars,
         const double qy = 0.25 * (f.stars[img[0]].y_px + f.stars[img[1]].y_px +
                                   f.stars[img[2]].y_px + f.stars[img[3]].y_px);
         const auto refs = project_refs(index, model, f);
-        const Verification v =
-            verify(refs, f, options_.distractor_fraction, [&](double x, double y) {
+        // The quad's own stars match by construction: the odds are those of the other stars.
+        Excluded quad_stars;
+        quad_stars.any = true;
+        for (int k = 0; k < 4; ++k) {
+          quad_stars.image[k] = img[k];
+          quad_stars.catalog[k] = quad.star[k];
+        }
+        Verification v = verify(
+            refs, f, options_.distractor_fraction,
+            [&](double x, double y) {
               return options_.hypothesis_sigma_px +
                      options_.sigma_growth_px * std::hypot(x - qx, y - qy) / code.ab;
-            });
-        if (v.log_odds < o.min_log_odds) continue;
-        if (refine(v)) return true;
+            },
+            quad_stars, true);
+        if (v.log_odds < o.min_hypothesis_log_odds) continue;
+        for (int k = 0; k < 4; ++k) v.matches.emplace_back(img[k], quad.star[k]);
+        if (refine(std::move(v), quad_stars)) return true;
       }
     }
     return false;
@@ -494,6 +640,24 @@ core::Result<SolveResult> HintedSolver::solve_with_fallback(std::span<const Imag
     r->reason =
         fmt::format("built-in solver: {}; fallback {}: {}", builtin.reason, name, r->reason);
   return r;
+}
+
+core::Result<std::shared_ptr<const Solver>> make_chained_solver(
+    std::span<const std::shared_ptr<const Catalog>> catalogs, const HintedSolverOptions& options) {
+  if (catalogs.empty())
+    return core::fail(ErrorCode::kInvalidArgument, "make_chained_solver: no catalogs given");
+  std::shared_ptr<const Solver> next = options.fallback;
+  for (std::size_t i = catalogs.size(); i-- > 0;) {
+    if (!catalogs[i])
+      return core::fail(ErrorCode::kInvalidArgument,
+                        fmt::format("make_chained_solver: catalog {} is null", i));
+    HintedSolverOptions o = options;
+    o.fallback = next;
+    auto solver = HintedSolver::create(catalogs[i], o);
+    if (!solver) return tl::unexpected(solver.error());
+    next = std::move(*solver);
+  }
+  return next;
 }
 
 }  // namespace lvmagp::astrometry

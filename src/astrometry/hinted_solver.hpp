@@ -36,6 +36,11 @@ struct HintedSolverOptions {
   // Quads' widest pair, as fractions of the frame height.
   double min_quad_fraction = 0.15;
   double max_quad_fraction = 0.9;
+  // Wide quads (widest pair up to this fraction of the height, of the brightest
+  // wide_pattern_stars image stars) for sparse catalogs, whose few stars on the chip are often
+  // further apart than max_quad_fraction. <= max_quad_fraction: none.
+  double wide_quad_fraction = 1.7;
+  int wide_pattern_stars = 20;
   // Code-space match tolerance (4-D Euclidean). Centroid noise of 0.2 px on a 165 px quad moves
   // a code by ~0.002.
   double code_tolerance = 0.01;
@@ -43,8 +48,8 @@ struct HintedSolverOptions {
   double distractor_fraction = 0.25;
   // Initial verification sigma of a hypothesis, px, growing by sigma_growth_px per quad size of
   // distance from the quad's centre (a 4-star similarity extrapolates its errors).
-  double hypothesis_sigma_px = 1.0;
-  double sigma_growth_px = 0.5;
+  double hypothesis_sigma_px = 0.7;
+  double sigma_growth_px = 0.4;
   // Solver tried, with the same stars, options and clock, when this one does not solve a valid
   // frame (typically an AstrometryNetSolver; make_solver's astrometry_net_fallback). Shared and
   // immutable; null (default) = no fallback. Its result says used_fallback = true; when it does
@@ -86,5 +91,13 @@ class HintedSolver final : public Solver {
   mutable std::mutex cache_mutex_;
   mutable std::vector<std::shared_ptr<const SkyIndex>> cache_;  // most recently used first
 };
+
+// Built-in solvers over catalogs tried in order (a deep catalog, then the shallow one it falls
+// back to): a frame the first does not solve goes to the next (HintedSolverOptions::fallback,
+// whose result names the catalog that solved it). `options.fallback`, when set, is the last
+// resort after every catalog. Errors: no catalogs, a null catalog, invalid options.
+core::Result<std::shared_ptr<const Solver>> make_chained_solver(
+    std::span<const std::shared_ptr<const Catalog>> catalogs,
+    const HintedSolverOptions& options = {});
 
 }  // namespace lvmagp::astrometry

@@ -180,9 +180,10 @@ std::optional<IndexPatch> read_manifest(const fs::path& dir) {
       ls >> p.radius_deg;
     else if (key == "mag_limit")
       ls >> p.mag_limit;
-    else if (key == "catalog")
-      ls >> p.catalog_name;
-    else if (key == "n_stars")
+    else if (key == "catalog") {
+      // The rest of the line: a catalog's name may hold spaces ("gaia.csv (12 stars)").
+      std::getline(ls >> std::ws, p.catalog_name);
+    } else if (key == "n_stars")
       ls >> p.n_stars;
     else if (key == "scales") {
       std::string s;

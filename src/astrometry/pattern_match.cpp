@@ -77,8 +77,11 @@ core::Result<std::unique_ptr<SkyIndex>> SkyIndex::build(const Catalog& catalog,
   }
   std::stable_sort(stars.begin(), stars.end(),
                    [](const CatalogStar& a, const CatalogStar& b) { return a.mag < b.mag; });
+  if (std::isfinite(options.epoch_jyear))
+    for (auto& s : stars) s = propagate_star(s, options.epoch_jyear - 2000.0);
 
-  std::unordered_map<std::int64_t, int> per_cell;
+  std::unordered_map<std::int64_t, int> per_cell, per_wide_cell;
+  const bool wide = options.wide_max_quad_deg > options.max_quad_deg;
   for (const auto& s : stars) {
     Star st;
     st.star = s;
@@ -89,36 +92,50 @@ core::Result<std::unique_ptr<SkyIndex>> SkyIndex::build(const Catalog& catalog,
     const auto cy = static_cast<std::int64_t>(std::floor(st.plane_eta_deg / options.cell_deg));
     const auto idx = static_cast<std::uint32_t>(index->stars_.size());
     if (per_cell[cx * 1000003 + cy]++ < options.stars_per_cell) index->uniform_.push_back(idx);
+    if (wide) {
+      const auto wx =
+          static_cast<std::int64_t>(std::floor(st.plane_xi_deg / options.wide_cell_deg));
+      const auto wy =
+          static_cast<std::int64_t>(std::floor(st.plane_eta_deg / options.wide_cell_deg));
+      if (per_wide_cell[wx * 1000003 + wy]++ < 2 * options.stars_per_cell)
+        index->uniform_wide_.push_back(idx);
+    }
     index->star_points_.pts.push_back({st.plane_xi_deg, st.plane_eta_deg});
     index->stars_.push_back(st);
   }
   index->star_tree_ = std::make_unique<detail::KdTree<2>>(
       2, index->star_points_, nanoflann::KDTreeSingleIndexAdaptorParams(16));
   index->star_tree_->buildIndex();
-  index->build_quads();
+  index->build_quads(index->uniform_, options.min_quad_deg, options.max_quad_deg);
+  if (wide)
+    index->build_quads(index->uniform_wide_, options.max_quad_deg, options.wide_max_quad_deg);
+  index->code_tree_ = std::make_unique<detail::KdTree<4>>(
+      4, index->codes_, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  index->code_tree_->buildIndex();
   return index;
 }
 
-void SkyIndex::build_quads() {
+void SkyIndex::build_quads(const std::vector<std::uint32_t>& uniform, double min_ab_deg,
+                           double max_ab_deg) {
   // A tree over the uniformised stars only.
   detail::PointCloud<2> upts;
-  for (auto i : uniform_) upts.pts.push_back(star_points_.pts[i]);
+  for (auto i : uniform) upts.pts.push_back(star_points_.pts[i]);
   detail::KdTree<2> utree(2, upts, nanoflann::KDTreeSingleIndexAdaptorParams(16));
   utree.buildIndex();
   // Plane distances exceed angles by at most 1 / cos^2 of the region radius.
   const double stretch = 1.0 + std::pow(std::tan(std::min(radius_deg_, 60.0) * kDeg), 2);
   std::vector<std::pair<std::uint32_t, double>> near, inside;
   nanoflann::SearchParams unsorted(32, 0.0f, false);
-  for (std::uint32_t ui = 0; ui < uniform_.size(); ++ui) {
-    const Star& a = stars_[uniform_[ui]];
-    const double r = options_.max_quad_deg * stretch;
+  for (std::uint32_t ui = 0; ui < uniform.size(); ++ui) {
+    const Star& a = stars_[uniform[ui]];
+    const double r = max_ab_deg * stretch;
     near.clear();
     utree.radiusSearch(upts.pts[ui].data(), r * r, near, unsorted);
     for (const auto& [uj, d2] : near) {
       if (uj <= ui) continue;
-      const Star& b = stars_[uniform_[uj]];
+      const Star& b = stars_[uniform[uj]];
       const double ab = angle_deg(a.unit, b.unit);
-      if (ab < options_.min_quad_deg || ab > options_.max_quad_deg) continue;
+      if (ab < min_ab_deg || ab > max_ab_deg) continue;
       const LocalPlane local(
           normalised({a.unit[0] + b.unit[0], a.unit[1] + b.unit[1], a.unit[2] + b.unit[2]}));
       const QuadPoint pa = local.project(a.unit), pb = local.project(b.unit);
@@ -128,25 +145,26 @@ void SkyIndex::build_quads() {
       const double rc = 0.5 * ab * stretch * 1.01;
       inside.clear();
       utree.radiusSearch(mid.data(), rc * rc, inside, unsorted);
-      // The brightest three (smallest uniform index = brightest) strictly inside the circle.
-      std::array<std::uint32_t, 3> best{};
-      std::array<QuadPoint, 3> best_pt{};
+      // The brightest four (smallest uniform index = brightest) strictly inside the circle.
+      std::array<std::uint32_t, 4> best{};
+      std::array<QuadPoint, 4> best_pt{};
       int nb = 0;
       std::sort(inside.begin(), inside.end());
       for (const auto& [uk, dk] : inside) {
         if (uk == ui || uk == uj) continue;
-        const QuadPoint pk = local.project(stars_[uniform_[uk]].unit);
+        const QuadPoint pk = local.project(stars_[uniform[uk]].unit);
         if (std::hypot(pk.x, pk.y) >= half * 0.999) continue;
         best[nb] = uk;
         best_pt[nb] = pk;
-        if (++nb == 3) break;
+        if (++nb == 4) break;
       }
-      static constexpr std::array<std::array<int, 2>, 3> kPairs{{{0, 1}, {0, 2}, {1, 2}}};
-      for (int q = 0; q < std::min(options_.quads_per_pair, 3); ++q) {
+      static constexpr std::array<std::array<int, 2>, 6> kPairs{
+          {{0, 1}, {0, 2}, {1, 2}, {0, 3}, {1, 3}, {2, 3}}};
+      for (int q = 0; q < std::min(options_.quads_per_pair, 6); ++q) {
         const auto [c, d] = kPairs[q];
         if (d >= nb) break;
-        const std::array<std::uint32_t, 4> ids{uniform_[ui], uniform_[uj], uniform_[best[c]],
-                                               uniform_[best[d]]};
+        const std::array<std::uint32_t, 4> ids{uniform[ui], uniform[uj], uniform[best[c]],
+                                               uniform[best[d]]};
         const QuadCode code = quad_code({pa, pb, best_pt[c], best_pt[d]});
         Quad quad;
         for (int k = 0; k < 4; ++k) quad.star[k] = ids[code.order[k]];
@@ -156,9 +174,6 @@ void SkyIndex::build_quads() {
       }
     }
   }
-  code_tree_ =
-      std::make_unique<detail::KdTree<4>>(4, codes_, nanoflann::KDTreeSingleIndexAdaptorParams(16));
-  code_tree_->buildIndex();
 }
 
 void SkyIndex::find_quads(const std::array<double, 4>& code, double tolerance,

@@ -11,6 +11,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -50,9 +51,16 @@ struct SkyIndexOptions {
   // brightest stars_per_cell stars of each cell for quads.
   double cell_deg = 0.08;
   int stars_per_cell = 2;
+  // Wide quads, for sparse catalogs (a handful of stars on the chip, often further apart than
+  // max_quad_deg): widest pairs in (max_quad_deg, wide_max_quad_deg], from the brightest
+  // 2 * stars_per_cell stars of cells of wide_cell_deg. wide_max_quad_deg <= max_quad_deg: none.
+  double wide_max_quad_deg = 0.0;
+  double wide_cell_deg = 0.16;
+  // Positions moved by proper motion from J2000.0 to this Julian epoch; NaN: as catalogued.
+  double epoch_jyear = std::numeric_limits<double>::quiet_NaN();
   // Quads per pair: C, D from the brightest three stars in the pair's circle, pairs (1,2), (1,3),
   // (2,3) in that order, at most this many.
-  int quads_per_pair = 2;
+  int quads_per_pair = 6;
   // The magnitude limit is raised in steps (11, 12.5, 14, 15.5, 17) until the cone holds at least
   // min_stars_per_cell stars per cell on average, or it reaches max_mag.
   double min_stars_per_cell = 4.0;
@@ -93,7 +101,8 @@ class SkyIndex {
 
  private:
   SkyIndex() = default;
-  void build_quads();
+  // Adds the quads of a uniformised subset whose widest pair lies in [min_ab_deg, max_ab_deg].
+  void build_quads(const std::vector<std::uint32_t>& uniform, double min_ab_deg, double max_ab_deg);
 
   core::SkyPosition centre_;
   double radius_deg_ = 0.0;
@@ -101,7 +110,8 @@ class SkyIndex {
   double mag_limit_ = 0.0;
   TangentPlane plane_;
   std::vector<Star> stars_;
-  std::vector<std::uint32_t> uniform_;  // indices of the uniformised subset
+  std::vector<std::uint32_t> uniform_;       // indices of the uniformised subset
+  std::vector<std::uint32_t> uniform_wide_;  // ... of the wide quads' coarser subset
   std::vector<Quad> quads_;
   detail::PointCloud<2> star_points_;
   std::unique_ptr<detail::KdTree<2>> star_tree_;

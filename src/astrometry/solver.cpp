@@ -17,6 +17,12 @@ ElapsedSeconds elapsed_seconds(const core::Clock& clock) {
   return [&clock, start] { return std::chrono::duration<double>(clock.now() - start).count(); };
 }
 
+double julian_epoch(core::TimePoint time) {
+  // UTC and TT differ by ~69 s: 2e-6 yr, nothing at proper-motion precision.
+  const double unix_s = std::chrono::duration<double>(time.time_since_epoch()).count();
+  return 2000.0 + (unix_s / 86400.0 + 2440587.5 - 2451545.0) / 365.25;
+}
+
 std::string_view to_string(SolverBackend backend) {
   switch (backend) {
     case SolverBackend::kBuiltin:
@@ -56,9 +62,15 @@ core::Status SolveOptions::validate() const {
     return bad(fmt::format("max_verify_stars {} must be >= 4", max_verify_stars));
   if (!std::isfinite(min_log_odds))
     return bad(fmt::format("min_log_odds {} must be finite", min_log_odds));
+  if (!std::isfinite(min_hypothesis_log_odds))
+    return bad(fmt::format("min_hypothesis_log_odds {} must be finite", min_hypothesis_log_odds));
   if (min_matched < 4) return bad(fmt::format("min_matched {} must be >= 4", min_matched));
+  if (!(max_rms_px > 0.0) || !std::isfinite(max_rms_px))
+    return bad(fmt::format("max_rms_px {} must be > 0", max_rms_px));
   if (max_sip_order != 0 && max_sip_order != 2 && max_sip_order != 3)
     return bad(fmt::format("max_sip_order {} must be 0, 2 or 3", max_sip_order));
+  if (epoch_jyear && !(*epoch_jyear >= 1900.0 && *epoch_jyear <= 2200.0))
+    return bad(fmt::format("epoch_jyear {} must be in [1900, 2200]", *epoch_jyear));
   if (!std::isfinite(time_limit_s) || time_limit_s <= 0.0)
     return bad(fmt::format("time_limit_s {} must be > 0", time_limit_s));
   return core::ok();

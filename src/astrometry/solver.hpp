@@ -69,12 +69,24 @@ struct SolveOptions {
   // Accept a match when its log-odds against a random alignment exceeds this (Lang et al. 2010,
   // AJ 139, 1782, Sec. 2.3: astrometry.net accepts at odds 1e9, ln = 20.7).
   double min_log_odds = 20.7;
+  // A quad's hypothesis is refined when the stars other than the quad's own give at least these
+  // log-odds (the quad matches by construction). With a hint the hypotheses are few (those whose
+  // scale and centre agree with it), so one more star at the hypothesis' position is enough:
+  // a field with five catalog stars on the chip solves. The refined solution must still reach
+  // min_log_odds.
+  double min_hypothesis_log_odds = 6.0;
   // A solution needs at least this many matched stars after the final fit. >= 4.
-  int min_matched = 6;
+  int min_matched = 5;
+  // A solution whose fit residuals (RMS) exceed this many pixels is refused: centroids are good
+  // to a small fraction of a pixel, so a match at several pixels is a chance alignment.
+  double max_rms_px = 1.0;
   // Highest SIP order fitted (0 = pure TAN, else 2 or 3); a SIP order is used only with at least
   // 10 matched stars per fitted coefficient and when it lowers the residual by more than the
   // Bayesian information criterion asks.
   int max_sip_order = 3;
+  // Epoch of the frame (Julian years, e.g. 2026.98 from DATE-OBS): catalog positions are moved
+  // by their proper motions from J2000.0 to it. Unset: the catalog's J2000.0 positions.
+  std::optional<double> epoch_jyear;
   // Give up after this many seconds as measured by ElapsedSeconds (default 2 s). > 0.
   double time_limit_s = 2.0;
 
@@ -105,6 +117,9 @@ struct SolveResult {
   int parity = 0;     // +1 or -1 (wcs.hpp Note 2); 0 when not solved
   int sip_order = 0;  // 0 = pure TAN
   std::vector<StarMatch> matches;
+  // The catalog that solved it (Catalog::name()); empty when not solved or when the backend
+  // solved against its own index files.
+  std::string catalog;
   double rms_arcsec = 0.0;  // RMS of the matches' residuals
   double log_odds = 0.0;    // confidence: ln(odds of a true match vs. a random alignment)
   double time_s = 0.0;      // as measured by ElapsedSeconds
@@ -130,6 +145,9 @@ class Solver {
 };
 
 // Checks a star list against the options: at least 4 stars, finite values, not all on a line.
+// The Julian epoch (years, TT-like: 2000.0 + (JD - 2451545) / 365.25) of a time point.
+double julian_epoch(core::TimePoint time);
+
 core::Status validate_stars(std::span<const ImageStar> stars, const SolveOptions& options);
 
 // How make_solver builds a backend.

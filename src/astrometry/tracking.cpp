@@ -67,7 +67,10 @@ core::Result<TrackingReference> make_tracking_reference(const Catalog& catalog, 
   if (!centre) return tl::unexpected(centre.error());
   const double radius = 0.5 * std::hypot(options.width_px, options.height_px) *
                         previous.scale_arcsec_per_px() / 3600.0 * 1.2;
-  return make_tracking_reference(catalog, *centre, radius, mag_limit);
+  auto ref = make_tracking_reference(catalog, *centre, radius, mag_limit);
+  if (ref && options.epoch_jyear)
+    for (auto& s : ref->stars) s = propagate_star(s, *options.epoch_jyear - 2000.0);
+  return ref;
 }
 
 core::Result<SolveResult> track(const TrackingReference& reference, const Wcs& previous,

@@ -50,7 +50,7 @@ core::Result<TrackingReference> make_tracking_reference(const Catalog& catalog,
                                                         double mag_limit = 17.0);
 
 // The reference a frame of `options` size around the previous WCS needs (field half-diagonal
-// plus a 20% margin).
+// plus a 20% margin), its stars moved to options.epoch_jyear when set.
 core::Result<TrackingReference> make_tracking_reference(const Catalog& catalog, const Wcs& previous,
                                                         const SolveOptions& options,
                                                         double mag_limit = 17.0);

@@ -277,6 +277,10 @@ struct ObservatoryConfig {
   // sci, skye, skyw (K-mirror, cameras east+west) and spec (fiber selector, camera east).
   std::map<std::string, TelescopeConfig, std::less<>> telescopes;
   ThresholdsConfig thresholds;
+  // The plate solver's catalogs, tried in order (astrometry/catalog_spec.hpp's spec strings:
+  // "tycho2", a Gaia export file, a HEALPix directory, "index:DIR"): a deep catalog first, the
+  // shallow one it falls back to after. Never empty; the default is Tycho-2 alone.
+  std::vector<std::string> catalogs{"tycho2"};
 
   // Checks every field; an error names its key path, value and rule.
   Status validate() const;

@@ -204,6 +204,9 @@ Status ObservatoryConfig::validate() const {
     }
     if (Status s = telescope.validate("telescopes." + name); !s) return s;
   }
+  if (catalogs.empty()) return invalid("catalogs is empty: the plate solver needs a catalog");
+  for (std::size_t i = 0; i < catalogs.size(); ++i)
+    if (catalogs[i].empty()) return invalid(fmt::format("catalogs[{}] is an empty string", i));
   return thresholds.validate("thresholds");
 }
 
@@ -211,7 +214,7 @@ bool ObservatoryConfig::operator==(const ObservatoryConfig& o) const {
   // Site has no operator== of its own.
   return site.name == o.site.name && site.latitude == o.site.latitude &&
          site.longitude == o.site.longitude && site.height_m == o.site.height_m &&
-         telescopes == o.telescopes && thresholds == o.thresholds;
+         telescopes == o.telescopes && thresholds == o.thresholds && catalogs == o.catalogs;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -297,7 +300,10 @@ Status decode(const ConfigNode& node, ThresholdsConfig& out) {
 
 Status decode(const ConfigNode& node, ObservatoryConfig& out) {
   ConfigReader r(node);
-  r.read("site", out.site).read("telescopes", out.telescopes).read("thresholds", out.thresholds);
+  r.read("site", out.site)
+      .read("telescopes", out.telescopes)
+      .read("thresholds", out.thresholds)
+      .read("catalogs", out.catalogs);
   return r.finish();
 }
 
@@ -387,6 +393,10 @@ std::string to_yaml(const ObservatoryConfig& config) {
   line(2, "max_flux_change_fraction", number(th.max_flux_change_fraction));
   line(2, "min_correction_px", number(th.min_correction_px));
   line(2, "acquisition_tolerance_arcsec", number(th.acquisition_tolerance_arcsec));
+  std::string catalogs = "[";
+  for (std::size_t i = 0; i < config.catalogs.size(); ++i)
+    catalogs += (i ? ", " : "") + quoted(config.catalogs[i]);
+  line(0, "catalogs", catalogs + "]");
   return out;
 }
 

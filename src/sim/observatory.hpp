@@ -70,7 +70,7 @@ struct TelescopeSim {
 
 class SimulatedObservatory {
  public:
-  // `catalog` is the sky the cameras render (astrometry::default_catalog() normally).
+  // `catalog` is the sky the cameras render (astrometry::simulated_sky() normally).
   static core::Result<std::unique_ptr<SimulatedObservatory>> create(
       const core::ObservatoryConfig& config, const SimulatedObservatoryOptions& options,
       core::Clock& clock, std::shared_ptr<const astrometry::Catalog> catalog);

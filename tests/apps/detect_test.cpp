@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "../sim/rendered_field.hpp"
+#include "astrometry/catalog_table.hpp"
 #include "cli_test_util.hpp"
 #include "image/fits.hpp"
 #include "sim/renderer.hpp"
@@ -154,6 +155,52 @@ TEST_F(DetectCommand, JsonMatchesTheTruthForBothDetectors) {
   // the matched filter reads a star at 0.9-0.97 of its PSF SNR: the SNR 15-20 stars fall below 20
   EXPECT_LT(j["n_detected"].get<int>(), 60);
   EXPECT_GT(j["n_detected"].get<int>(), 40);
+}
+
+// --catalog: detections cross-matched through the frame's WCS with a user's table (written here
+// as a Gaia-style CSV): the 50 listed stars of the 60 rendered are matched by id within the
+// centroid error, the 10 unlisted ones are not, and 5 listed stars where the frame has none are on
+// the chip but unmatched. Without a WCS in the header, or with a catalog that does not open, a
+// clear error (exit 2).
+TEST_F(DetectCommand, CatalogCrossMatchThroughTheHeaderWcs) {
+  const auto stars = grid();
+  const auto frame = render(stars, opt_, 5);
+  const std::string file = path("frame.fits");
+  ASSERT_TRUE(image::write_fits(file, frame.image, frame.header));
+  std::vector<astrometry::CatalogStar> listed(stars.begin(), stars.begin() + 50);
+  const auto wcs = field_wcs(cam_);
+  for (int k = 0; k < 5; ++k)
+    listed.push_back(star_at(wcs, 1000 + k, 180.0 + 155.0 * k, 1050.0, 12.0));
+  const std::string csv = path("mine.csv");
+  ASSERT_TRUE(astrometry::write_catalog_table(csv, listed));
+  const CliRun r = run_cli({"detect", file, "--catalog", csv, "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["n_catalog_on_chip"].get<int>(), 55);
+  EXPECT_EQ(j["n_catalog_matched"].get<int>(), 50);
+  EXPECT_NE(j["catalog"].get<std::string>().find("mine.csv"), std::string::npos);
+  for (const auto& t : frame.truth) {
+    const int k = nearest(
+        j["stars"], [](const auto& s) { return s["x"].template get<double>(); },
+        [](const auto& s) { return s["y"].template get<double>(); }, t.x_px, t.y_px, 0.5);
+    ASSERT_GE(k, 0) << "truth star " << t.id;
+    const auto& c = j["stars"][k]["catalog"];
+    if (t.id <= 50) {
+      ASSERT_FALSE(c.is_null()) << t.id;
+      EXPECT_EQ(c["id"].get<std::uint64_t>(), t.id);
+      EXPECT_LT(c["sep_arcsec"].get<double>(), 0.3);
+    } else {
+      EXPECT_TRUE(c.is_null()) << t.id << ": " << c.dump();
+    }
+  }
+  const std::string bare = path("bare.fits");
+  ASSERT_TRUE(image::write_fits(bare, frame.image, image::Header{}));
+  CliRun bad = run_cli({"detect", bare, "--catalog", csv});
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("needs a WCS"), std::string::npos) << bad.err;
+  bad = run_cli({"detect", file, "--catalog", path("none.csv")});
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("none.csv"), std::string::npos) << bad.err;
 }
 
 // darkmap flags the renderer's hot pixels; detect --mask then never reports one, even with

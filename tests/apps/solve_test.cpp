@@ -14,11 +14,13 @@
 #include <nlohmann/json.hpp>
 
 #include "astrometry/catalog.hpp"
+#include "astrometry/catalog_table.hpp"
 #include "astrometry/index_builder.hpp"
 #include "astrometry/wcs.hpp"
 #include "core/sexagesimal.hpp"
 #include "image/fits.hpp"
 #include "sim/renderer.hpp"
+#include "sim/sky_export.hpp"
 
 #include "cli_test_util.hpp"
 
@@ -49,7 +51,7 @@ class SolveCommandTest : public ::testing::Test {
   static void SetUpTestSuite() {
     std::string tmpl = (fs::temp_directory_path() / "lvmagp-solve-cli-XXXXXX").string();
     if (::mkdtemp(tmpl.data()) != nullptr) dir_ = new std::string(tmpl);
-    auto c = astrometry::default_catalog(astrometry::CatalogOptions{});
+    auto c = astrometry::simulated_sky(astrometry::CatalogOptions{});
     if (c) catalog_ = new std::shared_ptr<const astrometry::Catalog>(c->catalog);
   }
   static void TearDownTestSuite() {
@@ -89,6 +91,19 @@ class SolveCommandTest : public ::testing::Test {
     return path;
   }
 
+  // The rendered sky around (ra, dec) as a survey lists it (sim::export_sky), written as a
+  // Gaia-style table: what a user passes with --catalog. Returns the path.
+  static std::string export_catalog(const std::string& name, double ra_deg, double dec_deg) {
+    const astrometry::ConeQuery cone{ra_deg, dec_deg, 1.5, 17.0};
+    auto stars = sim::export_sky(**catalog_, std::span(&cone, 1));
+    EXPECT_TRUE(stars) << stars.error().brief();
+    if (!stars) return {};
+    const std::string path = *dir_ + "/" + name + ".fits";
+    auto w = astrometry::write_catalog_table(path, *stars);
+    EXPECT_TRUE(w) << w.error().brief();
+    return path;
+  }
+
   static std::string* dir_;
   static std::shared_ptr<const astrometry::Catalog>* catalog_;
 };
@@ -111,6 +126,8 @@ TEST_F(SolveCommandTest, SolvesARenderedFrameAndPrintsTheIssuesJson) {
     EXPECT_TRUE(j.contains(key)) << key << " missing from " << r.out;
   EXPECT_TRUE(j["solved"].get<bool>());
   EXPECT_EQ(j["backend"], "builtin");
+  // Orion's field has enough Tycho-2 stars for the default catalog alone.
+  EXPECT_EQ(j["catalog"], "tycho2");
   const double ra = j["ra"].get<double>(), dec = j["dec"].get<double>();
   EXPECT_LT(separation_arcsec(ra, dec, 83.82, -5.39), 0.5) << r.out;
   EXPECT_LT(std::abs(std::remainder(j["pa"].get<double>() - 117.0, 360.0)), 0.01) << r.out;
@@ -146,13 +163,17 @@ TEST_F(SolveCommandTest, HintFromTheHeaderCards) {
   extra.set("RA", core::format_hours(Angle::from_deg(250.3), 2));
   extra.set("DEC", core::format_degrees(Angle::from_deg(36.6), 1));
   const std::string path = render("hercules", p, 1600, 1100, nullptr, extra);
-  const CliRun r = run_cli({"solve", path, "--json"});
+  const std::string gaia = export_catalog("hercules-gaia", 250.3, 36.6);
+  const CliRun r = run_cli({"solve", path, "--catalog", gaia, "--json"});
   ASSERT_EQ(r.code, 0) << r.out << r.err;
   const auto j = nlohmann::json::parse(r.out);
+  EXPECT_NE(j["catalog"].get<std::string>().find("hercules-gaia.fits"), std::string::npos) << r.out;
+  EXPECT_EQ(j["matched"].get<int>(), j["n_matched"].get<int>());
+  EXPECT_GE(j["matched"].get<int>(), 20) << r.out;
   EXPECT_LT(separation_arcsec(j["ra"].get<double>(), j["dec"].get<double>(), 250.0, 36.5), 0.5)
       << r.out;
   // Plain text mode: one line naming the file.
-  const CliRun t = run_cli({"solve", path});
+  const CliRun t = run_cli({"solve", path, "--catalog", gaia});
   ASSERT_EQ(t.code, 0) << t.err;
   const std::string lead = "hercules.fits: solved: RA ";
   const auto at = t.out.find(lead);
@@ -203,6 +224,11 @@ TEST_F(SolveCommandTest, BadArgumentsExitTwo) {
   r = run_cli({"solve", path, "--ra", "10"});
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--ra and --dec go together"), std::string::npos) << r.err;
+  r = run_cli({"solve", path, "--ra", "10", "--dec", "10", "--catalog", *dir_ + "/nowhere.csv"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("nowhere.csv"), std::string::npos) << r.err;
+  r = run_cli({"solve", path, "--ra", "10", "--dec", "10", "--catalog", ""});
+  EXPECT_EQ(r.code, 2) << r.err;
 }
 
 // --backend astrometry.net: Debian's solve-field on the detected stars, with a patch index built
@@ -215,8 +241,10 @@ TEST_F(SolveCommandTest, AstrometryNetBackend) {
       {Angle::from_deg(201.0), Angle::from_deg(-43.0)}, Angle::from_deg(300.0), 1};
   const std::string path = render("anet", p, 1600, 1100);
   const std::string index_dir = *dir_ + "/index";
-  const CliRun r = run_cli({"solve", path, "--ra", "201.1", "--dec", "-43.1", "--radius", "0.5",
-                            "--backend", "astrometry.net", "--index-dir", index_dir, "--json"});
+  const std::string gaia = export_catalog("anet-gaia", 201.1, -43.1);
+  const CliRun r =
+      run_cli({"solve", path, "--ra", "201.1", "--dec", "-43.1", "--radius", "0.5", "--backend",
+               "astrometry.net", "--index-dir", index_dir, "--catalog", gaia, "--json"});
   ASSERT_EQ(r.code, 0) << r.out << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["backend"], "astrometry.net");

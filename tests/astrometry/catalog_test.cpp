@@ -96,26 +96,26 @@ TEST(CatalogOptions, DefaultsAreValidAndBadOnesNamed) {
   s = validate(o);
   ASSERT_FALSE(s);
   EXPECT_NE(s.error().message.find("nside 100"), std::string::npos) << s.error().message;
-  EXPECT_FALSE(default_catalog(o));
+  EXPECT_FALSE(simulated_sky(o));
 }
 
-TEST(DefaultCatalog, MissingIndexGivesSyntheticOnlyWithAWarning) {
+TEST(SimulatedSky, MissingIndexGivesSyntheticOnlyWithAWarning) {
   CatalogOptions o;
   o.tycho2_path = "/nonexistent/tycho2.fits";
-  auto r = default_catalog(o);
+  auto r = simulated_sky(o);
   ASSERT_TRUE(r) << r.error().brief();
   EXPECT_FALSE(r->has_tycho2);
   EXPECT_EQ(r->catalog->name(), "synthetic");
   EXPECT_NE(r->warning.find("/nonexistent/tycho2.fits"), std::string::npos) << r->warning;
   o.require_tycho2 = true;
-  auto required = default_catalog(o);
+  auto required = simulated_sky(o);
   ASSERT_FALSE(required);
   EXPECT_EQ(required.error().code, core::ErrorCode::kNotFound);
 }
 
-TEST(DefaultCatalog, TychoBrightEndAndSyntheticFaintEndMeetWithoutOverlap) {
+TEST(SimulatedSky, TychoBrightEndAndSyntheticFaintEndMeetWithoutOverlap) {
   if (!std::filesystem::exists(kIndex)) GTEST_SKIP() << kIndex << " not installed";
-  auto r = default_catalog(CatalogOptions{});
+  auto r = simulated_sky(CatalogOptions{});
   ASSERT_TRUE(r) << r.error().brief();
   EXPECT_TRUE(r->has_tycho2);
   EXPECT_TRUE(r->warning.empty());

@@ -121,7 +121,7 @@ inline double separation_arcsec(core::SkyPosition a, core::SkyPosition b) {
 
 // Shared catalog of the tests (Tycho-2 + synthetic; synthetic only if the index is absent).
 inline std::shared_ptr<const Catalog> test_catalog() {
-  auto c = default_catalog(CatalogOptions{});
+  auto c = simulated_sky(CatalogOptions{});
   return c ? c->catalog : nullptr;
 }
 

@@ -332,6 +332,7 @@ TEST(ObservatoryConfig, ToYamlRoundTrips) {
   custom.telescopes.at("spec").fiber_selector = {360, {{"open", 0}, {"P#1:x", 359}}};
   // A wheel that differs is written even where there is no fiber selector.
   custom.telescopes.at("skye").fiber_selector.positions.pop_back();
+  custom.catalogs = {"/data/gaia dr3/lvm.fits", "tycho2"};
   back = parse_observatory_config(to_yaml(custom), "to_yaml");
   ASSERT_TRUE(back) << back.error().message << "\n" << to_yaml(custom);
   // Degrees written with the shortest round-trip digits, then back to radians: equal to within
@@ -341,6 +342,20 @@ TEST(ObservatoryConfig, ToYamlRoundTrips) {
   back->site.latitude = custom.site.latitude;
   back->site.longitude = custom.site.longitude;
   EXPECT_EQ(*back, custom);
+}
+
+TEST(ObservatoryConfig, CatalogsAreAnOrderedListOfSpecsAndNeverEmpty) {
+  EXPECT_EQ(default_observatory_config().catalogs, std::vector<std::string>{"tycho2"});
+  auto c = parse_observatory_config("catalogs: [gaia.csv, \"index:/usr/share/astrometry\"]\n", "c");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c->catalogs, (std::vector<std::string>{"gaia.csv", "index:/usr/share/astrometry"}));
+  auto empty = parse_observatory_config("catalogs: []\n", "c");
+  ASSERT_FALSE(empty);
+  EXPECT_NE(empty.error().message.find("catalogs is empty"), std::string::npos);
+  auto blank = parse_observatory_config("catalogs: [tycho2, \"\"]\n", "c");
+  ASSERT_FALSE(blank);
+  EXPECT_NE(blank.error().message.find("catalogs[1]"), std::string::npos);
+  EXPECT_FALSE(parse_observatory_config("catalogs: tycho2\n", "c"));
 }
 
 TEST(ObservatoryConfig, MissingFileIsNotFound) {

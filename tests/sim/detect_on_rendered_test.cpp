@@ -230,7 +230,7 @@ core::SkyPosition galactic_to_icrs(double l_deg, double b_deg) {
 // by 0.03 px; no detector separates it). Without the blend test (SelectOptions::blend_sigma = 0)
 // this fails: 9 counted neighbours of 1.5-2.7 % at 4.6-9.1 px beside 6 selected stars.
 TEST(DetectOnRendered, IsolationRuleOnACrowdedLowLatitudeField) {
-  auto catalog = astrometry::default_catalog(astrometry::CatalogOptions{});
+  auto catalog = astrometry::simulated_sky(astrometry::CatalogOptions{});
   ASSERT_TRUE(catalog) << catalog.error().brief();
   const CameraModel cam;
   auto renderer = Renderer::create(cam);

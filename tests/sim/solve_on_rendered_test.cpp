@@ -98,7 +98,7 @@ class ListCatalog final : public astrometry::Catalog {
 class SolveOnRenderedTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    auto c = astrometry::default_catalog(astrometry::CatalogOptions{});
+    auto c = astrometry::simulated_sky(astrometry::CatalogOptions{});
     if (c) catalog_ = new std::shared_ptr<const astrometry::Catalog>(c->catalog);
     auto r = Renderer::create(CameraModel{});
     if (r) renderer_ = new Renderer(std::move(*r));

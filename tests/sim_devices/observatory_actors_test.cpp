@@ -30,7 +30,7 @@ class ObservatoryTest : public ::testing::Test {
           ("lvmagp-obs-" +
            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     std::filesystem::remove_all(dir);
-    auto cat = astrometry::default_catalog({});
+    auto cat = astrometry::simulated_sky({});
     ASSERT_TRUE(cat) << cat.error().message;
     sim::SimulatedObservatoryOptions so;
     so.seed = 3;
@@ -134,7 +134,7 @@ TEST_F(ObservatoryTest, HeaderWcsLandsCatalogStarsOnRenderedStars) {
   q.mag_limit = 14.0;  // bright stars: well detected, few chance neighbours
   auto stars = observatory->config().telescopes.empty() ? nullptr : nullptr;
   (void)stars;
-  auto cat = astrometry::default_catalog({});
+  auto cat = astrometry::simulated_sky({});
   auto cone = cat->catalog->cone(q);
   ASSERT_TRUE(cone);
   std::vector<double> dist;
