@@ -129,7 +129,8 @@ std::vector<SolveCase> solve_cases(double ra, double dec, int n, std::uint64_t s
   return cases;
 }
 
-// Solves the cases in turn, the region index warm; counter "failed" of the solves timed.
+// Solves the cases in turn, the region index warm; counter "failed": the fraction of solves that
+// did not solve.
 void time_solves(benchmark::State& state, const HintedSolver& solver,
                  const std::vector<SolveCase>& cases) {
   (void)solver.index_for(cases[0].options);
@@ -141,7 +142,7 @@ void time_solves(benchmark::State& state, const HintedSolver& solver,
     failed += (!r || !r->solved) ? 1 : 0;
     benchmark::DoNotOptimize(r);
   }
-  state.counters["failed"] = failed;
+  state.counters["failed"] = benchmark::Counter(failed, benchmark::Counter::kAvgIterations);
 }
 
 void run_solves(benchmark::State& state, double ra, double dec) {

@@ -12,7 +12,10 @@
 // stdout. --config FILE is the observatory YAML (core::load_observatory_config; default LVM at
 // LCO) of the simulator and the units, also passed to a spawned `lvmagp sim`; every telescope of
 // --telescopes must be in it. Only this report reads the simulator's truth (true best focus, true
-// seeing, true pointing during guiding); the guiders see frames and device status.
+// seeing, true pointing during guiding); the guiders see frames and device status. The guiders
+// solve with the simulated sky as a survey lists it (sim/sky_export.hpp), read back from a
+// Gaia-style FITS table (DIR/sky_export.fits with --out), or with the config's `catalogs:` when it
+// names its own.
 //
 // --amqp URL runs the same units and guider actors in this process against the instrument
 // actors of `lvmagp sim` on RabbitMQ, through the device proxies (devices/proxy_devices.hpp):
