@@ -419,8 +419,8 @@ constexpr double kSkyExportRadiusDeg = 1.5;
 
 // The guider's catalog: the simulated sky as a survey lists it (sim/sky_export.hpp), written as a
 // Gaia-style table and read back through astrometry::open_catalog, as a user's extract is. The
-// file is kept under --out (sky_export.fits), else written to a temporary file and removed once
-// read.
+// file is kept under --out (sky_export.fits), else written to a private temporary directory
+// removed once read.
 core::Result<std::shared_ptr<const astrometry::Catalog>> guider_catalog(
     const astrometry::Catalog& sky, const std::vector<astrometry::ConeQuery>& cones,
     const DemoOptions& o) {
@@ -428,19 +428,23 @@ core::Result<std::shared_ptr<const astrometry::Catalog>> guider_catalog(
   eo.seed = o.seed;
   auto stars = sim::export_sky(sky, cones, eo);
   if (!stars) return tl::unexpected(stars.error());
-  const bool keep = !o.out.empty();
-  const std::filesystem::path path =
-      keep ? std::filesystem::path(o.out) / "sky_export.fits"
-           : std::filesystem::temp_directory_path() /
-                 fmt::format("lvmagp-sky-{}-{}.fits", ::getpid(), o.seed);
-  if (auto w = astrometry::write_catalog_table(path.string(), *stars); !w)
-    return tl::unexpected(w.error());
-  auto catalog = astrometry::open_catalog(path.string());
-  if (!keep) {
-    std::error_code ec;
-    std::filesystem::remove(path, ec);
+  std::filesystem::path dir = o.out;
+  std::string scratch;
+  if (dir.empty()) {
+    scratch = (std::filesystem::temp_directory_path() / "lvmagp-sky-XXXXXX").string();
+    if (::mkdtemp(scratch.data()) == nullptr)
+      return core::fail(core::ErrorCode::kIo, "cannot create a temporary directory " + scratch);
+    dir = scratch;
   }
-  return catalog;
+  // The scratch directory goes on every path out of here.
+  const std::unique_ptr<const std::string, void (*)(const std::string*)> remove(
+      &scratch, [](const std::string* d) {
+        std::error_code ec;
+        if (!d->empty()) std::filesystem::remove_all(*d, ec);
+      });
+  const std::string path = (dir / "sky_export.fits").string();
+  if (auto w = astrometry::write_catalog_table(path, *stars); !w) return tl::unexpected(w.error());
+  return astrometry::open_catalog(path);
 }
 
 // The guider's catalogs: the config's `catalogs:` when it names its own, else (the default

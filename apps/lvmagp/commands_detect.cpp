@@ -21,6 +21,7 @@
 // image of 0 (good) and 1 (bad) with cards NHOT, NCOLD, NNONFIN. Bad arguments or an unreadable
 // or unusable file: one line on stderr, exit 2; a mask that cannot be written: exit 1. time_ms is
 // measured on a RealClock (the library reads no clock).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -147,25 +148,39 @@ core::Status cross_match(nlohmann::json& out, const image::FitsImage& fits, cons
     if (p && (*p)[0] >= 0.5 && (*p)[1] >= 0.5 && (*p)[0] <= w + 0.5 && (*p)[1] <= h + 0.5)
       on_chip.push_back({(*p)[0], (*p)[1], &c});
   }
+  // One catalog star per detection and one detection per catalog star: the brightest detections
+  // choose first (a split star's fragment then finds its star taken).
+  std::vector<std::size_t> order(out["stars"].size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  auto flux = [&](std::size_t i) {
+    const auto& f = out["stars"][i]["flux"];
+    return f.is_null() ? -1.0 : f.get<double>();
+  };
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return flux(a) > flux(b); });
+  std::vector<char> taken(on_chip.size(), 0);
   int matched = 0;
-  for (auto& s : out["stars"]) {
+  for (std::size_t i : order) {
+    auto& s = out["stars"][i];
     const double x = s["x"].get<double>(), y = s["y"].get<double>();
-    const OnChip* best = nullptr;
+    int best = -1;
     double best_r = a.match_radius_px;
-    for (const auto& c : on_chip) {
-      const double r = std::hypot(c.x - x, c.y - y);
-      if (r <= best_r) {
+    for (std::size_t k = 0; k < on_chip.size(); ++k) {
+      const double r = std::hypot(on_chip[k].x - x, on_chip[k].y - y);
+      if (!taken[k] && r <= best_r) {
         best_r = r;
-        best = &c;
+        best = static_cast<int>(k);
       }
     }
-    if (!best) {
+    if (best < 0) {
       s["catalog"] = nullptr;
       continue;
     }
+    taken[static_cast<std::size_t>(best)] = 1;
     ++matched;
-    s["catalog"] = {{"id", best->star->id & ((std::uint64_t{1} << 56) - 1)},
-                    {"mag", best->star->mag},
+    const auto* star = on_chip[static_cast<std::size_t>(best)].star;
+    s["catalog"] = {{"id", star->id & ((std::uint64_t{1} << 56) - 1)},
+                    {"mag", star->mag},
                     {"sep_arcsec", best_r * wcs->scale_arcsec_per_px()}};
   }
   out["catalog"] = (*catalog)->name();

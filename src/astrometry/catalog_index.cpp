@@ -41,10 +41,13 @@ core::Status read_sky_keys(IndexFile& file) {
                                                   file.path, detail::fits_error_text(status)));
   }
   detail::FitsFile f(raw);
-  int healpix = -1, hpnside = 0, key_status = 0;
+  int healpix = -1, hpnside = 1, key_status = 0;
   fits_read_key(raw, TINT, "HEALPIX", &healpix, nullptr, &key_status);
-  if (key_status == 0) fits_read_key(raw, TINT, "HPNSIDE", &hpnside, nullptr, &key_status);
   if (key_status == 0) {
+    // astrometry.net's own default when HPNSIDE is absent (older 4100-series files).
+    int side_status = 0;
+    fits_read_key(raw, TINT, "HPNSIDE", &hpnside, nullptr, &side_status);
+    if (side_status != 0) hpnside = 1;
     file.healpix = healpix;
     file.hpnside = hpnside;
   }
@@ -59,9 +62,10 @@ core::Result<std::vector<std::string>> index_paths(const std::string& path) {
     return core::fail(ErrorCode::kNotFound, fmt::format("index {} not found", path));
   }
   std::vector<std::string> paths;
-  for (const auto& entry : fs::directory_iterator(path, ec)) {
-    if (entry.is_regular_file(ec) && entry.path().extension() == ".fits") {
-      paths.push_back(entry.path().string());
+  for (fs::directory_iterator it(path, ec), end; !ec && it != end; it.increment(ec)) {
+    std::error_code type_ec;
+    if (it->is_regular_file(type_ec) && it->path().extension() == ".fits") {
+      paths.push_back(it->path().string());
     }
   }
   if (ec) return core::fail(ErrorCode::kIo, fmt::format("index {}: {}", path, ec.message()));

@@ -231,6 +231,10 @@ core::Result<std::shared_ptr<TableCatalog>> TableCatalog::open(const std::string
 
 std::shared_ptr<TableCatalog> TableCatalog::from_stars(std::vector<CatalogStar> stars,
                                                        std::string name) {
+  // A position outside the sphere has no HEALPix cell: such stars are not listed.
+  std::erase_if(stars, [](const CatalogStar& s) {
+    return !(s.ra_deg >= 0.0 && s.ra_deg < 360.0 && s.dec_deg >= -90.0 && s.dec_deg <= 90.0);
+  });
   return std::shared_ptr<TableCatalog>(
       new TableCatalog(std::move(stars), std::move(name), 0, TableFormat::kAuto));
 }

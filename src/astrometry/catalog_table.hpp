@@ -15,7 +15,7 @@
 // out of range; no table in a FITS file), kIo (cfitsio's message when a table cannot be read).
 //
 // Notes
-// 1. Parallax is read (a non-number is still an error) and ignored: annual parallax moves a guide
+// 1. Parallax is not used (text tables check that it is a number): annual parallax moves a guide
 //    star by at most its parallax, below 0.01" for all but a few thousand stars of the sky
 //    brighter than G 17, and applying it would need the frame's time and the Earth's position,
 //    which a catalog's cone search does not know.
@@ -114,7 +114,8 @@ class TableCatalog final : public Catalog {
   // Reads a table file (read_star_table). name() is "<file name> (<n> stars)".
   static core::Result<std::shared_ptr<TableCatalog>> open(const std::string& path,
                                                           const TableReadOptions& options = {});
-  // Stars already at J2000 (e.g. a simulator's sky), under the given name.
+  // Stars already at J2000 (e.g. a simulator's sky), under the given name; stars whose RA is
+  // outside [0, 360) or Dec outside [-90, 90] (NaN included) are dropped.
   static std::shared_ptr<TableCatalog> from_stars(std::vector<CatalogStar> stars, std::string name);
 
   core::Result<std::vector<CatalogStar>> cone(const ConeQuery& query) const override;

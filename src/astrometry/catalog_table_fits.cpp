@@ -110,8 +110,9 @@ core::Result<StarTable> read_fits_table(const std::string& path, const TableRead
 
   StarTable table;
   table.has_id_column = map->id >= 0;
-  table.stars.reserve(static_cast<std::size_t>(n_rows));
   constexpr LONGLONG kChunk = 65536;
+  // NAXIS2 of a corrupt file may be anything: grow with the rows actually read.
+  table.stars.reserve(static_cast<std::size_t>(std::min(n_rows, kChunk)));
   std::vector<double> ra, dec, mag, pmra, pmdec, epoch;
   std::vector<LONGLONG> ids;
   for (LONGLONG first = 1; first <= n_rows; first += kChunk) {

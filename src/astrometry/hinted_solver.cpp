@@ -117,7 +117,7 @@ std::vector<RefPoint> project_refs(const SkyIndex& index, const TanModel& model,
     const auto& s = index.stars()[i].star;
     double x = 0.0, y = 0.0;
     if (!model.sky_to_pixel(s.ra_deg, s.dec_deg, x, y)) continue;
-    if (x < 0.5 || y < 0.5 || x > f.width + 0.5 || y > f.height + 0.5) continue;
+    if (!(x >= 0.5 && y >= 0.5 && x <= f.width + 0.5 && y <= f.height + 0.5)) continue;
     refs.push_back({x, y, i, static_cast<int>(refs.size())});
   }
   std::sort(refs.begin(), refs.end(),
@@ -187,7 +187,8 @@ Verification verify_lists(const std::vector<Point>& tests, const std::vector<Ref
     std::fill(used.begin(), used.end(), 0);
     matches.clear();
     // At most `cut` of the n test stars can be references: the rest are distractors.
-    const double d = std::clamp(1.0 - static_cast<double>(cut) / n, distractor, 0.98);
+    const double d =
+        std::clamp(1.0 - static_cast<double>(cut) / n, distractor, std::max(distractor, 0.98));
     const double log_distractor = std::log(d);
     const double gain = (1.0 - d) * area / cut;
     double sum = 0.0;
@@ -629,7 +630,12 @@ core::Result<SolveResult> HintedSolver::solve_with_fallback(std::span<const Imag
                                                             const ElapsedSeconds& elapsed,
                                                             const SolveResult& builtin) const {
   const std::string name{to_string(options_.fallback->backend())};
-  auto r = options_.fallback->solve(stars, o, elapsed);
+  // The fallback's time limit is its own: a deep catalog that used up its time must not leave the
+  // shallow one none.
+  const double handed_over_s = elapsed ? elapsed() : 0.0;
+  ElapsedSeconds own;
+  if (elapsed) own = [&elapsed, handed_over_s] { return elapsed() - handed_over_s; };
+  auto r = options_.fallback->solve(stars, o, own);
   if (!r)
     return core::fail(r.error().code, fmt::format("built-in solver: {}; fallback {}: {}",
                                                   builtin.reason, name, r.error().message));

@@ -6,8 +6,11 @@
 // (pattern_match.hpp); a hit whose scale agrees with the hint and whose centre lies in the search
 // radius becomes a similarity hypothesis, verified by the log-odds of the image stars under "true
 // alignment" (Gaussian about a catalog star, or a distractor) against "random" (uniform over the
-// frame); a hypothesis above SolveOptions::min_log_odds is refined by TAN (and SIP) least squares
-// with outlier clipping (fit_tan.hpp) and re-verified. The first hypothesis that passes wins.
+// frame), counting only the stars other than the hypothesis' own quad, both ways (image stars
+// against the catalog's, the catalog's brightest against the image's); a hypothesis above
+// SolveOptions::min_hypothesis_log_odds is refined by TAN (and SIP) least squares with outlier
+// clipping (fit_tan.hpp) and re-verified: SolveOptions::min_log_odds, then again with its quad left
+// out, min_matched stars and max_rms_px. The first hypothesis that passes wins.
 // A valid frame that does not solve (no match, or SolveOptions::time_limit_s reached) goes to
 // HintedSolverOptions::fallback when one is set (astrometry.net), whose errors, e.g. kUnavailable
 // for a missing solve-field, are then this solve's.
@@ -94,7 +97,8 @@ class HintedSolver final : public Solver {
 
 // Built-in solvers over catalogs tried in order (a deep catalog, then the shallow one it falls
 // back to): a frame the first does not solve goes to the next (HintedSolverOptions::fallback,
-// whose result names the catalog that solved it). `options.fallback`, when set, is the last
+// whose result names the catalog that solved it), each with SolveOptions::time_limit_s of its
+// own. `options.fallback`, when set, is the last
 // resort after every catalog. Errors: no catalogs, a null catalog, invalid options.
 core::Result<std::shared_ptr<const Solver>> make_chained_solver(
     std::span<const std::shared_ptr<const Catalog>> catalogs,

@@ -58,8 +58,8 @@ struct SkyIndexOptions {
   double wide_cell_deg = 0.16;
   // Positions moved by proper motion from J2000.0 to this Julian epoch; NaN: as catalogued.
   double epoch_jyear = std::numeric_limits<double>::quiet_NaN();
-  // Quads per pair: C, D from the brightest three stars in the pair's circle, pairs (1,2), (1,3),
-  // (2,3) in that order, at most this many.
+  // Quads per pair: C, D from the brightest four stars in the pair's circle, pairs (1,2), (1,3),
+  // (2,3), (1,4), (2,4), (3,4) in that order, at most this many (<= 6).
   int quads_per_pair = 6;
   // The magnitude limit is raised in steps (11, 12.5, 14, 15.5, 17) until the cone holds at least
   // min_stars_per_cell stars per cell on average, or it reaches max_mag.

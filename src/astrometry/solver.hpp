@@ -144,10 +144,10 @@ class Solver {
   virtual SolverBackend backend() const = 0;
 };
 
-// Checks a star list against the options: at least 4 stars, finite values, not all on a line.
 // The Julian epoch (years, TT-like: 2000.0 + (JD - 2451545) / 365.25) of a time point.
 double julian_epoch(core::TimePoint time);
 
+// Checks a star list against the options: at least 4 stars, finite values, not all on a line.
 core::Status validate_stars(std::span<const ImageStar> stars, const SolveOptions& options);
 
 // How make_solver builds a backend.

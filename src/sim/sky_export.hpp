@@ -20,7 +20,8 @@ namespace lvmagp::sim {
 
 struct SkyExportOptions {
   // Per-axis position error at the faint limit, mas, shrinking by 10^(0.2 (mag - faint)) for
-  // brighter stars (Gaia DR3: ~0.5 mas at G = 19, 0.1 mas at 17, 0.02 mas at 15). >= 0.
+  // brighter stars: pessimistic against Gaia DR3 (~0.1 mas at G = 17, 0.02 mas at 15), and still
+  // far below what a 1"/px frame can see. >= 0.
   double position_sigma_mas = 0.5;
   double pm_sigma_mas_yr = 0.5;    // per axis at the faint limit, scaled likewise. >= 0
   double faint_mag = 17.0;         // stars fainter than this are not listed
