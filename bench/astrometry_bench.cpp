@@ -168,17 +168,12 @@ BENCHMARK(BM_HintedSolve_GalacticPlane)->Unit(benchmark::kMillisecond);
 // faint stars (synthetic, from 11.5) it does not hold: 5-10 catalog stars on the chip at b ~ -5,
 // 90 % of the detections absent from the catalog. Region index warm.
 void BM_HintedSolve_Tycho2Only(benchmark::State& state) {
-  auto tycho = Tycho2Catalog::open(kIndex);
-  SyntheticCatalogOptions faint;
-  faint.seed = 1001;
-  faint.bright_mag = 11.5;
-  auto synthetic = SyntheticCatalog::create(faint);
-  if (!tycho || !synthetic) {
+  const testing::RealSky sky = testing::real_sky();
+  if (!sky.truth) {
     state.SkipWithError("no Tycho-2 index");
     return;
   }
-  const CombinedCatalog sky({*tycho, *synthetic});
-  auto solver = HintedSolver::create(*tycho);
+  auto solver = HintedSolver::create(sky.tycho2);
   if (!solver) {
     state.SkipWithError(solver.error().brief().c_str());
     return;
@@ -193,7 +188,7 @@ void BM_HintedSolve_Tycho2Only(benchmark::State& state) {
     spec.pa_deg = 360 * uni(rng);
     spec.parity = uni(rng) < 0.5 ? 1 : -1;
     spec.scale_arcsec_per_px = 1.0;
-    auto frame = testing::make_frame(sky, spec, 300 + i);
+    auto frame = testing::make_frame(*sky.truth, spec, 300 + i);
     SolveCase c;
     c.stars = frame.stars;
     c.options.hint = testing::offset_position(160.0, -60.0, 0.3 * uni(rng), 360 * uni(rng));

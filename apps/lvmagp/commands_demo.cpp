@@ -71,7 +71,6 @@
 #include "agp/telescope_unit.hpp"
 #include "astrometry/catalog_spec.hpp"
 #include "astrometry/catalog_synthetic.hpp"
-#include "astrometry/hinted_solver.hpp"
 #include "astrometry/solver.hpp"
 #include "core/clock.hpp"
 #include "core/config.hpp"
@@ -452,19 +451,11 @@ core::Result<std::shared_ptr<const astrometry::Catalog>> guider_catalog(
 core::Result<std::vector<std::shared_ptr<const astrometry::Catalog>>> guider_catalogs(
     const astrometry::Catalog& sky, const std::vector<astrometry::ConeQuery>& cones,
     const DemoOptions& o, const core::ObservatoryConfig& config) {
-  std::vector<std::shared_ptr<const astrometry::Catalog>> out;
-  if (config.catalogs == core::ObservatoryConfig{}.catalogs) {
-    auto exported = guider_catalog(sky, cones, o);
-    if (!exported) return tl::unexpected(exported.error());
-    out.push_back(std::move(*exported));
-    return out;
-  }
-  for (const std::string& spec : config.catalogs) {
-    auto c = astrometry::open_catalog(spec);
-    if (!c) return tl::unexpected(c.error());
-    out.push_back(std::move(*c));
-  }
-  return out;
+  if (config.catalogs != core::ObservatoryConfig{}.catalogs)
+    return astrometry::open_catalogs(config.catalogs);
+  auto exported = guider_catalog(sky, cones, o);
+  if (!exported) return tl::unexpected(exported.error());
+  return std::vector<std::shared_ptr<const astrometry::Catalog>>{std::move(*exported)};
 }
 
 // The demo's client, then per chosen telescope its target, unit (over `devices_for`) and guider
@@ -498,7 +489,7 @@ core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
   auto catalogs = guider_catalogs(*d.catalog, cones, o, d.config);
   if (!catalogs) return fail_with("catalog: ", catalogs.error());
   const std::shared_ptr<const astrometry::Catalog> catalog = catalogs->front();
-  auto solver = astrometry::make_chained_solver(*catalogs);
+  auto solver = astrometry::make_solver(astrometry::SolverBackend::kBuiltin, *catalogs);
   if (!solver) return fail_with("solver: ", solver.error());
   for (const Plan& p : kPlans) {
     if (std::find(chosen.begin(), chosen.end(), p.name) == chosen.end()) continue;

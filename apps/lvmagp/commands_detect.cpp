@@ -126,12 +126,9 @@ core::Status cross_match(nlohmann::json& out, const image::FitsImage& fits, cons
   if (!catalog)
     return core::fail(catalog.error().code,
                       "--catalog " + a.catalog + ": " + catalog.error().message);
-  double years = 0.0;
-  if (auto date = fits.header.get_string("DATE-OBS")) {
-    auto t = core::Time::from_iso(*date);
-    if (!t) return core::fail(t.error().code, "DATE-OBS: " + t.error().message);
-    years = (t->jd1() - 2451545.0 + t->jd2()) / 365.25;
-  }
+  auto date = image::date_obs(fits.header);
+  if (!date) return tl::unexpected(date.error());
+  const double years = *date ? (*date)->julian_epoch() - 2000.0 : 0.0;
   const int w = fits.pixels.width(), h = fits.pixels.height();
   auto centre = wcs->pixel_to_sky(0.5 * (w + 1), 0.5 * (h + 1));
   if (!centre) return core::fail(centre.error().code, centre.error().message);

@@ -34,7 +34,6 @@
 #include "astrometry/catalog.hpp"
 #include "astrometry/catalog_spec.hpp"
 #include "astrometry/extract.hpp"
-#include "astrometry/hinted_solver.hpp"
 #include "astrometry/solver.hpp"
 #include "core/clock.hpp"
 #include "core/sexagesimal.hpp"
@@ -93,23 +92,6 @@ nlohmann::json wcs_cards(const astrometry::Wcs& wcs) {
   return cards;
 }
 
-// The built-in solver over the catalogs in order, astrometry.net (on the first catalog) last when
-// asked for.
-core::Result<std::shared_ptr<const astrometry::Solver>> chained_solver(
-    const std::vector<std::shared_ptr<const astrometry::Catalog>>& catalogs,
-    const astrometry::MakeSolverOptions& mo) {
-  astrometry::HintedSolverOptions ho;
-  if (mo.astrometry_net_fallback) {
-    astrometry::MakeSolverOptions last = mo;
-    last.astrometry_net_fallback = false;
-    auto a =
-        astrometry::make_solver(astrometry::SolverBackend::kAstrometryNet, catalogs.front(), last);
-    if (!a) return tl::unexpected(a.error());
-    ho.fallback = std::move(*a);
-  }
-  return astrometry::make_chained_solver(catalogs, ho);
-}
-
 int run_solve(const SolveArgs& a, Context& ctx) {
   auto backend = astrometry::parse_solver_backend(a.backend);
   if (!backend) return bad_argument(ctx, "--backend: " + backend.error().message);
@@ -133,20 +115,13 @@ int run_solve(const SolveArgs& a, Context& ctx) {
   }
   options.hint = core::SkyPosition{core::Angle::from_deg(*ra), core::Angle::from_deg(*dec)};
   // Proper motions to the frame's epoch (DATE-OBS); without the card, the catalog's J2000.
-  if (auto date = fits->header.get_string("DATE-OBS")) {
-    auto t = core::Time::from_iso(*date);
-    if (!t)
-      return bad_argument(ctx, "DATE-OBS '" + *date + "' in " + a.file + ": " + t.error().message);
-    options.epoch_jyear = 2000.0 + (t->jd1() - 2451545.0 + t->jd2()) / 365.25;
-  }
+  auto date = image::date_obs(fits->header);
+  if (!date) return bad_argument(ctx, a.file + ": " + date.error().message);
+  if (*date) options.epoch_jyear = (*date)->julian_epoch();
   if (auto v = options.validate(); !v) return bad_argument(ctx, v.error().message);
 
-  std::vector<std::shared_ptr<const astrometry::Catalog>> catalogs;
-  for (const std::string& spec : a.catalogs) {
-    auto catalog = astrometry::open_catalog(spec);
-    if (!catalog) return bad_argument(ctx, "--catalog " + spec + ": " + catalog.error().message);
-    catalogs.push_back(std::move(*catalog));
-  }
+  auto catalogs = astrometry::open_catalogs(a.catalogs);
+  if (!catalogs) return bad_argument(ctx, "--catalog " + catalogs.error().message);
   core::RealClock clock;
   const auto elapsed = astrometry::elapsed_seconds(clock);
   // Star extraction: background mesh + DAOFIND (astrometry/extract.hpp), FITS pixels out.
@@ -172,9 +147,7 @@ int run_solve(const SolveArgs& a, Context& ctx) {
   astrometry::MakeSolverOptions mo;
   mo.astrometry_net_fallback = a.fallback;
   mo.astrometry_net_index_dir = a.index_dir;
-  auto solver = *backend == astrometry::SolverBackend::kBuiltin
-                    ? chained_solver(catalogs, mo)
-                    : astrometry::make_solver(*backend, catalogs.front(), mo);
+  auto solver = astrometry::make_solver(*backend, *catalogs, mo);
   if (!solver) return unsolved(solver.error().brief());
   const double start_s = elapsed();
   auto result = (*solver)->solve(stars, options, [&] { return elapsed() - start_s; });
@@ -194,7 +167,7 @@ int run_solve(const SolveArgs& a, Context& ctx) {
   out["rms_arcsec"] = result->rms_arcsec;
   out["n_matched"] = result->n_matched();
   out["matched"] = result->n_matched();
-  out["catalog"] = result->catalog.empty() ? catalogs.front()->name() : result->catalog;
+  out["catalog"] = result->catalog.empty() ? catalogs->front()->name() : result->catalog;
   out["n_stars"] = stars.size();
   out["log_odds"] = result->log_odds;
   out["time_ms"] = result->time_s * 1e3;

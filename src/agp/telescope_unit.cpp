@@ -392,7 +392,7 @@ core::TimePoint mid_exposure(const devices::Frame& frame) {
 astrometry::SolveOptions UnitImpl::solve_options(const optics::CameraPlacement& p,
                                                  core::TimePoint when) const {
   astrometry::SolveOptions so;
-  so.epoch_jyear = astrometry::julian_epoch(when);
+  so.epoch_jyear = core::julian_epoch(when);
   so.width_px = p.width_px;
   so.height_px = p.height_px;
   so.scale_arcsec_per_px = options.scale_arcsec_per_px;

@@ -59,4 +59,15 @@ core::Result<std::shared_ptr<const Catalog>> open_catalog(std::string_view spec,
   return as_catalog(TableCatalog::open(path, options.table));
 }
 
+core::Result<std::vector<std::shared_ptr<const Catalog>>> open_catalogs(
+    std::span<const std::string> specs, const CatalogSpecOptions& options) {
+  std::vector<std::shared_ptr<const Catalog>> out;
+  for (const std::string& spec : specs) {
+    auto catalog = open_catalog(spec, options);
+    if (!catalog) return core::fail(catalog.error().code, spec + ": " + catalog.error().message);
+    out.push_back(std::move(*catalog));
+  }
+  return out;
+}
+
 }  // namespace lvmagp::astrometry

@@ -15,8 +15,10 @@
 #pragma once
 
 #include <memory>
+#include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "astrometry/catalog.hpp"
 #include "astrometry/catalog_healpix.hpp"
@@ -38,5 +40,10 @@ struct CatalogSpecOptions {
 
 core::Result<std::shared_ptr<const Catalog>> open_catalog(std::string_view spec,
                                                           const CatalogSpecOptions& options = {});
+
+// Every spec of a list in its order (a solver's catalogs: deep first, then its fallback). The
+// first that fails is the error, its message prefixed with "SPEC: ".
+core::Result<std::vector<std::shared_ptr<const Catalog>>> open_catalogs(
+    std::span<const std::string> specs, const CatalogSpecOptions& options = {});
 
 }  // namespace lvmagp::astrometry

@@ -17,12 +17,6 @@ ElapsedSeconds elapsed_seconds(const core::Clock& clock) {
   return [&clock, start] { return std::chrono::duration<double>(clock.now() - start).count(); };
 }
 
-double julian_epoch(core::TimePoint time) {
-  // UTC and TT differ by ~69 s: 2e-6 yr, nothing at proper-motion precision.
-  const double unix_s = std::chrono::duration<double>(time.time_since_epoch()).count();
-  return 2000.0 + (unix_s / 86400.0 + 2440587.5 - 2451545.0) / 365.25;
-}
-
 std::string_view to_string(SolverBackend backend) {
   switch (backend) {
     case SolverBackend::kBuiltin:
@@ -127,23 +121,28 @@ std::string SolveResult::brief() const {
 core::Result<std::shared_ptr<const Solver>> make_solver(SolverBackend backend,
                                                         std::shared_ptr<const Catalog> catalog,
                                                         const MakeSolverOptions& options) {
-  if (!catalog) return core::fail(ErrorCode::kInvalidArgument, "make_solver: no catalog given");
+  return make_solver(backend, std::span(&catalog, 1), options);
+}
+
+core::Result<std::shared_ptr<const Solver>> make_solver(
+    SolverBackend backend, std::span<const std::shared_ptr<const Catalog>> catalogs,
+    const MakeSolverOptions& options) {
+  if (catalogs.empty() || !catalogs.front())
+    return core::fail(ErrorCode::kInvalidArgument, "make_solver: no catalog given");
   AstrometryNetOptions anet_options;
   anet_options.index.cache_dir = options.astrometry_net_index_dir;
   switch (backend) {
     case SolverBackend::kBuiltin: {
       HintedSolverOptions ho;
       if (options.astrometry_net_fallback) {
-        auto fallback = AstrometryNetSolver::create(catalog, anet_options);
+        auto fallback = AstrometryNetSolver::create(catalogs.front(), anet_options);
         if (!fallback) return tl::unexpected(fallback.error());
         ho.fallback = std::move(*fallback);
       }
-      auto s = HintedSolver::create(std::move(catalog), ho);
-      if (!s) return tl::unexpected(s.error());
-      return std::shared_ptr<const Solver>(*s);
+      return make_chained_solver(catalogs, ho);
     }
     case SolverBackend::kAstrometryNet: {
-      auto s = AstrometryNetSolver::create(std::move(catalog), anet_options);
+      auto s = AstrometryNetSolver::create(catalogs.front(), anet_options);
       if (!s) return tl::unexpected(s.error());
       return std::shared_ptr<const Solver>(*s);
     }

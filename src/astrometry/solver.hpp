@@ -144,9 +144,6 @@ class Solver {
   virtual SolverBackend backend() const = 0;
 };
 
-// The Julian epoch (years, TT-like: 2000.0 + (JD - 2451545) / 365.25) of a time point.
-double julian_epoch(core::TimePoint time);
-
 // Checks a star list against the options: at least 4 stars, finite values, not all on a line.
 core::Status validate_stars(std::span<const ImageStar> stars, const SolveOptions& options);
 
@@ -169,5 +166,13 @@ struct MakeSolverOptions {
 core::Result<std::shared_ptr<const Solver>> make_solver(SolverBackend backend,
                                                         std::shared_ptr<const Catalog> catalog,
                                                         const MakeSolverOptions& options = {});
+
+// The same over catalogs tried in order (a deep catalog, then the shallow one it falls back to;
+// hinted_solver.hpp's make_chained_solver, each with its own time limit); astrometry.net, as the
+// backend or the built-in solver's last fallback, uses the first. Errors: no catalogs, a null
+// first one (kInvalidArgument); a null later one is make_chained_solver's error.
+core::Result<std::shared_ptr<const Solver>> make_solver(
+    SolverBackend backend, std::span<const std::shared_ptr<const Catalog>> catalogs,
+    const MakeSolverOptions& options = {});
 
 }  // namespace lvmagp::astrometry

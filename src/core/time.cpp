@@ -164,6 +164,11 @@ Result<Time> Time::from_iso(std::string_view text, TimeScale scale) {
   return Time(jd->first, jd->second, scale);
 }
 
+double julian_epoch(TimePoint time) {
+  const double unix_s = std::chrono::duration<double>(time.time_since_epoch()).count();
+  return 2000.0 + (unix_s / 86400.0 + 2440587.5 - 2451545.0) / 365.25;
+}
+
 Result<Time> Time::from_time_point(TimePoint time_point) {
   using namespace std::chrono;
   const auto midnight = floor<days>(time_point);

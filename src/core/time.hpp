@@ -33,6 +33,9 @@ enum class TimeScale { kUtc, kTai, kTt, kUt1 };
 // "UTC", "TAI", "TT", "UT1" (the names ERFA's eraD2dtf/eraDtf2d take).
 std::string_view to_string(TimeScale scale);
 
+// The Julian epoch (Time::julian_epoch) of a POSIX time point, taken as UTC; never fails.
+double julian_epoch(TimePoint time);
+
 class Time {
  public:
   // J2000.0 TT (JD 2451545.0), a placeholder; real times come from the factories below.
@@ -58,6 +61,9 @@ class Time {
   // jd1 + jd2 as one double (loses ~20 us of precision; use the parts for ERFA).
   double jd() const { return jd1_ + jd2_; }
   double mjd() const { return (jd1_ - 2400000.5) + jd2_; }
+  // Julian epoch, years: 2000.0 + (JD - 2451545) / 365.25 (in this Time's own scale; UTC and TT
+  // differ by ~2e-6 yr, nothing at proper-motion precision).
+  double julian_epoch() const { return 2000.0 + ((jd1_ - 2451545.0) + jd2_) / 365.25; }
   TimeScale scale() const { return scale_; }
 
   // The same instant in another scale (eraUtctai, eraTaiutc, eraTaitt, eraTttai, eraUtcut1,

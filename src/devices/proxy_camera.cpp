@@ -76,13 +76,8 @@ core::Result<Frame> read_frame(const std::string& camera, const std::string& fil
     out[i] = static_cast<std::uint16_t>(std::clamp(std::lround(in[i]), 0L, 65535L));
   f.header = std::move(fits->header);
   f.exptime_s = f.header.get_double_or("EXPTIME", request.exptime_s);
-  if (auto date = f.header.get_string("DATE-OBS")) {
-    auto sys = f.header.get_string("TIMESYS");
-    const core::TimeScale scale =
-        sys && *sys == "TAI" ? core::TimeScale::kTai : core::TimeScale::kUtc;
-    if (auto t = core::Time::from_iso(*date, scale))
-      if (auto tp = t->to_time_point()) f.start = *tp;
-  }
+  if (auto t = image::date_obs(f.header); t && *t)
+    if (auto tp = (*t)->to_time_point()) f.start = *tp;
   return f;
 }
 

@@ -693,4 +693,16 @@ core::Result<std::string> format_fits_records(const Header& header) {
   return records;
 }
 
+core::Result<std::optional<core::Time>> date_obs(const Header& header) {
+  auto date = header.get_string("DATE-OBS");
+  if (!date) return std::optional<core::Time>{};
+  auto sys = header.get_string("TIMESYS");
+  const core::TimeScale scale =
+      sys && *sys == "TAI" ? core::TimeScale::kTai : core::TimeScale::kUtc;
+  auto t = core::Time::from_iso(*date, scale);
+  if (!t)
+    return core::fail(core::ErrorCode::kParse, "DATE-OBS '" + *date + "': " + t.error().message);
+  return std::optional<core::Time>{*t};
+}
+
 }  // namespace lvmagp::image

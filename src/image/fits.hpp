@@ -11,12 +11,14 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <variant>
 #include <vector>
 
 #include "core/result.hpp"
+#include "core/time.hpp"
 #include "image/image.hpp"
 
 namespace lvmagp::image {
@@ -128,5 +130,10 @@ core::Result<std::vector<HduInfo>> list_hdus(const std::string& path);
 // cfitsio exactly as write_fits would write them (so wcslib's wcspih can parse them). Structural
 // cards are dropped as in write_fits. An error names a card cfitsio cannot format.
 core::Result<std::string> format_fits_records(const Header& header);
+
+// The header's DATE-OBS as a Time in its TIMESYS (TAI when the card says so, else UTC, as lvmcam
+// and the simulator write them); nullopt without the card. Errors: a DATE-OBS that is not ISO 8601
+// (kParse naming the value).
+core::Result<std::optional<core::Time>> date_obs(const Header& header);
 
 }  // namespace lvmagp::image

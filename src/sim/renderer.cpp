@@ -13,7 +13,6 @@ namespace {
 
 // Below this mean a pixel's electrons are drawn from the exact Poisson law (Note 1).
 constexpr double kGaussianMinMean = 30.0;
-constexpr double kJ2000Jd = 2451545.0;
 
 tl::unexpected<core::Error> invalid(const char* field, double value, const char* rule) {
   return core::fail(core::ErrorCode::kInvalidArgument,
@@ -257,7 +256,7 @@ core::Result<RenderedFrame> Renderer::render(const astrometry::Catalog& catalog,
     query.mag_limit = options.mag_limit;
     auto stars = catalog.cone(query);
     if (!stars) return tl::unexpected(stars.error());
-    const double years = time ? (time->jd() - kJ2000Jd) / 365.25 : 0.0;
+    const double years = time ? time->julian_epoch() - 2000.0 : 0.0;
     const double margin = psf->radius_px();
     for (const auto& star : *stars) {
       const core::SkyPosition sky = astrometry::apply_proper_motion(star, years);

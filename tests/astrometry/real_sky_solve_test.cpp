@@ -14,8 +14,6 @@
 
 #include <fmt/format.h>
 
-#include "astrometry/catalog_synthetic.hpp"
-#include "astrometry/catalog_tycho2.hpp"
 #include "astrometry/hinted_solver.hpp"
 #include "solver_test_util.hpp"
 
@@ -27,8 +25,6 @@ using testing::make_frame;
 using testing::offset_position;
 using testing::separation_arcsec;
 
-constexpr const char* kTycho2 = "/usr/share/astrometry/index-tycho2-07.littleendian.fits";
-
 int frames_to_try() {
   const char* env = std::getenv("LVMAGP_REAL_SKY_FRAMES");
   const int n = env ? std::atoi(env) : 0;
@@ -37,30 +33,6 @@ int frames_to_try() {
 #else
   return n > 0 ? n : 10;
 #endif
-}
-
-struct Sky {
-  std::shared_ptr<const Catalog> truth;   // what the frames show
-  std::shared_ptr<const Catalog> tycho2;  // the real catalog alone
-  std::shared_ptr<const Catalog> stale;   // Tycho-2 + another seed's faint stars
-};
-
-Sky make_sky() {
-  Sky s;
-  auto tycho = Tycho2Catalog::open(kTycho2);
-  if (!tycho) return s;
-  auto faint = [](std::uint64_t seed) {
-    SyntheticCatalogOptions o;
-    o.seed = seed;
-    o.bright_mag = 11.5;
-    return *SyntheticCatalog::create(o);
-  };
-  s.tycho2 = *tycho;
-  s.truth = std::make_shared<CombinedCatalog>(
-      std::vector<std::shared_ptr<const Catalog>>{*tycho, faint(1001)});
-  s.stale = std::make_shared<CombinedCatalog>(
-      std::vector<std::shared_ptr<const Catalog>>{*tycho, faint(7)});
-  return s;
 }
 
 // A frame anywhere on the sky (uniform over the sphere), any PA and parity, at 1.0"/px.
@@ -82,8 +54,8 @@ struct Tally {
 };
 
 TEST(RealSkySolveTest, SparseAndStaleCatalogsSolveWithoutFalseSolutions) {
-  const Sky sky = make_sky();
-  if (!sky.truth) GTEST_SKIP() << "no Tycho-2 index at " << kTycho2;
+  const testing::RealSky sky = testing::real_sky();
+  if (!sky.truth) GTEST_SKIP() << "no Tycho-2 index at " << CatalogOptions{}.tycho2_path;
   auto tycho_solver = HintedSolver::create(sky.tycho2);
   auto stale_solver = HintedSolver::create(sky.stale);
   ASSERT_TRUE(tycho_solver && stale_solver);
@@ -157,8 +129,8 @@ TEST(RealSkySolveTest, SparseAndStaleCatalogsSolveWithoutFalseSolutions) {
 // The null case: the hint is 3-6 deg from the frame, beyond the 1 deg searched, so any solution is
 // false. Tycho-2 alone, a stale deep catalog and the true sky itself.
 TEST(RealSkySolveTest, NoFalseSolutionWhenTheFrameIsNotWhereTheHintSays) {
-  const Sky sky = make_sky();
-  if (!sky.truth) GTEST_SKIP() << "no Tycho-2 index at " << kTycho2;
+  const testing::RealSky sky = testing::real_sky();
+  if (!sky.truth) GTEST_SKIP() << "no Tycho-2 index at " << CatalogOptions{}.tycho2_path;
   std::vector<std::shared_ptr<HintedSolver>> solvers;
   for (const auto& c : {sky.tycho2, sky.stale, sky.truth})
     solvers.push_back(*HintedSolver::create(c));

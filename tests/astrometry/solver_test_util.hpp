@@ -10,6 +10,8 @@
 #include <vector>
 
 #include "astrometry/catalog.hpp"
+#include "astrometry/catalog_synthetic.hpp"
+#include "astrometry/catalog_tycho2.hpp"
 #include "astrometry/solver.hpp"
 #include "astrometry/wcs.hpp"
 #include "core/angle.hpp"
@@ -117,6 +119,32 @@ inline core::SkyPosition offset_position(double ra_deg, double dec_deg, double o
 
 inline double separation_arcsec(core::SkyPosition a, core::SkyPosition b) {
   return core::separation(a.ra, a.dec, b.ra, b.dec).arcsec();
+}
+
+// A sky lvmagp's catalogs do not hold: the full Tycho-2 index plus faint synthetic stars (from
+// 11.5) of a seed no solver is given, and two catalogs to solve it with: Tycho-2 alone, and a
+// stale deep one (Tycho-2 + another seed's faint stars). All null without the Tycho-2 index.
+struct RealSky {
+  std::shared_ptr<const Catalog> truth;   // what the frames show
+  std::shared_ptr<const Catalog> tycho2;  // the real catalog alone
+  std::shared_ptr<const Catalog> stale;   // Tycho-2 + another seed's faint stars
+};
+inline RealSky real_sky() {
+  RealSky s;
+  auto tycho = Tycho2Catalog::open(CatalogOptions{}.tycho2_path);
+  if (!tycho) return s;
+  auto faint = [](std::uint64_t seed) {
+    SyntheticCatalogOptions o;
+    o.seed = seed;
+    o.bright_mag = 11.5;
+    return *SyntheticCatalog::create(o);
+  };
+  s.tycho2 = *tycho;
+  s.truth = std::make_shared<CombinedCatalog>(
+      std::vector<std::shared_ptr<const Catalog>>{*tycho, faint(1001)});
+  s.stale = std::make_shared<CombinedCatalog>(
+      std::vector<std::shared_ptr<const Catalog>>{*tycho, faint(7)});
+  return s;
 }
 
 // Shared catalog of the tests (Tycho-2 + synthetic; synthetic only if the index is absent).
