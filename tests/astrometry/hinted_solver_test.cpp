@@ -11,6 +11,7 @@
 #include <random>
 #include <vector>
 
+#include "../support/test_scale.hpp"
 #include "solver_test_util.hpp"
 
 namespace lvmagp::astrometry {
@@ -83,9 +84,9 @@ TEST(SolverBackendTest, ParsesNames) {
   EXPECT_EQ(to_string(SolverBackend::kAstrometryNet), "astrometry.net");
 }
 
-// 200 frames: 20 chosen places (poles, Galactic plane and poles, RA 0/360) and 180 uniform on the
-// sphere; random PA, parity, seeing 1-4", centroid noise 0.05-0.2 px, depth 14-16.5 mag, hint up
-// to 0.98 deg off (the default search radius is 1 deg).
+// 200 frames (40 under the sanitizers): 20 chosen places (poles, Galactic plane and poles, RA
+// 0/360) and 180 uniform on the sphere; random PA, parity, seeing 1-4", centroid noise 0.05-0.2 px,
+// depth 14-16.5 mag, hint up to 0.98 deg off (the default search radius is 1 deg).
 TEST_F(HintedSolverTest, TwoHundredFramesOverTheSky) {
   std::mt19937_64 rng(20261213);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
@@ -103,7 +104,7 @@ TEST_F(HintedSolverTest, TwoHundredFramesOverTheSky) {
     eraG2icrs(l * M_PI / 180, (l == 30.0 ? 2.0 : l == 330.0 ? -2.0 : 0.0) * M_PI / 180, &ra, &dec);
     places.emplace_back(ra * 180 / M_PI, dec * 180 / M_PI);
   }
-  while (places.size() < 200)
+  while (static_cast<int>(places.size()) < lvmagp::testing::frames_for_build(200, 40))
     places.emplace_back(360.0 * uni(rng), std::asin(2 * uni(rng) - 1) * 180 / M_PI);
 
   int solved = 0, wrong = 0;
@@ -160,7 +161,8 @@ TEST_F(HintedSolverTest, TwoHundredFramesOverTheSky) {
     ASSERT_TRUE(c);
     EXPECT_LT(separation_arcsec(*c, r->centre), 1e-6);
   }
-  EXPECT_GE(solved, 199) << "success rate must be >= 99.5 %";
+  const int n = static_cast<int>(places.size());
+  EXPECT_GE(solved, n - n / 200) << "success rate must be >= 99.5 %";
   EXPECT_EQ(wrong, 0);
   ASSERT_FALSE(centre_err.empty());
   std::sort(centre_err.begin(), centre_err.end());
@@ -172,7 +174,10 @@ TEST_F(HintedSolverTest, TwoHundredFramesOverTheSky) {
       << "median PA error, deg (largest " << pa_err.back() << ")";
   std::sort(rotation_err.begin(), rotation_err.end());
   EXPECT_LT(rotation_err[rotation_err.size() / 2], 0.005) << "median rotation of +y, deg";
-  EXPECT_LT(rotation_err[rotation_err.size() * 95 / 100], 0.01) << "95th percentile, deg";
+  // A tail percentile needs the full count (40 frames' 95th is their second largest).
+  if (!lvmagp::testing::kSanitizedBuild) {
+    EXPECT_LT(rotation_err[rotation_err.size() * 95 / 100], 0.01) << "95th percentile, deg";
+  }
   RecordProperty("median_centre_error_arcsec", std::to_string(median_centre));
   RecordProperty("median_pa_error_deg", std::to_string(pa_err[pa_err.size() / 2]));
   RecordProperty("max_pa_error_deg", std::to_string(pa_err.back()));

@@ -14,6 +14,7 @@
 
 #include <fmt/format.h>
 
+#include "../support/test_scale.hpp"
 #include "astrometry/hinted_solver.hpp"
 #include "solver_test_util.hpp"
 
@@ -29,7 +30,7 @@ int frames_to_try() {
   const char* env = std::getenv("LVMAGP_REAL_SKY_FRAMES");
   const int n = env ? std::atoi(env) : 0;
 #ifdef __OPTIMIZE__
-  return n > 0 ? n : 100;
+  return n > 0 ? n : lvmagp::testing::frames_for_build(100);
 #else
   return n > 0 ? n : 10;
 #endif

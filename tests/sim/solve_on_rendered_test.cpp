@@ -15,6 +15,7 @@
 
 #include <fmt/format.h>
 
+#include "../support/test_scale.hpp"
 #include "astrometry/catalog.hpp"
 #include "astrometry/extract.hpp"
 #include "astrometry/hinted_solver.hpp"
@@ -33,10 +34,10 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 
 // Frames of the sky survey below: enough for the statistics, few enough for the test binary's
 // budget (~0.1 s a frame optimised: render 20-60 ms, detection 10 ms, region index 10-50 ms).
-// Unoptimised sanitizer builds are ~10x slower and run the fixed places only.
+// Unoptimised and sanitizer builds are 5-10x slower and run the fixed places only.
 // LVMAGP_SURVEY_FRAMES=200 runs the full 200-frame statistic (about 4x the test's time).
 #ifdef __OPTIMIZE__
-constexpr int kDefaultSurveyFrames = 60;
+constexpr int kDefaultSurveyFrames = lvmagp::testing::frames_for_build(60, 14);
 #else
 constexpr int kDefaultSurveyFrames = 14;
 #endif
