@@ -63,6 +63,11 @@ core::Status AtmosphereOptions::validate() const {
     return invalid("seeing_median_arcsec", seeing_median_arcsec, "must be positive");
   if (!(seeing_log_sigma >= 0.0 && seeing_log_sigma < 3.0))
     return invalid("seeing_log_sigma", seeing_log_sigma, "must be in [0, 3)");
+  if (!(seeing_fast_log_sigma >= 0.0 && seeing_fast_log_sigma < 1.0))
+    return invalid("seeing_fast_log_sigma", seeing_fast_log_sigma, "must be in [0, 1)");
+  if (!(seeing_fast_correlation_time_s > 0.0 && seeing_fast_correlation_time_s <= 3600.0))
+    return invalid("seeing_fast_correlation_time_s", seeing_fast_correlation_time_s,
+                   "must be in (0, 3600]");
   if (!(seeing_correlation_time_s > 0.0))
     return invalid("seeing_correlation_time_s", seeing_correlation_time_s, "must be positive");
   if (!(cloud_fraction >= 0.0 && cloud_fraction <= 1.0))
@@ -80,6 +85,8 @@ Atmosphere::Atmosphere(const AtmosphereOptions& options, std::uint64_t seed, cor
       start_(start),
       seeing_(seed_from_name("atmosphere.seeing", seed), options.step_s,
               options.seeing_correlation_time_s),
+      seeing_fast_(seed_from_name("atmosphere.seeing_fast", seed), 1.0,
+                   options.seeing_fast_correlation_time_s),
       cloud_(seed_from_name("atmosphere.cloud", seed), options.step_s,
              options.cloud_correlation_time_s) {
   // 0: never clouded; 1: always behind thick cloud.
@@ -98,8 +105,11 @@ core::Result<Atmosphere> Atmosphere::create(const AtmosphereOptions& options, st
 AtmosphereState Atmosphere::at(core::TimePoint time) {
   const double t = seconds_between(start_, time);
   AtmosphereState state;
+  const double fast = options_.seeing_fast_log_sigma > 0.0
+                          ? options_.seeing_fast_log_sigma * seeing_fast_.at(t)
+                          : 0;
   state.seeing_fwhm_arcsec =
-      options_.seeing_median_arcsec * std::exp(options_.seeing_log_sigma * seeing_.at(t));
+      options_.seeing_median_arcsec * std::exp(options_.seeing_log_sigma * seeing_.at(t) + fast);
   // A cloud edge ramps over 0.5 sigma of the latent cover so clouds thicken and thin smoothly.
   const double cover = std::clamp((cloud_.at(t) - cloud_threshold_) / 0.5, 0.0, 1.0);
   state.cloud_extinction_mag = options_.cloud_max_extinction_mag * cover;

@@ -52,6 +52,11 @@ struct AtmosphereOptions {
   double cloud_max_extinction_mag = 5.0;
   // Correlation time of the cloud cover, s, > 0 (a passing cloud takes minutes). Default 300.
   double cloud_correlation_time_s = 300.0;
+  // Fast seeing changes: ln(seeing) gains an AR(1) term of this rms, >= 0, with its own
+  // correlation time, s, > 0, on a 1 s grid. Default 0; lco 0.12 with 3 s (10-20 % between 5 s
+  // guide frames).
+  double seeing_fast_log_sigma = 0.0;
+  double seeing_fast_correlation_time_s = 3.0;
   // Grid step of the series, s, > 0. Default 5.
   double step_s = 5.0;
 
@@ -78,6 +83,7 @@ class Atmosphere {
   core::TimePoint start_;
   double cloud_threshold_ = 0.0;  // N(0,1) quantile above which the sky is clouded
   Ar1Series seeing_;
+  Ar1Series seeing_fast_;
   Ar1Series cloud_;
 };
 

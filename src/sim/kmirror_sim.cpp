@@ -24,8 +24,8 @@ core::Duration seconds(double s) {
 // The mechanical angle (one of its 180 deg solutions) that puts the field of `field_map` at time t
 // at sky PA `pa_deg` leaving the K-mirror.
 core::Result<double> angle_for_pa(const FieldMapProvider& field_map, core::TimePoint t,
-                                  double pa_deg) {
-  auto map = field_map(t);
+                                  const core::SkyPosition& target, double pa_deg) {
+  auto map = field_map(t, target);
   if (!map) return tl::unexpected(map.error());
   return optics::kmirror_angle_for(*map, core::Angle::from_deg(pa_deg)).deg();
 }
@@ -56,6 +56,9 @@ core::Status KMirrorSimOptions::validate() const {
     return invalid("options.zero_error_sigma_deg", zero_error_sigma_deg, "must be in [0, 5)");
   if (!(segment_time_s > 0.0 && segment_time_s <= 60.0))
     return invalid("options.segment_time_s", segment_time_s, "must be in (0, 60]");
+  if (!(gear_ratio_error_sigma >= 0.0 && gear_ratio_error_sigma < 0.01))
+    return invalid("options.gear_ratio_error_sigma", gear_ratio_error_sigma,
+                   "must be in [0, 0.01)");
   if (segment_min_num < 1)
     return invalid("options.segment_min_num", segment_min_num, "must be at least 1");
   return core::ok();
@@ -66,6 +69,7 @@ KMirrorSim::KMirrorSim(const KMirrorSimOptions& options, core::Clock& clock, std
     : options_(options), clock_(&clock), field_map_(std::move(field_map)) {
   Rng rng(seed_from_name("kmirror.zero", seed));
   zero_error_deg_ = options.zero_error_sigma_deg * rng.normal();
+  gear_error_ = options.gear_ratio_error_sigma * rng.normal();
   knots_.push_back({clock.now(), options.home_deg, options.home_deg});
 }
 
@@ -183,7 +187,7 @@ core::Status KMirrorSim::stop() {
 core::Result<double> KMirrorSim::trajectory_deg(core::TimePoint t, double near_deg) const {
   // slewAdjust offsets are sky degrees added to the target PA (as if slewStart had been given
   // offset_angle + adjustments).
-  auto solution = angle_for_pa(field_map_, t, target_pa_deg_ + adjust_total_sky_deg_);
+  auto solution = angle_for_pa(field_map_, t, target_, target_pa_deg_ + adjust_total_sky_deg_);
   if (!solution) return solution;
   const double base = *solution;
   // The K-mirror repeats every 180 deg: the solution nearest the mirror that lies in the travel.
@@ -201,7 +205,7 @@ core::Result<double> KMirrorSim::trajectory_deg(core::TimePoint t, double near_d
 }
 
 core::Result<double> KMirrorSim::start_solution_deg(core::TimePoint t, double from_deg) const {
-  auto solution = angle_for_pa(field_map_, t, target_pa_deg_);
+  auto solution = angle_for_pa(field_map_, t, target_, target_pa_deg_);
   if (!solution) return solution;
   const double base = *solution;
   // A new slew may start from any of the (one or two) solutions inside the travel: the nearest
@@ -245,7 +249,10 @@ core::Status KMirrorSim::slew_start(double ra_hours, double dec_deg, double offs
 
   // Plan with the new PA; a failure restores it so that nothing changes.
   const double old_pa = target_pa_deg_, old_adjust = adjust_total_sky_deg_;
+  const core::SkyPosition old_target = target_;
   target_pa_deg_ = offset_angle_deg;
+  target_ =
+      core::SkyPosition{core::Angle::from_deg(15.0 * ra_hours), core::Angle::from_deg(dec_deg)};
   adjust_total_sky_deg_ = 0.0;
   const core::TimePoint now = clock_->now();
   const double from = motor_at(now);
@@ -273,6 +280,7 @@ core::Status KMirrorSim::slew_start(double ra_hours, double dec_deg, double offs
                          fmt::format("K-mirror slew start {:.3f} deg is beyond the travel", start));
   if (!planned) {
     target_pa_deg_ = old_pa;
+    target_ = old_target;
     adjust_total_sky_deg_ = old_adjust;
     return planned;
   }
@@ -335,8 +343,8 @@ core::Status KMirrorSim::slew_adjust(double offset_angle_deg) {
   // Only in the current direction of motion (the mechanical effect of the sky offset: the PA
   // turns at +-2x the mirror angle, the sign set by the optics).
   const double pa = target_pa_deg_ + adjust_total_sky_deg_;
-  auto after = angle_for_pa(field_map_, now, pa + offset_angle_deg);
-  auto before = after ? angle_for_pa(field_map_, now, pa) : after;
+  auto after = angle_for_pa(field_map_, now, target_, pa + offset_angle_deg);
+  auto before = after ? angle_for_pa(field_map_, now, target_, pa) : after;
   if (!before) return tl::unexpected(before.error());
   const double mech_delta = std::remainder(*after - *before, 180.0);
   if (mech_delta * direction_ < 0.0)

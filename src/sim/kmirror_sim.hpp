@@ -9,13 +9,13 @@
 // from kmirror_angle_for(field map at that time, offset_angle): the field leaving the K-mirror
 // keeps PA offset_angle (east of north, of the full-frame +y axis). The field map comes from a
 // provider given at creation (the observatory passes the sky-to-focal-plane map of the mount's true
-// pointing). Everything runs on the injected clock: segment end points are appended by clock timers
-// (schedule_at), the position is a function of clock.now(). Hidden truth (sim/truth.hpp): the
-// mirror's lost motion (backlash) and a zero-point error of the home switch.
-// Errors (nothing changes): kInvalidArgument for bad numbers (Dec > 90, RA outside [0, 24) h),
-// kOutOfRange beyond the travel, kBusy while moving or with an adjustment pending, kUnavailable
-// for slewAdjust without a slew. Not thread-safe; not movable (timers hold `this`); the
-// destructor cancels its timers. No exceptions.
+// pointing, or its nominal model of the commanded target). Everything runs on the injected clock:
+// segment end points are appended by clock timers (schedule_at), the position is a function of
+// clock.now(). Hidden truth (sim/truth.hpp): the mirror's lost motion (backlash) and a zero-point
+// error of the home switch. Errors (nothing changes): kInvalidArgument for bad numbers (Dec > 90,
+// RA outside [0, 24) h), kOutOfRange beyond the travel, kBusy while moving or with an adjustment
+// pending, kUnavailable for slewAdjust without a slew. Not thread-safe; not movable (timers hold
+// `this`); the destructor cancels its timers. No exceptions.
 #pragma once
 
 #include <cstdint>
@@ -33,8 +33,10 @@
 
 namespace lvmagp::sim {
 
-// The sky -> focal-plane map (before the K-mirror) at an instant; see optics/siderostat.hpp.
-using FieldMapProvider = std::function<core::Result<optics::Matrix2>(core::TimePoint)>;
+// The sky -> focal-plane map (before the K-mirror) at an instant, for the slew's commanded
+// target (ICRS); see optics/siderostat.hpp. lvmtan computes it with its own nominal model.
+using FieldMapProvider =
+    std::function<core::Result<optics::Matrix2>(core::TimePoint, const core::SkyPosition&)>;
 
 struct KMirrorSimOptions {
   // Point-to-point speed, mechanical deg/s, > 0. Default 2.
@@ -55,6 +57,13 @@ struct KMirrorSimOptions {
   // (lvmtan's HOME_OFFSET calibrations differ by 0.4 deg between units; after calibration a few
   // hundredths remain), i.e. ~2.4' of sky PA.
   double zero_error_sigma_deg = 0.02;
+  // Hidden gear-ratio error: the mirror turns (1 + e) times the motor's angle from home, e drawn
+  // N(0, sigma) per unit, >= 0. Default 0; lco 1e-4 (0.027 deg at the end of the travel).
+  double gear_ratio_error_sigma = 0.0;
+  // What the observatory's provider derotates (sim/observatory.hpp): true, the true field of the
+  // mount's pointing (the ideal world); false, the nominal siderostat model at the commanded
+  // target, as lvmtan does (lco). Default true.
+  bool derotate_true_field = true;
   // Trajectory segment length, s (lvmtan --seg_time 1), and look-ahead in segments
   // (--seg_min_num 3).
   double segment_time_s = 1.0;
@@ -136,12 +145,14 @@ class KMirrorSim {
   KMirrorSimOptions options_;
   core::Clock* clock_;
   double zero_error_deg_ = 0.0;
+  double gear_error_ = 0.0;
   std::deque<Knot> knots_;
   bool homed_ = true;
   // Derotation state.
   bool slewing_ = false;
   FieldMapProvider field_map_;
   double target_pa_deg_ = 0.0;
+  core::SkyPosition target_;           // the slew's RA/Dec
   double adjust_total_sky_deg_ = 0.0;  // sum of applied slewAdjust offsets, sky deg
   double pending_adjust_sky_deg_ = 0.0;
   std::optional<core::TimePoint> adjust_done_at_;

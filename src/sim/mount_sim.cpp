@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <vector>
 
@@ -198,6 +199,21 @@ core::Status MountOptions::validate() const {
     return invalid("options.wind_jitter_rms_arcsec", wind_jitter_rms_arcsec, "must be >= 0");
   if (!(wind_correlation_time_s > 0.0))
     return invalid("options.wind_correlation_time_s", wind_correlation_time_s, "must be positive");
+  if (!(random_walk_arcsec_per_sqrt_s >= 0.0 && random_walk_arcsec_per_sqrt_s < 10.0))
+    return invalid("options.random_walk_arcsec_per_sqrt_s", random_walk_arcsec_per_sqrt_s,
+                   "must be in [0, 10)");
+  if (!(gust_rate_per_hour >= 0.0 && gust_rate_per_hour <= 3600.0))
+    return invalid("options.gust_rate_per_hour", gust_rate_per_hour, "must be in [0, 3600]");
+  if (!(gust_amplitude_arcsec >= 0.0 && gust_amplitude_arcsec < 600.0))
+    return invalid("options.gust_amplitude_arcsec", gust_amplitude_arcsec, "must be in [0, 600)");
+  if (!(gust_duration_s > 0.0 && gust_duration_s <= 600.0))
+    return invalid("options.gust_duration_s", gust_duration_s, "must be in (0, 600]");
+  if (!(offset_scale_error_max >= 0.0 && offset_scale_error_max < 0.5))
+    return invalid("options.offset_scale_error_max", offset_scale_error_max, "must be in [0, 0.5)");
+  if (!(offset_backlash_arcsec >= 0.0 && offset_backlash_arcsec < 60.0))
+    return invalid("options.offset_backlash_arcsec", offset_backlash_arcsec, "must be in [0, 60)");
+  if (!(encoder_step_arcsec >= 0.0 && encoder_step_arcsec < 10.0))
+    return invalid("options.encoder_step_arcsec", encoder_step_arcsec, "must be in [0, 10)");
   if (!(std::abs(park_altitude_deg) <= 90.0 && std::isfinite(park_azimuth_deg)))
     return invalid("options.park_altitude_deg", park_altitude_deg, "must be in [-90, 90]");
   return core::ok();
@@ -219,6 +235,15 @@ MountSim::MountSim(const MountOptions& options, const core::Site& site, core::Cl
   Rng rng(seed_from_name("mount.phases", seed));
   pe_phase0_ = 2.0 * std::numbers::pi * rng.uniform();
   pe_phase1_ = 2.0 * std::numbers::pi * rng.uniform();
+  for (double& e : offset_scale_) e = options.offset_scale_error_max * (2.0 * rng.uniform() - 1.0);
+  // P(a second starts a gust) = rate / 3600: the normal quantile of 1 - p, by bisection.
+  const double p = options.gust_rate_per_hour / 3600.0;
+  double lo = -10.0, hi = 10.0;
+  for (int i = 0; i < 80; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (0.5 * std::erfc(mid / std::sqrt(2.0)) > p ? lo : hi) = mid;
+  }
+  gust_threshold_ = p > 0.0 ? hi : std::numeric_limits<double>::infinity();
 
   // Scale the unit misalignment to the configured blind-pointing rms, then cap its maximum,
   // both measured over a grid of reachable directions above the altitude limit.
@@ -250,8 +275,10 @@ MountSim::MountSim(const MountOptions& options, const core::Site& site, core::Cl
   // leave: a linear drift at rate r has rms r T / sqrt(3) over a window T.
   const double pe2 = 1.25 * options.periodic_error_arcsec * options.periodic_error_arcsec;
   const double wind2 = options.wind_jitter_rms_arcsec * options.wind_jitter_rms_arcsec;
+  const double walk2 = options.random_walk_arcsec_per_sqrt_s *
+                       options.random_walk_arcsec_per_sqrt_s * options.drift_window_s;
   const double lin2 =
-      std::max(0.0, options.drift_rms_arcsec * options.drift_rms_arcsec - pe2 - wind2);
+      std::max(0.0, options.drift_rms_arcsec * options.drift_rms_arcsec - pe2 - wind2 - walk2);
   drift_rate_arcsec_per_s_ = std::sqrt(lin2) * std::sqrt(3.0) / options.drift_window_s;
 }
 
@@ -289,24 +316,26 @@ core::Status MountSim::check_reachable(const SiderostatAxes& axes) const {
   return core::ok();
 }
 
-core::Result<SiderostatAxes> MountSim::target_axes(core::TimePoint t) const {
+core::Result<SiderostatAxes> MountSim::target_axes(core::TimePoint t, bool executed) const {
   if (!target_) return core::fail(core::ErrorCode::kNotFound, "mount has no RA/Dec target");
   auto ctx = context(t);
   if (!ctx) return tl::unexpected(ctx.error());
+  const std::array<double, 4> e = executed ? offset_error_ : std::array<double, 4>{};
   // RA/Dec offsets on the tangent plane (ra towards east).
-  const double dec = target_->dec.rad() + off_dec_ * kArcsecToRad;
-  const double ra = target_->ra.rad() + off_ra_ * kArcsecToRad / std::max(1e-9, std::cos(dec));
+  const double dec = target_->dec.rad() + (off_dec_ + e[1]) * kArcsecToRad;
+  const double ra =
+      target_->ra.rad() + (off_ra_ + e[0]) * kArcsecToRad / std::max(1e-9, std::cos(dec));
   auto place = ctx->icrs_to_observed(core::IcrsStar{
       core::Angle::from_rad(ra).wrap_0_360(),
       core::Angle::from_rad(std::clamp(dec, -std::numbers::pi / 2, std::numbers::pi / 2))});
   if (!place) return tl::unexpected(place.error());
   auto axes = siderostat_.axes_for(optics::direction_from_altaz(place->az, place->alt));
   if (!axes) return tl::unexpected(axes.error());
-  return SiderostatAxes{axes->axis0 + core::Angle::from_arcsec(off_axis0_),
-                        axes->axis1 + core::Angle::from_arcsec(off_axis1_)};
+  return SiderostatAxes{axes->axis0 + core::Angle::from_arcsec(off_axis0_ + e[2]),
+                        axes->axis1 + core::Angle::from_arcsec(off_axis1_ + e[3])};
 }
 
-SiderostatAxes MountSim::base_axes(core::TimePoint t) const {
+SiderostatAxes MountSim::base_axes(core::TimePoint t, bool executed) const {
   if (slew_ && t < slew_->end) {
     const double vmax = options_.max_velocity_deg_per_s, amax = options_.acceleration_deg_per_s2;
     const double el = seconds_between(slew_->start, t);
@@ -317,10 +346,11 @@ SiderostatAxes MountSim::base_axes(core::TimePoint t) const {
     return {axis(slew_->from.axis0, slew_->to.axis0), axis(slew_->from.axis1, slew_->to.axis1)};
   }
   if (tracking_ && target_) {
-    if (auto axes = target_axes(t)) return *axes;
+    if (auto axes = target_axes(t, executed)) return *axes;
   }
-  return {fixed_.axis0 + core::Angle::from_arcsec(off_axis0_),
-          fixed_.axis1 + core::Angle::from_arcsec(off_axis1_)};
+  const double e0 = executed ? offset_error_[2] : 0.0, e1 = executed ? offset_error_[3] : 0.0;
+  return {fixed_.axis0 + core::Angle::from_arcsec(off_axis0_ + e0),
+          fixed_.axis1 + core::Angle::from_arcsec(off_axis1_ + e1)};
 }
 
 double MountSim::servo_envelope_arcsec(core::TimePoint t) const {
@@ -359,8 +389,52 @@ SiderostatAxes MountSim::drift(core::TimePoint t) const {
         2.0 * std::numbers::pi * seconds_between(epoch_, t) / options_.periodic_error_period_s;
     d0 += options_.periodic_error_arcsec * std::sin(ph + pe_phase0_);
     d1 += 0.5 * options_.periodic_error_arcsec * std::sin(ph + pe_phase1_);
+    const auto walk = random_walk_arcsec(t);
+    d0 += walk[0];
+    d1 += walk[1];
   }
-  return {core::Angle::from_arcsec(d0), core::Angle::from_arcsec(d1)};
+  const auto gust = gusts_arcsec(t);
+  return {core::Angle::from_arcsec(d0 + gust[0]), core::Angle::from_arcsec(d1 + gust[1])};
+}
+
+std::array<double, 2> MountSim::random_walk_arcsec(core::TimePoint t) const {
+  const double sigma = options_.random_walk_arcsec_per_sqrt_s;
+  const double el = seconds_between(drift_start_, t);
+  if (!(sigma > 0.0) || !(el > 0.0)) return {0.0, 0.0};
+  // One normal step per second of the track, summed lazily; linear within a second.
+  const auto i = static_cast<std::size_t>(el);
+  const std::uint64_t wseed = seed_from_name("mount.walk", seed_ + track_count_);
+  if (walk_.empty()) walk_.push_back({0.0, 0.0});
+  while (walk_.size() < i + 2) {
+    const auto k = static_cast<std::int64_t>(walk_.size());
+    const auto& last = walk_.back();
+    walk_.push_back({last[0] + sigma * hashed_normal(wseed, 2 * k),
+                     last[1] + sigma * hashed_normal(wseed, 2 * k + 1)});
+  }
+  const double f = el - static_cast<double>(i);
+  return {(1 - f) * walk_[i][0] + f * walk_[i + 1][0], (1 - f) * walk_[i][1] + f * walk_[i + 1][1]};
+}
+
+std::array<double, 2> MountSim::gusts_arcsec(core::TimePoint t) const {
+  if (!std::isfinite(gust_threshold_)) return {0.0, 0.0};
+  // A gust may start in any whole second; those started within the last duration push now.
+  const double now_s = seconds_between(epoch_, t);
+  const double dur = options_.gust_duration_s;
+  const std::uint64_t gseed = seed_from_name("mount.gust", seed_);
+  std::array<double, 2> d{0.0, 0.0};
+  const auto first = static_cast<std::int64_t>(std::floor(now_s - dur));
+  for (auto k = std::max<std::int64_t>(first, 0); k <= static_cast<std::int64_t>(now_s); ++k) {
+    if (hashed_normal(gseed, 3 * k) <= gust_threshold_) continue;
+    const double u = (now_s - static_cast<double>(k)) / dur;
+    if (u < 0.0 || u > 1.0) continue;
+    const double size = options_.gust_amplitude_arcsec *
+                        (1.0 + 0.5 * std::erf(hashed_normal(gseed, 3 * k + 1) / std::sqrt(2.0)));
+    const double dir = std::numbers::pi * std::erf(hashed_normal(gseed, 3 * k + 2));
+    const double profile = std::pow(std::sin(std::numbers::pi * u), 2);
+    d[0] += size * profile * std::cos(dir);
+    d[1] += size * profile * std::sin(dir);
+  }
+  return d;
 }
 
 void MountSim::begin_settle(core::TimePoint at, double amplitude_arcsec) {
@@ -394,6 +468,7 @@ void MountSim::start_slew(
   ++slew_count_;
   begin_settle(s.end, duration > 0.0 ? options_.settle_amplitude_arcsec : 0.0);
   drift_start_ = s.end;
+  new_track();
   Rng rng(seed_from_name("mount.drift", seed_ + slew_count_));
   drift_direction_rad_ = 2.0 * std::numbers::pi * rng.uniform();
 }
@@ -422,7 +497,7 @@ core::Status MountSim::goto_ra_dec_j2000(core::SkyPosition target) {
   const SiderostatAxes from = base_axes(clock_->now());
   target_ = target;
   tracking_ = true;
-  off_ra_ = off_dec_ = off_axis0_ = off_axis1_ = 0.0;
+  clear_offsets();
   fixed_ = from;
   slew_.reset();
   start_slew(from, [this](core::TimePoint t) { return target_axes(t); });
@@ -445,7 +520,7 @@ core::Status MountSim::goto_alt_az(core::Angle altitude, core::Angle azimuth) {
   const SiderostatAxes to = *axes;
   const SiderostatAxes from = base_axes(clock_->now());
   tracking_ = false;
-  off_ra_ = off_dec_ = off_axis0_ = off_axis1_ = 0.0;
+  clear_offsets();
   start_slew(from, [to](core::TimePoint) { return core::Result<SiderostatAxes>(to); });
   fixed_ = to;
   return core::ok();
@@ -470,6 +545,20 @@ core::Status MountSim::offset_add_arcsec(double ra_arcsec, double dec_arcsec, do
   off_dec_ += dec_arcsec;
   off_axis0_ += axis0_arcsec;
   off_axis1_ += axis1_arcsec;
+  const std::array<double, 4> asked{ra_arcsec, dec_arcsec, axis0_arcsec, axis1_arcsec};
+  for (std::size_t i = 0; i < asked.size(); ++i) {
+    if (asked[i] == 0.0) continue;
+    const int dir = asked[i] > 0.0 ? 1 : -1;
+    double moved = asked[i] * (1.0 + offset_scale_[i]);
+    if (offset_direction_[i] != 0 && dir != offset_direction_[i])
+      moved -= dir * std::min(std::abs(moved), options_.offset_backlash_arcsec);
+    offset_direction_[i] = dir;
+    // The axis lands on an encoder step: the error is where it lands minus where it was sent.
+    double landed = asked[i] + offset_error_[i] + (moved - asked[i]);
+    if (options_.encoder_step_arcsec > 0.0)
+      landed = options_.encoder_step_arcsec * std::round(landed / options_.encoder_step_arcsec);
+    offset_error_[i] = landed - asked[i];
+  }
   if (!(slew_ && now < slew_->end)) {
     // A small step: the servo error starts at a fraction of it and settles as after a slew.
     const double amp = std::clamp(0.25 * magnitude, 0.3, options_.settle_amplitude_arcsec);
@@ -479,15 +568,25 @@ core::Status MountSim::offset_add_arcsec(double ra_arcsec, double dec_arcsec, do
   return core::ok();
 }
 
+void MountSim::new_track() {
+  ++track_count_;
+  walk_.clear();
+}
+
+void MountSim::clear_offsets() {
+  off_ra_ = off_dec_ = off_axis0_ = off_axis1_ = 0.0;
+  offset_error_ = {};
+}
+
 core::Status MountSim::offset_reset() {
   if (auto s = check_ready(); !s) return s;
-  off_ra_ = off_dec_ = off_axis0_ = off_axis1_ = 0.0;
+  clear_offsets();
   return core::ok();
 }
 
 void MountSim::freeze(core::TimePoint t) {
   fixed_ = base_axes(t);
-  off_ra_ = off_dec_ = off_axis0_ = off_axis1_ = 0.0;
+  clear_offsets();
   const bool was_slewing = slew_ && t < slew_->end;
   slew_.reset();
   tracking_ = false;
@@ -510,10 +609,11 @@ core::Status MountSim::set_tracking(bool on) {
   if (!icrs) return tl::unexpected(icrs.error());
   fixed_ = base_axes(now);
   target_ = *icrs;
-  off_ra_ = off_dec_ = off_axis0_ = off_axis1_ = 0.0;
+  clear_offsets();
   slew_.reset();
   tracking_ = true;
   drift_start_ = now;
+  new_track();
   return core::ok();
 }
 
@@ -526,7 +626,7 @@ core::Status MountSim::park() {
   const SiderostatAxes to = *axes;
   const SiderostatAxes from = base_axes(clock_->now());
   tracking_ = false;
-  off_ra_ = off_dec_ = off_axis0_ = off_axis1_ = 0.0;
+  clear_offsets();
   start_slew(from, [to](core::TimePoint) { return core::Result<SiderostatAxes>(to); });
   fixed_ = to;
   return core::ok();
@@ -538,7 +638,7 @@ core::Status MountSim::find_home() {
                           core::Angle::from_deg(options_.home_axis1_deg)};
   const SiderostatAxes from = base_axes(clock_->now());
   tracking_ = false;
-  off_ra_ = off_dec_ = off_axis0_ = off_axis1_ = 0.0;
+  clear_offsets();
   start_slew(from, [to](core::TimePoint) { return core::Result<SiderostatAxes>(to); });
   fixed_ = to;
   return core::ok();
@@ -593,7 +693,7 @@ optics::Vector3 MountSim::reported_direction(core::TimePoint t) const {
 }
 
 SiderostatAxes MountSim::true_motor_axes(core::TimePoint t) const {
-  SiderostatAxes base = base_axes(t);
+  SiderostatAxes base = base_axes(t, true);
   if (correction_) base = correction_(base);
   const SiderostatAxes servo = servo_error(t), d = drift(t);
   // Drift is a sky displacement: an axis0 turn moves the beam by cos(axis1) of it.

@@ -21,9 +21,11 @@
 // Not thread-safe: drive it from the clock's thread. No exceptions.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <optional>
+#include <vector>
 
 #include "core/angle.hpp"
 #include "core/clock.hpp"
@@ -72,6 +74,22 @@ struct MountOptions {
   // Wind jitter rms, arcsec, and correlation time, s. Defaults 0.3", 0.5 s.
   double wind_jitter_rms_arcsec = 0.3;
   double wind_correlation_time_s = 0.5;
+  // Random walk of the true pointing on top of the drift above, arcsec per sqrt(s) on each axis,
+  // restarting at each slew. Default 0; lco 0.03 (a 15-minute track wanders ~0.9").
+  double random_walk_arcsec_per_sqrt_s = 0.0;
+  // Wind gusts: bursts that push the beam by gust_amplitude_arcsec (each 0.5-1.5x of it, in a
+  // random direction) over gust_duration_s (a sin^2 profile), starting gust_rate_per_hour on
+  // average (Poisson). Default rate 0; lco 20 per hour, 1.5", 3 s.
+  double gust_rate_per_hour = 0.0;
+  double gust_amplitude_arcsec = 1.5;
+  double gust_duration_s = 3.0;
+  // Offset execution: each coordinate of an offset moves (1 + e) times what was asked, e drawn
+  // per mount and coordinate in +-offset_scale_error_max; it loses offset_backlash_arcsec when
+  // its direction reverses; it lands on a multiple of encoder_step_arcsec. The status reports the
+  // offsets asked for. Defaults 0; lco 0.005, 0.3", 0.02".
+  double offset_scale_error_max = 0.0;
+  double offset_backlash_arcsec = 0.0;
+  double encoder_step_arcsec = 0.0;
   // Home and park positions, geometric axis angles, deg: home at the zenith (0, 0); park as
   // PWI4 at LVM, alt 30 az 180 (axes computed from it).
   double home_axis0_deg = 0.0;
@@ -180,8 +198,14 @@ class MountSim {
     optics::SiderostatAxes from, to;
   };
   core::Status check_ready() const;
-  core::Result<optics::SiderostatAxes> target_axes(core::TimePoint t) const;
-  optics::SiderostatAxes base_axes(core::TimePoint t) const;  // no servo error, ideal
+  // With `executed`, the offsets as the axes really carried them out (the hidden errors).
+  core::Result<optics::SiderostatAxes> target_axes(core::TimePoint t, bool executed = false) const;
+  // No servo error, ideal mirrors.
+  optics::SiderostatAxes base_axes(core::TimePoint t, bool executed = false) const;
+  std::array<double, 2> random_walk_arcsec(core::TimePoint t) const;
+  std::array<double, 2> gusts_arcsec(core::TimePoint t) const;
+  void clear_offsets();
+  void new_track();  // a new drift and random walk start at drift_start_
   optics::SiderostatAxes servo_error(core::TimePoint t) const;
   double servo_envelope_arcsec(core::TimePoint t) const;
   optics::SiderostatAxes drift(core::TimePoint t) const;
@@ -217,6 +241,14 @@ class MountSim {
   double drift_direction_rad_ = 0.0;
   double drift_rate_arcsec_per_s_ = 0.0;
   double pe_phase0_ = 0.0, pe_phase1_ = 0.0;
+  // Offset execution (hidden): per-coordinate scale errors (ra, dec, axis0, axis1), the error
+  // accumulated since the offsets were last cleared, the last direction of each coordinate.
+  std::array<double, 4> offset_scale_{}, offset_error_{};
+  std::array<int, 4> offset_direction_{};
+  // Random walk of the current track: cumulative sums per second, extended on demand.
+  mutable std::vector<std::array<double, 2>> walk_;
+  std::uint64_t track_count_ = 0;
+  double gust_threshold_ = 0.0;  // N(0,1) value above which a second starts a gust
   std::uint64_t slew_count_ = 0;
   core::TimePoint epoch_{};
 };

@@ -26,25 +26,39 @@ constexpr double kUnknown = -999.0;  // lvmcam's value for a keyword it has no d
 // point along the chip's +y axis, both converted to ICRS (so precession and refraction are in);
 // the chip's CD from points along both of its axes, so the differential refraction within the
 // chip is the same as between the chip and the IFU (a 0.5 deg lever: ~1" at 45 deg altitude).
+// Full-frame pixels as angles from the beam: the optical axis sits at the full frame's centre,
+// `scale` times the nominal rad per px, with a cubic radial distortion r (1 + k r^2) (r in px).
+// The chip is drawn in TAN through the map's linearisation at its centre (below: three points),
+// which leaves under 0.1 px of the cubic's curvature within a chip for 1 px at the far corner.
+struct PlaneModel {
+  double scale = 1.0;
+  double k = 0.0;
+};
+
+Eigen::Vector2d plane_angles(double x_ff, double z_ff, const CameraModel& model,
+                             const PlaneModel& plane) {
+  const optics::FullFrame ff;
+  const double rad_per_px = plane.scale * model.pixel_size_um * 1e-3 / model.focal_length_mm;
+  const double dx = x_ff - ff.centre_x, dz = z_ff - ff.centre_z;
+  const double f = 1.0 + plane.k * (dx * dx + dz * dz);
+  return {dx * f * rad_per_px, dz * f * rad_per_px};
+}
+
 core::Result<Pointing> camera_pointing(const Vector3& beam, const Matrix2& sky_to_plane,
                                        std::optional<double> kmirror_deg,
                                        const optics::CameraPlacement& placement,
-                                       const CameraModel& model,
+                                       const CameraModel& model, const PlaneModel& plane_model,
                                        const core::ObservationContext& ctx, core::Angle latitude) {
   const Matrix2 m =
       kmirror_deg ? Matrix2(optics::kmirror_map(core::Angle::from_deg(*kmirror_deg)) * sky_to_plane)
                   : sky_to_plane;
   const Matrix2 inv = m.inverse();
-  const double rad_per_px = model.pixel_size_um * 1e-3 / model.focal_length_mm;
-  const optics::FullFrame ff;
   const double cx = 0.5 * (model.width_px + 1), cy = 0.5 * (model.height_px + 1);
   const auto centre_ff = optics::camera_to_full_frame(placement, cx, cy);
   constexpr double kStepPx = 100.0;  // to the points along the chip's axes
   const auto up_ff = optics::camera_to_full_frame(placement, cx, cy + kStepPx);
   auto sky_of = [&](double x_ff, double z_ff) -> core::Result<core::SkyPosition> {
-    const Eigen::Vector2d plane((x_ff - ff.centre_x) * rad_per_px,
-                                (z_ff - ff.centre_z) * rad_per_px);
-    const Eigen::Vector2d en = inv * plane;
+    const Eigen::Vector2d en = inv * plane_angles(x_ff, z_ff, model, plane_model);
     const optics::SkyBasis basis = optics::sky_basis(beam, latitude);
     const Vector3 d = (beam.normalized() + en.x() * basis.east + en.y() * basis.north).normalized();
     const optics::AltAz aa = optics::altaz_from_direction(d);
@@ -77,6 +91,50 @@ core::Result<core::ObservationContext> context_at(core::TimePoint t, const core:
   return core::ObservationContext::make(*time, site, c);
 }
 
+// lvmtan's field map: the nominal siderostat at the commanded target's observed place, through
+// the mount's own refraction model (it knows neither the misalignment nor the offsets).
+core::Result<Matrix2> nominal_field_map(const MountSim& mount, const core::Site& site,
+                                        core::TimePoint t, const core::SkyPosition& target) {
+  auto ctx = context_at(t, site, mount.options().conditions);
+  if (!ctx) return tl::unexpected(ctx.error());
+  auto place = ctx->icrs_to_observed(core::IcrsStar{target.ra, target.dec});
+  if (!place) return tl::unexpected(place.error());
+  const optics::Siderostat nominal(mount.options().geometry);
+  return nominal.sky_to_focal_plane(optics::direction_from_altaz(place->az, place->alt),
+                                    site.latitude);
+}
+
+// The farthest chip corner from the IFU centre, full-frame px (the distortion's reference).
+double far_corner_px(const std::map<std::string, optics::CameraPlacement, std::less<>>& placements,
+                     const CameraModel& model) {
+  const optics::FullFrame ff;
+  double far = 0.0;
+  for (const auto& [name, p] : placements)
+    for (double x : {0.5, model.width_px + 0.5})
+      for (double y : {0.5, model.height_px + 0.5}) {
+        const auto c = optics::camera_to_full_frame(p, x, y);
+        far = std::max(far, std::hypot(c[0] - ff.centre_x, c[1] - ff.centre_z));
+      }
+  return far;
+}
+
+// A camera's placement as built at an altitude and bench temperature.
+optics::CameraPlacement built_placement(const optics::CameraPlacement& believed,
+                                        const BuiltFocalPlane& built,
+                                        const FocalPlaneErrorOptions& options, double altitude_deg,
+                                        double temperature_degc, double arcsec_per_px) {
+  optics::CameraPlacement p = believed;
+  if (auto it = built.cameras.find(believed.camera); it != built.cameras.end()) {
+    p.rotation_deg += it->second.rotation_deg;
+    p.shift_x_px += it->second.shift_x_px;
+    p.shift_z_px += it->second.shift_z_px;
+  }
+  const auto [fx, fz] = built.flexure_px(options, altitude_deg, temperature_degc, arcsec_per_px);
+  p.shift_x_px += fx;
+  p.shift_z_px += fz;
+  return p;
+}
+
 }  // namespace
 
 core::Status SimulatedObservatoryOptions::validate() const {
@@ -87,6 +145,7 @@ core::Status SimulatedObservatoryOptions::validate() const {
   if (auto s = atmosphere.validate(); !s) return s;
   if (auto s = weather.validate(); !s) return s;
   if (auto s = camera.validate(); !s) return s;
+  if (auto s = focal_plane.validate(); !s) return s;
   if (!(extinction_mag_per_airmass >= 0.0 && extinction_mag_per_airmass < 5.0))
     return core::fail(core::ErrorCode::kInvalidArgument,
                       fmt::format("observatory.extinction_mag_per_airmass is {}, must be in [0, 5)",
@@ -141,9 +200,14 @@ core::Result<std::unique_ptr<SimulatedObservatory>> SimulatedObservatory::create
     tel->focuser = std::make_unique<FocuserSim>(std::move(*focuser));
     if (tc.has_kmirror) {
       const MountSim* m = tel->mount.get();
-      auto km = KMirrorSim::create(options.kmirror, clock, seed("kmirror"), [m](core::TimePoint t) {
+      FieldMapProvider field = [m](core::TimePoint t, const core::SkyPosition&) {
         return TruthAccess::mount_true_sky_to_focal_plane(*m, t);
-      });
+      };
+      if (!options.kmirror.derotate_true_field)
+        field = [m, site = config.site](core::TimePoint t, const core::SkyPosition& target) {
+          return nominal_field_map(*m, site, t, target);
+        };
+      auto km = KMirrorSim::create(options.kmirror, clock, seed("kmirror"), std::move(field));
       if (!km) return tl::unexpected(km.error());
       tel->kmirror = std::move(*km);
     }
@@ -166,6 +230,9 @@ core::Result<std::unique_ptr<SimulatedObservatory>> SimulatedObservatory::create
       if (!camera) return tl::unexpected(camera.error());
       tel->cameras.emplace(cam, std::move(*camera));
     }
+    tel->built = draw_focal_plane(options.focal_plane, seed("focal_plane"), tc.cameras,
+                                  far_corner_px(tel->placements, options.camera.model),
+                                  options.camera.model.plate_scale_arcsec_per_px());
     obs->telescopes_.emplace(name, std::move(tel));
   }
   return obs;
@@ -262,8 +329,13 @@ core::Result<CameraScene> SimulatedObservatory::scene(TelescopeSim& tel, const s
   if (!j_true) return tl::unexpected(j_true.error());
   std::optional<double> km_true;
   if (tel.kmirror) km_true = TruthAccess::kmirror_true_deg(*tel.kmirror, t);
+  const double beam_alt_deg = optics::altaz_from_direction(beam).altitude.deg();
+  const optics::CameraPlacement built =
+      built_placement(placement->second, tel.built, options_.focal_plane, beam_alt_deg,
+                      w.bench_temperature_degc, model.plate_scale_arcsec_per_px());
+  const PlaneModel true_plane{tel.built.scale_factor, tel.built.distortion_k};
   auto true_pointing =
-      camera_pointing(beam, *j_true, km_true, placement->second, model, *true_ctx, latitude);
+      camera_pointing(beam, *j_true, km_true, built, model, true_plane, *true_ctx, latitude);
   if (!true_pointing) return tl::unexpected(true_pointing.error());
   s.true_pointing = *true_pointing;
 
@@ -275,14 +347,13 @@ core::Result<CameraScene> SimulatedObservatory::scene(TelescopeSim& tel, const s
   if (auto j_rep = ideal.sky_to_focal_plane(rep_beam, latitude)) {
     std::optional<double> km_rep;
     if (tel.kmirror) km_rep = tel.kmirror->position_deg();
-    if (auto rp =
-            camera_pointing(rep_beam, *j_rep, km_rep, placement->second, model, *rep_ctx, latitude))
+    if (auto rp = camera_pointing(rep_beam, *j_rep, km_rep, placement->second, model, PlaneModel{},
+                                  *rep_ctx, latitude))
       s.reported_pointing = *rp;
   }
 
-  const double alt_deg = optics::altaz_from_direction(beam).altitude.deg();
   const double airmass =
-      alt_deg > 1.0 ? core::airmass_pickering2002(core::Angle::from_deg(alt_deg)) : 40.0;
+      beam_alt_deg > 1.0 ? core::airmass_pickering2002(core::Angle::from_deg(beam_alt_deg)) : 40.0;
   s.seeing_fwhm_arcsec = a.seeing_fwhm_arcsec * std::pow(airmass, options_.seeing_airmass_exponent);
   s.transparency =
       a.transparency * std::pow(10.0, -0.4 * options_.extinction_mag_per_airmass * airmass);
@@ -294,6 +365,54 @@ core::Result<CameraScene> SimulatedObservatory::scene(TelescopeSim& tel, const s
   if (!cards) return tl::unexpected(cards.error());
   s.telescope_cards = std::move(*cards);
   return s;
+}
+
+core::Result<Vector3> SimulatedObservatory::true_ifu_direction(const TelescopeSim& tel,
+                                                               core::TimePoint t) {
+  const Vector3 beam = TruthAccess::mount_true_direction(*tel.mount, t).normalized();
+  if (tel.built.ifu_x_px == 0.0 && tel.built.ifu_z_px == 0.0) return beam;
+  auto j = TruthAccess::mount_true_sky_to_focal_plane(*tel.mount, t);
+  if (!j) return tl::unexpected(j.error());
+  Matrix2 m = *j;
+  if (tel.kmirror)
+    m = optics::kmirror_map(core::Angle::from_deg(TruthAccess::kmirror_true_deg(*tel.kmirror, t))) *
+        m;
+  const optics::FullFrame ff;
+  const PlaneModel plane{tel.built.scale_factor, tel.built.distortion_k};
+  const Eigen::Vector2d en =
+      m.inverse() * plane_angles(ff.centre_x + tel.built.ifu_x_px, ff.centre_z + tel.built.ifu_z_px,
+                                 options_.camera.model, plane);
+  const optics::SkyBasis basis = optics::sky_basis(beam, config_.site.latitude);
+  return Vector3((beam + en.x() * basis.east + en.y() * basis.north).normalized());
+}
+
+core::Result<SimulatedObservatoryOptions> world_preset(std::string_view name) {
+  SimulatedObservatoryOptions o;
+  if (name == "ideal") return o;
+  if (name != "lco")
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      fmt::format("unknown world '{}' (known: {})", name, world_names()));
+  // Each value and its source: docs/simulation.md.
+  o.world = "lco";
+  o.focal_plane.camera_offset_max_arcsec = 30.0;
+  o.focal_plane.camera_rotation_max_deg = 0.1;
+  o.focal_plane.ifu_offset_max_arcsec = 3.0;
+  o.focal_plane.plate_scale_error_max = 0.003;
+  o.focal_plane.distortion_corner_px = 1.0;
+  o.focal_plane.flexure_arcsec_per_sin_alt = 2.0;
+  o.focal_plane.flexure_arcsec_per_degc = 0.15;
+  o.kmirror.derotate_true_field = false;
+  o.kmirror.gear_ratio_error_sigma = 1e-4;
+  o.mount.random_walk_arcsec_per_sqrt_s = 0.03;
+  o.mount.gust_rate_per_hour = 20.0;
+  o.mount.gust_amplitude_arcsec = 1.5;
+  o.mount.gust_duration_s = 3.0;
+  o.mount.offset_scale_error_max = 0.005;
+  o.mount.offset_backlash_arcsec = 0.3;
+  o.mount.encoder_step_arcsec = 0.02;
+  o.atmosphere.seeing_fast_log_sigma = 0.12;
+  o.atmosphere.cloud_fraction = 0.1;
+  return o;
 }
 
 }  // namespace lvmagp::sim

@@ -33,10 +33,13 @@
 #include "sim/kmirror_sim.hpp"
 #include "sim/mount_sim.hpp"
 #include "sim/weather.hpp"
+#include "sim/world.hpp"
 
 namespace lvmagp::sim {
 
 struct SimulatedObservatoryOptions {
+  // The preset these options started from (world_preset), reported as the demo's `world`.
+  std::string world = "ideal";
   // One seed for everything. Default 1.
   std::uint64_t seed = 1;
   MountOptions mount;
@@ -53,9 +56,15 @@ struct SimulatedObservatoryOptions {
   double seeing_airmass_exponent = 0.6;
   // Sky surface brightness, mag/arcsec^2. Default 21.
   double sky_mag_per_arcsec2 = 21.0;
+  // The focal plane as built against the believed one (sim/world.hpp). Default: none.
+  FocalPlaneErrorOptions focal_plane;
 
   core::Status validate() const;
 };
+
+// The options of a named world (sim/world.hpp): "ideal" (the defaults above) or "lco". Unknown
+// names: kInvalidArgument listing the known ones.
+core::Result<SimulatedObservatoryOptions> world_preset(std::string_view name);
 
 struct TelescopeSim {
   std::string name;
@@ -65,7 +74,10 @@ struct TelescopeSim {
   std::unique_ptr<KMirrorSim> kmirror;               // null without a K-mirror
   std::unique_ptr<FiberSelectorSim> fiber_selector;  // null without a fiber selector
   std::map<std::string, std::unique_ptr<CameraSim>, std::less<>> cameras;
-  std::map<std::string, optics::CameraPlacement, std::less<>> placements;
+  std::map<std::string, optics::CameraPlacement, std::less<>> placements;  // as believed
+  // The focal plane as built (hidden: the cameras' true placements, the IFU's true centre, the
+  // true scale, distortion and flexure); read by the scene and sim/truth.hpp only.
+  BuiltFocalPlane built;
 };
 
 class SimulatedObservatory {
@@ -99,6 +111,8 @@ class SimulatedObservatory {
                        const SimulatedObservatoryOptions& options, core::Clock& clock,
                        Atmosphere atmosphere, Weather weather);
   core::Result<CameraScene> scene(TelescopeSim& tel, const std::string& camera, core::TimePoint t);
+  // The direction (local horizontal frame) of the sky on the IFU's true centre at t.
+  core::Result<optics::Vector3> true_ifu_direction(const TelescopeSim& tel, core::TimePoint t);
 
   core::ObservatoryConfig config_;
   SimulatedObservatoryOptions options_;

@@ -62,7 +62,8 @@ double TruthAccess::focuser_true_best_focus_dt(const FocuserSim& focuser, double
 }
 
 double TruthAccess::kmirror_true_deg(const KMirrorSim& kmirror, core::TimePoint t) {
-  return kmirror.true_at(t) + kmirror.zero_error_deg_;
+  const double home = kmirror.options_.home_deg;
+  return home + (kmirror.true_at(t) - home) * (1.0 + kmirror.gear_error_) + kmirror.zero_error_deg_;
 }
 
 const detail::CameraFrameTruth* TruthAccess::camera_frame(const CameraSim& camera,
@@ -117,7 +118,9 @@ core::Result<core::SkyPosition> TruthAccess::sky_pointing(SimulatedObservatory& 
   auto tel = observatory.telescope(telescope);
   if (!tel) return tl::unexpected(tel.error());
   const MountSim& mount = *(*tel)->mount;
-  return icrs_of(mount, mount.true_direction(t), t, observatory.weather_at(t).conditions());
+  auto ifu = observatory.true_ifu_direction(**tel, t);
+  if (!ifu) return tl::unexpected(ifu.error());
+  return icrs_of(mount, *ifu, t, observatory.weather_at(t).conditions());
 }
 
 core::Result<double> TruthAccess::defocus_dt(SimulatedObservatory& observatory,

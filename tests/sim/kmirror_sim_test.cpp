@@ -23,7 +23,7 @@ constexpr double kRateDegPerS = 0.005;  // field rotation of the synthetic optic
 // theta after a rotation by phi is the reflection at theta - phi / 2, so the K-mirror must turn
 // at omega / 2 to hold the field.
 FieldMapProvider rotating_field(core::TimePoint t0) {
-  return [t0](core::TimePoint t) -> core::Result<Matrix2> {
+  return [t0](core::TimePoint t, const core::SkyPosition&) -> core::Result<Matrix2> {
     const double phi = kRateDegPerS * seconds_between(t0, t) * std::numbers::pi / 180.0;
     Matrix2 r;
     r << std::cos(phi), -std::sin(phi), std::sin(phi), std::cos(phi);
@@ -34,7 +34,7 @@ FieldMapProvider rotating_field(core::TimePoint t0) {
 }
 
 double field_pa_deg(const KMirrorSim& km, const FieldMapProvider& map, core::TimePoint t) {
-  const Matrix2 j = *map(t);
+  const Matrix2 j = *map(t, core::SkyPosition{});
   return optics::orientation_of(
              optics::kmirror_map(Angle::from_deg(TruthAccess::kmirror_true_deg(km, t))) * j)
       .pa.deg();
