@@ -39,8 +39,7 @@ core::Result<std::array<double, 2>> reference_pixel_for(
     }
     return it->second;
   }
-  const optics::FullFrame ff;
-  return std::array<double, 2>{ff.centre_x, ff.centre_z};
+  return impl.telescope.ifu_pixel;
 }
 
 core::Status fill_mount_offset(const UnitImpl& impl, OffsetAxes axes, core::TimePoint now,

@@ -250,8 +250,7 @@ core::Status TelescopeUnit::set_pixel(double x_px, double z_px) {
 }
 
 core::Status TelescopeUnit::reset_pixel() {
-  const optics::FullFrame ff;
-  impl_->pending_pixel = std::array<double, 2>{ff.centre_x, ff.centre_z};
+  impl_->pending_pixel = impl_->telescope.ifu_pixel;
   return core::ok();
 }
 

@@ -5,12 +5,13 @@
 // injected clock), a plate solver and the camera placements on the full frame (optics). It runs
 // the field acquisition (acquire) and the guide loop (guide, modes paper and full); autofocus is
 // agp2's and lives in agp/autofocus.hpp (it uses the public helpers below: begin_sequence,
-// expose_all, run_cancellable, stop_requested). Pixels are FITS full-frame pixels (IFU centre
-// (2501, 1001)); sky offsets on-sky arcsec (ra towards east = dRA cos Dec); PA east of north of
-// the full-frame +y axis, deg. The unit never reads the simulator's truth: only frames, device
-// status and replies. Threads: every member runs on the executor's thread (one sequence at a
-// time; a second one fails kBusy). Failures: core::Result; stop() ends a running sequence at its
-// next await with kCancelled (stop(soft) ends the guide loop after the current iteration).
+// expose_all, run_cancellable, stop_requested). Pixels are FITS full-frame pixels (IFU centre at
+// the config's ifu_pixel, design (2501, 1001)); sky offsets on-sky arcsec (ra towards east = dRA
+// cos Dec); PA east of north of the full-frame +y axis, deg. The unit never reads the simulator's
+// truth: only frames, device status and replies. Threads: every member runs on the executor's
+// thread (one sequence at a time; a second one fails kBusy). Failures: core::Result; stop() ends a
+// running sequence at its next await with kCancelled (stop(soft) ends the guide loop after the
+// current iteration).
 #pragma once
 
 #include <array>

@@ -9,6 +9,7 @@
 // exceptions are caught at the parse. Values only, no global state; safe to share between threads.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <map>
 #include <memory>
@@ -241,6 +242,10 @@ struct TelescopeConfig {
   // The fiber selector's wheel; read (and validated) on every telescope, used only with
   // has_fiber_selector. Default: the LVM wheel.
   FiberSelectorConfig fiber_selector;
+  // Where the IFU's central fibre is on the full frame, FITS px (x, z): where acquisition and
+  // guiding put the target. Default (2501, 1001), the design centre (lvmgort (2500, 1000)); an
+  // IFU registration (`lvmagp calibrate-ifu`) measures it. Inside the 5000 x 2000 frame.
+  std::array<double, 2> ifu_pixel{2501.0, 1001.0};
 
   Status validate(std::string_view path) const;
   bool operator==(const TelescopeConfig&) const = default;

@@ -153,6 +153,10 @@ Status TelescopeConfig::validate(std::string_view path) const {
           fmt::format("{}[{}] = '{}' is listed twice", join_path(path, "cameras"), i, cameras[i]));
     }
   }
+  if (!(ifu_pixel[0] >= 0.5 && ifu_pixel[0] <= 5000.5 && ifu_pixel[1] >= 0.5 &&
+        ifu_pixel[1] <= 2000.5))
+    return invalid(fmt::format("{} = [{}, {}] must be inside the 5000 x 2000 full frame",
+                               join_path(path, "ifu_pixel"), ifu_pixel[0], ifu_pixel[1]));
   if (Status st = focuser.validate(join_path(path, "focuser")); !st) return st;
   return fiber_selector.validate(join_path(path, "fiber_selector"));
 }
@@ -281,7 +285,14 @@ Status decode(const ConfigNode& node, TelescopeConfig& out) {
       .read("has_fiber_selector", out.has_fiber_selector)
       .read("cameras", out.cameras)
       .read("focuser", out.focuser)
-      .read("fiber_selector", out.fiber_selector);
+      .read("fiber_selector", out.fiber_selector)
+      .read_with("ifu_pixel", [&out](const ConfigNode& n) -> Status {
+        std::vector<double> v;
+        if (Status s = decode(n, v); !s) return s;
+        if (v.size() != 2) return tl::unexpected(n.error("must be a list [x, z] of two numbers"));
+        out.ifu_pixel = {v[0], v[1]};
+        return ok();
+      });
   return r.finish();
 }
 
@@ -368,6 +379,7 @@ std::string to_yaml(const ObservatoryConfig& config) {
       cameras += (i ? ", " : "") + quoted(t.cameras[i]);
     }
     line(4, "cameras", cameras + "]");
+    line(4, "ifu_pixel", "[" + number(t.ifu_pixel[0]) + ", " + number(t.ifu_pixel[1]) + "]");
     line(4, "focuser", "");
     line(6, "travel_min_dt", number(t.focuser.travel_min_dt));
     line(6, "travel_max_dt", number(t.focuser.travel_max_dt));

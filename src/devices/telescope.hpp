@@ -14,6 +14,7 @@
 #include "devices/focuser.hpp"
 #include "devices/kmirror.hpp"
 #include "devices/mount.hpp"
+#include "devices/spectrograph.hpp"
 
 namespace lvmagp::devices {
 
@@ -24,6 +25,7 @@ struct TelescopeDevices {
   std::shared_ptr<KMirror> kmirror;               // null without one
   std::shared_ptr<FiberSelector> fiber_selector;  // null without one
   std::vector<std::shared_ptr<Camera>> cameras;
+  std::shared_ptr<Spectrograph> spectrograph;  // the IFU's fibre counts; null without one
 };
 
 }  // namespace lvmagp::devices

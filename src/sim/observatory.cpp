@@ -8,7 +8,9 @@
 #include <fmt/format.h>
 
 #include "astrometry/fit_tan.hpp"
+#include "optics/ifu.hpp"
 #include "optics/kmirror.hpp"
+#include "sim/rng.hpp"
 #include "sim/truth.hpp"
 
 namespace lvmagp::sim {
@@ -154,6 +156,14 @@ core::Status SimulatedObservatoryOptions::validate() const {
     return core::fail(core::ErrorCode::kInvalidArgument,
                       fmt::format("observatory.seeing_airmass_exponent is {}, must be in [0, 2]",
                                   seeing_airmass_exponent));
+  if (!(fibre_throughput > 0.0 && fibre_throughput <= 10.0))
+    return core::fail(
+        core::ErrorCode::kInvalidArgument,
+        fmt::format("observatory.fibre_throughput is {}, must be in (0, 10]", fibre_throughput));
+  if (!(fibre_read_noise_e >= 0.0 && fibre_read_noise_e < 1e4))
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      fmt::format("observatory.fibre_read_noise_e is {}, must be in [0, 1e4)",
+                                  fibre_read_noise_e));
   if (!std::isfinite(sky_mag_per_arcsec2))
     return core::fail(core::ErrorCode::kInvalidArgument,
                       "observatory.sky_mag_per_arcsec2 must be finite");
@@ -184,6 +194,7 @@ core::Result<std::unique_ptr<SimulatedObservatory>> SimulatedObservatory::create
   std::unique_ptr<SimulatedObservatory> obs(new SimulatedObservatory(
       config, options, clock, std::move(*atmosphere), std::move(*weather)));
   SimulatedObservatory* self = obs.get();
+  obs->catalog_ = catalog;
 
   for (const auto& [name, tc] : config.telescopes) {
     auto seed = [&](const char* device) {
@@ -384,6 +395,123 @@ core::Result<Vector3> SimulatedObservatory::true_ifu_direction(const TelescopeSi
                                  options_.camera.model, plane);
   const optics::SkyBasis basis = optics::sky_basis(beam, config_.site.latitude);
   return Vector3((beam + en.x() * basis.east + en.y() * basis.north).normalized());
+}
+
+namespace {
+// The fraction of a Moffat star image (FWHM and beta, px) centred rho px from a fibre's centre
+// that falls on its core of radius r px: a polar grid over the core.
+double moffat_disc_fraction(double rho, double radius, double fwhm, double beta) {
+  const double alpha = fwhm / (2.0 * std::sqrt(std::pow(2.0, 1.0 / beta) - 1.0));
+  if (rho > radius + 40.0 * alpha) return 0.0;
+  constexpr int kRings = 48, kSpokes = 96;
+  const double norm = (beta - 1.0) / (std::numbers::pi * alpha * alpha);
+  double sum = 0.0;
+  for (int i = 0; i < kRings; ++i) {
+    const double r = (i + 0.5) * radius / kRings;
+    for (int j = 0; j < kSpokes; ++j) {
+      const double a = (j + 0.5) * 2.0 * std::numbers::pi / kSpokes;
+      const double dx = r * std::cos(a) - rho, dy = r * std::sin(a);
+      sum += r * std::pow(1.0 + (dx * dx + dy * dy) / (alpha * alpha), -beta);
+    }
+  }
+  return norm * sum * (radius / kRings) * (2.0 * std::numbers::pi / kSpokes);
+}
+}  // namespace
+
+core::Result<std::vector<std::pair<std::string, std::array<double, 2>>>>
+SimulatedObservatory::fibre_exposure(std::string_view telescope, core::TimePoint start,
+                                     double exptime_s, std::uint64_t exposure) {
+  if (!(exptime_s > 0.0 && exptime_s <= 3600.0))
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      fmt::format("fibre exposure time {} s must be in (0, 3600]", exptime_s));
+  auto tp = this->telescope(telescope);
+  if (!tp) return tl::unexpected(tp.error());
+  TelescopeSim& tel = **tp;
+  const CameraModel& model = options_.camera.model;
+  const optics::IfuLayout layout = optics::lvm_ifu_layout(2);
+  const optics::FullFrame ff;
+  const double ifu_x = ff.centre_x + tel.built.ifu_x_px, ifu_z = ff.centre_z + tel.built.ifu_z_px;
+  const double rad_per_px =
+      tel.built.scale_factor * model.pixel_size_um * 1e-3 / model.focal_length_mm;
+  std::vector<double> counts(layout.fibres.size(), 0.0);
+  const int samples = std::max(2, static_cast<int>(std::ceil(exptime_s / 0.5)) + 1);
+  std::vector<astrometry::CatalogStar> stars;
+  for (int k = 0; k < samples; ++k) {
+    const core::TimePoint t =
+        start + std::chrono::duration_cast<core::Duration>(
+                    std::chrono::duration<double>(exptime_s * k / (samples - 1)));
+    auto ctx = context_at(t, config_.site, weather_.at(t).conditions());
+    if (!ctx) return tl::unexpected(ctx.error());
+    auto ifu = true_ifu_direction(tel, t);
+    if (!ifu) return tl::unexpected(ifu.error());
+    const Vector3 beam = TruthAccess::mount_true_direction(*tel.mount, t).normalized();
+    auto j = TruthAccess::mount_true_sky_to_focal_plane(*tel.mount, t);
+    if (!j) return tl::unexpected(j.error());
+    Matrix2 m = *j;
+    if (tel.kmirror)
+      m = optics::kmirror_map(
+              core::Angle::from_deg(TruthAccess::kmirror_true_deg(*tel.kmirror, t))) *
+          m;
+    if (k == 0) {
+      const optics::AltAz aa = optics::altaz_from_direction(*ifu);
+      auto centre = ctx->observed_to_icrs(core::AzAlt{aa.azimuth, aa.altitude});
+      if (!centre) return tl::unexpected(centre.error());
+      auto cone =
+          catalog_->cone({centre->ra.deg(), centre->dec.deg(), 0.05, options_.camera.mag_limit});
+      if (!cone) return tl::unexpected(cone.error());
+      stars = std::move(*cone);
+    }
+    const AtmosphereState a = atmosphere_.at(t);
+    const double alt = optics::altaz_from_direction(beam).altitude.deg();
+    const double airmass = alt > 1.0 ? core::airmass_pickering2002(core::Angle::from_deg(alt)) : 40;
+    const double fwhm_px = a.seeing_fwhm_arcsec *
+                           std::pow(airmass, options_.seeing_airmass_exponent) /
+                           model.plate_scale_arcsec_per_px();
+    const double transparency =
+        a.transparency * std::pow(10.0, -0.4 * options_.extinction_mag_per_airmass * airmass);
+    const optics::SkyBasis basis = optics::sky_basis(beam, config_.site.latitude);
+    const double weight = (k == 0 || k == samples - 1 ? 0.5 : 1.0) * exptime_s / (samples - 1);
+    const double years = ctx->utc().julian_epoch() - astrometry::kCatalogEpochYr;
+    for (const auto& star : stars) {
+      const core::SkyPosition sky = astrometry::apply_proper_motion(star, years);
+      auto place = ctx->icrs_to_observed(core::IcrsStar{sky.ra, sky.dec});
+      if (!place) continue;
+      const Vector3 d = optics::direction_from_altaz(place->az, place->alt);
+      const double w = d.dot(beam);
+      if (!(w > 0.0)) continue;
+      const Eigen::Vector2d plane =
+          m * Eigen::Vector2d(d.dot(basis.east) / w, d.dot(basis.north) / w);
+      // Invert the cubic distortion (two fixed-point steps: k r^2 is below 1e-3).
+      double dx = plane.x() / rad_per_px, dz = plane.y() / rad_per_px;
+      for (int it = 0; it < 2; ++it) {
+        const double f = 1.0 + tel.built.distortion_k * (dx * dx + dz * dz);
+        dx = plane.x() / rad_per_px / f;
+        dz = plane.y() / rad_per_px / f;
+      }
+      const double x = ff.centre_x + dx, z = ff.centre_z + dz;
+      const double flux = model.star_e_per_s(star.mag) * options_.fibre_throughput * transparency;
+      for (std::size_t i = 0; i < layout.fibres.size(); ++i) {
+        const double rho =
+            std::hypot(x - (ifu_x + layout.fibres[i].dx_px), z - (ifu_z + layout.fibres[i].dz_px));
+        counts[i] +=
+            weight * flux *
+            moffat_disc_fraction(rho, layout.core_radius_px, fwhm_px, options_.camera.moffat_beta);
+      }
+    }
+  }
+  // Photon noise of the star and the sky it sits on, and the extraction's read noise.
+  const double sky_e = model.sky_e_per_px_s(options_.sky_mag_per_arcsec2) *
+                       options_.fibre_throughput * std::numbers::pi * layout.core_radius_px *
+                       layout.core_radius_px * exptime_s;
+  Rng rng(seed_from_name(("fibres." + tel.name).c_str(), options_.seed + exposure));
+  std::vector<std::pair<std::string, std::array<double, 2>>> out;
+  for (std::size_t i = 0; i < layout.fibres.size(); ++i) {
+    const double var =
+        counts[i] + sky_e + options_.fibre_read_noise_e * options_.fibre_read_noise_e;
+    const double sigma = std::sqrt(var);
+    out.push_back({layout.fibres[i].name, {counts[i] + sigma * rng.normal(), sigma}});
+  }
+  return out;
 }
 
 core::Result<SimulatedObservatoryOptions> world_preset(std::string_view name) {

@@ -13,6 +13,7 @@
 // Not thread-safe: drive it from the clock's thread. Errors: core::Error naming the problem.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -58,6 +59,11 @@ struct SimulatedObservatoryOptions {
   double sky_mag_per_arcsec2 = 21.0;
   // The focal plane as built against the believed one (sim/world.hpp). Default: none.
   FocalPlaneErrorOptions focal_plane;
+  // The IFU fibres' light (fibre_exposure): the spectrograph's throughput against the guide
+  // cameras' band per unit area, (0, 10] (assumption: 0.3), and its noise per fibre, e- (read
+  // noise summed over the extraction aperture; assumption: 10).
+  double fibre_throughput = 0.3;
+  double fibre_read_noise_e = 10.0;
 
   core::Status validate() const;
 };
@@ -101,6 +107,14 @@ class SimulatedObservatory {
   // BENTEMPO BENHUMO BENPRESO OBSERVAT TELESCOP INSTRUME.
   core::Result<image::Header> telescope_cards(std::string_view telescope, core::TimePoint t);
 
+  // The counts of the IFU fibres near the centre (optics::lvm_ifu_layout(2), placed on the IFU's
+  // true centre) over [start, start + exptime_s]: the rendered sky's stars through the true
+  // pointing path (sampled every 0.5 s) in the seeing (a Moffat profile as the cameras'), with
+  // photon and read noise, sky subtracted; `exposure` seeds the noise. kInvalidArgument for a bad
+  // exposure time.
+  core::Result<std::vector<std::pair<std::string, std::array<double, 2>>>> fibre_exposure(
+      std::string_view telescope, core::TimePoint start, double exptime_s, std::uint64_t exposure);
+
   const core::ObservatoryConfig& config() const { return config_; }
   const SimulatedObservatoryOptions& options() const { return options_; }
   core::Clock& clock() { return *clock_; }
@@ -120,6 +134,7 @@ class SimulatedObservatory {
   Atmosphere atmosphere_;
   Weather weather_;
   std::map<std::string, std::unique_ptr<TelescopeSim>, std::less<>> telescopes_;
+  std::shared_ptr<const astrometry::Catalog> catalog_;
 };
 
 }  // namespace lvmagp::sim

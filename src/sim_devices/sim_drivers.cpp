@@ -367,6 +367,26 @@ Async<Frame> SimCamera::expose(ExposeRequest request) {
 
 // ---------------------------------------------------------------------------------------------
 
+devices::Async<devices::FibreExposure> SimSpectrograph::expose(double exptime_s) {
+  if (!(exptime_s > 0.0 && exptime_s <= 3600.0))
+    co_return core::fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("spectrograph exposure time {} s must be in (0, 3600]", exptime_s));
+  const core::TimePoint start = ex_.now();
+  const std::uint64_t n = ++exposures_;
+  if (auto s = co_await actor::sleep_for(ex_, std::chrono::duration_cast<core::Duration>(
+                                                  std::chrono::duration<double>(exptime_s)));
+      !s)
+    co_return tl::unexpected(s.error());
+  auto counts = observatory_.fibre_exposure(telescope_, start, exptime_s, n);
+  if (!counts) co_return tl::unexpected(counts.error());
+  devices::FibreExposure e;
+  e.start = start;
+  e.exptime_s = exptime_s;
+  for (const auto& [name, v] : *counts) e.fibres.push_back({name, v[0], v[1]});
+  co_return e;
+}
+
 core::Result<TelescopeDevices> make_sim_devices(sim::SimulatedObservatory& observatory,
                                                 actor::Executor& executor,
                                                 std::string_view telescope) {
@@ -390,6 +410,8 @@ core::Result<TelescopeDevices> make_sim_devices(sim::SimulatedObservatory& obser
                         fmt::format("telescope {} has no simulated camera {}", t.name, name));
     d.cameras.push_back(std::make_shared<SimCamera>(name, *it->second, executor));
   }
+  if (t.config.has_kmirror || !t.fiber_selector)
+    d.spectrograph = std::make_shared<SimSpectrograph>(observatory, t.name, executor);
   return d;
 }
 

@@ -113,6 +113,22 @@ class SimCamera final : public devices::Camera {
   actor::Executor& ex_;
 };
 
+// One telescope's fibres in the simulated spectrograph (SimulatedObservatory::fibre_exposure):
+// expose() waits the exposure time on the executor's clock, then extracts the counts.
+class SimSpectrograph final : public devices::Spectrograph {
+ public:
+  SimSpectrograph(sim::SimulatedObservatory& observatory, std::string telescope,
+                  actor::Executor& executor)
+      : observatory_(observatory), telescope_(std::move(telescope)), ex_(executor) {}
+  devices::Async<devices::FibreExposure> expose(double exptime_s) override;
+
+ private:
+  sim::SimulatedObservatory& observatory_;
+  std::string telescope_;
+  actor::Executor& ex_;
+  std::uint64_t exposures_ = 0;
+};
+
 // The drivers of one telescope of `observatory`, in config order; kNotFound for an unknown
 // telescope. The observatory and the executor must outlive the returned devices.
 core::Result<devices::TelescopeDevices> make_sim_devices(sim::SimulatedObservatory& observatory,

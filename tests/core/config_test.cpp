@@ -162,7 +162,7 @@ TEST(ObservatoryConfig, UnknownKeyNamesFileLineAndPath) {
   EXPECT_EQ(c.error().code, ErrorCode::kParse);
   EXPECT_EQ(c.error().message,
             "etc/test.yaml:5: telescopes.sci.kmiror: unknown key (known keys: has_kmirror, "
-            "has_fiber_selector, cameras, focuser, fiber_selector)");
+            "has_fiber_selector, cameras, focuser, fiber_selector, ifu_pixel)");
 
   c = parse_observatory_config("thresholds:\n  saturation: 1\n", "top.yaml");
   EXPECT_THAT(error_of(c), StartsWith("top.yaml:2: thresholds.saturation: unknown key"));
@@ -473,6 +473,34 @@ TEST(ConfigMechanism, NodeLocations) {
   EXPECT_EQ(items[1].text(), "y");
   EXPECT_FALSE(root->get("missing"));
   EXPECT_FALSE(items[0].get("anything"));  // not a map
+}
+
+}  // namespace
+}  // namespace lvmagp::core
+
+namespace lvmagp::core {
+namespace {
+
+// The IFU's measured pixel is read, round-tripped and held inside the full frame.
+TEST(ObservatoryConfig, IfuPixelIsReadRoundTrippedAndChecked) {
+  auto c = parse_observatory_config("telescopes:\n  sci:\n    ifu_pixel: [2503.5, 998.25]\n",
+                                    "etc/ifu.yaml");
+  ASSERT_TRUE(c) << c.error().brief();
+  EXPECT_EQ(c->telescopes.at("sci").ifu_pixel, (std::array<double, 2>{2503.5, 998.25}));
+  EXPECT_EQ(c->telescopes.at("skye").ifu_pixel, (std::array<double, 2>{2501.0, 1001.0}));
+  auto back = parse_observatory_config(to_yaml(*c), "round-trip");
+  ASSERT_TRUE(back) << back.error().brief();
+  EXPECT_EQ(*back, *c);
+  auto bad = parse_observatory_config("telescopes:\n  sci:\n    ifu_pixel: [9000, 1000]\n",
+                                      "etc/ifu.yaml");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("telescopes.sci.ifu_pixel"), std::string::npos)
+      << bad.error().message;
+  auto three = parse_observatory_config("telescopes:\n  sci:\n    ifu_pixel: [1, 2, 3]\n",
+                                        "etc/ifu.yaml");
+  ASSERT_FALSE(three);
+  EXPECT_NE(three.error().message.find("etc/ifu.yaml:3"), std::string::npos)
+      << three.error().message;
 }
 
 }  // namespace

@@ -1,0 +1,189 @@
+#include "agp/ifu_calibration.hpp"
+
+#include <cmath>
+#include <map>
+#include <numbers>
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+#include <asio/experimental/awaitable_operators.hpp>
+
+// GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+namespace lvmagp::agp {
+
+using core::ErrorCode;
+using core::fail;
+
+core::Status IfuCalibrationRequest::validate() const {
+  if (!(std::abs(star.dec.deg()) <= 90.0) || !std::isfinite(star.ra.deg()))
+    return fail(ErrorCode::kInvalidArgument, "calibrate-ifu: the star's RA/Dec is not on the sky");
+  if (!(exptime_s > 0.0 && exptime_s <= 600.0))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("calibrate-ifu: exposure time {} s must be in (0, 600]", exptime_s));
+  if (ring_radii_px.empty())
+    return fail(ErrorCode::kInvalidArgument, "calibrate-ifu: no raster rings");
+  for (double r : ring_radii_px)
+    if (!(r > 0.0 && r <= 100.0))
+      return fail(ErrorCode::kInvalidArgument,
+                  fmt::format("calibrate-ifu: ring radius {} px must be in (0, 100]", r));
+  if (points_per_ring < 3 || points_per_ring > 64)
+    return fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("calibrate-ifu: {} points per ring must be in [3, 64]", points_per_ring));
+  return core::ok();
+}
+
+namespace {
+
+// Residuals (model - counts) / sigma over every fibre count; parameters x, z, ln sigma, flux.
+struct IfuResiduals {
+  std::span<const IfuSample> samples;
+  const std::map<std::string, optics::IfuFibre, std::less<>>* fibres;
+  double radius_px;
+  bool operator()(double const* const* p, double* residuals) const {
+    const double x = p[0][0], z = p[0][1], sigma = std::exp(p[0][2]), flux = p[0][3];
+    int k = 0;
+    for (const IfuSample& s : samples)
+      for (const devices::FibreCounts& c : s.fibres) {
+        auto it = fibres->find(c.fibre);
+        if (it == fibres->end()) continue;
+        const double rho = std::hypot(s.star_px[0] - (x + it->second.dx_px),
+                                      s.star_px[1] - (z + it->second.dz_px));
+        residuals[k++] =
+            (flux * optics::gaussian_disc_fraction(rho, radius_px, sigma) - c.counts_e) / c.sigma_e;
+      }
+    return true;
+  }
+};
+
+}  // namespace
+
+core::Result<IfuFit> fit_ifu_centre(std::span<const IfuSample> samples,
+                                    const optics::IfuLayout& layout, std::array<double, 2> start) {
+  if (samples.size() < 8)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("IFU fit: {} raster points, at least 8 needed", samples.size()));
+  std::map<std::string, optics::IfuFibre, std::less<>> fibres;
+  for (const auto& f : layout.fibres) fibres.emplace(f.name, f);
+  int n = 0;
+  double peak = 0.0;
+  for (const IfuSample& s : samples)
+    for (const auto& c : s.fibres)
+      if (fibres.count(c.fibre) && c.sigma_e > 0.0) {
+        ++n;
+        peak = std::max(peak, c.counts_e);
+      }
+  if (n < 16 || !(peak > 0.0))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("IFU fit: {} usable fibre counts (peak {:.0f} e-): no star in the "
+                            "fibres",
+                            n, peak));
+  std::array<double, 4> p{start[0], start[1], std::log(1.0), peak};
+  auto* cost = new ceres::DynamicNumericDiffCostFunction<IfuResiduals>(
+      new IfuResiduals{samples, &fibres, layout.core_radius_px});
+  cost->AddParameterBlock(4);
+  cost->SetNumResiduals(n);
+  ceres::Problem problem;
+  problem.AddResidualBlock(cost, nullptr, p.data());
+  ceres::Solver::Options o;
+  o.max_num_iterations = 100;
+  o.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(o, &problem, &summary);
+  if (!summary.IsSolutionUsable() || summary.termination_type == ceres::NO_CONVERGENCE)
+    return fail(ErrorCode::kInvalidArgument, "IFU fit did not converge: " + summary.BriefReport());
+  IfuFit fit;
+  fit.pixel = {p[0], p[1]};
+  fit.sigma_px = std::exp(p[2]);
+  fit.flux_e = p[3];
+  fit.n_counts = n;
+  fit.reduced_chi2 = 2.0 * summary.final_cost / std::max(1, n - 4);
+  ceres::Covariance::Options co;
+  ceres::Covariance cov(co);
+  std::vector<std::pair<const double*, const double*>> blocks{{p.data(), p.data()}};
+  std::array<double, 16> c{};
+  if (cov.Compute(blocks, &problem) && cov.GetCovarianceBlock(p.data(), p.data(), c.data())) {
+    const double k = std::max(1.0, fit.reduced_chi2);
+    fit.pixel_sigma = {std::sqrt(c[0] * k), std::sqrt(c[5] * k)};
+  }
+  return fit;
+}
+
+asio::awaitable<core::Result<IfuCalibration>> calibrate_ifu(TelescopeUnit& unit,
+                                                            IfuCalibrationRequest request) {
+  using namespace asio::experimental::awaitable_operators;
+  if (auto s = request.validate(); !s) co_return tl::unexpected(s.error());
+  devices::TelescopeDevices& dev = unit.devices();
+  if (!dev.spectrograph)
+    co_return fail(
+        ErrorCode::kUnavailable,
+        fmt::format("telescope {} has no spectrograph fibres to calibrate against", unit.name()));
+  IfuCalibration out;
+  out.believed_pixel = request.believed_pixel.value_or(unit.telescope_config().ifu_pixel);
+  AcquireRequest a;
+  a.target = request.star;
+  a.exptime_s = request.exptime_s;
+  a.reference_pixel = out.believed_pixel;
+  auto acq = co_await unit.acquire(a);
+  if (!acq) co_return tl::unexpected(acq.error());
+  // The raster measures where the star is at every point: it needs the star near the IFU, not
+  // the acquisition's tolerance (nor its PA).
+  if (!acq->converged && !(acq->final_error_arcsec < 5.0))
+    co_return fail(ErrorCode::kUnavailable,
+                   fmt::format("calibrate-ifu: the star was not acquired ({:.2f}\" after {} "
+                               "corrections)",
+                               acq->final_error_arcsec, acq->corrections));
+  auto guard = unit.begin_sequence(kAcquiring);
+  if (!guard) co_return tl::unexpected(guard.error());
+
+  std::vector<std::array<double, 2>> points{out.believed_pixel};
+  for (double r : request.ring_radii_px)
+    for (int k = 0; k < request.points_per_ring; ++k) {
+      const double a = 2.0 * std::numbers::pi * k / request.points_per_ring;
+      points.push_back(
+          {out.believed_pixel[0] + r * std::cos(a), out.believed_pixel[1] + r * std::sin(a)});
+    }
+  std::optional<astrometry::Wcs> wcs;
+  double scale = 0.0;
+  int unsolved = 0;
+  for (const auto& q : points) {
+    if (auto s = unit.check_stop(); !s) co_return tl::unexpected(s.error());
+    if (wcs) {
+      // The sky now on q, and the offset that brings the star there.
+      auto sky = wcs->pixel_to_sky(q[0], q[1]);
+      if (!sky) co_return tl::unexpected(sky.error());
+      devices::MountOffset off;
+      off.ra_arcsec = (request.star.ra - sky->ra).wrap_pm180().arcsec() * request.star.dec.cos();
+      off.dec_arcsec = (request.star.dec - sky->dec).arcsec();
+      if (auto s = co_await dev.mount->offset(off); !s) co_return tl::unexpected(s.error());
+    }
+    auto [fibres, frames] = co_await (dev.spectrograph->expose(request.exptime_s) &&
+                                      unit.expose_all(devices::ExposeRequest{request.exptime_s}));
+    if (!fibres) co_return tl::unexpected(fibres.error());
+    std::vector<devices::Frame> ok;
+    for (auto& f : frames)
+      if (f) ok.push_back(std::move(*f));
+    const FieldSolution field = unit.solve_field(ok, out.believed_pixel);
+    if (!field.solved) {
+      if (++unsolved > static_cast<int>(points.size()) / 4)
+        co_return fail(ErrorCode::kUnavailable,
+                       "calibrate-ifu: too many raster frames did not solve: " + field.reason);
+      continue;
+    }
+    auto star = field.wcs.sky_to_pixel(request.star);
+    if (!star) continue;
+    out.samples.push_back({*star, std::move(fibres->fibres)});
+    wcs = field.wcs;
+    scale = field.scale_arcsec_per_px;
+  }
+  auto fit = fit_ifu_centre(out.samples, optics::lvm_ifu_layout(2), out.believed_pixel);
+  if (!fit) co_return tl::unexpected(fit.error());
+  out.fit = *fit;
+  out.shift_px = {fit->pixel[0] - out.believed_pixel[0], fit->pixel[1] - out.believed_pixel[1]};
+  out.shift_arcsec = std::hypot(out.shift_px[0], out.shift_px[1]) * scale;
+  co_return out;
+}
+
+}  // namespace lvmagp::agp
