@@ -1,7 +1,7 @@
 // lvmagp demo: the four LVM telescopes at LCO, at once, in one process (issue 7 §6).
 //
 //   lvmagp demo [--out DIR] [--json] [--seed N] [--guide-minutes M] [--telescopes LIST]
-//               [--config FILE] [--amqp URL [--speed X] [--no-spawn]]
+//               [--config FILE] [--world ideal|lco] [--amqp URL [--speed X] [--no-spawn]]
 //
 // On the in-process bus and a virtual clock: a simulated observatory (sim/), one TelescopeUnit
 // and one guider actor lvm.<tel>.guider per telescope, and a client that sends each guider, all
@@ -11,7 +11,10 @@
 // DIR/<tel>/lvm.<tel>.guider_<date>.csv (the guide log). --json prints the table as JSON on
 // stdout. --config FILE is the observatory YAML (core::load_observatory_config; default LVM at
 // LCO) of the simulator and the units, also passed to a spawned `lvmagp sim`; every telescope of
-// --telescopes must be in it. Only this report reads the simulator's truth (true best focus, true
+// --telescopes must be in it. --world NAME and the file's `sim:` section choose the simulated
+// instrument as built (apps/lvmagp/world_cli.hpp, docs/simulation.md; default ideal); a bad one
+// exits 2 before anything starts, and the report names the world (top level and per telescope,
+// "world"). Only this report reads the simulator's truth (true best focus, true
 // seeing, true pointing during guiding); the guiders see frames and device status. The guiders
 // solve with the simulated sky as a survey lists it (sim/sky_export.hpp), read back from a
 // Gaia-style FITS table (DIR/sky_export.fits with --out), or with the config's `catalogs:` when it
@@ -20,12 +23,13 @@
 // --amqp URL runs the same units and guider actors in this process against the instrument
 // actors of `lvmagp sim` on RabbitMQ, through the device proxies (devices/proxy_devices.hpp):
 // - the demo spawns `lvmagp sim --amqp URL --telescopes LIST --speed X --start START --seed N
-//   --catalog synthetic --truth-actor --data-dir W/frames` (this executable, /proc/self/exe) as
+//   --catalog synthetic --truth-actor --data-dir W/frames [--config FILE] [--world NAME]`
+//   (this executable, /proc/self/exe) as
 //   a child process (W = DIR/sim with --out, else a temporary directory removed at the end;
 //   its output in W/sim.log). It dies with the demo (PR_SET_PDEATHSIG) and is ended by
 //   SIGTERM, then SIGKILL. --no-spawn attaches to a `lvmagp sim --truth-actor` already running
-//   on the broker (default config, shared file system for the frames; its speed and catalog
-//   are used).
+//   on the broker (default config, shared file system for the frames; its speed, catalog and
+//   world are used).
 // - Clock: both processes run a core::ScaledClock at speed X (default 10; at 10 the sim's seven
 //   cameras and the four guiders use about one of two cores). The demo asks lvm.sim `clock` for
 //   the simulated time and starts its own ScaledClock there (plus X times half the round trip),
@@ -82,6 +86,7 @@
 #include "lvmagp/child_process.hpp"
 #include "lvmagp/commands.hpp"
 #include "lvmagp/demo_truth.hpp"
+#include "lvmagp/world_cli.hpp"
 #include "sim/observatory.hpp"
 #include "sim/sky_export.hpp"
 #include "sim/truth.hpp"
@@ -104,6 +109,7 @@ struct DemoOptions {
   bool no_spawn = false;
   std::vector<std::string> telescopes = {"sci", "skye", "skyw", "spec"};
   std::string config;  // observatory YAML; empty: core::default_observatory_config()
+  std::string world;   // --world; empty: the config's sim.world, else ideal
   std::uint64_t seed = 1;
   double guide_minutes = 15.0;
   double guide_exptime_s = 5.0;
@@ -146,6 +152,7 @@ struct Demo {
   std::shared_ptr<const astrometry::Catalog> catalog;
   std::unique_ptr<sim::SimulatedObservatory> obs;  // in-process only (else the truth is lvm.sim's)
   core::ObservatoryConfig config;
+  std::string world;  // the simulated world's preset name (sim::world_preset), for the report
   std::unique_ptr<actor::Transport> client_transport;
   std::unique_ptr<actor::Client> client;
   std::vector<Telescope> tels;
@@ -363,10 +370,12 @@ std::string cell(const Json& v, int decimals) {
 }
 
 void print_table(std::ostream& out, const Json& report) {
-  out << fmt::format("lvmagp demo: {} telescopes at LCO{}, {:.1f} s wall, {:.0f} s virtual\n",
-                     report["telescopes"].size(),
-                     report.value("transport", "") == "amqp" ? " over RabbitMQ" : "",
-                     report["wall_seconds"].get<double>(), report["virtual_seconds"].get<double>());
+  out << fmt::format(
+      "lvmagp demo: {} telescopes at LCO{}, world {}, {:.1f} s wall, {:.0f} s "
+      "virtual\n",
+      report["telescopes"].size(), report.value("transport", "") == "amqp" ? " over RabbitMQ" : "",
+      report.value("world", ""), report["wall_seconds"].get<double>(),
+      report["virtual_seconds"].get<double>());
   for (const auto& [name, t] : report["telescopes"].items()) {
     out << fmt::format("\n{} ({})\n", name, t["role"].get<std::string>());
     const Json& f = t["focus"];
@@ -563,6 +572,7 @@ int report(Demo& d, const DemoOptions& o, Context& ctx, std::chrono::steady_cloc
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   report["virtual_seconds"] = seconds_between(t0, d.now());
   report["seed"] = o.seed;
+  report["world"] = d.world;
   report["guide_minutes"] = o.guide_minutes;
   report["transport"] = o.amqp.empty() ? "in-process" : "amqp";
   if (!o.amqp.empty()) report["speed"] = o.speed;
@@ -573,7 +583,8 @@ int report(Demo& d, const DemoOptions& o, Context& ctx, std::chrono::steady_cloc
            {"target", Json{{"ra", t.target.ra.deg()}, {"dec", t.target.dec.deg()}}},
            {"focus", t.focus},
            {"acquisition", t.acquisition},
-           {"guide", t.guide}};
+           {"guide", t.guide},
+           {"world", d.world}};
     if (!t.fiber.empty()) j["fiber"] = t.fiber;
     if (!t.done && t.error.empty()) t.error = "did not finish within the time limit";
     // A failure says where it happened ("focus: ...", "guide: ...") and sets one flag.
@@ -643,6 +654,7 @@ struct SimClock {
   std::chrono::steady_clock::time_point at;
   double speed = 1.0;
   std::string catalog;
+  std::string world;     // the sim's world preset ("" from a sim that does not say)
   std::int64_t pid = 0;  // of the sim process that answered
   // The simulated time now, extrapolated at `speed`.
   core::TimePoint now() const {
@@ -695,6 +707,7 @@ core::Result<SimClock> query_sim_clock(core::Clock& real, actor::Transport& tran
             c.at = t1 + (t2 - t1) / 2;
             c.speed = (*k)["speed"].get<double>();
             c.catalog = k->value("catalog", "default");
+            c.world = k->value("world", "");
             c.pid = k->value("pid", std::int64_t{0});
             result = c;
             break;
@@ -721,7 +734,8 @@ void prune_frames(const std::filesystem::path& dir) {
   }
 }
 
-int run_demo_amqp(const DemoOptions& opts, const core::ObservatoryConfig& config, Context& ctx,
+int run_demo_amqp(const DemoOptions& opts, const core::ObservatoryConfig& config,
+                  const std::string& world, Context& ctx,
                   std::chrono::steady_clock::time_point wall0) {
   DemoOptions o = opts;
   const std::string url = o.no_spawn ? actor_cli::broker_url(o.amqp) : o.amqp;
@@ -778,6 +792,7 @@ int run_demo_amqp(const DemoOptions& opts, const core::ObservatoryConfig& config
         "--catalog",    "synthetic", "--truth-actor", "--data-dir",
         frames.string()};
     if (!o.config.empty()) argv.insert(argv.end(), {"--config", o.config});
+    if (!o.world.empty()) argv.insert(argv.end(), {"--world", o.world});
     auto c = ChildProcess::spawn(std::move(argv), sim_log.string());
     if (!c) {
       ctx.err << "lvmagp demo: cannot start lvmagp sim: " << c.error().message << "\n";
@@ -823,6 +838,7 @@ int run_demo_amqp(const DemoOptions& opts, const core::ObservatoryConfig& config
     return 1;
   }
   d.config = config;
+  d.world = sc->world.empty() ? world : sc->world;
   auto st = setup_telescopes(
       d, o, t0,
       [&d](const std::string& tel) {
@@ -902,7 +918,13 @@ int run_demo(const DemoOptions& o, Context& ctx) {
   }
   const std::optional<core::ObservatoryConfig> config = demo_config(o, ctx.err);
   if (!config || !known_telescopes(o.telescopes, *config, ctx.err)) return 2;
-  if (!o.amqp.empty() || o.no_spawn) return run_demo_amqp(o, *config, ctx, wall0);
+  auto so = world_options(o.config, o.world);
+  if (!so) {
+    ctx.err << "lvmagp demo: " << so.error().message << "\n";
+    return 2;
+  }
+  so->seed = o.seed;
+  if (!o.amqp.empty() || o.no_spawn) return run_demo_amqp(o, *config, so->world, ctx, wall0);
   Demo d(std::make_unique<core::VirtualClock>(*t0));
   if (!o.out.empty()) d.log.open(std::filesystem::path(o.out) / "replies.log");
   auto cat = astrometry::SyntheticCatalog::create({});
@@ -911,15 +933,14 @@ int run_demo(const DemoOptions& o, Context& ctx) {
     return 1;
   }
   d.catalog = *cat;
-  sim::SimulatedObservatoryOptions so;
-  so.seed = o.seed;
-  auto obs = sim::SimulatedObservatory::create(*config, so, *d.clock, d.catalog);
+  auto obs = sim::SimulatedObservatory::create(*config, *so, *d.clock, d.catalog);
   if (!obs) {
     ctx.err << "lvmagp demo: observatory: " << obs.error().message << "\n";
     return 1;
   }
   d.obs = std::move(*obs);
   d.config = d.obs->config();
+  d.world = d.obs->options().world;
   auto st = setup_telescopes(
       d, o, *t0,
       [&d](const std::string& tel) { return sim_devices::make_sim_devices(*d.obs, d.ex, tel); },
@@ -967,6 +988,7 @@ void add_demo_command(CLI::App& app, Context& ctx) {
       ->delimiter(',')
       ->capture_default_str();
   cmd->add_option("--config", o->config, "observatory YAML (default: LVM at LCO)");
+  cmd->add_option("--world", o->world, world_option_help());
   cmd->add_option("--seed", o->seed, "simulation seed")->capture_default_str();
   cmd->add_option("--guide-minutes", o->guide_minutes, "length of the guided exposure, min")
       ->capture_default_str();

@@ -81,14 +81,15 @@ core::Result<std::unique_ptr<instruments::InstrumentActor>> make_truth_actor(
   auto s = std::make_shared<TruthState>(TruthState{&obs, &executor, speed, std::move(catalog)});
   std::vector<actor::CommandDef> cmds;
   cmds.push_back(actor::make_sync_command(
-      "clock", "The simulated time (POSIX ns), the clock speed and the catalog.", {},
+      "clock", "The simulated time (POSIX ns), the clock speed, the catalog and the world.", {},
       [s](actor::CommandContext& c) {
         const auto ns = s->ex->now().time_since_epoch().count();
         c.finish(Json{{"sim_clock",
                        {{"time_unix_ns", static_cast<std::int64_t>(ns)},
                         {"speed", s->speed},
                         {"pid", static_cast<std::int64_t>(getpid())},
-                        {"catalog", s->catalog}}}});
+                        {"catalog", s->catalog},
+                        {"world", s->obs->options().world}}}});
       }));
   cmds.push_back(actor::make_sync_command(
       "pointing", "Where the beam of TELESCOPE really points (ICRS deg).",

@@ -1,10 +1,11 @@
 // lvmagp sim: the simulated observatory's instrument actors; lvmagp actor pwi|foc|km|fibsel|agcam:
 // one of them, as a deployment container runs it.
 //
-//   lvmagp sim [--config FILE] [--telescopes sci,skye,skyw,spec] [--amqp URL] [--speed X]
-//              [--start ISO] [--catalog default|synthetic] [--data-dir DIR] [--seed N]
-//              [--truth-actor]
-//   lvmagp actor KIND --telescope T [--amqp URL] [--config FILE] [--speed X] [--data-dir DIR]
+//   lvmagp sim [--config FILE] [--world ideal|lco] [--telescopes sci,skye,skyw,spec] [--amqp URL]
+//              [--speed X] [--start ISO] [--catalog default|synthetic] [--data-dir DIR]
+//              [--seed N] [--truth-actor]
+//   lvmagp actor KIND --telescope T [--amqp URL] [--config FILE] [--world ideal|lco] [--speed X]
+//                [--data-dir DIR]
 //
 // `sim` starts lvm.<tel>.pwi, .foc, .km, .agcam and lvm.spec.fibsel for the chosen telescopes of
 // a SimulatedObservatory (sim_devices/observatory_actors.hpp), on the in-process bus (the
@@ -12,6 +13,8 @@
 // --amqp (or LVMAGP_AMQP_URL for `actor`), in real time or --speed X times faster (ScaledClock).
 // --start sets the simulated time at start-up (default: now); --catalog synthetic renders the
 // synthetic sky only (what the in-process demo uses), default Tycho-2 + synthetic.
+// --world NAME and the `sim:` section of --config choose the instrument as built
+// (apps/lvmagp/world_cli.hpp, docs/simulation.md; default ideal).
 // --truth-actor (sim only) also serves lvm.sim, the simulator's truth for the report of
 // `lvmagp demo --amqp` (apps/lvmagp/demo_truth.hpp; no guider asks it), started after the
 // instrument actors, so an answer from lvm.sim means every actor is consuming.
@@ -39,6 +42,7 @@
 #include "lvmagp/actor_cli.hpp"
 #include "lvmagp/commands.hpp"
 #include "lvmagp/demo_truth.hpp"
+#include "lvmagp/world_cli.hpp"
 #include "sim/observatory.hpp"
 #include "sim_devices/observatory_actors.hpp"
 
@@ -47,6 +51,7 @@ namespace {
 
 struct SimOptions {
   std::string config;
+  std::string world;  // empty: the config's sim.world, else ideal
   std::string telescopes = "sci,skye,skyw,spec";
   std::string amqp;
   double speed = 1.0;
@@ -92,6 +97,12 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
     }
     config = *c;
   }
+  auto so = world_options(o.config, o.world);
+  if (!so) {
+    ctx.err << "lvmagp " << command << ": " << so.error().message << "\n";
+    return 2;
+  }
+  so->seed = o.seed;
   std::vector<std::string> tels =
       only_kind.empty() ? split_csv(o.telescopes) : std::vector<std::string>{o.telescope};
   for (const auto& t : tels) {
@@ -147,9 +158,7 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
     scaled = std::make_unique<core::ScaledClock>(start.value_or(real.now()), o.speed);
     clock = scaled.get();
   }
-  sim::SimulatedObservatoryOptions so;
-  so.seed = o.seed;
-  auto obs = sim::SimulatedObservatory::create(config, so, *clock, catalog);
+  auto obs = sim::SimulatedObservatory::create(config, *so, *clock, catalog);
   if (!obs) {
     ctx.err << "lvmagp " << command << ": " << obs.error().message << "\n";
     return 2;
@@ -250,6 +259,7 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
 
 void add_common(CLI::App* c, SimOptions& o) {
   c->add_option("--config", o.config, "observatory YAML (default: LVM at LCO)");
+  c->add_option("--world", o.world, world_option_help());
   c->add_option("--amqp", o.amqp,
                 "broker URL amqp://user:password@host:port/vhost (default: LVMAGP_AMQP_URL)");
   c->add_option("--speed", o.speed, "simulated seconds per real second")->capture_default_str();

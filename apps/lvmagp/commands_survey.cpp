@@ -1,18 +1,22 @@
 // lvmagp survey: the demo over many seeds, its success rates and true-error percentiles.
 //
 //   lvmagp survey --seeds N [--first-seed S] [--telescopes LIST] [--config FILE]
-//                 [--guide-minutes M] [--jobs J] [--json]
+//                 [--world ideal|lco] [--guide-minutes M] [--jobs J] [--json]
 //
-// Runs `lvmagp demo --json --seed S --telescopes LIST --guide-minutes M [--config FILE]` for
+// Runs `lvmagp demo --json --seed S --telescopes LIST --guide-minutes M [--config FILE]
+// [--world NAME]` for
 // S = first seed .. first seed + N - 1 as child processes of this executable (/proc/self/exe),
 // J at a time (default 2), each child's stdout and stderr in files of a temporary directory
 // removed at the end. It prints the aggregate of survey_stats.hpp over every telescope run: a
 // table, or with --json one object with the same numbers and "runs", one entry per telescope
-// run. A progress line per finished child goes to stderr.
+// run. A progress line per finished child goes to stderr. The header line and the JSON name the
+// world (--world, else the --config file's sim.world, else ideal; apps/lvmagp/world_cli.hpp), and
+// each run its child's "world".
 // Exit status: 0 when the survey ran (failed runs and children are its result, listed in it),
 // 1 when it could not run (no temporary directory, this executable not found), 2 bad arguments
 // (checked before anything runs: --seeds < 1, --jobs < 1, --guide-minutes <= 0, a telescope not
-// in the observatory config, a --config file that does not load).
+// in the observatory config, a --config file that does not load or whose `sim:` section is bad,
+// an unknown --world).
 #include <chrono>
 #include <cstdint>
 #include <cstdlib>
@@ -36,6 +40,7 @@
 #include "lvmagp/child_process.hpp"
 #include "lvmagp/commands.hpp"
 #include "lvmagp/survey_stats.hpp"
+#include "lvmagp/world_cli.hpp"
 
 namespace lvmagp::app {
 namespace {
@@ -47,6 +52,8 @@ struct SurveyOptions {
   std::uint64_t first_seed = 1;
   std::vector<std::string> telescopes;  // empty: every telescope of the observatory config
   std::string config;                   // observatory YAML; empty: LVM at LCO
+  std::string world;                    // --world; empty: the config's sim.world, else ideal
+  std::string world_name;               // the world the demos run in (set by validate())
   double guide_minutes = 15.0;
   int jobs = 2;
   bool json = false;
@@ -73,6 +80,9 @@ std::string validate(SurveyOptions& o) {
     if (!c) return "--config: " + c.error().message;
     config = *c;
   }
+  const auto world = world_options(o.config, o.world);
+  if (!world) return world.error().message;
+  o.world_name = world->world;
   std::vector<std::string> known;
   for (const auto& [name, tc] : config.telescopes) known.push_back(name);
   if (o.telescopes.empty()) o.telescopes = known;
@@ -88,6 +98,7 @@ std::vector<std::string> demo_argv(const std::string& self, const SurveyOptions&
   argv.insert(argv.end(), {"--telescopes", join(o.telescopes), "--guide-minutes",
                            fmt::format("{}", o.guide_minutes)});
   if (!o.config.empty()) argv.insert(argv.end(), {"--config", o.config});
+  if (!o.world.empty()) argv.insert(argv.end(), {"--world", o.world});
   return argv;
 }
 
@@ -174,10 +185,10 @@ void print_report(const SurveyOptions& o, const survey::SurveyStats& stats,
   const std::uint64_t last = o.first_seed + static_cast<std::uint64_t>(o.seeds) - 1;
   if (!o.json) {
     out << fmt::format(
-        "lvmagp survey: seeds {}..{} ({}), telescopes {}, {} min guiding: {} telescope runs, "
-        "{} jobs, {:.1f} s wall\n",
-        o.first_seed, last, o.seeds, join(o.telescopes), o.guide_minutes, stats.runs, o.jobs,
-        wall_s);
+        "lvmagp survey: seeds {}..{} ({}), telescopes {}, world {}, {} min guiding: {} telescope "
+        "runs, {} jobs, {:.1f} s wall\n",
+        o.first_seed, last, o.seeds, join(o.telescopes), o.world_name, o.guide_minutes, stats.runs,
+        o.jobs, wall_s);
     out << survey::survey_table(stats);
     return;
   }
@@ -186,6 +197,7 @@ void print_report(const SurveyOptions& o, const survey::SurveyStats& stats,
                  {"telescopes", o.telescopes},
                  {"guide_minutes", o.guide_minutes},
                  {"config", o.config.empty() ? survey::Json(nullptr) : survey::Json(o.config)},
+                 {"world", o.world_name},
                  {"jobs", o.jobs},
                  {"wall_seconds", wall_s}};
   j.update(survey::survey_json(stats));
@@ -232,6 +244,7 @@ void add_survey_command(CLI::App& app, Context& ctx) {
                   "comma-separated telescopes (default: every one of the config)")
       ->delimiter(',');
   cmd->add_option("--config", o->config, "observatory YAML (default: LVM at LCO)");
+  cmd->add_option("--world", o->world, world_option_help());
   cmd->add_option("--guide-minutes", o->guide_minutes, "length of each guided exposure, min")
       ->capture_default_str();
   cmd->add_option("--jobs", o->jobs, "demo runs at a time")->capture_default_str();

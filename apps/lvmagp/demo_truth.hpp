@@ -7,7 +7,8 @@
 // the observatory's (the executor's). Failures: core::Result.
 //
 // lvm.sim commands (each replies once with `:` and one keyword, or `f` with the reason):
-//   clock            sim_clock {time_unix_ns (integer), speed, catalog, pid (the sim process)}
+//   clock            sim_clock {time_unix_ns (integer), speed, catalog, pid (the sim process),
+//                    world (the preset name, sim::SimulatedObservatoryOptions::world)}
 //   pointing TEL     pointing {telescope, ra_deg, dec_deg} (true ICRS of the beam)
 //   focus TEL        focus_truth {telescope, true_dt, defocus_dt, seeing_arcsec,
 //                    fwhm_min_true_arcsec, fwhm_true_at_final_arcsec} (null when not finite)

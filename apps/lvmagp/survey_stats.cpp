@@ -121,6 +121,7 @@ TelescopeRun read_run(const Json& entry, const std::string& telescope, std::uint
   TelescopeRun r;
   r.seed = seed;
   r.telescope = telescope;
+  r.world = text(entry, "world");
   read_focus(member(entry, "focus"), r);
   const Json& acq = member(entry, "acquisition");
   r.converged = flag(acq, "converged");
@@ -275,6 +276,7 @@ Json run_json(const TelescopeRun& r) {
          {"measured", optional_json(r.measured)},
          {"reacquisitions", r.reacquisitions},
          {"failed", r.failed}};
+  if (!r.world.empty()) j["world"] = r.world;
   if (!r.failure.empty()) j["failure"] = r.failure;
   if (!r.error.empty()) j["error"] = r.error;
   return j;

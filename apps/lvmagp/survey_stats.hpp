@@ -39,6 +39,7 @@ std::string silent_failure(const TelescopeRun& run);
 struct TelescopeRun {
   std::uint64_t seed = 0;
   std::string telescope;
+  std::string world;                  // the entry's "world" (the simulated world's preset)
   bool has_focus = false;             // the entry has a "focus" object
   std::optional<double> focus_ratio;  // fwhm_true_at_final_arcsec / fwhm_min_true_arcsec
   bool focus_ok = false;              // a focus block, no "error" in it, ratio <= the limit

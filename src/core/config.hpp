@@ -177,7 +177,10 @@ class ConfigReader {
 
 // ---------------------------------------------------------------------------------------------
 // The observatory: site, telescopes and the paper's thresholds, with LVM-at-LCO defaults.
-// Keys are the field names; docs/configuration.md and etc/lvm.yaml list every key.
+// Keys are the field names; docs/configuration.md and etc/lvm.yaml list every key. A top-level
+// `sim:` key belongs to the simulator, the instrument as built (sim/world_config.hpp,
+// docs/simulation.md): parse_observatory_config accepts it and ignores what it holds, so the
+// guider never reads it, and to_yaml does not write it.
 
 // A focuser, in lvmtan DT units (DT = 0.002 * (steps + 20000), lvmtan TRANS.DT; reference
 // lvm-software.md §4.2).

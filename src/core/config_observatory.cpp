@@ -303,7 +303,9 @@ Status decode(const ConfigNode& node, ObservatoryConfig& out) {
   r.read("site", out.site)
       .read("telescopes", out.telescopes)
       .read("thresholds", out.thresholds)
-      .read("catalogs", out.catalogs);
+      .read("catalogs", out.catalogs)
+      // The simulator's section (sim/world_config.hpp reads it); not the observatory's.
+      .read_with("sim", [](const ConfigNode&) { return ok(); });
   return r.finish();
 }
 

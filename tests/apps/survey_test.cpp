@@ -67,6 +67,7 @@ TEST(Survey, TwoSeedsOfSciReturnTwoRunsAndTheRates) {
   ASSERT_EQ(r.code, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["seeds"], 2);
+  EXPECT_EQ(j["world"], "ideal");  // etc/lvm.yaml has no sim: section
   EXPECT_EQ(j["telescope_runs"], 2);
   ASSERT_EQ(j["runs"].size(), 2u);
   EXPECT_EQ(j["runs"][0]["seed"], 1);
@@ -77,6 +78,20 @@ TEST(Survey, TwoSeedsOfSciReturnTwoRunsAndTheRates) {
   EXPECT_TRUE(j["guide"]["measured_at_least_0_95"]["rate"].is_number());
   EXPECT_EQ(j["guide"]["true_rms_ra_arcsec"]["n"], 2);
   EXPECT_TRUE(j["failures"]["children"].empty()) << j["failures"].dump(2);
+}
+
+TEST(Survey, WorldIsPassedToEveryDemoAndNamedInTheReport) {
+  // 12 s of guiding of one telescope: the world's name, not the run's quality, is checked.
+  const CliRun r = run_binary(
+      "survey --seeds 1 --telescopes sci --guide-minutes 0.2 --json "
+      "--world lco");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["world"], "lco");
+  ASSERT_EQ(j["runs"].size(), 1u) << j.dump(2);
+  EXPECT_EQ(j["runs"][0]["world"], "lco");  // the child's own report says so
+  EXPECT_TRUE(j["failures"]["children"].empty() || j["failures"]["children"][0]["exit_code"] == 1)
+      << j["failures"].dump(2);
 }
 
 }  // namespace

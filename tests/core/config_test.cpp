@@ -170,6 +170,21 @@ TEST(ObservatoryConfig, UnknownKeyNamesFileLineAndPath) {
   EXPECT_THAT(error_of(c), StartsWith("top.yaml:1: sites: unknown key (known keys: site, "));
 }
 
+TEST(ObservatoryConfig, TheSimSectionIsTheSimulatorsAndIgnored) {
+  // sim/world_config.hpp reads (and checks) it; the observatory is the defaults whatever it holds.
+  for (const char* text : {"sim:\n  world: lco\n  mount: {gust_rate_per_hour: 5}\n",
+                           "sim: {anything: [1, 2], world: nope}\n", "sim: lco\n", "sim:\n"}) {
+    auto c = parse_observatory_config(text, "sim.yaml");
+    ASSERT_TRUE(c) << c.error().message;
+    EXPECT_EQ(*c, default_observatory_config()) << text;
+  }
+  auto c =
+      parse_observatory_config("thresholds: {edge_margin_px: 25}\nsim: {world: lco}\n", "s.yaml");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c->thresholds.edge_margin_px, 25.0);
+  EXPECT_EQ(to_yaml(*c).find("sim:"), std::string::npos);  // to_yaml writes the observatory only
+}
+
 TEST(ObservatoryConfig, WrongTypeNamesFileLineAndPath) {
   auto c = parse_observatory_config("telescopes:\n  sci:\n    has_kmirror: yes please\n",
                                     "etc/lvm.yaml");

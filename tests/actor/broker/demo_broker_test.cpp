@@ -86,6 +86,7 @@ TEST_F(DemoBroker, DemoRunsTheSciTelescopeAgainstLvmagpSimOverRabbitMq) {
   const Json j = Json::parse(r.out, nullptr, false);
   ASSERT_FALSE(j.is_discarded()) << r.out;
   EXPECT_EQ(j.value("transport", ""), "amqp");
+  EXPECT_EQ(j.value("world", ""), "ideal");  // what the spawned sim's lvm.sim clock names
   demo_number(j, "wall_seconds");
   EXPECT_GT(demo_number(j, "virtual_seconds"), 60.0);  // at least the guided minute
   ASSERT_TRUE(j["telescopes"].is_object());
