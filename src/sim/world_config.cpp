@@ -235,6 +235,8 @@ core::Status decode(const core::ConfigNode& node, SimulatedObservatoryOptions& o
       .read("extinction_mag_per_airmass", out.extinction_mag_per_airmass)
       .read("seeing_airmass_exponent", out.seeing_airmass_exponent)
       .read("sky_mag_per_arcsec2", out.sky_mag_per_arcsec2)
+      .read("fibre_throughput", out.fibre_throughput)
+      .read("fibre_read_noise_e", out.fibre_read_noise_e)
       .read("focal_plane", out.focal_plane);
   return r.finish();
 }
