@@ -286,6 +286,17 @@ asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o)
     t.focus["fwhm_at_best_arcsec"] = nullptr;
     t.focus["error"] = f.error_text();
   }
+  // 1b. Where the instrument is not the believed one, the IFU is registered with its own light
+  // on a bright star near the field (agp/ifu_calibration.hpp) before the target is put on it.
+  if (d.world != "ideal" && t.unit->devices().spectrograph) {
+    const std::string ccmd = fmt::format("calibrate-ifu {:.6f} {:.6f} -t {}", t.target.ra.deg(),
+                                         t.target.dec.deg(), o.guide_exptime_s);
+    actor::CommandResult cal = co_await send(d, guider, ccmd);
+    if (const Json* k = cal.keyword("ifu_calibration"); cal.ok() && k)
+      t.acquisition["ifu_calibration"] = *k;
+    else
+      t.acquisition["ifu_calibration"] = Json{{"error", cal.error_text()}};
+  }
   // 2. acquisition.
   std::string acmd = fmt::format("acquire {:.6f} {:.6f} 0 -t {} --tolerance {}", t.target.ra.deg(),
                                  t.target.dec.deg(), o.guide_exptime_s, o.acquire_tolerance_arcsec);

@@ -80,8 +80,8 @@ std::vector<std::optional<astrometry::TrackingReference>> tracking_references(
 
 // The first frame after an acquisition: the reference. False (with a note) when the field did
 // not solve.
-bool set_reference(TelescopeUnit& unit, const UnitImpl& impl, GuideState& state,
-                   const GuideRequest& req, std::span<const CameraMatches> cams,
+bool set_reference(TelescopeUnit& unit, UnitImpl& impl, GuideState& state, const GuideRequest& req,
+                   std::span<const CameraMatches> cams,
                    std::span<const core::Result<devices::Frame>> frames, GuideIteration& gi) {
   const FieldSolution f = impl.combine(cams, state.ref, gi.time);
   gi.field = f;

@@ -10,6 +10,8 @@
 
 #include <fmt/format.h>
 
+#include "agp/ifu_calibration.hpp"
+#include "astrometry/catalog.hpp"
 #include "core/time.hpp"
 #include "image/select.hpp"
 
@@ -208,6 +210,7 @@ struct GuiderActor::Impl {
   asio::awaitable<void> run_acquire(CommandContext& c, TargetParams t);
   asio::awaitable<void> run_guide(CommandContext& c, TargetParams t);
   asio::awaitable<void> cmd_focus(CommandContext& c);
+  asio::awaitable<void> cmd_calibrate_ifu(CommandContext& c);
   asio::awaitable<void> cmd_adjust_focus(CommandContext& c);
   asio::awaitable<void> cmd_focus_info(CommandContext& c);
   asio::awaitable<void> cmd_expose(CommandContext& c);
@@ -320,6 +323,40 @@ asio::awaitable<void> GuiderActor::Impl::run_guide(CommandContext& c, TargetPara
                                        {"rms_pa", r->rms_pa_deg},
                                        {"seconds_not_guiding", r->seconds_not_guiding},
                                        {"end_reason", r->end_reason}}}});
+}
+
+// The IFU registration (agp/ifu_calibration.hpp) on the brightest star of the guider's catalog
+// within 0.5 deg of RA DEC (guide-band 6-12 mag); the measured pixel becomes the unit's IFU pixel.
+asio::awaitable<void> GuiderActor::Impl::cmd_calibrate_ifu(CommandContext& c) {
+  const double ra = c.param("ra").get<double>(), dec = c.param("dec").get<double>();
+  if (auto st = check_target(ra, dec, 0.0); !st) co_return c.fail(st.error().message);
+  if (!unit->idle())
+    co_return c.fail(fmt::format("Guider is not idle ({}). Stop the guide loop.",
+                                 status_labels(unit->status())));
+  auto stars = unit->catalog().cone({ra, dec, 0.5, 12.0});
+  if (!stars) co_return c.fail(stars.error().message);
+  const astrometry::CatalogStar* best = nullptr;
+  for (const auto& s : *stars)
+    if (s.mag >= 6.0 && (!best || s.mag < best->mag)) best = &s;
+  if (!best)
+    co_return c.fail(fmt::format("no star of 6-12 mag within 0.5 deg of RA {} Dec {}", ra, dec));
+  IfuCalibrationRequest req;
+  const double years = core::julian_epoch(unit->executor().now()) - astrometry::kCatalogEpochYr;
+  req.star = astrometry::apply_proper_motion(*best, years);
+  req.exptime_s = param_double(c, "exposure_time", 5.0);
+  current = &c;
+  auto op = calibrate_ifu(*unit, req);
+  core::Result<IfuCalibration> r = co_await std::move(op);
+  current = nullptr;
+  if (!r) co_return c.fail(r.error().message);
+  if (auto st = unit->set_ifu_pixel(r->fit.pixel); !st) co_return c.fail(st.error().message);
+  c.finish(Json{
+      {"ifu_calibration", Json{{"pixel", {r->fit.pixel[0], r->fit.pixel[1]}},
+                               {"believed_pixel", {r->believed_pixel[0], r->believed_pixel[1]}},
+                               {"pixel_sigma", {r->fit.pixel_sigma[0], r->fit.pixel_sigma[1]}},
+                               {"shift_arcsec", r->shift_arcsec},
+                               {"samples", r->samples.size()},
+                               {"star", {req.star.ra.deg(), req.star.dec.deg(), best->mag}}}}});
 }
 
 asio::awaitable<void> GuiderActor::Impl::cmd_focus(CommandContext& c) {
@@ -622,6 +659,14 @@ std::vector<actor::CommandDef> GuiderActor::Impl::focus_commands() {
        flag({"--loop"})},
       [this](CommandContext& c) { return cmd_expose(c); }));
   out.push_back(make_command(
+      "calibrate-ifu",
+      "Registers the IFU on the full frame: rasters the brightest star near RA DEC (deg) over "
+      "the fibres and makes the measured pixel the IFU's.",
+      {argument("RA", {.type = ParamType::float_type()}),
+       argument("DEC", {.type = ParamType::float_type()}),
+       option({"--exposure-time", "-t"}, {.type = ParamType::float_type(), .default_value = 5.0})},
+      [this](CommandContext& c) { return cmd_calibrate_ifu(c); }));
+  out.push_back(make_command(
       "focus", "Focus sweep: fits the FWHM curve and moves to the best focus.",
       {option({"--method", "-m"},
               {.type = ParamType::choice({"hyperbola", "parabola", "quadratic", "spline"}),
@@ -787,6 +832,16 @@ Json guider_schema() {
           {"final_error", {{"type", "number"}}},
           {"final_pa_error", {{"type", "number"}}}}}}},
       {"guide_summary", {{"type", "object"}}},
+      {"ifu_calibration",
+       {{"type", "object"},
+        {"properties",
+         {{"pixel", pair},
+          {"believed_pixel", pair},
+          {"pixel_sigma", pair},
+          {"shift_arcsec", {{"type", "number"}}},
+          {"samples", {{"type", "integer"}}},
+          {"star", {{"type", "array"}, {"items", {{"type", "number"}}}}}}},
+        {"required", {"pixel", "believed_pixel", "shift_arcsec"}}}},
   };
   props.update(focus_keyword_schema());
   return Json{{"type", "object"}, {"properties", props}};

@@ -8,6 +8,8 @@
 #include <fmt/format.h>
 #include <asio/co_spawn.hpp>
 
+#include "agp/placements.hpp"
+
 #include "agp/unit_impl.hpp"
 #include "astrometry/fit_tan.hpp"
 
@@ -40,6 +42,10 @@ std::string status_labels(std::uint32_t status) {
 }
 
 core::Status UnitOptions::validate() const {
+  if (!(placement_learning_gain >= 0 && placement_learning_gain <= 1))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("UnitOptions.placement_learning_gain {} must be in [0, 1]",
+                            placement_learning_gain));
   if (!(solve_search_radius_deg > 0 && solve_search_radius_deg <= 10))
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("UnitOptions.solve_search_radius_deg {} must be in (0, 10]",
@@ -249,6 +255,19 @@ core::Status TelescopeUnit::set_pixel(double x_px, double z_px) {
   return core::ok();
 }
 
+core::Status TelescopeUnit::set_ifu_pixel(std::array<double, 2> pixel) {
+  if (!(pixel[0] >= 0.5 && pixel[0] <= 5000.5 && pixel[1] >= 0.5 && pixel[1] <= 2000.5))
+    return fail(ErrorCode::kOutOfRange,
+                fmt::format("IFU pixel ({}, {}) is outside the 5000 x 2000 full frame", pixel[0],
+                            pixel[1]));
+  impl_->telescope.ifu_pixel = pixel;
+  return core::ok();
+}
+
+const astrometry::Catalog& TelescopeUnit::catalog() const {
+  return *impl_->catalog;
+}
+
 core::Status TelescopeUnit::reset_pixel() {
   impl_->pending_pixel = impl_->telescope.ifu_pixel;
   return core::ok();
@@ -401,7 +420,7 @@ astrometry::SolveOptions UnitImpl::solve_options(const optics::CameraPlacement& 
 }
 
 FieldSolution UnitImpl::combine(std::span<const CameraMatches> cams, std::array<double, 2> ref,
-                                core::TimePoint time) const {
+                                core::TimePoint time, bool learn) {
   FieldSolution out;
   out.time = time;
   std::vector<astrometry::FitPoint> pts;
@@ -448,6 +467,15 @@ FieldSolution UnitImpl::combine(std::span<const CameraMatches> cams, std::array<
   out.parity = out.wcs.parity();
   out.n_matched = fit->n_inliers;
   out.rms_arcsec = fit->rms_arcsec;
+  // Not while guiding (a re-acquisition inside the guide loop): the loop's references are
+  // full-frame positions through the placements it started with.
+  if (!learn || !(options.placement_learning_gain > 0.0) || (status & kGuiding) != 0) return out;
+  const auto deviations = placement_deviations(placements, cams, out.wcs);
+  if (deviations.size() < 2) return out;
+  const double gain = std::max(options.placement_learning_gain, 1.0 / ++placement_updates);
+  // In place: the guide loop's context holds a span over the placements.
+  const auto refined = refine_placements(placements, deviations, gain, telescope.ifu_pixel);
+  std::copy(refined.begin(), refined.end(), placements.begin());
   return out;
 }
 
@@ -584,14 +612,14 @@ void UnitImpl::take(CameraMatches& cm, astrometry::SolveResult r) const {
 }
 
 FieldSolution TelescopeUnit::solve_field(std::span<const devices::Frame> frames,
-                                         std::array<double, 2> reference_pixel) const {
+                                         std::array<double, 2> reference_pixel) {
   std::vector<CameraMatches> cams;
   core::TimePoint t{};
   for (const auto& f : frames) {
     if (t == core::TimePoint{}) t = f.start;
     cams.push_back(impl_->solve_camera(f, calibrated(f), mask(f.camera)));
   }
-  return impl_->combine(cams, reference_pixel, t);
+  return impl_->combine(cams, reference_pixel, t, true);
 }
 
 }  // namespace lvmagp::agp

@@ -104,6 +104,11 @@ struct UnitOptions {
   double settle_timeout_s = 60.0;
   // Offsets while guiding wait for the axes up to this, s (lvmguider: 5). Default 5.
   double guide_offset_timeout_s = 5.0;
+  // The cameras' placements are learnt from solved fields outside the guide loop
+  // (agp/placements.hpp) as a running mean over exposures whose weight never falls below this,
+  // [0, 1]; 0 keeps the config's placements. Default 0.05: after twenty exposures a frame's noise
+  // moves them a twentieth of itself, and they still follow a slow change (flexure).
+  double placement_learning_gain = 0.05;
   // Full-frame pixel of each spec fiber (FITS); gort's named_pixels + 1. Unknown fibers fail.
   std::map<std::string, std::array<double, 2>, std::less<>> fiber_pixels = {
       {"P1-1", {2659.7, 1571.6}}, {"P2-12", {2310.8, 1737.5}}};
@@ -166,6 +171,12 @@ class TelescopeUnit {
   core::Status set_dark(std::string_view camera, image::ImageF dark, double exptime_s);
   core::Status set_bad_pixel_mask(std::string_view camera, image::Mask mask);
 
+  // The IFU's full-frame pixel (the config's ifu_pixel until an IFU registration sets it): where
+  // acquisition and guiding put the target. Outside the 5000 x 2000 frame: kOutOfRange.
+  core::Status set_ifu_pixel(std::array<double, 2> pixel);
+  // The catalog the unit solves and tracks against.
+  const astrometry::Catalog& catalog() const;
+
   // Every (commanded, solved) pair recorded by acquisitions so far.
   const std::vector<PointingRecord>& pointing_records() const;
 
@@ -201,8 +212,10 @@ class TelescopeUnit {
   // Solves the frames (one per camera, any subset) into one full-frame solution at
   // reference_pixel: hinted solve per camera (hint from each frame header's WCS), all matches
   // moved to the full frame, one TAN fit. Not solved (with reasons) is a value, not an error.
+  // With two or more cameras solved it also refines the unit's camera placements
+  // (agp/placements.hpp; placements() returns the refined ones).
   FieldSolution solve_field(std::span<const devices::Frame> frames,
-                            std::array<double, 2> reference_pixel) const;
+                            std::array<double, 2> reference_pixel);
 
   // True once stop() was called for the running sequence; check_stop() is then kCancelled.
   bool stop_requested() const;

@@ -69,8 +69,15 @@ struct TelescopeUnit::Impl {
   CameraMatches solve_camera(const devices::Frame& frame, const image::ImageF& img,
                              const image::Mask* m) const;
   void take(CameraMatches& cm, astrometry::SolveResult r) const;
+  // One full-frame solution from the cameras' matches; with `learn`, when two or more cameras
+  // solve on their own, it also refines the placements (agp/placements.hpp) so the next frame is
+  // fitted through better ones. The guide loop does not learn: its references are full-frame
+  // positions through the placements of the reference frame.
   FieldSolution combine(std::span<const CameraMatches> cams, std::array<double, 2> ref,
-                        core::TimePoint time) const;
+                        core::TimePoint time, bool learn = false);
+  // Exposures the placements have learnt from (the gain of the next is 1 / (n + 1), at least
+  // UnitOptions::placement_learning_gain: a running mean that keeps following slowly).
+  int placement_updates = 0;
 };
 
 using UnitImpl = TelescopeUnit::Impl;

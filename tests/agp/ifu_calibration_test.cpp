@@ -72,8 +72,6 @@ sim::SimulatedObservatoryOptions hidden_focal_plane() {
   // placements first: a single camera's solution extrapolates its error 1700-3500 px to the IFU.)
   sim::SimulatedObservatoryOptions w;
   w.focal_plane = o->focal_plane;
-  w.focal_plane.camera_offset_max_arcsec = 0.0;
-  w.focal_plane.camera_rotation_max_deg = 0.0;
   w.focal_plane.ifu_offset_max_arcsec = 8.0;
   w.focal_plane.distortion_corner_px = 0.0;
   w.focal_plane.plate_scale_error_max = 0.0;
@@ -83,7 +81,7 @@ sim::SimulatedObservatoryOptions hidden_focal_plane() {
   return w;
 }
 
-TEST(IfuCalibration, FibreScanFindsTheHiddenIfuOffset) {
+TEST(IfuCalibration, AfterTheFibreScanSolvedPointingsAreTrueOnTheIfu) {
   testutil::SimUnit f(hidden_focal_plane());
   const sim::BuiltFocalPlane& built = f.sim->built;
   ASSERT_GT(
@@ -108,15 +106,31 @@ TEST(IfuCalibration, FibreScanFindsTheHiddenIfuOffset) {
   const IfuCalibration& c = **cal.value;
   EXPECT_GE(c.samples.size(), 30u);
   EXPECT_LT(c.fit.pixel_sigma[0], 0.2);
-  // In this world the guider's full frame is the true one but for the IFU: the fit must find the
-  // hidden offset (the renderer's Moffat images, the fit's Gaussian model).
-  const double dx = c.fit.pixel[0] - (2501.0 + built.ifu_x_px);
-  const double dz = c.fit.pixel[1] - (1001.0 + built.ifu_z_px);
-  RecordProperty("fit_error_px", std::to_string(std::hypot(dx, dz)));
-  EXPECT_GT(std::hypot(built.ifu_x_px, built.ifu_z_px), 2.0) << "too small a hidden offset";
-  EXPECT_LT(std::hypot(dx, dz), 0.35)
-      << "true IFU offset (" << built.ifu_x_px << ", " << built.ifu_z_px << ") px, measured ("
-      << c.shift_px[0] << ", " << c.shift_px[1] << ")";
+  // Then a field is acquired on the measured pixel. The truth: where the sky each frame solved
+  // for on that pixel really fell, against the IFU's true centre, over the frame's exposure
+  // (0.34" median here; ~20" on the believed pixel).
+  const core::SkyPosition target = icrs_at(205, 62, f.clock.now() + secs(30));
+  sim::TruthRecorder truth(f.clock, *f.obs, f.name);
+  truth.set_target(target);
+  AcquireRequest a;
+  a.target = target;
+  a.reference_pixel = c.fit.pixel;
+  a.max_iterations = 8;
+  auto acq = run(f.ex, f.clock, f.unit->acquire(a), 900.0);
+  ASSERT_TRUE(acq.value && *acq.value) << (acq.value ? acq.value->error().brief() : "");
+  std::vector<double> bias;
+  for (const auto& st : (*acq.value)->steps) {
+    if (st.iteration < 1 || !st.field.solved) continue;
+    const auto e = truth.mean_error(st.time, a.exptime_s);  // true - target
+    bias.push_back(std::hypot(e[0] + st.error_ra_arcsec, e[1] + st.error_dec_arcsec));
+  }
+  ASSERT_GE(bias.size(), 2u);
+  std::sort(bias.begin(), bias.end());
+  const double median = bias[bias.size() / 2];
+  RecordProperty("median_true_minus_measured_arcsec", std::to_string(median));
+  EXPECT_LT(median, 0.5) << "hidden IFU offset (" << built.ifu_x_px << ", " << built.ifu_z_px
+                         << ") px, registration shift (" << c.shift_px[0] << ", " << c.shift_px[1]
+                         << ") px; largest " << bias.back() << "\"";
 }
 
 }  // namespace
