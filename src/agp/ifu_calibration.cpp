@@ -1,5 +1,6 @@
 #include "agp/ifu_calibration.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <numbers>
@@ -37,23 +38,24 @@ core::Status IfuCalibrationRequest::validate() const {
 
 namespace {
 
-// Residuals (model - counts) / sigma over every fibre count; parameters x, z, ln sigma, flux.
-struct IfuResiduals {
-  std::span<const IfuSample> samples;
+// One raster point's residuals (model - counts) / sigma; parameters (x, z, ln sigma) shared by
+// all points, and the point's own flux: clouds and extinction change the star's light between
+// exposures, and the cameras cannot see it on the IFU to say by how much.
+struct IfuSampleResiduals {
+  const IfuSample* sample;
   const std::map<std::string, optics::IfuFibre, std::less<>>* fibres;
   double radius_px;
   bool operator()(double const* const* p, double* residuals) const {
-    const double x = p[0][0], z = p[0][1], sigma = std::exp(p[0][2]), flux = p[0][3];
+    const double x = p[0][0], z = p[0][1], sigma = std::exp(p[0][2]), flux = p[1][0];
     int k = 0;
-    for (const IfuSample& s : samples)
-      for (const devices::FibreCounts& c : s.fibres) {
-        auto it = fibres->find(c.fibre);
-        if (it == fibres->end()) continue;
-        const double rho = std::hypot(s.star_px[0] - (x + it->second.dx_px),
-                                      s.star_px[1] - (z + it->second.dz_px));
-        residuals[k++] =
-            (flux * optics::gaussian_disc_fraction(rho, radius_px, sigma) - c.counts_e) / c.sigma_e;
-      }
+    for (const devices::FibreCounts& c : sample->fibres) {
+      auto it = fibres->find(c.fibre);
+      if (it == fibres->end() || !(c.sigma_e > 0.0)) continue;
+      const double rho = std::hypot(sample->star_px[0] - (x + it->second.dx_px),
+                                    sample->star_px[1] - (z + it->second.dz_px));
+      residuals[k++] =
+          (flux * optics::gaussian_disc_fraction(rho, radius_px, sigma) - c.counts_e) / c.sigma_e;
+    }
     return true;
   }
 };
@@ -80,33 +82,56 @@ core::Result<IfuFit> fit_ifu_centre(std::span<const IfuSample> samples,
                 fmt::format("IFU fit: {} usable fibre counts (peak {:.0f} e-): no star in the "
                             "fibres",
                             n, peak));
-  std::array<double, 4> p{start[0], start[1], std::log(1.0), peak};
-  auto* cost = new ceres::DynamicNumericDiffCostFunction<IfuResiduals>(
-      new IfuResiduals{samples, &fibres, layout.core_radius_px});
-  cost->AddParameterBlock(4);
-  cost->SetNumResiduals(n);
+  std::array<double, 3> p{start[0], start[1], std::log(1.0)};
+  // First one flux for every point (the star's light when it is inside the core: the peak),
+  // which pins the pattern; then each point's own, from there.
+  std::vector<double> flux(samples.size(), peak);
+  double shared = peak;
+  auto solve = [&](bool one_flux, ceres::Problem& problem) {
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+      int counts = 0;
+      for (const auto& c : samples[i].fibres)
+        if (fibres.count(c.fibre) && c.sigma_e > 0.0) ++counts;
+      if (counts == 0) continue;
+      auto* cost = new ceres::DynamicNumericDiffCostFunction<IfuSampleResiduals>(
+          new IfuSampleResiduals{&samples[i], &fibres, layout.core_radius_px});
+      cost->AddParameterBlock(3);
+      cost->AddParameterBlock(1);
+      cost->SetNumResiduals(counts);
+      problem.AddResidualBlock(cost, nullptr, p.data(), one_flux ? &shared : &flux[i]);
+    }
+    ceres::Solver::Options o;
+    o.max_num_iterations = 200;
+    o.logging_type = ceres::SILENT;
+    ceres::Solver::Summary summary;
+    ceres::Solve(o, &problem, &summary);
+    return summary;
+  };
+  ceres::Problem first;
+  const ceres::Solver::Summary s1 = solve(true, first);
+  if (!s1.IsSolutionUsable() || s1.termination_type == ceres::NO_CONVERGENCE)
+    return fail(ErrorCode::kInvalidArgument, "IFU fit did not converge: " + s1.BriefReport());
+  std::fill(flux.begin(), flux.end(), shared);
   ceres::Problem problem;
-  problem.AddResidualBlock(cost, nullptr, p.data());
-  ceres::Solver::Options o;
-  o.max_num_iterations = 100;
-  o.logging_type = ceres::SILENT;
-  ceres::Solver::Summary summary;
-  ceres::Solve(o, &problem, &summary);
+  const ceres::Solver::Summary summary = solve(false, problem);
   if (!summary.IsSolutionUsable() || summary.termination_type == ceres::NO_CONVERGENCE)
     return fail(ErrorCode::kInvalidArgument, "IFU fit did not converge: " + summary.BriefReport());
   IfuFit fit;
   fit.pixel = {p[0], p[1]};
   fit.sigma_px = std::exp(p[2]);
-  fit.flux_e = p[3];
+  std::vector<double> sorted = flux;
+  std::sort(sorted.begin(), sorted.end());
+  fit.flux_e = sorted[sorted.size() / 2];
   fit.n_counts = n;
-  fit.reduced_chi2 = 2.0 * summary.final_cost / std::max(1, n - 4);
+  const int dof = n - 3 - static_cast<int>(samples.size());
+  fit.reduced_chi2 = 2.0 * summary.final_cost / std::max(1, dof);
   ceres::Covariance::Options co;
   ceres::Covariance cov(co);
   std::vector<std::pair<const double*, const double*>> blocks{{p.data(), p.data()}};
-  std::array<double, 16> c{};
+  std::array<double, 9> c{};
   if (cov.Compute(blocks, &problem) && cov.GetCovarianceBlock(p.data(), p.data(), c.data())) {
     const double k = std::max(1.0, fit.reduced_chi2);
-    fit.pixel_sigma = {std::sqrt(c[0] * k), std::sqrt(c[5] * k)};
+    fit.pixel_sigma = {std::sqrt(c[0] * k), std::sqrt(c[4] * k)};
   }
   return fit;
 }

@@ -54,14 +54,15 @@ struct IfuFit {
   std::array<double, 2> pixel{0.0, 0.0};        // the central fibre, FITS full frame
   std::array<double, 2> pixel_sigma{0.0, 0.0};  // 1-sigma, px
   double sigma_px = 0.0;                        // the star image's Gaussian sigma
-  double flux_e = 0.0;                          // the star's total counts per exposure
+  double flux_e = 0.0;  // the star's counts per exposure (median over the raster points)
   double reduced_chi2 = 0.0;
   int n_counts = 0;  // fibre counts fitted
 };
 
 // Fits the central fibre's pixel to the samples (Ceres, Levenberg-Marquardt, numeric
-// derivatives), starting at `start`. kInvalidArgument with fewer than 8 samples or a fit that
-// does not converge (the reason named).
+// derivatives), starting at `start`: the pixel and the star image's width shared, each raster
+// point's flux its own (clouds change it between exposures). kInvalidArgument with fewer than 8
+// samples or a fit that does not converge (the reason named).
 core::Result<IfuFit> fit_ifu_centre(std::span<const IfuSample> samples,
                                     const optics::IfuLayout& layout, std::array<double, 2> start);
 

@@ -19,21 +19,25 @@ using sim::simtest::icrs_at;
 using sim::simtest::secs;
 using sim_devices::testutil::run;
 
-// Hand-made raster: counts from the Gaussian-disc model at a known centre, with noise.
-TEST(IfuFit, RecoversAKnownCentreFromNoisyCounts) {
+// Hand-made raster: counts from the Gaussian-disc model at a known centre, with noise, through
+// passing cloud (each exposure's transparency 0.3-1).
+TEST(IfuFit, RecoversAKnownCentreFromNoisyCountsThroughCloud) {
   const optics::IfuLayout layout = optics::lvm_ifu_layout(2);
   const std::array<double, 2> truth{2503.4, 998.1};
   std::mt19937_64 rng(5);
   std::normal_distribution<double> noise(0.0, 1.0);
+  std::uniform_real_distribution<double> cloud(0.3, 1.0);
   std::vector<IfuSample> samples;
   for (double r : {0.0, 9.0, 14.0, 18.0, 22.0})
     for (int k = 0; k < (r == 0.0 ? 1 : 8); ++k) {
       IfuSample s;
+      const double transparency = cloud(rng);
       s.star_px = {2501.0 + r * std::cos(k * M_PI / 4), 1001.0 + r * std::sin(k * M_PI / 4)};
       for (const auto& f : layout.fibres) {
         const double rho =
             std::hypot(s.star_px[0] - truth[0] - f.dx_px, s.star_px[1] - truth[1] - f.dz_px);
-        const double c = 1e6 * optics::gaussian_disc_fraction(rho, layout.core_radius_px, 1.2);
+        const double c =
+            transparency * 1e6 * optics::gaussian_disc_fraction(rho, layout.core_radius_px, 1.2);
         const double sigma = std::sqrt(c + 400.0);
         s.fibres.push_back({f.name, c + sigma * noise(rng), sigma});
       }
