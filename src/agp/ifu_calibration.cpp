@@ -69,11 +69,14 @@ core::Result<IfuFit> fit_ifu_centre(std::span<const IfuSample> samples,
                 fmt::format("IFU fit: {} raster points, at least 8 needed", samples.size()));
   std::map<std::string, optics::IfuFibre, std::less<>> fibres;
   for (const auto& f : layout.fibres) fibres.emplace(f.name, f);
+  // Each point's usable counts (a fibre of the layout, a positive sigma: what the residuals take).
+  std::vector<int> usable(samples.size(), 0);
   int n = 0;
   double peak = 0.0;
-  for (const IfuSample& s : samples)
-    for (const auto& c : s.fibres)
+  for (std::size_t i = 0; i < samples.size(); ++i)
+    for (const auto& c : samples[i].fibres)
       if (fibres.count(c.fibre) && c.sigma_e > 0.0) {
+        ++usable[i];
         ++n;
         peak = std::max(peak, c.counts_e);
       }
@@ -89,15 +92,12 @@ core::Result<IfuFit> fit_ifu_centre(std::span<const IfuSample> samples,
   double shared = peak;
   auto solve = [&](bool one_flux, ceres::Problem& problem) {
     for (std::size_t i = 0; i < samples.size(); ++i) {
-      int counts = 0;
-      for (const auto& c : samples[i].fibres)
-        if (fibres.count(c.fibre) && c.sigma_e > 0.0) ++counts;
-      if (counts == 0) continue;
+      if (usable[i] == 0) continue;
       auto* cost = new ceres::DynamicNumericDiffCostFunction<IfuSampleResiduals>(
           new IfuSampleResiduals{&samples[i], &fibres, layout.core_radius_px});
       cost->AddParameterBlock(3);
       cost->AddParameterBlock(1);
-      cost->SetNumResiduals(counts);
+      cost->SetNumResiduals(usable[i]);
       problem.AddResidualBlock(cost, nullptr, p.data(), one_flux ? &shared : &flux[i]);
     }
     ceres::Solver::Options o;
@@ -179,9 +179,10 @@ asio::awaitable<core::Result<IfuCalibration>> calibrate_ifu(TelescopeUnit& unit,
       // The sky now on q, and the offset that brings the star there.
       auto sky = wcs->pixel_to_sky(q[0], q[1]);
       if (!sky) co_return tl::unexpected(sky.error());
+      const auto e = sky_error_arcsec(request.star, *sky);
       devices::MountOffset off;
-      off.ra_arcsec = (request.star.ra - sky->ra).wrap_pm180().arcsec() * request.star.dec.cos();
-      off.dec_arcsec = (request.star.dec - sky->dec).arcsec();
+      off.ra_arcsec = e[0];
+      off.dec_arcsec = e[1];
       if (auto s = co_await dev.mount->offset(off); !s) co_return tl::unexpected(s.error());
     }
     auto [fibres, frames] = co_await (dev.spectrograph->expose(request.exptime_s) &&

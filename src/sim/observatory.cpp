@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <tuple>
 
 #include <Eigen/Dense>
 
@@ -363,11 +364,7 @@ core::Result<CameraScene> SimulatedObservatory::scene(TelescopeSim& tel, const s
       s.reported_pointing = *rp;
   }
 
-  const double airmass =
-      beam_alt_deg > 1.0 ? core::airmass_pickering2002(core::Angle::from_deg(beam_alt_deg)) : 40.0;
-  s.seeing_fwhm_arcsec = a.seeing_fwhm_arcsec * std::pow(airmass, options_.seeing_airmass_exponent);
-  s.transparency =
-      a.transparency * std::pow(10.0, -0.4 * options_.extinction_mag_per_airmass * airmass);
+  std::tie(s.seeing_fwhm_arcsec, s.transparency) = seeing_and_transparency(a, beam_alt_deg);
   s.focus_offset_dt =
       TruthAccess::focuser_true_position_dt(*tel.focuser, t) -
       TruthAccess::focuser_true_best_focus_dt(*tel.focuser, w.bench_temperature_degc);
@@ -378,16 +375,31 @@ core::Result<CameraScene> SimulatedObservatory::scene(TelescopeSim& tel, const s
   return s;
 }
 
+std::pair<double, double> SimulatedObservatory::seeing_and_transparency(const AtmosphereState& a,
+                                                                        double altitude_deg) const {
+  const double airmass =
+      altitude_deg > 1.0 ? core::airmass_pickering2002(core::Angle::from_deg(altitude_deg)) : 40.0;
+  return {a.seeing_fwhm_arcsec * std::pow(airmass, options_.seeing_airmass_exponent),
+          a.transparency * std::pow(10.0, -0.4 * options_.extinction_mag_per_airmass * airmass)};
+}
+
+core::Result<Matrix2> SimulatedObservatory::true_field_map(const TelescopeSim& tel,
+                                                           core::TimePoint t) {
+  auto j = TruthAccess::mount_true_sky_to_focal_plane(*tel.mount, t);
+  if (!j) return tl::unexpected(j.error());
+  if (!tel.kmirror) return *j;
+  return Matrix2(
+      optics::kmirror_map(core::Angle::from_deg(TruthAccess::kmirror_true_deg(*tel.kmirror, t))) *
+      *j);
+}
+
 core::Result<Vector3> SimulatedObservatory::true_ifu_direction(const TelescopeSim& tel,
                                                                core::TimePoint t) {
   const Vector3 beam = TruthAccess::mount_true_direction(*tel.mount, t).normalized();
   if (tel.built.ifu_x_px == 0.0 && tel.built.ifu_z_px == 0.0) return beam;
-  auto j = TruthAccess::mount_true_sky_to_focal_plane(*tel.mount, t);
-  if (!j) return tl::unexpected(j.error());
-  Matrix2 m = *j;
-  if (tel.kmirror)
-    m = optics::kmirror_map(core::Angle::from_deg(TruthAccess::kmirror_true_deg(*tel.kmirror, t))) *
-        m;
+  auto field = true_field_map(tel, t);
+  if (!field) return tl::unexpected(field.error());
+  const Matrix2& m = *field;
   const optics::FullFrame ff;
   const PlaneModel plane{tel.built.scale_factor, tel.built.distortion_k};
   const Eigen::Vector2d en =
@@ -442,17 +454,14 @@ SimulatedObservatory::fibre_exposure(std::string_view telescope, core::TimePoint
                     std::chrono::duration<double>(exptime_s * k / (samples - 1)));
     auto ctx = context_at(t, config_.site, weather_.at(t).conditions());
     if (!ctx) return tl::unexpected(ctx.error());
-    auto ifu = true_ifu_direction(tel, t);
-    if (!ifu) return tl::unexpected(ifu.error());
     const Vector3 beam = TruthAccess::mount_true_direction(*tel.mount, t).normalized();
-    auto j = TruthAccess::mount_true_sky_to_focal_plane(*tel.mount, t);
-    if (!j) return tl::unexpected(j.error());
-    Matrix2 m = *j;
-    if (tel.kmirror)
-      m = optics::kmirror_map(
-              core::Angle::from_deg(TruthAccess::kmirror_true_deg(*tel.kmirror, t))) *
-          m;
+    auto field = true_field_map(tel, t);
+    if (!field) return tl::unexpected(field.error());
+    const Matrix2& m = *field;
     if (k == 0) {
+      // The stars near the IFU, once: the exposure moves it by arcseconds, not 3'.
+      auto ifu = true_ifu_direction(tel, t);
+      if (!ifu) return tl::unexpected(ifu.error());
       const optics::AltAz aa = optics::altaz_from_direction(*ifu);
       auto centre = ctx->observed_to_icrs(core::AzAlt{aa.azimuth, aa.altitude});
       if (!centre) return tl::unexpected(centre.error());
@@ -461,14 +470,9 @@ SimulatedObservatory::fibre_exposure(std::string_view telescope, core::TimePoint
       if (!cone) return tl::unexpected(cone.error());
       stars = std::move(*cone);
     }
-    const AtmosphereState a = atmosphere_.at(t);
-    const double alt = optics::altaz_from_direction(beam).altitude.deg();
-    const double airmass = alt > 1.0 ? core::airmass_pickering2002(core::Angle::from_deg(alt)) : 40;
-    const double fwhm_px = a.seeing_fwhm_arcsec *
-                           std::pow(airmass, options_.seeing_airmass_exponent) /
-                           model.plate_scale_arcsec_per_px();
-    const double transparency =
-        a.transparency * std::pow(10.0, -0.4 * options_.extinction_mag_per_airmass * airmass);
+    const auto [seeing, transparency] = seeing_and_transparency(
+        atmosphere_.at(t), optics::altaz_from_direction(beam).altitude.deg());
+    const double fwhm_px = seeing / model.plate_scale_arcsec_per_px();
     const optics::SkyBasis basis = optics::sky_basis(beam, config_.site.latitude);
     const double weight = (k == 0 || k == samples - 1 ? 0.5 : 1.0) * exptime_s / (samples - 1);
     const double years = ctx->utc().julian_epoch() - astrometry::kCatalogEpochYr;

@@ -127,6 +127,13 @@ class SimulatedObservatory {
   core::Result<CameraScene> scene(TelescopeSim& tel, const std::string& camera, core::TimePoint t);
   // The direction (local horizontal frame) of the sky on the IFU's true centre at t.
   core::Result<optics::Vector3> true_ifu_direction(const TelescopeSim& tel, core::TimePoint t);
+  // Sky (east, north; rad) -> full frame (x, z; rad) through the true mirrors at the true pointing
+  // and the true K-mirror angle (none without one).
+  core::Result<optics::Matrix2> true_field_map(const TelescopeSim& tel, core::TimePoint t);
+  // Seeing FWHM (arcsec) and transparency at the beam's altitude: the zenith values of `a` through
+  // the airmass.
+  std::pair<double, double> seeing_and_transparency(const AtmosphereState& a,
+                                                    double altitude_deg) const;
 
   core::ObservatoryConfig config_;
   SimulatedObservatoryOptions options_;

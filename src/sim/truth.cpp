@@ -76,15 +76,12 @@ core::Result<FieldTruth> TruthAccess::field(SimulatedObservatory& observatory,
                                             std::string_view telescope, core::TimePoint t) {
   auto tel = observatory.telescope(telescope);
   if (!tel) return tl::unexpected(tel.error());
-  auto j = (*tel)->mount->true_sky_to_focal_plane(t);
-  if (!j) return tl::unexpected(j.error());
+  auto map = observatory.true_field_map(**tel, t);
+  if (!map) return tl::unexpected(map.error());
   FieldTruth f;
-  f.sky_to_full_frame = *j;
-  if ((*tel)->kmirror) {
-    const double km = kmirror_true_deg(*(*tel)->kmirror, t);
-    f.kmirror_true_angle = core::Angle::from_deg(km);
-    f.sky_to_full_frame = optics::kmirror_map(core::Angle::from_deg(km)) * *j;
-  }
+  f.sky_to_full_frame = *map;
+  if ((*tel)->kmirror)
+    f.kmirror_true_angle = core::Angle::from_deg(kmirror_true_deg(*(*tel)->kmirror, t));
   const optics::FieldOrientation o = optics::orientation_of(f.sky_to_full_frame);
   f.pa = o.pa;
   f.parity = o.parity;
