@@ -31,6 +31,8 @@ void add_catalog_command(CLI::App& app, Context& ctx);
 void add_sim_command(CLI::App& app, Context& ctx);
 // The instrument kinds of `lvmagp actor` (commands_sim.cpp), added to its group.
 void add_instrument_actor_commands(CLI::App& actor_group, Context& ctx);
+// `lvmagp actor guider` (commands_guider.cpp), added to the same group.
+void add_guider_actor_command(CLI::App& actor_group, Context& ctx);
 void add_detect_command(CLI::App& app, Context& ctx);
 void add_darkmap_command(CLI::App& app, Context& ctx);
 void add_demo_command(CLI::App& app, Context& ctx);

@@ -102,6 +102,7 @@ void add_actor_command(CLI::App& app, Context& ctx) {
       ->capture_default_str();
   echo->callback([options, &ctx] { ctx.exit_code = run_echo(*options, ctx); });
   add_instrument_actor_commands(*group, ctx);
+  add_guider_actor_command(*group, ctx);
 }
 
 }  // namespace lvmagp::app

@@ -11,6 +11,15 @@
 // (null magnitude or position), stars fainter than --max-mag and duplicate ids left out; --json
 // as one object. Bad arguments, an unreadable input or an unwritable DIR: one line on stderr,
 // exit 2.
+//
+//   lvmagp catalog simulate --cone RA,DEC,RADIUS [--cone ...] -o FILE [--sky default|synthetic]
+//                           [--seed N] [--json]
+//
+// The simulated sky's own survey (sim/sky_export.hpp: Gaia-like positions, proper motions and
+// magnitudes with their errors, 1 % of stars missing) within the cones (deg), written as a FITS
+// star table for --catalog FILE or the config's catalogs: a guider run against `lvmagp sim`
+// solves with it as it would with a Gaia extract on the real sky. --sky as `lvmagp sim
+// --catalog` (default: Tycho-2 + synthetic).
 #include <memory>
 #include <ostream>
 #include <string>
@@ -21,7 +30,10 @@
 #include <nlohmann/json.hpp>
 
 #include "astrometry/catalog_healpix.hpp"
+#include "astrometry/catalog_synthetic.hpp"
+#include "astrometry/catalog_table.hpp"
 #include "lvmagp/commands.hpp"
+#include "sim/sky_export.hpp"
 
 namespace lvmagp::app {
 namespace {
@@ -74,6 +86,71 @@ int run_catalog_build(CatalogBuildArgs a, Context& ctx) {
   return 0;
 }
 
+struct CatalogSimulateArgs {
+  std::vector<std::vector<double>> cones;
+  std::string path;
+  std::string sky = "default";
+  sim::SkyExportOptions options;
+  bool json = false;
+};
+
+int run_catalog_simulate(const CatalogSimulateArgs& a, Context& ctx) {
+  auto fail = [&ctx](const std::string& why) {
+    ctx.err << "lvmagp catalog simulate: " << why << "\n";
+    return 2;
+  };
+  std::vector<astrometry::ConeQuery> cones;
+  for (const auto& c : a.cones) {
+    if (c.size() != 3) return fail("--cone takes RA,DEC,RADIUS (deg)");
+    astrometry::ConeQuery q{c[0], c[1], c[2], a.options.faint_mag};
+    if (auto st = astrometry::validate(q); !st) return fail("--cone: " + st.error().message);
+    cones.push_back(q);
+  }
+  std::shared_ptr<const astrometry::Catalog> sky;
+  if (a.sky == "synthetic") {
+    auto cat = astrometry::SyntheticCatalog::create({});
+    if (!cat) return fail(cat.error().message);
+    sky = *cat;
+  } else if (a.sky == "default") {
+    auto cat = astrometry::simulated_sky({});
+    if (!cat) return fail(cat.error().message);
+    if (!cat->warning.empty()) ctx.err << "lvmagp catalog simulate: " << cat->warning << "\n";
+    sky = cat->catalog;
+  } else {
+    return fail("--sky " + a.sky + " must be default or synthetic");
+  }
+  auto stars = sim::export_sky(*sky, cones, a.options);
+  if (!stars) return fail(stars.error().message);
+  if (auto st = astrometry::write_catalog_table(a.path, *stars); !st)
+    return fail(st.error().message);
+  if (a.json) {
+    ctx.out << nlohmann::json{{"file", a.path}, {"stars", stars->size()}, {"cones", cones.size()}}
+                   .dump()
+            << "\n";
+  } else {
+    ctx.out << fmt::format("wrote {}: {} stars of the simulated sky in {} cone(s), mag <= {}\n",
+                           a.path, stars->size(), cones.size(), a.options.faint_mag);
+  }
+  return 0;
+}
+
+void add_catalog_simulate(CLI::App& catalog, Context& ctx) {
+  auto a = std::make_shared<CatalogSimulateArgs>();
+  CLI::App* c = catalog.add_subcommand(
+      "simulate", "Write the simulated sky's survey (a Gaia-like extract) within cones");
+  c->add_option("--cone", a->cones, "RA,DEC,RADIUS in deg, repeatable")
+      ->required()
+      ->delimiter(',')
+      ->expected(1, 1000);
+  c->add_option("-o,--output", a->path, "FITS table to write")->required();
+  c->add_option("--sky", a->sky, "default (Tycho-2 + synthetic) or synthetic")
+      ->capture_default_str();
+  c->add_option("--max-mag", a->options.faint_mag, "faintest star listed")->capture_default_str();
+  c->add_option("--seed", a->options.seed, "seed of the survey's errors")->capture_default_str();
+  c->add_flag("--json", a->json, "print one JSON object");
+  c->callback([a, &ctx] { ctx.exit_code = run_catalog_simulate(*a, ctx); });
+}
+
 }  // namespace
 
 void add_catalog_command(CLI::App& app, Context& ctx) {
@@ -101,6 +178,7 @@ void add_catalog_command(CLI::App& app, Context& ctx) {
   build->add_option("--id-column", a->id_column, "id column (default: source_id)");
   build->add_flag("--json", a->json, "print one JSON object");
   build->callback([a, &ctx] { ctx.exit_code = run_catalog_build(*a, ctx); });
+  add_catalog_simulate(*catalog, ctx);
 }
 
 }  // namespace lvmagp::app

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "astrometry/catalog_spec.hpp"
+#include "astrometry/catalog_synthetic.hpp"
 #include "cli_test_util.hpp"
 
 namespace lvmagp::app {
@@ -86,6 +87,75 @@ TEST(CatalogBuildCli, BadArgumentsExitTwoWithOneLine) {
   run = run_cli({"catalog", "build", tmp.file("a.csv"), "-o", tmp.file("d"), "--nside", "48"});
   EXPECT_EQ(run.code, 2);
   EXPECT_NE(run.err.find("nside 48"), std::string::npos) << run.err;
+}
+
+// The export lists the simulated sky's stars within the cones and none outside: each star of the
+// synthetic sky brighter than 15 within the cone is found in the file within 0.1" (the survey's
+// errors are mas), and the file holds nothing farther than the cone.
+TEST(CatalogSimulateCli, WritesTheSimulatedSkyWithinTheCones) {
+  Scratch tmp;
+  const auto file = tmp.file("sky.fits");
+  auto run = run_cli({"catalog", "simulate", "--cone", "110,-40,0.3", "--cone", "20,10,0.2",
+                      "--sky", "synthetic", "-o", file, "--json"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  const auto out = nlohmann::json::parse(run.out);
+  EXPECT_EQ(out["cones"], 2);
+  auto catalog = astrometry::open_catalog(file);
+  ASSERT_TRUE(catalog) << catalog.error().brief();
+  auto all = (*catalog)->cone({0.0, 0.0, 180.0, 30.0});
+  ASSERT_TRUE(all);
+  EXPECT_EQ(all->size(), out["stars"].get<std::size_t>());
+  auto sky = astrometry::SyntheticCatalog::create({});
+  ASSERT_TRUE(sky);
+  auto truth = (*sky)->cone({110.0, -40.0, 0.28, 15.0});
+  ASSERT_TRUE(truth);
+  ASSERT_GT(truth->size(), 20u);
+  std::size_t found = 0;
+  for (const auto& t : *truth) {
+    auto near = (*catalog)->cone({t.ra_deg, t.dec_deg, 0.1 / 3600.0, 17.0});
+    if (near && !near->empty()) ++found;
+  }
+  EXPECT_GE(found, truth->size() * 95 / 100);  // 1 % are left out of the survey at random
+  auto outside = (*catalog)->cone({200.0, -40.0, 5.0, 30.0});
+  ASSERT_TRUE(outside);
+  EXPECT_TRUE(outside->empty());
+}
+
+TEST(CatalogSimulateCli, BadArgumentsExitTwoNamingTheProblem) {
+  Scratch tmp;
+  auto run = run_cli({"catalog", "simulate", "--cone", "110,-40", "-o", tmp.file("a.fits")});
+  EXPECT_EQ(run.code, 2);
+  EXPECT_NE(run.err.find("RA,DEC,RADIUS"), std::string::npos) << run.err;
+  run = run_cli({"catalog", "simulate", "--cone", "110,-95,1", "-o", tmp.file("a.fits")});
+  EXPECT_EQ(run.code, 2);
+  EXPECT_NE(run.err.find("dec"), std::string::npos) << run.err;
+  run = run_cli(
+      {"catalog", "simulate", "--cone", "110,-40,1", "--sky", "gaia", "-o", tmp.file("a.fits")});
+  EXPECT_EQ(run.code, 2);
+  EXPECT_NE(run.err.find("--sky gaia"), std::string::npos) << run.err;
+  run = run_cli({"catalog", "simulate", "--cone", "110,-40,1"});
+  EXPECT_EQ(run.code, 2);
+  EXPECT_NE(run.err.find("--output"), std::string::npos) << run.err;
+}
+
+// `lvmagp actor guider` checks its arguments before it connects: exit 4 without a broker, 2 for
+// an unknown telescope or a catalog that does not open (the URL points at a closed port).
+TEST(GuiderActorCli, BadArgumentsFailBeforeConnecting) {
+  ::unsetenv("LVMAGP_AMQP_URL");
+  auto run = run_cli({"actor", "guider", "--telescope", "sci"});
+  EXPECT_EQ(run.code, 4);
+  EXPECT_NE(run.err.find("no broker"), std::string::npos) << run.err;
+  const std::string url = "amqp://guest:guest@127.0.0.1:1/";
+  run = run_cli({"actor", "guider", "--telescope", "west", "--amqp", url});
+  EXPECT_EQ(run.code, 2);
+  EXPECT_NE(run.err.find("unknown telescope 'west'"), std::string::npos) << run.err;
+  run = run_cli({"actor", "guider", "--telescope", "sci", "--amqp", url, "--catalog",
+                 "/nonexistent/gaia.csv"});
+  EXPECT_EQ(run.code, 2);
+  EXPECT_NE(run.err.find("/nonexistent/gaia.csv"), std::string::npos) << run.err;
+  run = run_cli({"actor", "guider", "--telescope", "sci", "--amqp", url});
+  EXPECT_EQ(run.code, 4);
+  EXPECT_NE(run.err.find("cannot connect"), std::string::npos) << run.err;
 }
 
 }  // namespace
