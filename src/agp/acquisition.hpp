@@ -12,6 +12,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -83,6 +84,8 @@ struct AcquisitionOptions {
 struct CameraSolution {
   std::string camera;
   std::uint64_t frame_number = 0;
+  std::string filename;  // the camera's file of the frame ("" when it wrote none)
+  double focus_dt = std::numeric_limits<double>::quiet_NaN();  // the frame's FOCUSDT card
   bool solved = false;
   std::string reason;  // why not, when not solved
   int n_stars = 0;     // detected

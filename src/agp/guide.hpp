@@ -56,8 +56,14 @@ struct GuideRequest {
   // field does not solve.
   double exptime_s = 5.0;
   double max_exptime_s = 18.0;  // lvmguider
-  // Acquire first (slew + iterations) before guiding. Default true.
+  // Acquire first (iterations until acquire_tolerance_arcsec) before guiding. Default true.
   bool acquire = true;
+  // The first acquisition slews the mount and starts the K-mirror first. false: the mount and
+  // K-mirror are where somebody else put them (lvmgort slews before it sends guide). Default true.
+  bool slew = true;
+  // The separation at which the first acquisition hands over to guiding, arcsec (lvmguider's
+  // guide_tolerance); <= 0: the config's acquisition tolerance. Default 0.
+  double acquire_tolerance_arcsec = 0.0;
   OffsetAxes offset_axes = OffsetAxes::kRaDec;
   std::optional<std::array<double, 2>> reference_pixel;  // default as AcquireRequest
   std::string fiber;

@@ -142,9 +142,13 @@ AcquireRequest guide_reacquire_request(const GuideState& state, const GuideReque
   ar.exptime_s = state.exptime_s;
   ar.reference_pixel = state.ref;
   ar.fiber = request.reference_pixel ? std::string() : request.fiber;
-  ar.slew = state.summary.iterations == 0 && request.acquire && state.summary.reacquisitions == 0;
+  const bool first =
+      state.summary.iterations == 0 && request.acquire && state.summary.reacquisitions == 0;
+  ar.slew = first && request.slew;
   ar.offset_axes = request.offset_axes;
-  if (!ar.slew) {
+  if (first) {
+    ar.tolerance_arcsec = request.acquire_tolerance_arcsec;
+  } else {
     ar.tolerance_arcsec = options.reacquire_tolerance_fraction * request.revert_threshold_arcsec;
     ar.pa_tolerance_deg = options.reacquire_pa_tolerance_factor * ar.pa_tolerance_deg;
     ar.max_iterations = options.reacquire_max_iterations;

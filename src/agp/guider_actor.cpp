@@ -12,6 +12,7 @@
 
 #include "agp/ifu_calibration.hpp"
 #include "astrometry/catalog.hpp"
+#include "core/observed.hpp"
 #include "core/time.hpp"
 #include "image/select.hpp"
 
@@ -45,8 +46,20 @@ std::string hex_status(std::uint32_t s) {
   return fmt::format("0x{:x}", s);
 }
 
+// lvmguider's GuiderStatus has the bits IDLE .. DRIFTING only, and gort reads `status` with a
+// strict Flag: an unknown bit fails it. This project's own states map onto lvmguider's (stars
+// lost while guiding is DRIFTING; a slew or a focus sweep with no frame is WAITING); every label
+// stays in status_labels.
+std::uint32_t lvmguider_status(std::uint32_t s) {
+  constexpr std::uint32_t kLvmguiderBits = (kDrifting << 1) - 1;
+  std::uint32_t out = s & kLvmguiderBits;
+  if (s & kPaused) out |= kDrifting;
+  if (out == 0) out = kWaiting;
+  return out;
+}
+
 Json status_keywords(std::uint32_t s) {
-  return Json{{"status", hex_status(s)}, {"status_labels", status_labels(s)}};
+  return Json{{"status", hex_status(lvmguider_status(s))}, {"status_labels", status_labels(s)}};
 }
 
 // Dec within [-90, 90], RA and PA finite: the actor's own check before anything moves.
@@ -106,8 +119,22 @@ struct GuiderActor::Impl {
   }
 
   void on_iteration(const GuideIteration& it) {
-    Json frame{{"seqno", it.iteration}, {"filenames", Json::array()}, {"flavour", "object"},
-               {"n_sources", 0},        {"focus_position", nullptr},  {"fwhm", nullptr}};
+    // seqno is the AG frame number (gort writes it into the spectrograph headers and finds the
+    // frames by it); the cameras of one exposure share it.
+    std::uint64_t seqno = 0;
+    Json names = Json::array();
+    double focus = kNaN;
+    for (const auto& c : it.field.cameras) {
+      seqno = std::max(seqno, c.frame_number);
+      if (!c.filename.empty()) names.push_back(c.filename);
+      if (std::isfinite(c.focus_dt)) focus = c.focus_dt;
+    }
+    Json frame{{"seqno", seqno},
+               {"filenames", names},
+               {"flavour", "object"},
+               {"n_sources", 0},
+               {"focus_position", finite_or_null(focus)},
+               {"fwhm", nullptr}};
     int n = 0;
     double fwhm_sum = 0.0;
     int fwhm_n = 0;
@@ -122,7 +149,7 @@ struct GuiderActor::Impl {
     if (fwhm_n > 0) frame["fwhm"] = fwhm_sum / fwhm_n * unit->options().scale_arcsec_per_px;
     emit(actor::MessageCode::kInfo, Json{{"frame", frame}});
     const double sep = std::hypot(it.error_ra_arcsec, it.error_dec_arcsec);
-    Json mp{{"frameno", it.iteration},
+    Json mp{{"frameno", seqno},
             {"ra", it.field.solved ? Json(it.field.pointing.ra.deg()) : Json(nullptr)},
             {"dec", it.field.solved ? Json(it.field.pointing.dec.deg()) : Json(nullptr)},
             {"radec_offset", Json::array({it.error_ra_arcsec, it.error_dec_arcsec})},
@@ -137,7 +164,7 @@ struct GuiderActor::Impl {
     emit(actor::MessageCode::kInfo, Json{{"measured_pointing", mp}});
     if (it.corrected) {
       Json ca{
-          {"frameno", it.iteration},
+          {"frameno", seqno},
           {"motax_applied", Json::array({it.correction_axis0_arcsec, it.correction_axis1_arcsec})},
           {"radec_applied", Json::array({it.correction_ra_arcsec, it.correction_dec_arcsec})},
           {"rot_applied", it.correction_pa_deg}};
@@ -199,6 +226,17 @@ struct GuiderActor::Impl {
   }
 
   asio::awaitable<void> cmd_guide(CommandContext& c, bool acquire_only);
+  // The ICRS place at observed hour angle `ha_deg` (west positive) and Dec at `when`, at the
+  // config's site.
+  core::Result<core::SkyPosition> ha_dec_to_icrs(double ha_deg, double dec_deg,
+                                                 core::TimePoint when) const {
+    auto time = core::Time::from_time_point(when);
+    if (!time) return tl::unexpected(time.error());
+    const core::Site& site = unit->config().site;
+    return core::observed_to_icrs(core::HaDec{core::Angle::from_deg(std::remainder(ha_deg, 360.0)),
+                                              core::Angle::from_deg(dec_deg)},
+                                  *time, site, core::ObservingConditions::for_site(site));
+  }
   // The target, reference pixel and fiber of a guide or acquire command; a bad target or a busy
   // unit is replied (failed) and gives nullopt.
   struct TargetParams {
@@ -214,6 +252,7 @@ struct GuiderActor::Impl {
   asio::awaitable<void> cmd_adjust_focus(CommandContext& c);
   asio::awaitable<void> cmd_focus_info(CommandContext& c);
   asio::awaitable<void> cmd_expose(CommandContext& c);
+  asio::awaitable<void> cmd_stop(CommandContext& c);
   std::vector<actor::CommandDef> commands();
   std::vector<actor::CommandDef> guide_commands();
   std::vector<actor::CommandDef> focus_commands();
@@ -228,6 +267,17 @@ std::optional<GuiderActor::Impl::TargetParams> GuiderActor::Impl::target_params(
   if (auto st = check_target(t.ra, t.dec, t.pa); !st) {
     c.fail(st.error().message);
     return std::nullopt;
+  }
+  if (c.param("ha", false).get<bool>()) {
+    // RA is an hour angle (Req. 9: a calibration field at a fixed hour angle): the ICRS place
+    // that is at that observed HA and Dec now.
+    auto icrs = ha_dec_to_icrs(t.ra, t.dec, c.now());
+    if (!icrs) {
+      c.fail(icrs.error().message);
+      return std::nullopt;
+    }
+    t.ra = icrs->ra.deg();
+    t.dec = icrs->dec.deg();
   }
   if (!unit->idle()) {
     c.fail(fmt::format("Guider is not idle ({}). Stop the guide loop.",
@@ -297,9 +347,14 @@ asio::awaitable<void> GuiderActor::Impl::run_guide(CommandContext& c, TargetPara
   if (c.param("one", false).get<bool>()) req.max_iterations = 1;
   req.duration_s = param_double(c, "duration", 0.0);
   if (auto m = parse_guide_mode(c.param("mode", "full").get<std::string>()); m) req.mode = *m;
+  req.slew = c.param("slew", false).get<bool>();
   if (Json tol = c.param("guide_tolerance"); tol.is_number()) {
-    // lvmguider's guide tolerance is where guiding starts; ours is the revert threshold's floor.
-    req.revert_threshold_arcsec = std::max(req.revert_threshold_arcsec, tol.get<double>());
+    // lvmguider's guide tolerance: the separation at which guiding starts.
+    if (!(tol.get<double>() > 0.0)) {
+      current = nullptr;
+      co_return c.fail(fmt::format("guide tolerance {} must be > 0", tol.get<double>()));
+    }
+    req.acquire_tolerance_arcsec = tol.get<double>();
   }
   if (auto st = req.validate(); !st) {
     current = nullptr;
@@ -362,16 +417,22 @@ asio::awaitable<void> GuiderActor::Impl::cmd_calibrate_ifu(CommandContext& c) {
 asio::awaitable<void> GuiderActor::Impl::cmd_focus(CommandContext& c) {
   AutofocusRequest req;
   req.options = options.focus;
-  int steps = static_cast<int>(param_double(c, "steps", req.options.steps));
+  const double steps_value = param_double(c, "steps", req.options.steps);
+  if (!(steps_value >= 3.0 && steps_value <= 101.0)) {
+    c.fail(fmt::format("steps {} must be in [3, 101]", steps_value));
+    co_return;
+  }
+  int steps = static_cast<int>(std::lround(steps_value));
   if (steps % 2 == 0) ++steps;  // lvmguider rounds to odd
   req.options.steps = steps;
   if (req.options.fit.min_points > steps) req.options.fit.min_points = steps;
-  req.options.step_dt = param_double(c, "step", req.options.step_dt);
+  req.options.step_dt = param_double(c, "step_size", req.options.step_dt);
   req.options.exptime_s = param_double(c, "exposure_time", req.options.exptime_s);
-  const std::string method = c.param("method", "hyperbola").get<std::string>();
-  req.options.fit.model = (method == "parabola" || method == "quadratic")
-                              ? control::FocusCurveModel::kQuadratic
-                              : control::FocusCurveModel::kHyperbola;
+  std::string method = c.param("fit_method", "spline").get<std::string>();
+  std::transform(method.begin(), method.end(), method.begin(),
+                 [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+  req.options.fit.model = method == "parabola" ? control::FocusCurveModel::kQuadratic
+                                               : control::FocusCurveModel::kHyperbola;
   if (auto st = req.options.validate(); !st) {
     c.fail(st.error().message);
     co_return;
@@ -469,7 +530,8 @@ asio::awaitable<void> GuiderActor::Impl::cmd_focus_info(CommandContext& c) {
     c.fail(state.error().message);
     co_return;
   }
-  Json ref = nullptr;
+  // lvmguider always sends the dict (nulls before the first sweep); gort reads its timestamp.
+  Json ref{{"focus", nullptr}, {"fwhm", nullptr}, {"temperature", nullptr}, {"timestamp", nullptr}};
   double dtemp = kNaN;
   if (!focus_results.empty()) {
     const auto& r = focus_results.back();
@@ -492,6 +554,10 @@ asio::awaitable<void> GuiderActor::Impl::cmd_expose(CommandContext& c) {
   const double exptime = param_double(c, "exposure_time", 5.0);
   const std::string flavour = c.param("flavour", "object").get<std::string>();
   const bool loop = c.param("loop", false).get<bool>();
+  if (flavour != "object" && flavour != "dark" && flavour != "bias") {
+    c.fail(fmt::format("Invalid flavour '{}': object, dark or bias.", flavour));
+    co_return;
+  }
   if (!(std::isfinite(exptime) && exptime >= 0.0)) {
     c.fail(fmt::format("exposure time {} s must be >= 0", exptime));
     co_return;
@@ -556,6 +622,28 @@ asio::awaitable<void> GuiderActor::Impl::cmd_expose(CommandContext& c) {
   c.finish();
 }
 
+// As lvmguider's stop, the reply comes when the loop has ended, so a `guide` sent next does not
+// find it still running (gort sends one right after). The wait is bounded by kStopWaitS.
+asio::awaitable<void> GuiderActor::Impl::cmd_stop(CommandContext& c) {
+  constexpr double kStopWaitS = 120.0;
+  const bool soft = c.param("soft", false).get<bool>();
+  expose_loop_stop = true;
+  if (unit->idle()) co_return c.finish("Guider is not active.");
+  unit->stop(soft);
+  if (c.param("now", false).get<bool>())
+    co_return c.finish(soft ? "Stopping after the current iteration." : "Stopping.");
+  const core::TimePoint limit = c.now() + std::chrono::duration_cast<core::Duration>(
+                                              std::chrono::duration<double>(kStopWaitS));
+  while (!unit->idle() && c.now() < limit) {
+    auto op = actor::sleep_for(unit->executor(), std::chrono::milliseconds(100));
+    co_await std::move(op);
+  }
+  if (!unit->idle())
+    co_return c.fail(fmt::format("The guider did not stop within {} s ({}).", kStopWaitS,
+                                 status_labels(unit->status())));
+  c.finish("Guider stopped.");
+}
+
 // The command model's vocabulary (actor/parser.hpp).
 using actor::argument;
 using actor::flag;
@@ -574,11 +662,13 @@ std::vector<actor::Param> target_param_model() {
       argument("PA", {.type = ParamType::float_type(), .required = false, .default_value = 0.0}),
       option({"--exposure-time", "-t"},
              {.type = ParamType::float_type(), .default_value = 5.0, .help = "Exposure time, s."}),
-      option({"--reference-pixel"}, {.type = ParamType::float_type(),
-                                     .nargs = 2,
-                                     .help = "Full-frame pixel (FITS) to put the target on."}),
+      option({"--reference-pixel"},
+             {.type = ParamType::tuple({ParamType::float_type(), ParamType::float_type()}),
+              .help = "Full-frame pixel (FITS) to put the target on."}),
       option({"--fiber"}, {.type = ParamType::string_type(),
-                           .help = "spec: the fiber to put the target on (e.g. P1-1)."})};
+                           .help = "spec: the fiber to put the target on (e.g. P1-1)."}),
+      flag({"--ha"}, {.help = "RA is an hour angle, deg west positive: the field at that hour "
+                              "angle now."})};
 }
 
 }  // namespace
@@ -599,6 +689,8 @@ std::vector<actor::CommandDef> GuiderActor::Impl::guide_commands() {
                                     .default_value = "full",
                                     .help = "Guide mode."}));
     p.push_back(flag({"--no-acquire"}, {.help = "Guide from where the telescope points."}));
+    p.push_back(flag({"--slew"}, {.help = "Slew the mount and start the K-mirror first (lvmgort "
+                                          "has done both before it sends guide)."}));
     p.push_back(option({"--duration"},
                        {.type = ParamType::float_type(), .help = "Stop after this many seconds."}));
     out.push_back(make_command("guide", "Acquires RA DEC [PA] (deg) and guides until stopped.",
@@ -636,15 +728,11 @@ std::vector<actor::CommandDef> GuiderActor::Impl::guide_commands() {
         if (auto st = unit->offset(o); !st) return c.fail(st.error().message);
         c.finish("Offset accepted.");
       }));
-  out.push_back(
-      make_sync_command("stop", "Stops the running sequence (--soft: after the current iteration).",
-                        {flag({"--soft"})}, [this](CommandContext& c) {
-                          const bool soft = c.param("soft", false).get<bool>();
-                          expose_loop_stop = true;
-                          if (unit->idle()) return c.finish("Guider is idle.");
-                          unit->stop(soft);
-                          c.finish(soft ? "Stopping after the current iteration." : "Stopping.");
-                        }));
+  out.push_back(make_command(
+      "stop", "Stops the running sequence and finishes when it has ended (--now: at once).",
+      {flag({"--now"}, {.help = "Finish at once, before the sequence has ended."}),
+       flag({"--soft"}, {.help = "Stop after the current iteration."})},
+      [this](CommandContext& c) { return cmd_stop(c); }));
   return out;
 }
 
@@ -654,8 +742,9 @@ std::vector<actor::CommandDef> GuiderActor::Impl::focus_commands() {
   out.push_back(make_command(
       "expose", "Exposes the cameras and extracts sources without guiding.",
       {option({"--exposure-time", "-t"}, {.type = ParamType::float_type(), .default_value = 5.0}),
-       option({"--flavour", "-f"},
-              {.type = ParamType::choice({"object", "dark", "bias"}), .default_value = "object"}),
+       option({"--flavour", "-f"}, {.type = ParamType::string_type(),
+                                    .default_value = "object",
+                                    .help = "object, dark or bias."}),
        flag({"--loop"})},
       [this](CommandContext& c) { return cmd_expose(c); }));
   out.push_back(make_command(
@@ -668,13 +757,16 @@ std::vector<actor::CommandDef> GuiderActor::Impl::focus_commands() {
       [this](CommandContext& c) { return cmd_calibrate_ifu(c); }));
   out.push_back(make_command(
       "focus", "Focus sweep: fits the FWHM curve and moves to the best focus.",
-      {option({"--method", "-m"},
-              {.type = ParamType::choice({"hyperbola", "parabola", "quadratic", "spline"}),
-               .default_value = "hyperbola",
-               .help = "Curve (spline = hyperbola here)."}),
+      {option({"--fit-method", "-m"},
+              {.type = ParamType::choice({"parabola", "spline"}, false),
+               .default_value = "spline",
+               .help = "Curve: parabola, or spline (fitted here as a hyperbola, the shape of a "
+                       "defocused star's FWHM)."}),
        option({"--guess", "-g"}, {.type = ParamType::float_type(), .help = "Centre, DT."}),
-       option({"--step", "-s"}, {.type = ParamType::float_type(), .default_value = 0.2}),
-       option({"--steps", "-n"}, {.type = ParamType::int_type(), .default_value = 7}),
+       option({"--step-size", "-s"},
+              {.type = ParamType::float_type(), .default_value = 0.2, .help = "Step, DT."}),
+       option({"--steps", "-n"},
+              {.type = ParamType::float_type(), .default_value = 7, .help = "Steps (odd)."}),
        option({"--exposure-time", "-t"}, {.type = ParamType::float_type(), .default_value = 10.0})},
       [this](CommandContext& c) { return cmd_focus(c); }));
   out.push_back(
@@ -707,9 +799,9 @@ std::vector<actor::CommandDef> GuiderActor::Impl::pixel_commands() {
       }));
   out.push_back(
       make_sync_command("corrections", "Enables or disables the guide corrections.",
-                        {argument("ENABLE", {.type = ParamType::choice({"enable", "disable"})})},
+                        {argument("MODE", {.type = ParamType::choice({"enable", "disable"})})},
                         [this](CommandContext& c) {
-                          const bool on = c.param("enable").get<std::string>() == "enable";
+                          const bool on = c.param("mode").get<std::string>() == "enable";
                           unit->set_corrections_enabled(on);
                           c.finish(on ? "Corrections enabled." : "Corrections disabled.");
                         }));
@@ -760,12 +852,12 @@ Json focus_keyword_schema() {
           {"sweeps", {{"type", "integer"}}}}},
         {"required", {"focus", "fwhm", "r2", "initial_guess", "fit_method"}}}},
       {"reference_focus",
-       {{"type", {"object", "null"}},
+       {{"type", "object"},
         {"properties",
-         {{"focus", {{"type", "number"}}},
-          {"fwhm", {{"type", "number"}}},
+         {{"focus", num},
+          {"fwhm", num},
           {"temperature", num},
-          {"timestamp", {{"type", "string"}}}}}}},
+          {"timestamp", {{"type", {"string", "null"}}}}}}}},
       {"current_focus",
        {{"type", "object"},
         {"properties",

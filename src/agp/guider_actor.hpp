@@ -1,16 +1,23 @@
 // agp/guider_actor.hpp: the guider actor lvm.<tel>.guider (lvmguider's command set and keywords,
-// reference/lvm-software.md §3.2, §3.4) driving one TelescopeUnit.
+// reference/lvm-software.md §3.2, §3.4, docs/lvmgort.md) driving one TelescopeUnit.
 //
-// Commands: guide RA DEC [PA] (lvmguider's options plus --mode paper|full, --fiber, --no-acquire),
-// acquire RA DEC [PA], offset (--ra/--dec/--pa arcsec, --dx/--dy px), stop [--soft], expose,
-// focus, adjust-focus, focus-info, set-pixel, reset-pixel, corrections enable|disable, status.
-// Keywords (draft-07 schema: guider_schema()): frame, measured_pointing, correction_applied,
-// focus_point, best_focus, reference_focus, current_focus, acquisition, guide_summary, status,
-// status_labels; every status change of the unit is broadcast as `d` {status, status_labels}.
-// Angles in degrees (RA, Dec, PA), offsets in arcsec, pixels in FITS full-frame pixels. Bad input
-// (Dec outside [-90, 90], a target below the altitude limit, offsets beyond limits, a sequence
-// while another runs, focus without stars) fails with `f` naming the problem, devices untouched
-// (the unit checks before it moves anything). Each guide iteration appends a row to
+// Commands: guide RA DEC [PA] (lvmguider's options, --reference-pixel a click Tuple; it starts
+// from where the mount points, as under lvmgort, unless --slew; --guide-tolerance is the
+// separation at which guiding starts; plus --mode paper|full, --fiber, --no-acquire, --duration),
+// acquire RA DEC [PA] (slews first), offset (--ra/--dec/--pa arcsec, --dx/--dy px),
+// stop [--soft] [--now] (finishes when the loop has ended), expose, focus (--step-size, --steps,
+// --fit-method, --guess), adjust-focus, focus-info, set-pixel, reset-pixel,
+// corrections enable|disable, calibrate-ifu, status. Keywords (draft-07 schema: guider_schema()):
+// frame (seqno: the AG frame number; the cameras' files; the focuser position),
+// measured_pointing, correction_applied (frameno = that seqno), focus_point, best_focus,
+// reference_focus (always a dict), current_focus, acquisition, guide_summary, status (lvmguider's
+// ten GuiderStatus bits only, as lvmgort's strict Flag reads it; this project's FOCUSING, SLEWING
+// and PAUSED are mapped onto them) and status_labels (every label); every status change of the
+// unit is broadcast as `d` {status, status_labels}. Angles in degrees (RA, Dec, PA), offsets in
+// arcsec, pixels in FITS full-frame pixels. Bad input (Dec outside [-90, 90], a target below the
+// altitude limit, offsets beyond limits, a guide tolerance <= 0, a sequence while another runs,
+// focus without stars) fails with `f` naming the problem, devices untouched (the unit checks
+// before it moves anything). Each guide iteration appends a row to
 // <products_dir>/lvm.<tel>.guider_<date>.csv when products_dir is set. Threads: the unit's
 // executor thread. Errors of create(): core::Error; nothing throws.
 #pragma once
@@ -35,7 +42,9 @@ namespace lvmagp::agp {
 struct GuiderActorOptions {
   // Actor name; empty: "lvm.<tel>.guider". Default empty.
   std::string name;
-  std::string version = "0.1.0";
+  // The lvmguider release whose commands and keywords this actor serves, PEP 440 (lvmgort sends
+  // guide's PA only to a guider >= 0.4.0), with this project's local label.
+  std::string version = "0.8.2+lvmagp";
   // Defaults of the focus command (its options override steps, step, exptime, method).
   AutofocusOptions focus;
   // The prior temperature model (lvmguider's focus.model a, b): focus = offset + slope T.

@@ -54,7 +54,7 @@ core::Status AcquireRequest::validate() const {
 
 core::Status GuideRequest::validate() const {
   if (!finite_all({target.ra.deg(), target.dec.deg(), pa_deg, exptime_s, max_exptime_s,
-                   revert_threshold_arcsec, pa_deadband_deg, duration_s}))
+                   revert_threshold_arcsec, pa_deadband_deg, duration_s, acquire_tolerance_arcsec}))
     return fail(ErrorCode::kInvalidArgument, "GuideRequest: every number must be finite");
   if (std::abs(target.dec.deg()) > 90.0)
     return fail(ErrorCode::kInvalidArgument,

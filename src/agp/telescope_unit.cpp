@@ -485,6 +485,9 @@ CameraMatches UnitImpl::solve_camera(const devices::Frame& frame, const image::I
   cm.index = camera_index(frame.camera);
   cm.solution.camera = frame.camera;
   cm.solution.frame_number = frame.frame_number;
+  cm.solution.filename = frame.filename;
+  cm.solution.focus_dt =
+      frame.header.get_double_or("FOCUSDT", std::numeric_limits<double>::quiet_NaN());
   if (cm.index < 0) {
     cm.solution.reason = "unknown camera";
     return cm;
@@ -547,6 +550,9 @@ CameraMatches TelescopeUnit::track_camera(const devices::Frame& frame, int index
   cm.index = index;
   cm.solution.camera = frame.camera;
   cm.solution.frame_number = frame.frame_number;
+  cm.solution.filename = frame.filename;
+  cm.solution.focus_dt =
+      frame.header.get_double_or("FOCUSDT", std::numeric_limits<double>::quiet_NaN());
   auto st = impl_->detect(calibrated(frame), mask(frame.camera), &cm.solution.n_stars);
   if (st) cm.stars = std::move(*st);
   if (reference == nullptr) return cm;

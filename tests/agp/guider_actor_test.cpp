@@ -12,6 +12,7 @@
 
 #include "actor/client.hpp"
 #include "actor/inprocess_bus.hpp"
+#include "core/observed.hpp"
 #include "sim/truth.hpp"
 #include "sim_unit_fixture.hpp"
 
@@ -124,6 +125,63 @@ TEST(GuiderActor, OffsetsBeyondTheLimitsOrWhileIdleAndPixelsOffTheFrameFail) {
   EXPECT_TRUE(f.unit->corrections_enabled());
 }
 
+// The parameter `name` of command `cmd` in a get-command-model reply (null when absent).
+Json model_param(const Json& model, const std::string& cmd, const std::string& name) {
+  for (const auto& p : model["commands"][cmd]["params"])
+    if (p["name"] == name) return p;
+  return nullptr;
+}
+
+// The command model lvmgort builds its strings from (unclick), as lvmguider 0.8's click
+// declarations give it (docs/lvmgort.md part c): the names, kinds, types and defaults of what
+// gort sends. A Float with nargs 2 instead of the Tuple would lose its flag in unclick's string;
+// a default unlike lvmguider's would be omitted by unclick and replaced by ours.
+TEST(GuiderActor, CommandModelIsLvmguiders) {
+  Fixture f;
+  CommandResult r = f.send("get-command-model");
+  ASSERT_TRUE(r.ok()) << r.error_text();
+  ASSERT_NE(r.keyword("command_model"), nullptr);
+  const Json& m = *r.keyword("command_model");
+  const Json pixel = model_param(m, "guide", "reference_pixel");
+  ASSERT_TRUE(pixel.is_object());
+  EXPECT_EQ(pixel["opts"], Json::array({"--reference-pixel"}));
+  EXPECT_EQ(pixel["type"]["param_type"], "Tuple");
+  EXPECT_EQ(pixel["nargs"], 2);
+  EXPECT_EQ(model_param(m, "guide", "guide_tolerance")["type"]["param_type"], "Float");
+  EXPECT_EQ(model_param(m, "guide", "exposure_time")["default"], 5.0);
+  EXPECT_EQ(model_param(m, "guide", "apply_corrections")["secondary_opts"],
+            Json::array({"--no-apply-corrections"}));
+  const Json pa = model_param(m, "guide", "pa");
+  EXPECT_EQ(pa["param_type_name"], "argument");
+  EXPECT_EQ(pa["required"], false);
+  const Json mode = model_param(m, "corrections", "mode");
+  EXPECT_EQ(mode["param_type_name"], "argument");
+  EXPECT_EQ(mode["type"]["choices"], Json::array({"enable", "disable"}));
+  EXPECT_EQ(model_param(m, "focus", "step_size")["default"], 0.2);
+  EXPECT_EQ(model_param(m, "focus", "steps")["type"]["param_type"], "Float");
+  EXPECT_EQ(model_param(m, "focus", "steps")["default"], 7.0);
+  EXPECT_EQ(model_param(m, "focus", "exposure_time")["default"], 10.0);
+  EXPECT_EQ(model_param(m, "focus", "fit_method")["type"]["choices"],
+            Json::array({"parabola", "spline"}));
+  EXPECT_EQ(model_param(m, "focus", "fit_method")["default"], "spline");
+  EXPECT_TRUE(model_param(m, "stop", "soft").is_object());
+  EXPECT_EQ(model_param(m, "expose", "flavour")["type"]["param_type"], "String");
+  CommandResult v = f.send("version");
+  ASSERT_NE(v.keyword("version"), nullptr);
+  const std::string version = v.keyword("version")->get<std::string>();
+  EXPECT_GE(std::stoi(version.substr(0, version.find('.'))) * 100 +
+                std::stoi(version.substr(version.find('.') + 1)),
+            4)
+      << version;  // >= 0.4: gort sends guide's PA
+  // Before any sweep focus-info still sends reference_focus as a dict (gort reads .timestamp).
+  CommandResult info = f.send("focus-info");
+  ASSERT_TRUE(info.ok()) << info.error_text();
+  ASSERT_NE(info.keyword("reference_focus"), nullptr);
+  EXPECT_TRUE(info.keyword("reference_focus")->is_object());
+  EXPECT_TRUE((*info.keyword("reference_focus"))["timestamp"].is_null());
+  EXPECT_EQ(f.send("expose -f flat").status, actor::CommandStatus::kFailed);
+}
+
 TEST(GuiderActor, GuideWhileAcquiringFailsAndTheAcquisitionGoesOn) {
   Fixture f;
   const core::SkyPosition target = icrs_at(100.0, 60.0, f.clock.now() + secs(30));
@@ -209,11 +267,19 @@ TEST(GuiderActor, ExposeReportsAFrameKeyword) {
   EXPECT_EQ(f.unit->status(), kIdle);
 }
 
-// A short guide run through the actor: measured_pointing and correction_applied every frame,
-// the summary at the end.
+// A short guide run through the actor, as lvmgort runs it: the mount and K-mirror already on the
+// target, guide without --slew. measured_pointing and correction_applied every frame, the frame
+// keyword numbered as the AG frames and naming their files, the summary at the end, and a status
+// keyword gort's strict Flag reads (lvmguider's bits only).
 TEST(GuiderActor, GuideEmitsMeasuredPointingAndCorrections) {
   Fixture f;
   const core::SkyPosition target = icrs_at(140.0, 55.0, f.clock.now() + secs(30));
+  f.point(target);
+  const double focus = f.focuser_dt();
+  std::vector<Json> statuses;
+  f.client->set_reply_listener([&](const actor::Reply& r) {
+    if (r.keywords.contains("status")) statuses.push_back(r.keywords["status"]);
+  });
   CommandResult r = f.send(
       fmt::format("guide {} {} --duration 240 -t 5", target.ra.deg(), target.dec.deg()), 900.0);
   ASSERT_TRUE(r.ok()) << r.error_text();
@@ -225,6 +291,101 @@ TEST(GuiderActor, GuideEmitsMeasuredPointingAndCorrections) {
   EXPECT_FALSE(keywords(r, "correction_applied").empty());
   ASSERT_NE(r.keyword("guide_summary"), nullptr);
   EXPECT_GT((*r.keyword("guide_summary"))["iterations"].get<int>(), 3);
+  const auto frames = keywords(r, "frame");
+  ASSERT_GE(frames.size(), 5u);
+  std::uint64_t last = 0;
+  for (const auto& fr : frames) {
+    const auto seqno = fr["seqno"].get<std::uint64_t>();
+    EXPECT_GT(seqno, last);  // the agcam's frame numbers, not a per-guide count from 1
+    last = seqno;
+    EXPECT_LE(fr["filenames"].size(), 2u) << fr.dump();  // the files the cameras wrote
+    for (const auto& name : fr["filenames"])
+      EXPECT_NE(name.get<std::string>().find(fmt::format("{:08d}", seqno)), std::string::npos)
+          << name;
+    ASSERT_TRUE(fr["focus_position"].is_number()) << fr.dump();
+    EXPECT_NEAR(fr["focus_position"].get<double>(), focus, 1e-3);
+  }
+  ASSERT_FALSE(statuses.empty());
+  for (const auto& st : statuses) {
+    const auto bits = std::stoul(st.get<std::string>(), nullptr, 16);
+    EXPECT_EQ(bits & ~0x3FFul, 0u) << st;  // IDLE (1) .. DRIFTING (512)
+    EXPECT_NE(bits, 0u);
+  }
+}
+
+// The position the mount was last sent to: its reported position less the offsets since.
+double goto_dec_deg(const devices::MountState& ms) {
+  return ms.j2000.dec.deg() - ms.offset_dec_arcsec / 3600.0;
+}
+
+// Without --slew the guide starts from where the mount points (the 6' error is taken out by
+// offsets; the mount is never sent to the target); --slew slews first.
+TEST(GuiderActor, GuideSlewsOnlyWhenAskedTo) {
+  Fixture f;
+  const core::SkyPosition target = icrs_at(140.0, 55.0, f.clock.now() + secs(30));
+  const core::SkyPosition off{target.ra, core::Angle::from_deg(target.dec.deg() + 0.1)};
+  f.point(off);
+  CommandResult r = f.send(
+      fmt::format("guide {} {} --duration 60 -t 5", target.ra.deg(), target.dec.deg()), 900.0);
+  ASSERT_TRUE(r.ok()) << r.error_text();
+  auto ms = f.mount_state();
+  EXPECT_NEAR(goto_dec_deg(ms), off.dec.deg(), 0.01);
+  EXPECT_NEAR(ms.j2000.dec.deg(), target.dec.deg(), 0.02);  // acquired by offsets
+  CommandResult s = f.send(
+      fmt::format("guide {} {} --slew --duration 30 -t 5", target.ra.deg(), target.dec.deg()),
+      900.0);
+  ASSERT_TRUE(s.ok()) << s.error_text();
+  EXPECT_NEAR(goto_dec_deg(f.mount_state()), target.dec.deg(), 0.01);
+}
+
+// --ha: the first argument is an observed hour angle (Req. 9, a field at a fixed hour angle):
+// the telescope goes to the ICRS place that was at that HA and Dec when the command came, which
+// ERFA's forward transform at that instant takes back to the HA asked for.
+TEST(GuiderActor, AcquireTakesAnHourAngle) {
+  Fixture f;
+  const core::TimePoint sent = f.clock.now();
+  CommandResult r = f.send("acquire -20.0 -35.0 --ha -t 5", 900.0);
+  ASSERT_TRUE(r.ok()) << r.error_text();
+  // The simulator's truth: where the IFU points on the sky now (the mount's reported position
+  // carries its pointing error, ~9').
+  auto truth = sim::TruthAccess::sky_pointing(*f.obs, "sci", f.clock.now());
+  ASSERT_TRUE(truth) << truth.error().brief();
+  auto time = core::Time::from_time_point(sent);
+  ASSERT_TRUE(time);
+  const core::Site site = f.unit->config().site;
+  auto seen = core::icrs_to_observed(core::IcrsStar{truth->ra, truth->dec}, *time, site,
+                                     core::ObservingConditions::for_site(site));
+  ASSERT_TRUE(seen) << seen.error().brief();
+  // The acquisition holds the target to ~1" (0.0003 deg): the HA then is the one asked for.
+  EXPECT_NEAR(seen->ha.deg(), -20.0, 0.003);
+  EXPECT_NEAR(seen->dec.deg(), -35.0, 0.003);
+  EXPECT_EQ(f.send("acquire -20.0 -95.0 --ha").status, actor::CommandStatus::kFailed);
+}
+
+// stop answers when the guide loop has ended, so a guide sent right after it is accepted; a
+// guide tolerance <= 0 fails before anything moves.
+TEST(GuiderActor, StopFinishesWhenTheLoopHasEnded) {
+  Fixture f;
+  const core::SkyPosition target = icrs_at(140.0, 55.0, f.clock.now() + secs(30));
+  f.point(target);
+  CommandResult bad =
+      f.send(fmt::format("guide {} {} --guide-tolerance 0", target.ra.deg(), target.dec.deg()));
+  EXPECT_EQ(bad.status, actor::CommandStatus::kFailed);
+  EXPECT_NE(bad.error_text().find("guide tolerance 0"), std::string::npos) << bad.error_text();
+  std::optional<CommandResult> guide;
+  f.client->send_command("lvm.sci.guider",
+                         fmt::format("guide {} {} -t 5", target.ra.deg(), target.dec.deg()), {},
+                         [&](CommandResult r) { guide = std::move(r); });
+  f.ex.run_virtual(f.clock, f.clock.now() + secs(40));
+  ASSERT_FALSE(guide.has_value());
+  CommandResult stop = f.send("stop");
+  ASSERT_TRUE(stop.ok()) << stop.error_text();
+  ASSERT_TRUE(guide.has_value());                   // ended before stop's reply
+  EXPECT_TRUE(guide->ok()) << guide->error_text();  // a stopped guide finishes (gort re-raises f)
+  EXPECT_TRUE(f.unit->idle());
+  CommandResult again =
+      f.send(fmt::format("guide {} {} -t 5 --one", target.ra.deg(), target.dec.deg()), 900.0);
+  EXPECT_TRUE(again.ok()) << again.error_text();
 }
 
 }  // namespace
