@@ -1,12 +1,14 @@
 // apps/lvmagp/child_process.hpp: one child process of the lvmagp CLI (`lvmagp demo --amqp`
-// spawns `lvmagp sim`, `lvmagp survey` spawns `lvmagp demo`), never outliving its parent.
+// spawns `lvmagp sim`, `lvmagp survey` spawns `lvmagp demo`, `lvmagp run` one child per actor),
+// never outliving its parent.
 //
 // spawn() forks and execs argv (argv[0] a path) with stdin from /dev/null and stdout and stderr
 // appended to `log_path` (or to two files); the child gets PR_SET_PDEATHSIG SIGKILL, so it dies
-// with the parent even when the parent is killed. The destructor ends it: SIGTERM, up to `grace`
-// for it to exit, then SIGKILL, and reaps it. self_executable() is this program's path, for
-// spawning itself; wait_for_any_child() blocks until some child has ended. App-layer code (fork,
-// signals, the real clock for the grace wait). Not thread-safe; nothing throws.
+// with the parent even when the parent is killed, and starts with no signal blocked. The destructor
+// ends it: SIGTERM, up to `grace` for it to exit, then SIGKILL, and reaps it. self_executable() is
+// this program's path, for spawning itself; wait_for_any_child() blocks until some child has ended.
+// App-layer code (fork, signals, the real clock for the grace wait). Not thread-safe; nothing
+// throws.
 #pragma once
 
 #include <fcntl.h>
@@ -59,6 +61,11 @@ class ChildProcess {
     if (pid == 0) {
       prctl(PR_SET_PDEATHSIG, SIGKILL);
       if (getppid() != parent) _exit(127);  // the parent died before prctl
+      // A parent may block the signals it waits for (lvmagp run's sigtimedwait); the mask
+      // survives exec, and a child that blocks SIGTERM could not be stopped.
+      sigset_t none;
+      sigemptyset(&none);
+      sigprocmask(SIG_SETMASK, &none, nullptr);
       const int in = open("/dev/null", O_RDONLY);
       if (in >= 0) dup2(in, STDIN_FILENO);
       dup2(log, STDOUT_FILENO);

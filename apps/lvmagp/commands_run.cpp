@@ -1,0 +1,287 @@
+// lvmagp run: a whole observatory as one process per actor, from one deployment YAML.
+//
+//   lvmagp run DEPLOY.yaml [--amqp URL] [--log-dir DIR] [--dry-run]
+//
+// Each entry of the file's `processes:` (apps/lvmagp/deploy.hpp, etc/deploy-sim.yaml) becomes a
+// child running this same executable, its stdout and stderr appended to DIR/<name>.log. A child
+// that dies is started again after deploy::Backoff's wait; one that exits with status 1 or 2
+// too often in a row is given up. Every start, exit, restart and give-up is a line on stdout.
+// SIGTERM or SIGINT stops every child (SIGTERM, 10 s, then SIGKILL) and exits 0. --dry-run
+// prints each child's argv and log and starts nothing. Exit status: 0 after a signal or a dry
+// run, 1 when every child has been given up, 2 a bad file or log directory, 4 no broker.
+//
+// This file is the thin part: fork (ChildProcess), signals and the real clock. The supervisor
+// waits in sigtimedwait with SIGCHLD, SIGTERM and SIGINT blocked, so a signal is never lost
+// between looking at the children and waiting.
+#include <signal.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <CLI/CLI.hpp>
+
+#include "actor/amqp_transport.hpp"
+#include "core/clock.hpp"
+#include "lvmagp/child_process.hpp"
+#include "lvmagp/commands.hpp"
+#include "lvmagp/deploy.hpp"
+
+namespace lvmagp::app {
+namespace {
+
+struct RunOptions {
+  std::string file;
+  std::string amqp;
+  std::string log_dir;
+  bool dry_run = false;
+};
+
+// How long stopped children get between SIGTERM and SIGKILL (ChildProcess's own grace).
+constexpr std::chrono::seconds kStopGrace{10};
+
+// What an exit status means, for the exit line.
+std::string describe_status(int status) {
+  if (status > 128)
+    return fmt::format("{} (signal {}: {})", status, status - 128, strsignal(status - 128));
+  switch (status) {
+    case 0:
+      return "0";
+    case 1:
+      return "1 (another instance of the actor runs on the broker)";
+    case 2:
+      return "2 (bad arguments or configuration)";
+    case 4:
+      return "4 (no broker reachable)";
+    case 127:
+      return "127 (could not run the program)";
+    default:
+      return std::to_string(status);
+  }
+}
+
+// Blocks the supervisor's signals for its lifetime, so sigtimedwait takes them; restores the mask.
+class BlockedSignals {
+ public:
+  BlockedSignals() {
+    sigemptyset(&set_);
+    for (int s : {SIGCHLD, SIGTERM, SIGINT}) sigaddset(&set_, s);
+    pthread_sigmask(SIG_BLOCK, &set_, &old_);
+  }
+  ~BlockedSignals() { pthread_sigmask(SIG_SETMASK, &old_, nullptr); }
+  BlockedSignals(const BlockedSignals&) = delete;
+  BlockedSignals& operator=(const BlockedSignals&) = delete;
+
+  // Waits for one of the signals, at most `timeout` (forever when nullopt); the signal, or 0.
+  int wait(std::optional<core::Duration> timeout) const {
+    siginfo_t info{};
+    if (!timeout) {
+      const int s = sigwaitinfo(&set_, &info);
+      return s > 0 ? s : 0;
+    }
+    const auto ns = std::max<core::Duration::rep>(timeout->count(), 0);
+    timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
+    const int s = sigtimedwait(&set_, &info, &ts);
+    return s > 0 ? s : 0;  // EAGAIN (timeout) and EINTR both just mean: look again
+  }
+
+ private:
+  sigset_t set_{}, old_{};
+};
+
+// One child under supervision.
+struct Supervised {
+  const deploy::ChildSpec* spec = nullptr;
+  deploy::Backoff backoff;
+  std::unique_ptr<ChildProcess> process;  // null between an exit and its restart
+  core::TimePoint started_at{};
+  std::optional<core::TimePoint> restart_at;  // when to start it again
+  bool given_up = false;
+};
+
+class Supervisor {
+ public:
+  Supervisor(const deploy::Deployment& d, core::Clock& clock, std::ostream& out)
+      : clock_(clock), out_(out) {
+    for (const auto& spec : d.children) {
+      Supervised& c = children_.emplace_back();
+      c.spec = &spec;
+      c.backoff = deploy::Backoff(d.restart);
+    }
+  }
+
+  // Runs until SIGTERM or SIGINT (0) or until every child has been given up (1).
+  int run(const BlockedSignals& signals) {
+    for (auto& c : children_) start(c);
+    while (true) {
+      for (auto& c : children_) reap(c);
+      if (std::all_of(children_.begin(), children_.end(),
+                      [](const Supervised& c) { return c.given_up; })) {
+        say("every child has been given up; nothing left to supervise");
+        return 1;
+      }
+      const core::TimePoint now = clock_.now();
+      std::optional<core::TimePoint> next;
+      for (auto& c : children_) {
+        if (c.restart_at && *c.restart_at <= now) start(c);
+        if (c.restart_at) next = next ? std::min(*next, *c.restart_at) : *c.restart_at;
+      }
+      std::optional<core::Duration> timeout;
+      if (next) timeout = *next - clock_.now();
+      const int sig = signals.wait(timeout);
+      if (sig == SIGTERM || sig == SIGINT) {
+        stop_all(sig);
+        return 0;
+      }
+    }
+  }
+
+ private:
+  void say(const std::string& line) { out_ << "lvmagp run: " << line << "\n" << std::flush; }
+
+  void start(Supervised& c) {
+    c.restart_at.reset();
+    // A line in the child's own log marks where each of its runs begins.
+    std::ofstream(c.spec->log_path, std::ios::app)
+        << "lvmagp run: starting " << c.spec->name << ": " << deploy::shell_line(c.spec->argv)
+        << "\n";
+    auto p = ChildProcess::spawn(c.spec->argv, c.spec->log_path);
+    c.started_at = clock_.now();
+    if (!p) {
+      // fork or the log failed: worth another try later, like a crash.
+      say(fmt::format("cannot start {}: {}", c.spec->name, p.error().message));
+      schedule_restart(c, c.backoff.on_exit(0.0, 127));
+      return;
+    }
+    c.process = std::move(*p);
+    say(fmt::format("start {} pid {} (log {})", c.spec->name, c.process->pid(), c.spec->log_path));
+  }
+
+  void reap(Supervised& c) {
+    if (!c.process) return;
+    const std::optional<int> status = c.process->exit_status();
+    if (!status) return;
+    const double ran_s = std::chrono::duration<double>(clock_.now() - c.started_at).count();
+    say(fmt::format("exit {} pid {} status {} after {:.1f} s", c.spec->name, c.process->pid(),
+                    describe_status(*status), ran_s));
+    c.process.reset();
+    schedule_restart(c, c.backoff.on_exit(ran_s, *status));
+  }
+
+  void schedule_restart(Supervised& c, const deploy::RestartDecision& d) {
+    if (d.give_up) {
+      c.given_up = true;
+      say(
+          fmt::format("give up {}: {} exits in a row with status 1 (actor name taken) or 2 (bad "
+                      "arguments); not starting it again (see {})",
+                      c.spec->name, d.fatal_in_a_row, c.spec->log_path));
+      return;
+    }
+    c.restart_at = clock_.now() + std::chrono::duration_cast<core::Duration>(
+                                      std::chrono::duration<double>(d.delay_s));
+    say(fmt::format("restart {} in {} s (failure {} in a row)", c.spec->name, d.delay_s,
+                    d.failures));
+  }
+
+  // SIGTERM to every child at once, then each gets what is left of the grace before SIGKILL.
+  void stop_all(int sig) {
+    std::size_t running = 0;
+    for (auto& c : children_) {
+      if (c.process && !c.process->exit_status()) {
+        kill(c.process->pid(), SIGTERM);
+        ++running;
+      }
+    }
+    say(fmt::format("{}: stopping {} children", sig == SIGTERM ? "SIGTERM" : "SIGINT", running));
+    const core::TimePoint end = clock_.now() + kStopGrace;
+    for (auto& c : children_) {
+      if (!c.process) continue;
+      c.process->stop(std::max(core::Duration::zero(), end - clock_.now()));
+      say(fmt::format("stopped {} pid {} status {}", c.spec->name, c.process->pid(),
+                      describe_status(*c.process->exit_status())));
+      c.process.reset();
+    }
+    say("all children stopped");
+  }
+
+  core::Clock& clock_;
+  std::ostream& out_;
+  std::vector<Supervised> children_;
+};
+
+void print_dry_run(const deploy::Deployment& d, const RunOptions& o, std::ostream& out) {
+  auto url = actor::parse_amqp_url(d.broker);
+  out << "lvmagp run --dry-run: " << d.children.size() << " processes from " << o.file << " on "
+      << (url ? url->redacted() : d.broker) << "; nothing started\n";
+  for (const auto& c : d.children) {
+    out << c.name << ": " << deploy::shell_line(c.argv) << "\n"
+        << "  log: " << c.log_path << "\n";
+  }
+}
+
+int run_deployment(const RunOptions& o, Context& ctx) {
+  // Blocked before anything else runs, so no thread of this process takes SIGTERM by default.
+  BlockedSignals signals;
+  const auto self = self_executable();
+  if (!self) {
+    ctx.err << "lvmagp run: cannot read /proc/self/exe to start the children\n";
+    return 2;
+  }
+  deploy::DeployInputs in;
+  in.executable = *self;
+  in.amqp = o.amqp;
+  in.log_dir = o.log_dir;
+  if (const char* env = std::getenv("LVMAGP_AMQP_URL")) in.env_amqp = env;
+  auto d = deploy::load_deployment(o.file, in);
+  if (!d) {
+    ctx.err << "lvmagp run: " << d.error().message << "\n";
+    return d.error().code == core::ErrorCode::kUnavailable ? 4 : 2;
+  }
+  if (o.dry_run) {
+    print_dry_run(*d, o, ctx.out);
+    return 0;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(d->log_dir, ec);
+  for (const auto& c : d->children) {
+    if (!std::ofstream(c.log_path, std::ios::app)) {
+      ctx.err << "lvmagp run: cannot write the log " << c.log_path << ": "
+              << (ec ? ec.message() : std::string(std::strerror(errno))) << "\n";
+      return 2;
+    }
+  }
+  core::RealClock clock;
+  Supervisor supervisor(*d, clock, ctx.out);
+  return supervisor.run(signals);
+}
+
+}  // namespace
+
+void add_run_command(CLI::App& app, Context& ctx) {
+  auto o = std::make_shared<RunOptions>();
+  CLI::App* c = app.add_subcommand(
+      "run",
+      "Start an observatory as one process per actor from a deployment YAML and supervise it");
+  c->add_option("deploy", o->file, "deployment YAML (etc/deploy-sim.yaml)")->required();
+  c->add_option("--amqp", o->amqp,
+                "broker URL amqp://user:password@host:port/vhost; overrides the file's broker "
+                "(fallback: LVMAGP_AMQP_URL)");
+  c->add_option("--log-dir", o->log_dir,
+                std::string("directory of the per-actor logs; overrides the file's log_dir "
+                            "(default: ") +
+                    std::string(deploy::kDefaultLogDir) + ")");
+  c->add_flag("--dry-run", o->dry_run, "print each child's argv and log path; start nothing");
+  c->callback([o, &ctx] { ctx.exit_code = run_deployment(*o, ctx); });
+}
+
+}  // namespace lvmagp::app
