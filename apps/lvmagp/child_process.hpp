@@ -4,11 +4,12 @@
 //
 // spawn() forks and execs argv (argv[0] a path) with stdin from /dev/null and stdout and stderr
 // appended to `log_path` (or to two files); the child gets PR_SET_PDEATHSIG SIGKILL, so it dies
-// with the parent even when the parent is killed, and starts with no signal blocked. The destructor
-// ends it: SIGTERM, up to `grace` for it to exit, then SIGKILL, and reaps it. self_executable() is
-// this program's path, for spawning itself; wait_for_any_child() blocks until some child has ended.
-// App-layer code (fork, signals, the real clock for the grace wait). Not thread-safe; nothing
-// throws.
+// with the parent even when the parent is killed, and starts with no signal blocked. The
+// destructor ends it: SIGTERM, up to `grace` for it to exit, then SIGKILL, and reaps it;
+// terminate() sends the SIGTERM alone, so many children can be asked at once. self_executable()
+// is this program's path, for spawning itself; wait_for_any_child() blocks until some child has
+// ended. App-layer code (fork, signals, the real clock for the grace wait). Not thread-safe;
+// nothing throws.
 #pragma once
 
 #include <fcntl.h>
@@ -37,10 +38,13 @@ class ChildProcess {
     return spawn(std::move(argv), log_path, log_path);
   }
 
-  // As spawn(argv, log_path), stdout appended to `out_path` and stderr to `err_path`.
+  // As spawn(argv, log_path), stdout appended to `out_path` and stderr to `err_path`. With
+  // `own_process_group` the child leads a process group of its own, so a terminal's Ctrl-C (sent
+  // to the whole foreground group) reaches only the parent, which then stops it once.
   static core::Result<std::unique_ptr<ChildProcess>> spawn(std::vector<std::string> argv,
                                                            const std::string& out_path,
-                                                           const std::string& err_path) {
+                                                           const std::string& err_path,
+                                                           bool own_process_group = false) {
     if (argv.empty()) return core::fail(core::ErrorCode::kInvalidArgument, "spawn: no program");
     const int log = open_log(out_path);
     if (log < 0) {
@@ -66,6 +70,7 @@ class ChildProcess {
       sigset_t none;
       sigemptyset(&none);
       sigprocmask(SIG_SETMASK, &none, nullptr);
+      if (own_process_group) setpgid(0, 0);
       const int in = open("/dev/null", O_RDONLY);
       if (in >= 0) dup2(in, STDIN_FILENO);
       dup2(log, STDOUT_FILENO);
@@ -98,10 +103,19 @@ class ChildProcess {
     return status_;
   }
 
-  // SIGTERM, then SIGKILL after `grace`; returns once the child is reaped.
+  // Sends SIGTERM once, without waiting: a second one could reach the child after its handler
+  // has gone (asio's signal_set restores the default) and kill it in the middle of its shutdown.
+  void terminate() {
+    if (terminated_ || exit_status()) return;
+    kill(pid_, SIGTERM);
+    terminated_ = true;
+  }
+
+  // SIGTERM (unless terminate() sent it), then SIGKILL after `grace`; returns once the child is
+  // reaped.
   void stop(std::chrono::steady_clock::duration grace) {
     if (exit_status()) return;
-    kill(pid_, SIGTERM);
+    terminate();
     const auto end = std::chrono::steady_clock::now() + grace;
     while (!exit_status() && std::chrono::steady_clock::now() < end)
       std::this_thread::sleep_for(std::chrono::milliseconds(20));  // app layer: reaping a child
@@ -120,6 +134,7 @@ class ChildProcess {
   }
   pid_t pid_;
   std::optional<int> status_;
+  bool terminated_ = false;
 };
 
 // This program's own path (/proc/self/exe), to spawn itself; nullopt when it cannot be read.

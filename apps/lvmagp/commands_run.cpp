@@ -3,9 +3,10 @@
 //   lvmagp run DEPLOY.yaml [--amqp URL] [--log-dir DIR] [--dry-run]
 //
 // Each entry of the file's `processes:` (apps/lvmagp/deploy.hpp, etc/deploy-sim.yaml) becomes a
-// child running this same executable, its stdout and stderr appended to DIR/<name>.log. A child
-// that dies is started again after deploy::Backoff's wait; one that exits with status 1 or 2
-// too often in a row is given up. Every start, exit, restart and give-up is a line on stdout.
+// child running this same executable in a process group of its own, its stdout and stderr
+// appended to DIR/<name>.log. A child that dies is started again after deploy::Backoff's wait;
+// one that exits with status 1 or 2 too often in a row is given up. Every start, exit, restart
+// and give-up is a line on stdout.
 // SIGTERM or SIGINT stops every child (SIGTERM, 10 s, then SIGKILL) and exits 0. --dry-run
 // prints each child's argv and log and starts nothing. Exit status: 0 after a signal or a dry
 // run, 1 when every child has been given up, 2 a bad file or log directory, 4 no broker.
@@ -155,7 +156,9 @@ class Supervisor {
     std::ofstream(c.spec->log_path, std::ios::app)
         << "lvmagp run: starting " << c.spec->name << ": " << deploy::shell_line(c.spec->argv)
         << "\n";
-    auto p = ChildProcess::spawn(c.spec->argv, c.spec->log_path);
+    // Its own process group: Ctrl-C reaches the supervisor alone, and each child gets one SIGTERM
+    // (a second could arrive after its handler has gone and kill it mid-shutdown).
+    auto p = ChildProcess::spawn(c.spec->argv, c.spec->log_path, c.spec->log_path, true);
     c.started_at = clock_.now();
     if (!p) {
       // fork or the log failed: worth another try later, like a crash.
@@ -198,7 +201,7 @@ class Supervisor {
     std::size_t running = 0;
     for (auto& c : children_) {
       if (c.process && !c.process->exit_status()) {
-        kill(c.process->pid(), SIGTERM);
+        c.process->terminate();
         ++running;
       }
     }

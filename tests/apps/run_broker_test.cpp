@@ -109,8 +109,13 @@ TEST_F(RunBroker, SupervisesTwoEchoActorsRestartsAKilledOneAndStopsThemAll) {
   EXPECT_NE(out().find("SIGTERM: stopping 2 children"), std::string::npos) << out();
   EXPECT_NE(out().find("all children stopped"), std::string::npos) << out();
   for (const char* name : {"lvm.runtest.a", "lvm.runtest.b"}) {
-    for (pid_t pid : started_pids(out(), name))
-      EXPECT_TRUE(process_gone(pid)) << name << " " << pid;
+    const std::vector<pid_t> pids = started_pids(out(), name);
+    // One SIGTERM each: the actor's own handler ends it (status 0), not the signal.
+    EXPECT_NE(out().find("stopped " + std::string(name) + " pid " + std::to_string(pids.back()) +
+                         " status 0\n"),
+              std::string::npos)
+        << out();
+    for (pid_t pid : pids) EXPECT_TRUE(process_gone(pid)) << name << " " << pid;
     const std::string log = slurp(logs / (std::string(name) + ".log"));
     EXPECT_NE(log.find("actor " + std::string(name) + " is running on"), std::string::npos) << log;
     EXPECT_NE(log.find("lvmagp run: starting " + std::string(name)), std::string::npos) << log;
