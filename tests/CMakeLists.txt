@@ -24,6 +24,8 @@ endforeach()
 file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/tests/link_closures.txt CONTENT "${link_closures}" @ONLY)
 # RabbitMQ end-to-end tests of the actors: lvmagp_actor_broker_tests, CTest label "broker".
 add_subdirectory(actor)
+# lvmgort driving lvmagp's actors (Python, over a private broker), CTest label "gort".
+add_subdirectory(gort)
 if(CMAKE_CXX_COMPILER_ID MATCHES Clang)
   add_subdirectory(fuzz)
 endif()

@@ -1,0 +1,46 @@
+#!/bin/bash
+# tests/gort/run.sh LVMAGP [TELESCOPES]: lvmgort's calls against lvmagp's actors, end to end.
+# Starts a private RabbitMQ node (tests/support/rabbitmq.sh), `lvmagp sim --amqp URL --speed 1`
+# and one `lvmagp actor guider --telescope T --amqp URL` per telescope (when that subcommand
+# exists), runs gort_drive.py against them and tears everything down on exit. Exit 77 (CTest's
+# skip) when rabbitmq-server or python3-pika is missing. Logs are kept in $GORT_LOG_DIR if set.
+set -u
+LVMAGP=$(readlink -f "$1")
+TELESCOPES=${2:-sci,skye,skyw,spec}
+HERE=$(dirname "$(readlink -f "$0")")
+RMQ=$HERE/../support/rabbitmq.sh
+if ! "$RMQ" available || ! /usr/bin/python3 -c "import pika" 2>/dev/null; then
+  echo "SKIP: rabbitmq-server, epmd or python3-pika is not installed (tests/support/rabbitmq.sh available failed)"
+  exit 77
+fi
+WORK=$(mktemp -d /tmp/lvmagp-gort.XXXXXX)
+PIDS=()
+cleanup() {
+  for pid in "${PIDS[@]}"; do kill "$pid" 2>/dev/null; done
+  for pid in "${PIDS[@]}"; do wait "$pid" 2>/dev/null; done
+  "$RMQ" stop "$WORK/broker" >/dev/null 2>&1
+  if [ -n "${GORT_LOG_DIR:-}" ]; then mkdir -p "$GORT_LOG_DIR" && cp "$WORK"/*.log "$GORT_LOG_DIR"/; fi
+  rm -rf "$WORK"
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+read -r AMQP DIST EPMD < <(/usr/bin/python3 -c '
+import socket
+socks = [socket.socket() for _ in range(3)]
+for s in socks: s.bind(("127.0.0.1", 0))
+print(*[s.getsockname()[1] for s in socks])')
+"$RMQ" start "$WORK/broker" "$AMQP" "$DIST" "$EPMD" $$ || exit 1
+URL=amqp://guest:guest@127.0.0.1:$AMQP/
+"$LVMAGP" sim --amqp "$URL" --speed 1 --telescopes "$TELESCOPES" --data-dir "$WORK/agcam" \
+  > "$WORK/sim.log" 2>&1 &
+PIDS+=($!)
+if "$LVMAGP" actor guider --help > /dev/null 2>&1; then
+  for t in ${TELESCOPES//,/ }; do
+    "$LVMAGP" actor guider --telescope "$t" --amqp "$URL" ${GORT_GUIDER_ARGS:-} \
+      > "$WORK/guider-$t.log" 2>&1 &
+    PIDS+=($!)
+  done
+else
+  echo "note: this lvmagp has no 'actor guider': the guider steps will fail"
+fi
+/usr/bin/python3 "$HERE/gort_drive.py" --broker "$URL" --telescopes "$TELESCOPES"
