@@ -13,6 +13,7 @@ wait until guiding, stop, park, in gort's order of calls. Prints one PASS/FAIL l
 (with the failing command and its reply's error) and exits 1 if any step failed.
 """
 import argparse
+import datetime
 import enum
 import json
 import math
@@ -223,18 +224,21 @@ def separation(lon1, lat1, lon2, lat2):
     return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
 
+def lst_deg(t):
+    jd = t / 86400.0 + 2440587.5
+    return (280.46061837 + 360.98564736629 * (jd - 2451545.0) + LCO_LON) % 360.0
+
+
 def field_now():
     """RA, Dec (deg) of a field half an hour east of the meridian at Dec -25, LCO, now."""
-    jd = time.time() / 86400.0 + 2440587.5
-    lst = (280.46061837 + 360.98564736629 * (jd - 2451545.0) + LCO_LON) % 360.0
-    return (lst + 7.5) % 360.0, -25.0
+    return (lst_deg(time.time()) + 7.5) % 360.0, -25.0
 
 
 class Telescope:
     """One telescope's devices as gort's Telescope, KMirror, Focuser, FibSel, AG, Guider."""
 
-    def __init__(self, url, tel, guard):
-        self.tel, self.guard, self.failed = tel, guard, 0
+    def __init__(self, url, tel, guard, field):
+        self.tel, self.guard, self.failed, self.field = tel, guard, 0, field
         self.clu = Clu(url, "gort_drive_" + tel)
         self.pwi = Remote(self.clu, "lvm.%s.pwi" % tel, guard)
         self.km = Remote(self.clu, "lvm.%s.km" % tel, guard) if tel != "spec" else None
@@ -434,15 +438,31 @@ class Telescope:
             raise StepError("best_focus keyword was not emitted.")
         if best["focus"] < 0.5 or best["r2"] < 0.5:
             raise StepError("Estimated focus does not seem to be correct: %r" % (best,))
+        info = self.focus_info()
+        return "best focus %.2f DT, fwhm %.2f\", r2 %.3f; %s" % (best["focus"], best["fwhm"],
+                                                                 best["r2"], info)
+
+    def focus_info(self):
+        """Guider.get_focus_info: both dicts, their ISO timestamps, the reference's age."""
         info = self.guider("focus-info").flatten()
+        stamps = {}
         for key in ("reference_focus", "current_focus"):
-            if info[key]["timestamp"] is not None:
-                info[key]["timestamp"] = info[key]["timestamp"].replace("Z", "+00:00")
-        return "best focus %.2f DT, fwhm %.2f\", r2 %.3f" % (best["focus"], best["fwhm"],
-                                                             best["r2"])
+            if not isinstance(info.get(key), dict):
+                raise StepError("focus-info's %s is %s, not a dict: gort's info[%r]['timestamp']"
+                                " fails" % (key, json.dumps(info.get(key)), key))
+            ts = info[key]["timestamp"]
+            if ts is not None:
+                tail = ts.split("T")[1]
+                if not ts.endswith("Z") and "+" not in tail and "-" not in tail:
+                    ts += "Z"
+                stamps[key] = datetime.datetime.fromisoformat(ts.replace("Z", "+00:00"))
+        if len(stamps) == 2:
+            age = (stamps["current_focus"] - stamps["reference_focus"]).total_seconds()
+            return "reference focus %s DT, %.0f s old" % (info["reference_focus"]["focus"], age)
+        return "no reference focus yet"
 
     def target(self):
-        ra, dec = field_now()
+        ra, dec = self.field
         pa = -TILE_PA if self.tel == "sci" else -0.0
         pixel = SPEC_PIXEL["P1-1"] if self.tel == "spec" else CENTRE_PIXEL
         return ra, dec, pa, pixel
@@ -486,6 +506,8 @@ class Telescope:
         for _ in range(ACQUISITION_TIMEOUT):
             if (self.separation is not None and self.status & GuiderStatus.GUIDING and
                     not self.status & GuiderStatus.DRIFTING):
+                if self.tel == "spec":  # GortObserver.acquire: spec guides, then drifts
+                    self.guider("corrections", mode="disable")
                 return "GUIDING, separation %.2f\"" % self.separation
             if self.guide_cmd.code is not None:
                 raise StepError("guide ended while acquiring: " + describe(self.guide_cmd))
@@ -494,6 +516,7 @@ class Telescope:
             ACQUISITION_TIMEOUT, self.status, self.separation))
 
     def stop(self):
+        running = self.guide_cmd is not None and self.guide_cmd.code is None
         self.guider("stop")
         self.status = GuiderStatus.IDLE
         after = self.update_status()
@@ -501,6 +524,8 @@ class Telescope:
             raise StepError("stop returned before the loop ended: status %s (%s); gort's next "
                             "guide would fail 'Guider is not IDLE'" % (
                                 after.get("status"), after.get("status_labels")))
+        if not running:
+            return "no guide was running" if self.guide_cmd is None else "guide had ended before"
         if self.guide_cmd is not None:
             self.guide_cmd.deadline = time.time() + 30
             self.clu.wait(self.guide_cmd)
@@ -526,7 +551,8 @@ class Telescope:
         steps = [("init", self.init), ("home", self.home), ("focuser", self.focuser)]
         if self.fibsel:
             steps += [("fibsel-steps", self.fibsel_steps), ("fibsel-name", self.fibsel_name)]
-        steps += [("ag-expose", self.ag_expose), ("guider-focus", self.guider_focus),
+        steps += [("ag-expose", self.ag_expose), ("focus-info", self.focus_info),
+                  ("guider-focus", self.guider_focus),
                   ("goto", self.goto_field), ("guide", self.guide),
                   ("wait-guiding", self.wait_guiding), ("stop", self.stop), ("park", self.park)]
         if self.km:
@@ -543,12 +569,25 @@ def _version(text):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--broker", required=True)
+    ap.add_argument("--broker")
     ap.add_argument("--telescopes", default="sci,skye,skyw,spec")
     ap.add_argument("--guard", type=float, default=600,
                     help="seconds to wait where gort sets no time-out")
+    ap.add_argument("--field", help="RA,DEC (deg) to guide on (default: half an hour east of "
+                    "the meridian at Dec -25 now)")
+    ap.add_argument("--print-cones", action="store_true",
+                    help="print RA,DEC,RADIUS of the default field and of the zenith for the "
+                    "next 15 minutes (for `lvmagp catalog simulate --cone`) and exit")
     args = ap.parse_args()
-    tels = [Telescope(args.broker, t, args.guard) for t in args.telescopes.split(",")]
+    if args.print_cones:
+        ra, dec = field_now()
+        print("%.4f,%.4f,3" % (ra, dec))
+        print("%.4f,%.4f,4" % ((lst_deg(time.time() + 450)) % 360.0, -29.0))
+        return 0
+    if not args.broker:
+        ap.error("--broker is required")
+    field = tuple(map(float, args.field.split(","))) if args.field else field_now()
+    tels = [Telescope(args.broker, t, args.guard, field) for t in args.telescopes.split(",")]
     threads = [threading.Thread(target=t.run) for t in tels]
     for th in threads:
         th.start()

@@ -34,13 +34,23 @@ URL=amqp://guest:guest@127.0.0.1:$AMQP/
 "$LVMAGP" sim --amqp "$URL" --speed 1 --telescopes "$TELESCOPES" --data-dir "$WORK/agcam" \
   > "$WORK/sim.log" 2>&1 &
 PIDS+=($!)
+# The guiders solve against the simulated sky's own survey around the field and the zenith.
+mapfile -t CONES < <(/usr/bin/python3 "$HERE/gort_drive.py" --print-cones)
+FIELD=${CONES[0]%,*}
 if "$LVMAGP" actor guider --help > /dev/null 2>&1; then
+  CATALOG=()
+  if "$LVMAGP" catalog simulate --cone "${CONES[0]}" --cone "${CONES[1]}" \
+       -o "$WORK/sky.fits" > "$WORK/catalog.log" 2>&1; then
+    CATALOG=(--catalog "$WORK/sky.fits")
+  else
+    echo "note: lvmagp catalog simulate failed (see catalog.log): guiders use their default catalogs"
+  fi
   for t in ${TELESCOPES//,/ }; do
-    "$LVMAGP" actor guider --telescope "$t" --amqp "$URL" ${GORT_GUIDER_ARGS:-} \
+    "$LVMAGP" actor guider --telescope "$t" --amqp "$URL" "${CATALOG[@]}" ${GORT_GUIDER_ARGS:-} \
       > "$WORK/guider-$t.log" 2>&1 &
     PIDS+=($!)
   done
 else
   echo "note: this lvmagp has no 'actor guider': the guider steps will fail"
 fi
-/usr/bin/python3 "$HERE/gort_drive.py" --broker "$URL" --telescopes "$TELESCOPES"
+/usr/bin/python3 "$HERE/gort_drive.py" --broker "$URL" --telescopes "$TELESCOPES" --field "$FIELD"
