@@ -3,7 +3,8 @@
 # Starts a private RabbitMQ node (tests/support/rabbitmq.sh), `lvmagp sim --amqp URL --speed 1`
 # and one `lvmagp actor guider --telescope T --amqp URL` per telescope (when that subcommand
 # exists), runs gort_drive.py against them and tears everything down on exit. Exit 77 (CTest's
-# skip) when rabbitmq-server or python3-pika is missing. Logs are kept in $GORT_LOG_DIR if set.
+# skip) when rabbitmq-server or python3-pika is missing. Logs are kept in $GORT_LOG_DIR if set;
+# GORT_FAKE_GUIDER=1 runs fake_lvmguider.py in place of the guiders (to check the driver).
 set -u
 LVMAGP=$(readlink -f "$1")
 TELESCOPES=${2:-sci,skye,skyw,spec}
@@ -37,7 +38,12 @@ PIDS+=($!)
 # The guiders solve against the simulated sky's own survey around the field and the zenith.
 mapfile -t CONES < <(/usr/bin/python3 "$HERE/gort_drive.py" --print-cones)
 FIELD=${CONES[0]%,*}
-if "$LVMAGP" actor guider --help > /dev/null 2>&1; then
+if [ -n "${GORT_FAKE_GUIDER:-}" ]; then  # the driver's own check: lvmguider-like stand-ins
+  for t in ${TELESCOPES//,/ }; do
+    /usr/bin/python3 "$HERE/fake_lvmguider.py" "$URL" "$t" > "$WORK/guider-$t.log" 2>&1 &
+    PIDS+=($!)
+  done
+elif "$LVMAGP" actor guider --help > /dev/null 2>&1; then
   CATALOG=()
   if "$LVMAGP" catalog simulate --cone "${CONES[0]}" --cone "${CONES[1]}" \
        -o "$WORK/sky.fits" > "$WORK/catalog.log" 2>&1; then
