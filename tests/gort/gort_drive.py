@@ -69,10 +69,11 @@ class StepError(Exception):
 
 
 class Command:
-    def __init__(self, actor, string, timeout):
+    def __init__(self, actor, string, timeout, guard=False):
         self.actor, self.string, self.id = actor, string, str(uuid.uuid4())
         self.deadline = None if timeout is None else time.time() + timeout
-        self.timeout, self.replies, self.code = timeout, [], None  # code: ':', 'f', '!', 'T'
+        self.timeout, self.guard = timeout, guard  # guard: the driver's limit, not gort's
+        self.replies, self.code = [], None  # code: ':', 'f', '!', 'T' (timed out)
 
     def bodies(self):
         return [b for _, b in self.replies if b]
@@ -88,7 +89,8 @@ class Command:
 
     def error(self):
         if self.code == "T":
-            return "no reply within %g s (gort's time-out)" % self.timeout
+            return "no reply within %g s (%s)" % (self.timeout, "the driver's guard: gort sets "
+                                                  "no time-out" if self.guard else "gort's time-out")
         err = self.get("error", self.get("text", ""))
         return err if isinstance(err, str) else json.dumps(err)
 
@@ -124,8 +126,8 @@ class Clu:
                 cmd.code = h["message_code"]
                 del self.pending[cmd.id]
 
-    def start(self, actor, string, timeout):
-        cmd = Command(actor, string, timeout)
+    def start(self, actor, string, timeout, guard=False):
+        cmd = Command(actor, string, timeout, guard)
         props = pika.BasicProperties(
             content_type="text/json", correlation_id=cmd.id, reply_to=self.queue,
             headers={"command_id": cmd.id, "commander_id": "%s.%s" % (self.name, actor),
@@ -194,11 +196,8 @@ class Remote:
     def start(self, command, *args, timeout=..., **kwargs):
         if timeout is ...:
             timeout = self.timeouts.get(command, None)
-        cmd = self.clu.start(self.name, self.string(command, *args, **kwargs),
-                             self.guard if timeout is None else timeout)
-        if timeout is None:
-            cmd.timeout_note = "no reply within the driver's %g s guard (gort sets no time-out)"
-        return cmd
+        return self.clu.start(self.name, self.string(command, *args, **kwargs),
+                              self.guard if timeout is None else timeout, timeout is None)
 
     def __call__(self, command, *args, retries=1, timeout=..., **kwargs):
         for attempt in range(retries):
@@ -212,10 +211,7 @@ class Remote:
 
 
 def describe(cmd):
-    err = getattr(cmd, "timeout_note", None) if cmd.code == "T" else None
-    if err:
-        err = err % cmd.timeout
-    return "%s %s: %s" % (cmd.actor, cmd.string, err or cmd.error() or "failed")
+    return "%s %s: %s" % (cmd.actor, cmd.string, cmd.error() or "failed")
 
 
 def separation(lon1, lat1, lon2, lat2):
