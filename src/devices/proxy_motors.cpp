@@ -225,6 +225,12 @@ class ProxyFiberSelector final : public FiberSelector {
     auto op = run("moveToNamedPosition " + position, true);
     co_return co_await std::move(op);
   }
+  Async<FiberSelectorState> move_absolute_steps(double steps) override {
+    return move_steps("moveAbsolute", steps);
+  }
+  Async<FiberSelectorState> move_relative_steps(double steps) override {
+    return move_steps("moveRelative", steps);
+  }
   Async<std::vector<std::string>> positions() override {
     std::vector<std::string> names;
     for (const core::FiberPosition& p : wheel_.positions) names.push_back(p.name);
@@ -243,6 +249,7 @@ class ProxyFiberSelector final : public FiberSelector {
     f.position_steps = as_number(member(enc, "Position"))
                            .value_or(as_number(last_keyword(*r, "Position")).value_or(NAN));
     f.moving = as_bool(last_keyword(*r, "Moving"));
+    f.full_turn_steps = wheel_.full_turn_steps;
     // Our lvm.spec.fibsel adds `NamedPosition`; lvmtan's status does not, so the configured
     // wheel's table is matched against the steps.
     const actor::Json* np = last_keyword(*r, "NamedPosition");
@@ -253,6 +260,15 @@ class ProxyFiberSelector final : public FiberSelector {
       f.named_position = p->name;
     }
     co_return f;
+  }
+  // lvmtan's `moveAbsolute N STEPS` / `moveRelative N STEPS`.
+  Async<FiberSelectorState> move_steps(std::string verb, double steps) {
+    if (!std::isfinite(steps))
+      co_return core::fail(
+          ErrorCode::kInvalidArgument,
+          fmt::format("fiber selector {} of {} steps: not a finite number", verb, steps));
+    auto op = run(fmt::format("{} {} STEPS", verb, detail::token(steps)), true);
+    co_return co_await std::move(op);
   }
   detail::ProxyLink link_;
   core::FiberSelectorConfig wheel_;

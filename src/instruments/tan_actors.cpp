@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <limits>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -29,6 +30,7 @@ struct Reading {
   bool at_limit = false;
   double min_steps = -std::numeric_limits<double>::infinity();
   double max_steps = std::numeric_limits<double>::infinity();
+  double full_turn_steps = 0.0;  // the wheel's turn (0: not known or not a wheel)
   Json extra = Json::object();
 };
 
@@ -52,9 +54,13 @@ std::string upper(std::string s) {
   return s;
 }
 
-const TanUnit* find_unit(const TanState& s, const Json& name) {
-  if (name.is_null()) return &s.units.front();
-  const std::string u = upper(name.get<std::string>());
+// lvmtan's UNIT is a plain string matched case-insensitively by BASDA; "" (the default) is the
+// device's configured unit, `empty_unit` (the first unit, or STEPS for getDeviceEncoderPosition).
+const TanUnit* find_unit(const TanState& s, const Json& name, std::string_view empty_unit = {}) {
+  const std::string given = name.is_string() ? upper(name.get<std::string>()) : std::string();
+  const std::string u = !given.empty()       ? given
+                        : empty_unit.empty() ? s.units.front().name
+                                             : std::string(empty_unit);
   for (const auto& unit : s.units) {
     if (unit.name == u) return &unit;
   }
@@ -65,6 +71,12 @@ std::string unit_names(const TanState& s) {
   std::string out;
   for (const auto& u : s.units) out += (out.empty() ? "" : ", ") + u.name;
   return out;
+}
+
+// The `f` text for a UNIT the device does not know.
+std::string unknown_unit(const TanState& s, const Json& name, std::string_view consequence) {
+  return "Unknown unit '" + (name.is_string() ? name.get<std::string>() : std::string()) +
+         "' (known: " + unit_names(s) + ", in any case)" + std::string(consequence) + ".";
 }
 
 std::string fmt(double v) {
@@ -118,6 +130,7 @@ asio::awaitable<core::Result<Reading>> read(StatePtr s) {
       if (!st) co_return tl::unexpected(st.error());
       r.steps = st->position_steps;
       r.moving = st->moving;
+      r.full_turn_steps = st->full_turn_steps;
       r.at_home =
           !r.moving && std::isfinite(s->home_steps) && std::abs(r.steps - s->home_steps) < 1.0;
       r.extra["NamedPosition"] = st->named_position;
@@ -169,10 +182,10 @@ asio::awaitable<void> finish_keyword(StatePtr s, CommandContext& c, std::string 
 }
 
 asio::awaitable<void> cmd_get_position(StatePtr s, CommandContext& c, bool encoder) {
-  const TanUnit* u = find_unit(*s, c.param("unit"));
+  // lvmtan's getDeviceEncoderPosition reads STEPS unless told otherwise.
+  const TanUnit* u = find_unit(*s, c.param("unit"), encoder ? "STEPS" : "");
   if (u == nullptr) {
-    c.fail("Unknown unit '" + c.param("unit").get<std::string>() + "' (known: " + unit_names(*s) +
-           ").");
+    c.fail(unknown_unit(*s, c.param("unit"), ""));
     co_return;
   }
   auto op = read(s);
@@ -208,12 +221,17 @@ asio::awaitable<core::Status> drive_to(StatePtr s, double steps) {
       auto op = moved(s->kmirror->move_absolute_deg(target));
       co_return co_await std::move(op);
     }
-    case Kind::kWheel:
-      break;
+    case Kind::kWheel: {
+      auto op = moved(s->wheel->move_absolute_steps(steps));
+      co_return co_await std::move(op);
+    }
   }
-  co_return core::fail(core::ErrorCode::kInvalidArgument,
-                       "moves to arbitrary positions are not supported by this driver (use "
-                       "moveToNamedPosition).");
+  co_return core::ok();
+}
+
+asio::awaitable<core::Status> drive_wheel_by(StatePtr s, double steps) {
+  auto op = moved(s->wheel->move_relative_steps(steps));
+  co_return co_await std::move(op);
 }
 
 std::function<asio::awaitable<void>()> ticker(StatePtr s, CommandContext& c) {
@@ -257,27 +275,46 @@ asio::awaitable<std::optional<Reading>> ready_to_move(StatePtr s, CommandContext
   co_return *r;
 }
 
+// The wheel turns without end stops (lvmtan reports its position modulo FULLTURN): absolute
+// targets lie within one turn, relative moves are shorter than one.
+asio::awaitable<void> move_wheel(StatePtr s, CommandContext& c, const Reading& r, double steps,
+                                 bool relative, const TanUnit& u) {
+  const double full = r.full_turn_steps;
+  if (full > 0.0 && !relative && (steps < -1e-6 || steps >= full - 1e-6)) {
+    c.fail("Target " + fmt(u.to_unit(steps)) + " " + u.name + " is outside the wheel's turn [0, " +
+           fmt(full) + ") STEPS; the wheel did not move.");
+    co_return;
+  }
+  if (full > 0.0 && relative && std::abs(steps) >= full) {
+    c.fail("A relative move of " + fmt(steps) + " STEPS is a full turn (" + fmt(full) +
+           " STEPS) or more; the wheel did not move.");
+    co_return;
+  }
+  if (relative) {
+    co_await run_move(s, c, drive_wheel_by(s, steps));
+  } else {
+    co_await run_move(s, c, drive_to(s, std::max(0.0, steps)));
+  }
+}
+
 asio::awaitable<void> cmd_move(StatePtr s, CommandContext& c, bool relative) {
-  const double pos = c.param("pos").get<double>();
+  const double pos = c.param("position").get<double>();
   const TanUnit* u = find_unit(*s, c.param("unit"));
   if (u == nullptr) {
-    c.fail("Unknown unit '" + c.param("unit").get<std::string>() + "' (known: " + unit_names(*s) +
-           ").");
+    c.fail(unknown_unit(*s, c.param("unit"), "; the device did not move"));
     co_return;
   }
   if (!std::isfinite(pos)) {
     c.fail("Position must be a finite number.");
     co_return;
   }
-  if (s->kind == Kind::kWheel) {
-    c.fail(std::string(relative ? "moveRelative" : "moveAbsolute") +
-           " is not supported by this driver (the fiber selector moves to named positions: use "
-           "moveToNamedPosition).");
-    co_return;
-  }
   auto rop = ready_to_move(s, c);
   auto r = co_await std::move(rop);
   if (!r) co_return;
+  if (s->kind == Kind::kWheel) {
+    co_await move_wheel(s, c, *r, relative ? pos / u->scale : u->to_steps(pos), relative, *u);
+    co_return;
+  }
   // Relative moves scale without the offset.
   const double target = relative ? r->steps + pos / u->scale : u->to_steps(pos);
   if (target < r->min_steps - 1e-6 || target > r->max_steps + 1e-6) {
@@ -316,6 +353,10 @@ asio::awaitable<core::Status> drive_home(StatePtr s) {
 }
 
 asio::awaitable<void> cmd_home(StatePtr s, CommandContext& c) {
+  if (find_unit(*s, c.param("unit")) == nullptr) {
+    c.fail(unknown_unit(*s, c.param("unit"), "; the device did not move"));
+    co_return;
+  }
   auto rop = ready_to_move(s, c);
   auto r = co_await std::move(rop);
   if (!r) co_return;
@@ -475,10 +516,10 @@ Json wrap(Json props) {
               {"additionalProperties", false}};
 }
 
-actor::Param unit_arg(const TanState& s) {
-  std::vector<std::string> names;
-  for (const auto& u : s.units) names.push_back(u.name);
-  return actor::argument("UNIT", {.type = ParamType::choice(names, false), .required = false});
+// lvmtan: click.argument("UNIT", type=str, default="") (BasdaMoccaCluPythonServiceWorker.py:74,
+// 131, 153, 174): a plain string, so any case passes the client's checks.
+actor::Param unit_arg() {
+  return actor::argument("UNIT", {.type = ParamType::string_type(), .default_value = ""});
 }
 
 std::vector<actor::CommandDef> common_commands(const StatePtr& s) {
@@ -496,20 +537,20 @@ std::vector<actor::CommandDef> common_commands(const StatePtr& s) {
     cmds.push_back(make_command(verb, std::string("Returns ") + key + ".", {},
                                 [s, k](CommandContext& c) { return finish_keyword(s, c, k); }));
   }
-  cmds.push_back(make_command("getPosition", "Returns the position in UNIT.", {unit_arg(*s)},
+  cmds.push_back(make_command("getPosition", "Returns the position in UNIT.", {unit_arg()},
                               [s](CommandContext& c) { return cmd_get_position(s, c, false); }));
   cmds.push_back(make_command("getDeviceEncoderPosition", "Returns the encoder position.",
-                              {unit_arg(*s)},
+                              {unit_arg()},
                               [s](CommandContext& c) { return cmd_get_position(s, c, true); }));
   cmds.push_back(
-      make_command("moveAbsolute", "Moves to POS in UNIT.",
-                   {actor::argument("POS", {.type = ParamType::float_type()}), unit_arg(*s)},
+      make_command("moveAbsolute", "Moves to POSITION in UNIT.",
+                   {actor::argument("POSITION", {.type = ParamType::float_type()}), unit_arg()},
                    [s](CommandContext& c) { return cmd_move(s, c, false); }));
   cmds.push_back(
-      make_command("moveRelative", "Moves by POS in UNIT.",
-                   {actor::argument("POS", {.type = ParamType::float_type()}), unit_arg(*s)},
+      make_command("moveRelative", "Moves by POSITION in UNIT.",
+                   {actor::argument("POSITION", {.type = ParamType::float_type()}), unit_arg()},
                    [s](CommandContext& c) { return cmd_move(s, c, true); }));
-  cmds.push_back(make_command("moveToHome", "Moves to the home position.", {unit_arg(*s)},
+  cmds.push_back(make_command("moveToHome", "Moves to the home position.", {unit_arg()},
                               [s](CommandContext& c) { return cmd_home(s, c); }));
   cmds.push_back(make_command("stop", "Stops the device.", {},
                               [s](CommandContext& c) { return cmd_stop(s, c); }));

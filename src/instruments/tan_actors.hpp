@@ -3,10 +3,15 @@
 // §4.2).
 //
 // Common commands: status, isReachable, isAtHome, isMoving, isAtLimit, getPosition [UNIT],
-// getDeviceEncoderPosition [UNIT], getVelocity, moveAbsolute POS [UNIT], moveRelative POS [UNIT],
-// moveToHome, stop. K-mirror: slewStart RA_H DEC_D [--offset_angle DEG] [--seg_time S]
+// getDeviceEncoderPosition [UNIT], getVelocity, moveAbsolute POSITION [UNIT], moveRelative
+// POSITION [UNIT], moveToHome [UNIT], stop. UNIT is lvmtan's plain string (click type str,
+// default ""), matched in any case ("deg", "DEG"); "" is the device's default unit below (STEPS
+// for getDeviceEncoderPosition, as lvmtan); an unknown unit fails naming it and the known ones.
+// K-mirror: slewStart RA_H DEC_D [--offset_angle DEG] [--seg_time S]
 // [--seg_min_num N] [--degNCP DEG], slewAdjust [--offset_angle DEG] [--seg_min_num N], slewStop.
-// Fiber selector: moveToNamedPosition NAME, getNamedPosition NAME, listNamedPositions.
+// Fiber selector: moveToNamedPosition NAME, getNamedPosition NAME, listNamedPositions; its
+// moveAbsolute takes a target within one turn [0, FULLTURN) and moveRelative less than a turn
+// (gort moves the mask by its mask_positions steps and by `moveRelative 500`).
 // Moves stream `i` status every stream_period_s while they run and finish with the full
 // status; a move while moving fails (LvmTanMotorIsStillMoving), a target beyond the travel or an
 // unknown position fails with a clear `f` and the device does not move.

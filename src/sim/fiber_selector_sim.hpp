@@ -57,6 +57,7 @@ class FiberSelectorSim {
   FiberSelectorStatus status() const;
   std::optional<core::TimePoint> motion_end() const;
   const std::vector<core::FiberPosition>& positions() const { return wheel_.positions; }
+  int full_turn_steps() const { return wheel_.full_turn_steps; }
 
  private:
   FiberSelectorSim(const core::FiberSelectorConfig& wheel, const FiberSelectorOptions& options,

@@ -279,7 +279,8 @@ AsyncStatus SimKMirror::park() {
 
 FiberSelectorState SimFiberSelector::state() const {
   const sim::FiberSelectorStatus st = selector_.status();
-  return FiberSelectorState{static_cast<double>(st.position_steps), st.named_position, st.moving};
+  return FiberSelectorState{static_cast<double>(st.position_steps), st.named_position, st.moving,
+                            selector_.full_turn_steps()};
 }
 
 Async<FiberSelectorState> SimFiberSelector::status() {
@@ -288,6 +289,18 @@ Async<FiberSelectorState> SimFiberSelector::status() {
 
 Async<FiberSelectorState> SimFiberSelector::move_to(std::string position) {
   auto op = finish_motion(ex_, selector_, selector_.move_to_named_position(position),
+                          [this] { return state(); });
+  co_return co_await std::move(op);
+}
+
+Async<FiberSelectorState> SimFiberSelector::move_absolute_steps(double steps) {
+  auto op = finish_motion(ex_, selector_, selector_.move_absolute_steps(steps),
+                          [this] { return state(); });
+  co_return co_await std::move(op);
+}
+
+Async<FiberSelectorState> SimFiberSelector::move_relative_steps(double steps) {
+  auto op = finish_motion(ex_, selector_, selector_.move_relative_steps(steps),
                           [this] { return state(); });
   co_return co_await std::move(op);
 }

@@ -89,6 +89,8 @@ class SimFiberSelector final : public devices::FiberSelector {
   devices::Async<devices::FiberSelectorState> status() override;
   devices::Async<devices::FiberSelectorState> move_to(std::string position) override;
   devices::Async<std::vector<std::string>> positions() override;
+  devices::Async<devices::FiberSelectorState> move_absolute_steps(double steps) override;
+  devices::Async<devices::FiberSelectorState> move_relative_steps(double steps) override;
 
  private:
   devices::FiberSelectorState state() const;

@@ -223,13 +223,32 @@ class FakeFiberSelector final : public devices::FiberSelector {
     for (const auto& [k, v] : steps_) out.push_back(k);
     co_return out;
   }
+  // 1000 steps a second, within one turn of lvmtan's 17939 steps.
+  devices::Async<devices::FiberSelectorState> move_absolute_steps(double steps) override {
+    const double full = s_.full_turn_steps;
+    const double to = std::fmod(std::fmod(std::round(steps), full) + full, full);
+    s_.moving = true;
+    s_.named_position.clear();
+    auto w = actor::sleep_for(ex_, actor::seconds(std::abs(to - s_.position_steps) / 1000.0));
+    co_await std::move(w);
+    s_.moving = false;
+    s_.position_steps = to;
+    for (const auto& [k, v] : steps_) {
+      if (v == to) s_.named_position = k;
+    }
+    co_return s_;
+  }
+  devices::Async<devices::FiberSelectorState> move_relative_steps(double steps) override {
+    auto op = move_absolute_steps(s_.position_steps + steps);
+    co_return co_await std::move(op);
+  }
   const devices::FiberSelectorState& state() const { return s_; }
 
  private:
   actor::Executor& ex_;
   // Part of lvmtan's table (reference/lvm-software.md §4.2).
   std::map<std::string, double> steps_{{"P1-1", 1650}, {"P1-2", 215}, {"P2-3", 12885}};
-  devices::FiberSelectorState s_{1650, "P1-1", false};
+  devices::FiberSelectorState s_{1650, "P1-1", false, 17939};
 };
 
 // 16 x 8 frames whose pixel values are the frame number; read-out 0.5 s.

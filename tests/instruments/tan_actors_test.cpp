@@ -12,6 +12,40 @@
 namespace lvmagp::instruments::testing {
 namespace {
 
+// The parameters of `command` in `actor`'s get-command-model, without click's implicit --help.
+actor::Json model_params(World& w, const std::string& actor, const std::string& command) {
+  auto r = w.send(actor, "get-command-model " + command);
+  EXPECT_EQ(r.replies.back().code, actor::MessageCode::kDone) << r.error_text();
+  actor::Json out = actor::Json::array();
+  for (const auto& p : r.replies.back().keywords["command_model"]["params"]) {
+    if (p["name"] != "help") out.push_back(p);
+  }
+  return out;
+}
+
+// Each parameter compared field by field with the hand-written click to_info_dict of the
+// original.
+void expect_params(const actor::Json& got, const actor::Json& want, const std::string& what) {
+  ASSERT_EQ(got.size(), want.size()) << what << ": " << actor::dump_json(got);
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    for (auto it = want[i].begin(); it != want[i].end(); ++it) {
+      EXPECT_EQ(got[i][it.key()], it.value()) << what << " param " << i << " field " << it.key();
+    }
+  }
+}
+
+// lvmtan's click declarations (BasdaMoccaCluPythonServiceWorker.py): POSITION
+// click.argument(type=float) (:130, :152) and UNIT click.argument(type=str, default="") (:131,
+// :153, :174), as click's to_info_dict gives them.
+const actor::Json kPositionArg = actor::Json::parse(R"({
+  "name": "position", "param_type_name": "argument", "opts": ["POSITION"],
+  "secondary_opts": [], "type": {"param_type": "Float", "name": "float"}, "required": true,
+  "nargs": 1, "multiple": false, "default": null, "envvar": null})");
+const actor::Json kUnitArg = actor::Json::parse(R"({
+  "name": "unit", "param_type_name": "argument", "opts": ["UNIT"], "secondary_opts": [],
+  "type": {"param_type": "String", "name": "text"}, "required": false, "nargs": 1,
+  "multiple": false, "default": "", "envvar": null})");
+
 TEST(TanUnits, MatchLvmtanTransLines) {
   // Focuser: 0 steps = 40 DT (home), 1 DT = 500 steps, -21000 steps = -2 DT = 0 um.
   auto f = focuser_units();
@@ -114,6 +148,41 @@ TEST_F(FocTest, BeyondTravelAndWhileMovingFail) {
   EXPECT_DOUBLE_EQ(dev->position(), 60.0);
 }
 
+TEST_F(FocTest, CommandModelsAreLvmtans) {
+  for (const char* cmd : {"moveAbsolute", "moveRelative"}) {
+    expect_params(model_params(w, "lvm.sci.foc", cmd), actor::Json::array({kPositionArg, kUnitArg}),
+                  cmd);
+  }
+  expect_params(model_params(w, "lvm.sci.foc", "moveToHome"), actor::Json::array({kUnitArg}),
+                "moveToHome");
+  expect_params(model_params(w, "lvm.sci.foc", "getDeviceEncoderPosition"),
+                actor::Json::array({kUnitArg}), "getDeviceEncoderPosition");
+}
+
+// gort writes string arguments JSON-quoted (`moveAbsolute 41.5 "DT"`); lvmtan takes any case.
+TEST_F(FocTest, UnitInAnyCaseAndQuoted) {
+  auto r = send("moveAbsolute 41.5 \"DT\"");
+  ASSERT_EQ(r.replies.back().code, actor::MessageCode::kDone) << r.error_text();
+  EXPECT_DOUBLE_EQ(dev->position(), 41.5);
+  r = send("moveAbsolute 42 dt");
+  ASSERT_EQ(r.replies.back().code, actor::MessageCode::kDone) << r.error_text();
+  EXPECT_DOUBLE_EQ(dev->position(), 42.0);
+  r = send("moveRelative 1000 steps");
+  EXPECT_DOUBLE_EQ(dev->position(), 44.0);
+  r = send("getDeviceEncoderPosition");  // lvmtan: STEPS unless told otherwise
+  EXPECT_EQ(last(r)["DeviceEncoder"]["Unit"], "STEPS");
+  EXPECT_DOUBLE_EQ(last(r)["DeviceEncoder"]["Position"].get<double>(), 2000.0);
+  r = send("moveAbsolute 40 furlongs");
+  ASSERT_EQ(codes(r), ">f");
+  EXPECT_NE(r.error_text().find("Unknown unit 'furlongs' (known: DT, UM, STEPS"), std::string::npos)
+      << r.error_text();
+  EXPECT_NE(r.error_text().find("did not move"), std::string::npos) << r.error_text();
+  r = send("moveToHome parsecs");
+  ASSERT_EQ(codes(r), ">f");
+  EXPECT_NE(r.error_text().find("'parsecs'"), std::string::npos) << r.error_text();
+  EXPECT_DOUBLE_EQ(dev->position(), 44.0);
+}
+
 class KmTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -168,6 +237,34 @@ TEST_F(KmTest, UnitsSlewAndHome) {
   EXPECT_DOUBLE_EQ(last(r)["Position"].get<double>(), -135.0);
 }
 
+TEST_F(KmTest, CommandModelsAreLvmtans) {
+  for (const char* cmd : {"moveAbsolute", "moveRelative"}) {
+    expect_params(model_params(w, "lvm.sci.km", cmd), actor::Json::array({kPositionArg, kUnitArg}),
+                  cmd);
+  }
+  expect_params(model_params(w, "lvm.sci.km", "moveToHome"), actor::Json::array({kUnitArg}),
+                "moveToHome");
+}
+
+// gort's K-mirror park (telescope.py:159-186): moveAbsolute(90, "deg"), written by unclick as
+// `moveAbsolute 90 "deg"`.
+TEST_F(KmTest, GortsParkInLowerCase) {
+  auto r = send("moveAbsolute 90 \"deg\"");
+  ASSERT_EQ(r.replies.back().code, actor::MessageCode::kDone) << r.error_text();
+  EXPECT_DOUBLE_EQ(dev->state().position_deg, 90.0);
+  EXPECT_DOUBLE_EQ(last(r)["Position"].get<double>(), 90.0);
+  r = send("moveAbsolute 40 Sky");  // 20 deg mechanical
+  EXPECT_DOUBLE_EQ(dev->state().position_deg, 20.0);
+  r = send("moveRelative -10 deg");
+  EXPECT_DOUBLE_EQ(dev->state().position_deg, 10.0);
+  r = send("moveAbsolute 90 radians");
+  ASSERT_EQ(codes(r), ">f");
+  EXPECT_NE(r.error_text().find("Unknown unit 'radians' (known: DEG, SKY, STEPS"),
+            std::string::npos)
+      << r.error_text();
+  EXPECT_DOUBLE_EQ(dev->state().position_deg, 10.0);
+}
+
 class FibselTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -198,14 +295,63 @@ TEST_F(FibselTest, NamedPositions) {
   ASSERT_EQ(codes(r), ">f");
   EXPECT_NE(r.error_text().find("Unknown named position 'P9-9'"), std::string::npos);
   EXPECT_EQ(dev->state().named_position, "P2-3");
-  r = send("moveAbsolute 100");
-  EXPECT_EQ(codes(r), ">f");
   r = send("listNamedPositions");
   EXPECT_EQ(last(r)["NamedPositions"].size(), 3u);
   r = send("getNamedPosition P2-3");
   EXPECT_TRUE(last(r)["AtNamedPosition"].get<bool>());
   r = send("getPosition DEG");
   EXPECT_NEAR(last(r)["Position"].get<double>(), 12885.0 / 49.8296, 1e-9);
+}
+
+TEST_F(FibselTest, CommandModelsAreLvmtans) {
+  for (const char* cmd : {"moveAbsolute", "moveRelative"}) {
+    expect_params(model_params(w, "lvm.spec.fibsel", cmd),
+                  actor::Json::array({kPositionArg, kUnitArg}), cmd);
+  }
+}
+
+// gort's mask moves (telescope.py:346-388): `moveAbsolute STEPS` from mask_positions with no
+// unit (the wheel's unit is STEPS) and `moveRelative 500`; both stream status and finish with it.
+TEST_F(FibselTest, MovesBySteps) {
+  auto r = send("moveAbsolute 215");
+  ASSERT_EQ(r.replies.back().code, actor::MessageCode::kDone) << r.error_text();
+  EXPECT_EQ(last(r)["NamedPosition"], "P1-2");
+  EXPECT_DOUBLE_EQ(last(r)["Position"].get<double>(), 215.0);
+  EXPECT_DOUBLE_EQ(last(r)["DeviceEncoder"]["Position"].get<double>(), 215.0);
+  const std::string streamed = codes(r);
+  EXPECT_GE(std::count(streamed.begin(), streamed.end(), 'i'), 1);  // 1.4 s of motion
+  r = send("moveRelative 500");
+  ASSERT_EQ(r.replies.back().code, actor::MessageCode::kDone) << r.error_text();
+  EXPECT_DOUBLE_EQ(last(r)["Position"].get<double>(), 715.0);
+  EXPECT_EQ(last(r)["NamedPosition"], "");
+  r = send("moveRelative -500 \"STEPS\"");
+  EXPECT_EQ(last(r)["NamedPosition"], "P1-2");
+  r = send("moveAbsolute 90 deg");  // 90 * 49.8296 steps, to the step
+  ASSERT_EQ(r.replies.back().code, actor::MessageCode::kDone) << r.error_text();
+  EXPECT_DOUBLE_EQ(dev->state().position_steps, 4485.0);
+  r = send("moveAbsolute 1650 STEPS");
+  EXPECT_EQ(dev->state().named_position, "P1-1");
+}
+
+TEST_F(FibselTest, BadStepMovesFailAndNothingMoves) {
+  auto r = send("moveAbsolute 17939");
+  ASSERT_EQ(codes(r), ">f");
+  EXPECT_NE(r.error_text().find("outside the wheel's turn [0, 17939) STEPS"), std::string::npos)
+      << r.error_text();
+  r = send("moveAbsolute -5");
+  ASSERT_EQ(codes(r), ">f");
+  r = send("moveRelative 20000");
+  ASSERT_EQ(codes(r), ">f");
+  EXPECT_NE(r.error_text().find("full turn (17939 STEPS)"), std::string::npos) << r.error_text();
+  r = send("moveAbsolute nan");
+  ASSERT_EQ(codes(r), ">f");
+  EXPECT_NE(r.error_text().find("finite"), std::string::npos) << r.error_text();
+  r = send("moveAbsolute 100 furlongs");
+  ASSERT_EQ(codes(r), ">f");
+  EXPECT_NE(r.error_text().find("Unknown unit 'furlongs' (known: STEPS, DEG"), std::string::npos)
+      << r.error_text();
+  EXPECT_DOUBLE_EQ(dev->state().position_steps, 1650.0);
+  EXPECT_EQ(dev->state().named_position, "P1-1");
 }
 
 }  // namespace
