@@ -41,6 +41,8 @@ double kmirror_deg_to_steps(double deg) {
 core::Status KMirrorSimOptions::validate() const {
   if (!(speed_deg_per_s > 0.0 && std::isfinite(speed_deg_per_s)))
     return invalid("options.speed_deg_per_s", speed_deg_per_s, "must be positive");
+  if (!(home_speed_deg_per_s > 0.0 && std::isfinite(home_speed_deg_per_s)))
+    return invalid("options.home_speed_deg_per_s", home_speed_deg_per_s, "must be positive");
   if (!(move_overhead_s >= 0.0 && move_overhead_s < 60.0))
     return invalid("options.move_overhead_s", move_overhead_s, "must be in [0, 60)");
   if (!(min_deg < max_deg)) return invalid("options.min_deg", min_deg, "must be below max_deg");
@@ -155,7 +157,8 @@ core::Status KMirrorSim::start_move(double target_deg, bool homing) {
   const double from = knots_.back().motor_deg;
   const core::TimePoint go = now + seconds(options_.move_overhead_s);
   append(go, from);
-  append(go + seconds(std::abs(target_deg - from) / options_.speed_deg_per_s), target_deg);
+  const double speed = homing ? options_.home_speed_deg_per_s : options_.speed_deg_per_s;
+  append(go + seconds(std::abs(target_deg - from) / speed), target_deg);
   homed_ = homing;
   last_error_.clear();
   return core::ok();

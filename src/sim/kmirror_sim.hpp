@@ -39,8 +39,15 @@ using FieldMapProvider =
     std::function<core::Result<optics::Matrix2>(core::TimePoint, const core::SkyPosition&)>;
 
 struct KMirrorSimOptions {
-  // Point-to-point speed, mechanical deg/s, > 0. Default 2.
-  double speed_deg_per_s = 2.0;
+  // Point-to-point speed, mechanical deg/s, > 0. Default 16.666: lvmtan's PI MICOS datasheet
+  // (config/lvm/common/PI_MICOS_datasheet.conf) runs the motor at VELOCITY.STRAIGHT 499.9936
+  // rev/min with RESOLUTION 200 steps/rev and 180 microsteps, i.e. 36000 microsteps = 2 deg per
+  // revolution at TRANS.DEG's 18000 steps/deg.
+  double speed_deg_per_s = 16.666;
+  // Speed of moveToHome, mechanical deg/s, > 0. Default 10: the datasheet's VELOCITY.HOME
+  // 299.9977 rev/min (the 1000-step docking at 100 rev/min is left out), so homing from park
+  // (90 -> -135 deg) takes ~23 s, inside gort's 60 s moveToHome time-out.
+  double home_speed_deg_per_s = 10.0;
   // Fixed time per move, s, >= 0. Default 0.2.
   double move_overhead_s = 0.2;
   // Travel, mechanical deg (lvmtan: 0..4868000 steps at 18000 steps/deg from -135).

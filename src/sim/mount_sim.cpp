@@ -165,6 +165,9 @@ core::Status MountOptions::validate() const {
   if (auto s = conditions.validate(); !s) return s;
   if (!(min_altitude_deg >= -90.0 && min_altitude_deg < 90.0))
     return invalid("options.min_altitude_deg", min_altitude_deg, "must be in [-90, 90)");
+  if (!(min_fixed_altitude_deg >= -90.0 && min_fixed_altitude_deg < 90.0))
+    return invalid("options.min_fixed_altitude_deg", min_fixed_altitude_deg,
+                   "must be in [-90, 90)");
   if (!(axis1_limit_deg > 0.0 && axis1_limit_deg <= 90.0))
     return invalid("options.axis1_limit_deg", axis1_limit_deg, "must be in (0, 90]");
   if (!(max_velocity_deg_per_s > 0.0 && max_velocity_deg_per_s < 100.0))
@@ -311,7 +314,8 @@ core::Status MountSim::check_reachable(const SiderostatAxes& axes) const {
   const SiderostatAxes mech = siderostat_.to_mechanical(axes);
   if (std::abs(mech.axis1.deg()) > options_.axis1_limit_deg)
     return core::fail(core::ErrorCode::kOutOfRange,
-                      fmt::format("axis1 would be at {:.2f} deg, beyond its +-{} deg limit",
+                      fmt::format("axis1 would be at {:.2f} deg, beyond its +-{} deg limit "
+                                  "(axis1_limit_deg)",
                                   mech.axis1.deg(), options_.axis1_limit_deg));
   return core::ok();
 }
@@ -510,10 +514,11 @@ core::Status MountSim::goto_alt_az(core::Angle altitude, core::Angle azimuth) {
     return invalid("target altitude (deg)", altitude.deg(), "must be in [-90, 90]");
   if (!std::isfinite(azimuth.deg()))
     return invalid("target azimuth (deg)", azimuth.deg(), "must be finite");
-  if (altitude.deg() < options_.min_altitude_deg)
+  if (altitude.deg() < options_.min_fixed_altitude_deg)
     return core::fail(core::ErrorCode::kOutOfRange,
-                      fmt::format("altitude {:.2f} deg is below the {} deg limit", altitude.deg(),
-                                  options_.min_altitude_deg));
+                      fmt::format("altitude {:.2f} deg is below the {} deg limit of fixed "
+                                  "alt/az positions (min_fixed_altitude_deg)",
+                                  altitude.deg(), options_.min_fixed_altitude_deg));
   auto axes = siderostat_.axes_for(optics::direction_from_altaz(azimuth, altitude));
   if (!axes) return tl::unexpected(axes.error());
   if (auto s = check_reachable(*axes); !s) return s;

@@ -16,7 +16,7 @@
 // blind-pointing error has the configured rms and maximum (few arcmin, <= 10'), plus, while
 // tracking, a slow drift, periodic error and wind jitter (default 34" rms over 7 min, paper
 // Sec. 5.3). Only sim/truth.hpp reads it. Errors (state unchanged): kInvalidArgument (Dec
-// outside [-90, 90], non-finite numbers), kOutOfRange (below the altitude limit, beyond the
+// outside [-90, 90], non-finite numbers), kOutOfRange (below the altitude limits, beyond the
 // axis limits, the siderostat's singular point), kUnavailable (not connected / axes disabled).
 // Not thread-safe: drive it from the clock's thread. No exceptions.
 #pragma once
@@ -42,8 +42,13 @@ struct MountOptions {
   // Refraction model the mount computes observed places with (PWI4 has its own fixed one).
   // Default: the standard atmosphere at LCO's height.
   core::ObservingConditions conditions;
-  // Targets below this observed altitude are refused. Default 20 deg.
+  // RA/Dec targets (tracked sky) below this observed altitude are refused. Default 20 deg.
   double min_altitude_deg = 20.0;
+  // Fixed alt/az positions (gotoAltAzJ2000) below this altitude are refused. Default -65 deg:
+  // the siderostat's mirrors do point below the horizon and lvmpwi/PWI4 set no altitude limit
+  // (only the axis limits), and gort's named positions go there: park alt -60 az 90, the sci and
+  // skye selfie alt -16.4 az 272 (lvmgort etc/lvmgort.yml named_positions); 5 deg of margin.
+  double min_fixed_altitude_deg = -65.0;
   // |axis1| (mechanical) limit, deg. Default 67.5 (PWI4.cfg Axis1 limits).
   double axis1_limit_deg = 67.5;
   // Per-axis slew limits. Defaults 5 deg/s and 2 deg/s^2 (a 90 deg slew takes ~20 s).

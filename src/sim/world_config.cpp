@@ -76,6 +76,7 @@ core::Status decode(const core::ConfigNode& node, MountOptions& out) {
   // (core::ObservingConditions), structs with core::Angle fields; they keep their defaults.
   core::ConfigReader r(node);
   r.read("min_altitude_deg", out.min_altitude_deg)
+      .read("min_fixed_altitude_deg", out.min_fixed_altitude_deg)
       .read("axis1_limit_deg", out.axis1_limit_deg)
       .read("max_velocity_deg_per_s", out.max_velocity_deg_per_s)
       .read("acceleration_deg_per_s2", out.acceleration_deg_per_s2)
@@ -122,6 +123,7 @@ core::Status decode(const core::ConfigNode& node, FocuserSimOptions& out) {
 core::Status decode(const core::ConfigNode& node, KMirrorSimOptions& out) {
   core::ConfigReader r(node);
   r.read("speed_deg_per_s", out.speed_deg_per_s)
+      .read("home_speed_deg_per_s", out.home_speed_deg_per_s)
       .read("move_overhead_s", out.move_overhead_s)
       .read("min_deg", out.min_deg)
       .read("max_deg", out.max_deg)

@@ -140,8 +140,24 @@ TEST(KMirrorSim, MovesTakeTimeHomeAndPark) {
   clock.advance_to(*end);
   EXPECT_DOUBLE_EQ(km->position_deg(), 90.0);
   ASSERT_TRUE(km->move_to_home());
-  clock.advance_by(secs(200));
+  // Homing from park at lvmtan's VELOCITY.HOME (10 deg/s): 0.2 s + 225 deg / 10 deg/s = 22.7 s,
+  // well inside gort's 60 s moveToHome time-out.
+  const auto home_end = km->motion_end();
+  ASSERT_TRUE(home_end);
+  EXPECT_NEAR(seconds_between(clock.now(), *home_end), 22.7, 1e-6);
+  clock.advance_to(*home_end);
   EXPECT_TRUE(km->status().at_home);
+}
+
+// lvmtan's K-mirror speeds (PI_MICOS_datasheet.conf: VELOCITY.STRAIGHT 499.9936 rev/min, HOME
+// 299.9977 rev/min, 200 steps x 180 microsteps per revolution, 18000 steps per degree).
+TEST(KMirrorSim, DefaultSpeedsAreLvmtans) {
+  const KMirrorSimOptions o;
+  const double deg_per_rev = 200.0 * 180.0 / 18000.0;
+  EXPECT_NEAR(o.speed_deg_per_s, 499.9936 * deg_per_rev / 60.0, 1e-3);
+  EXPECT_NEAR(o.home_speed_deg_per_s, 299.9977 * deg_per_rev / 60.0, 1e-3);
+  // The longest move, end to end of the travel, fits gort's 60 s moveAbsolute time-out.
+  EXPECT_LT(o.move_overhead_s + (o.max_deg - o.min_deg) / o.speed_deg_per_s, 60.0);
 }
 
 TEST(KMirrorSim, BadInputIsRefusedAndNothingChanges) {

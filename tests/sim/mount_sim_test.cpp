@@ -186,9 +186,11 @@ TEST(MountSim, BadInputIsRefusedAndNothingMoves) {
   EXPECT_EQ(low.error().code, core::ErrorCode::kOutOfRange);
   EXPECT_NE(low.error().message.find("below the 20 deg limit"), std::string::npos);
 
-  auto low_altaz = mount->goto_alt_az(Angle::from_deg(5), Angle::from_deg(90));
+  auto low_altaz = mount->goto_alt_az(Angle::from_deg(-70), Angle::from_deg(90));
   ASSERT_FALSE(low_altaz);
   EXPECT_EQ(low_altaz.error().code, core::ErrorCode::kOutOfRange);
+  EXPECT_NE(low_altaz.error().message.find("below the -65 deg limit"), std::string::npos)
+      << low_altaz.error().message;
 
   auto nan = mount->offset_add_arcsec(std::nan(""), 0, 0, 0);
   ASSERT_FALSE(nan);
@@ -206,6 +208,38 @@ TEST(MountSim, BadInputIsRefusedAndNothingMoves) {
   ASSERT_FALSE(off);
   EXPECT_EQ(off.error().code, core::ErrorCode::kUnavailable);
   EXPECT_NE(off.error().message.find("not connected"), std::string::npos);
+}
+
+// lvmgort's named positions (etc/lvmgort.yml telescopes.named_positions): park, zenith, the
+// calibration screen and the selfie positions, two of them below the horizon, all reachable.
+TEST(MountSim, ReachesLvmgortsNamedPositions) {
+  struct Position {
+    const char* name;
+    double alt_deg, az_deg;
+  };
+  const std::vector<Position> positions = {{"park", -60.0, 90.0},
+                                           {"zenith", 90.0, 0.0},
+                                           {"calibration sci", 70.804, 130.183},
+                                           {"calibration skye", 31.903, 263.417},
+                                           {"calibration skyw", 42.311, 101.327},
+                                           {"calibration spec", 56.414, 252.558},
+                                           {"selfie sci/skye", -16.4, 272.0},
+                                           {"selfie skyw/spec", 16.17, 91.5}};
+  core::VirtualClock clock(night_start());
+  auto mount = MountSim::create(ideal_options(), core::lco(), clock, 5);
+  ASSERT_TRUE(mount);
+  for (const Position& p : positions) {
+    auto s = mount->goto_alt_az(Angle::from_deg(p.alt_deg), Angle::from_deg(p.az_deg));
+    ASSERT_TRUE(s) << p.name << ": " << s.error().message;
+    settle(clock, *mount);
+    const MountStatus st = mount->status();
+    // Without misalignment the report is the commanded place to the servo floor.
+    EXPECT_NEAR(st.altitude.deg(), p.alt_deg, 1e-3) << p.name;
+    if (p.alt_deg < 89.0) {
+      EXPECT_NEAR((st.azimuth - Angle::from_deg(p.az_deg)).wrap_pm180().deg(), 0.0, 1e-3) << p.name;
+    }
+    EXPECT_FALSE(st.is_tracking) << p.name;
+  }
 }
 
 // Issue 6 / paper Sec. 5.3: an unguided 7-minute track drifts by the configured rms.

@@ -6,8 +6,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <utility>
 
 #include "../instruments/world.hpp"
 #include "astrometry/catalog.hpp"
@@ -93,6 +95,41 @@ TEST_F(ObservatoryTest, SixteenActorsForTheFourTelescopes) {
   EXPECT_EQ(r.replies.back().code, actor::MessageCode::kFailed);
   r = w.send("lvm.sci.foc", "moveAbsolute 500 DT");
   EXPECT_EQ(r.replies.back().code, actor::MessageCode::kFailed);
+}
+
+// gort's calls against the simulated devices (lvmgort etc/lvmgort.yml: park alt -60 az 90, sci
+// selfie alt -16.4 az 272, K-mirror park `moveAbsolute 90 "deg"` then home within the 60 s
+// moveToHome time-out, the mask by mask_positions steps and `moveRelative 500`).
+TEST_F(ObservatoryTest, GortsParkSelfieKMirrorAndMaskMoves) {
+  make({"sci", "spec"}, false);
+  auto seconds_of = [&](const std::string& actor, const std::string& cmd) {
+    const core::TimePoint t0 = w.clock.now();
+    auto r = w.send(actor, cmd);
+    EXPECT_EQ(r.replies.back().code, actor::MessageCode::kDone) << cmd << ": " << r.error_text();
+    return std::make_pair(std::chrono::duration<double>(w.clock.now() - t0).count(), r);
+  };
+  auto [park_s, park] = seconds_of("lvm.sci.pwi", "gotoAltAzJ2000 -60 90");
+  EXPECT_NEAR(park.replies.back().keywords["altitude_degs"].get<double>(), -60.0, 0.01);
+  EXPECT_LT(park_s, 60.0);  // gort's pwi slew time-out
+  auto [selfie_s, selfie] = seconds_of("lvm.sci.pwi", "gotoAltAzJ2000 -16.4 272");
+  EXPECT_NEAR(selfie.replies.back().keywords["altitude_degs"].get<double>(), -16.4, 0.01);
+  auto low = w.send("lvm.sci.pwi", "gotoAltAzJ2000 -80 90");
+  ASSERT_EQ(low.replies.back().code, actor::MessageCode::kFailed);
+  EXPECT_NE(low.error_text().find("below the -65 deg limit"), std::string::npos)
+      << low.error_text();
+  auto after = w.send("lvm.sci.pwi", "status");
+  EXPECT_NEAR(after.replies.back().keywords["altitude_degs"].get<double>(), -16.4, 0.01);
+
+  seconds_of("lvm.sci.km", "moveAbsolute 90 \"deg\"");
+  auto [home_s, home] = seconds_of("lvm.sci.km", "moveToHome");
+  EXPECT_TRUE(home.replies.back().keywords["AtHome"].get<bool>());
+  EXPECT_LT(home_s, 30.0) << "homing from park must end well inside gort's 60 s";
+
+  auto [mask_s, mask] = seconds_of("lvm.spec.fibsel", "moveAbsolute 9205");
+  EXPECT_EQ(mask.replies.back().keywords["NamedPosition"], "P1-8");
+  auto [off_s, off] = seconds_of("lvm.spec.fibsel", "moveRelative 500");
+  EXPECT_DOUBLE_EQ(off.replies.back().keywords["Position"].get<double>(), 9705.0);
+  EXPECT_LT(off_s, 30.0);  // gort's moveRelative time-out
 }
 
 TEST_F(ObservatoryTest, HeaderWcsLandsCatalogStarsOnRenderedStars) {

@@ -5,6 +5,9 @@
 #include "sim_devices/sim_drivers.hpp"
 
 #include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <asio/bind_cancellation_slot.hpp>
@@ -137,10 +140,13 @@ TEST(SimMount, BadTargetsFailClearlyAndLeaveTheMountAsItWas) {
   ASSERT_FALSE(*below.value);
   EXPECT_EQ(below.value->error().code, ErrorCode::kOutOfRange) << below.value->error().brief();
 
+  // Fixed positions go below the horizon (gort parks at -60) but not below the mount's -65.
   auto alt = run(f.ex, f.clock,
-                 mount.goto_alt_az(core::Angle::from_deg(5.0), core::Angle::from_deg(90.0)));
+                 mount.goto_alt_az(core::Angle::from_deg(-70.0), core::Angle::from_deg(90.0)));
   ASSERT_FALSE(*alt.value);
   EXPECT_EQ(alt.value->error().code, ErrorCode::kOutOfRange);
+  EXPECT_NE(alt.value->error().message.find("-65 deg limit"), std::string::npos)
+      << alt.value->error().message;
 
   const MountState after = **run(f.ex, f.clock, mount.status()).value;
   EXPECT_TRUE(after.tracking);
@@ -292,8 +298,9 @@ TEST(SimKMirror, MovesAndSlewsAndRefusesBadInput) {
   auto mv = run(f.ex, f.clock, km.move_absolute_deg(5.0));
   ASSERT_TRUE(*mv.value) << mv.value->error().brief();
   EXPECT_NEAR((*mv.value)->position_deg, 5.0, 1e-4);
-  // From home (-135) 140 deg at 2 deg/s + 0.2 s overhead (KMirrorSimOptions defaults).
-  EXPECT_NEAR(seconds_between(t0, mv.ended), 70.2, 1e-6);
+  // From home (-135) 140 deg at lvmtan's 16.666 deg/s + 0.2 s overhead (KMirrorSimOptions
+  // defaults).
+  EXPECT_NEAR(seconds_between(t0, mv.ended), 0.2 + 140.0 / 16.666, 1e-6);
 
   auto beyond = run(f.ex, f.clock, km.move_absolute_deg(200.0));
   ASSERT_FALSE(*beyond.value);
@@ -348,6 +355,47 @@ TEST(SimFiberSelector, MovesToNamedPositionsAndRefusesUnknownOnes) {
   const FiberSelectorState after = **run(f.ex, f.clock, fs.status()).value;
   EXPECT_EQ(after.named_position, "P2-3");
   EXPECT_EQ(after.position_steps, 12885.0);
+}
+
+// lvmgort's telescopes.mask_positions (etc/lvmgort.yml:83-107), copied by hand: gort moves the
+// mask with `moveAbsolute STEPS`, so each step count must land on the configured hole of that
+// name, and the configured wheel must be exactly this table, in this order.
+TEST(SimFiberSelector, LvmgortsMaskPositionsLandOnTheNamedHoles) {
+  const std::vector<std::pair<std::string, int>> gort = {
+      {"P1-1", 1650},  {"P1-2", 215},   {"P1-3", 16610}, {"P1-4", 15180}, {"P1-5", 13640},
+      {"P1-6", 12205}, {"P1-7", 10645}, {"P1-8", 9205},  {"P1-9", 7665},  {"P1-10", 6205},
+      {"P1-11", 4645}, {"P1-12", 3210}, {"P2-1", 15885}, {"P2-2", 14335}, {"P2-3", 12885},
+      {"P2-4", 11375}, {"P2-5", 9915},  {"P2-6", 8395},  {"P2-7", 6940},  {"P2-8", 5405},
+      {"P2-9", 3945},  {"P2-10", 2395}, {"P2-11", 935},  {"P2-12", 17340}};
+  const core::FiberSelectorConfig wheel;
+  ASSERT_EQ(wheel.positions.size(), gort.size());
+  for (std::size_t i = 0; i < gort.size(); ++i) {
+    EXPECT_EQ(wheel.positions[i].name, gort[i].first) << i;
+    EXPECT_EQ(wheel.positions[i].steps, gort[i].second) << gort[i].first;
+  }
+  EXPECT_EQ(wheel.full_turn_steps, 17939);  // lvm.spec.fibsel-dev.conf:19
+
+  Fixture f({}, "spec");
+  FiberSelector& fs = *f.devices.fiber_selector;
+  for (const auto& [name, steps] : gort) {
+    auto mv = run(f.ex, f.clock, fs.move_absolute_steps(steps));
+    ASSERT_TRUE(*mv.value) << name << ": " << mv.value->error().brief();
+    EXPECT_EQ((*mv.value)->position_steps, steps) << name;
+    EXPECT_EQ((*mv.value)->named_position, name) << name;
+    EXPECT_EQ((*mv.value)->full_turn_steps, 17939);
+  }
+  // gort's `moveRelative 500` between standards: off any hole, then back.
+  auto off = run(f.ex, f.clock, fs.move_relative_steps(500));
+  ASSERT_TRUE(*off.value);
+  EXPECT_EQ((*off.value)->position_steps, (17340 + 500) % 17939);
+  EXPECT_EQ((*off.value)->named_position, "");
+  auto back = run(f.ex, f.clock, fs.move_relative_steps(-500));
+  EXPECT_EQ((*back.value)->named_position, "P2-12");
+
+  auto nan = run(f.ex, f.clock, fs.move_absolute_steps(std::nan("")));
+  ASSERT_FALSE(*nan.value);
+  EXPECT_EQ(nan.value->error().code, ErrorCode::kInvalidArgument);
+  EXPECT_EQ((**run(f.ex, f.clock, fs.status()).value).named_position, "P2-12");
 }
 
 // Issue 6: a frame arrives after exptime + readout of virtual time; expose while exposing fails.
