@@ -9,6 +9,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "core/angle.hpp"
 #include "core/time.hpp"
@@ -21,6 +22,14 @@ struct MountAxisState {
   double position_deg = 0.0;      // mechanical
   double rms_error_arcsec = 0.0;  // servo RMS error (settle indicator)
   double dist_to_target_arcsec = 0.0;
+};
+
+// PWI4's mount.model block (lvmpwi's `model` keyword).
+struct PointingModelState {
+  std::string filename;
+  int num_points_total = 0;
+  int num_points_enabled = 0;
+  double rms_error_arcsec = 0.0;
 };
 
 struct MountState {
@@ -39,6 +48,7 @@ struct MountState {
   // Offsets accumulated since the last goto, arcsec.
   double offset_ra_arcsec = 0.0, offset_dec_arcsec = 0.0;
   double offset_axis0_arcsec = 0.0, offset_axis1_arcsec = 0.0;
+  PointingModelState model;
 };
 
 struct MountOffset {
@@ -66,6 +76,21 @@ class Mount {
   virtual AsyncStatus set_tracking(bool on) = 0;
   virtual AsyncStatus park() = 0;
   virtual AsyncStatus stop() = 0;
+  // Pointing-model points (lvmpwi modelAddPoint / modelEnablePoint / modelDisablePoint): adds
+  // the current pointing as the J2000 place `actual`, or flags 0-based points; returns the
+  // model after the change. An unknown index fails with kOutOfRange and nothing changes. Drivers
+  // without a model: kUnavailable.
+  virtual Async<PointingModelState> model_add_point(core::SkyPosition actual) {
+    (void)actual;
+    co_return core::fail(core::ErrorCode::kUnavailable,
+                         "this mount driver keeps no pointing-model points");
+  }
+  virtual Async<PointingModelState> model_set_enabled(std::vector<int> points, bool enabled) {
+    (void)points;
+    (void)enabled;
+    co_return core::fail(core::ErrorCode::kUnavailable,
+                         "this mount driver keeps no pointing-model points");
+  }
 };
 
 }  // namespace lvmagp::devices

@@ -9,6 +9,11 @@
 #include "core/observed.hpp"
 #include "core/time.hpp"
 
+// GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+
 namespace lvmagp::instruments {
 namespace {
 
@@ -57,6 +62,14 @@ core::Result<core::SkyPosition> apparent(const PwiState& s, core::SkyPosition j2
   return core::SkyPosition{place->ra_app, place->dec_app};
 }
 
+// lvmpwi's _model_status (pointing_model.py:17-25).
+Json model_json(const devices::PointingModelState& m) {
+  return Json{{"filename", m.filename},
+              {"num_points_enabled", m.num_points_enabled},
+              {"num_points_total", m.num_points_total},
+              {"rms_error_arcsec", m.rms_error_arcsec}};
+}
+
 Json status_json(const PwiState& s, const devices::MountState& m) {
   const bool connected = s.connected && m.connected;
   const bool a0 = s.axis0_enabled && m.axis0.enabled;
@@ -82,11 +95,7 @@ Json status_json(const PwiState& s, const devices::MountState& m) {
               {"field_angle_at_target_degs", m.field_angle.deg()},
               {"axis0", axis_json(m.axis0, a0, ts)},
               {"axis1", axis_json(m.axis1, a1, ts)},
-              {"model",
-               {{"filename", ""},
-                {"num_points_enabled", 0},
-                {"num_points_total", 0},
-                {"rms_error_arcsec", 0.0}}},
+              {"model", model_json(m.model)},
               {"geometry", kGeometryEquatorial}};
 }
 
@@ -380,12 +389,60 @@ void cmd_site(const StatePtr& s, CommandContext& c) {
                 {"longitude_degs", s->options.site.longitude.deg()}});
 }
 
-void cmd_model(CommandContext& c) {
-  c.finish(Json{{"model",
-                 {{"filename", ""},
-                  {"num_points_enabled", 0},
-                  {"num_points_total", 0},
-                  {"rms_error_arcsec", 0.0}}}});
+asio::awaitable<void> cmd_model(StatePtr s, CommandContext& c) {
+  auto op = s->mount->status();
+  auto st = co_await std::move(op);
+  if (!st) {
+    c.fail(error_text(st.error()));
+    co_return;
+  }
+  c.finish(Json{{"model", model_json(st->model)}});
+}
+
+// lvmpwi modelAddPoint ra_j2000_hours dec_j2000_degs (pointing_model.py:44-63): `:` model.
+asio::awaitable<void> cmd_model_add_point(StatePtr s, CommandContext& c) {
+  const double ra_h = c.param("ra_j2000_hours").get<double>();
+  const double dec_d = c.param("dec_j2000_degs").get<double>();
+  if (!std::isfinite(ra_h) || ra_h < 0.0 || ra_h >= 24.0) {
+    c.fail("RA " + std::to_string(ra_h) + " h is outside [0, 24) hours; no point was added.");
+    co_return;
+  }
+  if (!std::isfinite(dec_d) || dec_d < -90.0 || dec_d > 90.0) {
+    c.fail("Dec " + std::to_string(dec_d) +
+           " deg is outside [-90, 90] degrees; no point was added.");
+    co_return;
+  }
+  if (!check_ready(s, c)) co_return;
+  auto op = s->mount->model_add_point(
+      core::SkyPosition{core::Angle::from_hours(ra_h), core::Angle::from_deg(dec_d)});
+  auto m = co_await std::move(op);
+  if (!m) {
+    c.fail(error_text(m.error()));
+    co_return;
+  }
+  c.finish(Json{{"model", model_json(*m)}});
+}
+
+// Python's str() of a tuple of ints: "()", "(3,)", "(1, 3)" (lvmpwi echoes the POINTS so).
+std::string python_tuple(const std::vector<int>& v) {
+  std::string out = "(";
+  for (std::size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + std::to_string(v[i]);
+  return out + (v.size() == 1 ? ",)" : ")");
+}
+
+// lvmpwi modelEnablePoint / modelDisablePoint POINTS... (pointing_model.py:92-151): the disable
+// echoes the points as `i` text first; both finish with the model.
+asio::awaitable<void> cmd_model_enable(StatePtr s, CommandContext& c, bool enabled) {
+  std::vector<int> points;
+  for (const auto& p : c.param("points", Json::array())) points.push_back(p.get<int>());
+  if (!enabled) c.info(Json{{"text", python_tuple(points)}});
+  auto op = s->mount->model_set_enabled(points, enabled);
+  auto m = co_await std::move(op);
+  if (!m) {
+    c.fail(error_text(m.error()));
+    co_return;
+  }
+  c.finish(Json{{"model", model_json(*m)}});
 }
 
 void not_supported(CommandContext& c) {
@@ -535,18 +592,28 @@ core::Result<std::unique_ptr<InstrumentActor>> make_pwi_actor(const PwiActorOpti
   cmds.push_back(make_command("stop", "Stops the mount.", {}, [s](CommandContext& c) {
     return cmd_simple(s, c, s->mount->stop(), false);
   }));
-  cmds.push_back(make_sync_command("model", "Returns the pointing model.", {},
-                                   [](CommandContext& c) { cmd_model(c); }));
+  cmds.push_back(make_command("model", "Returns the pointing model.", {},
+                              [s](CommandContext& c) { return cmd_model(s, c); }));
+  // lvmpwi's click declarations (pointing_model.py:45-46, :93, :119): lower-case argument
+  // names, POINTS Int nargs=-1.
+  cmds.push_back(make_command("modelAddPoint",
+                              "Adds the current pointing as a point at J2000 RA (hours) and Dec.",
+                              {float_arg("ra_j2000_hours"), float_arg("dec_j2000_degs")},
+                              [s](CommandContext& c) { return cmd_model_add_point(s, c); }));
+  auto points_arg = [] {
+    return actor::argument("POINTS", {.type = ParamType::int_type(), .nargs = -1});
+  };
+  cmds.push_back(make_command("modelEnablePoint", "Enables points (0-based) of the pointing model.",
+                              {points_arg()},
+                              [s](CommandContext& c) { return cmd_model_enable(s, c, true); }));
+  cmds.push_back(make_command("modelDisablePoint",
+                              "Disables points (0-based) of the pointing model.", {points_arg()},
+                              [s](CommandContext& c) { return cmd_model_enable(s, c, false); }));
   auto unsupported = [&](const char* name, const char* help, std::vector<actor::Param> params) {
     cmds.push_back(make_sync_command(name, help, std::move(params),
                                      [](CommandContext& c) { not_supported(c); }));
   };
-  unsupported("modelAddPoint", "Adds a point to the pointing model.",
-              {float_arg("RA_H"), float_arg("DEC_D")});
-  for (const char* n : {"modelDeletePoint", "modelEnablePoint", "modelDisablePoint"}) {
-    unsupported(n, "Edits points of the pointing model.",
-                {actor::argument("POINTS", {.type = ParamType::int_type(), .nargs = -1})});
-  }
+  unsupported("modelDeletePoint", "Deletes points of the pointing model.", {points_arg()});
   unsupported("modelClearPoints", "Clears the pointing model.", {});
   unsupported("modelSave", "Saves the pointing model.", {actor::argument("FILE")});
   unsupported("modelLoad", "Loads a pointing model.", {actor::argument("FILE")});

@@ -770,7 +770,38 @@ MountStatus MountSim::status() const {
     }
   }
   if (auto fo = siderostat_.field_orientation(dir, site_.latitude)) s.field_angle_here = fo->pa;
+  s.model_points_total = static_cast<int>(model_points_.size());
+  s.model_points_enabled = static_cast<int>(std::count_if(
+      model_points_.begin(), model_points_.end(), [](const ModelPoint& p) { return p.enabled; }));
   return s;
+}
+
+core::Status MountSim::model_add_point(core::SkyPosition actual_j2000) {
+  if (auto s = check_ready(); !s) return s;
+  if (!(std::abs(actual_j2000.dec.deg()) <= 90.0))
+    return invalid("model point Dec (deg)", actual_j2000.dec.deg(), "must be in [-90, 90]");
+  if (!std::isfinite(actual_j2000.ra.deg()))
+    return invalid("model point RA (deg)", actual_j2000.ra.deg(), "must be finite");
+  const MountStatus now = status();
+  model_points_.push_back(ModelPoint{now.j2000,
+                                     {actual_j2000.ra.wrap_0_360(), actual_j2000.dec},
+                                     now.altitude,
+                                     now.azimuth,
+                                     true});
+  return core::ok();
+}
+
+core::Status MountSim::model_set_enabled(const std::vector<int>& points, bool enabled) {
+  for (int i : points) {
+    if (i < 0 || static_cast<std::size_t>(i) >= model_points_.size())
+      return core::fail(
+          core::ErrorCode::kOutOfRange,
+          fmt::format("pointing-model point {} does not exist (the model has {} "
+                      "points, indices 0 to {})",
+                      i, model_points_.size(), static_cast<long>(model_points_.size()) - 1));
+  }
+  for (int i : points) model_points_[static_cast<std::size_t>(i)].enabled = enabled;
+  return core::ok();
 }
 
 }  // namespace lvmagp::sim

@@ -138,6 +138,19 @@ struct MountStatus {
   // Accumulated offsets, arcsec (ra: on-sky towards east).
   double offset_ra_arcsec = 0.0, offset_dec_arcsec = 0.0;
   double offset_axis0_arcsec = 0.0, offset_axis1_arcsec = 0.0;
+  // Pointing-model points kept (PWI4's mount.model.num_points_total / _enabled).
+  int model_points_total = 0;
+  int model_points_enabled = 0;
+};
+
+// One pointing-model calibration point (PWI4 /mount/model/add_point): where the mount reported
+// it pointed, and the J2000 place it was told it saw there. The model fit itself is not done:
+// the points are only kept.
+struct ModelPoint {
+  core::SkyPosition reported_j2000;
+  core::SkyPosition actual_j2000;
+  core::Angle altitude, azimuth;  // reported, at the time of the point
+  bool enabled = true;
 };
 
 // A correction applied to commanded (geometric) axis angles before they reach the motors: the
@@ -179,6 +192,15 @@ class MountSim {
   core::Status set_enabled(bool enabled);
 
   void set_pointing_correction(PointingCorrection correction);
+
+  // lvmpwi modelAddPoint RA_H DEC_D: maps the current reported pointing to `actual_j2000`. Fails
+  // (nothing kept) with kInvalidArgument for Dec outside [-90, 90] or a non-finite RA,
+  // kUnavailable when not connected/enabled.
+  core::Status model_add_point(core::SkyPosition actual_j2000);
+  // lvmpwi modelEnablePoint / modelDisablePoint POINTS...: 0-based indices; an index outside
+  // [0, points) fails with kOutOfRange naming it and no point changes.
+  core::Status model_set_enabled(const std::vector<int>& points, bool enabled);
+  const std::vector<ModelPoint>& model_points() const { return model_points_; }
 
   MountStatus status() const;
   bool is_slewing() const;
@@ -249,6 +271,7 @@ class MountSim {
   // Offset execution (hidden): per-coordinate scale errors (ra, dec, axis0, axis1), the error
   // accumulated since the offsets were last cleared, the last direction of each coordinate.
   std::array<double, 4> offset_scale_{}, offset_error_{};
+  std::vector<ModelPoint> model_points_;
   std::array<int, 4> offset_direction_{};
   // Random walk of the current track: cumulative sums per second, extended on demand.
   mutable std::vector<std::array<double, 2>> walk_;

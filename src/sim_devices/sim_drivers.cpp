@@ -85,7 +85,28 @@ Async<MountState> SimMount::status() {
   m.offset_dec_arcsec = st.offset_dec_arcsec;
   m.offset_axis0_arcsec = st.offset_axis0_arcsec;
   m.offset_axis1_arcsec = st.offset_axis1_arcsec;
+  m.model = model();
   co_return m;
+}
+
+devices::PointingModelState SimMount::model() const {
+  const sim::MountStatus st = mount_.status();
+  devices::PointingModelState m;
+  m.num_points_total = st.model_points_total;
+  m.num_points_enabled = st.model_points_enabled;
+  return m;
+}
+
+Async<devices::PointingModelState> SimMount::model_add_point(core::SkyPosition actual) {
+  if (core::Status s = mount_.model_add_point(actual); !s) co_return tl::unexpected(s.error());
+  co_return model();
+}
+
+Async<devices::PointingModelState> SimMount::model_set_enabled(std::vector<int> points,
+                                                               bool enabled) {
+  if (core::Status s = mount_.model_set_enabled(points, enabled); !s)
+    co_return tl::unexpected(s.error());
+  co_return model();
 }
 
 asio::awaitable<core::Status> SimMount::wait_motion() {

@@ -31,8 +31,12 @@ class SimMount final : public devices::Mount {
   devices::AsyncStatus set_tracking(bool on) override;
   devices::AsyncStatus park() override;
   devices::AsyncStatus stop() override;
+  devices::Async<devices::PointingModelState> model_add_point(core::SkyPosition actual) override;
+  devices::Async<devices::PointingModelState> model_set_enabled(std::vector<int> points,
+                                                                bool enabled) override;
 
  private:
+  devices::PointingModelState model() const;
   asio::awaitable<core::Status> wait_motion();
   // ok when settled, kTimeout when `deadline` came first.
   asio::awaitable<core::Status> wait_settled_until(double axis_error_arcsec,

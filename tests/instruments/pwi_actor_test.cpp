@@ -4,6 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <utility>
+#include <vector>
+
 #include <cmath>
 #include <set>
 
@@ -188,8 +191,8 @@ TEST_F(PwiTest, ParkHomeStopSiteAndModel) {
   auto t = core::Time::from_time_point(w.clock.now());
   auto lmst = core::local_mean_sidereal_time(*t, core::lco());
   EXPECT_NEAR(last(r)["lmst_hours"].get<double>(), lmst->hours(), 1e-6);
-  for (const char* c : {"modelAddPoint 1 -30", "modelDeletePoint 1 2", "modelClearPoints",
-                        "modelSave x.dat", "modelLoad x.dat"}) {
+  for (const char* c :
+       {"modelDeletePoint 1 2", "modelClearPoints", "modelSave x.dat", "modelLoad x.dat"}) {
     r = send(c);
     ASSERT_EQ(codes(r), ">f") << c;
     EXPECT_NE(r.error_text().find("not supported by this driver"), std::string::npos);
@@ -224,6 +227,59 @@ TEST_F(PwiTest, CommandModelHasLvmpwiOffsetOptions) {
                         "--axis1_add_arcsec", "--axis_error", "--timeout", "--ra_reset"}) {
     EXPECT_TRUE(opts.count(o)) << o;
   }
+}
+
+// lvmpwi's click declarations (python/lvmpwi/actor/commands/pointing_model.py:45-46 and :119),
+// as click's to_info_dict gives them; compared field by field.
+TEST_F(PwiTest, PointingModelCommandModelsAreLvmpwis) {
+  const actor::Json want_add = actor::Json::parse(R"([
+    {"name": "ra_j2000_hours", "param_type_name": "argument", "opts": ["ra_j2000_hours"],
+     "secondary_opts": [], "type": {"param_type": "Float", "name": "float"}, "required": true,
+     "nargs": 1, "multiple": false, "default": null, "envvar": null},
+    {"name": "dec_j2000_degs", "param_type_name": "argument", "opts": ["dec_j2000_degs"],
+     "secondary_opts": [], "type": {"param_type": "Float", "name": "float"}, "required": true,
+     "nargs": 1, "multiple": false, "default": null, "envvar": null}])");
+  const actor::Json want_points = actor::Json::parse(R"([
+    {"name": "points", "param_type_name": "argument", "opts": ["POINTS"], "secondary_opts": [],
+     "type": {"param_type": "Int", "name": "integer"}, "required": false, "nargs": -1,
+     "multiple": false, "default": null, "envvar": null}])");
+  auto params = [&](const std::string& cmd) {
+    auto r = send("get-command-model " + cmd);
+    EXPECT_EQ(r.replies.back().code, actor::MessageCode::kDone) << r.error_text();
+    actor::Json out = actor::Json::array();
+    for (const auto& p : last(r)["command_model"]["params"]) {
+      if (p["name"] != "help") out.push_back(p);
+    }
+    return out;
+  };
+  for (const auto& [cmd, want] :
+       std::vector<std::pair<std::string, actor::Json>>{{"modelAddPoint", want_add},
+                                                        {"modelDisablePoint", want_points},
+                                                        {"modelEnablePoint", want_points}}) {
+    const actor::Json got = params(cmd);
+    ASSERT_EQ(got.size(), want.size()) << cmd << ": " << actor::dump_json(got);
+    for (std::size_t i = 0; i < want.size(); ++i) {
+      for (auto it = want[i].begin(); it != want[i].end(); ++it) {
+        EXPECT_EQ(got[i][it.key()], it.value()) << cmd << " param " << i << " " << it.key();
+      }
+    }
+  }
+}
+
+TEST_F(PwiTest, PointingModelBadInputFailsNamingIt) {
+  auto r = send("modelAddPoint 25 -30");
+  ASSERT_EQ(codes(r), ">f");
+  EXPECT_NE(r.error_text().find("outside [0, 24) hours"), std::string::npos) << r.error_text();
+  r = send("modelAddPoint 10 -95");
+  ASSERT_EQ(codes(r), ">f");
+  EXPECT_NE(r.error_text().find("outside [-90, 90]"), std::string::npos) << r.error_text();
+  // A driver that keeps no model says so.
+  r = send("modelAddPoint 10.1 -30.2");
+  ASSERT_EQ(codes(r), ">f");
+  EXPECT_NE(r.error_text().find("keeps no pointing-model points"), std::string::npos)
+      << r.error_text();
+  r = send("status");
+  EXPECT_EQ(last(r)["model"]["num_points_total"], 0);
 }
 
 }  // namespace

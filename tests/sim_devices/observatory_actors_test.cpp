@@ -132,6 +132,31 @@ TEST_F(ObservatoryTest, GortsParkSelfieKMirrorAndMaskMoves) {
   EXPECT_LT(off_s, 30.0);  // gort's moveRelative time-out
 }
 
+// gort's pointing recipe (pointing.py:150-160): modelAddPoint RA_H DEC, read
+// model.num_points_total, then modelDisablePoint N-1; the simulated mount keeps the points.
+TEST_F(ObservatoryTest, PointingModelPointsAreKeptAndReported) {
+  make({"sci"}, false);
+  auto r = w.send("lvm.sci.pwi", "modelAddPoint 10.1 -30.2");
+  ASSERT_EQ(codes(r), ">:") << r.error_text();
+  EXPECT_EQ(r.replies.back().keywords["model"]["num_points_total"], 1);
+  EXPECT_EQ(r.replies.back().keywords["model"]["num_points_enabled"], 1);
+  r = w.send("lvm.sci.pwi", "modelAddPoint 11.5 -45");
+  EXPECT_EQ(r.replies.back().keywords["model"]["num_points_total"], 2);
+  r = w.send("lvm.sci.pwi", "modelDisablePoint 1");
+  ASSERT_EQ(codes(r), ">i:") << r.error_text();
+  EXPECT_EQ(r.replies[1].keywords["text"], "(1,)");  // lvmpwi echoes the tuple of points
+  EXPECT_EQ(r.replies.back().keywords["model"]["num_points_total"], 2);
+  EXPECT_EQ(r.replies.back().keywords["model"]["num_points_enabled"], 1);
+  r = w.send("lvm.sci.pwi", "modelDisablePoint 0 5");
+  ASSERT_EQ(r.replies.back().code, actor::MessageCode::kFailed);
+  EXPECT_NE(r.error_text().find("point 5 does not exist"), std::string::npos) << r.error_text();
+  r = w.send("lvm.sci.pwi", "status");
+  EXPECT_EQ(r.replies.back().keywords["model"]["num_points_total"], 2);
+  EXPECT_EQ(r.replies.back().keywords["model"]["num_points_enabled"], 1);
+  r = w.send("lvm.sci.pwi", "modelEnablePoint 1");
+  EXPECT_EQ(r.replies.back().keywords["model"]["num_points_enabled"], 2);
+}
+
 TEST_F(ObservatoryTest, HeaderWcsLandsCatalogStarsOnRenderedStars) {
   make({"sci"}, true);
   // A field near the meridian at kT0.
