@@ -81,6 +81,11 @@ telescopes:
         P2-11: 935
         P2-12: 17340
 
+# Where lvm.<tel>.agcam writes its frames, <dir>/<SJD>/lvm.<tel>.agcam.<camera>_<seqno>.fits
+# (lvmcam's dirname). Not writable: the actor warns and writes under $XDG_DATA_HOME/lvmagp/agcam
+# (else ~/.local/share/lvmagp/agcam, else /tmp/lvmagp/agcam). `lvmagp sim --data-dir` overrides it.
+agcam_data_dir: /data/agcam
+
 # The paper's thresholds (Sec. 3).
 thresholds:
   saturation_adu: 60000               # stars with a peak above this are not used

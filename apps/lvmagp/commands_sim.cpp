@@ -263,7 +263,9 @@ void add_common(CLI::App* c, SimOptions& o) {
   c->add_option("--amqp", o.amqp,
                 "broker URL amqp://user:password@host:port/vhost (default: LVMAGP_AMQP_URL)");
   c->add_option("--speed", o.speed, "simulated seconds per real second")->capture_default_str();
-  c->add_option("--data-dir", o.data_dir, "where lvm.<tel>.agcam writes frames (default: none)");
+  c->add_option("--data-dir", o.data_dir,
+                "where lvm.<tel>.agcam writes frames (default: the config's agcam_data_dir, "
+                "/data/agcam, or a user directory when that is not writable)");
   c->add_option("--seed", o.seed, "simulation seed")->capture_default_str();
   c->add_option("--start", o.start, "simulated UTC at start-up, ISO (default: now)");
   c->add_option("--catalog", o.catalog,

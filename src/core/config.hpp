@@ -289,6 +289,11 @@ struct ObservatoryConfig {
   // "tycho2", a Gaia export file, a HEALPix directory, "index:DIR"): a deep catalog first, the
   // shallow one it falls back to after. Never empty; the default is Tycho-2 alone.
   std::vector<std::string> catalogs{"tycho2"};
+  // Root of the guide frames lvm.<tel>.agcam writes, <root>/<SJD>/lvm.<tel>.agcam.<camera>_
+  // <seqno:08d>.fits. Not empty. Default /data/agcam, lvmcam's dirname (etc/lvm.<tel>.agcam.yml);
+  // where it cannot be written the actor falls back to a user directory with a warning
+  // (instruments/agcam_actor.hpp).
+  std::string agcam_data_dir = "/data/agcam";
 
   // Checks every field; an error names its key path, value and rule.
   Status validate() const;

@@ -209,6 +209,8 @@ Status ObservatoryConfig::validate() const {
     if (Status s = telescope.validate("telescopes." + name); !s) return s;
   }
   if (catalogs.empty()) return invalid("catalogs is empty: the plate solver needs a catalog");
+  if (agcam_data_dir.empty())
+    return invalid("agcam_data_dir is empty: lvm.<tel>.agcam always writes its frames");
   for (std::size_t i = 0; i < catalogs.size(); ++i)
     if (catalogs[i].empty()) return invalid(fmt::format("catalogs[{}] is an empty string", i));
   return thresholds.validate("thresholds");
@@ -218,7 +220,8 @@ bool ObservatoryConfig::operator==(const ObservatoryConfig& o) const {
   // Site has no operator== of its own.
   return site.name == o.site.name && site.latitude == o.site.latitude &&
          site.longitude == o.site.longitude && site.height_m == o.site.height_m &&
-         telescopes == o.telescopes && thresholds == o.thresholds && catalogs == o.catalogs;
+         telescopes == o.telescopes && thresholds == o.thresholds && catalogs == o.catalogs &&
+         agcam_data_dir == o.agcam_data_dir;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -315,6 +318,7 @@ Status decode(const ConfigNode& node, ObservatoryConfig& out) {
       .read("telescopes", out.telescopes)
       .read("thresholds", out.thresholds)
       .read("catalogs", out.catalogs)
+      .read("agcam_data_dir", out.agcam_data_dir)
       // The simulator's section (sim/world_config.hpp reads it); not the observatory's.
       .read_with("sim", [](const ConfigNode&) { return ok(); });
   return r.finish();
@@ -411,6 +415,7 @@ std::string to_yaml(const ObservatoryConfig& config) {
   for (std::size_t i = 0; i < config.catalogs.size(); ++i)
     catalogs += (i ? ", " : "") + quoted(config.catalogs[i]);
   line(0, "catalogs", catalogs + "]");
+  line(0, "agcam_data_dir", quoted(config.agcam_data_dir));
   return out;
 }
 

@@ -1,9 +1,12 @@
 #include "instruments/agcam_actor.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <limits>
@@ -11,6 +14,7 @@
 #include <system_error>
 #include <utility>
 
+#include <spdlog/spdlog.h>
 #include <asio/co_spawn.hpp>
 
 #include "core/time.hpp"
@@ -27,6 +31,7 @@ constexpr double kUnknown = -999.0;  // lvmcam's value for an unknown scraper ke
 
 struct AgcamState {
   AgcamActorOptions options;
+  std::string root;  // where the frames go: options.data_dir or its fallback
   std::vector<std::shared_ptr<devices::Camera>> cameras;
   actor::Executor* executor = nullptr;
 };
@@ -56,14 +61,14 @@ devices::ImageType parse_image_type(const std::string& s) {
 std::string frame_path(const AgcamState& s, long sjd, const std::string& camera, long num) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%08ld", num);
-  return (std::filesystem::path(s.options.data_dir) / std::to_string(sjd) /
+  return (std::filesystem::path(s.root) / std::to_string(sjd) /
           ("lvm." + s.options.telescope + ".agcam." + camera + "_" + buf + ".fits"))
       .string();
 }
 
 // One more than the largest frame number of the day's files of this telescope.
 long next_frame_number(const AgcamState& s, long sjd) {
-  const std::filesystem::path dir = std::filesystem::path(s.options.data_dir) / std::to_string(sjd);
+  const std::filesystem::path dir = std::filesystem::path(s.root) / std::to_string(sjd);
   std::error_code ec;
   long best = 0;
   if (!std::filesystem::is_directory(dir, ec)) return 1;
@@ -216,8 +221,6 @@ asio::awaitable<void> expose_one(StatePtr s, CommandContext& c,
     if (!written.empty()) {
       c.info(Json{{"filename", {{"camera", camera}, {"filename", written}}}});
       c.info(exposure_state(camera, "done", req.type, 0.0, req.exptime_s));
-    } else if (path.empty()) {
-      c.info(exposure_state(camera, "done", req.type, 0.0, req.exptime_s));
     }
   }
   if (--batch->remaining == 0) batch->done.set();
@@ -289,24 +292,19 @@ asio::awaitable<void> cmd_expose(StatePtr s, CommandContext& c) {
     std::string base_path;
     long num = 0;
     const long sjd = sjd_lco(c.now());
-    if (!s->options.data_dir.empty()) {
-      num = num_param.is_number() ? static_cast<long>(num_param.get<std::int64_t>() + k)
-                                  : next_frame_number(*s, sjd);
-    }
+    num = num_param.is_number() ? static_cast<long>(num_param.get<std::int64_t>() + k)
+                                : next_frame_number(*s, sjd);
     auto batch = std::make_shared<Batch>();
     batch->remaining = static_cast<int>(cams.size());
     for (const auto& cam : cams) {
       std::string path;
-      if (!s->options.data_dir.empty()) {
-        if (!filename.is_null()) {
-          std::filesystem::path f(filename.get<std::string>());
-          path =
-              f.is_absolute()
-                  ? f.string()
-                  : (std::filesystem::path(s->options.data_dir) / std::to_string(sjd) / f).string();
-        } else {
-          path = frame_path(*s, sjd, cam->name(), num);
-        }
+      if (!filename.is_null()) {
+        std::filesystem::path f(filename.get<std::string>());
+        path = f.is_absolute()
+                   ? f.string()
+                   : (std::filesystem::path(s->root) / std::to_string(sjd) / f).string();
+      } else {
+        path = frame_path(*s, sjd, cam->name(), num);
       }
       devices::ExposeRequest req;
       req.exptime_s = exptime;
@@ -336,8 +334,9 @@ asio::awaitable<void> cmd_status(StatePtr s, CommandContext& c) {
     auto op = cam->status();
     auto st = co_await std::move(op);
     if (!st) {
-      c.error(Json{{"error", {{"camera", cam->name()}, {"error", error_text(st.error())}}}});
-      continue;
+      // basecam's status (actor/commands/status.py:29-35): the command fails at once.
+      c.fail(Json{{"camera", cam->name()}, {"error", error_text(st.error())}});
+      co_return;
     }
     c.info(Json{{"status",
                  {{"camera", cam->name()},
@@ -354,23 +353,22 @@ void cmd_list(const StatePtr& s, CommandContext& c) {
   c.finish(Json{{"cameras", names}, {"default_cameras", names}});
 }
 
+// lvmcam's reconnect (actor/commands/reconnect.py:22-70): every camera, a failure reported as
+// `e` and the command finished all the same.
 asio::awaitable<void> cmd_reconnect(StatePtr s, CommandContext& c) {
-  std::string error;
-  auto cams = select(*s, c.param("cameras"), &error);
-  if (cams.empty()) {
-    c.fail(error.empty() ? "No cameras." : error);
-    co_return;
-  }
-  for (const auto& cam : cams) {
+  for (const auto& cam : s->cameras) {
+    const std::string name = cam->name();
+    c.warning(Json{{"text", "reconnecting camera '" + name + "'"}});
     auto op = cam->status();
     auto st = co_await std::move(op);
     if (!st || !st->fault.empty()) {
-      c.fail("Camera '" + cam->name() +
-             "' did not reconnect: " + (st ? st->fault : error_text(st.error())));
-      co_return;
+      c.error(Json{{"text", "Camera " + name + " failed connecting: " +
+                                (st ? st->fault : error_text(st.error()))}});
+      continue;
     }
+    c.info(Json{{"text", "Camera " + name + " connected"}});
   }
-  c.finish("Cameras reconnected.");
+  c.finish();
 }
 
 }  // namespace
@@ -381,11 +379,49 @@ long sjd_lco(core::TimePoint t) {
   return static_cast<long>(std::floor(time->mjd() + 0.4));
 }
 
+core::Result<std::string> agcam_frame_root(const std::string& wanted, std::string* warning) {
+  namespace fs = std::filesystem;
+  std::vector<std::pair<fs::path, std::string>> candidates{{fs::path(wanted), ""}};
+  if (const char* xdg = std::getenv("XDG_DATA_HOME"); xdg != nullptr && *xdg != '\0')
+    candidates.push_back({fs::path(xdg) / "lvmagp" / "agcam", "$XDG_DATA_HOME"});
+  if (const char* home = std::getenv("HOME"); home != nullptr && *home != '\0')
+    candidates.push_back({fs::path(home) / ".local" / "share" / "lvmagp" / "agcam", "$HOME"});
+  std::error_code tmp_ec;
+  const fs::path tmp = fs::temp_directory_path(tmp_ec);
+  candidates.push_back(
+      {(tmp_ec ? fs::path("/tmp") : tmp) / "lvmagp" / "agcam", "the temporary directory"});
+  std::string why;
+  for (const auto& [dir, source] : candidates) {
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    // Writable only if a file can be made there (a read-only mount or another user's tree).
+    const fs::path probe = dir / ".lvmagp-write-test";
+    std::FILE* f = ec ? nullptr : std::fopen(probe.c_str(), "w");
+    if (f != nullptr) {
+      std::fclose(f);
+      fs::remove(probe, ec);
+      if (warning != nullptr)
+        *warning = source.empty()
+                       ? std::string()
+                       : "agcam data directory " + wanted + " is not writable (" + why +
+                             "); writing frames to " + dir.string() + " (" + source + ")";
+      return dir.string();
+    }
+    if (why.empty()) why = ec ? ec.message() : std::string(std::strerror(errno));
+  }
+  return core::fail(core::ErrorCode::kIo, "no writable directory for the agcam frames: " + wanted +
+                                              " (" + why + ") and every fallback failed");
+}
+
 core::Status AgcamActorOptions::validate() const {
   auto bad = [](const std::string& what) {
     return core::fail(core::ErrorCode::kInvalidArgument, what);
   };
   if (name.empty()) return bad("AgcamActorOptions.name is empty");
+  if (data_dir.empty())
+    return bad(
+        "AgcamActorOptions.data_dir is empty (frames are always written; lvmcam: "
+        "/data/agcam)");
   if (telescope.empty()) return bad("AgcamActorOptions.telescope is empty");
   if (!(max_exptime_s > 0.0)) return bad("AgcamActorOptions.max_exptime_s must be > 0");
   if (!(gain_e_per_adu > 0.0)) return bad("AgcamActorOptions.gain_e_per_adu must be > 0");
@@ -428,6 +464,11 @@ core::Result<std::unique_ptr<InstrumentActor>> make_agcam_actor(
   }
   auto s = std::make_shared<AgcamState>();
   s->options = options;
+  std::string warning;
+  auto root = agcam_frame_root(options.data_dir, &warning);
+  if (!root) return tl::unexpected(root.error());
+  if (!warning.empty()) spdlog::warn("actor {}: {}", options.name, warning);
+  s->root = *root;
   s->cameras = std::move(cameras);
   s->executor = &executor;
 
@@ -456,11 +497,8 @@ core::Result<std::unique_ptr<InstrumentActor>> make_agcam_actor(
   cmds.push_back(actor::make_sync_command("list", "Lists the connected cameras.",
                                           {flag({"--available"}, {})},
                                           [s](CommandContext& c) { cmd_list(s, c); }));
-  cmds.push_back(make_command(
-      "reconnect", "Reconnects the cameras.",
-      {argument("CAMERAS", {.nargs = -1}),
-       option({"--timeout", "-t"}, {.type = ParamType::float_type(), .default_value = 5.0})},
-      [s](CommandContext& c) { return cmd_reconnect(s, c); }));
+  cmds.push_back(make_command("reconnect", "Reconnects the cameras.", {},
+                              [s](CommandContext& c) { return cmd_reconnect(s, c); }));
   auto a = make_actor(options.name, kInstrumentsVersion, agcam_schema(), std::move(cmds), transport,
                       executor);
   if (!a) return tl::unexpected(a.error());

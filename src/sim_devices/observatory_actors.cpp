@@ -76,7 +76,8 @@ core::Result<std::unique_ptr<ObservatoryActors>> ObservatoryActors::create(
         instruments::AgcamActorOptions o;
         o.name = prefix + "agcam";
         o.telescope = tel;
-        o.data_dir = options.data_dir;
+        o.data_dir =
+            options.data_dir.empty() ? observatory.config().agcam_data_dir : options.data_dir;
         return instruments::make_agcam_actor(o, d.cameras, t, executor);
       });
     }

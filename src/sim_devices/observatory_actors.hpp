@@ -28,7 +28,8 @@ using TransportFactory =
 struct ObservatoryActorsOptions {
   // Telescopes to serve; empty: every telescope of the observatory. Default empty.
   std::vector<std::string> telescopes;
-  // Where lvm.<tel>.agcam writes its frames ("" = no files). Default "".
+  // Where lvm.<tel>.agcam writes its frames; "" = the observatory config's agcam_data_dir
+  // (/data/agcam, with the actor's fallback when not writable). Default "".
   std::string data_dir;
   // lvmpwi's status broadcast period, s; 0 disables it. Default 1.
   double status_period_s = 1.0;

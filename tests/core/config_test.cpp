@@ -359,6 +359,17 @@ TEST(ObservatoryConfig, ToYamlRoundTrips) {
   EXPECT_EQ(*back, custom);
 }
 
+// lvm.<tel>.agcam's frame root: lvmcam's /data/agcam by default, any directory by config.
+TEST(ObservatoryConfig, AgcamDataDirDefaultsToLvmcamsAndIsNeverEmpty) {
+  EXPECT_EQ(default_observatory_config().agcam_data_dir, "/data/agcam");
+  auto c = parse_observatory_config("agcam_data_dir: /srv/frames\n", "c");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c->agcam_data_dir, "/srv/frames");
+  auto empty = parse_observatory_config("agcam_data_dir: \"\"\n", "c");
+  ASSERT_FALSE(empty);
+  EXPECT_NE(empty.error().message.find("agcam_data_dir is empty"), std::string::npos);
+}
+
 TEST(ObservatoryConfig, CatalogsAreAnOrderedListOfSpecsAndNeverEmpty) {
   EXPECT_EQ(default_observatory_config().catalogs, std::vector<std::string>{"tycho2"});
   auto c = parse_observatory_config("catalogs: [gaia.csv, \"index:/usr/share/astrometry\"]\n", "c");

@@ -3,7 +3,10 @@
 #include "instruments/agcam_actor.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
 #include <asio/co_spawn.hpp>
@@ -165,6 +168,115 @@ TEST_F(AgcamTest, StatusAndList) {
   EXPECT_EQ(r.replies[1].keywords["status"]["camera_state"], "idle");
   r = send("list");
   EXPECT_EQ(last(r)["cameras"], (actor::Json{"east", "west"}));
+}
+
+// basecam's status (actor/commands/status.py:27-39): `i` status per camera; a camera that does
+// not answer fails the command with {camera, error}, so no reply lacks status.camera_state.
+TEST_F(AgcamTest, StatusFailsAtACameraThatDoesNotAnswer) {
+  west->status_fails = true;
+  auto r = send("status");
+  ASSERT_EQ(codes(r), ">if");
+  EXPECT_EQ(r.replies[1].keywords["status"]["camera"], "east");
+  EXPECT_EQ(r.replies[1].keywords["status"]["camera_state"], "idle");
+  EXPECT_EQ(last(r)["camera"], "west");
+  EXPECT_NE(last(r)["error"].get<std::string>().find("west did not answer"), std::string::npos);
+  EXPECT_FALSE(last(r).contains("status"));
+}
+
+// lvmcam's reconnect (actor/commands/reconnect.py:22-70): no parameters, every camera, `e` for
+// one that fails, and always `:`.
+TEST_F(AgcamTest, ReconnectReportsFailuresAndFinishes) {
+  auto m = send("get-command-model reconnect");
+  for (const auto& p : last(m)["command_model"]["params"]) EXPECT_EQ(p["name"], "help");
+  west->fault = "arv-device-error-quark: timeout";
+  auto r = send("reconnect");
+  ASSERT_EQ(r.replies.back().code, actor::MessageCode::kDone) << r.error_text();
+  std::string texts;
+  for (const auto& x : r.replies) {
+    if (x.keywords.contains("text"))
+      texts += std::string(1, actor::to_char(x.code)) + " " +
+               x.keywords["text"].get<std::string>() + "\n";
+  }
+  EXPECT_NE(texts.find("w reconnecting camera 'east'"), std::string::npos) << texts;
+  EXPECT_NE(texts.find("i Camera east connected"), std::string::npos) << texts;
+  EXPECT_NE(texts.find("e Camera west failed connecting: arv-device-error-quark: timeout"),
+            std::string::npos)
+      << texts;
+}
+
+// basecam's status CAMERAS: click.argument(nargs=-1, type=str, required=False).
+TEST_F(AgcamTest, StatusCommandModelIsBasecams) {
+  auto r = send("get-command-model status");
+  actor::Json params = actor::Json::array();
+  for (const auto& p : last(r)["command_model"]["params"]) {
+    if (p["name"] != "help") params.push_back(p);
+  }
+  const actor::Json want = actor::Json::parse(R"([{"name": "cameras",
+    "param_type_name": "argument", "opts": ["CAMERAS"], "secondary_opts": [],
+    "type": {"param_type": "String", "name": "text"}, "required": false, "nargs": -1,
+    "multiple": false, "default": null, "envvar": null}])");
+  ASSERT_EQ(params.size(), 1u) << actor::dump_json(params);
+  for (auto it = want[0].begin(); it != want[0].end(); ++it)
+    EXPECT_EQ(params[0][it.key()], it.value()) << it.key();
+}
+
+// lvmcam numbers the frames of a night after the highest file of its directory, so a restarted
+// actor goes on from there.
+TEST_F(AgcamTest, FrameNumbersContinueAfterTheNightsHighestFile) {
+  const std::filesystem::path night = dir / std::to_string(sjd_lco(w.clock.now()));
+  std::filesystem::create_directories(night);
+  std::FILE* f = std::fopen((night / "lvm.sci.agcam.west_00000041.fits").c_str(), "w");
+  ASSERT_NE(f, nullptr);
+  std::fclose(f);
+  auto r = send("expose 1");
+  ASSERT_EQ(r.replies.back().code, actor::MessageCode::kDone) << r.error_text();
+  auto files = filenames(r);
+  ASSERT_EQ(files.size(), 2u);
+  for (const auto& name : files) {
+    EXPECT_NE(name.find("_00000042.fits"), std::string::npos) << name;
+    EXPECT_TRUE(std::filesystem::exists(name)) << name;
+  }
+}
+
+TEST(AgcamOptions, FramesAreAlwaysWrittenToLvmcamsDirectoryByDefault) {
+  AgcamActorOptions o;
+  o.name = "lvm.sci.agcam";
+  o.telescope = "sci";
+  EXPECT_EQ(o.data_dir, "/data/agcam");  // lvmcam etc/lvm.sci.agcam.yml dirname
+  EXPECT_TRUE(o.validate());
+  o.data_dir = "";
+  auto st = o.validate();
+  ASSERT_FALSE(st);
+  EXPECT_NE(st.error().message.find("data_dir is empty"), std::string::npos);
+}
+
+// A data directory that cannot be written (no /data on a laptop): the frames go to
+// $XDG_DATA_HOME/lvmagp/agcam, with a warning naming both.
+TEST(AgcamOptions, UnwritableDataDirFallsBackWithAWarning) {
+  const std::filesystem::path xdg =
+      std::filesystem::temp_directory_path() / ("lvmagp-xdg-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(xdg);
+  const char* old = std::getenv("XDG_DATA_HOME");
+  const std::string saved = old != nullptr ? old : "";
+  ::setenv("XDG_DATA_HOME", xdg.c_str(), 1);
+  std::string warning;
+  auto root = agcam_frame_root("/proc/lvmagp-agcam", &warning);
+  if (old != nullptr) {
+    ::setenv("XDG_DATA_HOME", saved.c_str(), 1);
+  } else {
+    ::unsetenv("XDG_DATA_HOME");
+  }
+  ASSERT_TRUE(root) << root.error().message;
+  EXPECT_EQ(*root, (xdg / "lvmagp" / "agcam").string());
+  EXPECT_NE(warning.find("/proc/lvmagp-agcam is not writable"), std::string::npos) << warning;
+  EXPECT_NE(warning.find(*root), std::string::npos) << warning;
+  // A writable directory is used as it is, silently.
+  std::string none;
+  auto same = agcam_frame_root(xdg.string(), &none);
+  ASSERT_TRUE(same);
+  EXPECT_EQ(*same, xdg.string());
+  EXPECT_EQ(none, "");
+  std::filesystem::remove_all(xdg);
 }
 
 }  // namespace

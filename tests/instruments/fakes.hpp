@@ -257,8 +257,10 @@ class FakeCamera final : public devices::Camera {
   FakeCamera(std::string name, actor::Executor& ex) : name_(std::move(name)), ex_(ex) {}
   const std::string& name() const override { return name_; }
   devices::Async<devices::CameraState> status() override {
+    if (status_fails) co_return core::fail(ErrorCode::kUnavailable, name_ + " did not answer");
     co_return devices::CameraState{name_, exposing_, 20.0, fault};
   }
+  bool status_fails = false;  // status() fails, as a camera gone from the network
   devices::Async<devices::Frame> expose(devices::ExposeRequest r) override {
     if (exposing_) co_return core::fail(ErrorCode::kBusy, "camera " + name_ + " is exposing");
     if (!fault.empty()) co_return core::fail(ErrorCode::kUnavailable, name_ + ": " + fault);
