@@ -16,7 +16,7 @@
 // blind-pointing error has the configured rms and maximum (few arcmin, <= 10'), plus, while
 // tracking, a slow drift, periodic error and wind jitter (default 34" rms over 7 min, paper
 // Sec. 5.3). Only sim/truth.hpp reads it. Errors (state unchanged): kInvalidArgument (Dec
-// outside [-90, 90], non-finite numbers), kOutOfRange (below the altitude limit, beyond the
+// outside [-90, 90], non-finite numbers), kOutOfRange (below the altitude limits, beyond the
 // axis limits, the siderostat's singular point), kUnavailable (not connected / axes disabled).
 // Not thread-safe: drive it from the clock's thread. No exceptions.
 #pragma once
@@ -42,8 +42,13 @@ struct MountOptions {
   // Refraction model the mount computes observed places with (PWI4 has its own fixed one).
   // Default: the standard atmosphere at LCO's height.
   core::ObservingConditions conditions;
-  // Targets below this observed altitude are refused. Default 20 deg.
+  // RA/Dec targets (tracked sky) below this observed altitude are refused. Default 20 deg.
   double min_altitude_deg = 20.0;
+  // Fixed alt/az positions (gotoAltAzJ2000) below this altitude are refused. Default -65 deg:
+  // the siderostat's mirrors do point below the horizon and lvmpwi/PWI4 set no altitude limit
+  // (only the axis limits), and gort's named positions go there: park alt -60 az 90, the sci and
+  // skye selfie alt -16.4 az 272 (lvmgort etc/lvmgort.yml named_positions); 5 deg of margin.
+  double min_fixed_altitude_deg = -65.0;
   // |axis1| (mechanical) limit, deg. Default 67.5 (PWI4.cfg Axis1 limits).
   double axis1_limit_deg = 67.5;
   // Per-axis slew limits. Defaults 5 deg/s and 2 deg/s^2 (a 90 deg slew takes ~20 s).
@@ -133,6 +138,19 @@ struct MountStatus {
   // Accumulated offsets, arcsec (ra: on-sky towards east).
   double offset_ra_arcsec = 0.0, offset_dec_arcsec = 0.0;
   double offset_axis0_arcsec = 0.0, offset_axis1_arcsec = 0.0;
+  // Pointing-model points kept (PWI4's mount.model.num_points_total / _enabled).
+  int model_points_total = 0;
+  int model_points_enabled = 0;
+};
+
+// One pointing-model calibration point (PWI4 /mount/model/add_point): where the mount reported
+// it pointed, and the J2000 place it was told it saw there. The model fit itself is not done:
+// the points are only kept.
+struct ModelPoint {
+  core::SkyPosition reported_j2000;
+  core::SkyPosition actual_j2000;
+  core::Angle altitude, azimuth;  // reported, at the time of the point
+  bool enabled = true;
 };
 
 // A correction applied to commanded (geometric) axis angles before they reach the motors: the
@@ -174,6 +192,15 @@ class MountSim {
   core::Status set_enabled(bool enabled);
 
   void set_pointing_correction(PointingCorrection correction);
+
+  // lvmpwi modelAddPoint RA_H DEC_D: maps the current reported pointing to `actual_j2000`. Fails
+  // (nothing kept) with kInvalidArgument for Dec outside [-90, 90] or a non-finite RA,
+  // kUnavailable when not connected/enabled.
+  core::Status model_add_point(core::SkyPosition actual_j2000);
+  // lvmpwi modelEnablePoint / modelDisablePoint POINTS...: 0-based indices; an index outside
+  // [0, points) fails with kOutOfRange naming it and no point changes.
+  core::Status model_set_enabled(const std::vector<int>& points, bool enabled);
+  const std::vector<ModelPoint>& model_points() const { return model_points_; }
 
   MountStatus status() const;
   bool is_slewing() const;
@@ -244,6 +271,7 @@ class MountSim {
   // Offset execution (hidden): per-coordinate scale errors (ra, dec, axis0, axis1), the error
   // accumulated since the offsets were last cleared, the last direction of each coordinate.
   std::array<double, 4> offset_scale_{}, offset_error_{};
+  std::vector<ModelPoint> model_points_;
   std::array<int, 4> offset_direction_{};
   // Random walk of the current track: cumulative sums per second, extended on demand.
   mutable std::vector<std::array<double, 2>> walk_;

@@ -85,7 +85,28 @@ Async<MountState> SimMount::status() {
   m.offset_dec_arcsec = st.offset_dec_arcsec;
   m.offset_axis0_arcsec = st.offset_axis0_arcsec;
   m.offset_axis1_arcsec = st.offset_axis1_arcsec;
+  m.model = model();
   co_return m;
+}
+
+devices::PointingModelState SimMount::model() const {
+  const sim::MountStatus st = mount_.status();
+  devices::PointingModelState m;
+  m.num_points_total = st.model_points_total;
+  m.num_points_enabled = st.model_points_enabled;
+  return m;
+}
+
+Async<devices::PointingModelState> SimMount::model_add_point(core::SkyPosition actual) {
+  if (core::Status s = mount_.model_add_point(actual); !s) co_return tl::unexpected(s.error());
+  co_return model();
+}
+
+Async<devices::PointingModelState> SimMount::model_set_enabled(std::vector<int> points,
+                                                               bool enabled) {
+  if (core::Status s = mount_.model_set_enabled(points, enabled); !s)
+    co_return tl::unexpected(s.error());
+  co_return model();
 }
 
 asio::awaitable<core::Status> SimMount::wait_motion() {
@@ -279,7 +300,8 @@ AsyncStatus SimKMirror::park() {
 
 FiberSelectorState SimFiberSelector::state() const {
   const sim::FiberSelectorStatus st = selector_.status();
-  return FiberSelectorState{static_cast<double>(st.position_steps), st.named_position, st.moving};
+  return FiberSelectorState{static_cast<double>(st.position_steps), st.named_position, st.moving,
+                            selector_.full_turn_steps()};
 }
 
 Async<FiberSelectorState> SimFiberSelector::status() {
@@ -288,6 +310,18 @@ Async<FiberSelectorState> SimFiberSelector::status() {
 
 Async<FiberSelectorState> SimFiberSelector::move_to(std::string position) {
   auto op = finish_motion(ex_, selector_, selector_.move_to_named_position(position),
+                          [this] { return state(); });
+  co_return co_await std::move(op);
+}
+
+Async<FiberSelectorState> SimFiberSelector::move_absolute_steps(double steps) {
+  auto op = finish_motion(ex_, selector_, selector_.move_absolute_steps(steps),
+                          [this] { return state(); });
+  co_return co_await std::move(op);
+}
+
+Async<FiberSelectorState> SimFiberSelector::move_relative_steps(double steps) {
+  auto op = finish_motion(ex_, selector_, selector_.move_relative_steps(steps),
                           [this] { return state(); });
   co_return co_await std::move(op);
 }
