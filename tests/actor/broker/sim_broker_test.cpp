@@ -173,8 +173,10 @@ class SimBroker : public testing::BrokerSuite {
     return v.empty() ? std::string() : v.back()["code"].get<std::string>();
   }
   std::unique_ptr<Child> start_sim() {
+    // The agcam frames go to the test's scratch space, not lvmcam's /data/agcam.
     auto c = std::make_unique<Child>(std::vector<std::string>{
-        "sim", "--amqp", broker_->url(), "--telescopes", "sci", "--speed", "5", "--seed", "7"});
+        "sim", "--amqp", broker_->url(), "--telescopes", "sci", "--speed", "5", "--seed", "7",
+        "--data-dir", ::testing::TempDir() + "lvmagp_sim_broker_frames"});
     EXPECT_TRUE(c->started());
     // The start-up line names every actor once all are consuming (the catalog loads first).
     EXPECT_TRUE(
