@@ -31,8 +31,10 @@ processes:
   - {kind: sim, telescopes: [sci, skye, skyw, spec], speed: 1, world: lco, seed: 1,
      data_dir: /tmp/lvmagp-frames}
   # One guider per telescope (lvm.<tel>.guider), each driving its instrument actors over the
-  # broker.
-  - {kind: guider, telescope: sci}
-  - {kind: guider, telescope: skye}
-  - {kind: guider, telescope: skyw}
-  - {kind: guider, telescope: spec}
+  # broker. They plate-solve with the simulated sky's survey of the fields to be observed, as
+  # with a Gaia extract on the real sky; write it first, e.g.
+  #   lvmagp catalog simulate --cone 110,-40,5 --cone 150,-30,5 -o /tmp/lvmagp-sky.fits
+  - {kind: guider, telescope: sci, args: [--catalog, /tmp/lvmagp-sky.fits]}
+  - {kind: guider, telescope: skye, args: [--catalog, /tmp/lvmagp-sky.fits]}
+  - {kind: guider, telescope: skyw, args: [--catalog, /tmp/lvmagp-sky.fits]}
+  - {kind: guider, telescope: spec, args: [--catalog, /tmp/lvmagp-sky.fits]}

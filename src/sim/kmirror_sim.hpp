@@ -39,11 +39,12 @@ using FieldMapProvider =
     std::function<core::Result<optics::Matrix2>(core::TimePoint, const core::SkyPosition&)>;
 
 struct KMirrorSimOptions {
-  // Point-to-point speed, mechanical deg/s, > 0. Default 16.666: lvmtan's PI MICOS datasheet
-  // (config/lvm/common/PI_MICOS_datasheet.conf) runs the motor at VELOCITY.STRAIGHT 499.9936
-  // rev/min with RESOLUTION 200 steps/rev and 180 microsteps, i.e. 36000 microsteps = 2 deg per
-  // revolution at TRANS.DEG's 18000 steps/deg.
-  double speed_deg_per_s = 16.666;
+  // Point-to-point speed, mechanical deg/s, > 0. Default 2 (the `ideal` world). lvmtan's PI
+  // MICOS datasheet (config/lvm/common/PI_MICOS_datasheet.conf) runs the motor at
+  // VELOCITY.STRAIGHT 499.9936 rev/min with RESOLUTION 200 steps/rev and 180 microsteps, i.e.
+  // 36000 microsteps = 2 deg per revolution at TRANS.DEG's 18000 steps/deg: 16.666 deg/s, the
+  // `lco` world's (sim/observatory.hpp world_preset).
+  double speed_deg_per_s = 2.0;
   // Speed of moveToHome, mechanical deg/s, > 0. Default 10: the datasheet's VELOCITY.HOME
   // 299.9977 rev/min (the 1000-step docking at 100 rev/min is left out), so homing from park
   // (90 -> -135 deg) takes ~23 s, inside gort's 60 s moveToHome time-out.

@@ -535,6 +535,7 @@ core::Result<SimulatedObservatoryOptions> world_preset(std::string_view name) {
   o.focal_plane.flexure_arcsec_per_degc = 0.15;
   o.kmirror.derotate_true_field = false;
   o.kmirror.gear_ratio_error_sigma = 1e-4;
+  o.kmirror.speed_deg_per_s = 16.666;
   o.mount.random_walk_arcsec_per_sqrt_s = 0.03;
   o.mount.gust_rate_per_hour = 20.0;
   o.mount.gust_amplitude_arcsec = 1.5;

@@ -345,6 +345,7 @@ TEST(GuiderActor, AcquireTakesAnHourAngle) {
   Fixture f;
   const core::TimePoint sent = f.clock.now();
   CommandResult r = f.send("acquire -20.0 -35.0 --ha -t 5", 900.0);
+  for (const auto& rep : r.replies) std::cerr << actor::dump_json(rep.keywords) << "\n"; /*DBG*/
   ASSERT_TRUE(r.ok()) << r.error_text();
   // The simulator's truth: where the IFU points on the sky now (the mount's reported position
   // carries its pointing error, ~9').

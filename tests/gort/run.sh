@@ -1,6 +1,7 @@
 #!/bin/bash
 # tests/gort/run.sh LVMAGP [TELESCOPES]: lvmgort's calls against lvmagp's actors, end to end.
-# Starts a private RabbitMQ node (tests/support/rabbitmq.sh), `lvmagp sim --amqp URL --speed 1`
+# Starts a private RabbitMQ node (tests/support/rabbitmq.sh), `lvmagp sim --amqp URL --speed 1
+# --world lco` (LCO's K-mirror speeds, the instrument as built off the believed one)
 # and one `lvmagp actor guider --telescope T --amqp URL` per telescope (when that subcommand
 # exists), runs gort_drive.py against them and tears everything down on exit. Exit 77 (CTest's
 # skip) when rabbitmq-server or python3-pika is missing. Logs are kept in $GORT_LOG_DIR if set;
@@ -32,7 +33,7 @@ for s in socks: s.bind(("127.0.0.1", 0))
 print(*[s.getsockname()[1] for s in socks])')
 "$RMQ" start "$WORK/broker" "$AMQP" "$DIST" "$EPMD" $$ || exit 1
 URL=amqp://guest:guest@127.0.0.1:$AMQP/
-"$LVMAGP" sim --amqp "$URL" --speed 1 --telescopes "$TELESCOPES" --data-dir "$WORK/agcam" \
+"$LVMAGP" sim --amqp "$URL" --speed 1 --world lco --telescopes "$TELESCOPES" --data-dir "$WORK/agcam" \
   > "$WORK/sim.log" 2>&1 &
 PIDS+=($!)
 # The guiders solve against the simulated sky's own survey around the field and the zenith.

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "optics/kmirror.hpp"
+#include "sim/observatory.hpp"
 #include "sim/truth.hpp"
 #include "sim_test_util.hpp"
 
@@ -151,8 +152,10 @@ TEST(KMirrorSim, MovesTakeTimeHomeAndPark) {
 
 // lvmtan's K-mirror speeds (PI_MICOS_datasheet.conf: VELOCITY.STRAIGHT 499.9936 rev/min, HOME
 // 299.9977 rev/min, 200 steps x 180 microsteps per revolution, 18000 steps per degree).
-TEST(KMirrorSim, DefaultSpeedsAreLvmtans) {
-  const KMirrorSimOptions o;
+TEST(KMirrorSim, LcoSpeedsAreLvmtans) {
+  auto world = world_preset("lco");
+  ASSERT_TRUE(world);
+  const KMirrorSimOptions& o = world->kmirror;
   const double deg_per_rev = 200.0 * 180.0 / 18000.0;
   EXPECT_NEAR(o.speed_deg_per_s, 499.9936 * deg_per_rev / 60.0, 1e-3);
   EXPECT_NEAR(o.home_speed_deg_per_s, 299.9977 * deg_per_rev / 60.0, 1e-3);
