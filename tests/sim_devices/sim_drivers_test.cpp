@@ -14,6 +14,7 @@
 #include <asio/cancellation_signal.hpp>
 #include <asio/detached.hpp>
 
+#include "sim/kmirror_sim.hpp"
 #include "sim/truth.hpp"
 #include "sim_devices_test_util.hpp"
 
@@ -298,9 +299,9 @@ TEST(SimKMirror, MovesAndSlewsAndRefusesBadInput) {
   auto mv = run(f.ex, f.clock, km.move_absolute_deg(5.0));
   ASSERT_TRUE(*mv.value) << mv.value->error().brief();
   EXPECT_NEAR((*mv.value)->position_deg, 5.0, 1e-4);
-  // From home (-135) 140 deg at lvmtan's 16.666 deg/s + 0.2 s overhead (KMirrorSimOptions
-  // defaults).
-  EXPECT_NEAR(seconds_between(t0, mv.ended), 0.2 + 140.0 / 16.666, 1e-6);
+  // From home (-135) 140 deg at the speed + 0.2 s overhead (KMirrorSimOptions defaults).
+  const sim::KMirrorSimOptions ko;
+  EXPECT_NEAR(seconds_between(t0, mv.ended), ko.move_overhead_s + 140.0 / ko.speed_deg_per_s, 1e-6);
 
   auto beyond = run(f.ex, f.clock, km.move_absolute_deg(200.0));
   ASSERT_FALSE(*beyond.value);
