@@ -522,8 +522,8 @@ TEST(ObservatoryConfig, IfuPixelIsReadRoundTrippedAndChecked) {
   ASSERT_FALSE(bad);
   EXPECT_NE(bad.error().message.find("telescopes.sci.ifu_pixel"), std::string::npos)
       << bad.error().message;
-  auto three = parse_observatory_config("telescopes:\n  sci:\n    ifu_pixel: [1, 2, 3]\n",
-                                        "etc/ifu.yaml");
+  auto three =
+      parse_observatory_config("telescopes:\n  sci:\n    ifu_pixel: [1, 2, 3]\n", "etc/ifu.yaml");
   ASSERT_FALSE(three);
   EXPECT_NE(three.error().message.find("etc/ifu.yaml:3"), std::string::npos)
       << three.error().message;
