@@ -92,6 +92,13 @@ struct CameraSolution {
   int n_matched = 0;
   double rms_arcsec = 0.0;
   double fwhm_px = 0.0;  // frame FWHM (NaN when none measured)
+  // The camera's own solution (camera pixels) when solved: the guider writes it into the frame's
+  // PROC HDU, where lvmguider keeps each camera's WCS.
+  std::optional<astrometry::Wcs> wcs;
+  // How wcs was found, in lvmguider's WCSMODE words: "astrometrynet" for a solve of the frame's
+  // own stars against the catalogue (astrometry.net's role there), "gaia" for stars tracked
+  // through the reference frame's WCS and matched to the catalogue, "none" when unsolved.
+  std::string wcs_mode = "none";
 };
 
 // One camera's stars, matches and WCS of one frame (camera pixels).
@@ -101,6 +108,10 @@ struct CameraMatches {
   std::vector<astrometry::ImageStar> stars;  // brightest first
   std::vector<astrometry::StarMatch> matches;
   std::optional<astrometry::Wcs> wcs;
+  // How wcs was found, in lvmguider's WCSMODE words: "astrometrynet" for a solve of the frame's
+  // own stars against the catalogue (astrometry.net's role there), "gaia" for stars tracked
+  // through the reference frame's WCS and matched to the catalogue, "none" when unsolved.
+  std::string wcs_mode = "none";
 };
 
 // The field of all cameras of one exposure, as one full-frame solution.

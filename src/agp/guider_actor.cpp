@@ -10,6 +10,7 @@
 
 #include <fmt/format.h>
 
+#include "agp/guider_products.hpp"
 #include "agp/ifu_calibration.hpp"
 #include "astrometry/catalog.hpp"
 #include "core/observed.hpp"
@@ -30,13 +31,6 @@ using actor::Json;
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-std::string iso(core::TimePoint t) {
-  auto time = core::Time::from_time_point(t);
-  if (!time) return "";
-  auto s = time->to_iso(3);
-  return s ? *s : "";
-}
 
 Json finite_or_null(double v) {
   return std::isfinite(v) ? Json(v) : Json(nullptr);
@@ -121,11 +115,10 @@ struct GuiderActor::Impl {
   void on_iteration(const GuideIteration& it) {
     // seqno is the AG frame number (gort writes it into the spectrograph headers and finds the
     // frames by it); the cameras of one exposure share it.
-    std::uint64_t seqno = 0;
+    const std::uint64_t seqno = guide_frame_number(it);
     Json names = Json::array();
     double focus = kNaN;
     for (const auto& c : it.field.cameras) {
-      seqno = std::max(seqno, c.frame_number);
       if (!c.filename.empty()) names.push_back(c.filename);
       if (std::isfinite(c.focus_dt)) focus = c.focus_dt;
     }
@@ -170,14 +163,34 @@ struct GuiderActor::Impl {
           {"rot_applied", it.correction_pa_deg}};
       emit(actor::MessageCode::kInfo, Json{{"correction_applied", ca}});
     }
-    if (!options.products_dir.empty()) write_csv(it);
+    if (!options.products_dir.empty()) {
+      write_csv(it);
+      write_fits_products(it);
+    }
+  }
+
+  // lvmguider's products (guider_products.hpp). A failure is a warning: the frames are records,
+  // and losing one must not stop the guiding.
+  void write_fits_products(const GuideIteration& it) {
+    const GuiderProductContext ctx{unit->devices().telescope, options.version,
+                                   unit->options().scale_arcsec_per_px};
+    if (auto w = write_guider_frame(options.products_dir, it, ctx); !w)
+      emit(actor::MessageCode::kWarning,
+           actor::message_keywords(actor::MessageCode::kWarning, w.error().message));
+    for (const auto& c : it.field.cameras) {
+      if (c.filename.empty()) continue;
+      if (auto st = image::update_fits_header(c.filename, "PROC", proc_update_cards(c, ctx)); !st)
+        emit(actor::MessageCode::kWarning,
+             actor::message_keywords(actor::MessageCode::kWarning,
+                                     "cannot update the PROC HDU: " + st.error().message));
+    }
   }
 
   void write_csv(const GuideIteration& it) {
     if (csv_path.empty()) {
       std::error_code ec;
       std::filesystem::create_directories(options.products_dir, ec);
-      std::string date = iso(it.time).substr(0, 10);
+      std::string date = iso_utc(it.time).substr(0, 10);
       csv_path = (std::filesystem::path(options.products_dir) /
                   fmt::format("{}_{}.csv", actor->name(), date))
                      .string();
@@ -538,7 +551,7 @@ asio::awaitable<void> GuiderActor::Impl::cmd_focus_info(CommandContext& c) {
     ref = Json{{"focus", r.best_focus_dt},
                {"fwhm", r.fwhm_at_best_arcsec},
                {"temperature", finite_or_null(r.bench_temperature_degc)},
-               {"timestamp", iso(focus_times.back())}};
+               {"timestamp", iso_utc(focus_times.back())}};
     dtemp = state->bench_temperature_degc - r.bench_temperature_degc;
   }
   c.finish(
@@ -546,7 +559,7 @@ asio::awaitable<void> GuiderActor::Impl::cmd_focus_info(CommandContext& c) {
            {"current_focus", Json{{"focus", state->position_dt},
                                   {"temperature", finite_or_null(state->bench_temperature_degc)},
                                   {"delta_temperature", finite_or_null(dtemp)},
-                                  {"timestamp", iso(c.now())}}},
+                                  {"timestamp", iso_utc(c.now())}}},
            {"focus_model", Json{{"offset", model.offset_dt}, {"slope", model.dt_per_degc}}}});
 }
 

@@ -17,8 +17,11 @@
 // arcsec, pixels in FITS full-frame pixels. Bad input (Dec outside [-90, 90], a target below the
 // altitude limit, offsets beyond limits, a guide tolerance <= 0, a sequence while another runs,
 // focus without stars) fails with `f` naming the problem, devices untouched (the unit checks
-// before it moves anything). Each guide iteration appends a row to
-// <products_dir>/lvm.<tel>.guider_<date>.csv when products_dir is set. Threads: the unit's
+// before it moves anything). When products_dir is set, each guide iteration appends a row to
+// <products_dir>/lvm.<tel>.guider_<date>.csv, writes lvmguider's guider frame
+// <products_dir>/lvm.<tel>.guider_<seqno:08d>.fits and updates the PROC HDU of every camera frame
+// the iteration names (agp/guider_products.hpp); a product that cannot be written is a `w` reply,
+// never a failed guide. Threads: the unit's
 // executor thread. Errors of create(): core::Error; nothing throws.
 #pragma once
 
@@ -50,7 +53,8 @@ struct GuiderActorOptions {
   // The prior temperature model (lvmguider's focus.model a, b): focus = offset + slope T.
   // Default slope 0 and offset 40 DT (lvmguider's guess) until the first sweep anchors it.
   control::FocusTemperatureModel focus_model{40.0, 0.0};
-  // Directory for the per-night guide CSV; empty: no products. Default empty.
+  // Directory for the per-night guide CSV and the guider frames; empty: no products (and the
+  // agcam frames' PROC HDUs are left as written). Default empty.
   std::string products_dir;
 
   core::Status validate() const;

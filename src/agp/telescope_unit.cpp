@@ -535,6 +535,7 @@ CameraMatches UnitImpl::solve_camera(const devices::Frame& frame, const image::I
     return cm;
   }
   take(cm, std::move(*r));
+  if (cm.solution.solved) cm.solution.wcs_mode = "astrometrynet";
   return cm;
 }
 
@@ -562,9 +563,10 @@ CameraMatches TelescopeUnit::track_camera(const devices::Frame& frame, int index
   }
   auto so = impl_->solve_options(impl_->placements[index], mid_exposure(frame));
   auto r = astrometry::track(*reference, previous, cm.stars, so, tracking);
-  if (r)
+  if (r) {
     impl_->take(cm, std::move(*r));
-  else
+    if (cm.solution.solved) cm.solution.wcs_mode = "gaia";
+  } else
     cm.solution.reason = r.error().message;
   return cm;
 }
@@ -614,6 +616,7 @@ void UnitImpl::take(CameraMatches& cm, astrometry::SolveResult r) const {
   cm.solution.n_matched = r.n_matched();
   cm.solution.rms_arcsec = r.rms_arcsec;
   cm.matches = std::move(r.matches);
+  cm.solution.wcs = r.wcs;
   cm.wcs = std::move(r.wcs);
 }
 

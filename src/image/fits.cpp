@@ -2,6 +2,7 @@
 
 #include <fitsio.h>
 
+#include <algorithm>
 #include <array>
 #include <cctype>
 #include <cmath>
@@ -106,8 +107,10 @@ bool is_commentary(std::string_view key) {
   return key == "COMMENT" || key == "HISTORY" || key.empty();
 }
 
-// Writes one user card into the current HDU.
-core::Status write_card(fitsfile* file, const HeaderCard& card, const std::string& where) {
+// Writes one user card into the current HDU; with update, a card of the same key is replaced
+// (cfitsio's update calls) instead of a second one being appended.
+core::Status write_card(fitsfile* file, const HeaderCard& card, const std::string& where,
+                        bool update = false) {
   int status = 0;
   const char* key = card.key.c_str();
   const char* comment = card.comment.empty() ? nullptr : card.comment.c_str();
@@ -127,7 +130,10 @@ core::Status write_card(fitsfile* file, const HeaderCard& card, const std::strin
       fits_write_record(file, record.c_str(), &status);
     }
   } else if (const auto* s = std::get_if<std::string>(&card.value)) {
-    fits_write_key_longstr(file, key, s->c_str(), comment, &status);
+    if (update)
+      fits_update_key_longstr(file, key, s->c_str(), comment, &status);
+    else
+      fits_write_key_longstr(file, key, s->c_str(), comment, &status);
   } else if (const auto* d = std::get_if<double>(&card.value)) {
     if (!std::isfinite(*d)) {
       return core::fail(ErrorCode::kInvalidArgument,
@@ -135,11 +141,20 @@ core::Status write_card(fitsfile* file, const HeaderCard& card, const std::strin
                             " is not finite; FITS cannot store NaN or infinity in a header");
     }
     // 17 significant digits: every double survives the text round trip exactly.
-    fits_write_key_dbl(file, key, *d, -17, comment, &status);
+    if (update)
+      fits_update_key_dbl(file, key, *d, -17, comment, &status);
+    else
+      fits_write_key_dbl(file, key, *d, -17, comment, &status);
   } else if (const auto* i = std::get_if<std::int64_t>(&card.value)) {
-    fits_write_key_lng(file, key, static_cast<LONGLONG>(*i), comment, &status);
+    if (update)
+      fits_update_key_lng(file, key, static_cast<LONGLONG>(*i), comment, &status);
+    else
+      fits_write_key_lng(file, key, static_cast<LONGLONG>(*i), comment, &status);
   } else if (const auto* b = std::get_if<bool>(&card.value)) {
-    fits_write_key_log(file, key, *b ? 1 : 0, comment, &status);
+    if (update)
+      fits_update_key_log(file, key, *b ? 1 : 0, comment, &status);
+    else
+      fits_write_key_log(file, key, *b ? 1 : 0, comment, &status);
   }
   if (status != 0) {
     return core::fail(ErrorCode::kInvalidArgument,
@@ -148,10 +163,11 @@ core::Status write_card(fitsfile* file, const HeaderCard& card, const std::strin
   return core::ok();
 }
 
-core::Status write_cards(fitsfile* file, const Header& header, const std::string& where) {
+core::Status write_cards(fitsfile* file, const Header& header, const std::string& where,
+                         bool update = false) {
   for (const auto& card : header.cards()) {
     if (!is_commentary(card.key) && is_structural(card.key)) continue;
-    if (auto st = write_card(file, card, where); !st) return st;
+    if (auto st = write_card(file, card, where, update); !st) return st;
   }
   return core::ok();
 }
@@ -601,6 +617,123 @@ core::Status write_lvmcam_fits(const std::string& path, const ImageU16& raw,
     return st;
   }
   if (auto st = append_empty(out.get(), proc_header, "PROC", path); !st) return st;
+  return out.commit();
+}
+
+core::Status update_fits_header(const std::string& path, const std::string& extname,
+                                const Header& cards) {
+  // The same existence and FITS-signature checks as a read, with their clearer messages.
+  if (auto probe = open_for_reading(path); !probe) return tl::unexpected(probe.error());
+  fitsfile* raw = nullptr;
+  int status = 0;
+  fits_open_diskfile(&raw, path.c_str(), READWRITE, &status);
+  FitsFile file(raw);
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "cannot open for writing", status));
+  auto hdus = list_open(file.get(), path);
+  if (!hdus) return tl::unexpected(hdus.error());
+  const auto it =
+      std::find_if(hdus->begin(), hdus->end(), [&](const HduInfo& h) { return h.name == extname; });
+  if (it == hdus->end()) {
+    return core::fail(ErrorCode::kNotFound, "FITS file '" + path + "': no HDU named '" + extname +
+                                                "' (HDUs: " + names_of(*hdus) + ")");
+  }
+  auto moved = move_to(file.get(), it->index, path);
+  if (!moved) return tl::unexpected(moved.error());
+  if (auto st = write_cards(file.get(), cards, "FITS file '" + path + "'", true); !st) return st;
+  fits_close_file(file.release(), &status);
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "writing", status));
+  return core::ok();
+}
+
+std::size_t FitsColumn::rows() const {
+  return std::visit([](const auto& v) { return v.size(); }, values);
+}
+
+namespace {
+
+// TFORM of a column: D, K, L or nA (n the longest string, at least 1: a zero-width string column
+// is not valid FITS).
+std::string tform_of(const FitsColumn& column) {
+  struct Visitor {
+    std::string operator()(const std::vector<double>&) const { return "D"; }
+    std::string operator()(const std::vector<std::int64_t>&) const { return "K"; }
+    std::string operator()(const std::vector<bool>&) const { return "L"; }
+    std::string operator()(const std::vector<std::string>& v) const {
+      std::size_t n = 1;
+      for (const auto& s : v) n = std::max(n, s.size());
+      return std::to_string(n) + "A";
+    }
+  };
+  return std::visit(Visitor{}, column.values);
+}
+
+int write_column(fitsfile* file, int colnum, const FitsColumn& column) {
+  int status = 0;
+  const auto rows = static_cast<LONGLONG>(column.rows());
+  if (rows == 0) return 0;
+  if (const auto* d = std::get_if<std::vector<double>>(&column.values)) {
+    fits_write_col(file, TDOUBLE, colnum, 1, 1, rows, const_cast<double*>(d->data()), &status);
+  } else if (const auto* i = std::get_if<std::vector<std::int64_t>>(&column.values)) {
+    std::vector<LONGLONG> v(i->begin(), i->end());
+    fits_write_col(file, TLONGLONG, colnum, 1, 1, rows, v.data(), &status);
+  } else if (const auto* b = std::get_if<std::vector<bool>>(&column.values)) {
+    std::vector<char> v;
+    for (bool x : *b) v.push_back(x ? 1 : 0);
+    fits_write_col(file, TLOGICAL, colnum, 1, 1, rows, v.data(), &status);
+  } else if (const auto* s = std::get_if<std::vector<std::string>>(&column.values)) {
+    std::vector<char*> v;
+    for (const auto& x : *s) v.push_back(const_cast<char*>(x.c_str()));
+    fits_write_col(file, TSTRING, colnum, 1, 1, rows, v.data(), &status);
+  }
+  return status;
+}
+
+}  // namespace
+
+core::Status write_fits_table(const std::string& path, const Header& primary_header,
+                              const std::string& extname, const Header& table_header,
+                              const std::vector<FitsColumn>& columns, bool overwrite) {
+  const std::string where = "FITS file '" + path + "'";
+  if (columns.empty())
+    return core::fail(ErrorCode::kInvalidArgument, where + ": a table needs columns");
+  const std::size_t rows = columns.front().rows();
+  std::vector<std::string> names, forms, units;
+  for (const auto& c : columns) {
+    if (c.name.empty() || std::find(names.begin(), names.end(), c.name) != names.end()) {
+      return core::fail(ErrorCode::kInvalidArgument,
+                        where + ": column name '" + c.name + "' is empty or repeated");
+    }
+    if (c.rows() != rows) {
+      return core::fail(ErrorCode::kInvalidArgument,
+                        where + ": column '" + c.name + "' has " + std::to_string(c.rows()) +
+                            " rows, column '" + columns.front().name + "' " + std::to_string(rows));
+    }
+    names.push_back(c.name);
+    forms.push_back(tform_of(c));
+    units.push_back(c.unit);
+  }
+  PendingFile out(path);
+  if (auto st = out.create(overwrite); !st) return st;
+  if (auto st = append_empty(out.get(), primary_header, "", path); !st) return st;
+  auto ptrs = [](std::vector<std::string>& v) {
+    std::vector<char*> p;
+    for (auto& s : v) p.push_back(s.data());
+    return p;
+  };
+  auto ttype = ptrs(names), tform = ptrs(forms), tunit = ptrs(units);
+  int status = 0;
+  fits_create_tbl(out.get(), BINARY_TBL, static_cast<LONGLONG>(rows),
+                  static_cast<int>(columns.size()), ttype.data(), tform.data(), tunit.data(),
+                  extname.c_str(), &status);
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "creating the table", status));
+  if (auto st = write_cards(out.get(), table_header, where); !st) return st;
+  for (std::size_t k = 0; k < columns.size(); ++k) {
+    status = write_column(out.get(), static_cast<int>(k) + 1, columns[k]);
+    if (status != 0) {
+      return tl::unexpected(
+          cfitsio_error(path, "writing column '" + columns[k].name + "'", status));
+    }
+  }
   return out.commit();
 }
 

@@ -131,6 +131,38 @@ core::Result<std::vector<HduInfo>> list_hdus(const std::string& path);
 // cards are dropped as in write_fits. An error names a card cfitsio cannot format.
 core::Result<std::string> format_fits_records(const Header& header);
 
+// Updates the cards of the HDU named extname of an existing file in place (an lvmcam frame's
+// PROC HDU after the guider solved it): each card of cards replaces the card of that key, or is
+// appended when the HDU has none; COMMENT and HISTORY cards are appended; structural cards are
+// ignored as in write_fits; every other card and the data stay as they were. Unlike write_fits
+// this is not atomic (cfitsio rewrites the header where it lies), so a reader may see the
+// header half-updated. Errors name the file: kNotFound (no file, no such HDU, listing the HDUs),
+// kParse (not FITS), kInvalidArgument (a card cfitsio cannot write, a non-finite double),
+// kIo (cannot open it for writing).
+core::Status update_fits_header(const std::string& path, const std::string& extname,
+                                const Header& cards);
+
+// One column of a binary table: a name (TTYPEn), an optional unit (TUNITn) and one value per row.
+// Types map to TFORM D (double; NaN is the IEEE null), K (int64), L (logical) and nA (string, n
+// the longest value, at least 1).
+struct FitsColumn {
+  using Values = std::variant<std::vector<double>, std::vector<std::int64_t>, std::vector<bool>,
+                              std::vector<std::string>>;
+  std::string name;
+  std::string unit;
+  Values values;
+  std::size_t rows() const;
+};
+
+// Writes a file of an empty primary HDU holding primary_header and one binary-table extension
+// EXTNAME = extname holding table_header and columns (all of the same length). Written beside path
+// and renamed into place, as write_fits; overwrite as in FitsWriteOptions. Errors:
+// kInvalidArgument (no columns, columns of different lengths, an empty or repeated name, a bad
+// card, an existing file without overwrite), kIo as write_fits.
+core::Status write_fits_table(const std::string& path, const Header& primary_header,
+                              const std::string& extname, const Header& table_header,
+                              const std::vector<FitsColumn>& columns, bool overwrite = false);
+
 // The header's DATE-OBS as a Time in its TIMESYS (TAI when the card says so, else UTC, as lvmcam
 // and the simulator write them); nullopt without the card. Errors: a DATE-OBS that is not ISO 8601
 // (kParse naming the value).

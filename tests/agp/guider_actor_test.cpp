@@ -3,8 +3,13 @@
 // fails with `f` and leaves the devices as they were (checked on the devices' reported state).
 #include "agp/guider_actor.hpp"
 
+#include <fitsio.h>
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 #include <optional>
+#include <string>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -28,9 +33,10 @@ using sim_devices::testutil::run;
 using sim_devices::testutil::secs;
 
 struct Fixture : testutil::SimUnit {
-  explicit Fixture(sim::SimulatedObservatoryOptions o = {}) : SimUnit(o) {
+  explicit Fixture(sim::SimulatedObservatoryOptions o = {}, GuiderActorOptions go = {})
+      : SimUnit(o) {
     actor_transport = bus.connect("guider");
-    auto g = GuiderActor::create(*unit, *actor_transport);
+    auto g = GuiderActor::create(*unit, *actor_transport, std::move(go));
     EXPECT_TRUE(g) << (g ? "" : g.error().brief());
     guider = std::move(*g);
     auto st = run(ex, clock, guider->start());
@@ -311,6 +317,123 @@ TEST(GuiderActor, GuideEmitsMeasuredPointingAndCorrections) {
     EXPECT_EQ(bits & ~0x3FFul, 0u) << st;  // IDLE (1) .. DRIFTING (512)
     EXPECT_NE(bits, 0u);
   }
+}
+
+// The GUIDERDATA table of one guider frame, read with bare cfitsio as downstream code would.
+struct GuiderRow {
+  long frameno = 0;
+  double ra = 0, dec = 0, pa = 0, ra_off = 0, dec_off = 0, pa_off = 0, separation = 0;
+  double ax0_applied = 0, ax1_applied = 0, ra_applied = 0, dec_applied = 0, rot_applied = 0;
+  bool measured = false, applied = false;
+  std::string mode;
+};
+
+std::optional<GuiderRow> read_guider_row(const std::string& path) {
+  fitsfile* f = nullptr;
+  int status = 0;
+  fits_open_table(&f, (path + "[GUIDERDATA]").c_str(), READONLY, &status);
+  if (status != 0) return std::nullopt;
+  GuiderRow row;
+  auto num = [&](const char* name, double& out) {
+    int col = 0, anynul = 0;
+    fits_get_colnum(f, CASEINSEN, const_cast<char*>(name), &col, &status);
+    fits_read_col(f, TDOUBLE, col, 1, 1, 1, nullptr, &out, &anynul, &status);
+  };
+  auto flag = [&](const char* name, bool& out) {
+    int col = 0, anynul = 0;
+    char v = 0;
+    fits_get_colnum(f, CASEINSEN, const_cast<char*>(name), &col, &status);
+    fits_read_col(f, TLOGICAL, col, 1, 1, 1, nullptr, &v, &anynul, &status);
+    out = v != 0;
+  };
+  double frameno = 0;
+  num("frameno", frameno);
+  row.frameno = static_cast<long>(frameno);
+  num("ra", row.ra);
+  num("dec", row.dec);
+  num("pa", row.pa);
+  num("ra_off", row.ra_off);
+  num("dec_off", row.dec_off);
+  num("pa_off", row.pa_off);
+  num("separation", row.separation);
+  num("ax0_applied", row.ax0_applied);
+  num("ax1_applied", row.ax1_applied);
+  num("ra_applied", row.ra_applied);
+  num("dec_applied", row.dec_applied);
+  num("rot_applied", row.rot_applied);
+  flag("measured", row.measured);
+  flag("applied", row.applied);
+  int col = 0, anynul = 0;
+  char mode[32] = {};
+  char* modes[1] = {mode};
+  fits_get_colnum(f, CASEINSEN, const_cast<char*>("guide_mode"), &col, &status);
+  fits_read_col(f, TSTRING, col, 1, 1, 1, nullptr, modes, &anynul, &status);
+  row.mode = mode;
+  fits_close_file(f, &status);
+  if (status != 0) return std::nullopt;
+  return row;
+}
+
+// With --products-dir: one lvm.sci.guider_<seqno>.fits per iteration, its GUIDERDATA row the
+// frame / measured_pointing / correction_applied keywords of that iteration.
+TEST(GuiderActor, GuideWritesOneGuiderFramePerIteration) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / fmt::format("lvmagp_guider_products_{}", ::getpid());
+  std::filesystem::remove_all(dir);
+  GuiderActorOptions go;
+  go.products_dir = dir.string();
+  Fixture f({}, go);
+  const core::SkyPosition target = icrs_at(140.0, 55.0, f.clock.now() + secs(30));
+  f.point(target);
+  CommandResult r = f.send(
+      fmt::format("guide {} {} --duration 120 -t 5", target.ra.deg(), target.dec.deg()), 900.0);
+  ASSERT_TRUE(r.ok()) << r.error_text();
+  const auto frames = keywords(r, "frame");
+  const auto mp = keywords(r, "measured_pointing");
+  const auto ca = keywords(r, "correction_applied");
+  ASSERT_GE(frames.size(), 3u);
+  ASSERT_EQ(frames.size(), mp.size());
+  int corrected = 0;
+  for (const auto& m : mp) {
+    const auto seqno = m["frameno"].get<std::uint64_t>();
+    const auto file = dir / fmt::format("lvm.sci.guider_{:08d}.fits", seqno);
+    ASSERT_TRUE(std::filesystem::exists(file)) << file;
+    auto row = read_guider_row(file.string());
+    ASSERT_TRUE(row) << file;
+    EXPECT_EQ(row->frameno, static_cast<long>(seqno));
+    EXPECT_EQ(row->mode, m["mode"].get<std::string>());
+    EXPECT_EQ(row->measured, m["measured"].get<bool>());
+    EXPECT_NEAR(row->separation, m["separation"].get<double>(), 1e-9);
+    EXPECT_NEAR(row->ra_off, m["radec_offset"][0].get<double>(), 1e-9);
+    EXPECT_NEAR(row->dec_off, m["radec_offset"][1].get<double>(), 1e-9);
+    EXPECT_NEAR(row->pa_off, m["pa_offset"].get<double>(), 1e-9);
+    if (m["ra"].is_number()) {
+      EXPECT_NEAR(row->ra, m["ra"].get<double>(), 1e-12);
+      EXPECT_NEAR(row->dec, m["dec"].get<double>(), 1e-12);
+      EXPECT_NEAR(row->pa, m["pa"].get<double>(), 1e-12);
+    } else {
+      EXPECT_TRUE(std::isnan(row->ra));
+    }
+    const Json* c = nullptr;
+    for (const auto& k : ca)
+      if (k["frameno"].get<std::uint64_t>() == seqno) c = &k;
+    EXPECT_EQ(row->applied, c != nullptr);
+    if (c != nullptr) {
+      ++corrected;
+      EXPECT_NEAR(row->ax0_applied, (*c)["motax_applied"][0].get<double>(), 1e-9);
+      EXPECT_NEAR(row->ax1_applied, (*c)["motax_applied"][1].get<double>(), 1e-9);
+      EXPECT_NEAR(row->ra_applied, (*c)["radec_applied"][0].get<double>(), 1e-9);
+      EXPECT_NEAR(row->dec_applied, (*c)["radec_applied"][1].get<double>(), 1e-9);
+      EXPECT_NEAR(row->rot_applied, (*c)["rot_applied"].get<double>(), 1e-9);
+    }
+  }
+  EXPECT_GT(corrected, 0);
+  // The per-night CSV is still written beside the frames.
+  bool csv = false;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    csv |= e.path().extension() == ".csv";
+  EXPECT_TRUE(csv);
+  std::filesystem::remove_all(dir);
 }
 
 // The position the mount was last sent to: its reported position less the offsets since.

@@ -274,8 +274,9 @@ TEST_F(FitsTest, BracketsInAPathAreNotCfitsioSyntax) {
 }
 
 // Every error names the file and says what is wrong.
-void expect_error(const core::Result<FitsImage>& result, core::ErrorCode code,
-                  const std::string& file, const std::string& words) {
+template <class T>
+void expect_error(const core::Result<T>& result, core::ErrorCode code, const std::string& file,
+                  const std::string& words) {
   ASSERT_FALSE(result);
   EXPECT_EQ(result.error().code, code) << result.error().brief();
   EXPECT_NE(result.error().message.find(file), std::string::npos) << result.error().message;
@@ -392,6 +393,127 @@ TEST(FitsRecords, EightyCharacterRecordsEndingWithEnd) {
   EXPECT_EQ(text->substr(80, 20), "CTYPE1  = 'RA---TAN'");
   EXPECT_EQ(text->substr(160, 13), "COMMENT hello");
   EXPECT_EQ(text->substr(240, 3), "END");
+}
+
+}  // namespace
+}  // namespace lvmagp::image
+
+namespace lvmagp::image {
+namespace {
+
+// The guider's PROC update: cards of the same key are replaced in place (no second SOLVED), new
+// ones appended, the rest of the HDU and the pixels of RAW untouched.
+TEST_F(FitsTest, UpdateHeaderReplacesAndAppendsCardsInPlace) {
+  const ImageU16 frame = test_frame_u16(40, 30, 9);
+  Header raw;
+  raw.set("CAMNAME", "east");
+  Header proc;
+  proc.set("TELESCOP", "sci");
+  proc.set("SOLVED", false, "Was an astrometric solution found?");
+  proc.set("WCSMODE", "none");
+  ASSERT_TRUE(write_lvmcam_fits(path("f.fits"), frame, raw, proc));
+  Header update;
+  update.set("SOLVED", true, "Was an astrometric solution found?");
+  update.set("WCSMODE", "astrometrynet");
+  update.set("FWHM", 1.2345678901234567, "[arcsec] FWHM from sources");
+  update.set("NSTARS", 12);
+  update.set("NAXIS", 2);  // structural: ignored
+  ASSERT_TRUE(update_fits_header(path("f.fits"), "PROC", update));
+
+  auto p = read_fits_header(path("f.fits"), "PROC");
+  ASSERT_TRUE(p) << p.error().brief();
+  Header want;
+  want.set("TELESCOP", "sci");
+  want.set("SOLVED", true, "Was an astrometric solution found?");
+  want.set("WCSMODE", "astrometrynet");
+  want.set("FWHM", 1.2345678901234567, "[arcsec] FWHM from sources");
+  want.set("NSTARS", 12);
+  expect_same_cards(want, p->header);
+  auto r = read_fits_image(path("f.fits"), "RAW");
+  ASSERT_TRUE(r) << r.error().brief();
+  expect_same_cards(raw, r->header);
+  for (std::size_t i = 0; i < frame.size(); ++i)
+    ASSERT_EQ(r->pixels.pixels()[i], static_cast<float>(frame.pixels()[i]));
+}
+
+TEST_F(FitsTest, UpdateHeaderErrorsNameTheFile) {
+  Header h;
+  h.set("SOLVED", true);
+  expect_error(update_fits_header(path("none.fits"), "PROC", h), core::ErrorCode::kNotFound,
+               "none.fits", "no such file");
+  ASSERT_TRUE(write_fits(path("plain.fits"), ImageU16(4, 4), Header{}));
+  expect_error(update_fits_header(path("plain.fits"), "PROC", h), core::ErrorCode::kNotFound,
+               "plain.fits", "no HDU named 'PROC'");
+  ASSERT_TRUE(write_lvmcam_fits(path("l.fits"), ImageU16(8, 8), Header{}, Header{}));
+  Header bad;
+  bad.set("FWHM", std::nan(""));
+  expect_error(update_fits_header(path("l.fits"), "PROC", bad), core::ErrorCode::kInvalidArgument,
+               "l.fits", "not finite");
+}
+
+// A one-row table of every column type, read back with bare cfitsio.
+TEST_F(FitsTest, TableOfEveryColumnTypeReadsBackWithCfitsio) {
+  Header primary;
+  primary.set("TELESCOP", "sci");
+  Header table;
+  table.set("FRAMENO", 42);
+  std::vector<FitsColumn> cols = {
+      {"ra", "deg", std::vector<double>{12.5, std::nan("")}},
+      {"frameno", "", std::vector<std::int64_t>{42, 9007199254740993}},
+      {"applied", "", std::vector<bool>{true, false}},
+      {"file_east", "", std::vector<std::string>{"lvm.sci.agcam.east_00000042.fits", ""}}};
+  ASSERT_TRUE(write_fits_table(path("t.fits"), primary, "GUIDERDATA", table, cols));
+  auto hdus = list_hdus(path("t.fits"));
+  ASSERT_TRUE(hdus);
+  ASSERT_EQ(hdus->size(), 2u);
+  EXPECT_EQ((*hdus)[1].name, "GUIDERDATA");
+  EXPECT_EQ((*hdus)[1].type, HduType::kBinaryTable);
+  auto ph = read_fits_header(path("t.fits"), 0);
+  ASSERT_TRUE(ph);
+  expect_same_cards(primary, ph->header);
+
+  fitsfile* f = nullptr;
+  int status = 0;
+  fits_open_table(&f, (path("t.fits") + "[GUIDERDATA]").c_str(), READONLY, &status);
+  ASSERT_EQ(status, 0);
+  long nrows = 0;
+  fits_get_num_rows(f, &nrows, &status);
+  EXPECT_EQ(nrows, 2);
+  long frameno = 0;
+  fits_read_key(f, TLONG, "FRAMENO", &frameno, nullptr, &status);
+  EXPECT_EQ(frameno, 42);
+  double ra[2] = {};
+  int anynul = 0;
+  fits_read_col(f, TDOUBLE, 1, 1, 1, 2, nullptr, ra, &anynul, &status);
+  LONGLONG fn[2] = {};
+  fits_read_col(f, TLONGLONG, 2, 1, 1, 2, nullptr, fn, &anynul, &status);
+  char applied[2] = {};
+  fits_read_col(f, TLOGICAL, 3, 1, 1, 2, nullptr, applied, &anynul, &status);
+  char name0[64] = {}, name1[64] = {};
+  char* names[2] = {name0, name1};
+  fits_read_col(f, TSTRING, 4, 1, 1, 2, nullptr, names, &anynul, &status);
+  char unit[FLEN_VALUE] = {};
+  fits_read_key(f, TSTRING, "TUNIT1", unit, nullptr, &status);
+  fits_close_file(f, &status);
+  ASSERT_EQ(status, 0);
+  EXPECT_EQ(ra[0], 12.5);
+  EXPECT_TRUE(std::isnan(ra[1]));
+  EXPECT_EQ(fn[1], 9007199254740993);
+  EXPECT_EQ(applied[0], 1);
+  EXPECT_EQ(applied[1], 0);
+  EXPECT_STREQ(name0, "lvm.sci.agcam.east_00000042.fits");
+  EXPECT_STREQ(name1, " ");  // cfitsio reads an all-blank cell as one space; astropy as "".
+  EXPECT_STREQ(unit, "deg");
+}
+
+TEST_F(FitsTest, TableOfUnequalColumnsIsRefused) {
+  std::vector<FitsColumn> cols = {{"a", "", std::vector<double>{1.0}},
+                                  {"b", "", std::vector<double>{1.0, 2.0}}};
+  expect_error(write_fits_table(path("t.fits"), Header{}, "T", Header{}, cols),
+               core::ErrorCode::kInvalidArgument, "t.fits", "column 'b' has 2 rows");
+  expect_error(write_fits_table(path("t.fits"), Header{}, "T", Header{}, {}),
+               core::ErrorCode::kInvalidArgument, "t.fits", "needs columns");
+  EXPECT_FALSE(fs::exists(path("t.fits")));
 }
 
 }  // namespace
