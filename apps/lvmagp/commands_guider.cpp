@@ -170,7 +170,9 @@ void add_guider_actor_command(CLI::App& actor_group, Context& ctx) {
                 "plate-solving catalog spec, repeatable, tried in order (default: the config's "
                 "catalogs:, docs/catalogs.md)");
   c->add_option("--name", o->name, "actor name (default: lvm.<telescope>.guider)");
-  c->add_option("--products-dir", o->products_dir, "where the guide log goes (default: none)");
+  c->add_option("--products-dir", o->products_dir,
+                "where the guide log and the lvm.<tel>.guider_<seqno>.fits frames go; the agcam "
+                "frames' PROC HDUs are updated only when it is set (default: none)");
   c->callback([o, &ctx] { ctx.exit_code = run_guider(*o, ctx); });
 }
 
