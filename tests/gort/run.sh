@@ -53,7 +53,8 @@ elif "$LVMAGP" actor guider --help > /dev/null 2>&1; then
     echo "note: lvmagp catalog simulate failed (see catalog.log): guiders use their default catalogs"
   fi
   for t in ${TELESCOPES//,/ }; do
-    "$LVMAGP" actor guider --telescope "$t" --amqp "$URL" "${CATALOG[@]}" ${GORT_GUIDER_ARGS:-} \
+    "$LVMAGP" actor guider --telescope "$t" --amqp "$URL" "${CATALOG[@]}" \
+      --products-dir "$WORK/guider" ${GORT_GUIDER_ARGS:-} \
       > "$WORK/guider-$t.log" 2>&1 &
     PIDS+=($!)
   done
@@ -61,3 +62,26 @@ else
   echo "note: this lvmagp has no 'actor guider': the guider steps will fail"
 fi
 /usr/bin/python3 "$HERE/gort_drive.py" --broker "$URL" --telescopes "$TELESCOPES" --field "$FIELD"
+status=$?
+if [ -z "${GORT_FAKE_GUIDER:-}" ] && [ -d "$WORK/guider" ]; then
+  # lvmguider's products of the guide: a guider frame per iteration naming its agcam files, whose
+  # PROC HDU the guider updated with its solution.
+  /usr/bin/python3 - "$WORK/guider" <<'PY' || status=1
+import glob, sys
+from astropy.io import fits
+frames = sorted(glob.glob(sys.argv[1] + "/lvm.*.guider_*.fits"))
+if not frames:
+    sys.exit("FAIL products: no lvm.<tel>.guider_<seqno>.fits written")
+solved = 0
+for path in frames:
+    row = fits.getdata(path, "GUIDERDATA")[0]
+    for name in ("file_east", "file_west"):
+        agcam = str(row[name]).strip()
+        if agcam and fits.getheader(agcam, "PROC").get("SOLVED"):
+            solved += 1
+if solved == 0:
+    sys.exit(f"FAIL products: no agcam frame's PROC HDU says SOLVED ({len(frames)} guider frames)")
+print(f"PASS products: {len(frames)} guider frames, {solved} agcam frames with the guider's PROC")
+PY
+fi
+exit $status
