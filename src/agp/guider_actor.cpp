@@ -122,24 +122,16 @@ struct GuiderActor::Impl {
       if (!c.filename.empty()) names.push_back(c.filename);
       if (std::isfinite(c.focus_dt)) focus = c.focus_dt;
     }
-    Json frame{{"seqno", seqno},
-               {"filenames", names},
-               {"flavour", "object"},
-               {"n_sources", 0},
-               {"focus_position", finite_or_null(focus)},
-               {"fwhm", nullptr}};
+    Json frame{
+        {"seqno", seqno},
+        {"filenames", names},
+        {"flavour", "object"},
+        {"n_sources", 0},
+        {"focus_position", finite_or_null(focus)},
+        {"fwhm", finite_or_null(guide_fwhm_arcsec(it, unit->options().scale_arcsec_per_px))}};
     int n = 0;
-    double fwhm_sum = 0.0;
-    int fwhm_n = 0;
-    for (const auto& c : it.field.cameras) {
-      n += c.n_stars;
-      if (std::isfinite(c.fwhm_px) && c.fwhm_px > 0.0) {
-        fwhm_sum += c.fwhm_px;
-        ++fwhm_n;
-      }
-    }
+    for (const auto& c : it.field.cameras) n += c.n_stars;
     frame["n_sources"] = n;
-    if (fwhm_n > 0) frame["fwhm"] = fwhm_sum / fwhm_n * unit->options().scale_arcsec_per_px;
     emit(actor::MessageCode::kInfo, Json{{"frame", frame}});
     const double sep = std::hypot(it.error_ra_arcsec, it.error_dec_arcsec);
     Json mp{{"frameno", seqno},

@@ -38,19 +38,6 @@ int n_solved(const GuideIteration& it) {
                                         [](const CameraSolution& c) { return c.solved; }));
 }
 
-// The mean FWHM of the cameras that measured one, arcsec; NaN when none did or without a scale.
-double fwhm_arcsec(const GuideIteration& it, double scale) {
-  double sum = 0.0;
-  int n = 0;
-  for (const auto& c : it.field.cameras) {
-    if (std::isfinite(c.fwhm_px) && c.fwhm_px > 0.0) {
-      sum += c.fwhm_px;
-      ++n;
-    }
-  }
-  return n > 0 && scale > 0.0 ? sum / n * scale : kNaN;
-}
-
 image::FitsColumn col(std::string name, std::string unit, double v) {
   return {std::move(name), std::move(unit), std::vector<double>{v}};
 }
@@ -77,6 +64,18 @@ std::uint64_t guide_frame_number(const GuideIteration& it) {
   std::uint64_t seqno = 0;
   for (const auto& c : it.field.cameras) seqno = std::max(seqno, c.frame_number);
   return seqno;
+}
+
+double guide_fwhm_arcsec(const GuideIteration& it, double scale) {
+  double sum = 0.0;
+  int n = 0;
+  for (const auto& c : it.field.cameras) {
+    if (std::isfinite(c.fwhm_px) && c.fwhm_px > 0.0) {
+      sum += c.fwhm_px;
+      ++n;
+    }
+  }
+  return n > 0 && scale > 0.0 ? sum / n * scale : kNaN;
 }
 
 std::string guider_frame_name(const std::string& telescope, std::uint64_t seqno) {
@@ -129,7 +128,8 @@ image::Header guider_data_header(const GuideIteration& it, const GuiderProductCo
   set_finite(h, "PACORR", on * it.correction_pa_deg, "[deg] PA applied correction");
   set_finite(h, "AX0CORR", on * it.correction_axis0_arcsec, "[arcsec] Motor axis 0 applied offset");
   set_finite(h, "AX1CORR", on * it.correction_axis1_arcsec, "[arcsec] Motor axis 1 applied offset");
-  set_finite(h, "FWHM", fwhm_arcsec(it, ctx.scale_arcsec_per_px), "[arcsec] FWHM from sources");
+  set_finite(h, "FWHM", guide_fwhm_arcsec(it, ctx.scale_arcsec_per_px),
+             "[arcsec] FWHM from sources");
   if (!it.note.empty()) h.set("NOTE", it.note, "Why the iteration measured or sent nothing");
   if (it.field.solved) it.field.wcs.to_header(h);
   return h;
@@ -147,7 +147,7 @@ std::vector<image::FitsColumn> guider_data_columns(const GuideIteration& it,
   c.push_back(col("measured", it.measured));
   c.push_back(col("solved", solved));
   c.push_back(col("n_cameras_solved", static_cast<std::int64_t>(n_solved(it))));
-  c.push_back(col("fwhm", "arcsec", fwhm_arcsec(it, ctx.scale_arcsec_per_px)));
+  c.push_back(col("fwhm", "arcsec", guide_fwhm_arcsec(it, ctx.scale_arcsec_per_px)));
   c.push_back(col("ra", "deg", solved ? it.field.pointing.ra.deg() : kNaN));
   c.push_back(col("dec", "deg", solved ? it.field.pointing.dec.deg() : kNaN));
   c.push_back(col("pa", "deg", solved ? it.field.pa_deg : kNaN));

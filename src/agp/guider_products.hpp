@@ -45,6 +45,10 @@ std::string iso_utc(core::TimePoint t);
 // they disagree, 0 without cameras).
 std::uint64_t guide_frame_number(const GuideIteration& it);
 
+// The mean frame FWHM of the cameras that measured one, arcsec (scale in arcsec/px); NaN when
+// none did or the scale is not > 0.
+double guide_fwhm_arcsec(const GuideIteration& it, double scale_arcsec_per_px);
+
 // "lvm.<tel>.guider_<seqno:08d>.fits".
 std::string guider_frame_name(const std::string& telescope, std::uint64_t seqno);
 
