@@ -30,9 +30,9 @@
 #include <nlohmann/json.hpp>
 
 #include "astrometry/catalog_healpix.hpp"
-#include "astrometry/catalog_synthetic.hpp"
 #include "astrometry/catalog_table.hpp"
 #include "lvmagp/commands.hpp"
+#include "lvmagp/world_cli.hpp"
 #include "sim/sky_export.hpp"
 
 namespace lvmagp::app {
@@ -106,20 +106,14 @@ int run_catalog_simulate(const CatalogSimulateArgs& a, Context& ctx) {
     if (auto st = astrometry::validate(q); !st) return fail("--cone: " + st.error().message);
     cones.push_back(q);
   }
-  std::shared_ptr<const astrometry::Catalog> sky;
-  if (a.sky == "synthetic") {
-    auto cat = astrometry::SyntheticCatalog::create({});
-    if (!cat) return fail(cat.error().message);
-    sky = *cat;
-  } else if (a.sky == "default") {
-    auto cat = astrometry::simulated_sky({});
-    if (!cat) return fail(cat.error().message);
-    if (!cat->warning.empty()) ctx.err << "lvmagp catalog simulate: " << cat->warning << "\n";
-    sky = cat->catalog;
-  } else {
-    return fail("--sky " + a.sky + " must be default or synthetic");
-  }
-  auto stars = sim::export_sky(*sky, cones, a.options);
+  std::string warning;
+  auto sky = simulated_sky_named(a.sky, &warning);
+  if (!sky)
+    return fail(sky.error().code == core::ErrorCode::kInvalidArgument
+                    ? "--sky " + sky.error().message
+                    : sky.error().message);
+  if (!warning.empty()) ctx.err << "lvmagp catalog simulate: " << warning << "\n";
+  auto stars = sim::export_sky(**sky, cones, a.options);
   if (!stars) return fail(stars.error().message);
   if (auto st = astrometry::write_catalog_table(a.path, *stars); !st)
     return fail(st.error().message);

@@ -837,13 +837,8 @@ int run_demo_amqp(const DemoOptions& opts, const core::ObservatoryConfig& config
   Demo d(std::make_unique<core::ScaledClock>(now, sc->speed));
   const core::TimePoint t0 = d.now();
   if (!o.out.empty()) d.log.open(std::filesystem::path(o.out) / "replies.log");
-  if (sc->catalog == "synthetic") {
-    auto cat = astrometry::SyntheticCatalog::create({});
-    if (cat) d.catalog = *cat;
-  } else {
-    auto cat = astrometry::simulated_sky({});
-    if (cat) d.catalog = cat->catalog;
-  }
+  if (auto cat = simulated_sky_named(sc->catalog == "synthetic" ? "synthetic" : "default", nullptr))
+    d.catalog = *cat;
   if (!d.catalog) {
     ctx.err << "lvmagp demo: catalog " << sc->catalog << " did not load\n";
     return 1;

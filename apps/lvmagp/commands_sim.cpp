@@ -36,7 +36,6 @@
 #include "actor/executor.hpp"
 #include "actor/inprocess_bus.hpp"
 #include "astrometry/catalog.hpp"
-#include "astrometry/catalog_synthetic.hpp"
 #include "core/config.hpp"
 #include "core/time.hpp"
 #include "lvmagp/actor_cli.hpp"
@@ -133,23 +132,14 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
     }
     start = *tp;
   }
-  std::shared_ptr<const astrometry::Catalog> catalog;
-  if (o.catalog == "synthetic") {
-    auto cat = astrometry::SyntheticCatalog::create({});
-    if (!cat) {
-      ctx.err << "lvmagp " << command << ": " << cat.error().message << "\n";
-      return 2;
-    }
-    catalog = *cat;
-  } else {
-    auto cat = astrometry::simulated_sky({});
-    if (!cat) {
-      ctx.err << "lvmagp " << command << ": " << cat.error().message << "\n";
-      return 2;
-    }
-    if (!cat->warning.empty()) ctx.err << "lvmagp " << command << ": " << cat->warning << "\n";
-    catalog = cat->catalog;
+  std::string warning;
+  auto sky = simulated_sky_named(o.catalog, &warning);
+  if (!sky) {
+    ctx.err << "lvmagp " << command << ": " << sky.error().message << "\n";
+    return 2;
   }
+  if (!warning.empty()) ctx.err << "lvmagp " << command << ": " << warning << "\n";
+  const std::shared_ptr<const astrometry::Catalog> catalog = *sky;
   // The clock starts after the catalog is loaded, so --start is the time the actors come up.
   core::RealClock real;
   std::unique_ptr<core::Clock> scaled;

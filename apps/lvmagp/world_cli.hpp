@@ -8,8 +8,11 @@
 // anything.
 #pragma once
 
+#include <memory>
 #include <string>
 
+#include "astrometry/catalog.hpp"
+#include "astrometry/catalog_synthetic.hpp"
 #include "core/result.hpp"
 #include "sim/observatory.hpp"
 #include "sim/world_config.hpp"
@@ -32,6 +35,24 @@ inline core::Result<sim::SimulatedObservatoryOptions> world_options(const std::s
   auto options = sim::world_from_file(config, world);
   if (!options) return core::fail(options.error().code, "--config: " + options.error().message);
   return options;
+}
+
+// The sky the simulator renders, by the name of `lvmagp sim --catalog`: "default" (Tycho-2 +
+// synthetic; a missing Tycho-2 index sets *warning) or "synthetic"; else kInvalidArgument naming
+// the choices.
+inline core::Result<std::shared_ptr<const astrometry::Catalog>> simulated_sky_named(
+    const std::string& name, std::string* warning) {
+  if (name == "synthetic") {
+    auto cat = astrometry::SyntheticCatalog::create({});
+    if (!cat) return tl::unexpected(cat.error());
+    return std::shared_ptr<const astrometry::Catalog>(*cat);
+  }
+  if (name != "default")
+    return core::fail(core::ErrorCode::kInvalidArgument, name + " must be default or synthetic");
+  auto cat = astrometry::simulated_sky({});
+  if (!cat) return tl::unexpected(cat.error());
+  if (warning) *warning = cat->warning;
+  return cat->catalog;
 }
 
 }  // namespace lvmagp::app
