@@ -601,7 +601,7 @@ asio::awaitable<void> GuiderActor::Impl::cmd_expose(CommandContext& c) {
         continue;
       }
       if (req.type != devices::ImageType::kObject) continue;
-      auto stars = image::find_stars(unit->calibrated(*f), unit->options().find_stars,
+      auto stars = image::find_stars(unit->calibrated(*f), unit->find_stars_options(f->camera),
                                      unit->mask(f->camera));
       if (!stars) continue;
       n_sources += static_cast<int>(stars->detections.stars.size());

@@ -70,6 +70,12 @@ core::Status UnitOptions::validate() const {
     return fail(
         ErrorCode::kInvalidArgument,
         fmt::format("UnitOptions.solve_sharp_hi {} must be finite and > 0", solve_sharp_hi));
+  if (!(max_kernel_fwhm_px == 0 ||
+        (std::isfinite(max_kernel_fwhm_px) && max_kernel_fwhm_px >= find_stars.daofind.fwhm_px)))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("UnitOptions.max_kernel_fwhm_px {} must be 0 or finite and >= "
+                            "find_stars.daofind.fwhm_px {}",
+                            max_kernel_fwhm_px, find_stars.daofind.fwhm_px));
   if (!(kmirror_settle_s >= 0 && std::isfinite(kmirror_settle_s)))
     return fail(
         ErrorCode::kInvalidArgument,
@@ -131,6 +137,7 @@ core::Result<std::unique_ptr<TelescopeUnit>> TelescopeUnit::create(
   impl->solver = std::move(solver);
   impl->catalog = std::move(catalog);
   impl->options = std::move(options);
+  impl->kernel_fwhm.assign(impl->placements.size(), impl->options.find_stars.daofind.fwhm_px);
   return std::unique_ptr<TelescopeUnit>(new TelescopeUnit(std::move(impl)));
 }
 
@@ -386,9 +393,11 @@ asio::awaitable<std::vector<core::Result<devices::Frame>>> TelescopeUnit::expose
 
 core::Result<std::vector<astrometry::ImageStar>> UnitImpl::detect(const image::ImageF& img,
                                                                   const image::Mask* m,
-                                                                  int* n_detected,
+                                                                  int* n_detected, int camera,
                                                                   bool blind_solve) const {
   image::FindStarsOptions fo = options.find_stars;
+  if (camera >= 0 && camera < static_cast<int>(kernel_fwhm.size()))
+    fo.daofind.fwhm_px = kernel_fwhm[camera];
   if (blind_solve) fo.daofind.sharp_hi = std::max(fo.daofind.sharp_hi, options.solve_sharp_hi);
   auto list = image::find_sources(img, fo, m);
   if (!list) return tl::unexpected(list.error());
@@ -397,6 +406,41 @@ core::Result<std::vector<astrometry::ImageStar>> UnitImpl::detect(const image::I
   for (const auto& d : list->sources) stars.push_back({d.x_px, d.y_px, d.flux_adu});
   if (n_detected) *n_detected = list->n_detected;
   return stars;
+}
+
+bool UnitImpl::match_kernel(int index, const image::ImageF& img, const image::Mask* m) const {
+  if (index < 0 || index >= static_cast<int>(kernel_fwhm.size()) ||
+      options.find_stars.detector != image::DetectorKind::kDaofind ||
+      !(options.max_kernel_fwhm_px > options.find_stars.daofind.fwhm_px))
+    return false;
+  image::FindStarsOptions fo = options.find_stars;
+  fo.daofind.fwhm_px = kernel_fwhm[index];
+  auto list = image::find_stars(img, fo, m);
+  return list && follow_kernel(index, list->selection.frame_fwhm_px);
+}
+
+bool UnitImpl::follow_kernel(int index, double fwhm_px) const {
+  const double base = options.find_stars.daofind.fwhm_px;
+  if (index < 0 || index >= static_cast<int>(kernel_fwhm.size()) ||
+      options.find_stars.detector != image::DetectorKind::kDaofind ||
+      !(options.max_kernel_fwhm_px > base) || !(std::isfinite(fwhm_px) && fwhm_px > 0.0))
+    return false;
+  const double wanted = std::clamp(fwhm_px, base, options.max_kernel_fwhm_px);
+  constexpr double kHysteresis = 1.3;  // a frame's FWHM varies by 10-20 % with the seeing
+  const double now = kernel_fwhm[index];
+  if (wanted < now * kHysteresis && wanted > now / kHysteresis) return false;
+  kernel_fwhm[index] = wanted;
+  return true;
+}
+
+image::FindStarsOptions TelescopeUnit::find_stars_options(std::string_view camera) const {
+  image::FindStarsOptions fo = impl_->options.find_stars;
+  fo.daofind.fwhm_px = kernel_fwhm_px(camera);
+  return fo;
+}
+
+bool TelescopeUnit::follow_kernel(std::string_view camera, double fwhm_px) {
+  return impl_->follow_kernel(impl_->camera_index(camera), fwhm_px);
 }
 
 namespace {
@@ -492,7 +536,8 @@ CameraMatches UnitImpl::solve_camera(const devices::Frame& frame, const image::I
     cm.solution.reason = "unknown camera";
     return cm;
   }
-  auto stars = detect(img, m, &cm.solution.n_stars);
+  match_kernel(cm.index, img, m);
+  auto stars = detect(img, m, &cm.solution.n_stars, cm.index);
   if (!stars) {
     cm.solution.reason = stars.error().message;
     return cm;
@@ -520,7 +565,7 @@ CameraMatches UnitImpl::solve_camera(const devices::Frame& frame, const image::I
       options.solve_sharp_hi > options.find_stars.daofind.sharp_hi) {
     // Unsolved: again with the undersampled stars of good seeing (UnitOptions::solve_sharp_hi).
     int n_wide = 0;
-    auto wide = detect(img, m, &n_wide, true);
+    auto wide = detect(img, m, &n_wide, cm.index, true);
     if (wide && wide->size() > cm.stars.size()) {
       auto r2 = solver->solve(*wide, so);
       if (r2 && r2->solved) {
@@ -539,6 +584,11 @@ CameraMatches UnitImpl::solve_camera(const devices::Frame& frame, const image::I
   return cm;
 }
 
+double TelescopeUnit::kernel_fwhm_px(std::string_view camera) const {
+  const int i = impl_->camera_index(camera);
+  return i >= 0 ? impl_->kernel_fwhm[i] : impl_->options.find_stars.daofind.fwhm_px;
+}
+
 CameraMatches TelescopeUnit::solve_camera(const devices::Frame& frame) const {
   return impl_->solve_camera(frame, calibrated(frame), mask(frame.camera));
 }
@@ -554,7 +604,7 @@ CameraMatches TelescopeUnit::track_camera(const devices::Frame& frame, int index
   cm.solution.filename = frame.filename;
   cm.solution.focus_dt =
       frame.header.get_double_or("FOCUSDT", std::numeric_limits<double>::quiet_NaN());
-  auto st = impl_->detect(calibrated(frame), mask(frame.camera), &cm.solution.n_stars);
+  auto st = impl_->detect(calibrated(frame), mask(frame.camera), &cm.solution.n_stars, index);
   if (st) cm.stars = std::move(*st);
   if (reference == nullptr) return cm;
   if (cm.stars.size() < 4) {

@@ -80,6 +80,13 @@ struct UnitOptions {
   // solver failed ("no verified match") without the brightest stars its quads are built from;
   // 2 keeps them (hot pixels stay rejected by hot_pixel_ratio). Default 2.
   double solve_sharp_hi = 2.0;
+  // Each camera's frames are detected for astrometry with a DAOFIND kernel matched to the FWHM
+  // its stars last showed (find_stars' robust frame FWHM), between find_stars.daofind.fwhm_px and
+  // this, px; 0 keeps find_stars' kernel. A fixed 3 px kernel on stars 1.5 DT from focus (5-6 px
+  // rings) found 16-26 of them, centroided to 0.6-0.9" (the solver's 1 px RMS limit refused a
+  // third of the frames); at their own FWHM it found 70-80 at 0.23". Default 12 (4x the
+  // default kernel; past it the stars are too faint to guide on anyway).
+  double max_kernel_fwhm_px = 12.0;
   // The constants of the acquisition loop and of the guide loop (agp/acquisition.hpp,
   // agp/guide.hpp).
   AcquisitionOptions acquisition;
@@ -225,10 +232,19 @@ class TelescopeUnit {
   template <class T>
   asio::awaitable<core::Result<T>> run_cancellable(asio::awaitable<core::Result<T>> body);
 
-  // One camera's frame: its stars (image::find_sources on the calibrated frame) solved with the
+  // One camera's frame: its stars (image::find_sources on the calibrated frame, with the camera's
+  // kernel matched to the frame's FWHM first: UnitOptions::max_kernel_fwhm_px) solved with the
   // hint of the frame header's WCS; a frame that does not solve is tried again with DAOFIND's
   // sharp_hi widened to UnitOptions::solve_sharp_hi. Not solved (with the reason) is a value.
   CameraMatches solve_camera(const devices::Frame& frame) const;
+  // The DAOFIND kernel FWHM the camera's frames are detected with now, px (find_stars' own for
+  // an unknown camera).
+  double kernel_fwhm_px(std::string_view camera) const;
+  // options().find_stars with the camera's kernel (what autofocus measures its frames with).
+  image::FindStarsOptions find_stars_options(std::string_view camera) const;
+  // Moves the camera's kernel to a FWHM its frame showed (px), by the rule of solve_camera's
+  // matching (more than 30 % away, clamped); true when it moved. Not thread-safe (executor).
+  bool follow_kernel(std::string_view camera, double fwhm_px);
   // One camera's frame (camera `index`) tracked: its stars matched to `reference` through the
   // camera's previous WCS (astrometry::track); no matching when reference is null (paper mode).
   CameraMatches track_camera(const devices::Frame& frame, int index,

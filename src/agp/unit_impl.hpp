@@ -60,9 +60,20 @@ struct TelescopeUnit::Impl {
   int camera_index(std::string_view camera) const;
   // The frame's stars for astrometry (image::find_sources), brightest first; blind_solve widens
   // DAOFIND's sharp_hi to options.solve_sharp_hi (solve_camera's second try).
+  // `camera` (an index into placements, or -1) picks the matched kernel (kernel_fwhm).
   core::Result<std::vector<astrometry::ImageStar>> detect(const image::ImageF& img,
                                                           const image::Mask* m, int* n_detected,
+                                                          int camera = -1,
                                                           bool blind_solve = false) const;
+  // Matches camera `index`'s kernel to the frame's stars: their robust FWHM (image::find_stars
+  // with the present kernel), when it is over 30 % away from the kernel, clamped to
+  // [find_stars.daofind.fwhm_px, options.max_kernel_fwhm_px]. True when the kernel changed.
+  bool match_kernel(int index, const image::ImageF& img, const image::Mask* m) const;
+  // The same rule for a FWHM measured elsewhere (autofocus), px.
+  bool follow_kernel(int index, double fwhm_px) const;
+  // Per camera (as placements): the DAOFIND kernel FWHM its frames are detected with, px. Learnt
+  // from the frames by the const solve path, hence mutable (executor thread only).
+  mutable std::vector<double> kernel_fwhm;
   // The solver's options for a camera's frame taken at `when` (its proper-motion epoch).
   astrometry::SolveOptions solve_options(const optics::CameraPlacement& p,
                                          core::TimePoint when) const;

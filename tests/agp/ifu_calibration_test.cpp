@@ -120,6 +120,7 @@ TEST(IfuCalibration, AfterTheFibreScanSolvedPointingsAreTrueOnTheIfu) {
   a.target = target;
   a.reference_pixel = c.fit.pixel;
   a.max_iterations = 8;
+  a.tolerance_arcsec = 0.05;  // below the noise: every correction gives a sample of the bias
   auto acq = run(f.ex, f.clock, f.unit->acquire(a), 900.0);
   ASSERT_TRUE(acq.value && *acq.value) << (acq.value ? acq.value->error().brief() : "");
   std::vector<double> bias;

@@ -432,16 +432,17 @@ TEST(TelescopeUnit, AcquisitionSolvesBothCamerasInOneArcsecondSeeing) {
   std::printf("%d of %d frames solved, seeing up to %.2f\"\n", solved, frames, worst_seeing);
 }
 
-// stop() ends a running guide at its next await; the unit is idle again and accepts a new one.
-// 1.5 DT from focus (a night's temperature change gives 2-2.5 DT): 2.5-3" stars, fewer of them;
-// guiding measures every frame (measured: 48 of 48, 2 re-acquisitions, true 0.33" / 0.21"). At
-// 1.8 DT the solves here are off by 4-19" and the guide ends with "guiding lost" after three
-// re-acquisitions: it is autofocus's job to keep the unit nearer than that.
-TEST(TelescopeUnit, OneAndAHalfDtFromFocusTheGuideMeasuresEveryFrame) {
+// 2.5 DT from focus (a night's temperature change): 5-6 px defocus rings. Each camera's detection
+// kernel follows its stars (UnitOptions::max_kernel_fwhm_px) and guiding measures every frame
+// (measured: 66 of 66, true 0.15" / 0.15"; 3 DT 51 of 51, 0.17" / 0.15"). With the fixed 3 px
+// kernel the rings gave 16-26 stars centroided to 0.6-0.9", a third of the solves were refused,
+// single-camera fields extrapolated the PA noise to 2-3" at the IFU, and at 1.8 DT the guide
+// ended with "guiding lost".
+TEST(TelescopeUnit, TwoAndAHalfDtFromFocusTheKernelFollowsTheStarsAndTheGuideMeasuresEveryFrame) {
   Fixture f;
   const double bench = f.obs->weather_at(f.clock.now()).bench_temperature_degc;
   const double best = sim::TruthAccess::focuser_true_best_focus_dt(*f.sim->focuser, bench);
-  auto moved = run(f.ex, f.clock, f.unit->devices().focuser->move_absolute_dt(best + 1.5), 300.0);
+  auto moved = run(f.ex, f.clock, f.unit->devices().focuser->move_absolute_dt(best + 2.5), 300.0);
   ASSERT_TRUE(moved.value && *moved.value);
   const core::SkyPosition target = icrs_at(200, 60, f.clock.now() + secs(30));
   f.truth->set_target(target);
@@ -472,8 +473,10 @@ TEST(TelescopeUnit, OneAndAHalfDtFromFocusTheGuideMeasuresEveryFrame) {
       rms_about(g.dec, 0.0));
   EXPECT_GE(s.measured, 0.95 * s.iterations);
   ASSERT_FALSE(g.ra.empty());
-  EXPECT_LT(rms_about(g.ra, 0.0), 1.0);
-  EXPECT_LT(rms_about(g.dec, 0.0), 1.0);
+  EXPECT_LT(rms_about(g.ra, 0.0), 0.5);
+  EXPECT_LT(rms_about(g.dec, 0.0), 0.5);
+  const double kernel = UnitOptions{}.find_stars.daofind.fwhm_px;
+  for (const char* cam : {"east", "west"}) EXPECT_GT(f.unit->kernel_fwhm_px(cam), 1.3 * kernel);
 }
 
 // Both cameras lost for good mid-guide: three frames without a measurement re-acquire (no silent
