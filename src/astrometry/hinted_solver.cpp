@@ -16,6 +16,9 @@ namespace {
 
 using core::ErrorCode;
 constexpr double kDeg = std::numbers::pi / 180.0;
+// Test stars a verification tests at least (verify_lists), but for a triangle's
+// (HintedSolverOptions::triangle_verify_stars).
+constexpr int kMinTestStars = 10;
 
 double separation_deg(double ra1, double dec1, double ra2, double dec2) {
   using core::Angle;
@@ -45,6 +48,7 @@ struct Frame {
   double half_diagonal_px = 0.0;
   double min_scale_deg = 0.0, max_scale_deg = 0.0;  // deg/px
   double min_ab_px = 0.0, max_ab_px = 0.0, max_wide_ab_px = 0.0;
+  double max_triangle_px = 0.0, min_triangle_side_px = 0.0;
 };
 
 Frame make_frame(std::span<const ImageStar> stars, const SolveOptions& o,
@@ -76,6 +80,8 @@ Frame make_frame(std::span<const ImageStar> stars, const SolveOptions& o,
   f.min_ab_px = so.min_quad_fraction * f.height;
   f.max_ab_px = so.max_quad_fraction * f.height;
   f.max_wide_ab_px = so.wide_quad_fraction * f.height;
+  f.max_triangle_px = so.triangle_fraction * f.height;
+  f.min_triangle_side_px = so.triangle_min_side_fraction * f.height;
   return f;
 }
 
@@ -87,6 +93,8 @@ SkyIndexOptions index_options(const SolveOptions& o, const HintedSolverOptions& 
   io.cell_deg = so.cell_fraction_of_height * h_deg;
   io.wide_max_quad_deg = so.wide_quad_fraction * h_deg * (1.0 + o.scale_tolerance);
   io.wide_cell_deg = 2.0 * io.cell_deg;
+  io.triangle_max_deg = so.triangle_fraction * h_deg * (1.0 + o.scale_tolerance);
+  io.triangle_min_side_deg = so.triangle_min_side_fraction * h_deg * (1.0 - o.scale_tolerance);
   if (o.epoch_jyear) io.epoch_jyear = *o.epoch_jyear;
   return io;
 }
@@ -95,7 +103,8 @@ bool same_layout(const SkyIndexOptions& a, const SkyIndexOptions& b) {
   auto close = [](double x, double y) { return std::abs(x - y) <= 0.01 * std::abs(y); };
   return close(a.min_quad_deg, b.min_quad_deg) && close(a.max_quad_deg, b.max_quad_deg) &&
          close(a.cell_deg, b.cell_deg) && close(a.wide_max_quad_deg, b.wide_max_quad_deg) &&
-         close(a.wide_cell_deg, b.wide_cell_deg) &&
+         close(a.wide_cell_deg, b.wide_cell_deg) && close(a.triangle_max_deg, b.triangle_max_deg) &&
+         close(a.triangle_min_side_deg, b.triangle_min_side_deg) &&
          // A tenth of a year moves a 1"/yr star by 0.1": a region is reused within it.
          (std::isnan(a.epoch_jyear) ? std::isnan(b.epoch_jyear)
                                     : std::abs(a.epoch_jyear - b.epoch_jyear) <= 0.1);
@@ -104,6 +113,8 @@ bool same_layout(const SkyIndexOptions& a, const SkyIndexOptions& b) {
 struct Verification {
   double log_odds = -1e300;
   std::vector<std::pair<int, std::uint32_t>> matches;  // (frame star, index star)
+  // Both ways (verify()): the fewer of the matches found each way.
+  int matched_both_ways = 0;
 };
 
 // Catalog stars of the index that fall on the frame under `model`, sorted by x, ranked by
@@ -125,7 +136,8 @@ std::vector<RefPoint> project_refs(const SkyIndex& index, const TanModel& model,
   return refs;
 }
 
-// Stars that verification does not count: a hypothesis' own quad, which matches by construction.
+// Stars that verification does not count: a hypothesis' own quad or triangle (a triangle repeats
+// its last star), which matches by construction.
 struct Excluded {
   std::array<int, 4> image{-1, -1, -1, -1};
   std::array<std::uint32_t, 4> catalog{};
@@ -162,11 +174,12 @@ int nearest_ref(const std::vector<RefPoint>& refs, double x, double y, double rm
 // frame (weight d); the null hypothesis puts every test star uniform over the frame. Nearest
 // unused reference only. The two lists need not reach the same depth, so, as astrometry.net does,
 // the odds are those of the best prefix of the test stars, against the brightest R references
-// for R doubling from 8 to all of them. skip_test(i) and skip_ref(id) drop stars from the count.
+// for R doubling from 8 to all of them, testing the brightest max(min_tests, 3 R) test stars.
+// skip_test(i) and skip_ref(id) drop stars from the count.
 template <class SigmaFn, class SkipTest, class SkipRef>
 Verification verify_lists(const std::vector<Point>& tests, const std::vector<RefPoint>& refs,
-                          double area, double distractor, SigmaFn sigma_px, SkipTest skip_test,
-                          SkipRef skip_ref) {
+                          double area, double distractor, int min_tests, SigmaFn sigma_px,
+                          SkipTest skip_test, SkipRef skip_ref) {
   Verification best;
   std::vector<char> usable_rank(refs.size(), 0);
   int n_refs = 0;
@@ -182,8 +195,8 @@ Verification verify_lists(const std::vector<Point>& tests, const std::vector<Ref
     int rank_limit = 0;
     for (int usable = 0; usable < cut; ++rank_limit)
       usable += usable_rank[static_cast<std::size_t>(rank_limit)];
-    const int n = static_cast<int>(
-        std::min<std::size_t>(tests.size(), static_cast<std::size_t>(std::max(10, 3 * cut))));
+    const int n = static_cast<int>(std::min<std::size_t>(
+        tests.size(), static_cast<std::size_t>(std::max(min_tests, 3 * cut))));
     std::fill(used.begin(), used.end(), 0);
     matches.clear();
     // At most `cut` of the n test stars can be references: the rest are distractors.
@@ -223,13 +236,15 @@ Verification verify_lists(const std::vector<Point>& tests, const std::vector<Ref
 // odds are the lower of that and the catalog's brightest stars tested against the image's: a
 // chance alignment of a deep catalog matches a few faint image stars but misses its own bright
 // stars, which a true alignment finds in the frame.
+// min_tests: image stars tested at least (verify_lists).
 template <class SigmaFn>
 Verification verify(const std::vector<RefPoint>& refs, const Frame& f, double distractor,
-                    SigmaFn sigma_px, const Excluded& excluded = {}, bool both_ways = false) {
+                    SigmaFn sigma_px, const Excluded& excluded = {}, bool both_ways = false,
+                    int min_tests = kMinTestStars) {
   auto skip_image = [&](auto i) { return excluded.has_image(static_cast<int>(i)); };
   auto skip_catalog = [&](std::uint32_t k) { return excluded.has_catalog(k); };
-  Verification v =
-      verify_lists(f.points, refs, f.area, distractor, sigma_px, skip_image, skip_catalog);
+  Verification v = verify_lists(f.points, refs, f.area, distractor, min_tests, sigma_px, skip_image,
+                                skip_catalog);
   if (!both_ways || v.log_odds < -1e299) return v;
   std::vector<Point> tests(refs.size());
   std::vector<std::uint32_t> star_of_rank(refs.size());
@@ -238,10 +253,11 @@ Verification verify(const std::vector<RefPoint>& refs, const Frame& f, double di
     star_of_rank[static_cast<std::size_t>(r.rank)] = r.star;
   }
   const Verification back = verify_lists(
-      tests, f.image_refs, f.area, distractor, sigma_px,
+      tests, f.image_refs, f.area, distractor, kMinTestStars, sigma_px,
       [&](int i) { return excluded.has_catalog(star_of_rank[static_cast<std::size_t>(i)]); },
       skip_image);
   v.log_odds = std::min(v.log_odds, back.log_odds);
+  v.matched_both_ways = static_cast<int>(std::min(v.matches.size(), back.matches.size()));
   return v;
 }
 
@@ -263,28 +279,29 @@ std::vector<std::pair<int, std::uint32_t>> match_all(const std::vector<RefPoint>
   return out;
 }
 
-// The similarity (either parity) that maps four frame stars onto four catalog stars, on the
-// tangent plane at the catalog's star A. s = +1 fits (u, v) directly, s = -1 fits (-u, v).
-TanModel similarity(const Frame& f, const std::array<int, 4>& img,
-                    const std::array<const SkyIndex::Star*, 4>& cat, int s) {
+// The similarity (either parity) that maps n = 3 or 4 frame stars onto as many catalog stars, on
+// the tangent plane at the first catalog star. s = +1 fits (u, v) directly, s = -1 fits (-u, v).
+TanModel similarity(const Frame& f, std::span<const int> img,
+                    std::span<const SkyIndex::Star* const> cat, int s) {
   TanModel m;
   m.plane = TangentPlane(cat[0]->star.ra_deg, cat[0]->star.dec_deg);
   m.crpix_x = f.crpix_x;
   m.crpix_y = f.crpix_y;
+  const auto n = static_cast<int>(img.size());
   std::array<double, 4> zr{}, zi{}, wr{}, wi{};
   double mzr = 0, mzi = 0, mwr = 0, mwi = 0;
-  for (int k = 0; k < 4; ++k) {
+  for (int k = 0; k < n; ++k) {
     zr[k] = s * (f.stars[img[k]].x_px - f.crpix_x);
     zi[k] = f.stars[img[k]].y_px - f.crpix_y;
     m.plane.sky_to_plane(cat[k]->star.ra_deg, cat[k]->star.dec_deg, wr[k], wi[k]);
-    mzr += zr[k] / 4;
-    mzi += zi[k] / 4;
-    mwr += wr[k] / 4;
-    mwi += wi[k] / 4;
+    mzr += zr[k] / n;
+    mzi += zi[k] / n;
+    mwr += wr[k] / n;
+    mwi += wi[k] / n;
   }
   // a = sum (w - w0) conj(z - z0) / sum |z - z0|^2; b = w0 - a z0.
   double nr = 0, ni = 0, den = 0;
-  for (int k = 0; k < 4; ++k) {
+  for (int k = 0; k < n; ++k) {
     const double dzr = zr[k] - mzr, dzi = zi[k] - mzi, dwr = wr[k] - mwr, dwi = wi[k] - mwi;
     nr += dwr * dzr + dwi * dzi;
     ni += dwi * dzr - dwr * dzi;
@@ -386,6 +403,19 @@ core::Status HintedSolverOptions::validate() const {
   if (!(wide_quad_fraction > 0.0 && wide_quad_fraction <= 3.0) || wide_pattern_stars < 4)
     return bad(fmt::format("wide_quad_fraction {} must be in (0, 3] and wide_pattern_stars {} >= 4",
                            wide_quad_fraction, wide_pattern_stars));
+  if (!(triangle_fraction > 0.0 && triangle_fraction <= 2.0) ||
+      !(triangle_min_side_fraction >= 0.0 && triangle_min_side_fraction < 1.0))
+    return bad(fmt::format(
+        "triangle_fraction {} must be in (0, 2] and triangle_min_side_fraction {} in [0, 1)",
+        triangle_fraction, triangle_min_side_fraction));
+  if (triangle_stars < 3 || triangle_verify_stars < 1 || triangle_min_extra_matches < 2 ||
+      !(triangle_max_catalog_stars >= 0.0) || !(triangle_tolerance_px > 0.0))
+    return bad(
+        fmt::format("triangle_stars {} must be >= 3, triangle_verify_stars {} >= 1, "
+                    "triangle_min_extra_matches {} >= 2, triangle_max_catalog_stars {} >= 0 and "
+                    "triangle_tolerance_px {} > 0",
+                    triangle_stars, triangle_verify_stars, triangle_min_extra_matches,
+                    triangle_max_catalog_stars, triangle_tolerance_px));
   if (!(code_tolerance > 0.0 && code_tolerance < 0.2))
     return bad(fmt::format("code_tolerance {} must be in (0, 0.2)", code_tolerance));
   if (!(distractor_fraction > 0.0 && distractor_fraction < 1.0))
@@ -456,7 +486,10 @@ core::Result<SolveResult> HintedSolver::solve(std::span<const ImageStar> stars,
   bool timed_out = false;
 
   // Refines a hypothesis that passed verification; returns true when it is accepted.
-  auto refine = [&](Verification v, const Excluded& quad_stars) -> bool {
+  // min_extra: matches its seed's stars left out must still find both ways (a triangle's);
+  // min_tests: image stars each verification tests at least.
+  auto refine = [&](Verification v, const Excluded& quad_stars, int min_extra,
+                    int min_tests) -> bool {
     TanFitOptions fo;
     fo.crpix_x = f.crpix_x;
     fo.crpix_y = f.crpix_y;
@@ -478,13 +511,16 @@ core::Result<SolveResult> HintedSolver::solve(std::span<const ImageStar> stars,
           std::abs(fit.model.cd[0] * fit.model.cd[3] - fit.model.cd[1] * fit.model.cd[2]));
       sigma = std::clamp(2.0 * fit.rms_arcsec / 3600.0 / scale_deg, 0.5, 3.0);
       refs = project_refs(index, fit.model, f);
-      v = verify(refs, f, options_.distractor_fraction, [&](double, double) { return sigma; });
+      v = verify(
+          refs, f, options_.distractor_fraction, [&](double, double) { return sigma; }, {}, false,
+          min_tests);
     }
     if (v.log_odds < o.min_log_odds) return false;
     // The fitted model, its quad left out, must still find the other stars both ways.
     const auto sigma_fn = [&](double, double) { return sigma; };
-    if (verify(refs, f, options_.distractor_fraction, sigma_fn, quad_stars, true).log_odds <
-        o.min_hypothesis_log_odds)
+    const Verification others =
+        verify(refs, f, options_.distractor_fraction, sigma_fn, quad_stars, true, min_tests);
+    if (others.log_odds < o.min_hypothesis_log_odds || others.matched_both_ways < min_extra)
       return false;
     // The final fit uses every star that agrees with the model, not only the best prefix's.
     const double log_odds = v.log_odds;
@@ -588,8 +624,104 @@ core::Result<SolveResult> HintedSolver::solve(std::span<const ImageStar> stars,
             quad_stars, true);
         if (v.log_odds < o.min_hypothesis_log_odds) continue;
         for (int k = 0; k < 4; ++k) v.matches.emplace_back(img[k], quad.star[k]);
-        if (refine(std::move(v), quad_stars)) return true;
+        if (refine(std::move(v), quad_stars, 0, kMinTestStars)) return true;
       }
+    }
+    return false;
+  };
+
+  // The sparse case: few enough catalog stars around the hint that a frame may hold no quad of
+  // them, and few enough triangles that trying them is cheap (a deep catalog's frames have quads).
+  auto sparse_enough_for_triangles = [&] {
+    if (f.max_triangle_px <= f.min_ab_px) return false;
+    const double h_deg = o.height_px * o.scale_arcsec_per_px / 3600.0;
+    const double cone_deg = o.search_radius_deg + f.half_diagonal_px * h_deg / f.height;
+    const double cone_area_deg2 =
+        2.0 * std::numbers::pi * (1.0 - std::cos(cone_deg * kDeg)) / (kDeg * kDeg);
+    const double frame_area_deg2 = h_deg * h_deg * f.width / f.height;
+    const auto n = static_cast<double>(index.stars_near(hint_ra, hint_dec, cone_deg).size());
+    return n * frame_area_deg2 / cone_area_deg2 <= options_.triangle_max_catalog_stars;
+  };
+
+  // Tries one image triangle (frame star indices) against the index's, both parities.
+  long triangles_tried = 0;
+  std::vector<std::pair<std::uint32_t, double>> tri_hits;
+  auto try_triangle = [&](const std::array<int, 3>& t) -> bool {
+    const auto& p = f.points;
+    auto dist = [&](int a, int b) { return std::hypot(p[a].x - p[b].x, p[a].y - p[b].y); };
+    // side[v]: the side opposite vertex v; vertices ordered by it, longest first.
+    std::array<double, 3> side{dist(t[1], t[2]), dist(t[0], t[2]), dist(t[0], t[1])};
+    std::array<int, 3> by{0, 1, 2};
+    std::sort(by.begin(), by.end(), [&](int x, int y) { return side[x] > side[y]; });
+    const double longest = side[by[0]];
+    if (longest < f.min_ab_px || longest > f.max_triangle_px ||
+        side[by[2]] < f.min_triangle_side_px)
+      return false;
+    const double tol_px = options_.triangle_tolerance_px;
+    index.find_triangles({side[by[1]] / longest, side[by[2]] / longest}, 2.0 * tol_px / longest,
+                         tri_hits);
+    ++triangles_tried;
+    const std::array<int, 3> img_sorted{t[by[0]], t[by[1]], t[by[2]]};
+    const std::array<double, 3> img_side{side[by[0]], side[by[1]], side[by[2]]};
+    const double cx = (p[t[0]].x + p[t[1]].x + p[t[2]].x) / 3.0;
+    const double cy = (p[t[0]].y + p[t[1]].y + p[t[2]].y) / 3.0;
+    for (const auto& [ti, d2] : tri_hits) {
+      const auto& tri = index.triangles()[ti];
+      const double scale = tri.longest_deg / longest;
+      if (scale < f.min_scale_deg || scale > f.max_scale_deg) continue;
+      const std::array<const SkyIndex::Star*, 3> cat{
+          &index.stars()[tri.star[0]], &index.stars()[tri.star[1]], &index.stars()[tri.star[2]]};
+      std::array<double, 3> cat_side_px{};
+      for (int v = 0; v < 3; ++v)
+        cat_side_px[v] =
+            separation_deg(cat[(v + 1) % 3]->star.ra_deg, cat[(v + 1) % 3]->star.dec_deg,
+                           cat[(v + 2) % 3]->star.ra_deg, cat[(v + 2) % 3]->star.dec_deg) /
+            scale;
+      // Near-equal sides leave the vertex order open and a near-flat triangle the parity: every
+      // assignment whose similarity puts the three stars within the tolerance is a hypothesis.
+      std::array<int, 3> perm{0, 1, 2};
+      do {
+        bool sides_agree = true;
+        for (int v = 0; v < 3; ++v)
+          sides_agree = sides_agree && std::abs(img_side[perm[v]] - cat_side_px[v]) <= 2 * tol_px;
+        if (!sides_agree) continue;
+        const std::array<int, 3> img{img_sorted[perm[0]], img_sorted[perm[1]], img_sorted[perm[2]]};
+        for (int s : {1, -1}) {
+          const TanModel model = similarity(f, img, cat, s);
+          bool fits = true;
+          for (int v = 0; v < 3 && fits; ++v) {
+            double x = 0.0, y = 0.0;
+            fits = model.sky_to_pixel(cat[v]->star.ra_deg, cat[v]->star.dec_deg, x, y) &&
+                   std::hypot(x - p[img[v]].x, y - p[img[v]].y) <= tol_px;
+          }
+          if (!fits) continue;
+          double cra = 0.0, cdec = 0.0;
+          model.pixel_to_sky(f.crpix_x, f.crpix_y, cra, cdec);
+          if (separation_deg(cra, cdec, hint_ra, hint_dec) > o.search_radius_deg) continue;
+          ++result.hypotheses_tested;
+          const auto refs = project_refs(index, model, f);
+          Excluded own;
+          own.any = true;
+          for (int v = 0; v < 4; ++v) {
+            own.image[v] = img[std::min(v, 2)];
+            own.catalog[v] = tri.star[std::min(v, 2)];
+          }
+          Verification v = verify(
+              refs, f, options_.distractor_fraction,
+              [&](double x, double y) {
+                return options_.hypothesis_sigma_px +
+                       options_.sigma_growth_px * std::hypot(x - cx, y - cy) / longest;
+              },
+              own, true, options_.triangle_verify_stars);
+          if (v.log_odds < o.min_hypothesis_log_odds ||
+              v.matched_both_ways < options_.triangle_min_extra_matches)
+            continue;
+          for (int k = 0; k < 3; ++k) v.matches.emplace_back(img[k], tri.star[k]);
+          if (refine(std::move(v), own, options_.triangle_min_extra_matches,
+                     options_.triangle_verify_stars))
+            return true;
+        }
+      } while (std::next_permutation(perm.begin(), perm.end()));
     }
     return false;
   };
@@ -608,18 +740,31 @@ core::Result<SolveResult> HintedSolver::solve(std::span<const ImageStar> stars,
           }
         }
   }
+  if (!result.solved && !timed_out && sparse_enough_for_triangles()) {
+    const int nt = std::min<int>(options_.triangle_stars, static_cast<int>(f.stars.size()));
+    for (int k = 2; k < nt && !result.solved && !timed_out; ++k)
+      for (int i = 0; i < k && !result.solved && !timed_out; ++i)
+        for (int j = i + 1; j < k; ++j) {
+          if (try_triangle({i, j, k})) break;
+          if ((triangles_tried & 63) == 0 && now() > o.time_limit_s) {
+            timed_out = true;
+            break;
+          }
+        }
+  }
   result.time_s = now();
   if (!result.solved) {
     if (timed_out)
-      result.reason = fmt::format("time limit {} s reached after {} quads, {} hypotheses",
-                                  o.time_limit_s, quads_tried, result.hypotheses_tested);
+      result.reason =
+          fmt::format("time limit {} s reached after {} quads, {} triangles, {} hypotheses",
+                      o.time_limit_s, quads_tried, triangles_tried, result.hypotheses_tested);
     else
       result.reason = fmt::format(
           "no verified match within {} deg of RA {:.5f} Dec {:+.5f} at {:.4f}\"/px +- {:.0f}% "
-          "({} stars, {} quads, {} hypotheses, {} catalog stars to mag {:.1f})",
+          "({} stars, {} quads, {} triangles, {} hypotheses, {} catalog stars to mag {:.1f})",
           o.search_radius_deg, hint_ra, hint_dec, o.scale_arcsec_per_px, o.scale_tolerance * 100,
-          f.stars.size(), quads_tried, result.hypotheses_tested, index.stars().size(),
-          index.mag_limit());
+          f.stars.size(), quads_tried, triangles_tried, result.hypotheses_tested,
+          index.stars().size(), index.mag_limit());
     if (options_.fallback) return solve_with_fallback(stars, o, elapsed, result);
   }
   return result;

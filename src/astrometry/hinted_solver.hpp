@@ -11,6 +11,11 @@
 // SolveOptions::min_hypothesis_log_odds is refined by TAN (and SIP) least squares with outlier
 // clipping (fit_tan.hpp) and re-verified: SolveOptions::min_log_odds, then again with its quad left
 // out, min_matched stars and max_rms_px. The first hypothesis that passes wins.
+// A sparse catalog's frame may hold five or six catalog stars no four of which form a quad the
+// index holds; when the quads find nothing and the catalog is sparse around the hint, triangles
+// of the brightest image stars are matched by shape and the hinted scale against the index's
+// (HintedSolverOptions::triangle_*) and verified in the same way, but with at least two stars
+// besides the triangle's own three found both ways, before and after the refinement.
 // A valid frame that does not solve (no match, or SolveOptions::time_limit_s reached) goes to
 // HintedSolverOptions::fallback when one is set (astrometry.net), whose errors, e.g. kUnavailable
 // for a missing solve-field, are then this solve's.
@@ -44,6 +49,28 @@ struct HintedSolverOptions {
   // further apart than max_quad_fraction. <= max_quad_fraction: none.
   double wide_quad_fraction = 1.7;
   int wide_pattern_stars = 20;
+  // Triangles, for a frame too sparse for a quad the index holds (five or six catalog stars on
+  // the chip, no four of which form one): when no quad solves it and the index holds at most
+  // triangle_max_catalog_stars catalog stars per frame area around the hint, the triangles of the
+  // brightest triangle_stars image stars (longest side from min_quad_fraction to
+  // triangle_fraction of the height, shortest at least triangle_min_side_fraction of it) are
+  // matched by shape and scale, both parities, against the index's (SkyIndex::find_triangles),
+  // sides within triangle_tolerance_px. A triangle's shape is weaker evidence than a quad's code,
+  // so its hypothesis, like its refined fit, needs at least triangle_min_extra_matches stars other
+  // than its own three, both ways, besides the quads' odds. triangle_fraction <=
+  // min_quad_fraction: no triangles.
+  double triangle_fraction = 1.4;
+  double triangle_min_side_fraction = 0.05;
+  int triangle_stars = 30;
+  double triangle_max_catalog_stars = 25.0;
+  int triangle_min_extra_matches = 2;
+  // Image stars (the brightest) a triangle's verification tests at least (a quad's: 10), besides
+  // three per catalog star it tests against: a sparse catalog's few stars on the chip lie among
+  // many detections it lacks, so its fifth may be the image's fortieth. The odds are those of
+  // the best prefix, so a deeper list costs a true match only a little of each distractor's
+  // weight. >= 1.
+  int triangle_verify_stars = 60;
+  double triangle_tolerance_px = 1.0;
   // Code-space match tolerance (4-D Euclidean). Centroid noise of 0.2 px on a 165 px quad moves
   // a code by ~0.002.
   double code_tolerance = 0.01;

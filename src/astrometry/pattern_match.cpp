@@ -176,6 +176,74 @@ void SkyIndex::build_quads(const std::vector<std::uint32_t>& uniform, double min
   }
 }
 
+void SkyIndex::build_triangles() const {
+  const double min_long = options_.min_quad_deg, max_long = options_.triangle_max_deg;
+  if (max_long <= min_long) return;
+  // The brightest triangle_stars_per_cell stars of each cell: a sparse region's every star (a
+  // frame that needs triangles has few, and often several in one cell), a dense one's bounded.
+  std::vector<std::uint32_t> subset;
+  std::unordered_map<std::int64_t, int> per_cell;
+  for (std::uint32_t i = 0; i < stars_.size(); ++i) {
+    const auto cx =
+        static_cast<std::int64_t>(std::floor(stars_[i].plane_xi_deg / options_.cell_deg));
+    const auto cy =
+        static_cast<std::int64_t>(std::floor(stars_[i].plane_eta_deg / options_.cell_deg));
+    if (per_cell[cx * 1000003 + cy]++ < options_.triangle_stars_per_cell) subset.push_back(i);
+  }
+  detail::PointCloud<2> upts;
+  for (auto i : subset) upts.pts.push_back(star_points_.pts[i]);
+  detail::KdTree<2> utree(2, upts, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  utree.buildIndex();
+  const double stretch = 1.0 + std::pow(std::tan(std::min(radius_deg_, 60.0) * kDeg), 2);
+  std::vector<std::pair<std::uint32_t, double>> near;
+  std::vector<std::uint32_t> later;
+  nanoflann::SearchParams unsorted(32, 0.0f, false);
+  for (std::uint32_t ui = 0; ui < subset.size(); ++ui) {
+    const double r = max_long * stretch;
+    near.clear();
+    utree.radiusSearch(upts.pts[ui].data(), r * r, near, unsorted);
+    later.clear();
+    for (const auto& [uj, d2] : near)
+      if (uj > ui) later.push_back(uj);
+    std::sort(later.begin(), later.end());
+    const auto& a = stars_[subset[ui]].unit;
+    for (std::size_t j = 0; j < later.size(); ++j) {
+      const auto& b = stars_[subset[later[j]]].unit;
+      const double ab = angle_deg(a, b);
+      if (ab > max_long || ab < options_.triangle_min_side_deg) continue;
+      for (std::size_t k = j + 1; k < later.size(); ++k) {
+        const auto& c = stars_[subset[later[k]]].unit;
+        // side[v] is the side opposite vertex v.
+        const std::array<double, 3> side{angle_deg(b, c), angle_deg(a, c), ab};
+        const auto [lo, hi] = std::minmax_element(side.begin(), side.end());
+        if (*hi > max_long || *hi < min_long || *lo < options_.triangle_min_side_deg) continue;
+        std::array<int, 3> v{0, 1, 2};
+        std::sort(v.begin(), v.end(), [&](int x, int y) { return side[x] > side[y]; });
+        const std::array<std::uint32_t, 3> ids{subset[ui], subset[later[j]], subset[later[k]]};
+        triangles_.push_back({{ids[v[0]], ids[v[1]], ids[v[2]]}, side[v[0]]});
+        triangle_codes_.pts.push_back({side[v[1]] / side[v[0]], side[v[2]] / side[v[0]]});
+      }
+    }
+  }
+  if (triangles_.empty()) return;
+  triangle_tree_ = std::make_unique<detail::KdTree<2>>(
+      2, triangle_codes_, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  triangle_tree_->buildIndex();
+}
+
+const std::vector<SkyIndex::Triangle>& SkyIndex::triangles() const {
+  std::call_once(triangles_once_, [this] { build_triangles(); });
+  return triangles_;
+}
+
+void SkyIndex::find_triangles(const std::array<double, 2>& code, double tolerance,
+                              std::vector<std::pair<std::uint32_t, double>>& out) const {
+  out.clear();
+  if (triangles().empty()) return;
+  triangle_tree_->radiusSearch(code.data(), tolerance * tolerance, out,
+                               nanoflann::SearchParams(32, 0.0f, false));
+}
+
 void SkyIndex::find_quads(const std::array<double, 4>& code, double tolerance,
                           std::vector<std::pair<std::uint32_t, double>>& out) const {
   out.clear();

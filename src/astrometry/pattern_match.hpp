@@ -5,14 +5,17 @@
 // astrometry.net's index builder does) and the quads of that subset (quad_hash.hpp) whose widest
 // pair lies in [min_quad_deg, max_quad_deg], each pair with the brightest stars inside its
 // circle as C and D, in a 4-D k-d tree (nanoflann) of codes. Codes are computed in the exact
-// gnomonic plane at each pair's midpoint with xi east, eta north. Immutable once built; const
-// methods are thread-safe. Built by HintedSolver and cached per region (hinted_solver.hpp).
+// gnomonic plane at each pair's midpoint with xi east, eta north. Triangles, for frames too
+// sparse for a quad, are built on first use, once (std::once_flag); otherwise immutable once
+// built; const methods are thread-safe. Built by HintedSolver and cached per region
+// (hinted_solver.hpp).
 #pragma once
 
 #include <array>
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <vector>
 
 #include <nanoflann.hpp>
@@ -56,6 +59,14 @@ struct SkyIndexOptions {
   // 2 * stars_per_cell stars of cells of wide_cell_deg. wide_max_quad_deg <= max_quad_deg: none.
   double wide_max_quad_deg = 0.0;
   double wide_cell_deg = 0.16;
+  // Triangles, for frames with too few catalog stars for a quad (HintedSolver's sparse case): of
+  // the brightest triangle_stars_per_cell stars of each cell (cell_deg), those whose longest
+  // side lies in [min_quad_deg, triangle_max_deg] and whose shortest side is at least
+  // triangle_min_side_deg, built on the first find_triangles(). triangle_max_deg <= min_quad_deg:
+  // none.
+  double triangle_min_side_deg = 0.0;
+  double triangle_max_deg = 0.0;
+  int triangle_stars_per_cell = 4;
   // Positions moved by proper motion from J2000.0 to this Julian epoch; NaN: as catalogued.
   double epoch_jyear = std::numeric_limits<double>::quiet_NaN();
   // Quads per pair: C, D from the brightest four stars in the pair's circle, pairs (1,2), (1,3),
@@ -79,6 +90,12 @@ class SkyIndex {
     std::array<std::uint32_t, 4> star{};  // indices into stars(): A, B, C, D of the code
     double ab_deg = 0.0;
   };
+  struct Triangle {
+    // Indices into stars(), of the vertices opposite the longest, the middle and the shortest
+    // side.
+    std::array<std::uint32_t, 3> star{};
+    double longest_deg = 0.0;
+  };
 
   // Builds the index of the cone (centre, radius_deg). Errors: the catalog's.
   static core::Result<std::unique_ptr<SkyIndex>> build(const Catalog& catalog,
@@ -96,6 +113,13 @@ class SkyIndex {
   // Indices of quads whose code lies within `tolerance` (4-D Euclidean) of `code`.
   void find_quads(const std::array<double, 4>& code, double tolerance,
                   std::vector<std::pair<std::uint32_t, double>>& out) const;
+  // Indices into triangles() of those whose shape code (middle / longest, shortest / longest
+  // side; the same in both parities) lies within `tolerance` (2-D Euclidean) of `code`. The
+  // triangles are built on the first call (thread-safe), so an index whose frames all solve by
+  // quads never pays for them.
+  void find_triangles(const std::array<double, 2>& code, double tolerance,
+                      std::vector<std::pair<std::uint32_t, double>>& out) const;
+  const std::vector<Triangle>& triangles() const;
   // Indices of stars within radius_deg (angular) of a sky position, brightest first.
   std::vector<std::uint32_t> stars_near(double ra_deg, double dec_deg, double radius_deg) const;
 
@@ -103,6 +127,7 @@ class SkyIndex {
   SkyIndex() = default;
   // Adds the quads of a uniformised subset whose widest pair lies in [min_ab_deg, max_ab_deg].
   void build_quads(const std::vector<std::uint32_t>& uniform, double min_ab_deg, double max_ab_deg);
+  void build_triangles() const;
 
   core::SkyPosition centre_;
   double radius_deg_ = 0.0;
@@ -117,6 +142,11 @@ class SkyIndex {
   std::unique_ptr<detail::KdTree<2>> star_tree_;
   detail::PointCloud<4> codes_;
   std::unique_ptr<detail::KdTree<4>> code_tree_;
+  // Built once, on first use, under triangles_once_.
+  mutable std::once_flag triangles_once_;
+  mutable std::vector<Triangle> triangles_;
+  mutable detail::PointCloud<2> triangle_codes_;
+  mutable std::unique_ptr<detail::KdTree<2>> triangle_tree_;
 };
 
 }  // namespace lvmagp::astrometry

@@ -52,6 +52,12 @@ double angle_diff_deg(double a, double b) {
 TEST(SolveOptionsTest, DefaultsAreValid) {
   EXPECT_TRUE(SolveOptions{}.validate());
   EXPECT_TRUE(HintedSolverOptions{}.validate());
+  // A triangle's hypothesis needs two stars besides its own three: the guard cannot be weakened.
+  HintedSolverOptions weak;
+  weak.triangle_min_extra_matches = 1;
+  ASSERT_FALSE(weak.validate());
+  EXPECT_NE(weak.validate().error().message.find("triangle_min_extra_matches 1"),
+            std::string::npos);
   EXPECT_EQ(SolveOptions{}.scale_arcsec_per_px, 1.009);
   EXPECT_EQ(SolveOptions{}.search_radius_deg, 1.0);
   EXPECT_EQ(SolveOptions{}.time_limit_s, 2.0);
@@ -232,6 +238,108 @@ TEST_F(HintedSolverTest, RandomStarListsDoNotSolve) {
     auto r = solver().solve(stars, o);
     ASSERT_TRUE(r) << r.error().brief();
     EXPECT_FALSE(r->solved) << "trial " << trial << ": " << r->brief();
+  }
+}
+
+// A catalog of a given star list (cone(): the stars within the radius and magnitude limit).
+class ListCatalog final : public Catalog {
+ public:
+  explicit ListCatalog(std::vector<CatalogStar> stars) : stars_(std::move(stars)) {}
+  core::Result<std::vector<CatalogStar>> cone(const ConeQuery& q) const override {
+    std::vector<CatalogStar> out;
+    const auto centre = core::SkyPosition{Angle::from_deg(q.ra_deg), Angle::from_deg(q.dec_deg)};
+    for (const auto& s : stars_)
+      if (s.mag <= q.mag_limit &&
+          separation_arcsec(centre, {Angle::from_deg(s.ra_deg), Angle::from_deg(s.dec_deg)}) <=
+              q.radius_deg * 3600.0)
+        out.push_back(s);
+    return out;
+  }
+  std::string name() const override { return "list"; }
+
+ private:
+  std::vector<CatalogStar> stars_;
+};
+
+// A sparse catalog's frame: five catalog stars on the chip, near the corners of a pentagon (no
+// four of them form a quad: of any four, only one lies inside the circle on the widest pair),
+// among 40 detections the catalog lacks, and a catalog of 60 stars per square degree around it.
+// The quads find nothing; the triangles solve it at the true WCS (wcslib's, the frame was made
+// through it). The guards: four catalog stars on the chip (a triangle and one more star) do not
+// solve, nor does the frame with a hint beyond the search radius, nor do random lists.
+TEST(HintedSolverTriangleTest, FiveCatalogStarsWithNoQuadSolveByTheirTriangles) {
+  const core::SkyPosition centre{Angle::from_deg(150.0), Angle::from_deg(20.0)};
+  const auto truth = *Wcs::from_pointing(centre, 800.5, 550.5, 1.0, Angle::from_deg(33.0), -1);
+  std::mt19937_64 rng(15);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.1);
+  std::vector<CatalogStar> cat;
+  std::vector<ImageStar> five;
+  for (int k = 0; k < 5; ++k) {
+    const double a = (90.0 + 72.0 * k + 6.0 * (uni(rng) - 0.5)) * M_PI / 180.0;
+    const double r = 480.0 + 40.0 * uni(rng);
+    const double x = 800.5 + r * std::cos(a), y = 550.5 + r * std::sin(a);
+    const auto sky = *truth.pixel_to_sky(x, y);
+    cat.push_back(
+        {static_cast<std::uint64_t>(k + 1), sky.ra.deg(), sky.dec.deg(), 0, 0, 9.0 + k * 0.5});
+    five.push_back({x + noise(rng), y + noise(rng), 1e5 * std::pow(10.0, -0.2 * k)});
+  }
+  // Off the chip: 60 stars per square degree over a cone of 2 deg.
+  while (cat.size() < 5 + 750) {
+    const auto sky = offset_position(150.0, 20.0, 2.0 * std::sqrt(uni(rng)), 360.0 * uni(rng));
+    const auto px = *truth.sky_to_pixel(sky);
+    if (px[0] > -10 && px[0] < 1611 && px[1] > -10 && px[1] < 1111) continue;
+    cat.push_back({cat.size() + 1, sky.ra.deg(), sky.dec.deg(), 0, 0, 8.0 + 4.5 * uni(rng)});
+  }
+  std::vector<ImageStar> stars = five;
+  for (int i = 0; i < 40; ++i)
+    stars.push_back(
+        {0.5 + 1600 * uni(rng), 0.5 + 1100 * uni(rng), 2e5 * std::pow(10.0, -2 * uni(rng))});
+  auto catalog = std::make_shared<ListCatalog>(cat);
+  SolveOptions o;
+  o.hint = offset_position(150.0, 20.0, 0.4, 250.0);
+
+  HintedSolverOptions quads_only;
+  quads_only.triangle_fraction = 0.1;
+  auto r = (*HintedSolver::create(catalog, quads_only))->solve(stars, o);
+  ASSERT_TRUE(r) << r.error().brief();
+  ASSERT_FALSE(r->solved) << "the five form a quad: " << r->brief();
+  EXPECT_NE(r->reason.find(" 0 triangles"), std::string::npos) << r->reason;
+
+  auto solver = *HintedSolver::create(catalog);
+  r = solver->solve(stars, o);
+  ASSERT_TRUE(r) << r.error().brief();
+  ASSERT_TRUE(r->solved) << r->reason;
+  EXPECT_LT(separation_arcsec(r->centre, centre), 0.3) << r->brief();
+  EXPECT_LT(angle_diff_deg(r->pa.deg(), 33.0), 0.01) << r->brief();
+  EXPECT_EQ(r->parity, -1);
+  EXPECT_NEAR(r->scale_arcsec_per_px, 1.0, 1e-3);
+  ASSERT_EQ(r->n_matched(), 5) << r->brief();
+  for (const auto& m : r->matches) {
+    EXPECT_EQ(m.catalog_id, static_cast<std::uint64_t>(m.image_index + 1)) << r->brief();
+  }
+
+  // Each of the five left out in turn: four catalog stars are a triangle and one more star, too
+  // little evidence.
+  for (int k = 0; k < 5; ++k) {
+    std::vector<ImageStar> four(stars.begin(), stars.end());
+    four.erase(four.begin() + k);
+    r = solver->solve(four, o);
+    ASSERT_TRUE(r) << r.error().brief();
+    EXPECT_FALSE(r->solved) << "without star " << k << ": " << r->brief();
+  }
+  SolveOptions far = o;
+  far.hint = offset_position(150.0, 20.0, 1.5, 70.0);
+  r = solver->solve(stars, far);
+  ASSERT_TRUE(r) << r.error().brief();
+  EXPECT_FALSE(r->solved) << r->brief();
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<ImageStar> random;
+    for (int i = 0; i < 45; ++i)
+      random.push_back({0.5 + 1600 * uni(rng), 0.5 + 1100 * uni(rng), 1e5 * uni(rng)});
+    r = solver->solve(random, o);
+    ASSERT_TRUE(r) << r.error().brief();
+    EXPECT_FALSE(r->solved) << "random list " << trial << ": " << r->brief();
   }
 }
 

@@ -117,9 +117,9 @@ TEST(RealSkySolveTest, SparseAndStaleCatalogsSolveWithoutFalseSolutions) {
   }
   EXPECT_EQ(tycho.false_solutions, 0);
   EXPECT_EQ(stale.false_solutions, 0);
-  // 106 of 112 over 200 frames (docs/performance.md): the misses have exactly five catalog stars
-  // on the chip, where no four of them form a quad the index holds.
-  EXPECT_GE(tycho.solved_of_solvable, 0.9 * tycho.solvable);
+  // Every frame with five catalog stars detected on the chip: where no four of them form a quad
+  // the index holds, three form a triangle and the other two verify it.
+  EXPECT_EQ(tycho.solved_of_solvable, tycho.solvable);
   for (const Tally* t : {&tycho, &stale}) {
     if (!t->centre_error_arcsec.empty()) {
       EXPECT_LT(t->centre_error_arcsec[t->centre_error_arcsec.size() / 2], 0.3);
