@@ -197,6 +197,9 @@ void SkyIndex::build_triangles() const {
   const double stretch = 1.0 + std::pow(std::tan(std::min(radius_deg_, 60.0) * kDeg), 2);
   std::vector<std::pair<std::uint32_t, double>> near;
   std::vector<std::uint32_t> later;
+  std::vector<double> from_a;
+  const double max_chord = 2.0 * std::sin(0.5 * max_long * kDeg) * 1.000001;
+  const double max_chord2 = max_chord * max_chord;
   nanoflann::SearchParams unsorted(32, 0.0f, false);
   for (std::uint32_t ui = 0; ui < subset.size(); ++ui) {
     const double r = max_long * stretch;
@@ -207,14 +210,21 @@ void SkyIndex::build_triangles() const {
       if (uj > ui) later.push_back(uj);
     std::sort(later.begin(), later.end());
     const auto& a = stars_[subset[ui]].unit;
+    // The sides from A, once per neighbour; B-C is tested on its chord before its angle.
+    from_a.clear();
+    for (auto uj : later) from_a.push_back(angle_deg(a, stars_[subset[uj]].unit));
     for (std::size_t j = 0; j < later.size(); ++j) {
       const auto& b = stars_[subset[later[j]]].unit;
-      const double ab = angle_deg(a, b);
+      const double ab = from_a[j];
       if (ab > max_long || ab < options_.triangle_min_side_deg) continue;
       for (std::size_t k = j + 1; k < later.size(); ++k) {
+        const double ac = from_a[k];
+        if (ac > max_long || ac < options_.triangle_min_side_deg) continue;
         const auto& c = stars_[subset[later[k]]].unit;
+        const std::array<double, 3> bc_vec{b[0] - c[0], b[1] - c[1], b[2] - c[2]};
+        if (dot(bc_vec, bc_vec) > max_chord2) continue;
         // side[v] is the side opposite vertex v.
-        const std::array<double, 3> side{angle_deg(b, c), angle_deg(a, c), ab};
+        const std::array<double, 3> side{angle_deg(b, c), ac, ab};
         const auto [lo, hi] = std::minmax_element(side.begin(), side.end());
         if (*hi > max_long || *hi < min_long || *lo < options_.triangle_min_side_deg) continue;
         std::array<int, 3> v{0, 1, 2};
