@@ -4,6 +4,8 @@
 // absent from it), or a stale deep catalog (another seed's faint stars: none of the faint
 // detections is in it and most of its faint stars are not in the frame). Truth: the WCS the star
 // list was made through (wcslib, solver_test_util.hpp). A solution more than 5" from it is false.
+// The third catalog is the frame's own sky as a deep survey lists it (testing::SurveyCatalog: 1 %
+// missing, 20 mas errors, another band): every frame must solve with it.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -59,10 +61,11 @@ TEST(RealSkySolveTest, SparseAndStaleCatalogsSolveWithoutFalseSolutions) {
   if (!sky.truth) GTEST_SKIP() << "no Tycho-2 index at " << CatalogOptions{}.tycho2_path;
   auto tycho_solver = HintedSolver::create(sky.tycho2);
   auto stale_solver = HintedSolver::create(sky.stale);
-  ASSERT_TRUE(tycho_solver && stale_solver);
+  auto survey_solver = HintedSolver::create(sky.survey);
+  ASSERT_TRUE(tycho_solver && stale_solver && survey_solver);
   std::mt19937_64 rng(20261223);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
-  Tally tycho, stale;
+  Tally tycho, stale, survey;
   const int n = frames_to_try();
   for (int i = 0; i < n; ++i) {
     FrameSpec spec = random_frame(rng);
@@ -83,14 +86,15 @@ TEST(RealSkySolveTest, SparseAndStaleCatalogsSolveWithoutFalseSolutions) {
     o.hint = offset_position(spec.ra_deg, spec.dec_deg, 0.5 * uni(rng), 360.0 * uni(rng));
     o.search_radius_deg = 1.0;
     const auto centre = frame.truth.pixel_to_sky((o.width_px + 1) / 2.0, (o.height_px + 1) / 2.0);
-    for (auto [solver, tally, solvable] : {std::tuple{*tycho_solver, &tycho, detected >= 5},
-                                           std::tuple{*stale_solver, &stale, true}}) {
+    for (auto [solver, tally, solvable] :
+         {std::tuple{*tycho_solver, &tycho, detected >= 5}, std::tuple{*stale_solver, &stale, true},
+          std::tuple{*survey_solver, &survey, true}}) {
       auto r = solver->solve(frame.stars, o);
       ASSERT_TRUE(r) << r.error().brief();
       ++tally->frames;
       tally->solvable += solvable;
       if (!r->solved) {
-        if (solvable)
+        if (solvable && tally != &stale)  // the stale catalog's misses are expected
           fmt::print("frame {} ({:.2f}, {:+.2f}) unsolved, {} tycho on chip: {}\n", i, spec.ra_deg,
                      spec.dec_deg, detected, r->reason);
         continue;
@@ -106,7 +110,8 @@ TEST(RealSkySolveTest, SparseAndStaleCatalogsSolveWithoutFalseSolutions) {
       tally->centre_error_arcsec.push_back(err);
     }
   }
-  for (auto [name, t] : {std::pair{"tycho2", &tycho}, std::pair{"stale", &stale}}) {
+  for (auto [name, t] :
+       {std::pair{"tycho2", &tycho}, std::pair{"stale", &stale}, std::pair{"survey", &survey}}) {
     auto& e = t->centre_error_arcsec;
     std::sort(e.begin(), e.end());
     fmt::print(
@@ -117,10 +122,13 @@ TEST(RealSkySolveTest, SparseAndStaleCatalogsSolveWithoutFalseSolutions) {
   }
   EXPECT_EQ(tycho.false_solutions, 0);
   EXPECT_EQ(stale.false_solutions, 0);
+  EXPECT_EQ(survey.false_solutions, 0);
+  // A deep survey of the frame's own sky solves every frame.
+  EXPECT_EQ(survey.solved_of_solvable, survey.frames);
   // Every frame with five catalog stars detected on the chip: where no four of them form a quad
   // the index holds, three form a triangle and the other two verify it.
   EXPECT_EQ(tycho.solved_of_solvable, tycho.solvable);
-  for (const Tally* t : {&tycho, &stale}) {
+  for (const Tally* t : {&tycho, &stale, &survey}) {
     if (!t->centre_error_arcsec.empty()) {
       EXPECT_LT(t->centre_error_arcsec[t->centre_error_arcsec.size() / 2], 0.3);
     }

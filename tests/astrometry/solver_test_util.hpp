@@ -7,6 +7,7 @@
 #include <cmath>
 #include <memory>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "astrometry/catalog.hpp"
@@ -124,10 +125,43 @@ inline double separation_arcsec(core::SkyPosition a, core::SkyPosition b) {
 // A sky lvmagp's catalogs do not hold: the full Tycho-2 index plus faint synthetic stars (from
 // 11.5) of a seed no solver is given, and two catalogs to solve it with: Tycho-2 alone, and a
 // stale deep one (Tycho-2 + another seed's faint stars). All null without the Tycho-2 index.
+// The true sky as a deep survey lists it (the role of a Gaia extract): every star of `truth` but
+// 1 % (by id), its position off by N(0, 20 mas) per axis (Gaia DR3's catalogue errors carried
+// from 2016 by the proper-motion errors are a few mas; 20 is pessimistic), its magnitude in
+// another band (+0.2, 0.1 scatter), so the brightness order differs from the frame's.
+class SurveyCatalog final : public Catalog {
+ public:
+  explicit SurveyCatalog(std::shared_ptr<const Catalog> truth) : truth_(std::move(truth)) {}
+  core::Result<std::vector<CatalogStar>> cone(const ConeQuery& query) const override {
+    ConeQuery q = query;
+    q.mag_limit += 0.5;  // band offset and scatter move stars across the limit both ways
+    auto stars = truth_->cone(q);
+    if (!stars) return stars;
+    std::vector<CatalogStar> out;
+    for (CatalogStar c : *stars) {
+      std::mt19937_64 rng(c.id * 0x9E3779B97F4A7C15ull + 17);
+      std::normal_distribution<double> g(0.0, 1.0);
+      if (std::uniform_real_distribution<double>(0.0, 1.0)(rng) < 0.01) continue;
+      const double cos_dec = std::max(std::cos(c.dec_deg * 3.141592653589793 / 180.0), 1e-6);
+      c.ra_deg += g(rng) * 20e-3 / 3600.0 / cos_dec;
+      c.dec_deg = std::clamp(c.dec_deg + g(rng) * 20e-3 / 3600.0, -90.0, 90.0);
+      c.ra_deg = std::fmod(c.ra_deg + 360.0, 360.0);
+      c.mag += 0.2 + 0.1 * g(rng);
+      if (c.mag <= query.mag_limit) out.push_back(c);
+    }
+    return out;
+  }
+  std::string name() const override { return "survey(" + truth_->name() + ")"; }
+
+ private:
+  std::shared_ptr<const Catalog> truth_;
+};
+
 struct RealSky {
   std::shared_ptr<const Catalog> truth;   // what the frames show
   std::shared_ptr<const Catalog> tycho2;  // the real catalog alone
   std::shared_ptr<const Catalog> stale;   // Tycho-2 + another seed's faint stars
+  std::shared_ptr<const Catalog> survey;  // the truth as a deep survey lists it (SurveyCatalog)
 };
 inline RealSky real_sky() {
   RealSky s;
@@ -144,6 +178,7 @@ inline RealSky real_sky() {
       std::vector<std::shared_ptr<const Catalog>>{*tycho, faint(1001)});
   s.stale = std::make_shared<CombinedCatalog>(
       std::vector<std::shared_ptr<const Catalog>>{*tycho, faint(7)});
+  s.survey = std::make_shared<SurveyCatalog>(s.truth);
   return s;
 }
 
