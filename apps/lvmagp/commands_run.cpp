@@ -227,7 +227,12 @@ void print_dry_run(const deploy::Deployment& d, const RunOptions& o, std::ostrea
   out << "lvmagp run --dry-run: " << d.children.size() << " processes from " << o.file << " on "
       << (url ? url->redacted() : d.broker) << "; nothing started\n";
   for (const auto& c : d.children) {
-    out << c.name << ": " << deploy::shell_line(c.argv) << "\n"
+    // The children get the broker's password on their command line; the printout does not.
+    std::vector<std::string> argv = c.argv;
+    for (auto& a : argv)
+      if (a.starts_with("amqp://") || a.starts_with("amqps://"))
+        if (auto u = actor::parse_amqp_url(a)) a = u->redacted();
+    out << c.name << ": " << deploy::shell_line(argv) << "\n"
         << "  log: " << c.log_path << "\n";
   }
 }

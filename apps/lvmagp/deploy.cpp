@@ -304,6 +304,19 @@ core::Result<ChildSpec> read_entry(const core::ConfigNode& node, const DeployInp
           fmt::format("telescope '{}' has {}, so no lvm.{}.{}", tel, why, tel, spec.kind)));
     argv.insert(argv.end(), {"actor", spec.kind, "--telescope", tel, "--amqp", url});
     spec.name = "lvm." + tel + "." + spec.kind;
+    // `lvmagp actor guider --name N` serves N instead: the duplicate check must see N.
+    for (std::size_t i = 0; spec.kind == "guider" && i < extra.size(); ++i) {
+      std::string renamed;
+      if (extra[i] == "--name" && i + 1 < extra.size())
+        renamed = extra[i + 1];
+      else if (extra[i].starts_with("--name="))
+        renamed = extra[i].substr(7);
+      if (renamed.empty()) continue;
+      if (renamed.find_first_of(" \t/") != std::string::npos)
+        return tl::unexpected(node.get("args")->error(fmt::format(
+            "actor name '{}' must be a word without '/' (it also names the log file)", renamed)));
+      spec.name = renamed;
+    }
   }
   if (spec.actors.empty()) spec.actors.push_back(spec.name);
   // `lvmagp actor echo` has no observatory to configure.

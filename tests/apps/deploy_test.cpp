@@ -188,6 +188,15 @@ TEST(Deploy, EveryBadFileNamesFileLineAndKey) {
        "deploy.yaml:4: processes[1]: lvm.sci.guider would be served twice"},
       {b + "processes:\n  - {kind: echo, name: lvm.test.e}\n  - {kind: echo, name: lvm.test.e}\n",
        "deploy.yaml:4: processes[1]: lvm.test.e would be served twice"},
+      // A guider renamed by its args serves that name (skye's guider as sci's).
+      {b + "processes:\n  - {kind: guider, telescope: sci}\n"
+           "  - {kind: guider, telescope: skye, args: [--name, lvm.sci.guider]}\n",
+       "deploy.yaml:4: processes[1]: lvm.sci.guider would be served twice"},
+      {b + "processes:\n  - {kind: guider, telescope: sci}\n"
+           "  - {kind: guider, telescope: skye, args: ['--name=lvm.sci.guider']}\n",
+       "deploy.yaml:4: processes[1]: lvm.sci.guider would be served twice"},
+      {b + "processes:\n  - {kind: guider, telescope: sci, args: [--name, a/b]}\n",
+       "deploy.yaml:3: processes[0].args: actor name 'a/b' must be"},
       {b + "processes: []\n", "deploy.yaml:2: processes: expected `processes:`"},
       {b, "deploy.yaml:1: expected `processes:`"},
       {b + "processes:\n  - guider\n", "deploy.yaml:3: processes[0]: expected a map {kind: ...}"},
@@ -318,14 +327,17 @@ TEST(RunCommand, DryRunPrintsEachChildAndStartsNothing) {
             std::string::npos)
       << r.out;
   EXPECT_NE(r.out.find("lvm.sci.guider: "), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find(" actor guider --telescope sci --amqp " + kUrl + "\n  log: " + logs +
+  // The children get the password; the printout shows it redacted.
+  const std::string shown = "'amqp://guest:***@localhost:5672/'";  // quoted for the '*'
+  EXPECT_NE(r.out.find(" actor guider --telescope sci --amqp " + shown + "\n  log: " + logs +
                        "/lvm.sci.guider.log\n"),
             std::string::npos)
       << r.out;
-  EXPECT_NE(r.out.find(" actor echo --name lvm.test.echo --amqp " + kUrl +
+  EXPECT_NE(r.out.find(" actor echo --name lvm.test.echo --amqp " + shown +
                        " 'two words'\n  log: " + logs + "/lvm.test.echo.log\n"),
             std::string::npos)
       << r.out;
+  EXPECT_EQ(r.out.find(":guest@"), std::string::npos) << r.out;
   EXPECT_FALSE(std::filesystem::exists(logs)) << "a dry run created the log directory";
   std::filesystem::remove_all(dir);
 }
