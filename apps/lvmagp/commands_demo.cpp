@@ -138,6 +138,7 @@ struct Telescope {
   std::unique_ptr<agp::GuiderActor> guider;
   bool done = false;
   std::string error;
+  std::string ifu_error;  // a failed IFU registration (the run goes on, on the believed pixel)
   Json focus = Json::object(), acquisition = Json::object(), guide = Json::object();
   // The true error (true - target, east/north arcsec) every 0.25 s from the acquisition to the
   // end of the guide, averaged afterwards over what an exposure saw.
@@ -292,10 +293,13 @@ asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o)
     const std::string ccmd = fmt::format("calibrate-ifu {:.6f} {:.6f} -t {}", t.target.ra.deg(),
                                          t.target.dec.deg(), o.guide_exptime_s);
     actor::CommandResult cal = co_await send(d, guider, ccmd);
-    if (const Json* k = cal.keyword("ifu_calibration"); cal.ok() && k)
+    if (const Json* k = cal.keyword("ifu_calibration"); cal.ok() && k) {
       t.acquisition["ifu_calibration"] = *k;
-    else
+    } else {
+      // The acquisition goes on, on the believed pixel, which may be arcseconds off: reported.
       t.acquisition["ifu_calibration"] = Json{{"error", cal.error_text()}};
+      t.ifu_error = cal.error_text();
+    }
   }
   // 2. acquisition.
   std::string acmd = fmt::format("acquire {:.6f} {:.6f} 0 -t {} --tolerance {}", t.target.ra.deg(),
@@ -370,6 +374,8 @@ asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o)
   if (!f.ok() || !a.ok() || !g.ok())
     t.error = !f.ok() ? "focus: " + f.error_text()
                       : (!a.ok() ? "acquire: " + a.error_text() : "guide: " + g.error_text());
+  else if (!t.ifu_error.empty())
+    t.error = "calibrate-ifu: " + t.ifu_error;
   t.done = true;
 }
 
