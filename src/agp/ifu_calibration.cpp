@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <numbers>
 
@@ -125,10 +126,18 @@ core::Result<IfuFit> fit_ifu_centre(std::span<const IfuSample> samples,
   fit.n_counts = n;
   const int dof = n - 3 - static_cast<int>(samples.size());
   fit.reduced_chi2 = 2.0 * summary.final_cost / std::max(1, dof);
+  // A raster point that put the star off every fibre leaves its own flux unconstrained: the
+  // Jacobian is rank deficient there and the default (sparse QR) covariance gives up, leaving the
+  // pixel's sigma unknown. The pseudo-inverse drops those directions, which do not touch the
+  // pixel.
   ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.null_space_rank = -1;
   ceres::Covariance cov(co);
   std::vector<std::pair<const double*, const double*>> blocks{{p.data(), p.data()}};
   std::array<double, 9> c{};
+  fit.pixel_sigma = {std::numeric_limits<double>::quiet_NaN(),
+                     std::numeric_limits<double>::quiet_NaN()};  // unknown unless computed
   if (cov.Compute(blocks, &problem) && cov.GetCovarianceBlock(p.data(), p.data(), c.data())) {
     const double k = std::max(1.0, fit.reduced_chi2);
     fit.pixel_sigma = {std::sqrt(c[0] * k), std::sqrt(c[4] * k)};

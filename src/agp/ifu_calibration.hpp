@@ -52,7 +52,7 @@ struct IfuSample {
 
 struct IfuFit {
   std::array<double, 2> pixel{0.0, 0.0};        // the central fibre, FITS full frame
-  std::array<double, 2> pixel_sigma{0.0, 0.0};  // 1-sigma, px
+  std::array<double, 2> pixel_sigma{0.0, 0.0};  // 1-sigma, px (NaN when not computable)
   double sigma_px = 0.0;                        // the star image's Gaussian sigma
   double flux_e = 0.0;  // the star's counts per exposure (median over the raster points)
   double reduced_chi2 = 0.0;

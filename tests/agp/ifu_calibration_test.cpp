@@ -110,6 +110,9 @@ TEST(IfuCalibration, AfterTheFibreScanSolvedPointingsAreTrueOnTheIfu) {
   const IfuCalibration& c = **cal.value;
   EXPECT_GE(c.samples.size(), 30u);
   EXPECT_LT(c.fit.pixel_sigma[0], 0.2);
+  EXPECT_GT(c.fit.pixel_sigma[0], 0.0);  // computed (NaN would fail both)
+  EXPECT_GT(c.fit.pixel_sigma[1], 0.0);
+  EXPECT_LT(c.fit.pixel_sigma[1], 0.2);
   // Then a field is acquired on the measured pixel. The truth: where the sky each frame solved
   // for on that pixel really fell, against the IFU's true centre, over the frame's exposure
   // (0.34" median here; ~20" on the believed pixel).
