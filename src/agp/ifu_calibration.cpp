@@ -61,6 +61,24 @@ struct IfuSampleResiduals {
   }
 };
 
+// The pixel's 1-sigma (px) from the fit's covariance, scaled by the reduced chi^2 when above 1;
+// NaN when it cannot be computed. A raster point that put the star off every fibre leaves its own
+// flux unconstrained: the Jacobian is rank deficient there and the default (sparse QR) covariance
+// gives up. The pseudo-inverse drops those directions, which do not touch the pixel.
+std::array<double, 2> pixel_sigma(ceres::Problem& problem, const double* pixel_block,
+                                  double reduced_chi2) {
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.null_space_rank = -1;
+  ceres::Covariance cov(co);
+  std::vector<std::pair<const double*, const double*>> blocks{{pixel_block, pixel_block}};
+  std::array<double, 9> c{};
+  if (!cov.Compute(blocks, &problem) || !cov.GetCovarianceBlock(pixel_block, pixel_block, c.data()))
+    return {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
+  const double k = std::max(1.0, reduced_chi2);
+  return {std::sqrt(c[0] * k), std::sqrt(c[4] * k)};
+}
+
 }  // namespace
 
 core::Result<IfuFit> fit_ifu_centre(std::span<const IfuSample> samples,
@@ -126,22 +144,7 @@ core::Result<IfuFit> fit_ifu_centre(std::span<const IfuSample> samples,
   fit.n_counts = n;
   const int dof = n - 3 - static_cast<int>(samples.size());
   fit.reduced_chi2 = 2.0 * summary.final_cost / std::max(1, dof);
-  // A raster point that put the star off every fibre leaves its own flux unconstrained: the
-  // Jacobian is rank deficient there and the default (sparse QR) covariance gives up, leaving the
-  // pixel's sigma unknown. The pseudo-inverse drops those directions, which do not touch the
-  // pixel.
-  ceres::Covariance::Options co;
-  co.algorithm_type = ceres::DENSE_SVD;
-  co.null_space_rank = -1;
-  ceres::Covariance cov(co);
-  std::vector<std::pair<const double*, const double*>> blocks{{p.data(), p.data()}};
-  std::array<double, 9> c{};
-  fit.pixel_sigma = {std::numeric_limits<double>::quiet_NaN(),
-                     std::numeric_limits<double>::quiet_NaN()};  // unknown unless computed
-  if (cov.Compute(blocks, &problem) && cov.GetCovarianceBlock(p.data(), p.data(), c.data())) {
-    const double k = std::max(1.0, fit.reduced_chi2);
-    fit.pixel_sigma = {std::sqrt(c[0] * k), std::sqrt(c[4] * k)};
-  }
+  fit.pixel_sigma = pixel_sigma(problem, p.data(), fit.reduced_chi2);
   return fit;
 }
 
