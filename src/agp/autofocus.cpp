@@ -51,14 +51,7 @@ Measured measure_step(TelescopeUnit& unit, const std::vector<devices::Frame>& fr
   int n_total = 0;
   for (const auto& frame : frames) {
     const image::ImageF img = unit.calibrated(frame);
-    // At the kernel the camera's last frames showed, once more at this frame's own FWHM when it
-    // is far from that: far from focus a 3 px kernel breaks a defocus ring into sharp fragments
-    // that read as a focus (seed 82 skye, 2.9" seeing: 1.7" at 6.6 DT out).
-    auto stars =
-        image::find_stars(img, unit.find_stars_options(frame.camera), unit.mask(frame.camera));
-    if (stars && unit.follow_kernel(frame.camera, stars->selection.frame_fwhm_px))
-      stars =
-          image::find_stars(img, unit.find_stars_options(frame.camera), unit.mask(frame.camera));
+    auto stars = image::find_stars(img, unit.options().find_stars, unit.mask(frame.camera));
     if (!stars) {
       failed.push_back(frame.camera + ": " + stars.error().message);
       continue;

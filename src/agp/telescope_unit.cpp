@@ -439,10 +439,6 @@ image::FindStarsOptions TelescopeUnit::find_stars_options(std::string_view camer
   return fo;
 }
 
-bool TelescopeUnit::follow_kernel(std::string_view camera, double fwhm_px) {
-  return impl_->follow_kernel(impl_->camera_index(camera), fwhm_px);
-}
-
 namespace {
 // The middle of a frame's exposure: the epoch its stars are seen at.
 core::TimePoint mid_exposure(const devices::Frame& frame) {

@@ -240,11 +240,11 @@ class TelescopeUnit {
   // The DAOFIND kernel FWHM the camera's frames are detected with now, px (find_stars' own for
   // an unknown camera).
   double kernel_fwhm_px(std::string_view camera) const;
-  // options().find_stars with the camera's kernel (what autofocus measures its frames with).
+  // options().find_stars with the camera's kernel (what the guider's expose measures with).
+  // Autofocus keeps find_stars' own: at a sweep's defocused steps a followed kernel widened the
+  // isolation rule with the FWHM, the usable stars there vanished and the ring fragments far out
+  // won the fit (lco seed 2 skye: 14x the minimum FWHM).
   image::FindStarsOptions find_stars_options(std::string_view camera) const;
-  // Moves the camera's kernel to a FWHM its frame showed (px), by the rule of solve_camera's
-  // matching (more than 30 % away, clamped); true when it moved. Not thread-safe (executor).
-  bool follow_kernel(std::string_view camera, double fwhm_px);
   // One camera's frame (camera `index`) tracked: its stars matched to `reference` through the
   // camera's previous WCS (astrometry::track); no matching when reference is null (paper mode).
   CameraMatches track_camera(const devices::Frame& frame, int index,

@@ -69,7 +69,7 @@ struct TelescopeUnit::Impl {
   // with the present kernel), when it is over 30 % away from the kernel, clamped to
   // [find_stars.daofind.fwhm_px, options.max_kernel_fwhm_px]. True when the kernel changed.
   bool match_kernel(int index, const image::ImageF& img, const image::Mask* m) const;
-  // The same rule for a FWHM measured elsewhere (autofocus), px.
+  // The same rule for a FWHM measured elsewhere, px.
   bool follow_kernel(int index, double fwhm_px) const;
   // Per camera (as placements): the DAOFIND kernel FWHM its frames are detected with, px. Learnt
   // from the frames by the const solve path, hence mutable (executor thread only).
