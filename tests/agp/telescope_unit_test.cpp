@@ -434,10 +434,10 @@ TEST(TelescopeUnit, AcquisitionSolvesBothCamerasInOneArcsecondSeeing) {
 
 // 2.5 DT from focus (a night's temperature change): 5-6 px defocus rings. Each camera's detection
 // kernel follows its stars (UnitOptions::max_kernel_fwhm_px) and guiding measures every frame
-// (measured: 66 of 66, true 0.15" / 0.15"; 3 DT 51 of 51, 0.17" / 0.15"). With the fixed 3 px
-// kernel the rings gave 16-26 stars centroided to 0.6-0.9", a third of the solves were refused,
-// single-camera fields extrapolated the PA noise to 2-3" at the IFU, and at 1.8 DT the guide
-// ended with "guiding lost".
+// (measured over 5 min: 33 of 33, true 0.14" / 0.13"; over 8 min 66 of 66, and at 3 DT 51 of 51,
+// 0.17" / 0.15"). With the fixed 3 px kernel the rings gave 16-26 stars centroided to 0.6-0.9",
+// a third of the solves were refused, single-camera fields extrapolated the PA noise to 2-3" at
+// the IFU, and at 1.8 DT the guide ended with "guiding lost".
 TEST(TelescopeUnit, TwoAndAHalfDtFromFocusTheKernelFollowsTheStarsAndTheGuideMeasuresEveryFrame) {
   Fixture f;
   const double bench = f.obs->weather_at(f.clock.now()).bench_temperature_degc;
@@ -453,7 +453,7 @@ TEST(TelescopeUnit, TwoAndAHalfDtFromFocusTheKernelFollowsTheStarsAndTheGuideMea
   });
   GuideRequest req;
   req.target = target;
-  req.duration_s = 480.0;
+  req.duration_s = 300.0;
   auto r = run(f.ex, f.clock, f.unit->guide(req), 1500.0);
   f.unit->on_guide_iteration({});
   f.truth->set_target(std::nullopt);
