@@ -391,52 +391,63 @@ asio::awaitable<std::vector<core::Result<devices::Frame>>> TelescopeUnit::expose
 
 // --- star lists and solving --------------------------------------------------------------------
 
+namespace {
+std::vector<astrometry::ImageStar> image_stars(const image::SourceList& list, int* n_detected) {
+  std::vector<astrometry::ImageStar> stars;
+  stars.reserve(list.sources.size());
+  for (const auto& d : list.sources) stars.push_back({d.x_px, d.y_px, d.flux_adu});
+  if (n_detected) *n_detected = list.n_detected;
+  return stars;
+}
+}  // namespace
+
+image::FindStarsOptions UnitImpl::find_stars_for(int camera) const {
+  image::FindStarsOptions fo = options.find_stars;
+  if (camera >= 0 && camera < static_cast<int>(kernel_fwhm.size()))
+    fo.daofind.fwhm_px = kernel_fwhm[camera];
+  return fo;
+}
+
 core::Result<std::vector<astrometry::ImageStar>> UnitImpl::detect(const image::ImageF& img,
                                                                   const image::Mask* m,
                                                                   int* n_detected, int camera,
                                                                   bool blind_solve) const {
-  image::FindStarsOptions fo = options.find_stars;
-  if (camera >= 0 && camera < static_cast<int>(kernel_fwhm.size()))
-    fo.daofind.fwhm_px = kernel_fwhm[camera];
+  image::FindStarsOptions fo = find_stars_for(camera);
   if (blind_solve) fo.daofind.sharp_hi = std::max(fo.daofind.sharp_hi, options.solve_sharp_hi);
   auto list = image::find_sources(img, fo, m);
   if (!list) return tl::unexpected(list.error());
-  std::vector<astrometry::ImageStar> stars;
-  stars.reserve(list->sources.size());
-  for (const auto& d : list->sources) stars.push_back({d.x_px, d.y_px, d.flux_adu});
-  if (n_detected) *n_detected = list->n_detected;
-  return stars;
+  return image_stars(*list, n_detected);
 }
 
-bool UnitImpl::match_kernel(int index, const image::ImageF& img, const image::Mask* m) const {
-  if (index < 0 || index >= static_cast<int>(kernel_fwhm.size()) ||
-      options.find_stars.detector != image::DetectorKind::kDaofind ||
-      !(options.max_kernel_fwhm_px > options.find_stars.daofind.fwhm_px))
-    return false;
-  image::FindStarsOptions fo = options.find_stars;
-  fo.daofind.fwhm_px = kernel_fwhm[index];
-  auto list = image::find_stars(img, fo, m);
-  return list && follow_kernel(index, list->selection.frame_fwhm_px);
-}
-
-bool UnitImpl::follow_kernel(int index, double fwhm_px) const {
+core::Result<std::vector<astrometry::ImageStar>> UnitImpl::detect_matched(const image::ImageF& img,
+                                                                          const image::Mask* m,
+                                                                          int* n_detected,
+                                                                          int camera) const {
   const double base = options.find_stars.daofind.fwhm_px;
-  if (index < 0 || index >= static_cast<int>(kernel_fwhm.size()) ||
+  if (camera < 0 || camera >= static_cast<int>(kernel_fwhm.size()) ||
       options.find_stars.detector != image::DetectorKind::kDaofind ||
-      !(options.max_kernel_fwhm_px > base) || !(std::isfinite(fwhm_px) && fwhm_px > 0.0))
-    return false;
-  const double wanted = std::clamp(fwhm_px, base, options.max_kernel_fwhm_px);
-  constexpr double kHysteresis = 1.3;  // a frame's FWHM varies by 10-20 % with the seeing
-  const double now = kernel_fwhm[index];
-  if (wanted < now * kHysteresis && wanted > now / kHysteresis) return false;
-  kernel_fwhm[index] = wanted;
-  return true;
+      !(options.max_kernel_fwhm_px > base))
+    return detect(img, m, n_detected, camera);
+  auto list = image::find_stars(img, find_stars_for(camera), m);
+  if (!list) return detect(img, m, n_detected, camera);
+  const double fwhm = list->selection.frame_fwhm_px;
+  if (std::isfinite(fwhm) && fwhm > 0.0) {
+    const double wanted = std::clamp(fwhm, base, options.max_kernel_fwhm_px);
+    constexpr double kHysteresis = 1.3;  // a frame's FWHM varies by 10-20 % with the seeing
+    double& now = kernel_fwhm[camera];
+    if (wanted >= now * kHysteresis || wanted <= now / kHysteresis) {
+      now = wanted;
+      return detect(img, m, n_detected, camera);
+    }
+  }
+  // The kernel stays: the measurement's own detections are the frame's.
+  return image_stars(
+      image::sources_of(list->detections, img.width(), img.height(), options.find_stars.select),
+      n_detected);
 }
 
 image::FindStarsOptions TelescopeUnit::find_stars_options(std::string_view camera) const {
-  image::FindStarsOptions fo = impl_->options.find_stars;
-  fo.daofind.fwhm_px = kernel_fwhm_px(camera);
-  return fo;
+  return impl_->find_stars_for(impl_->camera_index(camera));
 }
 
 namespace {
@@ -532,8 +543,7 @@ CameraMatches UnitImpl::solve_camera(const devices::Frame& frame, const image::I
     cm.solution.reason = "unknown camera";
     return cm;
   }
-  match_kernel(cm.index, img, m);
-  auto stars = detect(img, m, &cm.solution.n_stars, cm.index);
+  auto stars = detect_matched(img, m, &cm.solution.n_stars, cm.index);
   if (!stars) {
     cm.solution.reason = stars.error().message;
     return cm;
@@ -581,8 +591,7 @@ CameraMatches UnitImpl::solve_camera(const devices::Frame& frame, const image::I
 }
 
 double TelescopeUnit::kernel_fwhm_px(std::string_view camera) const {
-  const int i = impl_->camera_index(camera);
-  return i >= 0 ? impl_->kernel_fwhm[i] : impl_->options.find_stars.daofind.fwhm_px;
+  return impl_->find_stars_for(impl_->camera_index(camera)).daofind.fwhm_px;
 }
 
 CameraMatches TelescopeUnit::solve_camera(const devices::Frame& frame) const {

@@ -58,19 +58,25 @@ struct TelescopeUnit::Impl {
 
   void set_status(std::uint32_t s);
   int camera_index(std::string_view camera) const;
-  // The frame's stars for astrometry (image::find_sources), brightest first; blind_solve widens
-  // DAOFIND's sharp_hi to options.solve_sharp_hi (solve_camera's second try).
-  // `camera` (an index into placements, or -1) picks the matched kernel (kernel_fwhm).
+  // options.find_stars with DAOFIND's kernel of camera (an index into placements; -1 or out of
+  // range: the configured kernel).
+  image::FindStarsOptions find_stars_for(int camera) const;
+  // The frame's stars for astrometry (image::find_sources with find_stars_for(camera)),
+  // brightest first; blind_solve widens DAOFIND's sharp_hi to options.solve_sharp_hi
+  // (solve_camera's second try).
   core::Result<std::vector<astrometry::ImageStar>> detect(const image::ImageF& img,
                                                           const image::Mask* m, int* n_detected,
                                                           int camera = -1,
                                                           bool blind_solve = false) const;
-  // Matches camera `index`'s kernel to the frame's stars: their robust FWHM (image::find_stars
-  // with the present kernel), when it is over 30 % away from the kernel, clamped to
-  // [find_stars.daofind.fwhm_px, options.max_kernel_fwhm_px]. True when the kernel changed.
-  bool match_kernel(int index, const image::ImageF& img, const image::Mask* m) const;
-  // The same rule for a FWHM measured elsewhere, px.
-  bool follow_kernel(int index, double fwhm_px) const;
+  // detect() with camera's kernel matched to the frame first: image::find_stars measures the
+  // frame's robust FWHM with the present kernel; when that is over 30 % away from the kernel the
+  // kernel moves to it (clamped to [find_stars.daofind.fwhm_px, options.max_kernel_fwhm_px]) and
+  // the frame is detected again; else the measurement's detections are the answer
+  // (image::sources_of), so the frame is detected once.
+  core::Result<std::vector<astrometry::ImageStar>> detect_matched(const image::ImageF& img,
+                                                                  const image::Mask* m,
+                                                                  int* n_detected,
+                                                                  int camera) const;
   // Per camera (as placements): the DAOFIND kernel FWHM its frames are detected with, px. Learnt
   // from the frames by the const solve path, hence mutable (executor thread only).
   mutable std::vector<double> kernel_fwhm;

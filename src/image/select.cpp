@@ -312,10 +312,15 @@ core::Result<SourceList> find_sources(const ImageF& image, const FindStarsOption
   core::Result<Background> bkg = tl::unexpected(core::Error{});
   auto det = detect_all(image, o, mask, bkg);
   if (!det) return tl::unexpected(det.error());
+  return sources_of(*det, image.width(), image.height(), o.select);
+}
+
+SourceList sources_of(const DetectionList& detections, int width, int height,
+                      const SelectOptions& select) {
   SourceList out;
-  out.n_detected = static_cast<int>(det->stars.size());
-  for (const Detection& d : det->stars)
-    if (usable_source(d, image.width(), image.height(), o.select)) out.sources.push_back(d);
+  out.n_detected = static_cast<int>(detections.stars.size());
+  for (const Detection& d : detections.stars)
+    if (usable_source(d, width, height, select)) out.sources.push_back(d);
   std::stable_sort(out.sources.begin(), out.sources.end(),
                    [](const Detection& a, const Detection& b) { return a.flux_adu > b.flux_adu; });
   return out;

@@ -110,13 +110,19 @@ core::Result<StarList> find_stars(const ImageF& image, const FindStarsOptions& o
 // options.detector) and its rules that need no fit: a raw peak at or above
 // select.saturation_adu, a centre within select.edge_px of the frame edge, a masked pixel in the
 // footprint (distances from the frame's edge at 0.5 and w + 0.5, as select_stars measures them;
-// find_stars applies the same rules before its isolation test). No isolation rule (a crowded star's centroid still matches), no cap; brightest
-// (detector flux) first. n_detected counts the detections before the rules.
+// find_stars applies the same rules before its isolation test). No isolation rule (a crowded star's
+// centroid still matches), no cap; brightest (detector flux) first. n_detected counts the
+// detections before the rules.
 struct SourceList {
   int n_detected = 0;
   std::vector<Detection> sources;
 };
 core::Result<SourceList> find_sources(const ImageF& image, const FindStarsOptions& options,
                                       const Mask* mask = nullptr);
+// find_sources' rules and order over detections already made (a find_stars StarList's, of a
+// width x height frame): the same SourceList find_sources gives with the same options, without
+// a second background and detection pass.
+SourceList sources_of(const DetectionList& detections, int width, int height,
+                      const SelectOptions& select);
 
 }  // namespace lvmagp::image
