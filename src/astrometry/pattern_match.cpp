@@ -80,7 +80,6 @@ core::Result<std::unique_ptr<SkyIndex>> SkyIndex::build(const Catalog& catalog,
   if (std::isfinite(options.epoch_jyear))
     for (auto& s : stars) s = propagate_star(s, options.epoch_jyear - 2000.0);
 
-  std::unordered_map<std::int64_t, int> per_cell, per_wide_cell;
   const bool wide = options.wide_max_quad_deg > options.max_quad_deg;
   for (const auto& s : stars) {
     Star st;
@@ -88,21 +87,12 @@ core::Result<std::unique_ptr<SkyIndex>> SkyIndex::build(const Catalog& catalog,
     st.unit = unit_vector(s.ra_deg, s.dec_deg);
     if (!index->plane_.sky_to_plane(s.ra_deg, s.dec_deg, st.plane_xi_deg, st.plane_eta_deg))
       continue;
-    const auto cx = static_cast<std::int64_t>(std::floor(st.plane_xi_deg / options.cell_deg));
-    const auto cy = static_cast<std::int64_t>(std::floor(st.plane_eta_deg / options.cell_deg));
-    const auto idx = static_cast<std::uint32_t>(index->stars_.size());
-    if (per_cell[cx * 1000003 + cy]++ < options.stars_per_cell) index->uniform_.push_back(idx);
-    if (wide) {
-      const auto wx =
-          static_cast<std::int64_t>(std::floor(st.plane_xi_deg / options.wide_cell_deg));
-      const auto wy =
-          static_cast<std::int64_t>(std::floor(st.plane_eta_deg / options.wide_cell_deg));
-      if (per_wide_cell[wx * 1000003 + wy]++ < 2 * options.stars_per_cell)
-        index->uniform_wide_.push_back(idx);
-    }
     index->star_points_.pts.push_back({st.plane_xi_deg, st.plane_eta_deg});
     index->stars_.push_back(st);
   }
+  index->uniform_ = index->uniformised(options.cell_deg, options.stars_per_cell);
+  if (wide)
+    index->uniform_wide_ = index->uniformised(options.wide_cell_deg, 2 * options.stars_per_cell);
   index->star_tree_ = std::make_unique<detail::KdTree<2>>(
       2, index->star_points_, nanoflann::KDTreeSingleIndexAdaptorParams(16));
   index->star_tree_->buildIndex();
@@ -113,6 +103,17 @@ core::Result<std::unique_ptr<SkyIndex>> SkyIndex::build(const Catalog& catalog,
       4, index->codes_, nanoflann::KDTreeSingleIndexAdaptorParams(16));
   index->code_tree_->buildIndex();
   return index;
+}
+
+std::vector<std::uint32_t> SkyIndex::uniformised(double cell_deg, int per_cell) const {
+  std::vector<std::uint32_t> out;
+  std::unordered_map<std::int64_t, int> count;
+  for (std::uint32_t i = 0; i < stars_.size(); ++i) {
+    const auto cx = static_cast<std::int64_t>(std::floor(stars_[i].plane_xi_deg / cell_deg));
+    const auto cy = static_cast<std::int64_t>(std::floor(stars_[i].plane_eta_deg / cell_deg));
+    if (count[cx * 1000003 + cy]++ < per_cell) out.push_back(i);
+  }
+  return out;
 }
 
 void SkyIndex::build_quads(const std::vector<std::uint32_t>& uniform, double min_ab_deg,
@@ -181,15 +182,8 @@ void SkyIndex::build_triangles() const {
   if (max_long <= min_long) return;
   // The brightest triangle_stars_per_cell stars of each cell: a sparse region's every star (a
   // frame that needs triangles has few, and often several in one cell), a dense one's bounded.
-  std::vector<std::uint32_t> subset;
-  std::unordered_map<std::int64_t, int> per_cell;
-  for (std::uint32_t i = 0; i < stars_.size(); ++i) {
-    const auto cx =
-        static_cast<std::int64_t>(std::floor(stars_[i].plane_xi_deg / options_.cell_deg));
-    const auto cy =
-        static_cast<std::int64_t>(std::floor(stars_[i].plane_eta_deg / options_.cell_deg));
-    if (per_cell[cx * 1000003 + cy]++ < options_.triangle_stars_per_cell) subset.push_back(i);
-  }
+  const std::vector<std::uint32_t> subset =
+      uniformised(options_.cell_deg, options_.triangle_stars_per_cell);
   detail::PointCloud<2> upts;
   for (auto i : subset) upts.pts.push_back(star_points_.pts[i]);
   detail::KdTree<2> utree(2, upts, nanoflann::KDTreeSingleIndexAdaptorParams(16));

@@ -125,6 +125,9 @@ class SkyIndex {
 
  private:
   SkyIndex() = default;
+  // astrometry.net's uniformisation: the brightest per_cell stars (indices into stars_, which is
+  // brightest first) of each cell_deg x cell_deg cell of the region's tangent plane.
+  std::vector<std::uint32_t> uniformised(double cell_deg, int per_cell) const;
   // Adds the quads of a uniformised subset whose widest pair lies in [min_ab_deg, max_ab_deg].
   void build_quads(const std::vector<std::uint32_t>& uniform, double min_ab_deg, double max_ab_deg);
   void build_triangles() const;
