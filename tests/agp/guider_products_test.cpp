@@ -3,8 +3,6 @@
 // back through image::read_fits_header and astrometry::Wcs::from_header.
 #include "agp/guider_products.hpp"
 
-#include <unistd.h>
-
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -12,26 +10,17 @@
 
 #include <gtest/gtest.h>
 
+#include "../support/temp_dir.hpp"
 #include "astrometry/wcs.hpp"
 #include "image/fits.hpp"
 
 namespace lvmagp::agp {
 namespace {
 
-namespace fs = std::filesystem;
-
 class GuiderProducts : public ::testing::Test {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           (std::string("lvmagp_products_") + info->name() + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
+  std::string path(const std::string& name) const { return dir_.file(name); }
+  lvmagp::testing::TempDir dir_{"lvmagp_products"};
 };
 
 astrometry::Wcs camera_wcs() {

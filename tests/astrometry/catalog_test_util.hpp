@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/temp_dir.hpp"
 #include "astrometry/catalog.hpp"
 #include "core/angle.hpp"
 
@@ -78,25 +79,8 @@ inline std::string compare_with_union(const Catalog& catalog, const ConeQuery& c
   return "";
 }
 
-// A fresh directory under the system temp dir, removed with everything in it at scope exit.
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "lvmagp_catalog_XXXXXX").string();
-    if (::mkdtemp(tmpl.data()) != nullptr) path_ = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    if (!path_.empty()) std::filesystem::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const std::string& path() const { return path_; }
-  std::string file(const std::string& name) const { return path_ + "/" + name; }
-
- private:
-  std::string path_;
-};
+// The catalog tests' scratch directories (tests/support/temp_dir.hpp).
+using lvmagp::testing::TempDir;
 
 // n stars uniform on the sphere (or in the cone when given), seeded; ids 1..n (source kTable),
 // mags uniform in [mag_lo, mag_hi), proper motions normal with sigma pm_sigma_mas_yr.

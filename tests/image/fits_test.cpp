@@ -2,7 +2,6 @@
 
 #include <fitsio.h>
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdint>
@@ -10,6 +9,8 @@
 #include <fstream>
 #include <random>
 #include <string>
+
+#include "../support/temp_dir.hpp"
 
 namespace lvmagp::image {
 namespace {
@@ -19,17 +20,8 @@ namespace fs = std::filesystem;
 // A scratch directory per test, removed afterwards.
 class FitsTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           (std::string("lvmagp_fits_") + info->name() + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-
-  fs::path dir_;
+  std::string path(const std::string& name) const { return dir_.file(name); }
+  lvmagp::testing::TempDir dir_{"lvmagp_fits"};
 };
 
 // A frame that uses the whole 16-bit range, including 0, 32767, 32768 and 65535 (the BZERO
