@@ -455,6 +455,8 @@ struct AmqpTransport::Impl {
   // Bodies up to this size may be published on the caller's thread (a larger one could block
   // it on a full socket buffer; the I/O thread writes those).
   static constexpr std::size_t kInlinePublishBytes = 64 * 1024;
+  // Times one channel set-up declares sdss_exchange again after it vanished (see setup_channel).
+  static constexpr int kMaxExchangeRedeclares = 5;
 
   // Publishes on the calling thread when the I/O thread is asleep in poll() and nothing is
   // queued before this message (so publishes keep their order); false: post a task instead.
@@ -597,7 +599,11 @@ struct AmqpTransport::Impl {
   // Opens a fresh channel and declares everything on it. Subscriptions the broker refuses
   // (exclusive queue held by another connection) are dropped and their on_bound fails.
   RpcOutcome setup_channel() {
-    for (int round = 0; round <= static_cast<int>(subs.size()) + 1; ++round) {
+    // sdss_exchange is auto-delete (as CLU declares it): a client that leaves with the last
+    // binding deletes it between our declare and our bind (404 NOT_FOUND). Declaring it again
+    // on a new channel is the cure; a few rounds, since clients may keep leaving.
+    int exchange_vanished = 0;
+    for (int round = 0; round <= static_cast<int>(subs.size()) + 1 + exchange_vanished; ++round) {
       by_tag.clear();
       for (auto& [id, sub] : subs) sub.declared = false;
       channel = static_cast<amqp_channel_t>(channel % 2000 + 1);
@@ -627,6 +633,12 @@ struct AmqpTransport::Impl {
       for (auto it = subs.begin(); it != subs.end(); ++it) {
         RpcOutcome r = declare(it->second);
         if (r.kind == RpcOutcome::kConnectionLost) return r;
+        if (r.kind == RpcOutcome::kChannelClosed && r.reply_code == AMQP_NOT_FOUND &&
+            exchange_vanished < kMaxExchangeRedeclares) {
+          ++exchange_vanished;
+          retry = true;
+          break;
+        }
         if (r.kind == RpcOutcome::kChannelClosed) {
           if (it->second.ever_bound) {
             // Our own queue, refused after a reconnection: most likely the broker has not yet
@@ -853,6 +865,11 @@ struct AmqpTransport::Impl {
     if (r.kind == RpcOutcome::kOk) {
       by_tag[sub.consumer_tag] = id;
       report_bound();
+    } else if (r.kind == RpcOutcome::kChannelClosed && r.reply_code == AMQP_NOT_FOUND) {
+      // sdss_exchange vanished (auto-delete, see setup_channel): a new channel declares it and
+      // every queue, this one included, again.
+      channel_lost(r.message);
+      if (connected) report_bound();
     } else if (r.kind == RpcOutcome::kChannelClosed) {
       drop_refused(subs.find(id), r);
       channel_lost(r.message);

@@ -6,6 +6,7 @@
 // wait is a generous time limit, never a timed assertion.
 #include <signal.h>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cerrno>
@@ -78,7 +79,13 @@ TEST_F(RunBroker, SupervisesTwoEchoActorsRestartsAKilledOneAndStopsThemAll) {
   auto supervisor =
       ChildProcess::spawn({LVMAGP_CLI, "run", file, "--log-dir", logs.string()}, out_path.string());
   ASSERT_TRUE(supervisor) << supervisor.error().message;
-  auto out = [&] { return slurp(out_path); };
+  // The supervisor's output and every child's log, for a failure's message.
+  auto out = [&] {
+    std::string all = slurp(out_path);
+    for (const char* name : {"lvm.runtest.a", "lvm.runtest.b"})
+      all += "\n--- " + std::string(name) + ".log\n" + slurp(logs / (std::string(name) + ".log"));
+    return all;
+  };
   auto answers = [&](const std::string& actor, const std::string& command) {
     return run_cli({"send", actor, command, "--amqp", url, "--timeout", "5"}).code == 0;
   };
@@ -89,19 +96,26 @@ TEST_F(RunBroker, SupervisesTwoEchoActorsRestartsAKilledOneAndStopsThemAll) {
   EXPECT_EQ(echo.code, 0) << echo.err;
   EXPECT_NE(echo.out.find("hello there"), std::string::npos) << echo.out;
 
+  // A child that lost its first connection has been restarted already; count from here.
   const std::vector<pid_t> first = started_pids(out(), "lvm.runtest.a");
-  ASSERT_EQ(first.size(), 1u) << out();
-  ASSERT_EQ(kill(first[0], SIGKILL), 0);
+  ASSERT_FALSE(first.empty()) << out();
+  const std::size_t b_starts = started_pids(out(), "lvm.runtest.b").size();
+  ASSERT_EQ(kill(first.back(), SIGKILL), 0);
   const std::string exit_line =
-      "exit lvm.runtest.a pid " + std::to_string(first[0]) + " status 137 (signal 9";
+      "exit lvm.runtest.a pid " + std::to_string(first.back()) + " status 137 (signal 9";
   ASSERT_TRUE(eventually([&] { return out().find(exit_line) != std::string::npos; }, 30s)) << out();
-  EXPECT_NE(out().find("restart lvm.runtest.a in 1 s (failure 1 in a row)"), std::string::npos)
+  // Backoff: 1 s doubled by each earlier failure in a row (none when the first start held).
+  const std::size_t n = first.size();
+  EXPECT_NE(out().find(fmt::format("restart lvm.runtest.a in {} s (failure {} in a row)",
+                                   1 << (n - 1), n)),
+            std::string::npos)
       << out();
-  ASSERT_TRUE(eventually([&] { return started_pids(out(), "lvm.runtest.a").size() >= 2; }, 60s))
+  ASSERT_TRUE(eventually(
+      [&] { return started_pids(out(), "lvm.runtest.a").size() >= first.size() + 1; }, 60s))
       << out();
   EXPECT_TRUE(eventually([&] { return answers("lvm.runtest.a", "ping"); }, 60s)) << out();
   EXPECT_TRUE(answers("lvm.runtest.b", "ping"));  // the other one was left alone
-  EXPECT_EQ(started_pids(out(), "lvm.runtest.b").size(), 1u) << out();
+  EXPECT_EQ(started_pids(out(), "lvm.runtest.b").size(), b_starts) << out();
 
   ASSERT_EQ(kill((*supervisor)->pid(), SIGTERM), 0);
   ASSERT_TRUE(eventually([&] { return (*supervisor)->exit_status().has_value(); }, 60s)) << out();

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <thread>
 
@@ -113,6 +114,33 @@ TEST_F(AmqpBroker, MandatoryPublishToNobodyFailsWithClusText) {
       bind(*client.t, commands_queue("lvm.nobody.here"), [&](const Delivery&) { got.push(1); }));
   EXPECT_TRUE(publish(*client.t, e));
   EXPECT_TRUE(got.wait(1));
+}
+
+// sdss_exchange is auto-delete, as CLU declares it: a client leaving with the last binding
+// deletes it. A transport connected before that (it declared the exchange then) binds afterwards:
+// the broker answers 404 NOT_FOUND, the transport declares the exchange again, and the queue is
+// bound and routed. (Two actors starting while a client comes and goes hit exactly this.)
+TEST_F(AmqpBroker, ABindAfterTheExchangeWasAutoDeletedDeclaresItAgain) {
+  Peer early = connect("lvm.test.early");
+  Peer leaver = connect("lvm.test.leaver");
+  std::optional<SubscriptionId> id;
+  ASSERT_TRUE(await_status([&](StatusHandler done) {
+    auto r = leaver.t->bind(
+        commands_queue("lvm.test.leaver"), [](const Delivery&) {}, done);
+    if (r) id = *r;
+    if (!r) done(tl::unexpected(r.error()));
+  }));
+  // The last binding goes with the queue: the broker deletes the exchange.
+  ASSERT_TRUE(await_status([&](StatusHandler done) { leaver.t->unbind(*id, done); }));
+  Inbox<int> got;
+  ASSERT_TRUE(
+      bind(*early.t, commands_queue("lvm.test.early"), [&](const Delivery&) { got.push(1); }));
+  Envelope e;
+  e.routing_key = command_routing_key("lvm.test.early");
+  e.correlation_id = "c-1";
+  EXPECT_TRUE(publish(*leaver.t, e));
+  EXPECT_TRUE(got.wait(1));
+  EXPECT_EQ(early.t->state(), ConnectionState::kConnected);
 }
 
 TEST_F(AmqpBroker, TopicRoutingMatchesTheInProcessRules) {
