@@ -1,9 +1,12 @@
 #include "control/pointing_model.hpp"
 
+#include <algorithm>
 #include <cmath>
-#include <cstdio>
+#include <limits>
 #include <numbers>
+#include <optional>
 
+#include <fmt/format.h>
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
 
@@ -19,6 +22,15 @@ optics::Vector3 reflect(const optics::Vector3& d, const optics::Vector3& n) {
 
 }  // namespace
 
+const std::array<const char*, PointingTerms::kCount>& PointingTerms::names() {
+  static constexpr std::array<const char*, kCount> kNames = {
+      "zero0",           "zero1",       "polar_az",       "polar_el",       "nonperp",
+      "m1_tilt",         "tel_x",       "tel_z",          "m2_tilt_up",     "m2_tilt_side",
+      "m1_flex_cos",     "m1_flex_sin", "m2_flex_up_cos", "m2_flex_up_sin", "m2_flex_side_cos",
+      "m2_flex_side_sin"};
+  return kNames;
+}
+
 std::array<double, PointingTerms::kCount> PointingTerms::as_array() const {
   return {zero0_rad,
           zero1_rad,
@@ -27,24 +39,30 @@ std::array<double, PointingTerms::kCount> PointingTerms::as_array() const {
           non_perpendicularity_rad,
           m1_tilt_rad,
           telescope_tilt_x_rad,
-          telescope_tilt_z_rad};
+          telescope_tilt_z_rad,
+          m2_tilt_up_rad,
+          m2_tilt_side_rad,
+          m1_flex_cos_rad,
+          m1_flex_sin_rad,
+          m2_flex_up_cos_rad,
+          m2_flex_up_sin_rad,
+          m2_flex_side_cos_rad,
+          m2_flex_side_sin_rad};
 }
 
 PointingTerms PointingTerms::from_array(const std::array<double, kCount>& a) {
-  return {a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]};
+  return {a[0], a[1], a[2],  a[3],  a[4],  a[5],  a[6],  a[7],
+          a[8], a[9], a[10], a[11], a[12], a[13], a[14], a[15]};
 }
 
 std::string PointingTerms::brief() const {
-  static constexpr const char* kNames[kCount] = {"zero0",   "zero1",   "polar_az", "polar_el",
-                                                 "nonperp", "m1_tilt", "tel_x",    "tel_z"};
   std::string out;
   const auto a = as_array();
   for (int i = 0; i < kCount; ++i) {
-    char buf[48];
-    std::snprintf(buf, sizeof buf, "%s%s=%+.2f\"", i ? " " : "", kNames[i], a[i] * kRadToArcsec);
-    out += buf;
+    if (a[i] == 0.0) continue;
+    out += fmt::format("{}{}={:+.2f}\"", out.empty() ? "" : " ", names()[i], a[i] * kRadToArcsec);
   }
-  return out;
+  return out.empty() ? "all terms 0" : out;
 }
 
 optics::Vector3 model_direction(const optics::Siderostat& siderostat, const PointingTerms& t,
@@ -61,14 +79,25 @@ optics::Vector3 model_direction(const optics::Siderostat& siderostat, const Poin
           .toRotationMatrix();
   const optics::Vector3 pm = mount * p, b0m = mount * b0, upm = mount * up, beam_m = mount * beam;
   const optics::Vector3 axis1_home = (b0m + t.non_perpendicularity_rad * pm).normalized();
-  const Eigen::AngleAxisd turn0(commanded.axis0.rad() + t.zero0_rad, pm);
-  const Eigen::AngleAxisd turn1(commanded.axis1.rad() + t.zero1_rad, axis1_home);
-  // M2 at 45 deg on the polar axis, turning with axis0.
-  const optics::Vector3 n2 = turn0 * (b0m + beam_m).normalized();
-  // M1 at 45 deg on axis1, tilted sideways about (its normal x axis1), turning with both axes.
+  const double a0 = commanded.axis0.rad() + t.zero0_rad;
+  const double a1 = commanded.axis1.rad() + t.zero1_rad;
+  const Eigen::AngleAxisd turn0(a0, pm);
+  const Eigen::AngleAxisd turn1(a1, axis1_home);
+  // M2 at 45 deg on the polar axis, turning with axis0, tilted on its cell (and bending).
+  const optics::Vector3 n2_home = (b0m + beam_m).normalized();
+  const optics::Vector3 n2_side = n2_home.cross(upm);
+  const double up2 =
+      t.m2_tilt_up_rad + t.m2_flex_up_cos_rad * std::cos(a0) + t.m2_flex_up_sin_rad * std::sin(a0);
+  const double side2 = t.m2_tilt_side_rad + t.m2_flex_side_cos_rad * std::cos(a0) +
+                       t.m2_flex_side_sin_rad * std::sin(a0);
+  const optics::Vector3 n2 = turn0 * (n2_home + up2 * upm + side2 * n2_side).normalized();
+  // M1 at 45 deg on axis1, tilted sideways about (its normal x axis1), turning with both axes;
+  // its other tilt is a turn about axis1, i.e. zero1.
   const optics::Vector3 n1_home = (upm - b0m).normalized();
   const optics::Vector3 side = n1_home.cross(b0m).normalized();
-  const optics::Vector3 n1 = turn0 * (turn1 * (Eigen::AngleAxisd(t.m1_tilt_rad, side) * n1_home));
+  const double tilt1 =
+      t.m1_tilt_rad + t.m1_flex_cos_rad * std::cos(a0 + a1) + t.m1_flex_sin_rad * std::sin(a0 + a1);
+  const optics::Vector3 n1 = turn0 * (turn1 * (Eigen::AngleAxisd(tilt1, side) * n1_home));
   // The ray traced back from the fixed telescope (optical axis tilted against the beam).
   const optics::Vector3 telescope =
       (beam + t.telescope_tilt_x_rad * b0 + t.telescope_tilt_z_rad * up).normalized();
@@ -76,80 +105,243 @@ optics::Vector3 model_direction(const optics::Siderostat& siderostat, const Poin
 }
 
 core::Status PointingFitOptions::validate() const {
-  if (max_iterations < 1) {
-    return core::fail(core::ErrorCode::kInvalidArgument,
-                      "max_iterations is " + std::to_string(max_iterations) + ", must be >= 1");
+  auto bad = [](const std::string& what) {
+    return core::fail(core::ErrorCode::kInvalidArgument, "pointing fit: " + what);
+  };
+  if (max_iterations < 1)
+    return bad(fmt::format("max_iterations is {}, must be >= 1", max_iterations));
+  if (!(svd_threshold > 0.0 && svd_threshold < 1.0))
+    return bad(fmt::format("svd_threshold is {}, must be in (0, 1)", svd_threshold));
+  if (min_samples < 1) return bad(fmt::format("min_samples is {}, must be >= 1", min_samples));
+  if (!(min_spread_deg >= 0.0 && min_spread_deg <= 180.0))
+    return bad(fmt::format("min_spread_deg is {}, must be in [0, 180]", min_spread_deg));
+  if (!(max_term_sigma_arcsec > 0.0))
+    return bad(fmt::format("max_term_sigma_arcsec is {}, must be > 0", max_term_sigma_arcsec));
+  return core::ok();
+}
+
+namespace {
+
+constexpr int kP = PointingTerms::kCount;
+using Terms = std::array<double, kP>;
+using Use = std::array<bool, kP>;
+
+struct Problem {
+  const optics::Siderostat& siderostat;
+  std::span<const PointingSample> samples;
+  std::vector<optics::Vector3> solved;  // normalised
+
+  Eigen::VectorXd residuals(const Terms& a) const {
+    const int n = static_cast<int>(samples.size());
+    Eigen::VectorXd r(3 * n);
+    const PointingTerms t = PointingTerms::from_array(a);
+    for (int i = 0; i < n; ++i)
+      r.segment<3>(3 * i) = model_direction(siderostat, t, samples[i].commanded) - solved[i];
+    return r;
   }
-  if (!(svd_threshold > 0.0 && svd_threshold < 1.0)) {
-    return core::fail(core::ErrorCode::kInvalidArgument,
-                      "svd_threshold is " + std::to_string(svd_threshold) + ", must be in (0, 1)");
+  // Columns of the used terms, central differences (truncation ~1e-14 at h = 1e-7 rad).
+  Eigen::MatrixXd jacobian(const Terms& a, const Use& use) const {
+    Eigen::MatrixXd j(3 * static_cast<int>(samples.size()),
+                      std::count(use.begin(), use.end(), true));
+    const double h = 1e-7;
+    for (int k = 0, c = 0; k < kP; ++k) {
+      if (!use[k]) continue;
+      Terms plus = a, minus = a;
+      plus[k] += h;
+      minus[k] -= h;
+      j.col(c++) = (residuals(plus) - residuals(minus)) / (2.0 * h);
+    }
+    return j;
   }
-  if (min_samples < 1) {
+};
+
+struct GaussNewton {
+  Terms a{};
+  int rank = 0;
+  Eigen::MatrixXd j;  // at a, used columns
+  Eigen::VectorXd r;  // at a
+};
+
+GaussNewton gauss_newton(const Problem& problem, const Use& use,
+                         const PointingFitOptions& options) {
+  GaussNewton g;
+  for (int it = 0; it < options.max_iterations; ++it) {
+    const Eigen::VectorXd r = problem.residuals(g.a);
+    const Eigen::MatrixXd j = problem.jacobian(g.a, use);
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(j, Eigen::ComputeThinU | Eigen::ComputeThinV);
+    svd.setThreshold(options.svd_threshold);
+    const Eigen::VectorXd step = svd.solve(-r);
+    g.rank = static_cast<int>(svd.rank());
+    for (int k = 0, c = 0; k < kP; ++k)
+      if (use[k]) g.a[k] += step[c++];
+    if (step.size() == 0 || step.cwiseAbs().maxCoeff() < 1e-13) break;
+  }
+  g.r = problem.residuals(g.a);
+  g.j = problem.jacobian(g.a, use);
+  return g;
+}
+
+// 1-sigma of each used term for a per-coordinate scatter `sigma` (rad): sigma sqrt(diag((J^T
+// J)^-1)) through the SVD; infinity for a term in a direction the samples do not see.
+std::array<double, kP> term_sigmas(const Eigen::MatrixXd& j, const Use& use, double sigma,
+                                   double threshold) {
+  std::array<double, kP> out;
+  out.fill(std::numeric_limits<double>::infinity());
+  if (j.cols() == 0) return out;
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(j, Eigen::ComputeThinV);
+  const Eigen::VectorXd s = svd.singularValues();
+  const Eigen::MatrixXd& v = svd.matrixV();
+  for (int k = 0, c = 0; k < kP; ++k) {
+    if (!use[k]) continue;
+    double var = 0.0;
+    for (int i = 0; i < s.size(); ++i) {
+      if (s[i] <= threshold * s[0]) {
+        if (std::abs(v(c, i)) > 1e-6) var = std::numeric_limits<double>::infinity();
+        continue;
+      }
+      var += v(c, i) * v(c, i) / (s[i] * s[i]);
+    }
+    out[k] = sigma * std::sqrt(var);
+    ++c;
+  }
+  return out;
+}
+
+double largest_separation_deg(const std::vector<optics::Vector3>& d) {
+  double worst = 0.0;
+  for (std::size_t i = 0; i < d.size(); ++i)
+    for (std::size_t k = i + 1; k < d.size(); ++k)
+      worst = std::max(worst, std::atan2(d[i].cross(d[k]).norm(), d[i].dot(d[k])));
+  return worst * 180.0 / std::numbers::pi;
+}
+
+// The first flexure-harmonic term in as_array() order; the rest come in (cos, sin) pairs.
+constexpr int kFirstHarmonic = 10;
+// The chi-square drop a harmonic pair must bring to be kept: 16 for 2 parameters (p ~ 3e-4).
+constexpr double kHarmonicChi2Gain = 16.0;
+
+struct Selected {
+  Use use{};
+  GaussNewton g;
+  std::array<double, kP> sig{};
+  double sigma = 0.0;  // rad, per coordinate
+  int dof = 0;
+};
+
+// Fits the `use` terms, then drops the worst-determined one while its 1-sigma exceeds
+// max_term_sigma_arcsec (or no degree of freedom is left) and fits again.
+Selected select_terms(const Problem& problem, Use use, const PointingFitOptions& options) {
+  const int equations = 2 * static_cast<int>(problem.samples.size());
+  const double max_sigma = options.max_term_sigma_arcsec / kRadToArcsec;
+  Selected out;
+  while (true) {
+    out.g = gauss_newton(problem, use, options);
+    out.dof = equations - static_cast<int>(std::count(use.begin(), use.end(), true));
+    // With no degree of freedom left the scatter is unknown: rank the terms at 1".
+    out.sigma = out.dof > 0 ? std::sqrt(out.g.r.squaredNorm() / out.dof) : 1.0 / kRadToArcsec;
+    out.sig = term_sigmas(out.g.j, use, out.sigma, options.svd_threshold);
+    int worst = -1;
+    for (int k = 0; k < kP; ++k)
+      if (use[k] && (worst < 0 || out.sig[k] >= out.sig[worst])) worst = k;  // ties: the later
+    if (worst < 0 || (out.dof > 0 && out.sig[worst] <= max_sigma)) break;
+    use[worst] = false;
+  }
+  out.use = use;
+  return out;
+}
+
+core::Status check_samples(std::span<const PointingSample> samples,
+                           const PointingFitOptions& options) {
+  if (static_cast<int>(samples.size()) < options.min_samples)
     return core::fail(core::ErrorCode::kInvalidArgument,
-                      "min_samples is " + std::to_string(min_samples) + ", must be >= 1");
+                      fmt::format("pointing fit needs at least {} samples, got {}",
+                                  options.min_samples, samples.size()));
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const auto& s = samples[i];
+    if (!s.solved.allFinite() || s.solved.norm() < 1e-9 ||
+        !std::isfinite(s.commanded.axis0.rad()) || !std::isfinite(s.commanded.axis1.rad()))
+      return core::fail(core::ErrorCode::kInvalidArgument,
+                        fmt::format("pointing sample {} is not finite", i));
   }
   return core::ok();
 }
+
+}  // namespace
 
 core::Result<PointingFit> fit_pointing_model(const optics::Siderostat& siderostat,
                                              std::span<const PointingSample> samples,
                                              const PointingFitOptions& options) {
   if (auto st = options.validate(); !st) return tl::unexpected(st.error());
-  if (static_cast<int>(samples.size()) < options.min_samples) {
+  if (auto st = check_samples(samples, options); !st) return tl::unexpected(st.error());
+  Problem problem{siderostat, samples, {}};
+  for (const auto& s : samples) problem.solved.push_back(s.solved.normalized());
+  if (const double spread = largest_separation_deg(problem.solved); spread < options.min_spread_deg)
     return core::fail(core::ErrorCode::kInvalidArgument,
-                      "pointing fit needs at least " + std::to_string(options.min_samples) +
-                          " samples, got " + std::to_string(samples.size()));
-  }
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    const auto& s = samples[i];
-    if (!s.solved.allFinite() || s.solved.norm() < 1e-9 ||
-        !std::isfinite(s.commanded.axis0.rad()) || !std::isfinite(s.commanded.axis1.rad())) {
-      return core::fail(core::ErrorCode::kInvalidArgument,
-                        "pointing sample " + std::to_string(i) + " is not finite");
+                      fmt::format("pointing samples span only {:.1f} deg of sky (at least {} "
+                                  "needed to tell the terms apart)",
+                                  spread, options.min_spread_deg));
+  // The geometric terms first, then each flexure harmonic (a cos, sin pair) only when it
+  // explains what they leave: near the degeneracy of a fixed telescope tilt with M2 turning on
+  // axis0, the single cause is kept.
+  Use geometric = options.use;
+  for (int k = kFirstHarmonic; k < kP; ++k) geometric[k] = false;
+  Selected best = select_terms(problem, geometric, options);
+  // Greedy: the pair that explains most, while one explains enough; then each kept pair must
+  // still earn its place next to the others.
+  auto gain = [](const Selected& without, const Selected& with) {
+    if (with.dof <= 0) return 0.0;
+    const double s2 = with.sigma * with.sigma;
+    return (without.g.r.squaredNorm() - with.g.r.squaredNorm()) / s2;
+  };
+  auto with_pair = [&](const Selected& from, int k, bool on) {
+    Use trial = from.use;
+    trial[k] = on && options.use[k];
+    trial[k + 1] = on && options.use[k + 1];
+    return select_terms(problem, trial, options);
+  };
+  for (bool added = true; added;) {
+    added = false;
+    std::optional<Selected> pick;
+    double pick_gain = kHarmonicChi2Gain;
+    for (int k = kFirstHarmonic; k + 1 < kP; k += 2) {
+      if (best.use[k] || best.use[k + 1] || !(options.use[k] || options.use[k + 1])) continue;
+      Selected with = with_pair(best, k, true);
+      if (const double g = gain(best, with); g > pick_gain && (with.use[k] || with.use[k + 1])) {
+        pick_gain = g;
+        pick = std::move(with);
+      }
+    }
+    if (pick) {
+      best = std::move(*pick);
+      added = true;
     }
   }
-  constexpr int kP = PointingTerms::kCount;
-  const int n = static_cast<int>(samples.size());
-  std::vector<optics::Vector3> solved(samples.size());
-  for (int i = 0; i < n; ++i) solved[i] = samples[i].solved.normalized();
-
-  auto residuals = [&](const std::array<double, kP>& a) {
-    Eigen::VectorXd r(3 * n);
-    const PointingTerms t = PointingTerms::from_array(a);
-    for (int i = 0; i < n; ++i) {
-      r.segment<3>(3 * i) = model_direction(siderostat, t, samples[i].commanded) - solved[i];
-    }
-    return r;
-  };
-  auto rms_of = [&](const Eigen::VectorXd& r) {
-    return std::sqrt(r.squaredNorm() / n) * kRadToArcsec;
-  };
-
-  std::array<double, kP> a{};
+  for (int k = kFirstHarmonic; k + 1 < kP; k += 2) {
+    if (!best.use[k] && !best.use[k + 1]) continue;
+    Selected without = with_pair(best, k, false);
+    if (gain(without, best) <= kHarmonicChi2Gain) best = std::move(without);
+  }
+  const Use& use = best.use;
+  const GaussNewton& g = best.g;
+  const std::array<double, kP>& sig = best.sig;
+  const double sigma = best.sigma;
+  if (std::none_of(use.begin(), use.end(), [](bool u) { return u; }))
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      fmt::format("the {} pointing samples determine no term to within {}\"",
+                                  samples.size(), options.max_term_sigma_arcsec));
   PointingFit out;
-  out.rms_before_arcsec = rms_of(residuals(a));
-  for (int it = 0; it < options.max_iterations; ++it) {
-    const Eigen::VectorXd r = residuals(a);
-    Eigen::MatrixXd j(3 * n, kP);
-    const double h = 1e-7;  // rad: central differences, truncation ~1e-14
-    for (int k = 0; k < kP; ++k) {
-      auto plus = a, minus = a;
-      plus[k] += h;
-      minus[k] -= h;
-      j.col(k) = (residuals(plus) - residuals(minus)) / (2.0 * h);
-    }
-    Eigen::JacobiSVD<Eigen::MatrixXd> svd(j, Eigen::ComputeThinU | Eigen::ComputeThinV);
-    svd.setThreshold(options.svd_threshold);
-    const Eigen::VectorXd step = svd.solve(-r);
-    out.rank = static_cast<int>(svd.rank());
-    for (int k = 0; k < kP; ++k) a[k] += step[k];
-    if (step.cwiseAbs().maxCoeff() < 1e-13) break;
-  }
-  out.terms = PointingTerms::from_array(a);
-  const Eigen::VectorXd r = residuals(a);
-  out.rms_arcsec = rms_of(r);
+  out.terms = PointingTerms::from_array(g.a);
+  out.rank = g.rank;
+  const int n = static_cast<int>(samples.size());
+  out.rms_before_arcsec = std::sqrt(problem.residuals(Terms{}).squaredNorm() / n) * kRadToArcsec;
+  out.rms_arcsec = std::sqrt(g.r.squaredNorm() / n) * kRadToArcsec;
+  out.sigma_arcsec = sigma * kRadToArcsec;
   for (int i = 0; i < n; ++i)
-    out.residual_arcsec.push_back(r.segment<3>(3 * i).norm() * kRadToArcsec);
+    out.residual_arcsec.push_back(g.r.segment<3>(3 * i).norm() * kRadToArcsec);
+  for (int k = 0; k < kP; ++k)
+    out.report.push_back({PointingTerms::names()[k], g.a[k] * kRadToArcsec,
+                          use[k] ? sig[k] * kRadToArcsec : std::numeric_limits<double>::infinity(),
+                          use[k]});
   return out;
 }
 

@@ -1,15 +1,23 @@
-// control/pointing_model.hpp: a few-term pointing model for the LVM siderostat, fitted from
+// control/pointing_model.hpp: a pointing model for the LVM siderostat, fitted from
 // (commanded axes, solved direction) pairs, and the axis correction it predicts.
 //
 // The model is the siderostat's own geometry with small errors, ray-traced through its two
 // mirrors (optics/siderostat.hpp): axis index offsets, a tilt of the polar axis in azimuth and
-// elevation, non-perpendicularity of axis1 to the polar axis, a sideways tilt of M1 (collimation)
-// and a tilt of the fixed telescope's optical axis against the polar axis (two components).
-// Flexure and refraction errors are not modelled. Terms are radians in the struct, fitted by
-// Gauss-Newton with an SVD that drops directions the pairs cannot see (a min-norm solution; e.g.
-// the polar-axis azimuth tilt and the telescope tilt are nearly degenerate over a small patch).
-// Directions are unit vectors in the local horizontal frame (x east, y north, z up), observed
-// (refracted) places; axes are geometric. Pure; thread-safe; bad input is a core::Error.
+// elevation, non-perpendicularity of axis1 to the polar axis, M1 and M2 tilted on their cells,
+// the fixed telescope's optical axis tilted against the polar axis (the error the paper's PointXP
+// terms could not describe: 9' left), and flexure: each mirror's tilt changing with its cell's
+// turn against gravity, as first harmonics (cos, sin) of the angle the cell has turned through
+// (M2: axis0; M1: axis0 + axis1), TPOINT's harmonic terms for a siderostat. Temperature and
+// refraction errors are not modelled (the mount computes observed places itself).
+//
+// The fit is Gauss-Newton with an SVD (directions the pairs cannot see are dropped: a min-norm
+// solution), then term selection: a term whose uncertainty exceeds max_term_sigma_arcsec (the
+// data cannot determine it, e.g. the polar-axis azimuth tilt against the telescope tilt over a
+// small patch) is fixed at 0 and the fit repeated, worst first. Each term is reported with its
+// value, 1-sigma uncertainty (from the residuals' scatter) and whether it was used.
+// Terms are radians in the struct, arcsec in the report. Directions are unit vectors in the
+// local horizontal frame (x east, y north, z up), observed (refracted) places; axes are
+// geometric. Pure; thread-safe; bad input is a core::Error (kInvalidArgument naming it).
 #pragma once
 
 #include <array>
@@ -31,11 +39,21 @@ struct PointingTerms {
   double m1_tilt_rad = 0.0;           // M1 tilted sideways (out of the axis1 plane): collimation
   double telescope_tilt_x_rad = 0.0;  // telescope optical axis vs the polar axis, along axis1 home
   double telescope_tilt_z_rad = 0.0;  // ... and along the vertical
+  double m2_tilt_up_rad = 0.0;        // M2's normal tilted towards the vertical at axis0 = 0
+  double m2_tilt_side_rad = 0.0;      // ... and within the plane of the polar axis and axis1
+  double m1_flex_cos_rad = 0.0;       // M1's sideways tilt * cos(axis0 + axis1)
+  double m1_flex_sin_rad = 0.0;       // ... * sin(axis0 + axis1)
+  double m2_flex_up_cos_rad = 0.0;    // M2's up tilt * cos(axis0)
+  double m2_flex_up_sin_rad = 0.0;    // ... * sin(axis0)
+  double m2_flex_side_cos_rad = 0.0;  // M2's side tilt * cos(axis0)
+  double m2_flex_side_sin_rad = 0.0;  // ... * sin(axis0)
 
-  static constexpr int kCount = 8;
+  static constexpr int kCount = 16;
+  // Short names in as_array() order: "zero0", "zero1", "polar_az", ... (the YAML and JSON keys).
+  static const std::array<const char*, kCount>& names();
   std::array<double, kCount> as_array() const;
   static PointingTerms from_array(const std::array<double, kCount>& a);
-  // "zero0=+12.3" zero1=-4.0" ..." in arcsec.
+  // "zero0=+12.3" zero1=-4.0" ..." in arcsec, the terms that are not 0.
   std::string brief() const;
 };
 
@@ -53,9 +71,31 @@ struct PointingFitOptions {
   int max_iterations = 8;
   // Singular values below this fraction of the largest are dropped. Default 1e-6.
   double svd_threshold = 1e-6;
-  // Fewest samples. Default 4 (8 unknowns, 2 equations each).
+  // Fewest samples. Default 4 (2 equations each; term selection keeps fewer terms than
+  // equations).
   int min_samples = 4;
+  // The samples must span at least this angle on the sky (the largest separation of two of
+  // them), deg: a patch cannot tell the terms apart. Default 30.
+  double min_spread_deg = 30.0;
+  // Terms with a larger 1-sigma uncertainty are dropped (fixed at 0), arcsec, > 0. Default 30.
+  double max_term_sigma_arcsec = 30.0;
+  // Terms the fit may use, by as_array() index (default all). Unused terms stay 0.
+  std::array<bool, PointingTerms::kCount> use = filled(true);
   core::Status validate() const;
+
+  static constexpr std::array<bool, PointingTerms::kCount> filled(bool v) {
+    std::array<bool, PointingTerms::kCount> a{};
+    for (bool& b : a) b = v;
+    return a;
+  }
+};
+
+// One term of a fit, arcsec.
+struct PointingTermReport {
+  std::string name;
+  double value_arcsec = 0.0;
+  double sigma_arcsec = 0.0;  // 1-sigma; infinity for a term the data do not determine
+  bool used = false;          // false: dropped by the selection (or by options.use), value 0
 };
 
 struct PointingFit {
@@ -63,7 +103,9 @@ struct PointingFit {
   int rank = 0;                         // independent combinations the samples determined
   double rms_arcsec = 0.0;              // of |model - solved| after the fit
   double rms_before_arcsec = 0.0;       // with all terms 0
+  double sigma_arcsec = 0.0;            // per-coordinate scatter of the residuals (dof-corrected)
   std::vector<double> residual_arcsec;  // per sample
+  std::vector<PointingTermReport> report;  // every term, as_array() order
 };
 
 core::Result<PointingFit> fit_pointing_model(const optics::Siderostat& siderostat,
