@@ -165,7 +165,8 @@ struct GaussNewton {
 GaussNewton gauss_newton(const Problem& problem, const Use& use,
                          const PointingFitOptions& options) {
   GaussNewton g;
-  for (int it = 0; it < options.max_iterations; ++it) {
+  const bool any = std::any_of(use.begin(), use.end(), [](bool u) { return u; });
+  for (int it = 0; any && it < options.max_iterations; ++it) {
     const Eigen::VectorXd r = problem.residuals(g.a);
     const Eigen::MatrixXd j = problem.jacobian(g.a, use);
     Eigen::JacobiSVD<Eigen::MatrixXd> svd(j, Eigen::ComputeThinU | Eigen::ComputeThinV);

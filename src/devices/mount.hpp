@@ -24,7 +24,8 @@ struct MountAxisState {
   double dist_to_target_arcsec = 0.0;
 };
 
-// PWI4's mount.model block (lvmpwi's `model` keyword).
+// PWI4's mount.model block (lvmpwi's `model` keyword). A mount with a model applies it to every
+// slew; rms_error_arcsec is the model's rms over its enabled points (0 without a model).
 struct PointingModelState {
   std::string filename;
   int num_points_total = 0;
@@ -88,6 +89,17 @@ class Mount {
   virtual Async<PointingModelState> model_set_enabled(std::vector<int> points, bool enabled) {
     (void)points;
     (void)enabled;
+    co_return core::fail(core::ErrorCode::kUnavailable,
+                         "this mount driver keeps no pointing-model points");
+  }
+  // lvmpwi modelDeletePoint POINTS... (0-based; the later points move down) and
+  // modelClearPoints. Same errors as model_set_enabled.
+  virtual Async<PointingModelState> model_delete_points(std::vector<int> points) {
+    (void)points;
+    co_return core::fail(core::ErrorCode::kUnavailable,
+                         "this mount driver keeps no pointing-model points");
+  }
+  virtual Async<PointingModelState> model_clear() {
     co_return core::fail(core::ErrorCode::kUnavailable,
                          "this mount driver keeps no pointing-model points");
   }

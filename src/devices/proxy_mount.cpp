@@ -112,7 +112,57 @@ class ProxyMount final : public Mount {
     co_return core::ok();
   }
 
+  Async<PointingModelState> model_add_point(core::SkyPosition actual) override {
+    const double ra_h = actual.ra.wrap_0_360().hours(), dec = actual.dec.deg();
+    if (!std::isfinite(ra_h) || !(dec >= -90.0 && dec <= 90.0))
+      co_return core::fail(ErrorCode::kInvalidArgument,
+                           fmt::format("model point Dec {} deg is outside [-90, 90]", dec));
+    auto op =
+        model_command(fmt::format("modelAddPoint {} {}", detail::token(ra_h), detail::token(dec)));
+    co_return co_await std::move(op);
+  }
+
+  Async<PointingModelState> model_set_enabled(std::vector<int> points, bool enabled) override {
+    auto op =
+        model_command(with_points(enabled ? "modelEnablePoint" : "modelDisablePoint", points));
+    co_return co_await std::move(op);
+  }
+
+  Async<PointingModelState> model_delete_points(std::vector<int> points) override {
+    auto op = model_command(with_points("modelDeletePoint", points));
+    co_return co_await std::move(op);
+  }
+
+  Async<PointingModelState> model_clear() override {
+    auto op = model_command("modelClearPoints");
+    co_return co_await std::move(op);
+  }
+
  private:
+  static std::string with_points(std::string cmd, const std::vector<int>& points) {
+    for (int p : points) cmd += " " + std::to_string(p);
+    return cmd;
+  }
+
+  // A model command: its `model` keyword.
+  Async<PointingModelState> model_command(std::string cmd) {
+    auto op = detail::send(link_, std::move(cmd), link_.options.command_time_limit_s);
+    auto r = co_await std::move(op);
+    if (!r) co_return tl::unexpected(r.error());
+    co_return parse_model(last_keyword(*r, "model"));
+  }
+
+  static PointingModelState parse_model(const actor::Json* m) {
+    PointingModelState s;
+    if (m == nullptr || !m->is_object()) return s;
+    if (const actor::Json* f = member(m, "filename"); f != nullptr && f->is_string())
+      s.filename = f->get<std::string>();
+    s.num_points_total = static_cast<int>(num_or(member(m, "num_points_total"), 0));
+    s.num_points_enabled = static_cast<int>(num_or(member(m, "num_points_enabled"), 0));
+    s.rms_error_arcsec = num_or(member(m, "rms_error_arcsec"), 0.0);
+    return s;
+  }
+
   // A command that returns when the motion has ended; a new pointing resets the offsets.
   asio::awaitable<core::Status> motion(std::string cmd) {
     auto op = detail::send(link_, std::move(cmd), link_.options.motion_time_limit_s);
@@ -151,6 +201,7 @@ class ProxyMount final : public Mount {
     m.offset_dec_arcsec = off_dec_;
     m.offset_axis0_arcsec = off_axis0_;
     m.offset_axis1_arcsec = off_axis1_;
+    m.model = parse_model(last_keyword(r, "model"));
     return m;
   }
 

@@ -399,6 +399,18 @@ asio::awaitable<void> cmd_model(StatePtr s, CommandContext& c) {
   c.finish(Json{{"model", model_json(st->model)}});
 }
 
+// Finishes a pointing-model command with lvmpwi's `model` keyword, or fails it. Callers name
+// both awaitables first: GCC 12 mishandles by-value temporaries inside a co_await expression.
+asio::awaitable<void> reply_model(CommandContext& c,
+                                  devices::Async<devices::PointingModelState> op) {
+  auto m = co_await std::move(op);
+  if (!m) {
+    c.fail(error_text(m.error()));
+    co_return;
+  }
+  c.finish(Json{{"model", model_json(*m)}});
+}
+
 // lvmpwi modelAddPoint ra_j2000_hours dec_j2000_degs (pointing_model.py:44-63): `:` model.
 asio::awaitable<void> cmd_model_add_point(StatePtr s, CommandContext& c) {
   const double ra_h = c.param("ra_j2000_hours").get<double>();
@@ -415,12 +427,8 @@ asio::awaitable<void> cmd_model_add_point(StatePtr s, CommandContext& c) {
   if (!check_ready(s, c)) co_return;
   auto op = s->mount->model_add_point(
       core::SkyPosition{core::Angle::from_hours(ra_h), core::Angle::from_deg(dec_d)});
-  auto m = co_await std::move(op);
-  if (!m) {
-    c.fail(error_text(m.error()));
-    co_return;
-  }
-  c.finish(Json{{"model", model_json(*m)}});
+  auto reply = reply_model(c, std::move(op));
+  co_await std::move(reply);
 }
 
 // Python's str() of a tuple of ints: "()", "(3,)", "(1, 3)" (lvmpwi echoes the POINTS so).
@@ -437,12 +445,25 @@ asio::awaitable<void> cmd_model_enable(StatePtr s, CommandContext& c, bool enabl
   for (const auto& p : c.param("points", Json::array())) points.push_back(p.get<int>());
   if (!enabled) c.info(Json{{"text", python_tuple(points)}});
   auto op = s->mount->model_set_enabled(points, enabled);
-  auto m = co_await std::move(op);
-  if (!m) {
-    c.fail(error_text(m.error()));
-    co_return;
-  }
-  c.finish(Json{{"model", model_json(*m)}});
+  auto reply = reply_model(c, std::move(op));
+  co_await std::move(reply);
+}
+
+// lvmpwi modelDeletePoint POINTS... echoes the points as modelDisablePoint does;
+// modelClearPoints: both finish with the model.
+asio::awaitable<void> cmd_model_delete(StatePtr s, CommandContext& c) {
+  std::vector<int> points;
+  for (const auto& p : c.param("points", Json::array())) points.push_back(p.get<int>());
+  c.info(Json{{"text", python_tuple(points)}});
+  auto op = s->mount->model_delete_points(points);
+  auto reply = reply_model(c, std::move(op));
+  co_await std::move(reply);
+}
+
+asio::awaitable<void> cmd_model_clear(StatePtr s, CommandContext& c) {
+  auto op = s->mount->model_clear();
+  auto reply = reply_model(c, std::move(op));
+  co_await std::move(reply);
 }
 
 void not_supported(CommandContext& c) {
@@ -613,8 +634,11 @@ core::Result<std::unique_ptr<InstrumentActor>> make_pwi_actor(const PwiActorOpti
     cmds.push_back(make_sync_command(name, help, std::move(params),
                                      [](CommandContext& c) { not_supported(c); }));
   };
-  unsupported("modelDeletePoint", "Deletes points of the pointing model.", {points_arg()});
-  unsupported("modelClearPoints", "Clears the pointing model.", {});
+  cmds.push_back(make_command("modelDeletePoint", "Deletes points (0-based) of the pointing model.",
+                              {points_arg()},
+                              [s](CommandContext& c) { return cmd_model_delete(s, c); }));
+  cmds.push_back(make_command("modelClearPoints", "Clears the pointing model.", {},
+                              [s](CommandContext& c) { return cmd_model_clear(s, c); }));
   unsupported("modelSave", "Saves the pointing model.", {actor::argument("FILE")});
   unsupported("modelLoad", "Loads a pointing model.", {actor::argument("FILE")});
   unsupported("parkHere", "Sets the park position here.", {});

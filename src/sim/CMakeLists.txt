@@ -1,1 +1,1 @@
-lvmagp_library(sim DEPENDS lvmagp::astrometry lvmagp::optics)
+lvmagp_library(sim DEPENDS lvmagp::astrometry lvmagp::control lvmagp::optics)

@@ -83,15 +83,28 @@ TrueOptics trace(const optics::SiderostatGeometry& g, const detail::Misalignment
   const Vector3 b1 = (b_perp + m.non_orthogonality * pt).normalized();
   const Vector3 upt = b_perp.cross(pt);
   const double a0 = motor.axis0.rad() + m.zero0, a1 = motor.axis1.rad() + m.zero1;
-  // Mirrors as mounted (tilts), bending with the gravity direction in their cells (flexure).
-  const Vector3 n1_home =
-      tilt((upt - b1).normalized(), b1,
-           m.m1_tilt_a + m.m1_flex * std::sin(a0 + a1 + m.m1_flex_phase), m.m1_tilt_b);
-  const Vector3 n2_home =
-      tilt((b_perp - side * pt).normalized(), b_perp,
-           m.m2_tilt_a + m.m2_flex * std::sin(a0 + m.m2_flex_phase), m.m2_tilt_b);
   const Eigen::AngleAxisd r0(a0, pt);
   const Eigen::AngleAxisd r1(a1, b1);
+  // Mirrors as mounted (tilts), bending under gravity in their cells (flexure): the gravity
+  // vector in each cell's own frame, projected on a seeded direction of the cell plane, tilts the
+  // mirror linearly, and its square (the sag of the support) adds a fifth of that again.
+  const Vector3 down(0, 0, -1);
+  auto bend = [](double flex, const Vector3& g_cell, const Vector3& u, const Vector3& w,
+                 double phase) {
+    const double c = g_cell.dot(std::cos(phase) * u + std::sin(phase) * w);
+    const double q = g_cell.dot(std::cos(2.0 * phase) * w - std::sin(2.0 * phase) * u);
+    return flex * (c + 0.2 * q * q);
+  };
+  const Vector3 n1_nominal = (upt - b1).normalized(),
+                n2_nominal = (b_perp - side * pt).normalized();
+  const Vector3 g1 = (r0 * r1).inverse() * down, g2 = r0.inverse() * down;
+  const Vector3 n1_home = tilt(
+      n1_nominal, b1, m.m1_tilt_a + bend(m.m1_flex, g1, b1, n1_nominal.cross(b1), m.m1_flex_phase),
+      m.m1_tilt_b);
+  const Vector3 n2_home =
+      tilt(n2_nominal, b_perp,
+           m.m2_tilt_a + bend(m.m2_flex, g2, b_perp, n2_nominal.cross(b_perp), m.m2_flex_phase),
+           m.m2_tilt_b);
   TrueOptics o;
   o.n2 = r0 * n2_home;
   o.n1 = r0 * (r1 * n1_home);
@@ -205,6 +218,9 @@ core::Status MountOptions::validate() const {
   if (!(random_walk_arcsec_per_sqrt_s >= 0.0 && random_walk_arcsec_per_sqrt_s < 10.0))
     return invalid("options.random_walk_arcsec_per_sqrt_s", random_walk_arcsec_per_sqrt_s,
                    "must be in [0, 10)");
+  if (!(pointing_repeatability_arcsec >= 0.0 && pointing_repeatability_arcsec <= 600.0))
+    return invalid("options.pointing_repeatability_arcsec", pointing_repeatability_arcsec,
+                   "must be in [0, 600]");
   if (!(gust_rate_per_hour >= 0.0 && gust_rate_per_hour <= 3600.0))
     return invalid("options.gust_rate_per_hour", gust_rate_per_hour, "must be in [0, 3600]");
   if (!(gust_amplitude_arcsec >= 0.0 && gust_amplitude_arcsec < 600.0))
@@ -383,7 +399,7 @@ SiderostatAxes MountSim::drift(core::TimePoint t) const {
   };
   // Interpolating white noise lowers its rms to sqrt(2/3); undo that on average.
   const double w = options_.wind_jitter_rms_arcsec / std::sqrt(2.0) * std::sqrt(1.5);
-  double d0 = w * jitter(0), d1 = w * jitter(1);
+  double d0 = w * jitter(0) + repeat_arcsec_[0], d1 = w * jitter(1) + repeat_arcsec_[1];
   const bool moving_track = tracking_ && target_ && !(slew_ && t < slew_->end);
   if (moving_track) {
     const double el = std::max(0.0, seconds_between(drift_start_, t));
@@ -475,6 +491,8 @@ void MountSim::start_slew(
   new_track();
   Rng rng(seed_from_name("mount.drift", seed_ + slew_count_));
   drift_direction_rad_ = 2.0 * std::numbers::pi * rng.uniform();
+  Rng repeat(seed_from_name("mount.repeatability", seed_ + slew_count_));
+  for (double& e : repeat_arcsec_) e = options_.pointing_repeatability_arcsec * repeat.normal();
 }
 
 core::Status MountSim::goto_ra_dec_j2000(core::SkyPosition target) {
@@ -698,7 +716,7 @@ optics::Vector3 MountSim::reported_direction(core::TimePoint t) const {
 }
 
 SiderostatAxes MountSim::true_motor_axes(core::TimePoint t) const {
-  SiderostatAxes base = base_axes(t, true);
+  SiderostatAxes base = through_model(base_axes(t, true));
   if (correction_) base = correction_(base);
   const SiderostatAxes servo = servo_error(t), d = drift(t);
   // Drift is a sky displacement: an axis0 turn moves the beam by cos(axis1) of it.
@@ -773,6 +791,7 @@ MountStatus MountSim::status() const {
   s.model_points_total = static_cast<int>(model_points_.size());
   s.model_points_enabled = static_cast<int>(std::count_if(
       model_points_.begin(), model_points_.end(), [](const ModelPoint& p) { return p.enabled; }));
+  s.model_rms_arcsec = model_fit_ ? model_fit_->rms_arcsec : 0.0;
   return s;
 }
 
@@ -782,26 +801,84 @@ core::Status MountSim::model_add_point(core::SkyPosition actual_j2000) {
     return invalid("model point Dec (deg)", actual_j2000.dec.deg(), "must be in [-90, 90]");
   if (!std::isfinite(actual_j2000.ra.deg()))
     return invalid("model point RA (deg)", actual_j2000.ra.deg(), "must be finite");
-  const MountStatus now = status();
-  model_points_.push_back(ModelPoint{now.j2000,
+  const core::TimePoint now = clock_->now();
+  auto ctx = context(now);
+  if (!ctx) return tl::unexpected(ctx.error());
+  auto place = ctx->icrs_to_observed(core::IcrsStar{actual_j2000.ra, actual_j2000.dec});
+  if (!place) return tl::unexpected(place.error());
+  const MountStatus st = status();
+  // What the encoders read: the axes the model sent the motors to, and the servo error.
+  const SiderostatAxes motor = through_model(base_axes(now, true)), servo = servo_error(now);
+  model_points_.push_back(ModelPoint{st.j2000,
                                      {actual_j2000.ra.wrap_0_360(), actual_j2000.dec},
-                                     now.altitude,
-                                     now.azimuth,
+                                     st.altitude,
+                                     st.azimuth,
+                                     now,
+                                     {motor.axis0 + servo.axis0, motor.axis1 + servo.axis1},
+                                     optics::direction_from_altaz(place->az, place->alt),
                                      true});
+  refit_model();
   return core::ok();
 }
 
-core::Status MountSim::model_set_enabled(const std::vector<int>& points, bool enabled) {
+namespace {
+core::Status check_indices(const std::vector<int>& points, std::size_t size) {
   for (int i : points) {
-    if (i < 0 || static_cast<std::size_t>(i) >= model_points_.size())
-      return core::fail(
-          core::ErrorCode::kOutOfRange,
-          fmt::format("pointing-model point {} does not exist (the model has {} "
-                      "points, indices 0 to {})",
-                      i, model_points_.size(), static_cast<long>(model_points_.size()) - 1));
+    if (i < 0 || static_cast<std::size_t>(i) >= size)
+      return core::fail(core::ErrorCode::kOutOfRange,
+                        fmt::format("pointing-model point {} does not exist (the model has {} "
+                                    "points, indices 0 to {})",
+                                    i, size, static_cast<long>(size) - 1));
   }
-  for (int i : points) model_points_[static_cast<std::size_t>(i)].enabled = enabled;
   return core::ok();
+}
+}  // namespace
+
+core::Status MountSim::model_set_enabled(const std::vector<int>& points, bool enabled) {
+  if (auto s = check_indices(points, model_points_.size()); !s) return s;
+  for (int i : points) model_points_[static_cast<std::size_t>(i)].enabled = enabled;
+  refit_model();
+  return core::ok();
+}
+
+core::Status MountSim::model_delete_points(const std::vector<int>& points) {
+  if (auto s = check_indices(points, model_points_.size()); !s) return s;
+  std::vector<bool> gone(model_points_.size(), false);
+  for (int i : points) gone[static_cast<std::size_t>(i)] = true;
+  std::vector<ModelPoint> kept;
+  for (std::size_t i = 0; i < model_points_.size(); ++i)
+    if (!gone[i]) kept.push_back(model_points_[i]);
+  model_points_ = std::move(kept);
+  refit_model();
+  return core::ok();
+}
+
+void MountSim::model_clear() {
+  model_points_.clear();
+  refit_model();
+}
+
+void MountSim::refit_model() {
+  std::vector<control::PointingSample> samples;
+  for (const ModelPoint& p : model_points_)
+    if (p.enabled) samples.push_back({p.motor, p.actual});
+  model_error_.clear();
+  if (samples.empty()) {
+    model_fit_.reset();
+    return;
+  }
+  auto fit = control::fit_pointing_model(siderostat_, samples);
+  if (!fit) {
+    model_error_ = fit.error().message;  // the previous model stays in use
+    return;
+  }
+  model_fit_ = std::move(*fit);
+}
+
+SiderostatAxes MountSim::through_model(const SiderostatAxes& base) const {
+  if (!model_fit_) return base;
+  auto a = control::corrected_axes(siderostat_, model_fit_->terms, siderostat_.direction_for(base));
+  return a ? *a : base;  // at the singular point the model has nothing to say
 }
 
 }  // namespace lvmagp::sim

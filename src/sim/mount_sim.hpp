@@ -25,8 +25,10 @@
 #include <cstdint>
 #include <functional>
 #include <optional>
+#include <string>
 #include <vector>
 
+#include "control/pointing_model.hpp"
 #include "core/angle.hpp"
 #include "core/clock.hpp"
 #include "core/observed.hpp"
@@ -67,6 +69,10 @@ struct MountOptions {
   // 0 switches the misalignment off.
   double blind_pointing_rms_arcmin = 4.0;
   double blind_pointing_max_arcmin = 10.0;
+  // Non-repeatable pointing: each slew lands off by a fresh offset of this rms per axis, arcsec
+  // (what no pointing model removes: bearing and encoder noise, mirror settling). Default 0;
+  // lco 2.
+  double pointing_repeatability_arcsec = 0.0;
   // Unguided drift: rms displacement of the true pointing from where a track started, over
   // drift_window_s. Default 34" over 420 s (paper Sec. 5.3: 13 px in 7 minutes). Made of a
   // linear drift in a seeded direction per slew, periodic error and wind jitter below (the
@@ -138,18 +144,24 @@ struct MountStatus {
   // Accumulated offsets, arcsec (ra: on-sky towards east).
   double offset_ra_arcsec = 0.0, offset_dec_arcsec = 0.0;
   double offset_axis0_arcsec = 0.0, offset_axis1_arcsec = 0.0;
-  // Pointing-model points kept (PWI4's mount.model.num_points_total / _enabled).
+  // Pointing-model points kept (PWI4's mount.model.num_points_total / _enabled), and the rms
+  // of the model in use over its points, arcsec (0 without a model).
   int model_points_total = 0;
   int model_points_enabled = 0;
+  double model_rms_arcsec = 0.0;
 };
 
 // One pointing-model calibration point (PWI4 /mount/model/add_point): where the mount reported
-// it pointed, and the J2000 place it was told it saw there. The model fit itself is not done:
-// the points are only kept.
+// it pointed, the J2000 place it was told it saw there, and what the fit takes from them: the
+// geometric axes the motors were at (after the model then in use) and the observed direction of
+// the actual place at that time.
 struct ModelPoint {
   core::SkyPosition reported_j2000;
   core::SkyPosition actual_j2000;
   core::Angle altitude, azimuth;  // reported, at the time of the point
+  core::TimePoint time{};
+  optics::SiderostatAxes motor;  // geometric
+  optics::Vector3 actual{0.0, 0.0, 1.0};
   bool enabled = true;
 };
 
@@ -193,14 +205,26 @@ class MountSim {
 
   void set_pointing_correction(PointingCorrection correction);
 
+  // The mount's own pointing model, as PWI4 keeps one: after every change of the points the
+  // enabled ones are fitted (control/pointing_model.hpp) and, when the fit succeeds, every slew
+  // and track goes through it from then on (the motors turn to the corrected axes; the reported
+  // position stays the target's). When the fit fails (too few points, a patch of sky) the
+  // previous model stays in use and model_error() says why; with no point left there is none.
+  //
   // lvmpwi modelAddPoint RA_H DEC_D: maps the current reported pointing to `actual_j2000`. Fails
   // (nothing kept) with kInvalidArgument for Dec outside [-90, 90] or a non-finite RA,
   // kUnavailable when not connected/enabled.
   core::Status model_add_point(core::SkyPosition actual_j2000);
-  // lvmpwi modelEnablePoint / modelDisablePoint POINTS...: 0-based indices; an index outside
-  // [0, points) fails with kOutOfRange naming it and no point changes.
+  // lvmpwi modelEnablePoint / modelDisablePoint / modelDeletePoint POINTS...: 0-based indices;
+  // an index outside [0, points) fails with kOutOfRange naming it and no point changes.
   core::Status model_set_enabled(const std::vector<int>& points, bool enabled);
+  core::Status model_delete_points(const std::vector<int>& points);
+  // lvmpwi modelClearPoints: no point, no model.
+  void model_clear();
   const std::vector<ModelPoint>& model_points() const { return model_points_; }
+  // The model in use (nullopt: none) and why the last refit failed ("" when it did not).
+  const std::optional<control::PointingFit>& model_fit() const { return model_fit_; }
+  const std::string& model_error() const { return model_error_; }
 
   MountStatus status() const;
   bool is_slewing() const;
@@ -216,6 +240,8 @@ class MountSim {
   optics::Vector3 reported_direction(core::TimePoint t) const;
 
  private:
+  void refit_model();
+  optics::SiderostatAxes through_model(const optics::SiderostatAxes& base) const;
   friend struct TruthAccess;
   MountSim(const MountOptions& options, const core::Site& site, core::Clock& clock,
            std::uint64_t seed);
@@ -272,6 +298,9 @@ class MountSim {
   // accumulated since the offsets were last cleared, the last direction of each coordinate.
   std::array<double, 4> offset_scale_{}, offset_error_{};
   std::vector<ModelPoint> model_points_;
+  std::optional<control::PointingFit> model_fit_;
+  std::string model_error_;
+  std::array<double, 2> repeat_arcsec_{};  // this slew's non-repeatable pointing error
   std::array<int, 4> offset_direction_{};
   // Random walk of the current track: cumulative sums per second, extended on demand.
   mutable std::vector<std::array<double, 2>> walk_;

@@ -537,6 +537,7 @@ core::Result<SimulatedObservatoryOptions> world_preset(std::string_view name) {
   o.kmirror.gear_ratio_error_sigma = 1e-4;
   o.kmirror.speed_deg_per_s = 16.666;
   o.mount.random_walk_arcsec_per_sqrt_s = 0.03;
+  o.mount.pointing_repeatability_arcsec = 2.0;
   o.mount.gust_rate_per_hour = 20.0;
   o.mount.gust_amplitude_arcsec = 1.5;
   o.mount.gust_duration_s = 3.0;

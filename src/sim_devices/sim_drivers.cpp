@@ -94,6 +94,7 @@ devices::PointingModelState SimMount::model() const {
   devices::PointingModelState m;
   m.num_points_total = st.model_points_total;
   m.num_points_enabled = st.model_points_enabled;
+  m.rms_error_arcsec = st.model_rms_arcsec;
   return m;
 }
 
@@ -106,6 +107,16 @@ Async<devices::PointingModelState> SimMount::model_set_enabled(std::vector<int> 
                                                                bool enabled) {
   if (core::Status s = mount_.model_set_enabled(points, enabled); !s)
     co_return tl::unexpected(s.error());
+  co_return model();
+}
+
+Async<devices::PointingModelState> SimMount::model_delete_points(std::vector<int> points) {
+  if (core::Status s = mount_.model_delete_points(points); !s) co_return tl::unexpected(s.error());
+  co_return model();
+}
+
+Async<devices::PointingModelState> SimMount::model_clear() {
+  mount_.model_clear();
   co_return model();
 }
 

@@ -34,6 +34,8 @@ class SimMount final : public devices::Mount {
   devices::Async<devices::PointingModelState> model_add_point(core::SkyPosition actual) override;
   devices::Async<devices::PointingModelState> model_set_enabled(std::vector<int> points,
                                                                 bool enabled) override;
+  devices::Async<devices::PointingModelState> model_delete_points(std::vector<int> points) override;
+  devices::Async<devices::PointingModelState> model_clear() override;
 
  private:
   devices::PointingModelState model() const;

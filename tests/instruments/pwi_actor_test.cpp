@@ -191,8 +191,15 @@ TEST_F(PwiTest, ParkHomeStopSiteAndModel) {
   auto t = core::Time::from_time_point(w.clock.now());
   auto lmst = core::local_mean_sidereal_time(*t, core::lco());
   EXPECT_NEAR(last(r)["lmst_hours"].get<double>(), lmst->hours(), 1e-6);
-  for (const char* c :
-       {"modelDeletePoint 1 2", "modelClearPoints", "modelSave x.dat", "modelLoad x.dat"}) {
+  // This driver keeps no model points: deleting and clearing them fail saying so (delete echoes
+  // its points first, as lvmpwi's does); saving and loading have no Mount call at all.
+  for (const auto& [c, want] : std::vector<std::pair<std::string, std::string>>{
+           {"modelDeletePoint 1 2", ">if"}, {"modelClearPoints", ">f"}}) {
+    r = send(c);
+    ASSERT_EQ(codes(r), want) << c;
+    EXPECT_NE(r.error_text().find("keeps no pointing-model points"), std::string::npos) << c;
+  }
+  for (const char* c : {"modelSave x.dat", "modelLoad x.dat"}) {
     r = send(c);
     ASSERT_EQ(codes(r), ">f") << c;
     EXPECT_NE(r.error_text().find("not supported by this driver"), std::string::npos);

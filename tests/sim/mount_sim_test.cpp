@@ -129,6 +129,86 @@ TEST(MountSim, BlindPointingScalesWithTheOption) {
   EXPECT_LT(worst, 2.0 * 60.0 + 1e-6);
 }
 
+// Targets spread over the reachable sky at `when` (golden-angle spiral in azimuth, altitudes
+// 30-80 deg), `n` of them, starting at `phase`.
+std::vector<std::pair<double, double>> spread_altaz(int n, double phase) {
+  std::vector<std::pair<double, double>> out;
+  for (int i = 0; i < n; ++i) {
+    const double az = std::fmod(phase + 137.508 * i, 360.0);
+    const double alt = 30.0 + 50.0 * std::fmod(0.618034 * (i + 1) + phase / 360.0, 1.0);
+    out.emplace_back(az, alt);
+  }
+  return out;
+}
+
+// Goes to each target, settles and returns the true pointing error, arcsec; with `add`, each
+// pointing is also added to the model with its true place (what a plate solve would measure).
+std::vector<double> visit(core::VirtualClock& clock, MountSim& mount,
+                          const std::vector<std::pair<double, double>>& targets, bool add) {
+  std::vector<double> errors;
+  for (auto [az, alt] : targets) {
+    const core::SkyPosition target = icrs_at(az, alt, clock.now() + secs(30));
+    if (!mount.goto_ra_dec_j2000(target)) continue;  // beyond an axis limit
+    auto when = mount.settled_at(0.4);
+    if (!when) continue;
+    clock.advance_to(*when + secs(0.1));
+    const auto truth = TruthAccess::mount(mount, clock.now());
+    if (!truth) continue;
+    errors.push_back(sep_arcsec(truth->true_j2000, target));
+    if (add) {
+      EXPECT_TRUE(mount.model_add_point(truth->true_j2000));
+    }
+  }
+  return errors;
+}
+
+double rms_of(const std::vector<double>& v) {
+  double s = 0;
+  for (double e : v) s += e * e;
+  return v.empty() ? 0.0 : std::sqrt(s / v.size());
+}
+
+// The mount keeps its model as PWI4 does: 30 points with their true places (the hidden
+// misalignment: polar axis, collimation, mirror tilts and flexure, 4' rms blind) give a model that
+// puts 20 fresh targets within a few arcsec; fewer points than a fit needs keep the previous
+// model; deleting or clearing the points takes it away. No drift, so the error is the model's.
+TEST(MountSim, ItsPointingModelPutsFreshTargetsWithinArcseconds) {
+  core::VirtualClock clock(night_start());
+  MountOptions o;  // 4' rms blind pointing
+  o.drift_rms_arcsec = 0.0;
+  o.periodic_error_arcsec = 0.0;
+  o.wind_jitter_rms_arcsec = 0.0;
+  auto mount = MountSim::create(o, core::lco(), clock, 23);
+  ASSERT_TRUE(mount);
+  const auto blind = visit(clock, *mount, spread_altaz(30, 0.0), true);
+  ASSERT_GE(blind.size(), 25u);
+  EXPECT_GT(rms_of(blind), 60.0);
+  ASSERT_TRUE(mount->model_fit()) << mount->model_error();
+  const MountStatus st = mount->status();
+  EXPECT_EQ(st.model_points_total, static_cast<int>(blind.size()));
+  EXPECT_GT(st.model_rms_arcsec, 0.0);
+  EXPECT_LT(st.model_rms_arcsec, 10.0) << mount->model_fit()->terms.brief();
+  const auto modelled = visit(clock, *mount, spread_altaz(20, 71.0), false);
+  ASSERT_GE(modelled.size(), 15u);
+  EXPECT_LT(rms_of(modelled), 10.0) << mount->model_fit()->terms.brief();
+  // The reported position is still the target's: the model moves the motors, not the report.
+  EXPECT_LT(sep_arcsec(mount->status().j2000, *mount->status().target_j2000), 1.0);
+
+  // Disable all but three points: the fit fails (it needs four), the model stays as it was.
+  std::vector<int> all_but_three;
+  for (int i = 3; i < st.model_points_total; ++i) all_but_three.push_back(i);
+  ASSERT_TRUE(mount->model_set_enabled(all_but_three, false));
+  EXPECT_NE(mount->model_error().find("at least 4"), std::string::npos) << mount->model_error();
+  ASSERT_TRUE(mount->model_fit());
+  EXPECT_LT(rms_of(visit(clock, *mount, spread_altaz(5, 200.0), false)), 10.0);
+  EXPECT_FALSE(mount->model_delete_points({0, 99}));  // no point 99: nothing changes
+  EXPECT_EQ(mount->status().model_points_total, st.model_points_total);
+  mount->model_clear();
+  EXPECT_FALSE(mount->model_fit());
+  EXPECT_EQ(mount->status().model_points_total, 0);
+  EXPECT_GT(rms_of(visit(clock, *mount, spread_altaz(8, 10.0), false)), 60.0);
+}
+
 // A slew respects the velocity limit: a 60 deg move at 5 deg/s takes >= 12 s + accel time.
 TEST(MountSim, SlewTakesTimeAndSettles) {
   core::VirtualClock clock(night_start());

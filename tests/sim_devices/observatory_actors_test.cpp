@@ -133,7 +133,8 @@ TEST_F(ObservatoryTest, GortsParkSelfieKMirrorAndMaskMoves) {
 }
 
 // gort's pointing recipe (pointing.py:150-160): modelAddPoint RA_H DEC, read
-// model.num_points_total, then modelDisablePoint N-1; the simulated mount keeps the points.
+// model.num_points_total, then modelDisablePoint N-1; the simulated mount keeps the points, and
+// deletes and clears them.
 TEST_F(ObservatoryTest, PointingModelPointsAreKeptAndReported) {
   make({"sci"}, false);
   auto r = w.send("lvm.sci.pwi", "modelAddPoint 10.1 -30.2");
@@ -155,6 +156,14 @@ TEST_F(ObservatoryTest, PointingModelPointsAreKeptAndReported) {
   EXPECT_EQ(r.replies.back().keywords["model"]["num_points_enabled"], 1);
   r = w.send("lvm.sci.pwi", "modelEnablePoint 1");
   EXPECT_EQ(r.replies.back().keywords["model"]["num_points_enabled"], 2);
+  // Two points fit no model (the mount needs four): its rms stays 0.
+  EXPECT_EQ(r.replies.back().keywords["model"]["rms_error_arcsec"], 0.0);
+  r = w.send("lvm.sci.pwi", "modelDeletePoint 0");
+  ASSERT_EQ(codes(r), ">i:") << r.error_text();
+  EXPECT_EQ(r.replies.back().keywords["model"]["num_points_total"], 1);
+  r = w.send("lvm.sci.pwi", "modelClearPoints");
+  ASSERT_EQ(codes(r), ">:") << r.error_text();
+  EXPECT_EQ(r.replies.back().keywords["model"]["num_points_total"], 0);
 }
 
 TEST_F(ObservatoryTest, HeaderWcsLandsCatalogStarsOnRenderedStars) {
