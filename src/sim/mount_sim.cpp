@@ -747,7 +747,11 @@ MountStatus MountSim::status() const {
   s.target_j2000 = target_;
   const SiderostatAxes base = base_axes(now), servo = servo_error(now);
   const SiderostatAxes reported{base.axis0 + servo.axis0, base.axis1 + servo.axis1};
-  const SiderostatAxes mech = siderostat_.to_mechanical(reported);
+  // The encoders read where the model sent the motors; the sky position is the model's (the
+  // target's), as PWI4 reports them.
+  const SiderostatAxes motor = through_model(base);
+  const SiderostatAxes mech =
+      siderostat_.to_mechanical({motor.axis0 + servo.axis0, motor.axis1 + servo.axis1});
   const double env = servo_envelope_arcsec(now);
   const double rms = s.is_slewing ? options_.settle_amplitude_arcsec
                                   : env / std::sqrt(2.0) + options_.servo_floor_rms_arcsec;

@@ -1,0 +1,76 @@
+// agp/pointing_run.hpp: a pointing run (Req. 11): the mount's pointing model from the sky.
+//
+// pointing_run() clears the mount's model, then visits `stars` targets spread over the reachable
+// sky (a golden-angle spiral in azimuth, altitudes min..max; a target beyond an axis limit is
+// skipped and the next one taken): slew, derotate, settle, expose every camera, solve the field
+// at the reference pixel (the IFU centre), and add the solved place to the mount's model
+// (Mount::model_add_point, lvmpwi's modelAddPoint: the mount fits and applies it, as PWI4 does).
+// It fits the same points itself (control/pointing_model.hpp) for the report: each term with its
+// uncertainty, the rms before and after. Then it visits `validation` fresh targets (another phase
+// of the spiral) with the model in use and measures the blind pointing: target - solved. A point
+// whose frames do not solve is dropped and counted; fewer than 4 solved points, or points that do
+// not span the sky, fail the run (the mount keeps the points it has). Units: arcsec on the sky, deg
+// for angles. Threads: the unit's executor. Failures: core::Result (kUnavailable for a mount
+// without a model, kInvalidArgument for a bad request).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <asio/awaitable.hpp>
+
+#include "agp/telescope_unit.hpp"
+#include "control/pointing_model.hpp"
+#include "core/angle.hpp"
+#include "core/result.hpp"
+#include "core/time.hpp"
+#include "devices/mount.hpp"
+
+namespace lvmagp::agp {
+
+struct PointingRunRequest {
+  int stars = 30;          // model points wanted, >= 4
+  int validation = 20;     // fresh targets measured with the model, >= 0
+  double exptime_s = 5.0;  // > 0
+  // The targets' observed altitudes, deg: 20 <= min < max <= 85 (the pole of the siderostat's
+  // polar axis, its singular point, is on the north horizon).
+  double min_altitude_deg = 30.0;
+  double max_altitude_deg = 80.0;
+  // Where on the spiral the points start, deg of azimuth (another value: other targets).
+  double phase_deg = 0.0;
+  core::Status validate() const;
+};
+
+// One visited target.
+struct PointingVisit {
+  core::TimePoint time{};
+  core::SkyPosition target;  // ICRS commanded
+  bool solved = false;       // the field solved (else `reason`)
+  std::string reason;
+  core::SkyPosition solved_position;        // ICRS at the reference pixel
+  double axis0_deg = 0.0, axis1_deg = 0.0;  // mechanical, as the mount reported them
+  double altitude_deg = 0.0, azimuth_deg = 0.0;
+  double error_arcsec = 0.0;  // |target - solved| on the sky
+};
+
+struct PointingRunResult {
+  std::vector<PointingVisit> points;        // the model's, solved or not
+  std::vector<PointingVisit> validation;    // with the model in use
+  int skipped = 0;                          // targets the mount refused (axis limits)
+  control::PointingFit fit;                 // our fit of the solved points
+  devices::PointingModelState mount_model;  // the mount's after the points
+  double rms_before_arcsec = 0.0;           // blind, over the solved points (no model)
+  double rms_after_arcsec = 0.0;            // the fit's residuals
+  double validation_rms_arcsec = 0.0;       // over the solved validation targets
+  double validation_p95_arcsec = 0.0;
+  double seconds = 0.0;  // clock time of the run
+};
+
+asio::awaitable<core::Result<PointingRunResult>> pointing_run(TelescopeUnit& unit,
+                                                              PointingRunRequest request);
+
+// The i-th target of the spiral (observed altitude/azimuth, deg): pure, for tests and the CLI.
+std::pair<double, double> pointing_target_altaz(const PointingRunRequest& r, int i);
+
+}  // namespace lvmagp::agp
