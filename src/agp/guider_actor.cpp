@@ -12,6 +12,7 @@
 
 #include "agp/guider_products.hpp"
 #include "agp/ifu_calibration.hpp"
+#include "agp/pointing_run.hpp"
 #include "astrometry/catalog.hpp"
 #include "core/observed.hpp"
 #include "core/time.hpp"
@@ -254,6 +255,7 @@ struct GuiderActor::Impl {
   asio::awaitable<void> run_guide(CommandContext& c, TargetParams t);
   asio::awaitable<void> cmd_focus(CommandContext& c);
   asio::awaitable<void> cmd_calibrate_ifu(CommandContext& c);
+  asio::awaitable<void> cmd_pointing_model(CommandContext& c);
   asio::awaitable<void> cmd_adjust_focus(CommandContext& c);
   asio::awaitable<void> cmd_focus_info(CommandContext& c);
   asio::awaitable<void> cmd_expose(CommandContext& c);
@@ -417,6 +419,25 @@ asio::awaitable<void> GuiderActor::Impl::cmd_calibrate_ifu(CommandContext& c) {
                                {"shift_arcsec", r->shift_arcsec},
                                {"samples", r->samples.size()},
                                {"star", {req.star.ra.deg(), req.star.dec.deg(), best->mag}}}}});
+}
+
+// The pointing run (agp/pointing_run.hpp): the mount's model from STARS solved points, then
+// VALIDATE fresh targets measured with it.
+asio::awaitable<void> GuiderActor::Impl::cmd_pointing_model(CommandContext& c) {
+  if (!unit->idle())
+    co_return c.fail(fmt::format("Guider is not idle ({}). Stop the guide loop.",
+                                 status_labels(unit->status())));
+  PointingRunRequest req;
+  req.stars = static_cast<int>(std::lround(param_double(c, "stars", req.stars)));
+  req.validation = static_cast<int>(std::lround(param_double(c, "validate", req.validation)));
+  req.exptime_s = param_double(c, "exposure_time", req.exptime_s);
+  if (auto st = req.validate(); !st) co_return c.fail(st.error().message);
+  current = &c;
+  auto op = pointing_run(*unit, req);
+  core::Result<PointingRunResult> r = co_await std::move(op);
+  current = nullptr;
+  if (!r) co_return c.fail(r.error().message);
+  c.finish(Json{{"pointing_model", pointing_run_json(unit->name(), *r)}});
 }
 
 asio::awaitable<void> GuiderActor::Impl::cmd_focus(CommandContext& c) {
@@ -761,6 +782,14 @@ std::vector<actor::CommandDef> GuiderActor::Impl::focus_commands() {
        option({"--exposure-time", "-t"}, {.type = ParamType::float_type(), .default_value = 5.0})},
       [this](CommandContext& c) { return cmd_calibrate_ifu(c); }));
   out.push_back(make_command(
+      "pointing-model",
+      "Pointing run: slews to STARS targets over the sky, solves each and adds it to the "
+      "mount's model, then measures the blind pointing on VALIDATE fresh targets.",
+      {option({"--stars", "-n"}, {.type = ParamType::int_type(), .default_value = 30}),
+       option({"--validate", "-v"}, {.type = ParamType::int_type(), .default_value = 20}),
+       option({"--exposure-time", "-t"}, {.type = ParamType::float_type(), .default_value = 5.0})},
+      [this](CommandContext& c) { return cmd_pointing_model(c); }));
+  out.push_back(make_command(
       "focus", "Focus sweep: fits the FWHM curve and moves to the best focus.",
       {option({"--fit-method", "-m"},
               {.type = ParamType::choice({"parabola", "spline"}, false),
@@ -939,6 +968,19 @@ Json guider_schema() {
           {"samples", {{"type", "integer"}}},
           {"star", {{"type", "array"}, {"items", {{"type", "number"}}}}}}},
         {"required", {"pixel", "believed_pixel", "shift_arcsec"}}}},
+      {"pointing_model",
+       {{"type", "object"},
+        {"properties",
+         {{"telescope", {{"type", "string"}}},
+          {"stars", {{"type", "integer"}}},
+          {"terms", {{"type", "object"}}},
+          {"sigmas", {{"type", "object"}}},
+          {"rms_before_arcsec", {{"type", "number"}}},
+          {"rms_after_arcsec", {{"type", "number"}}},
+          {"validation_rms_arcsec", num},
+          {"validation_p95_arcsec", num},
+          {"points", {{"type", "array"}}}}},
+        {"required", {"telescope", "stars", "terms", "rms_before_arcsec", "rms_after_arcsec"}}}},
   };
   props.update(focus_keyword_schema());
   return Json{{"type", "object"}, {"properties", props}};

@@ -34,6 +34,15 @@ core::Status PointingRunRequest::validate() const {
     return bad(fmt::format("altitudes [{}, {}] deg must satisfy 20 <= min < max <= 85",
                            min_altitude_deg, max_altitude_deg));
   if (!std::isfinite(phase_deg)) return bad("phase_deg is not finite");
+  if (!(seconds_per_target > 0.0 && seconds_per_target <= 3600.0))
+    return bad(fmt::format("seconds_per_target is {}, must be in (0, 3600]", seconds_per_target));
+  for (const auto* list : {&model_targets, &validation_targets})
+    for (const core::SkyPosition& t : *list)
+      if (!std::isfinite(t.ra.deg()) || !(std::abs(t.dec.deg()) <= 90.0))
+        return bad(
+            fmt::format("target RA {} Dec {} deg is not a sky position", t.ra.deg(), t.dec.deg()));
+  if (!model_targets.empty() && static_cast<int>(model_targets.size()) < stars)
+    return bad(fmt::format("{} model targets for {} stars", model_targets.size(), stars));
   return core::ok();
 }
 
@@ -47,6 +56,35 @@ std::pair<double, double> pointing_target_altaz(const PointingRunRequest& r, int
   const double f = std::fmod(kGoldenFraction * (i + 0.5) + r.phase_deg / 360.0, 1.0);
   const double alt = std::asin(s0 + (s1 - s0) * f) * 180.0 / std::numbers::pi;
   return {az < 0.0 ? az + 360.0 : az, alt};
+}
+
+core::Result<PointingTargets> pointing_targets(const PointingRunRequest& r, const core::Site& site,
+                                               core::TimePoint start) {
+  if (auto s = r.validate(); !s) return tl::unexpected(s.error());
+  PointingTargets out;
+  auto fill = [&](std::vector<core::SkyPosition>& list, const PointingRunRequest& spiral, int n,
+                  int first_slot) -> core::Status {
+    for (int i = 0; i < 2 * n + 10; ++i) {
+      const auto [az, alt] = pointing_target_altaz(spiral, i);
+      const auto when =
+          start + std::chrono::duration_cast<core::Duration>(
+                      std::chrono::duration<double>((first_slot + i) * r.seconds_per_target));
+      auto time = core::Time::from_time_point(when);
+      if (!time) return tl::unexpected(time.error());
+      auto icrs =
+          core::observed_to_icrs(core::AzAlt{core::Angle::from_deg(az), core::Angle::from_deg(alt)},
+                                 *time, site, core::ObservingConditions::for_site(site));
+      if (!icrs) return tl::unexpected(icrs.error());
+      list.push_back(*icrs);
+    }
+    return core::ok();
+  };
+  if (auto s = fill(out.model, r, r.stars, 0); !s) return tl::unexpected(s.error());
+  PointingRunRequest fresh = r;
+  fresh.phase_deg = r.phase_deg + 191.0;  // between the model's targets
+  if (auto s = fill(out.validation, fresh, r.validation, r.stars); !s)
+    return tl::unexpected(s.error());
+  return out;
 }
 
 namespace {
@@ -99,25 +137,18 @@ asio::awaitable<core::Result<PointingVisit>> visit(TelescopeUnit& unit, const Po
   co_return v;
 }
 
-// Visits targets `first`, `first + 1`, ... of the spiral of `r` until `wanted` have solved (or
-// 3x as many were tried): the visits, and the count of targets the mount refused.
-asio::awaitable<core::Result<std::vector<PointingVisit>>> visit_many(TelescopeUnit& unit,
-                                                                     const PointingRunRequest& r,
-                                                                     int wanted, int& skipped,
-                                                                     bool add_to_model) {
+// Visits `targets` in order until `wanted` have solved: the visits, and the count of targets the
+// mount refused (an axis or altitude limit) in `skipped`.
+asio::awaitable<core::Result<std::vector<PointingVisit>>> visit_many(
+    TelescopeUnit& unit, const PointingRunRequest& r, const std::vector<core::SkyPosition>& targets,
+    int wanted, int& skipped, bool add_to_model) {
   std::vector<PointingVisit> out;
   int solved = 0;
-  for (int i = 0; solved < wanted && i < 3 * wanted + 10; ++i) {
+  for (std::size_t i = 0; solved < wanted && i < targets.size(); ++i) {
     if (auto s = unit.check_stop(); !s) co_return tl::unexpected(s.error());
-    const auto [az, alt] = pointing_target_altaz(r, i);
-    auto ctx = context_at(unit, unit.executor().now());
-    if (!ctx) co_return tl::unexpected(ctx.error());
-    auto target =
-        ctx->observed_to_icrs(core::AzAlt{core::Angle::from_deg(az), core::Angle::from_deg(alt)});
-    if (!target) co_return tl::unexpected(target.error());
-    auto op = visit(unit, r, *target);
+    auto op = visit(unit, r, targets[i]);
     auto v = co_await std::move(op);
-    if (!v && v.error().code == ErrorCode::kOutOfRange) {  // beyond an axis limit
+    if (!v && v.error().code == ErrorCode::kOutOfRange) {
       ++skipped;
       continue;
     }
@@ -176,7 +207,13 @@ asio::awaitable<core::Result<PointingRunResult>> run(TelescopeUnit& unit, Pointi
   if (auto m = co_await std::move(clear); !m)
     co_return fail(m.error().code,
                    "pointing run: the mount's model cannot be cleared: " + m.error().message);
-  auto pts = visit_many(unit, r, r.stars, out.skipped, true);
+  if (r.model_targets.empty() || r.validation_targets.empty()) {
+    auto t = pointing_targets(r, unit.config().site, t0);
+    if (!t) co_return tl::unexpected(t.error());
+    if (r.model_targets.empty()) r.model_targets = std::move(t->model);
+    if (r.validation_targets.empty()) r.validation_targets = std::move(t->validation);
+  }
+  auto pts = visit_many(unit, r, r.model_targets, r.stars, out.skipped, true);
   auto points = co_await std::move(pts);
   if (!points) co_return tl::unexpected(points.error());
   out.points = std::move(*points);
@@ -187,9 +224,7 @@ asio::awaitable<core::Result<PointingRunResult>> run(TelescopeUnit& unit, Pointi
   out.rms_after_arcsec = out.fit.rms_arcsec;
   auto st = mount.status();
   if (auto s = co_await std::move(st)) out.mount_model = s->model;
-  PointingRunRequest fresh = r;
-  fresh.phase_deg = r.phase_deg + 191.0;  // between the model's targets
-  auto val = visit_many(unit, fresh, r.validation, out.skipped, false);
+  auto val = visit_many(unit, r, r.validation_targets, r.validation, out.skipped, false);
   auto validation = co_await std::move(val);
   if (!validation) co_return tl::unexpected(validation.error());
   out.validation = std::move(*validation);
@@ -209,6 +244,59 @@ asio::awaitable<core::Result<PointingRunResult>> pointing_run(TelescopeUnit& uni
   auto r = co_await unit.run_cancellable(std::move(body));
   if (!r && r.error().code != ErrorCode::kCancelled) guard->fail();
   co_return r;
+}
+
+namespace {
+actor::Json finite_or_null(double v) {
+  return std::isfinite(v) ? actor::Json(v) : actor::Json();
+}
+}  // namespace
+
+actor::Json pointing_run_json(const std::string& telescope, const PointingRunResult& r) {
+  using actor::Json;
+  Json terms = Json::object(), sigmas = Json::object(), dropped = Json::array();
+  for (const control::PointingTermReport& t : r.fit.report) {
+    if (!t.used) {
+      dropped.push_back(t.name);
+      continue;
+    }
+    terms[t.name] = t.value_arcsec;
+    sigmas[t.name] = t.sigma_arcsec;
+  }
+  Json points = Json::array();
+  int solved = 0, unsolved = 0, validated = 0;
+  for (const PointingVisit& v : r.points) {
+    if (!v.solved) {
+      ++unsolved;
+      continue;
+    }
+    ++solved;
+    auto t = core::Time::from_time_point(v.time);
+    auto iso = t ? t->to_iso(1) : core::Result<std::string>("");
+    points.push_back(Json::array({iso ? *iso : "", v.target.ra.deg(), v.target.dec.deg(),
+                                  v.solved_position.ra.deg(), v.solved_position.dec.deg(),
+                                  v.axis0_deg, v.axis1_deg, v.error_arcsec}));
+  }
+  for (const PointingVisit& v : r.validation) (v.solved ? validated : unsolved) += 1;
+  return Json{{"telescope", telescope},
+              {"stars", solved},
+              {"terms", terms},
+              {"sigmas", sigmas},
+              {"dropped", dropped},
+              {"rms_before_arcsec", r.rms_before_arcsec},
+              {"rms_after_arcsec", r.rms_after_arcsec},
+              {"sigma_arcsec", r.fit.sigma_arcsec},
+              {"validation_rms_arcsec", finite_or_null(r.validation_rms_arcsec)},
+              {"validation_p95_arcsec", finite_or_null(r.validation_p95_arcsec)},
+              {"validated", validated},
+              {"skipped", r.skipped},
+              {"unsolved", unsolved},
+              {"mount_model", Json{{"filename", r.mount_model.filename},
+                                   {"num_points_total", r.mount_model.num_points_total},
+                                   {"num_points_enabled", r.mount_model.num_points_enabled},
+                                   {"rms_error_arcsec", r.mount_model.rms_error_arcsec}}},
+              {"seconds", r.seconds},
+              {"points", points}};
 }
 
 }  // namespace lvmagp::agp

@@ -20,10 +20,12 @@
 
 #include <asio/awaitable.hpp>
 
+#include "actor/json.hpp"
 #include "agp/telescope_unit.hpp"
 #include "control/pointing_model.hpp"
 #include "core/angle.hpp"
 #include "core/result.hpp"
+#include "core/site.hpp"
 #include "core/time.hpp"
 #include "devices/mount.hpp"
 
@@ -39,6 +41,12 @@ struct PointingRunRequest {
   double max_altitude_deg = 80.0;
   // Where on the spiral the points start, deg of azimuth (another value: other targets).
   double phase_deg = 0.0;
+  // The targets' ICRS places are fixed when the run starts, each for the time it is expected to
+  // be visited: the start + its index x this, s (a slew, settle and exposure). Default 40.
+  double seconds_per_target = 40.0;
+  // Explicit targets (ICRS), tried in order until enough solve; empty: pointing_targets() at
+  // the start. A caller that must know the sky beforehand (a catalog extract) passes them.
+  std::vector<core::SkyPosition> model_targets, validation_targets;
   core::Status validate() const;
 };
 
@@ -70,7 +78,24 @@ struct PointingRunResult {
 asio::awaitable<core::Result<PointingRunResult>> pointing_run(TelescopeUnit& unit,
                                                               PointingRunRequest request);
 
-// The i-th target of the spiral (observed altitude/azimuth, deg): pure, for tests and the CLI.
+// The run as the guider's `pointing_model` keyword (and `lvmagp pointing --json`): {"telescope",
+// "stars" (solved model points), "terms": {name: arcsec} (the terms used), "sigmas": {name:
+// arcsec}, "dropped": [names], "rms_before_arcsec", "rms_after_arcsec", "sigma_arcsec",
+// "validation_rms_arcsec", "validation_p95_arcsec" (null without validation), "validated",
+// "skipped", "unsolved", "mount_model": {lvmpwi's model keyword}, "seconds", "points": [[time ISO,
+// target RA, Dec, solved RA, Dec (deg), axis0, axis1 (deg), error (arcsec)], ...] (model points
+// that solved)}.
+actor::Json pointing_run_json(const std::string& telescope, const PointingRunResult& r);
+
+// The i-th target of the spiral (observed azimuth, altitude, deg): pure, for tests and the CLI.
 std::pair<double, double> pointing_target_altaz(const PointingRunRequest& r, int i);
+
+// The spiral's targets from `start` as ICRS (the model's, then the validation's at another phase
+// between them), twice as many as wanted plus 10 each: spares for the refused and the unsolved.
+struct PointingTargets {
+  std::vector<core::SkyPosition> model, validation;
+};
+core::Result<PointingTargets> pointing_targets(const PointingRunRequest& r, const core::Site& site,
+                                               core::TimePoint start);
 
 }  // namespace lvmagp::agp

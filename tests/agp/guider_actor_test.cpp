@@ -188,6 +188,29 @@ TEST(GuiderActor, CommandModelIsLvmguiders) {
   EXPECT_EQ(f.send("expose -f flat").status, actor::CommandStatus::kFailed);
 }
 
+// The pointing run over the bus: a model of 6 points in the lco world's mount, its keyword as
+// pointing_run_json writes it, the points in the mount; a bad request fails before any slew.
+TEST(GuiderActor, PointingModelFillsTheMountsModelAndReportsItsTerms) {
+  auto world = sim::world_preset("lco");
+  ASSERT_TRUE(world);
+  Fixture f(*world);
+  CommandResult bad = f.send("pointing-model --stars 2");
+  EXPECT_EQ(bad.status, actor::CommandStatus::kFailed);
+  EXPECT_NE(bad.error_text().find("stars is 2"), std::string::npos) << bad.error_text();
+  CommandResult r = f.send("pointing-model --stars 6 --validate 2 -t 2", 7200.0);
+  ASSERT_TRUE(r.ok()) << r.error_text();
+  ASSERT_NE(r.keyword("pointing_model"), nullptr);
+  const Json& m = *r.keyword("pointing_model");
+  EXPECT_EQ(m["telescope"], "sci");
+  EXPECT_EQ(m["stars"], 6);
+  EXPECT_EQ(m["points"].size(), 6u);
+  EXPECT_EQ(m["mount_model"]["num_points_total"], 6);
+  EXPECT_GT(m["rms_before_arcsec"].get<double>(), m["rms_after_arcsec"].get<double>());
+  EXPECT_FALSE(m["terms"].empty());
+  EXPECT_EQ(m["validated"], 2);
+  EXPECT_EQ(f.mount_state().model.num_points_total, 6);
+}
+
 TEST(GuiderActor, GuideWhileAcquiringFailsAndTheAcquisitionGoesOn) {
   Fixture f;
   const core::SkyPosition target = icrs_at(100.0, 60.0, f.clock.now() + secs(30));
