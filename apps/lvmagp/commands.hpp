@@ -38,6 +38,7 @@ void add_darkmap_command(CLI::App& app, Context& ctx);
 void add_demo_command(CLI::App& app, Context& ctx);
 void add_survey_command(CLI::App& app, Context& ctx);
 void add_run_command(CLI::App& app, Context& ctx);
+void add_pointing_command(CLI::App& app, Context& ctx);
 
 // Parses argv and runs the chosen subcommand; returns the process exit code. Never throws.
 int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err);

@@ -86,6 +86,7 @@
 #include "lvmagp/child_process.hpp"
 #include "lvmagp/commands.hpp"
 #include "lvmagp/demo_truth.hpp"
+#include "lvmagp/sky_catalog.hpp"
 #include "lvmagp/world_cli.hpp"
 #include "sim/observatory.hpp"
 #include "sim/sky_export.hpp"
@@ -438,52 +439,6 @@ core::Status fail_with(const std::string& what, const core::Error& e) {
   return core::fail(e.code, what + e.message);
 }
 
-// The simulated sky exported around each target: the search radius, the frame and the
-// acquisition's first offsets.
-constexpr double kSkyExportRadiusDeg = 1.5;
-
-// The guider's catalog: the simulated sky as a survey lists it (sim/sky_export.hpp), written as a
-// Gaia-style table and read back through astrometry::open_catalog, as a user's extract is. The
-// file is kept under --out (sky_export.fits), else written to a private temporary directory
-// removed once read.
-core::Result<std::shared_ptr<const astrometry::Catalog>> guider_catalog(
-    const astrometry::Catalog& sky, const std::vector<astrometry::ConeQuery>& cones,
-    const DemoOptions& o) {
-  sim::SkyExportOptions eo;
-  eo.seed = o.seed;
-  auto stars = sim::export_sky(sky, cones, eo);
-  if (!stars) return tl::unexpected(stars.error());
-  std::filesystem::path dir = o.out;
-  std::string scratch;
-  if (dir.empty()) {
-    scratch = (std::filesystem::temp_directory_path() / "lvmagp-sky-XXXXXX").string();
-    if (::mkdtemp(scratch.data()) == nullptr)
-      return core::fail(core::ErrorCode::kIo, "cannot create a temporary directory " + scratch);
-    dir = scratch;
-  }
-  // The scratch directory goes on every path out of here.
-  const std::unique_ptr<const std::string, void (*)(const std::string*)> remove(
-      &scratch, [](const std::string* d) {
-        std::error_code ec;
-        if (!d->empty()) std::filesystem::remove_all(*d, ec);
-      });
-  const std::string path = (dir / "sky_export.fits").string();
-  if (auto w = astrometry::write_catalog_table(path, *stars); !w) return tl::unexpected(w.error());
-  return astrometry::open_catalog(path);
-}
-
-// The guider's catalogs: the config's `catalogs:` when it names its own, else (the default
-// Tycho-2 alone, which holds none of the simulated sky's faint stars) the sky export.
-core::Result<std::vector<std::shared_ptr<const astrometry::Catalog>>> guider_catalogs(
-    const astrometry::Catalog& sky, const std::vector<astrometry::ConeQuery>& cones,
-    const DemoOptions& o, const core::ObservatoryConfig& config) {
-  if (config.catalogs != core::ObservatoryConfig{}.catalogs)
-    return astrometry::open_catalogs(config.catalogs);
-  auto exported = guider_catalog(sky, cones, o);
-  if (!exported) return tl::unexpected(exported.error());
-  return std::vector<std::shared_ptr<const astrometry::Catalog>>{std::move(*exported)};
-}
-
 // The demo's client, then per chosen telescope its target, unit (over `devices_for`) and guider
 // actor (on a connection from `connect`); d.catalog and d.config are set.
 core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
@@ -512,7 +467,7 @@ core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
     if (!target) return fail_with("target: ", target.error());
     cones.push_back({target->ra.deg(), target->dec.deg(), kSkyExportRadiusDeg, 17.0});
   }
-  auto catalogs = guider_catalogs(*d.catalog, cones, o, d.config);
+  auto catalogs = guider_catalogs(*d.catalog, cones, o.seed, o.out, d.config);
   if (!catalogs) return fail_with("catalog: ", catalogs.error());
   const std::shared_ptr<const astrometry::Catalog> catalog = catalogs->front();
   auto solver = astrometry::make_solver(astrometry::SolverBackend::kBuiltin, *catalogs);
