@@ -2,16 +2,12 @@
 
 #include <charconv>
 #include <cmath>
-#include <condition_variable>
-#include <deque>
-#include <functional>
-#include <mutex>
-#include <thread>
 
 #include <fmt/format.h>
 #include <httplib.h>
 
 #include "devices/proxy_common.hpp"
+#include "devices/worker.hpp"
 
 namespace lvmagp::devices {
 
@@ -33,47 +29,6 @@ std::string url_encode(std::string_view s) {
   }
   return out;
 }
-
-// One thread that runs HTTP calls in order.
-class Worker {
- public:
-  Worker() : thread_([this] { run(); }) {}
-  ~Worker() {
-    {
-      std::lock_guard lock(mutex_);
-      stop_ = true;
-    }
-    wake_.notify_all();
-    thread_.join();
-  }
-  void submit(std::function<void()> job) {
-    {
-      std::lock_guard lock(mutex_);
-      jobs_.push_back(std::move(job));
-    }
-    wake_.notify_one();
-  }
-
- private:
-  void run() {
-    for (;;) {
-      std::function<void()> job;
-      {
-        std::unique_lock lock(mutex_);
-        wake_.wait(lock, [this] { return stop_ || !jobs_.empty(); });
-        if (stop_) return;  // requests not yet sent are dropped (their waiters are gone)
-        job = std::move(jobs_.front());
-        jobs_.pop_front();
-      }
-      job();
-    }
-  }
-  std::mutex mutex_;
-  std::condition_variable wake_;
-  std::deque<std::function<void()>> jobs_;
-  bool stop_ = false;
-  std::thread thread_;  // last: starts after the rest is ready
-};
 
 std::optional<double> to_double(const std::string& s) {
   if (s == "NaN" || s == "nan") return std::nan("");
@@ -184,7 +139,7 @@ core::Result<MountState> pwi4_mount_state(const Pwi4Reply& r) {
 struct Pwi4Mount::Impl {
   Pwi4Options options;
   actor::Executor& ex;
-  Worker worker;  // last but one: joined before `ex` could go
+  detail::Worker worker;  // last but one: joined before `ex` could go
 };
 
 core::Result<std::unique_ptr<Pwi4Mount>> Pwi4Mount::create(const Pwi4Options& options,

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <asio/co_spawn.hpp>
 
+#include "../support/run_on_thread.hpp"
 #include "devices/pwi4_mount.hpp"
 #include "sim_devices_test_util.hpp"
 
@@ -55,15 +56,7 @@ class Pwi4World {
   // Runs `op` on the executor thread and waits (real time, at most 60 s) for its result.
   template <typename T>
   T run(asio::awaitable<T> op) {
-    auto promise = std::make_shared<std::promise<T>>();
-    auto future = promise->get_future();
-    auto holder = std::make_shared<asio::awaitable<T>>(std::move(op));
-    ex.post([this, holder, promise] {
-      asio::co_spawn(ex.io(), std::move(*holder),
-                     [promise](std::exception_ptr, T v) { promise->set_value(std::move(v)); });
-    });
-    EXPECT_EQ(future.wait_for(std::chrono::seconds(60)), std::future_status::ready);
-    return future.get();
+    return actor::testing::run_on_thread(ex, std::move(op), std::chrono::seconds(60));
   }
   // Runs `fn` on the executor thread (where the MountSim may be read) and returns its value.
   template <typename F>
