@@ -5,6 +5,8 @@ pkg_check_modules(CFITSIO REQUIRED IMPORTED_TARGET cfitsio)
 pkg_check_modules(WCSLIB REQUIRED IMPORTED_TARGET wcslib)
 pkg_check_modules(CHEALPIX REQUIRED IMPORTED_TARGET chealpix)
 pkg_check_modules(RABBITMQ REQUIRED IMPORTED_TARGET librabbitmq)
+# GigE Vision cameras (devices_aravis); Debian 12 ships Aravis 0.8.26.
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 
 find_package(Threads REQUIRED)
 find_package(yaml-cpp REQUIRED)

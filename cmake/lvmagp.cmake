@@ -37,11 +37,12 @@ function(lvmagp_library name)
   add_library(lvmagp::${name} ALIAS lvmagp_${name})
 endfunction()
 
-# lvmagp_tests(<name> [DEPENDS <targets>...])
+# lvmagp_tests(<name> [DEPENDS <targets>...] [PROPERTIES <ctest properties>...])
 # Builds tests/<name>/*_test.cpp into one binary lvmagp_<name>_tests that links lvmagp_<name>
-# (and so only the layers below it) and registers each test case with CTest.
+# (and so only the layers below it) and registers each test case with CTest (label <name>, plus
+# PROPERTIES, e.g. a RESOURCE_LOCK).
 function(lvmagp_tests name)
-  cmake_parse_arguments(ARG "" "" "DEPENDS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "DEPENDS;PROPERTIES" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*_test.cpp)
   if(NOT sources)
     return()
@@ -54,7 +55,7 @@ function(lvmagp_tests name)
   target_compile_definitions(lvmagp_${name}_tests PRIVATE
     LVMAGP_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LVMAGP_BINARY_DIR="${PROJECT_BINARY_DIR}")
   lvmagp_target_defaults(lvmagp_${name}_tests)
-  gtest_discover_tests(lvmagp_${name}_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${name})
+  gtest_discover_tests(lvmagp_${name}_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${name} ${ARG_PROPERTIES})
 endfunction()
 
 # lvmagp_bench(<name> [DEPENDS <targets>...]): bench/<name>_bench.cpp, never registered with CTest.

@@ -3,6 +3,9 @@
 foreach(lib core image astrometry optics control actor sim devices instruments sim_devices)
   lvmagp_tests(${lib})
 endforeach()
+# The Aravis driver and lvm.<tel>.agcam over it against Aravis' fake GigE camera, which binds
+# 127.0.0.1:3956: one test at a time.
+lvmagp_tests(devices_aravis DEPENDS lvmagp::instruments PROPERTIES RESOURCE_LOCK aravis_fake_camera)
 # The guider's tests drive it over the simulator-backed drivers, which agp itself never links.
 lvmagp_tests(agp DEPENDS lvmagp::sim_devices)
 lvmagp_tests(apps DEPENDS lvmagp_app)

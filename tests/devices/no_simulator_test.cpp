@@ -23,7 +23,8 @@ bool is_simulator(const std::string& lib) {
 }
 
 // The libraries that must hold no simulator whatever else is added below src/.
-const std::vector<std::string> kHardwareLayers = {"devices", "instruments", "agp", "control"};
+const std::vector<std::string> kHardwareLayers = {"devices", "devices_aravis", "instruments", "agp",
+                                                  "control"};
 
 std::string joined(const std::vector<std::string>& lines) {
   std::string out;

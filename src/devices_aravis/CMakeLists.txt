@@ -1,0 +1,1 @@
+lvmagp_library(devices_aravis DEPENDS lvmagp::devices lvmagp::core PkgConfig::ARAVIS)

@@ -1,0 +1,129 @@
+// tests/devices_aravis/fake_camera.hpp: Aravis' own fake GigE Vision camera
+// (arv-fake-gv-camera-0.8 from Debian's aravis-tools) as a child process on 127.0.0.1, opened by
+// address since loopback has no broadcast discovery; and a real-time world (a ScaledClock at
+// speed 1 set to a night in 2026, far from the system clock, an Executor on its own thread, an
+// in-process bus) to run the driver and the agcam actor in. Test-only.
+//
+// One fake camera at a time: it binds the GVCP port 3956 of 127.0.0.1, so the suite's tests hold
+// a CTest RESOURCE_LOCK (tests/CMakeLists.txt). The fake renders a diagonal ramp (aravis
+// src/arvfakecamera.c, arv_fake_camera_diagonal_ramp): pixel (x, y) of frame f is
+// ((x + y + f) * 256 mod 65535) * scale in Mono16 and ((x + y + f) mod 255) * scale in Mono8,
+// clamped, scale = 1 + GainRaw + log10(exposure_us / 10000), x and y counted from the ROI origin.
+#pragma once
+
+#include <arv.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "../../apps/lvmagp/child_process.hpp"
+#include "../support/run_on_thread.hpp"
+#include "actor/executor.hpp"
+#include "actor/inprocess_bus.hpp"
+#include "core/clock.hpp"
+
+namespace lvmagp::devices_aravis::testing {
+
+inline const char* kFakeCameraBinary = "/usr/bin/arv-fake-gv-camera-0.8";
+inline const char* kFakeAddress = "127.0.0.1";
+inline const char* kFakeSerial = "LVMFAKE01";
+
+// The fake's ramp value at ROI pixel (x, y) of frame `frame_id` (the GVSP block id), Mono16 or
+// Mono8.
+inline int fake_ramp(bool mono16, int x, int y, std::int64_t frame_id, double gain_raw,
+                     double exposure_us) {
+  const double scale = 1.0 + gain_raw + std::log10(exposure_us / 10000.0);
+  const std::int64_t k = x + y + frame_id;
+  const double v = static_cast<double>(mono16 ? (256 * k) % 65535 : k % 255) * scale;
+  return static_cast<int>(std::clamp(v, 0.0, mono16 ? 65535.0 : 255.0));
+}
+
+class FakeCamera {
+ public:
+  static bool installed() { return std::filesystem::exists(kFakeCameraBinary); }
+
+  // Starts the fake and waits (at most 20 s) until Aravis can open it.
+  ::testing::AssertionResult start() {
+    const std::string log =
+        (std::filesystem::temp_directory_path() / "lvmagp-arv-fake-camera.log").string();
+    auto p =
+        app::ChildProcess::spawn({kFakeCameraBinary, "-i", kFakeAddress, "-s", kFakeSerial}, log);
+    if (!p) return ::testing::AssertionFailure() << p.error().message;
+    process_ = std::move(*p);
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (std::chrono::steady_clock::now() < end) {
+      if (process_->exit_status())
+        return ::testing::AssertionFailure()
+               << "arv-fake-gv-camera-0.8 exited with " << *process_->exit_status()
+               << " (port 3956 of 127.0.0.1 taken?); see " << log;
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      GError* error = nullptr;
+      ArvCamera* camera = arv_camera_new(kFakeAddress, &error);
+      if (error != nullptr) g_error_free(error);
+      if (camera != nullptr) {
+        g_object_unref(camera);
+        return ::testing::AssertionSuccess();
+      }
+    }
+    return ::testing::AssertionFailure() << "the fake camera did not answer within 20 s";
+  }
+  // A cable pull: the camera vanishes without a word.
+  void kill_hard() {
+    if (!process_) return;
+    ::kill(process_->pid(), SIGKILL);
+    process_->stop(std::chrono::seconds(5));
+    process_.reset();
+  }
+  ~FakeCamera() { kill_hard(); }
+
+ private:
+  std::unique_ptr<app::ChildProcess> process_;
+};
+
+// 2026-03-01T04:00:00Z.
+inline const core::TimePoint kNight = core::TimePoint(std::chrono::seconds(1772337600));
+
+class RealTimeWorld {
+ public:
+  RealTimeWorld() : runner_([this] { ex.run(); }) {}
+  ~RealTimeWorld() { stop(); }
+  // Stops the executor thread; objects that belong to it must be destroyed through
+  // on_executor() before.
+  void stop() {
+    if (!runner_.joinable()) return;
+    ex.stop();
+    runner_.join();
+  }
+
+  // Runs `op` on the executor thread and waits for its result, at most `limit`.
+  template <typename T>
+  T run(asio::awaitable<T> op, std::chrono::seconds limit = std::chrono::seconds(90)) {
+    return actor::testing::run_on_thread(ex, std::move(op), limit);
+  }
+  template <typename F>
+  void on_executor(F fn) {
+    std::promise<void> done;
+    ex.post([&] {
+      fn();
+      done.set_value();
+    });
+    done.get_future().wait();
+  }
+
+  core::ScaledClock clock{kNight, 1.0};
+  actor::Executor ex{clock};
+  actor::InProcessBus bus;
+
+ private:
+  std::thread runner_;
+};
+
+}  // namespace lvmagp::devices_aravis::testing
