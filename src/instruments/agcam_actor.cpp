@@ -123,7 +123,9 @@ void complete_raw_header(const AgcamState& s, const devices::Frame& f, const std
   set_if_missing(h, "BINX", std::int64_t{1}, "Horizontal binning");
   set_if_missing(h, "BINY", std::int64_t{1}, "Vertical binning");
   set_if_missing(h, "CamType", o.camera_type, "Camera model");
-  set_if_missing(h, "CamTemp", temperature, "[C] Camera temperature");
+  // A camera without a temperature sensor reports NaN, which FITS cannot hold.
+  set_if_missing(h, "CamTemp", std::isfinite(temperature) ? temperature : kUnknown,
+                 "[C] Camera temperature");
   set_if_missing(h, "PIXSIZE", o.pixsize_um, "[um] Pixel size");
   set_if_missing(h, "PIXSCALE", o.pixscale_arcsec, "[arcsec/pix] Scaled pixel size");
   set_if_missing(h, "GenRevX", false, "GenICam ReverseX");

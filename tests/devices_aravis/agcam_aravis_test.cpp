@@ -1,0 +1,144 @@
+// lvm.sci.agcam (instruments::make_agcam_actor, lvmcam's command set) over an AravisCamera on
+// Aravis' fake GigE camera, through the in-process bus in real time: an exposure writes an lvmcam
+// FITS file of the camera's frame; a killed camera gives an `e` error naming it and `f`, and
+// the next expose after it is back succeeds. One fake camera only: a second one would need a
+// second loopback address (fake_camera.hpp). Skipped without aravis-tools.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "actor/client.hpp"
+#include "devices_aravis/aravis_camera.hpp"
+#include "fake_camera.hpp"
+#include "image/fits.hpp"
+#include "instruments/agcam_actor.hpp"
+
+namespace lvmagp::devices_aravis::testing {
+namespace {
+
+class AgcamAravisTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!FakeCamera::installed()) GTEST_SKIP() << kFakeCameraBinary << " is not installed";
+    ASSERT_TRUE(fake.start());
+    dir = std::filesystem::temp_directory_path() /
+          ("lvmagp-agcam-aravis-" +
+           std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    std::filesystem::remove_all(dir);
+    AravisCameraOptions co;
+    co.name = "east";
+    co.device_id = kFakeAddress;
+    co.readout.roi = {0, 0, 256, 128};
+    co.readout_margin_s = 3.0;
+    auto cam = AravisCamera::create(co, world.ex);
+    ASSERT_TRUE(cam) << cam.error().message;
+    camera = std::move(*cam);
+    actor_transport = world.bus.connect("lvm.sci.agcam");
+    client_transport = world.bus.connect("tester");
+    world.on_executor([this] {
+      instruments::AgcamActorOptions o;
+      o.name = "lvm.sci.agcam";
+      o.telescope = "sci";
+      o.data_dir = dir.string();
+      auto a = instruments::make_agcam_actor(o, {camera}, *actor_transport, world.ex);
+      ASSERT_TRUE(a) << a.error().message;
+      actor = std::move(*a);
+      actor::ClientOptions cl;
+      cl.name = "tester";
+      auto c = actor::Client::create(cl, *client_transport, world.ex);
+      ASSERT_TRUE(c) << c.error().message;
+      client = std::move(*c);
+    });
+    ASSERT_TRUE(actor && client);
+    ASSERT_TRUE(world.run(actor->start()));
+    ASSERT_TRUE(world.run(client->start()));
+  }
+  void TearDown() override {
+    world.on_executor([this] {
+      client.reset();
+      actor.reset();
+      camera.reset();
+    });
+    std::filesystem::remove_all(dir);
+  }
+  actor::CommandResult send(const std::string& command) {
+    actor::SendOptions o;
+    o.time_limit_s = 60.0;
+    return world.run(client->send_command("lvm.sci.agcam", command, o));
+  }
+  static std::string filename(const actor::CommandResult& r) {
+    for (const auto& x : r.replies)
+      if (x.keywords.contains("filename")) return x.keywords["filename"]["filename"];
+    return "";
+  }
+
+  FakeCamera fake;
+  RealTimeWorld world;
+  std::filesystem::path dir;
+  std::shared_ptr<AravisCamera> camera;
+  std::unique_ptr<actor::Transport> actor_transport, client_transport;
+  std::unique_ptr<instruments::InstrumentActor> actor;
+  std::unique_ptr<actor::Client> client;
+};
+
+TEST_F(AgcamAravisTest, ExposeWritesTheCamerasFrameAsAnLvmcamFile) {
+  auto r = send("expose 0.1");
+  ASSERT_TRUE(r.ok()) << r.error_text();
+  const std::string path = filename(r);
+  ASSERT_FALSE(path.empty());
+  EXPECT_EQ(std::filesystem::path(path).filename().string().rfind("lvm.sci.agcam.east_", 0), 0u)
+      << path;
+  auto hdus = image::list_hdus(path);
+  ASSERT_TRUE(hdus) << hdus.error().message;
+  ASSERT_EQ(hdus->size(), 3u);
+  EXPECT_EQ((*hdus)[1].name, "RAW");
+  EXPECT_EQ((*hdus)[1].axes, (std::vector<long>{256, 128}));
+  EXPECT_EQ((*hdus)[2].name, "PROC");
+  auto raw = image::read_fits_image(path, "RAW");
+  ASSERT_TRUE(raw) << raw.error().message;
+  EXPECT_DOUBLE_EQ(raw->header.get_double("EXPTIME").value_or(-1), 0.1);
+  EXPECT_EQ(raw->header.get_string("CAMUID").value_or(""), kFakeSerial);
+  EXPECT_EQ(raw->header.get_string("CAMNAME").value_or(""), "east");
+  EXPECT_EQ(raw->header.get_string("IMAGETYP").value_or(""), "object");
+  EXPECT_EQ(raw->header.get_string("TIMESYS").value_or(""), "UTC");
+  // The fake has no DeviceTemperature: lvmcam's unknown value, not a NaN FITS cannot hold.
+  EXPECT_DOUBLE_EQ(raw->header.get_double("CAMTEMP").value_or(0), -999.0);
+  auto t = image::date_obs(raw->header);
+  ASSERT_TRUE(t && *t);
+  auto tp = (*t)->to_time_point();
+  ASSERT_TRUE(tp);
+  EXPECT_LT(std::chrono::abs(world.clock.now() - *tp), std::chrono::seconds(5));
+  // The fake's ramp survives the file: constant along anti-diagonals, rising along a row.
+  const image::ImageF& px = raw->pixels;
+  EXPECT_EQ(px.at(5, 3), px.at(4, 4));
+  EXPECT_GT(px.at(1, 0), px.at(0, 0));
+}
+
+TEST_F(AgcamAravisTest, KilledCameraIsAnErrorReplyAndTheNextExposeReconnects) {
+  ASSERT_TRUE(send("expose 0.01").ok());
+  fake.kill_hard();
+  auto r = send("expose 0.01");
+  EXPECT_FALSE(r.ok());
+  ASSERT_FALSE(r.replies.empty());
+  EXPECT_EQ(r.replies.back().code, actor::MessageCode::kFailed);
+  bool named = false;
+  for (const auto& x : r.replies) {
+    if (x.code == actor::MessageCode::kError && x.keywords.contains("error")) {
+      EXPECT_EQ(x.keywords["error"]["camera"], "east");
+      const std::string text = x.keywords["error"]["error"].dump();
+      named = text.find(kFakeAddress) != std::string::npos;
+    }
+  }
+  EXPECT_TRUE(named) << "no `e` error naming the camera's address";
+  ASSERT_TRUE(fake.start());
+  auto back = send("expose 0.01");
+  EXPECT_TRUE(back.ok()) << back.error_text();
+  EXPECT_FALSE(filename(back).empty());
+  auto rc = send("reconnect");
+  EXPECT_TRUE(rc.ok()) << rc.error_text();
+}
+
+}  // namespace
+}  // namespace lvmagp::devices_aravis::testing
