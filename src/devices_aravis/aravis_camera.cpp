@@ -40,6 +40,12 @@ class GErr {
   }
   explicit operator bool() const { return e_ != nullptr; }
   std::string text() const { return e_ != nullptr ? e_->message : "no error text"; }
+  // The camera refused a value (outside a feature's range, an enumeration entry it lacks): the
+  // request is at fault, not the link.
+  bool is_refused_value() const {
+    return e_ != nullptr && e_->domain == ARV_GC_ERROR &&
+           (e_->code == ARV_GC_ERROR_OUT_OF_RANGE || e_->code == ARV_GC_ERROR_ENUM_ENTRY_NOT_FOUND);
+  }
   void clear() {
     if (e_ != nullptr) g_error_free(e_);
     e_ = nullptr;
@@ -159,9 +165,12 @@ class Session {
   CameraState state();
 
  private:
+  // kInvalidArgument for a value the camera refused, else kUnavailable (the camera is then
+  // closed and opened afresh on the next call).
   core::Status fail(const std::string& step, const GErr& err) const {
-    return core::fail(ErrorCode::kUnavailable, fmt::format("camera {} ({}): {}: {}", options_.name,
-                                                           options_.device_id, step, err.text()));
+    return core::fail(
+        err.is_refused_value() ? ErrorCode::kInvalidArgument : ErrorCode::kUnavailable,
+        fmt::format("camera {} ({}): {}: {}", options_.name, options_.device_id, step, err.text()));
   }
   bool has_feature(const char* feature) {
     GErr err;

@@ -11,13 +11,17 @@
 // DATE-OBS (UTC, from the frame's device timestamp), EXPTIME (the camera's value read back),
 // CAMNAME, CAMUID (serial), CamType (model), BINX/BINY, the ROI and CCD-TEMP/CamTemp when the
 // camera has DeviceTemperature.
-// Errors: bad requests kInvalidArgument naming the field; a second expose while one runs kBusy; a
-// camera that cannot be reached or stops answering kUnavailable naming the camera, its id and
-// Aravis' error text. After a failure the camera is closed and the next expose(), status() or
-// reconnect() opens it again by its id. Nothing throws; every wait is bounded.
+// Errors: bad requests kInvalidArgument naming the field (also a value the camera refuses, such as
+// a pixel format it lacks, with Aravis' text); EXPTIME above the camera's maximum kOutOfRange; a
+// second expose while one runs kBusy; a camera that cannot be reached or stops answering
+// kUnavailable naming the camera, its id and Aravis' error text. After a failure the camera is
+// closed and the next expose(), status() or reconnect() opens it again by its id. Nothing throws;
+// every wait is bounded.
+//
 // Threads: call it on the Executor's thread, which must outlive it. Aravis calls run on one
 // worker thread the camera owns; the destructor waits for the call in flight (bounded by the
-// frame time-out or Aravis' GVCP time-out).
+// frame time-out or Aravis' GVCP time-out), and for the release of a camera that stopped
+// answering (about 10 s of GVCP time-outs).
 //
 // Notes.
 // 1. Time: the device timestamp is mapped to UTC by a pair (device time, clock time) latched when

@@ -165,6 +165,13 @@ TEST_F(AravisCameraTest, BadRequestsNameTheField) {
   EXPECT_EQ(f.error().code, ErrorCode::kInvalidArgument);
   EXPECT_NE(f.error().message.find("roi"), std::string::npos) << f.error().message;
   EXPECT_NE(f.error().message.find("2048x2048"), std::string::npos) << f.error().message;
+  // A format the fake lacks (it has Mono8 and Mono16): the camera refuses the value.
+  r = AravisReadout{};
+  r.pixel_format = "Mono12";
+  f = expose(0.01, r);
+  ASSERT_FALSE(f);
+  EXPECT_EQ(f.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_NE(f.error().message.find("PixelFormat Mono12"), std::string::npos) << f.error().message;
   // The camera still works.
   EXPECT_TRUE(expose(0.01));
 }
