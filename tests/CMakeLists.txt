@@ -6,6 +6,9 @@ endforeach()
 # The Aravis driver and lvm.<tel>.agcam over it against Aravis' fake GigE camera, which binds
 # 127.0.0.1:3956: one test at a time.
 lvmagp_tests(devices_aravis DEPENDS lvmagp::instruments PROPERTIES RESOURCE_LOCK aravis_fake_camera)
+# agcam_broker_test.cpp runs `lvmagp actor agcam --driver aravis` over a private RabbitMQ.
+add_dependencies(lvmagp_devices_aravis_tests lvmagp)
+target_compile_definitions(lvmagp_devices_aravis_tests PRIVATE LVMAGP_CLI="$<TARGET_FILE:lvmagp>")
 # The guider's tests drive it over the simulator-backed drivers, which agp itself never links.
 lvmagp_tests(agp DEPENDS lvmagp::sim_devices)
 lvmagp_tests(apps DEPENDS lvmagp_app)

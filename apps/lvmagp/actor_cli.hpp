@@ -6,12 +6,17 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <csignal>
 #include <cstdlib>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <mutex>
 #include <ostream>
 #include <string>
+
+#include <asio/co_spawn.hpp>
+#include <asio/signal_set.hpp>
 
 #include "actor/amqp_transport.hpp"
 #include "actor/client.hpp"
@@ -166,6 +171,36 @@ inline actor::SendOptions printing_send_options(double time_limit_s, std::ostrea
   so.time_limit_s = time_limit_s;
   so.on_reply = [&out, json, colour](const actor::Reply& r) { print_reply(out, r, json, colour); };
   return so;
+}
+
+// What `lvmagp actor KIND` does once its actor is built: runs `start` (binding the actor) on `ex`,
+// then `on_started`, then `ex` until SIGINT or SIGTERM. Returns the exit status: 0 after a signal,
+// 1 when `start` fails with kBusy (that actor already runs on the broker), kExitCannotConnect
+// for any other failure of `start`, after writing "lvmagp <command>: <why>" to `err`.
+inline int serve_until_signal(actor::Executor& ex, const std::string& command,
+                              std::function<asio::awaitable<core::Status>()> start,
+                              std::function<void()> on_started, std::ostream& err) {
+  int exit_code = 0;
+  asio::signal_set signals(ex.io(), SIGINT, SIGTERM);
+  signals.async_wait([&](const std::error_code& e, int) {
+    if (!e) ex.stop();
+  });
+  asio::co_spawn(
+      ex.io(),
+      [&]() -> asio::awaitable<void> {
+        core::Status st = co_await start();
+        if (!st) {
+          err << "lvmagp " << command << ": " << st.error().message << "\n";
+          exit_code = st.error().code == core::ErrorCode::kBusy ? 1 : kExitCannotConnect;
+          ex.stop();
+          co_return;
+        }
+        on_started();
+      },
+      [](std::exception_ptr) {});
+  ex.run();
+  signals.cancel();
+  return exit_code;
 }
 
 }  // namespace lvmagp::app::actor_cli

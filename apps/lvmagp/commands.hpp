@@ -7,6 +7,8 @@
 #pragma once
 
 #include <iosfwd>
+#include <string>
+#include <vector>
 
 namespace CLI {
 class App;
@@ -38,6 +40,17 @@ void add_darkmap_command(CLI::App& app, Context& ctx);
 void add_demo_command(CLI::App& app, Context& ctx);
 void add_survey_command(CLI::App& app, Context& ctx);
 void add_run_command(CLI::App& app, Context& ctx);
+
+// `lvmagp actor agcam --driver aravis` (commands_agcam_aravis.cpp, no simulator): lvm.<telescope>.
+// agcam over GigE Vision cameras, each of `cameras` "NAME=ARAVIS_ID", on the broker of --amqp or
+// LVMAGP_AMQP_URL, until SIGINT or SIGTERM. Exit status as `lvmagp actor`.
+struct AravisAgcamArgs {
+  std::string telescope;
+  std::string amqp;
+  std::string data_dir;  // empty: lvmcam's /data/agcam (or the user fallback)
+  std::vector<std::string> cameras;
+};
+int run_aravis_agcam(const AravisAgcamArgs& args, Context& ctx);
 
 // Parses argv and runs the chosen subcommand; returns the process exit code. Never throws.
 int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err);

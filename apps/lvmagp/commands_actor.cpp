@@ -7,14 +7,11 @@
 // and deployment health check. Runs until SIGINT or SIGTERM. Exit status: 0 after a signal,
 // 1 when another instance of NAME runs, 4 when there is no broker URL (--amqp or
 // LVMAGP_AMQP_URL) or the broker cannot be reached.
-#include <csignal>
 #include <memory>
 #include <ostream>
 #include <string>
 
 #include <CLI/CLI.hpp>
-#include <asio/co_spawn.hpp>
-#include <asio/signal_set.hpp>
 
 #include "actor/actor.hpp"
 #include "actor/executor.hpp"
@@ -61,27 +58,13 @@ int run_echo(const EchoOptions& o, Context& ctx) {
     ctx.err << "lvmagp actor echo: " << st.error().message << "\n";
     return 2;
   }
-  int exit_code = 0;
-  asio::signal_set signals(ex.io(), SIGINT, SIGTERM);
-  signals.async_wait([&](const std::error_code& e, int) {
-    if (!e) ex.stop();
-  });
-  asio::co_spawn(
-      ex.io(),
-      [&]() -> asio::awaitable<void> {
-        core::Status st = co_await (*a)->start(10.0);
-        if (!st) {
-          ctx.err << "lvmagp actor echo: " << st.error().message << "\n";
-          exit_code = st.error().code == core::ErrorCode::kBusy ? 1 : actor_cli::kExitCannotConnect;
-          ex.stop();
-          co_return;
-        }
+  const int exit_code = actor_cli::serve_until_signal(
+      ex, "actor echo", [&] { return (*a)->start(10.0); },
+      [&] {
         ctx.out << "actor " << o.name << " is running on " << transport->url().redacted() << "\n"
                 << std::flush;
       },
-      [](std::exception_ptr) {});
-  ex.run();
-  signals.cancel();
+      ctx.err);
   a->reset();
   transport->close();
   return exit_code;

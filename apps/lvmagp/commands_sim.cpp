@@ -21,7 +21,6 @@
 // Both run until SIGINT or SIGTERM. Exit status: 0 after a signal, 1 when an actor of that name
 // already runs on the broker, 2 bad arguments or configuration, 4 no broker reachable.
 #include <algorithm>
-#include <csignal>
 #include <memory>
 #include <optional>
 #include <ostream>
@@ -30,8 +29,6 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
-#include <asio/co_spawn.hpp>
-#include <asio/signal_set.hpp>
 
 #include "actor/executor.hpp"
 #include "actor/inprocess_bus.hpp"
@@ -62,6 +59,9 @@ struct SimOptions {
   // `actor` only:
   std::string kind;
   std::string telescope;
+  // `actor agcam` only: "sim", or "aravis" for the GigE cameras of `cameras` (NAME=ID).
+  std::string driver = "sim";
+  std::vector<std::string> cameras;
 };
 
 std::vector<std::string> split_csv(const std::string& s) {
@@ -202,46 +202,24 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
             << "\n";
     return 2;
   }
-  int exit_code = 0;
-  asio::signal_set signals(ex.io(), SIGINT, SIGTERM);
-  signals.async_wait([&](const std::error_code& e, int) {
-    if (!e) ex.stop();
-  });
-  asio::co_spawn(
-      ex.io(),
-      [&]() -> asio::awaitable<void> {
-        auto op = (*actors)->start(10.0);
-        core::Status st = co_await std::move(op);
-        if (!st) {
-          ctx.err << "lvmagp " << command << ": " << st.error().message << "\n";
-          exit_code = st.error().code == core::ErrorCode::kBusy ? 1 : actor_cli::kExitCannotConnect;
-          ex.stop();
-          co_return;
-        }
-        ctx.out << "lvmagp " << command << ": " << (*actors)->size() << " actors running on "
-                << (url.empty() ? std::string("the in-process bus") : "amqp") << " at speed "
-                << o.speed << ":";
-        for (const auto& n : (*actors)->actor_names()) ctx.out << " " << n;
-        ctx.out << "\n" << std::flush;
-        if (truth) {
-          auto top = truth->start(10.0);
-          core::Status tst = co_await std::move(top);
-          if (!tst) {
-            ctx.err << "lvmagp " << command << ": " << truth->name() << ": " << tst.error().message
-                    << "\n";
-            exit_code =
-                tst.error().code == core::ErrorCode::kBusy ? 1 : actor_cli::kExitCannotConnect;
-            ex.stop();
-            co_return;
-          }
-          ctx.out << "lvmagp " << command << ": truth actor " << truth->name()
-                  << " running (for the demo's report only)\n"
-                  << std::flush;
-        }
-      },
-      [](std::exception_ptr) {});
-  ex.run();
-  signals.cancel();
+  auto start_actors = [&]() -> asio::awaitable<core::Status> {
+    core::Status st = co_await (*actors)->start(10.0);
+    if (!st) co_return st;
+    ctx.out << "lvmagp " << command << ": " << (*actors)->size() << " actors running on "
+            << (url.empty() ? std::string("the in-process bus") : "amqp") << " at speed " << o.speed
+            << ":";
+    for (const auto& n : (*actors)->actor_names()) ctx.out << " " << n;
+    ctx.out << "\n" << std::flush;
+    if (!truth) co_return core::ok();
+    core::Status tst = co_await truth->start(10.0);
+    if (!tst) co_return core::fail(tst.error().code, truth->name() + ": " + tst.error().message);
+    ctx.out << "lvmagp " << command << ": truth actor " << truth->name()
+            << " running (for the demo's report only)\n"
+            << std::flush;
+    co_return core::ok();
+  };
+  const int exit_code = actor_cli::serve_until_signal(
+      ex, command, start_actors, [] {}, ctx.err);
   truth.reset();
   actors->reset();
   return exit_code;
@@ -262,6 +240,18 @@ void add_common(CLI::App* c, SimOptions& o) {
                 "sky the cameras render: default (Tycho-2 + synthetic) "
                 "or synthetic")
       ->capture_default_str();
+}
+
+// `lvmagp actor KIND`: the simulator's, or for agcam --driver aravis the hardware's.
+int run_instrument_actor(const SimOptions& o, Context& ctx) {
+  const std::string command = "actor " + o.kind;
+  if (o.driver == "aravis")
+    return run_aravis_agcam({o.telescope, o.amqp, o.data_dir, o.cameras}, ctx);
+  if (!o.cameras.empty()) {
+    ctx.err << "lvmagp " << command << ": --camera needs --driver aravis\n";
+    return 2;
+  }
+  return run_sim(o, ctx, command, true, o.kind);
 }
 
 }  // namespace
@@ -286,7 +276,16 @@ void add_instrument_actor_commands(CLI::App& actor_group, Context& ctx) {
         kind, std::string("Run lvm.<telescope>.") + kind + " over the simulator on RabbitMQ");
     add_common(c, *o);
     c->add_option("--telescope", o->telescope, "sci, skye, skyw or spec")->required();
-    c->callback([o, &ctx] { ctx.exit_code = run_sim(*o, ctx, "actor " + o->kind, true, o->kind); });
+    if (o->kind == "agcam") {
+      c->add_option("--driver", o->driver,
+                    "sim (the simulator's cameras) or aravis (GigE Vision cameras, --camera)")
+          ->check(CLI::IsMember({"sim", "aravis"}))
+          ->capture_default_str();
+      c->add_option("--camera", o->cameras,
+                    "NAME=ID, repeated: a camera and its Aravis id (address, serial or "
+                    "vendor-model-serial); --driver aravis only");
+    }
+    c->callback([o, &ctx] { ctx.exit_code = run_instrument_actor(*o, ctx); });
   }
 }
 
