@@ -178,6 +178,7 @@ class Session {
   }
   core::Status identify();
   core::Status probe();
+  core::Status manual_exposure();
   core::Status configure_transport();
   void latch_clock();
   core::Status apply(double exptime_s, const AravisReadout& readout, double* exptime_set_s);
@@ -205,6 +206,7 @@ core::Status Session::open() {
   if (c == nullptr) return fail("cannot open", err);
   camera_.reset(c);
   core::Status s = identify();
+  if (s) s = manual_exposure();
   if (s) s = configure_transport();
   if (!s) {
     close_dead();
@@ -237,6 +239,22 @@ core::Status Session::probe() {
   guint32 value = 0;
   arv_device_read_register(device, kGevVersionRegister, &value, err.out());
   if (err) return fail("not answering", err);
+  return core::ok();
+}
+
+// Exposure and gain as requested: a Blackfly S may come up with ExposureAuto/GainAuto
+// Continuous, which would override them (and make ExposureTime read-only).
+core::Status Session::manual_exposure() {
+  ArvCamera* c = camera_.get();
+  GErr err;
+  const bool exposure_auto = arv_camera_is_exposure_auto_available(c, err.out()) != 0;
+  if (err) return fail("ExposureAuto", err);
+  if (exposure_auto) arv_camera_set_exposure_time_auto(c, ARV_AUTO_OFF, err.out());
+  if (err) return fail("ExposureAuto Off", err);
+  const bool gain_auto = arv_camera_is_gain_auto_available(c, err.out()) != 0;
+  if (err) return fail("GainAuto", err);
+  if (gain_auto) arv_camera_set_gain_auto(c, ARV_AUTO_OFF, err.out());
+  if (err) return fail("GainAuto Off", err);
   return core::ok();
 }
 
@@ -284,11 +302,13 @@ void Session::latch_clock() {
       tick_hz = static_cast<double>(arv_camera_get_integer(c, "TimestampTickFrequency", err.out()));
     ticks = latch("TimestampLatch", "TimestampLatchValue");
   } else if (has_feature("GevTimestampControlLatch") && has_feature("GevTimestampValue")) {
-    tick_hz =
-        has_feature("GevTimestampTickFrequency")
-            ? static_cast<double>(arv_camera_get_integer(c, "GevTimestampTickFrequency", err.out()))
-            : static_cast<double>(arv_gv_device_get_timestamp_tick_frequency(
-                  ARV_GV_DEVICE(arv_camera_get_device(c)), err.out()));
+    ArvDevice* device = arv_camera_get_device(c);
+    if (has_feature("GevTimestampTickFrequency"))
+      tick_hz =
+          static_cast<double>(arv_camera_get_integer(c, "GevTimestampTickFrequency", err.out()));
+    else if (ARV_IS_GV_DEVICE(device))
+      tick_hz = static_cast<double>(
+          arv_gv_device_get_timestamp_tick_frequency(ARV_GV_DEVICE(device), err.out()));
     ticks = latch("GevTimestampControlLatch", "GevTimestampValue");
   }
   if (!ticks || !(tick_hz > 0.0)) {

@@ -8,7 +8,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 
 #include "fake_camera.hpp"
 #include "image/fits.hpp"
@@ -137,6 +140,65 @@ TEST_F(AravisCameraTest, GainAndExposureReachTheCameraAndTimesFollowTheDeviceClo
   EXPECT_EQ(second->frame_number, first->frame_number + 1);
   EXPECT_GT(second->start, first->start);
   EXPECT_LT(seconds_from_now(*second), 5.0);
+}
+
+// The fake has no timestamp latch, so it runs on the first-frame anchor everywhere else. Here it
+// gets GevTimestampControlLatch/GevTimestampValue on its GigE bootstrap registers 0x944 and
+// 0x948 (GigE Vision's Timestamp Control and Value, which the fake stores but never latches)
+// and a value written there beforehand that runs 1000 s behind its frame clock (the system
+// clock, in ns): DATE-OBS must then lie 1000 s after the injected clock's time, which only the
+// latched pair can give.
+std::string with_timestamp_latch(std::string xml) {
+  const std::string nodes = R"(
+	<Command Name="GevTimestampControlLatch" NameSpace="Standard">
+		<pValue>GevTimestampControlRegister</pValue>
+		<CommandValue>2</CommandValue>
+	</Command>
+	<IntReg Name="GevTimestampControlRegister" NameSpace="Custom">
+		<Address>0x944</Address><Length>4</Length><AccessMode>RW</AccessMode>
+		<pPort>Device</pPort><Sign>Unsigned</Sign><Endianess>BigEndian</Endianess>
+	</IntReg>
+	<IntReg Name="GevTimestampValue" NameSpace="Standard">
+		<Address>0x948</Address><Length>8</Length><AccessMode>RO</AccessMode>
+		<pPort>Device</pPort><Sign>Unsigned</Sign><Endianess>BigEndian</Endianess>
+	</IntReg>
+)";
+  const std::size_t end = xml.rfind("</RegisterDescription>");
+  if (end == std::string::npos) return "";
+  return xml.insert(end, nodes);
+}
+
+TEST_F(AravisCameraTest, ALatchedCameraClockGivesDateObs) {
+  GError* error = nullptr;
+  ArvCamera* probe = arv_camera_new(kFakeAddress, &error);
+  ASSERT_NE(probe, nullptr) << (error ? error->message : "");
+  std::size_t size = 0;
+  const char* own = arv_device_get_genicam_xml(arv_camera_get_device(probe), &size);
+  const std::string xml = with_timestamp_latch(std::string(own, size));
+  g_object_unref(probe);
+  ASSERT_FALSE(xml.empty());
+  const auto path = std::filesystem::temp_directory_path() / "lvmagp-arv-fake-latch.xml";
+  std::ofstream(path) << xml;
+  fake.kill_hard();
+  ASSERT_TRUE(fake.start(path.string()));
+  // The test may read the system clock: it stands for the fake's frame clock here.
+  const auto behind =
+      std::chrono::system_clock::now().time_since_epoch() - std::chrono::seconds(1000);
+  const auto ticks = static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(behind).count());
+  ArvCamera* writer = arv_camera_new(kFakeAddress, &error);
+  ASSERT_NE(writer, nullptr);
+  ArvDevice* device = arv_camera_get_device(writer);
+  EXPECT_TRUE(arv_device_write_register(device, 0x948, static_cast<guint32>(ticks >> 32), nullptr));
+  EXPECT_TRUE(arv_device_write_register(device, 0x94c, static_cast<guint32>(ticks), nullptr));
+  g_object_unref(writer);
+  auto f = expose(0.01);
+  ASSERT_TRUE(f) << f.error().message;
+  EXPECT_NE(f->header.get_string("TIMESRC").value_or("").find("latched"), std::string::npos);
+  const double ahead_s = -seconds_from_now(*f);
+  EXPECT_GT(ahead_s, 995.0);
+  EXPECT_LT(ahead_s, 1005.0);
+  std::filesystem::remove(path);
 }
 
 TEST_F(AravisCameraTest, BinningAndMono8) {

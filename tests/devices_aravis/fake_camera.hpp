@@ -23,6 +23,7 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "../../apps/lvmagp/child_process.hpp"
 #include "../support/run_on_thread.hpp"
@@ -50,12 +51,14 @@ class FakeCamera {
  public:
   static bool installed() { return std::filesystem::exists(kFakeCameraBinary); }
 
-  // Starts the fake and waits (at most 20 s) until Aravis can open it.
-  ::testing::AssertionResult start() {
+  // Starts the fake (with the GenICam file `genicam_xml` instead of its own when given) and waits
+  // (at most 20 s) until Aravis can open it.
+  ::testing::AssertionResult start(const std::string& genicam_xml = {}) {
     const std::string log =
         (std::filesystem::temp_directory_path() / "lvmagp-arv-fake-camera.log").string();
-    auto p =
-        app::ChildProcess::spawn({kFakeCameraBinary, "-i", kFakeAddress, "-s", kFakeSerial}, log);
+    std::vector<std::string> argv = {kFakeCameraBinary, "-i", kFakeAddress, "-s", kFakeSerial};
+    if (!genicam_xml.empty()) argv.insert(argv.end(), {"-g", genicam_xml});
+    auto p = app::ChildProcess::spawn(argv, log);
     if (!p) return ::testing::AssertionFailure() << p.error().message;
     process_ = std::move(*p);
     const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
