@@ -129,6 +129,14 @@ core::Result<MountState> pwi4_mount_state(const Pwi4Reply& r) {
   m.offset_dec_arcsec = offset("dec");
   m.offset_axis0_arcsec = offset("axis0");
   m.offset_axis1_arcsec = offset("axis1");
+  if (auto it = r.find("mount.model.filename"); it != r.end()) m.model.filename = it->second;
+  auto count = [&](const char* key) {
+    return r.count(key) ? static_cast<int>(std::lround(number(key))) : 0;
+  };
+  m.model.num_points_total = count("mount.model.num_points_total");
+  m.model.num_points_enabled = count("mount.model.num_points_enabled");
+  m.model.rms_error_arcsec =
+      r.count("mount.model.rms_error_arcsec") ? number("mount.model.rms_error_arcsec") : 0.0;
   if (!bad.empty())
     return core::fail(ErrorCode::kParse, fmt::format("PWI4 status value is malformed: {}", bad));
   return m;
@@ -328,6 +336,51 @@ AsyncStatus Pwi4Mount::stop() {
   auto op = get("/mount/stop", {});
   if (auto r = co_await std::move(op); !r) co_return tl::unexpected(r.error());
   co_return core::ok();
+}
+
+// The model endpoints answer with the full status: its mount.model block.
+Async<PointingModelState> Pwi4Mount::model_call(
+    std::string path, std::vector<std::pair<std::string, std::string>> q) {
+  auto op = get(std::move(path), std::move(q));
+  auto r = co_await std::move(op);
+  if (!r) co_return tl::unexpected(r.error());
+  auto m = pwi4_mount_state(*r);
+  if (!m) co_return tl::unexpected(m.error());
+  co_return m->model;
+}
+
+namespace {
+std::string index_list(const std::vector<int>& points) {
+  std::string out;
+  for (int p : points) out += (out.empty() ? "" : ",") + std::to_string(p);
+  return out;
+}
+}  // namespace
+
+Async<PointingModelState> Pwi4Mount::model_add_point(core::SkyPosition actual) {
+  const double ra_h = actual.ra.wrap_0_360().hours(), dec = actual.dec.deg();
+  if (!std::isfinite(ra_h) || !(dec >= -90.0 && dec <= 90.0))
+    co_return core::fail(ErrorCode::kInvalidArgument,
+                         fmt::format("model point Dec {} deg is outside [-90, 90]", dec));
+  auto op = model_call("/mount/model/add_point",
+                       {{"ra_j2000_hours", num(ra_h)}, {"dec_j2000_degs", num(dec)}});
+  co_return co_await std::move(op);
+}
+
+Async<PointingModelState> Pwi4Mount::model_set_enabled(std::vector<int> points, bool enabled) {
+  auto op = model_call(enabled ? "/mount/model/enable_point" : "/mount/model/disable_point",
+                       {{"index", index_list(points)}});
+  co_return co_await std::move(op);
+}
+
+Async<PointingModelState> Pwi4Mount::model_delete_points(std::vector<int> points) {
+  auto op = model_call("/mount/model/delete_point", {{"index", index_list(points)}});
+  co_return co_await std::move(op);
+}
+
+Async<PointingModelState> Pwi4Mount::model_clear() {
+  auto op = model_call("/mount/model/clear_points", {});
+  co_return co_await std::move(op);
 }
 
 }  // namespace lvmagp::devices

@@ -3,8 +3,9 @@
 // lines, almost every endpoint returning the full status).
 //
 // Pwi4Mount implements devices::Mount with /status, /mount/goto_ra_dec_j2000, /mount/goto_alt_az,
-// /mount/offset, /mount/tracking_on|off, /mount/park, /mount/stop. PWI4 gives no end time, so
-// gotos and settle waits ask /status every poll_period_s (on the executor's clock) until the
+// /mount/offset, /mount/tracking_on|off, /mount/park, /mount/stop and /mount/model/... (PWI4's
+// own pointing model; the status's mount.model block is MountState::model). PWI4 gives no end time,
+// so gotos and settle waits ask /status every poll_period_s (on the executor's clock) until the
 // mount is idle (settle_checks answers in a row, like lvmpwi) or below the axis error. The HTTP
 // calls run on one worker thread owned by the driver, never on the Executor thread; the reply is
 // posted back. Units as devices::Mount (hours, degrees, arcsec); numbers go out in fixed
@@ -71,6 +72,12 @@ class Pwi4Mount final : public Mount {
   AsyncStatus set_tracking(bool on) override;
   AsyncStatus park() override;
   AsyncStatus stop() override;
+  // PWI4's own pointing model: /mount/model/add_point, enable_point, disable_point, delete_point
+  // (index=i,j,...) and clear_points; PWI4 fits and applies it.
+  Async<PointingModelState> model_add_point(core::SkyPosition actual) override;
+  Async<PointingModelState> model_set_enabled(std::vector<int> points, bool enabled) override;
+  Async<PointingModelState> model_delete_points(std::vector<int> points) override;
+  Async<PointingModelState> model_clear() override;
 
   // Any GET endpoint: `path` ("/mount/connect") with query parameters (values URL-encoded here).
   Async<Pwi4Reply> get(std::string path, std::vector<std::pair<std::string, std::string>> query);
@@ -82,6 +89,8 @@ class Pwi4Mount final : public Mount {
  private:
   explicit Pwi4Mount(std::shared_ptr<Impl> impl) : impl_(std::move(impl)) {}
   asio::awaitable<core::Status> wait_idle();
+  Async<PointingModelState> model_call(std::string path,
+                                       std::vector<std::pair<std::string, std::string>> query);
   std::shared_ptr<Impl> impl_;
 };
 

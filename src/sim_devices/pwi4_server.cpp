@@ -5,7 +5,9 @@
 #include <chrono>
 #include <cmath>
 #include <future>
+#include <optional>
 #include <thread>
+#include <vector>
 
 #include <fmt/format.h>
 #include <httplib.h>
@@ -78,6 +80,10 @@ std::string status_body(const sim::MountSim& mount, const std::string& version) 
     kv(fmt::format("mount.offsets.{}_arcsec.total", name), v);
     kv(fmt::format("mount.offsets.{}_arcsec.rate", name), 0.0);
   }
+  kv("mount.model.filename", std::string());
+  kv("mount.model.num_points_total", s.model_points_total);
+  kv("mount.model.num_points_enabled", s.model_points_enabled);
+  kv("mount.model.rms_error_arcsec", s.model_rms_arcsec);
   return out;
 }
 
@@ -93,6 +99,46 @@ std::optional<double> number(const httplib::Request& req, const char* key) {
 
 Answer bad_request(const std::string& why) {
   return {400, "Bad request\n" + why + "\n"};
+}
+
+// PWI4's index=i,j,... list; nullopt when missing or malformed.
+std::optional<std::vector<int>> indices(const httplib::Request& req) {
+  if (!req.has_param("index")) return std::nullopt;
+  const std::string v = req.get_param_value("index");
+  std::vector<int> out;
+  for (std::size_t at = 0; at <= v.size();) {
+    const std::size_t end = std::min(v.find(',', at), v.size());
+    int i = 0;
+    auto [p, ec] = std::from_chars(v.data() + at, v.data() + end, i);
+    if (ec != std::errc() || p != v.data() + end) return std::nullopt;
+    out.push_back(i);
+    at = end + 1;
+  }
+  return out;
+}
+
+// /mount/model/...: the simulated mount's own model (MountSim keeps and fits the points).
+std::optional<Answer> handle_model(sim::MountSim& mount, const httplib::Request& req,
+                                   core::Status& s) {
+  const std::string& path = req.path;
+  if (path == "/mount/model/add_point") {
+    auto ra = number(req, "ra_j2000_hours");
+    auto dec = number(req, "dec_j2000_degs");
+    if (!ra || !dec) return bad_request("ra_j2000_hours and dec_j2000_degs must be numbers");
+    s = mount.model_add_point({core::Angle::from_hours(*ra), core::Angle::from_deg(*dec)});
+  } else if (path == "/mount/model/delete_point" || path == "/mount/model/enable_point" ||
+             path == "/mount/model/disable_point") {
+    auto i = indices(req);
+    if (!i) return bad_request("index must be a comma-separated list of point numbers");
+    s = path == "/mount/model/delete_point"
+            ? mount.model_delete_points(*i)
+            : mount.model_set_enabled(*i, path == "/mount/model/enable_point");
+  } else if (path == "/mount/model/clear_points") {
+    mount.model_clear();
+  } else {
+    return Answer{404, "Command not found\n"};
+  }
+  return std::nullopt;
 }
 
 }  // namespace
@@ -172,6 +218,8 @@ struct Pwi4Server::Impl {
       if (reset) s = mount.offset_reset();
       if (s && (add[0] != 0 || add[1] != 0 || add[2] != 0 || add[3] != 0))
         s = mount.offset_add_arcsec(add[0], add[1], add[2], add[3]);
+    } else if (path.starts_with("/mount/model/")) {
+      if (auto a = handle_model(mount, req, s)) return *a;
     } else {
       return {404, "Command not found\n"};
     }

@@ -7,6 +7,7 @@
 #include "sim_devices/pwi4_server.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <future>
 #include <thread>
 
@@ -15,6 +16,7 @@
 
 #include "../support/run_on_thread.hpp"
 #include "devices/pwi4_mount.hpp"
+#include "sim/truth.hpp"
 #include "sim_devices_test_util.hpp"
 
 namespace lvmagp::sim_devices {
@@ -148,6 +150,58 @@ TEST(Pwi4Server, GotoTracksTheTargetAndOffsetsAccumulate) {
   // PWI4 park at LVM: alt 30, az 180 (0.1 deg: refraction raises the reported altitude ~0.03).
   EXPECT_NEAR(st->altitude.deg(), 30.0, 0.1);
   EXPECT_NEAR(st->azimuth.deg(), 180.0, 0.1);
+}
+
+// PWI4's own pointing model through /mount/model/...: points at 14 places over the sky, each
+// with the place the mount's truth says it saw, give a model (its rms in mount.model), which then
+// takes the mount's blind error from arcminutes to arcseconds; a bad index is a 500 naming it and
+// changes nothing; clearing takes the model away.
+TEST(Pwi4Server, PointsGoToPwi4sOwnModelWhichCorrectsTheNextSlew) {
+  Pwi4World w;
+  auto point_at = [&](double az, double alt) -> double {
+    const core::SkyPosition target = icrs_at(az, alt, w.clock.now() + secs(30));
+    EXPECT_TRUE(w.run(w.client->goto_ra_dec_j2000(target)));
+    EXPECT_TRUE(w.run(w.client->wait_settled(0.4, 60.0)));
+    const auto truth =
+        w.on_executor([&] { return sim::TruthAccess::mount(*w.mount, w.clock.now()); });
+    EXPECT_TRUE(truth);
+    return truth ? sep_arcsec(truth->true_j2000, target) : 1e9;
+  };
+  std::vector<std::pair<double, double>> places;  // a golden-angle spiral, altitudes 30-80 deg
+  for (int i = 0; i < 14; ++i)
+    places.emplace_back(std::fmod(137.508 * i, 360.0), 30.0 + 50.0 * std::fmod(0.618 * i, 1.0));
+  double blind = 0.0;
+  for (auto [az, alt] : places) {
+    blind = std::max(blind, point_at(az, alt));
+    const auto truth =
+        w.on_executor([&] { return sim::TruthAccess::mount(*w.mount, w.clock.now()); });
+    ASSERT_TRUE(truth);
+    auto m = w.run(w.client->model_add_point(truth->true_j2000));
+    ASSERT_TRUE(m) << m.error().brief();
+  }
+  EXPECT_GT(blind, 60.0);
+  auto st = w.run(w.client->status());
+  ASSERT_TRUE(st);
+  EXPECT_EQ(st->model.num_points_total, 14);
+  EXPECT_EQ(st->model.num_points_enabled, 14);
+  EXPECT_GT(st->model.rms_error_arcsec, 0.0);
+  EXPECT_LT(point_at(140, 50), 20.0);  // the model in use
+
+  auto bad = w.run(w.client->model_set_enabled({1, 99}, false));
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("point 99 does not exist"), std::string::npos)
+      << bad.error().message;
+  auto dis = w.run(w.client->model_set_enabled({0, 1}, false));
+  ASSERT_TRUE(dis);
+  EXPECT_EQ(dis->num_points_enabled, 12);
+  auto del = w.run(w.client->model_delete_points({13}));
+  ASSERT_TRUE(del);
+  EXPECT_EQ(del->num_points_total, 13);
+  auto clear = w.run(w.client->model_clear());
+  ASSERT_TRUE(clear);
+  EXPECT_EQ(clear->num_points_total, 0);
+  EXPECT_EQ(clear->rms_error_arcsec, 0.0);
+  EXPECT_GT(point_at(140, 50), 60.0);  // blind again
 }
 
 TEST(Pwi4Server, ErrorsBecomeClearCoreErrors) {
