@@ -251,6 +251,15 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
     const AcquisitionVerdict v = acquisition_judge(state, step, req, impl.options.acquisition, tol,
                                                    impl.devices.kmirror != nullptr);
     if (step.field.solved) impl.records.push_back(pointing_record(step, mount_state));
+    if (req.slew && mount_state &&
+        acquisition_learns_pointing(step, mount_state->model.num_points_total,
+                                    mount_state->model.rms_error_arcsec,
+                                    impl.options.acquisition.learn_pointing)) {
+      // A mount without a model (kUnavailable) learns nothing; that is not the acquisition's
+      // failure.
+      auto add = impl.devices.mount->model_add_point(step.field.pointing);
+      co_await std::move(add);
+    }
     if (v.correct || v.correct_pa) {
       auto c = correct(unit, impl, req, state, step, v);
       if (auto st = co_await std::move(c); !st) co_return tl::unexpected(st.error());

@@ -59,6 +59,21 @@ struct AcquireRequest {
   core::Status validate() const;
 };
 
+// Learning the pointing on the night (Req. 11): an acquisition's first solve after a slew, no
+// offset sent yet, is a free pointing sample. It goes to the mount's model
+// (Mount::model_add_point; the mount refits) unless it is an outlier: farther from the target
+// than max(outlier_factor x the model's rms, outlier_floor_arcsec) once the model has
+// min_model_points points, else than blind_limit_arcsec (no model to judge it by yet).
+struct LearnPointingOptions {
+  bool enabled = true;
+  int min_matched = 20;                // stars matched over all cameras, >= 1
+  double outlier_factor = 6.0;         // > 0
+  double outlier_floor_arcsec = 30.0;  // > 0
+  int min_model_points = 12;           // >= 4
+  double blind_limit_arcsec = 900.0;   // > 0: 15', past the siderostat's 10' worst
+  core::Status validate() const;
+};
+
 // The constants of the acquisition loop (UnitOptions::acquisition).
 struct AcquisitionOptions {
   // Unsolved frames in a row (clouds, a failed solve) that end the acquisition, >= 1. An unsolved
@@ -76,6 +91,7 @@ struct AcquisitionOptions {
   // exposure and the mount's offset accuracy weigh the velocity taken at one pointing against
   // the one across an offset.
   control::DriftFitOptions drift;
+  LearnPointingOptions learn_pointing;
 
   core::Status validate() const;  // kInvalidArgument naming the field
 };
@@ -216,5 +232,10 @@ void acquisition_pa_corrected(AcquisitionState& state);
 // Books the end of a correction: the step's offsets, the running sum, the correction count.
 void acquisition_corrected(AcquisitionState& state, AcquisitionStep& step,
                            std::array<double, 2> sent);
+
+// Whether `first` (iteration 0 of an acquisition that slewed) goes to the mount's model, which
+// now has `model_points` points at `model_rms_arcsec`.
+bool acquisition_learns_pointing(const AcquisitionStep& first, int model_points,
+                                 double model_rms_arcsec, const LearnPointingOptions& options);
 
 }  // namespace lvmagp::agp

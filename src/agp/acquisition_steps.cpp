@@ -26,6 +26,8 @@ core::Status AcquisitionOptions::validate() const {
                             offset_settle_s, top_up_min_arcsec));
   if (auto s = drift.validate(); !s)
     return fail(ErrorCode::kInvalidArgument, "AcquisitionOptions.drift." + s.error().message);
+  if (auto s = learn_pointing.validate(); !s)
+    return fail(ErrorCode::kInvalidArgument, "AcquisitionOptions." + s.error().message);
   return core::ok();
 }
 
@@ -112,6 +114,33 @@ void acquisition_corrected(AcquisitionState& state, AcquisitionStep& step,
   state.offset_north_arcsec += sent[1];
   state.solved_here = 0;
   ++state.result.corrections;
+}
+
+core::Status LearnPointingOptions::validate() const {
+  auto bad = [](const std::string& m) {
+    return core::fail(core::ErrorCode::kInvalidArgument, "learn_pointing." + m);
+  };
+  if (min_matched < 1) return bad(fmt::format("min_matched {} must be >= 1", min_matched));
+  if (!(outlier_factor > 0.0))
+    return bad(fmt::format("outlier_factor {} must be > 0", outlier_factor));
+  if (!(outlier_floor_arcsec > 0.0))
+    return bad(fmt::format("outlier_floor_arcsec {} must be > 0", outlier_floor_arcsec));
+  if (min_model_points < 4)
+    return bad(fmt::format("min_model_points {} must be >= 4", min_model_points));
+  if (!(blind_limit_arcsec > 0.0))
+    return bad(fmt::format("blind_limit_arcsec {} must be > 0", blind_limit_arcsec));
+  return core::ok();
+}
+
+bool acquisition_learns_pointing(const AcquisitionStep& first, int model_points,
+                                 double model_rms_arcsec, const LearnPointingOptions& o) {
+  if (!o.enabled || first.iteration != 0 || !first.field.solved ||
+      first.field.n_matched < o.min_matched || !std::isfinite(first.error_arcsec))
+    return false;
+  const double limit = model_points >= o.min_model_points
+                           ? std::max(o.outlier_factor * model_rms_arcsec, o.outlier_floor_arcsec)
+                           : o.blind_limit_arcsec;
+  return first.error_arcsec <= limit;
 }
 
 }  // namespace lvmagp::agp

@@ -57,6 +57,64 @@ TEST(PointingRun, FifteenStarsTakeTheBlindPointingFromArcminutesToArcseconds) {
   EXPECT_LT(true_error_arcsec(f, target), 20.0);
 }
 
+// Learning on the night: each acquisition's first solve after its slew is a model point, so
+// with no pointing run the blind error of later fields falls from arcminutes to arcseconds.
+TEST(PointingRun, AcquisitionsAloneTeachTheMountItsPointing) {
+  testutil::SimUnit f(lco(6));
+  PointingRunRequest spiral;
+  std::vector<double> first_errors;
+  for (int i = 0; i < 20; ++i) {
+    const auto [az, alt] = pointing_target_altaz(spiral, i);
+    AcquireRequest a;
+    a.target = icrs_at(az, alt, f.clock.now() + secs(20));
+    a.tolerance_arcsec = 3600.0;  // the first solve is all this needs
+    a.drift_exposures = 1;
+    auto acq = run(f.ex, f.clock, f.unit->acquire(a), 600.0);
+    if (!acq.value || !*acq.value) continue;  // beyond an axis limit
+    ASSERT_FALSE((*acq.value)->steps.empty());
+    first_errors.push_back((*acq.value)->steps.front().error_arcsec);
+  }
+  ASSERT_GE(first_errors.size(), 18u);
+  auto st = run(f.ex, f.clock, f.unit->devices().mount->status(), 60.0);
+  ASSERT_TRUE(st.value && *st.value);
+  EXPECT_EQ((*st.value)->model.num_points_total, static_cast<int>(first_errors.size()));
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_GT(first_errors[i], 60.0) << i;  // blind
+  for (std::size_t i = first_errors.size() - 4; i < first_errors.size(); ++i)
+    EXPECT_LT(first_errors[i], 20.0) << i;
+}
+
+// The rule by hand: a solved first step is learnt; an unsolved one, a later one, one with few
+// stars, or an outlier against a model of enough points (here 6 x 3" = 18" < the 30" floor) is not.
+TEST(PointingRun, TheLearningRuleRefusesOutliersOnceThereIsAModel) {
+  LearnPointingOptions o;
+  AcquisitionStep s;
+  s.field.solved = true;
+  s.field.n_matched = 50;
+  s.error_arcsec = 200.0;
+  EXPECT_TRUE(acquisition_learns_pointing(s, 0, 0.0, o));    // blind: 200" is normal
+  EXPECT_FALSE(acquisition_learns_pointing(s, 12, 3.0, o));  // with a model: an outlier
+  s.error_arcsec = 25.0;
+  EXPECT_TRUE(acquisition_learns_pointing(s, 12, 3.0, o));
+  EXPECT_TRUE(acquisition_learns_pointing(s, 11, 3.0, o));  // too few points to judge by
+  s.error_arcsec = 1000.0;
+  EXPECT_FALSE(acquisition_learns_pointing(s, 0, 0.0, o));  // past any blind error: a false solve
+  s.error_arcsec = 25.0;
+  AcquisitionStep later = s;
+  later.iteration = 1;
+  EXPECT_FALSE(acquisition_learns_pointing(later, 0, 0.0, o));  // after an offset
+  AcquisitionStep few = s;
+  few.field.n_matched = 5;
+  EXPECT_FALSE(acquisition_learns_pointing(few, 0, 0.0, o));
+  AcquisitionStep unsolved = s;
+  unsolved.field.solved = false;
+  EXPECT_FALSE(acquisition_learns_pointing(unsolved, 0, 0.0, o));
+  o.enabled = false;
+  EXPECT_FALSE(acquisition_learns_pointing(s, 0, 0.0, o));
+  o = {};
+  o.min_model_points = 3;
+  EXPECT_FALSE(o.validate());
+}
+
 TEST(PointingRun, BadRequestsAreRefusedBeforeAnythingMoves) {
   testutil::SimUnit f(lco(5));
   using Change = void (*)(PointingRunRequest&);
