@@ -476,7 +476,9 @@ TEST(GuiderActor, GuideSlewsOnlyWhenAskedTo) {
   ASSERT_TRUE(r.ok()) << r.error_text();
   auto ms = f.mount_state();
   EXPECT_NEAR(goto_dec_deg(ms), off.dec.deg(), 0.01);
-  EXPECT_NEAR(ms.j2000.dec.deg(), target.dec.deg(), 0.02);  // acquired by offsets
+  // Acquired by offsets: the reported place moved the 6' to the target, up to the mount's blind
+  // error there (4' rms over the sky; 2' here).
+  EXPECT_NEAR(ms.j2000.dec.deg(), target.dec.deg(), 0.05);
   CommandResult s = f.send(
       fmt::format("guide {} {} --slew --duration 30 -t 5", target.ra.deg(), target.dec.deg()),
       900.0);
