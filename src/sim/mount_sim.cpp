@@ -485,6 +485,9 @@ void MountSim::start_slew(
   }
   s.end = now + seconds(duration);
   slew_ = s;
+  // A refitted model takes over at a slew: the track in progress keeps its axes.
+  applied_terms_ =
+      model_fit_ ? std::optional<control::PointingTerms>(model_fit_->terms) : std::nullopt;
   ++slew_count_;
   begin_settle(s.end, duration > 0.0 ? options_.settle_amplitude_arcsec : 0.0);
   drift_start_ = s.end;
@@ -880,8 +883,8 @@ void MountSim::refit_model() {
 }
 
 SiderostatAxes MountSim::through_model(const SiderostatAxes& base) const {
-  if (!model_fit_) return base;
-  auto a = control::corrected_axes(siderostat_, model_fit_->terms, siderostat_.direction_for(base));
+  if (!applied_terms_) return base;
+  auto a = control::corrected_axes(siderostat_, *applied_terms_, siderostat_.direction_for(base));
   return a ? *a : base;  // at the singular point the model has nothing to say
 }
 

@@ -207,9 +207,11 @@ class MountSim {
 
   // The mount's own pointing model, as PWI4 keeps one: after every change of the points the
   // enabled ones are fitted (control/pointing_model.hpp) and, when the fit succeeds, every slew
-  // and track goes through it from then on (the motors turn to the corrected axes; the reported
-  // position stays the target's). When the fit fails (too few points, a patch of sky) the
-  // previous model stays in use and model_error() says why; with no point left there is none.
+  // from then on and its track go through it (the motors turn to the corrected axes; the
+  // reported position stays the target's). A track in progress keeps the model it started with,
+  // so a point added while guiding does not move the beam. When the fit fails (too few points, a
+  // patch of sky) the previous model stays in use and model_error() says why; with no point left
+  // there is none.
   //
   // lvmpwi modelAddPoint RA_H DEC_D: maps the current reported pointing to `actual_j2000`. Fails
   // (nothing kept) with kInvalidArgument for Dec outside [-90, 90] or a non-finite RA,
@@ -299,6 +301,7 @@ class MountSim {
   std::array<double, 4> offset_scale_{}, offset_error_{};
   std::vector<ModelPoint> model_points_;
   std::optional<control::PointingFit> model_fit_;
+  std::optional<control::PointingTerms> applied_terms_;  // model_fit_'s as of the last slew
   std::string model_error_;
   std::array<double, 2> repeat_arcsec_{};  // this slew's non-repeatable pointing error
   std::array<int, 4> offset_direction_{};
