@@ -87,11 +87,12 @@ core::Status write_model_yaml(const std::string& path, const Json& m) {
   y << YAML::Key << "points" << YAML::Value
     << YAML::Comment(
            "time, target ra dec, solved ra dec (deg), "
-           "axis0 axis1 (deg), error (arcsec)")
+           "axis0 axis1 (deg), error, residual (arcsec)")
     << YAML::BeginSeq;
   for (const auto& p : m["points"]) {
     y << YAML::Flow << YAML::BeginSeq << p[0].get<std::string>();
-    for (std::size_t i = 1; i < p.size(); ++i) y << p[i].get<double>();
+    for (std::size_t i = 1; i < p.size(); ++i)
+      y << (p[i].is_number() ? p[i].get<double>() : std::nan(""));
     y << YAML::EndSeq;
   }
   y << YAML::EndSeq << YAML::EndMap;

@@ -270,12 +270,17 @@ actor::Json pointing_run_json(const std::string& telescope, const PointingRunRes
       ++unsolved;
       continue;
     }
+    // The fit's residual of this point (the fit took the solved points in this order).
+    const double residual = static_cast<std::size_t>(solved) < r.fit.residual_arcsec.size()
+                                ? r.fit.residual_arcsec[static_cast<std::size_t>(solved)]
+                                : std::nan("");
     ++solved;
     auto t = core::Time::from_time_point(v.time);
     auto iso = t ? t->to_iso(1) : core::Result<std::string>("");
-    points.push_back(Json::array({iso ? *iso : "", v.target.ra.deg(), v.target.dec.deg(),
-                                  v.solved_position.ra.deg(), v.solved_position.dec.deg(),
-                                  v.axis0_deg, v.axis1_deg, v.error_arcsec}));
+    points.push_back(
+        Json::array({iso ? *iso : "", v.target.ra.deg(), v.target.dec.deg(),
+                     v.solved_position.ra.deg(), v.solved_position.dec.deg(), v.axis0_deg,
+                     v.axis1_deg, v.error_arcsec, finite_or_null(residual)}));
   }
   for (const PointingVisit& v : r.validation) (v.solved ? validated : unsolved) += 1;
   return Json{{"telescope", telescope},

@@ -83,8 +83,8 @@ asio::awaitable<core::Result<PointingRunResult>> pointing_run(TelescopeUnit& uni
 // arcsec}, "dropped": [names], "rms_before_arcsec", "rms_after_arcsec", "sigma_arcsec",
 // "validation_rms_arcsec", "validation_p95_arcsec" (null without validation), "validated",
 // "skipped", "unsolved", "mount_model": {lvmpwi's model keyword}, "seconds", "points": [[time ISO,
-// target RA, Dec, solved RA, Dec (deg), axis0, axis1 (deg), error (arcsec)], ...] (model points
-// that solved)}.
+// target RA, Dec, solved RA, Dec (deg), axis0, axis1 (deg), error, the fit's residual (arcsec)],
+// ...] (model points that solved)}.
 actor::Json pointing_run_json(const std::string& telescope, const PointingRunResult& r);
 
 // The i-th target of the spiral (observed azimuth, altitude, deg): pure, for tests and the CLI.

@@ -122,6 +122,12 @@ core::Status PointingFitOptions::validate() const {
 
 namespace {
 
+// Not JacobiSVD<MatrixXd>'s default preconditioner: libceres instantiates that one (its BDCSVD
+// does) and, built without the sanitizers, allocates with the system malloc where an ASan build
+// of Eigen uses its handmade aligned one; sharing the instantiation across the two frees memory
+// the other allocated.
+using Svd = Eigen::JacobiSVD<Eigen::MatrixXd, Eigen::HouseholderQRPreconditioner>;
+
 constexpr int kP = PointingTerms::kCount;
 using Terms = std::array<double, kP>;
 using Use = std::array<bool, kP>;
@@ -169,7 +175,7 @@ GaussNewton gauss_newton(const Problem& problem, const Use& use,
   for (int it = 0; any && it < options.max_iterations; ++it) {
     const Eigen::VectorXd r = problem.residuals(g.a);
     const Eigen::MatrixXd j = problem.jacobian(g.a, use);
-    Eigen::JacobiSVD<Eigen::MatrixXd> svd(j, Eigen::ComputeThinU | Eigen::ComputeThinV);
+    Svd svd(j, Eigen::ComputeThinU | Eigen::ComputeThinV);
     svd.setThreshold(options.svd_threshold);
     const Eigen::VectorXd step = svd.solve(-r);
     g.rank = static_cast<int>(svd.rank());
@@ -189,7 +195,7 @@ std::array<double, kP> term_sigmas(const Eigen::MatrixXd& j, const Use& use, dou
   std::array<double, kP> out;
   out.fill(std::numeric_limits<double>::infinity());
   if (j.cols() == 0) return out;
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(j, Eigen::ComputeThinV);
+  Svd svd(j, Eigen::ComputeThinV);
   const Eigen::VectorXd s = svd.singularValues();
   const Eigen::MatrixXd& v = svd.matrixV();
   for (int k = 0, c = 0; k < kP; ++k) {

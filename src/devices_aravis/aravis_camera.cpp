@@ -183,6 +183,7 @@ class Session {
   void latch_clock();
   core::Status apply(double exptime_s, const AravisReadout& readout, double* exptime_set_s);
   core::Result<BufferPtr> acquire(double exptime_s);
+  core::Result<BufferPtr> acquire_once(double exptime_s);
   core::Result<Frame> to_frame(ArvBuffer* buffer, double exptime_s, const AravisReadout& readout);
   double temperature();
 
@@ -369,6 +370,20 @@ core::Status Session::apply(double exptime_s, const AravisReadout& r, double* ex
 }
 
 core::Result<BufferPtr> Session::acquire(double exptime_s) {
+  // A frame that arrives incomplete (a packet lost on a busy link that the resend did not
+  // recover) is taken once more: a lost frame is not a lost camera. No frame at all is.
+  constexpr int kLostFrameRetries = 1;
+  core::Result<BufferPtr> frame = core::fail(ErrorCode::kInternal, "no attempt");
+  for (int attempt = 0; attempt <= kLostFrameRetries; ++attempt) {
+    frame = acquire_once(exptime_s);
+    if (frame || frame.error().code != ErrorCode::kUnavailable ||
+        frame.error().message.find("frame lost") == std::string::npos)
+      break;
+  }
+  return frame;
+}
+
+core::Result<BufferPtr> Session::acquire_once(double exptime_s) {
   ArvCamera* c = camera_.get();
   GErr err;
   const guint payload = arv_camera_get_payload(c, err.out());

@@ -117,7 +117,10 @@ TEST_F(AgcamAravisTest, ExposeWritesTheCamerasFrameAsAnLvmcamFile) {
 }
 
 TEST_F(AgcamAravisTest, KilledCameraIsAnErrorReplyAndTheNextExposeReconnects) {
-  ASSERT_TRUE(send("expose 0.01").ok());
+  {
+    auto first = send("expose 0.01");
+    ASSERT_TRUE(first.ok()) << first.error_text();
+  }
   fake.kill_hard();
   auto r = send("expose 0.01");
   EXPECT_FALSE(r.ok());
