@@ -117,6 +117,8 @@ core::Status PointingFitOptions::validate() const {
     return bad(fmt::format("min_spread_deg is {}, must be in [0, 180]", min_spread_deg));
   if (!(max_term_sigma_arcsec > 0.0))
     return bad(fmt::format("max_term_sigma_arcsec is {}, must be > 0", max_term_sigma_arcsec));
+  if (!(max_noise_gain > 0.0))
+    return bad(fmt::format("max_noise_gain is {}, must be > 0", max_noise_gain));
   return core::ok();
 }
 
@@ -235,11 +237,12 @@ struct Selected {
   int dof = 0;
 };
 
-// Fits the `use` terms, then drops the worst-determined one while its 1-sigma exceeds
-// max_term_sigma_arcsec (or no degree of freedom is left) and fits again.
+// Fits the `use` terms, then drops an undetermined one while any 1-sigma exceeds
+// max(max_term_sigma_arcsec, max_noise_gain x the scatter) (or no degree of freedom is left)
+// and fits again.
 Selected select_terms(const Problem& problem, Use use, const PointingFitOptions& options) {
   const int equations = 2 * static_cast<int>(problem.samples.size());
-  const double max_sigma = options.max_term_sigma_arcsec / kRadToArcsec;
+  const double floor_sigma = options.max_term_sigma_arcsec / kRadToArcsec;
   Selected out;
   while (true) {
     out.g = gauss_newton(problem, use, options);
@@ -247,11 +250,24 @@ Selected select_terms(const Problem& problem, Use use, const PointingFitOptions&
     // With no degree of freedom left the scatter is unknown: rank the terms at 1".
     out.sigma = out.dof > 0 ? std::sqrt(out.g.r.squaredNorm() / out.dof) : 1.0 / kRadToArcsec;
     out.sig = term_sigmas(out.g.j, use, out.sigma, options.svd_threshold);
-    int worst = -1;
-    for (int k = 0; k < kP; ++k)
-      if (use[k] && (worst < 0 || out.sig[k] >= out.sig[worst])) worst = k;  // ties: the later
-    if (worst < 0 || (out.dof > 0 && out.sig[worst] <= max_sigma)) break;
-    use[worst] = false;
+    // Noisy samples widen every term's uncertainty alike: the limit grows with the scatter.
+    const double max_sigma = std::max(floor_sigma, options.max_noise_gain * out.sigma);
+    // Of the terms the data do not determine, the one whose value means least (|value| /
+    // sigma) goes: a large index error with a large uncertainty is still the index error, while
+    // its near-degenerate partner at 0 +- 40" is nothing. Without a degree of freedom left, the
+    // least significant of all.
+    int drop = -1;
+    double drop_significance = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < kP; ++k) {
+      if (!use[k] || (out.dof > 0 && out.sig[k] <= max_sigma)) continue;
+      const double significance = std::isinf(out.sig[k]) ? -1.0 : std::abs(out.g.a[k]) / out.sig[k];
+      if (significance <= drop_significance) {  // ties: the later term
+        drop = k;
+        drop_significance = significance;
+      }
+    }
+    if (drop < 0) break;
+    use[drop] = false;
   }
   out.use = use;
   return out;

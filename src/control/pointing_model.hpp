@@ -11,13 +11,14 @@
 // refraction errors are not modelled (the mount computes observed places itself).
 //
 // The fit is Gauss-Newton with an SVD (directions the pairs cannot see are dropped: a min-norm
-// solution), then term selection: a term whose uncertainty exceeds max_term_sigma_arcsec (the
-// data cannot determine it, e.g. the polar-axis azimuth tilt against the telescope tilt over a
-// small patch) is fixed at 0 and the fit repeated, worst first. Each term is reported with its
-// value, 1-sigma uncertainty (from the residuals' scatter) and whether it was used.
-// Terms are radians in the struct, arcsec in the report. Directions are unit vectors in the
-// local horizontal frame (x east, y north, z up), observed (refracted) places; axes are
-// geometric. Pure; thread-safe; bad input is a core::Error (kInvalidArgument naming it).
+// solution), then term selection: a term whose uncertainty exceeds max_term_sigma_arcsec and
+// max_noise_gain x the scatter (the data cannot determine it, e.g. the polar-axis azimuth tilt
+// against the telescope tilt over a small patch) is fixed at 0 and the fit repeated, the least
+// significant (|value| / sigma) first.
+// Each term is reported with its value, 1-sigma uncertainty (from the residuals' scatter) and
+// whether it was used. Terms are radians in the struct, arcsec in the report. Directions are unit
+// vectors in the local horizontal frame (x east, y north, z up), observed (refracted) places; axes
+// are geometric. Pure; thread-safe; bad input is a core::Error (kInvalidArgument naming it).
 #pragma once
 
 #include <array>
@@ -77,8 +78,11 @@ struct PointingFitOptions {
   // The samples must span at least this angle on the sky (the largest separation of two of
   // them), deg: a patch cannot tell the terms apart. Default 30.
   double min_spread_deg = 30.0;
-  // Terms with a larger 1-sigma uncertainty are dropped (fixed at 0), arcsec, > 0. Default 30.
+  // A term is undetermined (dropped: fixed at 0) when its 1-sigma uncertainty exceeds both this,
+  // arcsec, and max_noise_gain times the samples' per-coordinate scatter (> 0): the data's noise
+  // amplified that much says the samples barely see the term. Defaults 30 and 8.
   double max_term_sigma_arcsec = 30.0;
+  double max_noise_gain = 8.0;
   // Terms the fit may use, by as_array() index (default all). Unused terms stay 0.
   std::array<bool, PointingTerms::kCount> use = filled(true);
   core::Status validate() const;
