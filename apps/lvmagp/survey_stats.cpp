@@ -6,6 +6,8 @@
 
 #include <fmt/format.h>
 
+#include "core/percentile.hpp"
+
 namespace lvmagp::app::survey {
 namespace {
 
@@ -165,15 +167,9 @@ Percentiles percentiles(std::vector<double> values) {
   p.n = values.size();
   if (values.empty()) return p;
   std::sort(values.begin(), values.end());
-  auto at = [&values](double q) {
-    const double rank = q * static_cast<double>(values.size() - 1);
-    const auto lo = static_cast<std::size_t>(std::floor(rank));
-    const std::size_t hi = std::min(lo + 1, values.size() - 1);
-    return values[lo] + (rank - static_cast<double>(lo)) * (values[hi] - values[lo]);
-  };
-  p.median = at(0.5);
-  p.p90 = at(0.9);
-  p.p99 = at(0.99);
+  p.median = core::percentile_sorted(values, 0.5);
+  p.p90 = core::percentile_sorted(values, 0.9);
+  p.p99 = core::percentile_sorted(values, 0.99);
   p.max = values.back();
   return p;
 }

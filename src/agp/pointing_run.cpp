@@ -11,6 +11,7 @@
 
 #include "agp/acquisition.hpp"
 #include "core/observed.hpp"
+#include "core/percentile.hpp"
 #include "optics/siderostat.hpp"
 
 // GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
@@ -191,12 +192,7 @@ std::pair<double, double> error_stats(const std::vector<PointingVisit>& visits) 
   if (e.empty()) return {std::nan(""), std::nan("")};
   double s2 = 0.0;
   for (double x : e) s2 += x * x;
-  std::sort(e.begin(), e.end());
-  const double pos = 0.95 * static_cast<double>(e.size() - 1);
-  const auto lo = static_cast<std::size_t>(std::floor(pos));
-  const std::size_t hi = std::min(lo + 1, e.size() - 1);
-  const double p95 = e[lo] + (pos - static_cast<double>(lo)) * (e[hi] - e[lo]);
-  return {std::sqrt(s2 / static_cast<double>(e.size())), p95};
+  return {std::sqrt(s2 / static_cast<double>(e.size())), core::percentile(e, 0.95)};
 }
 
 asio::awaitable<core::Result<PointingRunResult>> run(TelescopeUnit& unit, PointingRunRequest r) {

@@ -9,6 +9,8 @@
 #include <fmt/format.h>
 #include <nanoflann.hpp>
 
+#include "core/percentile.hpp"
+
 namespace lvmagp::image {
 
 namespace {
@@ -41,14 +43,6 @@ int neighbours(const Tree& tree, double x, double y, double radius) {
   for (const auto& h : hits)
     if (h.second > 1e-12) ++n;
   return n;
-}
-
-double percentile(std::vector<double> v, double p) {
-  std::sort(v.begin(), v.end());
-  const double pos = p / 100.0 * (v.size() - 1);
-  const std::size_t i = std::size_t(pos);
-  const double f = pos - i;
-  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
 }
 
 bool near_edge(double x, double y, int w, int h, double edge) {
@@ -229,8 +223,8 @@ void frame_fwhm(std::span<const double> fwhms, double pct, double* fwhm, double*
     *spread = kNaN;
     return;
   }
-  *fwhm = percentile(v, pct);
-  *spread = v.size() > 1 ? (percentile(v, 75) - percentile(v, 25)) / 1.349 : 0.0;
+  *fwhm = core::percentile(v, pct / 100.0);
+  *spread = v.size() > 1 ? (core::percentile(v, 0.75) - core::percentile(v, 0.25)) / 1.349 : 0.0;
 }
 
 Selection select_stars(std::span<const Star> stars, std::span<const Detection> all, int width,
