@@ -111,25 +111,13 @@ namespace {
 // Fiber, slew, K-mirror start and settle before the first exposure.
 asio::awaitable<core::Status> prepare(TelescopeUnit& unit, UnitImpl& impl,
                                       const AcquireRequest& req) {
-  devices::Mount& mount = *impl.devices.mount;
   if (!req.fiber.empty()) {
     auto mv = impl.devices.fiber_selector->move_to(req.fiber);
     if (auto st = co_await std::move(mv); !st) co_return tl::unexpected(st.error());
   }
   if (!req.slew) co_return core::ok();
-  unit.set_status_bits(kSlewing, 0);
-  auto go = mount.goto_ra_dec_j2000(req.target);
-  if (auto st = co_await std::move(go); !st) co_return tl::unexpected(st.error());
-  if (impl.devices.kmirror) {
-    auto km = impl.devices.kmirror->slew_start(req.target, req.pa_deg);
-    if (auto ks = co_await std::move(km); !ks) co_return tl::unexpected(ks.error());
-  }
-  auto settle =
-      mount.wait_settled(impl.options.settle_axis_error_arcsec, impl.options.settle_timeout_s);
-  auto ss = co_await std::move(settle);
-  unit.set_status_bits(0, kSlewing);
-  if (!ss && ss.error().code != ErrorCode::kTimeout) co_return tl::unexpected(ss.error());
-  co_return core::ok();
+  auto slew = unit.slew_and_settle(req.target, req.pa_deg);
+  co_return co_await std::move(slew);
 }
 
 // One exposure of every camera, solved into the step's field; the mount's reported pointing.

@@ -103,16 +103,8 @@ asio::awaitable<core::Result<PointingVisit>> visit(TelescopeUnit& unit, const Po
   devices::TelescopeDevices& dev = unit.devices();
   PointingVisit v;
   v.target = target;
-  auto go = dev.mount->goto_ra_dec_j2000(target);
-  if (auto st = co_await std::move(go); !st) co_return tl::unexpected(st.error());
-  if (dev.kmirror) {
-    auto km = dev.kmirror->slew_start(target, 0.0);
-    if (auto ks = co_await std::move(km); !ks) co_return tl::unexpected(ks.error());
-  }
-  const UnitOptions& o = unit.options();
-  auto settle = dev.mount->wait_settled(o.settle_axis_error_arcsec, o.settle_timeout_s);
-  if (auto ss = co_await std::move(settle); !ss && ss.error().code != ErrorCode::kTimeout)
-    co_return tl::unexpected(ss.error());
+  auto slew = unit.slew_and_settle(target, 0.0);
+  if (auto st = co_await std::move(slew); !st) co_return tl::unexpected(st.error());
   auto exp = unit.expose_all({r.exptime_s, devices::ImageType::kObject});
   auto frames_r = co_await std::move(exp);
   if (auto s = unit.check_stop(); !s) co_return tl::unexpected(s.error());

@@ -339,6 +339,24 @@ const image::Mask* TelescopeUnit::mask(std::string_view camera) const {
   return it == impl_->masks.end() ? nullptr : &it->second;
 }
 
+asio::awaitable<core::Status> TelescopeUnit::slew_and_settle(core::SkyPosition target,
+                                                             double pa_deg) {
+  devices::Mount& mount = *impl_->devices.mount;
+  set_status_bits(kSlewing, 0);
+  auto go = mount.goto_ra_dec_j2000(target);
+  if (auto st = co_await std::move(go); !st) co_return tl::unexpected(st.error());
+  if (impl_->devices.kmirror) {
+    auto km = impl_->devices.kmirror->slew_start(target, pa_deg);
+    if (auto ks = co_await std::move(km); !ks) co_return tl::unexpected(ks.error());
+  }
+  auto settle =
+      mount.wait_settled(impl_->options.settle_axis_error_arcsec, impl_->options.settle_timeout_s);
+  auto ss = co_await std::move(settle);
+  set_status_bits(0, kSlewing);
+  if (!ss && ss.error().code != core::ErrorCode::kTimeout) co_return tl::unexpected(ss.error());
+  co_return core::ok();
+}
+
 asio::awaitable<std::vector<core::Result<devices::Frame>>> TelescopeUnit::expose_all(
     devices::ExposeRequest request) {
   const std::size_t n = impl_->devices.cameras.size();

@@ -208,6 +208,10 @@ class TelescopeUnit {
   // Sets/clears status bits (e.g. kExposing) without a sequence check.
   void set_status_bits(std::uint32_t set, std::uint32_t clear);
 
+  // Slews the mount to `target`, starts the K-mirror's derotation for `pa_deg` (when there is
+  // one) and waits for the axes to settle (options().settle_*; a settle time-out is not a
+  // failure). Sets kSlewing while it runs (left set when the goto or the K-mirror fails).
+  asio::awaitable<core::Status> slew_and_settle(core::SkyPosition target, double pa_deg);
   // Exposes every camera at once; one result per camera in camera order (a failing camera is
   // its own error, the others still deliver). Sets kExposing while it runs.
   asio::awaitable<std::vector<core::Result<devices::Frame>>> expose_all(
