@@ -254,6 +254,13 @@ struct GuiderActor::Impl {
   asio::awaitable<void> run_acquire(CommandContext& c, TargetParams t);
   asio::awaitable<void> run_guide(CommandContext& c, TargetParams t);
   asio::awaitable<void> cmd_focus(CommandContext& c);
+  // Fails `c` (lvmguider's words) when a sequence runs; true when it did.
+  bool fails_unless_idle(CommandContext& c) {
+    if (unit->idle()) return false;
+    c.fail(fmt::format("Guider is not idle ({}). Stop the guide loop.",
+                       status_labels(unit->status())));
+    return true;
+  }
   asio::awaitable<void> cmd_calibrate_ifu(CommandContext& c);
   asio::awaitable<void> cmd_pointing_model(CommandContext& c);
   asio::awaitable<void> cmd_adjust_focus(CommandContext& c);
@@ -286,11 +293,7 @@ std::optional<GuiderActor::Impl::TargetParams> GuiderActor::Impl::target_params(
     t.ra = icrs->ra.deg();
     t.dec = icrs->dec.deg();
   }
-  if (!unit->idle()) {
-    c.fail(fmt::format("Guider is not idle ({}). Stop the guide loop.",
-                       status_labels(unit->status())));
-    return std::nullopt;
-  }
+  if (fails_unless_idle(c)) return std::nullopt;
   if (Json rp = c.param("reference_pixel"); rp.is_array() && rp.size() == 2)
     t.reference_pixel = std::array<double, 2>{rp[0].get<double>(), rp[1].get<double>()};
   t.fiber = c.param("fiber", "").get<std::string>();
@@ -392,9 +395,7 @@ asio::awaitable<void> GuiderActor::Impl::run_guide(CommandContext& c, TargetPara
 asio::awaitable<void> GuiderActor::Impl::cmd_calibrate_ifu(CommandContext& c) {
   const double ra = c.param("ra").get<double>(), dec = c.param("dec").get<double>();
   if (auto st = check_target(ra, dec, 0.0); !st) co_return c.fail(st.error().message);
-  if (!unit->idle())
-    co_return c.fail(fmt::format("Guider is not idle ({}). Stop the guide loop.",
-                                 status_labels(unit->status())));
+  if (fails_unless_idle(c)) co_return;
   auto stars = unit->catalog().cone({ra, dec, 0.5, 12.0});
   if (!stars) co_return c.fail(stars.error().message);
   const astrometry::CatalogStar* best = nullptr;
@@ -424,9 +425,7 @@ asio::awaitable<void> GuiderActor::Impl::cmd_calibrate_ifu(CommandContext& c) {
 // The pointing run (agp/pointing_run.hpp): the mount's model from STARS solved points, then
 // VALIDATE fresh targets measured with it.
 asio::awaitable<void> GuiderActor::Impl::cmd_pointing_model(CommandContext& c) {
-  if (!unit->idle())
-    co_return c.fail(fmt::format("Guider is not idle ({}). Stop the guide loop.",
-                                 status_labels(unit->status())));
+  if (fails_unless_idle(c)) co_return;
   PointingRunRequest req;
   req.stars = static_cast<int>(std::lround(param_double(c, "stars", req.stars)));
   req.validation = static_cast<int>(std::lround(param_double(c, "validate", req.validation)));
