@@ -583,8 +583,7 @@ int report(Demo& d, const DemoOptions& o, Context& ctx, std::chrono::steady_cloc
 
 // The observatory of --config (LVM at LCO without one), or nullopt after saying why on `err`.
 std::optional<core::ObservatoryConfig> demo_config(const DemoOptions& o, std::ostream& err) {
-  if (o.config.empty()) return core::default_observatory_config();
-  auto c = core::load_observatory_config(o.config);
+  auto c = core::load_observatory_config_or_default(o.config);
   if (!c) {
     err << "lvmagp demo: --config: " << c.error().message << "\n";
     return std::nullopt;

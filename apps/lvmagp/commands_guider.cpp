@@ -74,12 +74,9 @@ int fail(Context& ctx, const std::string& what, int code) {
 // The process up to a started executor: config, catalogs, connections, unit, actor. 0 or the
 // exit status.
 int build(const GuiderProcessOptions& o, const std::string& url, GuiderProcess& p, Context& ctx) {
-  core::ObservatoryConfig config = core::default_observatory_config();
-  if (!o.config.empty()) {
-    auto c = core::load_observatory_config(o.config);
-    if (!c) return fail(ctx, c.error().message, 2);
-    config = *c;
-  }
+  auto loaded = core::load_observatory_config_or_default(o.config);
+  if (!loaded) return fail(ctx, loaded.error().message, 2);
+  const core::ObservatoryConfig& config = *loaded;
   if (config.telescopes.find(o.telescope) == config.telescopes.end()) {
     std::string known;
     for (const auto& [name, tc] : config.telescopes) known += " " + name;

@@ -64,10 +64,6 @@ struct PointingCliOptions {
   double timeout_s = 7200.0;
 };
 
-core::Duration secs(double s) {
-  return std::chrono::duration_cast<core::Duration>(std::chrono::duration<double>(s));
-}
-
 // The model as YAML: what an observer keeps of a night's pointing run.
 core::Status write_model_yaml(const std::string& path, const Json& m) {
   YAML::Emitter y;
@@ -200,17 +196,14 @@ asio::awaitable<void> run_embedded(Embedded& e, agp::PointingRunRequest req,
   out = std::move(m);
 }
 
-int run_in_process(const PointingCliOptions& o, Context& ctx, core::TimePoint t0,
-                   std::chrono::steady_clock::time_point wall0) {
-  core::ObservatoryConfig config = core::default_observatory_config();
-  if (!o.config.empty()) {
-    auto c = core::load_observatory_config(o.config);
-    if (!c) {
-      ctx.err << "lvmagp pointing: --config: " << c.error().message << "\n";
-      return 2;
-    }
-    config = *c;
+int run_in_process(const PointingCliOptions& o, agp::PointingRunRequest req, Context& ctx,
+                   core::TimePoint t0, std::chrono::steady_clock::time_point wall0) {
+  auto loaded = core::load_observatory_config_or_default(o.config);
+  if (!loaded) {
+    ctx.err << "lvmagp pointing: --config: " << loaded.error().message << "\n";
+    return 2;
   }
+  const core::ObservatoryConfig& config = *loaded;
   if (config.telescopes.find(o.telescope) == config.telescopes.end()) {
     ctx.err << "lvmagp pointing: --telescope " << o.telescope << " is not in the configuration\n";
     return 2;
@@ -221,10 +214,6 @@ int run_in_process(const PointingCliOptions& o, Context& ctx, core::TimePoint t0
     return 2;
   }
   so->seed = o.seed;
-  agp::PointingRunRequest req;
-  req.stars = o.stars;
-  req.validation = o.validate;
-  req.exptime_s = o.exptime_s;
   auto targets = agp::pointing_targets(req, config.site, t0);
   if (!targets) {
     ctx.err << "lvmagp pointing: " << targets.error().message << "\n";
@@ -233,7 +222,8 @@ int run_in_process(const PointingCliOptions& o, Context& ctx, core::TimePoint t0
   req.model_targets = targets->model;
   req.validation_targets = targets->validation;
   // The field acquired afterwards: high in the south-east once the run has ended.
-  const core::TimePoint after = t0 + secs((o.stars + o.validate + 5) * req.seconds_per_target);
+  const core::TimePoint after =
+      t0 + actor::seconds((o.stars + o.validate + 5) * req.seconds_per_target);
   auto at = core::Time::from_time_point(after);
   auto field = at ? core::observed_to_icrs(
                         core::AzAlt{core::Angle::from_deg(130.0), core::Angle::from_deg(62.0)}, *at,
@@ -263,8 +253,9 @@ int run_in_process(const PointingCliOptions& o, Context& ctx, core::TimePoint t0
         done = true;
       },
       [](std::exception_ptr) {});
-  const core::TimePoint limit = t0 + secs((o.stars + o.validate) * 600.0 + 3600.0);
-  while (!done && e.clock.now() < limit) e.ex.run_virtual(e.clock, e.clock.now() + secs(1.0));
+  const core::TimePoint limit = t0 + actor::seconds((o.stars + o.validate) * 600.0 + 3600.0);
+  while (!done && e.clock.now() < limit)
+    e.ex.run_virtual(e.clock, e.clock.now() + actor::seconds(1.0));
   if (!out) {
     ctx.err << "lvmagp pointing: " << out.error().message << "\n";
     return 1;
@@ -316,11 +307,11 @@ int run_over_broker(const PointingCliOptions& o, Context& ctx,
 
 int run_pointing(const PointingCliOptions& o, Context& ctx) {
   const auto wall0 = std::chrono::steady_clock::now();  // the report's wall time (app layer)
-  agp::PointingRunRequest check;
-  check.stars = o.stars;
-  check.validation = o.validate;
-  check.exptime_s = o.exptime_s;
-  if (auto v = check.validate(); !v) {
+  agp::PointingRunRequest req;
+  req.stars = o.stars;
+  req.validation = o.validate;
+  req.exptime_s = o.exptime_s;
+  if (auto v = req.validate(); !v) {
     ctx.err << "lvmagp pointing: " << v.error().message << "\n";
     return 2;
   }
@@ -332,7 +323,7 @@ int run_pointing(const PointingCliOptions& o, Context& ctx) {
     ctx.err << "lvmagp pointing: --start: " << t0.error().message << "\n";
     return 2;
   }
-  return run_in_process(o, ctx, *t0, wall0);
+  return run_in_process(o, std::move(req), ctx, *t0, wall0);
 }
 
 }  // namespace

@@ -87,15 +87,12 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
     ctx.err << "lvmagp " << command << ": --speed " << o.speed << " must be > 0\n";
     return 2;
   }
-  core::ObservatoryConfig config = core::default_observatory_config();
-  if (!o.config.empty()) {
-    auto c = core::load_observatory_config(o.config);
-    if (!c) {
-      ctx.err << "lvmagp " << command << ": " << c.error().message << "\n";
-      return 2;
-    }
-    config = *c;
+  auto loaded = core::load_observatory_config_or_default(o.config);
+  if (!loaded) {
+    ctx.err << "lvmagp " << command << ": " << loaded.error().message << "\n";
+    return 2;
   }
+  core::ObservatoryConfig config = std::move(*loaded);  // pruned to the chosen telescopes below
   auto so = world_options(o.config, o.world);
   if (!so) {
     ctx.err << "lvmagp " << command << ": " << so.error().message << "\n";

@@ -74,12 +74,9 @@ std::string validate(SurveyOptions& o) {
   if (o.jobs < 1) return fmt::format("--jobs {} must be at least 1", o.jobs);
   if (!(o.guide_minutes > 0.0))
     return fmt::format("--guide-minutes {} must be > 0", o.guide_minutes);
-  core::ObservatoryConfig config = core::default_observatory_config();
-  if (!o.config.empty()) {
-    auto c = core::load_observatory_config(o.config);
-    if (!c) return "--config: " + c.error().message;
-    config = *c;
-  }
+  auto loaded = core::load_observatory_config_or_default(o.config);
+  if (!loaded) return "--config: " + loaded.error().message;
+  const core::ObservatoryConfig& config = *loaded;
   const auto world = world_options(o.config, o.world);
   if (!world) return world.error().message;
   o.world_name = world->world;

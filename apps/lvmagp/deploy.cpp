@@ -337,13 +337,10 @@ core::Result<Deployment> parse_deployment(const core::ConfigNode& root, const De
   d.log_dir = !in.log_dir.empty()     ? in.log_dir
               : !top->log_dir.empty() ? top->log_dir
                                       : std::string(kDefaultLogDir);
-  core::ObservatoryConfig observatory = core::default_observatory_config();
-  if (!top->config.empty()) {
-    // Relative to the working directory, which the children share.
-    auto c = core::load_observatory_config(top->config);
-    if (!c) return tl::unexpected(top->config_node->error(c.error().message));
-    observatory = std::move(*c);
-  }
+  // Relative to the working directory, which the children share.
+  auto loaded = core::load_observatory_config_or_default(top->config);
+  if (!loaded) return tl::unexpected(top->config_node->error(loaded.error().message));
+  const core::ObservatoryConfig& observatory = *loaded;
   // Who serves each actor name (the entry's node and kind): one server per name.
   std::map<std::string, std::pair<core::ConfigNode, std::string>> served;
   for (const core::ConfigNode& item : top->processes->items()) {

@@ -307,6 +307,8 @@ ObservatoryConfig default_observatory_config();
 Result<ObservatoryConfig> parse_observatory_config(std::string_view text, std::string_view name);
 // As parse_observatory_config, reading the file at `path`.
 Result<ObservatoryConfig> load_observatory_config(const std::string& path);
+// load_observatory_config(path), or the defaults when `path` is empty (a --config not given).
+Result<ObservatoryConfig> load_observatory_config_or_default(const std::string& path);
 // YAML that sets every key of `config` (parse_observatory_config of it gives `config` back).
 std::string to_yaml(const ObservatoryConfig& config);
 

@@ -335,6 +335,11 @@ Result<ObservatoryConfig> parse_observatory_config(std::string_view text, std::s
   return config;
 }
 
+Result<ObservatoryConfig> load_observatory_config_or_default(const std::string& path) {
+  if (path.empty()) return default_observatory_config();
+  return load_observatory_config(path);
+}
+
 Result<ObservatoryConfig> load_observatory_config(const std::string& path) {
   auto root = ConfigNode::load(path);
   if (!root) return tl::unexpected(root.error());

@@ -391,6 +391,16 @@ TEST(ObservatoryConfig, MissingFileIsNotFound) {
   EXPECT_THAT(c.error().message, StartsWith("/nonexistent/lvm.yaml: cannot open"));
 }
 
+// No --config: the defaults; a path: that file, with its errors.
+TEST(ObservatoryConfig, OrDefaultIsTheDefaultsWithoutAPathAndTheFileWithOne) {
+  auto d = load_observatory_config_or_default("");
+  ASSERT_TRUE(d);
+  EXPECT_EQ(*d, default_observatory_config());
+  auto c = load_observatory_config_or_default("/nonexistent/lvm.yaml");
+  ASSERT_FALSE(c);
+  EXPECT_EQ(c.error().code, ErrorCode::kNotFound);
+}
+
 TEST(ObservatoryConfig, LoadedFileErrorsNameThePath) {
   const std::string path = std::string(LVMAGP_BINARY_DIR) + "/config_test_override.yaml";
   {
