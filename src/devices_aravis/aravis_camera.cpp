@@ -183,7 +183,8 @@ class Session {
   void latch_clock();
   core::Status apply(double exptime_s, const AravisReadout& readout, double* exptime_set_s);
   core::Result<BufferPtr> acquire(double exptime_s);
-  core::Result<BufferPtr> acquire_once(double exptime_s);
+  // One triggered frame; *incomplete when one arrived but not whole (its failure says so too).
+  core::Result<BufferPtr> acquire_once(double exptime_s, bool* incomplete);
   core::Result<Frame> to_frame(ArvBuffer* buffer, double exptime_s, const AravisReadout& readout);
   double temperature();
 
@@ -375,15 +376,14 @@ core::Result<BufferPtr> Session::acquire(double exptime_s) {
   constexpr int kLostFrameRetries = 1;
   core::Result<BufferPtr> frame = core::fail(ErrorCode::kInternal, "no attempt");
   for (int attempt = 0; attempt <= kLostFrameRetries; ++attempt) {
-    frame = acquire_once(exptime_s);
-    if (frame || frame.error().code != ErrorCode::kUnavailable ||
-        frame.error().message.find("frame lost") == std::string::npos)
-      break;
+    bool incomplete = false;
+    frame = acquire_once(exptime_s, &incomplete);
+    if (frame || !incomplete) break;
   }
   return frame;
 }
 
-core::Result<BufferPtr> Session::acquire_once(double exptime_s) {
+core::Result<BufferPtr> Session::acquire_once(double exptime_s, bool* incomplete) {
   ArvCamera* c = camera_.get();
   GErr err;
   const guint payload = arv_camera_get_payload(c, err.out());
@@ -408,7 +408,8 @@ core::Result<BufferPtr> Session::acquire_once(double exptime_s) {
         ErrorCode::kUnavailable,
         fmt::format("camera {} ({}): no frame within {:.1f} s (exposure + {} s)", options_.name,
                     options_.device_id, timeout_s, options_.readout_margin_s));
-  if (arv_buffer_get_status(buffer.get()) != ARV_BUFFER_STATUS_SUCCESS)
+  *incomplete = arv_buffer_get_status(buffer.get()) != ARV_BUFFER_STATUS_SUCCESS;
+  if (*incomplete)
     return core::fail(
         ErrorCode::kUnavailable,
         fmt::format("camera {} ({}): frame lost: {}", options_.name, options_.device_id,
