@@ -3,7 +3,9 @@
 #include <arv.h>
 
 #include <algorithm>
+#include <condition_variable>
 #include <cstring>
+#include <mutex>
 #include <optional>
 #include <utility>
 
@@ -83,6 +85,23 @@ std::string buffer_status_name(ArvBufferStatus status) {
 
 bool is_finite_nonneg(double v) {
   return std::isfinite(v) && v >= 0.0;
+}
+
+// Blocks the calling (worker) thread until `clock` reaches `when`.
+void wait_until(core::Clock& clock, core::TimePoint when) {
+  struct Flag {
+    std::mutex mutex;
+    std::condition_variable cv;
+    bool set = false;
+  };
+  auto flag = std::make_shared<Flag>();
+  clock.schedule_at(when, [flag] {
+    std::lock_guard lock(flag->mutex);
+    flag->set = true;
+    flag->cv.notify_all();
+  });
+  std::unique_lock lock(flag->mutex);
+  flag->cv.wait(lock, [&] { return flag->set; });
 }
 
 core::Status unsupported_format(const std::string& f) {
@@ -176,6 +195,7 @@ class Session {
     GErr err;
     return arv_camera_is_feature_available(camera_.get(), feature, err.out()) != 0 && !err;
   }
+  core::Status take_control();
   core::Status identify();
   core::Status probe();
   core::Status manual_exposure();
@@ -183,8 +203,9 @@ class Session {
   void latch_clock();
   core::Status apply(double exptime_s, const AravisReadout& readout, double* exptime_set_s);
   core::Result<BufferPtr> acquire(double exptime_s);
-  // One triggered frame; *incomplete when one arrived but not whole (its failure says so too).
-  core::Result<BufferPtr> acquire_once(double exptime_s, bool* incomplete);
+  // One triggered frame; *lost when none arrived in time or one arrived but not whole (its
+  // failure says which).
+  core::Result<BufferPtr> acquire_once(double exptime_s, bool* lost);
   core::Result<Frame> to_frame(ArvBuffer* buffer, double exptime_s, const AravisReadout& readout);
   double temperature();
 
@@ -207,7 +228,8 @@ core::Status Session::open() {
   ArvCamera* c = arv_camera_new(options_.device_id.c_str(), err.out());
   if (c == nullptr) return fail("cannot open", err);
   camera_.reset(c);
-  core::Status s = identify();
+  core::Status s = take_control();
+  if (s) s = identify();
   if (s) s = manual_exposure();
   if (s) s = configure_transport();
   if (!s) {
@@ -216,6 +238,32 @@ core::Status Session::open() {
   }
   latch_clock();
   return core::ok();
+}
+
+// A controller that went away without letting go (an actor killed and restarted, a viewer that
+// crashed) holds a GigE camera until its heartbeat times out, GevHeartbeatTimeout (3 s by
+// default): control is asked for again until then. Aravis asks once, at arv_camera_new, and
+// without control every register write is refused (or, by the fake, ignored until it times out).
+core::Status Session::take_control() {
+  ArvDevice* device = arv_camera_get_device(camera_.get());
+  if (!ARV_IS_GV_DEVICE(device)) return core::ok();
+  ArvGvDevice* gv = ARV_GV_DEVICE(device);
+  if (arv_gv_device_is_controller(gv) != 0) return core::ok();
+  GErr err;
+  double heartbeat_ms = static_cast<double>(
+      arv_device_get_integer_feature_value(device, "GevHeartbeatTimeout", err.out()));
+  if (err || !(heartbeat_ms > 0.0)) heartbeat_ms = 3000.0;
+  const core::TimePoint end = clock_.now() + actor::seconds(heartbeat_ms * 1e-3 + 1.0);
+  for (;;) {
+    if (arv_gv_device_take_control(gv, err.out()) != 0) return core::ok();
+    if (clock_.now() >= end) break;
+    wait_until(clock_, clock_.now() + actor::seconds(0.5));
+  }
+  return core::fail(
+      ErrorCode::kUnavailable,
+      fmt::format("camera {} ({}): another application controls it (GigE Vision "
+                  "control channel privilege, still held after {:.0f} ms): {}",
+                  options_.name, options_.device_id, heartbeat_ms + 1000.0, err.text()));
 }
 
 core::Status Session::identify() {
@@ -372,18 +420,20 @@ core::Status Session::apply(double exptime_s, const AravisReadout& r, double* ex
 
 core::Result<BufferPtr> Session::acquire(double exptime_s) {
   // A frame that arrives incomplete (a packet lost on a busy link that the resend did not
-  // recover) is taken once more: a lost frame is not a lost camera. No frame at all is.
+  // recover) or not at all from a camera that still answers (a trigger taken before the
+  // acquisition engine was armed, every packet of the frame dropped) is taken once more: a lost
+  // frame is not a lost camera. No frame from a camera that stopped answering is.
   constexpr int kLostFrameRetries = 1;
   core::Result<BufferPtr> frame = core::fail(ErrorCode::kInternal, "no attempt");
   for (int attempt = 0; attempt <= kLostFrameRetries; ++attempt) {
-    bool incomplete = false;
-    frame = acquire_once(exptime_s, &incomplete);
-    if (frame || !incomplete) break;
+    bool lost = false;
+    frame = acquire_once(exptime_s, &lost);
+    if (frame || !lost || !probe()) break;
   }
   return frame;
 }
 
-core::Result<BufferPtr> Session::acquire_once(double exptime_s, bool* incomplete) {
+core::Result<BufferPtr> Session::acquire_once(double exptime_s, bool* lost) {
   ArvCamera* c = camera_.get();
   GErr err;
   const guint payload = arv_camera_get_payload(c, err.out());
@@ -403,13 +453,14 @@ core::Result<BufferPtr> Session::acquire_once(double exptime_s, bool* incomplete
       arv_stream_timeout_pop_buffer(stream_.get(), static_cast<guint64>(timeout_s * 1e6)));
   // A stop that fails is not this frame's failure; the next frame's first access tells.
   arv_camera_stop_acquisition(c, nullptr);
+  *lost = true;
   if (!buffer)
     return core::fail(
         ErrorCode::kUnavailable,
         fmt::format("camera {} ({}): no frame within {:.1f} s (exposure + {} s)", options_.name,
                     options_.device_id, timeout_s, options_.readout_margin_s));
-  *incomplete = arv_buffer_get_status(buffer.get()) != ARV_BUFFER_STATUS_SUCCESS;
-  if (*incomplete)
+  *lost = arv_buffer_get_status(buffer.get()) != ARV_BUFFER_STATUS_SUCCESS;
+  if (*lost)
     return core::fail(
         ErrorCode::kUnavailable,
         fmt::format("camera {} ({}): frame lost: {}", options_.name, options_.device_id,

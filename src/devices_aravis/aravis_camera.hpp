@@ -15,7 +15,10 @@
 // a pixel format it lacks, with Aravis' text); EXPTIME above the camera's maximum kOutOfRange; a
 // second expose while one runs kBusy; a camera that cannot be reached or stops answering
 // kUnavailable naming the camera, its id and Aravis' error text. After a failure the camera is
-// closed and the next expose(), status() or reconnect() opens it again by its id. Nothing throws;
+// closed and the next expose(), status() or reconnect() opens it again by its id. A frame lost
+// (incomplete, or none within the time-out from a camera that still answers) is taken once more.
+// Opening waits up to GevHeartbeatTimeout + 1 s for a camera another controller still holds.
+// Nothing throws;
 // every wait is bounded.
 //
 // Threads: call it on the Executor's thread, which must outlive it. Aravis calls run on one

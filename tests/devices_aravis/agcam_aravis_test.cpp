@@ -68,6 +68,13 @@ class AgcamAravisTest : public ::testing::Test {
     o.time_limit_s = 60.0;
     return world.run(client->send_command("lvm.sci.agcam", command, o));
   }
+  // Every `e`/`f` reply's error keyword: the actor's `f` only says that a camera failed.
+  static std::string errors(const actor::CommandResult& r) {
+    std::string text;
+    for (const auto& x : r.replies)
+      if (x.keywords.contains("error")) text += x.keywords["error"].dump() + "\n";
+    return text;
+  }
   static std::string filename(const actor::CommandResult& r) {
     for (const auto& x : r.replies)
       if (x.keywords.contains("filename")) return x.keywords["filename"]["filename"];
@@ -85,7 +92,7 @@ class AgcamAravisTest : public ::testing::Test {
 
 TEST_F(AgcamAravisTest, ExposeWritesTheCamerasFrameAsAnLvmcamFile) {
   auto r = send("expose 0.1");
-  ASSERT_TRUE(r.ok()) << r.error_text();
+  ASSERT_TRUE(r.ok()) << errors(r);
   const std::string path = filename(r);
   ASSERT_FALSE(path.empty());
   EXPECT_EQ(std::filesystem::path(path).filename().string().rfind("lvm.sci.agcam.east_", 0), 0u)
@@ -119,7 +126,7 @@ TEST_F(AgcamAravisTest, ExposeWritesTheCamerasFrameAsAnLvmcamFile) {
 TEST_F(AgcamAravisTest, KilledCameraIsAnErrorReplyAndTheNextExposeReconnects) {
   {
     auto first = send("expose 0.01");
-    ASSERT_TRUE(first.ok()) << first.error_text();
+    ASSERT_TRUE(first.ok()) << errors(first);
   }
   fake.kill_hard();
   auto r = send("expose 0.01");
@@ -137,7 +144,7 @@ TEST_F(AgcamAravisTest, KilledCameraIsAnErrorReplyAndTheNextExposeReconnects) {
   EXPECT_TRUE(named) << "no `e` error naming the camera's address";
   ASSERT_TRUE(fake.start());
   auto back = send("expose 0.01");
-  EXPECT_TRUE(back.ok()) << back.error_text();
+  EXPECT_TRUE(back.ok()) << errors(back);
   EXPECT_FALSE(filename(back).empty());
   auto rc = send("reconnect");
   EXPECT_TRUE(rc.ok()) << rc.error_text();

@@ -1,7 +1,8 @@
 // devices_aravis::AravisCamera against Aravis' fake GigE camera on 127.0.0.1 (fake_camera.hpp):
 // frames of the requested size, ROI and binning whose pixels follow the fake's ramp for the
 // requested exposure, header and time stamps; bad requests; a busy camera; a killed camera
-// reported as unavailable and opened again once it is back. Skipped without aravis-tools.
+// reported as unavailable and opened again once it is back; a camera held by another controller,
+// waited out when that one died and named when it lives. Skipped without aravis-tools.
 #include "devices_aravis/aravis_camera.hpp"
 
 #include <gtest/gtest.h>
@@ -284,6 +285,31 @@ TEST_F(AravisCameraTest, KilledCameraIsUnavailableAndReopenedWhenBack) {
   ASSERT_TRUE(st);
   EXPECT_TRUE(st->fault.empty()) << st->fault;
   EXPECT_TRUE(world.run(camera->reconnect()));
+}
+
+// Without asking for control again, every register write would go unanswered until the dead
+// controller's heartbeat timed out and this expose would fail.
+TEST_F(AravisCameraTest, AControllerThatDiedWithoutLettingGoIsWaitedOut) {
+  ASSERT_TRUE(take_control_and_vanish());
+  auto f = expose(0.01);
+  ASSERT_TRUE(f) << f.error().message;
+  EXPECT_EQ(f->image.width(), 64);
+}
+
+TEST_F(AravisCameraTest, ACameraALiveApplicationControlsFailsNamingThePrivilege) {
+  GError* error = nullptr;
+  ArvCamera* other = arv_camera_new(kFakeAddress, &error);  // keeps its heartbeat going
+  if (error != nullptr) g_error_free(error);
+  ASSERT_NE(other, nullptr);
+  auto held = expose(0.01);
+  g_object_unref(other);
+  ASSERT_FALSE(held);
+  EXPECT_EQ(held.error().code, ErrorCode::kUnavailable);
+  EXPECT_NE(held.error().message.find("another application controls it"), std::string::npos)
+      << held.error().message;
+  EXPECT_NE(held.error().message.find(kFakeAddress), std::string::npos) << held.error().message;
+  auto back = expose(0.01);
+  ASSERT_TRUE(back) << back.error().message;
 }
 
 }  // namespace

@@ -11,9 +11,13 @@
 // clamped, scale = 1 + GainRaw + log10(exposure_us / 10000), x and y counted from the ROI origin.
 #pragma once
 
+#include <arpa/inet.h>
 #include <arv.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -45,6 +49,34 @@ inline int fake_ramp(bool mono16, int x, int y, std::int64_t frame_id, double ga
   const std::int64_t k = x + y + frame_id;
   const double v = static_cast<double>(mono16 ? (256 * k) % 65535 : k % 255) * scale;
   return static_cast<int>(std::clamp(v, 0.0, mono16 ? 65535.0 : 255.0));
+}
+
+// A controller that dies without letting go: takes the control channel privilege (GVCP WRITEREG,
+// GigE Vision 1.2 section 15: register 0x0A00 = 2, control) from a UDP socket of its own and
+// closes it without a release, so the camera stays held until its heartbeat time-out. True once
+// the camera acknowledged.
+inline bool take_control_and_vanish() {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  if (fd < 0) return false;
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(3956);
+  ::inet_pton(AF_INET, kFakeAddress, &to.sin_addr);
+  timeval wait{0, 500000};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &wait, sizeof wait);
+  // key 0x42, flags 0x01 (ack wanted), WRITEREG_CMD 0x0082, length 8, req_id 1; address, value.
+  const std::uint8_t cmd[16] = {0x42, 0x01, 0x00, 0x82, 0x00, 0x08, 0x00, 0x01,
+                                0x00, 0x00, 0x0A, 0x00, 0x00, 0x00, 0x00, 0x02};
+  bool acked = false;
+  for (int attempt = 0; attempt < 5 && !acked; ++attempt) {
+    ::sendto(fd, cmd, sizeof cmd, 0, reinterpret_cast<const sockaddr*>(&to), sizeof to);
+    std::uint8_t ack[64];
+    const ssize_t n = ::recv(fd, ack, sizeof ack, 0);
+    // status 0, WRITEREG_ACK 0x0083.
+    acked = n >= 8 && ack[0] == 0 && ack[1] == 0 && ack[2] == 0x00 && ack[3] == 0x83;
+  }
+  ::close(fd);
+  return acked;
 }
 
 class FakeCamera {
