@@ -10,8 +10,9 @@ lvmagp_tests(devices_aravis DEPENDS lvmagp::instruments PROPERTIES RESOURCE_LOCK
 add_dependencies(lvmagp_devices_aravis_tests lvmagp)
 target_compile_definitions(lvmagp_devices_aravis_tests PRIVATE LVMAGP_CLI="$<TARGET_FILE:lvmagp>")
 # The guider's tests drive it over the simulator-backed drivers, which agp itself never links.
-lvmagp_tests(agp DEPENDS lvmagp::sim_devices)
-lvmagp_tests(apps DEPENDS lvmagp_app)
+# COST: these suites hold most of the long tests; they start before the short ones under -j.
+lvmagp_tests(agp DEPENDS lvmagp::sim_devices PROPERTIES COST 10)
+lvmagp_tests(apps DEPENDS lvmagp_app PROPERTIES COST 10)
 # survey_test.cpp runs the lvmagp binary itself: `lvmagp survey` spawns its own executable.
 add_dependencies(lvmagp_apps_tests lvmagp)
 target_compile_definitions(lvmagp_apps_tests PRIVATE LVMAGP_CLI="$<TARGET_FILE:lvmagp>")

@@ -17,5 +17,7 @@ lvmagp_target_defaults(lvmagp_actor_broker_tests)
 # sim_broker_test.cpp runs the lvmagp binary itself (`lvmagp sim --amqp`, `lvmagp send`).
 add_dependencies(lvmagp_actor_broker_tests lvmagp)
 target_compile_definitions(lvmagp_actor_broker_tests PRIVATE LVMAGP_CLI="$<TARGET_FILE:lvmagp>")
+# COST: the longest tests start first under `ctest -j` (a fresh clone has no timings), so they do
+# not run alone at the end while the other slot is idle.
 gtest_discover_tests(lvmagp_actor_broker_tests DISCOVERY_TIMEOUT 60
-  PROPERTIES LABELS broker TIMEOUT 300)
+  PROPERTIES LABELS broker TIMEOUT 300 COST 100)

@@ -9,4 +9,5 @@ add_test(NAME gort_unclick_rules COMMAND /usr/bin/python3 -m unittest -v test_un
   WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 add_test(NAME gort_drive COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run.sh $<TARGET_FILE:lvmagp>)
 set_tests_properties(gort_unclick_rules PROPERTIES LABELS gort TIMEOUT 60)
-set_tests_properties(gort_drive PROPERTIES LABELS gort TIMEOUT 1800 SKIP_RETURN_CODE 77)
+# COST: the longest test, started first under `ctest -j`.
+set_tests_properties(gort_drive PROPERTIES LABELS gort TIMEOUT 1800 SKIP_RETURN_CODE 77 COST 1000)
