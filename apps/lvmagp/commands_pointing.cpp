@@ -80,10 +80,13 @@ core::Status write_model_yaml(const std::string& path, const Json& m) {
   y << YAML::EndSeq;
   for (const char* k : {"rms_before_arcsec", "rms_after_arcsec", "sigma_arcsec"})
     y << YAML::Key << k << YAML::Value << m.value(k, 0.0);
+  const Json& t0 = m["reference_temperature_degc"];
+  y << YAML::Key << "reference_temperature_degc" << YAML::Value
+    << (t0.is_number() ? t0.get<double>() : std::nan(""));
   y << YAML::Key << "points" << YAML::Value
     << YAML::Comment(
            "time, target ra dec, solved ra dec (deg), "
-           "axis0 axis1 (deg), error, residual (arcsec)")
+           "axis0 axis1 (deg), error, residual (arcsec), temperature (deg C)")
     << YAML::BeginSeq;
   for (const auto& p : m["points"]) {
     y << YAML::Flow << YAML::BeginSeq << p[0].get<std::string>();

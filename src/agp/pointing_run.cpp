@@ -97,6 +97,18 @@ core::Result<core::ObservationContext> context_at(const TelescopeUnit& unit, cor
   return core::ObservationContext::make(*time, site, core::ObservingConditions::for_site(site));
 }
 
+// The mean of the frames' BENTEMPI cards; NaN when none has one.
+double bench_temperature(const std::vector<devices::Frame>& frames) {
+  double sum = 0.0;
+  int n = 0;
+  for (const devices::Frame& f : frames)
+    if (auto t = f.header.get_double("BENTEMPI"); t && std::isfinite(*t)) {
+      sum += *t;
+      ++n;
+    }
+  return n > 0 ? sum / n : std::nan("");
+}
+
 // Slew to the target, derotate, settle, expose, solve; the mount's reading at the exposure.
 asio::awaitable<core::Result<PointingVisit>> visit(TelescopeUnit& unit, const PointingRunRequest& r,
                                                    core::SkyPosition target) {
@@ -118,6 +130,7 @@ asio::awaitable<core::Result<PointingVisit>> visit(TelescopeUnit& unit, const Po
   std::vector<devices::Frame> frames;
   for (auto& f : frames_r)
     if (f) frames.push_back(std::move(*f));
+  v.temperature_degc = bench_temperature(frames);
   const FieldSolution field = unit.solve_field(frames, unit.telescope_config().ifu_pixel);
   v.time = field.time;
   v.solved = field.solved;
@@ -170,8 +183,8 @@ core::Result<control::PointingFit> fit_points(const TelescopeUnit& unit,
     if (!place) return tl::unexpected(place.error());
     const optics::SiderostatAxes mech{core::Angle::from_deg(v.axis0_deg),
                                       core::Angle::from_deg(v.axis1_deg)};
-    samples.push_back(
-        {siderostat.from_mechanical(mech), optics::direction_from_altaz(place->az, place->alt)});
+    samples.push_back({siderostat.from_mechanical(mech),
+                       optics::direction_from_altaz(place->az, place->alt), v.temperature_degc});
   }
   return control::fit_pointing_model(siderostat, samples);
 }
@@ -265,10 +278,10 @@ actor::Json pointing_run_json(const std::string& telescope, const PointingRunRes
     ++solved;
     auto t = core::Time::from_time_point(v.time);
     auto iso = t ? t->to_iso(1) : core::Result<std::string>("");
-    points.push_back(
-        Json::array({iso ? *iso : "", v.target.ra.deg(), v.target.dec.deg(),
-                     v.solved_position.ra.deg(), v.solved_position.dec.deg(), v.axis0_deg,
-                     v.axis1_deg, v.error_arcsec, finite_or_null(residual)}));
+    points.push_back(Json::array({iso ? *iso : "", v.target.ra.deg(), v.target.dec.deg(),
+                                  v.solved_position.ra.deg(), v.solved_position.dec.deg(),
+                                  v.axis0_deg, v.axis1_deg, v.error_arcsec,
+                                  finite_or_null(residual), finite_or_null(v.temperature_degc)}));
   }
   for (const PointingVisit& v : r.validation) (v.solved ? validated : unsolved) += 1;
   return Json{{"telescope", telescope},
@@ -288,6 +301,7 @@ actor::Json pointing_run_json(const std::string& telescope, const PointingRunRes
                                    {"num_points_total", r.mount_model.num_points_total},
                                    {"num_points_enabled", r.mount_model.num_points_enabled},
                                    {"rms_error_arcsec", r.mount_model.rms_error_arcsec}}},
+              {"reference_temperature_degc", finite_or_null(r.fit.reference_temperature_degc)},
               {"seconds", r.seconds},
               {"points", points}};
 }

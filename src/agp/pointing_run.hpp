@@ -14,6 +14,7 @@
 // without a model, kInvalidArgument for a bad request).
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -60,6 +61,8 @@ struct PointingVisit {
   double axis0_deg = 0.0, axis1_deg = 0.0;  // mechanical, as the mount reported them
   double altitude_deg = 0.0, azimuth_deg = 0.0;
   double error_arcsec = 0.0;  // |target - solved| on the sky
+  // The frames' bench temperature (lvmcam's BENTEMPI), deg C; NaN when no frame had one.
+  double temperature_degc = std::nan("");
 };
 
 struct PointingRunResult {
@@ -82,9 +85,10 @@ asio::awaitable<core::Result<PointingRunResult>> pointing_run(TelescopeUnit& uni
 // "stars" (solved model points), "terms": {name: arcsec} (the terms used), "sigmas": {name:
 // arcsec}, "dropped": [names], "rms_before_arcsec", "rms_after_arcsec", "sigma_arcsec",
 // "validation_rms_arcsec", "validation_p95_arcsec" (null without validation), "validated",
-// "skipped", "unsolved", "mount_model": {lvmpwi's model keyword}, "seconds", "points": [[time ISO,
-// target RA, Dec, solved RA, Dec (deg), axis0, axis1 (deg), error, the fit's residual (arcsec)],
-// ...] (model points that solved)}.
+// "skipped", "unsolved", "mount_model": {lvmpwi's model keyword}, "reference_temperature_degc"
+// (the thermal terms' zero, null without temperatures), "seconds", "points": [[time ISO, target
+// RA, Dec, solved RA, Dec (deg), axis0, axis1 (deg), error, the fit's residual (arcsec),
+// temperature (deg C, null when unknown)], ...] (model points that solved)}.
 actor::Json pointing_run_json(const std::string& telescope, const PointingRunResult& r);
 
 // The i-th target of the spiral (observed azimuth, altitude, deg): pure, for tests and the CLI.

@@ -23,11 +23,24 @@ optics::Vector3 reflect(const optics::Vector3& d, const optics::Vector3& n) {
 }  // namespace
 
 const std::array<const char*, PointingTerms::kCount>& PointingTerms::names() {
-  static constexpr std::array<const char*, kCount> kNames = {
-      "zero0",           "zero1",       "polar_az",       "polar_el",       "nonperp",
-      "m1_tilt",         "tel_x",       "tel_z",          "m2_tilt_up",     "m2_tilt_side",
-      "m1_flex_cos",     "m1_flex_sin", "m2_flex_up_cos", "m2_flex_up_sin", "m2_flex_side_cos",
-      "m2_flex_side_sin"};
+  static constexpr std::array<const char*, kCount> kNames = {"zero0",
+                                                             "zero1",
+                                                             "polar_az",
+                                                             "polar_el",
+                                                             "nonperp",
+                                                             "m1_tilt",
+                                                             "tel_x",
+                                                             "tel_z",
+                                                             "m2_tilt_up",
+                                                             "m2_tilt_side",
+                                                             "m1_flex_cos",
+                                                             "m1_flex_sin",
+                                                             "m2_flex_up_cos",
+                                                             "m2_flex_up_sin",
+                                                             "m2_flex_side_cos",
+                                                             "m2_flex_side_sin",
+                                                             "tel_x_dT",
+                                                             "tel_z_dT"};
   return kNames;
 }
 
@@ -47,12 +60,14 @@ std::array<double, PointingTerms::kCount> PointingTerms::as_array() const {
           m2_flex_up_cos_rad,
           m2_flex_up_sin_rad,
           m2_flex_side_cos_rad,
-          m2_flex_side_sin_rad};
+          m2_flex_side_sin_rad,
+          telescope_thermal_x_rad_per_degc,
+          telescope_thermal_z_rad_per_degc};
 }
 
 PointingTerms PointingTerms::from_array(const std::array<double, kCount>& a) {
-  return {a[0], a[1], a[2],  a[3],  a[4],  a[5],  a[6],  a[7],
-          a[8], a[9], a[10], a[11], a[12], a[13], a[14], a[15]};
+  return {a[0], a[1],  a[2],  a[3],  a[4],  a[5],  a[6],  a[7],  a[8],
+          a[9], a[10], a[11], a[12], a[13], a[14], a[15], a[16], a[17]};
 }
 
 std::string PointingTerms::brief() const {
@@ -66,7 +81,7 @@ std::string PointingTerms::brief() const {
 }
 
 optics::Vector3 model_direction(const optics::Siderostat& siderostat, const PointingTerms& t,
-                                const optics::SiderostatAxes& commanded) {
+                                const optics::SiderostatAxes& commanded, double delta_t_degc) {
   const auto& g = siderostat.geometry();
   // Nominal fixed axes (optics/siderostat.hpp): polar axis p, axis1 home b0 = p x up.
   const optics::Vector3 up(0.0, 0.0, 1.0);
@@ -99,8 +114,9 @@ optics::Vector3 model_direction(const optics::Siderostat& siderostat, const Poin
       t.m1_tilt_rad + t.m1_flex_cos_rad * std::cos(a0 + a1) + t.m1_flex_sin_rad * std::sin(a0 + a1);
   const optics::Vector3 n1 = turn0 * (turn1 * (Eigen::AngleAxisd(tilt1, side) * n1_home));
   // The ray traced back from the fixed telescope (optical axis tilted against the beam).
-  const optics::Vector3 telescope =
-      (beam + t.telescope_tilt_x_rad * b0 + t.telescope_tilt_z_rad * up).normalized();
+  const double tilt_x = t.telescope_tilt_x_rad + t.telescope_thermal_x_rad_per_degc * delta_t_degc;
+  const double tilt_z = t.telescope_tilt_z_rad + t.telescope_thermal_z_rad_per_degc * delta_t_degc;
+  const optics::Vector3 telescope = (beam + tilt_x * b0 + tilt_z * up).normalized();
   return reflect(reflect(-telescope, n2), n1).normalized();
 }
 
@@ -138,13 +154,15 @@ struct Problem {
   const optics::Siderostat& siderostat;
   std::span<const PointingSample> samples;
   std::vector<optics::Vector3> solved;  // normalised
+  std::vector<double> delta_t;          // from the reference temperature, deg C (0: unknown)
 
   Eigen::VectorXd residuals(const Terms& a) const {
     const int n = static_cast<int>(samples.size());
     Eigen::VectorXd r(3 * n);
     const PointingTerms t = PointingTerms::from_array(a);
     for (int i = 0; i < n; ++i)
-      r.segment<3>(3 * i) = model_direction(siderostat, t, samples[i].commanded) - solved[i];
+      r.segment<3>(3 * i) =
+          model_direction(siderostat, t, samples[i].commanded, delta_t[i]) - solved[i];
     return r;
   }
   // Columns of the used terms, central differences (truncation ~1e-14 at h = 1e-7 rad).
@@ -224,7 +242,8 @@ double largest_separation_deg(const std::vector<optics::Vector3>& d) {
   return worst * 180.0 / std::numbers::pi;
 }
 
-// The first flexure-harmonic term in as_array() order; the rest come in (cos, sin) pairs.
+// The first flexure-harmonic term in as_array() order; the rest come in pairs (flexure cos and
+// sin, then the thermal x and z).
 constexpr int kFirstHarmonic = 10;
 // The chi-square drop a harmonic pair must bring to be kept: 16 for 2 parameters (p ~ 3e-4).
 constexpr double kHarmonicChi2Gain = 16.0;
@@ -273,6 +292,18 @@ Selected select_terms(const Problem& problem, Use use, const PointingFitOptions&
   return out;
 }
 
+// Mean of the samples' known temperatures; NaN when none is known.
+double mean_temperature(std::span<const PointingSample> samples) {
+  double sum = 0.0;
+  int n = 0;
+  for (const auto& s : samples)
+    if (std::isfinite(s.temperature_degc)) {
+      sum += s.temperature_degc;
+      ++n;
+    }
+  return n > 0 ? sum / n : std::nan("");
+}
+
 core::Status check_samples(std::span<const PointingSample> samples,
                            const PointingFitOptions& options) {
   if (static_cast<int>(samples.size()) < options.min_samples)
@@ -296,8 +327,13 @@ core::Result<PointingFit> fit_pointing_model(const optics::Siderostat& siderosta
                                              const PointingFitOptions& options) {
   if (auto st = options.validate(); !st) return tl::unexpected(st.error());
   if (auto st = check_samples(samples, options); !st) return tl::unexpected(st.error());
-  Problem problem{siderostat, samples, {}};
+  Problem problem{siderostat, samples, {}, {}};
   for (const auto& s : samples) problem.solved.push_back(s.solved.normalized());
+  const double reference_t = mean_temperature(samples);
+  for (const auto& s : samples)
+    problem.delta_t.push_back(std::isfinite(s.temperature_degc) && std::isfinite(reference_t)
+                                  ? s.temperature_degc - reference_t
+                                  : 0.0);
   if (const double spread = largest_separation_deg(problem.solved); spread < options.min_spread_deg)
     return core::fail(core::ErrorCode::kInvalidArgument,
                       fmt::format("pointing samples span only {:.1f} deg of sky (at least {} "
@@ -354,6 +390,7 @@ core::Result<PointingFit> fit_pointing_model(const optics::Siderostat& siderosta
                                   samples.size(), options.max_term_sigma_arcsec));
   PointingFit out;
   out.terms = PointingTerms::from_array(g.a);
+  out.reference_temperature_degc = reference_t;
   out.rank = g.rank;
   const int n = static_cast<int>(samples.size());
   out.rms_before_arcsec = std::sqrt(problem.residuals(Terms{}).squaredNorm() / n) * kRadToArcsec;
@@ -368,14 +405,20 @@ core::Result<PointingFit> fit_pointing_model(const optics::Siderostat& siderosta
   return out;
 }
 
+double delta_t_degc(const PointingFit& fit, double temperature_degc) {
+  const double d = temperature_degc - fit.reference_temperature_degc;
+  return std::isfinite(d) ? d : 0.0;
+}
+
 core::Result<optics::SiderostatAxes> corrected_axes(const optics::Siderostat& siderostat,
                                                     const PointingTerms& terms,
-                                                    const optics::Vector3& target) {
+                                                    const optics::Vector3& target,
+                                                    double delta_t_degc) {
   auto ideal = siderostat.axes_for(target);
   if (!ideal) return tl::unexpected(ideal.error());
   optics::SiderostatAxes a = *ideal;
   for (int it = 0; it < 20; ++it) {
-    auto reached = siderostat.axes_for(model_direction(siderostat, terms, a));
+    auto reached = siderostat.axes_for(model_direction(siderostat, terms, a, delta_t_degc));
     if (!reached) return tl::unexpected(reached.error());
     // Where the model sends `a` differs from the ideal axes by the model's error: take it off.
     const core::Angle d0 = (ideal->axis0 - reached->axis0).wrap_pm180();

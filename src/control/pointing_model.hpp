@@ -7,21 +7,27 @@
 // the fixed telescope's optical axis tilted against the polar axis (the error the paper's PointXP
 // terms could not describe: 9' left), and flexure: each mirror's tilt changing with its cell's
 // turn against gravity, as first harmonics (cos, sin) of the angle the cell has turned through
-// (M2: axis0; M1: axis0 + axis1), TPOINT's harmonic terms for a siderostat. Temperature and
-// refraction errors are not modelled (the mount computes observed places itself).
+// (M2: axis0; M1: axis0 + axis1), TPOINT's harmonic terms for a siderostat; and the telescope's
+// optical axis tilting with temperature (the bench and pier bending as they cool), linear in the
+// difference from the fit's reference temperature (the mean of the samples'). Refraction is not
+// modelled (the mount computes observed places itself).
 //
 // The fit is Gauss-Newton with an SVD (directions the pairs cannot see are dropped: a min-norm
 // solution), then term selection: a term whose uncertainty exceeds max_term_sigma_arcsec and
 // max_noise_gain x the scatter (the data cannot determine it, e.g. the polar-axis azimuth tilt
 // against the telescope tilt over a small patch) is fixed at 0 and the fit repeated, the least
-// significant (|value| / sigma) first.
+// significant (|value| / sigma) first. The flexure harmonics and the thermal pair join only as
+// (cos, sin) or (x, z) pairs that explain what the others leave (chi-square gain > 16); the
+// thermal pair needs samples at different temperatures.
 // Each term is reported with its value, 1-sigma uncertainty (from the residuals' scatter) and
-// whether it was used. Terms are radians in the struct, arcsec in the report. Directions are unit
+// whether it was used. Terms are radians in the struct, arcsec in the report (the thermal pair:
+// radians per deg C, arcsec per deg C). Directions are unit
 // vectors in the local horizontal frame (x east, y north, z up), observed (refracted) places; axes
 // are geometric. Pure; thread-safe; bad input is a core::Error (kInvalidArgument naming it).
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <span>
 #include <string>
 #include <vector>
@@ -48,8 +54,10 @@ struct PointingTerms {
   double m2_flex_up_sin_rad = 0.0;    // ... * sin(axis0)
   double m2_flex_side_cos_rad = 0.0;  // M2's side tilt * cos(axis0)
   double m2_flex_side_sin_rad = 0.0;  // ... * sin(axis0)
+  double telescope_thermal_x_rad_per_degc = 0.0;  // telescope_tilt_x per deg C from the reference
+  double telescope_thermal_z_rad_per_degc = 0.0;  // ... telescope_tilt_z
 
-  static constexpr int kCount = 16;
+  static constexpr int kCount = 18;
   // Short names in as_array() order: "zero0", "zero1", "polar_az", ... (the YAML and JSON keys).
   static const std::array<const char*, kCount>& names();
   std::array<double, kCount> as_array() const;
@@ -58,13 +66,15 @@ struct PointingTerms {
   std::string brief() const;
 };
 
-// Where the beam really goes for commanded (geometric) axes under `terms`.
+// Where the beam really goes for commanded (geometric) axes under `terms`, `delta_t_degc` from
+// the model's reference temperature (0: at it, or no temperature known).
 optics::Vector3 model_direction(const optics::Siderostat& siderostat, const PointingTerms& terms,
-                                const optics::SiderostatAxes& commanded);
+                                const optics::SiderostatAxes& commanded, double delta_t_degc = 0.0);
 
 struct PointingSample {
-  optics::SiderostatAxes commanded;  // geometric axes the mount was at (from_mechanical)
-  optics::Vector3 solved;            // observed direction of the solved field centre
+  optics::SiderostatAxes commanded;        // geometric axes the mount was at (from_mechanical)
+  optics::Vector3 solved;                  // observed direction of the solved field centre
+  double temperature_degc = std::nan("");  // telescope (bench) temperature; NaN: not known
 };
 
 struct PointingFitOptions {
@@ -104,6 +114,9 @@ struct PointingTermReport {
 
 struct PointingFit {
   PointingTerms terms;
+  // Mean temperature of the samples that have one, deg C (NaN: none had; the thermal pair is then
+  // unused). Apply the model at temperature T with delta_t_degc = T - this.
+  double reference_temperature_degc = std::nan("");
   int rank = 0;                         // independent combinations the samples determined
   double rms_arcsec = 0.0;              // of |model - solved| after the fit
   double rms_before_arcsec = 0.0;       // with all terms 0
@@ -121,6 +134,9 @@ core::Result<PointingFit> fit_pointing_model(const optics::Siderostat& siderosta
 // pointing-model hook applies: ideal axes_for(target) -> corrected commanded axes.
 core::Result<optics::SiderostatAxes> corrected_axes(const optics::Siderostat& siderostat,
                                                     const PointingTerms& terms,
-                                                    const optics::Vector3& target);
+                                                    const optics::Vector3& target,
+                                                    double delta_t_degc = 0.0);
+// delta_t_degc for a fit at `temperature_degc`: 0 when either is unknown (NaN).
+double delta_t_degc(const PointingFit& fit, double temperature_degc);
 
 }  // namespace lvmagp::control

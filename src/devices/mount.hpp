@@ -103,6 +103,19 @@ class Mount {
     co_return core::fail(core::ErrorCode::kUnavailable,
                          "this mount driver keeps no pointing-model points");
   }
+  // lvmpwi modelSave FILENAME / modelLoad FILENAME: the model's points to or from a file the
+  // mount keeps (PWI4: a path on its own machine); a load makes it the model in use. A file
+  // that cannot be written or read fails naming it and the model in use stays.
+  virtual Async<PointingModelState> model_save(std::string filename) {
+    (void)filename;
+    co_return core::fail(core::ErrorCode::kUnavailable,
+                         "this mount driver keeps no pointing-model points");
+  }
+  virtual Async<PointingModelState> model_load(std::string filename) {
+    (void)filename;
+    co_return core::fail(core::ErrorCode::kUnavailable,
+                         "this mount driver keeps no pointing-model points");
+  }
 };
 
 }  // namespace lvmagp::devices

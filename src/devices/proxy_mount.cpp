@@ -138,6 +138,16 @@ class ProxyMount final : public Mount {
     co_return co_await std::move(op);
   }
 
+  Async<PointingModelState> model_save(std::string filename) override {
+    auto op = model_command("modelSave " + detail::quoted(filename));
+    co_return co_await std::move(op);
+  }
+
+  Async<PointingModelState> model_load(std::string filename) override {
+    auto op = model_command("modelLoad " + detail::quoted(filename));
+    co_return co_await std::move(op);
+  }
+
  private:
   static std::string with_points(std::string cmd, const std::vector<int>& points) {
     for (int p : points) cmd += " " + std::to_string(p);

@@ -383,4 +383,18 @@ Async<PointingModelState> Pwi4Mount::model_clear() {
   co_return co_await std::move(op);
 }
 
+Async<PointingModelState> Pwi4Mount::model_save(std::string filename) {
+  if (filename.empty())
+    co_return core::fail(ErrorCode::kInvalidArgument, "the pointing-model file name is empty");
+  auto op = model_call("/mount/model/save", {{"filename", filename}});
+  co_return co_await std::move(op);
+}
+
+Async<PointingModelState> Pwi4Mount::model_load(std::string filename) {
+  if (filename.empty())
+    co_return core::fail(ErrorCode::kInvalidArgument, "the pointing-model file name is empty");
+  auto op = model_call("/mount/model/load", {{"filename", filename}});
+  co_return co_await std::move(op);
+}
+
 }  // namespace lvmagp::devices

@@ -78,6 +78,9 @@ class Pwi4Mount final : public Mount {
   Async<PointingModelState> model_set_enabled(std::vector<int> points, bool enabled) override;
   Async<PointingModelState> model_delete_points(std::vector<int> points) override;
   Async<PointingModelState> model_clear() override;
+  // /mount/model/save and /mount/model/load ?filename=: the file is on PWI4's machine.
+  Async<PointingModelState> model_save(std::string filename) override;
+  Async<PointingModelState> model_load(std::string filename) override;
 
   // Any GET endpoint: `path` ("/mount/connect") with query parameters (values URL-encoded here).
   Async<Pwi4Reply> get(std::string path, std::vector<std::pair<std::string, std::string>> query);

@@ -466,6 +466,16 @@ asio::awaitable<void> cmd_model_clear(StatePtr s, CommandContext& c) {
   co_await std::move(reply);
 }
 
+// lvmpwi modelSave FILENAME / modelLoad FILENAME (pointing_model.py:177-217): finish with the
+// model, its filename the file.
+asio::awaitable<void> cmd_model_file(StatePtr s, CommandContext& c, bool save) {
+  std::string filename = c.param("filename").get<std::string>();
+  auto op =
+      save ? s->mount->model_save(std::move(filename)) : s->mount->model_load(std::move(filename));
+  auto reply = reply_model(c, std::move(op));
+  co_await std::move(reply);
+}
+
 void not_supported(CommandContext& c) {
   c.fail(c.path().back() +
          " is not supported by this driver (the Mount interface has no "
@@ -639,8 +649,12 @@ core::Result<std::unique_ptr<InstrumentActor>> make_pwi_actor(const PwiActorOpti
                               [s](CommandContext& c) { return cmd_model_delete(s, c); }));
   cmds.push_back(make_command("modelClearPoints", "Clears the pointing model.", {},
                               [s](CommandContext& c) { return cmd_model_clear(s, c); }));
-  unsupported("modelSave", "Saves the pointing model.", {actor::argument("FILE")});
-  unsupported("modelLoad", "Loads a pointing model.", {actor::argument("FILE")});
+  cmds.push_back(make_command("modelSave", "Saves the pointing model to a file.",
+                              {actor::argument("filename")},
+                              [s](CommandContext& c) { return cmd_model_file(s, c, true); }));
+  cmds.push_back(make_command("modelLoad", "Loads a pointing model from a file.",
+                              {actor::argument("filename")},
+                              [s](CommandContext& c) { return cmd_model_file(s, c, false); }));
   unsupported("parkHere", "Sets the park position here.", {});
   unsupported("setSlewTimeConstant", "Sets the slew time constant.", {float_arg("TIME")});
 

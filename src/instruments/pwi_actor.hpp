@@ -9,11 +9,12 @@
 // modelAddPoint, modelDeletePoint, modelEnablePoint, modelDisablePoint, modelClearPoints,
 // modelSave, modelLoad). Units are lvmpwi's: hours for RA, degrees, arcsec for offsets.
 // modelAddPoint ra_j2000_hours dec_j2000_degs, modelEnablePoint/modelDisablePoint/
-// modelDeletePoint POINTS... and modelClearPoints keep the points in the driver (Mount::model_*;
-// a driver with a model refits and applies it, as PWI4 does) and finish with lvmpwi's `model`
-// keyword, also in status; an unknown point index fails naming it. What the Mount interface
-// cannot do fails with `f` "... is not supported by this driver" (saving and loading model
-// points, path/transverse offsets, offset rates). Connection and
+// modelDeletePoint POINTS..., modelClearPoints and modelSave/modelLoad filename keep the points
+// in the driver (Mount::model_*; a driver with a model refits and applies it, as PWI4 does; the
+// file is the driver's, on PWI4's machine for PWI4) and finish with lvmpwi's `model` keyword,
+// also in status; an unknown point index or a file that cannot be read fails naming it. What the
+// Mount interface cannot do fails with `f` "... is not supported by this driver" (parkHere,
+// path/transverse offsets, offset rates, setSlewTimeConstant). Connection and
 // axis-enable state live in the actor (the interface has none): gotos fail while disconnected or
 // disabled, as lvmpwi's do. Bad input (Dec outside [-90, 90], RA outside [0, 24), a target below
 // the altitude limit) fails with a clear `f` and the mount keeps doing what it did. A background

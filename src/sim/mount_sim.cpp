@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <limits>
 #include <numbers>
+#include <sstream>
 #include <vector>
 
 #include <fmt/format.h>
@@ -72,7 +74,7 @@ struct TrueOptics {
 // The beam traced backwards from the telescope through the misaligned mirrors (see the header:
 // with every parameter 0 this is optics::Siderostat::direction_for, tested).
 TrueOptics trace(const optics::SiderostatGeometry& g, const detail::Misalignment& m,
-                 const SiderostatAxes& motor) {
+                 const SiderostatAxes& motor, double delta_t_degc = 0.0) {
   const Vector3 up(0, 0, 1);
   const Vector3 p = optics::direction_from_altaz(g.polar_axis_azimuth, core::Angle());
   const Vector3 b0 = p.cross(up);
@@ -109,7 +111,9 @@ TrueOptics trace(const optics::SiderostatGeometry& g, const detail::Misalignment
   o.n2 = r0 * n2_home;
   o.n1 = r0 * (r1 * n1_home);
   // The telescope's optical axis, traced out towards M2.
-  const Vector3 v0 = (p * side + m.collimation_a * up + m.collimation_b * b0).normalized();
+  const double col_a = m.collimation_a + m.thermal_a * delta_t_degc;
+  const double col_b = m.collimation_b + m.thermal_b * delta_t_degc;
+  const Vector3 v0 = (p * side + col_a * up + col_b * b0).normalized();
   o.sky = reflect(o.n1, reflect(o.n2, v0));
   return o;
 }
@@ -218,6 +222,9 @@ core::Status MountOptions::validate() const {
   if (!(random_walk_arcsec_per_sqrt_s >= 0.0 && random_walk_arcsec_per_sqrt_s < 10.0))
     return invalid("options.random_walk_arcsec_per_sqrt_s", random_walk_arcsec_per_sqrt_s,
                    "must be in [0, 10)");
+  if (!(thermal_tilt_arcsec_per_degc >= 0.0 && thermal_tilt_arcsec_per_degc <= 600.0))
+    return invalid("options.thermal_tilt_arcsec_per_degc", thermal_tilt_arcsec_per_degc,
+                   "must be in [0, 600]");
   if (!(pointing_repeatability_arcsec >= 0.0 && pointing_repeatability_arcsec <= 600.0))
     return invalid("options.pointing_repeatability_arcsec", pointing_repeatability_arcsec,
                    "must be in [0, 600]");
@@ -289,6 +296,12 @@ MountSim::MountSim(const MountOptions& options, const core::Site& site, core::Cl
   if (k * worst > options.blind_pointing_max_arcmin * kArcminToRad)
     k = options.blind_pointing_max_arcmin * kArcminToRad / worst;
   misalignment_ = unit.scaled(k);
+  // Its own stream: the geometric draw above stays what it was without it.
+  Rng thermal(seed_from_name("mount.thermal", seed));
+  const double phase = 2.0 * std::numbers::pi * thermal.uniform();
+  misalignment_.thermal_a = options.thermal_tilt_arcsec_per_degc * kArcsecToRad * std::cos(phase);
+  misalignment_.thermal_b = options.thermal_tilt_arcsec_per_degc * kArcsecToRad * std::sin(phase);
+  misalignment_.aligned_degc = 5.0 + 10.0 * thermal.uniform();
 
   // The linear drift takes the part of the configured rms the periodic error and the jitter
   // leave: a linear drift at rate r has rms r T / sqrt(3) over a window T.
@@ -488,6 +501,7 @@ void MountSim::start_slew(
   // A refitted model takes over at a slew: the track in progress keeps its axes.
   applied_terms_ =
       model_fit_ ? std::optional<control::PointingTerms>(model_fit_->terms) : std::nullopt;
+  applied_delta_t_ = model_fit_ ? control::delta_t_degc(*model_fit_, bench_temperature(now)) : 0.0;
   ++slew_count_;
   begin_settle(s.end, duration > 0.0 ? options_.settle_amplitude_arcsec : 0.0);
   drift_start_ = s.end;
@@ -728,11 +742,25 @@ SiderostatAxes MountSim::true_motor_axes(core::TimePoint t) const {
 }
 
 optics::Vector3 MountSim::true_direction(core::TimePoint t) const {
-  return trace(options_.geometry, misalignment_, true_motor_axes(t)).sky;
+  return trace(options_.geometry, misalignment_, true_motor_axes(t), thermal_delta(t)).sky;
+}
+
+void MountSim::set_temperature_source(std::function<double(core::TimePoint)> bench_degc) {
+  temperature_ = std::move(bench_degc);
+}
+
+double MountSim::bench_temperature(core::TimePoint t) const {
+  return temperature_ ? temperature_(t) : std::nan("");
+}
+
+double MountSim::thermal_delta(core::TimePoint t) const {
+  const double d = bench_temperature(t) - misalignment_.aligned_degc;
+  return std::isfinite(d) ? d : 0.0;
 }
 
 core::Result<optics::Matrix2> MountSim::true_sky_to_focal_plane(core::TimePoint t) const {
-  const TrueOptics o = trace(options_.geometry, misalignment_, true_motor_axes(t));
+  const TrueOptics o =
+      trace(options_.geometry, misalignment_, true_motor_axes(t), thermal_delta(t));
   const Vector3 pole = optics::north_celestial_pole(site_.latitude);
   if (std::abs(o.sky.dot(pole)) > 1.0 - 1e-12)
     return core::fail(core::ErrorCode::kInvalidArgument,
@@ -799,6 +827,7 @@ MountStatus MountSim::status() const {
   s.model_points_enabled = static_cast<int>(std::count_if(
       model_points_.begin(), model_points_.end(), [](const ModelPoint& p) { return p.enabled; }));
   s.model_rms_arcsec = model_fit_ ? model_fit_->rms_arcsec : 0.0;
+  s.model_filename = model_filename_;
   return s;
 }
 
@@ -823,7 +852,8 @@ core::Status MountSim::model_add_point(core::SkyPosition actual_j2000) {
                                      now,
                                      {motor.axis0 + servo.axis0, motor.axis1 + servo.axis1},
                                      optics::direction_from_altaz(place->az, place->alt),
-                                     true});
+                                     true,
+                                     bench_temperature(now)});
   refit_model();
   return core::ok();
 }
@@ -865,10 +895,103 @@ void MountSim::model_clear() {
   refit_model();
 }
 
+namespace {
+constexpr const char* kModelFileHeader =
+    "# lvmagp simulated PWI4 pointing model 1: enabled time_ns motor_axis0_deg motor_axis1_deg "
+    "actual_east actual_north actual_up reported_ra_deg reported_dec_deg actual_ra_deg "
+    "actual_dec_deg altitude_deg azimuth_deg temperature_degc";
+
+std::string model_line(const ModelPoint& p) {
+  return fmt::format(
+      "{:d} {} {:.17g} {:.17g} {:.17g} {:.17g} {:.17g} {:.17g} {:.17g} {:.17g} "
+      "{:.17g} {:.17g} {:.17g} {:.17g}",
+      p.enabled ? 1 : 0, p.time.time_since_epoch().count(), p.motor.axis0.deg(),
+      p.motor.axis1.deg(), p.actual.x(), p.actual.y(), p.actual.z(), p.reported_j2000.ra.deg(),
+      p.reported_j2000.dec.deg(), p.actual_j2000.ra.deg(), p.actual_j2000.dec.deg(),
+      p.altitude.deg(), p.azimuth.deg(), p.temperature_degc);
+}
+
+// One point of a model file; nullopt when the line is not 14 numbers or not a point.
+std::optional<ModelPoint> parse_model_line(const std::string& line) {
+  std::istringstream in(line);
+  in.imbue(std::locale::classic());
+  int enabled = 0;
+  long long ns = 0;
+  std::array<double, 12> v{};
+  std::string temperature;  // "nan" is not read by operator>>
+  in >> enabled >> ns;
+  for (std::size_t i = 0; i < 11; ++i) in >> v[i];
+  in >> temperature;
+  std::string rest;
+  if (!in || (in >> rest) || (enabled != 0 && enabled != 1)) return std::nullopt;
+  char* end = nullptr;
+  v[11] = std::strtod(temperature.c_str(), &end);
+  if (end == temperature.c_str() || *end != '\0') return std::nullopt;
+  const optics::Vector3 actual(v[2], v[3], v[4]);
+  if (!std::all_of(v.begin(), v.begin() + 11, [](double x) { return std::isfinite(x); }) ||
+      std::abs(actual.norm() - 1.0) > 1e-9 || std::abs(v[6]) > 90.0 || std::abs(v[8]) > 90.0)
+    return std::nullopt;
+  ModelPoint p;
+  p.enabled = enabled == 1;
+  p.time = core::TimePoint(core::Duration(ns));
+  p.motor = {core::Angle::from_deg(v[0]), core::Angle::from_deg(v[1])};
+  p.actual = actual;
+  p.reported_j2000 = {core::Angle::from_deg(v[5]), core::Angle::from_deg(v[6])};
+  p.actual_j2000 = {core::Angle::from_deg(v[7]), core::Angle::from_deg(v[8])};
+  p.altitude = core::Angle::from_deg(v[9]);
+  p.azimuth = core::Angle::from_deg(v[10]);
+  p.temperature_degc = v[11];
+  return p;
+}
+}  // namespace
+
+core::Status MountSim::model_save(const std::string& path) {
+  if (path.empty())
+    return core::fail(core::ErrorCode::kInvalidArgument, "the pointing-model file name is empty");
+  std::ofstream out(path);
+  out << kModelFileHeader << "\n";
+  for (const ModelPoint& p : model_points_) out << model_line(p) << "\n";
+  out.close();
+  if (!out)
+    return core::fail(core::ErrorCode::kUnavailable,
+                      fmt::format("cannot write the pointing model to '{}'", path));
+  model_filename_ = path;
+  return core::ok();
+}
+
+core::Status MountSim::model_load(const std::string& path) {
+  if (path.empty())
+    return core::fail(core::ErrorCode::kInvalidArgument, "the pointing-model file name is empty");
+  std::ifstream in(path);
+  if (!in)
+    return core::fail(core::ErrorCode::kNotFound,
+                      fmt::format("cannot read the pointing model '{}'", path));
+  std::string line;
+  if (!std::getline(in, line) || line != kModelFileHeader)
+    return core::fail(core::ErrorCode::kParse,
+                      fmt::format("'{}' line 1 is not the header of an lvmagp simulated PWI4 "
+                                  "pointing model",
+                                  path));
+  std::vector<ModelPoint> points;
+  for (int n = 2; std::getline(in, line); ++n) {
+    if (line.empty()) continue;
+    auto p = parse_model_line(line);
+    if (!p)
+      return core::fail(
+          core::ErrorCode::kParse,
+          fmt::format("'{}' line {} is not a pointing-model point: '{}'", path, n, line));
+    points.push_back(*p);
+  }
+  model_points_ = std::move(points);
+  model_filename_ = path;
+  refit_model();
+  return core::ok();
+}
+
 void MountSim::refit_model() {
   std::vector<control::PointingSample> samples;
   for (const ModelPoint& p : model_points_)
-    if (p.enabled) samples.push_back({p.motor, p.actual});
+    if (p.enabled) samples.push_back({p.motor, p.actual, p.temperature_degc});
   model_error_.clear();
   if (samples.empty()) {
     model_fit_.reset();
@@ -884,7 +1007,8 @@ void MountSim::refit_model() {
 
 SiderostatAxes MountSim::through_model(const SiderostatAxes& base) const {
   if (!applied_terms_) return base;
-  auto a = control::corrected_axes(siderostat_, *applied_terms_, siderostat_.direction_for(base));
+  auto a = control::corrected_axes(siderostat_, *applied_terms_, siderostat_.direction_for(base),
+                                   applied_delta_t_);
   return a ? *a : base;  // at the singular point the model has nothing to say
 }
 

@@ -22,6 +22,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -73,6 +74,11 @@ struct MountOptions {
   // (what no pointing model removes: bearing and encoder noise, mirror settling). Default 0;
   // lco 2.
   double pointing_repeatability_arcsec = 0.0;
+  // The telescope's optical axis tilts with the bench temperature (bench and pier bending as they
+  // cool): this many arcsec per deg C away from the temperature it was aligned at (hidden, drawn
+  // from the seed in 5-15 deg C), in a seeded direction. Needs a temperature source
+  // (set_temperature_source). Default 0; lco 3.
+  double thermal_tilt_arcsec_per_degc = 0.0;
   // Unguided drift: rms displacement of the true pointing from where a track started, over
   // drift_window_s. Default 34" over 420 s (paper Sec. 5.3: 13 px in 7 minutes). Made of a
   // linear drift in a seeded direction per slew, periodic error and wind jitter below (the
@@ -149,6 +155,7 @@ struct MountStatus {
   int model_points_total = 0;
   int model_points_enabled = 0;
   double model_rms_arcsec = 0.0;
+  std::string model_filename;  // the last file saved or loaded (PWI4's mount.model.filename)
 };
 
 // One pointing-model calibration point (PWI4 /mount/model/add_point): where the mount reported
@@ -163,6 +170,7 @@ struct ModelPoint {
   optics::SiderostatAxes motor;  // geometric
   optics::Vector3 actual{0.0, 0.0, 1.0};
   bool enabled = true;
+  double temperature_degc = std::nan("");  // what the mount's sensor read (NaN: no sensor)
 };
 
 // A correction applied to commanded (geometric) axis angles before they reach the motors: the
@@ -179,6 +187,8 @@ struct Misalignment {
   double m1_tilt_a = 0, m1_tilt_b = 0, m2_tilt_a = 0, m2_tilt_b = 0;      // mirror mounting
   double zero0 = 0, zero1 = 0;                                            // encoder zero points
   double m1_flex = 0, m1_flex_phase = 0, m2_flex = 0, m2_flex_phase = 0;  // flexure
+  double thermal_a = 0, thermal_b = 0;  // collimation_a / _b per deg C from aligned_degc
+  double aligned_degc = 10.0;
   Misalignment scaled(double k) const;
 };
 }  // namespace detail
@@ -204,6 +214,11 @@ class MountSim {
   core::Status set_enabled(bool enabled);
 
   void set_pointing_correction(PointingCorrection correction);
+  // The bench temperature at an instant, deg C: it bends the optics (thermal_tilt_arcsec_per_degc)
+  // and is what the mount's own sensor reads for its model (a point's temperature, and the
+  // model's temperature terms at each slew). Without one there is no thermal tilt and the model
+  // points have no temperature.
+  void set_temperature_source(std::function<double(core::TimePoint)> bench_degc);
 
   // The mount's own pointing model, as PWI4 keeps one: after every change of the points the
   // enabled ones are fitted (control/pointing_model.hpp) and, when the fit succeeds, every slew
@@ -223,6 +238,13 @@ class MountSim {
   core::Status model_delete_points(const std::vector<int>& points);
   // lvmpwi modelClearPoints: no point, no model.
   void model_clear();
+  // lvmpwi modelSave FILENAME / modelLoad FILENAME (PWI4's /mount/model/save and /load): every
+  // point, enabled or not, as text (a header line naming the columns, then one point per line);
+  // a load replaces the points and refits, so a model built on one night serves the next. A file
+  // that cannot be written, read or parsed fails (kUnavailable, kNotFound, kParse) naming the file
+  // and line, and the points and the model in use stay as they were.
+  core::Status model_save(const std::string& path);
+  core::Status model_load(const std::string& path);
   const std::vector<ModelPoint>& model_points() const { return model_points_; }
   // The model in use (nullopt: none) and why the last refit failed ("" when it did not).
   const std::optional<control::PointingFit>& model_fit() const { return model_fit_; }
@@ -275,6 +297,8 @@ class MountSim {
   optics::SiderostatAxes true_motor_axes(core::TimePoint t) const;
   optics::Vector3 true_direction(core::TimePoint t) const;
   core::Result<optics::Matrix2> true_sky_to_focal_plane(core::TimePoint t) const;
+  double bench_temperature(core::TimePoint t) const;  // NaN without a source
+  double thermal_delta(core::TimePoint t) const;      // from the aligned temperature; 0 without
 
   MountOptions options_;
   core::Site site_;
@@ -302,7 +326,10 @@ class MountSim {
   std::vector<ModelPoint> model_points_;
   std::optional<control::PointingFit> model_fit_;
   std::optional<control::PointingTerms> applied_terms_;  // model_fit_'s as of the last slew
+  double applied_delta_t_ = 0.0;  // from the model's reference temperature, at the last slew
+  std::function<double(core::TimePoint)> temperature_;
   std::string model_error_;
+  std::string model_filename_;
   std::array<double, 2> repeat_arcsec_{};  // this slew's non-repeatable pointing error
   std::array<int, 4> offset_direction_{};
   // Random walk of the current track: cumulative sums per second, extended on demand.

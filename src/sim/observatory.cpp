@@ -207,6 +207,8 @@ core::Result<std::unique_ptr<SimulatedObservatory>> SimulatedObservatory::create
     auto mount = MountSim::create(options.mount, config.site, clock, seed("mount"));
     if (!mount) return tl::unexpected(mount.error());
     tel->mount = std::make_unique<MountSim>(std::move(*mount));
+    tel->mount->set_temperature_source(
+        [self](core::TimePoint t) { return self->weather_at(t).bench_temperature_degc; });
     auto focuser = FocuserSim::create(tc.focuser, options.focuser, clock, seed("focuser"));
     if (!focuser) return tl::unexpected(focuser.error());
     tel->focuser = std::make_unique<FocuserSim>(std::move(*focuser));
@@ -538,6 +540,7 @@ core::Result<SimulatedObservatoryOptions> world_preset(std::string_view name) {
   o.kmirror.speed_deg_per_s = 16.666;
   o.mount.random_walk_arcsec_per_sqrt_s = 0.03;
   o.mount.pointing_repeatability_arcsec = 2.0;
+  o.mount.thermal_tilt_arcsec_per_degc = 3.0;
   o.mount.gust_rate_per_hour = 20.0;
   o.mount.gust_amplitude_arcsec = 1.5;
   o.mount.gust_duration_s = 3.0;

@@ -94,6 +94,7 @@ core::Status decode(const core::ConfigNode& node, MountOptions& out) {
       .read("wind_correlation_time_s", out.wind_correlation_time_s)
       .read("random_walk_arcsec_per_sqrt_s", out.random_walk_arcsec_per_sqrt_s)
       .read("pointing_repeatability_arcsec", out.pointing_repeatability_arcsec)
+      .read("thermal_tilt_arcsec_per_degc", out.thermal_tilt_arcsec_per_degc)
       .read("gust_rate_per_hour", out.gust_rate_per_hour)
       .read("gust_amplitude_arcsec", out.gust_amplitude_arcsec)
       .read("gust_duration_s", out.gust_duration_s)

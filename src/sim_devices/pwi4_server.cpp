@@ -80,7 +80,7 @@ std::string status_body(const sim::MountSim& mount, const std::string& version) 
     kv(fmt::format("mount.offsets.{}_arcsec.total", name), v);
     kv(fmt::format("mount.offsets.{}_arcsec.rate", name), 0.0);
   }
-  kv("mount.model.filename", std::string());
+  kv("mount.model.filename", s.model_filename);
   kv("mount.model.num_points_total", s.model_points_total);
   kv("mount.model.num_points_enabled", s.model_points_enabled);
   kv("mount.model.rms_error_arcsec", s.model_rms_arcsec);
@@ -135,6 +135,11 @@ std::optional<Answer> handle_model(sim::MountSim& mount, const httplib::Request&
             : mount.model_set_enabled(*i, path == "/mount/model/enable_point");
   } else if (path == "/mount/model/clear_points") {
     mount.model_clear();
+  } else if (path == "/mount/model/save" || path == "/mount/model/load") {
+    if (!req.has_param("filename") || req.get_param_value("filename").empty())
+      return bad_request("filename is missing");
+    const std::string f = req.get_param_value("filename");
+    s = path == "/mount/model/save" ? mount.model_save(f) : mount.model_load(f);
   } else {
     return Answer{404, "Command not found\n"};
   }

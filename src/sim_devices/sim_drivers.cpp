@@ -95,6 +95,7 @@ devices::PointingModelState SimMount::model() const {
   m.num_points_total = st.model_points_total;
   m.num_points_enabled = st.model_points_enabled;
   m.rms_error_arcsec = st.model_rms_arcsec;
+  m.filename = st.model_filename;
   return m;
 }
 
@@ -117,6 +118,16 @@ Async<devices::PointingModelState> SimMount::model_delete_points(std::vector<int
 
 Async<devices::PointingModelState> SimMount::model_clear() {
   mount_.model_clear();
+  co_return model();
+}
+
+Async<devices::PointingModelState> SimMount::model_save(std::string filename) {
+  if (core::Status s = mount_.model_save(filename); !s) co_return tl::unexpected(s.error());
+  co_return model();
+}
+
+Async<devices::PointingModelState> SimMount::model_load(std::string filename) {
+  if (core::Status s = mount_.model_load(filename); !s) co_return tl::unexpected(s.error());
   co_return model();
 }
 

@@ -36,6 +36,8 @@ class SimMount final : public devices::Mount {
                                                                 bool enabled) override;
   devices::Async<devices::PointingModelState> model_delete_points(std::vector<int> points) override;
   devices::Async<devices::PointingModelState> model_clear() override;
+  devices::Async<devices::PointingModelState> model_save(std::string filename) override;
+  devices::Async<devices::PointingModelState> model_load(std::string filename) override;
 
  private:
   devices::PointingModelState model() const;

@@ -96,6 +96,68 @@ TEST(PointingModel, FitRecoversAKnownModel) {
   EXPECT_LT(fit->report[1].sigma_arcsec, 1.5);
 }
 
+// The telescope's optical axis tilting 4"/degC along x and -3"/degC along z, samples over a 6
+// degC fall (a night's cooling): the thermal pair is kept, comes out within its sigma of the truth
+// (zero at the samples' mean temperature, the fit's reference), and the correction at a
+// temperature 3 degC past the coldest sample still puts the beam within an arcsecond. The same
+// samples at one temperature cannot see the pair: it is dropped, reported undetermined.
+TEST(PointingModel, ThermalTiltIsFittedFromSamplesAtDifferentTemperatures) {
+  const optics::Siderostat sid;
+  PointingTerms truth;
+  truth.zero0_rad = 60 * kArcsec;
+  truth.telescope_tilt_x_rad = 90 * kArcsec;
+  truth.polar_elevation_rad = -40 * kArcsec;
+  truth.telescope_thermal_x_rad_per_degc = 4 * kArcsec;
+  truth.telescope_thermal_z_rad_per_degc = -3 * kArcsec;
+  const auto axes = grid(sid, 40, 21);
+  std::mt19937 rng(22);
+  std::normal_distribution<double> noise(0.0, 0.5 * kArcsec);
+  std::vector<PointingSample> samples, isothermal;
+  for (std::size_t i = 0; i < axes.size(); ++i) {
+    const double t = 14.0 - 6.0 * static_cast<double>(i) / (axes.size() - 1);  // 14 -> 8 degC
+    // The truth's own zero: 11 degC (the fit's reference will be the mean, also 11).
+    const optics::Vector3 d = model_direction(sid, truth, axes[i], t - 11.0);
+    const optics::Vector3 n(noise(rng), noise(rng), noise(rng));
+    samples.push_back({axes[i], (d + n).normalized(), t});
+    isothermal.push_back(
+        {axes[i], (model_direction(sid, truth, axes[i], 0.0) + n).normalized(), 11.0});
+  }
+  auto fit = fit_pointing_model(sid, samples);
+  ASSERT_TRUE(fit) << fit.error().brief();
+  EXPECT_NEAR(fit->reference_temperature_degc, 11.0, 1e-9);
+  const PointingTermReport& tx = fit->report[16];
+  const PointingTermReport& tz = fit->report[17];
+  EXPECT_EQ(tx.name, "tel_x_dT");
+  ASSERT_TRUE(tx.used && tz.used) << fit->terms.brief();
+  EXPECT_NEAR(tx.value_arcsec, 4.0, 3.0 * tx.sigma_arcsec + 0.3);
+  EXPECT_NEAR(tz.value_arcsec, -3.0, 3.0 * tz.sigma_arcsec + 0.3);
+  EXPECT_LT(fit->rms_arcsec, 1.0);
+  // At 5 degC the truth is 6 degC from its zero: 30" of thermal tilt, which the model follows.
+  const double dt = delta_t_degc(*fit, 5.0);
+  EXPECT_NEAR(dt, -6.0, 1e-9);
+  for (const auto& a : grid(sid, 10, 23)) {
+    const optics::Vector3 target = model_direction(sid, truth, a, -6.0);
+    auto c = corrected_axes(sid, fit->terms, target, dt);
+    ASSERT_TRUE(c);
+    EXPECT_LT((model_direction(sid, truth, *c, -6.0) - target).norm() / kArcsec, 1.0);
+    auto ignoring = corrected_axes(sid, fit->terms, target, 0.0);
+    ASSERT_TRUE(ignoring);
+    EXPECT_GT((model_direction(sid, truth, *ignoring, -6.0) - target).norm() / kArcsec, 10.0);
+  }
+  auto flat = fit_pointing_model(sid, isothermal);
+  ASSERT_TRUE(flat) << flat.error().brief();
+  EXPECT_FALSE(flat->report[16].used);
+  EXPECT_FALSE(flat->report[17].used);
+  EXPECT_EQ(flat->terms.telescope_thermal_x_rad_per_degc, 0.0);
+  // Without any temperature there is no reference and no thermal term.
+  for (auto& s : isothermal) s.temperature_degc = std::nan("");
+  auto unknown = fit_pointing_model(sid, isothermal);
+  ASSERT_TRUE(unknown);
+  EXPECT_TRUE(std::isnan(unknown->reference_temperature_degc));
+  EXPECT_FALSE(unknown->report[17].used);
+  EXPECT_EQ(delta_t_degc(*unknown, 5.0), 0.0);
+}
+
 // Independent truth: the whole siderostat and telescope turned rigidly by a small rotation (a
 // mis-levelled pier). The model's terms absorb it to first order.
 TEST(PointingModel, AbsorbsARigidTiltOfTheWholeInstrument) {

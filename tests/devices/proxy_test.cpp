@@ -149,6 +149,15 @@ struct FakePwi {
       c.finish(status());
       co_return;
     }));
+    for (const char* name : {"modelSave", "modelLoad"})
+      v.push_back(cmd(name, {argument("filename")}, [](CommandContext& c) -> Awaitable {
+        c.finish(Json{{"model",
+                       {{"filename", c.param("filename")},
+                        {"num_points_enabled", 3},
+                        {"num_points_total", 4},
+                        {"rms_error_arcsec", 2.5}}}});
+        co_return;
+      }));
     return v;
   }
 };
@@ -184,6 +193,22 @@ TEST(ProxyMount, GotoSendsLvmpwiCommandAndReadsTheStatusKeywords) {
   EXPECT_DOUBLE_EQ(st->axis0.position_deg, 12.5);
   EXPECT_NEAR(st->axis1.rms_error_arcsec, 5.0, 1e-9);
   EXPECT_TRUE(st->axis1.enabled);
+}
+
+// A file name with a space and a quote reaches the actor as one argument (shlex's quoting).
+TEST(ProxyMount, ModelSaveAndLoadSendTheFileNameAsOneArgument) {
+  PwiWorld w;
+  const std::string file = "/data/models/sci it's 2026.model";
+  auto saved = w.run(w.mount->model_save(file));
+  ASSERT_TRUE(saved) << saved.error().brief();
+  EXPECT_EQ(w.fake.last_params["filename"], file);
+  EXPECT_EQ(saved->filename, file);
+  EXPECT_EQ(saved->num_points_total, 4);
+  EXPECT_EQ(saved->num_points_enabled, 3);
+  EXPECT_DOUBLE_EQ(saved->rms_error_arcsec, 2.5);
+  auto loaded = w.run(w.mount->model_load("plain.model"));
+  ASSERT_TRUE(loaded) << loaded.error().brief();
+  EXPECT_EQ(w.fake.last_params["filename"], "plain.model");
 }
 
 TEST(ProxyMount, OffsetOptionsAndSettleWaitAndBookkeeping) {

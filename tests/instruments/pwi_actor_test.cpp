@@ -191,15 +191,18 @@ TEST_F(PwiTest, ParkHomeStopSiteAndModel) {
   auto t = core::Time::from_time_point(w.clock.now());
   auto lmst = core::local_mean_sidereal_time(*t, core::lco());
   EXPECT_NEAR(last(r)["lmst_hours"].get<double>(), lmst->hours(), 1e-6);
-  // This driver keeps no model points: deleting and clearing them fail saying so (delete echoes
-  // its points first, as lvmpwi's does); saving and loading have no Mount call at all.
-  for (const auto& [c, want] : std::vector<std::pair<std::string, std::string>>{
-           {"modelDeletePoint 1 2", ">if"}, {"modelClearPoints", ">f"}}) {
+  // This driver keeps no model points: deleting, clearing, saving and loading them fail saying so
+  // (delete echoes its points first, as lvmpwi's does).
+  for (const auto& [c, want] :
+       std::vector<std::pair<std::string, std::string>>{{"modelDeletePoint 1 2", ">if"},
+                                                        {"modelClearPoints", ">f"},
+                                                        {"modelSave x.dat", ">f"},
+                                                        {"modelLoad x.dat", ">f"}}) {
     r = send(c);
     ASSERT_EQ(codes(r), want) << c;
     EXPECT_NE(r.error_text().find("keeps no pointing-model points"), std::string::npos) << c;
   }
-  for (const char* c : {"modelSave x.dat", "modelLoad x.dat"}) {
+  for (const char* c : {"parkHere", "setSlewTimeConstant 2"}) {
     r = send(c);
     ASSERT_EQ(codes(r), ">f") << c;
     EXPECT_NE(r.error_text().find("not supported by this driver"), std::string::npos);

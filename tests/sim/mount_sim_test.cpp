@@ -1,6 +1,11 @@
 #include "sim/mount_sim.hpp"
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <tuple>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -129,6 +134,16 @@ TEST(MountSim, BlindPointingScalesWithTheOption) {
   EXPECT_LT(worst, 2.0 * 60.0 + 1e-6);
 }
 
+// The default mount (4' rms blind misalignment) without drift, periodic error or wind: what
+// is left of the pointing error is the misalignment's.
+MountOptions misalignment_only() {
+  MountOptions o;
+  o.drift_rms_arcsec = 0.0;
+  o.periodic_error_arcsec = 0.0;
+  o.wind_jitter_rms_arcsec = 0.0;
+  return o;
+}
+
 // Targets spread over the reachable sky at `when` (golden-angle spiral in azimuth, altitudes
 // 30-80 deg), `n` of them, starting at `phase`.
 std::vector<std::pair<double, double>> spread_altaz(int n, double phase) {
@@ -174,10 +189,7 @@ double rms_of(const std::vector<double>& v) {
 // model; deleting or clearing the points takes it away. No drift, so the error is the model's.
 TEST(MountSim, ItsPointingModelPutsFreshTargetsWithinArcseconds) {
   core::VirtualClock clock(night_start());
-  MountOptions o;  // 4' rms blind pointing
-  o.drift_rms_arcsec = 0.0;
-  o.periodic_error_arcsec = 0.0;
-  o.wind_jitter_rms_arcsec = 0.0;
+  MountOptions o = misalignment_only();  // 4' rms blind pointing
   auto mount = MountSim::create(o, core::lco(), clock, 23);
   ASSERT_TRUE(mount);
   const auto blind = visit(clock, *mount, spread_altaz(30, 0.0), true);
@@ -207,6 +219,100 @@ TEST(MountSim, ItsPointingModelPutsFreshTargetsWithinArcseconds) {
   EXPECT_FALSE(mount->model_fit());
   EXPECT_EQ(mount->status().model_points_total, 0);
   EXPECT_GT(rms_of(visit(clock, *mount, spread_altaz(8, 10.0), false)), 60.0);
+}
+
+// The optical axis tilts 3"/degC with the bench: points taken while the bench cools from 14 to
+// 8 degC (the mount's sensor reads it) give a model whose thermal pair is in use, and fresh
+// targets at 5 degC land within arcseconds; the same mount's points all at 14 degC leave the
+// pair out and miss at 5 degC by what the tilt moved (~30" from 14 degC).
+TEST(MountSim, ItsModelFollowsTheThermalTiltOfTheTelescope) {
+  auto run = [](bool cooling) {
+    core::VirtualClock clock(night_start());
+    MountOptions o = misalignment_only();
+    o.thermal_tilt_arcsec_per_degc = 3.0;
+    auto mount = MountSim::create(o, core::lco(), clock, 29);
+    EXPECT_TRUE(mount);
+    double bench = 14.0;
+    mount->set_temperature_source([&bench](core::TimePoint) { return bench; });
+    const auto targets = spread_altaz(30, 0.0);
+    for (std::size_t i = 0; i < targets.size(); ++i) {
+      if (cooling) bench = 14.0 - 6.0 * static_cast<double>(i) / (targets.size() - 1);
+      visit(clock, *mount, {targets[i]}, true);
+    }
+    EXPECT_TRUE(mount->model_fit()) << mount->model_error();
+    bench = 5.0;
+    const auto errors = visit(clock, *mount, spread_altaz(20, 71.0), false);
+    EXPECT_GE(errors.size(), 15u);
+    const auto& report = mount->model_fit()->report;
+    return std::tuple{rms_of(errors), report[16].used && report[17].used,
+                      mount->model_fit()->terms.brief()};
+  };
+  const auto [cooled_rms, cooled_thermal, cooled_terms] = run(true);
+  EXPECT_TRUE(cooled_thermal) << cooled_terms;
+  EXPECT_LT(cooled_rms, 10.0) << cooled_terms;
+  const auto [warm_rms, warm_thermal, warm_terms] = run(false);
+  EXPECT_FALSE(warm_thermal) << warm_terms;
+  EXPECT_GT(warm_rms, 15.0) << warm_terms;
+}
+
+// modelSave on one night, modelLoad into a fresh mount of the same telescope (same hidden
+// misalignment) the next: the same points and fit, fresh targets within arcseconds without a new
+// point. A file that is missing or not a model fails naming the file (and the line) and the model
+// in use stays.
+TEST(MountSim, ASavedModelLoadedTheNextNightPointsAsWell) {
+  core::VirtualClock clock(night_start());
+  MountOptions o = misalignment_only();
+  auto first = MountSim::create(o, core::lco(), clock, 23);
+  ASSERT_TRUE(first);
+  visit(clock, *first, spread_altaz(30, 0.0), true);
+  ASSERT_TRUE(first->model_fit()) << first->model_error();
+  ASSERT_TRUE(first->model_set_enabled({0}, false));  // a disabled point is kept as disabled
+  const auto dir = std::filesystem::temp_directory_path() / "lvmagp-mount-model-test";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "sci.model").string();
+  ASSERT_TRUE(first->model_save(path));
+  EXPECT_EQ(first->status().model_filename, path);
+
+  clock.advance_by(secs(86400.0));
+  auto next = MountSim::create(o, core::lco(), clock, 23);
+  ASSERT_TRUE(next);
+  EXPECT_GT(rms_of(visit(clock, *next, spread_altaz(6, 33.0), false)), 60.0);
+  ASSERT_TRUE(next->model_load(path));
+  const MountStatus a = first->status(), b = next->status();
+  EXPECT_EQ(b.model_filename, path);
+  EXPECT_EQ(b.model_points_total, a.model_points_total);
+  EXPECT_EQ(b.model_points_enabled, a.model_points_total - 1);
+  EXPECT_NEAR(b.model_rms_arcsec, a.model_rms_arcsec, 1e-6);  // axes stored in degrees
+  const auto modelled = visit(clock, *next, spread_altaz(20, 71.0), false);
+  ASSERT_GE(modelled.size(), 15u);
+  EXPECT_LT(rms_of(modelled), 10.0) << next->model_fit()->terms.brief();
+
+  auto expect_refused = [&](const std::string& file, core::ErrorCode code, const char* names) {
+    auto s = next->model_load(file);
+    ASSERT_FALSE(s) << file;
+    EXPECT_EQ(s.error().code, code) << s.error().message;
+    EXPECT_NE(s.error().message.find(names), std::string::npos) << s.error().message;
+    EXPECT_EQ(next->status().model_points_total, a.model_points_total);
+    EXPECT_EQ(next->status().model_filename, path);
+    EXPECT_TRUE(next->model_fit());
+  };
+  expect_refused((dir / "missing.model").string(), core::ErrorCode::kNotFound, "missing.model");
+  const std::string text = [&] {
+    std::ifstream in(path);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }();
+  const std::string bad_header = (dir / "header.model").string();
+  std::ofstream(bad_header) << "ra dec\n" << text.substr(text.find('\n') + 1);
+  expect_refused(bad_header, core::ErrorCode::kParse, "line 1");
+  // The second point's line loses its last column.
+  std::string cut = text;
+  const std::size_t line3 = cut.find('\n', cut.find('\n', cut.find('\n') + 1) + 1);
+  cut.erase(cut.rfind(' ', line3), line3 - cut.rfind(' ', line3));
+  const std::string bad_line = (dir / "line.model").string();
+  std::ofstream(bad_line) << cut;
+  expect_refused(bad_line, core::ErrorCode::kParse, "line 3");
+  EXPECT_FALSE(next->model_save((dir / "no-such-dir" / "x.model").string()));
+  std::filesystem::remove_all(dir);
 }
 
 // A slew respects the velocity limit: a 60 deg move at 5 deg/s takes >= 12 s + accel time.
@@ -355,10 +461,7 @@ TEST(MountSim, UnguidedTrackDriftsByTheConfiguredAmount) {
 // track: the pointing error is a smooth function of the axis angles (arcmin over radians).
 TEST(MountSim, MisalignmentAloneDriftsByAFewArcsec) {
   core::VirtualClock clock(night_start());
-  MountOptions o;
-  o.drift_rms_arcsec = 0.0;
-  o.periodic_error_arcsec = 0.0;
-  o.wind_jitter_rms_arcsec = 0.0;
+  MountOptions o = misalignment_only();
   auto mount = MountSim::create(o, core::lco(), clock, 21);
   ASSERT_TRUE(mount);
   ASSERT_TRUE(mount->goto_ra_dec_j2000(icrs_at(60, 55, clock.now())));

@@ -161,9 +161,24 @@ TEST_F(ObservatoryTest, PointingModelPointsAreKeptAndReported) {
   r = w.send("lvm.sci.pwi", "modelDeletePoint 0");
   ASSERT_EQ(codes(r), ">i:") << r.error_text();
   EXPECT_EQ(r.replies.back().keywords["model"]["num_points_total"], 1);
+  // lvmpwi modelSave / modelLoad filename: the model keyword names the file.
+  const std::string file =
+      (std::filesystem::temp_directory_path() / "lvmagp observatory test.model").string();
+  r = w.send("lvm.sci.pwi", "modelSave '" + file + "'");
+  ASSERT_EQ(codes(r), ">:") << r.error_text();
+  EXPECT_EQ(r.replies.back().keywords["model"]["filename"], file);
   r = w.send("lvm.sci.pwi", "modelClearPoints");
   ASSERT_EQ(codes(r), ">:") << r.error_text();
   EXPECT_EQ(r.replies.back().keywords["model"]["num_points_total"], 0);
+  r = w.send("lvm.sci.pwi", "modelLoad '" + file + "'");
+  ASSERT_EQ(codes(r), ">:") << r.error_text();
+  EXPECT_EQ(r.replies.back().keywords["model"]["num_points_total"], 1);
+  r = w.send("lvm.sci.pwi", "modelLoad /nonexistent/sci.model");
+  ASSERT_EQ(r.replies.back().code, actor::MessageCode::kFailed);
+  EXPECT_NE(r.error_text().find("/nonexistent/sci.model"), std::string::npos) << r.error_text();
+  r = w.send("lvm.sci.pwi", "model");
+  EXPECT_EQ(r.replies.back().keywords["model"]["num_points_total"], 1);  // still the loaded one
+  std::filesystem::remove(file);
 }
 
 TEST_F(ObservatoryTest, HeaderWcsLandsCatalogStarsOnRenderedStars) {

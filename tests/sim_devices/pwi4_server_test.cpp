@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <future>
 #include <thread>
 
@@ -197,11 +198,27 @@ TEST(Pwi4Server, PointsGoToPwi4sOwnModelWhichCorrectsTheNextSlew) {
   auto del = w.run(w.client->model_delete_points({13}));
   ASSERT_TRUE(del);
   EXPECT_EQ(del->num_points_total, 13);
+  // /mount/model/save and /load ?filename=: the file is on the PWI4 machine (here, this one).
+  const std::string file =
+      (std::filesystem::temp_directory_path() / "lvmagp-pwi4-server-test.model").string();
+  auto saved = w.run(w.client->model_save(file));
+  ASSERT_TRUE(saved) << saved.error().brief();
+  EXPECT_EQ(saved->filename, file);
   auto clear = w.run(w.client->model_clear());
   ASSERT_TRUE(clear);
   EXPECT_EQ(clear->num_points_total, 0);
   EXPECT_EQ(clear->rms_error_arcsec, 0.0);
   EXPECT_GT(point_at(140, 50), 60.0);  // blind again
+  auto missing = w.run(w.client->model_load(file + ".missing"));
+  ASSERT_FALSE(missing);
+  EXPECT_NE(missing.error().message.find(".missing"), std::string::npos) << missing.error().message;
+  auto loaded = w.run(w.client->model_load(file));
+  ASSERT_TRUE(loaded) << loaded.error().brief();
+  EXPECT_EQ(loaded->num_points_total, 13);
+  EXPECT_EQ(loaded->num_points_enabled, 11);
+  EXPECT_EQ(loaded->filename, file);
+  EXPECT_LT(point_at(140, 50), 20.0);  // the loaded model in use
+  std::filesystem::remove(file);
 }
 
 TEST(Pwi4Server, ErrorsBecomeClearCoreErrors) {
