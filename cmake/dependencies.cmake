@@ -7,6 +7,10 @@ pkg_check_modules(CHEALPIX REQUIRED IMPORTED_TARGET chealpix)
 pkg_check_modules(RABBITMQ REQUIRED IMPORTED_TARGET librabbitmq)
 # GigE Vision cameras (devices_aravis); Debian 12 ships Aravis 0.8.26.
 pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
+# INDI devices (devices_indi): Debian 12 ships libindi 1.9.9; its pkg-config file names no client
+# library, so libindiclient is found here.
+pkg_check_modules(INDI REQUIRED IMPORTED_TARGET libindi)
+find_library(INDI_CLIENT_LIBRARY indiclient REQUIRED)
 
 find_package(Threads REQUIRED)
 find_package(yaml-cpp REQUIRED)

@@ -20,6 +20,8 @@ PACKAGES=(
   # hardware: GigE Vision guide cameras (libaravis; aravis-0.8.pc needs libusb-1.0's .pc, which
   # Debian's libaravis-dev does not pull in), Aravis's fake GigE camera for the tests, arv-tool
   libaravis-dev libusb-1.0-0-dev aravis-tools aravis-tools-cli
+  # INDI devices (libindi's client) and indiserver with INDI's simulators for the tests
+  libindi-dev indi-bin
   # tests and benchmarks (python peers measured side by side)
   libgtest-dev libgmock-dev libbenchmark-dev python3 python3-numpy python3-pika
   python3-astropy python3-scipy python3-photutils python3-sep

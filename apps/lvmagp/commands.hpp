@@ -53,6 +53,17 @@ struct AravisAgcamArgs {
 };
 int run_aravis_agcam(const AravisAgcamArgs& args, Context& ctx);
 
+// `lvmagp actor KIND --driver indi` (commands_indi.cpp).
+struct IndiActorArgs {
+  std::string kind;  // foc
+  std::string telescope;
+  std::string amqp;
+  std::string indi = "localhost:7624";  // HOST[:PORT]
+  std::string device;
+  double steps_per_dt = 500.0;
+};
+int run_indi_actor(const IndiActorArgs& args, Context& ctx);
+
 // Parses argv and runs the chosen subcommand; returns the process exit code. Never throws.
 int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
 

@@ -59,9 +59,13 @@ struct SimOptions {
   // `actor` only:
   std::string kind;
   std::string telescope;
-  // `actor agcam` only: "sim", or "aravis" for the GigE cameras of `cameras` (NAME=ID).
+  // "sim"; "aravis" (agcam: the GigE cameras of `cameras`, NAME=ID); "indi" (foc: `indi`'s
+  // INDI server, device `device`).
   std::string driver = "sim";
   std::vector<std::string> cameras;
+  std::string indi = "localhost:7624";
+  std::string device;
+  double steps_per_dt = 500.0;
 };
 
 std::vector<std::string> split_csv(const std::string& s) {
@@ -244,6 +248,8 @@ int run_instrument_actor(const SimOptions& o, Context& ctx) {
   const std::string command = "actor " + o.kind;
   if (o.driver == "aravis")
     return run_aravis_agcam({o.telescope, o.amqp, o.data_dir, o.cameras}, ctx);
+  if (o.driver == "indi")
+    return run_indi_actor({o.kind, o.telescope, o.amqp, o.indi, o.device, o.steps_per_dt}, ctx);
   if (!o.cameras.empty()) {
     ctx.err << "lvmagp " << command << ": --camera needs --driver aravis\n";
     return 2;
@@ -273,6 +279,17 @@ void add_instrument_actor_commands(CLI::App& actor_group, Context& ctx) {
         kind, std::string("Run lvm.<telescope>.") + kind + " over the simulator on RabbitMQ");
     add_common(c, *o);
     c->add_option("--telescope", o->telescope, "sci, skye, skyw or spec")->required();
+    if (o->kind == "foc") {
+      c->add_option("--driver", o->driver,
+                    "sim (the simulator's focuser) or indi (--indi, --device)")
+          ->check(CLI::IsMember({"sim", "indi"}))
+          ->capture_default_str();
+      c->add_option("--indi", o->indi, "INDI server HOST[:PORT]; --driver indi only")
+          ->capture_default_str();
+      c->add_option("--device", o->device, "INDI device name, e.g. \"Focuser Simulator\"");
+      c->add_option("--steps-per-dt", o->steps_per_dt, "the focuser's steps per lvmtan DT")
+          ->capture_default_str();
+    }
     if (o->kind == "agcam") {
       c->add_option("--driver", o->driver,
                     "sim (the simulator's cameras) or aravis (GigE Vision cameras, --camera)")

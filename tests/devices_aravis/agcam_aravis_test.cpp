@@ -9,7 +9,7 @@
 #include <memory>
 #include <string>
 
-#include "actor/client.hpp"
+#include "../support/actor_harness.hpp"
 #include "devices_aravis/aravis_camera.hpp"
 #include "fake_camera.hpp"
 #include "image/fits.hpp"
@@ -35,39 +35,20 @@ class AgcamAravisTest : public ::testing::Test {
     auto cam = AravisCamera::create(co, world.ex);
     ASSERT_TRUE(cam) << cam.error().message;
     camera = std::move(*cam);
-    actor_transport = world.bus.connect("lvm.sci.agcam");
-    client_transport = world.bus.connect("tester");
-    world.on_executor([this] {
+    ASSERT_TRUE(harness.start(world, "lvm.sci.agcam", [this](actor::Transport& t) {
       instruments::AgcamActorOptions o;
       o.name = "lvm.sci.agcam";
       o.telescope = "sci";
       o.data_dir = dir.string();
-      auto a = instruments::make_agcam_actor(o, {camera}, *actor_transport, world.ex);
-      ASSERT_TRUE(a) << a.error().message;
-      actor = std::move(*a);
-      actor::ClientOptions cl;
-      cl.name = "tester";
-      auto c = actor::Client::create(cl, *client_transport, world.ex);
-      ASSERT_TRUE(c) << c.error().message;
-      client = std::move(*c);
-    });
-    ASSERT_TRUE(actor && client);
-    ASSERT_TRUE(world.run(actor->start()));
-    ASSERT_TRUE(world.run(client->start()));
+      return instruments::make_agcam_actor(o, {camera}, t, world.ex);
+    }));
   }
   void TearDown() override {
-    world.on_executor([this] {
-      client.reset();
-      actor.reset();
-      camera.reset();
-    });
+    harness.reset();
+    world.on_executor([this] { camera.reset(); });
     std::filesystem::remove_all(dir);
   }
-  actor::CommandResult send(const std::string& command) {
-    actor::SendOptions o;
-    o.time_limit_s = 60.0;
-    return world.run(client->send_command("lvm.sci.agcam", command, o));
-  }
+  actor::CommandResult send(const std::string& command) { return harness.send(command); }
   // Every `e`/`f` reply's error keyword: the actor's `f` only says that a camera failed.
   static std::string errors(const actor::CommandResult& r) {
     std::string text;
@@ -85,9 +66,7 @@ class AgcamAravisTest : public ::testing::Test {
   RealTimeWorld world;
   std::filesystem::path dir;
   std::shared_ptr<AravisCamera> camera;
-  std::unique_ptr<actor::Transport> actor_transport, client_transport;
-  std::unique_ptr<instruments::InstrumentActor> actor;
-  std::unique_ptr<actor::Client> client;
+  actor::testing::ActorHarness harness;
 };
 
 TEST_F(AgcamAravisTest, ExposeWritesTheCamerasFrameAsAnLvmcamFile) {

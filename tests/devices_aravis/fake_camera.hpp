@@ -1,8 +1,7 @@
 // tests/devices_aravis/fake_camera.hpp: Aravis' own fake GigE Vision camera
 // (arv-fake-gv-camera-0.8 from Debian's aravis-tools) as a child process on 127.0.0.1, opened by
-// address since loopback has no broadcast discovery; and a real-time world (a ScaledClock at
-// speed 1 set to a night in 2026, far from the system clock, an Executor on its own thread, an
-// in-process bus) to run the driver and the agcam actor in. Test-only.
+// address since loopback has no broadcast discovery; the driver and the agcam actor run in a
+// RealTimeWorld (tests/support/real_time_world.hpp). Test-only.
 //
 // One fake camera at a time: it binds the GVCP port 3956 of 127.0.0.1, so the suite's tests hold
 // a CTest RESOURCE_LOCK (tests/CMakeLists.txt). The fake renders a diagonal ramp (aravis
@@ -30,7 +29,8 @@
 #include <vector>
 
 #include "../../apps/lvmagp/child_process.hpp"
-#include "../support/run_on_thread.hpp"
+#include "../support/child_helpers.hpp"
+#include "../support/real_time_world.hpp"
 #include "actor/executor.hpp"
 #include "actor/inprocess_bus.hpp"
 #include "core/clock.hpp"
@@ -90,75 +90,28 @@ class FakeCamera {
         (std::filesystem::temp_directory_path() / "lvmagp-arv-fake-camera.log").string();
     std::vector<std::string> argv = {kFakeCameraBinary, "-i", kFakeAddress, "-s", kFakeSerial};
     if (!genicam_xml.empty()) argv.insert(argv.end(), {"-g", genicam_xml});
-    auto p = app::ChildProcess::spawn(argv, log);
-    if (!p) return ::testing::AssertionFailure() << p.error().message;
-    process_ = std::move(*p);
-    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-    while (std::chrono::steady_clock::now() < end) {
-      if (process_->exit_status())
-        return ::testing::AssertionFailure()
-               << "arv-fake-gv-camera-0.8 exited with " << *process_->exit_status()
-               << " (port 3956 of 127.0.0.1 taken?); see " << log;
-      std::this_thread::sleep_for(std::chrono::milliseconds(200));
-      GError* error = nullptr;
-      ArvCamera* camera = arv_camera_new(kFakeAddress, &error);
-      if (error != nullptr) g_error_free(error);
-      if (camera != nullptr) {
-        g_object_unref(camera);
-        return ::testing::AssertionSuccess();
-      }
-    }
-    return ::testing::AssertionFailure() << "the fake camera did not answer within 20 s";
+    // Ready once Aravis can open it (port 3956 of 127.0.0.1 taken: the fake exits).
+    return lvmagp::testing::spawn_until_ready(
+        process_, argv, log,
+        [] {
+          GError* error = nullptr;
+          ArvCamera* camera = arv_camera_new(kFakeAddress, &error);
+          if (error != nullptr) g_error_free(error);
+          if (camera == nullptr) return false;
+          g_object_unref(camera);
+          return true;
+        },
+        std::chrono::milliseconds(200));
   }
   // A cable pull: the camera vanishes without a word.
-  void kill_hard() {
-    if (!process_) return;
-    ::kill(process_->pid(), SIGKILL);
-    process_->stop(std::chrono::seconds(5));
-    process_.reset();
-  }
+  void kill_hard() { lvmagp::testing::kill_now(process_); }
   ~FakeCamera() { kill_hard(); }
 
  private:
   std::unique_ptr<app::ChildProcess> process_;
 };
 
-// 2026-03-01T04:00:00Z.
-inline const core::TimePoint kNight = core::TimePoint(std::chrono::seconds(1772337600));
-
-class RealTimeWorld {
- public:
-  RealTimeWorld() : runner_([this] { ex.run(); }) {}
-  ~RealTimeWorld() { stop(); }
-  // Stops the executor thread; objects that belong to it must be destroyed through
-  // on_executor() before.
-  void stop() {
-    if (!runner_.joinable()) return;
-    ex.stop();
-    runner_.join();
-  }
-
-  // Runs `op` on the executor thread and waits for its result, at most `limit`.
-  template <typename T>
-  T run(asio::awaitable<T> op, std::chrono::seconds limit = std::chrono::seconds(90)) {
-    return actor::testing::run_on_thread(ex, std::move(op), limit);
-  }
-  template <typename F>
-  void on_executor(F fn) {
-    std::promise<void> done;
-    ex.post([&] {
-      fn();
-      done.set_value();
-    });
-    done.get_future().wait();
-  }
-
-  core::ScaledClock clock{kNight, 1.0};
-  actor::Executor ex{clock};
-  actor::InProcessBus bus;
-
- private:
-  std::thread runner_;
-};
+using actor::testing::kNight;
+using actor::testing::RealTimeWorld;
 
 }  // namespace lvmagp::devices_aravis::testing

@@ -1,0 +1,86 @@
+// lvmagp actor foc --driver indi: lvm.<tel>.foc (lvmtan's command set) over an INDI focuser on
+// an INDI server (indiserver, KStars/Ekos), so the guider's autofocus runs on it unchanged.
+//
+//   lvmagp actor foc --driver indi --telescope T --indi HOST[:PORT] --device NAME
+//                    [--steps-per-dt K] [--amqp URL]
+//
+// The device is connected on first use, so the actor comes up with the server down and reports
+// it per command. Real time (RealClock); no simulator is built or linked into this path. Exit
+// status: 0 after SIGINT or SIGTERM, 1 when the actor already runs on the broker, 2 bad
+// arguments, 4 no broker.
+#include <charconv>
+#include <memory>
+#include <string>
+
+#include "actor/executor.hpp"
+#include "core/clock.hpp"
+#include "devices_indi/indi_focuser.hpp"
+#include "instruments/tan_actors.hpp"
+#include "lvmagp/actor_cli.hpp"
+#include "lvmagp/commands.hpp"
+
+namespace lvmagp::app {
+
+core::Result<devices_indi::IndiOptions> parse_indi_address(const std::string& address,
+                                                           const std::string& device) {
+  devices_indi::IndiOptions o;
+  o.device = device;
+  const std::size_t colon = address.rfind(':');
+  o.host = address.substr(0, colon);
+  if (colon != std::string::npos) {
+    const std::string port = address.substr(colon + 1);
+    auto [p, ec] = std::from_chars(port.data(), port.data() + port.size(), o.port);
+    if (ec != std::errc() || p != port.data() + port.size())
+      return core::fail(core::ErrorCode::kInvalidArgument,
+                        "--indi '" + address + "' must be HOST or HOST:PORT");
+  }
+  if (auto s = o.validate(); !s) return tl::unexpected(s.error());
+  return o;
+}
+
+int run_indi_actor(const IndiActorArgs& args, Context& ctx) {
+  const std::string command = "actor " + args.kind;
+  auto link = parse_indi_address(args.indi, args.device);
+  if (!link) {
+    ctx.err << "lvmagp " << command << ": " << link.error().message << "\n";
+    return 2;
+  }
+  if (args.kind != "foc") {
+    ctx.err << "lvmagp " << command << ": --driver indi serves foc only\n";
+    return 2;
+  }
+  devices_indi::IndiFocuserOptions fo;
+  fo.link = *link;
+  fo.steps_per_dt = args.steps_per_dt;
+  const std::string actor_name = "lvm." + args.telescope + "." + args.kind;
+  core::RealClock clock;
+  auto transport = actor_cli::open_transport(clock, args.amqp, command, actor_name, 10.0, ctx.err);
+  if (!transport) return actor_cli::kExitCannotConnect;
+  actor::Executor ex(clock);
+  auto focuser = devices_indi::IndiFocuser::create(fo, ex);
+  if (!focuser) {
+    ctx.err << "lvmagp " << command << ": " << focuser.error().message << "\n";
+    return 2;
+  }
+  std::shared_ptr<devices::Focuser> device = std::move(*focuser);
+  instruments::TanActorOptions ao;
+  ao.name = actor_name;
+  auto actor = instruments::make_focuser_actor(ao, device, *transport, ex);
+  if (!actor) {
+    ctx.err << "lvmagp " << command << ": " << actor.error().message << "\n";
+    return 2;
+  }
+  const int exit_code = actor_cli::serve_until_signal(
+      ex, command, [&] { return (*actor)->start(10.0); },
+      [&] {
+        ctx.out << "lvmagp " << command << ": " << actor_name << " running on amqp over INDI "
+                << fo.link.where() << "\n"
+                << std::flush;
+      },
+      ctx.err);
+  actor->reset();
+  device.reset();
+  return exit_code;
+}
+
+}  // namespace lvmagp::app
