@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <optional>
+#include <set>
 
 #include <fmt/format.h>
 
@@ -113,6 +114,12 @@ struct IndiLink::Impl : std::enable_shared_from_this<IndiLink::Impl> {
     void serverDisconnected(int) override {
       post([](Impl& l) { l.on_disconnected(); });
     }
+    void newPingReply(std::string uid) override {
+      post([uid = std::move(uid)](Impl& l) {
+        l.pongs.insert(uid);
+        l.wake();
+      });
+    }
 
    private:
     void deliver(INDI::Property p) {
@@ -153,11 +160,14 @@ struct IndiLink::Impl : std::enable_shared_from_this<IndiLink::Impl> {
 
   const IndiOptions options;
   actor::Executor& ex;
-  std::unique_ptr<Client> client;
+  std::shared_ptr<Client> client;  // shared with a connect job that may outlive a wait for it
   bool server_connected = false;
+  bool connecting = false;  // a connect_server() runs
   std::map<std::string, IndiProperty, std::less<>> properties;
   std::string message;
   std::vector<std::shared_ptr<actor::Event>> waiters;
+  std::set<std::string> pongs;
+  std::uint64_t pings = 0;
   devices::detail::Worker worker;  // last: joined first
 };
 
@@ -235,8 +245,16 @@ core::Status IndiLink::send_numbers(std::string_view name,
 core::Status IndiLink::send_switch(std::string_view name, std::string_view element) {
   if (auto e = require(name, element); !e) return tl::unexpected(e.error());
   if (!impl_->server_connected) return impl_->unavailable("not connected");
-  impl_->client->sendNewSwitch(impl_->options.device.c_str(), std::string(name).c_str(),
-                               std::string(element).c_str());
+  INDI::BaseDevice device = impl_->client->getDevice(impl_->options.device.c_str());
+  INDI::PropertySwitch sw = device.getProperty(std::string(name).c_str());
+  if (!sw.isValid()) return impl_->unavailable(fmt::format("{} went away", name));
+  // libindi's per-element sendNewSwitch turns one element on and leaves the others as they were:
+  // for a one-of-many switch the driver would then keep the first that is on.
+  if (sw.getRule() != ISR_NOFMANY) sw.reset();
+  auto* w = sw.findWidgetByName(std::string(element).c_str());
+  if (w == nullptr) return impl_->unavailable(fmt::format("{}.{} went away", name, element));
+  w->setState(ISS_ON);
+  impl_->client->sendNewSwitch(sw);
   return core::ok();
 }
 
@@ -272,35 +290,80 @@ asio::awaitable<core::Status> IndiLink::wait_for(std::string name,
   }
 }
 
+// A server that went away without closing (a frozen host, a pulled cable) or whose close has not
+// reached the listener thread yet: a ping it must answer.
+asio::awaitable<core::Status> IndiLink::ping(double limit_s) {
+  auto impl = impl_;
+  const std::string uid = fmt::format("lvmagp-{}", ++impl->pings);
+  impl->client->sendPingRequest(uid.c_str());
+  const core::TimePoint deadline = impl->ex.now() + actor::seconds(limit_s);
+  while (impl->server_connected && impl->pongs.count(uid) == 0) {
+    auto event = std::make_shared<actor::Event>();
+    impl->waiters.push_back(event);
+    auto wait = event->wait(impl->ex, deadline);
+    if (core::Status s = co_await std::move(wait); !s) {
+      if (s.error().code != ErrorCode::kTimeout) co_return s;
+      break;
+    }
+  }
+  if (impl->pongs.erase(uid) != 0) co_return core::ok();
+  impl->client->disconnectServer(0);
+  impl->on_disconnected();
+  co_return core::fail(ErrorCode::kUnavailable,
+                       fmt::format("INDI server {}:{} does not answer (for device '{}')",
+                                   impl->options.host, impl->options.port, impl->options.device));
+}
+
+// Connects a fresh client (libindi's keeps the devices of a server that went away); one at a
+// time: callers that come while it runs wait for it.
+asio::awaitable<core::Status> IndiLink::connect_server() {
+  auto impl = impl_;
+  const core::TimePoint deadline =
+      impl->ex.now() + actor::seconds(impl->options.connect_timeout_s + 5.0);
+  while (impl->connecting) {
+    auto event = std::make_shared<actor::Event>();
+    impl->waiters.push_back(event);
+    auto wait = event->wait(impl->ex, deadline);
+    if (core::Status s = co_await std::move(wait); !s) co_return s;
+  }
+  if (impl->server_connected) co_return core::ok();
+  impl->connecting = true;
+  impl->properties.clear();
+  impl->client = std::make_shared<Impl::Client>(impl, impl->ex.guard());
+  impl->client->setServer(impl->options.host.c_str(), static_cast<unsigned>(impl->options.port));
+  impl->client->watchDevice(impl->options.device.c_str());
+  impl->client->setConnectionTimeout(
+      static_cast<std::uint32_t>(std::ceil(impl->options.connect_timeout_s)), 0);
+  auto done = std::make_shared<actor::Event>();
+  auto ok = std::make_shared<bool>(false);
+  impl->worker.submit([client = impl->client, done, ok, guard = impl->ex.guard()] {
+    const bool r = client->connectServer();
+    guard->post([done, ok, r] {
+      *ok = r;
+      done->set();
+    });
+  });
+  auto wait = done->wait(impl->ex, deadline);
+  core::Status s = co_await std::move(wait);
+  impl->connecting = false;
+  impl->server_connected = s && *ok;
+  impl->wake();
+  if (!impl->server_connected)
+    co_return core::fail(ErrorCode::kUnavailable,
+                         fmt::format("INDI server {}:{} does not answer (for device '{}')",
+                                     impl->options.host, impl->options.port, impl->options.device));
+  co_return core::ok();
+}
+
 asio::awaitable<core::Status> IndiLink::ensure_connected() {
   auto impl = impl_;
-  if (!impl->server_connected) {
-    // A fresh client: libindi's keeps the devices of a server that went away.
-    impl->properties.clear();
-    impl->client = std::make_unique<Impl::Client>(impl, impl->ex.guard());
-    impl->client->setServer(impl->options.host.c_str(), static_cast<unsigned>(impl->options.port));
-    impl->client->watchDevice(impl->options.device.c_str());
-    const auto seconds = static_cast<std::uint32_t>(std::ceil(impl->options.connect_timeout_s));
-    impl->client->setConnectionTimeout(seconds, 0);
-    auto done = std::make_shared<actor::Event>();
-    auto ok = std::make_shared<bool>(false);
-    Impl::Client* client = impl->client.get();
-    impl->worker.submit([client, done, ok, guard = impl->ex.guard()] {
-      const bool r = client->connectServer();
-      guard->post([done, ok, r] {
-        *ok = r;
-        done->set();
-      });
-    });
-    auto wait = done->wait(impl->ex,
-                           impl->ex.now() + actor::seconds(impl->options.connect_timeout_s + 5.0));
-    core::Status s = co_await std::move(wait);
-    if (!s || !*ok)
-      co_return core::fail(
-          ErrorCode::kUnavailable,
-          fmt::format("INDI server {}:{} does not answer (for device '{}')", impl->options.host,
-                      impl->options.port, impl->options.device));
-    impl->server_connected = true;
+  if (impl->server_connected && !impl->connecting) {
+    auto alive = ping(std::min(impl->options.connect_timeout_s, 3.0));
+    if (core::Status s = co_await std::move(alive); !s) co_return s;
+  }
+  if (!impl->server_connected || impl->connecting) {
+    auto c = connect_server();
+    if (core::Status s = co_await std::move(c); !s) co_return s;
   }
   auto defined = wait_for(
       "CONNECTION", [](const IndiProperty& p) { return p.elements.count("CONNECT") != 0; },

@@ -76,6 +76,8 @@ class IndiLink {
   IndiLink& operator=(const IndiLink&) = delete;
 
   const IndiOptions& options() const;
+  // Connected and answering: a server already connected must answer a ping (at most 3 s);
+  // one that does not is dropped (kUnavailable) and connected afresh by the next call.
   asio::awaitable<core::Status> ensure_connected();
   bool connected() const;
 
@@ -104,6 +106,8 @@ class IndiLink {
  private:
   struct Impl;
   explicit IndiLink(std::shared_ptr<Impl> impl);
+  asio::awaitable<core::Status> ping(double limit_s);
+  asio::awaitable<core::Status> connect_server();
   std::shared_ptr<Impl> impl_;
 };
 

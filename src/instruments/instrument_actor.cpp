@@ -14,7 +14,7 @@ InstrumentActor::InstrumentActor(std::unique_ptr<actor::Actor> actor, std::share
 
 InstrumentActor::~InstrumentActor() {
   *stopped_ = true;
-  if (background_running_) cancel_.emit(asio::cancellation_type::all);
+  if (background_running_) cancel_->emit(asio::cancellation_type::all);
   actor_.reset();
 }
 
@@ -24,8 +24,9 @@ asio::awaitable<core::Status> InstrumentActor::start(double time_limit_s) {
   if (!st) co_return st;
   if (background_ && !background_running_) {
     background_running_ = true;
-    asio::co_spawn(actor_->executor().io(), background_(stopped_),
-                   asio::bind_cancellation_slot(cancel_.slot(), [](std::exception_ptr) {}));
+    asio::co_spawn(
+        actor_->executor().io(), background_(stopped_),
+        asio::bind_cancellation_slot(cancel_->slot(), [keep = cancel_](std::exception_ptr) {}));
   }
   co_return core::ok();
 }

@@ -46,7 +46,10 @@ class InstrumentActor {
   std::shared_ptr<void> state_;
   Background background_;
   std::shared_ptr<bool> stopped_ = std::make_shared<bool>(false);
-  asio::cancellation_signal cancel_;
+  // Shared with the background task's completion handler: a task suspended in a device call
+  // (an INDI or PWI4 request) resumes after this object is gone and still touches its slot.
+  std::shared_ptr<asio::cancellation_signal> cancel_ =
+      std::make_shared<asio::cancellation_signal>();
   bool background_running_ = false;
 };
 

@@ -63,7 +63,16 @@ class IndiServer {
     const std::string log = (std::filesystem::temp_directory_path() /
                              ("lvmagp-indiserver-" + std::to_string(port_) + ".log"))
                                 .string();
-    std::vector<std::string> argv = {kIndiServer,
+    // The drivers keep their configuration (a parked mount stays parked) in $HOME/.indi: one
+    // home per server, so no test inherits another's.
+    const std::string home =
+        (std::filesystem::temp_directory_path() / ("lvmagp-indi-home-" + std::to_string(port_)))
+            .string();
+    std::filesystem::remove_all(home);
+    std::filesystem::create_directories(home);
+    std::vector<std::string> argv = {"/usr/bin/env",
+                                     "HOME=" + home,
+                                     kIndiServer,
                                      "-p",
                                      std::to_string(port_),
                                      "-u",

@@ -1,0 +1,253 @@
+#include "devices_indi/indi_mount.hpp"
+
+#include <erfa.h>
+
+#include <numbers>
+
+#include <fmt/format.h>
+
+#include "core/observed.hpp"
+#include "core/time.hpp"
+
+// GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+namespace lvmagp::devices_indi {
+
+using core::Angle;
+using core::ErrorCode;
+using devices::MountState;
+
+namespace {
+
+constexpr const char* kCoord = "EQUATORIAL_EOD_COORD";
+
+bool settled(const IndiProperty& p) {
+  return p.state == IndiState::kOk || p.state == IndiState::kIdle;
+}
+
+core::Result<core::ObservationContext> context_at(const core::Site& site, core::TimePoint t) {
+  auto time = core::Time::from_time_point(t);
+  if (!time) return tl::unexpected(time.error());
+  return core::ObservationContext::make(*time, site);
+}
+
+// JNow (equinox-based apparent) -> ICRS: CIRS RA = apparent RA + the equation of the origins.
+core::SkyPosition apparent_to_icrs(const core::ObservationContext& ctx, Angle ra, Angle dec) {
+  eraASTROM astrom = ctx.astrom();
+  double rc = 0.0, dc = 0.0;
+  eraAticq(ra.rad() + ctx.equation_of_origins().rad(), dec.rad(), &astrom, &rc, &dc);
+  return {Angle::from_rad(rc).wrap_0_360(), Angle::from_rad(dc)};
+}
+
+}  // namespace
+
+core::Status IndiMountOptions::validate() const {
+  if (auto s = link.validate(); !s) return s;
+  if (!(min_altitude_deg >= -90.0 && min_altitude_deg < 90.0))
+    return core::fail(ErrorCode::kInvalidArgument,
+                      fmt::format("IndiMountOptions.min_altitude_deg = {} must be in [-90, 90)",
+                                  min_altitude_deg));
+  if (!(slew_timeout_s > 0.0) || !std::isfinite(slew_timeout_s))
+    return core::fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("IndiMountOptions.slew_timeout_s = {} must be finite and > 0", slew_timeout_s));
+  if (!std::isfinite(field_angle_deg))
+    return core::fail(ErrorCode::kInvalidArgument,
+                      "IndiMountOptions.field_angle_deg is not finite");
+  return core::ok();
+}
+
+core::Result<std::unique_ptr<IndiMount>> IndiMount::create(const IndiMountOptions& options,
+                                                           actor::Executor& executor) {
+  if (auto s = options.validate(); !s) return tl::unexpected(s.error());
+  auto link = IndiLink::create(options.link, executor);
+  if (!link) return tl::unexpected(link.error());
+  return std::unique_ptr<IndiMount>(new IndiMount(options, std::move(*link), executor));
+}
+
+IndiMount::IndiMount(const IndiMountOptions& options, std::unique_ptr<IndiLink> link,
+                     actor::Executor& executor)
+    : options_(options), link_(std::move(link)), ex_(executor) {}
+
+devices::AsyncStatus IndiMount::ready() {
+  auto c = link_->ensure_connected();
+  if (core::Status s = co_await std::move(c); !s) co_return s;
+  auto defined = link_->wait_for(
+      kCoord, [](const IndiProperty&) { return true; }, options_.link.connect_timeout_s,
+      "waiting for the mount's coordinates");
+  if (core::Status s = co_await std::move(defined); !s) {
+    if (s.error().code == ErrorCode::kTimeout)
+      co_return core::fail(ErrorCode::kNotFound,
+                           fmt::format("INDI device {} has no {} (not a telescope mount?)",
+                                       options_.link.where(), kCoord));
+    co_return s;
+  }
+  co_return core::ok();
+}
+
+core::Result<MountState> IndiMount::read() const {
+  auto p = link_->require(kCoord, "RA");
+  if (!p) return tl::unexpected(p.error());
+  auto ctx = context_at(options_.site, ex_.now());
+  if (!ctx) return tl::unexpected(ctx.error());
+  const auto& el = (*p)->elements;
+  const double dec_deg = el.count("DEC") ? el.at("DEC").value : std::nan("");
+  MountState st;
+  st.timestamp = ex_.now();
+  st.connected = link_->connected();
+  st.slewing = (*p)->state == IndiState::kBusy;
+  if (const IndiProperty* t = link_->property("TELESCOPE_TRACK_STATE"))
+    if (auto it = t->elements.find("TRACK_ON"); it != t->elements.end())
+      st.tracking = it->second.on;
+  st.j2000 = apparent_to_icrs(*ctx, Angle::from_hours(el.at("RA").value), Angle::from_deg(dec_deg));
+  if (auto place = ctx->icrs_to_observed(core::IcrsStar{st.j2000.ra, st.j2000.dec})) {
+    st.altitude = place->alt;
+    st.azimuth = place->az;
+  }
+  st.field_angle = Angle::from_deg(options_.field_angle_deg);
+  st.axis0.enabled = st.axis1.enabled = st.connected;
+  st.axis0.position_deg = el.at("RA").value * 15.0;
+  st.axis1.position_deg = dec_deg;
+  st.offset_ra_arcsec = off_ra_;
+  st.offset_dec_arcsec = off_dec_;
+  return st;
+}
+
+devices::Async<MountState> IndiMount::status() {
+  auto r = ready();
+  if (core::Status s = co_await std::move(r); !s) co_return tl::unexpected(s.error());
+  co_return read();
+}
+
+devices::AsyncStatus IndiMount::slew_to(core::SkyPosition target) {
+  if (!(std::abs(target.dec.deg()) <= 90.0) || !std::isfinite(target.ra.deg()))
+    co_return core::fail(ErrorCode::kInvalidArgument,
+                         fmt::format("mount {}: target Dec {} deg is outside [-90, 90]",
+                                     options_.link.where(), target.dec.deg()));
+  auto ctx = context_at(options_.site, ex_.now());
+  if (!ctx) co_return tl::unexpected(ctx.error());
+  auto place = ctx->icrs_to_observed(core::IcrsStar{target.ra, target.dec});
+  if (!place) co_return tl::unexpected(place.error());
+  if (place->alt.deg() < options_.min_altitude_deg)
+    co_return core::fail(
+        ErrorCode::kOutOfRange,
+        fmt::format("mount {}: target altitude {:.1f} deg is below the altitude "
+                    "limit {} deg; nothing was sent",
+                    options_.link.where(), place->alt.deg(), options_.min_altitude_deg));
+  auto r = ready();
+  if (core::Status s = co_await std::move(r); !s) co_return s;
+  if (parked()) {
+    auto unparked = unpark();
+    if (core::Status s = co_await std::move(unparked); !s) co_return s;
+  }
+  if (auto s = link_->send_switch("ON_COORD_SET", "TRACK"); !s) co_return s;
+  const double ra_h = place->ra_app.wrap_0_360().hours(), dec = place->dec_app.deg();
+  if (auto s = link_->send_numbers(kCoord, {{"RA", ra_h}, {"DEC", dec}}); !s) co_return s;
+  // The mount reports Busy from the command on; wait for its answer, then for the end.
+  const std::uint64_t sent = link_->property(kCoord)->updates;
+  auto started = link_->wait_for(
+      kCoord, [sent](const IndiProperty& p) { return p.updates > sent; }, 10.0,
+      "waiting for the mount to take the goto");
+  if (core::Status s = co_await std::move(started); !s) co_return s;
+  // Alert (a goto the mount refused or could not finish) fails with the device's message.
+  auto moved = link_->wait_for(
+      kCoord, [](const IndiProperty& p) { return settled(p); }, options_.slew_timeout_s, "slewing");
+  co_return co_await std::move(moved);
+}
+
+bool IndiMount::parked() const {
+  const IndiProperty* park = link_->property("TELESCOPE_PARK");
+  return park != nullptr && park->elements.count("PARK") != 0 && park->elements.at("PARK").on;
+}
+
+// A parked INDI mount refuses every motion: a goto unparks it first, as PWI4 does.
+devices::AsyncStatus IndiMount::unpark() {
+  if (auto s = link_->send_switch("TELESCOPE_PARK", "UNPARK"); !s) co_return s;
+  auto done = link_->wait_for(
+      "TELESCOPE_PARK",
+      [](const IndiProperty& p) {
+        return p.state != IndiState::kBusy && p.elements.count("UNPARK") != 0 &&
+               p.elements.at("UNPARK").on;
+      },
+      options_.link.connect_timeout_s, "unparking");
+  co_return co_await std::move(done);
+}
+
+devices::AsyncStatus IndiMount::goto_ra_dec_j2000(core::SkyPosition target) {
+  auto slew = slew_to(target);
+  if (core::Status s = co_await std::move(slew); !s) co_return s;
+  target_ = target;
+  off_ra_ = off_dec_ = 0.0;
+  co_return core::ok();
+}
+
+devices::AsyncStatus IndiMount::goto_alt_az(Angle altitude, Angle azimuth) {
+  auto ctx = context_at(options_.site, ex_.now());
+  if (!ctx) co_return tl::unexpected(ctx.error());
+  auto icrs = ctx->observed_to_icrs(core::AzAlt{azimuth, altitude});
+  if (!icrs) co_return tl::unexpected(icrs.error());
+  auto go = goto_ra_dec_j2000(*icrs);
+  if (core::Status s = co_await std::move(go); !s) co_return s;
+  auto off = set_tracking(false);
+  co_return co_await std::move(off);
+}
+
+devices::AsyncStatus IndiMount::offset(const devices::MountOffset& o) {
+  if (!target_)
+    co_return core::fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("mount {}: an offset needs a goto first", options_.link.where()));
+  const double ra = off_ra_ + o.ra_arcsec + o.axis0_arcsec;
+  const double dec = off_dec_ + o.dec_arcsec + o.axis1_arcsec;
+  const double cos_dec = std::max(1e-6, std::cos(target_->dec.rad()));
+  const core::SkyPosition moved{target_->ra + Angle::from_arcsec(ra / cos_dec),
+                                target_->dec + Angle::from_arcsec(dec)};
+  auto slew = slew_to(moved);
+  if (core::Status s = co_await std::move(slew); !s) co_return s;
+  off_ra_ = ra;
+  off_dec_ = dec;
+  co_return core::ok();
+}
+
+devices::AsyncStatus IndiMount::wait_settled(double, double timeout_s) {
+  auto r = ready();
+  if (core::Status s = co_await std::move(r); !s) co_return s;
+  auto done = link_->wait_for(
+      kCoord, [](const IndiProperty& p) { return settled(p); }, timeout_s, "settling");
+  co_return co_await std::move(done);
+}
+
+devices::AsyncStatus IndiMount::set_tracking(bool on) {
+  auto r = ready();
+  if (core::Status s = co_await std::move(r); !s) co_return s;
+  if (auto s = link_->send_switch("TELESCOPE_TRACK_STATE", on ? "TRACK_ON" : "TRACK_OFF"); !s)
+    co_return s;
+  auto done = link_->wait_for(
+      "TELESCOPE_TRACK_STATE",
+      // INDI shows a mount that tracks as Busy.
+      [on](const IndiProperty& p) { return p.elements.at("TRACK_ON").on == on; },
+      options_.link.connect_timeout_s, on ? "starting to track" : "stopping the tracking");
+  co_return co_await std::move(done);
+}
+
+devices::AsyncStatus IndiMount::park() {
+  auto r = ready();
+  if (core::Status s = co_await std::move(r); !s) co_return s;
+  if (auto s = link_->send_switch("TELESCOPE_PARK", "PARK"); !s) co_return s;
+  auto done = link_->wait_for(
+      "TELESCOPE_PARK",
+      [](const IndiProperty& p) { return p.state == IndiState::kOk && p.elements.at("PARK").on; },
+      options_.slew_timeout_s, "parking");
+  if (core::Status s = co_await std::move(done); !s) co_return s;
+  target_.reset();
+  co_return core::ok();
+}
+
+devices::AsyncStatus IndiMount::stop() {
+  auto r = ready();
+  if (core::Status s = co_await std::move(r); !s) co_return s;
+  co_return link_->send_switch("TELESCOPE_ABORT_MOTION", "ABORT");
+}
+
+}  // namespace lvmagp::devices_indi

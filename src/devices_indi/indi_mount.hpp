@@ -1,0 +1,71 @@
+// devices_indi/indi_mount.hpp: an INDI telescope mount (the standard telescope interface of
+// inditelescope.h: EQUATORIAL_EOD_COORD, ON_COORD_SET, TELESCOPE_TRACK_STATE, TELESCOPE_PARK,
+// TELESCOPE_ABORT_MOTION) as a devices::Mount, so lvm.<tel>.pwi (lvmpwi's command set) and the
+// guider drive it.
+//
+// INDI mounts take and report JNow (geocentric apparent RA/Dec, equinox-based); lvmagp speaks
+// ICRS J2000: each goto converts the target with ERFA at the site and the injected clock
+// (core::ObservationContext), each status converts back. A goto sends ON_COORD_SET TRACK and the
+// coordinates and returns when EQUATORIAL_EOD_COORD is Ok again (at most slew_timeout_s; a parked
+// mount is unparked first);
+// goto_alt_az goes to the ICRS place of the alt/az now and then stops tracking. Offsets (ra: on
+// the sky towards east; axis0/axis1 taken as RA/Dec for an equatorial mount) move the target by
+// a new goto. The reported altitude and azimuth are computed from the reported place; the field
+// angle is fixed (field_angle_deg: an equatorial mount does not turn the field).
+// Limits: a target below min_altitude_deg now, or a Dec outside [-90, 90], fails (kOutOfRange,
+// kInvalidArgument) before anything is sent. No pointing model (PWI4's model commands fail, as
+// the Mount interface's defaults say).
+// Errors: IndiLink's, and a slew that ends in Alert (kUnavailable with the device's message) or
+// does not end (kTimeout).
+//
+// Threads: call it on the Executor's thread.
+#pragma once
+
+#include <memory>
+#include <optional>
+
+#include "core/site.hpp"
+#include "devices/mount.hpp"
+#include "devices_indi/indi_link.hpp"
+
+namespace lvmagp::devices_indi {
+
+struct IndiMountOptions {
+  IndiOptions link;
+  core::Site site = core::lco();
+  double min_altitude_deg = 20.0;  // in [-90, 90)
+  double slew_timeout_s = 300.0;   // > 0
+  double field_angle_deg = 0.0;    // PA of the focal-plane +y axis, east of north
+  core::Status validate() const;
+};
+
+class IndiMount final : public devices::Mount {
+ public:
+  static core::Result<std::unique_ptr<IndiMount>> create(const IndiMountOptions& options,
+                                                         actor::Executor& executor);
+  devices::Async<devices::MountState> status() override;
+  devices::AsyncStatus goto_ra_dec_j2000(core::SkyPosition target) override;
+  devices::AsyncStatus goto_alt_az(core::Angle altitude, core::Angle azimuth) override;
+  devices::AsyncStatus offset(const devices::MountOffset& offset) override;
+  devices::AsyncStatus wait_settled(double axis_error_arcsec, double timeout_s) override;
+  devices::AsyncStatus set_tracking(bool on) override;
+  devices::AsyncStatus park() override;
+  devices::AsyncStatus stop() override;
+
+ private:
+  IndiMount(const IndiMountOptions& options, std::unique_ptr<IndiLink> link,
+            actor::Executor& executor);
+  devices::AsyncStatus ready();
+  devices::AsyncStatus slew_to(core::SkyPosition target);
+  bool parked() const;
+  devices::AsyncStatus unpark();
+  core::Result<devices::MountState> read() const;
+
+  IndiMountOptions options_;
+  std::unique_ptr<IndiLink> link_;
+  actor::Executor& ex_;
+  std::optional<core::SkyPosition> target_;  // the last goto's, ICRS, before offsets
+  double off_ra_ = 0.0, off_dec_ = 0.0;      // arcsec since it
+};
+
+}  // namespace lvmagp::devices_indi
