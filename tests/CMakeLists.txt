@@ -10,7 +10,10 @@ lvmagp_tests(devices_aravis DEPENDS lvmagp::instruments PROPERTIES RESOURCE_LOCK
 add_dependencies(lvmagp_devices_aravis_tests lvmagp)
 target_compile_definitions(lvmagp_devices_aravis_tests PRIVATE LVMAGP_CLI="$<TARGET_FILE:lvmagp>")
 # The INDI drivers against indiserver and INDI's simulators (each test its own server and port).
-lvmagp_tests(devices_indi DEPENDS lvmagp::instruments)
+lvmagp_tests(devices_indi DEPENDS lvmagp::instruments lvmagp::actor)
+# indi_broker_test.cpp runs `lvmagp actor pwi --driver indi` over a private RabbitMQ.
+add_dependencies(lvmagp_devices_indi_tests lvmagp)
+target_compile_definitions(lvmagp_devices_indi_tests PRIVATE LVMAGP_CLI="$<TARGET_FILE:lvmagp>")
 # The guider's tests drive it over the simulator-backed drivers, which agp itself never links.
 # COST: these suites hold most of the long tests; they start before the short ones under -j.
 lvmagp_tests(agp DEPENDS lvmagp::sim_devices PROPERTIES COST 10)

@@ -1,9 +1,13 @@
-// lvmagp actor foc --driver indi: lvm.<tel>.foc (lvmtan's command set) over an INDI focuser on
-// an INDI server (indiserver, KStars/Ekos), so the guider's autofocus runs on it unchanged.
+// lvmagp actor foc|pwi --driver indi: lvm.<tel>.foc (lvmtan's command set) over an INDI focuser
+// and lvm.<tel>.pwi (lvmpwi's) over an INDI telescope mount, on an INDI server (indiserver,
+// KStars/Ekos), so the guider's autofocus and acquisition run on them unchanged.
 //
 //   lvmagp actor foc --driver indi --telescope T --indi HOST[:PORT] --device NAME
 //                    [--steps-per-dt K] [--amqp URL]
+//   lvmagp actor pwi --driver indi --telescope T --indi HOST[:PORT] --device NAME
+//                    [--config FILE] [--amqp URL]
 //
+// The mount's site (for its JNow and altitude limit) is the observatory config's.
 // The device is connected on first use, so the actor comes up with the server down and reports
 // it per command. Real time (RealClock); no simulator is built or linked into this path. Exit
 // status: 0 after SIGINT or SIGTERM, 1 when the actor already runs on the broker, 2 bad
@@ -14,7 +18,10 @@
 
 #include "actor/executor.hpp"
 #include "core/clock.hpp"
+#include "core/config.hpp"
 #include "devices_indi/indi_focuser.hpp"
+#include "devices_indi/indi_mount.hpp"
+#include "instruments/pwi_actor.hpp"
 #include "instruments/tan_actors.hpp"
 #include "lvmagp/actor_cli.hpp"
 #include "lvmagp/commands.hpp"
@@ -23,6 +30,10 @@ namespace lvmagp::app {
 
 core::Result<devices_indi::IndiOptions> parse_indi_address(const std::string& address,
                                                            const std::string& device) {
+  if (device.empty())
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      "--driver indi needs --device NAME (the INDI device, e.g. \"Telescope "
+                      "Simulator\")");
   devices_indi::IndiOptions o;
   o.device = device;
   const std::size_t colon = address.rfind(':');
@@ -38,6 +49,38 @@ core::Result<devices_indi::IndiOptions> parse_indi_address(const std::string& ad
   return o;
 }
 
+namespace {
+
+// The actor over the INDI device of its kind: lvm.<tel>.foc over an IndiFocuser, lvm.<tel>.pwi
+// over an IndiMount.
+core::Result<std::unique_ptr<instruments::InstrumentActor>> make_indi_actor(
+    const IndiActorArgs& args, const devices_indi::IndiOptions& link, const std::string& name,
+    actor::Transport& transport, actor::Executor& ex) {
+  if (args.kind == "foc") {
+    devices_indi::IndiFocuserOptions fo;
+    fo.link = link;
+    fo.steps_per_dt = args.steps_per_dt;
+    auto focuser = devices_indi::IndiFocuser::create(fo, ex);
+    if (!focuser) return tl::unexpected(focuser.error());
+    instruments::TanActorOptions ao;
+    ao.name = name;
+    return instruments::make_focuser_actor(ao, std::move(*focuser), transport, ex);
+  }
+  auto config = core::load_observatory_config_or_default(args.config);
+  if (!config) return tl::unexpected(config.error());
+  devices_indi::IndiMountOptions mo;
+  mo.link = link;
+  mo.site = config->site;
+  auto mount = devices_indi::IndiMount::create(mo, ex);
+  if (!mount) return tl::unexpected(mount.error());
+  instruments::PwiActorOptions po;
+  po.name = name;
+  po.site = config->site;
+  return instruments::make_pwi_actor(po, std::move(*mount), transport, ex);
+}
+
+}  // namespace
+
 int run_indi_actor(const IndiActorArgs& args, Context& ctx) {
   const std::string command = "actor " + args.kind;
   auto link = parse_indi_address(args.indi, args.device);
@@ -45,27 +88,16 @@ int run_indi_actor(const IndiActorArgs& args, Context& ctx) {
     ctx.err << "lvmagp " << command << ": " << link.error().message << "\n";
     return 2;
   }
-  if (args.kind != "foc") {
-    ctx.err << "lvmagp " << command << ": --driver indi serves foc only\n";
+  if (args.kind != "foc" && args.kind != "pwi") {
+    ctx.err << "lvmagp " << command << ": --driver indi serves foc and pwi\n";
     return 2;
   }
-  devices_indi::IndiFocuserOptions fo;
-  fo.link = *link;
-  fo.steps_per_dt = args.steps_per_dt;
   const std::string actor_name = "lvm." + args.telescope + "." + args.kind;
   core::RealClock clock;
   auto transport = actor_cli::open_transport(clock, args.amqp, command, actor_name, 10.0, ctx.err);
   if (!transport) return actor_cli::kExitCannotConnect;
   actor::Executor ex(clock);
-  auto focuser = devices_indi::IndiFocuser::create(fo, ex);
-  if (!focuser) {
-    ctx.err << "lvmagp " << command << ": " << focuser.error().message << "\n";
-    return 2;
-  }
-  std::shared_ptr<devices::Focuser> device = std::move(*focuser);
-  instruments::TanActorOptions ao;
-  ao.name = actor_name;
-  auto actor = instruments::make_focuser_actor(ao, device, *transport, ex);
+  auto actor = make_indi_actor(args, *link, actor_name, *transport, ex);
   if (!actor) {
     ctx.err << "lvmagp " << command << ": " << actor.error().message << "\n";
     return 2;
@@ -74,12 +106,11 @@ int run_indi_actor(const IndiActorArgs& args, Context& ctx) {
       ex, command, [&] { return (*actor)->start(10.0); },
       [&] {
         ctx.out << "lvmagp " << command << ": " << actor_name << " running on amqp over INDI "
-                << fo.link.where() << "\n"
+                << link->where() << "\n"
                 << std::flush;
       },
       ctx.err);
   actor->reset();
-  device.reset();
   return exit_code;
 }
 

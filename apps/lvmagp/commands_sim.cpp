@@ -249,7 +249,8 @@ int run_instrument_actor(const SimOptions& o, Context& ctx) {
   if (o.driver == "aravis")
     return run_aravis_agcam({o.telescope, o.amqp, o.data_dir, o.cameras}, ctx);
   if (o.driver == "indi")
-    return run_indi_actor({o.kind, o.telescope, o.amqp, o.indi, o.device, o.steps_per_dt}, ctx);
+    return run_indi_actor({o.kind, o.telescope, o.amqp, o.indi, o.device, o.steps_per_dt, o.config},
+                          ctx);
   if (!o.cameras.empty()) {
     ctx.err << "lvmagp " << command << ": --camera needs --driver aravis\n";
     return 2;
@@ -279,17 +280,22 @@ void add_instrument_actor_commands(CLI::App& actor_group, Context& ctx) {
         kind, std::string("Run lvm.<telescope>.") + kind + " over the simulator on RabbitMQ");
     add_common(c, *o);
     c->add_option("--telescope", o->telescope, "sci, skye, skyw or spec")->required();
-    if (o->kind == "foc") {
+    if (o->kind == "foc" || o->kind == "pwi") {
       c->add_option("--driver", o->driver,
-                    "sim (the simulator's focuser) or indi (--indi, --device)")
+                    std::string("sim (the simulator's ") +
+                        (o->kind == "foc" ? "focuser" : "mount") +
+                        ") or indi (an INDI device: --indi, --device)")
           ->check(CLI::IsMember({"sim", "indi"}))
           ->capture_default_str();
       c->add_option("--indi", o->indi, "INDI server HOST[:PORT]; --driver indi only")
           ->capture_default_str();
-      c->add_option("--device", o->device, "INDI device name, e.g. \"Focuser Simulator\"");
-      c->add_option("--steps-per-dt", o->steps_per_dt, "the focuser's steps per lvmtan DT")
-          ->capture_default_str();
+      c->add_option("--device", o->device,
+                    "INDI device name, e.g. \"Focuser Simulator\"; --driver indi only");
     }
+    if (o->kind == "foc")
+      c->add_option("--steps-per-dt", o->steps_per_dt,
+                    "the INDI focuser's steps per lvmtan DT; --driver indi only")
+          ->capture_default_str();
     if (o->kind == "agcam") {
       c->add_option("--driver", o->driver,
                     "sim (the simulator's cameras) or aravis (GigE Vision cameras, --camera)")
