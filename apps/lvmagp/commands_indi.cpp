@@ -1,11 +1,13 @@
-// lvmagp actor foc|pwi --driver indi: lvm.<tel>.foc (lvmtan's command set) over an INDI focuser
-// and lvm.<tel>.pwi (lvmpwi's) over an INDI telescope mount, on an INDI server (indiserver,
-// KStars/Ekos), so the guider's autofocus and acquisition run on them unchanged.
+// lvmagp actor foc|pwi|agcam --driver indi: lvm.<tel>.foc (lvmtan's command set) over an INDI
+// focuser, lvm.<tel>.pwi (lvmpwi's) over an INDI telescope mount and lvm.<tel>.agcam (lvmcam's)
+// over INDI cameras, on an INDI server (indiserver, KStars/Ekos), so the guider runs on them.
 //
 //   lvmagp actor foc --driver indi --telescope T --indi HOST[:PORT] --device NAME
 //                    [--steps-per-dt K] [--amqp URL]
 //   lvmagp actor pwi --driver indi --telescope T --indi HOST[:PORT] --device NAME
 //                    [--config FILE] [--amqp URL]
+//   lvmagp actor agcam --driver indi --telescope T --indi HOST[:PORT] --camera east=DEVICE
+//                      [--camera west=DEVICE] [--data-dir DIR] [--amqp URL]
 //
 // The mount's site (for its JNow and altitude limit) is the observatory config's.
 // The device is connected on first use, so the actor comes up with the server down and reports
@@ -15,12 +17,15 @@
 #include <charconv>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "actor/executor.hpp"
 #include "core/clock.hpp"
 #include "core/config.hpp"
+#include "devices_indi/indi_camera.hpp"
 #include "devices_indi/indi_focuser.hpp"
 #include "devices_indi/indi_mount.hpp"
+#include "instruments/agcam_actor.hpp"
 #include "instruments/pwi_actor.hpp"
 #include "instruments/tan_actors.hpp"
 #include "lvmagp/actor_cli.hpp"
@@ -51,6 +56,37 @@ core::Result<devices_indi::IndiOptions> parse_indi_address(const std::string& ad
 
 namespace {
 
+// lvm.<tel>.agcam over one INDI camera per --camera NAME=DEVICE, all on one server.
+core::Result<std::unique_ptr<instruments::InstrumentActor>> make_indi_agcam(
+    const IndiActorArgs& args, const devices_indi::IndiOptions& link, const std::string& name,
+    actor::Transport& transport, actor::Executor& ex) {
+  std::vector<std::shared_ptr<devices::Camera>> cameras;
+  for (const std::string& spec : args.cameras) {
+    const std::size_t eq = spec.find('=');
+    devices_indi::IndiCameraOptions co;
+    co.link = link;
+    if (eq != std::string::npos) {
+      co.name = spec.substr(0, eq);
+      co.link.device = spec.substr(eq + 1);
+    }
+    if (eq == std::string::npos || co.name.empty() || co.link.device.empty())
+      return core::fail(
+          core::ErrorCode::kInvalidArgument,
+          "--camera '" + spec + "' must be NAME=DEVICE (e.g. east=\"CCD Simulator\")");
+    auto camera = devices_indi::IndiCamera::create(co, ex);
+    if (!camera) return tl::unexpected(camera.error());
+    cameras.push_back(std::move(*camera));
+  }
+  if (cameras.empty())
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      "--driver indi needs --camera NAME=DEVICE");
+  instruments::AgcamActorOptions ao;
+  ao.name = name;
+  ao.telescope = args.telescope;
+  if (!args.data_dir.empty()) ao.data_dir = args.data_dir;
+  return instruments::make_agcam_actor(ao, cameras, transport, ex);
+}
+
 // The actor over the INDI device of its kind: lvm.<tel>.foc over an IndiFocuser, lvm.<tel>.pwi
 // over an IndiMount.
 core::Result<std::unique_ptr<instruments::InstrumentActor>> make_indi_actor(
@@ -66,6 +102,7 @@ core::Result<std::unique_ptr<instruments::InstrumentActor>> make_indi_actor(
     ao.name = name;
     return instruments::make_focuser_actor(ao, std::move(*focuser), transport, ex);
   }
+  if (args.kind == "agcam") return make_indi_agcam(args, link, name, transport, ex);
   auto config = core::load_observatory_config_or_default(args.config);
   if (!config) return tl::unexpected(config.error());
   devices_indi::IndiMountOptions mo;
@@ -83,13 +120,14 @@ core::Result<std::unique_ptr<instruments::InstrumentActor>> make_indi_actor(
 
 int run_indi_actor(const IndiActorArgs& args, Context& ctx) {
   const std::string command = "actor " + args.kind;
-  auto link = parse_indi_address(args.indi, args.device);
+  // agcam names a device per camera (--camera NAME=DEVICE).
+  auto link = parse_indi_address(args.indi, args.kind == "agcam" ? "cameras" : args.device);
   if (!link) {
     ctx.err << "lvmagp " << command << ": " << link.error().message << "\n";
     return 2;
   }
-  if (args.kind != "foc" && args.kind != "pwi") {
-    ctx.err << "lvmagp " << command << ": --driver indi serves foc and pwi\n";
+  if (args.kind != "foc" && args.kind != "pwi" && args.kind != "agcam") {
+    ctx.err << "lvmagp " << command << ": --driver indi serves foc, pwi and agcam\n";
     return 2;
   }
   const std::string actor_name = "lvm." + args.telescope + "." + args.kind;

@@ -249,10 +249,11 @@ int run_instrument_actor(const SimOptions& o, Context& ctx) {
   if (o.driver == "aravis")
     return run_aravis_agcam({o.telescope, o.amqp, o.data_dir, o.cameras}, ctx);
   if (o.driver == "indi")
-    return run_indi_actor({o.kind, o.telescope, o.amqp, o.indi, o.device, o.steps_per_dt, o.config},
+    return run_indi_actor({o.kind, o.telescope, o.amqp, o.indi, o.device, o.steps_per_dt, o.config,
+                           o.cameras, o.data_dir},
                           ctx);
   if (!o.cameras.empty()) {
-    ctx.err << "lvmagp " << command << ": --camera needs --driver aravis\n";
+    ctx.err << "lvmagp " << command << ": --camera needs --driver aravis or indi\n";
     return 2;
   }
   return run_sim(o, ctx, command, true, o.kind);
@@ -298,12 +299,15 @@ void add_instrument_actor_commands(CLI::App& actor_group, Context& ctx) {
           ->capture_default_str();
     if (o->kind == "agcam") {
       c->add_option("--driver", o->driver,
-                    "sim (the simulator's cameras) or aravis (GigE Vision cameras, --camera)")
-          ->check(CLI::IsMember({"sim", "aravis"}))
+                    "sim (the simulator's cameras), aravis (GigE Vision cameras) or indi (INDI "
+                    "cameras on --indi), each --camera")
+          ->check(CLI::IsMember({"sim", "aravis", "indi"}))
           ->capture_default_str();
       c->add_option("--camera", o->cameras,
                     "NAME=ID, repeated: a camera and its Aravis id (address, serial or "
-                    "vendor-model-serial); --driver aravis only");
+                    "vendor-model-serial) or INDI device name");
+      c->add_option("--indi", o->indi, "INDI server HOST[:PORT]; --driver indi only")
+          ->capture_default_str();
     }
     c->callback([o, &ctx] { ctx.exit_code = run_instrument_actor(*o, ctx); });
   }

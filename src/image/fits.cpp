@@ -414,14 +414,13 @@ core::Result<HduInfo> select(fitsfile* file, const HduSelector& selector, const 
 
 // The data of the current HDU must lie inside the file; cfitsio would otherwise report a
 // truncation only once it reads the missing bytes.
-core::Status check_complete(fitsfile* file, const HduInfo& hdu, const std::string& path) {
+// `size`: the bytes the file has (on disk or in memory).
+core::Status check_complete(fitsfile* file, const HduInfo& hdu, const std::string& path,
+                            LONGLONG size) {
   int status = 0;
   LONGLONG head_start = 0, data_start = 0, data_end = 0;
   fits_get_hduaddrll(file, &head_start, &data_start, &data_end, &status);
   if (status != 0) return tl::unexpected(cfitsio_error(path, "reading HDU address", status));
-  std::error_code ec;
-  const auto size = static_cast<LONGLONG>(fs::file_size(path, ec));
-  if (ec) return core::fail(ErrorCode::kIo, "FITS file '" + path + "': " + ec.message());
   // data_end includes the padding to a whole 2880-byte block, which FITS requires.
   if (size < data_end) {
     return core::fail(ErrorCode::kIo, "FITS file '" + path +
@@ -737,10 +736,12 @@ core::Status write_fits_table(const std::string& path, const Header& primary_hea
   return out.commit();
 }
 
-core::Result<FitsImage> read_fits_image(const std::string& path, const HduSelector& hdu) {
-  auto file = open_for_reading(path);
-  if (!file) return tl::unexpected(file.error());
-  auto info = select(file->get(), hdu, path);
+namespace {
+// The 2-D image of `hdu` in an open file; `path` names it in errors.
+// `size`: the bytes the file has.
+core::Result<FitsImage> read_image(FitsFile& file, const std::string& path, const HduSelector& hdu,
+                                   LONGLONG size) {
+  auto info = select(file.get(), hdu, path);
   if (!info) return tl::unexpected(info.error());
   const std::string label = hdu_label(info->index, info->name);
   if (!info->has_image_data()) {
@@ -757,9 +758,10 @@ core::Result<FitsImage> read_fits_image(const std::string& path, const HduSelect
     return tl::unexpected(
         error_at(path, ErrorCode::kInvalidArgument, label + " is 1-D; only 2-D images are read"));
   }
-  if (auto st = check_complete(file->get(), *info, path); !st) return tl::unexpected(st.error());
+  if (auto st = check_complete(file.get(), *info, path, size); !st)
+    return tl::unexpected(st.error());
 
-  auto header = read_cards(file->get(), path);
+  auto header = read_cards(file.get(), path);
   if (!header) return tl::unexpected(header.error());
 
   const int width = static_cast<int>(info->axes[0]);
@@ -769,7 +771,7 @@ core::Result<FitsImage> read_fits_image(const std::string& path, const HduSelect
   float null_value = std::numeric_limits<float>::quiet_NaN();
   int any_null = 0;
   int status = 0;
-  fits_read_img(file->get(), TFLOAT, 1, static_cast<LONGLONG>(pixels.size()), &null_value,
+  fits_read_img(file.get(), TFLOAT, 1, static_cast<LONGLONG>(pixels.size()), &null_value,
                 pixels.data(), &any_null, &status);
   if (status != 0) return tl::unexpected(cfitsio_error(path, "reading pixels of " + label, status));
 
@@ -781,6 +783,34 @@ core::Result<FitsImage> read_fits_image(const std::string& path, const HduSelect
   out.hdu_name = info->name;
   out.compressed = info->compressed;
   return out;
+}
+}  // namespace
+
+core::Result<FitsImage> read_fits_image(const std::string& path, const HduSelector& hdu) {
+  auto file = open_for_reading(path);
+  if (!file) return tl::unexpected(file.error());
+  std::error_code ec;
+  const auto size = static_cast<LONGLONG>(fs::file_size(path, ec));
+  if (ec) return core::fail(ErrorCode::kIo, "FITS file '" + path + "': " + ec.message());
+  return read_image(*file, path, hdu, size);
+}
+
+core::Result<FitsImage> read_fits_image_from_memory(std::span<const std::uint8_t> bytes,
+                                                    const std::string& label,
+                                                    const HduSelector& hdu) {
+  if (bytes.size() < 2880 ||
+      std::string_view(reinterpret_cast<const char*>(bytes.data()), 9) != "SIMPLE  =")
+    return tl::unexpected(
+        error_at(label, ErrorCode::kParse, "not a FITS file (it does not start with 'SIMPLE  =')"));
+  // cfitsio reads in place from a READONLY memory file; it never writes to or frees the buffer.
+  void* buffer = const_cast<std::uint8_t*>(bytes.data());
+  std::size_t size = bytes.size();
+  fitsfile* raw = nullptr;
+  int status = 0;
+  fits_open_memfile(&raw, label.c_str(), READONLY, &buffer, &size, 0, nullptr, &status);
+  FitsFile file(raw);
+  if (status != 0) return tl::unexpected(cfitsio_error(label, "cannot open", status));
+  return read_image(file, label, hdu, static_cast<LONGLONG>(bytes.size()));
 }
 
 core::Result<FitsHeader> read_fits_header(const std::string& path, const HduSelector& hdu) {

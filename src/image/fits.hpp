@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <utility>
 #include <variant>
@@ -106,6 +107,10 @@ struct FitsHeader {
 // Reads the 2-D image of the selected HDU (NAXIS > 2 is accepted only when the extra axes have
 // length 1). Integer images of more than 24 bits and double images lose precision in float.
 core::Result<FitsImage> read_fits_image(const std::string& path, const HduSelector& hdu = {});
+// The same from a FITS file in memory (an INDI BLOB); `label` names it in errors.
+core::Result<FitsImage> read_fits_image_from_memory(std::span<const std::uint8_t> bytes,
+                                                    const std::string& label,
+                                                    const HduSelector& hdu = {});
 
 // Reads the cards of the selected image HDU (an empty HDU such as PROC is fine when selected by
 // index or name; the default selects as read_fits_image does). A table HDU is an error.

@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <vector>
+#include <iterator>
 #include <string>
 
 #include "../support/temp_dir.hpp"
@@ -88,6 +90,32 @@ TEST_F(FitsTest, Uint16RoundTripIsExact) {
   // BZERO/BSCALE are applied, not reported as user cards.
   EXPECT_FALSE(read->header.contains("BZERO"));
   EXPECT_FALSE(read->header.contains("BITPIX"));
+}
+
+// The same file's bytes read from memory (an INDI BLOB): the same pixels and cards; a buffer
+// cut short of its data and one that is not FITS are errors naming the label.
+TEST_F(FitsTest, AFileInMemoryReadsAsTheFileOnDisk) {
+  const ImageU16 frame = test_frame_u16(41, 19, 7);
+  ASSERT_TRUE(write_fits(path("m.fits"), frame, all_types_header()));
+  std::ifstream in(path("m.fits"), std::ios::binary);
+  const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), {});
+  auto disk = read_fits_image(path("m.fits"));
+  auto memory = read_fits_image_from_memory(bytes, "the BLOB");
+  ASSERT_TRUE(disk && memory) << (memory ? "" : memory.error().brief());
+  ASSERT_EQ(memory->pixels.width(), 41);
+  for (int y = 0; y < 19; ++y)
+    for (int x = 0; x < 41; ++x)
+      ASSERT_EQ(memory->pixels.at(x, y), static_cast<float>(frame.at(x, y))) << x << "," << y;
+  expect_same_cards(disk->header, memory->header);
+  const std::vector<std::uint8_t> cut(bytes.begin(), bytes.end() - 2880);
+  auto short_read = read_fits_image_from_memory(cut, "the cut BLOB");
+  ASSERT_FALSE(short_read);
+  EXPECT_NE(short_read.error().message.find("the cut BLOB"), std::string::npos)
+      << short_read.error().message;
+  const std::vector<std::uint8_t> text(4000, 'x');
+  auto not_fits = read_fits_image_from_memory(text, "the text BLOB");
+  ASSERT_FALSE(not_fits);
+  EXPECT_EQ(not_fits.error().code, lvmagp::core::ErrorCode::kParse);
 }
 
 TEST_F(FitsTest, RiceCompressedUint16IsLossless) {
