@@ -91,18 +91,8 @@ devices::Async<devices::CameraState> IndiCamera::status() {
 
 // Connected, BLOBs on, uploads to the client, the frame type; *exptime_s what will be sent.
 devices::AsyncStatus IndiCamera::prepare(const devices::ExposeRequest& request, double* exptime_s) {
-  auto c = link_->ensure_connected();
-  if (core::Status s = co_await std::move(c); !s) co_return s;
-  auto defined = link_->wait_for(
-      kBlob, [](const IndiProperty&) { return true; }, options_.link.connect_timeout_s,
-      "waiting for the camera's image property");
-  if (core::Status s = co_await std::move(defined); !s) {
-    if (s.error().code == ErrorCode::kTimeout)
-      co_return core::fail(
-          ErrorCode::kNotFound,
-          fmt::format("INDI device {} has no {} (not a camera?)", options_.link.where(), kBlob));
-    co_return s;
-  }
+  auto ready = link_->ensure_property(kBlob, "camera");
+  if (core::Status s = co_await std::move(ready); !s) co_return s;
   auto e = link_->require(kExposure, kExposureValue);
   if (!e) co_return tl::unexpected(e.error());
   link_->enable_blobs();

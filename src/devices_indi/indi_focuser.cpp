@@ -56,18 +56,8 @@ core::Result<FocuserState> IndiFocuser::read() const {
 }
 
 devices::Async<FocuserState> IndiFocuser::status() {
-  auto c = link_->ensure_connected();
-  if (core::Status s = co_await std::move(c); !s) co_return tl::unexpected(s.error());
-  auto defined = link_->wait_for(
-      kPosition, [](const IndiProperty&) { return true; }, options_.link.connect_timeout_s,
-      "waiting for the focuser's position");
-  if (core::Status s = co_await std::move(defined); !s) {
-    if (s.error().code == ErrorCode::kTimeout)
-      co_return core::fail(ErrorCode::kNotFound,
-                           fmt::format("INDI device {} has no {} (not a focuser?)",
-                                       options_.link.where(), kPosition));
-    co_return tl::unexpected(s.error());
-  }
+  auto ready = link_->ensure_property(kPosition, "focuser");
+  if (core::Status s = co_await std::move(ready); !s) co_return tl::unexpected(s.error());
   co_return read();
 }
 

@@ -153,6 +153,18 @@ struct IndiLink::Impl : std::enable_shared_from_this<IndiLink::Impl> {
     w.swap(waiters);
     for (auto& e : w) e->set();
   }
+  // Waits for the next change (a property, a pong, the connection), at most until `deadline`.
+  asio::awaitable<core::Status> next_change(core::TimePoint deadline) {
+    auto event = std::make_shared<actor::Event>();
+    waiters.push_back(event);
+    auto wait = event->wait(ex, deadline);
+    co_return co_await std::move(wait);
+  }
+  core::Status not_answering() const {
+    return core::fail(ErrorCode::kUnavailable,
+                      fmt::format("INDI server {}:{} does not answer (for device '{}')",
+                                  options.host, options.port, options.device));
+  }
   core::Status unavailable(const std::string& why) const {
     return core::fail(ErrorCode::kUnavailable,
                       fmt::format("INDI device {}: {}", options.where(), why));
@@ -277,10 +289,8 @@ asio::awaitable<core::Status> IndiLink::wait_for(std::string name,
             fmt::format("{} is in Alert while {}{}", name, what,
                         impl->message.empty() ? "" : " (the device said: " + impl->message + ")"));
     }
-    auto event = std::make_shared<actor::Event>();
-    impl->waiters.push_back(event);
-    auto wait = event->wait(impl->ex, deadline);
-    if (core::Status s = co_await std::move(wait); !s) {
+    auto change = impl->next_change(deadline);
+    if (core::Status s = co_await std::move(change); !s) {
       if (s.error().code == ErrorCode::kTimeout)
         co_return core::fail(ErrorCode::kTimeout,
                              fmt::format("INDI device {}: {} not done within {:.0f} s ({})",
@@ -298,10 +308,8 @@ asio::awaitable<core::Status> IndiLink::ping(double limit_s) {
   impl->client->sendPingRequest(uid.c_str());
   const core::TimePoint deadline = impl->ex.now() + actor::seconds(limit_s);
   while (impl->server_connected && impl->pongs.count(uid) == 0) {
-    auto event = std::make_shared<actor::Event>();
-    impl->waiters.push_back(event);
-    auto wait = event->wait(impl->ex, deadline);
-    if (core::Status s = co_await std::move(wait); !s) {
+    auto change = impl->next_change(deadline);
+    if (core::Status s = co_await std::move(change); !s) {
       if (s.error().code != ErrorCode::kTimeout) co_return s;
       break;
     }
@@ -309,9 +317,7 @@ asio::awaitable<core::Status> IndiLink::ping(double limit_s) {
   if (impl->pongs.erase(uid) != 0) co_return core::ok();
   impl->client->disconnectServer(0);
   impl->on_disconnected();
-  co_return core::fail(ErrorCode::kUnavailable,
-                       fmt::format("INDI server {}:{} does not answer (for device '{}')",
-                                   impl->options.host, impl->options.port, impl->options.device));
+  co_return impl->not_answering();
 }
 
 // Connects a fresh client (libindi's keeps the devices of a server that went away); one at a
@@ -321,10 +327,8 @@ asio::awaitable<core::Status> IndiLink::connect_server() {
   const core::TimePoint deadline =
       impl->ex.now() + actor::seconds(impl->options.connect_timeout_s + 5.0);
   while (impl->connecting) {
-    auto event = std::make_shared<actor::Event>();
-    impl->waiters.push_back(event);
-    auto wait = event->wait(impl->ex, deadline);
-    if (core::Status s = co_await std::move(wait); !s) co_return s;
+    auto change = impl->next_change(deadline);
+    if (core::Status s = co_await std::move(change); !s) co_return s;
   }
   if (impl->server_connected) co_return core::ok();
   impl->connecting = true;
@@ -348,11 +352,7 @@ asio::awaitable<core::Status> IndiLink::connect_server() {
   impl->connecting = false;
   impl->server_connected = s && *ok;
   impl->wake();
-  if (!impl->server_connected)
-    co_return core::fail(ErrorCode::kUnavailable,
-                         fmt::format("INDI server {}:{} does not answer (for device '{}')",
-                                     impl->options.host, impl->options.port, impl->options.device));
-  co_return core::ok();
+  co_return impl->server_connected ? core::ok() : impl->not_answering();
 }
 
 asio::awaitable<core::Status> IndiLink::ensure_connected() {
@@ -384,6 +384,21 @@ asio::awaitable<core::Status> IndiLink::ensure_connected() {
       },
       impl->options.connect_timeout_s, "connecting the device");
   co_return co_await std::move(on);
+}
+
+asio::awaitable<core::Status> IndiLink::ensure_property(std::string name, std::string kind) {
+  auto c = ensure_connected();
+  if (core::Status s = co_await std::move(c); !s) co_return s;
+  auto defined = wait_for(
+      name, [](const IndiProperty&) { return true; }, impl_->options.connect_timeout_s,
+      "waiting for " + name);
+  if (core::Status s = co_await std::move(defined); !s) {
+    if (s.error().code == ErrorCode::kTimeout)
+      co_return core::fail(ErrorCode::kNotFound, fmt::format("INDI device {} has no {} (not a {}?)",
+                                                             impl_->options.where(), name, kind));
+    co_return s;
+  }
+  co_return core::ok();
 }
 
 }  // namespace lvmagp::devices_indi

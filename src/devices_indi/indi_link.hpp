@@ -79,6 +79,9 @@ class IndiLink {
   // Connected and answering: a server already connected must answer a ping (at most 3 s);
   // one that does not is dropped (kUnavailable) and connected afresh by the next call.
   asio::awaitable<core::Status> ensure_connected();
+  // ensure_connected(), then waits (connect_timeout_s) until the device defines `name`: kNotFound
+  // "INDI device ... has no NAME (not a KIND?)" when it does not (a driver of another kind).
+  asio::awaitable<core::Status> ensure_property(std::string name, std::string kind);
   bool connected() const;
 
   // The property as last sent by the server, nullptr when the device has none (yet).

@@ -71,19 +71,8 @@ IndiMount::IndiMount(const IndiMountOptions& options, std::unique_ptr<IndiLink> 
     : options_(options), link_(std::move(link)), ex_(executor) {}
 
 devices::AsyncStatus IndiMount::ready() {
-  auto c = link_->ensure_connected();
-  if (core::Status s = co_await std::move(c); !s) co_return s;
-  auto defined = link_->wait_for(
-      kCoord, [](const IndiProperty&) { return true; }, options_.link.connect_timeout_s,
-      "waiting for the mount's coordinates");
-  if (core::Status s = co_await std::move(defined); !s) {
-    if (s.error().code == ErrorCode::kTimeout)
-      co_return core::fail(ErrorCode::kNotFound,
-                           fmt::format("INDI device {} has no {} (not a telescope mount?)",
-                                       options_.link.where(), kCoord));
-    co_return s;
-  }
-  co_return core::ok();
+  auto r = link_->ensure_property(kCoord, "telescope mount");
+  co_return co_await std::move(r);
 }
 
 core::Result<MountState> IndiMount::read() const {
