@@ -1017,6 +1017,17 @@ Json command_info(const CommandDef& cmd) {
 
 // ---------------------------------------------------------------------------------------------
 
+std::string shlex_quote(std::string_view text) {
+  const bool safe = !text.empty() && std::all_of(text.begin(), text.end(), [](char ch) {
+    return std::isalnum(static_cast<unsigned char>(ch)) != 0 ||
+           std::string_view("@%+=:,./-_").find(ch) != std::string_view::npos;
+  });
+  if (safe) return std::string(text);
+  std::string out = "'";
+  for (char ch : text) out += ch == '\'' ? std::string("'\"'\"'") : std::string(1, ch);
+  return out + "'";
+}
+
 core::Result<std::vector<std::string>> shlex_split(std::string_view text) {
   std::vector<std::string> out;
   std::string token;

@@ -38,6 +38,10 @@ namespace lvmagp::actor {
 // escapes any character; `''` is an empty word. Errors (kParse): "No closing quotation",
 // "No escaped character".
 core::Result<std::vector<std::string>> shlex_split(std::string_view text);
+// Python's shlex.quote(text): unchanged when it is not empty and holds only letters, digits and
+// @%+=:,./-_, else in single quotes (a single quote inside written '"'"'); shlex_split gives the
+// text back as one word.
+std::string shlex_quote(std::string_view text);
 
 // click's parameter types (click.types).
 struct ParamType {

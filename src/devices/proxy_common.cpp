@@ -74,17 +74,6 @@ std::string token(double v) {
   return fmt::format("{}", v);
 }
 
-std::string quoted(std::string_view text) {
-  const bool safe = !text.empty() && std::all_of(text.begin(), text.end(), [](char ch) {
-    return std::isalnum(static_cast<unsigned char>(ch)) != 0 ||
-           std::string_view("@%+=:,./-_").find(ch) != std::string_view::npos;
-  });
-  if (safe) return std::string(text);
-  std::string out = "'";
-  for (char ch : text) out += ch == '\'' ? std::string("'\"'\"'") : std::string(1, ch);
-  return out + "'";
-}
-
 asio::awaitable<core::Result<actor::CommandResult>> send(ProxyLink& link, std::string command,
                                                          double time_limit_s) {
   actor::SendOptions options;

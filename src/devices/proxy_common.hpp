@@ -49,8 +49,5 @@ asio::awaitable<core::Status> poll_settled(actor::Executor& ex,
 core::ErrorCode guess_code(std::string_view text);
 // A number as a command-line token (shortest round trip, never locale-dependent).
 std::string token(double v);
-// Text as one command-line token, as Python's shlex.quote: unchanged when it holds only letters,
-// digits and @%+=:,./-_, else in single quotes (a single quote inside written '"'"').
-std::string quoted(std::string_view text);
 
 }  // namespace lvmagp::devices::detail

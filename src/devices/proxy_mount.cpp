@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include "actor/parser.hpp"
 #include "devices/proxy_common.hpp"
 
 namespace lvmagp::devices {
@@ -139,12 +140,12 @@ class ProxyMount final : public Mount {
   }
 
   Async<PointingModelState> model_save(std::string filename) override {
-    auto op = model_command("modelSave " + detail::quoted(filename));
+    auto op = model_command("modelSave " + actor::shlex_quote(filename));
     co_return co_await std::move(op);
   }
 
   Async<PointingModelState> model_load(std::string filename) override {
-    auto op = model_command("modelLoad " + detail::quoted(filename));
+    auto op = model_command("modelLoad " + actor::shlex_quote(filename));
     co_return co_await std::move(op);
   }
 

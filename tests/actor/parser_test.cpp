@@ -111,6 +111,24 @@ TEST(ShlexSplit, MatchesPythonShlexSplit) {
   }
 }
 
+// Python's shlex.quote of each text, and shlex_split gives the text back as one word.
+TEST(ShlexQuote, MatchesPythonShlexQuoteAndRoundTrips) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"sci.model", "sci.model"},
+      {"/data/models/a-b_c@1%+=:,", "/data/models/a-b_c@1%+=:,"},
+      {"", "''"},
+      {"a b", "'a b'"},
+      {"it's", R"('it'"'"'s')"},
+      {R"(x"y\z)", R"('x"y\z')"},
+  };
+  for (const auto& [text, python] : cases) {
+    EXPECT_EQ(shlex_quote(text), python) << text;
+    auto back = shlex_split(shlex_quote(text));
+    ASSERT_TRUE(back) << text;
+    EXPECT_EQ(*back, std::vector<std::string>{text}) << text;
+  }
+}
+
 TEST(ShlexSplit, ErrorsAsPython) {
   EXPECT_EQ(shlex_split("'abc").error().message, "No closing quotation");
   EXPECT_EQ(shlex_split("\"abc").error().message, "No closing quotation");
