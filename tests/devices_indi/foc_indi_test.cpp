@@ -26,10 +26,7 @@ class FocIndiTest : public ::testing::Test {
     if (!IndiServer::installed()) GTEST_SKIP() << kIndiServer << " is not installed";
     ASSERT_TRUE(server.start({"indi_simulator_focus"}));
     IndiFocuserOptions o;
-    o.link.host = "127.0.0.1";
-    o.link.port = server.port();
-    o.link.device = "Focuser Simulator";
-    o.link.connect_timeout_s = 5.0;
+    o.link = server.link("Focuser Simulator", 5.0);
     world.on_executor([&, this] {
       auto f = IndiFocuser::create(o, world.ex);
       ASSERT_TRUE(f) << f.error().message;

@@ -48,10 +48,7 @@ class IndiCameraTest : public ::testing::Test {
   }
   std::shared_ptr<IndiCamera> make(const std::string& device) {
     IndiCameraOptions o;
-    o.link.host = "127.0.0.1";
-    o.link.port = server.port();
-    o.link.device = device;
-    o.link.connect_timeout_s = 5.0;
+    o.link = server.link(device, 5.0);
     auto c = IndiCamera::create(o, world.ex);
     EXPECT_TRUE(c) << c.error().message;
     return c ? std::shared_ptr<IndiCamera>(std::move(*c)) : nullptr;

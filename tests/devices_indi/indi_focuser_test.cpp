@@ -34,10 +34,7 @@ class IndiFocuserTest : public ::testing::Test {
   }
   std::unique_ptr<IndiFocuser> make(const std::string& device, double timeout_s = 10.0) {
     IndiFocuserOptions o;
-    o.link.host = "127.0.0.1";
-    o.link.port = server.port();
-    o.link.device = device;
-    o.link.connect_timeout_s = timeout_s;
+    o.link = server.link(device, timeout_s);
     o.move_timeout_s = 60.0;
     auto f = IndiFocuser::create(o, world.ex);
     EXPECT_TRUE(f) << f.error().message;

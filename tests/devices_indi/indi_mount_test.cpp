@@ -41,9 +41,7 @@ class IndiMountTest : public ::testing::Test {
     if (!IndiServer::installed()) GTEST_SKIP() << kIndiServer << " is not installed";
     ASSERT_TRUE(server.start({"indi_simulator_telescope"}));
     IndiMountOptions o;
-    o.link.host = "127.0.0.1";
-    o.link.port = server.port();
-    o.link.device = "Telescope Simulator";
+    o.link = server.link("Telescope Simulator");
     o.site = core::khao();
     o.slew_timeout_s = 120.0;
     auto m = IndiMount::create(o, world.ex);

@@ -22,6 +22,7 @@
 
 #include "../../apps/lvmagp/child_process.hpp"
 #include "../support/child_helpers.hpp"
+#include "devices_indi/indi_link.hpp"
 
 namespace lvmagp::devices_indi::testing {
 
@@ -88,6 +89,15 @@ class IndiServer {
   void kill_hard() { lvmagp::testing::kill_now(process_); }
   ~IndiServer() { kill_hard(); }
   int port() const { return port_; }
+  // The link options of `device` on this server (by 127.0.0.1).
+  IndiOptions link(const std::string& device, double connect_timeout_s = 10.0) const {
+    IndiOptions o;
+    o.host = "127.0.0.1";
+    o.port = port_;
+    o.device = device;
+    o.connect_timeout_s = connect_timeout_s;
+    return o;
+  }
 
   // "DEVICE.PROPERTY.ELEMENT" as indi_getprop reads it from the server, "" when it cannot.
   std::string getprop(const std::string& what) const {
