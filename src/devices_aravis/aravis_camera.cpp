@@ -197,12 +197,17 @@ class Session {
   }
   core::Status take_control();
   core::Status identify();
+  // One GVCP read of the control channel privilege: fails for a camera that does not answer,
+  // asks for control again (take_control) when it is no longer ours.
   core::Status probe();
+  // Frames completed, failed and missed for want of a buffer, as the stream counted them.
+  std::string stream_counts();
   core::Status manual_exposure();
   core::Status configure_transport();
   void latch_clock();
   core::Status apply(double exptime_s, const AravisReadout& readout, double* exptime_set_s);
-  core::Result<BufferPtr> acquire(double exptime_s);
+  // One frame: probe, settings, trigger, wait.
+  core::Result<Frame> expose_once(double exptime_s, const AravisReadout& readout, bool* lost);
   // One triggered frame; *lost when none arrived in time or one arrived but not whole (its
   // failure says which).
   core::Result<BufferPtr> acquire_once(double exptime_s, bool* lost);
@@ -228,7 +233,10 @@ core::Status Session::open() {
   ArvCamera* c = arv_camera_new(options_.device_id.c_str(), err.out());
   if (c == nullptr) return fail("cannot open", err);
   camera_.reset(c);
-  core::Status s = take_control();
+  ArvDevice* device = arv_camera_get_device(c);
+  const bool controller =
+      !ARV_IS_GV_DEVICE(device) || arv_gv_device_is_controller(ARV_GV_DEVICE(device)) != 0;
+  core::Status s = controller ? core::ok() : take_control();
   if (s) s = identify();
   if (s) s = manual_exposure();
   if (s) s = configure_transport();
@@ -248,7 +256,6 @@ core::Status Session::take_control() {
   ArvDevice* device = arv_camera_get_device(camera_.get());
   if (!ARV_IS_GV_DEVICE(device)) return core::ok();
   ArvGvDevice* gv = ARV_GV_DEVICE(device);
-  if (arv_gv_device_is_controller(gv) != 0) return core::ok();
   GErr err;
   double heartbeat_ms = static_cast<double>(
       arv_device_get_integer_feature_value(device, "GevHeartbeatTimeout", err.out()));
@@ -279,17 +286,32 @@ core::Status Session::identify() {
 }
 
 // One register read: a camera that is gone costs one GVCP time-out (Aravis: 5 tries of 500 ms)
-// instead of one for every feature an expose would set.
+// instead of one for every feature an expose would set. Control is lost when a camera misses
+// heartbeats for GevHeartbeatTimeout (a link that stalled, a host that paused): the camera still
+// answers, takes register writes from anyone, and streams nothing.
 core::Status Session::probe() {
-  // GigE Vision bootstrap register 0x0000 (Version), which every GigE camera has.
-  constexpr guint64 kGevVersionRegister = 0x0000;
+  // GigE Vision bootstrap register 0x0A00 (Control Channel Privilege): bit 1 control, bit 0
+  // exclusive.
+  constexpr guint64 kCcpRegister = 0x0A00;
+  constexpr guint32 kControlBits = 0x3;
   ArvDevice* device = arv_camera_get_device(camera_.get());
   if (!ARV_IS_GV_DEVICE(device)) return core::ok();
   GErr err;
-  guint32 value = 0;
-  arv_device_read_register(device, kGevVersionRegister, &value, err.out());
+  guint32 ccp = 0;
+  arv_device_read_register(device, kCcpRegister, &ccp, err.out());
   if (err) return fail("not answering", err);
-  return core::ok();
+  if ((ccp & kControlBits) != 0 && arv_gv_device_is_controller(ARV_GV_DEVICE(device)) != 0)
+    return core::ok();
+  return take_control();
+}
+
+std::string Session::stream_counts() {
+  guint64 completed = 0;
+  guint64 failures = 0;
+  guint64 underruns = 0;
+  if (stream_) arv_stream_get_statistics(stream_.get(), &completed, &failures, &underruns);
+  return fmt::format("stream: {} frames completed, {} failed, {} without a buffer", completed,
+                     failures, underruns);
 }
 
 // Exposure and gain as requested: a Blackfly S may come up with ExposureAuto/GainAuto
@@ -418,21 +440,6 @@ core::Status Session::apply(double exptime_s, const AravisReadout& r, double* ex
   return core::ok();
 }
 
-core::Result<BufferPtr> Session::acquire(double exptime_s) {
-  // A frame that arrives incomplete (a packet lost on a busy link that the resend did not
-  // recover) or not at all from a camera that still answers (a trigger taken before the
-  // acquisition engine was armed, every packet of the frame dropped) is taken once more: a lost
-  // frame is not a lost camera. No frame from a camera that stopped answering is.
-  constexpr int kLostFrameRetries = 1;
-  core::Result<BufferPtr> frame = core::fail(ErrorCode::kInternal, "no attempt");
-  for (int attempt = 0; attempt <= kLostFrameRetries; ++attempt) {
-    bool lost = false;
-    frame = acquire_once(exptime_s, &lost);
-    if (frame || !lost || !probe()) break;
-  }
-  return frame;
-}
-
 core::Result<BufferPtr> Session::acquire_once(double exptime_s, bool* lost) {
   ArvCamera* c = camera_.get();
   GErr err;
@@ -457,8 +464,8 @@ core::Result<BufferPtr> Session::acquire_once(double exptime_s, bool* lost) {
   if (!buffer)
     return core::fail(
         ErrorCode::kUnavailable,
-        fmt::format("camera {} ({}): no frame within {:.1f} s (exposure + {} s)", options_.name,
-                    options_.device_id, timeout_s, options_.readout_margin_s));
+        fmt::format("camera {} ({}): no frame within {:.1f} s (exposure + {} s; {})", options_.name,
+                    options_.device_id, timeout_s, options_.readout_margin_s, stream_counts()));
   *lost = arv_buffer_get_status(buffer.get()) != ARV_BUFFER_STATUS_SUCCESS;
   if (*lost)
     return core::fail(
@@ -534,18 +541,34 @@ double Session::temperature() {
   return err ? std::nan("") : t;
 }
 
-core::Result<Frame> Session::expose(double exptime_s, const AravisReadout& readout) {
-  if (!is_open()) {
-    if (auto s = open(); !s) return tl::unexpected(s.error());
-  }
+core::Result<Frame> Session::expose_once(double exptime_s, const AravisReadout& readout,
+                                         bool* lost) {
+  *lost = false;
+  if (auto s = probe(); !s) return tl::unexpected(s.error());
   double exptime_set_s = 0.0;
-  auto frame = [&]() -> core::Result<Frame> {
-    if (auto s = probe(); !s) return tl::unexpected(s.error());
-    if (auto s = apply(exptime_s, readout, &exptime_set_s); !s) return tl::unexpected(s.error());
-    auto buffer = acquire(exptime_set_s);
-    if (!buffer) return tl::unexpected(buffer.error());
-    return to_frame(buffer->get(), exptime_set_s, readout);
-  }();
+  if (auto s = apply(exptime_s, readout, &exptime_set_s); !s) return tl::unexpected(s.error());
+  auto buffer = acquire_once(exptime_set_s, lost);
+  if (!buffer) return tl::unexpected(buffer.error());
+  return to_frame(buffer->get(), exptime_set_s, readout);
+}
+
+// A frame that arrives incomplete (a packet lost on a busy link that the resend did not recover)
+// or not at all from a camera that still answers (a trigger taken before the acquisition engine
+// was armed, a stream channel the camera no longer serves) is taken once more, on the camera
+// opened afresh: control, stream channel and its destination set again. A lost frame is not a
+// lost camera; no frame from a camera that stopped answering is.
+core::Result<Frame> Session::expose(double exptime_s, const AravisReadout& readout) {
+  constexpr int kLostFrameRetries = 1;
+  core::Result<Frame> frame = core::fail(ErrorCode::kInternal, "no attempt");
+  for (int attempt = 0; attempt <= kLostFrameRetries; ++attempt) {
+    if (!is_open()) {
+      if (auto s = open(); !s) return tl::unexpected(s.error());
+    }
+    bool lost = false;
+    frame = expose_once(exptime_s, readout, &lost);
+    if (frame || !lost || !probe()) break;
+    close();
+  }
   // A camera that stopped answering is opened afresh next time (cable pull, power cycle).
   if (!frame && frame.error().code == ErrorCode::kUnavailable) close_dead();
   return frame;

@@ -16,10 +16,11 @@
 // second expose while one runs kBusy; a camera that cannot be reached or stops answering
 // kUnavailable naming the camera, its id and Aravis' error text. After a failure the camera is
 // closed and the next expose(), status() or reconnect() opens it again by its id. A frame lost
-// (incomplete, or none within the time-out from a camera that still answers) is taken once more.
+// (incomplete, or none within the time-out from a camera that still answers) is taken once more
+// on the camera opened afresh; the error of one lost twice counts the stream's frames. Control
+// is asked for again before an expose when the camera no longer grants it (heartbeats missed).
 // Opening waits up to GevHeartbeatTimeout + 1 s for a camera another controller still holds.
-// Nothing throws;
-// every wait is bounded.
+// Nothing throws; every wait is bounded.
 //
 // Threads: call it on the Executor's thread, which must outlive it. Aravis calls run on one
 // worker thread the camera owns; the destructor waits for the call in flight (bounded by the

@@ -71,7 +71,7 @@ class AgcamAravisTest : public ::testing::Test {
 
 TEST_F(AgcamAravisTest, ExposeWritesTheCamerasFrameAsAnLvmcamFile) {
   auto r = send("expose 0.1");
-  ASSERT_TRUE(r.ok()) << errors(r);
+  ASSERT_TRUE(r.ok()) << errors(r) << fake.log_tail();
   const std::string path = filename(r);
   ASSERT_FALSE(path.empty());
   EXPECT_EQ(std::filesystem::path(path).filename().string().rfind("lvm.sci.agcam.east_", 0), 0u)
@@ -105,7 +105,7 @@ TEST_F(AgcamAravisTest, ExposeWritesTheCamerasFrameAsAnLvmcamFile) {
 TEST_F(AgcamAravisTest, KilledCameraIsAnErrorReplyAndTheNextExposeReconnects) {
   {
     auto first = send("expose 0.01");
-    ASSERT_TRUE(first.ok()) << errors(first);
+    ASSERT_TRUE(first.ok()) << errors(first) << fake.log_tail();
   }
   fake.kill_hard();
   auto r = send("expose 0.01");

@@ -2,7 +2,8 @@
 // frames of the requested size, ROI and binning whose pixels follow the fake's ramp for the
 // requested exposure, header and time stamps; bad requests; a busy camera; a killed camera
 // reported as unavailable and opened again once it is back; a camera held by another controller,
-// waited out when that one died and named when it lives. Skipped without aravis-tools.
+// waited out when that one died and named when it lives; control dropped by a stalled link
+// asked for again. Skipped without aravis-tools.
 #include "devices_aravis/aravis_camera.hpp"
 
 #include <gtest/gtest.h>
@@ -294,6 +295,17 @@ TEST_F(AravisCameraTest, AControllerThatDiedWithoutLettingGoIsWaitedOut) {
   auto f = expose(0.01);
   ASSERT_TRUE(f) << f.error().message;
   EXPECT_EQ(f->image.width(), 64);
+}
+
+// Past GevHeartbeatTimeout (3 s) without a heartbeat the fake drops its controller: it then takes
+// every register write and streams nothing, so only asking for control again brings frames.
+TEST_F(AravisCameraTest, ControlDroppedByAStalledLinkIsAskedForAgain) {
+  auto before = expose(0.01);
+  ASSERT_TRUE(before) << before.error().message;
+  fake.stall(std::chrono::milliseconds(4000));
+  auto after = expose(0.01);
+  ASSERT_TRUE(after) << after.error().message << "\n" << fake.log_tail();
+  EXPECT_EQ(after->image.width(), 64);
 }
 
 TEST_F(AravisCameraTest, ACameraALiveApplicationControlsFailsNamingThePrivilege) {

@@ -23,6 +23,8 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <thread>
@@ -86,9 +88,12 @@ class FakeCamera {
   // Starts the fake (with the GenICam file `genicam_xml` instead of its own when given) and waits
   // (at most 20 s) until Aravis can open it.
   ::testing::AssertionResult start(const std::string& genicam_xml = {}) {
-    const std::string log =
-        (std::filesystem::temp_directory_path() / "lvmagp-arv-fake-camera.log").string();
-    std::vector<std::string> argv = {kFakeCameraBinary, "-i", kFakeAddress, "-s", kFakeSerial};
+    log_ = (std::filesystem::temp_directory_path() / "lvmagp-arv-fake-camera.log").string();
+    const std::string& log = log_;
+    std::filesystem::remove(log_);
+    // Its warnings (writes ignored, heartbeat time-outs) and its stream's starts, stops and frames.
+    std::vector<std::string> argv = {
+        kFakeCameraBinary, "-i", kFakeAddress, "-s", kFakeSerial, "-d", "device:1,stream-thread:2"};
     if (!genicam_xml.empty()) argv.insert(argv.end(), {"-g", genicam_xml});
     // Ready once Aravis can open it (port 3956 of 127.0.0.1 taken: the fake exits).
     return lvmagp::testing::spawn_until_ready(
@@ -103,12 +108,27 @@ class FakeCamera {
         },
         std::chrono::milliseconds(200));
   }
+  // The end of the fake's log, for a failure's message.
+  std::string log_tail(std::size_t bytes = 3000) const {
+    std::ifstream in(log_, std::ios::binary);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    return "fake camera log (" + log_ + "):\n" +
+           (text.size() > bytes ? text.substr(text.size() - bytes) : text);
+  }
   // A cable pull: the camera vanishes without a word.
   void kill_hard() { lvmagp::testing::kill_now(process_); }
+  // A stalled link: the camera hears nothing for `d` (SIGSTOP), then takes the packets queued
+  // meanwhile; past its heartbeat time-out it has dropped its controller.
+  void stall(std::chrono::milliseconds d) {
+    ::kill(process_->pid(), SIGSTOP);
+    std::this_thread::sleep_for(d);
+    ::kill(process_->pid(), SIGCONT);
+  }
   ~FakeCamera() { kill_hard(); }
 
  private:
   std::unique_ptr<app::ChildProcess> process_;
+  std::string log_;
 };
 
 using actor::testing::kNight;
