@@ -22,6 +22,9 @@ PACKAGES=(
   libaravis-dev libusb-1.0-0-dev aravis-tools aravis-tools-cli
   # INDI devices (libindi's client) and indiserver with INDI's simulators for the tests
   libindi-dev indi-bin
+  # the operator's page: frames as PNG; its SVG plots read back in the tests; the page loaded
+  # in a real browser (headless) in the tests
+  libpng-dev libxml2-dev chromium fonts-dejavu-core
   # tests and benchmarks (python peers measured side by side)
   libgtest-dev libgmock-dev libbenchmark-dev python3 python3-numpy python3-pika
   python3-astropy python3-scipy python3-photutils python3-sep

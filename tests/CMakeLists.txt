@@ -18,6 +18,14 @@ target_compile_definitions(lvmagp_devices_indi_tests PRIVATE LVMAGP_CLI="$<TARGE
 # COST: these suites hold most of the long tests; they start before the short ones under -j.
 lvmagp_tests(agp DEPENDS lvmagp::sim_devices PROPERTIES COST 10)
 lvmagp_tests(apps DEPENDS lvmagp_app PROPERTIES COST 10)
+# The view's SVG plots are read back with libxml2; the web server's tests read its PNG frames
+# with libpng and load its page in Debian's chromium (headless).
+find_package(LibXml2 REQUIRED)
+lvmagp_tests(view DEPENDS LibXml2::LibXml2)
+lvmagp_tests(web DEPENDS lvmagp::image PROPERTIES COST 10)
+# browser_test.cpp runs `lvmagp demo --web` and loads its page in chromium.
+add_dependencies(lvmagp_web_tests lvmagp)
+target_compile_definitions(lvmagp_web_tests PRIVATE LVMAGP_CLI="$<TARGET_FILE:lvmagp>")
 # survey_test.cpp runs the lvmagp binary itself: `lvmagp survey` spawns its own executable.
 add_dependencies(lvmagp_apps_tests lvmagp)
 target_compile_definitions(lvmagp_apps_tests PRIVATE LVMAGP_CLI="$<TARGET_FILE:lvmagp>")

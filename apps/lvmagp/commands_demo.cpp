@@ -87,10 +87,12 @@
 #include "lvmagp/commands.hpp"
 #include "lvmagp/demo_truth.hpp"
 #include "lvmagp/sky_catalog.hpp"
+#include "lvmagp/web_host.hpp"
 #include "lvmagp/world_cli.hpp"
 #include "sim/observatory.hpp"
 #include "sim/sky_export.hpp"
 #include "sim/truth.hpp"
+#include "sim_devices/observatory_actors.hpp"
 #include "sim_devices/sim_drivers.hpp"
 
 #if defined(__GNUC__) && !defined(__clang__)
@@ -120,6 +122,7 @@ struct DemoOptions {
   // exposure, and spec's fiber P1-1, 0.4 deg from its one camera, missed it 5 times running.
   double acquire_tolerance_arcsec = 0.3;
   std::string start = "2026-12-13T04:00:00Z";
+  std::string web;  // --web HOST:PORT: the operator's page, in-process at --speed
 };
 
 core::Duration secs(double s) {
@@ -852,6 +855,115 @@ int run_demo_amqp(const DemoOptions& opts, const core::ObservatoryConfig& config
   return report(d, o, ctx, wall0, t0);
 }
 
+// The in-process observatory of the demo's clock, rendering the synthetic sky.
+core::Status make_observatory(Demo& d, const core::ObservatoryConfig& config,
+                              const sim::SimulatedObservatoryOptions& so) {
+  auto cat = astrometry::SyntheticCatalog::create({});
+  if (!cat) return fail_with("catalog: ", cat.error());
+  d.catalog = *cat;
+  auto obs = sim::SimulatedObservatory::create(config, so, *d.clock, d.catalog);
+  if (!obs) return fail_with("observatory: ", obs.error());
+  d.obs = std::move(*obs);
+  d.config = d.obs->config();
+  d.world = d.obs->options().world;
+  return core::ok();
+}
+
+// The instrument actors first: the units' proxies command them from the start.
+asio::awaitable<void> start_web_run(Demo& d, const DemoOptions& o,
+                                    sim_devices::ObservatoryActors& actors, bool& started,
+                                    std::string& start_error) {
+  core::Status st = co_await actors.start(10.0);
+  if (!st) {
+    start_error = "instrument actors: " + st.error().message;
+    co_return;
+  }
+  co_await start_all(d, o, started, start_error);
+}
+
+// Once a second of the clock: done? the time limit? stale frames.
+asio::awaitable<void> web_run_watchdog(Demo& d, const DemoOptions& o, core::TimePoint t0,
+                                       std::filesystem::path frames, bool& started,
+                                       std::string& start_error) {
+  const core::TimePoint limit = t0 + secs(o.guide_minutes * 60.0 + 3600.0);
+  for (int tick = 0;; ++tick) {
+    auto op = actor::sleep_for(d.ex, secs(o.speed));
+    co_await std::move(op);
+    if (!start_error.empty() || (started && all_done(d)) || d.now() > limit) break;
+    if (tick % 5 == 4) prune_frames(frames);
+  }
+  d.ex.stop();
+}
+
+// --web: the in-process observatory as it would be distributed, at --speed: the instrument actors
+// (lvmpwi, lvmtan, lvmcam shaped, frames written to files) on the in-process bus, the units
+// driving them through proxy devices, and the page observing every reply. After the run the
+// page stays up until Ctrl-C.
+int run_demo_web(const DemoOptions& o, const core::ObservatoryConfig& config,
+                 const sim::SimulatedObservatoryOptions& so, core::TimePoint t0, Context& ctx,
+                 std::chrono::steady_clock::time_point wall0) {
+  Demo d(std::make_unique<core::ScaledClock>(t0, o.speed));
+  if (!o.out.empty()) d.log.open(std::filesystem::path(o.out) / "replies.log");
+  if (auto st = make_observatory(d, config, so); !st) {
+    ctx.err << "lvmagp demo: " << st.error().message << "\n";
+    return 1;
+  }
+  const std::filesystem::path frames =
+      o.out.empty()
+          ? std::filesystem::temp_directory_path() / fmt::format("lvmagp-demo-web-{}", ::getpid())
+          : std::filesystem::path(o.out) / "frames";
+  auto connect = [&d](const std::string& name) -> core::Result<std::unique_ptr<actor::Transport>> {
+    return d.bus.connect(name);
+  };
+  sim_devices::ObservatoryActorsOptions ao;
+  ao.telescopes = o.telescopes;
+  ao.data_dir = frames.string();
+  auto actors = sim_devices::ObservatoryActors::create(*d.obs, d.ex, connect, ao);
+  if (!actors) {
+    ctx.err << "lvmagp demo: " << actors.error().message << "\n";
+    return 1;
+  }
+  auto web = start_web_host(o.web, d.bus.connect("lvmagp.web"), "lvmagp.web");
+  if (!web) {
+    ctx.err << "lvmagp demo: --web " << o.web << ": " << web.error().message << "\n";
+    return 2;
+  }
+  ctx.out << "lvmagp demo: the page is http://" << web->server->address() << "/" << std::endl;
+  auto st = setup_telescopes(
+      d, o, t0,
+      [&d](const std::string& tel) {
+        return devices::make_proxy_devices(*d.client, d.ex, d.config, tel);
+      },
+      connect);
+  if (!st) {
+    ctx.err << "lvmagp demo: " << st.error().message << "\n";
+    return 1;
+  }
+  bool started = false;
+  std::string start_error;
+  asio::co_spawn(d.ex.io(), start_web_run(d, o, **actors, started, start_error),
+                 [](std::exception_ptr) {});
+  asio::co_spawn(d.ex.io(), web_run_watchdog(d, o, t0, frames, started, start_error),
+                 [](std::exception_ptr) {});
+  d.ex.run();
+  if (!start_error.empty()) {
+    ctx.err << "lvmagp demo: " << start_error << "\n";
+    return 1;
+  }
+  const int rc = report(d, o, ctx, wall0, t0);
+  if (!o.out.empty()) {
+    ViewProductOptions po;
+    for (const auto& t : d.tels)
+      po.scale_arcsec_per_px[t.name] = t.unit->options().scale_arcsec_per_px;
+    po.exposure_s = o.guide_exptime_s;
+    write_view_products(web->server->snapshot(), o.out, po, ctx.err);
+  }
+  ctx.out << "lvmagp demo: done; the page stays at http://" << web->server->address()
+          << "/ until Ctrl-C" << std::endl;
+  wait_for_interrupt();
+  return rc;
+}
+
 int run_demo(const DemoOptions& o, Context& ctx) {
   const auto wall0 = std::chrono::steady_clock::now();  // the report's wall time (app layer)
   if (!(o.guide_minutes > 0.0) || !(o.guide_exptime_s > 0.0) || !(o.focus_exptime_s > 0.0) ||
@@ -891,22 +1003,13 @@ int run_demo(const DemoOptions& o, Context& ctx) {
   }
   so->seed = o.seed;
   if (!o.amqp.empty() || o.no_spawn) return run_demo_amqp(o, *config, so->world, ctx, wall0);
+  if (!o.web.empty()) return run_demo_web(o, *config, *so, *t0, ctx, wall0);
   Demo d(std::make_unique<core::VirtualClock>(*t0));
   if (!o.out.empty()) d.log.open(std::filesystem::path(o.out) / "replies.log");
-  auto cat = astrometry::SyntheticCatalog::create({});
-  if (!cat) {
-    ctx.err << "lvmagp demo: catalog: " << cat.error().message << "\n";
+  if (auto st = make_observatory(d, *config, *so); !st) {
+    ctx.err << "lvmagp demo: " << st.error().message << "\n";
     return 1;
   }
-  d.catalog = *cat;
-  auto obs = sim::SimulatedObservatory::create(*config, *so, *d.clock, d.catalog);
-  if (!obs) {
-    ctx.err << "lvmagp demo: observatory: " << obs.error().message << "\n";
-    return 1;
-  }
-  d.obs = std::move(*obs);
-  d.config = d.obs->config();
-  d.world = d.obs->options().world;
   auto st = setup_telescopes(
       d, o, *t0,
       [&d](const std::string& tel) { return sim_devices::make_sim_devices(*d.obs, d.ex, tel); },
@@ -945,7 +1048,7 @@ void add_demo_command(CLI::App& app, Context& ctx) {
   cmd->add_option("--amqp", o->amqp,
                   "run against `lvmagp sim` on RabbitMQ (amqp://user:password@host:port/vhost; "
                   "with --no-spawn also LVMAGP_AMQP_URL)");
-  cmd->add_option("--speed", o->speed, "--amqp: simulated seconds per real second")
+  cmd->add_option("--speed", o->speed, "--amqp and --web: simulated seconds per real second")
       ->capture_default_str();
   cmd->add_flag("--no-spawn", o->no_spawn,
                 "--amqp: attach to a running `lvmagp sim --amqp URL --truth-actor` instead of "
@@ -967,6 +1070,9 @@ void add_demo_command(CLI::App& app, Context& ctx) {
       ->capture_default_str();
   cmd->add_option("--start", o->start, "UTC start of the simulated night (ISO)")
       ->capture_default_str();
+  cmd->add_option("--web", o->web,
+                  "serve the operator's page on HOST:PORT (e.g. 127.0.0.1:8080) and run at "
+                  "--speed with the instrument actors in-process; the page stays up until Ctrl-C");
   cmd->callback([o, &ctx] { ctx.exit_code = run_demo(*o, ctx); });
 }
 

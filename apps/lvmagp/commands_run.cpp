@@ -45,6 +45,7 @@ struct RunOptions {
   std::string file;
   std::string amqp;
   std::string log_dir;
+  std::string web;  // --web HOST:PORT: `lvmagp web` as one more supervised child
   bool dry_run = false;
 };
 
@@ -255,6 +256,16 @@ int run_deployment(const RunOptions& o, Context& ctx) {
     ctx.err << "lvmagp run: " << d.error().message << "\n";
     return d.error().code == core::ErrorCode::kUnavailable ? 4 : 2;
   }
+  if (!o.web.empty()) {
+    // The page observes the same broker; supervised and restarted as the actors are.
+    deploy::ChildSpec web;
+    web.name = "web";
+    web.kind = "web";
+    web.argv = {*self, "web", "--listen", o.web, "--amqp", d->broker};
+    web.log_path = (std::filesystem::path(d->log_dir) / "web.log").string();
+    web.location = "--web";
+    d->children.push_back(std::move(web));
+  }
   if (o.dry_run) {
     print_dry_run(*d, o, ctx.out);
     return 0;
@@ -288,6 +299,8 @@ void add_run_command(CLI::App& app, Context& ctx) {
                 std::string("directory of the per-actor logs; overrides the file's log_dir "
                             "(default: ") +
                     std::string(deploy::kDefaultLogDir) + ")");
+  c->add_option("--web", o->web,
+                "also run `lvmagp web --listen HOST:PORT` on the broker (the operator's page)");
   c->add_flag("--dry-run", o->dry_run, "print each child's argv and log path; start nothing");
   c->callback([o, &ctx] { ctx.exit_code = run_deployment(*o, ctx); });
 }

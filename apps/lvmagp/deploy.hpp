@@ -74,7 +74,7 @@ struct ChildSpec {
   // Its name in messages and its log file's: the actor it serves (lvm.sci.guider), or
   // "sim-<tel>-<tel>..." for a simulator.
   std::string name;
-  std::string kind;                 // sim, guider, pwi, foc, km, fibsel, agcam or echo
+  std::string kind;                 // sim, guider, pwi, foc, km, fibsel, agcam, echo or web
   std::vector<std::string> actors;  // every actor name the child serves
   std::vector<std::string> argv;    // argv[0] is the executable
   std::string log_path;             // <log_dir>/<name>.log, appended to

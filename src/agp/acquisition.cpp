@@ -275,4 +275,24 @@ asio::awaitable<core::Result<AcquisitionResult>> TelescopeUnit::acquire(AcquireR
   co_return r;
 }
 
+CameraSolution with_source_marks(const CameraMatches& c, const optics::CameraPlacement& placement,
+                                 std::array<double, 2> ref, std::size_t max_sources) {
+  CameraSolution s = c.solution;
+  s.width_px = placement.width_px;
+  s.height_px = placement.height_px;
+  std::vector<bool> used(c.stars.size(), false);
+  for (const auto& m : c.matches)
+    if (m.image_index >= 0 && static_cast<std::size_t>(m.image_index) < used.size())
+      used[m.image_index] = true;
+  const std::size_t n = std::min(max_sources, c.stars.size());
+  s.sources.reserve(n);
+  for (std::size_t i = 0; i < n; ++i)
+    s.sources.push_back({c.stars[i].x_px, c.stars[i].y_px, c.stars[i].flux, used[i]});
+  const auto xy = optics::full_frame_to_camera(placement, ref[0], ref[1]);
+  if (xy[0] >= 0.5 && xy[0] <= placement.width_px + 0.5 && xy[1] >= 0.5 &&
+      xy[1] <= placement.height_px + 0.5)
+    s.target_px = xy;
+  return s;
+}
+
 }  // namespace lvmagp::agp

@@ -23,6 +23,7 @@
 #include "core/angle.hpp"
 #include "core/result.hpp"
 #include "core/time.hpp"
+#include "optics/focal_plane.hpp"
 
 namespace lvmagp::agp {
 
@@ -97,6 +98,14 @@ struct AcquisitionOptions {
 };
 
 // One camera's solve of one frame.
+// A detection on a camera's frame as the operator's view marks it (FITS pixels, 1-based).
+struct SourceMark {
+  double x_px = 0.0;
+  double y_px = 0.0;
+  double flux = 0.0;
+  bool used = false;  // matched to the catalogue
+};
+
 struct CameraSolution {
   std::string camera;
   std::uint64_t frame_number = 0;
@@ -115,6 +124,12 @@ struct CameraSolution {
   // own stars against the catalogue (astrometry.net's role there), "gaia" for stars tracked
   // through the reference frame's WCS and matched to the catalogue, "none" when unsolved.
   std::string wcs_mode = "none";
+  // For the operator's view (the guider's sources keyword): the brightest detections, the frame's
+  // size and the reference pixel (IFU or fibre) in this camera's pixels when it falls on it.
+  std::vector<SourceMark> sources;
+  int width_px = 0;
+  int height_px = 0;
+  std::optional<std::array<double, 2>> target_px;
 };
 
 // One camera's stars, matches and WCS of one frame (camera pixels).
@@ -129,6 +144,11 @@ struct CameraMatches {
   // through the reference frame's WCS and matched to the catalogue, "none" when unsolved.
   std::string wcs_mode = "none";
 };
+
+// c.solution with the marks of the operator's view filled from c's stars (at most `max_sources`,
+// brightest first) and matches, on camera `placement`, with the full-frame pixel `ref`.
+CameraSolution with_source_marks(const CameraMatches& c, const optics::CameraPlacement& placement,
+                                 std::array<double, 2> ref, std::size_t max_sources = 150);
 
 // The field of all cameras of one exposure, as one full-frame solution.
 struct FieldSolution {

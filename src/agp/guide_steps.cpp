@@ -310,7 +310,10 @@ GuideMeasurement guide_measure_full(
     std::span<const std::optional<astrometry::TrackingReference>> references, GuideIteration& gi) {
   for (std::size_t k = 0; k < cams.size(); ++k) {
     const CameraMatches& c = cams[k];
-    gi.field.cameras.push_back(c.solution);
+    const bool placed =
+        c.index >= 0 && static_cast<std::size_t>(c.index) < context.placements.size();
+    gi.field.cameras.push_back(placed ? with_source_marks(c, context.placements[c.index], state.ref)
+                                      : c.solution);
     if (!c.solution.solved) continue;
     state.camera_wcs[c.index] = c.wcs;
     if (!state.camera_reference[c.index] && c.wcs && k < references.size())

@@ -85,6 +85,42 @@ std::string to_string_model(control::FocusCurveModel m) {
   return m == control::FocusCurveModel::kQuadratic ? "parabola" : "hyperbola";
 }
 
+// The last sweep's fitted curve sampled over the sweep, for a plot (the curve's parameters are
+// the fit's; its samples need no knowledge of the model).
+Json focus_curve_keyword(const control::FocusFit& fit) {
+  constexpr int kSamples = 41;
+  Json points = Json::array();
+  const double lo = fit.sweep_min_dt;
+  const double hi = fit.sweep_max_dt;
+  if (fit.n_used > 0 && hi > lo)
+    for (int i = 0; i < kSamples; ++i) {
+      const double x = lo + (hi - lo) * i / (kSamples - 1);
+      const double y = fit.evaluate(x);
+      if (std::isfinite(y)) points.push_back(Json::array({x, y}));
+    }
+  return Json{{"model", to_string_model(fit.model)}, {"ok", fit.ok()}, {"points", points}};
+}
+
+// One camera's detections on a guide frame, 0-based pixels as the frame is stored (FITS x - 1,
+// y - 1), with whether each was matched, and the reference pixel when it falls on the camera.
+Json sources_keyword(const CameraSolution& c, std::uint64_t seqno) {
+  Json xy = Json::array();
+  for (const auto& s : c.sources)
+    xy.push_back(Json::array({std::round((s.x_px - 1.0) * 100.0) / 100.0,
+                              std::round((s.y_px - 1.0) * 100.0) / 100.0, std::round(s.flux),
+                              s.used ? 1 : 0}));
+  Json target = nullptr;
+  if (c.target_px) target = Json::array({(*c.target_px)[0] - 1.0, (*c.target_px)[1] - 1.0});
+  return Json{{"frameno", seqno},
+              {"camera", c.camera},
+              {"filename", c.filename},
+              {"width", c.width_px},
+              {"height", c.height_px},
+              {"solved", c.solved},
+              {"xy", xy},
+              {"ifu", target}};
+}
+
 double param_double(const CommandContext& c, std::string_view name, double fallback) {
   Json v = c.param(name);
   return v.is_number() ? v.get<double>() : fallback;
@@ -134,6 +170,8 @@ struct GuiderActor::Impl {
     for (const auto& c : it.field.cameras) n += c.n_stars;
     frame["n_sources"] = n;
     emit(actor::MessageCode::kInfo, Json{{"frame", frame}});
+    for (const auto& c : it.field.cameras)
+      emit(actor::MessageCode::kInfo, Json{{"sources", sources_keyword(c, seqno)}});
     const double sep = std::hypot(it.error_ra_arcsec, it.error_dec_arcsec);
     Json mp{{"frameno", seqno},
             {"ra", it.field.solved ? Json(it.field.pointing.ra.deg()) : Json(nullptr)},
@@ -203,6 +241,8 @@ struct GuiderActor::Impl {
             {"offset_radec", Json::array({s.offset_ra_arcsec, s.offset_dec_arcsec})},
             {"kmirror_adjust", s.kmirror_adjust_deg}};
     if (!s.field.solved) kw["reason"] = s.field.reason;
+    for (const auto& c : s.field.cameras)
+      emit(actor::MessageCode::kInfo, Json{{"sources", sources_keyword(c, c.frame_number)}});
     emit(actor::MessageCode::kInfo, Json{{"acquisition_step", kw}});
   }
 
@@ -485,6 +525,7 @@ asio::awaitable<void> GuiderActor::Impl::cmd_focus(CommandContext& c) {
   focus_results.push_back(*r);
   focus_times.push_back(c.now());
   refit_model();
+  c.info(Json{{"focus_curve", focus_curve_keyword(r->fit)}});
   c.finish(
       Json{{"best_focus", Json{{"focus", r->best_focus_dt},
                                {"focus_error", r->best_focus_error_dt},
@@ -923,6 +964,25 @@ Json guider_schema() {
           {"focus_position", num},
           {"fwhm", num}}},
         {"required", {"seqno", "filenames", "flavour", "n_sources"}}}},
+      {"sources",
+       {{"type", "object"},
+        {"properties",
+         {{"frameno", {{"type", "integer"}}},
+          {"camera", {{"type", "string"}}},
+          {"filename", {{"type", "string"}}},
+          {"width", {{"type", "integer"}}},
+          {"height", {{"type", "integer"}}},
+          {"solved", {{"type", "boolean"}}},
+          {"xy", {{"type", "array"}, {"items", {{"type", "array"}}}}},
+          {"ifu", {{"type", {"array", "null"}}}}}},
+        {"required", {"frameno", "camera", "xy"}}}},
+      {"focus_curve",
+       {{"type", "object"},
+        {"properties",
+         {{"model", {{"type", "string"}}},
+          {"ok", {{"type", "boolean"}}},
+          {"points", {{"type", "array"}, {"items", pair}}}}},
+        {"required", {"points"}}}},
       {"measured_pointing",
        {{"type", "object"},
         {"properties",

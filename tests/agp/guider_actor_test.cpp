@@ -6,8 +6,10 @@
 #include <fitsio.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 
@@ -264,6 +266,19 @@ TEST(GuiderActor, FocusThenFocusInfoAndAdjustFocus) {
   EXPECT_NEAR((*best)["focus"].get<double>(), truth, 0.1);
   EXPECT_EQ((*best)["fit_method"].get<std::string>(), "hyperbola");
   EXPECT_NEAR(f.focuser_dt(), (*best)["focus"].get<double>(), 0.002);
+  // The fitted curve, sampled for a plot: its lowest sample is the fit's minimum to a sample step,
+  // with the fit's FWHM there, and so near the true focus.
+  const auto curves = keywords(r, "focus_curve");
+  ASSERT_EQ(curves.size(), 1u);
+  const Json& pts = curves[0]["points"];
+  ASSERT_GE(pts.size(), 20u);
+  const double step = pts[1][0].get<double>() - pts[0][0].get<double>();
+  const auto lowest = std::min_element(pts.begin(), pts.end(), [](const Json& a, const Json& b) {
+    return a[1].get<double>() < b[1].get<double>();
+  });
+  EXPECT_NEAR((*lowest)[0].get<double>(), (*best)["focus"].get<double>(), step);
+  EXPECT_NEAR((*lowest)[1].get<double>(), (*best)["fwhm"].get<double>(), 0.02);
+  EXPECT_NEAR((*lowest)[0].get<double>(), truth, 0.1 + step);
 
   CommandResult info = f.send("focus-info");
   ASSERT_TRUE(info.ok());
@@ -334,6 +349,33 @@ TEST(GuiderActor, GuideEmitsMeasuredPointingAndCorrections) {
     ASSERT_TRUE(fr["focus_position"].is_number()) << fr.dump();
     EXPECT_NEAR(fr["focus_position"].get<double>(), focus, 1e-3);
   }
+  // Each camera's detections of each frame, for the operator's view: inside the frame, at most
+  // the frame's count, the matched ones marked (a solved camera has at least the 4 a solve needs).
+  std::map<std::uint64_t, std::size_t> marked;
+  const auto sources = keywords(r, "sources");
+  ASSERT_GE(sources.size(), frames.size());
+  for (const auto& s : sources) {
+    const std::string cam = s["camera"].get<std::string>();
+    EXPECT_TRUE(cam == "east" || cam == "west") << cam;
+    const double w = s["width"].get<double>();
+    const double h = s["height"].get<double>();
+    ASSERT_GT(w, 0.0);
+    int used = 0;
+    for (const auto& xy : s["xy"]) {
+      EXPECT_GE(xy[0].get<double>(), -0.5);
+      EXPECT_LT(xy[0].get<double>(), w - 0.5);
+      EXPECT_GE(xy[1].get<double>(), -0.5);
+      EXPECT_LT(xy[1].get<double>(), h - 0.5);
+      used += xy[3].get<int>();
+    }
+    EXPECT_LE(s["xy"].size(), 150u);
+    if (s["solved"].get<bool>()) {
+      EXPECT_GE(used, 4) << s.dump();
+    }
+    marked[s["frameno"].get<std::uint64_t>()] += s["xy"].size();
+  }
+  for (const auto& fr : frames)
+    EXPECT_LE(marked[fr["seqno"].get<std::uint64_t>()], fr["n_sources"].get<std::size_t>());
   ASSERT_FALSE(statuses.empty());
   for (const auto& st : statuses) {
     const auto bits = std::stoul(st.get<std::string>(), nullptr, 16);

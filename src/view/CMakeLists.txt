@@ -1,0 +1,1 @@
+lvmagp_library(view DEPENDS lvmagp::actor lvmagp::core)
