@@ -17,7 +17,7 @@ core::Result<WebHost> start_web_host(const std::string& listen,
   wo.listen = listen;
   auto server = web::WebServer::start(wo);
   if (!server) return tl::unexpected(server.error());
-  WebHost h{std::move(transport), std::move(*server)};
+  WebHost h{std::move(*server), std::move(transport)};
   if (auto id = web::observe(*h.transport, *h.server, queue_name); !id)
     return tl::unexpected(id.error());
   return h;

@@ -16,9 +16,10 @@
 
 namespace lvmagp::app {
 
+// The transport is declared last so that it goes first: its delivery thread calls the server.
 struct WebHost {
-  std::unique_ptr<actor::Transport> transport;  // the server's own connection (read-only)
   std::unique_ptr<web::WebServer> server;
+  std::unique_ptr<actor::Transport> transport;  // the server's own connection (read-only)
 };
 
 // Starts the server on `listen` and binds its replies queue on `transport` (owned from then on).

@@ -495,8 +495,8 @@ FieldSolution UnitImpl::combine(std::span<const CameraMatches> cams, std::array<
   std::vector<astrometry::FitPoint> pts;
   std::optional<core::SkyPosition> guess;
   for (const auto& c : cams) {
-    out.cameras.push_back(c.index >= 0 ? with_source_marks(c, placements[c.index], ref)
-                                       : c.solution);
+    const bool placed = c.index >= 0 && static_cast<std::size_t>(c.index) < placements.size();
+    out.cameras.push_back(placed ? with_source_marks(c, placements[c.index], ref) : c.solution);
     if (!c.solution.solved) continue;
     const auto& p = placements[c.index];
     for (const auto& m : c.matches) {

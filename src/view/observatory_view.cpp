@@ -28,6 +28,17 @@ std::optional<std::pair<double, double>> pair_of(const Json& j, const char* key)
   return std::pair{(*it)[0].get<double>(), (*it)[1].get<double>()};
 }
 
+// Json::value() throws on a field of another type; a reply from the wire must not.
+bool bool_or(const Json& j, const char* key, bool fallback) {
+  auto it = j.find(key);
+  return it != j.end() && it->is_boolean() ? it->get<bool>() : fallback;
+}
+
+std::int64_t int_or(const Json& j, const char* key, std::int64_t fallback) {
+  auto it = j.find(key);
+  return it != j.end() && it->is_number_integer() ? it->get<std::int64_t>() : fallback;
+}
+
 std::string string_or(const Json& j, const char* key, std::string fallback = {}) {
   auto it = j.find(key);
   return it != j.end() && it->is_string() ? it->get<std::string>() : fallback;
@@ -109,6 +120,11 @@ std::string label_text(const Json& v) {
 
 std::optional<std::pair<std::string, std::string>> split_actor(const std::string& actor) {
   if (actor.rfind("lvm.", 0) != 0) return std::nullopt;
+  // Names go into JSON and URLs: letters, digits, '_', '-' and the dots only (an AMQP sender
+  // header is any bytes).
+  for (char c : actor)
+    if (std::isalnum(static_cast<unsigned char>(c)) == 0 && c != '.' && c != '_' && c != '-')
+      return std::nullopt;
   const std::size_t dot = actor.find('.', 4);
   if (dot == std::string::npos || dot == 4 || dot + 1 >= actor.size()) return std::nullopt;
   return std::pair{actor.substr(4, dot - 4), actor.substr(dot + 1)};
@@ -143,7 +159,7 @@ bool on_measured_pointing(TelescopeView& t, const Json& m, double time, std::siz
   GuidePoint p;
   p.frameno = m["frameno"].is_number_integer() ? m["frameno"].get<std::int64_t>() : 0;
   p.t = time;
-  p.measured = m.value("measured", false);
+  p.measured = bool_or(m, "measured", false);
   p.mode = string_or(m, "mode");
   if (auto off = pair_of(m, "radec_offset")) std::tie(p.ra_arcsec, p.dec_arcsec) = *off;
   p.pa_deg = number(m, "pa_offset").value_or(0.0);
@@ -173,19 +189,25 @@ bool on_correction(TelescopeView& t, const Json& c) {
 }
 
 // The guider's frame keyword comes before measured_pointing: a placeholder point holds its counts.
-bool on_frame(TelescopeView& t, const Json& f, double time) {
+bool on_frame(TelescopeView& t, const Json& f, double time, std::size_t max_points) {
   if (!f.is_object() || !f.contains("seqno") || !f["seqno"].is_number_integer()) return false;
   const std::int64_t seqno = f["seqno"].get<std::int64_t>();
-  GuidePoint* p = find_point(t, seqno);
-  if (p == nullptr) {
+  // Only a guide loop's frames are guide points (expose's are numbered from 1 again).
+  const bool guiding = std::count(t.status_labels.begin(), t.status_labels.end(), "GUIDING") > 0 ||
+                       std::count(t.status_labels.begin(), t.status_labels.end(), "ACQUIRING") > 0;
+  GuidePoint* p = guiding ? find_point(t, seqno) : nullptr;
+  if (p == nullptr && guiding) {
     GuidePoint placeholder;
     placeholder.frameno = seqno;
     placeholder.t = time;
     t.guide.push_back(placeholder);
+    while (t.guide.size() > max_points) t.guide.pop_front();
     p = &t.guide.back();
   }
-  if (auto n = number(f, "n_sources")) p->n_sources = static_cast<std::int64_t>(*n);
-  p->fwhm_arcsec = number(f, "fwhm");
+  if (p != nullptr) {
+    if (auto n = number(f, "n_sources")) p->n_sources = static_cast<std::int64_t>(*n);
+    p->fwhm_arcsec = number(f, "fwhm");
+  }
   if (auto it = f.find("filenames"); it != f.end() && it->is_array())
     for (const auto& name : *it) {
       if (!name.is_string()) continue;
@@ -205,10 +227,10 @@ bool on_sources(TelescopeView& t, const Json& s, double time) {
   if (!s.is_object() || !s.contains("camera") || !s["camera"].is_string()) return false;
   CameraFrame& cf = t.frames[s["camera"].get<std::string>()];
   cf.camera = s["camera"].get<std::string>();
-  cf.frameno = s.value("frameno", cf.frameno);
+  cf.frameno = int_or(s, "frameno", cf.frameno);
   if (auto name = string_or(s, "filename"); !name.empty()) cf.filename = name;
-  cf.width = s.value("width", 0);
-  cf.height = s.value("height", 0);
+  cf.width = static_cast<int>(int_or(s, "width", 0));
+  cf.height = static_cast<int>(int_or(s, "height", 0));
   cf.t = time;
   cf.sources.clear();
   if (auto it = s.find("xy"); it != s.end() && it->is_array())
@@ -225,10 +247,10 @@ bool on_sources(TelescopeView& t, const Json& s, double time) {
 bool on_acquisition_step(TelescopeView& t, const Json& a, double time) {
   if (!a.is_object()) return false;
   AcquisitionStep step;
-  step.iteration = a.value("iteration", 0);
+  step.iteration = static_cast<int>(int_or(a, "iteration", 0));
   if (step.iteration == 0) t.acquisition.clear();
   step.t = time;
-  step.solved = a.value("solved", false);
+  step.solved = bool_or(a, "solved", false);
   step.error_arcsec = number(a, "error").value_or(std::nan(""));
   step.pa_error_deg = number(a, "pa_error").value_or(std::nan(""));
   t.acquisition.push_back(step);
@@ -243,7 +265,8 @@ bool on_focus_point(TelescopeView& t, const Json& f) {
     t.focus_points.clear();
   }
   t.focus_points.push_back(FocusPoint{*number(f, "focus"), number(f, "fwhm"),
-                                      number(f, "fwhm_error").value_or(0.0), f.value("sweep", 1)});
+                                      number(f, "fwhm_error").value_or(0.0),
+                                      static_cast<int>(int_or(f, "sweep", 1))});
   t.activity = "focus";
   return true;
 }
@@ -283,7 +306,13 @@ std::string ObservatoryView::ingest(const actor::Reply& r) {
   auto fold = [&](const char* key, const std::function<bool(TelescopeView&, const Json&)>& step) {
     auto it = r.keywords.find(key);
     if (it == r.keywords.end()) return;
-    if (step(tel(name), *it))
+    bool folded = false;
+    try {
+      folded = step(tel(name), *it);
+    } catch (const nlohmann::json::exception&) {
+      folded = false;  // a shape the steps did not foresee: ignored as a malformed keyword
+    }
+    if (folded)
       changed = true;
     else
       ++ignored_;
@@ -295,7 +324,8 @@ std::string ObservatoryView::ingest(const actor::Reply& r) {
       t.status_labels = split_labels(j.get<std::string>());
       return true;
     });
-    fold("frame", [&](TelescopeView& t, const Json& j) { return on_frame(t, j, time); });
+    fold("frame",
+         [&](TelescopeView& t, const Json& j) { return on_frame(t, j, time, max_points); });
     fold("measured_pointing", [&](TelescopeView& t, const Json& j) {
       return on_measured_pointing(t, j, time, max_points);
     });
@@ -320,7 +350,12 @@ std::string ObservatoryView::ingest(const actor::Reply& r) {
       if (!j.is_object() || !j.contains("camera") || !j["camera"].is_string()) return false;
       CameraFrame& cf = t.frames[j["camera"].get<std::string>()];
       cf.camera = j["camera"].get<std::string>();
-      cf.filename = string_or(j, "filename");
+      const std::string filename = string_or(j, "filename");
+      if (filename != cf.filename) {  // a new frame: the old one's sources are not on it
+        cf.sources.clear();
+        cf.ifu_xy.reset();
+      }
+      cf.filename = filename;
       if (auto parsed = camera_of_file(cf.filename)) cf.frameno = parsed->second;
       cf.t = time;
       return true;

@@ -361,7 +361,7 @@ std::string focus_title(const TelescopeView& t) {
   if (!fit_usable(t.focus_fit)) return titled(t.name, "focus sweep");
   const FocusFit& f = *t.focus_fit;
   return titled(t.name, "") +
-         fmt::format("focus: best {:.0f} \u00b1 {:.0f} DT, FWHM {:.2f}\" ({}, R\u00b2 {:.3f})",
+         fmt::format("focus: best {:.3f} \u00b1 {:.3f} DT, FWHM {:.2f}\" ({}, R\u00b2 {:.3f})",
                      f.focus_dt, error_of(f.focus_error_dt), f.fwhm_arcsec,
                      f.method.empty() ? "fit" : f.method, f.r2);
 }
@@ -425,7 +425,7 @@ void draw_fit(Svg& svg, const Panel& panel, const FocusFit& f) {
   svg.circle(
       x, y, 5,
       fmt::format("id=\"best\" fill=\"none\" stroke=\"{}\" stroke-width=\"2\"", kBestColour));
-  svg.text(x + 5, panel.box.y + 14, fmt::format("best {:.0f} DT", f.focus_dt),
+  svg.text(x + 5, panel.box.y + 14, fmt::format("best {:.3f} DT", f.focus_dt),
            fmt::format("class=\"best-label\" fill=\"{}\"", kBestColour));
 }
 

@@ -64,7 +64,11 @@ core::Result<std::string> encode_grey8(const std::vector<std::uint8_t>& pixels, 
   std::vector<png_const_bytep> rows(static_cast<std::size_t>(h));
   for (int y = 0; y < h; ++y) rows[y] = pixels.data() + static_cast<std::size_t>(y) * w;
   // libpng reports errors by longjmp: nothing with a destructor is created after this point.
-  if (info == nullptr || setjmp(png_jmpbuf(png))) {
+  if (info == nullptr) {
+    png_destroy_write_struct(&png, nullptr);
+    return core::fail(ErrorCode::kInternal, "libpng: cannot create the image header");
+  }
+  if (setjmp(png_jmpbuf(png))) {
     png_destroy_write_struct(&png, &info);
     return core::fail(ErrorCode::kInternal, "libpng failed to encode the frame");
   }
@@ -110,7 +114,8 @@ core::Result<FramePng> render_frame_png(const image::ImageF& frame, int max_widt
   const float offset = static_cast<float>(lo);
   std::vector<std::uint8_t> px(static_cast<std::size_t>(small.width()) * small.height());
   for (std::size_t i = 0; i < px.size(); ++i) {
-    const float k = std::clamp((small.data()[i] - offset) * scale, 0.0f, float{kSteps});
+    float k = std::clamp((small.data()[i] - offset) * scale, 0.0f, float{kSteps});
+    if (!(k >= 0.0f)) k = 0.0f;  // NaN: std::clamp passes it through
     px[i] = table[static_cast<int>(k)];
   }
   auto png = encode_grey8(px, small.width(), small.height());

@@ -65,6 +65,11 @@ struct CachedFrame {
   std::string png;
 };
 
+// Text from the wire is valid UTF-8 once parsed, but a dump must never throw.
+std::string dump(const Json& j) {
+  return j.dump(-1, ' ', false, Json::error_handler_t::replace);
+}
+
 std::string sse(const char* event, const std::string& data) {
   return fmt::format("event: {}\ndata: {}\n\n", event, data);
 }
@@ -73,9 +78,9 @@ std::string sse(const char* event, const std::string& data) {
 
 core::Status WebOptions::validate() const {
   if (auto hp = parse_listen(listen); !hp) return tl::unexpected(hp.error());
-  if (max_clients < 1)
+  if (max_clients < 1 || max_clients > 64)
     return core::fail(ErrorCode::kInvalidArgument,
-                      fmt::format("WebOptions.max_clients = {} must be >= 1", max_clients));
+                      fmt::format("WebOptions.max_clients = {} must be 1-64", max_clients));
   if (max_frame_width < 16)
     return core::fail(
         ErrorCode::kInvalidArgument,
@@ -107,7 +112,7 @@ struct WebServer::Impl {
   const std::string& telescope_json(const view::TelescopeView& t) {
     auto& [revision, text] = telescope_text[t.name];
     if (text.empty() || revision != t.revision) {
-      text = view::to_json(t, options.push_guide_points).dump();
+      text = dump(view::to_json(t, options.push_guide_points));
       revision = t.revision;
     }
     return text;
@@ -117,15 +122,27 @@ struct WebServer::Impl {
                 {"coalesced_updates", stats.coalesced_updates},
                 {"clients", stats.clients}};
   }
-  Json state_json() {
-    Json j = view::to_json(view);
-    j["server"] = server_json();
-    return j;
+  // The state as /api/state and a snapshot send it, each telescope as pushed (its cached text:
+  // no telescope is serialised again for a new client).
+  std::string state_text() {
+    std::string out = "{\"telescopes\":{";
+    bool first = true;
+    for (const auto& [name, t] : view.telescopes()) {
+      out += (first ? "\"" : ",\"") + name + "\":" + telescope_json(t);
+      first = false;
+    }
+    Json events = Json::array();
+    for (const auto& e : view.events()) events.push_back(view::to_json(e));
+    out += "},\"events\":" + dump(events) +
+           ",\"ignored_keywords\":" + std::to_string(view.ignored_keywords()) +
+           ",\"revision\":" + std::to_string(view.revision()) +
+           ",\"server\":" + dump(server_json()) + "}";
+    return out;
   }
   std::string take(Client& c) {
     std::string out;
     if (!c.snapshot_sent) {
-      out = sse("snapshot", state_json().dump());
+      out = sse("snapshot", state_text());
       c.snapshot_sent = true;
       c.dirty.clear();
       c.log.clear();
@@ -136,7 +153,7 @@ struct WebServer::Impl {
     for (const auto& e : c.log) out += sse("log", e);
     c.log.clear();
     if (c.dropped_sent != stats.dropped_updates) {
-      out += sse("server", server_json().dump());
+      out += sse("server", dump(server_json()));
       c.dropped_sent = stats.dropped_updates;
     }
     if (out.empty() && c.ping) out = ": ping\n\n";
@@ -155,7 +172,7 @@ struct WebServer::Impl {
       if (changed.empty() && new_events == 0) return;
       std::vector<std::string> texts;
       for (std::size_t i = view.events().size() - new_events; i < view.events().size(); ++i)
-        texts.push_back(view::to_json(view.events()[i]).dump());
+        texts.push_back(dump(view::to_json(view.events()[i])));
       for (auto& c : clients) {
         if (!changed.empty() && !c->dirty.insert(changed).second) ++stats.coalesced_updates;
         for (const auto& t : texts) c->log.push_back(t);
@@ -267,7 +284,7 @@ void WebServer::Impl::routes() {
     std::string text;
     {
       std::lock_guard lock(mutex);
-      text = state_json().dump();
+      text = state_text();
     }
     res.set_content(text, "application/json");
   });
@@ -278,7 +295,7 @@ void WebServer::Impl::routes() {
         if (t == nullptr)
           return not_found(res, fmt::format("no telescope '{}' (known: {})",
                                             std::string(req.matches[1]), known_telescopes(view)));
-        res.set_content(view::to_json(*t).dump(), "application/json");
+        res.set_content(dump(view::to_json(*t)), "application/json");
       });
   http.Get("/api/events",
            [this](const httplib::Request& req, httplib::Response& res) { events(req, res); });
@@ -311,6 +328,10 @@ core::Result<std::unique_ptr<WebServer>> WebServer::start(const WebOptions& opti
   auto impl = std::make_unique<Impl>(options);
   impl->bound = *parse_listen(options.listen);
   impl->routes();
+  // Each event stream holds a worker for as long as it is open: room for all of them and for the
+  // page's other requests besides.
+  const int workers = options.max_clients + 6;
+  impl->http.new_task_queue = [workers] { return new httplib::ThreadPool(workers); };
   // httplib's default adds SO_REUSEPORT, which lets a second server share a port in use.
   impl->http.set_socket_options([](socket_t sock) {
     int yes = 1;
@@ -360,12 +381,11 @@ void WebServer::stop() {
     impl_->stopping = true;
   }
   impl_->cv.notify_all();
-  // httplib's stop() does nothing before its loop has started: asked again until the loop ended.
-  while (impl_->thread.joinable() && !impl_->listen_ended) {
-    impl_->http.stop();
-    std::this_thread::yield();
-  }
-  if (impl_->thread.joinable()) impl_->thread.join();
+  if (!impl_->thread.joinable()) return;
+  // httplib's stop() does nothing before its loop has started: wait for the loop, then stop it.
+  while (!impl_->listen_ended && !impl_->http.is_running()) std::this_thread::yield();
+  impl_->http.stop();
+  impl_->thread.join();
 }
 
 core::Result<actor::SubscriptionId> observe(actor::Transport& transport, WebServer& server,

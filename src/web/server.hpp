@@ -13,8 +13,10 @@
 // gets each changed telescope's latest state once (the states it skipped are counted in
 // `coalesced_updates`) and at most `max_log_queue` log events (older ones dropped and counted in
 // `dropped_updates`).
-// Serialisation is done once per change for all clients. At most `max_clients` event streams;
-// more get 503. Frames are rendered once per frame and cached.
+// Serialisation is done once per change for all clients (a snapshot and /api/state reuse each
+// telescope's pushed text, its last `push_guide_points` points; /api/telescope/<name> has all).
+// At most `max_clients` event streams, more get 503; the server's thread pool has room for them
+// and for the page's other requests. Frames are rendered once per frame and cached.
 // Threads: ingest() from any thread (the transport's delivery thread); it takes one mutex for the
 // fold and never blocks on a client. HTTP requests run on httplib's thread pool. stop() (and the
 // destructor) end every stream and join the server thread.
@@ -33,7 +35,7 @@ namespace lvmagp::web {
 
 struct WebOptions {
   std::string listen = "127.0.0.1:8080";  // HOST:PORT; port 0 picks a free one
-  int max_clients = 6;                    // concurrent /api/events streams
+  int max_clients = 6;                    // concurrent /api/events streams, 1-64
   std::size_t max_log_queue = 200;        // per client
   std::size_t push_guide_points = 720;    // guide points per pushed telescope (1 h at 5 s)
   int max_frame_width = 1024;             // PNG width, frame pixels are block-averaged to fit

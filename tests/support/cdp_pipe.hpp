@@ -53,6 +53,8 @@ class CdpBrowser {
     }
     ::close(to[0]);
     ::close(from[1]);
+    // A browser that died must fail the call, not kill the test with SIGPIPE.
+    ::signal(SIGPIPE, SIG_IGN);
     write_fd_ = to[1];
     read_fd_ = from[0];
     auto target = call("Target.createTarget", {{"url", "about:blank"}});
@@ -126,6 +128,7 @@ class CdpBrowser {
     while (std::chrono::steady_clock::now() < end) {
       auto msg = next_message(end);
       if (!msg) break;
+      if (!msg->is_object()) continue;
       if (msg->value("method", "") == "Runtime.exceptionThrown")
         exceptions_.push_back((*msg)["params"]["exceptionDetails"].dump());
       if (msg->value("id", -1) != id) continue;

@@ -33,6 +33,8 @@ Json pointing(int frameno, double ra, double dec, bool measured = true) {
 
 TEST(ObservatoryView, AGuideFrameFoldsItsCountsPointingAndCorrection) {
   ObservatoryView v;
+  v.ingest(reply("lvm.skyw.guider", {{"status", "0x4"}, {"status_labels", "GUIDING,EXPOSING"}},
+                 actor::MessageCode::kDebug));
   EXPECT_EQ(
       v.ingest(reply(
           "lvm.skyw.guider",
@@ -124,14 +126,34 @@ TEST(ObservatoryView, HistoryAndLogAreBoundedAndBadKeywordsCounted) {
   EXPECT_EQ(v.events().back().code, 'w');
   v.ingest(reply("lvm.sci.guider", {{"measured_pointing", "not an object"}}));
   v.ingest(reply("lvm.sci.guider", {{"sources", {{"xy", Json::array()}}}}));  // no camera
+  // Fields of the wrong type are not a crash: they are read as absent.
+  v.ingest(reply("lvm.sci.guider", {{"measured_pointing", {{"frameno", 99}, {"measured", "yes"}}},
+                                    {"acquisition_step", {{"iteration", "one"}, {"solved", 1}}},
+                                    {"focus_point", {{"focus", 40.0}, {"sweep", "2"}}}}));
   EXPECT_EQ(v.ignored_keywords(), 2u);
+  EXPECT_FALSE(t->guide.back().measured);
   EXPECT_EQ(v.ingest(reply("gort", pointing(1, 1, 1))), "");
   EXPECT_EQ(v.ingest(reply("lvm.sci", pointing(1, 1, 1))), "");
   EXPECT_EQ(v.telescopes().size(), 1u);
   const Json j = to_json(v);
-  EXPECT_EQ(j["telescopes"]["sci"]["guide"].size(), 5u);
+  EXPECT_EQ(j["telescopes"]["sci"]["guide"].size(), 5u);  // 9..12 and 99
   EXPECT_EQ(to_json(*t, 2)["guide"].size(), 2u);
-  EXPECT_EQ(to_json(*t, 2)["guide"][1]["frameno"], 12);
+  EXPECT_EQ(to_json(*t, 2)["guide"][0]["frameno"], 12);
+  EXPECT_EQ(to_json(*t, 2)["guide"][1]["frameno"], 99);
+}
+
+// expose's frames (numbered from 1 again, never a measured_pointing) are not guide points.
+TEST(ObservatoryView, FramesOutsideAGuideLoopAreNotGuidePoints) {
+  ObservatoryView v(ViewOptions{4, 10});
+  const std::string g = "lvm.sci.guider";
+  v.ingest(reply(g, {{"status_labels", "IDLE"}}));
+  for (int i = 1; i <= 10; ++i)
+    v.ingest(reply(g, {{"frame", {{"seqno", i}, {"filenames", Json::array()}, {"n_sources", 5}}}}));
+  EXPECT_TRUE(v.telescope("sci")->guide.empty());
+  v.ingest(reply(g, {{"status_labels", "GUIDING,EXPOSING"}}));
+  for (int i = 1; i <= 10; ++i)
+    v.ingest(reply(g, {{"frame", {{"seqno", i}, {"filenames", Json::array()}, {"n_sources", 5}}}}));
+  EXPECT_EQ(v.telescope("sci")->guide.size(), 4u);  // bounded, also without measured_pointing
 }
 
 TEST(ObservatoryView, SplitActorReadsLvmNames) {
@@ -139,6 +161,8 @@ TEST(ObservatoryView, SplitActorReadsLvmNames) {
   EXPECT_FALSE(split_actor("lvmguider"));
   EXPECT_FALSE(split_actor("lvm..pwi"));
   EXPECT_FALSE(split_actor("lvm.sci."));
+  EXPECT_FALSE(split_actor("lvm.s\xffi.guider"));
+  EXPECT_FALSE(split_actor("lvm.sci/../x.guider"));
 }
 
 }  // namespace

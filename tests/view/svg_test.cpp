@@ -361,7 +361,7 @@ TEST(FocusCurveSvg, PointsErrorBarsCurveAndMinimumMapBackThroughTheTicks) {
   auto title = select(doc.get(), "/s:svg/s:title");
   ASSERT_EQ(title.size(), 1u);
   EXPECT_EQ(content(title[0]),
-            "skye focus: best 31480 \u00b1 40 DT, FWHM 1.49\" (parabola, R\u00b2 0.987)");
+            "skye focus: best 31480.000 \u00b1 40.000 DT, FWHM 1.49\" (parabola, R\u00b2 0.987)");
 }
 
 TEST(FocusCurveSvg, EmptySweepSaysNoDataAndPointsAloneArePlotted) {

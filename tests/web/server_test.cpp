@@ -16,12 +16,14 @@
 #include <arpa/inet.h>
 
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 #include <string>
 #include <thread>
 
 #include "actor/json.hpp"
 #include "image/fits.hpp"
+#include "web/frame_png.hpp"
 
 namespace lvmagp::web::testing {
 namespace {
@@ -195,7 +197,7 @@ TEST(WebServer, EventStreamSendsASnapshotThenTheTelescopeThatChanged) {
   });
   for (int i = 0; i < 500 && !saw_snapshot; ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  ASSERT_TRUE(saw_snapshot.load());
+  EXPECT_TRUE(saw_snapshot.load());
   w.server->ingest(reply("lvm.sci.guider", {{"status_labels", "FOCUSING"}}));
   reader.join();
   const std::size_t at = text.find("event: telescope\ndata: ");
@@ -245,6 +247,32 @@ TEST(WebServer, AClientThatNeverReadsNeitherBlocksIngestNorGrowsAQueue) {
   // The log keeps at most 50 events per client: most of the 3000 warnings never reached it.
   EXPECT_GT(st.dropped_updates, 1500u);
   ::close(fd);
+}
+
+// A float frame with NaN pixels (a masked frame) renders: NaN is black, not a crash.
+TEST(WebServer, AFrameWithNanPixelsRenders) {
+  image::ImageF img(200, 100);
+  for (int y = 0; y < 100; ++y)
+    for (int x = 0; x < 200; ++x) img.at(x, y) = (x + y) % 7 == 0 ? std::nanf("") : 1000.0f + x;
+  auto png = render_frame_png(img, 1024);
+  ASSERT_TRUE(png) << png.error().message;
+  EXPECT_EQ(png->width, 200);
+  EXPECT_EQ(png->binning, 1);
+  EXPECT_FALSE(render_frame_png(image::ImageF(), 1024));
+  EXPECT_FALSE(render_frame_png(img, 0));
+}
+
+// An AMQP sender is any bytes: one that is not an LVM actor name is not a telescope, and the
+// server answers as before.
+TEST(WebServer, ASenderThatIsNotAnActorNameChangesNothing) {
+  Served w;
+  w.server->ingest(reply(std::string("lvm.\xff\xfe.guider"), {{"status_labels", "IDLE"}}));
+  w.server->ingest(reply("lvm.sci<script>.guider", {{"status_labels", "IDLE"}}));
+  auto res = w.http->Get("/api/state");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200);
+  EXPECT_TRUE(Json::parse(res->body)["telescopes"].empty());
+  EXPECT_EQ(w.server->stats().replies, 2u);
 }
 
 TEST(WebServer, BadOptionsNameTheFieldAndABusyPortIsUnavailable) {

@@ -82,8 +82,8 @@ TEST_F(WebBrokerTest, ThePageShowsWhatTheFocuserActorToldAnotherClient) {
     auto res = http.Get("/api/state");
     ASSERT_TRUE(res);
     const auto j = actor::Json::parse(res->body);
-    const auto* v = &j["telescopes"]["sci"]["devices"]["focuser"]["values"]["position_dt"];
-    if (j["telescopes"].contains("sci") && v->is_number()) position = v->get<double>();
+    const auto p = actor::Json::json_pointer("/telescopes/sci/devices/focuser/values/position_dt");
+    if (j.contains(p) && j.at(p).is_number()) position = j.at(p).get<double>();
     if (std::abs(position - 37.25) < 1e-6) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
@@ -94,7 +94,8 @@ TEST_F(WebBrokerTest, ThePageShowsWhatTheFocuserActorToldAnotherClient) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   ASSERT_TRUE(web->exit_status());
   EXPECT_EQ(*web->exit_status(), 0) << slurp(web_log);
-  EXPECT_TRUE(std::filesystem::exists(dir / "out" / "sci" / "focus_curve.svg"));
+  // The plots of what it saw: a focuser that moved, no focus sweep, no guiding.
+  EXPECT_NE(slurp(dir / "out" / "sci" / "focus_curve.svg").find("no data"), std::string::npos);
   EXPECT_FALSE(std::filesystem::exists(dir / "out" / "sci" / "PHD2_GuideLog.txt"));  // no guiding
   foc.reset();
   std::filesystem::remove_all(dir);
