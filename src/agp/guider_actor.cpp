@@ -945,6 +945,31 @@ Json focus_keyword_schema() {
   };
 }
 
+// The keywords the operator's page reads beyond lvmguider's (docs/web.md).
+Json view_keyword_schema() {
+  const Json pair = {
+      {"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 2}, {"maxItems", 2}};
+  return Json{{"sources",
+               {{"type", "object"},
+                {"properties",
+                 {{"frameno", {{"type", "integer"}}},
+                  {"camera", {{"type", "string"}}},
+                  {"filename", {{"type", "string"}}},
+                  {"width", {{"type", "integer"}}},
+                  {"height", {{"type", "integer"}}},
+                  {"solved", {{"type", "boolean"}}},
+                  {"xy", {{"type", "array"}, {"items", {{"type", "array"}}}}},
+                  {"ifu", {{"type", {"array", "null"}}}}}},
+                {"required", {"frameno", "camera", "xy"}}}},
+              {"focus_curve",
+               {{"type", "object"},
+                {"properties",
+                 {{"model", {{"type", "string"}}},
+                  {"ok", {{"type", "boolean"}}},
+                  {"points", {{"type", "array"}, {"items", pair}}}}},
+                {"required", {"points"}}}}};
+}
+
 }  // namespace
 
 Json guider_schema() {
@@ -964,25 +989,6 @@ Json guider_schema() {
           {"focus_position", num},
           {"fwhm", num}}},
         {"required", {"seqno", "filenames", "flavour", "n_sources"}}}},
-      {"sources",
-       {{"type", "object"},
-        {"properties",
-         {{"frameno", {{"type", "integer"}}},
-          {"camera", {{"type", "string"}}},
-          {"filename", {{"type", "string"}}},
-          {"width", {{"type", "integer"}}},
-          {"height", {{"type", "integer"}}},
-          {"solved", {{"type", "boolean"}}},
-          {"xy", {{"type", "array"}, {"items", {{"type", "array"}}}}},
-          {"ifu", {{"type", {"array", "null"}}}}}},
-        {"required", {"frameno", "camera", "xy"}}}},
-      {"focus_curve",
-       {{"type", "object"},
-        {"properties",
-         {{"model", {{"type", "string"}}},
-          {"ok", {{"type", "boolean"}}},
-          {"points", {{"type", "array"}, {"items", pair}}}}},
-        {"required", {"points"}}}},
       {"measured_pointing",
        {{"type", "object"},
         {"properties",
@@ -1042,6 +1048,7 @@ Json guider_schema() {
         {"required", {"telescope", "stars", "terms", "rms_before_arcsec", "rms_after_arcsec"}}}},
   };
   props.update(focus_keyword_schema());
+  props.update(view_keyword_schema());
   return Json{{"type", "object"}, {"properties", props}};
 }
 
