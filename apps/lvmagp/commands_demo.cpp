@@ -90,6 +90,7 @@
 #include "lvmagp/web_host.hpp"
 #include "lvmagp/world_cli.hpp"
 #include "sim/observatory.hpp"
+#include "view/observatory_view.hpp"
 #include "sim/sky_export.hpp"
 #include "sim/truth.hpp"
 #include "sim_devices/observatory_actors.hpp"
@@ -162,6 +163,7 @@ struct Demo {
   std::unique_ptr<actor::Client> client;
   std::vector<Telescope> tels;
   std::ofstream log;
+  view::ObservatoryView view;  // every reply, for the PHD2 guide logs and plots under --out
   explicit Demo(std::unique_ptr<core::Clock> c) : clock(std::move(c)), ex(*clock) {}
   core::TimePoint now() const { return clock->now(); }
 };
@@ -455,11 +457,13 @@ core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
   auto client = actor::Client::create(co, *d.client_transport, d.ex);
   if (!client) return fail_with("client: ", client.error());
   d.client = std::move(*client);
-  if (d.log) {
+  if (!o.out.empty()) {
     d.client->set_reply_listener([&d](const actor::Reply& r) {
       if (r.sender == demo_truth::kTruthActor) return;  // the report's own questions
-      d.log << r.sender << " " << actor::to_char(r.code) << " " << actor::dump_json(r.keywords)
-            << "\n";
+      d.view.ingest(r);
+      if (d.log)
+        d.log << r.sender << " " << actor::to_char(r.code) << " " << actor::dump_json(r.keywords)
+              << "\n";
     });
   }
   const std::vector<std::string>& chosen = o.telescopes;
@@ -580,6 +584,15 @@ int report(Demo& d, const DemoOptions& o, Context& ctx, std::chrono::steady_cloc
     jf << report.dump(2) << "\n";
   }
   return ok ? 0 : 1;
+}
+
+// Under --out, per telescope: the PHD2 guide log and the SVG plots of what the replies said.
+void write_products(const Demo& d, const DemoOptions& o, Context& ctx) {
+  if (o.out.empty()) return;
+  ViewProductOptions po;
+  for (const auto& t : d.tels) po.scale_arcsec_per_px[t.name] = t.unit->options().scale_arcsec_per_px;
+  po.exposure_s = o.guide_exptime_s;
+  write_view_products(d.view, o.out, po, ctx.err);
 }
 
 // --- --amqp: the same units and guiders against `lvmagp sim` on RabbitMQ -------------------
@@ -852,7 +865,9 @@ int run_demo_amqp(const DemoOptions& opts, const core::ObservatoryConfig& config
     }
     return 1;
   }
-  return report(d, o, ctx, wall0, t0);
+  const int rc = report(d, o, ctx, wall0, t0);
+  write_products(d, o, ctx);
+  return rc;
 }
 
 // The in-process observatory of the demo's clock, rendering the synthetic sky.
@@ -951,13 +966,7 @@ int run_demo_web(const DemoOptions& o, const core::ObservatoryConfig& config,
     return 1;
   }
   const int rc = report(d, o, ctx, wall0, t0);
-  if (!o.out.empty()) {
-    ViewProductOptions po;
-    for (const auto& t : d.tels)
-      po.scale_arcsec_per_px[t.name] = t.unit->options().scale_arcsec_per_px;
-    po.exposure_s = o.guide_exptime_s;
-    write_view_products(web->server->snapshot(), o.out, po, ctx.err);
-  }
+  write_products(d, o, ctx);
   ctx.out << "lvmagp demo: done; the page stays at http://" << web->server->address()
           << "/ until Ctrl-C" << std::endl;
   wait_for_interrupt();
@@ -1034,7 +1043,9 @@ int run_demo(const DemoOptions& o, Context& ctx) {
     ctx.err << "lvmagp demo: " << start_error << "\n";
     return 1;
   }
-  return report(d, o, ctx, wall0, *t0);
+  const int rc = report(d, o, ctx, wall0, *t0);
+  write_products(d, o, ctx);
+  return rc;
 }
 
 }  // namespace

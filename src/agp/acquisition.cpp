@@ -288,10 +288,7 @@ CameraSolution with_source_marks(const CameraMatches& c, const optics::CameraPla
   s.sources.reserve(n);
   for (std::size_t i = 0; i < n; ++i)
     s.sources.push_back({c.stars[i].x_px, c.stars[i].y_px, c.stars[i].flux, used[i]});
-  const auto xy = optics::full_frame_to_camera(placement, ref[0], ref[1]);
-  if (xy[0] >= 0.5 && xy[0] <= placement.width_px + 0.5 && xy[1] >= 0.5 &&
-      xy[1] <= placement.height_px + 0.5)
-    s.target_px = xy;
+  s.target_px = optics::full_frame_to_camera(placement, ref[0], ref[1]);
   return s;
 }
 

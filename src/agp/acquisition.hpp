@@ -125,7 +125,8 @@ struct CameraSolution {
   // through the reference frame's WCS and matched to the catalogue, "none" when unsolved.
   std::string wcs_mode = "none";
   // For the operator's view (the guider's sources keyword): the brightest detections, the frame's
-  // size and the reference pixel (IFU or fibre) in this camera's pixels when it falls on it.
+  // size and the reference pixel (IFU or fibre) in this camera's pixels, on the chip or off it
+  // (LVM's IFU lies between its cameras).
   std::vector<SourceMark> sources;
   int width_px = 0;
   int height_px = 0;

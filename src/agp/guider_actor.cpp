@@ -102,7 +102,8 @@ Json focus_curve_keyword(const control::FocusFit& fit) {
 }
 
 // One camera's detections on a guide frame, 0-based pixels as the frame is stored (FITS x - 1,
-// y - 1), with whether each was matched, and the reference pixel when it falls on the camera.
+// y - 1), with whether each was matched, and the reference pixel in the same pixels (off the
+// frame when it does not fall on the camera).
 Json sources_keyword(const CameraSolution& c, std::uint64_t seqno) {
   Json xy = Json::array();
   for (const auto& s : c.sources)

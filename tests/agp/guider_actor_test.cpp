@@ -369,6 +369,12 @@ TEST(GuiderActor, GuideEmitsMeasuredPointingAndCorrections) {
       used += xy[3].get<int>();
     }
     EXPECT_LE(s["xy"].size(), 150u);
+    // The IFU, in this camera's pixels: beside the chip on sci (between east and west).
+    ASSERT_TRUE(s["ifu"].is_array()) << s.dump();
+    const double ix = s["ifu"][0].get<double>();
+    EXPECT_TRUE(ix < -0.5 || ix > w - 0.5 || s["ifu"][1].get<double>() < -0.5 ||
+                s["ifu"][1].get<double>() > h - 0.5)
+        << s.dump();
     if (s["solved"].get<bool>()) {
       EXPECT_GE(used, 4) << s.dump();
     }

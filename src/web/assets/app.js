@@ -451,7 +451,7 @@
     card.focusFit.replaceChildren();
     if (isNum(fit.focus)) {
       card.focusFit.append(
-        keyValue("best", `${fmt(fit.focus, 1)} ± ${fmt(fit.focus_error, 1)} DT`),
+        keyValue("best", `${fmt(fit.focus, 3)} ± ${fmt(fit.focus_error, 3)} DT`),
         keyValue("FWHM", fmt(fit.fwhm, 2, "″")),
         keyValue("R²", fmt(fit.r2, 3)),
         keyValue("method", str(fit.method) || "—"));
@@ -585,15 +585,41 @@
     circles(sources.filter((s) => !used(s)), 4, 1, "rgba(255, 235, 59, 0.75)");
     circles(sources.filter(used), 7, 2.5, "#66ff66");
     const ifu = arr(f.ifu);
-    if (isNum(ifu[0]) && isNum(ifu[1])) {
-      const x = px(ifu[0]), y = py(ifu[1]), r = 10;
+    if (isNum(ifu[0]) && isNum(ifu[1])) drawTarget(ctx, ifu, fw, fh, px, py, w, h);
+  }
+
+  // The IFU (or fibre) as a red cross where it falls on the frame; off the frame (LVM's IFU lies
+  // between its cameras) as an arrow on the edge pointing to it, with its distance in pixels.
+  function drawTarget(ctx, ifu, fw, fh, px, py, w, h) {
+    ctx.lineWidth = 2;
+    ctx.strokeStyle = "#ff3030";
+    ctx.fillStyle = "#ff3030";
+    const [ix, iy] = ifu;
+    if (ix >= -0.5 && ix <= fw - 0.5 && iy >= -0.5 && iy <= fh - 0.5) {
+      const x = px(ix), y = py(iy), r = 10;
       ctx.beginPath();
       ctx.moveTo(x - r, y); ctx.lineTo(x + r, y);
       ctx.moveTo(x, y - r); ctx.lineTo(x, y + r);
-      ctx.lineWidth = 2;
-      ctx.strokeStyle = "#ff3030";
       ctx.stroke();
+      return;
     }
+    const cx = (fw - 1) / 2, cy = (fh - 1) / 2, dx = ix - cx, dy = iy - cy;
+    const t = Math.min(Math.abs(cx / (dx || 1e-9)), Math.abs(cy / (dy || 1e-9)));
+    const ex = px(cx + dx * t), ey = py(cy + dy * t);
+    const a = Math.atan2(py(iy) - py(cy), px(ix) - px(cx)), len = 18;
+    const bx = ex - len * Math.cos(a), by = ey - len * Math.sin(a);
+    ctx.beginPath();
+    ctx.moveTo(bx, by); ctx.lineTo(ex, ey);
+    ctx.moveTo(ex, ey);
+    ctx.lineTo(ex - 8 * Math.cos(a - 0.5), ey - 8 * Math.sin(a - 0.5));
+    ctx.moveTo(ex, ey);
+    ctx.lineTo(ex - 8 * Math.cos(a + 0.5), ey - 8 * Math.sin(a + 0.5));
+    ctx.stroke();
+    const off = Math.hypot(Math.max(0, Math.abs(dx) - cx), Math.max(0, Math.abs(dy) - cy));
+    ctx.font = "12px system-ui, sans-serif";
+    ctx.textAlign = bx < w / 2 ? "left" : "right";
+    ctx.fillText("IFU " + Math.round(off) + " px", Math.min(Math.max(bx, 4), w - 4),
+                 Math.min(Math.max(by - 6, 12), h - 4));
   }
 
   // ---- devices and acquisition ---------------------------------------------------------------
