@@ -90,11 +90,11 @@
 #include "lvmagp/web_host.hpp"
 #include "lvmagp/world_cli.hpp"
 #include "sim/observatory.hpp"
-#include "view/observatory_view.hpp"
 #include "sim/sky_export.hpp"
 #include "sim/truth.hpp"
 #include "sim_devices/observatory_actors.hpp"
 #include "sim_devices/sim_drivers.hpp"
+#include "view/observatory_view.hpp"
 
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"  // GCC 12 false positive (asio frames)
@@ -590,7 +590,8 @@ int report(Demo& d, const DemoOptions& o, Context& ctx, std::chrono::steady_cloc
 void write_products(const Demo& d, const DemoOptions& o, Context& ctx) {
   if (o.out.empty()) return;
   ViewProductOptions po;
-  for (const auto& t : d.tels) po.scale_arcsec_per_px[t.name] = t.unit->options().scale_arcsec_per_px;
+  for (const auto& t : d.tels)
+    po.scale_arcsec_per_px[t.name] = t.unit->options().scale_arcsec_per_px;
   po.exposure_s = o.guide_exptime_s;
   write_view_products(d.view, o.out, po, ctx.err);
 }
