@@ -10,6 +10,7 @@
 #include <libindi/indipropertytext.h>
 
 #include <algorithm>
+#include <csignal>
 #include <optional>
 #include <set>
 
@@ -192,6 +193,9 @@ IndiLink::~IndiLink() {
 core::Result<std::unique_ptr<IndiLink>> IndiLink::create(const IndiOptions& options,
                                                          actor::Executor& executor) {
   if (auto s = options.validate(); !s) return tl::unexpected(s.error());
+  // libindi writes to the server through a stdio stream (no MSG_NOSIGNAL): a server that died
+  // would end this process with SIGPIPE instead of failing the write.
+  std::signal(SIGPIPE, SIG_IGN);
   auto impl = std::make_shared<Impl>(options, executor);
   return std::unique_ptr<IndiLink>(new IndiLink(std::move(impl)));
 }

@@ -18,7 +18,9 @@
 //
 // Threads: call it on the Executor's thread, which must outlive it. libindi calls back on its
 // own listener thread; those callbacks only copy the property and post it to the executor. The
-// blocking connectServer() runs on a worker thread the link owns.
+// blocking connectServer() runs on a worker thread the link owns. create() sets SIGPIPE to be
+// ignored, process-wide: libindi writes without MSG_NOSIGNAL, and a server that went away must be
+// a failed write (an error naming it), not the end of the process.
 #pragma once
 
 #include <cmath>
