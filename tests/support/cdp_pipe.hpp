@@ -47,8 +47,9 @@ class CdpBrowser {
           "--window-size=" + std::to_string(width) + "," + std::to_string(height);
       const std::string profile = "--user-data-dir=" + profile_dir;
       ::execl(kChromium, kChromium, "--headless=new", "--no-sandbox", "--disable-gpu",
-              "--no-first-run", "--disable-extensions", "--remote-debugging-pipe", size.c_str(),
-              profile.c_str(), "about:blank", static_cast<char*>(nullptr));
+              "--disable-dev-shm-usage", "--no-first-run", "--disable-extensions",
+              "--remote-debugging-pipe", size.c_str(), profile.c_str(), "about:blank",
+              static_cast<char*>(nullptr));
       ::_exit(127);
     }
     ::close(to[0]);
