@@ -34,6 +34,7 @@
 
 #include "actor/amqp_transport.hpp"
 #include "core/clock.hpp"
+#include "lvmagp/blocked_signals.hpp"
 #include "lvmagp/child_process.hpp"
 #include "lvmagp/commands.hpp"
 #include "lvmagp/deploy.hpp"
@@ -71,35 +72,6 @@ std::string describe_status(int status) {
       return std::to_string(status);
   }
 }
-
-// Blocks the supervisor's signals for its lifetime, so sigtimedwait takes them; restores the mask.
-class BlockedSignals {
- public:
-  BlockedSignals() {
-    sigemptyset(&set_);
-    for (int s : {SIGCHLD, SIGTERM, SIGINT}) sigaddset(&set_, s);
-    pthread_sigmask(SIG_BLOCK, &set_, &old_);
-  }
-  ~BlockedSignals() { pthread_sigmask(SIG_SETMASK, &old_, nullptr); }
-  BlockedSignals(const BlockedSignals&) = delete;
-  BlockedSignals& operator=(const BlockedSignals&) = delete;
-
-  // Waits for one of the signals, at most `timeout` (forever when nullopt); the signal, or 0.
-  int wait(std::optional<core::Duration> timeout) const {
-    siginfo_t info{};
-    if (!timeout) {
-      const int s = sigwaitinfo(&set_, &info);
-      return s > 0 ? s : 0;
-    }
-    const auto ns = std::max<core::Duration::rep>(timeout->count(), 0);
-    timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
-    const int s = sigtimedwait(&set_, &info, &ts);
-    return s > 0 ? s : 0;  // EAGAIN (timeout) and EINTR both just mean: look again
-  }
-
- private:
-  sigset_t set_{}, old_{};
-};
 
 // One child under supervision.
 struct Supervised {
@@ -240,7 +212,7 @@ void print_dry_run(const deploy::Deployment& d, const RunOptions& o, std::ostrea
 
 int run_deployment(const RunOptions& o, Context& ctx) {
   // Blocked before anything else runs, so no thread of this process takes SIGTERM by default.
-  BlockedSignals signals;
+  BlockedSignals signals({SIGCHLD, SIGTERM, SIGINT});
   const auto self = self_executable();
   if (!self) {
     ctx.err << "lvmagp run: cannot read /proc/self/exe to start the children\n";

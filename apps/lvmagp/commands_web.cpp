@@ -14,6 +14,7 @@
 
 #include "core/clock.hpp"
 #include "lvmagp/actor_cli.hpp"
+#include "lvmagp/blocked_signals.hpp"
 #include "lvmagp/commands.hpp"
 #include "lvmagp/web_host.hpp"
 
@@ -27,13 +28,8 @@ struct WebCliOptions {
 };
 
 int run_web(const WebCliOptions& o, Context& ctx) {
-  // SIGINT/SIGTERM are taken by sigwait below: blocked before any thread starts, so every thread
-  // inherits the mask and none is killed by them.
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGINT);
-  sigaddset(&set, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  // SIGINT/SIGTERM are waited for below: blocked before any thread starts.
+  const BlockedSignals signals({SIGINT, SIGTERM});
   web::WebOptions wo;
   wo.listen = o.listen;
   if (auto st = wo.validate(); !st) {
@@ -51,8 +47,8 @@ int run_web(const WebCliOptions& o, Context& ctx) {
   }
   ctx.out << "lvmagp web: the page is http://" << host->server->address()
           << "/ (observing every reply; Ctrl-C ends)" << std::endl;
-  int sig = 0;
-  sigwait(&set, &sig);
+  while (signals.wait() == 0) {
+  }
   host->server->stop();
   if (!o.out.empty()) write_view_products(host->server->snapshot(), o.out, {}, ctx.err);
   return 0;

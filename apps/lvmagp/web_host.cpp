@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "lvmagp/blocked_signals.hpp"
 #include "view/guide_log.hpp"
 #include "view/svg.hpp"
 
@@ -57,13 +58,9 @@ void write_view_products(const view::ObservatoryView& v, const std::string& dir,
 }
 
 void wait_for_interrupt() {
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGINT);
-  sigaddset(&set, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &set, nullptr);
-  int sig = 0;
-  sigwait(&set, &sig);
+  const BlockedSignals signals({SIGINT, SIGTERM});
+  while (signals.wait() == 0) {
+  }
 }
 
 }  // namespace lvmagp::app
