@@ -722,6 +722,27 @@ void prune_frames(const std::filesystem::path& dir) {
   }
 }
 
+// Once a second of real time (`--speed` of the clock's): done? the time limit? `dead` (a child
+// that exited: why, or "" while it runs) into `fatal`; the frames under `prune` kept to the last
+// 20 s. Then the executor stops.
+asio::awaitable<void> run_watchdog(Demo& d, const DemoOptions& o, core::TimePoint t0,
+                                   std::optional<std::filesystem::path> prune,
+                                   std::function<std::string()> dead, bool& started,
+                                   std::string& start_error, std::string& fatal) {
+  const core::TimePoint limit = t0 + secs(o.guide_minutes * 60.0 + 3600.0);
+  for (int tick = 0;; ++tick) {
+    auto op = actor::sleep_for(d.ex, secs(o.speed));
+    co_await std::move(op);
+    if (dead) {
+      if (std::string why = dead(); !why.empty()) fatal = why;
+    }
+    if (!fatal.empty() || !start_error.empty() || (started && all_done(d)) || d.now() > limit)
+      break;
+    if (prune && tick % 5 == 4) prune_frames(*prune);
+  }
+  d.ex.stop();
+}
+
 int run_demo_amqp(const DemoOptions& opts, const core::ObservatoryConfig& config,
                   const std::string& world, Context& ctx,
                   std::chrono::steady_clock::time_point wall0) {
@@ -840,22 +861,10 @@ int run_demo_amqp(const DemoOptions& opts, const core::ObservatoryConfig& config
   bool started = false;
   std::string start_error, fatal;
   asio::co_spawn(d.ex.io(), start_all(d, o, started, start_error), [](std::exception_ptr) {});
-  // Once a real second: done? the sim child alive? the time limit? stale frames.
-  const core::TimePoint limit = t0 + secs(o.guide_minutes * 60.0 + 3600.0);
-  asio::co_spawn(
-      d.ex.io(),
-      [&]() -> asio::awaitable<void> {
-        for (int tick = 0;; ++tick) {
-          auto op = actor::sleep_for(d.ex, secs(o.speed));
-          co_await std::move(op);
-          if (std::string why = child_dead(); !why.empty()) fatal = why;
-          if (!fatal.empty() || !start_error.empty() || (started && all_done(d)) || d.now() > limit)
-            break;
-          if (child && tick % 5 == 4) prune_frames(frames);
-        }
-        d.ex.stop();
-      },
-      [](std::exception_ptr) {});
+  asio::co_spawn(d.ex.io(),
+                 run_watchdog(d, o, t0, child ? std::optional(frames) : std::nullopt, child_dead,
+                              started, start_error, fatal),
+                 [](std::exception_ptr) {});
   d.ex.run();
   if (!start_error.empty() || !fatal.empty()) {
     ctx.err << "lvmagp demo: " << (fatal.empty() ? start_error : fatal) << "\n";
@@ -895,20 +904,6 @@ asio::awaitable<void> start_web_run(Demo& d, const DemoOptions& o,
     co_return;
   }
   co_await start_all(d, o, started, start_error);
-}
-
-// Once a second of the clock: done? the time limit? stale frames.
-asio::awaitable<void> web_run_watchdog(Demo& d, const DemoOptions& o, core::TimePoint t0,
-                                       std::filesystem::path frames, bool& started,
-                                       std::string& start_error) {
-  const core::TimePoint limit = t0 + secs(o.guide_minutes * 60.0 + 3600.0);
-  for (int tick = 0;; ++tick) {
-    auto op = actor::sleep_for(d.ex, secs(o.speed));
-    co_await std::move(op);
-    if (!start_error.empty() || (started && all_done(d)) || d.now() > limit) break;
-    if (tick % 5 == 4) prune_frames(frames);
-  }
-  d.ex.stop();
 }
 
 // --web: the in-process observatory as it would be distributed, at --speed: the instrument actors
@@ -959,7 +954,8 @@ int run_demo_web(const DemoOptions& o, const core::ObservatoryConfig& config,
   std::string start_error;
   asio::co_spawn(d.ex.io(), start_web_run(d, o, **actors, started, start_error),
                  [](std::exception_ptr) {});
-  asio::co_spawn(d.ex.io(), web_run_watchdog(d, o, t0, frames, started, start_error),
+  std::string fatal;  // no child to die
+  asio::co_spawn(d.ex.io(), run_watchdog(d, o, t0, frames, {}, started, start_error, fatal),
                  [](std::exception_ptr) {});
   d.ex.run();
   if (!start_error.empty()) {
