@@ -37,18 +37,22 @@ image::ImageF block_average(const image::ImageF& in, int f) {
   return out;
 }
 
-// The q-quantile of a sample of at most ~20000 finite pixels.
-double quantile(const image::ImageF& img, double q) {
+// At most ~20000 of the image's finite pixels, evenly spaced, sorted: its quantiles.
+std::vector<float> sorted_sample(const image::ImageF& img) {
   const std::size_t n = static_cast<std::size_t>(img.width()) * img.height();
   const std::size_t step = std::max<std::size_t>(1, n / 20000);
   std::vector<float> sample;
   sample.reserve(n / step + 1);
   for (std::size_t i = 0; i < n; i += step)
     if (std::isfinite(img.data()[i])) sample.push_back(img.data()[i]);
-  if (sample.empty()) return 0.0;
-  const auto k = static_cast<std::size_t>(q * static_cast<double>(sample.size() - 1));
-  std::nth_element(sample.begin(), sample.begin() + static_cast<std::ptrdiff_t>(k), sample.end());
-  return sample[k];
+  std::sort(sample.begin(), sample.end());
+  return sample;
+}
+
+// The q-quantile of a sorted sample (0 for an empty one).
+double quantile(const std::vector<float>& sorted, double q) {
+  if (sorted.empty()) return 0.0;
+  return sorted[static_cast<std::size_t>(q * static_cast<double>(sorted.size() - 1))];
 }
 
 void append_bytes(png_structp png, png_bytep data, png_size_t length) {
@@ -95,13 +99,16 @@ core::Result<FramePng> render_frame_png(const image::ImageF& frame, int max_widt
     return core::fail(ErrorCode::kInvalidArgument,
                       fmt::format("render_frame_png: max_width = {} must be >= 1", max_width));
   const int f = (frame.width() + max_width - 1) / max_width;
-  const image::ImageF small = f > 1 ? block_average(frame, f) : frame;
+  image::ImageF binned;
+  if (f > 1) binned = block_average(frame, f);
+  const image::ImageF& small = f > 1 ? binned : frame;
   // The sky and its noise (from the quartiles: sigma = IQR / 1.349 for Gaussian noise): black
   // 2 sigma below the sky, white at the brightest 0.1 % or 50 sigma above it, whichever is higher.
-  const double sky = quantile(small, 0.5);
-  const double sigma = std::max((quantile(small, 0.75) - quantile(small, 0.25)) / 1.349, 1e-6);
+  const std::vector<float> sample = sorted_sample(small);
+  const double sky = quantile(sample, 0.5);
+  const double sigma = std::max((quantile(sample, 0.75) - quantile(sample, 0.25)) / 1.349, 1e-6);
   const double lo = sky - 2.0 * sigma;
-  const double hi = std::max(quantile(small, 0.999), sky + 50.0 * sigma);
+  const double hi = std::max(quantile(sample, 0.999), sky + 50.0 * sigma);
   // asinh: linear near the sky, logarithmic in the stars; beta sets where it turns.
   // Through a table of 4096 steps of u = (v - lo) / (hi - lo): finer than the 256 grey levels.
   constexpr double kBeta = 8.0;
