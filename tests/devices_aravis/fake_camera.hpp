@@ -23,8 +23,6 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <memory>
 #include <string>
 #include <thread>
@@ -110,8 +108,7 @@ class FakeCamera {
   }
   // The end of the fake's log, for a failure's message.
   std::string log_tail(std::size_t bytes = 3000) const {
-    std::ifstream in(log_, std::ios::binary);
-    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string text = lvmagp::testing::slurp(log_);
     return "fake camera log (" + log_ + "):\n" +
            (text.size() > bytes ? text.substr(text.size() - bytes) : text);
   }

@@ -7,8 +7,11 @@
 #include <signal.h>
 
 #include <chrono>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -16,6 +19,14 @@
 #include "../../apps/lvmagp/child_process.hpp"
 
 namespace lvmagp::testing {
+
+// The whole of a file a child writes ("" when it is not there yet).
+inline std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
 
 // Spawns `argv` (stdout and stderr to `log`) into `process` and polls `ready` every `poll` until
 // it holds; fails when the child exits first or after 20 s, pointing at the log.

@@ -20,16 +20,10 @@
 #include "actor/amqp_transport.hpp"
 #include "actor/client.hpp"
 #include "broker_suite.hpp"
+#include "child_helpers.hpp"
 #include "real_time_world.hpp"
 
 namespace lvmagp::testing {
-
-inline std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 class CliActorSuite : public BrokerSuite {
  protected:

@@ -22,11 +22,7 @@ namespace lvmagp::web::testing {
 namespace {
 
 using lvmagp::testing::CdpBrowser;
-
-std::string read_file(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
+using lvmagp::testing::slurp;
 
 int number(const CdpBrowser::Json& dataset, const char* key) {
   if (!dataset.is_object() || !dataset.contains(key) || !dataset[key].is_string()) return 0;
@@ -49,7 +45,7 @@ TEST(WebPage, ChromiumShowsTheDemosGuideGraphAndFramesAsTheyArrive) {
       log,
       [&] {
         std::smatch m;
-        const std::string text = read_file(log);
+        const std::string text = slurp(log);
         if (!std::regex_search(text, m, std::regex(R"(the page is (http://[0-9.:]+/))")))
           return false;
         url = m[1];
@@ -77,7 +73,7 @@ TEST(WebPage, ChromiumShowsTheDemosGuideGraphAndFramesAsTheyArrive) {
     if (first_points > 0 && points > first_points) break;
   }
   EXPECT_GT(first_points, 0) << "no guide point with a loaded frame: " << dataset.dump() << "\n"
-                             << read_file(log);
+                             << slurp(log);
   EXPECT_GT(points, first_points) << "the guide graph did not update: " << dataset.dump();
   EXPECT_EQ(number(dataset, "connected"), 1) << dataset.dump();
   EXPECT_GE(number(dataset, "snapshots"), 1);

@@ -23,11 +23,7 @@ namespace lvmagp::web::testing {
 namespace {
 
 using SteadyClock = std::chrono::steady_clock;
-
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
+using lvmagp::testing::slurp;
 
 // Runs the lvmagp CLI to its end (at most 60 s); its exit status, -1 on a time-out.
 int run_cli(const std::vector<std::string>& args, const std::string& log) {
