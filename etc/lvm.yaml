@@ -23,6 +23,13 @@ telescopes:
     has_kmirror: true          # K-mirror derotator lvm.sci.km
     has_fiber_selector: false
     cameras: [east, west]      # guide cameras (lvm.sci.agcam east/west)
+    plate_scale_arcsec_per_px: 1.009  # guide-camera pixel scale (9 um at f = 1839.8 mm)
+    # Each camera's place on the 5000 x 2000 full frame, by name; a camera not listed takes
+    # LVM's measured placement (lvmguider's transformations.py), so a telescope that is not
+    # LVM's lists all of its cameras, e.g. one 1280 x 1024 chip centred on the IFU pixel:
+    #   camera_placements:
+    #     east: {rotation_deg: 0, shift_x_px: 1860.5, shift_z_px: 488.5, width_px: 1280, height_px: 1024}
+    camera_placements: {}
     focuser:                   # DT = 0.002 * (steps + 20000) (lvmtan TRANS.DT)
       travel_min_dt: -2        # -21000 steps
       travel_max_dt: 82        # +21000 steps
@@ -31,6 +38,7 @@ telescopes:
     has_kmirror: true
     has_fiber_selector: false
     cameras: [east, west]
+    plate_scale_arcsec_per_px: 1.009
     focuser:
       travel_min_dt: -2
       travel_max_dt: 82
@@ -39,6 +47,7 @@ telescopes:
     has_kmirror: true
     has_fiber_selector: false
     cameras: [east, west]
+    plate_scale_arcsec_per_px: 1.009
     focuser:
       travel_min_dt: -2
       travel_max_dt: 82
@@ -47,6 +56,7 @@ telescopes:
     has_kmirror: false         # no K-mirror on spec
     has_fiber_selector: true   # lvm.spec.fibsel
     cameras: [east]            # one guide camera only
+    plate_scale_arcsec_per_px: 1.009
     focuser:
       travel_min_dt: -2
       travel_max_dt: 82

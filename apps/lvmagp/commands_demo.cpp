@@ -591,7 +591,7 @@ void write_products(const Demo& d, const DemoOptions& o, Context& ctx) {
   if (o.out.empty()) return;
   ViewProductOptions po;
   for (const auto& t : d.tels)
-    po.scale_arcsec_per_px[t.name] = t.unit->options().scale_arcsec_per_px;
+    po.scale_arcsec_per_px[t.name] = t.unit->telescope_config().plate_scale_arcsec_per_px;
   po.exposure_s = o.guide_exptime_s;
   write_view_products(d.view, o.out, po, ctx.err);
 }

@@ -33,7 +33,8 @@ double seconds_between(core::TimePoint a, core::TimePoint b) {
 }
 
 double plate_scale(const image::Header& header, double fallback) {
-  if (auto s = header.get_double("PIXSCALE"); s && std::isfinite(*s) && *s > 0.0) return *s;
+  for (const char* key : {"PIXSCALE", "SCALE"})
+    if (auto s = header.get_double(key); s && std::isfinite(*s) && *s > 0.0) return *s;
   return fallback;
 }
 
@@ -56,7 +57,10 @@ Measured measure_step(TelescopeUnit& unit, const std::vector<devices::Frame>& fr
       failed.push_back(frame.camera + ": " + stars.error().message);
       continue;
     }
-    const double scale = plate_scale(frame.header, o.plate_scale_arcsec_per_px);
+    const double scale =
+        plate_scale(frame.header, o.plate_scale_arcsec_per_px > 0.0
+                                      ? o.plate_scale_arcsec_per_px
+                                      : unit.telescope_config().plate_scale_arcsec_per_px);
     const auto& sel = stars->selection;
     if (o.estimator == FwhmEstimator::kSelectedStars) {
       for (int i : sel.selected) {
@@ -392,8 +396,9 @@ core::Status AutofocusOptions::validate() const {
   if (max_sweeps < 1) return invalid("max_sweeps", max_sweeps, "must be >= 1");
   if (scan_steps < 3 || scan_steps % 2 == 0 || scan_steps == steps)
     return invalid("scan_steps", scan_steps, "must be odd, >= 3 and differ from steps");
-  if (!(std::isfinite(plate_scale_arcsec_per_px) && plate_scale_arcsec_per_px > 0.0))
-    return invalid("plate_scale_arcsec_per_px", plate_scale_arcsec_per_px, "must be > 0");
+  if (!(std::isfinite(plate_scale_arcsec_per_px) && plate_scale_arcsec_per_px >= 0.0))
+    return invalid("plate_scale_arcsec_per_px", plate_scale_arcsec_per_px,
+                   "must be >= 0 (0: the telescope's)");
   if (fit.min_points > steps)
     return invalid("fit.min_points", fit.min_points, "must not exceed steps");
   return fit.validate();

@@ -67,8 +67,9 @@ struct AutofocusOptions {
   double max_search_step_dt = 1.0;
   int scan_steps = 11;
   int max_sweeps = 6;
-  // Plate scale when a frame header has no PIXSCALE, arcsec/px. Default 1.009 (LVM).
-  double plate_scale_arcsec_per_px = 1.009;
+  // Plate scale when a frame header has neither PIXSCALE (lvmcam) nor SCALE (INDI), arcsec/px;
+  // 0 takes the telescope's (core::TelescopeConfig::plate_scale_arcsec_per_px). Default 0.
+  double plate_scale_arcsec_per_px = 0.0;
 
   core::Status validate() const;
 };

@@ -160,13 +160,13 @@ struct GuiderActor::Impl {
       if (!c.filename.empty()) names.push_back(c.filename);
       if (std::isfinite(c.focus_dt)) focus = c.focus_dt;
     }
-    Json frame{
-        {"seqno", seqno},
-        {"filenames", names},
-        {"flavour", "object"},
-        {"n_sources", 0},
-        {"focus_position", finite_or_null(focus)},
-        {"fwhm", finite_or_null(guide_fwhm_arcsec(it, unit->options().scale_arcsec_per_px))}};
+    Json frame{{"seqno", seqno},
+               {"filenames", names},
+               {"flavour", "object"},
+               {"n_sources", 0},
+               {"focus_position", finite_or_null(focus)},
+               {"fwhm", finite_or_null(guide_fwhm_arcsec(
+                            it, unit->telescope_config().plate_scale_arcsec_per_px))}};
     int n = 0;
     for (const auto& c : it.field.cameras) n += c.n_stars;
     frame["n_sources"] = n;
@@ -205,7 +205,7 @@ struct GuiderActor::Impl {
   // and losing one must not stop the guiding.
   void write_fits_products(const GuideIteration& it) {
     const GuiderProductContext ctx{unit->devices().telescope, options.version,
-                                   unit->options().scale_arcsec_per_px};
+                                   unit->telescope_config().plate_scale_arcsec_per_px};
     if (auto w = write_guider_frame(options.products_dir, it, ctx); !w)
       emit(actor::MessageCode::kWarning,
            actor::message_keywords(actor::MessageCode::kWarning, w.error().message));
@@ -677,14 +677,15 @@ asio::awaitable<void> GuiderActor::Impl::cmd_expose(CommandContext& c) {
       c.fail("No camera delivered a frame.");
       co_return;
     }
-    c.info(Json{{"frame", Json{{"seqno", seqno},
-                               {"filenames", names},
-                               {"flavour", flavour},
-                               {"n_sources", n_sources},
-                               {"focus_position", finite_or_null(focus)},
-                               {"fwhm", fwhm_n > 0 ? Json(fwhm_sum / fwhm_n *
-                                                          unit->options().scale_arcsec_per_px)
-                                                   : Json(nullptr)}}}});
+    c.info(Json{{"frame",
+                 Json{{"seqno", seqno},
+                      {"filenames", names},
+                      {"flavour", flavour},
+                      {"n_sources", n_sources},
+                      {"focus_position", finite_or_null(focus)},
+                      {"fwhm", fwhm_n > 0 ? Json(fwhm_sum / fwhm_n *
+                                                 unit->telescope_config().plate_scale_arcsec_per_px)
+                                          : Json(nullptr)}}}});
   } while (loop && !expose_loop_stop && !c.cancel_requested() && !unit->stop_requested());
   c.finish();
 }

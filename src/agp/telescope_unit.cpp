@@ -50,9 +50,6 @@ core::Status UnitOptions::validate() const {
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("UnitOptions.solve_search_radius_deg {} must be in (0, 10]",
                             solve_search_radius_deg));
-  if (!(scale_arcsec_per_px > 0))
-    return fail(ErrorCode::kInvalidArgument,
-                fmt::format("UnitOptions.scale_arcsec_per_px {} must be > 0", scale_arcsec_per_px));
   if (!(min_altitude_deg >= 0 && min_altitude_deg < 90))
     return fail(
         ErrorCode::kInvalidArgument,
@@ -86,6 +83,29 @@ core::Status UnitOptions::validate() const {
 }
 
 // --- the unit ---------------------------------------------------------------------------------
+
+namespace {
+
+// The config's placement of a camera, else LVM's measured one.
+core::Result<optics::CameraPlacement> camera_placement(const std::string& telescope,
+                                                       const core::TelescopeConfig& tc,
+                                                       const std::string& camera) {
+  auto it = tc.camera_placements.find(camera);
+  if (it == tc.camera_placements.end()) {
+    auto lvm = optics::lvm_camera_placement(telescope, camera);
+    if (!lvm)
+      return fail(ErrorCode::kNotFound,
+                  fmt::format("{}; a telescope that is not LVM's lists its cameras under "
+                              "telescopes.{}.camera_placements",
+                              lvm.error().message, telescope));
+    return lvm;
+  }
+  const core::CameraPlacementConfig& c = it->second;
+  return optics::CameraPlacement{telescope,    camera,     c.rotation_deg, c.shift_x_px,
+                                 c.shift_z_px, c.width_px, c.height_px};
+}
+
+}  // namespace
 
 core::Result<std::unique_ptr<TelescopeUnit>> TelescopeUnit::create(
     devices::TelescopeDevices devices, const core::ObservatoryConfig& config,
@@ -122,7 +142,7 @@ core::Result<std::unique_ptr<TelescopeUnit>> TelescopeUnit::create(
       return fail(ErrorCode::kInvalidArgument,
                   fmt::format("telescope '{}': camera {} should be '{}'", devices.telescope, i,
                               tc.cameras[i]));
-    auto p = optics::lvm_camera_placement(devices.telescope, tc.cameras[i]);
+    auto p = camera_placement(devices.telescope, tc, tc.cameras[i]);
     if (!p) return tl::unexpected(p.error());
     impl->placements.push_back(*p);
   }
@@ -404,6 +424,22 @@ asio::awaitable<std::vector<core::Result<devices::Frame>>> TelescopeUnit::expose
     auto& r = shared->results[i];
     if (r && r->camera.empty()) r->camera = impl_->placements[i].camera;
   }
+  // A frame that names no pointing (no WCS, no RA/DEC: a camera without lvmcam's scraper, as the
+  // GigE and INDI drivers' own frames can be) gets the mount's reported place, as lvmcam writes
+  // it, for the solver's hint (hint_from_header).
+  auto bare = [](const core::Result<devices::Frame>& r) {
+    const double ra = r ? r->header.get_double_or("RA", std::nan("")) : 0.0;
+    return r && !r->header.contains("CRVAL1") && !(ra >= 0.0 && ra < 360.0);
+  };
+  if (std::any_of(shared->results.begin(), shared->results.end(), bare)) {
+    auto st_op = impl_->devices.mount->status();
+    auto st = co_await std::move(st_op);
+    for (auto& r : shared->results) {
+      if (!st || !bare(r)) continue;
+      r->header.set("RA", st->j2000.ra.wrap_0_360().deg(), "[deg] the mount's pointing (J2000)");
+      r->header.set("DEC", st->j2000.dec.deg(), "[deg] the mount's pointing (J2000)");
+    }
+  }
   co_return shared->results;
 }
 
@@ -482,7 +518,7 @@ astrometry::SolveOptions UnitImpl::solve_options(const optics::CameraPlacement& 
   so.epoch_jyear = core::julian_epoch(when);
   so.width_px = p.width_px;
   so.height_px = p.height_px;
-  so.scale_arcsec_per_px = options.scale_arcsec_per_px;
+  so.scale_arcsec_per_px = telescope.plate_scale_arcsec_per_px;
   so.search_radius_deg = options.solve_search_radius_deg;
   so.max_sip_order = 0;
   return so;
@@ -549,6 +585,36 @@ FieldSolution UnitImpl::combine(std::span<const CameraMatches> cams, std::array<
   return out;
 }
 
+core::Status UnitImpl::hint_from_header(const image::Header& header,
+                                        const optics::CameraPlacement& p,
+                                        astrometry::SolveOptions& so) const {
+  const double cx = 0.5 * (p.width_px + 1), cy = 0.5 * (p.height_px + 1);
+  auto header_wcs = astrometry::Wcs::from_header(header);
+  if (header_wcs) {
+    auto hint = header_wcs->pixel_to_sky(cx, cy);
+    if (!hint) return tl::unexpected(hint.error());
+    so.hint = *hint;
+    return core::ok();
+  }
+  // The telescope's pointing (lvmcam's scraper and INDI write RA/DEC in degrees; lvmcam -999
+  // when unknown) is the IFU's: the chip centre lies its full-frame distance from it, in a
+  // direction that depends on the field's orientation, so the search grows by that distance.
+  const double ra = header.get_double_or("RA", std::nan("")),
+               dec = header.get_double_or("DEC", std::nan(""));
+  if (!(std::isfinite(ra) && std::isfinite(dec) && ra >= 0.0 && ra < 360.0 && dec >= -90.0 &&
+        dec <= 90.0))
+    return fail(ErrorCode::kNotFound,
+                fmt::format("no WCS in the frame header ({}) and no RA/DEC of the pointing",
+                            header_wcs.error().message));
+  const auto centre = optics::camera_to_full_frame(p, cx, cy);
+  const double off_px =
+      std::hypot(centre[0] - telescope.ifu_pixel[0], centre[1] - telescope.ifu_pixel[1]);
+  so.hint = core::SkyPosition{core::Angle::from_deg(ra), core::Angle::from_deg(dec)};
+  so.search_radius_deg =
+      std::min(10.0, so.search_radius_deg + off_px * telescope.plate_scale_arcsec_per_px / 3600.0);
+  return core::ok();
+}
+
 CameraMatches UnitImpl::solve_camera(const devices::Frame& frame, const image::ImageF& img,
                                      const image::Mask* m) const {
   CameraMatches cm;
@@ -568,19 +634,12 @@ CameraMatches UnitImpl::solve_camera(const devices::Frame& frame, const image::I
     return cm;
   }
   cm.stars = *stars;
-  auto header_wcs = astrometry::Wcs::from_header(frame.header);
-  if (!header_wcs) {
-    cm.solution.reason = "no WCS in the frame header: " + header_wcs.error().message;
-    return cm;
-  }
   const auto& p = placements[cm.index];
   auto so = solve_options(p, mid_exposure(frame));
-  auto hint = header_wcs->pixel_to_sky(0.5 * (p.width_px + 1), 0.5 * (p.height_px + 1));
-  if (!hint) {
-    cm.solution.reason = hint.error().message;
+  if (core::Status h = hint_from_header(frame.header, p, so); !h) {
+    cm.solution.reason = h.error().message;
     return cm;
   }
-  so.hint = *hint;
   if (cm.stars.size() < 4) {
     cm.solution.reason = fmt::format("{} stars (need 4)", cm.stars.size());
     return cm;

@@ -95,11 +95,12 @@ struct UnitOptions {
   // adjustment to the segment it computes segment_min_num (3) segments of 1 s ahead; a restart
   // takes up the backlash in about as long. Default 4.
   double kmirror_settle_s = 4.0;
-  // Plate-solver hints: scale and its tolerance, and the search radius around the pointing the
-  // frame header reports. Default radius 0.4 deg: blind-pointing errors up to 10' plus the
-  // camera's half-diagonal margin. > 0.
+  // Plate-solver hint: the search radius around the pointing the frame header reports (its WCS
+  // at the chip centre; else its RA/DEC cards, the telescope's pointing, with the radius grown by
+  // the chip centre's distance from the IFU pixel). Default 0.4 deg: blind-pointing errors up to
+  // 10' plus the camera's half-diagonal margin. In (0, 10]. The scale hint is the telescope's
+  // plate_scale_arcsec_per_px (core/config.hpp).
   double solve_search_radius_deg = 0.4;
-  double scale_arcsec_per_px = 1.009;
   // Catalog depth for matching (tracking reference), mag. Default 17.
   double catalog_mag_limit = 17.0;
   // Lowest target altitude accepted, deg (PWI4 at LVM refuses below 20). Targets below it fail

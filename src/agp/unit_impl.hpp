@@ -83,6 +83,11 @@ struct TelescopeUnit::Impl {
   // The solver's options for a camera's frame taken at `when` (its proper-motion epoch).
   astrometry::SolveOptions solve_options(const optics::CameraPlacement& p,
                                          core::TimePoint when) const;
+  // The solver's position hint for camera p's frame from its header: its WCS at the chip
+  // centre, else its RA/DEC cards (the telescope's pointing) with the search radius grown by the
+  // chip centre's distance from the IFU pixel. kNotFound when it has neither.
+  core::Status hint_from_header(const image::Header& header, const optics::CameraPlacement& p,
+                                astrometry::SolveOptions& so) const;
   CameraMatches solve_camera(const devices::Frame& frame, const image::ImageF& img,
                              const image::Mask* m) const;
   void take(CameraMatches& cm, astrometry::SolveResult r) const;

@@ -232,6 +232,19 @@ struct FiberSelectorConfig {
   bool operator==(const FiberSelectorConfig&) const = default;
 };
 
+// Where a guide camera sits on the full frame (optics::CameraPlacement's numbers): its FITS
+// pixels turned by rotation_deg counter-clockwise about lvmguider's pivot, FITS (801, 551), then
+// shifted by (shift_x_px, shift_z_px) full-frame pixels; its chip width_px x height_px.
+struct CameraPlacementConfig {
+  double rotation_deg = 0.0;  // finite
+  double shift_x_px = 0.0;    // finite
+  double shift_z_px = 0.0;    // finite
+  int width_px = 1600;        // >= 16
+  int height_px = 1100;       // >= 16
+  Status validate(std::string_view path) const;
+  bool operator==(const CameraPlacementConfig&) const = default;
+};
+
 // One telescope unit (siderostat + refractor + focuser + optional K-mirror/fiber selector).
 struct TelescopeConfig {
   // A K-mirror derotator follows the field (lvm.<tel>.km). Default true; LVM's spec has none.
@@ -249,6 +262,15 @@ struct TelescopeConfig {
   // guiding put the target. Default (2501, 1001), the design centre (lvmgort (2500, 1000)); an
   // IFU registration (`lvmagp calibrate-ifu`) measures it. Inside the 5000 x 2000 frame.
   std::array<double, 2> ifu_pixel{2501.0, 1001.0};
+  // Where each guide camera sits on the full frame, by camera name (each one of `cameras`). A
+  // camera not listed takes LVM's measured placement (lvmguider's transformations.py, known for
+  // sci, skye, skyw: east, west and spec: east), so a telescope that is not LVM's lists every
+  // camera here. Default empty.
+  std::map<std::string, CameraPlacementConfig, std::less<>> camera_placements;
+  // The guide cameras' pixel scale, arcsec/px, > 0: the plate solver's scale hint (+-10 %) and
+  // autofocus's when a frame header has neither PIXSCALE nor SCALE. Default 1.009 (LVM's 9 um
+  // pixels at f = 1839.8 mm).
+  double plate_scale_arcsec_per_px = 1.009;
 
   Status validate(std::string_view path) const;
   bool operator==(const TelescopeConfig&) const = default;

@@ -135,6 +135,19 @@ std::string FiberSelectorConfig::names() const {
   return out;
 }
 
+Status CameraPlacementConfig::validate(std::string_view path) const {
+  for (auto [name, value] :
+       {std::pair{"rotation_deg", rotation_deg}, std::pair{"shift_x_px", shift_x_px},
+        std::pair{"shift_z_px", shift_z_px}}) {
+    if (!std::isfinite(value))
+      return invalid(fmt::format("{} = {} must be finite", join_path(path, name), value));
+  }
+  if (width_px < 16 || height_px < 16)
+    return invalid(
+        fmt::format("{}: the chip {} x {} px must be at least 16 x 16", path, width_px, height_px));
+  return ok();
+}
+
 Status TelescopeConfig::validate(std::string_view path) const {
   if (cameras.empty()) {
     return invalid(
@@ -157,6 +170,16 @@ Status TelescopeConfig::validate(std::string_view path) const {
         ifu_pixel[1] <= 2000.5))
     return invalid(fmt::format("{} = [{}, {}] must be inside the 5000 x 2000 full frame",
                                join_path(path, "ifu_pixel"), ifu_pixel[0], ifu_pixel[1]));
+  for (const auto& [camera, placement] : camera_placements) {
+    const std::string where = join_path(join_path(path, "camera_placements"), camera);
+    if (std::find(cameras.begin(), cameras.end(), camera) == cameras.end())
+      return invalid(fmt::format("{}: '{}' is not one of this telescope's cameras", where, camera));
+    if (Status st = placement.validate(where); !st) return st;
+  }
+  if (!(plate_scale_arcsec_per_px > 0.0) || !std::isfinite(plate_scale_arcsec_per_px))
+    return invalid(fmt::format("{} = {} must be finite and > 0",
+                               join_path(path, "plate_scale_arcsec_per_px"),
+                               plate_scale_arcsec_per_px));
   if (Status st = focuser.validate(join_path(path, "focuser")); !st) return st;
   return fiber_selector.validate(join_path(path, "fiber_selector"));
 }
@@ -282,6 +305,16 @@ Status decode(const ConfigNode& node, FiberSelectorConfig& out) {
   return r.finish();
 }
 
+Status decode(const ConfigNode& node, CameraPlacementConfig& out) {
+  ConfigReader r(node);
+  r.read("rotation_deg", out.rotation_deg)
+      .read("shift_x_px", out.shift_x_px)
+      .read("shift_z_px", out.shift_z_px)
+      .read("width_px", out.width_px)
+      .read("height_px", out.height_px);
+  return r.finish();
+}
+
 Status decode(const ConfigNode& node, TelescopeConfig& out) {
   ConfigReader r(node);
   r.read("has_kmirror", out.has_kmirror)
@@ -289,13 +322,17 @@ Status decode(const ConfigNode& node, TelescopeConfig& out) {
       .read("cameras", out.cameras)
       .read("focuser", out.focuser)
       .read("fiber_selector", out.fiber_selector)
-      .read_with("ifu_pixel", [&out](const ConfigNode& n) -> Status {
-        std::vector<double> v;
-        if (Status s = decode(n, v); !s) return s;
-        if (v.size() != 2) return tl::unexpected(n.error("must be a list [x, z] of two numbers"));
-        out.ifu_pixel = {v[0], v[1]};
-        return ok();
-      });
+      .read_with("ifu_pixel",
+                 [&out](const ConfigNode& n) -> Status {
+                   std::vector<double> v;
+                   if (Status s = decode(n, v); !s) return s;
+                   if (v.size() != 2)
+                     return tl::unexpected(n.error("must be a list [x, z] of two numbers"));
+                   out.ifu_pixel = {v[0], v[1]};
+                   return ok();
+                 })
+      .read("camera_placements", out.camera_placements)
+      .read("plate_scale_arcsec_per_px", out.plate_scale_arcsec_per_px);
   return r.finish();
 }
 
@@ -391,6 +428,16 @@ std::string to_yaml(const ObservatoryConfig& config) {
     }
     line(4, "cameras", cameras + "]");
     line(4, "ifu_pixel", "[" + number(t.ifu_pixel[0]) + ", " + number(t.ifu_pixel[1]) + "]");
+    line(4, "plate_scale_arcsec_per_px", number(t.plate_scale_arcsec_per_px));
+    if (!t.camera_placements.empty()) line(4, "camera_placements", "");
+    for (const auto& [camera, c] : t.camera_placements) {
+      line(6, quoted(camera), "");
+      line(8, "rotation_deg", number(c.rotation_deg));
+      line(8, "shift_x_px", number(c.shift_x_px));
+      line(8, "shift_z_px", number(c.shift_z_px));
+      line(8, "width_px", std::to_string(c.width_px));
+      line(8, "height_px", std::to_string(c.height_px));
+    }
     line(4, "focuser", "");
     line(6, "travel_min_dt", number(t.focuser.travel_min_dt));
     line(6, "travel_max_dt", number(t.focuser.travel_max_dt));

@@ -162,7 +162,8 @@ TEST(ObservatoryConfig, UnknownKeyNamesFileLineAndPath) {
   EXPECT_EQ(c.error().code, ErrorCode::kParse);
   EXPECT_EQ(c.error().message,
             "etc/test.yaml:5: telescopes.sci.kmiror: unknown key (known keys: has_kmirror, "
-            "has_fiber_selector, cameras, focuser, fiber_selector, ifu_pixel)");
+            "has_fiber_selector, cameras, focuser, fiber_selector, ifu_pixel, camera_placements, "
+            "plate_scale_arcsec_per_px)");
 
   c = parse_observatory_config("thresholds:\n  saturation: 1\n", "top.yaml");
   EXPECT_THAT(error_of(c), StartsWith("top.yaml:2: thresholds.saturation: unknown key"));
@@ -509,6 +510,58 @@ TEST(ConfigMechanism, NodeLocations) {
   EXPECT_EQ(items[1].text(), "y");
   EXPECT_FALSE(root->get("missing"));
   EXPECT_FALSE(items[0].get("anything"));  // not a map
+}
+
+// A telescope that is not LVM's: its camera's place on the full frame and its pixel scale.
+TEST(ObservatoryConfig, CameraPlacementsAndPlateScaleAreReadRoundTrippedAndChecked) {
+  const std::string text =
+      "telescopes:\n"
+      "  ind:\n"
+      "    cameras: [east]\n"
+      "    plate_scale_arcsec_per_px: 1.25\n"
+      "    camera_placements:\n"
+      "      east: {rotation_deg: 12.5, shift_x_px: 1860.5, shift_z_px: 488.5, width_px: 1280, "
+      "height_px: 1024}\n";
+  auto c = parse_observatory_config(text, "etc/ind.yaml");
+  ASSERT_TRUE(c) << c.error().brief();
+  const TelescopeConfig& t = c->telescopes.at("ind");
+  EXPECT_DOUBLE_EQ(t.plate_scale_arcsec_per_px, 1.25);
+  ASSERT_EQ(t.camera_placements.size(), 1u);
+  const CameraPlacementConfig& p = t.camera_placements.at("east");
+  EXPECT_DOUBLE_EQ(p.rotation_deg, 12.5);
+  EXPECT_DOUBLE_EQ(p.shift_x_px, 1860.5);
+  EXPECT_DOUBLE_EQ(p.shift_z_px, 488.5);
+  EXPECT_EQ(p.width_px, 1280);
+  EXPECT_EQ(p.height_px, 1024);
+  EXPECT_TRUE(c->telescopes.at("sci").camera_placements.empty());
+  EXPECT_DOUBLE_EQ(c->telescopes.at("sci").plate_scale_arcsec_per_px, 1.009);
+  auto back = parse_observatory_config(to_yaml(*c), "round-trip");
+  ASSERT_TRUE(back) << back.error().brief();
+  EXPECT_EQ(*back, *c);
+
+  auto not_a_camera = parse_observatory_config(
+      "telescopes:\n  sci:\n    camera_placements:\n      north: {width_px: 100}\n", "x.yaml");
+  ASSERT_FALSE(not_a_camera);
+  EXPECT_NE(not_a_camera.error().message.find(
+                "telescopes.sci.camera_placements.north: 'north' is not one of this telescope's "
+                "cameras"),
+            std::string::npos)
+      << not_a_camera.error().message;
+  auto small = parse_observatory_config(
+      "telescopes:\n  sci:\n    camera_placements:\n      east: {width_px: 8}\n", "x.yaml");
+  ASSERT_FALSE(small);
+  EXPECT_NE(small.error().message.find("at least 16 x 16"), std::string::npos)
+      << small.error().message;
+  auto scale =
+      parse_observatory_config("telescopes:\n  sci:\n    plate_scale_arcsec_per_px: 0\n", "x.yaml");
+  ASSERT_FALSE(scale);
+  EXPECT_NE(scale.error().message.find("telescopes.sci.plate_scale_arcsec_per_px"),
+            std::string::npos)
+      << scale.error().message;
+  auto unknown = parse_observatory_config(
+      "telescopes:\n  sci:\n    camera_placements:\n      east: {rotation: 1}\n", "x.yaml");
+  ASSERT_FALSE(unknown);
+  EXPECT_NE(unknown.error().message.find("x.yaml:4"), std::string::npos) << unknown.error().message;
 }
 
 }  // namespace
