@@ -56,12 +56,14 @@ int run_aravis_agcam(const AravisAgcamArgs& args, Context& ctx);
 
 // `lvmagp actor KIND --driver indi` (commands_indi.cpp).
 struct IndiActorArgs {
-  std::string kind;  // foc, pwi or agcam
+  std::string kind;  // foc, pwi, km or agcam
   std::string telescope;
   std::string amqp;
   std::string indi = "localhost:7624";  // HOST[:PORT]
   std::string device;
   double steps_per_dt = 500.0;
+  double rotator_zero_deg = 0.0;  // km: devices_indi::IndiRotatorOptions
+  int rotator_sense = 1;
   std::string config;                // observatory YAML (pwi: the site); empty: LVM at LCO
   std::vector<std::string> cameras;  // agcam: NAME=DEVICE, one INDI camera each
   std::string data_dir;              // agcam: where the frames go (empty: lvmcam's)

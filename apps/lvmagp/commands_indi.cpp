@@ -1,11 +1,14 @@
-// lvmagp actor foc|pwi|agcam --driver indi: lvm.<tel>.foc (lvmtan's command set) over an INDI
-// focuser, lvm.<tel>.pwi (lvmpwi's) over an INDI telescope mount and lvm.<tel>.agcam (lvmcam's)
-// over INDI cameras, on an INDI server (indiserver, KStars/Ekos), so the guider runs on them.
+// lvmagp actor foc|pwi|km|agcam --driver indi: lvm.<tel>.foc (lvmtan's command set) over an INDI
+// focuser, lvm.<tel>.pwi (lvmpwi's) over an INDI telescope mount, lvm.<tel>.km (lvmtan's) over an
+// INDI rotator and lvm.<tel>.agcam (lvmcam's) over INDI cameras, on an INDI server (indiserver,
+// KStars/Ekos), so the guider runs on them.
 //
 //   lvmagp actor foc --driver indi --telescope T --indi HOST[:PORT] --device NAME
 //                    [--steps-per-dt K] [--amqp URL]
 //   lvmagp actor pwi --driver indi --telescope T --indi HOST[:PORT] --device NAME
 //                    [--config FILE] [--amqp URL]
+//   lvmagp actor km --driver indi --telescope T --indi HOST[:PORT] --device NAME
+//                   [--rotator-zero-deg A] [--rotator-sense 1|-1] [--amqp URL]
 //   lvmagp actor agcam --driver indi --telescope T --indi HOST[:PORT] --camera east=DEVICE
 //                      [--camera west=DEVICE] [--data-dir DIR] [--amqp URL]
 //
@@ -25,6 +28,7 @@
 #include "devices_indi/indi_camera.hpp"
 #include "devices_indi/indi_focuser.hpp"
 #include "devices_indi/indi_mount.hpp"
+#include "devices_indi/indi_rotator.hpp"
 #include "instruments/agcam_actor.hpp"
 #include "instruments/pwi_actor.hpp"
 #include "instruments/tan_actors.hpp"
@@ -103,6 +107,17 @@ core::Result<std::unique_ptr<instruments::InstrumentActor>> make_indi_actor(
     return instruments::make_focuser_actor(ao, std::move(*focuser), transport, ex);
   }
   if (args.kind == "agcam") return make_indi_agcam(args, link, name, transport, ex);
+  if (args.kind == "km") {
+    devices_indi::IndiRotatorOptions ro;
+    ro.link = link;
+    ro.zero_point_deg = args.rotator_zero_deg;
+    ro.sense = args.rotator_sense;
+    auto rotator = devices_indi::IndiRotator::create(ro, ex);
+    if (!rotator) return tl::unexpected(rotator.error());
+    instruments::TanActorOptions ao;
+    ao.name = name;
+    return instruments::make_kmirror_actor(ao, std::move(*rotator), transport, ex);
+  }
   auto config = core::load_observatory_config_or_default(args.config);
   if (!config) return tl::unexpected(config.error());
   devices_indi::IndiMountOptions mo;
@@ -126,8 +141,8 @@ int run_indi_actor(const IndiActorArgs& args, Context& ctx) {
     ctx.err << "lvmagp " << command << ": " << link.error().message << "\n";
     return 2;
   }
-  if (args.kind != "foc" && args.kind != "pwi" && args.kind != "agcam") {
-    ctx.err << "lvmagp " << command << ": --driver indi serves foc, pwi and agcam\n";
+  if (args.kind != "foc" && args.kind != "pwi" && args.kind != "km" && args.kind != "agcam") {
+    ctx.err << "lvmagp " << command << ": --driver indi serves foc, pwi, km and agcam\n";
     return 2;
   }
   const std::string actor_name = "lvm." + args.telescope + "." + args.kind;

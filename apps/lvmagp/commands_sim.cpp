@@ -66,6 +66,8 @@ struct SimOptions {
   std::string indi = "localhost:7624";
   std::string device;
   double steps_per_dt = 500.0;
+  double rotator_zero_deg = 0.0;
+  int rotator_sense = 1;
 };
 
 std::vector<std::string> split_csv(const std::string& s) {
@@ -249,8 +251,8 @@ int run_instrument_actor(const SimOptions& o, Context& ctx) {
   if (o.driver == "aravis")
     return run_aravis_agcam({o.telescope, o.amqp, o.data_dir, o.cameras}, ctx);
   if (o.driver == "indi")
-    return run_indi_actor({o.kind, o.telescope, o.amqp, o.indi, o.device, o.steps_per_dt, o.config,
-                           o.cameras, o.data_dir},
+    return run_indi_actor({o.kind, o.telescope, o.amqp, o.indi, o.device, o.steps_per_dt,
+                           o.rotator_zero_deg, o.rotator_sense, o.config, o.cameras, o.data_dir},
                           ctx);
   if (!o.cameras.empty()) {
     ctx.err << "lvmagp " << command << ": --camera needs --driver aravis or indi\n";
@@ -281,11 +283,13 @@ void add_instrument_actor_commands(CLI::App& actor_group, Context& ctx) {
         kind, std::string("Run lvm.<telescope>.") + kind + " over the simulator on RabbitMQ");
     add_common(c, *o);
     c->add_option("--telescope", o->telescope, "sci, skye, skyw or spec")->required();
-    if (o->kind == "foc" || o->kind == "pwi") {
+    if (o->kind == "foc" || o->kind == "pwi" || o->kind == "km") {
+      const std::string what = o->kind == "foc"   ? "focuser"
+                               : o->kind == "pwi" ? "mount"
+                                                  : "rotator";
       c->add_option("--driver", o->driver,
-                    std::string("sim (the simulator's ") +
-                        (o->kind == "foc" ? "focuser" : "mount") +
-                        ") or indi (an INDI device: --indi, --device)")
+                    std::string("sim (the simulator's ") + (o->kind == "km" ? "K-mirror" : what) +
+                        ") or indi (an INDI " + what + ": --indi, --device)")
           ->check(CLI::IsMember({"sim", "indi"}))
           ->capture_default_str();
       c->add_option("--indi", o->indi, "INDI server HOST[:PORT]; --driver indi only")
@@ -297,6 +301,16 @@ void add_instrument_actor_commands(CLI::App& actor_group, Context& ctx) {
       c->add_option("--steps-per-dt", o->steps_per_dt,
                     "the INDI focuser's steps per lvmtan DT; --driver indi only")
           ->capture_default_str();
+    if (o->kind == "km") {
+      c->add_option("--rotator-zero-deg", o->rotator_zero_deg,
+                    "the INDI rotator's angle at which the image's sky PA is 0; --driver indi only")
+          ->capture_default_str();
+      c->add_option("--rotator-sense", o->rotator_sense,
+                    "+1 or -1: how the image's sky PA grows with the rotator's angle; --driver "
+                    "indi only")
+          ->check(CLI::IsMember({1, -1}))
+          ->capture_default_str();
+    }
     if (o->kind == "agcam") {
       c->add_option("--driver", o->driver,
                     "sim (the simulator's cameras), aravis (GigE Vision cameras) or indi (INDI "

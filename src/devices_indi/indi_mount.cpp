@@ -21,6 +21,8 @@ using devices::MountState;
 namespace {
 
 constexpr const char* kCoord = "EQUATORIAL_EOD_COORD";
+constexpr const char* kPulseWe = "TELESCOPE_TIMED_GUIDE_WE";
+constexpr const char* kPulseNs = "TELESCOPE_TIMED_GUIDE_NS";
 
 bool settled(const IndiProperty& p) {
   return p.state == IndiState::kOk || p.state == IndiState::kIdle;
@@ -55,6 +57,11 @@ core::Status IndiMountOptions::validate() const {
   if (!std::isfinite(field_angle_deg))
     return core::fail(ErrorCode::kInvalidArgument,
                       "IndiMountOptions.field_angle_deg is not finite");
+  if (!(pulse_guide_max_arcsec >= 0.0) || !std::isfinite(pulse_guide_max_arcsec))
+    return core::fail(ErrorCode::kInvalidArgument,
+                      fmt::format("IndiMountOptions.pulse_guide_max_arcsec = {} must be finite and "
+                                  ">= 0",
+                                  pulse_guide_max_arcsec));
   return core::ok();
 }
 
@@ -187,16 +194,91 @@ devices::AsyncStatus IndiMount::offset(const devices::MountOffset& o) {
     co_return core::fail(
         ErrorCode::kInvalidArgument,
         fmt::format("mount {}: an offset needs a goto first", options_.link.where()));
-  const double ra = off_ra_ + o.ra_arcsec + o.axis0_arcsec;
-  const double dec = off_dec_ + o.dec_arcsec + o.axis1_arcsec;
-  const double cos_dec = std::max(1e-6, std::cos(target_->dec.rad()));
-  const core::SkyPosition moved{target_->ra + Angle::from_arcsec(ra / cos_dec),
-                                target_->dec + Angle::from_arcsec(dec)};
-  auto slew = slew_to(moved);
-  if (core::Status s = co_await std::move(slew); !s) co_return s;
-  off_ra_ = ra;
-  off_dec_ = dec;
+  const double east = o.ra_arcsec + o.axis0_arcsec;
+  const double north = o.dec_arcsec + o.axis1_arcsec;
+  if (!std::isfinite(east) || !std::isfinite(north))
+    co_return core::fail(ErrorCode::kInvalidArgument,
+                         fmt::format("mount {}: offset ({}, {}) arcsec is not finite",
+                                     options_.link.where(), east, north));
+  // From where the mount points, not from the goto's target: a goto ends where the mount's own
+  // pointing put it (INDI's telescope simulator stops up to minutes of arc off after a long
+  // slew), and an offset must move the field by what it says.
+  auto st_op = status();
+  auto st = co_await std::move(st_op);
+  if (!st) co_return tl::unexpected(st.error());
+  const core::SkyPosition here = st->j2000;
+  const double cos_dec = std::max(1e-6, std::cos(here.dec.rad()));
+  if (std::max(std::abs(east), std::abs(north)) <= options_.pulse_guide_max_arcsec &&
+      link_->property(kPulseWe) != nullptr && link_->property(kPulseNs) != nullptr) {
+    auto pulse = pulse_guide(east / cos_dec, north);
+    if (core::Status s = co_await std::move(pulse); !s) co_return s;
+  } else {
+    const core::SkyPosition moved{here.ra + Angle::from_arcsec(east / cos_dec),
+                                  here.dec + Angle::from_arcsec(north)};
+    auto slew = slew_to(moved);
+    if (core::Status s = co_await std::move(slew); !s) co_return s;
+  }
+  off_ra_ += east;
+  off_dec_ += north;
   co_return core::ok();
+}
+
+// Timed guide pulses (the guider interface's TELESCOPE_TIMED_GUIDE_WE/NS, as PHD2 and Ekos guide
+// through INDI) at the mount's GUIDE_RATE (a fraction of sidereal, 0.5 when it has none): RA and
+// Dec in arcsec of each axis, one axis after the other. Which way a pulse moves the sky depends
+// on the mount (a German mount's Dec reverses across the pole): each axis' sense is learnt from
+// the place the mount reports after a pulse large enough to show (INDI publishes RA in steps of
+// 0.1 s of time), and a pulse that went the wrong way is taken back and sent again, twice.
+devices::AsyncStatus IndiMount::pulse_guide(double ra_arcsec, double dec_arcsec) {
+  // Large enough to show in the reported place: 3" of RA, 0.5" of Dec.
+  constexpr double kShowsArcsec[2] = {3.0, 0.5};
+  const double wanted[2] = {ra_arcsec, dec_arcsec};
+  for (int axis = 0; axis < 2; ++axis) {
+    const core::Result<MountState> before = read();
+    auto pulse = pulse_axis(axis, wanted[axis] * pulse_sense_[axis]);
+    if (core::Status s = co_await std::move(pulse); !s) co_return s;
+    if (!before || std::abs(wanted[axis]) < kShowsArcsec[axis]) continue;
+    // The place is published in the same poll as the pulse's end; a moment for it to arrive.
+    auto pause = actor::sleep_for(ex_, std::chrono::milliseconds(300));
+    if (core::Status s = co_await std::move(pause); !s) co_return s;
+    const core::Result<MountState> after = read();
+    if (!after) continue;
+    const double moved = axis == 0 ? (after->j2000.ra - before->j2000.ra).wrap_pm180().arcsec()
+                                   : after->j2000.dec.arcsec() - before->j2000.dec.arcsec();
+    if (moved * wanted[axis] >= 0.0 || std::abs(moved) < 0.5 * std::abs(wanted[axis])) continue;
+    pulse_sense_[axis] = -pulse_sense_[axis];
+    auto again = pulse_axis(axis, 2.0 * wanted[axis] * pulse_sense_[axis]);
+    if (core::Status s = co_await std::move(again); !s) co_return s;
+  }
+  co_return core::ok();
+}
+
+// One axis' pulse (0 RA: E/W, 1 Dec: N/S) of `arcsec` at the guide rate; waits for its end.
+devices::AsyncStatus IndiMount::pulse_axis(int axis, double arcsec) {
+  constexpr double kSiderealArcsecPerS = 15.041067;
+  const char* property = axis == 0 ? kPulseWe : kPulseNs;
+  const char* plus = axis == 0 ? "TIMED_GUIDE_E" : "TIMED_GUIDE_N";
+  const char* minus = axis == 0 ? "TIMED_GUIDE_W" : "TIMED_GUIDE_S";
+  double rate = 0.5;
+  if (const IndiProperty* p = link_->property("GUIDE_RATE")) {
+    auto it = p->elements.find(axis == 0 ? "GUIDE_RATE_WE" : "GUIDE_RATE_NS");
+    if (it != p->elements.end() && it->second.value > 0.0) rate = it->second.value;
+  }
+  const double ms = std::round(std::abs(arcsec) / (rate * kSiderealArcsecPerS) * 1000.0);
+  if (ms < 1.0) co_return core::ok();
+  const std::string sent = arcsec > 0 ? plus : minus;
+  const std::string other = arcsec > 0 ? minus : plus;
+  if (auto s = link_->send_numbers(property, {{sent, ms}, {other, 0.0}}); !s) co_return s;
+  // Busy while the pulse runs, Idle (GuiderInterface::GuideComplete) or Ok after. The property
+  // still reads so from before until the server's Busy arrives, so the wait starts once the
+  // pulse's time (and a margin for the server's echo) has passed.
+  auto pause = actor::sleep_for(ex_, std::chrono::duration_cast<core::Duration>(
+                                         std::chrono::duration<double>(ms / 1000.0 + 0.2)));
+  if (core::Status s = co_await std::move(pause); !s) co_return s;
+  auto done = link_->wait_for(
+      property, [](const IndiProperty& p) { return settled(p); }, options_.link.connect_timeout_s,
+      fmt::format("a {} ms {} pulse", ms, sent));
+  co_return co_await std::move(done);
 }
 
 devices::AsyncStatus IndiMount::wait_settled(double, double timeout_s) {

@@ -9,10 +9,15 @@
 // coordinates and returns when EQUATORIAL_EOD_COORD is Ok again (at most slew_timeout_s; a parked
 // mount is unparked first);
 // goto_alt_az goes to the ICRS place of the alt/az now and then stops tracking. Offsets (ra: on
-// the sky towards east; axis0/axis1 taken as RA/Dec for an equatorial mount) move the target by
-// a new goto. The reported altitude and azimuth are computed from the reported place; the field
-// angle is fixed (field_angle_deg: an equatorial mount does not turn the field).
-// Limits: a target below min_altitude_deg now, or a Dec outside [-90, 90], fails (kOutOfRange,
+// the sky towards east; axis0/axis1 taken as RA/Dec for an equatorial mount) up to
+// pulse_guide_max_arcsec per axis are timed guide pulses at the mount's GUIDE_RATE, as PHD2 and
+// Ekos guide (a goto lands within the mount's goto accuracy, INDI's simulator's a few arcsec in
+// RA), each axis' direction learnt from the place reported after a pulse (a German mount's Dec
+// reverses across the pole); larger ones go from the place the mount reports by a new goto (a goto
+// ends where the mount's pointing put it, not exactly at its target). The status' offsets are their
+// sum since the last goto. The reported altitude and azimuth are computed from the reported place;
+// the field angle is fixed (field_angle_deg: an equatorial mount does not turn the field). Limits:
+// a target below min_altitude_deg now, or a Dec outside [-90, 90], fails (kOutOfRange,
 // kInvalidArgument) before anything is sent. No pointing model (PWI4's model commands fail, as
 // the Mount interface's defaults say).
 // Errors: IndiLink's, and a slew that ends in Alert (kUnavailable with the device's message) or
@@ -36,6 +41,9 @@ struct IndiMountOptions {
   double min_altitude_deg = 20.0;  // in [-90, 90)
   double slew_timeout_s = 300.0;   // > 0
   double field_angle_deg = 0.0;    // PA of the focal-plane +y axis, east of north
+  // Offsets up to this on each axis, arcsec, are timed guide pulses when the mount has them
+  // (TELESCOPE_TIMED_GUIDE_WE/NS), larger ones gotos; 0: always gotos. >= 0. Default 20.
+  double pulse_guide_max_arcsec = 20.0;
   core::Status validate() const;
 };
 
@@ -57,6 +65,8 @@ class IndiMount final : public devices::Mount {
             actor::Executor& executor);
   devices::AsyncStatus ready();
   devices::AsyncStatus slew_to(core::SkyPosition target);
+  devices::AsyncStatus pulse_guide(double ra_arcsec, double dec_arcsec);
+  devices::AsyncStatus pulse_axis(int axis, double arcsec);
   bool parked() const;
   devices::AsyncStatus unpark();
   core::Result<devices::MountState> read() const;
@@ -66,6 +76,7 @@ class IndiMount final : public devices::Mount {
   actor::Executor& ex_;
   std::optional<core::SkyPosition> target_;  // the last goto's, ICRS, before offsets
   double off_ra_ = 0.0, off_dec_ = 0.0;      // arcsec since it
+  int pulse_sense_[2] = {1, 1};              // RA, Dec: learnt from the reported place
 };
 
 }  // namespace lvmagp::devices_indi

@@ -94,19 +94,50 @@ TEST_F(IndiMountTest, AJ2000GotoIsSentAsJNowAndReportedBackAsJ2000) {
   EXPECT_FALSE(st->slewing);
   // At its lower culmination: latitude - (90 - Dec) = 27.2 deg (refraction adds 0.03).
   EXPECT_NEAR(st->altitude.deg(), core::khao().latitude.deg() - 10.0, 0.3);
-  // Offsets: 60" east and 30" south on the sky, from the goto's target.
+  // Offsets: 60" east and 30" south on the sky, from where the mount points (which a long slew
+  // of the simulator leaves off its target).
+  const core::SkyPosition before = st->j2000;
   devices::MountOffset off;
   off.ra_arcsec = 60.0;
   off.dec_arcsec = -30.0;
   ASSERT_TRUE(world.run(mount->offset(off)));
   const core::SkyPosition sent{Angle::from_hours(getprop(kTargetRa)),
                                Angle::from_deg(getprop(kTargetDec))};
-  EXPECT_NEAR(sep_arcsec(sent, apparent(target)), std::hypot(60.0, 30.0), 1.0);
-  EXPECT_LT(sent.dec.deg(), apparent(target).dec.deg());
+  EXPECT_NEAR(sep_arcsec(sent, apparent(before)), std::hypot(60.0, 30.0), 1.0);
+  EXPECT_LT(sent.dec.deg(), apparent(before).dec.deg());
+  EXPECT_GT(std::fmod(sent.ra.deg() - apparent(before).ra.deg() + 540.0, 360.0) - 180.0, 0.0);
   st = world.run(mount->status());
   ASSERT_TRUE(st);
   EXPECT_DOUBLE_EQ(st->offset_ra_arcsec, 60.0);
   EXPECT_DOUBLE_EQ(st->offset_dec_arcsec, -30.0);
+}
+
+// Offsets up to pulse_guide_max_arcsec are timed guide pulses, as PHD2 and Ekos guide: no goto
+// is sent (the target stays), and the mount's reported place moves by the offset on the sky.
+// Below the pole the simulator's Dec axis runs the other way (a German mount's does): the first
+// pulse goes south for north, the reported place shows it and the mount learns the sense.
+TEST_F(IndiMountTest, SmallOffsetsAreGuidePulses) {
+  ASSERT_TRUE(world.run(mount->goto_ra_dec_j2000(near_the_pole())));
+  const double target_ra = getprop(kTargetRa), target_dec = getprop(kTargetDec);
+  const core::SkyPosition before{Angle::from_hours(getprop(kCoordRa)),
+                                 Angle::from_deg(getprop(kCoordDec))};
+  devices::MountOffset off;
+  off.ra_arcsec = 8.0;
+  off.dec_arcsec = -6.0;
+  ASSERT_TRUE(world.run(mount->offset(off)));
+  const core::SkyPosition after{Angle::from_hours(getprop(kCoordRa)),
+                                Angle::from_deg(getprop(kCoordDec))};
+  EXPECT_DOUBLE_EQ(getprop(kTargetRa), target_ra);
+  EXPECT_DOUBLE_EQ(getprop(kTargetDec), target_dec);
+  const double east = Angle::from_deg(after.ra.deg() - before.ra.deg()).wrap_pm180().arcsec() *
+                      std::cos(before.dec.rad());
+  // INDI's telescope publishes RA in steps of 0.1 s of time (0.26" on the sky at Dec 80).
+  EXPECT_NEAR(east, 8.0, 0.4);
+  EXPECT_NEAR(after.dec.arcsec() - before.dec.arcsec(), -6.0, 0.2);
+  auto st = world.run(mount->status());
+  ASSERT_TRUE(st);
+  EXPECT_DOUBLE_EQ(st->offset_ra_arcsec, 8.0);
+  EXPECT_DOUBLE_EQ(st->offset_dec_arcsec, -6.0);
 }
 
 TEST_F(IndiMountTest, BelowTheAltitudeLimitNothingIsSent) {
