@@ -30,7 +30,10 @@
 #include <nlohmann/json.hpp>
 
 #include "astrometry/catalog_healpix.hpp"
+#include "astrometry/catalog_spec.hpp"
 #include "astrometry/catalog_table.hpp"
+#include "core/clock.hpp"
+#include "core/time.hpp"
 #include "lvmagp/commands.hpp"
 #include "lvmagp/world_cli.hpp"
 #include "sim/sky_export.hpp"
@@ -128,6 +131,93 @@ int run_catalog_simulate(const CatalogSimulateArgs& a, Context& ctx) {
   return 0;
 }
 
+struct CatalogConeArgs {
+  double ra_deg = std::nan("");
+  double dec_deg = std::nan("");
+  double radius_arcmin = std::nan("");
+  double max_mag = 17.0;
+  int max_stars = 3000;
+  std::string sky = "default";
+  std::string catalog;  // a spec; empty: the simulated sky
+  double epoch_jyear = std::nan("");
+  std::string format = "csv";
+};
+
+// One GSC 1.x line as INDI's CCD simulator scans it ("%10s %f %f %f %f %f %d %d %4s %2s %f %d":
+// id, RA and Dec in degrees, position error, magnitude and its error, band, class, plate, origin,
+// distance from the centre in arcmin, direction).
+std::string gsc_line(const astrometry::CatalogStar& star, core::SkyPosition at,
+                     double dist_arcmin) {
+  return fmt::format("{:010d} {:.7f} {:+.7f} 0.2 {:.2f} 0.20 0 0 LVMA LV {:.3f} 0\n",
+                     star.id % 10000000000ULL, at.ra.wrap_0_360().deg(), at.dec.deg(), star.mag,
+                     dist_arcmin);
+}
+
+int run_catalog_cone(const CatalogConeArgs& a, Context& ctx) {
+  auto fail = [&ctx](const std::string& why) {
+    ctx.err << "lvmagp catalog cone: " << why << "\n";
+    return 2;
+  };
+  if (!(a.radius_arcmin > 0.0) || !std::isfinite(a.radius_arcmin))
+    return fail(fmt::format("--radius-arcmin {} must be finite and > 0", a.radius_arcmin));
+  if (a.max_stars < 1) return fail(fmt::format("--max-stars {} must be >= 1", a.max_stars));
+  astrometry::ConeQuery q{a.ra_deg, a.dec_deg, a.radius_arcmin / 60.0, a.max_mag};
+  if (!std::isfinite(a.ra_deg) || !std::isfinite(a.dec_deg))
+    return fail("--ra and --dec are required (degrees)");
+  if (auto st = astrometry::validate(q); !st) return fail(st.error().message);
+  std::string warning;
+  auto cat = a.catalog.empty() ? simulated_sky_named(a.sky, &warning)
+                               : astrometry::open_catalog(a.catalog);
+  if (!cat) return fail(cat.error().message);
+  if (!warning.empty()) ctx.err << "lvmagp catalog cone: " << warning << "\n";
+  auto stars = (*cat)->cone(q);
+  if (!stars) return fail(stars.error().message);
+  std::stable_sort(stars->begin(), stars->end(),
+                   [](const auto& x, const auto& y) { return x.mag < y.mag; });
+  if (stars->size() > static_cast<std::size_t>(a.max_stars))
+    stars->resize(static_cast<std::size_t>(a.max_stars));
+  core::RealClock clock;
+  const double epoch =
+      std::isfinite(a.epoch_jyear) ? a.epoch_jyear : core::julian_epoch(clock.now());
+  const core::SkyPosition centre{core::Angle::from_deg(a.ra_deg), core::Angle::from_deg(a.dec_deg)};
+  if (a.format == "csv") ctx.out << "id,ra_deg,dec_deg,mag\n";
+  for (const auto& star : *stars) {
+    const core::SkyPosition at =
+        astrometry::apply_proper_motion(star, epoch - astrometry::kCatalogEpochYr);
+    if (a.format == "gsc") {
+      ctx.out << gsc_line(star, at,
+                          core::separation(centre.ra, centre.dec, at.ra, at.dec).deg() * 60.0);
+    } else {
+      ctx.out << fmt::format("{},{:.8f},{:.8f},{:.3f}\n", star.id, at.ra.wrap_0_360().deg(),
+                             at.dec.deg(), star.mag);
+    }
+  }
+  return 0;
+}
+
+void add_catalog_cone(CLI::App& catalog, Context& ctx) {
+  auto a = std::make_shared<CatalogConeArgs>();
+  CLI::App* c = catalog.add_subcommand(
+      "cone", "Print a catalog's stars in a cone, brightest first (CSV, or GSC lines for INDI)");
+  c->add_option("--ra", a->ra_deg, "centre RA, deg")->required();
+  c->add_option("--dec", a->dec_deg, "centre Dec, deg (--dec=-30 for a negative one)")->required();
+  c->add_option("--radius-arcmin", a->radius_arcmin, "radius, arcmin")->required();
+  c->add_option("--max-mag", a->max_mag, "faintest star listed")->capture_default_str();
+  c->add_option("--max-stars", a->max_stars, "at most this many (the brightest)")
+      ->capture_default_str();
+  auto* sky = c->add_option("--sky", a->sky,
+                            "the simulated sky: default (Tycho-2 + synthetic) "
+                            "or synthetic")
+                  ->capture_default_str();
+  c->add_option("--catalog", a->catalog, "a catalog spec (docs/catalogs.md) instead of the sky")
+      ->excludes(sky);
+  c->add_option("--epoch", a->epoch_jyear, "Julian year of the positions (default: now)");
+  c->add_option("--format", a->format, "csv or gsc (INDI's CCD simulator's GSC lines)")
+      ->check(CLI::IsMember({"csv", "gsc"}))
+      ->capture_default_str();
+  c->callback([a, &ctx] { ctx.exit_code = run_catalog_cone(*a, ctx); });
+}
+
 void add_catalog_simulate(CLI::App& catalog, Context& ctx) {
   auto a = std::make_shared<CatalogSimulateArgs>();
   CLI::App* c = catalog.add_subcommand(
@@ -173,6 +263,7 @@ void add_catalog_command(CLI::App& app, Context& ctx) {
   build->add_flag("--json", a->json, "print one JSON object");
   build->callback([a, &ctx] { ctx.exit_code = run_catalog_build(*a, ctx); });
   add_catalog_simulate(*catalog, ctx);
+  add_catalog_cone(*catalog, ctx);
 }
 
 }  // namespace lvmagp::app

@@ -10,6 +10,8 @@
 #include <ostream>
 #include <string>
 
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <asio/co_spawn.hpp>
 
@@ -35,7 +37,9 @@ int run_send(const SendCliOptions& o, Context& ctx) {
     return 3;
   }
   core::RealClock clock;
-  const std::string name = "lvmagp.send";
+  // One name per process: a second `send` running at once (another shell, a script's poll) must
+  // not collide with this one's replies queue.
+  const std::string name = "lvmagp.send." + std::to_string(::getpid());
   auto transport =
       actor_cli::open_transport(clock, o.amqp, "send", name, std::min(o.timeout_s, 10.0), ctx.err);
   if (!transport) return actor_cli::kExitCannotConnect;
