@@ -13,6 +13,11 @@ foreach(lib agp instruments)
     target_link_libraries(${lib}_bench PRIVATE lvmagp_sim_devices)
   endif()
 endforeach()
+# The GigE camera's benchmark runs lvm.<tel>.agcam over it.
+if(TARGET devices_aravis_bench)
+  # RealTimeWorld (tests/support) runs its operations through run_on_thread, which asserts.
+  target_link_libraries(devices_aravis_bench PRIVATE lvmagp_instruments GTest::gtest)
+endif()
 # Detection benchmark (owner: image detection): links the renderer's library for LVM frames.
 if(TARGET lvmagp_sim)
   lvmagp_bench(detect DEPENDS lvmagp_image lvmagp_sim)

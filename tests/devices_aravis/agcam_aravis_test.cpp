@@ -1,11 +1,13 @@
 // lvm.sci.agcam (instruments::make_agcam_actor, lvmcam's command set) over an AravisCamera on
 // Aravis' fake GigE camera, through the in-process bus in real time: an exposure writes an lvmcam
 // FITS file of the camera's frame; a killed camera gives an `e` error naming it and `f`, and
-// the next expose after it is back succeeds. One fake camera only: a second one would need a
-// second loopback address (fake_camera.hpp). Skipped without aravis-tools.
+// the next expose after it is back succeeds; two fake cameras (the second on 127.0.0.2, added to
+// the loopback interface for the test) expose together, east and west, as on an LVM telescope.
+// Skipped without aravis-tools.
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <string>
 
@@ -127,6 +129,59 @@ TEST_F(AgcamAravisTest, KilledCameraIsAnErrorReplyAndTheNextExposeReconnects) {
   EXPECT_FALSE(filename(back).empty());
   auto rc = send("reconnect");
   EXPECT_TRUE(rc.ok()) << rc.error_text();
+}
+
+// east on 127.0.0.1 and west on 127.0.0.2: one expose, a frame of each camera, each its own.
+TEST(AgcamTwoAravisTest, EastAndWestExposeTogetherEachItsOwnCamera) {
+  if (!FakeCamera::installed()) GTEST_SKIP() << kFakeCameraBinary << " is not installed";
+  ExtraLoopbackAddress second_address;
+  if (!second_address.ok()) GTEST_SKIP() << ExtraLoopbackAddress::why();
+  FakeCamera east_fake, west_fake(ExtraLoopbackAddress::kAddress, "LVMFAKE02");
+  ASSERT_TRUE(east_fake.start());
+  ASSERT_TRUE(west_fake.start());
+  RealTimeWorld world;
+  const auto dir = std::filesystem::temp_directory_path() / "lvmagp-agcam-aravis-two";
+  std::filesystem::remove_all(dir);
+  std::vector<std::shared_ptr<devices::Camera>> cameras;
+  for (const FakeCamera* fake : {&east_fake, &west_fake}) {
+    AravisCameraOptions co;
+    co.name = fake == &east_fake ? "east" : "west";
+    co.device_id = fake->address();
+    co.readout.roi = {0, 0, 320, 200};
+    co.readout_margin_s = 3.0;
+    auto cam = AravisCamera::create(co, world.ex);
+    ASSERT_TRUE(cam) << cam.error().message;
+    cameras.push_back(std::move(*cam));
+  }
+  actor::testing::ActorHarness harness;
+  ASSERT_TRUE(harness.start(world, "lvm.sci.agcam", [&](actor::Transport& t) {
+    instruments::AgcamActorOptions o;
+    o.name = "lvm.sci.agcam";
+    o.telescope = "sci";
+    o.data_dir = dir.string();
+    return instruments::make_agcam_actor(o, cameras, t, world.ex);
+  }));
+  for (int round = 0; round < 3; ++round) {
+    auto r = harness.send("expose 0.05");
+    ASSERT_TRUE(r.ok()) << r.error_text() << east_fake.log_tail() << west_fake.log_tail();
+    std::map<std::string, std::string> serials;  // camera -> CAMUID of its file
+    for (const auto& x : r.replies) {
+      if (!x.keywords.contains("filename")) continue;
+      const std::string path = x.keywords["filename"]["filename"];
+      auto raw = image::read_fits_image(path, "RAW");
+      ASSERT_TRUE(raw) << raw.error().message;
+      EXPECT_EQ(raw->pixels.width(), 320);
+      EXPECT_EQ(raw->pixels.height(), 200);
+      const std::string camera = raw->header.get_string("CAMNAME").value_or("");
+      EXPECT_NE(path.find("lvm.sci.agcam." + camera + "_"), std::string::npos) << path;
+      serials[camera] = raw->header.get_string("CAMUID").value_or("");
+    }
+    EXPECT_EQ(serials,
+              (std::map<std::string, std::string>{{"east", kFakeSerial}, {"west", "LVMFAKE02"}}));
+  }
+  harness.reset();
+  world.on_executor([&] { cameras.clear(); });
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

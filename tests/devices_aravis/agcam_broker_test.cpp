@@ -78,7 +78,10 @@ TEST_F(AgcamBrokerTest, ExposesOverRabbitMqAndSurvivesAKilledCamera) {
 
   ASSERT_TRUE(fake.start());
   auto back = send("expose 0.01");
-  EXPECT_TRUE(back.ok()) << back.error_text();
+  std::string errors;  // the `e` replies' errors: the `f` says only that a camera failed
+  for (const auto& x : back.replies)
+    if (x.keywords.contains("error")) errors += x.keywords["error"].dump() + "\n";
+  EXPECT_TRUE(back.ok()) << back.error_text() << "\n" << errors << fake.log_tail();
 }
 
 }  // namespace

@@ -3,9 +3,11 @@
 // address since loopback has no broadcast discovery; the driver and the agcam actor run in a
 // RealTimeWorld (tests/support/real_time_world.hpp). Test-only.
 //
-// One fake camera at a time: it binds the GVCP port 3956 of 127.0.0.1, so the suite's tests hold
-// a CTest RESOURCE_LOCK (tests/CMakeLists.txt). The fake renders a diagonal ramp (aravis
-// src/arvfakecamera.c, arv_fake_camera_diagonal_ramp): pixel (x, y) of frame f is
+// A fake camera binds the GVCP port 3956 of its address, so the suite's tests hold a CTest
+// RESOURCE_LOCK (tests/CMakeLists.txt); a second one needs a second loopback address
+// (ExtraLoopbackAddress: 127.0.0.2 added to lo for the test, which needs CAP_NET_ADMIN). The fake
+// renders a diagonal ramp (aravis src/arvfakecamera.c, arv_fake_camera_diagonal_ramp): pixel (x, y)
+// of frame f is
 // ((x + y + f) * 256 mod 65535) * scale in Mono16 and ((x + y + f) mod 255) * scale in Mono8,
 // clamped, scale = 1 + GainRaw + log10(exposure_us / 10000), x and y counted from the ROI origin.
 #pragma once
@@ -13,6 +15,7 @@
 #include <arpa/inet.h>
 #include <arv.h>
 #include <gtest/gtest.h>
+#include <ifaddrs.h>
 #include <netinet/in.h>
 #include <signal.h>
 #include <sys/socket.h>
@@ -22,6 +25,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -79,26 +83,76 @@ inline bool take_control_and_vanish() {
   return acked;
 }
 
+// 127.0.0.2 on the loopback interface for the object's life (`ip addr add`, removed again when
+// this added it), so a second fake camera has an address of its own. ok() false, with why(), when
+// the address cannot be added (no CAP_NET_ADMIN): tests then skip.
+class ExtraLoopbackAddress {
+ public:
+  static constexpr const char* kAddress = "127.0.0.2";
+  ExtraLoopbackAddress() {
+    if (present()) {
+      ok_ = true;
+      return;
+    }
+    added_ = std::system("/usr/sbin/ip addr add 127.0.0.2/32 dev lo 2>/dev/null") == 0;
+    ok_ = added_ && present();
+  }
+  ~ExtraLoopbackAddress() {
+    if (added_) (void)std::system("/usr/sbin/ip addr del 127.0.0.2/32 dev lo 2>/dev/null");
+  }
+  ExtraLoopbackAddress(const ExtraLoopbackAddress&) = delete;
+  ExtraLoopbackAddress& operator=(const ExtraLoopbackAddress&) = delete;
+  bool ok() const { return ok_; }
+  static std::string why() {
+    return "cannot add 127.0.0.2 to the loopback interface (ip addr add needs CAP_NET_ADMIN)";
+  }
+
+ private:
+  // Whether an interface has the address (binding would not tell: all of 127/8 is local, but
+  // the fake camera looks for an interface's address).
+  static bool present() {
+    ifaddrs* list = nullptr;
+    if (::getifaddrs(&list) != 0) return false;
+    in_addr want{};
+    ::inet_pton(AF_INET, kAddress, &want);
+    bool found = false;
+    for (const ifaddrs* a = list; a != nullptr && !found; a = a->ifa_next) {
+      if (a->ifa_addr == nullptr || a->ifa_addr->sa_family != AF_INET) continue;
+      found = reinterpret_cast<const sockaddr_in*>(a->ifa_addr)->sin_addr.s_addr == want.s_addr;
+    }
+    ::freeifaddrs(list);
+    return found;
+  }
+  bool ok_ = false, added_ = false;
+};
+
 class FakeCamera {
  public:
   static bool installed() { return std::filesystem::exists(kFakeCameraBinary); }
+  explicit FakeCamera(std::string address = kFakeAddress, std::string serial = kFakeSerial)
+      : address_(std::move(address)), serial_(std::move(serial)) {}
+  const std::string& address() const { return address_; }
+  const std::string& serial() const { return serial_; }
 
   // Starts the fake (with the GenICam file `genicam_xml` instead of its own when given) and waits
   // (at most 20 s) until Aravis can open it.
   ::testing::AssertionResult start(const std::string& genicam_xml = {}) {
-    log_ = (std::filesystem::temp_directory_path() / "lvmagp-arv-fake-camera.log").string();
+    log_ =
+        (std::filesystem::temp_directory_path() / ("lvmagp-arv-fake-camera-" + address_ + ".log"))
+            .string();
     const std::string& log = log_;
     std::filesystem::remove(log_);
     // Its warnings (writes ignored, heartbeat time-outs) and its stream's starts, stops and frames.
-    std::vector<std::string> argv = {
-        kFakeCameraBinary, "-i", kFakeAddress, "-s", kFakeSerial, "-d", "device:1,stream-thread:2"};
+    std::vector<std::string> argv = {kFakeCameraBinary,         "-i", address_, "-s", serial_, "-d",
+                                     "device:1,stream-thread:2"};
     if (!genicam_xml.empty()) argv.insert(argv.end(), {"-g", genicam_xml});
-    // Ready once Aravis can open it (port 3956 of 127.0.0.1 taken: the fake exits).
+    // Ready once Aravis can open it (port 3956 of the address taken: the fake exits).
+    const std::string address = address_;
     return lvmagp::testing::spawn_until_ready(
         process_, argv, log,
-        [] {
+        [address] {
           GError* error = nullptr;
-          ArvCamera* camera = arv_camera_new(kFakeAddress, &error);
+          ArvCamera* camera = arv_camera_new(address.c_str(), &error);
           if (error != nullptr) g_error_free(error);
           if (camera == nullptr) return false;
           g_object_unref(camera);
@@ -124,6 +178,7 @@ class FakeCamera {
   ~FakeCamera() { kill_hard(); }
 
  private:
+  std::string address_, serial_;
   std::unique_ptr<app::ChildProcess> process_;
   std::string log_;
 };
