@@ -127,8 +127,10 @@ void BM_AgcamAravisExposeToDisk(benchmark::State& state) {
     actor::CommandResult r = world.run(client->send_command("lvm.sci.agcam", "expose 0.001", so));
     if (!r.ok()) ++lost;
     state.PauseTiming();  // one frame's directory entry at a time, so the disk does not fill
-    for (const auto& e : std::filesystem::recursive_directory_iterator(dir))
-      if (e.is_regular_file()) std::filesystem::remove(e.path());
+    std::error_code ec;
+    for (auto it = std::filesystem::recursive_directory_iterator(dir, ec);
+         !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec))
+      if (it->is_regular_file()) std::filesystem::remove(it->path(), ec);
     state.ResumeTiming();
   }
   state.counters["lost_frames"] = lost;

@@ -117,6 +117,8 @@ core::Result<std::unique_ptr<TelescopeUnit>> TelescopeUnit::create(
     return fail(ErrorCode::kNotFound,
                 fmt::format("telescope '{}' is not in the config", devices.telescope));
   const core::TelescopeConfig& tc = it->second;
+  // A config built in code has not been through the parser's checks.
+  if (auto s = tc.validate("telescopes." + devices.telescope); !s) return tl::unexpected(s.error());
   if (!devices.mount || !devices.focuser)
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("telescope '{}': mount and focuser are required", devices.telescope));

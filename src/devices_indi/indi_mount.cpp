@@ -208,8 +208,11 @@ devices::AsyncStatus IndiMount::offset(const devices::MountOffset& o) {
   if (!st) co_return tl::unexpected(st.error());
   const core::SkyPosition here = st->j2000;
   const double cos_dec = std::max(1e-6, std::cos(here.dec.rad()));
+  // Pulses within 10 s each (a pulse's length grows as 1/cos Dec; INDI's limit is 60 s).
+  const double longest_ra_arcsec = 10.0 * guide_rate(0) * 15.041067;
   if (std::max(std::abs(east), std::abs(north)) <= options_.pulse_guide_max_arcsec &&
-      link_->property(kPulseWe) != nullptr && link_->property(kPulseNs) != nullptr) {
+      std::abs(east / cos_dec) <= longest_ra_arcsec && link_->property(kPulseWe) != nullptr &&
+      link_->property(kPulseNs) != nullptr) {
     auto pulse = pulse_guide(east / cos_dec, north);
     if (core::Status s = co_await std::move(pulse); !s) co_return s;
   } else {
@@ -235,22 +238,39 @@ devices::AsyncStatus IndiMount::pulse_guide(double ra_arcsec, double dec_arcsec)
   const double wanted[2] = {ra_arcsec, dec_arcsec};
   for (int axis = 0; axis < 2; ++axis) {
     const core::Result<MountState> before = read();
+    const IndiProperty* coord = link_->property(kCoord);
+    const std::uint64_t published = coord != nullptr ? coord->updates : 0;
     auto pulse = pulse_axis(axis, wanted[axis] * pulse_sense_[axis]);
     if (core::Status s = co_await std::move(pulse); !s) co_return s;
-    if (!before || std::abs(wanted[axis]) < kShowsArcsec[axis]) continue;
+    // Only a tracking mount at rest tells the pulse's own motion apart.
+    if (!before || !before->tracking || before->slewing ||
+        std::abs(wanted[axis]) < kShowsArcsec[axis])
+      continue;
     // The place is published in the same poll as the pulse's end; a moment for it to arrive.
     auto pause = actor::sleep_for(ex_, std::chrono::milliseconds(300));
     if (core::Status s = co_await std::move(pause); !s) co_return s;
+    coord = link_->property(kCoord);
     const core::Result<MountState> after = read();
-    if (!after) continue;
+    if (!after || coord == nullptr || coord->updates == published) continue;
     const double moved = axis == 0 ? (after->j2000.ra - before->j2000.ra).wrap_pm180().arcsec()
                                    : after->j2000.dec.arcsec() - before->j2000.dec.arcsec();
-    if (moved * wanted[axis] >= 0.0 || std::abs(moved) < 0.5 * std::abs(wanted[axis])) continue;
+    // The pulse the wrong way: about its own size (not a push from elsewhere, not a slew).
+    const double ratio = -moved / wanted[axis];
+    if (!(ratio > 0.5 && ratio < 2.0)) continue;
     pulse_sense_[axis] = -pulse_sense_[axis];
     auto again = pulse_axis(axis, 2.0 * wanted[axis] * pulse_sense_[axis]);
     if (core::Status s = co_await std::move(again); !s) co_return s;
   }
   co_return core::ok();
+}
+
+// The mount's GUIDE_RATE of an axis (0 RA, 1 Dec), a fraction of sidereal; 0.5 without one.
+double IndiMount::guide_rate(int axis) const {
+  if (const IndiProperty* p = link_->property("GUIDE_RATE")) {
+    auto it = p->elements.find(axis == 0 ? "GUIDE_RATE_WE" : "GUIDE_RATE_NS");
+    if (it != p->elements.end() && it->second.value > 0.0) return it->second.value;
+  }
+  return 0.5;
 }
 
 // One axis' pulse (0 RA: E/W, 1 Dec: N/S) of `arcsec` at the guide rate; waits for its end.
@@ -259,15 +279,13 @@ devices::AsyncStatus IndiMount::pulse_axis(int axis, double arcsec) {
   const char* property = axis == 0 ? kPulseWe : kPulseNs;
   const char* plus = axis == 0 ? "TIMED_GUIDE_E" : "TIMED_GUIDE_N";
   const char* minus = axis == 0 ? "TIMED_GUIDE_W" : "TIMED_GUIDE_S";
-  double rate = 0.5;
-  if (const IndiProperty* p = link_->property("GUIDE_RATE")) {
-    auto it = p->elements.find(axis == 0 ? "GUIDE_RATE_WE" : "GUIDE_RATE_NS");
-    if (it != p->elements.end() && it->second.value > 0.0) rate = it->second.value;
-  }
+  const double rate = guide_rate(axis);
   const double ms = std::round(std::abs(arcsec) / (rate * kSiderealArcsecPerS) * 1000.0);
   if (ms < 1.0) co_return core::ok();
   const std::string sent = arcsec > 0 ? plus : minus;
   const std::string other = arcsec > 0 ? minus : plus;
+  const IndiProperty* before = link_->property(property);
+  const std::uint64_t sent_at = before != nullptr ? before->updates : 0;
   if (auto s = link_->send_numbers(property, {{sent, ms}, {other, 0.0}}); !s) co_return s;
   // Busy while the pulse runs, Idle (GuiderInterface::GuideComplete) or Ok after. The property
   // still reads so from before until the server's Busy arrives, so the wait starts once the
@@ -276,8 +294,8 @@ devices::AsyncStatus IndiMount::pulse_axis(int axis, double arcsec) {
                                          std::chrono::duration<double>(ms / 1000.0 + 0.2)));
   if (core::Status s = co_await std::move(pause); !s) co_return s;
   auto done = link_->wait_for(
-      property, [](const IndiProperty& p) { return settled(p); }, options_.link.connect_timeout_s,
-      fmt::format("a {} ms {} pulse", ms, sent));
+      property, [sent_at](const IndiProperty& p) { return p.updates > sent_at && settled(p); },
+      options_.link.connect_timeout_s, fmt::format("a {} ms {} pulse", ms, sent));
   co_return co_await std::move(done);
 }
 

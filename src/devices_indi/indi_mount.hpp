@@ -42,7 +42,8 @@ struct IndiMountOptions {
   double slew_timeout_s = 300.0;   // > 0
   double field_angle_deg = 0.0;    // PA of the focal-plane +y axis, east of north
   // Offsets up to this on each axis, arcsec, are timed guide pulses when the mount has them
-  // (TELESCOPE_TIMED_GUIDE_WE/NS), larger ones gotos; 0: always gotos. >= 0. Default 20.
+  // (TELESCOPE_TIMED_GUIDE_WE/NS) and each pulse lasts at most 10 s (near the pole RA needs long
+  // ones), larger ones gotos; 0: always gotos. >= 0. Default 20.
   double pulse_guide_max_arcsec = 20.0;
   core::Status validate() const;
 };
@@ -67,6 +68,7 @@ class IndiMount final : public devices::Mount {
   devices::AsyncStatus slew_to(core::SkyPosition target);
   devices::AsyncStatus pulse_guide(double ra_arcsec, double dec_arcsec);
   devices::AsyncStatus pulse_axis(int axis, double arcsec);
+  double guide_rate(int axis) const;
   bool parked() const;
   devices::AsyncStatus unpark();
   core::Result<devices::MountState> read() const;

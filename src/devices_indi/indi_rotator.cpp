@@ -72,34 +72,45 @@ devices::Async<KMirrorState> IndiRotator::status() {
 }
 
 devices::Async<KMirrorState> IndiRotator::turn_to(double angle_deg) {
-  auto st_op = status();
-  auto st = co_await std::move(st_op);
-  if (!st) co_return st;
   if (!std::isfinite(angle_deg))
     co_return core::fail(
         ErrorCode::kInvalidArgument,
         fmt::format("rotator {}: angle {} deg is not finite", options_.link.where(), angle_deg));
-  if (st->moving)
+  // A move in flight is refused before the server has echoed it Busy, too.
+  if (moving_)
     co_return core::fail(ErrorCode::kBusy,
                          fmt::format("rotator {} is still moving", options_.link.where()));
+  moving_ = true;
+  auto st_op = status();
+  auto st = co_await std::move(st_op);
+  if (st && st->moving)
+    st = core::fail(ErrorCode::kBusy,
+                    fmt::format("rotator {} is still moving", options_.link.where()));
   const double target = wrap_360(angle_deg);
-  if (auto s = link_->send_numbers(kAngle, {{kAngleElement, target}}); !s)
-    co_return tl::unexpected(s.error());
-  auto moved = link_->wait_for(
-      kAngle,
-      [target](const IndiProperty& p) {
-        return p.state == IndiState::kOk &&
-               distance_deg(p.elements.at(kAngleElement).value, target) <= kAtTargetDeg;
-      },
-      options_.move_timeout_s, fmt::format("turning to {:.3f} deg", target));
-  if (core::Status s = co_await std::move(moved); !s) co_return tl::unexpected(s.error());
+  if (st) {
+    if (auto s = link_->send_numbers(kAngle, {{kAngleElement, target}}); !s)
+      st = tl::unexpected(s.error());
+  }
+  if (st) {
+    auto moved = link_->wait_for(
+        kAngle,
+        [target](const IndiProperty& p) {
+          return p.state == IndiState::kOk &&
+                 distance_deg(p.elements.at(kAngleElement).value, target) <= kAtTargetDeg;
+        },
+        options_.move_timeout_s, fmt::format("turning to {:.3f} deg", target));
+    if (core::Status s = co_await std::move(moved); !s) st = tl::unexpected(s.error());
+  }
+  moving_ = false;
+  if (!st) co_return st;
   co_return read();
 }
 
 devices::Async<KMirrorState> IndiRotator::move_absolute_deg(double position_deg) {
-  slewing_ = false;
   auto move = turn_to(position_deg);
-  co_return co_await std::move(move);
+  auto st = co_await std::move(move);
+  if (st) slewing_ = false;
+  co_return st;
 }
 
 devices::AsyncStatus IndiRotator::slew_start(core::SkyPosition /*target*/,
@@ -108,7 +119,6 @@ devices::AsyncStatus IndiRotator::slew_start(core::SkyPosition /*target*/,
     co_return core::fail(ErrorCode::kInvalidArgument,
                          fmt::format("rotator {}: offset angle {} deg is not finite",
                                      options_.link.where(), offset_angle_deg));
-  slewing_ = false;
   auto move = turn_to(options_.zero_point_deg + options_.sense * offset_angle_deg);
   auto st = co_await std::move(move);
   if (!st) co_return tl::unexpected(st.error());
@@ -123,10 +133,12 @@ devices::AsyncStatus IndiRotator::slew_adjust(double offset_angle_deg) {
     co_return core::fail(ErrorCode::kInvalidArgument,
                          fmt::format("rotator {}: adjustment {} deg is not finite",
                                      options_.link.where(), offset_angle_deg));
+  // As the K-mirror's: no derotation to adjust is kUnavailable (kInvalidArgument would ask the
+  // guider to restart one, kmirror.hpp).
   if (!slewing_)
     co_return core::fail(
-        ErrorCode::kInvalidArgument,
-        fmt::format("rotator {}: no slew to adjust (slewStart first)", options_.link.where()));
+        ErrorCode::kUnavailable,
+        fmt::format("rotator {}: not slewing; slewStart first", options_.link.where()));
   const double total = offset_in_sky_deg_ + offset_angle_deg;
   auto move = turn_to(options_.zero_point_deg + options_.sense * (sky_pa_deg_ + total));
   auto st = co_await std::move(move);
@@ -146,26 +158,38 @@ devices::AsyncStatus IndiRotator::slew_stop() {
 }
 
 devices::Async<KMirrorState> IndiRotator::move_to_home() {
-  slewing_ = false;
   auto ready = link_->ensure_property(kAngle, "rotator");
   if (core::Status s = co_await std::move(ready); !s) co_return tl::unexpected(s.error());
-  if (link_->property("ROTATOR_HOME") == nullptr) {
+  const IndiProperty* home = link_->property("ROTATOR_HOME");
+  if (home == nullptr) {
     auto move = turn_to(options_.home_deg);
-    co_return co_await std::move(move);
+    auto st = co_await std::move(move);
+    if (st) slewing_ = false;
+    co_return st;
   }
+  if (moving_)
+    co_return core::fail(ErrorCode::kBusy,
+                         fmt::format("rotator {} is still moving", options_.link.where()));
+  const std::uint64_t sent_at = home->updates;
   if (auto s = link_->send_switch("ROTATOR_HOME", "HOME"); !s) co_return tl::unexpected(s.error());
+  moving_ = true;
+  // Ok from an earlier homing reads as done: only a state the server sent after this one counts.
   auto homed = link_->wait_for(
-      "ROTATOR_HOME", [](const IndiProperty& p) { return p.state == IndiState::kOk; },
+      "ROTATOR_HOME",
+      [sent_at](const IndiProperty& p) { return p.updates > sent_at && p.state == IndiState::kOk; },
       options_.move_timeout_s, "homing");
-  if (core::Status s = co_await std::move(homed); !s) co_return tl::unexpected(s.error());
+  core::Status s = co_await std::move(homed);
+  moving_ = false;
+  if (!s) co_return tl::unexpected(s.error());
+  slewing_ = false;
   co_return read();
 }
 
 devices::AsyncStatus IndiRotator::park() {
-  slewing_ = false;
   auto move = turn_to(options_.park_deg);
   auto st = co_await std::move(move);
   if (!st) co_return tl::unexpected(st.error());
+  slewing_ = false;
   co_return core::ok();
 }
 

@@ -19,10 +19,11 @@
 // A move sends ABS_ROTATOR_ANGLE and returns when the property is Ok within 0.01 deg of the
 // target, at most move_timeout_s. move_to_home() uses ROTATOR_HOME when the device has it, else
 // moves to home_deg; park() ends a slew and moves to park_deg. slew_stop() ends the slew and
-// aborts a move (ROTATOR_ABORT_MOTION when present).
+// aborts a move (ROTATOR_ABORT_MOTION when present). A move that fails leaves the slew as it was.
 // Errors: a move while one runs, kBusy (the rotator left as it is); a non-finite angle,
-// kInvalidArgument; IndiLink's (kNotFound / kUnavailable naming the device), a move that ends in
-// Alert (kUnavailable) or does not end (kTimeout).
+// kInvalidArgument; slew_adjust without a slew, kUnavailable (as the K-mirror's); IndiLink's
+// (kNotFound / kUnavailable naming the device), a move that ends in Alert (kUnavailable) or does
+// not end (kTimeout).
 //
 // Threads: call it on the Executor's thread.
 #pragma once
@@ -64,6 +65,7 @@ class IndiRotator final : public devices::KMirror {
   IndiRotatorOptions options_;
   std::unique_ptr<IndiLink> link_;
   bool slewing_ = false;
+  bool moving_ = false;  // a move of ours is in flight
   double sky_pa_deg_ = 0.0;
   double offset_in_sky_deg_ = 0.0;
 };

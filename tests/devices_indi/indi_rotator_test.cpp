@@ -81,9 +81,10 @@ TEST_F(IndiRotatorTest, SlewsAreSkyAnglesThroughTheZeroPointAndSense) {
   // The image's sky PA is 0 at 100 deg and falls as the angle grows.
   rotator = make(kRotator, 100.0, -1);
   ASSERT_TRUE(rotator);
+  // As the K-mirror's: nothing to adjust is kUnavailable, not "restart the derotation".
   auto adjust_first = world.run(rotator->slew_adjust(1.0));
   ASSERT_FALSE(adjust_first);
-  EXPECT_EQ(adjust_first.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_EQ(adjust_first.error().code, ErrorCode::kUnavailable);
   auto start = world.run(rotator->slew_start(core::SkyPosition{}, 30.0));
   ASSERT_TRUE(start) << start.error().message;
   EXPECT_NEAR(served_angle(server), 70.0, 0.01);
@@ -117,6 +118,14 @@ TEST_F(IndiRotatorTest, BadInputFailsAndTheRotatorStays) {
   ASSERT_FALSE(inf);
   EXPECT_EQ(inf.error().code, ErrorCode::kInvalidArgument);
   EXPECT_NEAR(served_angle(server), 5.0, 0.01);
+  // A refused adjustment leaves the running slew as it was.
+  ASSERT_TRUE(world.run(rotator->slew_start(core::SkyPosition{}, 5.0)));
+  auto bad_adjust = world.run(rotator->slew_adjust(std::nan("")));
+  ASSERT_FALSE(bad_adjust);
+  auto st = world.run(rotator->status());
+  ASSERT_TRUE(st) << st.error().message;
+  EXPECT_TRUE(st->slewing);
+  EXPECT_DOUBLE_EQ(st->offset_in_sky_deg, 0.0);
 
   IndiRotatorOptions bad;
   bad.link = server.link(kRotator);

@@ -75,6 +75,19 @@ class Rig:
         replies = [json.loads(line) for line in p.stdout.splitlines() if line.startswith("{")]
         return p.returncode, replies
 
+    def wait_for_actors(self, limit_s=120.0):
+        """Each actor answers `status` (they connect to the broker and INDI on their own time)."""
+        for actor in ("lvm.ind.pwi", "lvm.ind.foc", "lvm.ind.km", "lvm.ind.agcam",
+                      "lvm.ind.guider"):
+            end = time.time() + limit_s
+            while True:
+                rc, _ = self.send(actor, "status", 10)
+                if rc == 0:
+                    break
+                if time.time() > end:
+                    raise RuntimeError(f"{actor} does not answer status (last exit {rc})")
+                time.sleep(1.0)
+
     def set_up_simulators(self):
         for dev in ("Telescope Simulator", "CCD Simulator", "Focuser Simulator",
                     "Rotator Simulator"):
@@ -198,7 +211,7 @@ class Rig:
         angle = float(self.getprop("Rotator Simulator.ABS_ROTATOR_ANGLE.ANGLE"))
         # The CCD simulator's field is square to RA/Dec at 90 (mod 180) deg; the rotator was
         # believed aligned at 85.
-        self.check(abs((angle - 90.0 + 90.0) % 180.0 - 90.0) < 0.1,
+        self.check(abs((angle % 180.0) - 90.0) < 0.1,
                    f"the rotator turned the field square to RA/Dec ({angle:.3f} deg)")
 
 
@@ -216,6 +229,7 @@ def main():
         return 0
     rig = Rig(args)
     rig.set_up_simulators()
+    rig.wait_for_actors()
     rig.focus()
     rig.guide()
     if rig.failures:

@@ -21,6 +21,7 @@ fi
 WORK=$(mktemp -d /tmp/lvmagp-indi-seq.XXXXXX)
 PIDS=()
 cleanup() {
+  [ -n "${INDI_PID:-}" ] && kill -- -"$INDI_PID" 2>/dev/null
   for pid in "${PIDS[@]}"; do kill "$pid" 2>/dev/null; done
   for pid in "${PIDS[@]}"; do wait "$pid" 2>/dev/null; done
   "$RMQ" stop "$WORK/broker" >/dev/null 2>&1
@@ -42,11 +43,13 @@ URL=amqp://guest:guest@127.0.0.1:$AMQP/
 # indiserver: its own home (the drivers keep settings there) and scripts/ first on its PATH, so
 # the CCD simulator's `gsc` is lvmagp's.
 mkdir -p "$WORK/home"
-env HOME="$WORK/home" PATH="$ROOT/scripts:$PATH" LVMAGP="$LVMAGP" \
+# In a session of its own, so the cleanup ends its drivers (and their gsc) with it.
+setsid env HOME="$WORK/home" PATH="$ROOT/scripts:$PATH" LVMAGP="$LVMAGP" \
   /usr/bin/indiserver -p "$INDI" -u "$WORK/indi.sock" -r 0 \
   indi_simulator_telescope indi_simulator_ccd indi_simulator_focus indi_simulator_rotator \
   > "$WORK/indiserver.log" 2>&1 &
-PIDS+=($!)
+INDI_PID=$!
+PIDS+=($INDI_PID)
 
 # The target: an hour east of the meridian at LCO (altitude ~75 deg) now; its sky for the guider.
 read -r RA DEC < <(/usr/bin/python3 "$HERE/drive.py" --print-target)
