@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <exception>
+#include <optional>
 
 #include <fmt/format.h>
 #include <asio/co_spawn.hpp>
@@ -85,6 +86,15 @@ core::Status UnitOptions::validate() const {
 // --- the unit ---------------------------------------------------------------------------------
 
 namespace {
+
+// The telescope's pointing a frame header names in its RA/DEC cards (degrees, as lvmcam's
+// scraper and INDI write them; lvmcam's -999 when unknown), or nullopt.
+std::optional<core::SkyPosition> header_pointing(const image::Header& header) {
+  const double ra = header.get_double_or("RA", std::nan(""));
+  const double dec = header.get_double_or("DEC", std::nan(""));
+  if (!(ra >= 0.0 && ra < 360.0 && dec >= -90.0 && dec <= 90.0)) return std::nullopt;
+  return core::SkyPosition{core::Angle::from_deg(ra), core::Angle::from_deg(dec)};
+}
 
 // The config's placement of a camera, else LVM's measured one.
 core::Result<optics::CameraPlacement> camera_placement(const std::string& telescope,
@@ -430,8 +440,7 @@ asio::awaitable<std::vector<core::Result<devices::Frame>>> TelescopeUnit::expose
   // GigE and INDI drivers' own frames can be) gets the mount's reported place, as lvmcam writes
   // it, for the solver's hint (hint_from_header).
   auto bare = [](const core::Result<devices::Frame>& r) {
-    const double ra = r ? r->header.get_double_or("RA", std::nan("")) : 0.0;
-    return r && !r->header.contains("CRVAL1") && !(ra >= 0.0 && ra < 360.0);
+    return r && !r->header.contains("CRVAL1") && !header_pointing(r->header);
   };
   if (std::any_of(shared->results.begin(), shared->results.end(), bare)) {
     auto st_op = impl_->devices.mount->status();
@@ -598,20 +607,17 @@ core::Status UnitImpl::hint_from_header(const image::Header& header,
     so.hint = *hint;
     return core::ok();
   }
-  // The telescope's pointing (lvmcam's scraper and INDI write RA/DEC in degrees; lvmcam -999
-  // when unknown) is the IFU's: the chip centre lies its full-frame distance from it, in a
-  // direction that depends on the field's orientation, so the search grows by that distance.
-  const double ra = header.get_double_or("RA", std::nan("")),
-               dec = header.get_double_or("DEC", std::nan(""));
-  if (!(std::isfinite(ra) && std::isfinite(dec) && ra >= 0.0 && ra < 360.0 && dec >= -90.0 &&
-        dec <= 90.0))
+  // The telescope's pointing is the IFU's: the chip centre lies its full-frame distance from it,
+  // in a direction that depends on the field's orientation, so the search grows by that distance.
+  const std::optional<core::SkyPosition> pointing = header_pointing(header);
+  if (!pointing)
     return fail(ErrorCode::kNotFound,
                 fmt::format("no WCS in the frame header ({}) and no RA/DEC of the pointing",
                             header_wcs.error().message));
   const auto centre = optics::camera_to_full_frame(p, cx, cy);
   const double off_px =
       std::hypot(centre[0] - telescope.ifu_pixel[0], centre[1] - telescope.ifu_pixel[1]);
-  so.hint = core::SkyPosition{core::Angle::from_deg(ra), core::Angle::from_deg(dec)};
+  so.hint = *pointing;
   so.search_radius_deg =
       std::min(10.0, so.search_radius_deg + off_px * telescope.plate_scale_arcsec_per_px / 3600.0);
   return core::ok();

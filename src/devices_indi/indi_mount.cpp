@@ -23,6 +23,8 @@ namespace {
 constexpr const char* kCoord = "EQUATORIAL_EOD_COORD";
 constexpr const char* kPulseWe = "TELESCOPE_TIMED_GUIDE_WE";
 constexpr const char* kPulseNs = "TELESCOPE_TIMED_GUIDE_NS";
+constexpr double kSiderealArcsecPerS = 15.041067;
+constexpr double kLongestPulseMs = 10000.0;  // INDI's limit is 60000
 
 bool settled(const IndiProperty& p) {
   return p.state == IndiState::kOk || p.state == IndiState::kIdle;
@@ -208,10 +210,9 @@ devices::AsyncStatus IndiMount::offset(const devices::MountOffset& o) {
   if (!st) co_return tl::unexpected(st.error());
   const core::SkyPosition here = st->j2000;
   const double cos_dec = std::max(1e-6, std::cos(here.dec.rad()));
-  // Pulses within 10 s each (a pulse's length grows as 1/cos Dec; INDI's limit is 60 s).
-  const double longest_ra_arcsec = 10.0 * guide_rate(0) * 15.041067;
+  // Pulses within kLongestPulseMs each (a pulse's length grows as 1/cos Dec).
   if (std::max(std::abs(east), std::abs(north)) <= options_.pulse_guide_max_arcsec &&
-      std::abs(east / cos_dec) <= longest_ra_arcsec && link_->property(kPulseWe) != nullptr &&
+      pulse_ms(0, east / cos_dec) <= kLongestPulseMs && link_->property(kPulseWe) != nullptr &&
       link_->property(kPulseNs) != nullptr) {
     auto pulse = pulse_guide(east / cos_dec, north);
     if (core::Status s = co_await std::move(pulse); !s) co_return s;
@@ -264,23 +265,23 @@ devices::AsyncStatus IndiMount::pulse_guide(double ra_arcsec, double dec_arcsec)
   co_return core::ok();
 }
 
-// The mount's GUIDE_RATE of an axis (0 RA, 1 Dec), a fraction of sidereal; 0.5 without one.
-double IndiMount::guide_rate(int axis) const {
+// How long a pulse of `arcsec` on an axis (0 RA, 1 Dec) lasts at the mount's GUIDE_RATE (a
+// fraction of sidereal; 0.5 without one), ms.
+double IndiMount::pulse_ms(int axis, double arcsec) const {
+  double rate = 0.5;
   if (const IndiProperty* p = link_->property("GUIDE_RATE")) {
     auto it = p->elements.find(axis == 0 ? "GUIDE_RATE_WE" : "GUIDE_RATE_NS");
-    if (it != p->elements.end() && it->second.value > 0.0) return it->second.value;
+    if (it != p->elements.end() && it->second.value > 0.0) rate = it->second.value;
   }
-  return 0.5;
+  return std::round(std::abs(arcsec) / (rate * kSiderealArcsecPerS) * 1000.0);
 }
 
 // One axis' pulse (0 RA: E/W, 1 Dec: N/S) of `arcsec` at the guide rate; waits for its end.
 devices::AsyncStatus IndiMount::pulse_axis(int axis, double arcsec) {
-  constexpr double kSiderealArcsecPerS = 15.041067;
   const char* property = axis == 0 ? kPulseWe : kPulseNs;
   const char* plus = axis == 0 ? "TIMED_GUIDE_E" : "TIMED_GUIDE_N";
   const char* minus = axis == 0 ? "TIMED_GUIDE_W" : "TIMED_GUIDE_S";
-  const double rate = guide_rate(axis);
-  const double ms = std::round(std::abs(arcsec) / (rate * kSiderealArcsecPerS) * 1000.0);
+  const double ms = pulse_ms(axis, arcsec);
   if (ms < 1.0) co_return core::ok();
   const std::string sent = arcsec > 0 ? plus : minus;
   const std::string other = arcsec > 0 ? minus : plus;

@@ -68,7 +68,7 @@ class IndiMount final : public devices::Mount {
   devices::AsyncStatus slew_to(core::SkyPosition target);
   devices::AsyncStatus pulse_guide(double ra_arcsec, double dec_arcsec);
   devices::AsyncStatus pulse_axis(int axis, double arcsec);
-  double guide_rate(int axis) const;
+  double pulse_ms(int axis, double arcsec) const;
   bool parked() const;
   devices::AsyncStatus unpark();
   core::Result<devices::MountState> read() const;
