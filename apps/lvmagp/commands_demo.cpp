@@ -92,6 +92,7 @@
 #include "sim/observatory.hpp"
 #include "sim/sky_export.hpp"
 #include "sim/truth.hpp"
+#include "sim_devices/faults.hpp"
 #include "sim_devices/observatory_actors.hpp"
 #include "sim_devices/sim_drivers.hpp"
 #include "view/observatory_view.hpp"
@@ -123,8 +124,14 @@ struct DemoOptions {
   // exposure, and spec's fiber P1-1, 0.4 deg from its one camera, missed it 5 times running.
   double acquire_tolerance_arcsec = 0.3;
   std::string start = "2026-12-13T04:00:00Z";
-  std::string web;  // --web HOST:PORT: the operator's page, in-process at --speed
+  std::string web;     // --web HOST:PORT: the operator's page, in-process at --speed
+  std::string faults;  // --faults FILE (sim_devices/faults.hpp), in-process only
 };
+
+// The in-process run's time limit, s: the guide and an hour for everything before it.
+double demo_limit_s(const DemoOptions& o) {
+  return o.guide_minutes * 60.0 + 3600.0;
+}
 
 core::Duration secs(double s) {
   return std::chrono::duration_cast<core::Duration>(std::chrono::duration<double>(s));
@@ -164,6 +171,7 @@ struct Demo {
   std::vector<Telescope> tels;
   std::ofstream log;
   view::ObservatoryView view;  // every reply, for the PHD2 guide logs and plots under --out
+  std::shared_ptr<sim_devices::FaultSchedule> faults;  // --faults
   explicit Demo(std::unique_ptr<core::Clock> c) : clock(std::move(c)), ex(*clock) {}
   core::TimePoint now() const { return clock->now(); }
 };
@@ -543,6 +551,28 @@ bool all_done(const Demo& d) {
   return true;
 }
 
+// What each injected fault did: its times, the frames it cost, and the commands of its telescope
+// (all of them for the site's) left without a final reply at the end.
+Json faults_report(const Demo& d) {
+  Json out = Json::array();
+  for (const sim_devices::FaultRecord& r : d.faults->records()) {
+    auto opt = [](const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); };
+    int unanswered = 0;
+    for (const auto& t : d.tels)
+      if ((r.telescope.empty() || t.name == r.telescope) && !t.done) ++unanswered;
+    out.push_back(Json{{"kind", std::string(sim_devices::to_string(r.fault.kind))},
+                       {"target", r.fault.target},
+                       {"at_s", r.fault.at_s},
+                       {"duration_s", r.fault.duration_s},
+                       {"detected_after_s", opt(r.detected_after_s)},
+                       {"recovered_after_s", opt(r.recovered_after_s)},
+                       {"frames_lost", r.frames_lost},
+                       {"commands_unanswered", unanswered},
+                       {"mount_limit_violations", r.mount_limit_violations}});
+  }
+  return out;
+}
+
 // The report (table or JSON on ctx.out, DIR/demo.json); the exit status.
 int report(Demo& d, const DemoOptions& o, Context& ctx, std::chrono::steady_clock::time_point wall0,
            core::TimePoint t0) {
@@ -575,6 +605,7 @@ int report(Demo& d, const DemoOptions& o, Context& ctx, std::chrono::steady_cloc
     tels[t.name] = j;
   }
   report["telescopes"] = tels;
+  if (d.faults) report["faults"] = faults_report(d);
   if (o.json)
     ctx.out << report.dump(2) << "\n";
   else
@@ -970,6 +1001,24 @@ int run_demo_web(const DemoOptions& o, const core::ObservatoryConfig& config,
   return rc;
 }
 
+// --faults: the schedule, checked against the chosen telescopes and the run's time limit, armed
+// on the observatory.
+core::Status load_demo_faults(Demo& d, const DemoOptions& o, core::TimePoint t0) {
+  if (o.faults.empty()) return core::ok();
+  sim_devices::FaultTargets targets;
+  for (const std::string& tel : o.telescopes) {
+    targets.telescopes.push_back(tel);
+    const auto it = d.config.telescopes.find(tel);
+    if (it == d.config.telescopes.end()) continue;
+    for (const std::string& cam : it->second.cameras) targets.cameras.push_back(tel + "." + cam);
+    if (it->second.has_kmirror) targets.kmirrors.push_back(tel);
+  }
+  auto faults = sim_devices::load_faults(o.faults, targets, demo_limit_s(o));
+  if (!faults) return tl::unexpected(faults.error());
+  d.faults = std::make_shared<sim_devices::FaultSchedule>(std::move(*faults), t0);
+  return sim_devices::arm_faults(*d.obs, *d.faults, d.ex);
+}
+
 int run_demo(const DemoOptions& o, Context& ctx) {
   const auto wall0 = std::chrono::steady_clock::now();  // the report's wall time (app layer)
   if (!(o.guide_minutes > 0.0) || !(o.guide_exptime_s > 0.0) || !(o.focus_exptime_s > 0.0) ||
@@ -1008,6 +1057,11 @@ int run_demo(const DemoOptions& o, Context& ctx) {
     return 2;
   }
   so->seed = o.seed;
+  if (!o.faults.empty() && (!o.amqp.empty() || o.no_spawn || !o.web.empty())) {
+    ctx.err << "lvmagp demo: --faults runs on the in-process observatory only (not with --amqp, "
+               "--no-spawn or --web)\n";
+    return 2;
+  }
   if (!o.amqp.empty() || o.no_spawn) return run_demo_amqp(o, *config, so->world, ctx, wall0);
   if (!o.web.empty()) return run_demo_web(o, *config, *so, *t0, ctx, wall0);
   Demo d(std::make_unique<core::VirtualClock>(*t0));
@@ -1016,9 +1070,17 @@ int run_demo(const DemoOptions& o, Context& ctx) {
     ctx.err << "lvmagp demo: " << st.error().message << "\n";
     return 1;
   }
+  if (auto fs = load_demo_faults(d, o, *t0); !fs) {
+    ctx.err << "lvmagp demo: --faults " << o.faults << ": " << fs.error().message << "\n";
+    return 2;
+  }
   auto st = setup_telescopes(
       d, o, *t0,
-      [&d](const std::string& tel) { return sim_devices::make_sim_devices(*d.obs, d.ex, tel); },
+      [&d](const std::string& tel) -> core::Result<devices::TelescopeDevices> {
+        auto devs = sim_devices::make_sim_devices(*d.obs, d.ex, tel);
+        if (!devs || !d.faults) return devs;
+        return sim_devices::with_faults(std::move(*devs), d.faults, d.ex);
+      },
       [&d](const std::string& name) -> core::Result<std::unique_ptr<actor::Transport>> {
         return d.bus.connect(name);
       });
@@ -1031,7 +1093,7 @@ int run_demo(const DemoOptions& o, Context& ctx) {
   asio::co_spawn(d.ex.io(), start_all(d, o, started, start_error), [](std::exception_ptr) {});
   // Discrete-event time, a virtual second at a time (the K-mirror trajectories never end).
   auto& vclock = static_cast<core::VirtualClock&>(*d.clock);
-  const core::TimePoint limit = *t0 + secs(o.guide_minutes * 60.0 + 3600.0);
+  const core::TimePoint limit = *t0 + secs(demo_limit_s(o));
   while (vclock.now() < limit) {
     d.ex.run_virtual(vclock, vclock.now() + secs(1.0));
     if (!start_error.empty() || (started && all_done(d))) break;
@@ -1078,6 +1140,10 @@ void add_demo_command(CLI::App& app, Context& ctx) {
       ->capture_default_str();
   cmd->add_option("--start", o->start, "UTC start of the simulated night (ISO)")
       ->capture_default_str();
+  cmd->add_option(
+      "--faults", o->faults,
+      "YAML list of faults to inject, {at_s, kind, target, duration_s} (docs/faults.md); "
+      "in-process only");
   cmd->add_option("--web", o->web,
                   "serve the operator's page on HOST:PORT (e.g. 127.0.0.1:8080) and run at "
                   "--speed with the instrument actors in-process; the page stays up until Ctrl-C");

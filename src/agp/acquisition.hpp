@@ -192,6 +192,15 @@ struct AcquisitionResult {
   std::vector<AcquisitionStep> steps;
   // The unguided drift the acquisition measured: d(target - pointing)/dt, (east, north) arcsec/s.
   std::optional<std::array<double, 2>> drift_arcsec_per_s;
+  // The last solved exposure: its error at its middle and the offsets sent after it (east,
+  // north arcsec). The guide's drift estimate starts from it, so that its first frame gives a
+  // velocity of its own.
+  struct LastMeasurement {
+    core::TimePoint mid{};
+    std::array<double, 2> error{0.0, 0.0};
+    std::array<double, 2> sent_after{0.0, 0.0};
+  };
+  std::optional<LastMeasurement> last_measurement;
 };
 
 // A (commanded, solved) pair for the pointing model (kept over the unit's life).

@@ -73,6 +73,8 @@ AcquisitionVerdict acquisition_judge(AcquisitionState& state, AcquisitionStep& s
         step.field.time + std::chrono::duration_cast<core::Duration>(
                               std::chrono::duration<double>(0.5 * req.exptime_s));
     state.drift.measured(mid, step.error_ra_arcsec, step.error_dec_arcsec);
+    result.last_measurement = AcquisitionResult::LastMeasurement{
+        mid, {step.error_ra_arcsec, step.error_dec_arcsec}, {0.0, 0.0}};
     ++state.solved_here;
   }
   v.correct = !v.last && step.field.solved && state.solved_here >= req.drift_exposures;
@@ -112,6 +114,10 @@ void acquisition_corrected(AcquisitionState& state, AcquisitionStep& step,
   step.offset_dec_arcsec = sent[1];
   state.offset_east_arcsec += sent[0];
   state.offset_north_arcsec += sent[1];
+  if (auto& last = state.result.last_measurement) {
+    last->sent_after[0] += sent[0];
+    last->sent_after[1] += sent[1];
+  }
   state.solved_here = 0;
   ++state.result.corrections;
 }

@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include "actor/deadline.hpp"
 #include "agp/unit_impl.hpp"
 
 // GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
@@ -102,6 +103,13 @@ bool set_reference(TelescopeUnit& unit, UnitImpl& impl, GuideState& state, const
   return false;
 }
 
+// A correction that has not answered by then has hung (UnitOptions::correction_timeout_exptimes).
+core::TimePoint correction_deadline(const UnitImpl& impl, const GuideState& state) {
+  return impl.executor.now() +
+         actor::seconds(impl.options.guide_offset_timeout_s +
+                        impl.options.correction_timeout_exptimes * state.exptime_s);
+}
+
 // Sends the planned mount offset and K-mirror turn and books what the devices did.
 asio::awaitable<void> apply_plan(TelescopeUnit& unit, UnitImpl& impl, GuideState& state,
                                  const GuideRequest& req, const GuidePlan& plan,
@@ -114,13 +122,17 @@ asio::awaitable<void> apply_plan(TelescopeUnit& unit, UnitImpl& impl, GuideState
     core::Status os = fill_mount_offset(impl, req.offset_axes, gi.time, state.target,
                                         plan.ra_arcsec, plan.dec_arcsec, mo);
     if (os) {
-      auto off = impl.devices.mount->offset(mo);
+      auto off = actor::with_deadline(impl.executor, impl.devices.mount->offset(mo),
+                                      correction_deadline(impl, state),
+                                      fmt::format("mount {}", impl.devices.telescope));
       os = co_await std::move(off);
     }
     guide_offset_applied(state, plan, os, mo.axis0_arcsec, mo.axis1_arcsec, gi);
   }
   if (plan.send_pa) {
-    auto adj = correct_kmirror_pa(impl, state.target, plan.pa_deg);
+    auto adj = actor::with_deadline(
+        impl.executor, correct_kmirror_pa(impl, state.target, plan.pa_deg),
+        correction_deadline(impl, state), fmt::format("K-mirror {}", impl.devices.telescope));
     auto as = co_await std::move(adj);
     guide_pa_applied(state, as, impl.executor.now(), impl.options.kmirror_settle_s, gi);
   }
@@ -167,6 +179,24 @@ void publish(TelescopeUnit& unit, UnitImpl& impl, GuideState& state, GuideIterat
   if (impl.iteration_cb) impl.iteration_cb(gi);
 }
 
+// A device failed the re-acquisition started at `t0`: waits the back-off (a stop ends the wait;
+// the loop then sees it) and publishes the iteration, unmeasured, with why (the operator's
+// measured_pointing note).
+asio::awaitable<void> retry_later(TelescopeUnit& unit, UnitImpl& impl, GuideState& state,
+                                  std::uint64_t iter, core::TimePoint t0, const core::Error& error,
+                                  double backoff_s) {
+  unit.set_status_bits(kPaused, 0);
+  GuideIteration gi;
+  gi.iteration = iter;
+  gi.time = t0;
+  gi.note =
+      fmt::format("re-acquisition failed: {}; retry {} of {} in {:.0f} s; ", error.message,
+                  state.device_failures_in_a_row, impl.options.guide.max_device_retries, backoff_s);
+  auto w = actor::sleep_for(impl.executor, actor::seconds(backoff_s));
+  co_await std::move(w);
+  publish(unit, impl, state, gi, t0);
+}
+
 }  // namespace
 
 asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, UnitImpl& impl,
@@ -186,11 +216,18 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
     }
     take_requests(impl, state);
     if (state.need_acquire) {
+      const core::TimePoint acq_t0 = impl.executor.now();
       auto a = reacquire(unit, impl, state, req);
       if (auto st = co_await std::move(a); !st) {
-        if (st.error().code != ErrorCode::kCancelled) co_return tl::unexpected(st.error());
-        state.summary.end_reason = "stopped";
-        break;
+        if (st.error().code == ErrorCode::kCancelled) {
+          state.summary.end_reason = "stopped";
+          break;
+        }
+        auto backoff = guide_retry_after(state, impl.options.guide, st.error());
+        if (!backoff) co_return tl::unexpected(st.error());
+        auto w = retry_later(unit, impl, state, iter, acq_t0, st.error(), *backoff);
+        co_await std::move(w);
+        continue;
       }
     }
     unit.set_status_bits(kGuiding, 0);

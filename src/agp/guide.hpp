@@ -114,6 +114,12 @@ struct GuideLoopOptions {
   // >= 1 (default 3).
   int max_unmeasured_frames = 3;
   int max_reacquisitions_in_a_row = 3;
+  // A re-acquisition that fails on a device (kUnavailable or kTimeout: disconnected, not
+  // answering) is made again after a back-off of one exposure time, doubling each time up to
+  // retry_backoff_max_exptimes exposure times, at most max_device_retries times in a row (then
+  // the guide ends with that error). >= 0 (default 6) and >= 1 (default 8).
+  int max_device_retries = 6;
+  double retry_backoff_max_exptimes = 8.0;
   // Tracking refits (astrometry/tracking.hpp): a refit is a chance alignment when its RMS exceeds
   // the larger of tracking.max_rms_arcsec and tracking_rms_factor x the RMS of the camera's
   // last fresh solve, so defocused or blurred stars (centroid errors of 1-2") are still tracked.
@@ -205,6 +211,8 @@ struct GuideState {
   std::array<double, 2> registration_error{0.0, 0.0};
   control::ImageOrientation full_frame_orientation;  // paper mode
   control::DriftEstimator drift;
+  bool drift_anchored = false;       // drift's last measurement is the acquisition's
+  int device_failures_in_a_row = 0;  // re-acquisitions failed on a device
   control::Pid pid_ra, pid_dec, pid_rot;
   core::TimePoint last_correction{};
   // When the last K-mirror correction turns the field: a frame exposed before that still sees
@@ -231,11 +239,15 @@ void guide_take_offset(GuideState& state, const GuideOffset& offset);
 void guide_take_pixel(GuideState& state, std::array<double, 2> pixel);
 
 // The acquisition to run when state.need_acquire: the first one slews (request.acquire); a
-// re-acquisition starts from where the mount points, with GuideLoopOptions' reacquire_*.
+// re-acquisition starts from where the mount points, with GuideLoopOptions' reacquire_*, or
+// slews again after one that failed on a device.
 AcquireRequest guide_reacquire_request(const GuideState& state, const GuideRequest& request,
                                        const GuideLoopOptions& options);
-// After an acquisition: its drift velocity seeds the feed-forward (its offsets are not in the
-// bookkeeping, so the last measurement is forgotten), the PIDs restart, a new reference is due.
+// After an acquisition: its drift velocity seeds the feed-forward, and its last solved exposure
+// (with the offsets sent after it) is the drift estimate's last measurement, so that the first
+// guide frame measures a velocity of its own (replacing the seed when no offset came between:
+// a velocity fitted across the acquisition's long offsets carries their execution error); the
+// PIDs restart, a new reference is due.
 void guide_acquired(GuideState& state, const AcquisitionResult& acquisition);
 
 // The tracking options of camera i: GuideLoopOptions::tracking with its RMS gate widened to the
@@ -253,6 +265,10 @@ void guide_solved_afresh(GuideState& state, const CameraMatches& c);
 void guide_escalate(GuideState& state, const GuideLoopOptions& options, bool measured,
                     bool reference_frame, bool reverting, bool correcting,
                     GuideIteration& iteration);
+// After a failed re-acquisition: the back-off before the next, s, when `error` is a device's
+// fault with retries left (counted); nullopt to end the guide with it.
+std::optional<double> guide_retry_after(GuideState& state, const GuideLoopOptions& options,
+                                        const core::Error& error);
 // Why the guide gives up instead of re-acquiring again (max_reacquisitions_in_a_row in a row held
 // no frame); nullopt to go on.
 std::optional<std::string> guide_give_up(const GuideState& state, const GuideLoopOptions& options);

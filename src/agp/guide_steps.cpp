@@ -77,6 +77,12 @@ core::Status GuideLoopOptions::validate() const {
     return fail(ErrorCode::kInvalidArgument,
                 "GuideLoopOptions.offset_axis_error_arcsec must be > 0, first_cycle_settle_s and "
                 "min_cycle_s >= 0");
+  if (max_device_retries < 0 || !(retry_backoff_max_exptimes >= 1.0) ||
+      !std::isfinite(retry_backoff_max_exptimes))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("GuideLoopOptions.max_device_retries {} must be >= 0 and "
+                            "retry_backoff_max_exptimes {} finite and >= 1",
+                            max_device_retries, retry_backoff_max_exptimes));
   if (max_unmeasured_frames < 1 || max_reacquisitions_in_a_row < 1)
     return fail(ErrorCode::kInvalidArgument,
                 "GuideLoopOptions.max_unmeasured_frames and max_reacquisitions_in_a_row must be "
@@ -144,7 +150,9 @@ AcquireRequest guide_reacquire_request(const GuideState& state, const GuideReque
   ar.fiber = request.reference_pixel ? std::string() : request.fiber;
   const bool first =
       state.summary.iterations == 0 && request.acquire && state.summary.reacquisitions == 0;
-  ar.slew = first && request.slew;
+  // After a device failed one (a mount that lost its connection forgot its target and stopped
+  // tracking), the next slews to the target again.
+  ar.slew = (first && request.slew) || state.device_failures_in_a_row > 0;
   ar.offset_axes = request.offset_axes;
   if (first) {
     ar.tolerance_arcsec = request.acquire_tolerance_arcsec;
@@ -156,7 +164,19 @@ AcquireRequest guide_reacquire_request(const GuideState& state, const GuideReque
   return ar;
 }
 
+std::optional<double> guide_retry_after(GuideState& state, const GuideLoopOptions& options,
+                                        const core::Error& error) {
+  if (error.code != ErrorCode::kUnavailable && error.code != ErrorCode::kTimeout)
+    return std::nullopt;
+  if (state.device_failures_in_a_row >= options.max_device_retries) return std::nullopt;
+  const double exptimes =
+      std::min(std::ldexp(1.0, state.device_failures_in_a_row), options.retry_backoff_max_exptimes);
+  ++state.device_failures_in_a_row;
+  return exptimes * state.exptime_s;
+}
+
 void guide_acquired(GuideState& state, const AcquisitionResult& acquisition) {
+  state.device_failures_in_a_row = 0;
   if (state.summary.iterations > 0) {
     ++state.summary.reacquisitions;
     ++state.reacquisitions_in_a_row;
@@ -164,6 +184,10 @@ void guide_acquired(GuideState& state, const AcquisitionResult& acquisition) {
   state.unmeasured_in_a_row = 0;
   state.drift.forget_measurement();
   if (acquisition.drift_arcsec_per_s) state.drift.set_velocity(*acquisition.drift_arcsec_per_s);
+  if (const auto& last = acquisition.last_measurement) {
+    state.drift.anchor(last->mid, last->error, last->sent_after);
+    state.drift_anchored = true;
+  }
   state.need_acquire = false;
   state.have_reference = false;
   state.pid_ra.reset();
@@ -404,7 +428,9 @@ std::array<double, 2> predict_next(GuideState& state, const GuideContext& contex
                                    const GuideMeasurement& m, core::TimePoint frame_start,
                                    core::TimePoint now) {
   const core::TimePoint mid = frame_start + actor::seconds(0.5 * state.exptime_s);
-  const auto last_mid = state.drift.last_measured_at();
+  // The acquisition's last exposure is no guide cycle before this one.
+  const auto last_mid = state.drift_anchored ? std::nullopt : state.drift.last_measured_at();
+  state.drift_anchored = false;
   const double cycle_s = last_mid ? std::chrono::duration<double>(mid - *last_mid).count() : 0;
   state.drift.measured(mid, m.ra_arcsec, m.dec_arcsec);
   // The next frame's middle: a cycle on, or (no cycle yet) after the offset's settling and half

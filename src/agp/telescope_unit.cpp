@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 #include <asio/co_spawn.hpp>
 
+#include "actor/deadline.hpp"
 #include "agp/placements.hpp"
 
 #include "agp/unit_impl.hpp"
@@ -78,6 +79,16 @@ core::Status UnitOptions::validate() const {
     return fail(
         ErrorCode::kInvalidArgument,
         fmt::format("UnitOptions.kmirror_settle_s {} must be finite and >= 0", kmirror_settle_s));
+  if (!(expose_timeout_exptimes >= 0 && std::isfinite(expose_timeout_exptimes)) ||
+      !(expose_timeout_min_s > 0 && std::isfinite(expose_timeout_min_s)) ||
+      !(expose_timeout_readouts >= 1 && std::isfinite(expose_timeout_readouts)) ||
+      !(correction_timeout_exptimes > 0 && std::isfinite(correction_timeout_exptimes)))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("UnitOptions.expose_timeout_exptimes {} (>= 0), expose_timeout_min_s "
+                            "{} (> 0), expose_timeout_readouts {} (>= 1) and "
+                            "correction_timeout_exptimes {} (> 0) must be finite",
+                            expose_timeout_exptimes, expose_timeout_min_s, expose_timeout_readouts,
+                            correction_timeout_exptimes));
   if (auto s = acquisition.validate(); !s) return s;
   if (auto s = guide.validate(); !s) return s;
   return find_stars.validate();
@@ -389,6 +400,23 @@ asio::awaitable<core::Status> TelescopeUnit::slew_and_settle(core::SkyPosition t
   co_return core::ok();
 }
 
+core::TimePoint UnitImpl::expose_deadline(std::size_t camera, core::TimePoint start,
+                                          double exptime_s) const {
+  const double readout = camera < slowest_readout_s.size() ? slowest_readout_s[camera] : 0.0;
+  const double t = std::max(exptime_s, 0.0);
+  return start + actor::seconds(t * (1.0 + options.expose_timeout_exptimes) +
+                                std::max(options.expose_timeout_min_s,
+                                         options.expose_timeout_readouts * readout));
+}
+
+void UnitImpl::answered(std::size_t camera, core::TimePoint start, double exptime_s) {
+  if (slowest_readout_s.size() <= camera) slowest_readout_s.resize(camera + 1, 0.0);
+  const double readout =
+      std::chrono::duration<double>(executor.now() - start).count() - std::max(exptime_s, 0.0);
+  if (std::isfinite(readout))
+    slowest_readout_s[camera] = std::max(slowest_readout_s[camera], readout);
+}
+
 asio::awaitable<std::vector<core::Result<devices::Frame>>> TelescopeUnit::expose_all(
     devices::ExposeRequest request) {
   const std::size_t n = impl_->devices.cameras.size();
@@ -412,14 +440,21 @@ asio::awaitable<std::vector<core::Result<devices::Frame>>> TelescopeUnit::expose
       auto e = c->expose(r);
       co_return co_await std::move(e);
     };
+    const core::TimePoint t0 = impl_->executor.now();
+    auto bounded = actor::with_deadline(
+        impl_->executor, op(cam, request), impl_->expose_deadline(i, t0, request.exptime_s),
+        fmt::format("camera {}.{}", impl_->devices.telescope, impl_->placements[i].camera));
     asio::co_spawn(
-        impl_->executor.get_executor(), op(cam, request),
+        impl_->executor.get_executor(), std::move(bounded),
         asio::bind_cancellation_slot(
-            sig->slot(), [shared, i, sig](std::exception_ptr e, core::Result<devices::Frame> r) {
-              if (e)
+            sig->slot(), [shared, i, sig, t0, exptime = request.exptime_s, impl = impl_.get()](
+                             std::exception_ptr e, core::Result<devices::Frame> r) {
+              if (e) {
                 shared->results[i] = fail(ErrorCode::kInternal, "exposure threw");
-              else
+              } else {
+                if (r) impl->answered(i, t0, exptime);
                 shared->results[i] = std::move(r);
+              }
               if (--shared->pending == 0) shared->done.set();
             }));
   }

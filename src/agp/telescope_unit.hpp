@@ -112,6 +112,17 @@ struct UnitOptions {
   double settle_timeout_s = 60.0;
   // Offsets while guiding wait for the axes up to this, s (lvmguider: 5). Default 5.
   double guide_offset_timeout_s = 5.0;
+  // A camera that has not answered an exposure of t seconds within t x (1 + expose_timeout_
+  // exptimes) + the larger of expose_timeout_min_s and expose_timeout_readouts x the slowest
+  // read-out it showed (answer time - t) has stopped answering: the exposure fails kTimeout and
+  // the other cameras' frames go on. Defaults 1, 10 s and 3 (>= 0, > 0, >= 1).
+  double expose_timeout_exptimes = 1.0;
+  double expose_timeout_min_s = 10.0;
+  double expose_timeout_readouts = 3.0;
+  // A guide correction (mount offset, K-mirror turn) that has not answered within guide_offset_
+  // timeout_s + this many guide exposure times has hung: the iteration books it failed and the
+  // loop goes on. Default 2 (> 0).
+  double correction_timeout_exptimes = 2.0;
   // The cameras' placements are learnt from solved fields outside the guide loop
   // (agp/placements.hpp) as a running mean over exposures whose weight never falls below this,
   // [0, 1]; 0 keeps the config's placements. Default 0.05: after twenty exposures a frame's noise

@@ -77,6 +77,12 @@ struct TelescopeUnit::Impl {
                                                                   const image::Mask* m,
                                                                   int* n_detected,
                                                                   int camera) const;
+  // Per camera (as placements): the slowest read-out it showed (answer time - exposure time),
+  // s; the exposure deadline follows it (UnitOptions::expose_timeout_*).
+  std::vector<double> slowest_readout_s;
+  core::TimePoint expose_deadline(std::size_t camera, core::TimePoint start,
+                                  double exptime_s) const;
+  void answered(std::size_t camera, core::TimePoint start, double exptime_s);
   // Per camera (as placements): the DAOFIND kernel FWHM its frames are detected with, px. Learnt
   // from the frames by the const solve path, hence mutable (executor thread only).
   mutable std::vector<double> kernel_fwhm;

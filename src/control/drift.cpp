@@ -16,7 +16,7 @@ void DriftEstimator::measured(core::TimePoint mid, double east_arcsec, double no
     if (dt > options_.min_interval_s) {
       const std::array<double, 2> v{(east_arcsec - (last_->error[0] - last_->corrected[0])) / dt,
                                     (north_arcsec - (last_->error[1] - last_->corrected[1])) / dt};
-      if (!velocity_) {
+      if (!velocity_ || last_->replaces_velocity) {
         velocity_ = v;
       } else {
         for (int k = 0; k < 2; ++k)
@@ -31,6 +31,14 @@ void DriftEstimator::corrected(double east_arcsec, double north_arcsec) {
   if (!last_ || !std::isfinite(east_arcsec) || !std::isfinite(north_arcsec)) return;
   last_->corrected[0] += east_arcsec;
   last_->corrected[1] += north_arcsec;
+  if (east_arcsec != 0.0 || north_arcsec != 0.0) last_->replaces_velocity = false;
+}
+
+void DriftEstimator::anchor(core::TimePoint mid, std::array<double, 2> error,
+                            std::array<double, 2> corrected) {
+  for (double x : {error[0], error[1], corrected[0], corrected[1]})
+    if (!std::isfinite(x)) return;
+  last_ = Last{mid, error, corrected, corrected[0] == 0.0 && corrected[1] == 0.0};
 }
 
 std::array<double, 2> DriftEstimator::predict(core::TimePoint t) const {

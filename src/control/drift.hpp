@@ -59,12 +59,19 @@ class DriftEstimator {
   // Forgets the last measurement (offsets the bookkeeping does not know were sent); keeps the
   // velocity.
   void forget_measurement() { last_.reset(); }
+  // Starts from another estimate's last measurement (an acquisition's), with the corrections
+  // sent after it. When none were, the next pair is two exposures at one pointing, free of any
+  // correction's execution error, and its velocity replaces the set one instead of being
+  // smoothed into it (the set velocity may have been taken across a long offset). Non-finite
+  // input is ignored.
+  void anchor(core::TimePoint mid, std::array<double, 2> error, std::array<double, 2> corrected);
 
  private:
   struct Last {
     core::TimePoint mid;
     std::array<double, 2> error;
     std::array<double, 2> corrected{0.0, 0.0};
+    bool replaces_velocity = false;  // an anchor with no correction after it
   };
   DriftOptions options_;
   std::optional<Last> last_;

@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "core/angle.hpp"
 #include "core/observed.hpp"
 #include "core/time.hpp"
 
@@ -59,6 +60,10 @@ core::Status IndiMountOptions::validate() const {
   if (!std::isfinite(field_angle_deg))
     return core::fail(ErrorCode::kInvalidArgument,
                       "IndiMountOptions.field_angle_deg is not finite");
+  if (!(goto_tolerance_deg > 0.0) || !std::isfinite(goto_tolerance_deg))
+    return core::fail(ErrorCode::kInvalidArgument,
+                      fmt::format("IndiMountOptions.goto_tolerance_deg = {} must be finite and > 0",
+                                  goto_tolerance_deg));
   if (!(pulse_guide_max_arcsec >= 0.0) || !std::isfinite(pulse_guide_max_arcsec))
     return core::fail(ErrorCode::kInvalidArgument,
                       fmt::format("IndiMountOptions.pulse_guide_max_arcsec = {} must be finite and "
@@ -139,11 +144,31 @@ devices::AsyncStatus IndiMount::slew_to(core::SkyPosition target) {
     auto unparked = unpark();
     if (core::Status s = co_await std::move(unparked); !s) co_return s;
   }
-  if (auto s = link_->send_switch("ON_COORD_SET", "TRACK"); !s) co_return s;
   const double ra_h = place->ra_app.wrap_0_360().hours(), dec = place->dec_app.deg();
-  if (auto s = link_->send_numbers(kCoord, {{"RA", ra_h}, {"DEC", dec}}); !s) co_return s;
-  // The mount reports Busy from the command on; wait for its answer, then for the end.
+  const std::uint64_t stops = stops_;
+  for (int attempt = 0;; ++attempt) {
+    auto moved = goto_apparent(ra_h, dec);
+    if (core::Status s = co_await std::move(moved); !s) co_return s;
+    const double off_deg = distance_from_deg(ra_h, dec);
+    if (!(off_deg > options_.goto_tolerance_deg) || stops_ != stops) co_return core::ok();
+    if (attempt == 1) {
+      const std::string& said = link_->last_message();
+      co_return core::fail(ErrorCode::kUnavailable,
+                           fmt::format("mount {}: the goto ended {:.2f} deg from its target "
+                                       "twice (tolerance {} deg){}{}",
+                                       options_.link.where(), off_deg, options_.goto_tolerance_deg,
+                                       said.empty() ? "" : "; the device said: ", said));
+    }
+  }
+}
+
+// One goto to the apparent place; done when the device reports it settled.
+devices::AsyncStatus IndiMount::goto_apparent(double ra_h, double dec_deg) {
+  if (auto s = link_->send_switch("ON_COORD_SET", "TRACK"); !s) co_return s;
+  // Counted before the command goes out, so that an answer that comes back at once counts.
   const std::uint64_t sent = link_->property(kCoord)->updates;
+  if (auto s = link_->send_numbers(kCoord, {{"RA", ra_h}, {"DEC", dec_deg}}); !s) co_return s;
+  // The mount reports Busy from the command on; wait for its answer, then for the end.
   auto started = link_->wait_for(
       kCoord, [sent](const IndiProperty& p) { return p.updates > sent; }, 10.0,
       "waiting for the mount to take the goto");
@@ -152,6 +177,16 @@ devices::AsyncStatus IndiMount::slew_to(core::SkyPosition target) {
   auto moved = link_->wait_for(
       kCoord, [](const IndiProperty& p) { return settled(p); }, options_.slew_timeout_s, "slewing");
   co_return co_await std::move(moved);
+}
+
+// The reported place's distance from an apparent place, deg (NaN without a reported place).
+double IndiMount::distance_from_deg(double ra_h, double dec_deg) const {
+  const IndiProperty* p = link_->property(kCoord);
+  if (p == nullptr || !p->elements.count("RA") || !p->elements.count("DEC")) return std::nan("");
+  return core::separation(Angle::from_hours(p->elements.at("RA").value),
+                          Angle::from_deg(p->elements.at("DEC").value), Angle::from_hours(ra_h),
+                          Angle::from_deg(dec_deg))
+      .deg();
 }
 
 bool IndiMount::parked() const {
@@ -335,6 +370,7 @@ devices::AsyncStatus IndiMount::park() {
 }
 
 devices::AsyncStatus IndiMount::stop() {
+  ++stops_;
   auto r = ready();
   if (core::Status s = co_await std::move(r); !s) co_return s;
   co_return link_->send_switch("TELESCOPE_ABORT_MOTION", "ABORT");

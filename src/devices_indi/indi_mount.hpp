@@ -45,6 +45,9 @@ struct IndiMountOptions {
   // (TELESCOPE_TIMED_GUIDE_WE/NS) and each pulse lasts at most 10 s (near the pole RA needs long
   // ones), larger ones gotos; 0: always gotos. >= 0. Default 20.
   double pulse_guide_max_arcsec = 20.0;
+  // A goto the mount reports done farther than this from its target (degrees: a driver that
+  // dropped or cut it short) is sent once more, then fails naming the distance. > 0. Default 1.
+  double goto_tolerance_deg = 1.0;
   core::Status validate() const;
 };
 
@@ -66,6 +69,8 @@ class IndiMount final : public devices::Mount {
             actor::Executor& executor);
   devices::AsyncStatus ready();
   devices::AsyncStatus slew_to(core::SkyPosition target);
+  devices::AsyncStatus goto_apparent(double ra_h, double dec_deg);
+  double distance_from_deg(double ra_h, double dec_deg) const;
   devices::AsyncStatus pulse_guide(double ra_arcsec, double dec_arcsec);
   devices::AsyncStatus pulse_axis(int axis, double arcsec);
   double pulse_ms(int axis, double arcsec) const;
@@ -77,8 +82,9 @@ class IndiMount final : public devices::Mount {
   std::unique_ptr<IndiLink> link_;
   actor::Executor& ex_;
   std::optional<core::SkyPosition> target_;  // the last goto's, ICRS, before offsets
-  double off_ra_ = 0.0, off_dec_ = 0.0;      // arcsec since it
-  int pulse_sense_[2] = {1, 1};              // RA, Dec: learnt from the reported place
+  std::uint64_t stops_ = 0;  // stop() calls: a goto stopped on purpose is not sent again
+  double off_ra_ = 0.0, off_dec_ = 0.0;  // arcsec since it
+  int pulse_sense_[2] = {1, 1};          // RA, Dec: learnt from the reported place
 };
 
 }  // namespace lvmagp::devices_indi

@@ -330,7 +330,7 @@ core::Result<CameraScene> SimulatedObservatory::scene(TelescopeSim& tel, const s
     return core::fail(core::ErrorCode::kNotFound,
                       "telescope '" + tel.name + "' has no camera '" + camera + "'");
   const WeatherState w = weather_.at(t);
-  const AtmosphereState a = atmosphere_.at(t);
+  const AtmosphereState a = atmosphere_at(t);
   const core::Angle latitude = config_.site.latitude;
   const CameraModel& model = options_.camera.model;
   CameraScene s;
@@ -375,6 +375,24 @@ core::Result<CameraScene> SimulatedObservatory::scene(TelescopeSim& tel, const s
   if (!cards) return tl::unexpected(cards.error());
   s.telescope_cards = std::move(*cards);
   return s;
+}
+
+AtmosphereState SimulatedObservatory::atmosphere_at(core::TimePoint t) {
+  AtmosphereState a = atmosphere_.at(t);
+  for (const Cloud& c : clouds_)
+    if (t >= c.from && t < c.to) a.transparency *= c.transmission;
+  return a;
+}
+
+core::Status SimulatedObservatory::add_cloud(core::TimePoint from, core::TimePoint to,
+                                             double transmission) {
+  if (!(transmission >= 0.0 && transmission <= 1.0))
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      fmt::format("cloud transmission {} must be in [0, 1]", transmission));
+  if (!(to > from))
+    return core::fail(core::ErrorCode::kInvalidArgument, "a cloud must end after it starts");
+  clouds_.push_back({from, to, transmission});
+  return core::ok();
 }
 
 std::pair<double, double> SimulatedObservatory::seeing_and_transparency(const AtmosphereState& a,
@@ -473,7 +491,7 @@ SimulatedObservatory::fibre_exposure(std::string_view telescope, core::TimePoint
       stars = std::move(*cone);
     }
     const auto [seeing, transparency] = seeing_and_transparency(
-        atmosphere_.at(t), optics::altaz_from_direction(beam).altitude.deg());
+        atmosphere_at(t), optics::altaz_from_direction(beam).altitude.deg());
     const double fwhm_px = seeing / model.plate_scale_arcsec_per_px();
     const optics::SkyBasis basis = optics::sky_basis(beam, config_.site.latitude);
     const double weight = (k == 0 || k == samples - 1 ? 0.5 : 1.0) * exptime_s / (samples - 1);

@@ -100,7 +100,10 @@ class SimulatedObservatory {
   std::vector<std::string> telescope_names() const;
   core::Result<CameraSim*> camera(std::string_view telescope, std::string_view camera);
 
-  AtmosphereState atmosphere_at(core::TimePoint t) { return atmosphere_.at(t); }
+  AtmosphereState atmosphere_at(core::TimePoint t);
+  // A cloud put in by hand (fault injection): over [from, to) every telescope's transparency is
+  // multiplied by `transmission`, in [0, 1] (kInvalidArgument otherwise, or for to <= from).
+  core::Status add_cloud(core::TimePoint from, core::TimePoint to, double transmission);
   WeatherState weather_at(core::TimePoint t) { return weather_.at(t); }
   // lvmcam's scraper cards for a telescope at t, from reported state only: RA DEC ALT AZ
   // FIELDROT AIRMASS LMST PWA0POS PWA1POS KMIRDROT KMIRSTEP FOCUSDT BENTEMPI BENHUMI BENPRESI
@@ -142,6 +145,11 @@ class SimulatedObservatory {
   Weather weather_;
   std::map<std::string, std::unique_ptr<TelescopeSim>, std::less<>> telescopes_;
   std::shared_ptr<const astrometry::Catalog> catalog_;
+  struct Cloud {
+    core::TimePoint from, to;
+    double transmission;
+  };
+  std::vector<Cloud> clouds_;
 };
 
 }  // namespace lvmagp::sim

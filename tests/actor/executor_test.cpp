@@ -2,6 +2,8 @@
 // cancellation that removes the clock timer, and real-time runs with a fast ScaledClock.
 #include "actor/executor.hpp"
 
+#include "actor/deadline.hpp"
+
 #include <gtest/gtest.h>
 
 #include <thread>
@@ -75,6 +77,44 @@ TEST(Executor, EventSetBeforeOrDuringWaitAndDeadline) {
   clock.schedule_at(kT0 + 2s, [&] { ex.post([&] { late.set(); }); });
   ex.run_virtual(clock);
   EXPECT_EQ(out, (std::vector<std::string>{"early ok 0", "late ok 2", "never timeout 5"}));
+}
+
+// An operation that takes `s` seconds of the clock (or is cancelled first), then answers 42.
+asio::awaitable<core::Result<int>> takes(Executor& ex, double s, bool* cancelled) {
+  core::Status st = co_await sleep_for(ex, seconds(s));
+  if (!st) {
+    *cancelled = true;
+    co_return tl::unexpected(st.error());
+  }
+  co_return 42;
+}
+
+TEST(Executor, WithDeadlineAnswersInTimeOrTimesOutAndCancelsTheLateOne) {
+  core::VirtualClock clock(kT0);
+  Executor ex(clock);
+  bool quick_cancelled = false, slow_cancelled = false;
+  std::optional<core::Result<int>> quick, slow;
+  double slow_at = -1.0;
+  asio::co_spawn(
+      ex.io(),
+      [&]() -> asio::awaitable<void> {
+        quick = co_await with_deadline(ex, takes(ex, 2.0, &quick_cancelled), kT0 + 5s, "quick");
+        slow = co_await with_deadline(ex, takes(ex, 60.0, &slow_cancelled), clock.now() + 5s,
+                                      "camera sci.east");
+        slow_at = std::chrono::duration<double>(clock.now() - kT0).count();
+      },
+      asio::detached);
+  ex.run_virtual(clock);
+  ASSERT_TRUE(quick && *quick);
+  EXPECT_EQ(**quick, 42);
+  EXPECT_FALSE(quick_cancelled);
+  ASSERT_TRUE(slow);
+  ASSERT_FALSE(*slow);
+  EXPECT_EQ(slow->error().code, core::ErrorCode::kTimeout);
+  EXPECT_EQ(slow->error().message, "camera sci.east did not answer within 5 s");
+  EXPECT_DOUBLE_EQ(slow_at, 7.0);  // 2 s, then the 5 s deadline, not the 60 s operation
+  EXPECT_TRUE(slow_cancelled);     // the late operation was told to stop
+  EXPECT_EQ(clock.pending(), 0u);
 }
 
 TEST(Executor, CancellationEndsASleepAndRemovesItsClockTimer) {

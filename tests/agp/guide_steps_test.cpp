@@ -106,6 +106,49 @@ TEST(GuideSteps, TheCorrectionIsTheGainTimesTheErrorLedToTheNextFrame) {
   EXPECT_NEAR(q.ra_arcsec, 0.99 * (0.2 + v * 5.5), 1e-9);
 }
 
+TEST(GuideSteps, TheFirstFrameAfterAnAcquisitionMeasuresItsOwnVelocity) {
+  Loop loop;
+  agp::AcquisitionResult acq;
+  // The acquisition's fit took 0.18"/s across its long first offset; its last exposure (mid
+  // -3.5 s, nothing sent after it) and the first guide frame (mid 2.5 s) agree.
+  acq.drift_arcsec_per_s = std::array<double, 2>{0.18, 0.0};
+  acq.last_measurement = agp::AcquisitionResult::LastMeasurement{at(-3.5), {-0.56, 0.05}, {0, 0}};
+  agp::guide_acquired(*loop.state, acq);
+  const auto p = loop.plan(loop.measured(-0.5, 0.05), 0, 5);
+  ASSERT_TRUE(p.send_offset);
+  // The pair's velocity is 0.01"/s; the next frame's middle is still a first cycle (now + 1 s
+  // settling + 2.5 s), 6 s on: the acquisition's exposure 6 s before is no guide cycle.
+  EXPECT_NEAR(p.ra_arcsec, 0.99 * (-0.5 + 0.01 * 6.0), 1e-9);
+  EXPECT_NEAR(p.dec_arcsec, 0.99 * 0.05, 1e-9);
+  // With the seed alone the correction would have gone the other way.
+  EXPECT_LT(p.ra_arcsec, 0.0);
+  EXPECT_GT(-0.5 + 0.18 * 6.0, 0.0);
+}
+
+TEST(GuideSteps, AReacquisitionADeviceFailedIsRetriedWithABackOffThenSlews) {
+  Loop loop;
+  agp::GuideLoopOptions o;
+  o.max_device_retries = 4;
+  o.retry_backoff_max_exptimes = 4.0;
+  loop.state->summary.iterations = 5;  // guiding for a while
+  EXPECT_FALSE(agp::guide_reacquire_request(*loop.state, loop.request, o).slew);
+  const core::Error gone{core::ErrorCode::kUnavailable, "mount sci is not connected"};
+  std::vector<double> waits;
+  while (auto w = agp::guide_retry_after(*loop.state, o, gone)) waits.push_back(*w);
+  // 5 s exposures: 1, 2, 4, then 4 exposure times (the cap); then the guide ends.
+  EXPECT_EQ(waits, (std::vector<double>{5.0, 10.0, 20.0, 20.0}));
+  // The next re-acquisition slews to the target again (the mount forgot it).
+  EXPECT_TRUE(agp::guide_reacquire_request(*loop.state, loop.request, o).slew);
+  agp::guide_acquired(*loop.state, agp::AcquisitionResult{});
+  EXPECT_EQ(loop.state->device_failures_in_a_row, 0);
+  EXPECT_FALSE(agp::guide_reacquire_request(*loop.state, loop.request, o).slew);
+  // Not a device's fault: no retry.
+  EXPECT_FALSE(agp::guide_retry_after(*loop.state, o, {core::ErrorCode::kNotConverged, "lost"}));
+  EXPECT_TRUE(agp::guide_retry_after(*loop.state, o, {core::ErrorCode::kTimeout, "hung"}));
+  o.max_device_retries = -1;
+  EXPECT_NE(o.validate().error().message.find("max_device_retries"), std::string::npos);
+}
+
 TEST(GuideSteps, ThePaIsCorrectedAboveTheDeadbandOnlyOnceTheLastTurnSettled) {
   Loop loop;
   loop.request.pa_deadband_deg = 0.002;
@@ -455,6 +498,11 @@ TEST(AcquisitionSteps, CorrectsAfterTheDriftExposuresAndEndsWithinTolerance) {
   agp::acquisition_corrected(a.state, s2, *off);
   EXPECT_EQ(a.state.result.corrections, 1);
   EXPECT_EQ(a.state.solved_here, 0);
+  // The last solved exposure (mid 8.5 s) carries the offset sent after it, for the guide.
+  ASSERT_TRUE(a.state.result.last_measurement);
+  EXPECT_EQ(a.state.result.last_measurement->mid, at(8.5));
+  EXPECT_NEAR(a.state.result.last_measurement->error[0], 30.6, 0.01);
+  EXPECT_DOUBLE_EQ(a.state.result.last_measurement->sent_after[0], (*off)[0]);
   // After the offset the fit expects the error it left: a top-up below 0.02" is not sent.
   EXPECT_FALSE(agp::acquisition_plan_offset(a.state, a.request, a.options, at(11), 1));
   auto s3 = a.step_at(12, 0.3, 0.2);
@@ -462,6 +510,9 @@ TEST(AcquisitionSteps, CorrectsAfterTheDriftExposuresAndEndsWithinTolerance) {
   EXPECT_TRUE(v3.last);
   EXPECT_TRUE(a.state.result.converged);
   EXPECT_NEAR(a.state.result.final_error_arcsec, std::hypot(0.3, 0.2), 1e-4);
+  EXPECT_EQ(a.state.result.last_measurement->mid, at(14.5));
+  EXPECT_NEAR(a.state.result.last_measurement->error[1], 0.2, 0.01);
+  EXPECT_EQ(a.state.result.last_measurement->sent_after[0], 0.0);
 }
 
 TEST(AcquisitionSteps, APaErrorIsCorrectedOnlyWithAKMirrorAndNotConvergedWithout) {

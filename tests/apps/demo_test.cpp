@@ -9,6 +9,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -51,6 +53,74 @@ TEST(Demo, ShortRunPrintsTheIssueShape) {
   }
   EXPECT_TRUE(std::filesystem::exists(out / "demo.json"));
   EXPECT_TRUE(std::filesystem::exists(out / "replies.log"));
+}
+
+// Every fault kind of the in-process world in one 15-minute guide of sci (the guide starts
+// ~7 minutes in): the guide goes on to its end, every command is answered, no mount command
+// falls outside the limits, and each fault's report says when the guider saw it and when it
+// guided again.
+TEST(Demo, InjectedFaultsAreSurvivedAndReported) {
+  const std::filesystem::path dir = std::filesystem::path(LVMAGP_BINARY_DIR) / "demo_faults_test";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string file = (dir / "faults.yaml").string();
+  {
+    std::ofstream f(file);
+    f << "- {at_s: 500, kind: camera-hang, target: sci.east, duration_s: 40}\n"
+         "- {at_s: 600, kind: clouds, target: site, duration_s: 30}\n"
+         "- {at_s: 700, kind: mount-offset-stall, target: sci, duration_s: 30}\n"
+         "- {at_s: 800, kind: kmirror-hang, target: sci, duration_s: 30}\n"
+         "- {at_s: 900, kind: mount-disconnect, target: sci, duration_s: 20}\n"
+         "- {at_s: 1000, kind: camera-corrupt, target: sci.west, duration_s: 30}\n"
+         "- {at_s: 1100, kind: camera-disconnect, target: sci.east, duration_s: 30}\n";
+  }
+  CliRun r = run_cli({"demo", "--json", "--telescopes", "sci", "--world", "lco", "--guide-minutes",
+                      "15", "--faults", file});
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& g = j["telescopes"]["sci"]["guide"];
+  EXPECT_FALSE(j["telescopes"]["sci"]["failed"].get<bool>()) << j["telescopes"]["sci"].dump();
+  EXPECT_GE(g["frames"].get<double>(), 100.0);
+  EXPECT_GE(g["reacquisitions"].get<double>(), 1.0);  // after the disconnect at least
+  ASSERT_EQ(j["faults"].size(), 7u);
+  std::map<std::string, nlohmann::json> by_kind;
+  for (const auto& f : j["faults"]) {
+    SCOPED_TRACE(f.dump());
+    EXPECT_EQ(f["commands_unanswered"], 0);
+    EXPECT_EQ(f["mount_limit_violations"], 0);
+    ASSERT_TRUE(f["recovered_after_s"].is_number());  // it guided again after each
+    by_kind[f["kind"].get<std::string>()] = f;
+  }
+  // A hung camera is given up on within its deadline (2 exposure times + 10 s after the
+  // exposure it hung in began) and guiding goes on within two frames of its end.
+  EXPECT_LT(by_kind["camera-hang"]["detected_after_s"].get<double>(), 26.0);
+  EXPECT_LT(by_kind["camera-hang"]["recovered_after_s"].get<double>(), 12.0);
+  EXPECT_GE(by_kind["camera-hang"]["frames_lost"].get<int>(), 1);
+  // A disconnected mount fails the re-acquisition at once; the retries slew back once it is
+  // there again.
+  EXPECT_LT(by_kind["mount-disconnect"]["detected_after_s"].get<double>(), 15.0);
+  EXPECT_LT(by_kind["mount-disconnect"]["recovered_after_s"].get<double>(), 60.0);
+  EXPECT_LT(by_kind["clouds"]["recovered_after_s"].get<double>(), 20.0);
+  EXPECT_LT(by_kind["camera-disconnect"]["recovered_after_s"].get<double>(), 12.0);
+}
+
+TEST(Demo, BadFaultsExitWith2BeforeTheRun) {
+  const std::filesystem::path dir = std::filesystem::path(LVMAGP_BINARY_DIR) / "demo_faults_test";
+  std::filesystem::create_directories(dir);
+  const std::string file = (dir / "bad_faults.yaml").string();
+  {
+    std::ofstream f(file);
+    f << "- {at_s: 5, kind: camera-hang, target: skye.east, duration_s: 4}\n";
+  }
+  const CliRun bad = run_cli({"demo", "--telescopes", "sci", "--faults", file});
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("bad_faults.yaml:1"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("unknown target 'skye.east'"), std::string::npos) << bad.err;
+  const CliRun missing = run_cli({"demo", "--faults", (dir / "none.yaml").string()});
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_NE(missing.err.find("none.yaml"), std::string::npos) << missing.err;
+  EXPECT_EQ(run_cli({"demo", "--faults", file, "--amqp", "amqp://guest:guest@127.0.0.1:1/"}).code,
+            2);
 }
 
 TEST(Demo, BadArgumentsExitWith2) {

@@ -70,6 +70,41 @@ TEST(DriftEstimator, SmoothsVelocitiesAndSkipsShortPairsAndBadInput) {
   EXPECT_NEAR(d.predict(at(50.2))[1], 0.5, 1e-12);
 }
 
+TEST(DriftEstimator, AnAnchorWithoutACorrectionAfterItReplacesTheSetVelocity) {
+  DriftEstimator d(DriftOptions{0.3, 0.5});
+  // A velocity fitted across a long offset (wrong), then the acquisition's last exposure.
+  d.set_velocity({0.18, 0.0});
+  d.anchor(at(0), {-0.56, 0.05}, {0.0, 0.0});
+  EXPECT_EQ(d.last_measured_at(), at(0));
+  EXPECT_NEAR(d.predict(at(10))[0], -0.56 + 1.8, 1e-12);
+  // The first guide frame at the same pointing: its pair's velocity (0.001, 0) replaces 0.18.
+  d.measured(at(10), -0.55, 0.05);
+  EXPECT_NEAR((*d.velocity())[0], 0.001, 1e-12);
+  EXPECT_NEAR((*d.velocity())[1], 0.0, 1e-12);
+  // The next pair is smoothed as usual: 0.001 + 0.3 x (0.011 - 0.001).
+  d.measured(at(20), -0.44, 0.05);
+  EXPECT_NEAR((*d.velocity())[0], 0.004, 1e-12);
+
+  // With an offset sent after the anchor the pair spans its execution: smoothed, not replaced.
+  DriftEstimator c(DriftOptions{0.3, 0.5});
+  c.set_velocity({0.18, 0.0});
+  c.anchor(at(0), {-0.56, 0.05}, {-0.5, 0.0});
+  EXPECT_NEAR(c.predict(at(10))[0], -0.06 + 1.8, 1e-12);
+  c.measured(at(10), -0.05, 0.05);  // pair velocity 0.001
+  EXPECT_NEAR((*c.velocity())[0], 0.18 + 0.3 * (0.001 - 0.18), 1e-12);
+  // So is a correction recorded after an anchor that had none.
+  DriftEstimator r(DriftOptions{0.3, 0.5});
+  r.set_velocity({0.18, 0.0});
+  r.anchor(at(0), {-0.56, 0.05}, {0.0, 0.0});
+  r.corrected(-0.5, 0.0);
+  r.measured(at(10), -0.05, 0.05);
+  EXPECT_NEAR((*r.velocity())[0], 0.18 + 0.3 * (0.001 - 0.18), 1e-12);
+  // Non-finite anchors are ignored.
+  DriftEstimator n;
+  n.anchor(at(0), {NAN, 0.0}, {0.0, 0.0});
+  EXPECT_FALSE(n.last_measured_at());
+}
+
 // The truth of the DriftFit tests: e0 + v t less each executed correction sent before t.
 struct Track {
   double e0[2] = {150.0, -210.0}, v[2] = {0.12, -0.07};

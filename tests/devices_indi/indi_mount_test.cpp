@@ -10,8 +10,10 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <string>
+#include <thread>
 
 #include "../support/actor_harness.hpp"
 #include "core/observed.hpp"
@@ -40,13 +42,16 @@ class IndiMountTest : public ::testing::Test {
   void SetUp() override {
     if (!IndiServer::installed()) GTEST_SKIP() << kIndiServer << " is not installed";
     ASSERT_TRUE(server.start({"indi_simulator_telescope"}));
+    auto m = IndiMount::create(options(), world.ex);
+    ASSERT_TRUE(m) << m.error().message;
+    mount = std::move(*m);
+  }
+  IndiMountOptions options() const {
     IndiMountOptions o;
     o.link = server.link("Telescope Simulator");
     o.site = core::khao();
     o.slew_timeout_s = 120.0;
-    auto m = IndiMount::create(o, world.ex);
-    ASSERT_TRUE(m) << m.error().message;
-    mount = std::move(*m);
+    return o;
   }
   void TearDown() override {
     harness.reset();
@@ -116,6 +121,34 @@ TEST_F(IndiMountTest, AJ2000GotoIsSentAsJNowAndReportedBackAsJ2000) {
 // is sent (the target stays), and the mount's reported place moves by the offset on the sky.
 // Below the pole the simulator's Dec axis runs the other way (a German mount's does): the first
 // pulse goes south for north, the reported place shows it and the mount learns the sense.
+// A goto the mount cuts short (here another client aborts it 1 s into the simulator's 3 s slew
+// from the pole) is reported settled far from its target: the mount sends it again. Without the
+// check (a tolerance of 180 deg) the same abort leaves the mount degrees away.
+TEST_F(IndiMountTest, AGotoCutShortIsSentAgain) {
+  auto cut_short = [this](IndiMount& m, const core::SkyPosition& target) {
+    std::thread other_client([this] {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+      EXPECT_TRUE(server.setprop("Telescope Simulator.TELESCOPE_ABORT_MOTION.ABORT=On"));
+    });
+    core::Status s = world.run(m.goto_ra_dec_j2000(target));
+    other_client.join();
+    EXPECT_TRUE(s) << s.error().message;
+    auto st = world.run(m.status());
+    EXPECT_TRUE(st) << st.error().message;
+    return st ? sep_arcsec(st->j2000, target) : std::nan("");
+  };
+  IndiMountOptions o = options();
+  o.goto_tolerance_deg = 180.0;
+  auto unchecked = IndiMount::create(o, world.ex);
+  ASSERT_TRUE(unchecked) << unchecked.error().message;
+  EXPECT_GT(cut_short(**unchecked, near_the_pole()), 3600.0);
+  world.on_executor([&unchecked] { unchecked->reset(); });
+  // Back at the pole, then the checked mount.
+  core::SkyPosition pole{Angle::from_deg(0.0), Angle::from_deg(89.0)};
+  ASSERT_TRUE(world.run(mount->goto_ra_dec_j2000(pole)));
+  EXPECT_LT(cut_short(*mount, near_the_pole()), 60.0);
+}
+
 TEST_F(IndiMountTest, SmallOffsetsAreGuidePulses) {
   ASSERT_TRUE(world.run(mount->goto_ra_dec_j2000(near_the_pole())));
   const double target_ra = getprop(kTargetRa), target_dec = getprop(kTargetDec);

@@ -14,6 +14,7 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -110,6 +111,13 @@ class IndiServer {
     while (std::fgets(buf.data(), buf.size(), pipe.get()) != nullptr) out += buf.data();
     while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
     return out;
+  }
+
+  // Sets "DEVICE.PROPERTY.ELEMENT=VALUE" as another client would; false when indi_setprop fails.
+  bool setprop(const std::string& spec) const {
+    const std::string cmd = "/usr/bin/indi_setprop -t 3 -p " + std::to_string(port_) + " '" + spec +
+                            "' >/dev/null 2>&1";
+    return std::system(cmd.c_str()) == 0;
   }
 
  private:

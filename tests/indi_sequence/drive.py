@@ -43,11 +43,16 @@ class Rig:
     def __init__(self, args):
         self.args = args
         self.failures = []
+        self.details = []
 
     def check(self, ok, what):
         print(("PASS " if ok else "FAIL ") + what, flush=True)
         if not ok:
             self.failures.append(what)
+
+    def detail(self, line):
+        # Printed after every check, so that the checks lead a log cut short.
+        self.details.append(line)
 
     def setprop(self, spec):
         subprocess.run(["/usr/bin/indi_setprop", "-p", str(self.args.indi_port), spec], check=True)
@@ -124,7 +129,7 @@ class Rig:
         self.check(rc == 0 and best is not None, f"focus finished ':' (exit {rc})")
         if best is None:
             for r in replies[-5:]:
-                print("   ", json.dumps(r["keywords"])[:300])
+                self.detail("    " + json.dumps(r["keywords"])[:300])
             return
         true_dt = BEST_FOCUS_STEPS / STEPS_PER_DT
         print(f"    best focus {best['focus']:.3f} DT (true {true_dt:.3f}), FWHM "
@@ -172,7 +177,7 @@ class Rig:
             for key in ("acquisition_step", "acquisition", "measured_pointing",
                         "correction_applied", "error", "text"):
                 if key in k:
-                    print(f"    {r['code']} {key} {json.dumps(k[key])[:260]}")
+                    self.detail(f"    {r['code']} {key} {json.dumps(k[key])[:260]}")
         if summary is None:
             return
         print("    guide_summary", json.dumps(summary), flush=True)
@@ -194,10 +199,12 @@ class Rig:
             east, north = self.true_error_arcsec(f)
             errors.append((os.path.getmtime(f) - stepped["at"], east, north))
         for (dt, east, north), f in zip(errors, new):
-            print(f"    frame at {dt:+7.1f} s from the push: true error east {east:+7.2f}\" "
-                  f"north {north:+6.2f}\", rotator {self.header(f).get('ROTATANG')}")
+            self.detail(f"    frame at {dt:+7.1f} s from the push: true error east {east:+7.2f}\" "
+                        f"north {north:+6.2f}\", rotator {self.header(f).get('ROTATANG')}")
         before = [(e, n) for dt, e, n in errors if -40.0 < dt < 0.0]
-        pushed = [n for dt, e, n in errors if 5.0 < dt < 12.0]
+        # The push shows on the first frames exposed after it, whatever the machine's load
+        # makes of the cadence; the guider takes it out within a few.
+        pushed = [n for dt, e, n in sorted(errors) if dt > 0.0][:3]
         settled = [(e, n) for dt, e, n in errors if dt > 25.0]
         rms = lambda v: math.sqrt(sum(e * e + n * n for e, n in v) / len(v)) if v else math.inf
         self.check(bool(before) and max(abs(n) for e, n in before) < 0.5 and
@@ -233,9 +240,9 @@ def main():
     rig.focus()
     rig.guide()
     if rig.failures:
-        print(f"{len(rig.failures)} check(s) failed", flush=True)
-        return 1
-    return 0
+        print(f"{len(rig.failures)} check(s) failed: " + "; ".join(rig.failures), flush=True)
+    print("\n".join(["details:"] + rig.details), flush=True)
+    return 1 if rig.failures else 0
 
 
 if __name__ == "__main__":
