@@ -465,9 +465,14 @@ core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
   auto client = actor::Client::create(co, *d.client_transport, d.ex);
   if (!client) return fail_with("client: ", client.error());
   d.client = std::move(*client);
-  if (!o.out.empty()) {
-    d.client->set_reply_listener([&d](const actor::Reply& r) {
+  if (!o.out.empty() || d.faults) {
+    d.client->set_reply_listener([&d, keep = !o.out.empty()](const actor::Reply& r) {
       if (r.sender == demo_truth::kTruthActor) return;  // the report's own questions
+      // A fault has been recovered from when its telescope's guider corrects again.
+      if (d.faults && r.keywords.contains("correction_applied") && r.sender.starts_with("lvm.") &&
+          r.sender.ends_with(".guider"))
+        d.faults->guide_offset(r.sender.substr(4, r.sender.size() - 11), d.now());
+      if (!keep) return;
       d.view.ingest(r);
       if (d.log)
         d.log << r.sender << " " << actor::to_char(r.code) << " " << actor::dump_json(r.keywords)

@@ -82,13 +82,14 @@ core::Status UnitOptions::validate() const {
   if (!(expose_timeout_exptimes >= 0 && std::isfinite(expose_timeout_exptimes)) ||
       !(expose_timeout_min_s > 0 && std::isfinite(expose_timeout_min_s)) ||
       !(expose_timeout_readouts >= 1 && std::isfinite(expose_timeout_readouts)) ||
+      !(unanswering_grace_s > 0 && std::isfinite(unanswering_grace_s)) ||
       !(correction_timeout_exptimes > 0 && std::isfinite(correction_timeout_exptimes)))
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("UnitOptions.expose_timeout_exptimes {} (>= 0), expose_timeout_min_s "
-                            "{} (> 0), expose_timeout_readouts {} (>= 1) and "
-                            "correction_timeout_exptimes {} (> 0) must be finite",
+                            "{} (> 0), expose_timeout_readouts {} (>= 1), unanswering_grace_s {} "
+                            "(> 0) and correction_timeout_exptimes {} (> 0) must be finite",
                             expose_timeout_exptimes, expose_timeout_min_s, expose_timeout_readouts,
-                            correction_timeout_exptimes));
+                            unanswering_grace_s, correction_timeout_exptimes));
   if (auto s = acquisition.validate(); !s) return s;
   if (auto s = guide.validate(); !s) return s;
   return find_stars.validate();
@@ -404,13 +405,22 @@ core::TimePoint UnitImpl::expose_deadline(std::size_t camera, core::TimePoint st
                                           double exptime_s) const {
   const double readout = camera < slowest_readout_s.size() ? slowest_readout_s[camera] : 0.0;
   const double t = std::max(exptime_s, 0.0);
+  const double margin = options.expose_timeout_readouts * readout;
+  if (camera < unanswering.size() && unanswering[camera])
+    return start + actor::seconds(t + std::max(options.unanswering_grace_s, margin));
   return start + actor::seconds(t * (1.0 + options.expose_timeout_exptimes) +
-                                std::max(options.expose_timeout_min_s,
-                                         options.expose_timeout_readouts * readout));
+                                std::max(options.expose_timeout_min_s, margin));
 }
 
-void UnitImpl::answered(std::size_t camera, core::TimePoint start, double exptime_s) {
+void UnitImpl::answered(std::size_t camera, core::TimePoint start, double exptime_s,
+                        const core::Status& outcome) {
   if (slowest_readout_s.size() <= camera) slowest_readout_s.resize(camera + 1, 0.0);
+  if (unanswering.size() <= camera) unanswering.resize(camera + 1, false);
+  if (!outcome) {
+    if (outcome.error().code == ErrorCode::kTimeout) unanswering[camera] = true;
+    return;
+  }
+  unanswering[camera] = false;
   const double readout =
       std::chrono::duration<double>(executor.now() - start).count() - std::max(exptime_s, 0.0);
   if (std::isfinite(readout))
@@ -452,7 +462,8 @@ asio::awaitable<std::vector<core::Result<devices::Frame>>> TelescopeUnit::expose
               if (e) {
                 shared->results[i] = fail(ErrorCode::kInternal, "exposure threw");
               } else {
-                if (r) impl->answered(i, t0, exptime);
+                impl->answered(i, t0, exptime,
+                               r ? core::ok() : core::Status(tl::unexpected(r.error())));
                 shared->results[i] = std::move(r);
               }
               if (--shared->pending == 0) shared->done.set();

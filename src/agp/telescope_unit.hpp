@@ -119,6 +119,10 @@ struct UnitOptions {
   double expose_timeout_exptimes = 1.0;
   double expose_timeout_min_s = 10.0;
   double expose_timeout_readouts = 3.0;
+  // A camera whose last exposure timed out is waited for only t + the larger of this and
+  // expose_timeout_readouts x its slowest read-out, s, so that the other cameras keep their frame
+  // time while it hangs; one answer and it has the full deadline again. > 0, default 2.
+  double unanswering_grace_s = 2.0;
   // A guide correction (mount offset, K-mirror turn) that has not answered within guide_offset_
   // timeout_s + this many guide exposure times has hung: the iteration books it failed and the
   // loop goes on. Default 2 (> 0).

@@ -78,11 +78,14 @@ struct TelescopeUnit::Impl {
                                                                   int* n_detected,
                                                                   int camera) const;
   // Per camera (as placements): the slowest read-out it showed (answer time - exposure time),
-  // s; the exposure deadline follows it (UnitOptions::expose_timeout_*).
+  // s, and whether its last exposure timed out; the exposure deadline follows them
+  // (UnitOptions::expose_timeout_*, unanswering_grace_s).
   std::vector<double> slowest_readout_s;
+  std::vector<bool> unanswering;
   core::TimePoint expose_deadline(std::size_t camera, core::TimePoint start,
                                   double exptime_s) const;
-  void answered(std::size_t camera, core::TimePoint start, double exptime_s);
+  void answered(std::size_t camera, core::TimePoint start, double exptime_s,
+                const core::Status& outcome);
   // Per camera (as placements): the DAOFIND kernel FWHM its frames are detected with, px. Learnt
   // from the frames by the const solve path, hence mutable (executor thread only).
   mutable std::vector<double> kernel_fwhm;

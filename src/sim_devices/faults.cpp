@@ -171,7 +171,7 @@ void FaultSchedule::failed_call(int fault, core::TimePoint t) {
   if (!r.detected_after_s) r.detected_after_s = seconds(starts(fault), t);
 }
 
-// A record is open from its start until the telescope's first guide offset after its end.
+// A record is open from its start until the telescope's first guide correction after its end.
 void FaultSchedule::lost_frame(std::string_view telescope, core::TimePoint t) {
   for (std::size_t i = 0; i < records_.size(); ++i) {
     FaultRecord& r = records_[i];
@@ -404,9 +404,7 @@ class FaultyMount final : public devices::Mount {
       co_return co_await std::move(op);
     }
     auto op = inner_->offset(o);
-    core::Status st = booked(co_await std::move(op));
-    if (st) c_.schedule->guide_offset(c_.telescope, c_.now());
-    co_return st;
+    co_return booked(co_await std::move(op));
   }
   AsyncStatus wait_settled(double axis_error_arcsec, double timeout_s) override {
     if (auto e = down(); !e) co_return e;

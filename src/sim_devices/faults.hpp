@@ -62,7 +62,7 @@ struct FaultRecord {
   // the faults that answer (corrupt frames, stalled offsets, clouds), which the guider only sees
   // as frames it cannot measure, nor for a hang the guider waited out.
   std::optional<double> detected_after_s;
-  std::optional<double> recovered_after_s;  // fault end -> the telescope's next guide offset
+  std::optional<double> recovered_after_s;  // fault end -> the next guide correction
                                             // (the site's: the last telescope's)
   std::map<std::string, double, std::less<>> resumed_after_s;  // per telescope
   int frames_lost = 0;             // exposures that gave no usable frame meanwhile
@@ -92,6 +92,7 @@ class FaultSchedule {
   // Bookkeeping by the wrapped devices.
   void failed_call(int fault, core::TimePoint t);
   void lost_frame(std::string_view telescope, core::TimePoint t);
+  // The telescope's guider sent a guide correction (its correction_applied keyword): recovery.
   void guide_offset(std::string_view telescope, core::TimePoint t);
   void limit_violation(std::string_view telescope, core::TimePoint t);
   const std::vector<FaultRecord>& records() const { return records_; }
@@ -102,9 +103,8 @@ class FaultSchedule {
 };
 
 // `devices` wrapped: each call checks the schedule for a fault of its own and misbehaves as its
-// kind says while it is active, else forwards; the mount books the telescope's guide offsets
-// (recovery) and the motions refused as outside its limits. The schedule and executor must
-// outlive them.
+// kind says while it is active, else forwards; the mount books the motions refused as outside its
+// limits. The schedule and executor must outlive them.
 devices::TelescopeDevices with_faults(devices::TelescopeDevices devices,
                                       std::shared_ptr<FaultSchedule> schedule,
                                       actor::Executor& executor);

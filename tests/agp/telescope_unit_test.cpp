@@ -17,6 +17,7 @@
 #include "agp/autofocus.hpp"
 #include "astrometry/catalog_synthetic.hpp"
 #include "sim/truth.hpp"
+#include "sim_devices/faults.hpp"
 #include "sim_devices/sim_drivers.hpp"
 
 // GCC 12 at -O2 reports a false -Wmismatched-new-delete on asio coroutine frames.
@@ -29,6 +30,7 @@ using core::ErrorCode;
 using sim_devices::testutil::icrs_at;
 using sim_devices::testutil::night_start;
 using sim_devices::testutil::run;
+using sim_devices::testutil::seconds_between;
 using sim_devices::testutil::secs;
 
 // Autofocus on a field at 60 deg altitude, as an observer would before guiding (at the focuser's
@@ -49,7 +51,7 @@ void focus_unit(actor::Executor& ex, core::VirtualClock& clock, TelescopeUnit& u
 
 struct Fixture {
   explicit Fixture(std::string tel = "sci", sim::SimulatedObservatoryOptions o = {},
-                   UnitOptions uo = {})
+                   UnitOptions uo = {}, std::vector<sim_devices::Fault> faults = {})
       : clock(night_start()), ex(clock), name(tel) {
     auto cat = astrometry::SyntheticCatalog::create({});
     EXPECT_TRUE(cat);
@@ -60,6 +62,10 @@ struct Fixture {
     obs = std::move(*ob);
     auto d = sim_devices::make_sim_devices(*obs, ex, tel);
     EXPECT_TRUE(d);
+    if (!faults.empty()) {
+      schedule = std::make_shared<sim_devices::FaultSchedule>(std::move(faults), clock.now());
+      d = sim_devices::with_faults(std::move(*d), schedule, ex);
+    }
     auto solver = astrometry::make_solver(astrometry::SolverBackend::kBuiltin, catalog);
     EXPECT_TRUE(solver);
     auto u =
@@ -70,6 +76,7 @@ struct Fixture {
     truth = std::make_unique<sim::TruthRecorder>(clock, *obs, tel);
   }
   void focus() { focus_unit(ex, clock, *unit); }
+  std::shared_ptr<sim_devices::FaultSchedule> schedule;  // with faults only
   // The true pointing minus the target (east, north arcsec), sampled every 0.25 s once a target
   // is set, averaged over an exposure as the frame saw it.
   std::array<double, 2> mean_true_error(core::TimePoint t0, double length_s) const {
@@ -341,6 +348,35 @@ TEST(TelescopeUnit, CameraFailingMidGuideIsReportedAndGuidingRecovers) {
   EXPECT_GT(used_after, 5);
   EXPECT_LT(rms_about(g.ra, 0.0), 0.35);  // the full-mode test's 0.3", one camera for 80 s
   EXPECT_LT(rms_about(g.dec, 0.0), 0.35);
+}
+
+// A camera that stops answering: its first exposure is given up on after 2 exposure times + 10 s
+// (kTimeout, the other camera's frame kept); while it hangs, after the exposure time + 2 s; once
+// it answers again, its full deadline is back.
+TEST(TelescopeUnit, AnExposureAHungCameraDoesNotAnswerIsGivenUpOn) {
+  Fixture f("sci", {}, {}, {{0.0, sim_devices::FaultKind::kCameraHang, "sci.west", 60.0}});
+  auto expose = [&f] {
+    const core::TimePoint t0 = f.clock.now();
+    auto r = run(f.ex, f.clock, f.unit->expose_all({5.0, devices::ImageType::kObject}), 120.0);
+    return std::make_pair(std::move(*r.value), seconds_between(t0, r.ended));
+  };
+  auto [first, first_s] = expose();
+  ASSERT_EQ(first.size(), 2u);
+  EXPECT_TRUE(first[0]) << first[0].error().message;
+  ASSERT_FALSE(first[1]);
+  EXPECT_EQ(first[1].error().code, core::ErrorCode::kTimeout);
+  EXPECT_EQ(first[1].error().message, "camera sci.west did not answer within 20 s");
+  EXPECT_DOUBLE_EQ(first_s, 20.0);
+  auto [second, second_s] = expose();
+  EXPECT_TRUE(second[0]);
+  EXPECT_FALSE(second[1]);
+  EXPECT_DOUBLE_EQ(second_s, 7.0);
+  run(f.ex, f.clock, actor::sleep_until(f.ex, night_start() + secs(61.0)));
+  auto [after, after_s] = expose();
+  EXPECT_TRUE(after[0]);
+  EXPECT_TRUE(after[1]) << after[1].error().message;
+  EXPECT_LT(after_s, 10.0);
+  EXPECT_DOUBLE_EQ(*f.schedule->records()[0].detected_after_s, 20.0);
 }
 
 // Issue 7: a camera that missed the reference frame (its exposure failed) is solved afresh on the

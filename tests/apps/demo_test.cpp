@@ -99,8 +99,9 @@ TEST(Demo, InjectedFaultsAreSurvivedAndReported) {
   // A disconnected mount fails the re-acquisition at once; the retries slew back once it is
   // there again.
   EXPECT_LT(by_kind["mount-disconnect"]["detected_after_s"].get<double>(), 15.0);
-  EXPECT_LT(by_kind["mount-disconnect"]["recovered_after_s"].get<double>(), 60.0);
-  EXPECT_LT(by_kind["clouds"]["recovered_after_s"].get<double>(), 20.0);
+  EXPECT_LT(by_kind["mount-disconnect"]["recovered_after_s"].get<double>(), 75.0);
+  // Clouds: re-acquired, then a guide correction, in about four frames.
+  EXPECT_LT(by_kind["clouds"]["recovered_after_s"].get<double>(), 30.0);
   EXPECT_LT(by_kind["camera-disconnect"]["recovered_after_s"].get<double>(), 12.0);
 }
 

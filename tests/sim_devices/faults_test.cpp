@@ -128,12 +128,17 @@ TEST(Faults, AHungCameraAnswersNothingUntilTheCallerGivesUp) {
       run(r.ex, r.clock,
           r.devices.mount->goto_ra_dec_j2000(testutil::icrs_at(180.0, 60.0, r.clock.now())));
   ASSERT_TRUE(slew.value && *slew.value) << slew.value->error().message;
-  EXPECT_FALSE(rec.recovered_after_s);  // a goto is no guide offset
   devices::MountOffset o;
   o.ra_arcsec = 1.0;
-  run(r.ex, r.clock, r.devices.mount->offset(o));
+  auto off = run(r.ex, r.clock, r.devices.mount->offset(o));
+  ASSERT_TRUE(off.value && *off.value);
+  EXPECT_FALSE(rec.recovered_after_s);  // a goto or an offset is no guide correction
+  // The guider's next guide correction is (the demo books its correction_applied keyword).
+  r.schedule->guide_offset("spec", r.clock.now());
+  EXPECT_FALSE(rec.recovered_after_s);
+  r.schedule->guide_offset("sci", r.clock.now());
   ASSERT_TRUE(rec.recovered_after_s);
-  EXPECT_GT(*rec.recovered_after_s, 5.0);
+  EXPECT_DOUBLE_EQ(*rec.recovered_after_s, r.since_start(r.clock.now()) - 70.0);
 }
 
 TEST(Faults, ADisconnectedCameraFailsAtOnceAndACorruptOneReadsOutGarbage) {
