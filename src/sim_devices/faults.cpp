@@ -7,6 +7,7 @@
 #include <utility>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 namespace lvmagp::sim_devices {
 
@@ -31,12 +32,6 @@ bool camera_kind(FaultKind k) {
          k == FaultKind::kCameraDisconnect;
 }
 
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s.empty() ? "none" : s;
-}
-
 core::Status check_target(const core::ConfigNode& node, const Fault& f,
                           const FaultTargets& targets) {
   auto in = [&](const std::vector<std::string>& v) {
@@ -54,8 +49,9 @@ core::Status check_target(const core::ConfigNode& node, const Fault& f,
                                           : f.kind == FaultKind::kKMirrorHang ? targets.kmirrors
                                                                               : targets.telescopes;
   if (!in(known))
-    return tl::unexpected(node.error(fmt::format("unknown target '{}' for {} (known: {})", f.target,
-                                                 to_string(f.kind), joined(known))));
+    return tl::unexpected(node.error(
+        fmt::format("unknown target '{}' for {} (known: {})", f.target, to_string(f.kind),
+                    known.empty() ? "none" : fmt::format("{}", fmt::join(known, ", ")))));
   return core::ok();
 }
 
@@ -136,6 +132,11 @@ double seconds(core::TimePoint a, core::TimePoint b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
+// A telescope's fault, or the site's (every telescope's).
+bool concerns(const FaultRecord& r, std::string_view telescope) {
+  return r.telescope == telescope || r.telescope.empty();
+}
+
 }  // namespace
 
 FaultSchedule::FaultSchedule(std::vector<Fault> faults, core::TimePoint start) : start_(start) {
@@ -175,7 +176,7 @@ void FaultSchedule::failed_call(int fault, core::TimePoint t) {
 void FaultSchedule::lost_frame(std::string_view telescope, core::TimePoint t) {
   for (std::size_t i = 0; i < records_.size(); ++i) {
     FaultRecord& r = records_[i];
-    if ((r.telescope == telescope || r.telescope.empty()) && t >= starts(static_cast<int>(i)) &&
+    if (concerns(r, telescope) && t >= starts(static_cast<int>(i)) &&
         !r.resumed_after_s.contains(telescope))
       ++r.frames_lost;
   }
@@ -184,7 +185,7 @@ void FaultSchedule::lost_frame(std::string_view telescope, core::TimePoint t) {
 void FaultSchedule::guide_offset(std::string_view telescope, core::TimePoint t) {
   for (std::size_t i = 0; i < records_.size(); ++i) {
     FaultRecord& r = records_[i];
-    if ((r.telescope == telescope || r.telescope.empty()) && t >= ends(static_cast<int>(i)) &&
+    if (concerns(r, telescope) && t >= ends(static_cast<int>(i)) &&
         !r.resumed_after_s.contains(telescope)) {
       const double after = seconds(ends(static_cast<int>(i)), t);
       r.resumed_after_s.emplace(std::string(telescope), after);
@@ -196,8 +197,7 @@ void FaultSchedule::guide_offset(std::string_view telescope, core::TimePoint t) 
 void FaultSchedule::limit_violation(std::string_view telescope, core::TimePoint t) {
   for (std::size_t i = 0; i < records_.size(); ++i) {
     FaultRecord& r = records_[i];
-    if ((r.telescope == telescope || r.telescope.empty()) && t >= starts(static_cast<int>(i)))
-      ++r.mount_limit_violations;
+    if (concerns(r, telescope) && t >= starts(static_cast<int>(i))) ++r.mount_limit_violations;
   }
 }
 
@@ -244,22 +244,25 @@ void corrupt(devices::Frame& f) {
   f.image = std::move(g);
 }
 
+// `call()` (a device call) unless a hang of `kind` on `target` is on: then it hangs.
+template <typename T, typename Call>
+Async<T> unless_hung(Ctx c, FaultKind kind, std::string target, std::string what, Call call) {
+  if (int f = c.schedule->active(kind, target, c.now()); f >= 0) {
+    auto h = hang<T>(c, f, std::move(what));
+    co_return co_await std::move(h);
+  }
+  auto op = call();
+  co_return co_await std::move(op);
+}
+
 class FaultyCamera final : public devices::Camera {
  public:
   FaultyCamera(std::shared_ptr<devices::Camera> inner, Ctx c)
       : inner_(std::move(inner)), c_(std::move(c)), key_(c_.telescope + "." + inner_->name()) {}
   const std::string& name() const override { return inner_->name(); }
   Async<devices::CameraState> status() override {
-    if (int f = c_.schedule->active(FaultKind::kCameraHang, key_, c_.now()); f >= 0) {
-      auto h = hang<devices::CameraState>(c_, f, "camera " + key_);
-      co_return co_await std::move(h);
-    }
-    if (int f = c_.schedule->active(FaultKind::kCameraDisconnect, key_, c_.now()); f >= 0) {
-      c_.schedule->failed_call(f, c_.now());
-      co_return disconnected<devices::CameraState>();
-    }
-    auto op = inner_->status();
-    co_return co_await std::move(op);
+    return unless_hung<devices::CameraState>(c_, FaultKind::kCameraHang, key_, "camera " + key_,
+                                             [this] { return connected_status(); });
   }
   Async<devices::Frame> expose(devices::ExposeRequest r) override {
     if (int f = c_.schedule->active(FaultKind::kCameraDisconnect, key_, c_.now()); f >= 0) {
@@ -267,19 +270,24 @@ class FaultyCamera final : public devices::Camera {
       c_.schedule->lost_frame(c_.telescope, c_.now());
       co_return disconnected<devices::Frame>();
     }
-    auto op = answer(r);
+    auto op = unless_hung<devices::Frame>(c_, FaultKind::kCameraHang, key_, "camera " + key_,
+                                          [this, r] { return exposed(r); });
     auto fr = co_await std::move(op);
     if (!fr) c_.schedule->lost_frame(c_.telescope, c_.now());
     co_return fr;
   }
 
  private:
-  // The exposure, hanging when a hang is on at its start or at its end.
-  Async<devices::Frame> answer(devices::ExposeRequest r) {
-    if (int f = c_.schedule->active(FaultKind::kCameraHang, key_, c_.now()); f >= 0) {
-      auto h = hang<devices::Frame>(c_, f, "camera " + key_);
-      co_return co_await std::move(h);
+  Async<devices::CameraState> connected_status() {
+    if (int f = c_.schedule->active(FaultKind::kCameraDisconnect, key_, c_.now()); f >= 0) {
+      c_.schedule->failed_call(f, c_.now());
+      co_return disconnected<devices::CameraState>();
     }
+    auto op = inner_->status();
+    co_return co_await std::move(op);
+  }
+  // The exposure, hanging when a hang began while it was exposed, garbage when corrupt.
+  Async<devices::Frame> exposed(devices::ExposeRequest r) {
     auto op = inner_->expose(r);
     auto fr = co_await std::move(op);
     if (int f = c_.schedule->active(FaultKind::kCameraHang, key_, c_.now()); f >= 0) {
@@ -300,17 +308,6 @@ class FaultyCamera final : public devices::Camera {
   Ctx c_;
   std::string key_;
 };
-
-// `call()` (a device call) unless a hang of `kind` on the telescope is on: then it hangs.
-template <typename T, typename Call>
-Async<T> unless_hung(Ctx c, FaultKind kind, std::string what, Call call) {
-  if (int f = c.schedule->active(kind, c.telescope, c.now()); f >= 0) {
-    auto h = hang<T>(c, f, std::move(what));
-    co_return co_await std::move(h);
-  }
-  auto op = call();
-  co_return co_await std::move(op);
-}
 
 class FaultyKMirror final : public devices::KMirror {
  public:
@@ -342,7 +339,8 @@ class FaultyKMirror final : public devices::KMirror {
  private:
   template <typename T, typename Call>
   Async<T> guard(Call call) {
-    return unless_hung<T>(c_, FaultKind::kKMirrorHang, "K-mirror " + c_.telescope, std::move(call));
+    return unless_hung<T>(c_, FaultKind::kKMirrorHang, c_.telescope, "K-mirror " + c_.telescope,
+                          std::move(call));
   }
   std::shared_ptr<devices::KMirror> inner_;
   Ctx c_;
@@ -371,7 +369,8 @@ class FaultyFocuser final : public devices::Focuser {
  private:
   template <typename T, typename Call>
   Async<T> guard(Call call) {
-    return unless_hung<T>(c_, FaultKind::kFocuserHang, "focuser " + c_.telescope, std::move(call));
+    return unless_hung<T>(c_, FaultKind::kFocuserHang, c_.telescope, "focuser " + c_.telescope,
+                          std::move(call));
   }
   std::shared_ptr<devices::Focuser> inner_;
   Ctx c_;
@@ -382,69 +381,80 @@ class FaultyMount final : public devices::Mount {
   FaultyMount(std::shared_ptr<devices::Mount> inner, Ctx c)
       : inner_(std::move(inner)), c_(std::move(c)) {}
   Async<devices::MountState> status() override {
-    if (auto e = down(); !e) co_return tl::unexpected(e.error());
-    auto op = inner_->status();
-    co_return co_await std::move(op);
+    return forward<devices::MountState>([this] { return inner_->status(); });
   }
   AsyncStatus goto_ra_dec_j2000(core::SkyPosition target) override {
-    if (auto e = down(); !e) co_return e;
-    auto op = inner_->goto_ra_dec_j2000(target);
-    co_return booked(co_await std::move(op));
+    return forward<void>([this, target] { return inner_->goto_ra_dec_j2000(target); });
   }
   AsyncStatus goto_alt_az(core::Angle alt, core::Angle az) override {
-    if (auto e = down(); !e) co_return e;
-    auto op = inner_->goto_alt_az(alt, az);
-    co_return booked(co_await std::move(op));
+    return forward<void>([this, alt, az] { return inner_->goto_alt_az(alt, az); });
   }
   AsyncStatus offset(const devices::MountOffset& o) override {
-    if (auto e = down(); !e) co_return e;
-    if (int f = c_.schedule->active(FaultKind::kMountOffsetStall, c_.telescope, c_.now()); f >= 0) {
-      // Not executed: the call waits its own time-out and answers as lvmpwi does then.
+    return forward<void>([this, o] { return offset_unless_stalled(o); });
+  }
+  AsyncStatus wait_settled(double axis_error_arcsec, double timeout_s) override {
+    return forward<void>([this, axis_error_arcsec, timeout_s] {
+      return inner_->wait_settled(axis_error_arcsec, timeout_s);
+    });
+  }
+  AsyncStatus set_tracking(bool on) override {
+    return forward<void>([this, on] { return inner_->set_tracking(on); });
+  }
+  AsyncStatus park() override {
+    return forward<void>([this] { return inner_->park(); });
+  }
+  AsyncStatus stop() override {
+    return forward<void>([this] { return inner_->stop(); });
+  }
+  Async<devices::PointingModelState> model_add_point(core::SkyPosition actual) override {
+    return forward<devices::PointingModelState>(
+        [this, actual] { return inner_->model_add_point(actual); });
+  }
+  Async<devices::PointingModelState> model_set_enabled(std::vector<int> points,
+                                                       bool enabled) override {
+    return forward<devices::PointingModelState>(
+        [this, points, enabled] { return inner_->model_set_enabled(points, enabled); });
+  }
+  Async<devices::PointingModelState> model_delete_points(std::vector<int> points) override {
+    return forward<devices::PointingModelState>(
+        [this, points] { return inner_->model_delete_points(points); });
+  }
+  Async<devices::PointingModelState> model_clear() override {
+    return forward<devices::PointingModelState>([this] { return inner_->model_clear(); });
+  }
+  Async<devices::PointingModelState> model_save(std::string filename) override {
+    return forward<devices::PointingModelState>(
+        [this, filename] { return inner_->model_save(filename); });
+  }
+  Async<devices::PointingModelState> model_load(std::string filename) override {
+    return forward<devices::PointingModelState>(
+        [this, filename] { return inner_->model_load(filename); });
+  }
+
+ private:
+  // `call()` unless the mount is disconnected (then every call fails at once); a command refused
+  // as outside the mount's limits is booked as a limit violation.
+  template <typename T, typename Call>
+  Async<T> forward(Call call) {
+    if (int f = c_.schedule->active(FaultKind::kMountDisconnect, c_.telescope, c_.now()); f >= 0) {
+      c_.schedule->failed_call(f, c_.now());
+      co_return core::fail(ErrorCode::kUnavailable, "mount " + c_.telescope + " is not connected");
+    }
+    auto op = call();
+    auto r = co_await std::move(op);
+    if (!r && r.error().code == ErrorCode::kOutOfRange)
+      c_.schedule->limit_violation(c_.telescope, c_.now());
+    co_return r;
+  }
+  // A stalled offset is not executed: the call waits its own time-out and answers as lvmpwi
+  // does then.
+  AsyncStatus offset_unless_stalled(devices::MountOffset o) {
+    if (c_.schedule->active(FaultKind::kMountOffsetStall, c_.telescope, c_.now()) >= 0) {
       auto op = actor::sleep_for(*c_.ex, actor::seconds(o.timeout_s));
       co_return co_await std::move(op);
     }
     auto op = inner_->offset(o);
-    co_return booked(co_await std::move(op));
-  }
-  AsyncStatus wait_settled(double axis_error_arcsec, double timeout_s) override {
-    if (auto e = down(); !e) co_return e;
-    auto op = inner_->wait_settled(axis_error_arcsec, timeout_s);
     co_return co_await std::move(op);
-  }
-  AsyncStatus set_tracking(bool on) override {
-    if (auto e = down(); !e) co_return e;
-    auto op = inner_->set_tracking(on);
-    co_return co_await std::move(op);
-  }
-  AsyncStatus park() override {
-    if (auto e = down(); !e) co_return e;
-    auto op = inner_->park();
-    co_return co_await std::move(op);
-  }
-  AsyncStatus stop() override {
-    if (auto e = down(); !e) co_return e;
-    auto op = inner_->stop();
-    co_return co_await std::move(op);
-  }
-  Async<devices::PointingModelState> model_add_point(core::SkyPosition actual) override {
-    if (auto e = down(); !e) co_return tl::unexpected(e.error());
-    auto op = inner_->model_add_point(actual);
-    co_return co_await std::move(op);
-  }
-
- private:
-  core::Status down() const {
-    if (int f = c_.schedule->active(FaultKind::kMountDisconnect, c_.telescope, c_.now()); f >= 0) {
-      c_.schedule->failed_call(f, c_.now());
-      return core::fail(ErrorCode::kUnavailable, "mount " + c_.telescope + " is not connected");
-    }
-    return core::ok();
-  }
-  // A motion the mount refused as outside its limits is booked as a limit violation.
-  core::Status booked(core::Status st) const {
-    if (!st && st.error().code == ErrorCode::kOutOfRange)
-      c_.schedule->limit_violation(c_.telescope, c_.now());
-    return st;
   }
   std::shared_ptr<devices::Mount> inner_;
   Ctx c_;

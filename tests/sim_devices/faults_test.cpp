@@ -194,6 +194,9 @@ TEST(Faults, AStalledMountTakesNoOffsetAndADisconnectedOneStops) {
   run(r.ex, r.clock, actor::sleep_until(r.ex, r.t0 + secs(91.0)));
   EXPECT_TRUE(r.obs->telescope("sci").value()->mount->status().is_connected);
   EXPECT_TRUE(*run(r.ex, r.clock, r.devices.mount->status()).value);
+  // Outside its faults the wrapped mount is the mount, its pointing model included.
+  auto model = run(r.ex, r.clock, r.devices.mount->model_clear());
+  EXPECT_TRUE(*model.value) << model.value->error().message;
 }
 
 TEST(Faults, CloudsTakeTheLightOnlyWhileTheyLast) {
