@@ -413,7 +413,7 @@ core::TimePoint UnitImpl::expose_deadline(std::size_t camera, core::TimePoint st
 }
 
 void UnitImpl::answered(std::size_t camera, core::TimePoint start, double exptime_s,
-                        const core::Status& outcome) {
+                        const core::Result<devices::Frame>& outcome) {
   if (slowest_readout_s.size() <= camera) slowest_readout_s.resize(camera + 1, 0.0);
   if (unanswering.size() <= camera) unanswering.resize(camera + 1, false);
   if (!outcome) {
@@ -462,8 +462,7 @@ asio::awaitable<std::vector<core::Result<devices::Frame>>> TelescopeUnit::expose
               if (e) {
                 shared->results[i] = fail(ErrorCode::kInternal, "exposure threw");
               } else {
-                impl->answered(i, t0, exptime,
-                               r ? core::ok() : core::Status(tl::unexpected(r.error())));
+                impl->answered(i, t0, exptime, r);
                 shared->results[i] = std::move(r);
               }
               if (--shared->pending == 0) shared->done.set();

@@ -85,7 +85,7 @@ struct TelescopeUnit::Impl {
   core::TimePoint expose_deadline(std::size_t camera, core::TimePoint start,
                                   double exptime_s) const;
   void answered(std::size_t camera, core::TimePoint start, double exptime_s,
-                const core::Status& outcome);
+                const core::Result<devices::Frame>& outcome);
   // Per camera (as placements): the DAOFIND kernel FWHM its frames are detected with, px. Learnt
   // from the frames by the const solve path, hence mutable (executor thread only).
   mutable std::vector<double> kernel_fwhm;
