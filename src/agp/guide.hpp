@@ -211,7 +211,6 @@ struct GuideState {
   std::array<double, 2> registration_error{0.0, 0.0};
   control::ImageOrientation full_frame_orientation;  // paper mode
   control::DriftEstimator drift;
-  bool drift_anchored = false;       // drift's last measurement is the acquisition's
   int device_failures_in_a_row = 0;  // re-acquisitions failed on a device
   control::Pid pid_ra, pid_dec, pid_rot;
   core::TimePoint last_correction{};

@@ -184,10 +184,8 @@ void guide_acquired(GuideState& state, const AcquisitionResult& acquisition) {
   state.unmeasured_in_a_row = 0;
   state.drift.forget_measurement();
   if (acquisition.drift_arcsec_per_s) state.drift.set_velocity(*acquisition.drift_arcsec_per_s);
-  if (const auto& last = acquisition.last_measurement) {
+  if (const auto& last = acquisition.last_measurement)
     state.drift.anchor(last->mid, last->error, last->sent_after);
-    state.drift_anchored = true;
-  }
   state.need_acquire = false;
   state.have_reference = false;
   state.pid_ra.reset();
@@ -429,8 +427,7 @@ std::array<double, 2> predict_next(GuideState& state, const GuideContext& contex
                                    core::TimePoint now) {
   const core::TimePoint mid = frame_start + actor::seconds(0.5 * state.exptime_s);
   // The acquisition's last exposure is no guide cycle before this one.
-  const auto last_mid = state.drift_anchored ? std::nullopt : state.drift.last_measured_at();
-  state.drift_anchored = false;
+  const auto last_mid = state.drift.anchored() ? std::nullopt : state.drift.last_measured_at();
   const double cycle_s = last_mid ? std::chrono::duration<double>(mid - *last_mid).count() : 0;
   state.drift.measured(mid, m.ra_arcsec, m.dec_arcsec);
   // The next frame's middle: a cycle on, or (no cycle yet) after the offset's settling and half

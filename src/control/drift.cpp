@@ -38,7 +38,7 @@ void DriftEstimator::anchor(core::TimePoint mid, std::array<double, 2> error,
                             std::array<double, 2> corrected) {
   for (double x : {error[0], error[1], corrected[0], corrected[1]})
     if (!std::isfinite(x)) return;
-  last_ = Last{mid, error, corrected, corrected[0] == 0.0 && corrected[1] == 0.0};
+  last_ = Last{mid, error, corrected, true, corrected[0] == 0.0 && corrected[1] == 0.0};
 }
 
 std::array<double, 2> DriftEstimator::predict(core::TimePoint t) const {

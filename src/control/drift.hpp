@@ -65,12 +65,15 @@ class DriftEstimator {
   // smoothed into it (the set velocity may have been taken across a long offset). Non-finite
   // input is ignored.
   void anchor(core::TimePoint mid, std::array<double, 2> error, std::array<double, 2> corrected);
+  // Whether the last measurement is such an anchor (no measurement of this estimate's own yet).
+  bool anchored() const { return last_ && last_->anchored; }
 
  private:
   struct Last {
     core::TimePoint mid;
     std::array<double, 2> error;
     std::array<double, 2> corrected{0.0, 0.0};
+    bool anchored = false;           // from anchor()
     bool replaces_velocity = false;  // an anchor with no correction after it
   };
   DriftOptions options_;

@@ -74,11 +74,14 @@ TEST(DriftEstimator, AnAnchorWithoutACorrectionAfterItReplacesTheSetVelocity) {
   DriftEstimator d(DriftOptions{0.3, 0.5});
   // A velocity fitted across a long offset (wrong), then the acquisition's last exposure.
   d.set_velocity({0.18, 0.0});
+  EXPECT_FALSE(d.anchored());
   d.anchor(at(0), {-0.56, 0.05}, {0.0, 0.0});
+  EXPECT_TRUE(d.anchored());
   EXPECT_EQ(d.last_measured_at(), at(0));
   EXPECT_NEAR(d.predict(at(10))[0], -0.56 + 1.8, 1e-12);
   // The first guide frame at the same pointing: its pair's velocity (0.001, 0) replaces 0.18.
   d.measured(at(10), -0.55, 0.05);
+  EXPECT_FALSE(d.anchored());
   EXPECT_NEAR((*d.velocity())[0], 0.001, 1e-12);
   EXPECT_NEAR((*d.velocity())[1], 0.0, 1e-12);
   // The next pair is smoothed as usual: 0.001 + 0.3 x (0.011 - 0.001).
