@@ -469,9 +469,9 @@ core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
     d.client->set_reply_listener([&d, keep = !o.out.empty()](const actor::Reply& r) {
       if (r.sender == demo_truth::kTruthActor) return;  // the report's own questions
       // A fault has been recovered from when its telescope's guider corrects again.
-      if (d.faults && r.keywords.contains("correction_applied") && r.sender.starts_with("lvm.") &&
-          r.sender.ends_with(".guider"))
-        d.faults->guide_offset(r.sender.substr(4, r.sender.size() - 11), d.now());
+      if (d.faults && r.keywords.contains("correction_applied"))
+        if (auto who = view::split_actor(r.sender); who && who->second == "guider")
+          d.faults->guide_offset(who->first, d.now());
       if (!keep) return;
       d.view.ingest(r);
       if (d.log)
@@ -564,7 +564,7 @@ Json faults_report(const Demo& d) {
     auto opt = [](const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); };
     int unanswered = 0;
     for (const auto& t : d.tels)
-      if ((r.telescope.empty() || t.name == r.telescope) && !t.done) ++unanswered;
+      if (r.concerns(t.name) && !t.done) ++unanswered;
     out.push_back(Json{{"kind", std::string(sim_devices::to_string(r.fault.kind))},
                        {"target", r.fault.target},
                        {"at_s", r.fault.at_s},

@@ -132,11 +132,6 @@ double seconds(core::TimePoint a, core::TimePoint b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
-// A telescope's fault, or the site's (every telescope's).
-bool concerns(const FaultRecord& r, std::string_view telescope) {
-  return r.telescope == telescope || r.telescope.empty();
-}
-
 }  // namespace
 
 FaultSchedule::FaultSchedule(std::vector<Fault> faults, core::TimePoint start) : start_(start) {
@@ -176,7 +171,7 @@ void FaultSchedule::failed_call(int fault, core::TimePoint t) {
 void FaultSchedule::lost_frame(std::string_view telescope, core::TimePoint t) {
   for (std::size_t i = 0; i < records_.size(); ++i) {
     FaultRecord& r = records_[i];
-    if (concerns(r, telescope) && t >= starts(static_cast<int>(i)) &&
+    if (r.concerns(telescope) && t >= starts(static_cast<int>(i)) &&
         !r.resumed_after_s.contains(telescope))
       ++r.frames_lost;
   }
@@ -185,7 +180,7 @@ void FaultSchedule::lost_frame(std::string_view telescope, core::TimePoint t) {
 void FaultSchedule::guide_offset(std::string_view telescope, core::TimePoint t) {
   for (std::size_t i = 0; i < records_.size(); ++i) {
     FaultRecord& r = records_[i];
-    if (concerns(r, telescope) && t >= ends(static_cast<int>(i)) &&
+    if (r.concerns(telescope) && t >= ends(static_cast<int>(i)) &&
         !r.resumed_after_s.contains(telescope)) {
       const double after = seconds(ends(static_cast<int>(i)), t);
       r.resumed_after_s.emplace(std::string(telescope), after);
@@ -197,7 +192,7 @@ void FaultSchedule::guide_offset(std::string_view telescope, core::TimePoint t) 
 void FaultSchedule::limit_violation(std::string_view telescope, core::TimePoint t) {
   for (std::size_t i = 0; i < records_.size(); ++i) {
     FaultRecord& r = records_[i];
-    if (concerns(r, telescope) && t >= starts(static_cast<int>(i))) ++r.mount_limit_violations;
+    if (r.concerns(telescope) && t >= starts(static_cast<int>(i))) ++r.mount_limit_violations;
   }
 }
 

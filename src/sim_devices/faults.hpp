@@ -65,6 +65,9 @@ struct FaultRecord {
   std::optional<double> recovered_after_s;  // fault end -> the next guide correction
                                             // (the site's: the last telescope's)
   std::map<std::string, double, std::less<>> resumed_after_s;  // per telescope
+
+  // A telescope's fault, or the site's (every telescope's).
+  bool concerns(std::string_view tel) const { return telescope == tel || telescope.empty(); }
   int frames_lost = 0;             // exposures that gave no usable frame meanwhile
   int mount_limit_violations = 0;  // mount commands refused as outside its limits
 };
