@@ -165,7 +165,7 @@ devices::AsyncStatus IndiMount::slew_to(core::SkyPosition target) {
 // One goto to the apparent place; done when the device reports it settled.
 devices::AsyncStatus IndiMount::goto_apparent(double ra_h, double dec_deg) {
   if (auto s = link_->send_switch("ON_COORD_SET", "TRACK"); !s) co_return s;
-  // Counted before the command goes out, so that an answer that comes back at once counts.
+  // Every update counted after this one answers the command or comes later.
   const std::uint64_t sent = link_->property(kCoord)->updates;
   if (auto s = link_->send_numbers(kCoord, {{"RA", ra_h}, {"DEC", dec_deg}}); !s) co_return s;
   // The mount reports Busy from the command on; wait for its answer, then for the end.
