@@ -1,6 +1,6 @@
 # The two entry points of README.md: `make demo` (the main job) and `make test` (every test).
 # Both install the Debian packages first (scripts/setup.sh is idempotent).
-.PHONY: setup build demo test asan bench format
+.PHONY: setup build demo test asan fuzz bench format
 
 OUT ?= out
 # ccache hits across clones and build folders (CI builds in a fresh clone elsewhere).
@@ -27,6 +27,13 @@ asan: setup
 	cmake --preset asan >/dev/null
 	cmake --build --preset asan
 	ctest --preset asan -j2
+
+# The libFuzzer targets (clang; tests/fuzz), FUZZ_SECONDS each from astropy-written seeds.
+FUZZ_SECONDS ?= 20
+fuzz: setup
+	cmake --preset fuzz >/dev/null
+	cmake --build --preset fuzz
+	bash tests/fuzz/run.sh build/fuzz/tests/fuzz $(FUZZ_SECONDS)
 
 bench: build
 	bash bench/run.sh

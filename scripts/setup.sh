@@ -6,6 +6,8 @@ set -euo pipefail
 PACKAGES=(
   # toolchain
   build-essential cmake ninja-build ccache pkg-config clang-format git
+  # the libFuzzer targets (tests/fuzz, `make fuzz`): clang and its fuzzer runtime
+  clang libclang-rt-14-dev
   # core: astrometry of time and place, configuration, logging, CLI
   liberfa-dev libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev
   rapidjson-dev libexpected-dev

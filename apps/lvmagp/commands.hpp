@@ -42,6 +42,7 @@ void add_survey_command(CLI::App& app, Context& ctx);
 void add_run_command(CLI::App& app, Context& ctx);
 void add_pointing_command(CLI::App& app, Context& ctx);
 void add_web_command(CLI::App& app, Context& ctx);
+void add_fuzz_command(CLI::App& app, Context& ctx);
 
 // `lvmagp actor agcam --driver aravis` (commands_agcam_aravis.cpp, no simulator): lvm.<telescope>.
 // agcam over GigE Vision cameras, each of `cameras` "NAME=ARAVIS_ID", on the broker of --amqp or

@@ -1010,15 +1010,8 @@ int run_demo_web(const DemoOptions& o, const core::ObservatoryConfig& config,
 // on the observatory.
 core::Status load_demo_faults(Demo& d, const DemoOptions& o, core::TimePoint t0) {
   if (o.faults.empty()) return core::ok();
-  sim_devices::FaultTargets targets;
-  for (const std::string& tel : o.telescopes) {
-    targets.telescopes.push_back(tel);
-    const auto it = d.config.telescopes.find(tel);
-    if (it == d.config.telescopes.end()) continue;
-    for (const std::string& cam : it->second.cameras) targets.cameras.push_back(tel + "." + cam);
-    if (it->second.has_kmirror) targets.kmirrors.push_back(tel);
-  }
-  auto faults = sim_devices::load_faults(o.faults, targets, demo_limit_s(o));
+  auto faults = sim_devices::load_faults(
+      o.faults, sim_devices::fault_targets(d.config, o.telescopes), demo_limit_s(o));
   if (!faults) return tl::unexpected(faults.error());
   d.faults = std::make_shared<sim_devices::FaultSchedule>(std::move(*faults), t0);
   return sim_devices::arm_faults(*d.obs, *d.faults, d.ex);

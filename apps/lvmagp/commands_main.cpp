@@ -27,6 +27,7 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
   add_run_command(app, ctx);
   add_pointing_command(app, ctx);
   add_web_command(app, ctx);
+  add_fuzz_command(app, ctx);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {

@@ -3,7 +3,7 @@
 //
 //   lvmagp sim [--config FILE] [--world ideal|lco] [--telescopes sci,skye,skyw,spec] [--amqp URL]
 //              [--speed X] [--start ISO] [--catalog default|synthetic] [--data-dir DIR]
-//              [--seed N] [--truth-actor]
+//              [--seed N] [--truth-actor] [--faults FILE]
 //   lvmagp actor KIND --telescope T [--amqp URL] [--config FILE] [--world ideal|lco] [--speed X]
 //                [--data-dir DIR]
 //
@@ -18,9 +18,12 @@
 // --truth-actor (sim only) also serves lvm.sim, the simulator's truth for the report of
 // `lvmagp demo --amqp` (apps/lvmagp/demo_truth.hpp; no guider asks it), started after the
 // instrument actors, so an answer from lvm.sim means every actor is consuming.
+// --faults FILE (sim only) injects the faults of docs/faults.md into the drivers the actors serve,
+// at_s counted from the actors' start, and says on stderr when each starts and clears.
 // Both run until SIGINT or SIGTERM. Exit status: 0 after a signal, 1 when an actor of that name
 // already runs on the broker, 2 bad arguments or configuration, 4 no broker reachable.
 #include <algorithm>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <ostream>
@@ -29,6 +32,7 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <asio/co_spawn.hpp>
 
 #include "actor/executor.hpp"
 #include "actor/inprocess_bus.hpp"
@@ -40,6 +44,7 @@
 #include "lvmagp/demo_truth.hpp"
 #include "lvmagp/world_cli.hpp"
 #include "sim/observatory.hpp"
+#include "sim_devices/faults.hpp"
 #include "sim_devices/observatory_actors.hpp"
 
 namespace lvmagp::app {
@@ -56,6 +61,7 @@ struct SimOptions {
   std::string start;                // ISO UTC; empty: now
   std::string catalog = "default";  // "default" or "synthetic"
   bool truth_actor = false;         // `sim` only
+  std::string faults;               // `sim` only: the faults YAML (docs/faults.md)
   // `actor` only:
   std::string kind;
   std::string telescope;
@@ -82,6 +88,22 @@ std::vector<std::string> split_csv(const std::string& s) {
 
 // Runs the chosen actors; `only_kind` empty: all of them (`sim`), else the one actor of that
 // kind (`actor KIND`).
+// Says on `err` when an injected fault starts and ends (the operator's record of the run).
+asio::awaitable<void> announce_fault(actor::Executor& ex, const sim_devices::FaultSchedule& s,
+                                     int i, std::ostream& err) {
+  const sim_devices::Fault f = s.records().at(static_cast<std::size_t>(i)).fault;
+  auto begin = actor::sleep_until(ex, s.starts(i));
+  if (!co_await std::move(begin)) co_return;
+  err << "lvmagp sim: fault " << sim_devices::to_string(f.kind) << " on " << f.target << " for "
+      << f.duration_s << " s\n"
+      << std::flush;
+  auto end = actor::sleep_until(ex, s.ends(i));
+  if (!co_await std::move(end)) co_return;
+  err << "lvmagp sim: fault " << sim_devices::to_string(f.kind) << " on " << f.target
+      << " cleared\n"
+      << std::flush;
+}
+
 int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool require_broker,
             const std::string& only_kind) {
   const std::string url = require_broker ? actor_cli::broker_url(o.amqp) : o.amqp;
@@ -119,6 +141,18 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
   for (auto it = config.telescopes.begin(); it != config.telescopes.end();) {
     it = std::find(tels.begin(), tels.end(), it->first) == tels.end() ? config.telescopes.erase(it)
                                                                       : std::next(it);
+  }
+  std::vector<sim_devices::Fault> fault_list;
+  if (!o.faults.empty()) {
+    // Times from the actors' start; a sim has no end, so any start time is in the run.
+    auto list = sim_devices::load_faults(o.faults, sim_devices::fault_targets(config, tels),
+                                         std::numeric_limits<double>::infinity());
+    if (!list) {
+      ctx.err << "lvmagp " << command << ": --faults " << o.faults << ": " << list.error().message
+              << "\n";
+      return 2;
+    }
+    fault_list = std::move(*list);
   }
   if (o.catalog != "default" && o.catalog != "synthetic") {
     ctx.err << "lvmagp " << command << ": --catalog " << o.catalog
@@ -179,6 +213,20 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
   ao.telescopes = tels;
   ao.data_dir = o.data_dir;
   ao.skip_missing_transports = !only_kind.empty();
+  std::shared_ptr<sim_devices::FaultSchedule> faults;
+  if (!o.faults.empty()) {
+    faults = std::make_shared<sim_devices::FaultSchedule>(std::move(fault_list), clock->now());
+    if (auto st = sim_devices::arm_faults(**obs, *faults, ex); !st) {
+      ctx.err << "lvmagp " << command << ": --faults: " << st.error().message << "\n";
+      return 2;
+    }
+    ao.wrap_devices = [faults, &ex](devices::TelescopeDevices d) {
+      return sim_devices::with_faults(std::move(d), faults, ex);
+    };
+    for (std::size_t i = 0; i < faults->records().size(); ++i)
+      asio::co_spawn(ex.io(), announce_fault(ex, *faults, static_cast<int>(i), ctx.err),
+                     [](std::exception_ptr) {});
+  }
   auto actors = sim_devices::ObservatoryActors::create(**obs, ex, connect, ao);
   if (!actors) {
     ctx.err << "lvmagp " << command << ": " << actors.error().message << "\n";
@@ -272,6 +320,9 @@ void add_sim_command(CLI::App& app, Context& ctx) {
   c->add_option("--telescopes", o->telescopes, "comma-separated telescopes")->capture_default_str();
   c->add_flag("--truth-actor", o->truth_actor,
               "also serve lvm.sim, the simulator's truth (for `lvmagp demo --amqp`'s report)");
+  c->add_option("--faults", o->faults,
+                "YAML list of faults to inject, {at_s, kind, target, duration_s}, at_s from the "
+                "actors' start (docs/faults.md)");
   c->callback([o, &ctx] { ctx.exit_code = run_sim(*o, ctx, "sim", false, ""); });
 }
 

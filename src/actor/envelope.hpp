@@ -50,8 +50,9 @@ class FieldTable {
   // Appends without looking for duplicates (decoders use it to keep the wire order exactly).
   void append(std::string name, FieldValue value);
   bool erase(std::string_view name);
-  // Room for `n` fields without reallocating (encoders know their header count).
-  void reserve(std::size_t n) { fields_.reserve(n); }
+  // Room for `n` fields without reallocating (encoders know their header count). Defined below
+  // Field, as size() is.
+  void reserve(std::size_t n);
 
   const std::vector<Field>& fields() const { return fields_; }
   // Defined below Field: std::vector<Field>::size() needs the complete type (clang insists).
@@ -124,6 +125,9 @@ inline FieldTable::FieldTable(FieldTable&&) noexcept = default;
 inline FieldTable& FieldTable::operator=(const FieldTable&) = default;
 inline FieldTable& FieldTable::operator=(FieldTable&&) noexcept = default;
 inline FieldTable::~FieldTable() = default;
+inline void FieldTable::reserve(std::size_t n) {
+  fields_.reserve(n);
+}
 inline std::size_t FieldTable::size() const {
   return fields_.size();
 }

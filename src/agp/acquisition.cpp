@@ -23,12 +23,13 @@ using core::fail;
 core::Result<std::array<double, 2>> reference_pixel_for(
     const UnitImpl& impl, const std::optional<std::array<double, 2>>& explicit_pixel,
     const std::string& fiber) {
+  // Checked before the explicit pixel: the sequence moves the selector to the fiber either way.
+  if (!fiber.empty() && !impl.devices.fiber_selector)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("telescope {} has no fiber selector (fiber '{}')",
+                            impl.devices.telescope, fiber));
   if (explicit_pixel) return *explicit_pixel;
   if (!fiber.empty()) {
-    if (!impl.devices.fiber_selector)
-      return fail(ErrorCode::kInvalidArgument,
-                  fmt::format("telescope {} has no fiber selector (fiber '{}')",
-                              impl.devices.telescope, fiber));
     auto it = impl.options.fiber_pixels.find(fiber);
     if (it == impl.options.fiber_pixels.end()) {
       std::string known;
@@ -269,9 +270,7 @@ asio::awaitable<core::Result<AcquisitionResult>> TelescopeUnit::acquire(AcquireR
   if (!guard) co_return tl::unexpected(guard.error());
   auto body = acquire_sequence(*this, *impl_, std::move(request));
   auto r = co_await run_cancellable(std::move(body));
-  if (!r && r.error().code != ErrorCode::kCancelled && r.error().code != ErrorCode::kOutOfRange &&
-      r.error().code != ErrorCode::kInvalidArgument && r.error().code != ErrorCode::kNotFound)
-    guard->fail();
+  if (!r) refuse_or_fail(*guard, r.error());
   co_return r;
 }
 

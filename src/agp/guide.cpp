@@ -282,9 +282,7 @@ asio::awaitable<core::Result<GuideSummary>> TelescopeUnit::guide(GuideRequest re
   if (!guard) co_return tl::unexpected(guard.error());
   auto body = guide_sequence(*this, *impl_, std::move(request));
   auto r = co_await run_cancellable(std::move(body));
-  if (!r && r.error().code != ErrorCode::kCancelled && r.error().code != ErrorCode::kOutOfRange &&
-      r.error().code != ErrorCode::kInvalidArgument && r.error().code != ErrorCode::kNotFound)
-    guard->fail();
+  if (!r) refuse_or_fail(*guard, r.error());
   co_return r;
 }
 

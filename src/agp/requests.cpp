@@ -1,7 +1,9 @@
 // agp/requests.cpp: the requests of the sequences (agp/acquisition.hpp, agp/guide.hpp): their
 // validation, the guide mode's names and the guide log's rows.
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -16,6 +18,22 @@ using core::fail;
 bool finite_all(std::initializer_list<double> v) {
   return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
 }
+
+namespace {
+
+// A reference pixel must lie on the 5000 x 2000 full frame (FITS pixels, centres 1..N) the
+// cameras and fibres are placed on; NaN fails the comparisons too.
+core::Status check_reference_pixel(const std::optional<std::array<double, 2>>& p, const char* who) {
+  if (!p) return core::ok();
+  const auto [x, z] = *p;
+  if (!(x >= 0.5 && x <= 5000.5 && z >= 0.5 && z <= 2000.5))
+    return fail(ErrorCode::kOutOfRange,
+                fmt::format("{}.reference_pixel ({}, {}) is outside the 5000 x 2000 full frame",
+                            who, x, z));
+  return core::ok();
+}
+
+}  // namespace
 
 std::string_view to_string(GuideMode mode) {
   return mode == GuideMode::kPaper ? "paper" : "full";
@@ -47,9 +65,7 @@ core::Status AcquireRequest::validate() const {
   if (pa_tolerance_deg <= 0)
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("AcquireRequest.pa_tolerance_deg {} must be > 0", pa_tolerance_deg));
-  if (reference_pixel && !finite_all({(*reference_pixel)[0], (*reference_pixel)[1]}))
-    return fail(ErrorCode::kInvalidArgument, "AcquireRequest.reference_pixel must be finite");
-  return core::ok();
+  return check_reference_pixel(reference_pixel, "AcquireRequest");
 }
 
 core::Status GuideRequest::validate() const {
@@ -70,7 +86,7 @@ core::Status GuideRequest::validate() const {
   if (max_iterations < 0 || duration_s < 0 || pa_deadband_deg < 0)
     return fail(ErrorCode::kInvalidArgument,
                 "GuideRequest.max_iterations, duration_s and pa_deadband_deg must be >= 0");
-  return core::ok();
+  return check_reference_pixel(reference_pixel, "GuideRequest");
 }
 
 core::Status GuideOffset::validate() const {

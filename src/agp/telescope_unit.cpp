@@ -246,20 +246,29 @@ core::Result<TelescopeUnit::SequenceGuard> TelescopeUnit::begin_sequence(std::ui
                                               status_labels(status())));
   impl_->stop_hard = false;
   impl_->stop_soft = false;
+  const std::uint32_t prior = impl_->status;
   impl_->in_sequence = true;
   impl_->set_status(bit);
-  return SequenceGuard(this, bit);
+  return SequenceGuard(this, bit, prior);
+}
+
+void refuse_or_fail(TelescopeUnit::SequenceGuard& guard, const core::Error& e) {
+  if (e.code == ErrorCode::kOutOfRange || e.code == ErrorCode::kInvalidArgument ||
+      e.code == ErrorCode::kNotFound)
+    guard.refuse();
+  else if (e.code != ErrorCode::kCancelled)
+    guard.fail();
 }
 
 TelescopeUnit::SequenceGuard::SequenceGuard(SequenceGuard&& o) noexcept
-    : unit_(o.unit_), bit_(o.bit_), failed_(o.failed_) {
+    : unit_(o.unit_), bit_(o.bit_), prior_(o.prior_), failed_(o.failed_), refused_(o.refused_) {
   o.unit_ = nullptr;
 }
 
 TelescopeUnit::SequenceGuard::~SequenceGuard() {
   if (unit_ == nullptr) return;
   unit_->impl_->in_sequence = false;
-  unit_->impl_->set_status(failed_ ? kFailed : kIdle);
+  unit_->impl_->set_status(failed_ ? kFailed : refused_ ? prior_ : kIdle);
 }
 
 void TelescopeUnit::stop(bool soft) {

@@ -205,20 +205,26 @@ class TelescopeUnit {
 
   // --- building blocks, for the sequences of agp/autofocus.hpp and the guider actor ---
   // Marks a sequence as running with `bit` (kFocusing, ...): kBusy when one runs already. The
-  // returned guard clears the bit (back to IDLE, or FAILED when fail() was called) when it dies.
+  // returned guard clears the bit when it dies: back to IDLE, or FAILED when fail() was called, or
+  // to the status before the sequence (IDLE or FAILED) when refuse() was (bad input: a refused
+  // request leaves the operator's status as it found it).
   class SequenceGuard {
    public:
     SequenceGuard(SequenceGuard&& o) noexcept;
     SequenceGuard& operator=(SequenceGuard&&) = delete;
     ~SequenceGuard();
     void fail() { failed_ = true; }
+    void refuse() { refused_ = true; }
 
    private:
     friend class TelescopeUnit;
-    SequenceGuard(TelescopeUnit* unit, std::uint32_t bit) : unit_(unit), bit_(bit) {}
+    SequenceGuard(TelescopeUnit* unit, std::uint32_t bit, std::uint32_t prior)
+        : unit_(unit), bit_(bit), prior_(prior) {}
     TelescopeUnit* unit_;
     std::uint32_t bit_;
+    std::uint32_t prior_;
     bool failed_ = false;
+    bool refused_ = false;
   };
   core::Result<SequenceGuard> begin_sequence(std::uint32_t bit);
   // Sets/clears status bits (e.g. kExposing) without a sequence check.
@@ -307,5 +313,9 @@ asio::awaitable<core::Result<T>> TelescopeUnit::run_cancellable(
 }
 
 // Autofocus (Req. 8) is agp2's: see agp/autofocus.hpp (a function taking a TelescopeUnit&).
+
+// Ends the guard of a sequence that returned `e`: bad input (kOutOfRange, kInvalidArgument,
+// kNotFound) is refused, a stop (kCancelled) ends as IDLE, anything else is FAILED.
+void refuse_or_fail(TelescopeUnit::SequenceGuard& guard, const core::Error& e);
 
 }  // namespace lvmagp::agp

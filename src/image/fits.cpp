@@ -431,6 +431,20 @@ core::Status check_complete(fitsfile* file, const HduInfo& hdu, const std::strin
   return core::ok();
 }
 
+// cfitsio's tile decoders (4.2, Debian 12) read past the end of a corrupt tile (fixed upstream in
+// 4.7): a compressed HDU that carries CHECKSUM/DATASUM is verified before it is decompressed, so
+// a truncated or bit-flipped frame is refused instead of crashing the reader.
+core::Status check_checksums(fitsfile* file, const std::string& label, const std::string& path) {
+  int status = 0, data_ok = 0, hdu_ok = 0;
+  fits_verify_chksum(file, &data_ok, &hdu_ok, &status);
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "verifying " + label, status));
+  if (data_ok == -1 || hdu_ok == -1)
+    return core::fail(ErrorCode::kIo, "FITS file '" + path + "': " + label + " is corrupt: its " +
+                                          (data_ok == -1 ? "DATASUM" : "CHECKSUM") +
+                                          " does not match");
+  return core::ok();
+}
+
 // A new file is written at a temporary path beside the target and renamed into place.
 class PendingFile {
  public:
@@ -539,6 +553,9 @@ core::Status append_image(fitsfile* file, const Image<T>& image, const Header& h
                    const_cast<T*>(image.data()), &status);
   }
   if (status != 0) return tl::unexpected(cfitsio_error(path, "writing pixels", status));
+  // A compressed HDU is checked against these before it is decompressed (check_checksums).
+  if (compression != FitsCompression::kNone) fits_write_chksum(file, &status);
+  if (status != 0) return tl::unexpected(cfitsio_error(path, "writing the checksums", status));
   return core::ok();
 }
 
@@ -760,6 +777,8 @@ core::Result<FitsImage> read_image(FitsFile& file, const std::string& path, cons
   }
   if (auto st = check_complete(file.get(), *info, path, size); !st)
     return tl::unexpected(st.error());
+  if (info->compressed)
+    if (auto st = check_checksums(file.get(), label, path); !st) return tl::unexpected(st.error());
 
   auto header = read_cards(file.get(), path);
   if (!header) return tl::unexpected(header.error());

@@ -386,6 +386,14 @@ asio::awaitable<void> cmd_stop(StatePtr s, CommandContext& c) {
   co_await finish_status(s, c);
 }
 
+// A sky-angle offset beyond a turn is no angle a derotation can mean (lvmtan takes any float;
+// a fuzzed 1e308 was accepted): refused, the K-mirror untouched.
+bool valid_offset_angle(CommandContext& c, double offset) {
+  if (std::isfinite(offset) && std::abs(offset) <= 360.0) return true;
+  c.fail("--offset_angle " + fmt(offset) + " deg is outside [-360, 360] degrees.");
+  return false;
+}
+
 asio::awaitable<void> cmd_slew_start(StatePtr s, CommandContext& c) {
   const double ra_h = c.param("ra_h").get<double>();
   const double dec_d = c.param("dec_d").get<double>();
@@ -398,10 +406,7 @@ asio::awaitable<void> cmd_slew_start(StatePtr s, CommandContext& c) {
     c.fail("Dec " + fmt(dec_d) + " deg is outside [-90, 90] degrees.");
     co_return;
   }
-  if (!std::isfinite(offset)) {
-    c.fail("--offset_angle must be a finite number of degrees.");
-    co_return;
-  }
+  if (!valid_offset_angle(c, offset)) co_return;
   if (s->busy) {
     c.fail("LvmTanMotorIsStillMoving: the device is still moving.");
     co_return;
@@ -412,10 +417,7 @@ asio::awaitable<void> cmd_slew_start(StatePtr s, CommandContext& c) {
 
 asio::awaitable<void> cmd_slew_adjust(StatePtr s, CommandContext& c) {
   const double offset = c.param("offset_angle", 0.0).get<double>();
-  if (!std::isfinite(offset)) {
-    c.fail("--offset_angle must be a finite number of degrees.");
-    co_return;
-  }
+  if (!valid_offset_angle(c, offset)) co_return;
   auto op = s->kmirror->slew_adjust(offset);
   core::Status st = co_await std::move(op);
   if (!st) {

@@ -90,6 +90,19 @@ std::string_view to_string(FaultKind kind) {
   return "unknown";
 }
 
+FaultTargets fault_targets(const core::ObservatoryConfig& config,
+                           const std::vector<std::string>& telescopes) {
+  FaultTargets targets;
+  for (const std::string& tel : telescopes) {
+    const auto it = config.telescopes.find(tel);
+    if (it == config.telescopes.end()) continue;
+    targets.telescopes.push_back(tel);
+    for (const std::string& cam : it->second.cameras) targets.cameras.push_back(tel + "." + cam);
+    if (it->second.has_kmirror) targets.kmirrors.push_back(tel);
+  }
+  return targets;
+}
+
 core::Result<std::vector<Fault>> parse_faults(const core::ConfigNode& root,
                                               const FaultTargets& targets, double run_s) {
   if (!(run_s > 0.0))

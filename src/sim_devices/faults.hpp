@@ -79,6 +79,9 @@ struct FaultTargets {
   std::vector<std::string> cameras;   // "sci.east", ...
   std::vector<std::string> kmirrors;  // telescopes with a K-mirror
 };
+// The targets of the chosen telescopes of `config` (unknown names are skipped).
+FaultTargets fault_targets(const core::ObservatoryConfig& config,
+                           const std::vector<std::string>& telescopes);
 core::Result<std::vector<Fault>> parse_faults(const core::ConfigNode& root,
                                               const FaultTargets& targets, double run_s);
 core::Result<std::vector<Fault>> load_faults(const std::string& path, const FaultTargets& targets,

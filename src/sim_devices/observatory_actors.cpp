@@ -45,7 +45,7 @@ core::Result<std::unique_ptr<ObservatoryActors>> ObservatoryActors::create(
   for (const auto& tel : tels) {
     auto devs = make_sim_devices(observatory, executor, tel);
     if (!devs) return tl::unexpected(devs.error());
-    out->devices_.push_back(*devs);
+    out->devices_.push_back(options.wrap_devices ? options.wrap_devices(std::move(*devs)) : *devs);
     const devices::TelescopeDevices& d = out->devices_.back();
     const std::string prefix = "lvm." + tel + ".";
     core::Status st = serve(prefix + "pwi", [&](actor::Transport& t) {

@@ -36,6 +36,9 @@ struct ObservatoryActorsOptions {
   // When `connect` returns a null transport for an actor, leave that actor out instead of
   // failing (`lvmagp actor KIND` serves one actor). Default false.
   bool skip_missing_transports = false;
+  // Applied to each telescope's simulator drivers before its actors are built (`lvmagp sim
+  // --faults`: sim_devices/faults.hpp's with_faults). Default none.
+  std::function<devices::TelescopeDevices(devices::TelescopeDevices)> wrap_devices;
 };
 
 class ObservatoryActors {

@@ -114,6 +114,42 @@ TEST(GuiderActor, TargetBelowTheAltitudeLimitFailsAndTheMountStays) {
   EXPECT_TRUE(same_pointing(before, f.mount_state()));
 }
 
+// Found by `lvmagp fuzz`: a fiber on a telescope without a fiber selector, with an explicit
+// reference pixel, reached the selector (null) and crashed the guider. It is bad input: refused
+// before anything moves, and the FAILED status the last sequence left stays for the operator to
+// see.
+TEST(GuiderActor, BadFibersAndPixelsAreRefusedAndTheStatusKept) {
+  Fixture f;
+  f.unit->set_status_bits(kFailed, kIdle);  // as a failed guide leaves it
+  const auto before = f.mount_state();
+  const core::SkyPosition high = icrs_at(150.0, 60.0, f.clock.now());
+  for (const char* extra : {"--reference-pixel 100 100 --fiber P1-1", "--fiber P1-1"}) {
+    CommandResult r = f.send(fmt::format("acquire {} {} {}", high.ra.deg(), high.dec.deg(), extra));
+    EXPECT_EQ(r.status, actor::CommandStatus::kFailed) << extra;
+    EXPECT_NE(r.error_text().find("no fiber selector"), std::string::npos) << r.error_text();
+    EXPECT_TRUE(same_pointing(before, f.mount_state())) << extra;
+    EXPECT_EQ(f.unit->status(), kFailed) << status_labels(f.unit->status());
+  }
+  // Found by `lvmagp fuzz`: a reference pixel far off the full frame was taken; now refused.
+  for (const char* cmd : {"guide", "acquire"}) {
+    CommandResult r = f.send(
+        fmt::format("{} {} {} --reference-pixel 1e26 61.4", cmd, high.ra.deg(), high.dec.deg()));
+    EXPECT_EQ(r.status, actor::CommandStatus::kFailed) << cmd;
+    EXPECT_NE(r.error_text().find("outside the 5000 x 2000 full frame"), std::string::npos)
+        << r.error_text();
+    EXPECT_TRUE(same_pointing(before, f.mount_state())) << cmd;
+    EXPECT_EQ(f.unit->status(), kFailed) << status_labels(f.unit->status());
+  }
+  // A target below the limit is refused the same way; a good sequence then clears FAILED.
+  const core::SkyPosition low = icrs_at(200.0, 10.0, f.clock.now());
+  CommandResult r = f.send(fmt::format("acquire {} {}", low.ra.deg(), low.dec.deg()));
+  EXPECT_EQ(r.status, actor::CommandStatus::kFailed);
+  EXPECT_EQ(f.unit->status(), kFailed) << status_labels(f.unit->status());
+  CommandResult e = f.send("expose -t 2");
+  ASSERT_TRUE(e.ok()) << e.error_text();
+  EXPECT_EQ(f.unit->status(), kIdle) << status_labels(f.unit->status());
+}
+
 TEST(GuiderActor, OffsetsBeyondTheLimitsOrWhileIdleAndPixelsOffTheFrameFail) {
   Fixture f;
   CommandResult big = f.send("offset --ra 5000");

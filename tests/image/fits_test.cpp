@@ -7,10 +7,10 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
-#include <random>
-#include <vector>
 #include <iterator>
+#include <random>
 #include <string>
+#include <vector>
 
 #include "../support/temp_dir.hpp"
 
@@ -339,6 +339,33 @@ TEST_F(FitsTest, TruncatedFiles) {
   auto r = read_fits_image(path("th.fits"));
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("th.fits"), std::string::npos);
+}
+
+// An lvmcam frame carries RAW's CHECKSUM/DATASUM; a byte flipped inside its compressed tiles is
+// refused before cfitsio decompresses it (its Rice decoder reads past a corrupt tile).
+TEST_F(FitsTest, ACorruptCompressedFrameIsRefusedByItsChecksum) {
+  ASSERT_TRUE(write_lvmcam_fits(path("c.fits"), test_frame_u16(160, 110, 8), Header{}, Header{}));
+  ASSERT_TRUE(read_fits_image(path("c.fits")));
+  std::string bytes;
+  {
+    std::ifstream in(path("c.fits"), std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  // RAW's data: from the block after its END card to the PROC header's block.
+  const std::size_t raw = bytes.find("EXTNAME = 'RAW");
+  const std::size_t proc = bytes.find("EXTNAME = 'PROC");
+  ASSERT_NE(raw, std::string::npos);
+  ASSERT_NE(proc, std::string::npos);
+  std::size_t end = (raw / 80 + 1) * 80;
+  while (end + 80 <= bytes.size() && bytes.compare(end, 80, "END" + std::string(77, ' ')) != 0)
+    end += 80;
+  const std::size_t data_start = (end / 2880 + 1) * 2880;
+  const std::size_t data_end = proc / 2880 * 2880;
+  ASSERT_LT(data_start + 2880, data_end);
+  bytes[(data_start + data_end) / 2] ^= 0x5a;
+  std::ofstream(path("c.fits"), std::ios::binary | std::ios::trunc) << bytes;
+  expect_error(read_fits_image(path("c.fits")), core::ErrorCode::kIo, "c.fits",
+               "DATASUM does not match");
 }
 
 TEST_F(FitsTest, MissingHdu) {

@@ -224,11 +224,21 @@ TEST_F(KmTest, UnitsSlewAndHome) {
   r = send("slewAdjust --offset_angle 0.25");
   ASSERT_EQ(codes(r), ">:");
   EXPECT_DOUBLE_EQ(last(r)["OffsetInSkyDeg"].get<double>(), 0.25);
+  // Found by `lvmagp fuzz`: an offset beyond a turn was taken; now refused, the offset kept.
+  for (const char* bad : {"slewAdjust --offset_angle -1e308", "slewAdjust --offset_angle 361"}) {
+    r = send(bad);
+    EXPECT_EQ(codes(r), ">f") << bad;
+    EXPECT_NE(r.error_text().find("outside [-360, 360]"), std::string::npos) << r.error_text();
+  }
+  r = send("status");
+  EXPECT_DOUBLE_EQ(last(r)["OffsetInSkyDeg"].get<double>(), 0.25);
   r = send("slewStop");
   EXPECT_FALSE(last(r)["Slewing"].get<bool>());
   r = send("slewAdjust --offset_angle 0.25");  // no slew: the driver refuses
   EXPECT_EQ(codes(r), ">f");
   r = send("slewStart 10.5 95");
+  EXPECT_EQ(codes(r), ">f");
+  r = send("slewStart 10.5 -30 --offset_angle 1e300");
   EXPECT_EQ(codes(r), ">f");
   EXPECT_FALSE(dev->state().slewing);
   r = send("moveToHome");

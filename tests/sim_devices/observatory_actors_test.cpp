@@ -9,6 +9,8 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <functional>
+#include <memory>
 #include <utility>
 
 #include "../instruments/world.hpp"
@@ -18,6 +20,7 @@
 #include "image/background.hpp"
 #include "image/daofind.hpp"
 #include "image/fits.hpp"
+#include "sim_devices/faults.hpp"
 
 namespace lvmagp::sim_devices {
 namespace {
@@ -27,7 +30,8 @@ using instruments::testing::World;
 
 class ObservatoryTest : public ::testing::Test {
  protected:
-  void make(std::vector<std::string> tels, bool perfect_mount) {
+  void make(std::vector<std::string> tels, bool perfect_mount,
+            std::function<devices::TelescopeDevices(devices::TelescopeDevices)> wrap = {}) {
     dir = std::filesystem::temp_directory_path() /
           ("lvmagp-obs-" +
            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
@@ -53,6 +57,7 @@ class ObservatoryTest : public ::testing::Test {
     ObservatoryActorsOptions o;
     o.telescopes = std::move(tels);
     o.data_dir = dir.string();
+    o.wrap_devices = std::move(wrap);
     auto a = ObservatoryActors::create(
         *observatory, w.ex,
         [this](const std::string& name) -> core::Result<std::unique_ptr<actor::Transport>> {
@@ -95,6 +100,19 @@ TEST_F(ObservatoryTest, SixteenActorsForTheFourTelescopes) {
   EXPECT_EQ(r.replies.back().code, actor::MessageCode::kFailed);
   r = w.send("lvm.sci.foc", "moveAbsolute 500 DT");
   EXPECT_EQ(r.replies.back().code, actor::MessageCode::kFailed);
+}
+
+// `lvmagp sim --faults`: the drivers the actors serve go through wrap_devices, so a camera the
+// schedule disconnects fails its exposures through lvm.sci.agcam while the other one exposes.
+TEST_F(ObservatoryTest, WrappedDriversCarryInjectedFaultsToTheActors) {
+  auto schedule = std::make_shared<FaultSchedule>(
+      std::vector<Fault>{{0.0, FaultKind::kCameraDisconnect, "sci.east", 600.0}}, w.clock.now());
+  make({"sci"}, false,
+       [&](devices::TelescopeDevices d) { return with_faults(std::move(d), schedule, w.ex); });
+  auto east = w.send("lvm.sci.agcam", "expose -n 1 east 1");
+  EXPECT_EQ(east.replies.back().code, actor::MessageCode::kFailed) << codes(east);
+  auto west = w.send("lvm.sci.agcam", "expose -n 1 west 1");
+  EXPECT_EQ(west.replies.back().code, actor::MessageCode::kDone) << west.error_text();
 }
 
 // gort's calls against the simulated devices (lvmgort etc/lvmgort.yml: park alt -60 az 90, sci
