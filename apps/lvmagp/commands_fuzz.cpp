@@ -9,8 +9,8 @@
 // and one guider actor per telescope driving them through proxy devices. One command at a time
 // goes to an actor drawn at random. Checked for each:
 //   * it gets a final reply (`:` or `f`) within --deadline virtual seconds; one still running
-//     then is sent its actor's stop command and must end within the deadline again, else it is
-//     counted unanswered;
+//     then is sent its actor's stop command and must end within the deadline again (lvmcam has
+//     none: its exposure series get twenty deadlines), else it is counted unanswered;
 //   * a command refused at once (an `f` with no virtual time gone by) leaves every device and
 //     guider state as it was (the simulators' status, the units' status bits);
 //   * no mount ends below its fixed-position altitude limit;
@@ -318,7 +318,10 @@ asio::awaitable<void> fuzz_one(FuzzWorld& w, const FuzzOptions& o, Report& r, co
       auto s = send_until(w, t.name, stop, w.ex.now() + actor::seconds(60.0));
       co_await std::move(s);
     }
-    auto wait = out->done.wait(w.ex, w.ex.now() + actor::seconds(o.deadline_s));
+    // lvmcam has no abort: an exposure series (`expose 8 -c 980`, ~3 h) is waited out, up to
+    // twenty deadlines.
+    const double more_s = stop.empty() ? 20.0 * o.deadline_s : o.deadline_s;
+    auto wait = out->done.wait(w.ex, w.ex.now() + actor::seconds(more_s));
     co_await std::move(wait);
   }
   r.timed({std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(),
