@@ -340,9 +340,10 @@ asio::awaitable<void> fuzz_one(FuzzWorld& w, const FuzzOptions& o, Report& r, co
   } else {
     ++a.failed, ++m.failed;
     const bool refused = w.ex.now() == t0 && r.others(t.name) == others0;
-    if (const std::string after = snapshot(w); refused && after != before)
-      defect(r, "state-changed-by-refusal", t.name, cmd.text, cmd.mutation,
-             out->result->error_text().substr(0, 200) + "; " + first_difference(before, after));
+    if (refused)
+      if (const std::string after = snapshot(w); after != before)
+        defect(r, "state-changed-by-refusal", t.name, cmd.text, cmd.mutation,
+               out->result->error_text().substr(0, 200) + "; " + first_difference(before, after));
   }
   if (const std::string low = below_limit(w); !low.empty())
     defect(r, "mount-limit", t.name, cmd.text, cmd.mutation, low);

@@ -163,6 +163,13 @@ std::string random_bytes(Rng& rng, std::size_t n) {
   return s;
 }
 
+// "corrections enable": the form of CommandFuzzerOptions::skip and commands().
+std::string spaced(const std::vector<std::string>& path) {
+  std::string out;
+  for (const auto& w : path) out += (out.empty() ? "" : " ") + w;
+  return out;
+}
+
 std::string join(const std::vector<Slot>& slots) {
   std::string text;
   for (const Slot& s : slots) {
@@ -246,9 +253,7 @@ void collect(const Json& model, std::vector<std::string>& path, const CommandFuz
     }
     return;
   }
-  std::string joined;
-  for (const auto& w : path) joined += (joined.empty() ? "" : " ") + w;
-  if (std::find(o.skip.begin(), o.skip.end(), joined) != o.skip.end()) return;
+  if (std::find(o.skip.begin(), o.skip.end(), spaced(path)) != o.skip.end()) return;
   out.emplace_back(path, model.value("params", Json::array()));
 }
 
@@ -299,11 +304,7 @@ FuzzCommand CommandFuzzer::next(std::mt19937_64& rng) const {
 
 std::vector<std::string> CommandFuzzer::commands() const {
   std::vector<std::string> out;
-  for (const Leaf& l : leaves_) {
-    std::string joined;
-    for (const auto& w : l.path) joined += (joined.empty() ? "" : " ") + w;
-    out.push_back(joined);
-  }
+  for (const Leaf& l : leaves_) out.push_back(spaced(l.path));
   return out;
 }
 

@@ -9,6 +9,7 @@
 
 #include "agp/guide.hpp"
 #include "agp/unit_impl.hpp"
+#include "optics/focal_plane.hpp"
 
 namespace lvmagp::agp {
 
@@ -19,18 +20,20 @@ bool finite_all(std::initializer_list<double> v) {
   return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
 }
 
+bool on_full_frame(std::array<double, 2> pixel) {
+  const optics::FullFrame frame;
+  return pixel[0] >= 0.5 && pixel[0] <= frame.width_px + 0.5 && pixel[1] >= 0.5 &&
+         pixel[1] <= frame.height_px + 0.5;
+}
+
 namespace {
 
-// A reference pixel must lie on the 5000 x 2000 full frame (FITS pixels, centres 1..N) the
-// cameras and fibres are placed on; NaN fails the comparisons too.
+// A reference pixel must lie on the full frame the cameras and fibres are placed on.
 core::Status check_reference_pixel(const std::optional<std::array<double, 2>>& p, const char* who) {
-  if (!p) return core::ok();
-  const auto [x, z] = *p;
-  if (!(x >= 0.5 && x <= 5000.5 && z >= 0.5 && z <= 2000.5))
-    return fail(ErrorCode::kOutOfRange,
-                fmt::format("{}.reference_pixel ({}, {}) is outside the 5000 x 2000 full frame",
-                            who, x, z));
-  return core::ok();
+  if (!p || on_full_frame(*p)) return core::ok();
+  return fail(ErrorCode::kOutOfRange,
+              fmt::format("{}.reference_pixel ({}, {}) is outside the 5000 x 2000 full frame", who,
+                          (*p)[0], (*p)[1]));
 }
 
 }  // namespace

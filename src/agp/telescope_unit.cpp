@@ -316,7 +316,7 @@ core::Status TelescopeUnit::set_pixel(double x_px, double z_px) {
 }
 
 core::Status TelescopeUnit::set_ifu_pixel(std::array<double, 2> pixel) {
-  if (!(pixel[0] >= 0.5 && pixel[0] <= 5000.5 && pixel[1] >= 0.5 && pixel[1] <= 2000.5))
+  if (!on_full_frame(pixel))
     return fail(ErrorCode::kOutOfRange,
                 fmt::format("IFU pixel ({}, {}) is outside the 5000 x 2000 full frame", pixel[0],
                             pixel[1]));

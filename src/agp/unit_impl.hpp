@@ -5,6 +5,7 @@
 // agp/guide.hpp.
 #pragma once
 
+#include <array>
 #include <deque>
 #include <initializer_list>
 #include <map>
@@ -115,6 +116,9 @@ using UnitImpl = TelescopeUnit::Impl;
 
 // Whether every value is finite (the requests' and options' validation; requests.cpp).
 bool finite_all(std::initializer_list<double> v);
+// Whether a full-frame FITS pixel (x, z) lies on the 5000 x 2000 full frame (pixel edges
+// 0.5 .. N + 0.5; NaN is not on it): the IFU pixel and the requests' reference pixels.
+bool on_full_frame(std::array<double, 2> pixel);
 
 // The acquisition body (acquisition.cpp): runs inside a sequence (the caller set the status).
 asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit& unit,
