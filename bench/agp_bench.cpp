@@ -13,6 +13,10 @@
 #include <exception>
 #include <random>
 
+#include <erfa.h>
+
+#include <numbers>
+
 #include "agp/autofocus.hpp"
 #include "agp/guide.hpp"
 #include "agp/telescope_unit.hpp"
@@ -39,6 +43,23 @@ std::optional<T> run_virtual(actor::Executor& ex, core::VirtualClock& clock,
   return out;
 }
 
+// Where the benchmarked telescope points: a sparse field (az 200, alt 60 deg: Galactic b ~ -30) or
+// a crowded one in the Galactic plane ((l, b) = (240, 1) deg, at alt ~57 deg at the setup's time).
+enum class FieldKind { kSparse, kGalacticPlane };
+
+core::SkyPosition field_target(FieldKind field, core::TimePoint now) {
+  if (field == FieldKind::kGalacticPlane) {
+    constexpr double k = std::numbers::pi / 180.0;
+    double ra = 0.0, dec = 0.0;
+    eraG2icrs(240.0 * k, 1.0 * k, &ra, &dec);
+    return {core::Angle::from_rad(ra), core::Angle::from_rad(dec)};
+  }
+  const core::Site site = core::lco();
+  return *core::observed_to_icrs(core::AzAlt{core::Angle::from_deg(200), core::Angle::from_deg(60)},
+                                 *core::Time::from_time_point(now + std::chrono::seconds(30)), site,
+                                 core::ObservingConditions::for_site(site));
+}
+
 struct Setup {
   core::VirtualClock clock{core::Time::from_iso("2026-12-13T04:00:00Z")->to_time_point().value()};
   actor::Executor ex{clock};
@@ -58,7 +79,7 @@ struct Setup {
     return std::move(*run_virtual(ex, clock, std::move(op)));
   }
 
-  Setup() {
+  explicit Setup(FieldKind kind) {
     catalog = *astrometry::SyntheticCatalog::create({});
     obs = std::move(
         *sim::SimulatedObservatory::create(core::default_observatory_config(), {}, clock, catalog));
@@ -66,13 +87,9 @@ struct Setup {
     auto solver = astrometry::make_solver(astrometry::SolverBackend::kBuiltin, catalog);
     unit =
         std::move(*agp::TelescopeUnit::create(std::move(*d), obs->config(), ex, *solver, catalog));
-    const core::Site site = core::lco();
-    auto target =
-        core::observed_to_icrs(core::AzAlt{core::Angle::from_deg(200), core::Angle::from_deg(60)},
-                               *core::Time::from_time_point(clock.now() + std::chrono::seconds(30)),
-                               site, core::ObservingConditions::for_site(site));
+    const core::SkyPosition target = field_target(kind, clock.now());
     agp::AcquireRequest req;
-    req.target = *target;
+    req.target = target;
     auto acq = run(unit->acquire(req));
     if (!acq) {
       std::fprintf(stderr, "acquisition failed: %s\n", acq.error().brief().c_str());
@@ -94,7 +111,7 @@ struct Setup {
       return;
     }
     reference_wcs =
-        *astrometry::Wcs::from_pointing(*target, ref[0], ref[1], field.scale_arcsec_per_px,
+        *astrometry::Wcs::from_pointing(target, ref[0], ref[1], field.scale_arcsec_per_px,
                                         core::Angle::from_deg(0.0), field.parity);
     // Each camera's WCS from its own solve (what the guide loop keeps between frames).
     for (auto& f : frames) {
@@ -111,19 +128,25 @@ struct Setup {
   }
 };
 
-Setup& setup() {
-  static Setup s;
-  return s;
+Setup& setup(FieldKind field = FieldKind::kSparse) {
+  if (field == FieldKind::kGalacticPlane) {
+    static Setup crowded(FieldKind::kGalacticPlane);
+    return crowded;
+  }
+  static Setup sparse(FieldKind::kSparse);
+  return sparse;
 }
 
 // Per guide frame, full mode, both cameras: detect + catalog match through the previous WCS
-// (per camera) + one full-frame guide fit. Goal < 20 ms.
+// (per camera) + one full-frame guide fit. Goal < 20 ms, on a sparse field (argument 0) and in
+// the Galactic plane (1).
 void BM_FullModeGuideFrame(benchmark::State& state) {
-  Setup& s = setup();
+  Setup& s = setup(state.range(0) == 1 ? FieldKind::kGalacticPlane : FieldKind::kSparse);
   if (!s.ok) {
     state.SkipWithError("setup failed (acquisition or solve)");
     return;
   }
+  double detected = 0, matched = 0;
   for (auto _ : state) {
     std::vector<agp::CameraMatches> cams;
     for (std::size_t i = 0; i < s.frames.size(); ++i)
@@ -131,9 +154,20 @@ void BM_FullModeGuideFrame(benchmark::State& state) {
     auto sol = agp::fit_guide(s.unit->placements(), cams, *s.reference_wcs, s.ref);
     if (!sol) state.SkipWithError(sol.error().message.c_str());
     benchmark::DoNotOptimize(sol);
+    detected = matched = 0;
+    for (const auto& c : cams) {
+      detected += c.solution.n_stars;
+      matched += static_cast<double>(c.matches.size());
+    }
   }
+  state.counters["detected"] = detected;  // both cameras, the last frame
+  state.counters["matched"] = matched;
 }
-BENCHMARK(BM_FullModeGuideFrame)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime();
+BENCHMARK(BM_FullModeGuideFrame)
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime();
 
 // One acquisition solve of both frames (hinted solve per camera, one full-frame TAN fit).
 void BM_AcquisitionSolveField(benchmark::State& state) {

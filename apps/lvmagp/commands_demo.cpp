@@ -2,6 +2,7 @@
 //
 //   lvmagp demo [--out DIR] [--json] [--seed N] [--guide-minutes M] [--telescopes LIST]
 //               [--config FILE] [--world ideal|lco] [--amqp URL [--speed X] [--no-spawn]]
+//               [--array N [--threads K]]
 //
 // On the in-process bus and a virtual clock: a simulated observatory (sim/), one TelescopeUnit
 // and one guider actor lvm.<tel>.guider per telescope, and a client that sends each guider, all
@@ -41,6 +42,10 @@
 // Table, demo.json and --json are as in-process ("transport": "amqp"; virtual_seconds is the
 // simulated time). No broker URL or no broker: exit 4 (as `lvmagp send`); the sim child exiting
 // early: its status and log tail, exit 1.
+// --array N runs N telescopes of the sci kind instead (apps/lvmagp/demo_array.hpp), shared among
+// --threads threads, each its own virtual clock, bus, simulator and guiders; the report adds an
+// "array" block (CPU per telescope per guide frame, the telescopes that keeps at one frame per
+// exposure, the true guide RMS per kind of field). In-process only, without --faults or --out.
 // Exit status: 0 when every telescope finished its sequence, 1 otherwise, 2 bad arguments.
 #include <algorithm>
 #include <array>
@@ -57,8 +62,10 @@
 #include <ostream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
+#include <time.h>
 #include <unistd.h>
 
 #include <fmt/format.h>
@@ -85,6 +92,7 @@
 #include "lvmagp/actor_cli.hpp"
 #include "lvmagp/child_process.hpp"
 #include "lvmagp/commands.hpp"
+#include "lvmagp/demo_array.hpp"
 #include "lvmagp/demo_truth.hpp"
 #include "lvmagp/sky_catalog.hpp"
 #include "lvmagp/web_host.hpp"
@@ -126,6 +134,8 @@ struct DemoOptions {
   std::string start = "2026-12-13T04:00:00Z";
   std::string web;     // --web HOST:PORT: the operator's page, in-process at --speed
   std::string faults;  // --faults FILE (sim_devices/faults.hpp), in-process only
+  int array = 0;       // --array N: N telescopes of the sci kind instead of LVM's four
+  int threads = 0;     // --threads K (--array): 0 = one per core
 };
 
 // The in-process run's time limit, s: the guide and an hour for everything before it.
@@ -156,6 +166,7 @@ struct Telescope {
   // end of the guide, averaged afterwards over what an exposure saw.
   bool sampling = false;
   sim::TruthSamples truth_samples;
+  bool guiding = false;  // while its `guide` command runs
 };
 
 struct Demo {
@@ -349,7 +360,9 @@ asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o)
                   t.target.dec.deg(), o.guide_minutes * 60.0, o.guide_exptime_s);
   if (!t.fiber.empty()) gcmd += " --fiber " + t.fiber;
   const core::TimePoint g0 = d.now();
+  t.guiding = true;
   actor::CommandResult g = co_await send(d, guider, gcmd);
+  t.guiding = false;
   t.sampling = false;
   if (const Json* s = g.keyword("guide_summary"); g.ok() && s) {
     t.guide["frames"] = (*s)["iterations"];
@@ -359,6 +372,7 @@ asio::awaitable<void> run_telescope(Demo& d, Telescope& t, const DemoOptions& o)
     t.guide["rms_dec_arcsec"] = (*s)["rms_dec"];
     t.guide["rms_pa_deg"] = (*s)["rms_pa"];
     t.guide["uncorrected_seconds"] = (*s)["seconds_not_guiding"];
+    t.guide["clouded_frames"] = s->value("clouded_frames", Json(0));
   } else {
     t.guide["frames"] = nullptr;
     t.guide["rms_ra_arcsec"] = nullptr;
@@ -444,6 +458,25 @@ constexpr Plan kPlans[] = {{"sci", "science field", 150.0, 65.0},
                            {"skyw", "sky field west", 280.0, 50.0},
                            {"spec", "standard star on P1-1", 210.0, 60.0}};
 
+// A telescope's part in the run and its field (ICRS).
+struct TargetPlan {
+  std::string name, role;
+  core::SkyPosition target;
+};
+
+// The LVM telescopes of --telescopes, each at its plan's az/alt 30 s after t0 (spec's standard
+// star is then the brightest star near it, from the guider's catalog).
+core::Result<std::vector<TargetPlan>> lvm_plans(const DemoOptions& o, core::TimePoint t0) {
+  std::vector<TargetPlan> out;
+  for (const Plan& p : kPlans) {
+    if (std::find(o.telescopes.begin(), o.telescopes.end(), p.name) == o.telescopes.end()) continue;
+    auto target = icrs_at(p.az, p.alt, t0 + secs(30));
+    if (!target) return tl::unexpected(target.error());
+    out.push_back({p.name, p.role, *target});
+  }
+  return out;
+}
+
 using DevicesFor = std::function<core::Result<devices::TelescopeDevices>(const std::string& tel)>;
 using ConnectFor =
     std::function<core::Result<std::unique_ptr<actor::Transport>>(const std::string& name)>;
@@ -454,7 +487,7 @@ core::Status fail_with(const std::string& what, const core::Error& e) {
 
 // The demo's client, then per chosen telescope its target, unit (over `devices_for`) and guider
 // actor (on a connection from `connect`); d.catalog and d.config are set.
-core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
+core::Status setup_telescopes(Demo& d, const DemoOptions& o, const std::vector<TargetPlan>& plans,
                               const DevicesFor& devices_for, const ConnectFor& connect) {
   auto ct = connect("lvmagp.demo");
   if (!ct) return fail_with("client: ", ct.error());
@@ -479,29 +512,21 @@ core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
               << "\n";
     });
   }
-  const std::vector<std::string>& chosen = o.telescopes;
   std::vector<astrometry::ConeQuery> cones;
-  for (const Plan& p : kPlans) {
-    if (std::find(chosen.begin(), chosen.end(), p.name) == chosen.end()) continue;
-    auto target = icrs_at(p.az, p.alt, t0 + secs(30));
-    if (!target) return fail_with("target: ", target.error());
-    cones.push_back({target->ra.deg(), target->dec.deg(), kSkyExportRadiusDeg, 17.0});
-  }
+  for (const TargetPlan& p : plans)
+    cones.push_back({p.target.ra.deg(), p.target.dec.deg(), kSkyExportRadiusDeg, 17.0});
   auto catalogs = guider_catalogs(*d.catalog, cones, o.seed, o.out, d.config);
   if (!catalogs) return fail_with("catalog: ", catalogs.error());
   const std::shared_ptr<const astrometry::Catalog> catalog = catalogs->front();
   auto solver = astrometry::make_solver(astrometry::SolverBackend::kBuiltin, *catalogs);
   if (!solver) return fail_with("solver: ", solver.error());
-  for (const Plan& p : kPlans) {
-    if (std::find(chosen.begin(), chosen.end(), p.name) == chosen.end()) continue;
+  for (const TargetPlan& p : plans) {
     Telescope t;
     t.name = p.name;
     t.role = p.role;
-    auto target = icrs_at(p.az, p.alt, t0 + secs(30));
-    if (!target) return fail_with("target: ", target.error());
-    t.target = *target;
+    t.target = p.target;
     if (t.name == "spec") {
-      astrometry::ConeQuery q{target->ra.deg(), target->dec.deg(), 1.0, 9.0};
+      astrometry::ConeQuery q{p.target.ra.deg(), p.target.dec.deg(), 1.0, 9.0};
       auto stars = catalog->cone(q);
       if (stars && !stars->empty()) {
         auto best = std::min_element(stars->begin(), stars->end(),
@@ -528,6 +553,14 @@ core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
   }
   if (d.tels.empty()) return core::fail(core::ErrorCode::kInvalidArgument, "--telescopes: none");
   return core::ok();
+}
+
+// The LVM telescopes of --telescopes (lvm_plans).
+core::Status setup_telescopes(Demo& d, const DemoOptions& o, core::TimePoint t0,
+                              const DevicesFor& devices_for, const ConnectFor& connect) {
+  auto plans = lvm_plans(o, t0);
+  if (!plans) return fail_with("target: ", plans.error());
+  return setup_telescopes(d, o, *plans, devices_for, connect);
 }
 
 // Starts the guiders and the client, then every telescope's sequence.
@@ -579,6 +612,20 @@ Json faults_report(const Demo& d) {
 }
 
 // The report (table or JSON on ctx.out, DIR/demo.json); the exit status.
+// One telescope's part of the report; a failure says where it happened ("focus: ...",
+// "guide: ...") and sets one flag.
+Json telescope_report(const Demo& d, Telescope& t) {
+  Json j{
+      {"role", t.role},   {"target", Json{{"ra", t.target.ra.deg()}, {"dec", t.target.dec.deg()}}},
+      {"focus", t.focus}, {"acquisition", t.acquisition},
+      {"guide", t.guide}, {"world", d.world}};
+  if (!t.fiber.empty()) j["fiber"] = t.fiber;
+  if (!t.done && t.error.empty()) t.error = "did not finish within the time limit";
+  j["failed"] = !t.error.empty();
+  if (!t.error.empty()) j["error"] = t.error;
+  return j;
+}
+
 int report(Demo& d, const DemoOptions& o, Context& ctx, std::chrono::steady_clock::time_point wall0,
            core::TimePoint t0) {
   Json report;
@@ -593,21 +640,8 @@ int report(Demo& d, const DemoOptions& o, Context& ctx, std::chrono::steady_cloc
   Json tels = Json::object();
   bool ok = true;
   for (auto& t : d.tels) {
-    Json j{{"role", t.role},
-           {"target", Json{{"ra", t.target.ra.deg()}, {"dec", t.target.dec.deg()}}},
-           {"focus", t.focus},
-           {"acquisition", t.acquisition},
-           {"guide", t.guide},
-           {"world", d.world}};
-    if (!t.fiber.empty()) j["fiber"] = t.fiber;
-    if (!t.done && t.error.empty()) t.error = "did not finish within the time limit";
-    // A failure says where it happened ("focus: ...", "guide: ...") and sets one flag.
-    j["failed"] = !t.error.empty();
-    if (!t.error.empty()) {
-      j["error"] = t.error;
-      ok = false;
-    }
-    tels[t.name] = j;
+    tels[t.name] = telescope_report(d, t);
+    ok = ok && !tels[t.name]["failed"].get<bool>();
   }
   report["telescopes"] = tels;
   if (d.faults) report["faults"] = faults_report(d);
@@ -1017,6 +1051,224 @@ core::Status load_demo_faults(Demo& d, const DemoOptions& o, core::TimePoint t0)
   return sim_devices::arm_faults(*d.obs, *d.faults, d.ex);
 }
 
+// --- --array N: N telescopes of the sci kind, shared among threads ----------------------------
+
+// One thread's share of the array: its own virtual clock, bus, simulated observatory (of its
+// telescopes only) and guiders, and its thread's CPU while all its telescopes guided.
+struct Shard {
+  std::vector<TargetPlan> plans;
+  core::ObservatoryConfig config;
+  Json telescopes = Json::object();
+  ShardLoad load;
+  double virtual_s = 0.0;
+  std::string error;
+};
+
+// This thread's CPU time, s (the figure of the report, app layer).
+double thread_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// The CPU window: opens when every telescope of the shard guides, closes when one stops.
+struct CpuWindow {
+  bool open = false, closed = false;
+  double cpu0 = 0.0, frames = 0.0;
+  core::TimePoint t0{};
+  void step(const Demo& d, ShardLoad& load) {
+    const bool all =
+        std::all_of(d.tels.begin(), d.tels.end(), [](const Telescope& t) { return t.guiding; });
+    if (!open && all) {
+      open = true;
+      cpu0 = thread_cpu_s();
+      t0 = d.now();
+      frames = 0;
+    } else if (open && !closed && !all) {
+      close(d, load);
+    }
+  }
+  void close(const Demo& d, ShardLoad& load) {
+    closed = true;
+    load.cpu_s = thread_cpu_s() - cpu0;
+    load.frames = frames;
+    load.virtual_s = seconds_between(t0, d.now());
+  }
+};
+
+void run_shard(const DemoOptions& o, const sim::SimulatedObservatoryOptions& so, core::TimePoint t0,
+               Shard& shard) {
+  Demo d(std::make_unique<core::VirtualClock>(t0));
+  if (auto st = make_observatory(d, shard.config, so); !st) {
+    shard.error = st.error().message;
+    return;
+  }
+  auto st = setup_telescopes(
+      d, o, shard.plans,
+      [&d](const std::string& tel) { return sim_devices::make_sim_devices(*d.obs, d.ex, tel); },
+      [&d](const std::string& name) -> core::Result<std::unique_ptr<actor::Transport>> {
+        return d.bus.connect(name);
+      });
+  if (!st) {
+    shard.error = st.error().message;
+    return;
+  }
+  CpuWindow window;
+  d.client->set_reply_listener([&window](const actor::Reply& r) {
+    if (window.open && !window.closed && r.keywords.contains("frame")) ++window.frames;
+  });
+  bool started = false;
+  asio::co_spawn(d.ex.io(), start_all(d, o, started, shard.error), [](std::exception_ptr) {});
+  auto& vclock = static_cast<core::VirtualClock&>(*d.clock);
+  const core::TimePoint limit = t0 + secs(demo_limit_s(o));
+  while (vclock.now() < limit) {
+    d.ex.run_virtual(vclock, vclock.now() + secs(1.0));
+    window.step(d, shard.load);
+    if (!shard.error.empty() || (started && all_done(d))) break;
+  }
+  if (window.open && !window.closed) window.close(d, shard.load);
+  shard.virtual_s = seconds_between(t0, d.now());
+  for (auto& t : d.tels) shard.telescopes[t.name] = telescope_report(d, t);
+}
+
+// Median and 90th percentile of `v` (nulls when empty).
+Json spread(std::vector<double> v) {
+  if (v.empty()) return Json{{"median", nullptr}, {"p90", nullptr}, {"n", 0}};
+  std::sort(v.begin(), v.end());
+  auto q = [&v](double f) {
+    const double i = f * static_cast<double>(v.size() - 1);
+    const auto lo = static_cast<std::size_t>(i);
+    const std::size_t hi = std::min(lo + 1, v.size() - 1);
+    return v[lo] + (i - static_cast<double>(lo)) * (v[hi] - v[lo]);
+  };
+  return Json{{"median", q(0.5)}, {"p90", q(0.9)}, {"n", v.size()}};
+}
+
+// The array's figures: CPU per telescope per guide frame, how many telescopes that keeps at one
+// frame per exposure time, and the true guide RMS per kind of field.
+Json array_summary(const DemoOptions& o, const std::vector<Shard>& shards, int cores) {
+  std::vector<ShardLoad> loads;
+  for (const Shard& s : shards) loads.push_back(s.load);
+  const ArrayLoad load = array_load(loads, o.guide_exptime_s, cores);
+  Json j{{"telescopes", o.array},
+         {"threads", shards.size()},
+         {"cores", cores},
+         {"cadence_s", o.guide_exptime_s},
+         {"cpu_s_per_telescope_frame",
+          std::isfinite(load.cpu_s_per_frame) ? Json(load.cpu_s_per_frame) : Json(nullptr)},
+         {"telescopes_per_core", load.telescopes_per_core},
+         {"telescopes_on_cores", load.telescopes_on_cores}};
+  Json windows = Json::array();
+  for (const ShardLoad& l : loads)
+    windows.push_back({{"cpu_s", l.cpu_s},
+                       {"frames", l.frames},
+                       {"virtual_s", l.virtual_s},
+                       {"galactic_plane", l.galactic_plane}});
+  j["windows"] = windows;
+  std::map<std::string, std::array<std::vector<double>, 2>> rms;
+  int failed = 0;
+  for (const Shard& s : shards)
+    for (const auto& [name, t] : s.telescopes.items()) {
+      if (t["failed"].get<bool>()) ++failed;
+      const Json& g = t["guide"];
+      if (!g.contains("true_rms_ra_arcsec")) continue;
+      rms[t["role"].get<std::string>()][0].push_back(g["true_rms_ra_arcsec"].get<double>());
+      rms[t["role"].get<std::string>()][1].push_back(g["true_rms_dec_arcsec"].get<double>());
+    }
+  j["failed"] = failed;
+  Json by_role = Json::object();
+  for (const auto& [role, v] : rms)
+    by_role[role] = {{"true_rms_ra_arcsec", spread(v[0])}, {"true_rms_dec_arcsec", spread(v[1])}};
+  j["true_guide_rms"] = by_role;
+  return j;
+}
+
+void print_array_table(std::ostream& out, const Json& report) {
+  const Json& a = report["array"];
+  out << fmt::format("lvmagp demo --array {}: {} threads, {} s virtual, {:.0f} s wall\n",
+                     a["telescopes"].get<int>(), a["threads"].get<int>(),
+                     cell(report["virtual_seconds"], 0), report["wall_seconds"].get<double>());
+  out << fmt::format(
+      "  CPU per telescope per guide frame {} s (simulator and guider); {} "
+      "telescopes per core, {} on {} cores, at one frame per {} s\n",
+      cell(a["cpu_s_per_telescope_frame"], 3), a["telescopes_per_core"].dump(),
+      a["telescopes_on_cores"].dump(), a["cores"].dump(), cell(a["cadence_s"], 1));
+  for (const auto& [role, r] : a["true_guide_rms"].items())
+    out << fmt::format(
+        "  {:<15} true guide RMS RA {}\" (p90 {}), Dec {}\" (p90 {}), {} telescopes\n", role,
+        cell(r["true_rms_ra_arcsec"]["median"], 2), cell(r["true_rms_ra_arcsec"]["p90"], 2),
+        cell(r["true_rms_dec_arcsec"]["median"], 2), cell(r["true_rms_dec_arcsec"]["p90"], 2),
+        r["true_rms_ra_arcsec"]["n"].dump());
+  for (const auto& [name, t] : report["telescopes"].items())
+    if (t["failed"].get<bool>())
+      out << "  " << name << " failed: " << t["error"].get<std::string>() << "\n";
+}
+
+// The array's config and shards: each thread's telescopes, targets and observatory config.
+core::Result<std::vector<Shard>> make_shards(const DemoOptions& o,
+                                             const core::ObservatoryConfig& base,
+                                             core::TimePoint t0, int threads) {
+  auto config = array_config(base, o.array);
+  if (!config) return tl::unexpected(config.error());
+  auto targets = array_targets(o.array, t0 + secs(30), o.seed);
+  if (!targets) return tl::unexpected(targets.error());
+  std::vector<Shard> shards;
+  for (const std::vector<int>& members : array_shards(o.array, threads)) {
+    Shard s;
+    s.config = *config;
+    s.config.telescopes.clear();
+    for (int i : members) {
+      const ArrayTarget& a = (*targets)[i];
+      s.plans.push_back({a.name, a.role, a.target});
+      if (a.galactic_plane) ++s.load.galactic_plane;
+      s.config.telescopes.emplace(a.name, config->telescopes.at(a.name));
+    }
+    shards.push_back(std::move(s));
+  }
+  return shards;
+}
+
+int run_demo_array(const DemoOptions& o, const core::ObservatoryConfig& base,
+                   const sim::SimulatedObservatoryOptions& so, core::TimePoint t0, Context& ctx,
+                   std::chrono::steady_clock::time_point wall0) {
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = o.threads > 0 ? o.threads : cores;
+  auto shards = make_shards(o, base, t0, threads);
+  if (!shards) {
+    ctx.err << "lvmagp demo: " << shards.error().message << "\n";
+    return 2;
+  }
+  {
+    std::vector<std::jthread> workers;
+    for (Shard& s : *shards) workers.emplace_back([&o, &so, t0, &s] { run_shard(o, so, t0, s); });
+  }
+  Json report;
+  report["wall_seconds"] =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  double virtual_s = 0.0;
+  Json tels = Json::object();
+  for (const Shard& s : *shards) {
+    if (!s.error.empty()) {
+      ctx.err << "lvmagp demo: " << s.error << "\n";
+      return 1;
+    }
+    virtual_s = std::max(virtual_s, s.virtual_s);
+    for (const auto& [name, t] : s.telescopes.items()) tels[name] = t;
+  }
+  report["virtual_seconds"] = virtual_s;
+  report["seed"] = o.seed;
+  report["world"] = so.world;
+  report["guide_minutes"] = o.guide_minutes;
+  report["transport"] = "in-process";
+  report["array"] = array_summary(o, *shards, cores);
+  report["telescopes"] = tels;
+  if (o.json)
+    ctx.out << report.dump(2) << "\n";
+  else
+    print_array_table(ctx.out, report);
+  return report["array"]["failed"].get<int>() == 0 ? 0 : 1;
+}
+
 int run_demo(const DemoOptions& o, Context& ctx) {
   const auto wall0 = std::chrono::steady_clock::now();  // the report's wall time (app layer)
   if (!(o.guide_minutes > 0.0) || !(o.guide_exptime_s > 0.0) || !(o.focus_exptime_s > 0.0) ||
@@ -1059,6 +1311,19 @@ int run_demo(const DemoOptions& o, Context& ctx) {
     ctx.err << "lvmagp demo: --faults runs on the in-process observatory only (not with --amqp, "
                "--no-spawn or --web)\n";
     return 2;
+  }
+  if (o.array < 0 || o.threads < 0) {
+    ctx.err << "lvmagp demo: --array " << o.array << " and --threads " << o.threads
+            << " must be >= 0\n";
+    return 2;
+  }
+  if (o.array > 0) {
+    if (!o.amqp.empty() || o.no_spawn || !o.web.empty() || !o.faults.empty() || !o.out.empty()) {
+      ctx.err << "lvmagp demo: --array runs in-process and alone (not with --amqp, --no-spawn, "
+                 "--web, --faults or --out)\n";
+      return 2;
+    }
+    return run_demo_array(o, *config, *so, *t0, ctx, wall0);
   }
   if (!o.amqp.empty() || o.no_spawn) return run_demo_amqp(o, *config, so->world, ctx, wall0);
   if (!o.web.empty()) return run_demo_web(o, *config, *so, *t0, ctx, wall0);
@@ -1125,6 +1390,10 @@ void add_demo_command(CLI::App& app, Context& ctx) {
       ->delimiter(',')
       ->capture_default_str();
   cmd->add_option("--config", o->config, "observatory YAML (default: LVM at LCO)");
+  cmd->add_option("--array", o->array,
+                  "N telescopes of the sci kind (sci01..), half on Galactic-plane fields, "
+                  "shared among --threads; reports the CPU per guide frame");
+  cmd->add_option("--threads", o->threads, "--array: threads (default one per core)");
   cmd->add_option("--world", o->world, world_option_help());
   cmd->add_option("--seed", o->seed, "simulation seed")->capture_default_str();
   cmd->add_option("--guide-minutes", o->guide_minutes, "length of the guided exposure, min")

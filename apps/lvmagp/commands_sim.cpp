@@ -153,6 +153,13 @@ int run_sim(const SimOptions& o, Context& ctx, const std::string& command, bool 
       return 2;
     }
     fault_list = std::move(*list);
+    for (const sim_devices::Fault& f : fault_list)
+      if (f.kind == sim_devices::FaultKind::kGuiderPause) {
+        ctx.err << "lvmagp " << command << ": --faults " << o.faults
+                << ": guider-pause stops a guider, and the sim serves no guider (lvmagp demo "
+                   "--faults)\n";
+        return 2;
+      }
   }
   if (o.catalog != "default" && o.catalog != "synthetic") {
     ctx.err << "lvmagp " << command << ": --catalog " << o.catalog

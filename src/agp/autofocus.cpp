@@ -96,25 +96,16 @@ Measured measure_step(TelescopeUnit& unit, const std::vector<devices::Frame>& fr
   return m;
 }
 
-// The reported focuser state after a move to `target_dt`.
-asio::awaitable<core::Result<devices::FocuserState>> move_to(devices::Focuser& focuser,
-                                                             double target_dt) {
-  auto op = focuser.move_absolute_dt(target_dt);
-  auto st = co_await std::move(op);
-  co_return st;
-}
-
 // One sweep around `centre_dt`; the steps are appended to `out`.
 asio::awaitable<core::Status> sweep(TelescopeUnit& unit, double centre_dt, double step_dt,
                                     int steps, int sweep_no, const AutofocusOptions& o,
                                     std::vector<FocusStep>& out,
                                     const std::function<void(const FocusStep&)>& on_step) {
-  auto& focuser = *unit.devices().focuser;
   const int half = steps / 2;
   for (int i = -half; i <= half; ++i) {
     if (auto st = unit.check_stop(); !st) co_return st;
     const double target = centre_dt + i * step_dt;
-    auto move_op = move_to(focuser, target);
+    auto move_op = unit.move_focuser(target);
     auto moved = co_await std::move(move_op);
     if (!moved) co_return tl::unexpected(moved.error());
     devices::ExposeRequest req;
@@ -373,7 +364,7 @@ asio::awaitable<core::Result<AutofocusResult>> autofocus_body(
   res.fwhm_at_best_arcsec = res.fit.fwhm_at_best_arcsec;
   res.r_squared = res.fit.r_squared;
   res.model = res.fit.model;
-  auto best_op = move_to(*unit.devices().focuser, res.best_focus_dt);
+  auto best_op = unit.move_focuser(res.best_focus_dt);
   auto moved = co_await std::move(best_op);
   if (!moved) co_return tl::unexpected(moved.error());
   res.final_dt = moved->position_dt;
@@ -420,8 +411,7 @@ asio::awaitable<core::Result<AutofocusResult>> autofocus(
     co_return core::fail(core::ErrorCode::kUnavailable, unit.name() + " has no focuser");
   if (unit.devices().cameras.empty())
     co_return core::fail(core::ErrorCode::kUnavailable, unit.name() + " has no cameras");
-  auto& focuser = *unit.devices().focuser;
-  auto state_op = focuser.status();
+  auto state_op = unit.focuser_status();
   auto state = co_await std::move(state_op);
   if (!state) co_return tl::unexpected(state.error());
   // The first sweep must lie within the travel (the search clips the later ones to it).
@@ -444,7 +434,7 @@ asio::awaitable<core::Result<AutofocusResult>> autofocus(
   if (!r) {
     guard->fail();
     // Back to where it started (not cancellable: the device must be left as it was).
-    auto back_op = move_to(focuser, res.start_dt);
+    auto back_op = unit.move_focuser(res.start_dt);
     auto back = co_await std::move(back_op);
     core::Error e = r.error();
     if (!back)
@@ -464,12 +454,11 @@ asio::awaitable<core::Result<double>> move_focus(TelescopeUnit& unit, double tar
     co_return core::fail(core::ErrorCode::kInvalidArgument, "focus target must be finite");
   if (!unit.devices().focuser)
     co_return core::fail(core::ErrorCode::kUnavailable, unit.name() + " has no focuser");
-  auto& focuser = *unit.devices().focuser;
-  auto state_op = focuser.status();
+  auto state_op = unit.focuser_status();
   auto state = co_await std::move(state_op);
   if (!state) co_return tl::unexpected(state.error());
   if (std::fabs(state->position_dt - target_dt) <= deadband_dt) co_return state->position_dt;
-  auto op = move_to(focuser, target_dt);
+  auto op = unit.move_focuser(target_dt);
   auto moved = co_await std::move(op);
   if (!moved) co_return tl::unexpected(moved.error());
   co_return moved->position_dt;

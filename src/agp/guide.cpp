@@ -121,6 +121,7 @@ asio::awaitable<void> apply_plan(TelescopeUnit& unit, UnitImpl& impl, GuideState
     mo.timeout_s = impl.options.guide_offset_timeout_s;
     core::Status os = fill_mount_offset(impl, req.offset_axes, gi.time, state.target,
                                         plan.ra_arcsec, plan.dec_arcsec, mo);
+    const core::TimePoint t0 = impl.executor.now();
     if (os) {
       auto off = actor::with_deadline(impl.executor, impl.devices.mount->offset(mo),
                                       correction_deadline(impl, state),
@@ -128,6 +129,7 @@ asio::awaitable<void> apply_plan(TelescopeUnit& unit, UnitImpl& impl, GuideState
       os = co_await std::move(off);
     }
     guide_offset_applied(state, plan, os, mo.axis0_arcsec, mo.axis1_arcsec, gi);
+    guide_offset_timing(state, os, seconds_since(impl, t0), mo.timeout_s, gi);
   }
   if (plan.send_pa) {
     auto adj = actor::with_deadline(
@@ -137,6 +139,29 @@ asio::awaitable<void> apply_plan(TelescopeUnit& unit, UnitImpl& impl, GuideState
     guide_pa_applied(state, as, impl.executor.now(), impl.options.kmirror_settle_s, gi);
   }
   unit.set_status_bits(0, kCorrecting);
+}
+
+// A measured or unmeasured frame's plan and escalation; a clouded frame neither escalates nor
+// reverts (its plan is the drift's feed-forward), nor does a frame no camera delivered, for a
+// while (guide_blind_wait).
+GuidePlan plan_frame(UnitImpl& impl, GuideState& state, const GuideContext& context,
+                     const GuideRequest& req, const GuideMeasurement& m,
+                     std::span<const CameraMatches> cams, bool reference_frame,
+                     GuideIteration& gi) {
+  const core::TimePoint now = impl.executor.now();
+  const bool correcting = req.apply_corrections && impl.corrections;
+  if (guide_clouded(state, impl.options.guide, cams, m.measured, now, gi)) {
+    GuidePlan plan = guide_plan_clouded(state, context, req, now, impl.corrections);
+    gi.note += plan.note;
+    return plan;
+  }
+  GuidePlan plan = guide_plan(state, context, req, m, gi.time, now, impl.corrections);
+  gi.note += plan.note;
+  if (guide_blind_wait(state, impl.options.guide, !m.measured && cams.empty(), gi)) return plan;
+  if (plan.revert) state.need_acquire = true;
+  guide_escalate(state, impl.options.guide, m.measured, reference_frame, plan.revert, correcting,
+                 gi);
+  return plan;
 }
 
 // Re-acquisition (and the first acquisition): kCancelled and failures end the guide.
@@ -179,9 +204,21 @@ void publish(TelescopeUnit& unit, UnitImpl& impl, GuideState& state, GuideIterat
   if (impl.iteration_cb) impl.iteration_cb(gi);
 }
 
-// A device failed the re-acquisition started at `t0`: waits the back-off (a stop ends the wait;
-// the loop then sees it) and publishes the iteration, unmeasured, with why (the operator's
-// measured_pointing note).
+// Whether the devices a re-acquisition moves (the mount, the K-mirror) answer a status, each
+// within `within_s`.
+asio::awaitable<bool> movers_answer(UnitImpl& impl, double within_s) {
+  const core::TimePoint deadline = impl.executor.now() + actor::seconds(within_s);
+  auto m = actor::with_deadline(impl.executor, impl.devices.mount->status(), deadline, "mount");
+  if (!co_await std::move(m)) co_return false;
+  if (!impl.devices.kmirror) co_return true;
+  auto k = actor::with_deadline(impl.executor, impl.devices.kmirror->status(), deadline, "kmirror");
+  co_return static_cast<bool>(co_await std::move(k));
+}
+
+// A device failed the re-acquisition started at `t0`: waits the back-off, probing the mount and
+// K-mirror every exposure time, and ends the wait early when one that did not answer answers
+// again (a stop ends it too; the loop then sees it); then publishes the iteration, unmeasured,
+// with why (the operator's measured_pointing note).
 asio::awaitable<void> retry_later(TelescopeUnit& unit, UnitImpl& impl, GuideState& state,
                                   std::uint64_t iter, core::TimePoint t0, const core::Error& error,
                                   double backoff_s) {
@@ -192,8 +229,22 @@ asio::awaitable<void> retry_later(TelescopeUnit& unit, UnitImpl& impl, GuideStat
   gi.note =
       fmt::format("re-acquisition failed: {}; retry {} of {} in {:.0f} s; ", error.message,
                   state.device_failures_in_a_row, impl.options.guide.max_device_retries, backoff_s);
-  auto w = actor::sleep_for(impl.executor, actor::seconds(backoff_s));
-  co_await std::move(w);
+  const core::TimePoint until = impl.executor.now() + actor::seconds(backoff_s);
+  bool answered_before = true;
+  while (impl.executor.now() < until && unit.check_stop()) {
+    const double left = std::chrono::duration<double>(until - impl.executor.now()).count();
+    auto w = actor::sleep_for(impl.executor, actor::seconds(std::min(state.exptime_s, left)));
+    co_await std::move(w);
+    if (!unit.check_stop() || impl.executor.now() >= until) break;
+    auto probe = movers_answer(impl, state.exptime_s);
+    const bool answers = co_await std::move(probe);
+    if (answers && !answered_before) {
+      gi.note += fmt::format("the devices answer again: retrying after {:.0f} s; ",
+                             seconds_since(impl, t0));
+      break;
+    }
+    answered_before = answers;
+  }
   publish(unit, impl, state, gi, t0);
 }
 
@@ -262,12 +313,11 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
     unit.set_status_bits(0, kProcessing);
     guide_record(state, m, req.mode, reference_frame, gi);
     unit.set_status_bits(m.measured ? 0u : kPaused, m.measured ? kPaused : 0u);
-    const GuidePlan plan =
-        guide_plan(state, context, req, m, gi.time, impl.executor.now(), impl.corrections);
-    gi.note += plan.note;
-    if (plan.revert) state.need_acquire = true;
-    guide_escalate(state, impl.options.guide, m.measured, reference_frame, plan.revert,
-                   req.apply_corrections && impl.corrections, gi);
+    const GuidePlan plan = plan_frame(impl, state, context, req, m, cams, reference_frame, gi);
+    if (auto why = guide_cloud_give_up(state, impl.options.guide, impl.executor.now())) {
+      publish(unit, impl, state, gi, frame_t0);
+      co_return core::fail(ErrorCode::kNotConverged, *why);
+    }
     auto apply = apply_plan(unit, impl, state, req, plan, gi);
     co_await std::move(apply);
     publish(unit, impl, state, gi, frame_t0);

@@ -114,6 +114,18 @@ struct GuideLoopOptions {
   // >= 1 (default 3).
   int max_unmeasured_frames = 3;
   int max_reacquisitions_in_a_row = 3;
+  // Clouds: a frame on which every camera that answered (and measured since the reference)
+  // detects fewer than cloud_star_fraction of the stars of its clearest measured frame since the
+  // reference is clouded, in (0, 1) (default 0.25). The loop then keeps its reference, WCS and
+  // catalog stars and goes on exposing (PAUSED), so that the first clear frame measures and
+  // corrects; it does not re-acquire (a field without stars cannot be acquired) and the frame
+  // does not count towards max_unmeasured_frames. Meanwhile the drift is fed forward from the
+  // last velocity measured (cloud_feed_forward, default true), so the field stays inside the
+  // revert threshold through a passing cloud. After max_cloud_wait_s of clouds in a row the guide
+  // ends, kNotConverged (> 0, default 1800: a cloud bank the operator should see).
+  double cloud_star_fraction = 0.25;
+  bool cloud_feed_forward = true;
+  double max_cloud_wait_s = 1800.0;
   // A re-acquisition that fails on a device (kUnavailable or kTimeout: disconnected, not
   // answering) is made again after a back-off of one exposure time, doubling each time up to
   // retry_backoff_max_exptimes exposure times, at most max_device_retries times in a row (then
@@ -161,6 +173,8 @@ struct GuideSummary {
   double rms_ra_arcsec = 0.0, rms_dec_arcsec = 0.0, rms_pa_deg = 0.0;  // of measured errors
   // Clock time of the frames that measured nothing and of the re-acquisitions, s.
   double seconds_not_guiding = 0.0;
+  std::uint64_t clouded_frames =
+      0;                   // frames judged clouded (GuideLoopOptions::cloud_star_fraction)
   std::string end_reason;  // "stopped", "max iterations", "duration"
 };
 
@@ -224,6 +238,19 @@ struct GuideState {
   std::vector<double> errors_ra, errors_dec, errors_pa;  // measured, for the summary's RMS
   int unmeasured_in_a_row = 0;
   int reacquisitions_in_a_row = 0;  // since the last frame held inside the revert threshold
+  // Per camera: detections on its clearest measured frame since the reference (0: none yet).
+  std::vector<int> camera_clear_stars;
+  std::optional<core::TimePoint> clouded_since;  // the first clouded frame of the current run
+  // Whether guide_plan's last frame was measured: the first after a gap has no frame cycle.
+  bool last_frame_measured = true;
+  // Guide offsets in a row that answered only at their time-out (not settled: stalled in wind,
+  // or not executed); while > 0 an error above the revert threshold is corrected, not
+  // re-acquired (a re-acquisition's offsets would stall the same way).
+  int stalled_offsets_in_a_row = 0;
+  // Frames in a row on which no camera delivered a frame (hung or paused): up to
+  // GuideLoopOptions::max_device_retries of them wait instead of escalating (a re-acquisition
+  // needs frames too), so the first frame after them corrects (kGapCatchUpFactor).
+  int blind_frames_in_a_row = 0;
 };
 
 // Why the loop ends before frame `iteration` (1-based): "max iterations", "duration"; nullopt
@@ -264,10 +291,30 @@ void guide_solved_afresh(GuideState& state, const CameraMatches& c);
 void guide_escalate(GuideState& state, const GuideLoopOptions& options, bool measured,
                     bool reference_frame, bool reverting, bool correcting,
                     GuideIteration& iteration);
+// Clouds (GuideLoopOptions::cloud_star_fraction): books each camera's detections (a measured
+// frame raises its clear-sky count) and tells whether this unmeasured frame is clouded, keeping
+// when the clouds began and adding a note; a measured frame ends the clouds.
+bool guide_clouded(GuideState& state, const GuideLoopOptions& options,
+                   std::span<const CameraMatches> cams, bool measured, core::TimePoint now,
+                   GuideIteration& iteration);
+// The first measured frame after unmeasured ones (clouds, a paused guider, hung cameras) corrects
+// an error past the revert threshold up to this many times it, rather than re-acquiring: the
+// unguided drift of the gap, measured on a solved field.
+inline constexpr double kGapCatchUpFactor = 10.0;
+// Why the guide gives up waiting for the clouds to pass (longer than max_cloud_wait_s); nullopt
+// to go on.
+std::optional<std::string> guide_cloud_give_up(const GuideState& state,
+                                               const GuideLoopOptions& options,
+                                               core::TimePoint now);
 // After a failed re-acquisition: the back-off before the next, s, when `error` is a device's
 // fault with retries left (counted); nullopt to end the guide with it.
 std::optional<double> guide_retry_after(GuideState& state, const GuideLoopOptions& options,
                                         const core::Error& error);
+// Whether this unmeasured frame, on which no camera delivered a frame (`blind`), waits instead of
+// escalating: counted in blind_frames_in_a_row, up to max_device_retries (noted); a frame that
+// any camera delivered ends the run (false).
+bool guide_blind_wait(GuideState& state, const GuideLoopOptions& options, bool blind,
+                      GuideIteration& iteration);
 // Why the guide gives up instead of re-acquiring again (max_reacquisitions_in_a_row in a row held
 // no frame); nullopt to go on.
 std::optional<std::string> guide_give_up(const GuideState& state, const GuideLoopOptions& options);
@@ -344,18 +391,32 @@ struct GuidePlan {
 // Plans the correction of a measured frame (with corrections off: nothing, not even a revert)
 // exposed from frame_start for exptime_s, at clock time now: the drift estimator takes the error at
 // the frame's middle and predicts it at the next frame's middle (a cycle on; before a cycle is
-// known, first_cycle_settle_s plus half an exposure after now); above the revert threshold (full
-// mode) the loop re-acquires; otherwise, with corrections on, the PIDs run (paper mode: not below
+// known, or after unmeasured frames, first_cycle_settle_s plus half an exposure after now); above
+// the revert threshold (full mode) the loop re-acquires, unless offsets are stalling or this is
+// the first measured frame after unmeasured ones and the error is within kGapCatchUpFactor times
+// the threshold; otherwise, with corrections on, the PIDs run (paper mode: not below
 // thresholds.min_correction_px) and the PA is corrected when |error| > request.pa_deadband_deg and
 // the last K-mirror correction has settled. Updates the PIDs and the drift estimator; an unmeasured
 // frame plans nothing.
 GuidePlan guide_plan(GuideState& state, const GuideContext& context, const GuideRequest& request,
                      const GuideMeasurement& m, core::TimePoint frame_start, core::TimePoint now,
                      bool corrections_enabled);
+// A clouded frame's plan: with cloud_feed_forward and corrections on, the drift the estimate
+// expects by the next frame's middle (`now` + first_cycle_settle_s + half an exposure), sent as
+// an offset, when a velocity was measured and the prediction is at least 0.05"; else nothing.
+GuidePlan guide_plan_clouded(GuideState& state, const GuideContext& context,
+                             const GuideRequest& request, core::TimePoint now,
+                             bool corrections_enabled);
 
 // Books the mount offset's outcome (applied: the drift bookkeeping, the iteration's corrections).
 void guide_offset_applied(GuideState& state, const GuidePlan& plan, const core::Status& status,
                           double axis0_arcsec, double axis1_arcsec, GuideIteration& iteration);
+// Books how long an applied mount offset took: one that answered only at its time-out
+// (waited_s >= 0.98 timeout_s, lvmpwi's "Timed out applying offset.") did not settle and may not
+// have been executed: counted in stalled_offsets_in_a_row, noted, and the drift estimate forgets
+// its last measurement (no velocity is taken across it). Any other ends the run.
+void guide_offset_timing(GuideState& state, const core::Status& status, double waited_s,
+                         double timeout_s, GuideIteration& iteration);
 // Books the K-mirror's outcome (applied: the PA settles kmirror_settle_s after now).
 void guide_pa_applied(GuideState& state, const core::Result<double>& applied_deg,
                       core::TimePoint now, double kmirror_settle_s, GuideIteration& iteration);

@@ -87,6 +87,11 @@ core::Status GuideLoopOptions::validate() const {
     return fail(ErrorCode::kInvalidArgument,
                 "GuideLoopOptions.max_unmeasured_frames and max_reacquisitions_in_a_row must be "
                 ">= 1");
+  if (!(cloud_star_fraction > 0 && cloud_star_fraction < 1) || !(max_cloud_wait_s > 0))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("GuideLoopOptions.cloud_star_fraction {} must be in (0, 1) and "
+                            "max_cloud_wait_s {} > 0",
+                            cloud_star_fraction, max_cloud_wait_s));
   if (!(tracking_rms_factor >= 1 && std::isfinite(tracking_rms_factor)))
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("GuideLoopOptions.tracking_rms_factor {} must be finite and >= 1",
@@ -114,7 +119,8 @@ GuideState::GuideState(const GuideRequest& request, const GuideLoopOptions& opti
       drift(options.drift),
       pid_ra(options.pid.axis0),
       pid_dec(options.pid.axis1),
-      pid_rot(options.pid.rotation) {}
+      pid_rot(options.pid.rotation),
+      camera_clear_stars(n_cameras, 0) {}
 
 std::optional<std::string> guide_end_reason(const GuideRequest& request, std::uint64_t iteration,
                                             double elapsed_s) {
@@ -222,6 +228,56 @@ void guide_escalate(GuideState& state, const GuideLoopOptions& options, bool mea
   state.need_acquire = true;
 }
 
+bool guide_clouded(GuideState& state, const GuideLoopOptions& options,
+                   std::span<const CameraMatches> cams, bool measured, core::TimePoint now,
+                   GuideIteration& gi) {
+  int judged = 0, dim = 0, seen = 0, clear = 0;
+  for (const auto& c : cams) {
+    if (c.index < 0 || static_cast<std::size_t>(c.index) >= state.camera_clear_stars.size())
+      continue;
+    int& best = state.camera_clear_stars[c.index];
+    if (measured) best = std::max(best, c.solution.n_stars);
+    if (best <= 0) continue;
+    ++judged;
+    seen += c.solution.n_stars;
+    clear += best;
+    if (c.solution.n_stars < options.cloud_star_fraction * best) ++dim;
+  }
+  if (measured || judged == 0 || dim < judged) {
+    state.clouded_since.reset();
+    return false;
+  }
+  if (!state.clouded_since) state.clouded_since = now;
+  ++state.summary.clouded_frames;
+  gi.note += fmt::format("clouds: {} of {} stars for {:.0f} s, waiting (up to {:.0f} s); ", seen,
+                         clear, std::chrono::duration<double>(now - *state.clouded_since).count(),
+                         options.max_cloud_wait_s);
+  return true;
+}
+
+std::optional<std::string> guide_cloud_give_up(const GuideState& state,
+                                               const GuideLoopOptions& options,
+                                               core::TimePoint now) {
+  if (!state.clouded_since) return std::nullopt;
+  const double s = std::chrono::duration<double>(now - *state.clouded_since).count();
+  if (s <= options.max_cloud_wait_s) return std::nullopt;
+  return fmt::format(
+      "clouds: no usable frame for {:.0f} s (GuideLoopOptions.max_cloud_wait_s {:.0f})", s,
+      options.max_cloud_wait_s);
+}
+
+bool guide_blind_wait(GuideState& state, const GuideLoopOptions& options, bool blind,
+                      GuideIteration& gi) {
+  if (!blind) {
+    state.blind_frames_in_a_row = 0;
+    return false;
+  }
+  if (++state.blind_frames_in_a_row > options.max_device_retries) return false;
+  gi.note += fmt::format("no camera delivered a frame ({} in a row, up to {}): waiting; ",
+                         state.blind_frames_in_a_row, options.max_device_retries);
+  return true;
+}
+
 std::optional<std::string> guide_give_up(const GuideState& state, const GuideLoopOptions& options) {
   if (state.reacquisitions_in_a_row < options.max_reacquisitions_in_a_row) return std::nullopt;
   return fmt::format(
@@ -264,8 +320,12 @@ bool guide_set_reference(GuideState& state, const GuideContext& context,
   std::fill(state.camera_wcs.begin(), state.camera_wcs.end(), std::nullopt);
   std::fill(state.camera_reference.begin(), state.camera_reference.end(), std::nullopt);
   state.registration_error = sky_error_arcsec(state.target, field.pointing);
+  std::fill(state.camera_clear_stars.begin(), state.camera_clear_stars.end(), 0);
+  state.clouded_since.reset();
   for (std::size_t k = 0; k < cams.size(); ++k) {
     const CameraMatches& c = cams[k];
+    if (c.index >= 0 && static_cast<std::size_t>(c.index) < state.camera_clear_stars.size())
+      state.camera_clear_stars[c.index] = c.solution.n_stars;
     if (!c.solution.solved || !c.wcs) continue;
     state.camera_wcs[c.index] = c.wcs;
     state.camera_reference[c.index] = k < references.size() ? references[k] : std::nullopt;
@@ -424,10 +484,12 @@ namespace {
 // The error expected at the next frame's middle without a correction (drift feed-forward).
 std::array<double, 2> predict_next(GuideState& state, const GuideContext& context,
                                    const GuideMeasurement& m, core::TimePoint frame_start,
-                                   core::TimePoint now) {
+                                   core::TimePoint now, bool after_gap) {
   const core::TimePoint mid = frame_start + actor::seconds(0.5 * state.exptime_s);
-  // The acquisition's last exposure is no guide cycle before this one.
-  const auto last_mid = state.drift.anchored() ? std::nullopt : state.drift.last_measured_at();
+  // The acquisition's last exposure is no guide cycle before this one, nor is the last measured
+  // frame before unmeasured ones (clouds, lost stars).
+  const auto last_mid =
+      state.drift.anchored() || after_gap ? std::nullopt : state.drift.last_measured_at();
   const double cycle_s = last_mid ? std::chrono::duration<double>(mid - *last_mid).count() : 0;
   state.drift.measured(mid, m.ra_arcsec, m.dec_arcsec);
   // The next frame's middle: a cycle on, or (no cycle yet) after the offset's settling and half
@@ -445,12 +507,25 @@ GuidePlan guide_plan(GuideState& state, const GuideContext& context, const Guide
                      const GuideMeasurement& m, core::TimePoint frame_start, core::TimePoint now,
                      bool corrections_enabled) {
   GuidePlan plan;
+  const bool after_gap = !state.last_frame_measured;
+  state.last_frame_measured = m.measured;
   if (!m.measured) return plan;
-  const auto predicted = predict_next(state, context, m, frame_start, now);
+  const auto predicted = predict_next(state, context, m, frame_start, now, after_gap);
   const double e_tot = std::hypot(m.ra_arcsec, m.dec_arcsec);
   const bool correcting = request.apply_corrections && corrections_enabled;
-  // Reverting moves the mount: not while corrections are off (the loop only measures then).
-  if (correcting && request.mode == GuideMode::kFull && e_tot > request.revert_threshold_arcsec) {
+  // Reverting moves the mount: not while corrections are off (the loop only measures then), nor
+  // while the offsets stall (the re-acquisition's would too), nor on the first measured frame
+  // after unmeasured ones, up to kGapCatchUpFactor times the threshold.
+  const bool over = e_tot > request.revert_threshold_arcsec;
+  const bool catch_up = after_gap && e_tot <= kGapCatchUpFactor * request.revert_threshold_arcsec;
+  if (correcting && request.mode == GuideMode::kFull && over && state.stalled_offsets_in_a_row > 0)
+    plan.note =
+        fmt::format("error {:.2f}\" exceeds {:.1f}\" but {} offset(s) stalled: correcting; ", e_tot,
+                    request.revert_threshold_arcsec, state.stalled_offsets_in_a_row);
+  else if (correcting && request.mode == GuideMode::kFull && over && catch_up)
+    plan.note = fmt::format("error {:.2f}\" exceeds {:.1f}\" after unmeasured frames: correcting; ",
+                            e_tot, request.revert_threshold_arcsec);
+  else if (correcting && request.mode == GuideMode::kFull && over) {
     plan.revert = true;
     plan.note = fmt::format("error {:.2f}\" exceeds {:.1f}\": reverting to acquisition; ", e_tot,
                             request.revert_threshold_arcsec);
@@ -485,6 +560,25 @@ GuidePlan guide_plan(GuideState& state, const GuideContext& context, const Guide
   return plan;
 }
 
+GuidePlan guide_plan_clouded(GuideState& state, const GuideContext& context,
+                             const GuideRequest& request, core::TimePoint now,
+                             bool corrections_enabled) {
+  GuidePlan plan;
+  state.last_frame_measured = false;
+  if (!context.options.cloud_feed_forward || !request.apply_corrections || !corrections_enabled ||
+      !state.drift.velocity() || !state.drift.last_measured_at())
+    return plan;
+  const auto predicted = state.drift.predict(
+      now + actor::seconds(context.options.first_cycle_settle_s + 0.5 * state.exptime_s));
+  constexpr double kSmallestOffsetArcsec = 0.05;  // below the mount's offset accuracy
+  if (std::hypot(predicted[0], predicted[1]) < kSmallestOffsetArcsec) return plan;
+  plan.send_offset = true;
+  plan.ra_arcsec = predicted[0];
+  plan.dec_arcsec = predicted[1];
+  plan.note = fmt::format("drift fed forward: {:+.2f}\" {:+.2f}\"; ", predicted[0], predicted[1]);
+  return plan;
+}
+
 void guide_offset_applied(GuideState& state, const GuidePlan& plan, const core::Status& status,
                           double axis0_arcsec, double axis1_arcsec, GuideIteration& gi) {
   if (!status) {
@@ -497,6 +591,19 @@ void guide_offset_applied(GuideState& state, const GuidePlan& plan, const core::
   state.drift.corrected(plan.ra_arcsec, plan.dec_arcsec);
   gi.correction_axis0_arcsec = axis0_arcsec;
   gi.correction_axis1_arcsec = axis1_arcsec;
+}
+
+void guide_offset_timing(GuideState& state, const core::Status& status, double waited_s,
+                         double timeout_s, GuideIteration& gi) {
+  constexpr double kAtTimeout = 0.98;
+  if (!status || !(waited_s >= kAtTimeout * timeout_s)) {
+    state.stalled_offsets_in_a_row = 0;
+    return;
+  }
+  ++state.stalled_offsets_in_a_row;
+  state.drift.forget_measurement();
+  gi.note += fmt::format("mount offset not settled within its {:.0f} s (stalled {} in a row); ",
+                         timeout_s, state.stalled_offsets_in_a_row);
 }
 
 void guide_pa_applied(GuideState& state, const core::Result<double>& applied_deg,

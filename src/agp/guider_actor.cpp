@@ -249,9 +249,7 @@ struct GuiderActor::Impl {
 
   // The bench temperature the focuser reports now (NaN when unknown).
   asio::awaitable<core::Result<devices::FocuserState>> focuser_state() {
-    if (!unit->devices().focuser)
-      co_return core::fail(core::ErrorCode::kUnavailable, unit->name() + " has no focuser");
-    auto op = unit->devices().focuser->status();
+    auto op = unit->focuser_status();
     auto st = co_await std::move(op);
     co_return st;
   }
@@ -428,6 +426,7 @@ asio::awaitable<void> GuiderActor::Impl::run_guide(CommandContext& c, TargetPara
                                        {"rms_dec", r->rms_dec_arcsec},
                                        {"rms_pa", r->rms_pa_deg},
                                        {"seconds_not_guiding", r->seconds_not_guiding},
+                                       {"clouded_frames", r->clouded_frames},
                                        {"end_reason", r->end_reason}}}});
 }
 

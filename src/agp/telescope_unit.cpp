@@ -90,6 +90,13 @@ core::Status UnitOptions::validate() const {
                             "(> 0) and correction_timeout_exptimes {} (> 0) must be finite",
                             expose_timeout_exptimes, expose_timeout_min_s, expose_timeout_readouts,
                             unanswering_grace_s, correction_timeout_exptimes));
+  if (!(focuser_timeout_min_s > 0 && std::isfinite(focuser_timeout_min_s)) ||
+      !(focuser_timeout_factor > 0 && std::isfinite(focuser_timeout_factor)) ||
+      !(focuser_prior_s_per_dt > 0 && std::isfinite(focuser_prior_s_per_dt)))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("UnitOptions.focuser_timeout_min_s {}, focuser_timeout_factor {} and "
+                            "focuser_prior_s_per_dt {} must be finite and > 0",
+                            focuser_timeout_min_s, focuser_timeout_factor, focuser_prior_s_per_dt));
   if (auto s = acquisition.validate(); !s) return s;
   if (auto s = guide.validate(); !s) return s;
   return find_stars.validate();
@@ -106,25 +113,6 @@ std::optional<core::SkyPosition> header_pointing(const image::Header& header) {
   const double dec = header.get_double_or("DEC", std::nan(""));
   if (!(ra >= 0.0 && ra < 360.0 && dec >= -90.0 && dec <= 90.0)) return std::nullopt;
   return core::SkyPosition{core::Angle::from_deg(ra), core::Angle::from_deg(dec)};
-}
-
-// The config's placement of a camera, else LVM's measured one.
-core::Result<optics::CameraPlacement> camera_placement(const std::string& telescope,
-                                                       const core::TelescopeConfig& tc,
-                                                       const std::string& camera) {
-  auto it = tc.camera_placements.find(camera);
-  if (it == tc.camera_placements.end()) {
-    auto lvm = optics::lvm_camera_placement(telescope, camera);
-    if (!lvm)
-      return fail(ErrorCode::kNotFound,
-                  fmt::format("{}; a telescope that is not LVM's lists its cameras under "
-                              "telescopes.{}.camera_placements",
-                              lvm.error().message, telescope));
-    return lvm;
-  }
-  const core::CameraPlacementConfig& c = it->second;
-  return optics::CameraPlacement{telescope,    camera,     c.rotation_deg, c.shift_x_px,
-                                 c.shift_z_px, c.width_px, c.height_px};
 }
 
 }  // namespace
@@ -166,7 +154,7 @@ core::Result<std::unique_ptr<TelescopeUnit>> TelescopeUnit::create(
       return fail(ErrorCode::kInvalidArgument,
                   fmt::format("telescope '{}': camera {} should be '{}'", devices.telescope, i,
                               tc.cameras[i]));
-    auto p = camera_placement(devices.telescope, tc, tc.cameras[i]);
+    auto p = optics::configured_camera_placement(devices.telescope, tc, tc.cameras[i]);
     if (!p) return tl::unexpected(p.error());
     impl->placements.push_back(*p);
   }
@@ -408,6 +396,43 @@ asio::awaitable<core::Status> TelescopeUnit::slew_and_settle(core::SkyPosition t
   set_status_bits(0, kSlewing);
   if (!ss && ss.error().code != core::ErrorCode::kTimeout) co_return tl::unexpected(ss.error());
   co_return core::ok();
+}
+
+core::TimePoint UnitImpl::focuser_deadline(double distance_dt) const {
+  const double rate =
+      slowest_focuser_s_per_dt > 0 ? slowest_focuser_s_per_dt : options.focuser_prior_s_per_dt;
+  return executor.now() +
+         actor::seconds(std::max(options.focuser_timeout_min_s,
+                                 options.focuser_timeout_factor * rate * std::abs(distance_dt)));
+}
+
+asio::awaitable<core::Result<devices::FocuserState>> TelescopeUnit::focuser_status() {
+  UnitImpl& impl = *impl_;
+  if (!impl.devices.focuser)
+    co_return core::fail(ErrorCode::kUnavailable, impl.devices.telescope + " has no focuser");
+  auto op = actor::with_deadline(impl.executor, impl.devices.focuser->status(),
+                                 impl.focuser_deadline(0.0), "focuser " + impl.devices.telescope);
+  co_return co_await std::move(op);
+}
+
+asio::awaitable<core::Result<devices::FocuserState>> TelescopeUnit::move_focuser(double target_dt) {
+  UnitImpl& impl = *impl_;
+  auto status_op = focuser_status();
+  auto state = co_await std::move(status_op);
+  if (!state) co_return state;
+  const std::string what = "focuser " + impl.devices.telescope;
+  const double distance = std::abs(target_dt - state->position_dt);
+  const core::TimePoint t0 = impl.executor.now();
+  auto move_op =
+      actor::with_deadline(impl.executor, impl.devices.focuser->move_absolute_dt(target_dt),
+                           impl.focuser_deadline(distance), what);
+  auto moved = co_await std::move(move_op);
+  constexpr double kTimedDistanceDt = 0.5;  // shorter moves are mostly the call's own latency
+  if (moved && distance >= kTimedDistanceDt)
+    impl.slowest_focuser_s_per_dt =
+        std::max(impl.slowest_focuser_s_per_dt,
+                 std::chrono::duration<double>(impl.executor.now() - t0).count() / distance);
+  co_return moved;
 }
 
 core::TimePoint UnitImpl::expose_deadline(std::size_t camera, core::TimePoint start,

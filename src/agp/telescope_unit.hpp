@@ -127,6 +127,13 @@ struct UnitOptions {
   // timeout_s + this many guide exposure times has hung: the iteration books it failed and the
   // loop goes on. Default 2 (> 0).
   double correction_timeout_exptimes = 2.0;
+  // A focuser move of d DT that has not ended within the larger of focuser_timeout_min_s and
+  // focuser_timeout_factor x d x the slowest rate a move of this focuser showed (s per DT, over
+  // moves of at least half a DT; before one, focuser_prior_s_per_dt) has hung: it fails kTimeout
+  // naming the focuser. Defaults 20 s, 3 and 10 s/DT (a stage of 50 steps/s), all > 0.
+  double focuser_timeout_min_s = 20.0;
+  double focuser_timeout_factor = 3.0;
+  double focuser_prior_s_per_dt = 10.0;
   // The cameras' placements are learnt from solved fields outside the guide loop
   // (agp/placements.hpp) as a running mean over exposures whose weight never falls below this,
   // [0, 1]; 0 keeps the config's placements. Default 0.05: after twenty exposures a frame's noise
@@ -238,6 +245,12 @@ class TelescopeUnit {
   // its own error, the others still deliver). Sets kExposing while it runs.
   asio::awaitable<std::vector<core::Result<devices::Frame>>> expose_all(
       devices::ExposeRequest request);
+  // Moves the focuser to target_dt (its status first, for the distance); the reported state
+  // after the move. Each call is bounded by options().focuser_timeout_* (kTimeout: "focuser TEL
+  // did not answer within S s"); kUnavailable without a focuser.
+  asio::awaitable<core::Result<devices::FocuserState>> move_focuser(double target_dt);
+  // The focuser's status, bounded by options().focuser_timeout_min_s.
+  asio::awaitable<core::Result<devices::FocuserState>> focuser_status();
   // Calibrated float image of a frame (dark subtracted when set) and the camera's mask (or null).
   image::ImageF calibrated(const devices::Frame& frame) const;
   const image::Mask* mask(std::string_view camera) const;

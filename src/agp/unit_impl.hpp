@@ -82,6 +82,10 @@ struct TelescopeUnit::Impl {
   // s, and whether its last exposure timed out; the exposure deadline follows them
   // (UnitOptions::expose_timeout_*, unanswering_grace_s).
   std::vector<double> slowest_readout_s;
+  // The slowest rate a focuser move showed, s per DT (0: none timed yet), and the deadline of a
+  // move of distance_dt from now (UnitOptions::focuser_timeout_*).
+  double slowest_focuser_s_per_dt = 0.0;
+  core::TimePoint focuser_deadline(double distance_dt) const;
   std::vector<bool> unanswering;
   core::TimePoint expose_deadline(std::size_t camera, core::TimePoint start,
                                   double exptime_s) const;

@@ -32,6 +32,24 @@ core::Result<CameraPlacement> lvm_camera_placement(std::string_view telescope,
                         "' (known: sci, skye, skyw: east, west; spec: east)");
 }
 
+core::Result<CameraPlacement> configured_camera_placement(std::string_view telescope,
+                                                          const core::TelescopeConfig& tc,
+                                                          std::string_view camera) {
+  auto it = tc.camera_placements.find(camera);
+  if (it == tc.camera_placements.end()) {
+    auto lvm = lvm_camera_placement(telescope, camera);
+    if (!lvm)
+      return core::fail(core::ErrorCode::kNotFound,
+                        lvm.error().message +
+                            "; a telescope that is not LVM's lists its cameras under telescopes." +
+                            std::string(telescope) + ".camera_placements");
+    return lvm;
+  }
+  const core::CameraPlacementConfig& c = it->second;
+  return CameraPlacement{std::string(telescope), std::string(camera), c.rotation_deg, c.shift_x_px,
+                         c.shift_z_px,           c.width_px,          c.height_px};
+}
+
 std::array<double, 2> camera_to_full_frame(const CameraPlacement& p, double x, double y) {
   const double t = p.rotation_deg * std::numbers::pi / 180.0;
   const double dx = x - kPivotX, dy = y - kPivotY;

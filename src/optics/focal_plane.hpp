@@ -14,6 +14,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/config.hpp"
 #include "core/result.hpp"
 
 namespace lvmagp::optics {
@@ -40,6 +41,11 @@ struct FullFrame {
 core::Result<CameraPlacement> lvm_camera_placement(std::string_view telescope,
                                                    std::string_view camera);
 std::vector<CameraPlacement> lvm_camera_placements();
+// The placement of `camera` on `telescope` as configured: its telescopes.T.camera_placements
+// entry, else LVM's measured one (lvm_camera_placement); kNotFound naming the key to add.
+core::Result<CameraPlacement> configured_camera_placement(std::string_view telescope,
+                                                          const core::TelescopeConfig& tc,
+                                                          std::string_view camera);
 
 // Camera FITS pixel -> full-frame FITS pixel, and back.
 std::array<double, 2> camera_to_full_frame(const CameraPlacement& placement, double x, double y);

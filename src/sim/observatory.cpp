@@ -232,7 +232,7 @@ core::Result<std::unique_ptr<SimulatedObservatory>> SimulatedObservatory::create
     }
     TelescopeSim* tp = tel.get();
     for (const std::string& cam : tc.cameras) {
-      auto placement = optics::lvm_camera_placement(name, cam);
+      auto placement = optics::configured_camera_placement(name, tc, cam);
       if (!placement) return tl::unexpected(placement.error());
       tel->placements.emplace(cam, *placement);
       CameraSimOptions co = options.camera;

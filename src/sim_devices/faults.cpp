@@ -15,7 +15,7 @@ using core::ErrorCode;
 
 namespace {
 
-constexpr std::array<core::EnumName<FaultKind>, 8> kKinds{{
+constexpr std::array<core::EnumName<FaultKind>, 9> kKinds{{
     {"camera-hang", FaultKind::kCameraHang},
     {"camera-corrupt", FaultKind::kCameraCorrupt},
     {"camera-disconnect", FaultKind::kCameraDisconnect},
@@ -24,6 +24,7 @@ constexpr std::array<core::EnumName<FaultKind>, 8> kKinds{{
     {"mount-offset-stall", FaultKind::kMountOffsetStall},
     {"mount-disconnect", FaultKind::kMountDisconnect},
     {"clouds", FaultKind::kClouds},
+    {"guider-pause", FaultKind::kGuiderPause},
 }};
 
 // The kinds that name a camera, a telescope, or the site.
@@ -240,6 +241,28 @@ Async<T> hang(Ctx c, int fault, std::string what) {
                            ")");
 }
 
+// A paused guider neither sends a call nor reads its answer: waits for the pause to end (a
+// cancellation of the caller ends the wait).
+asio::awaitable<core::Status> unpaused(Ctx c) {
+  if (int f = c.schedule->active(FaultKind::kGuiderPause, c.telescope, c.now()); f >= 0) {
+    auto op = actor::sleep_until(*c.ex, c.schedule->ends(f));
+    co_return co_await std::move(op);
+  }
+  co_return core::ok();
+}
+
+// `call()` as a guider that may be paused makes it: sent after the pause, answered after it.
+template <typename T, typename Call>
+Async<T> through_pause(Ctx c, Call call) {
+  auto before = unpaused(c);
+  if (core::Status st = co_await std::move(before); !st) co_return tl::unexpected(st.error());
+  auto op = call();
+  auto r = co_await std::move(op);
+  auto after = unpaused(c);
+  if (core::Status st = co_await std::move(after); !st) co_return tl::unexpected(st.error());
+  co_return r;
+}
+
 // Garbage read out: noise over the whole chip on even frames, half the rows on odd ones.
 void corrupt(devices::Frame& f) {
   std::uint32_t x = static_cast<std::uint32_t>(f.frame_number) * 2654435761u + 1u;
@@ -269,10 +292,17 @@ class FaultyCamera final : public devices::Camera {
       : inner_(std::move(inner)), c_(std::move(c)), key_(c_.telescope + "." + inner_->name()) {}
   const std::string& name() const override { return inner_->name(); }
   Async<devices::CameraState> status() override {
-    return unless_hung<devices::CameraState>(c_, FaultKind::kCameraHang, key_, "camera " + key_,
-                                             [this] { return connected_status(); });
+    return through_pause<devices::CameraState>(c_, [this] {
+      return unless_hung<devices::CameraState>(c_, FaultKind::kCameraHang, key_, "camera " + key_,
+                                               [this] { return connected_status(); });
+    });
   }
   Async<devices::Frame> expose(devices::ExposeRequest r) override {
+    return through_pause<devices::Frame>(c_, [this, r] { return faulty_expose(r); });
+  }
+
+ private:
+  Async<devices::Frame> faulty_expose(devices::ExposeRequest r) {
     if (int f = c_.schedule->active(FaultKind::kCameraDisconnect, key_, c_.now()); f >= 0) {
       c_.schedule->failed_call(f, c_.now());
       c_.schedule->lost_frame(c_.telescope, c_.now());
@@ -284,8 +314,6 @@ class FaultyCamera final : public devices::Camera {
     if (!fr) c_.schedule->lost_frame(c_.telescope, c_.now());
     co_return fr;
   }
-
- private:
   Async<devices::CameraState> connected_status() {
     if (int f = c_.schedule->active(FaultKind::kCameraDisconnect, key_, c_.now()); f >= 0) {
       c_.schedule->failed_call(f, c_.now());
@@ -347,8 +375,10 @@ class FaultyKMirror final : public devices::KMirror {
  private:
   template <typename T, typename Call>
   Async<T> guard(Call call) {
-    return unless_hung<T>(c_, FaultKind::kKMirrorHang, c_.telescope, "K-mirror " + c_.telescope,
-                          std::move(call));
+    return through_pause<T>(c_, [this, call] {
+      return unless_hung<T>(c_, FaultKind::kKMirrorHang, c_.telescope, "K-mirror " + c_.telescope,
+                            call);
+    });
   }
   std::shared_ptr<devices::KMirror> inner_;
   Ctx c_;
@@ -377,8 +407,10 @@ class FaultyFocuser final : public devices::Focuser {
  private:
   template <typename T, typename Call>
   Async<T> guard(Call call) {
-    return unless_hung<T>(c_, FaultKind::kFocuserHang, c_.telescope, "focuser " + c_.telescope,
-                          std::move(call));
+    return through_pause<T>(c_, [this, call] {
+      return unless_hung<T>(c_, FaultKind::kFocuserHang, c_.telescope, "focuser " + c_.telescope,
+                            call);
+    });
   }
   std::shared_ptr<devices::Focuser> inner_;
   Ctx c_;
@@ -444,6 +476,10 @@ class FaultyMount final : public devices::Mount {
   // as outside the mount's limits is booked as a limit violation.
   template <typename T, typename Call>
   Async<T> forward(Call call) {
+    return through_pause<T>(c_, [this, call] { return connected<T>(call); });
+  }
+  template <typename T, typename Call>
+  Async<T> connected(Call call) {
     if (int f = c_.schedule->active(FaultKind::kMountDisconnect, c_.telescope, c_.now()); f >= 0) {
       c_.schedule->failed_call(f, c_.now());
       co_return core::fail(ErrorCode::kUnavailable, "mount " + c_.telescope + " is not connected");

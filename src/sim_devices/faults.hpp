@@ -15,6 +15,10 @@
 //                                  with ok (lvmpwi's "Timed out applying offset." warning)
 //   mount-disconnect   TEL         the mount stops (no tracking) and every call fails kUnavailable
 //   clouds             site        transparency 0 at every telescope
+//   guider-pause       TEL         the guider's process stopped: its device calls are neither
+//                                  sent nor their answers read until the pause ends (its own
+//                                  timers still run); `lvmagp demo` only, the wrapped devices
+//                                  being the guider's
 // Bad input (an unknown kind or target, a time outside the run, a missing key) is a kParse error
 // naming the file, line and key, before anything runs. Single-threaded: the executor's thread.
 #pragma once
@@ -43,6 +47,7 @@ enum class FaultKind {
   kMountOffsetStall,
   kMountDisconnect,
   kClouds,
+  kGuiderPause,
 };
 
 std::string_view to_string(FaultKind kind);  // "camera-hang", ...

@@ -385,6 +385,23 @@ TEST(GuideSteps, FramesWithoutAMeasurementReacquireAfterTheLimit) {
   EXPECT_NE(gi.note.find("3 frames without a measurement"), std::string::npos) << gi.note;
 }
 
+// Frames no camera delivered (hung or paused cameras) wait up to max_device_retries in a row
+// instead of escalating; a delivered frame ends the run.
+TEST(GuideSteps, FramesNoCameraDeliveredWaitForAWhile) {
+  Loop loop;
+  loop.context.options.max_device_retries = 2;
+  agp::GuideIteration gi;
+  const auto& o = loop.context.options;
+  EXPECT_TRUE(agp::guide_blind_wait(*loop.state, o, true, gi));
+  EXPECT_TRUE(agp::guide_blind_wait(*loop.state, o, true, gi));
+  EXPECT_NE(gi.note.find("no camera delivered a frame (2 in a row, up to 2)"), std::string::npos)
+      << gi.note;
+  EXPECT_FALSE(agp::guide_blind_wait(*loop.state, o, true, gi));  // the third escalates
+  EXPECT_FALSE(agp::guide_blind_wait(*loop.state, o, false, gi));
+  EXPECT_EQ(loop.state->blind_frames_in_a_row, 0);
+  EXPECT_TRUE(agp::guide_blind_wait(*loop.state, o, true, gi));
+}
+
 TEST(GuideSteps, ReacquisitionsThatHoldNothingEndTheGuide) {
   Loop loop;
   loop.state->summary.iterations = 10;
@@ -403,6 +420,135 @@ TEST(GuideSteps, ReacquisitionsThatHoldNothingEndTheGuide) {
   // A frame held inside the threshold clears the run.
   agp::guide_escalate(*loop.state, loop.context.options, true, false, false, true, gi);
   EXPECT_FALSE(agp::guide_give_up(*loop.state, loop.context.options));
+}
+
+// Two cameras' frames: n_east and n_west stars detected (matches play no part in the judgement).
+std::vector<CameraMatches> detected(int n_east, int n_west) {
+  std::vector<CameraMatches> cams(2);
+  cams[0].index = 0;
+  cams[0].solution.n_stars = n_east;
+  cams[1].index = 1;
+  cams[1].solution.n_stars = n_west;
+  return cams;
+}
+
+TEST(GuideSteps, AFrameWithAQuarterOfTheClearSkysStarsIsClouded) {
+  Loop loop;
+  agp::GuideIteration gi;
+  const auto& o = loop.context.options;
+  // The clearest measured frames: 200 on east, 80 on west.
+  EXPECT_FALSE(agp::guide_clouded(*loop.state, o, detected(150, 80), true, at(0), gi));
+  EXPECT_FALSE(agp::guide_clouded(*loop.state, o, detected(200, 60), true, at(6), gi));
+  // Unmeasured, one camera still at a third of its stars: not clouds (something else).
+  EXPECT_FALSE(agp::guide_clouded(*loop.state, o, detected(10, 27), false, at(12), gi));
+  EXPECT_FALSE(loop.state->clouded_since);
+  // Both under a quarter: clouds, from this frame on.
+  EXPECT_TRUE(agp::guide_clouded(*loop.state, o, detected(49, 19), false, at(18), gi));
+  EXPECT_TRUE(agp::guide_clouded(*loop.state, o, detected(0, 0), false, at(24), gi));
+  EXPECT_EQ(loop.state->clouded_since, at(18));
+  EXPECT_EQ(loop.state->summary.clouded_frames, 2u);
+  EXPECT_NE(gi.note.find("clouds: 0 of 280 stars for 6 s"), std::string::npos) << gi.note;
+  // A camera that answered nothing is not judged; the other alone is.
+  EXPECT_TRUE(agp::guide_clouded(*loop.state, o, {detected(3, 0).data(), 1}, false, at(30), gi));
+  // A measured frame ends the clouds.
+  EXPECT_FALSE(agp::guide_clouded(*loop.state, o, detected(190, 70), true, at(36), gi));
+  EXPECT_FALSE(loop.state->clouded_since);
+}
+
+TEST(GuideSteps, WithoutAClearFrameSinceTheReferenceNothingIsClouded) {
+  Loop loop;
+  agp::GuideIteration gi;
+  EXPECT_FALSE(
+      agp::guide_clouded(*loop.state, loop.context.options, detected(0, 0), false, at(0), gi));
+  EXPECT_EQ(loop.state->summary.clouded_frames, 0u);
+}
+
+TEST(GuideSteps, CloudsLongerThanTheWaitEndTheGuide) {
+  Loop loop;
+  loop.context.options.max_cloud_wait_s = 60;
+  agp::GuideIteration gi;
+  const auto& o = loop.context.options;
+  agp::guide_clouded(*loop.state, o, detected(100, 100), true, at(0), gi);
+  for (double t = 6; t <= 66; t += 6)
+    agp::guide_clouded(*loop.state, o, detected(0, 0), false, at(t), gi);
+  EXPECT_FALSE(agp::guide_cloud_give_up(*loop.state, o, at(66)));  // 60 s since the first
+  const auto why = agp::guide_cloud_give_up(*loop.state, o, at(67));
+  ASSERT_TRUE(why);
+  EXPECT_NE(why->find("clouds: no usable frame for 61 s"), std::string::npos) << *why;
+}
+
+// The first measured frame after unmeasured ones (clouds, a paused guider) corrects an error
+// past the revert threshold (the drift of the gap) up to ten times it; the next frame reverts
+// again, as does a frame past ten times it.
+TEST(GuideSteps, TheFirstFrameAfterAGapCorrectsWhatTheGapLeft) {
+  Loop a;
+  EXPECT_FALSE(a.plan(GuideMeasurement{}, 0, 5).send_offset);  // unmeasured
+  const auto caught = a.plan(a.measured(5.0, 0.0), 6, 11);
+  EXPECT_FALSE(caught.revert);
+  EXPECT_TRUE(caught.send_offset);
+  EXPECT_NE(caught.note.find("after unmeasured frames: correcting"), std::string::npos)
+      << caught.note;
+  EXPECT_TRUE(a.plan(a.measured(5.0, 0.0), 12, 17).revert);  // only the first frame
+  Loop b;
+  agp::guide_plan_clouded(*b.state, b.context, b.request, at(5), true);  // a clouded frame
+  EXPECT_TRUE(b.plan(b.measured(21.0, 0.0), 6, 11).revert);  // past ten times the 2" threshold
+  Loop c;
+  EXPECT_TRUE(c.plan(c.measured(5.0, 0.0), 0, 5).revert);  // no gap: reverts
+}
+
+TEST(GuideSteps, UnderCloudsTheDriftIsFedForwardAndTheClearFrameHasNoCycle) {
+  Loop loop;
+  agp::AcquisitionResult acq;
+  acq.drift_arcsec_per_s = std::array<double, 2>{0.1, 0.0};
+  agp::guide_acquired(*loop.state, acq);
+  agp::GuideIteration gi;
+  // A measured frame 0-5 s (mid 2.5 s), corrected; then clouds.
+  const auto p = loop.plan(loop.measured(0.0, 0.0), 0, 5);
+  ASSERT_TRUE(p.send_offset);
+  agp::guide_offset_applied(*loop.state, p, core::ok(), 0, 0, gi);
+  const double after_p = 0.0 - p.ra_arcsec;  // the error the estimate expects at 2.5 s
+  // A clouded frame ending at 11 s: the predicted error at 11 + 1 + 2.5 s is sent.
+  const auto c = agp::guide_plan_clouded(*loop.state, loop.context, loop.request, at(11), true);
+  ASSERT_TRUE(c.send_offset);
+  EXPECT_NEAR(c.ra_arcsec, after_p + 0.1 * (14.5 - 2.5), 1e-9);
+  EXPECT_NE(c.note.find("drift fed forward"), std::string::npos);
+  agp::guide_offset_applied(*loop.state, c, core::ok(), 0, 0, gi);
+  // Corrections off: nothing.
+  EXPECT_FALSE(
+      agp::guide_plan_clouded(*loop.state, loop.context, loop.request, at(17), false).send_offset);
+  // The clear frame 17-22 s (mid 19.5 s): no frame cycle from the one before the clouds, so the
+  // next middle is now (22 s) + 1 s + 2.5 s, not 17 s on.
+  const auto q = loop.plan(loop.measured(0.3, 0.0), 17, 22);
+  ASSERT_TRUE(q.send_offset);
+  const double v_pair = (0.3 - (after_p - c.ra_arcsec)) / (19.5 - 2.5);
+  const double v = 0.7 * 0.1 + 0.3 * v_pair;
+  EXPECT_NEAR(q.ra_arcsec, 0.99 * (0.3 + v * 6.0), 1e-9);
+}
+
+// An offset that answered only at its time-out stalled: the drift estimate takes no velocity
+// across it, and while offsets stall an error past the revert threshold is corrected instead of
+// re-acquired; one that settles ends the run.
+TEST(GuideSteps, AStalledOffsetIsCorrectedAgainNotReacquired) {
+  Loop loop;
+  agp::GuideIteration gi;
+  const auto p = loop.plan(loop.measured(1.0, 0.0), 0, 5);
+  ASSERT_TRUE(p.send_offset);
+  agp::guide_offset_applied(*loop.state, p, core::ok(), 0, 0, gi);
+  agp::guide_offset_timing(*loop.state, core::ok(), 1.2, 5.0, gi);  // settled in 1.2 s
+  EXPECT_EQ(loop.state->stalled_offsets_in_a_row, 0);
+  EXPECT_TRUE(loop.state->drift.last_measured_at());
+  agp::guide_offset_timing(*loop.state, core::ok(), 5.0, 5.0, gi);
+  EXPECT_EQ(loop.state->stalled_offsets_in_a_row, 1);
+  EXPECT_FALSE(loop.state->drift.last_measured_at());
+  EXPECT_NE(gi.note.find("mount offset not settled within its 5 s"), std::string::npos) << gi.note;
+  const auto q = loop.plan(loop.measured(2.5, 0.0), 11, 16);  // past the 2" threshold
+  EXPECT_FALSE(q.revert);
+  EXPECT_TRUE(q.send_offset);
+  EXPECT_NE(q.note.find("offset(s) stalled: correcting"), std::string::npos) << q.note;
+  // A failed offset is no stall; the next settled one ends the run and the threshold is back.
+  agp::guide_offset_timing(*loop.state, core::fail(core::ErrorCode::kTimeout, "x"), 15.0, 5.0, gi);
+  EXPECT_EQ(loop.state->stalled_offsets_in_a_row, 0);
+  EXPECT_TRUE(loop.plan(loop.measured(2.5, 0.0), 22, 27).revert);
 }
 
 TEST(GuideSteps, WithCorrectionsOffNothingMovesTheMount) {

@@ -379,6 +379,67 @@ TEST(TelescopeUnit, AnExposureAHungCameraDoesNotAnswerIsGivenUpOn) {
   EXPECT_DOUBLE_EQ(*f.schedule->records()[0].detected_after_s, 20.0);
 }
 
+// A focuser that stops answering: a move is given up on after the larger of 20 s and 3 x its
+// distance x the slowest rate the focuser showed (the simulated stage: 1 DT/s, learnt from the
+// first move); an autofocus during the hang fails kTimeout naming the focuser, within two such
+// deadlines (the sweep's move, then the move back), instead of waiting for the fault to end.
+TEST(TelescopeUnit, AMoveAHungFocuserDoesNotAnswerIsGivenUpOn) {
+  Fixture f("sci", {}, {}, {{100.0, sim_devices::FaultKind::kFocuserHang, "sci", 600.0}});
+  auto start = run(f.ex, f.clock, f.unit->focuser_status());
+  ASSERT_TRUE(start.value && *start.value);
+  const double x0 = (*start.value)->position_dt;
+  auto moved = run(f.ex, f.clock, f.unit->move_focuser(x0 + 10.0), 60.0);
+  ASSERT_TRUE(moved.value && *moved.value) << moved.value->error().brief();
+  EXPECT_NEAR((*moved.value)->position_dt, x0 + 10.0, 0.01);
+  EXPECT_NEAR(seconds_between(start.ended, moved.ended), 10.0, 0.5);  // the stage's own speed
+  run(f.ex, f.clock, actor::sleep_until(f.ex, night_start() + secs(101.0)));
+  const core::TimePoint t0 = f.clock.now();
+  auto hung = run(f.ex, f.clock, f.unit->move_focuser(x0), 120.0);
+  ASSERT_TRUE(hung.value);
+  ASSERT_FALSE(*hung.value);
+  EXPECT_EQ(hung.value->error().code, ErrorCode::kTimeout);
+  EXPECT_EQ(hung.value->error().message, "focuser sci did not answer within 20 s");
+  EXPECT_NEAR(seconds_between(t0, hung.ended), 20.0, 1e-6);  // the status, before the move
+  AutofocusRequest req;
+  const core::TimePoint t1 = f.clock.now();
+  auto af = run(f.ex, f.clock, autofocus(*f.unit, req), 600.0);
+  ASSERT_TRUE(af.value);
+  ASSERT_FALSE(*af.value);
+  EXPECT_EQ(af.value->error().code, ErrorCode::kTimeout);
+  EXPECT_NE(af.value->error().message.find("focuser sci did not answer"), std::string::npos)
+      << af.value->error().message;
+  EXPECT_LE(seconds_between(t1, af.ended), 60.0 + 1e-6);
+  EXPECT_EQ(f.unit->status() & kFocusing, 0u);
+}
+
+// A mount that drops off the bus for 100 s while guiding: the re-acquisitions fail and are retried
+// after 1, 2, 4, 8 exposure times; while the guider waits it asks the mount for its status every
+// exposure time, and the first answer after the failures ends the wait (the fourth back-off
+// would have run ~13 s past the mount's return). The guide goes on to its end, slewing back and
+// re-acquiring.
+TEST(TelescopeUnit, ARetryFollowsTheMountsReturnNotItsBackOff) {
+  constexpr double kFaultAt = 480.0, kFaultFor = 100.0;
+  Fixture f("sci", {}, {},
+            {{kFaultAt, sim_devices::FaultKind::kMountDisconnect, "sci", kFaultFor}});
+  const core::TimePoint fault_end = night_start() + secs(kFaultAt + kFaultFor);
+  GuideRun g = guide_for(f, GuideMode::kFull, 10.0);
+  ASSERT_TRUE(g.summary) << g.summary.error().brief();
+  bool answered = false;
+  core::TimePoint guided_again{};
+  for (const auto& gi : g.iterations) {
+    if (gi.note.find("the devices answer again: retrying") != std::string::npos) answered = true;
+    if (guided_again == core::TimePoint{} && gi.time > fault_end && gi.measured &&
+        (gi.status & kGuiding) != 0 && (gi.status & kAcquiring) == 0)
+      guided_again = gi.time;
+  }
+  EXPECT_TRUE(answered);
+  ASSERT_NE(guided_again, core::TimePoint{});
+  // The retry ~3 s after the mount's return, then the slew and re-acquisition (~38 s; measured
+  // 41 s to the reference frame); waiting out the 40 s back-off, ~51 s.
+  EXPECT_LT(seconds_between(fault_end, guided_again), 48.0);
+  EXPECT_GE(g.summary->reacquisitions, 1u);
+}
+
 // Issue 7: a camera that missed the reference frame (its exposure failed) is solved afresh on the
 // next frames, then tracked with the other. It was dropped for the whole guide (no tracking
 // reference), leaving the other camera, half a degree off axis, to extrapolate the centre with

@@ -72,7 +72,8 @@ TEST(Demo, InjectedFaultsAreSurvivedAndReported) {
          "- {at_s: 800, kind: kmirror-hang, target: sci, duration_s: 30}\n"
          "- {at_s: 900, kind: mount-disconnect, target: sci, duration_s: 20}\n"
          "- {at_s: 1000, kind: camera-corrupt, target: sci.west, duration_s: 30}\n"
-         "- {at_s: 1100, kind: camera-disconnect, target: sci.east, duration_s: 30}\n";
+         "- {at_s: 1100, kind: camera-disconnect, target: sci.east, duration_s: 30}\n"
+         "- {at_s: 1200, kind: guider-pause, target: sci, duration_s: 30}\n";
   }
   CliRun r = run_cli({"demo", "--json", "--telescopes", "sci", "--world", "lco", "--guide-minutes",
                       "15", "--faults", file});
@@ -82,7 +83,7 @@ TEST(Demo, InjectedFaultsAreSurvivedAndReported) {
   EXPECT_FALSE(j["telescopes"]["sci"]["failed"].get<bool>()) << j["telescopes"]["sci"].dump();
   EXPECT_GE(g["frames"].get<double>(), 100.0);
   EXPECT_GE(g["reacquisitions"].get<double>(), 1.0);  // after the disconnect at least
-  ASSERT_EQ(j["faults"].size(), 7u);
+  ASSERT_EQ(j["faults"].size(), 8u);
   std::map<std::string, nlohmann::json> by_kind;
   for (const auto& f : j["faults"]) {
     SCOPED_TRACE(f.dump());
@@ -100,9 +101,14 @@ TEST(Demo, InjectedFaultsAreSurvivedAndReported) {
   // there again.
   EXPECT_LT(by_kind["mount-disconnect"]["detected_after_s"].get<double>(), 15.0);
   EXPECT_LT(by_kind["mount-disconnect"]["recovered_after_s"].get<double>(), 75.0);
-  // Clouds: re-acquired, then a guide correction, in about four frames.
-  EXPECT_LT(by_kind["clouds"]["recovered_after_s"].get<double>(), 30.0);
+  // Clouds: waited out with the reference kept; the first clear frame corrects (within two
+  // frame times of the sky clearing).
+  EXPECT_LT(by_kind["clouds"]["recovered_after_s"].get<double>(), 12.0);
+  // Stalled offsets are corrected again, not re-acquired: guiding goes on once one settles.
+  EXPECT_LT(by_kind["mount-offset-stall"]["recovered_after_s"].get<double>(), 12.0);
   EXPECT_LT(by_kind["camera-disconnect"]["recovered_after_s"].get<double>(), 12.0);
+  // A paused guider waits out its unanswered exposures and corrects the pause's drift at once.
+  EXPECT_LT(by_kind["guider-pause"]["recovered_after_s"].get<double>(), 12.0);
 }
 
 TEST(Demo, BadFaultsExitWith2BeforeTheRun) {

@@ -27,6 +27,11 @@ TEST(SimCli, BadFaultsExitWith2BeforeAnyActorStarts) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("spec.east"), std::string::npos) << r.err;
   EXPECT_TRUE(r.out.empty()) << r.out;
+  // A paused guider is the demo's fault: the sim serves no guider.
+  std::ofstream(path) << "- {at_s: 5, kind: guider-pause, target: sci, duration_s: 10}\n";
+  r = run_cli({"sim", "--telescopes", "sci", "--faults", path});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("the sim serves no guider"), std::string::npos) << r.err;
   std::filesystem::remove(path);
 }
 

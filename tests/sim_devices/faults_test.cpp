@@ -224,5 +224,32 @@ TEST(Faults, AHungKMirrorAndFocuserAnswerNothingUntilTheCallerGivesUp) {
   EXPECT_FALSE(r.schedule->records()[1].detected_after_s);
 }
 
+// A paused guider: a call it makes during the pause is sent when the pause ends; an exposure it
+// started before the pause is read only after it, the frame still whole; the mount's status,
+// asked just after the pause, answers at once.
+TEST(Faults, APausedGuiderSendsAndReadsNothingUntilThePauseEnds) {
+  Rig r({{3.0, FaultKind::kGuiderPause, "sci", 20.0}});
+  auto frame = run(r.ex, r.clock, r.devices.cameras[0]->expose({5.0, devices::ImageType::kObject}));
+  ASSERT_TRUE(frame.value && *frame.value) << frame.value->error().message;
+  EXPECT_DOUBLE_EQ(r.since_start(frame.ended), 23.0);  // exposed 0-5 s, read at the pause's end
+  EXPECT_EQ((*frame.value)->image.height(), 1100);
+  run(r.ex, r.clock, actor::sleep_until(r.ex, r.t0 + secs(3.0 + 20.0 + 1.0)));
+  auto st = run(r.ex, r.clock, r.devices.mount->status());
+  EXPECT_TRUE(*st.value);
+  EXPECT_DOUBLE_EQ(r.since_start(st.ended), 24.0);
+  Rig p({{0.0, FaultKind::kGuiderPause, "sci", 10.0}});
+  auto moved = run(p.ex, p.clock, p.devices.focuser->move_relative_dt(0.5));
+  ASSERT_TRUE(moved.value && *moved.value) << moved.value->error().message;
+  EXPECT_GE(p.since_start(moved.ended), 10.0);  // sent at 10 s, then the stage's own time
+  EXPECT_LT(p.since_start(moved.ended), 12.0);
+  // A caller that gives up during the pause is not kept waiting.
+  Rig q({{0.0, FaultKind::kGuiderPause, "sci", 30.0}});
+  auto km = run(q.ex, q.clock,
+                actor::with_deadline(q.ex, q.devices.kmirror->status(), q.clock.now() + secs(8.0),
+                                     "K-mirror sci"));
+  EXPECT_EQ(km.value->error().code, ErrorCode::kTimeout);
+  EXPECT_DOUBLE_EQ(q.since_start(km.ended), 8.0);
+}
+
 }  // namespace
 }  // namespace lvmagp::sim_devices
