@@ -183,6 +183,7 @@ struct Demo {
   std::ofstream log;
   view::ObservatoryView view;  // every reply, for the PHD2 guide logs and plots under --out
   std::shared_ptr<sim_devices::FaultSchedule> faults;  // --faults
+  std::map<std::string, bool> measured;  // per telescope: its guider's last frame was measured
   explicit Demo(std::unique_ptr<core::Clock> c) : clock(std::move(c)), ex(*clock) {}
   core::TimePoint now() const { return clock->now(); }
 };
@@ -501,10 +502,15 @@ core::Status setup_telescopes(Demo& d, const DemoOptions& o, const std::vector<T
   if (!o.out.empty() || d.faults) {
     d.client->set_reply_listener([&d, keep = !o.out.empty()](const actor::Reply& r) {
       if (r.sender == demo_truth::kTruthActor) return;  // the report's own questions
-      // A fault has been recovered from when its telescope's guider corrects again.
-      if (d.faults && r.keywords.contains("correction_applied"))
-        if (auto who = view::split_actor(r.sender); who && who->second == "guider")
-          d.faults->guide_offset(who->first, d.now());
+      // A fault has been recovered from when its telescope's guider corrects a measured frame
+      // again (not a feed-forward under clouds): measured_pointing comes before the correction.
+      if (d.faults)
+        if (auto who = view::split_actor(r.sender); who && who->second == "guider") {
+          if (const auto mp = r.keywords.find("measured_pointing"); mp != r.keywords.end())
+            d.measured[who->first] = mp->value("measured", false);
+          if (r.keywords.contains("correction_applied") && d.measured[who->first])
+            d.faults->guide_offset(who->first, d.now());
+        }
       if (!keep) return;
       d.view.ingest(r);
       if (d.log)

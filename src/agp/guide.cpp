@@ -159,8 +159,8 @@ GuidePlan plan_frame(UnitImpl& impl, GuideState& state, const GuideContext& cont
   gi.note += plan.note;
   if (guide_blind_wait(state, impl.options.guide, !m.measured && cams.empty(), gi)) return plan;
   if (plan.revert) state.need_acquire = true;
-  guide_escalate(state, impl.options.guide, m.measured, reference_frame, plan.revert, correcting,
-                 gi);
+  guide_escalate(state, impl.options.guide, m.measured, reference_frame,
+                 plan.revert || plan.over_threshold, correcting, gi);
   return plan;
 }
 
@@ -230,7 +230,8 @@ asio::awaitable<void> retry_later(TelescopeUnit& unit, UnitImpl& impl, GuideStat
       fmt::format("re-acquisition failed: {}; retry {} of {} in {:.0f} s; ", error.message,
                   state.device_failures_in_a_row, impl.options.guide.max_device_retries, backoff_s);
   const core::TimePoint until = impl.executor.now() + actor::seconds(backoff_s);
-  bool answered_before = true;
+  auto baseline = movers_answer(impl, state.exptime_s);
+  bool answered_before = co_await std::move(baseline);
   while (impl.executor.now() < until && unit.check_stop()) {
     const double left = std::chrono::duration<double>(until - impl.executor.now()).count();
     auto w = actor::sleep_for(impl.executor, actor::seconds(std::min(state.exptime_s, left)));

@@ -244,8 +244,9 @@ struct GuideState {
   // Whether guide_plan's last frame was measured: the first after a gap has no frame cycle.
   bool last_frame_measured = true;
   // Guide offsets in a row that answered only at their time-out (not settled: stalled in wind,
-  // or not executed); while > 0 an error above the revert threshold is corrected, not
-  // re-acquired (a re-acquisition's offsets would stall the same way).
+  // or not executed); while > 0 an error above the revert threshold, up to kGapCatchUpFactor
+  // times it, is corrected, not re-acquired (a re-acquisition's offsets would stall the same
+  // way). A re-acquisition resets it.
   int stalled_offsets_in_a_row = 0;
   // Frames in a row on which no camera delivered a frame (hung or paused): up to
   // GuideLoopOptions::max_device_retries of them wait instead of escalating (a re-acquisition
@@ -381,6 +382,8 @@ void guide_record(GuideState& state, const GuideMeasurement& m, GuideMode mode,
 // The correction of one frame.
 struct GuidePlan {
   bool revert = false;  // full mode: the error exceeds the revert threshold: re-acquire
+  // The error exceeds the revert threshold (reverting or not): the frame was not held.
+  bool over_threshold = false;
   bool send_offset = false;
   double ra_arcsec = 0.0, dec_arcsec = 0.0;  // PID output on the error led to the next frame
   bool send_pa = false;

@@ -183,6 +183,8 @@ std::optional<double> guide_retry_after(GuideState& state, const GuideLoopOption
 
 void guide_acquired(GuideState& state, const AcquisitionResult& acquisition) {
   state.device_failures_in_a_row = 0;
+  state.stalled_offsets_in_a_row = 0;
+  state.blind_frames_in_a_row = 0;
   if (state.summary.iterations > 0) {
     ++state.summary.reacquisitions;
     ++state.reacquisitions_in_a_row;
@@ -243,7 +245,8 @@ bool guide_clouded(GuideState& state, const GuideLoopOptions& options,
     clear += best;
     if (c.solution.n_stars < options.cloud_star_fraction * best) ++dim;
   }
-  if (measured || judged == 0 || dim < judged) {
+  if (!measured && judged == 0) return false;  // nothing seen: the clouds' timer runs on
+  if (measured || dim < judged) {
     state.clouded_since.reset();
     return false;
   }
@@ -517,8 +520,11 @@ GuidePlan guide_plan(GuideState& state, const GuideContext& context, const Guide
   // while the offsets stall (the re-acquisition's would too), nor on the first measured frame
   // after unmeasured ones, up to kGapCatchUpFactor times the threshold.
   const bool over = e_tot > request.revert_threshold_arcsec;
-  const bool catch_up = after_gap && e_tot <= kGapCatchUpFactor * request.revert_threshold_arcsec;
-  if (correcting && request.mode == GuideMode::kFull && over && state.stalled_offsets_in_a_row > 0)
+  const bool within_catch_up = e_tot <= kGapCatchUpFactor * request.revert_threshold_arcsec;
+  const bool catch_up = after_gap && within_catch_up;
+  plan.over_threshold = over;
+  if (correcting && request.mode == GuideMode::kFull && over && within_catch_up &&
+      state.stalled_offsets_in_a_row > 0)
     plan.note =
         fmt::format("error {:.2f}\" exceeds {:.1f}\" but {} offset(s) stalled: correcting; ", e_tot,
                     request.revert_threshold_arcsec, state.stalled_offsets_in_a_row);

@@ -381,8 +381,9 @@ TEST(TelescopeUnit, AnExposureAHungCameraDoesNotAnswerIsGivenUpOn) {
 
 // A focuser that stops answering: a move is given up on after the larger of 20 s and 3 x its
 // distance x the slowest rate the focuser showed (the simulated stage: 1 DT/s, learnt from the
-// first move); an autofocus during the hang fails kTimeout naming the focuser, within two such
-// deadlines (the sweep's move, then the move back), instead of waiting for the fault to end.
+// first move); an autofocus started during the hang fails kTimeout naming the focuser at its
+// first status, 20 s on, instead of waiting for the fault to end. (A hang that begins mid-sweep
+// fails the sweep's move and then the move back: the demo's focuser-hang figure.)
 TEST(TelescopeUnit, AMoveAHungFocuserDoesNotAnswerIsGivenUpOn) {
   Fixture f("sci", {}, {}, {{100.0, sim_devices::FaultKind::kFocuserHang, "sci", 600.0}});
   auto start = run(f.ex, f.clock, f.unit->focuser_status());
@@ -408,7 +409,7 @@ TEST(TelescopeUnit, AMoveAHungFocuserDoesNotAnswerIsGivenUpOn) {
   EXPECT_EQ(af.value->error().code, ErrorCode::kTimeout);
   EXPECT_NE(af.value->error().message.find("focuser sci did not answer"), std::string::npos)
       << af.value->error().message;
-  EXPECT_LE(seconds_between(t1, af.ended), 60.0 + 1e-6);
+  EXPECT_NEAR(seconds_between(t1, af.ended), 20.0, 1e-6);
   EXPECT_EQ(f.unit->status() & kFocusing, 0u);
 }
 
