@@ -86,6 +86,7 @@
 #include "core/clock.hpp"
 #include "core/config.hpp"
 #include "core/observed.hpp"
+#include "core/percentile.hpp"
 #include "core/site.hpp"
 #include "core/time.hpp"
 #include "devices/proxy_devices.hpp"
@@ -1057,6 +1058,42 @@ core::Status load_demo_faults(Demo& d, const DemoOptions& o, core::TimePoint t0)
   return sim_devices::arm_faults(*d.obs, *d.faults, d.ex);
 }
 
+// --- in-process: the simulator's drivers on the in-process bus, on a virtual clock ------------
+
+// The telescopes of `plans` on the simulator's drivers (wrapped in --faults when there are any)
+// and the in-process bus.
+core::Status setup_in_process(Demo& d, const DemoOptions& o, const std::vector<TargetPlan>& plans) {
+  return setup_telescopes(
+      d, o, plans,
+      [&d](const std::string& tel) -> core::Result<devices::TelescopeDevices> {
+        auto devs = sim_devices::make_sim_devices(*d.obs, d.ex, tel);
+        if (!devs || !d.faults) return devs;
+        return sim_devices::with_faults(std::move(*devs), d.faults, d.ex);
+      },
+      [&d](const std::string& name) -> core::Result<std::unique_ptr<actor::Transport>> {
+        return d.bus.connect(name);
+      });
+}
+
+// Starts the guiders, the client and every telescope's sequence, then runs discrete-event time a
+// virtual second at a time (the K-mirror trajectories never end), calling `each_second` after
+// each, until every telescope is done, the start fails or the run's limit. The start's error, or
+// empty.
+std::string run_virtual(Demo& d, const DemoOptions& o, core::TimePoint t0,
+                        const std::function<void()>& each_second = {}) {
+  bool started = false;
+  std::string start_error;
+  asio::co_spawn(d.ex.io(), start_all(d, o, started, start_error), [](std::exception_ptr) {});
+  auto& vclock = static_cast<core::VirtualClock&>(*d.clock);
+  const core::TimePoint limit = t0 + secs(demo_limit_s(o));
+  while (vclock.now() < limit) {
+    d.ex.run_virtual(vclock, vclock.now() + secs(1.0));
+    if (each_second) each_second();
+    if (!start_error.empty() || (started && all_done(d))) break;
+  }
+  return start_error;
+}
+
 // --- --array N: N telescopes of the sci kind, shared among threads ----------------------------
 
 // One thread's share of the array: its own virtual clock, bus, simulated observatory (of its
@@ -1109,13 +1146,7 @@ void run_shard(const DemoOptions& o, const sim::SimulatedObservatoryOptions& so,
     shard.error = st.error().message;
     return;
   }
-  auto st = setup_telescopes(
-      d, o, shard.plans,
-      [&d](const std::string& tel) { return sim_devices::make_sim_devices(*d.obs, d.ex, tel); },
-      [&d](const std::string& name) -> core::Result<std::unique_ptr<actor::Transport>> {
-        return d.bus.connect(name);
-      });
-  if (!st) {
+  if (auto st = setup_in_process(d, o, shard.plans); !st) {
     shard.error = st.error().message;
     return;
   }
@@ -1123,15 +1154,7 @@ void run_shard(const DemoOptions& o, const sim::SimulatedObservatoryOptions& so,
   d.client->set_reply_listener([&window](const actor::Reply& r) {
     if (window.open && !window.closed && r.keywords.contains("frame")) ++window.frames;
   });
-  bool started = false;
-  asio::co_spawn(d.ex.io(), start_all(d, o, started, shard.error), [](std::exception_ptr) {});
-  auto& vclock = static_cast<core::VirtualClock&>(*d.clock);
-  const core::TimePoint limit = t0 + secs(demo_limit_s(o));
-  while (vclock.now() < limit) {
-    d.ex.run_virtual(vclock, vclock.now() + secs(1.0));
-    window.step(d, shard.load);
-    if (!shard.error.empty() || (started && all_done(d))) break;
-  }
+  shard.error = run_virtual(d, o, t0, [&] { window.step(d, shard.load); });
   if (window.open && !window.closed) window.close(d, shard.load);
   shard.virtual_s = seconds_between(t0, d.now());
   for (auto& t : d.tels) shard.telescopes[t.name] = telescope_report(d, t);
@@ -1141,13 +1164,9 @@ void run_shard(const DemoOptions& o, const sim::SimulatedObservatoryOptions& so,
 Json spread(std::vector<double> v) {
   if (v.empty()) return Json{{"median", nullptr}, {"p90", nullptr}, {"n", 0}};
   std::sort(v.begin(), v.end());
-  auto q = [&v](double f) {
-    const double i = f * static_cast<double>(v.size() - 1);
-    const auto lo = static_cast<std::size_t>(i);
-    const std::size_t hi = std::min(lo + 1, v.size() - 1);
-    return v[lo] + (i - static_cast<double>(lo)) * (v[hi] - v[lo]);
-  };
-  return Json{{"median", q(0.5)}, {"p90", q(0.9)}, {"n", v.size()}};
+  return Json{{"median", core::percentile_sorted(v, 0.5)},
+              {"p90", core::percentile_sorted(v, 0.9)},
+              {"n", v.size()}};
 }
 
 // The array's figures: CPU per telescope per guide frame, how many telescopes that keeps at one
@@ -1343,30 +1362,13 @@ int run_demo(const DemoOptions& o, Context& ctx) {
     ctx.err << "lvmagp demo: --faults " << o.faults << ": " << fs.error().message << "\n";
     return 2;
   }
-  auto st = setup_telescopes(
-      d, o, *t0,
-      [&d](const std::string& tel) -> core::Result<devices::TelescopeDevices> {
-        auto devs = sim_devices::make_sim_devices(*d.obs, d.ex, tel);
-        if (!devs || !d.faults) return devs;
-        return sim_devices::with_faults(std::move(*devs), d.faults, d.ex);
-      },
-      [&d](const std::string& name) -> core::Result<std::unique_ptr<actor::Transport>> {
-        return d.bus.connect(name);
-      });
+  auto plans = lvm_plans(o, *t0);
+  core::Status st = plans ? setup_in_process(d, o, *plans) : fail_with("target: ", plans.error());
   if (!st) {
     ctx.err << "lvmagp demo: " << st.error().message << "\n";
     return 1;
   }
-  bool started = false;
-  std::string start_error;
-  asio::co_spawn(d.ex.io(), start_all(d, o, started, start_error), [](std::exception_ptr) {});
-  // Discrete-event time, a virtual second at a time (the K-mirror trajectories never end).
-  auto& vclock = static_cast<core::VirtualClock&>(*d.clock);
-  const core::TimePoint limit = *t0 + secs(demo_limit_s(o));
-  while (vclock.now() < limit) {
-    d.ex.run_virtual(vclock, vclock.now() + secs(1.0));
-    if (!start_error.empty() || (started && all_done(d))) break;
-  }
+  const std::string start_error = run_virtual(d, o, *t0);
   if (!start_error.empty()) {
     ctx.err << "lvmagp demo: " << start_error << "\n";
     return 1;

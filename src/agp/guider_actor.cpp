@@ -247,13 +247,6 @@ struct GuiderActor::Impl {
     emit(actor::MessageCode::kInfo, Json{{"acquisition_step", kw}});
   }
 
-  // The bench temperature the focuser reports now (NaN when unknown).
-  asio::awaitable<core::Result<devices::FocuserState>> focuser_state() {
-    auto op = unit->focuser_status();
-    auto st = co_await std::move(op);
-    co_return st;
-  }
-
   // Refits the temperature model from the night's results (a single result anchors the offset).
   void refit_model() {
     std::vector<control::FocusTemperatureSample> samples;
@@ -502,7 +495,8 @@ asio::awaitable<void> GuiderActor::Impl::cmd_focus(CommandContext& c) {
     c.fail(st.error().message);
     co_return;
   }
-  auto state = co_await focuser_state();
+  auto state_op = unit->focuser_status();
+  auto state = co_await std::move(state_op);
   if (!state) {
     c.fail(state.error().message);
     co_return;
@@ -538,7 +532,8 @@ asio::awaitable<void> GuiderActor::Impl::cmd_focus(CommandContext& c) {
 }
 
 asio::awaitable<void> GuiderActor::Impl::cmd_adjust_focus(CommandContext& c) {
-  auto state = co_await focuser_state();
+  auto state_op = unit->focuser_status();
+  auto state = co_await std::move(state_op);
   if (!state) {
     c.fail(state.error().message);
     co_return;
@@ -591,7 +586,8 @@ asio::awaitable<void> GuiderActor::Impl::cmd_adjust_focus(CommandContext& c) {
 }
 
 asio::awaitable<void> GuiderActor::Impl::cmd_focus_info(CommandContext& c) {
-  auto state = co_await focuser_state();
+  auto state_op = unit->focuser_status();
+  auto state = co_await std::move(state_op);
   if (!state) {
     c.fail(state.error().message);
     co_return;
