@@ -24,6 +24,10 @@ log_dir: lvmagp-logs
 # times in a row is not started again.
 restart: {initial_s: 1, max_s: 60, factor: 2, reset_after_s: 60, give_up_after: 3}
 
+# The commands `lvmagp run --faults` runs for a broker-restart fault, each to its end (the start
+# returning once the broker answers); without them a broker-restart is refused. E.g.
+# broker_control: {stop: [systemctl, stop, rabbitmq-server], start: [systemctl, start, rabbitmq-server]}
+
 processes:
   # lvm.<tel>.pwi, .foc, .km, .agcam and lvm.spec.fibsel over one simulated sky, in real time
   # (the guiders run on the real clock); the agcam frames go to data_dir, where the guiders read

@@ -46,6 +46,9 @@ file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/tests/link_closures.txt CONTENT "${l
 add_subdirectory(actor)
 # lvmgort driving lvmagp's actors (Python, over a private broker), CTest label "gort".
 add_subdirectory(gort)
+# Guiding through faults injected by `lvmagp run --faults` (Python, over a private broker),
+# CTest label "faults".
+add_subdirectory(faults)
 # The guider's sequence on INDI's simulators (a shell test over a private broker).
 add_subdirectory(indi_sequence)
 if(CMAKE_CXX_COMPILER_ID MATCHES Clang)

@@ -133,10 +133,11 @@ struct DemoOptions {
   // exposure, and spec's fiber P1-1, 0.4 deg from its one camera, missed it 5 times running.
   double acquire_tolerance_arcsec = 0.3;
   std::string start = "2026-12-13T04:00:00Z";
-  std::string web;     // --web HOST:PORT: the operator's page, in-process at --speed
-  std::string faults;  // --faults FILE (sim_devices/faults.hpp), in-process only
-  int array = 0;       // --array N: N telescopes of the sci kind instead of LVM's four
-  int threads = 0;     // --threads K (--array): 0 = one per core
+  std::string web;          // --web HOST:PORT: the operator's page, in-process at --speed
+  std::string faults;       // --faults FILE (sim_devices/faults.hpp), in-process only
+  int array = 0;            // --array N: N telescopes of the sci kind instead of LVM's four
+  int threads = 0;          // --threads K (--array): 0 = one per core
+  std::string write_array;  // --write-array DIR (--array): the array's config and targets only
 };
 
 // The in-process run's time limit, s: the guide and an hour for everything before it.
@@ -1253,6 +1254,40 @@ core::Result<std::vector<Shard>> make_shards(const DemoOptions& o,
   return shards;
 }
 
+// --write-array DIR: the array's observatory YAML (array.yaml) and its targets at --start + 30 s
+// (targets.json: name, role, ra, dec), for a deployment of the same array over RabbitMQ
+// (bench/array_rabbitmq.sh); nothing runs.
+int write_demo_array(const DemoOptions& o, const core::ObservatoryConfig& base, core::TimePoint t0,
+                     Context& ctx) {
+  auto config = array_config(base, o.array);
+  auto targets = config ? array_targets(o.array, t0 + secs(30), o.seed)
+                        : core::Result<std::vector<ArrayTarget>>(tl::unexpected(config.error()));
+  if (!targets) {
+    ctx.err << "lvmagp demo: --write-array: " << targets.error().message << "\n";
+    return 2;
+  }
+  const std::filesystem::path dir(o.write_array);
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  Json list = Json::array();
+  for (const ArrayTarget& a : *targets)
+    list.push_back({{"name", a.name},
+                    {"role", a.role},
+                    {"ra", a.target.ra.deg()},
+                    {"dec", a.target.dec.deg()}});
+  std::ofstream yaml(dir / "array.yaml"), json(dir / "targets.json");
+  yaml << core::to_yaml(*config);
+  json << list.dump(1) << "\n";
+  if (!yaml.flush() || !json.flush()) {
+    ctx.err << "lvmagp demo: --write-array: cannot write " << (dir / "array.yaml").string()
+            << " or targets.json\n";
+    return 2;
+  }
+  ctx.out << "wrote " << (dir / "array.yaml").string() << " and " << (dir / "targets.json").string()
+          << ": " << o.array << " telescopes\n";
+  return 0;
+}
+
 int run_demo_array(const DemoOptions& o, const core::ObservatoryConfig& base,
                    const sim::SimulatedObservatoryOptions& so, core::TimePoint t0, Context& ctx,
                    std::chrono::steady_clock::time_point wall0) {
@@ -1348,7 +1383,12 @@ int run_demo(const DemoOptions& o, Context& ctx) {
                  "--web, --faults or --out)\n";
       return 2;
     }
+    if (!o.write_array.empty()) return write_demo_array(o, *config, *t0, ctx);
     return run_demo_array(o, *config, *so, *t0, ctx, wall0);
+  }
+  if (!o.write_array.empty()) {
+    ctx.err << "lvmagp demo: --write-array needs --array N\n";
+    return 2;
   }
   if (!o.amqp.empty() || o.no_spawn) return run_demo_amqp(o, *config, so->world, ctx, wall0);
   if (!o.web.empty()) return run_demo_web(o, *config, *so, *t0, ctx, wall0);
@@ -1402,6 +1442,9 @@ void add_demo_command(CLI::App& app, Context& ctx) {
                   "N telescopes of the sci kind (sci01..), half on Galactic-plane fields, "
                   "shared among --threads; reports the CPU per guide frame");
   cmd->add_option("--threads", o->threads, "--array: threads (default one per core)");
+  cmd->add_option("--write-array", o->write_array,
+                  "--array: write DIR/array.yaml (the observatory) and DIR/targets.json (the "
+                  "targets at --start + 30 s) and run nothing");
   cmd->add_option("--world", o->world, world_option_help());
   cmd->add_option("--seed", o->seed, "simulation seed")->capture_default_str();
   cmd->add_option("--guide-minutes", o->guide_minutes, "length of the guided exposure, min")

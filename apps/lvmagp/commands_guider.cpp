@@ -97,6 +97,7 @@ int build(const GuiderProcessOptions& o, const std::string& url, GuiderProcess& 
   actor::ClientOptions co;
   co.name = name + ".client";
   co.track_models = false;
+  co.own_replies_only = true;  // the proxies read their own commands' replies only
   auto client = actor::Client::create(co, *p.client_transport, p.ex);
   if (!client) return fail(ctx, client.error().message, 2);
   p.client = std::move(*client);

@@ -64,6 +64,21 @@ core::Status decode(const core::ConfigNode& node, RestartOptions& out) {
   return r.finish();
 }
 
+// ADL-found by ConfigReader::read for the `broker_control:` map: both commands, neither empty.
+core::Status decode(const core::ConfigNode& node, BrokerControl& out) {
+  if (!node.is_map())
+    return tl::unexpected(
+        node.error("expected a map {stop: [argv...], start: [argv...]}, got " + node.describe()));
+  core::ConfigReader r(node);
+  r.require("stop", out.stop).require("start", out.start);
+  if (auto s = r.finish(); !s) return s;
+  for (const auto* cmd : {&out.stop, &out.start})
+    if (cmd->empty())
+      return tl::unexpected(node.error(fmt::format("broker_control.{} is an empty command",
+                                                   cmd == &out.stop ? "stop" : "start")));
+  return core::ok();
+}
+
 namespace {
 
 constexpr std::string_view kKinds[] = {"sim", "guider", "pwi",   "foc",
@@ -180,13 +195,14 @@ struct Top {
   std::string config;
   std::string log_dir;
   RestartOptions restart;
+  BrokerControl broker_control;
   std::optional<core::ConfigNode> processes, config_node, restart_node;
 };
 
 core::Result<Top> read_top(const core::ConfigNode& root) {
   if (!root.is_map() && !root.is_null())
     return tl::unexpected(
-        root.error("expected a map of broker, config, log_dir, restart and "
+        root.error("expected a map of broker, config, log_dir, restart, broker_control and "
                    "processes, got " +
                    root.describe()));
   Top top;
@@ -195,6 +211,7 @@ core::Result<Top> read_top(const core::ConfigNode& root) {
       .read("config", top.config)
       .read("log_dir", top.log_dir)
       .read("restart", top.restart)
+      .read("broker_control", top.broker_control)
       .read_with("processes", [&](const core::ConfigNode& n) {
         top.processes = n;
         return core::ok();
@@ -333,6 +350,8 @@ core::Result<Deployment> parse_deployment(const core::ConfigNode& root, const De
   if (!top) return tl::unexpected(top.error());
   Deployment d;
   d.restart = top->restart;
+  d.broker_control = top->broker_control;
+  d.config = top->config;
   d.broker = !in.amqp.empty() ? in.amqp : !top->broker.empty() ? top->broker : in.env_amqp;
   d.log_dir = !in.log_dir.empty()     ? in.log_dir
               : !top->log_dir.empty() ? top->log_dir

@@ -81,10 +81,20 @@ struct ChildSpec {
   std::string location;             // "deploy.yaml:7: processes[1]", for messages
 };
 
+// How the broker is stopped and started (the deployment's `broker_control:` map), for the
+// broker-restart fault of `lvmagp run --faults`: two argv, each run to its end.
+struct BrokerControl {
+  std::vector<std::string> stop;   // e.g. [systemctl, stop, rabbitmq-server]
+  std::vector<std::string> start;  // returns once the broker answers again
+  bool empty() const { return stop.empty() && start.empty(); }
+};
+
 struct Deployment {
   std::string broker;  // the URL every child gets as --amqp
   std::string log_dir;
+  std::string config;  // the observatory YAML the children get ("" = LVM at LCO)
   RestartOptions restart;
+  BrokerControl broker_control;     // empty when the file has none
   std::vector<ChildSpec> children;  // in the file's order
 };
 

@@ -502,6 +502,7 @@ core::Result<std::unique_ptr<Actor>> Actor::create(ActorOptions options, Transpo
   ClientOptions co;
   co.name = impl->options.name;
   co.track_models = false;
+  co.own_replies_only = true;  // nothing reads other actors' replies here
   co.watch_connection = false;
   auto client = Client::create(co, transport, executor);
   if (!client) return tl::unexpected(client.error());

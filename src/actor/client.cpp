@@ -55,6 +55,11 @@ core::Status ClientOptions::validate() const {
   if (name.empty()) {
     return core::fail(core::ErrorCode::kInvalidArgument, "ClientOptions.name is empty; required");
   }
+  if (own_replies_only && track_models) {
+    return core::fail(core::ErrorCode::kInvalidArgument,
+                      "ClientOptions.own_replies_only needs track_models false: the models are "
+                      "kept from every actor's replies");
+  }
   if (name.size() > 240) {
     return core::fail(core::ErrorCode::kInvalidArgument,
                       "ClientOptions.name has " + std::to_string(name.size()) +
@@ -354,7 +359,8 @@ void Client::start(std::function<void(core::Status)> done) {
   std::weak_ptr<Impl> weak = impl_;
   auto shared_done = std::make_shared<std::function<void(core::Status)>>(std::move(done));
   auto id = bind_on_executor(
-      impl_->transport, impl_->executor, replies_queue(impl_->options.name),
+      impl_->transport, impl_->executor,
+      replies_queue(impl_->options.name, impl_->options.own_replies_only),
       [gate = impl_->gate](const Envelope&) {
         return gate->wants_all.load() || gate->pending.load() > 0;
       },

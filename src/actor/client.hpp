@@ -38,6 +38,12 @@ struct ClientOptions {
   // Keep keyword models from every reply. false: only replies to this client's own commands
   // are decoded (cheaper; an actor's own client uses this). Default true.
   bool track_models = true;
+  // Bind the replies queue to the replies to this client's own commands ("reply.#.{name}.#")
+  // instead of to every reply (CLU's "reply.#"). On one broker every reply is copied to every
+  // queue bound to "reply.#", so N actors, each with its own client, cost the broker N copies of
+  // every reply: a client that keeps no models should not take them. Needs track_models false; a
+  // reply listener then hears this client's own replies only. Default false (CLU's).
+  bool own_replies_only = false;
   // Actors whose models are kept (CLU's models=[...]); empty: every sender. Default empty.
   std::vector<std::string> models;
   // Install a state handler on the transport, so a lost connection fails the running commands.

@@ -89,10 +89,11 @@ QueueSpec commands_queue(std::string_view actor_name, CommandBinding binding) {
   return spec;
 }
 
-QueueSpec replies_queue(std::string_view client_name) {
+QueueSpec replies_queue(std::string_view client_name, bool own_only) {
   QueueSpec spec;
   spec.name = std::string(client_name) + "_replies";
-  spec.binding_keys.push_back("reply.#");
+  spec.binding_keys.push_back(own_only ? "reply.#." + std::string(client_name) + ".#"
+                                       : std::string("reply.#"));
   return spec;
 }
 

@@ -57,8 +57,11 @@ enum class CommandBinding {
 // "{name}_commands" bound to "command.{name}" (or "command.{name}.#").
 QueueSpec commands_queue(std::string_view actor_name,
                          CommandBinding binding = CommandBinding::kExact);
-// "{name}_replies" bound to "reply.#": every reply of every actor, as in CLU.
-QueueSpec replies_queue(std::string_view client_name);
+// "{name}_replies" bound to "reply.#": every reply of every actor, as in CLU. With `own_only`,
+// bound to "reply.#.{name}.#" instead: the replies to this client's commands (an actor replies on
+// "reply.{commander_id}", and this client's commander ids are "{name}.{consumer}", or, sent
+// while an actor runs a command, "{that command's commander id}.{consumer}").
+QueueSpec replies_queue(std::string_view client_name, bool own_only = false);
 
 // True when the AMQP topic pattern (words split at '.', '*' = exactly one word, '#' = zero or
 // more words) matches the routing key. Empty words are words: "reply..x" has three.

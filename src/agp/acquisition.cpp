@@ -126,6 +126,7 @@ asio::awaitable<core::Status> expose_and_solve(TelescopeUnit& unit, UnitImpl& im
                                                const AcquireRequest& req, std::array<double, 2> ref,
                                                AcquisitionStep& step,
                                                std::optional<devices::MountState>& mount_state) {
+  const core::TimePoint t_expose = impl.executor.now();
   auto exp = unit.expose_all({req.exptime_s, devices::ImageType::kObject});
   auto frames_r = co_await std::move(exp);
   if (auto s = unit.check_stop(); !s) co_return s;
@@ -145,6 +146,14 @@ asio::awaitable<core::Status> expose_and_solve(TelescopeUnit& unit, UnitImpl& im
   unit.set_status_bits(0, kProcessing);
   step.time = step.field.time;
   if (mount_state) step.reported = mount_state->j2000;
+  if (frames.empty() && !failed.empty()) {
+    step.blind = true;
+    step.time = t_expose;
+    step.field.reason = "no camera delivered a frame: " + failed;
+    // A camera that fails at once is asked again an exposure time later, not at once.
+    auto w = actor::sleep_until(impl.executor, t_expose + actor::seconds(req.exptime_s));
+    co_await std::move(w);
+  }
   if (!step.field.solved && step.field.reason.empty()) step.field.reason = failed;
   co_return core::ok();
 }
@@ -239,6 +248,13 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
     if (auto st = co_await std::move(es); !st) co_return tl::unexpected(st.error());
     const AcquisitionVerdict v = acquisition_judge(state, step, req, impl.options.acquisition, tol,
                                                    impl.devices.kmirror != nullptr);
+    if (auto why =
+            acquisition_blind_give_up(state, step, impl.options.acquisition, impl.executor.now())) {
+      state.result.steps.push_back(step);
+      if (impl.step_cb) impl.step_cb(step);
+      unit.set_status_bits(0, kAcquiring);
+      co_return core::fail(ErrorCode::kUnavailable, *why);
+    }
     if (step.field.solved) impl.records.push_back(pointing_record(step, mount_state));
     if (req.slew && mount_state &&
         acquisition_learns_pointing(step, mount_state->model.num_points_total,

@@ -80,6 +80,11 @@ struct AcquisitionOptions {
   // Unsolved frames in a row (clouds, a failed solve) that end the acquisition, >= 1. An unsolved
   // frame costs an exposure, not a correction. Default 3.
   int max_unsolved_in_a_row = 3;
+  // Exposures on which no camera delivered a frame (hung, disconnected or unwritable cameras)
+  // are neither unsolved nor corrections: the acquisition exposes again each exposure time, and
+  // after max_blind_wait_s of them in a row fails kUnavailable with the cameras' errors, s, > 0.
+  // Default 600.
+  double max_blind_wait_s = 600.0;
   // The next exposure starts this long after a translation is sent, s, >= 0: small offsets settle
   // in 0-1 s, and an exposure started at once would come up to a second early (0.1" of drift
   // off the lead). Default 1.
@@ -180,6 +185,7 @@ struct AcquisitionStep {
   double offset_ra_arcsec = 0.0;  // the correction then sent (0 when within tolerance)
   double offset_dec_arcsec = 0.0;
   double kmirror_adjust_deg = 0.0;  // slew_adjust sent
+  bool blind = false;               // no camera delivered a frame (field.reason says why)
 };
 
 struct AcquisitionResult {
@@ -228,7 +234,8 @@ struct AcquisitionState {
   // One fit through every solved exposure; each correction leads it to the next exposure.
   control::DriftFit drift;
   int unsolved_in_a_row = 0;
-  int solved_here = 0;  // solved exposures since the last correction
+  int solved_here = 0;                         // solved exposures since the last correction
+  std::optional<core::TimePoint> blind_since;  // the first of the blind steps in a row
 };
 
 // What to do after one exposure.
@@ -241,7 +248,8 @@ struct AcquisitionVerdict {
 
 // Judges one exposure: fills the step's errors from its field (target - solved, PA error), the
 // result's final errors and convergence, feeds the drift fit with the error at the exposure's
-// middle, counts unsolved frames; decides whether this is the last step and whether to correct.
+// middle, counts unsolved frames (a blind step is not one: it starts or continues the blind
+// wait); decides whether this is the last step and whether to correct.
 // tolerance_arcsec > 0; has_kmirror: the PA is judged and corrected too.
 AcquisitionVerdict acquisition_judge(AcquisitionState& state, AcquisitionStep& step,
                                      const AcquireRequest& request,
@@ -255,6 +263,12 @@ std::optional<std::array<double, 2>> acquisition_plan_offset(const AcquisitionSt
                                                              const AcquireRequest& request,
                                                              const AcquisitionOptions& options,
                                                              core::TimePoint now, int part);
+// Why the acquisition gives up on cameras that deliver no frame (blind for longer than
+// options.max_blind_wait_s at `now`); nullopt to go on.
+std::optional<std::string> acquisition_blind_give_up(const AcquisitionState& state,
+                                                     const AcquisitionStep& step,
+                                                     const AcquisitionOptions& options,
+                                                     core::TimePoint now);
 // Books an offset that the mount executed (east, north arcsec) into the drift fit.
 void acquisition_offset_sent(AcquisitionState& state, std::array<double, 2> offset);
 // Books a K-mirror turn sent alone (a correction; the exposures at this pointing go on counting).

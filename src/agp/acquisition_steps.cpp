@@ -18,6 +18,10 @@ core::Status AcquisitionOptions::validate() const {
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("AcquisitionOptions.max_unsolved_in_a_row {} must be >= 1",
                             max_unsolved_in_a_row));
+  if (!(max_blind_wait_s > 0))
+    return fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("AcquisitionOptions.max_blind_wait_s {} must be > 0", max_blind_wait_s));
   if (!(offset_settle_s >= 0 && std::isfinite(offset_settle_s)) ||
       !(top_up_min_arcsec >= 0 && std::isfinite(top_up_min_arcsec)))
     return fail(ErrorCode::kInvalidArgument,
@@ -64,7 +68,12 @@ AcquisitionVerdict acquisition_judge(AcquisitionState& state, AcquisitionStep& s
     done = step.error_arcsec <= tolerance_arcsec && pa_ok;
     result.converged = done;
   }
-  state.unsolved_in_a_row = step.field.solved ? 0 : state.unsolved_in_a_row + 1;
+  if (step.blind) {
+    if (!state.blind_since) state.blind_since = step.time;
+  } else {
+    state.blind_since.reset();
+    state.unsolved_in_a_row = step.field.solved ? 0 : state.unsolved_in_a_row + 1;
+  }
   AcquisitionVerdict v;
   v.last = done || result.corrections >= req.max_iterations ||
            state.unsolved_in_a_row >= options.max_unsolved_in_a_row;
@@ -87,6 +96,18 @@ AcquisitionVerdict acquisition_judge(AcquisitionState& state, AcquisitionStep& s
   const bool position_ok = step.field.solved && step.error_arcsec <= tolerance_arcsec;
   v.correct_pa = pa_off && !v.last && (v.correct || position_ok);
   return v;
+}
+
+std::optional<std::string> acquisition_blind_give_up(const AcquisitionState& state,
+                                                     const AcquisitionStep& step,
+                                                     const AcquisitionOptions& options,
+                                                     core::TimePoint now) {
+  if (!step.blind || !state.blind_since) return std::nullopt;
+  const double s = std::chrono::duration<double>(now - *state.blind_since).count();
+  if (s <= options.max_blind_wait_s) return std::nullopt;
+  return fmt::format(
+      "no camera delivered a frame for {:.0f} s (AcquisitionOptions.max_blind_wait_s {:.0f}): {}",
+      s, options.max_blind_wait_s, step.field.reason);
 }
 
 std::optional<std::array<double, 2>> acquisition_plan_offset(const AcquisitionState& state,

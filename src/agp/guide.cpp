@@ -141,9 +141,9 @@ asio::awaitable<void> apply_plan(TelescopeUnit& unit, UnitImpl& impl, GuideState
   unit.set_status_bits(0, kCorrecting);
 }
 
-// A measured or unmeasured frame's plan and escalation; a clouded frame neither escalates nor
-// reverts (its plan is the drift's feed-forward), nor does a frame no camera delivered, for a
-// while (guide_blind_wait).
+// A measured or unmeasured frame's plan and escalation; a clouded frame, and a frame no camera
+// delivered (guide_blind_wait), neither escalates nor reverts: its plan is the drift's
+// feed-forward.
 GuidePlan plan_frame(UnitImpl& impl, GuideState& state, const GuideContext& context,
                      const GuideRequest& req, const GuideMeasurement& m,
                      std::span<const CameraMatches> cams, bool reference_frame,
@@ -155,9 +155,13 @@ GuidePlan plan_frame(UnitImpl& impl, GuideState& state, const GuideContext& cont
     gi.note += plan.note;
     return plan;
   }
+  if (guide_blind_wait(state, impl.options.guide, !m.measured && cams.empty(), gi)) {
+    GuidePlan plan = guide_plan_clouded(state, context, req, now, impl.corrections);
+    gi.note += plan.note;
+    return plan;
+  }
   GuidePlan plan = guide_plan(state, context, req, m, gi.time, now, impl.corrections);
   gi.note += plan.note;
-  if (guide_blind_wait(state, impl.options.guide, !m.measured && cams.empty(), gi)) return plan;
   if (plan.revert) state.need_acquire = true;
   guide_escalate(state, impl.options.guide, m.measured, reference_frame,
                  plan.revert || plan.over_threshold, correcting, gi);
@@ -249,6 +253,26 @@ asio::awaitable<void> retry_later(TelescopeUnit& unit, UnitImpl& impl, GuideStat
   publish(unit, impl, state, gi, t0);
 }
 
+// Why the guide ends after this frame: clouds or cameras that delivered nothing for longer than
+// the loop waits for them.
+std::optional<core::Error> waited_too_long(const UnitImpl& impl, const GuideState& state,
+                                           const GuideIteration& gi) {
+  const core::TimePoint now = impl.executor.now();
+  if (auto why = guide_cloud_give_up(state, impl.options.guide, now))
+    return core::Error{ErrorCode::kNotConverged, *why};
+  if (auto why = guide_blind_give_up(state, impl.options.guide, now))
+    return core::Error{ErrorCode::kUnavailable, *why + ": " + gi.note};
+  return std::nullopt;
+}
+
+// Cameras that fail at once are asked again an exposure time after the frame began, not at once.
+asio::awaitable<void> pace_blind_frame(UnitImpl& impl, const GuideState& state,
+                                       core::TimePoint frame_t0) {
+  if (state.blind_frames_in_a_row == 0) co_return;
+  auto w = actor::sleep_until(impl.executor, frame_t0 + actor::seconds(state.exptime_s));
+  co_await std::move(w);
+}
+
 }  // namespace
 
 asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, UnitImpl& impl,
@@ -295,6 +319,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
     }
     unit.set_status_bits(kProcessing, 0);
     auto cams = measure_cameras(unit, impl, state, req, frames, gi);
+    if (gi.time == core::TimePoint{}) gi.time = frame_t0;  // no frame delivered
     const bool reference_frame = !state.have_reference;
     if (reference_frame && !set_reference(unit, impl, state, req, cams, frames, gi)) {
       unit.set_status_bits(kPaused, 0);
@@ -315,13 +340,15 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
     guide_record(state, m, req.mode, reference_frame, gi);
     unit.set_status_bits(m.measured ? 0u : kPaused, m.measured ? kPaused : 0u);
     const GuidePlan plan = plan_frame(impl, state, context, req, m, cams, reference_frame, gi);
-    if (auto why = guide_cloud_give_up(state, impl.options.guide, impl.executor.now())) {
+    if (auto e = waited_too_long(impl, state, gi)) {
       publish(unit, impl, state, gi, frame_t0);
-      co_return core::fail(ErrorCode::kNotConverged, *why);
+      co_return tl::unexpected(std::move(*e));
     }
     auto apply = apply_plan(unit, impl, state, req, plan, gi);
     co_await std::move(apply);
     publish(unit, impl, state, gi, frame_t0);
+    auto pace = pace_blind_frame(impl, state, frame_t0);
+    co_await std::move(pace);
   }
   unit.set_status_bits(0, kGuiding | kPaused | kStopping);
   co_return guide_summary(state);

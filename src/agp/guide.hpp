@@ -126,6 +126,12 @@ struct GuideLoopOptions {
   double cloud_star_fraction = 0.25;
   bool cloud_feed_forward = true;
   double max_cloud_wait_s = 1800.0;
+  // Frames on which no camera delivered a frame (hung, disconnected or paused cameras, frames
+  // that could not be written) wait, exposing every frame time, with the drift fed forward as
+  // under clouds: a re-acquisition needs frames too, and the next exposure is the probe. After
+  // max_blind_wait_s of them in a row the guide ends, kUnavailable, with the cameras' errors
+  // (> 0, default 600: a fault the operator must clear).
+  double max_blind_wait_s = 600.0;
   // A re-acquisition that fails on a device (kUnavailable or kTimeout: disconnected, not
   // answering) is made again after a back-off of one exposure time, doubling each time up to
   // retry_backoff_max_exptimes exposure times, at most max_device_retries times in a row (then
@@ -248,10 +254,11 @@ struct GuideState {
   // times it, is corrected, not re-acquired (a re-acquisition's offsets would stall the same
   // way). A re-acquisition resets it.
   int stalled_offsets_in_a_row = 0;
-  // Frames in a row on which no camera delivered a frame (hung or paused): up to
-  // GuideLoopOptions::max_device_retries of them wait instead of escalating (a re-acquisition
-  // needs frames too), so the first frame after them corrects (kGapCatchUpFactor).
+  // Frames in a row on which no camera delivered a frame, and the exposure start of the first:
+  // for GuideLoopOptions::max_blind_wait_s they wait instead of escalating, so the first frame
+  // after them corrects (kGapCatchUpFactor).
   int blind_frames_in_a_row = 0;
+  std::optional<core::TimePoint> blind_since;
 };
 
 // Why the loop ends before frame `iteration` (1-based): "max iterations", "duration"; nullopt
@@ -312,10 +319,15 @@ std::optional<std::string> guide_cloud_give_up(const GuideState& state,
 std::optional<double> guide_retry_after(GuideState& state, const GuideLoopOptions& options,
                                         const core::Error& error);
 // Whether this unmeasured frame, on which no camera delivered a frame (`blind`), waits instead of
-// escalating: counted in blind_frames_in_a_row, up to max_device_retries (noted); a frame that
-// any camera delivered ends the run (false).
+// escalating (noted; counted in blind_frames_in_a_row from iteration.time on); a frame that any
+// camera delivered ends the run (false).
 bool guide_blind_wait(GuideState& state, const GuideLoopOptions& options, bool blind,
                       GuideIteration& iteration);
+// Why the guide gives up waiting for a frame (no camera delivered one for longer than
+// max_blind_wait_s); nullopt to go on.
+std::optional<std::string> guide_blind_give_up(const GuideState& state,
+                                               const GuideLoopOptions& options,
+                                               core::TimePoint now);
 // Why the guide gives up instead of re-acquiring again (max_reacquisitions_in_a_row in a row held
 // no frame); nullopt to go on.
 std::optional<std::string> guide_give_up(const GuideState& state, const GuideLoopOptions& options);

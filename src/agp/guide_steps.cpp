@@ -92,6 +92,9 @@ core::Status GuideLoopOptions::validate() const {
                 fmt::format("GuideLoopOptions.cloud_star_fraction {} must be in (0, 1) and "
                             "max_cloud_wait_s {} > 0",
                             cloud_star_fraction, max_cloud_wait_s));
+  if (!(max_blind_wait_s > 0))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("GuideLoopOptions.max_blind_wait_s {} must be > 0", max_blind_wait_s));
   if (!(tracking_rms_factor >= 1 && std::isfinite(tracking_rms_factor)))
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("GuideLoopOptions.tracking_rms_factor {} must be finite and >= 1",
@@ -185,6 +188,7 @@ void guide_acquired(GuideState& state, const AcquisitionResult& acquisition) {
   state.device_failures_in_a_row = 0;
   state.stalled_offsets_in_a_row = 0;
   state.blind_frames_in_a_row = 0;
+  state.blind_since.reset();
   if (state.summary.iterations > 0) {
     ++state.summary.reacquisitions;
     ++state.reacquisitions_in_a_row;
@@ -273,12 +277,25 @@ bool guide_blind_wait(GuideState& state, const GuideLoopOptions& options, bool b
                       GuideIteration& gi) {
   if (!blind) {
     state.blind_frames_in_a_row = 0;
+    state.blind_since.reset();
     return false;
   }
-  if (++state.blind_frames_in_a_row > options.max_device_retries) return false;
-  gi.note += fmt::format("no camera delivered a frame ({} in a row, up to {}): waiting; ",
-                         state.blind_frames_in_a_row, options.max_device_retries);
+  ++state.blind_frames_in_a_row;
+  if (!state.blind_since) state.blind_since = gi.time;
+  gi.note += fmt::format("no camera delivered a frame ({} in a row, up to {:.0f} s): waiting; ",
+                         state.blind_frames_in_a_row, options.max_blind_wait_s);
   return true;
+}
+
+std::optional<std::string> guide_blind_give_up(const GuideState& state,
+                                               const GuideLoopOptions& options,
+                                               core::TimePoint now) {
+  if (!state.blind_since) return std::nullopt;
+  const double s = std::chrono::duration<double>(now - *state.blind_since).count();
+  if (s <= options.max_blind_wait_s) return std::nullopt;
+  return fmt::format(
+      "no camera delivered a frame for {:.0f} s (GuideLoopOptions.max_blind_wait_s {:.0f})", s,
+      options.max_blind_wait_s);
 }
 
 std::optional<std::string> guide_give_up(const GuideState& state, const GuideLoopOptions& options) {

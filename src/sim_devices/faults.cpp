@@ -15,7 +15,7 @@ using core::ErrorCode;
 
 namespace {
 
-constexpr std::array<core::EnumName<FaultKind>, 9> kKinds{{
+constexpr std::array<core::EnumName<FaultKind>, 10> kKinds{{
     {"camera-hang", FaultKind::kCameraHang},
     {"camera-corrupt", FaultKind::kCameraCorrupt},
     {"camera-disconnect", FaultKind::kCameraDisconnect},
@@ -25,6 +25,7 @@ constexpr std::array<core::EnumName<FaultKind>, 9> kKinds{{
     {"mount-disconnect", FaultKind::kMountDisconnect},
     {"clouds", FaultKind::kClouds},
     {"guider-pause", FaultKind::kGuiderPause},
+    {"disk-full", FaultKind::kDiskFull},
 }};
 
 // The kinds that name a camera, a telescope, or the site.
@@ -63,8 +64,6 @@ core::Status decode(const core::ConfigNode& node, FaultKind& out) {
   return core::decode_enum(node, out, std::span<const core::EnumName<FaultKind>>(kKinds));
 }
 
-namespace {
-
 core::Result<Fault> parse_fault(const core::ConfigNode& node, const FaultTargets& targets,
                                 double run_s) {
   Fault f;
@@ -83,7 +82,10 @@ core::Result<Fault> parse_fault(const core::ConfigNode& node, const FaultTargets
   return f;
 }
 
-}  // namespace
+std::string fault_yaml(const Fault& f) {
+  return fmt::format("- {{at_s: {}, kind: {}, target: {}, duration_s: {}}}", f.at_s,
+                     to_string(f.kind), f.target, f.duration_s);
+}
 
 std::string_view to_string(FaultKind kind) {
   for (const auto& k : kKinds)
@@ -333,6 +335,15 @@ class FaultyCamera final : public devices::Camera {
     if (int f = c_.schedule->active(FaultKind::kCameraCorrupt, key_, c_.now()); f >= 0 && fr) {
       corrupt(*fr);
       c_.schedule->lost_frame(c_.telescope, c_.now());
+    }
+    if (int f = c_.schedule->active(FaultKind::kDiskFull, c_.telescope, c_.now()); f >= 0 && fr) {
+      // Read out, then lost where lvmcam loses it: writing the file.
+      c_.schedule->failed_call(f, c_.now());
+      c_.schedule->lost_frame(c_.telescope, c_.now());
+      co_return core::fail(ErrorCode::kIo,
+                           fmt::format("cannot write lvm.{}.agcam.{}_{:08d}.fits: No space left "
+                                       "on device (injected disk-full)",
+                                       c_.telescope, inner_->name(), fr->frame_number));
     }
     co_return fr;
   }

@@ -19,6 +19,8 @@
 //                                  sent nor their answers read until the pause ends (its own
 //                                  timers still run); `lvmagp demo` only, the wrapped devices
 //                                  being the guider's
+//   disk-full          TEL         the telescope's agcam frames cannot be written: each exposure
+//                                  reads out, then fails kIo ("No space left on device")
 // Bad input (an unknown kind or target, a time outside the run, a missing key) is a kParse error
 // naming the file, line and key, before anything runs. Single-threaded: the executor's thread.
 #pragma once
@@ -48,6 +50,7 @@ enum class FaultKind {
   kMountDisconnect,
   kClouds,
   kGuiderPause,
+  kDiskFull,
 };
 
 std::string_view to_string(FaultKind kind);  // "camera-hang", ...
@@ -87,6 +90,12 @@ struct FaultTargets {
 // The targets of the chosen telescopes of `config` (unknown names are skipped).
 FaultTargets fault_targets(const core::ObservatoryConfig& config,
                            const std::vector<std::string>& telescopes);
+// One entry of such a list, checked as parse_faults checks each.
+core::Result<Fault> parse_fault(const core::ConfigNode& node, const FaultTargets& targets,
+                                double run_s);
+// `f` as one line of a faults file ("- {at_s: 5, kind: clouds, target: site, duration_s: 30}"),
+// which parse_faults reads back to `f`.
+std::string fault_yaml(const Fault& f);
 core::Result<std::vector<Fault>> parse_faults(const core::ConfigNode& root,
                                               const FaultTargets& targets, double run_s);
 core::Result<std::vector<Fault>> load_faults(const std::string& path, const FaultTargets& targets,

@@ -73,6 +73,52 @@ TEST(Client, SendsCluCommandAndMatchesRepliesByCorrelationId) {
   EXPECT_EQ(c->dropped(), 1u);
 }
 
+// own_replies_only: the queue takes the replies to this client's commands (its own commander ids
+// and those of commands an actor sends while it runs one) and none of the rest, which every
+// "reply.#" queue on the exchange gets; the client's commands still complete.
+TEST(Client, OwnRepliesOnlyTakesTheRepliesToItsCommandsAlone) {
+  World w;
+  Transport& probe = w.raw("probe");
+  std::vector<std::string> keys;
+  QueueSpec as_guider = replies_queue("lvm.sci.guider", true);
+  as_guider.name = "probe_replies";  // the client's own queue is exclusive to it
+  ASSERT_TRUE(probe.bind(as_guider, [&](const Delivery& d) { keys.push_back(d->routing_key); }));
+  Transport& fake_actor = w.raw("fake");
+  ASSERT_TRUE(fake_actor.bind(commands_queue("lvm.fake"), [&](const Delivery& d) {
+    Command cmd;
+    cmd.command_id = *d->correlation_id;
+    cmd.commander_id = *d->headers.find("commander_id")->as_string();
+    fake_actor.publish(encode_reply(make_reply(cmd, "lvm.fake", MessageCode::kDone)));
+  }));
+  ClientOptions o;
+  o.track_models = false;
+  o.own_replies_only = true;
+  auto c = w.client("lvm.sci.guider", o);
+  auto scenario = [&]() -> asio::awaitable<CommandResult> {
+    Command cmd;
+    cmd.command_id = "x";
+    for (const char* commander : {"lvm.sci.guider.lvm.sci.pwi", "gort.lvm.sci.guider.lvm.sci.km",
+                                  "gort.lvm.sci.agcam", "lvm.sci.guider2.lvm.sci.pwi"}) {
+      cmd.commander_id = commander;
+      fake_actor.publish(encode_reply(make_reply(cmd, "lvm.fake", MessageCode::kDone)));
+    }
+    Reply broadcast = make_reply(cmd, "lvm.fake", MessageCode::kInfo);
+    broadcast.broadcast = true;
+    fake_actor.publish(encode_reply(broadcast));
+    auto op = c->send_command("lvm.fake", "ping");
+    CommandResult r = co_await std::move(op);
+    co_return r;
+  };
+  CommandResult r = w.run(scenario());
+  EXPECT_TRUE(r.ok());
+  EXPECT_EQ(keys, (std::vector<std::string>{"reply.lvm.sci.guider.lvm.sci.pwi",
+                                            "reply.gort.lvm.sci.guider.lvm.sci.km",
+                                            "reply.lvm.sci.guider.lvm.fake"}));
+  EXPECT_EQ(replies_queue("lvm.sci.guider").binding_keys, (std::vector<std::string>{"reply.#"}));
+  o.track_models = true;
+  EXPECT_FALSE(o.validate());
+}
+
 TEST(Client, UnroutableCommandFailsAtOnceWithCluText) {
   World w;
   auto c = w.client();

@@ -385,21 +385,29 @@ TEST(GuideSteps, FramesWithoutAMeasurementReacquireAfterTheLimit) {
   EXPECT_NE(gi.note.find("3 frames without a measurement"), std::string::npos) << gi.note;
 }
 
-// Frames no camera delivered (hung or paused cameras) wait up to max_device_retries in a row
-// instead of escalating; a delivered frame ends the run.
+// Frames no camera delivered (hung, paused or unwritable cameras) wait, for max_blind_wait_s
+// counted from the first one's exposure start; a delivered frame ends the run.
 TEST(GuideSteps, FramesNoCameraDeliveredWaitForAWhile) {
   Loop loop;
-  loop.context.options.max_device_retries = 2;
-  agp::GuideIteration gi;
+  loop.context.options.max_blind_wait_s = 60.0;
   const auto& o = loop.context.options;
+  agp::GuideIteration gi;
+  gi.time = at(0);
   EXPECT_TRUE(agp::guide_blind_wait(*loop.state, o, true, gi));
+  gi.time = at(20);
   EXPECT_TRUE(agp::guide_blind_wait(*loop.state, o, true, gi));
-  EXPECT_NE(gi.note.find("no camera delivered a frame (2 in a row, up to 2)"), std::string::npos)
+  EXPECT_NE(gi.note.find("no camera delivered a frame (2 in a row, up to 60 s)"), std::string::npos)
       << gi.note;
-  EXPECT_FALSE(agp::guide_blind_wait(*loop.state, o, true, gi));  // the third escalates
-  EXPECT_FALSE(agp::guide_blind_wait(*loop.state, o, false, gi));
+  EXPECT_FALSE(agp::guide_blind_give_up(*loop.state, o, at(60)));
+  const auto why = agp::guide_blind_give_up(*loop.state, o, at(61));
+  ASSERT_TRUE(why);
+  EXPECT_NE(why->find("for 61 s"), std::string::npos) << *why;
+  EXPECT_FALSE(agp::guide_blind_wait(*loop.state, o, false, gi));  // a frame came
   EXPECT_EQ(loop.state->blind_frames_in_a_row, 0);
+  EXPECT_FALSE(agp::guide_blind_give_up(*loop.state, o, at(200)));
+  gi.time = at(300);
   EXPECT_TRUE(agp::guide_blind_wait(*loop.state, o, true, gi));
+  EXPECT_FALSE(agp::guide_blind_give_up(*loop.state, o, at(330)));  // counted afresh
 }
 
 TEST(GuideSteps, ReacquisitionsThatHoldNothingEndTheGuide) {

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <random>
 #include <tuple>
 
@@ -183,6 +184,49 @@ TEST(TelescopeUnit, AcquiresRandomTargetsFromBlindPointingInTwoCorrections) {
   f.truth->set_target(std::nullopt);
   // Every solved step is a (commanded, solved) pair for the pointing model.
   EXPECT_GE(f.unit->pointing_records().size(), static_cast<std::size_t>(n));
+}
+
+// Both cameras down through the first exposures after the slew: those exposures are blind steps
+// (the cameras' error as the reason, one per exposure time), not unsolved frames, so the
+// acquisition outlasts them and converges once the cameras answer; down for longer than
+// AcquisitionOptions::max_blind_wait_s, it fails kUnavailable naming the cameras' error.
+TEST(TelescopeUnit, AcquisitionWaitsForCamerasThatDeliverNoFrame) {
+  Fixture f;
+  f.focus();
+  std::vector<sim::CameraSim*> cams{*f.obs->camera("sci", "east"), *f.obs->camera("sci", "west")};
+  for (auto* c : cams) c->inject_fault("test: disk full");
+  std::vector<core::TimePoint> blind;
+  f.unit->on_acquisition_step([&](const AcquisitionStep& s) {
+    if (!s.blind) return;
+    EXPECT_NE(s.field.reason.find("no camera delivered a frame"), std::string::npos);
+    EXPECT_NE(s.field.reason.find("test: disk full"), std::string::npos) << s.field.reason;
+    blind.push_back(s.time);
+    if (blind.size() == 5)
+      for (auto* c : cams) c->clear_fault();
+  });
+  AcquireRequest req;
+  req.target = icrs_at(120, 55, f.clock.now() + secs(30));
+  req.tolerance_arcsec = 0.5;
+  auto r = run(f.ex, f.clock, f.unit->acquire(req), 900.0);
+  ASSERT_TRUE(r.value);
+  ASSERT_TRUE(*r.value) << r.value->error().brief();
+  EXPECT_TRUE((*r.value)->converged);
+  ASSERT_EQ(blind.size(), 5u);  // more than max_unsolved_in_a_row, which would have ended it
+  for (std::size_t i = 1; i < blind.size(); ++i)
+    EXPECT_NEAR(std::chrono::duration<double>(blind[i] - blind[i - 1]).count(), req.exptime_s, 0.5);
+
+  for (auto* c : cams) c->inject_fault("test: disk full");
+  f.unit->on_acquisition_step({});
+  const core::TimePoint t0 = f.clock.now();
+  auto g = run(f.ex, f.clock, f.unit->acquire(req), 1800.0);
+  ASSERT_TRUE(g.value);
+  ASSERT_FALSE(*g.value);
+  EXPECT_EQ(g.value->error().code, ErrorCode::kUnavailable);
+  EXPECT_NE(g.value->error().message.find("test: disk full"), std::string::npos)
+      << g.value->error().brief();
+  const double waited = std::chrono::duration<double>(f.clock.now() - t0).count();
+  EXPECT_GT(waited, AcquisitionOptions{}.max_blind_wait_s);
+  EXPECT_LT(waited, AcquisitionOptions{}.max_blind_wait_s + 120.0);  // + the slew
 }
 
 TEST(TelescopeUnit, BadTargetsFailClearlyAndLeaveTheDevicesUntouched) {
@@ -577,38 +621,52 @@ TEST(TelescopeUnit, TwoAndAHalfDtFromFocusTheKernelFollowsTheStarsAndTheGuideMea
   for (const char* cam : {"east", "west"}) EXPECT_GT(f.unit->kernel_fwhm_px(cam), 1.3 * kernel);
 }
 
-// Both cameras lost for good mid-guide: three frames without a measurement re-acquire (no silent
-// pause), and after three re-acquisitions that hold nothing the guide ends with kNotConverged, the
-// reason, and the FAILED status, within a bounded time.
-TEST(TelescopeUnit, LostCamerasReacquireThenTheGuideFailsWithTheReason) {
+// Both cameras lost for good mid-guide: a re-acquisition would need frames too, so each frame
+// waits, PAUSED, with the cameras' errors in its note, exposing every exposure time; after
+// GuideLoopOptions::max_blind_wait_s the guide ends with kUnavailable naming the cameras' error
+// and the FAILED status.
+TEST(TelescopeUnit, LostCamerasWaitThenTheGuideFailsWithTheReason) {
   Fixture f;
   f.focus();
   std::vector<sim::CameraSim*> cams{*f.obs->camera("sci", "east"), *f.obs->camera("sci", "west")};
-  int n = 0, lost_at = 0, reacquire_notes = 0;
+  int n = 0, lost_at = 0, waiting_notes = 0, reacquire_notes = 0;
   std::uint32_t last_status = 0;
+  std::optional<core::TimePoint> lost_time;
   f.unit->on_status([&](std::uint32_t s) { last_status = s; });
   f.unit->on_guide_iteration([&](const GuideIteration& gi) {
     if (++n == 8) {
       for (auto* c : cams) c->inject_fault("test: network switch down");
       lost_at = n;
+      lost_time = f.clock.now();
     }
-    if (gi.note.find("frames without a measurement: re-acquiring") != std::string::npos)
-      ++reacquire_notes;
+    if (lost_at > 0 && n > lost_at) {
+      EXPECT_FALSE(gi.measured);
+      EXPECT_NE(gi.status & kPaused, 0u);
+      EXPECT_NE(gi.note.find("network switch down"), std::string::npos) << gi.note;
+    }
+    if (gi.note.find("no camera delivered a frame") != std::string::npos) ++waiting_notes;
+    if (gi.note.find("re-acquiring") != std::string::npos) ++reacquire_notes;
   });
   GuideRequest req;
   req.target = icrs_at(200, 60, f.clock.now() + secs(30));
   req.duration_s = 1800.0;
-  const core::TimePoint t0 = f.clock.now();
   auto r = run(f.ex, f.clock, f.unit->guide(req), 2400.0);
   f.unit->on_guide_iteration({});
   ASSERT_TRUE(r.value);
   ASSERT_FALSE(*r.value);
-  EXPECT_EQ(r.value->error().code, ErrorCode::kNotConverged);
-  EXPECT_NE(r.value->error().message.find("guiding lost"), std::string::npos)
+  EXPECT_EQ(r.value->error().code, ErrorCode::kUnavailable);
+  EXPECT_NE(r.value->error().message.find("no camera delivered a frame for"), std::string::npos)
       << r.value->error().brief();
-  EXPECT_GE(reacquire_notes, 1);
-  EXPECT_LT(n - lost_at, 30);  // frames after the loss before it gave up
-  EXPECT_LT(std::chrono::duration<double>(f.clock.now() - t0).count(), 900.0);
+  EXPECT_NE(r.value->error().message.find("network switch down"), std::string::npos)
+      << r.value->error().brief();
+  EXPECT_EQ(reacquire_notes, 0);
+  // One frame per exposure time (the cameras fail at once), for the wait and no longer.
+  const double wait_s = agp::GuideLoopOptions{}.max_blind_wait_s;
+  ASSERT_TRUE(lost_time);
+  const double waited = std::chrono::duration<double>(f.clock.now() - *lost_time).count();
+  EXPECT_GT(waited, wait_s);
+  EXPECT_LT(waited, wait_s + 3 * 5.0);
+  EXPECT_NEAR(waiting_notes, wait_s / 5.0, 3.0);
   EXPECT_NE(f.unit->status() & kFailed, 0u);
   EXPECT_NE(last_status & kFailed, 0u);
 }

@@ -2,6 +2,7 @@
 // bad file is an error naming file:line:key; the restart backoff against a hand-derived
 // sequence; and `lvmagp run --dry-run`, in-process, prints the argv and starts nothing.
 #include "lvmagp/deploy.hpp"
+#include "lvmagp/run_faults.hpp"
 
 #include <gtest/gtest.h>
 
@@ -250,6 +251,105 @@ TEST(Deploy, TheExampleDeploymentIsValid) {
   EXPECT_EQ(d->children[0].kind, "sim");
   for (std::size_t i = 1; i < 5; ++i) EXPECT_EQ(d->children[i].kind, "guider");
   EXPECT_EQ(d->children[4].name, "lvm.spec.guider");
+}
+
+// `lvmagp run --faults`: the supervisor's kinds find their process, the simulator's go to the
+// sim serving their telescope (clouds to every sim), and what a sim is given reads back, through
+// the simulator's own parser, to the same faults.
+TEST(RunFaults, EachFaultFindsItsProcessAndTheSimsReadTheirsBack) {
+  auto d = parse("broker: " + kUrl + "\nconfig: " + kLvmYaml +
+                 "\nbroker_control: {stop: [systemctl, stop, rabbitmq-server], start: [systemctl, "
+                 "start, rabbitmq-server]}\n"
+                 "processes:\n"
+                 "  - {kind: sim, telescopes: [sci, skye]}\n"
+                 "  - {kind: sim, telescopes: [spec]}\n"
+                 "  - {kind: guider, telescope: sci}\n"
+                 "  - {kind: echo, name: lvm.test.echo}\n");
+  ASSERT_TRUE(d) << d.error().message;
+  EXPECT_EQ(d->broker_control.stop, (Argv{"systemctl", "stop", "rabbitmq-server"}));
+  auto root = core::ConfigNode::parse(
+      "- {at_s: 90, kind: broker-restart, target: broker, duration_s: 5}\n"
+      "- {at_s: 10, kind: guider-pause, target: sci, duration_s: 30}\n"
+      "- {at_s: 20, kind: actor-crash, target: lvm.skye.agcam, duration_s: 3}\n"
+      "- {at_s: 30, kind: disk-full, target: spec, duration_s: 60}\n"
+      "- {at_s: 40, kind: camera-hang, target: skye.west, duration_s: 12.5}\n"
+      "- {at_s: 50, kind: clouds, target: site, duration_s: 100}\n",
+      "faults.yaml");
+  ASSERT_TRUE(root);
+  auto f = parse_run_faults(*root, *d, *core::load_observatory_config_or_default(kLvmYaml));
+  ASSERT_TRUE(f) << f.error().message;
+  ASSERT_EQ(f->process.size(), 3u);
+  EXPECT_EQ(f->process[0].kind, ProcessFaultKind::kGuiderPause);  // by time
+  EXPECT_EQ(d->children.at(f->process[0].child).name, "lvm.sci.guider");
+  EXPECT_EQ(f->process[0].probe_actors, (Argv{"lvm.sci.guider"}));
+  EXPECT_EQ(f->process[1].kind, ProcessFaultKind::kActorCrash);
+  EXPECT_EQ(f->process[1].child, 0);  // the sim of sci and skye serves lvm.skye.agcam
+  EXPECT_EQ(f->process[1].probe_actors.size(), 8u);  // pwi, foc, km, agcam of both
+  EXPECT_EQ(f->process[2].kind, ProcessFaultKind::kBrokerRestart);
+  EXPECT_EQ(f->process[2].probe_actors.size(), 8u + 4u + 1u + 1u);
+  EXPECT_EQ(f->process[2].location, "faults.yaml:1: [0]");
+  ASSERT_EQ(f->device.size(), 2u);
+  const auto& sci_skye = f->device.at(0);
+  const auto& spec = f->device.at(1);
+  ASSERT_EQ(sci_skye.size(), 2u);  // the camera hang and the clouds
+  ASSERT_EQ(spec.size(), 2u);      // the disk and the clouds
+  EXPECT_EQ(spec[0].kind, sim_devices::FaultKind::kDiskFull);
+  EXPECT_EQ(sci_skye[1].kind, sim_devices::FaultKind::kClouds);
+  // What the sim reads: the same faults.
+  const auto text = faults_file_text(sci_skye);
+  auto back_root = core::ConfigNode::parse(text, "sim.faults.yaml");
+  ASSERT_TRUE(back_root) << text;
+  auto back = sim_devices::parse_faults(
+      *back_root,
+      sim_devices::fault_targets(*core::load_observatory_config_or_default(kLvmYaml),
+                                 {"sci", "skye"}),
+      1e9);
+  ASSERT_TRUE(back) << back.error().message << "\n" << text;
+  ASSERT_EQ(back->size(), 2u);
+  EXPECT_EQ((*back)[0].target, "skye.west");
+  EXPECT_DOUBLE_EQ((*back)[0].at_s, 40.0);
+  EXPECT_DOUBLE_EQ((*back)[0].duration_s, 12.5);
+  EXPECT_EQ((*back)[1].target, "site");
+}
+
+TEST(RunFaults, BadFaultsNameFileLineAndWhy) {
+  auto d = parse("broker: " + kUrl + "\nconfig: " + kLvmYaml +
+                 "\nprocesses:\n"
+                 "  - {kind: guider, telescope: sci}\n"
+                 "  - {kind: echo, name: lvm.test.echo}\n");
+  ASSERT_TRUE(d) << d.error().message;
+  const auto observatory = *core::load_observatory_config_or_default(kLvmYaml);
+  auto error = [&](const std::string& text) {
+    auto root = core::ConfigNode::parse(text, "faults.yaml");
+    EXPECT_TRUE(root);
+    auto f = parse_run_faults(*root, *d, observatory);
+    EXPECT_FALSE(f) << text;
+    return f ? std::string() : f.error().message;
+  };
+  auto has = [](const std::string& msg, const std::string& part) {
+    return msg.find(part) != std::string::npos;
+  };
+  std::string e = error("- {at_s: 1, kind: actor-crush, target: lvm.sci.guider, duration_s: 1}\n");
+  EXPECT_TRUE(has(e, "faults.yaml:1") && has(e, "unknown fault kind 'actor-crush'") &&
+              has(e, "actor-crash, guider-pause, broker-restart, camera-hang"))
+      << e;
+  e = error("- {at_s: 1, kind: actor-crash, target: lvm.sci.pwi, duration_s: 1}\n");
+  EXPECT_TRUE(has(e, "no process of the deployment serves 'lvm.sci.pwi'") &&
+              has(e, "lvm.sci.guider, lvm.test.echo"))
+      << e;
+  e = error("- {at_s: 1, kind: guider-pause, target: skye, duration_s: 1}\n");
+  EXPECT_TRUE(has(e, "no guider process for telescope 'skye'")) << e;
+  e = error("- {at_s: 1, kind: broker-restart, target: broker, duration_s: 1}\n");
+  EXPECT_TRUE(has(e, "needs the deployment's `broker_control:")) << e;
+  e = error("- {at_s: -1, kind: guider-pause, target: sci, duration_s: 1}\n");
+  EXPECT_TRUE(has(e, "at_s -1 must be finite and >= 0")) << e;
+  e = error("- {at_s: 1, kind: guider-pause, target: sci, duration_s: 0}\n");
+  EXPECT_TRUE(has(e, "duration_s 0 must be finite and > 0")) << e;
+  e = error("- {at_s: 1, kind: guider-pause, target: sci}\n");
+  EXPECT_TRUE(has(e, "duration_s")) << e;
+  e = error("- {at_s: 1, kind: disk-full, target: sci, duration_s: 5}\n");
+  EXPECT_TRUE(has(e, "device faults go to the deployment's `sim` processes, and it has none")) << e;
+  EXPECT_TRUE(has(error("broker: x\n"), "a faults file is a list"));
 }
 
 TEST(Backoff, DefaultsAreValid) {

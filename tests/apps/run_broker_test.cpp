@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "../support/broker_suite.hpp"
+#include "actor/json.hpp"
 #include "cli_test_util.hpp"
 #include "lvmagp/child_process.hpp"
 
@@ -135,6 +136,92 @@ TEST_F(RunBroker, SupervisesTwoEchoActorsRestartsAKilledOneAndStopsThemAll) {
     EXPECT_NE(log.find("lvmagp run: starting " + std::string(name)), std::string::npos) << log;
   }
   EXPECT_FALSE(answers("lvm.runtest.b", "ping"));
+  std::filesystem::remove_all(dir);
+}
+
+// `lvmagp run --faults` on the private node: a guider paused by SIGSTOP answers nothing until
+// its SIGCONT; a crashed actor is held down for the fault's duration, then restarted, and answers;
+// the broker stopped and started by broker_control comes back with every actor answering and
+// none of them dead. The report says each, and every actor answers after it.
+TEST_F(RunBroker, InjectsAPauseACrashAndABrokerRestartAndReportsTheRecovery) {
+  const auto dir = std::filesystem::path(LVMAGP_BINARY_DIR) / "run_faults_test";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string url = broker_->url();
+  const std::string rmq = script();
+  const std::string file = (dir / "deploy.yaml").string();
+  std::ofstream(file) << "broker: " << url << "\nrestart: {initial_s: 1, max_s: 2}\n"
+                      << "broker_control:\n  stop: ['" << rmq << "', stop, '" << broker_->dir()
+                      << "']\n  start: ['" << rmq << "', start, '" << broker_->dir() << "', '"
+                      << broker_->port() << "', '" << broker_->dist_port() << "', '"
+                      << broker_->epmd_port() << "', '" << getpid() << "']\n"
+                      << "processes:\n"
+                         "  - {kind: echo, name: lvm.faulttest.echo}\n"
+                         "  - {kind: guider, telescope: sci}\n";
+  const std::string faults = (dir / "faults.yaml").string();
+  std::ofstream(faults) << "- {at_s: 8, kind: guider-pause, target: sci, duration_s: 10}\n"
+                           "- {at_s: 22, kind: actor-crash, target: lvm.faulttest.echo, "
+                           "duration_s: 5}\n"
+                           "- {at_s: 35, kind: broker-restart, target: broker, duration_s: 3}\n";
+  const auto logs = dir / "logs";
+  const auto out_path = dir / "supervisor.out";
+  const auto report_path = dir / "report.json";
+  auto supervisor = ChildProcess::spawn({LVMAGP_CLI, "run", file, "--log-dir", logs.string(),
+                                         "--faults", faults, "--report", report_path.string()},
+                                        out_path.string());
+  ASSERT_TRUE(supervisor) << supervisor.error().message;
+  auto out = [&] { return slurp(out_path) + "\n--- report\n" + slurp(report_path); };
+  auto answers = [&](const std::string& actor, const char* timeout = "5") {
+    return run_cli({"send", actor, "ping", "--amqp", url, "--timeout", timeout}).code == 0;
+  };
+  ASSERT_TRUE(eventually([&] { return answers("lvm.sci.guider"); }, 60s)) << out();
+
+  // The pause: a ping sent while the guider is stopped is not answered.
+  ASSERT_TRUE(
+      eventually([&] { return out().find("SIGSTOP to lvm.sci.guider") != std::string::npos; }, 60s))
+      << out();
+  EXPECT_FALSE(answers("lvm.sci.guider", "3")) << out();
+  EXPECT_TRUE(answers("lvm.faulttest.echo"));  // the others go on
+
+  auto report = [&] {
+    const std::string text = slurp(report_path);
+    return text.empty() ? actor::Json() : actor::Json::parse(text, nullptr, false);
+  };
+  auto all_done = [&] {
+    const actor::Json r = report();
+    if (!r.is_object() || r["faults"].size() != 3) return false;
+    for (const auto& f : r["faults"])
+      if (!f["done"].get<bool>()) return false;
+    return true;
+  };
+  ASSERT_TRUE(eventually(all_done, 240s)) << out();
+  const actor::Json r = report();
+  const auto& pause = r["faults"][0];
+  const auto& crash = r["faults"][1];
+  const auto& broker = r["faults"][2];
+  EXPECT_EQ(pause["kind"], "guider-pause");
+  EXPECT_TRUE(pause["answered_after_s"].is_number()) << pause.dump();
+  EXPECT_EQ(crash["kind"], "actor-crash");
+  EXPECT_TRUE(crash["detected_after_s"].is_number()) << crash.dump();
+  // Held down for the fault's 5 s: started again only once it was over.
+  ASSERT_TRUE(crash["restarted_after_s"].is_number()) << crash.dump();
+  EXPECT_GE(crash["restarted_after_s"].get<double>(), 0.0);
+  EXPECT_TRUE(crash["answered_after_s"].is_number()) << crash.dump();
+  EXPECT_EQ(crash["children_exited"], 0) << crash.dump();  // its own kill is not counted
+  EXPECT_EQ(broker["kind"], "broker-restart");
+  EXPECT_TRUE(broker["broker_back_after_s"].is_number()) << broker.dump();
+  EXPECT_TRUE(broker["answered_after_s"].is_number()) << broker.dump();
+  EXPECT_EQ(broker["children_exited"], 0) << out();  // they reconnected, none died
+  EXPECT_TRUE(broker["not_answering"].empty()) << broker.dump();
+  const std::vector<pid_t> echo = started_pids(out(), "lvm.faulttest.echo");
+  EXPECT_EQ(echo.size(), 2u) << out();  // the first start and the one after the crash
+  EXPECT_EQ(started_pids(out(), "lvm.sci.guider").size(), 1u) << out();
+  EXPECT_TRUE(answers("lvm.sci.guider")) << out();
+  EXPECT_TRUE(answers("lvm.faulttest.echo")) << out();
+
+  ASSERT_EQ(kill((*supervisor)->pid(), SIGTERM), 0);
+  ASSERT_TRUE(eventually([&] { return (*supervisor)->exit_status().has_value(); }, 60s)) << out();
+  EXPECT_EQ((*supervisor)->exit_status(), 0) << out();
   std::filesystem::remove_all(dir);
 }
 

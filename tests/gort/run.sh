@@ -26,11 +26,7 @@ cleanup() {
 }
 trap cleanup EXIT
 trap 'exit 130' INT TERM
-read -r AMQP DIST EPMD < <(/usr/bin/python3 -c '
-import socket
-socks = [socket.socket() for _ in range(3)]
-for s in socks: s.bind(("127.0.0.1", 0))
-print(*[s.getsockname()[1] for s in socks])')
+read -r AMQP DIST EPMD < <("$RMQ" free-ports)
 "$RMQ" start "$WORK/broker" "$AMQP" "$DIST" "$EPMD" $$ || exit 1
 URL=amqp://guest:guest@127.0.0.1:$AMQP/
 "$LVMAGP" sim --amqp "$URL" --speed 1 --world lco --telescopes "$TELESCOPES" --data-dir "$WORK/agcam" \

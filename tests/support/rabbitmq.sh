@@ -8,6 +8,7 @@
 #                                                  WATCH, a watchdog stops the node if that
 #                                                  process dies (a crashed test leaks nothing)
 #   rabbitmq.sh stop DIR                           graceful stop (TERM), KILL after 20 s
+#   rabbitmq.sh free-ports                         three free loopback ports: AMQP DIST EPMD
 # The node and epmd run in their own sessions; stop kills only the processes it recorded.
 set -u
 SERVER=/usr/lib/rabbitmq/bin/rabbitmq-server
@@ -91,6 +92,14 @@ stop)
   fi
   exit 0
   ;;
+free-ports)
+  /usr/bin/python3 -c '
+import socket
+socks = [socket.socket() for _ in range(3)]
+for s in socks: s.bind(("127.0.0.1", 0))
+print(*[s.getsockname()[1] for s in socks])'
+  exit $?
+  ;;
 stop-epmd)
   DIR=$2
   if [ -s "$DIR/epmd.pid" ]; then
@@ -100,7 +109,7 @@ stop-epmd)
   exit 0
   ;;
 *)
-  echo "usage: $0 available | start DIR AMQP DIST EPMD [WATCH_PID] | stop DIR | stop-epmd DIR" >&2
+  echo "usage: $0 available | start DIR AMQP DIST EPMD [WATCH_PID] | stop DIR | stop-epmd DIR | free-ports" >&2
   exit 2
   ;;
 esac

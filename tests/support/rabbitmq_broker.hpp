@@ -80,6 +80,8 @@ class RabbitMqBroker {
   void thaw() { signal_group("CONT"); }
 
   int port() const { return port_; }
+  int dist_port() const { return dist_port_; }
+  int epmd_port() const { return epmd_port_; }
   std::string url() const { return "amqp://guest:guest@127.0.0.1:" + std::to_string(port_) + "/"; }
   const std::string& dir() const { return dir_; }
 
