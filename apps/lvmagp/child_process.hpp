@@ -75,7 +75,7 @@ class ChildProcess {
       if (in >= 0) dup2(in, STDIN_FILENO);
       dup2(log, STDOUT_FILENO);
       dup2(err_log, STDERR_FILENO);
-      execv(cargv[0], cargv.data());
+      execvp(cargv[0], cargv.data());  // a bare name (systemctl) is looked up in PATH
       _exit(127);
     }
     close(log);
@@ -84,6 +84,9 @@ class ChildProcess {
       return core::fail(core::ErrorCode::kUnavailable,
                         std::string("fork failed: ") + std::strerror(errno));
     }
+    // The parent too, so that a signal to the group right after spawn() cannot miss the child
+    // (whichever of the two runs first; the other's call fails harmlessly).
+    if (own_process_group) setpgid(pid, pid);
     return std::unique_ptr<ChildProcess>(new ChildProcess(pid));
   }
 

@@ -146,13 +146,19 @@ class Supervisor {
   void write_report() {
     if (!faults_ || report_.empty()) return;
     const std::string tmp = report_ + ".tmp";
-    std::ofstream(tmp, std::ios::trunc) << faults_->report().dump(2) << "\n";
+    std::ofstream out(tmp, std::ios::trunc);
+    out << faults_->report().dump(2) << "\n";
     std::error_code ec;
-    std::filesystem::rename(tmp, report_, ec);
+    if (out.flush()) std::filesystem::rename(tmp, report_, ec);  // else the last one stays
   }
 
   void start(Supervised& c) {
     c.restart_at.reset();
+    if (const auto held = faults_ ? faults_->held_until(c.index) : std::nullopt;
+        held && *held > clock_.now()) {
+      c.restart_at = *held;  // its injected crash is not over
+      return;
+    }
     // Its own process group: Ctrl-C reaches the supervisor alone, and each child gets one SIGTERM
     // (a second could arrive after its handler has gone and kill it mid-shutdown).
     auto argv =

@@ -3,9 +3,12 @@
 #include <signal.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 #include <utility>
 
 #include <fmt/format.h>
@@ -158,7 +161,11 @@ void FaultInjector::begin(Progress& p) {
     return;
   }
   const bool crash = f.kind == ProcessFaultKind::kActorCrash;
-  kill(-pid, crash ? SIGKILL : SIGSTOP);
+  if (kill(-pid, crash ? SIGKILL : SIGSTOP) != 0) {
+    p.note = fmt::format("cannot signal {} pid {}: {}; ", name, pid, std::strerror(errno));
+    say_(fmt::format("fault {} on {}: {}", to_string(f.kind), f.target, p.note));
+    return;
+  }
   if (crash) p.killed_at = clock_.now();
   say_(fmt::format("fault {} on {}: {} to {} pid {} for {} s", to_string(f.kind), f.target,
                    crash ? "SIGKILL" : "SIGSTOP", name, pid, f.duration_s));
@@ -262,8 +269,27 @@ void FaultInjector::finish() {
     if (p->fault->kind == ProcessFaultKind::kGuiderPause && p->phase == Progress::kActive)
       if (const pid_t pid = pids_.at(static_cast<std::size_t>(p->fault->child)); pid > 0)
         kill(-pid, SIGCONT);
+    if (p->fault->kind == ProcessFaultKind::kBrokerRestart &&
+        (p->phase == Progress::kActive || p->phase == Progress::kStarting))
+      start_broker_now(*p);
     p->job.reset();
   }
+}
+
+// Stopped with the broker down: its start runs to its end (at most a minute) before the
+// supervisor exits, so the deployment is not left without one.
+void FaultInjector::start_broker_now(Progress& p) {
+  const auto wait_job = [&p] {
+    for (int i = 0; i < 1200 && p.job && !p.job->exit_status(); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));  // app layer: reaping a job
+  };
+  if (p.phase == Progress::kActive) {
+    wait_job();  // the stop, if it still runs
+    p.job.reset();
+    say_("fault broker-restart: stopping early; starting the broker again");
+    spawn_job(p, kBrokerStart, d_.broker_control.start);
+  }
+  wait_job();
 }
 
 actor::Json FaultInjector::report() const {

@@ -117,18 +117,15 @@ std::map<std::string, int> sim_of_telescope(const Deployment& d,
 core::Status add_device_fault(const core::ConfigNode& node, const Deployment& d,
                               const core::ObservatoryConfig& observatory, RunFaults& out) {
   const auto sims = sim_of_telescope(d, observatory);
+  if (sims.empty())
+    return tl::unexpected(
+        node.error("device faults go to the deployment's `sim` processes, and it has none"));
   std::vector<std::string> tels;
   for (const auto& [tel, child] : sims) tels.push_back(tel);
   // The sim's own rule, with no end to the run: a sim serves until it is stopped.
   constexpr double kNoEnd = 1e12;
   auto f = sim_devices::parse_fault(node, sim_devices::fault_targets(observatory, tels), kNoEnd);
-  if (!f) {
-    if (sims.empty())
-      return tl::unexpected(
-          node.error("device faults go to the deployment's `sim` processes, and it has none: " +
-                     f.error().message));
-    return tl::unexpected(f.error());
-  }
+  if (!f) return tl::unexpected(f.error());
   if (f->kind == sim_devices::FaultKind::kClouds) {
     std::set<int> children;
     for (const auto& [tel, child] : sims) children.insert(child);

@@ -151,6 +151,7 @@ GuidePlan plan_frame(UnitImpl& impl, GuideState& state, const GuideContext& cont
   const core::TimePoint now = impl.executor.now();
   const bool correcting = req.apply_corrections && impl.corrections;
   if (guide_clouded(state, impl.options.guide, cams, m.measured, now, gi)) {
+    guide_blind_wait(state, impl.options.guide, false, gi);  // frames came: not blind
     GuidePlan plan = guide_plan_clouded(state, context, req, now, impl.corrections);
     gi.note += plan.note;
     return plan;
@@ -273,6 +274,25 @@ asio::awaitable<void> pace_blind_frame(UnitImpl& impl, const GuideState& state,
   co_await std::move(w);
 }
 
+// A frame on which no reference could be set: paused; escalates unless no camera delivered it
+// (then it waits, paced, as any such frame); the error that ends the guide, if any.
+asio::awaitable<std::optional<core::Error>> reference_unset(TelescopeUnit& unit, UnitImpl& impl,
+                                                            GuideState& state,
+                                                            const GuideRequest& req, bool blind,
+                                                            GuideIteration& gi,
+                                                            core::TimePoint frame_t0) {
+  unit.set_status_bits(kPaused, 0);
+  if (!guide_blind_wait(state, impl.options.guide, blind, gi))
+    guide_escalate(state, impl.options.guide, false, true, false,
+                   req.apply_corrections && impl.corrections, gi);
+  auto e = waited_too_long(impl, state, gi);
+  publish(unit, impl, state, gi, frame_t0, kProcessing);
+  if (e) co_return e;
+  auto pace = pace_blind_frame(impl, state, frame_t0);
+  co_await std::move(pace);
+  co_return std::nullopt;
+}
+
 }  // namespace
 
 asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, UnitImpl& impl,
@@ -322,10 +342,8 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
     if (gi.time == core::TimePoint{}) gi.time = frame_t0;  // no frame delivered
     const bool reference_frame = !state.have_reference;
     if (reference_frame && !set_reference(unit, impl, state, req, cams, frames, gi)) {
-      unit.set_status_bits(kPaused, 0);
-      guide_escalate(state, impl.options.guide, false, true, false,
-                     req.apply_corrections && impl.corrections, gi);
-      publish(unit, impl, state, gi, frame_t0, kProcessing);
+      auto unset = reference_unset(unit, impl, state, req, cams.empty(), gi, frame_t0);
+      if (auto e = co_await std::move(unset)) co_return tl::unexpected(std::move(*e));
       continue;
     }
     GuideMeasurement m;
