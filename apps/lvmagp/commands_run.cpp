@@ -156,7 +156,9 @@ class Supervisor {
     c.restart_at.reset();
     if (const auto held = faults_ ? faults_->held_until(c.index) : std::nullopt;
         held && *held > clock_.now()) {
-      c.restart_at = *held;  // its injected crash is not over
+      c.restart_at = *held;
+      say(fmt::format("restart {} when its injected crash is over, in {:.1f} s", c.spec->name,
+                      std::chrono::duration<double>(*held - clock_.now()).count()));
       return;
     }
     // Its own process group: Ctrl-C reaches the supervisor alone, and each child gets one SIGTERM
@@ -207,13 +209,6 @@ class Supervisor {
     }
     c.restart_at = clock_.now() + std::chrono::duration_cast<core::Duration>(
                                       std::chrono::duration<double>(d.delay_s));
-    if (const auto held = faults_ ? faults_->held_until(c.index) : std::nullopt;
-        held && *held > *c.restart_at) {
-      c.restart_at = *held;
-      say(fmt::format("restart {} when its injected crash is over, in {:.1f} s", c.spec->name,
-                      std::chrono::duration<double>(*held - clock_.now()).count()));
-      return;
-    }
     say(fmt::format("restart {} in {} s (failure {} in a row)", c.spec->name, d.delay_s,
                     d.failures));
   }

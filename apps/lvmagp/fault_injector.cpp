@@ -187,8 +187,12 @@ void FaultInjector::end(Progress& p) {
   } else {
     say_(fmt::format("fault actor-crash on {}: over, the restart policy may start it", f.target));
   }
+  start_probing(p);
+}
+
+void FaultInjector::start_probing(Progress& p) {
   p.phase = Progress::kProbing;
-  p.waiting = f.probe_actors;
+  p.waiting = p.fault->probe_actors;
   p.next_probe = clock_.now();
 }
 
@@ -210,9 +214,7 @@ void FaultInjector::job_ended(Progress& p, int status) {
   if (kind == kBrokerStart) {
     p.broker_back_after_s = since(p.ends);
     if (status != 0) p.note += fmt::format("broker_control.start exited {}; ", status);
-    p.phase = Progress::kProbing;
-    p.waiting = p.fault->probe_actors;
-    p.next_probe = clock_.now();
+    start_probing(p);
     return;
   }
   if (status == 0 && !p.waiting.empty()) p.waiting.erase(p.waiting.begin());

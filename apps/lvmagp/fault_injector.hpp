@@ -62,6 +62,7 @@ class FaultInjector {
   void done(Progress& p, std::string note);
   void job_ended(Progress& p, int status);
   void start_broker_now(Progress& p);
+  void start_probing(Progress& p);
   void spawn_job(Progress& p, int kind, std::vector<std::string> argv);
   double since(core::TimePoint t) const;
 

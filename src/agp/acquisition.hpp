@@ -263,6 +263,10 @@ std::optional<std::array<double, 2>> acquisition_plan_offset(const AcquisitionSt
                                                              const AcquireRequest& request,
                                                              const AcquisitionOptions& options,
                                                              core::TimePoint now, int part);
+// The seconds since `since` at `now` when they exceed limit_s (a wait given up on); nullopt while
+// within it, or without a `since`. The acquisition's and the guide loop's waits share it.
+std::optional<double> waited_past(std::optional<core::TimePoint> since, core::TimePoint now,
+                                  double limit_s);
 // Why the acquisition gives up on cameras that deliver no frame (blind for longer than
 // options.max_blind_wait_s at `now`); nullopt to go on.
 std::optional<std::string> acquisition_blind_give_up(const AcquisitionState& state,

@@ -98,16 +98,23 @@ AcquisitionVerdict acquisition_judge(AcquisitionState& state, AcquisitionStep& s
   return v;
 }
 
+std::optional<double> waited_past(std::optional<core::TimePoint> since, core::TimePoint now,
+                                  double limit_s) {
+  if (!since) return std::nullopt;
+  const double s = std::chrono::duration<double>(now - *since).count();
+  if (s <= limit_s) return std::nullopt;
+  return s;
+}
+
 std::optional<std::string> acquisition_blind_give_up(const AcquisitionState& state,
                                                      const AcquisitionStep& step,
                                                      const AcquisitionOptions& options,
                                                      core::TimePoint now) {
-  if (!step.blind || !state.blind_since) return std::nullopt;
-  const double s = std::chrono::duration<double>(now - *state.blind_since).count();
-  if (s <= options.max_blind_wait_s) return std::nullopt;
+  const auto s = waited_past(state.blind_since, now, options.max_blind_wait_s);
+  if (!step.blind || !s) return std::nullopt;
   return fmt::format(
       "no camera delivered a frame for {:.0f} s (AcquisitionOptions.max_blind_wait_s {:.0f}): {}",
-      s, options.max_blind_wait_s, step.field.reason);
+      *s, options.max_blind_wait_s, step.field.reason);
 }
 
 std::optional<std::array<double, 2>> acquisition_plan_offset(const AcquisitionState& state,

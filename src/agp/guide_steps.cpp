@@ -265,11 +265,10 @@ bool guide_clouded(GuideState& state, const GuideLoopOptions& options,
 std::optional<std::string> guide_cloud_give_up(const GuideState& state,
                                                const GuideLoopOptions& options,
                                                core::TimePoint now) {
-  if (!state.clouded_since) return std::nullopt;
-  const double s = std::chrono::duration<double>(now - *state.clouded_since).count();
-  if (s <= options.max_cloud_wait_s) return std::nullopt;
+  const auto s = waited_past(state.clouded_since, now, options.max_cloud_wait_s);
+  if (!s) return std::nullopt;
   return fmt::format(
-      "clouds: no usable frame for {:.0f} s (GuideLoopOptions.max_cloud_wait_s {:.0f})", s,
+      "clouds: no usable frame for {:.0f} s (GuideLoopOptions.max_cloud_wait_s {:.0f})", *s,
       options.max_cloud_wait_s);
 }
 
@@ -290,11 +289,10 @@ bool guide_blind_wait(GuideState& state, const GuideLoopOptions& options, bool b
 std::optional<std::string> guide_blind_give_up(const GuideState& state,
                                                const GuideLoopOptions& options,
                                                core::TimePoint now) {
-  if (!state.blind_since) return std::nullopt;
-  const double s = std::chrono::duration<double>(now - *state.blind_since).count();
-  if (s <= options.max_blind_wait_s) return std::nullopt;
+  const auto s = waited_past(state.blind_since, now, options.max_blind_wait_s);
+  if (!s) return std::nullopt;
   return fmt::format(
-      "no camera delivered a frame for {:.0f} s (GuideLoopOptions.max_blind_wait_s {:.0f})", s,
+      "no camera delivered a frame for {:.0f} s (GuideLoopOptions.max_blind_wait_s {:.0f})", *s,
       options.max_blind_wait_s);
 }
 
@@ -540,19 +538,21 @@ GuidePlan guide_plan(GuideState& state, const GuideContext& context, const Guide
   const bool within_catch_up = e_tot <= kGapCatchUpFactor * request.revert_threshold_arcsec;
   const bool catch_up = after_gap && within_catch_up;
   plan.over_threshold = over;
-  if (correcting && request.mode == GuideMode::kFull && over && within_catch_up &&
-      state.stalled_offsets_in_a_row > 0)
-    plan.note =
-        fmt::format("error {:.2f}\" exceeds {:.1f}\" but {} offset(s) stalled: correcting; ", e_tot,
-                    request.revert_threshold_arcsec, state.stalled_offsets_in_a_row);
-  else if (correcting && request.mode == GuideMode::kFull && over && catch_up)
-    plan.note = fmt::format("error {:.2f}\" exceeds {:.1f}\" after unmeasured frames: correcting; ",
-                            e_tot, request.revert_threshold_arcsec);
-  else if (correcting && request.mode == GuideMode::kFull && over) {
-    plan.revert = true;
-    plan.note = fmt::format("error {:.2f}\" exceeds {:.1f}\": reverting to acquisition; ", e_tot,
-                            request.revert_threshold_arcsec);
-    return plan;
+  if (correcting && request.mode == GuideMode::kFull && over) {
+    if (within_catch_up && state.stalled_offsets_in_a_row > 0) {
+      plan.note =
+          fmt::format("error {:.2f}\" exceeds {:.1f}\" but {} offset(s) stalled: correcting; ",
+                      e_tot, request.revert_threshold_arcsec, state.stalled_offsets_in_a_row);
+    } else if (catch_up) {
+      plan.note =
+          fmt::format("error {:.2f}\" exceeds {:.1f}\" after unmeasured frames: correcting; ",
+                      e_tot, request.revert_threshold_arcsec);
+    } else {
+      plan.revert = true;
+      plan.note = fmt::format("error {:.2f}\" exceeds {:.1f}\": reverting to acquisition; ", e_tot,
+                              request.revert_threshold_arcsec);
+      return plan;
+    }
   }
   if (!correcting) return plan;
   const bool paper_small = request.mode == GuideMode::kPaper &&
