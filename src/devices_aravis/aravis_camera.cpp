@@ -3,6 +3,7 @@
 #include <arv.h>
 
 #include <algorithm>
+#include <chrono>
 #include <condition_variable>
 #include <cstring>
 #include <mutex>
@@ -211,6 +212,9 @@ class Session {
   // One triggered frame; *lost when none arrived in time or one arrived but not whole (its
   // failure says which).
   core::Result<BufferPtr> acquire_once(double exptime_s, bool* lost);
+  // The next buffer out of the stream by `deadline` that is not a cleared one; *strays counts
+  // those.
+  BufferPtr pop_frame(core::TimePoint deadline, guint payload, int* strays);
   core::Result<Frame> to_frame(ArvBuffer* buffer, double exptime_s, const AravisReadout& readout);
   double temperature();
 
@@ -456,23 +460,45 @@ core::Result<BufferPtr> Session::acquire_once(double exptime_s, bool* lost) {
     return tl::unexpected(fail("TriggerSoftware", err).error());
   }
   const double timeout_s = exptime_s + options_.readout_margin_s;
-  BufferPtr buffer(
-      arv_stream_timeout_pop_buffer(stream_.get(), static_cast<guint64>(timeout_s * 1e6)));
+  int strays = 0;
+  BufferPtr buffer = pop_frame(clock_.now() + actor::seconds(timeout_s), payload, &strays);
   // A stop that fails is not this frame's failure; the next frame's first access tells.
   arv_camera_stop_acquisition(c, nullptr);
   *lost = true;
+  const std::string also =
+      strays > 0 ? fmt::format("; {} stray packets took a buffer before it", strays) : "";
   if (!buffer)
     return core::fail(
         ErrorCode::kUnavailable,
-        fmt::format("camera {} ({}): no frame within {:.1f} s (exposure + {} s; {})", options_.name,
-                    options_.device_id, timeout_s, options_.readout_margin_s, stream_counts()));
+        fmt::format("camera {} ({}): no frame within {:.1f} s (exposure + {} s; {}{})",
+                    options_.name, options_.device_id, timeout_s, options_.readout_margin_s,
+                    stream_counts(), also));
   *lost = arv_buffer_get_status(buffer.get()) != ARV_BUFFER_STATUS_SUCCESS;
   if (*lost)
     return core::fail(
         ErrorCode::kUnavailable,
-        fmt::format("camera {} ({}): frame lost: {}", options_.name, options_.device_id,
-                    buffer_status_name(arv_buffer_get_status(buffer.get()))));
+        fmt::format("camera {} ({}): frame lost: {}{}", options_.name, options_.device_id,
+                    buffer_status_name(arv_buffer_get_status(buffer.get())), also));
   return buffer;
+}
+
+// A buffer handed back still cleared was never filled: the stream took it for a datagram that
+// began no frame it could size (a stray or foreign packet on the stream port). The frame may yet
+// come, so a fresh buffer of `payload` bytes replaces it and the wait goes on to `deadline`;
+// strays are bounded in number too, for a clock that does not move.
+BufferPtr Session::pop_frame(core::TimePoint deadline, guint payload, int* strays) {
+  constexpr int kMaxStrays = 64;
+  for (;;) {
+    const double left_s =
+        std::max(0.0, std::chrono::duration<double>(deadline - clock_.now()).count());
+    BufferPtr buffer(
+        arv_stream_timeout_pop_buffer(stream_.get(), static_cast<guint64>(left_s * 1e6)));
+    if (!buffer || arv_buffer_get_status(buffer.get()) != ARV_BUFFER_STATUS_CLEARED ||
+        *strays >= kMaxStrays || left_s <= 0.0)
+      return buffer;
+    ++*strays;
+    arv_stream_push_buffer(stream_.get(), arv_buffer_new_allocate(payload));
+  }
 }
 
 core::Result<Frame> Session::to_frame(ArvBuffer* buffer, double exptime_s, const AravisReadout& r) {
@@ -560,6 +586,7 @@ core::Result<Frame> Session::expose_once(double exptime_s, const AravisReadout& 
 core::Result<Frame> Session::expose(double exptime_s, const AravisReadout& readout) {
   constexpr int kLostFrameRetries = 1;
   core::Result<Frame> frame = core::fail(ErrorCode::kInternal, "no attempt");
+  std::string earlier;
   for (int attempt = 0; attempt <= kLostFrameRetries; ++attempt) {
     if (!is_open()) {
       if (auto s = open(); !s) return tl::unexpected(s.error());
@@ -567,8 +594,11 @@ core::Result<Frame> Session::expose(double exptime_s, const AravisReadout& reado
     bool lost = false;
     frame = expose_once(exptime_s, readout, &lost);
     if (frame || !lost || !probe()) break;
+    if (attempt < kLostFrameRetries) earlier = frame.error().message;
     close();
   }
+  if (!frame && !earlier.empty() && frame.error().message != earlier)
+    frame.error().message += fmt::format(" (and before the camera was opened again: {})", earlier);
   // A camera that stopped answering is opened afresh next time (cable pull, power cycle).
   if (!frame && frame.error().code == ErrorCode::kUnavailable) close_dead();
   return frame;
