@@ -184,6 +184,7 @@ asio::awaitable<core::Status> correct(TelescopeUnit& unit, UnitImpl& impl,
     auto pa = correct_kmirror_pa(impl, req.target, step.pa_error_deg);
     if (auto applied = co_await std::move(pa)) {
       step.kmirror_adjust_deg = *applied;
+      impl.kmirror_turned(*applied);
       auto w = actor::sleep_for(impl.executor, actor::seconds(impl.options.kmirror_settle_s));
       co_await std::move(w);
     }
@@ -207,6 +208,7 @@ asio::awaitable<core::Status> correct(TelescopeUnit& unit, UnitImpl& impl,
       co_return fs;
     auto off = impl.devices.mount->offset(mo);
     if (auto os = co_await std::move(off); !os) co_return os;
+    impl.offset_sent((*offset)[0], (*offset)[1]);
     acquisition_offset_sent(state, *offset);
     sent[0] += (*offset)[0];
     sent[1] += (*offset)[1];
@@ -225,9 +227,10 @@ asio::awaitable<core::Status> correct(TelescopeUnit& unit, UnitImpl& impl,
 
 }  // namespace
 
-asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit& unit,
-                                                                  UnitImpl& impl,
-                                                                  AcquireRequest req) {
+namespace {
+
+asio::awaitable<core::Result<AcquisitionResult>> acquire_steps(TelescopeUnit& unit, UnitImpl& impl,
+                                                               AcquireRequest req) {
   if (auto s = req.validate(); !s) co_return tl::unexpected(s.error());
   auto ref = reference_pixel_for(impl, req.reference_pixel, req.fiber);
   if (!ref) co_return tl::unexpected(ref.error());
@@ -278,6 +281,17 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit&
   unit.set_status_bits(0, kAcquiring);
   state.result.seconds = std::chrono::duration<double>(impl.executor.now() - t0).count();
   co_return std::move(state.result);
+}
+
+}  // namespace
+
+asio::awaitable<core::Result<AcquisitionResult>> acquire_sequence(TelescopeUnit& unit,
+                                                                  UnitImpl& impl,
+                                                                  AcquireRequest req) {
+  auto steps = acquire_steps(unit, impl, std::move(req));
+  auto r = co_await std::move(steps);
+  if (impl.pointed) impl.pointed->counting = false;  // later ones correct the tracking's drift
+  co_return r;
 }
 
 asio::awaitable<core::Result<AcquisitionResult>> TelescopeUnit::acquire(AcquireRequest request) {

@@ -2,6 +2,8 @@
 // agp/guide.hpp (which hold every rule) and publishes each iteration.
 #include "agp/guide.hpp"
 
+#include <utility>
+
 #include <fmt/format.h>
 
 #include "actor/deadline.hpp"
@@ -169,7 +171,29 @@ GuidePlan plan_frame(UnitImpl& impl, GuideState& state, const GuideContext& cont
   return plan;
 }
 
-// Re-acquisition (and the first acquisition): kCancelled and failures end the guide.
+// Whether the unit last slewed to the guide's target at its PA (UnitImpl::pointed), so that
+// guide_may_repoint's slew and corrections put the field back where the reference was taken.
+bool pointed_at(const UnitImpl& impl, const GuideState& state) {
+  return impl.pointed && impl.pointed->target.ra.deg() == state.target.ra.deg() &&
+         impl.pointed->target.dec.deg() == state.target.dec.deg() &&
+         impl.pointed->pa_deg == state.wanted_pa_deg;
+}
+
+// One slew to where the corrections of the last slew's acquisition led (the target shifted by
+// its offsets, the K-mirror started at the PA it turned to), the guide's reference kept
+// (guide_repointed): what a slew and those corrections did, without their settling twice.
+asio::awaitable<core::Status> repoint(TelescopeUnit& unit, UnitImpl& impl, GuideState& state) {
+  const UnitImpl::Pointed was = *impl.pointed;
+  auto slew = unit.slew_and_settle(shifted(was.target, was.offset_arcsec[0], was.offset_arcsec[1]),
+                                   was.pa_deg + was.kmirror_deg);
+  if (auto st = co_await std::move(slew); !st) co_return st;
+  impl.pointed = was;  // the mount now carries those corrections in its target
+  guide_repointed(state, was.offset_arcsec, was.kmirror_deg);
+  co_return core::ok();
+}
+
+// Re-acquisition (and the first acquisition), or the re-pointing that replaces one after a
+// device failed it: kCancelled and failures end the guide.
 asio::awaitable<core::Status> reacquire(TelescopeUnit& unit, UnitImpl& impl, GuideState& state,
                                         const GuideRequest& req) {
   if (auto why = guide_give_up(state, impl.options.guide))
@@ -177,11 +201,19 @@ asio::awaitable<core::Status> reacquire(TelescopeUnit& unit, UnitImpl& impl, Gui
   const core::TimePoint t0 = impl.executor.now();
   unit.set_status_bits(kAcquiring | (state.summary.iterations > 0 ? kDrifting : 0u),
                        kGuiding | kPaused);
-  auto a = acquire_sequence(unit, impl, guide_reacquire_request(state, req, impl.options.guide));
-  auto acq = co_await std::move(a);
-  if (!acq) co_return tl::unexpected(acq.error());
+  if (guide_may_repoint(state, req) && pointed_at(impl, state)) {
+    auto r = repoint(unit, impl, state);
+    if (auto st = co_await std::move(r); !st) co_return st;
+  } else {
+    AcquireRequest ar = guide_reacquire_request(state, req, impl.options.guide);
+    if (!ar.slew && state.summary.iterations == 0 && state.summary.reacquisitions == 0)
+      impl.pointed = UnitImpl::Pointed{ar.target, ar.pa_deg};  // someone else slewed there
+    auto a = acquire_sequence(unit, impl, std::move(ar));
+    auto acq = co_await std::move(a);
+    if (!acq) co_return tl::unexpected(acq.error());
+    guide_acquired(state, *acq);
+  }
   if (state.summary.iterations > 0) state.summary.seconds_not_guiding += seconds_since(impl, t0);
-  guide_acquired(state, *acq);
   unit.set_status_bits(kGuiding, kAcquiring | kDrifting);
   co_return core::ok();
 }
@@ -239,7 +271,8 @@ asio::awaitable<void> retry_later(TelescopeUnit& unit, UnitImpl& impl, GuideStat
   bool answered_before = co_await std::move(baseline);
   while (impl.executor.now() < until && unit.check_stop()) {
     const double left = std::chrono::duration<double>(until - impl.executor.now()).count();
-    auto w = actor::sleep_for(impl.executor, actor::seconds(std::min(state.exptime_s, left)));
+    const double every = std::min(state.exptime_s, impl.options.guide.device_probe_s);
+    auto w = actor::sleep_for(impl.executor, actor::seconds(std::min(every, left)));
     co_await std::move(w);
     if (!unit.check_stop() || impl.executor.now() >= until) break;
     auto probe = movers_answer(impl, state.exptime_s);
@@ -331,6 +364,7 @@ asio::awaitable<core::Result<GuideSummary>> guide_sequence(TelescopeUnit& unit, 
     GuideIteration gi;
     gi.iteration = iter;
     gi.mode = req.mode;
+    gi.note = std::exchange(state.next_note, {});
     auto exp = unit.expose_all({state.exptime_s, devices::ImageType::kObject});
     auto frames = co_await std::move(exp);
     if (!unit.check_stop()) {

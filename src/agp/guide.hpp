@@ -138,6 +138,9 @@ struct GuideLoopOptions {
   // the guide ends with that error). >= 0 (default 6) and >= 1 (default 8).
   int max_device_retries = 6;
   double retry_backoff_max_exptimes = 8.0;
+  // During a back-off the mount and K-mirror are asked for their status this often (or every
+  // exposure time, when shorter), s > 0: the first answer after they failed ends the wait.
+  double device_probe_s = 1.0;
   // Tracking refits (astrometry/tracking.hpp): a refit is a chance alignment when its RMS exceeds
   // the larger of tracking.max_rms_arcsec and tracking_rms_factor x the RMS of the camera's
   // last fresh solve, so defocused or blurred stars (centroid errors of 1-2") are still tracked.
@@ -259,6 +262,8 @@ struct GuideState {
   // after them corrects (kGapCatchUpFactor).
   int blind_frames_in_a_row = 0;
   std::optional<core::TimePoint> blind_since;
+  // What the next frame's note begins with (a re-pointing made before it).
+  std::string next_note;
 };
 
 // Why the loop ends before frame `iteration` (1-based): "max iterations", "duration"; nullopt
@@ -277,6 +282,18 @@ void guide_take_pixel(GuideState& state, std::array<double, 2> pixel);
 // slews again after one that failed on a device.
 AcquireRequest guide_reacquire_request(const GuideState& state, const GuideRequest& request,
                                        const GuideLoopOptions& options);
+// Whether the re-acquisition due may be a re-pointing instead: after a device failed one (a
+// mount that lost its connection stopped and forgot its target), with a reference to go back to
+// (full mode). The unit then slews to the target again and repeats the corrections made since
+// its last slew there: the same target through the same pointing model lands with the same
+// error, which those corrections removed.
+bool guide_may_repoint(const GuideState& state, const GuideRequest& request);
+// After a re-pointing: the reference, the cameras' WCS and the PIDs are kept and the next
+// measured frame is the first after a gap (kGapCatchUpFactor: its error is corrected, not
+// re-acquired, up to that factor); the drift estimate forgets its last measurement (the mount
+// moved in between), keeping its velocity. Counted as a re-acquisition; the next frame's note
+// says what the re-pointing repeated.
+void guide_repointed(GuideState& state, std::array<double, 2> offset_arcsec, double kmirror_deg);
 // After an acquisition: its drift velocity seeds the feed-forward, and its last solved exposure
 // (with the offsets sent after it) is the drift estimate's last measurement, so that the first
 // guide frame measures a velocity of its own (replacing the seed when no offset came between:

@@ -83,6 +83,10 @@ core::Status GuideLoopOptions::validate() const {
                 fmt::format("GuideLoopOptions.max_device_retries {} must be >= 0 and "
                             "retry_backoff_max_exptimes {} finite and >= 1",
                             max_device_retries, retry_backoff_max_exptimes));
+  if (!(device_probe_s > 0) || !std::isfinite(device_probe_s))
+    return fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("GuideLoopOptions.device_probe_s {} must be finite and > 0", device_probe_s));
   if (max_unmeasured_frames < 1 || max_reacquisitions_in_a_row < 1)
     return fail(ErrorCode::kInvalidArgument,
                 "GuideLoopOptions.max_unmeasured_frames and max_reacquisitions_in_a_row must be "
@@ -182,6 +186,28 @@ std::optional<double> guide_retry_after(GuideState& state, const GuideLoopOption
       std::min(std::ldexp(1.0, state.device_failures_in_a_row), options.retry_backoff_max_exptimes);
   ++state.device_failures_in_a_row;
   return exptimes * state.exptime_s;
+}
+
+bool guide_may_repoint(const GuideState& state, const GuideRequest& request) {
+  return state.device_failures_in_a_row > 0 && state.have_reference &&
+         request.mode == GuideMode::kFull;
+}
+
+void guide_repointed(GuideState& state, std::array<double, 2> offset_arcsec, double kmirror_deg) {
+  state.next_note = fmt::format(
+      "re-pointed after the device failure: slewed with the last acquisition's corrections "
+      "({:.1f}\", {:.1f}\", K-mirror {:.3f} deg); ",
+      offset_arcsec[0], offset_arcsec[1], kmirror_deg);
+  state.device_failures_in_a_row = 0;
+  state.stalled_offsets_in_a_row = 0;
+  state.blind_frames_in_a_row = 0;
+  state.blind_since.reset();
+  ++state.summary.reacquisitions;
+  ++state.reacquisitions_in_a_row;
+  state.unmeasured_in_a_row = 0;
+  state.drift.forget_measurement();
+  state.need_acquire = false;
+  state.last_frame_measured = false;
 }
 
 void guide_acquired(GuideState& state, const AcquisitionResult& acquisition) {

@@ -386,6 +386,8 @@ asio::awaitable<core::Status> TelescopeUnit::slew_and_settle(core::SkyPosition t
   set_status_bits(kSlewing, 0);
   auto go = mount.goto_ra_dec_j2000(target);
   if (auto st = co_await std::move(go); !st) co_return tl::unexpected(st.error());
+  // A goto that failed leaves the memory: its corrections still belong to its target.
+  impl_->pointed = UnitImpl::Pointed{target, pa_deg};
   if (impl_->devices.kmirror) {
     auto km = impl_->devices.kmirror->slew_start(target, pa_deg);
     if (auto ks = co_await std::move(km); !ks) co_return tl::unexpected(ks.error());

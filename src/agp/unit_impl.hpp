@@ -53,6 +53,32 @@ struct TelescopeUnit::Impl {
   std::map<std::string, image::Mask, std::less<>> masks;
   std::vector<PointingRecord> records;
 
+  // Where the unit last slewed and the corrections of the acquisition that followed that slew,
+  // so that a mount that lost its target (a dropped connection stops it) can be put back on the
+  // same field by a slew and the same corrections, without a new acquisition: the same target
+  // through the same pointing model lands with the same error, which these corrections removed.
+  // The guide's corrections since are not in it: they took out the tracking's drift, which a new
+  // slew starts afresh. Set by every slew that reached its target, and by the first acquisition
+  // of a guide that does not slew (the mount was sent to the target by someone else: lvmgort);
+  // offsets and K-mirror turns count while `counting` (until that acquisition ends) and only
+  // when the device answered them.
+  struct Pointed {
+    core::SkyPosition target;
+    double pa_deg = 0.0;
+    std::array<double, 2> offset_arcsec{0.0, 0.0};  // mount offsets sent, east and north
+    double kmirror_deg = 0.0;                       // field turns applied (sky deg)
+    bool counting = true;
+  };
+  std::optional<Pointed> pointed;
+  void offset_sent(double east_arcsec, double north_arcsec) {
+    if (!pointed || !pointed->counting) return;
+    pointed->offset_arcsec[0] += east_arcsec;
+    pointed->offset_arcsec[1] += north_arcsec;
+  }
+  void kmirror_turned(double sky_deg) {
+    if (pointed && pointed->counting) pointed->kmirror_deg += sky_deg;
+  }
+
   // Requests while guiding, taken at the next iteration.
   std::deque<GuideOffset> pending_offsets;
   std::optional<std::array<double, 2>> pending_pixel;

@@ -149,6 +149,41 @@ TEST(GuideSteps, AReacquisitionADeviceFailedIsRetriedWithABackOffThenSlews) {
   EXPECT_NE(o.validate().error().message.find("max_device_retries"), std::string::npos);
 }
 
+// After a device failed a re-acquisition, a guide with a reference re-points instead (full mode
+// only); the re-pointing keeps the reference and the PIDs, ends the failures, and its first frame
+// is one after a gap: an error past the revert threshold within ten times it is corrected.
+TEST(GuideSteps, AfterADeviceFailureAGuideWithAReferenceRePointsAndCatchesUp) {
+  Loop loop;
+  agp::GuideLoopOptions o;
+  loop.state->summary.iterations = 40;
+  EXPECT_FALSE(agp::guide_may_repoint(*loop.state, loop.request));  // no failure yet
+  ASSERT_TRUE(agp::guide_retry_after(*loop.state, o, {core::ErrorCode::kUnavailable, "gone"}));
+  EXPECT_TRUE(agp::guide_may_repoint(*loop.state, loop.request));
+  Loop paper(GuideMode::kPaper);
+  paper.state->device_failures_in_a_row = 1;
+  EXPECT_FALSE(agp::guide_may_repoint(*paper.state, paper.request));
+  Loop unset;
+  unset.state->device_failures_in_a_row = 1;
+  unset.state->have_reference = false;  // the failure came before any reference
+  EXPECT_FALSE(agp::guide_may_repoint(*unset.state, unset.request));
+
+  loop.state->need_acquire = true;
+  agp::guide_repointed(*loop.state, {-247.6, 141.4}, 0.426);
+  EXPECT_EQ(loop.state->device_failures_in_a_row, 0);
+  EXPECT_FALSE(loop.state->need_acquire);
+  EXPECT_TRUE(loop.state->have_reference);
+  EXPECT_EQ(loop.state->summary.reacquisitions, 1u);
+  EXPECT_NE(loop.state->next_note.find("(-247.6\", 141.4\", K-mirror 0.426 deg)"),
+            std::string::npos)
+      << loop.state->next_note;
+  const auto caught = loop.plan(loop.measured(4.4, 0.5), 100, 105.5);
+  EXPECT_FALSE(caught.revert) << caught.note;
+  EXPECT_TRUE(caught.send_offset);
+  EXPECT_TRUE(loop.plan(loop.measured(4.4, 0.5), 106, 111.5).revert);  // the next frame: no gap
+  o.device_probe_s = 0.0;
+  EXPECT_NE(o.validate().error().message.find("device_probe_s"), std::string::npos);
+}
+
 TEST(GuideSteps, ThePaIsCorrectedAboveTheDeadbandOnlyOnceTheLastTurnSettled) {
   Loop loop;
   loop.request.pa_deadband_deg = 0.002;

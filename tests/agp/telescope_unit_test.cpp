@@ -293,11 +293,20 @@ struct GuideRun {
 // Also under the sanitizers (~3 min there): shorter runs are mostly the first acquisitions.
 constexpr double kGuideMinutes = 15.0;
 
-GuideRun guide_for(Fixture& f, GuideMode mode, double minutes,
+// `guider_slews`: the guide slews the mount and starts the K-mirror (else they are sent there
+// first, as lvmgort does, and the guide only acquires).
+GuideRun guide_for(Fixture& f, GuideMode mode, double minutes, bool guider_slews,
                    std::function<void(const GuideIteration&)> extra = {}) {
   GuideRun out;
   f.focus();
   const core::SkyPosition target = icrs_at(200, 60, f.clock.now() + secs(30));
+  if (!guider_slews) {
+    devices::TelescopeDevices& d = f.unit->devices();
+    auto go = run(f.ex, f.clock, d.mount->goto_ra_dec_j2000(target), 120.0);
+    EXPECT_TRUE(go.value && *go.value);
+    auto km = run(f.ex, f.clock, d.kmirror->slew_start(target, 0.0), 120.0);
+    EXPECT_TRUE(km.value && *km.value);
+  }
   f.truth->set_target(target);
   f.unit->on_guide_iteration([&](const GuideIteration& gi) {
     out.iterations.push_back(gi);
@@ -307,6 +316,7 @@ GuideRun guide_for(Fixture& f, GuideMode mode, double minutes,
   GuideRequest req;
   req.target = target;
   req.mode = mode;
+  req.slew = guider_slews;
   req.duration_s = minutes * 60.0;
   auto r = run(f.ex, f.clock, f.unit->guide(req), minutes * 60.0 + 900.0);
   if (r.value) out.summary = std::move(*r.value);
@@ -335,7 +345,7 @@ double mean(const std::vector<double>& v) {
 // that overshot into a three-frame cycle of +-0.013 deg.
 TEST(TelescopeUnit, FullModeGuidesFifteenMinutes) {
   Fixture f;
-  GuideRun g = guide_for(f, GuideMode::kFull, kGuideMinutes);
+  GuideRun g = guide_for(f, GuideMode::kFull, kGuideMinutes, true);
   ASSERT_TRUE(g.summary) << g.summary.error().brief();
   EXPECT_EQ(g.summary->end_reason, "duration");
   // ~5.5 s per frame after the first minute of guiding, less the re-acquisitions.
@@ -360,7 +370,7 @@ TEST(TelescopeUnit, FullModeGuidesFifteenMinutes) {
 // the acquisition's residual before: 0.70" / 1.31").
 TEST(TelescopeUnit, PaperModeGuidesFifteenMinutes) {
   Fixture f;
-  GuideRun g = guide_for(f, GuideMode::kPaper, kGuideMinutes);
+  GuideRun g = guide_for(f, GuideMode::kPaper, kGuideMinutes, true);
   ASSERT_TRUE(g.summary) << g.summary.error().brief();
   ASSERT_GT(g.ra.size(), static_cast<std::size_t>(4 * (kGuideMinutes - 1)));
   EXPECT_LT(rms_about(g.ra, 0.0), 1.0);
@@ -374,7 +384,7 @@ TEST(TelescopeUnit, CameraFailingMidGuideIsReportedAndGuidingRecovers) {
   Fixture f;
   sim::CameraSim* west = *f.obs->camera("sci", "west");
   int n = 0, reported = 0, measured_during = 0, used_after = 0;
-  GuideRun g = guide_for(f, GuideMode::kFull, 8.0, [&](const GuideIteration& gi) {
+  GuideRun g = guide_for(f, GuideMode::kFull, 8.0, true, [&](const GuideIteration& gi) {
     ++n;
     if (n == 20) west->inject_fault("test: cable unplugged");
     if (n == 35) west->clear_fault();
@@ -457,32 +467,77 @@ TEST(TelescopeUnit, AMoveAHungFocuserDoesNotAnswerIsGivenUpOn) {
   EXPECT_EQ(f.unit->status() & kFocusing, 0u);
 }
 
-// A mount that drops off the bus for 100 s while guiding: the re-acquisitions fail and are retried
-// after 1, 2, 4, 8 exposure times; while the guider waits it asks the mount for its status every
-// exposure time, and the first answer after the failures ends the wait (the fourth back-off
-// would have run ~13 s past the mount's return). The guide goes on to its end, slewing back and
-// re-acquiring.
-TEST(TelescopeUnit, ARetryFollowsTheMountsReturnNotItsBackOff) {
+// A mount that drops off the bus for 100 s while guiding (it stops and forgets its target): the
+// re-acquisitions fail and are retried after 1, 2, 4, 8 exposure times; while the guider waits it
+// asks the mount for its status every second, and the first answer after the failures ends the
+// wait. Then one slew, to the target shifted by the offsets of the acquisition that followed the
+// first slew and with the K-mirror started at the PA that acquisition turned it to, puts the field
+// back on the reference: no new acquisition, and the first frame after it corrects what moved
+// since (the pointing model at a later hour angle, the drift of the tracking restarted), the truth
+// within 1" two frames later. Measured: guided again (the frame's correction) ~14 s after the
+// mount's return against ~41 s with a slew and a new acquisition.
+void expect_repointed_after_a_disconnect(bool guider_slews) {
   constexpr double kFaultAt = 480.0, kFaultFor = 100.0;
   Fixture f("sci", {}, {},
             {{kFaultAt, sim_devices::FaultKind::kMountDisconnect, "sci", kFaultFor}});
-  const core::TimePoint fault_end = night_start() + secs(kFaultAt + kFaultFor);
-  GuideRun g = guide_for(f, GuideMode::kFull, 10.0);
+  const core::TimePoint fault_start = night_start() + secs(kFaultAt);
+  const core::TimePoint fault_end = fault_start + secs(kFaultFor);
+  int steps_during = 0, steps_after = 0;  // acquisition frames during the fault and after it
+  f.unit->on_acquisition_step([&](const AcquisitionStep&) {
+    if (f.clock.now() > fault_end)
+      ++steps_after;
+    else if (f.clock.now() > fault_start)
+      ++steps_during;
+  });
+  std::vector<double> true_after;  // the truth on the frames after the re-pointed one
+  int since_repoint = -1;
+  GuideRun g = guide_for(f, GuideMode::kFull, 10.0, guider_slews, [&](const GuideIteration& gi) {
+    if (gi.note.find("re-pointed after the device failure") != std::string::npos)
+      since_repoint = 0;
+    else if (since_repoint >= 0 && ++since_repoint >= 2 && since_repoint <= 10 && gi.measured) {
+      const auto e = f.truth->mean_error(gi.time, 5.0);
+      true_after.push_back(std::hypot(e[0], e[1]));
+    }
+  });
+  f.unit->on_acquisition_step({});
   ASSERT_TRUE(g.summary) << g.summary.error().brief();
+  EXPECT_EQ(g.summary->end_reason, "duration");
   bool answered = false;
-  core::TimePoint guided_again{};
+  const GuideIteration* repointed = nullptr;
   for (const auto& gi : g.iterations) {
     if (gi.note.find("the devices answer again: retrying") != std::string::npos) answered = true;
-    if (guided_again == core::TimePoint{} && gi.time > fault_end && gi.measured &&
-        (gi.status & kGuiding) != 0 && (gi.status & kAcquiring) == 0)
-      guided_again = gi.time;
+    if (!repointed && gi.note.find("re-pointed after the device failure") != std::string::npos)
+      repointed = &gi;
   }
   EXPECT_TRUE(answered);
-  ASSERT_NE(guided_again, core::TimePoint{});
-  // The retry ~3 s after the mount's return, then the slew and re-acquisition (~38 s; measured
-  // 41 s to the reference frame); waiting out the 40 s back-off, ~51 s.
-  EXPECT_LT(seconds_between(fault_end, guided_again), 48.0);
-  EXPECT_GE(g.summary->reacquisitions, 1u);
+  ASSERT_NE(repointed, nullptr);
+  EXPECT_GT(repointed->time, fault_end);
+  EXPECT_TRUE(repointed->measured) << repointed->note;
+  EXPECT_TRUE(repointed->corrected) << repointed->note;
+  // Within the first frame's catch-up, where the acquisition's first frame was ~280" off.
+  EXPECT_LT(std::hypot(repointed->error_ra_arcsec, repointed->error_dec_arcsec), 20.0)
+      << repointed->note;
+  // The re-acquisition the drifting field brought exposed before its offset failed; none after.
+  EXPECT_EQ(steps_during, 1);
+  EXPECT_EQ(steps_after, 0);
+  // The probe within 1 s, the slew (~8 s), the frame (5.5 s) to its correction.
+  const double guided_after_s = seconds_between(fault_end, repointed->time) + 5.5;
+  EXPECT_LT(guided_after_s, 18.0);
+  ASSERT_GE(true_after.size(), 5u);
+  EXPECT_LT(*std::max_element(true_after.begin(), true_after.end()), 1.0);
+  EXPECT_EQ(g.summary->reacquisitions, 1u);
+  std::printf("guided again %.1f s after the mount returned; first error %.2f\"\n", guided_after_s,
+              std::hypot(repointed->error_ra_arcsec, repointed->error_dec_arcsec));
+}
+
+TEST(TelescopeUnit, AMountBackFromADisconnectIsRePointedWithoutANewAcquisition) {
+  expect_repointed_after_a_disconnect(true);
+}
+
+// The same when the mount was sent to the target by someone else (lvmgort slews, then sends
+// guide without --slew): the first acquisition's corrections are remembered for that target.
+TEST(TelescopeUnit, AMountAnOverseerSlewedIsRePointedAfterADisconnectToo) {
+  expect_repointed_after_a_disconnect(false);
 }
 
 // Issue 7: a camera that missed the reference frame (its exposure failed) is solved afresh on the

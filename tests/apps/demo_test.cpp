@@ -97,10 +97,12 @@ TEST(Demo, InjectedFaultsAreSurvivedAndReported) {
   EXPECT_LT(by_kind["camera-hang"]["detected_after_s"].get<double>(), 26.0);
   EXPECT_LT(by_kind["camera-hang"]["recovered_after_s"].get<double>(), 12.0);
   EXPECT_GE(by_kind["camera-hang"]["frames_lost"].get<int>(), 1);
-  // A disconnected mount fails the re-acquisition at once; the retries slew back once it is
-  // there again.
+  // A disconnected mount fails the re-acquisition at once; once it answers again (asked every
+  // second) one slew with the first acquisition's corrections puts the field back on the
+  // reference, and the first frame corrects: the probe, the slew, a frame (~17 s; a slew and a
+  // new acquisition took ~46 s).
   EXPECT_LT(by_kind["mount-disconnect"]["detected_after_s"].get<double>(), 15.0);
-  EXPECT_LT(by_kind["mount-disconnect"]["recovered_after_s"].get<double>(), 75.0);
+  EXPECT_LT(by_kind["mount-disconnect"]["recovered_after_s"].get<double>(), 25.0);
   // Clouds: waited out with the reference kept; the first clear frame corrects (within two
   // frame times of the sky clearing).
   EXPECT_LT(by_kind["clouds"]["recovered_after_s"].get<double>(), 12.0);
