@@ -158,6 +158,17 @@ asio::awaitable<core::Status> expose_and_solve(TelescopeUnit& unit, UnitImpl& im
   co_return core::ok();
 }
 
+// Why the acquisition ends after this step: cameras that delivered nothing, or clouds, for
+// longer than it waits for them.
+std::optional<core::Error> gave_up(const AcquisitionState& state, const AcquisitionStep& step,
+                                   const AcquisitionOptions& options, core::TimePoint now) {
+  if (auto why = acquisition_blind_give_up(state, step, options, now))
+    return core::Error{ErrorCode::kUnavailable, *why};
+  if (auto why = acquisition_cloud_give_up(state, step, options, now))
+    return core::Error{ErrorCode::kNotConverged, *why};
+  return std::nullopt;
+}
+
 PointingRecord pointing_record(const AcquisitionStep& step,
                                const std::optional<devices::MountState>& mount_state) {
   PointingRecord rec;
@@ -240,6 +251,7 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_steps(TelescopeUnit& un
                                               : impl.config.thresholds.acquisition_tolerance_arcsec;
   AcquisitionState state(impl.options.acquisition.drift);
   state.result.reference_pixel = *ref;
+  state.clear_stars = req.clear_sky_stars;
   unit.set_status_bits(kAcquiring, 0);
   auto prep = prepare(unit, impl, req);
   if (auto st = co_await std::move(prep); !st) co_return tl::unexpected(st.error());
@@ -251,12 +263,11 @@ asio::awaitable<core::Result<AcquisitionResult>> acquire_steps(TelescopeUnit& un
     if (auto st = co_await std::move(es); !st) co_return tl::unexpected(st.error());
     const AcquisitionVerdict v = acquisition_judge(state, step, req, impl.options.acquisition, tol,
                                                    impl.devices.kmirror != nullptr);
-    if (auto why =
-            acquisition_blind_give_up(state, step, impl.options.acquisition, impl.executor.now())) {
+    if (auto e = gave_up(state, step, impl.options.acquisition, impl.executor.now())) {
       state.result.steps.push_back(step);
       if (impl.step_cb) impl.step_cb(step);
       unit.set_status_bits(0, kAcquiring);
-      co_return core::fail(ErrorCode::kUnavailable, *why);
+      co_return tl::unexpected(*e);
     }
     if (step.field.solved) impl.records.push_back(pointing_record(step, mount_state));
     if (req.slew && mount_state &&

@@ -56,6 +56,10 @@ struct AcquireRequest {
   // Explicit reference pixel (FITS full frame); overrides fiber and the IFU centre.
   std::optional<std::array<double, 2>> reference_pixel;
   bool slew = true;  // false: start from where the mount points (re-acquisition while guiding)
+  // The detections, over all cameras, of a clear frame of this field (a guide's re-acquisition
+  // passes its clearest); 0 = none known yet: the acquisition's own solved frames set it. An
+  // unsolved frame below AcquisitionOptions::cloud_star_fraction of it is clouded. >= 0.
+  int clear_sky_stars = 0;
 
   core::Status validate() const;
 };
@@ -85,6 +89,13 @@ struct AcquisitionOptions {
   // after max_blind_wait_s of them in a row fails kUnavailable with the cameras' errors, s, > 0.
   // Default 600.
   double max_blind_wait_s = 600.0;
+  // An unsolved exposure whose cameras detect under cloud_star_fraction of the stars of a clear
+  // frame of the field (AcquireRequest::clear_sky_stars, or the clearest solved exposure of this
+  // acquisition) is clouded: it is not an unsolved frame, the acquisition exposes again, and
+  // after max_cloud_wait_s of clouds in a row it fails kNotConverged ("clouds: ..."). (0, 1) and
+  // > 0; defaults 0.25 and 1800 s, as the guide loop's.
+  double cloud_star_fraction = 0.25;
+  double max_cloud_wait_s = 1800.0;
   // The next exposure starts this long after a translation is sent, s, >= 0: small offsets settle
   // in 0-1 s, and an exposure started at once would come up to a second early (0.1" of drift
   // off the lead). Default 1.
@@ -186,6 +197,7 @@ struct AcquisitionStep {
   double offset_dec_arcsec = 0.0;
   double kmirror_adjust_deg = 0.0;  // slew_adjust sent
   bool blind = false;               // no camera delivered a frame (field.reason says why)
+  bool clouded = false;             // unsolved under clouds (field.reason says how many stars)
 };
 
 struct AcquisitionResult {
@@ -236,6 +248,8 @@ struct AcquisitionState {
   int unsolved_in_a_row = 0;
   int solved_here = 0;                         // solved exposures since the last correction
   std::optional<core::TimePoint> blind_since;  // the first of the blind steps in a row
+  int clear_stars = 0;  // detections of the clearest solved exposure (or the request's)
+  std::optional<core::TimePoint> clouded_since;  // the first of the clouded steps in a row
 };
 
 // What to do after one exposure.
@@ -248,8 +262,8 @@ struct AcquisitionVerdict {
 
 // Judges one exposure: fills the step's errors from its field (target - solved, PA error), the
 // result's final errors and convergence, feeds the drift fit with the error at the exposure's
-// middle, counts unsolved frames (a blind step is not one: it starts or continues the blind
-// wait); decides whether this is the last step and whether to correct.
+// middle, counts unsolved frames (a blind or a clouded step is not one: it starts or continues
+// its wait); decides whether this is the last step and whether to correct.
 // tolerance_arcsec > 0; has_kmirror: the PA is judged and corrected too.
 AcquisitionVerdict acquisition_judge(AcquisitionState& state, AcquisitionStep& step,
                                      const AcquireRequest& request,
@@ -270,6 +284,12 @@ std::optional<double> waited_past(std::optional<core::TimePoint> since, core::Ti
 // Why the acquisition gives up on cameras that deliver no frame (blind for longer than
 // options.max_blind_wait_s at `now`); nullopt to go on.
 std::optional<std::string> acquisition_blind_give_up(const AcquisitionState& state,
+                                                     const AcquisitionStep& step,
+                                                     const AcquisitionOptions& options,
+                                                     core::TimePoint now);
+// Why the acquisition gives up on clouds (clouded for longer than options.max_cloud_wait_s at
+// `now`); nullopt to go on.
+std::optional<std::string> acquisition_cloud_give_up(const AcquisitionState& state,
                                                      const AcquisitionStep& step,
                                                      const AcquisitionOptions& options,
                                                      core::TimePoint now);

@@ -22,6 +22,11 @@ core::Status AcquisitionOptions::validate() const {
     return fail(
         ErrorCode::kInvalidArgument,
         fmt::format("AcquisitionOptions.max_blind_wait_s {} must be > 0", max_blind_wait_s));
+  if (!(cloud_star_fraction > 0 && cloud_star_fraction < 1) || !(max_cloud_wait_s > 0))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("AcquisitionOptions.cloud_star_fraction {} must be in (0, 1) and "
+                            "max_cloud_wait_s {} > 0",
+                            cloud_star_fraction, max_cloud_wait_s));
   if (!(offset_settle_s >= 0 && std::isfinite(offset_settle_s)) ||
       !(top_up_min_arcsec >= 0 && std::isfinite(top_up_min_arcsec)))
     return fail(ErrorCode::kInvalidArgument,
@@ -49,6 +54,32 @@ core::SkyPosition shifted(core::SkyPosition p, double east_arcsec, double north_
   return {core::Angle::from_deg(ra), core::Angle::from_deg(dec)};
 }
 
+namespace {
+
+// Books a delivered exposure's detections: a solved one raises the clear-sky count and ends the
+// clouds; an unsolved one under the fraction of it is clouded (true; the wait starts or goes on).
+bool acquisition_clouded(AcquisitionState& state, AcquisitionStep& step,
+                         const AcquisitionOptions& options) {
+  int stars = 0;
+  for (const auto& c : step.field.cameras) stars += c.n_stars;
+  if (step.field.solved) {
+    state.clear_stars = std::max(state.clear_stars, stars);
+    state.clouded_since.reset();
+    return false;
+  }
+  if (state.clear_stars <= 0 || stars >= options.cloud_star_fraction * state.clear_stars) {
+    state.clouded_since.reset();
+    return false;
+  }
+  step.clouded = true;
+  if (!state.clouded_since) state.clouded_since = step.time;
+  step.field.reason =
+      fmt::format("clouds: {} of {} stars: {}", stars, state.clear_stars, step.field.reason);
+  return true;
+}
+
+}  // namespace
+
 AcquisitionVerdict acquisition_judge(AcquisitionState& state, AcquisitionStep& step,
                                      const AcquireRequest& req, const AcquisitionOptions& options,
                                      double tolerance_arcsec, bool has_kmirror) {
@@ -72,7 +103,8 @@ AcquisitionVerdict acquisition_judge(AcquisitionState& state, AcquisitionStep& s
     if (!state.blind_since) state.blind_since = step.time;
   } else {
     state.blind_since.reset();
-    state.unsolved_in_a_row = step.field.solved ? 0 : state.unsolved_in_a_row + 1;
+    if (!acquisition_clouded(state, step, options))
+      state.unsolved_in_a_row = step.field.solved ? 0 : state.unsolved_in_a_row + 1;
   }
   AcquisitionVerdict v;
   v.last = done || result.corrections >= req.max_iterations ||
@@ -115,6 +147,16 @@ std::optional<std::string> acquisition_blind_give_up(const AcquisitionState& sta
   return fmt::format(
       "no camera delivered a frame for {:.0f} s (AcquisitionOptions.max_blind_wait_s {:.0f}): {}",
       *s, options.max_blind_wait_s, step.field.reason);
+}
+
+std::optional<std::string> acquisition_cloud_give_up(const AcquisitionState& state,
+                                                     const AcquisitionStep& step,
+                                                     const AcquisitionOptions& options,
+                                                     core::TimePoint now) {
+  const auto s = waited_past(state.clouded_since, now, options.max_cloud_wait_s);
+  if (!step.clouded || !s) return std::nullopt;
+  return fmt::format("{} for {:.0f} s (AcquisitionOptions.max_cloud_wait_s {:.0f})",
+                     step.field.reason, *s, options.max_cloud_wait_s);
 }
 
 std::optional<std::array<double, 2>> acquisition_plan_offset(const AcquisitionState& state,

@@ -166,6 +166,7 @@ AcquireRequest guide_reacquire_request(const GuideState& state, const GuideReque
   // After a device failed one (a mount that lost its connection forgot its target and stopped
   // tracking), the next slews to the target again.
   ar.slew = (first && request.slew) || state.device_failures_in_a_row > 0;
+  for (int n : state.camera_clear_stars) ar.clear_sky_stars += n;  // clouds tell against it
   ar.offset_axes = request.offset_axes;
   if (first) {
     ar.tolerance_arcsec = request.acquire_tolerance_arcsec;

@@ -68,6 +68,9 @@ core::Status AcquireRequest::validate() const {
   if (pa_tolerance_deg <= 0)
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("AcquireRequest.pa_tolerance_deg {} must be > 0", pa_tolerance_deg));
+  if (clear_sky_stars < 0)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("AcquireRequest.clear_sky_stars {} must be >= 0", clear_sky_stars));
   return check_reference_pixel(reference_pixel, "AcquireRequest");
 }
 

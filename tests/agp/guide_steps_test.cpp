@@ -754,6 +754,61 @@ TEST(AcquisitionSteps, UnsolvedFramesInARowEndItWithoutCostingACorrection) {
   EXPECT_FALSE(agp::acquisition_judge(b.state, unsolved, b.request, b.options, 1, true).last);
 }
 
+// An unsolved exposure under a quarter of the stars of the field's clear frame is clouded: not an
+// unsolved frame; the acquisition waits for the sky up to max_cloud_wait_s, then gives up naming
+// the clouds. Without a clear frame to judge by (nothing solved, none given), it is unsolved.
+TEST(AcquisitionSteps, CloudedFramesWaitForTheSkyNotCountedAsUnsolved) {
+  auto with_stars = [](agp::AcquisitionStep s, int east, int west) {
+    s.field.cameras.resize(2);
+    s.field.cameras[0].n_stars = east;
+    s.field.cameras[1].n_stars = west;
+    return s;
+  };
+  Acq a;
+  a.options.max_cloud_wait_s = 60.0;
+  auto solved = with_stars(a.step_at(0, 20, 0), 700, 800);
+  agp::acquisition_judge(a.state, solved, a.request, a.options, 1, true);
+  EXPECT_EQ(a.state.clear_stars, 1500);
+  for (int i = 1; i <= 10; ++i) {
+    auto cloud = with_stars(agp::AcquisitionStep{}, 30, 20);
+    cloud.time = at(5.0 * i);
+    const auto v = agp::acquisition_judge(a.state, cloud, a.request, a.options, 1, true);
+    EXPECT_TRUE(cloud.clouded);
+    EXPECT_FALSE(v.last) << i;
+    EXPECT_FALSE(v.correct);
+    EXPECT_EQ(a.state.unsolved_in_a_row, 0);
+    EXPECT_FALSE(agp::acquisition_cloud_give_up(a.state, cloud, a.options, at(5.0 * i)));
+    EXPECT_EQ(cloud.field.reason.rfind("clouds: 50 of 1500 stars", 0), 0u) << cloud.field.reason;
+  }
+  auto late = with_stars(agp::AcquisitionStep{}, 30, 20);
+  late.time = at(70.0);
+  agp::acquisition_judge(a.state, late, a.request, a.options, 1, true);
+  const auto why = agp::acquisition_cloud_give_up(a.state, late, a.options, at(70.0));
+  ASSERT_TRUE(why);
+  EXPECT_NE(why->find("for 65 s (AcquisitionOptions.max_cloud_wait_s 60)"), std::string::npos)
+      << *why;
+  // A clear frame ends the clouds; a thinner unsolved one (over a quarter) is unsolved.
+  auto clear = with_stars(a.step_at(75, 2, 0), 600, 700);
+  agp::acquisition_judge(a.state, clear, a.request, a.options, 1, true);
+  EXPECT_FALSE(a.state.clouded_since);
+  auto thin = with_stars(agp::AcquisitionStep{}, 300, 200);
+  agp::acquisition_judge(a.state, thin, a.request, a.options, 1, true);
+  EXPECT_FALSE(thin.clouded);
+  EXPECT_EQ(a.state.unsolved_in_a_row, 1);
+  // Nothing to judge by: unsolved, as any.
+  Acq b;
+  auto dim = with_stars(agp::AcquisitionStep{}, 3, 2);
+  agp::acquisition_judge(b.state, dim, b.request, b.options, 1, true);
+  EXPECT_FALSE(dim.clouded);
+  EXPECT_EQ(b.state.unsolved_in_a_row, 1);
+  // A guide's re-acquisition brings the clear count of its frames.
+  Loop loop;
+  loop.state->camera_clear_stars = {640, 710};
+  EXPECT_EQ(agp::guide_reacquire_request(*loop.state, loop.request, {}).clear_sky_stars, 1350);
+  a.options.cloud_star_fraction = 1.0;
+  EXPECT_NE(a.options.validate().error().message.find("cloud_star_fraction"), std::string::npos);
+}
+
 TEST(AcquisitionSteps, OutOfCorrectionsIsTheLastStep) {
   Acq a;
   a.request.max_iterations = 1;

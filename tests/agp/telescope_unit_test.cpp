@@ -229,6 +229,36 @@ TEST(TelescopeUnit, AcquisitionWaitsForCamerasThatDeliverNoFrame) {
   EXPECT_LT(waited, AcquisitionOptions{}.max_blind_wait_s + 120.0);  // + the slew
 }
 
+// A cloud that comes after the acquisition's first solved exposure: the exposures under it detect
+// under a quarter of the clear frame's stars and are clouded (the reason says so), not unsolved
+// frames, so the acquisition waits it out and converges once the sky clears; counted as unsolved,
+// three of them ended it (not converged).
+TEST(TelescopeUnit, AnAcquisitionWaitsOutACloud) {
+  Fixture f;
+  f.focus();
+  int clouded = 0;
+  bool clouds_added = false;
+  f.unit->on_acquisition_step([&](const AcquisitionStep& s) {
+    if (s.clouded) {
+      ++clouded;
+      EXPECT_EQ(s.field.reason.rfind("clouds: ", 0), 0u) << s.field.reason;
+    }
+    if (s.field.solved && !clouds_added) {
+      clouds_added = true;
+      EXPECT_TRUE(f.obs->add_cloud(f.clock.now(), f.clock.now() + secs(40), 0.0));
+    }
+  });
+  AcquireRequest req;
+  req.target = icrs_at(120, 55, f.clock.now() + secs(30));
+  req.tolerance_arcsec = 0.5;
+  auto r = run(f.ex, f.clock, f.unit->acquire(req), 900.0);
+  f.unit->on_acquisition_step({});
+  ASSERT_TRUE(r.value);
+  ASSERT_TRUE(*r.value) << r.value->error().brief();
+  EXPECT_TRUE((*r.value)->converged);
+  EXPECT_GE(clouded, 5);  // 40 s of 5 s exposures, more than max_unsolved_in_a_row
+}
+
 TEST(TelescopeUnit, BadTargetsFailClearlyAndLeaveTheDevicesUntouched) {
   Fixture f;
   auto before = run(f.ex, f.clock, f.unit->devices().mount->status());
