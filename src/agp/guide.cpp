@@ -225,8 +225,13 @@ void take_requests(UnitImpl& impl, GuideState& state) {
     impl.pending_pixel.reset();
   }
   while (!impl.pending_offsets.empty()) {
+    const bool remembered = pointed_at(impl, state);
     guide_take_offset(state, impl.pending_offsets.front());
     impl.pending_offsets.pop_front();
+    if (remembered) {  // the same corrections put the mount on the moved target too
+      impl.pointed->target = state.target;
+      impl.pointed->pa_deg = state.wanted_pa_deg;
+    }
   }
 }
 

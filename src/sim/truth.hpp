@@ -116,6 +116,7 @@ class TruthRecorder {
 
   // Records against `target` from now on; nullopt pauses. Earlier samples stay.
   void set_target(std::optional<core::SkyPosition> target);
+  const std::optional<core::SkyPosition>& target() const { return target_; }
   // The true error at t (now or later than the last offset: the truth has no history).
   core::Result<std::array<double, 2>> error_at(core::TimePoint t) const;
   // Mean of the samples in [t0, t0 + length_s]; NaN when there are none.

@@ -520,8 +520,14 @@ void expect_repointed_after_a_disconnect(bool guider_slews) {
       ++steps_during;
   });
   std::vector<double> true_after;  // the truth on the frames after the re-pointed one
-  int since_repoint = -1;
+  int since_repoint = -1, frames = 0;
   GuideRun g = guide_for(f, GuideMode::kFull, 10.0, guider_slews, [&](const GuideIteration& gi) {
+    // With the guider's slew, an operator's offset before the fault moves the target (and the
+    // remembered pointing with it).
+    if (guider_slews && ++frames == 10) {
+      EXPECT_TRUE(f.unit->offset(GuideOffset{.ra_arcsec = 6.0, .dec_arcsec = -4.0}));
+      f.truth->set_target(shifted(*f.truth->target(), 6.0, -4.0));
+    }
     if (gi.note.find("re-pointed after the device failure") != std::string::npos)
       since_repoint = 0;
     else if (since_repoint >= 0 && ++since_repoint >= 2 && since_repoint <= 10 && gi.measured) {
@@ -555,7 +561,7 @@ void expect_repointed_after_a_disconnect(bool guider_slews) {
   EXPECT_LT(guided_after_s, 18.0);
   ASSERT_GE(true_after.size(), 5u);
   EXPECT_LT(*std::max_element(true_after.begin(), true_after.end()), 1.0);
-  EXPECT_EQ(g.summary->reacquisitions, 1u);
+  EXPECT_EQ(g.summary->reacquisitions, guider_slews ? 2u : 1u);  // the offset's, the re-pointing
   std::printf("guided again %.1f s after the mount returned; first error %.2f\"\n", guided_after_s,
               std::hypot(repointed->error_ra_arcsec, repointed->error_dec_arcsec));
 }
