@@ -2,17 +2,21 @@
 // observatory, built from each actor's own command model (actor/command_fuzz.hpp).
 //
 //   lvmagp fuzz [--seconds S] [--commands N] [--seed N] [--telescopes sci,...] [--world W]
-//               [--deadline S] [--log FILE] [--json]
+//               [--deadline S] [--log FILE] [--json] [--amqp URL [--speed X]]
 //
 // The observatory is laid out as deployed, on the in-process bus and a virtual clock: the
 // instrument actors (lvm.<tel>.pwi, .foc, .km, .agcam, lvm.spec.fibsel) over the simulators,
-// and one guider actor per telescope driving them through proxy devices. One command at a time
-// goes to an actor drawn at random. Checked for each:
+// and one guider actor per telescope driving them through proxy devices. With --amqp every one
+// of them, and the fuzzer, has its own connection to that RabbitMQ broker instead, on a clock X
+// times faster than real time (default 10): the commands and replies cross the broker as bytes,
+// as in a deployment, while the simulators stay in this process for the checks. One command at a
+// time goes to an actor drawn at random. Checked for each:
 //   * it gets a final reply (`:` or `f`) within --deadline virtual seconds; one still running
 //     then is sent its actor's stop command and must end within the deadline again (lvmcam has
 //     none: its exposure series get twenty deadlines), else it is counted unanswered;
-//   * a command refused at once (an `f` with no virtual time gone by) leaves every device and
-//     guider state as it was (the simulators' status, the units' status bits);
+//   * a command refused at once (an `f` with no virtual time gone by, and, over the broker, no
+//     other actor's reply meanwhile) leaves every device and guider state as it was (the
+//     simulators' commanded status and the positions of those at rest, the units' status bits);
 //   * no mount ends below its fixed-position altitude limit;
 //   * every actor still answers `ping` (every 50 commands and at the end).
 // Runs for --seconds of wall time (default 60) or --commands commands, whichever ends first.
@@ -20,6 +24,7 @@
 // defect with its command. Exit status: 0 no defect, 1 a defect, 2 bad arguments.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -46,6 +51,7 @@
 #include "core/config.hpp"
 #include "core/time.hpp"
 #include "devices/proxy_devices.hpp"
+#include "lvmagp/actor_cli.hpp"
 #include "lvmagp/commands.hpp"
 #include "lvmagp/world_cli.hpp"
 #include "sim/observatory.hpp"
@@ -65,7 +71,9 @@ struct FuzzOptions {
   double deadline_s = 900.0;
   std::string start = "2026-12-13T04:00:00Z";
   bool json = false;
-  std::string log;  // each command, written before it is sent, then its final reply's code
+  std::string log;      // each command, written before it is sent, then its final reply's code
+  std::string amqp;     // broker URL: every actor and the fuzzer on RabbitMQ
+  double speed = 10.0;  // --amqp: simulated seconds per real second
 };
 
 struct Target {
@@ -113,9 +121,11 @@ struct Report {
 
 // The embedded observatory of the fuzz run; members in construction order.
 struct FuzzWorld {
-  core::VirtualClock clock;
-  actor::Executor ex{clock};
+  std::unique_ptr<core::Clock> clock;
+  core::VirtualClock* virtual_clock;  // in process; nullptr over the broker
+  actor::Executor ex{*clock};
   actor::InProcessBus bus;
+  std::string amqp_url;  // empty: the in-process bus
   std::unique_ptr<sim::SimulatedObservatory> obs;
   std::unique_ptr<sim_devices::ObservatoryActors> actors;
   std::unique_ptr<actor::Transport> proxy_transport, fuzz_transport;
@@ -124,7 +134,15 @@ struct FuzzWorld {
   std::vector<std::unique_ptr<actor::Transport>> guider_transports;
   std::vector<std::unique_ptr<agp::GuiderActor>> guiders;
   std::filesystem::path data_dir;
-  explicit FuzzWorld(core::TimePoint t0) : clock(t0) {}
+  explicit FuzzWorld(std::unique_ptr<core::Clock> c)
+      : clock(std::move(c)), virtual_clock(dynamic_cast<core::VirtualClock*>(clock.get())) {}
+  core::Result<std::unique_ptr<actor::Transport>> connect(const std::string& name) {
+    if (amqp_url.empty()) return bus.connect(name);
+    std::string why;
+    auto t = actor_cli::connect(*clock, amqp_url, name, 10.0, &why);
+    if (!t) return core::fail(core::ErrorCode::kUnavailable, why);
+    return std::unique_ptr<actor::Transport>(std::move(t));
+  }
   ~FuzzWorld() {
     guiders.clear();
     units.clear();
@@ -137,7 +155,9 @@ struct FuzzWorld {
 core::Result<std::unique_ptr<actor::Client>> make_client(FuzzWorld& w, const std::string& name,
                                                          std::unique_ptr<actor::Transport>& t,
                                                          std::uint64_t seed) {
-  t = w.bus.connect(name);
+  auto c = w.connect(name);
+  if (!c) return tl::unexpected(c.error());
+  t = std::move(*c);
   actor::ClientOptions co;
   co.name = name;
   co.seed = seed;
@@ -152,7 +172,7 @@ core::Status build(FuzzWorld& w, const FuzzOptions& o) {
   if (!cat) return tl::unexpected(cat.error());
   const std::shared_ptr<const astrometry::Catalog> catalog = *cat;
   auto obs =
-      sim::SimulatedObservatory::create(core::default_observatory_config(), *so, w.clock, catalog);
+      sim::SimulatedObservatory::create(core::default_observatory_config(), *so, *w.clock, catalog);
   if (!obs) return tl::unexpected(obs.error());
   w.obs = std::move(*obs);
   w.data_dir = std::filesystem::temp_directory_path() / fmt::format("lvmagp-fuzz-{}", ::getpid());
@@ -161,11 +181,7 @@ core::Status build(FuzzWorld& w, const FuzzOptions& o) {
   ao.data_dir = w.data_dir.string();
   ao.status_period_s = 0.0;  // no broadcast timers: virtual time jumps straight to the next event
   auto actors = sim_devices::ObservatoryActors::create(
-      *w.obs, w.ex,
-      [&w](const std::string& n) -> core::Result<std::unique_ptr<actor::Transport>> {
-        return w.bus.connect(n);
-      },
-      ao);
+      *w.obs, w.ex, [&w](const std::string& n) { return w.connect(n); }, ao);
   if (!actors) return tl::unexpected(actors.error());
   w.actors = std::move(*actors);
   auto pc = make_client(w, "lvmagp.fuzz.proxy", w.proxy_transport, o.seed);
@@ -182,41 +198,51 @@ core::Status build(FuzzWorld& w, const FuzzOptions& o) {
     if (!devs) return tl::unexpected(devs.error());
     auto unit = agp::TelescopeUnit::create(std::move(*devs), config, w.ex, *solver, catalog);
     if (!unit) return tl::unexpected(unit.error());
-    auto gt = w.bus.connect("lvm." + tel + ".guider");
-    auto g = agp::GuiderActor::create(**unit, *gt, {});
+    auto gt = w.connect("lvm." + tel + ".guider");
+    if (!gt) return tl::unexpected(gt.error());
+    auto g = agp::GuiderActor::create(**unit, **gt, {});
     if (!g) return tl::unexpected(g.error());
     w.units.push_back(std::move(*unit));
-    w.guider_transports.push_back(std::move(gt));
+    w.guider_transports.push_back(std::move(*gt));
     w.guiders.push_back(std::move(*g));
   }
   return core::ok();
 }
 
-// What a refused command must leave alone: every simulator's commanded state and every unit's
-// status bits, at one instant.
+// What a refused command must leave alone: every simulator's commanded state, the positions of
+// the devices at rest (a tracking mount or a moving stage moves on while the clock runs: over the
+// broker it runs during any command; there the mount's is left out, as it rings down for a while
+// after a slew ends), and every unit's status bits, at one instant.
 std::string snapshot(FuzzWorld& w) {
   std::string s;
   for (const std::string& name : w.obs->telescope_names()) {
     auto t = w.obs->telescope(name);
     if (!t) continue;
     const sim::MountStatus m = (*t)->mount->status();
-    s += fmt::format("{} mount c{} s{} t{} {:.6f} {:.6f} off {:.3f} {:.3f} model {} {}\n", name,
-                     m.is_connected, m.is_slewing, m.is_tracking, m.altitude.deg(), m.azimuth.deg(),
+    const bool mount_rests = !m.is_slewing && !m.is_tracking && w.virtual_clock;
+    s += fmt::format("{} mount c{} s{} t{} {} off {:.3f} {:.3f} model {} {}\n", name,
+                     m.is_connected, m.is_slewing, m.is_tracking,
+                     mount_rests ? fmt::format("{:.6f} {:.6f}", m.altitude.deg(), m.azimuth.deg())
+                                 : std::string("moving"),
                      m.offset_ra_arcsec, m.offset_dec_arcsec, m.model_points_total,
                      m.model_points_enabled);
     if (m.target_j2000)
       s += fmt::format(" target {:.7f} {:.7f}\n", m.target_j2000->ra.deg(),
                        m.target_j2000->dec.deg());
     const sim::FocuserStatus f = (*t)->focuser->status();
-    s += fmt::format(" foc {:.4f} m{}\n", f.position_dt, f.moving);
+    s += fmt::format(" foc {} m{}\n",
+                     f.moving ? std::string("-") : fmt::format("{:.4f}", f.position_dt), f.moving);
     if ((*t)->kmirror) {
       const sim::KMirrorStatus k = (*t)->kmirror->status();
-      s += fmt::format(" km {:.5f} m{} s{} pa {:.4f} {:.4f}\n", k.position_deg, k.moving, k.slewing,
-                       k.sky_pa_deg, k.offset_in_sky_deg);
+      const bool km_rests = !k.moving && !k.slewing;
+      s += fmt::format(
+          " km {} m{} s{} pa {} {:.4f}\n",
+          km_rests ? fmt::format("{:.5f}", k.position_deg) : std::string("-"), k.moving, k.slewing,
+          km_rests ? fmt::format("{:.4f}", k.sky_pa_deg) : std::string("-"), k.offset_in_sky_deg);
     }
     if ((*t)->fiber_selector) {
       const sim::FiberSelectorStatus fs = (*t)->fiber_selector->status();
-      s += fmt::format(" fibsel {} m{}\n", fs.position_steps, fs.moving);
+      s += fmt::format(" fibsel {} m{}\n", fs.moving ? -1 : fs.position_steps, fs.moving);
     }
     for (const auto& [cam, sim] : (*t)->cameras) {
       const sim::CameraStatus c = sim->status();
@@ -339,7 +365,9 @@ asio::awaitable<void> fuzz_one(FuzzWorld& w, const FuzzOptions& o, Report& r, co
     ++a.done, ++m.done;
   } else {
     ++a.failed, ++m.failed;
-    const bool refused = w.ex.now() == t0 && r.others(t.name) == others0;
+    // In process, at once is with no virtual time gone by; over the broker the clock runs, and
+    // a command that moved a device is told by the device actor's replies meanwhile.
+    const bool refused = (!w.virtual_clock || w.ex.now() == t0) && r.others(t.name) == others0;
     if (refused)
       if (const std::string after = snapshot(w); after != before)
         defect(r, "state-changed-by-refusal", t.name, cmd.text, cmd.mutation,
@@ -417,6 +445,7 @@ asio::awaitable<void> fuzz_loop(FuzzWorld& w, const FuzzOptions& o, Report& r, b
   co_await std::move(p);
   r.virtual_s = std::chrono::duration<double>(w.ex.now() - v0).count();
   finished = true;
+  if (!w.virtual_clock) w.ex.stop();
 }
 
 Json to_json(const Report& r, const FuzzOptions& o, double wall_s) {
@@ -431,6 +460,7 @@ Json to_json(const Report& r, const FuzzOptions& o, double wall_s) {
                        {"virtual_seconds", x.virtual_s}});
   return {{"seed", o.seed},
           {"world", o.world.empty() ? "ideal" : o.world},
+          {"transport", o.amqp.empty() ? "in-process" : "amqp"},
           {"commands", r.commands},
           {"wall_seconds", wall_s},
           {"virtual_seconds", r.virtual_s},
@@ -444,6 +474,10 @@ int run_fuzz(const FuzzOptions& o, Context& ctx) {
   const auto wall0 = std::chrono::steady_clock::now();
   if (!(o.seconds > 0.0) || o.commands < 0 || !(o.deadline_s > 0.0)) {
     ctx.err << "lvmagp fuzz: --seconds and --deadline must be > 0 and --commands >= 0\n";
+    return 2;
+  }
+  if (!(o.speed > 0.0) || !std::isfinite(o.speed)) {
+    ctx.err << "lvmagp fuzz: --speed must be finite and > 0\n";
     return 2;
   }
   const core::ObservatoryConfig config = core::default_observatory_config();
@@ -462,7 +496,21 @@ int run_fuzz(const FuzzOptions& o, Context& ctx) {
     ctx.err << "lvmagp fuzz: --start: " << t0.error().message << "\n";
     return 2;
   }
-  FuzzWorld w(*t0);
+  std::unique_ptr<core::Clock> clock;
+  if (o.amqp.empty()) {
+    clock = std::make_unique<core::VirtualClock>(*t0);
+  } else {
+    // The broker first: exit 4 without one, before anything is built.
+    core::RealClock real;
+    std::string why;
+    if (!actor_cli::connect(real, o.amqp, "lvmagp.fuzz.probe", 10.0, &why)) {
+      ctx.err << "lvmagp fuzz: " << why << "\n";
+      return actor_cli::kExitCannotConnect;
+    }
+    clock = std::make_unique<core::ScaledClock>(*t0, o.speed);
+  }
+  FuzzWorld w(std::move(clock));
+  w.amqp_url = o.amqp;
   if (auto st = build(w, o); !st) {
     ctx.err << "lvmagp fuzz: " << st.error().message << "\n";
     return st.error().code == core::ErrorCode::kInvalidArgument ? 2 : 1;
@@ -477,7 +525,12 @@ int run_fuzz(const FuzzOptions& o, Context& ctx) {
   }
   bool finished = false;
   asio::co_spawn(w.ex.io(), fuzz_loop(w, o, r, finished), [](std::exception_ptr) {});
-  while (!finished && w.ex.run_virtual(w.clock, w.clock.now() + actor::seconds(3600.0)) > 0) {
+  if (w.virtual_clock) {
+    while (!finished && w.ex.run_virtual(*w.virtual_clock,
+                                         w.virtual_clock->now() + actor::seconds(3600.0)) > 0) {
+    }
+  } else {
+    w.ex.run();
   }
   if (!r.setup_error.empty() || !finished) {
     ctx.err << "lvmagp fuzz: " << (r.setup_error.empty() ? "the run stalled" : r.setup_error)
@@ -512,9 +565,10 @@ int run_fuzz(const FuzzOptions& o, Context& ctx) {
 
 void add_fuzz_command(CLI::App& app, Context& ctx) {
   auto o = std::make_shared<FuzzOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "fuzz",
-      "Random and hostile commands over the bus to every actor of the embedded observatory");
+  CLI::App* cmd = app.add_subcommand("fuzz",
+                                     "Random and hostile commands over the bus (in-process, or "
+                                     "RabbitMQ with --amqp) to every actor "
+                                     "of the embedded observatory");
   cmd->add_option("--seconds", o->seconds, "wall time to fuzz for, s")->capture_default_str();
   cmd->add_option("--commands", o->commands, "stop after this many commands (0: no limit)")
       ->capture_default_str();
@@ -532,6 +586,11 @@ void add_fuzz_command(CLI::App& app, Context& ctx) {
   cmd->add_option("--log", o->log,
                   "write each command to FILE before it is sent, then its final reply's code");
   cmd->add_flag("--json", o->json, "print the report as JSON");
+  cmd->add_option("--amqp", o->amqp,
+                  "broker URL amqp://user:password@host:port/vhost: every actor and the fuzzer "
+                  "connect to it");
+  cmd->add_option("--speed", o->speed, "--amqp: simulated seconds per real second")
+      ->capture_default_str();
   cmd->callback([o, &ctx] { ctx.exit_code = run_fuzz(*o, ctx); });
 }
 
