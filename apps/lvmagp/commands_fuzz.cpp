@@ -223,7 +223,7 @@ std::string snapshot(FuzzWorld& w) {
     s += fmt::format("{} mount c{} s{} t{} {} off {:.3f} {:.3f} model {} {}\n", name,
                      m.is_connected, m.is_slewing, m.is_tracking,
                      mount_rests ? fmt::format("{:.6f} {:.6f}", m.altitude.deg(), m.azimuth.deg())
-                                 : std::string("moving"),
+                                 : std::string("-"),
                      m.offset_ra_arcsec, m.offset_dec_arcsec, m.model_points_total,
                      m.model_points_enabled);
     if (m.target_j2000)

@@ -206,7 +206,7 @@ asio::awaitable<core::Status> reacquire(TelescopeUnit& unit, UnitImpl& impl, Gui
     if (auto st = co_await std::move(r); !st) co_return st;
   } else {
     AcquireRequest ar = guide_reacquire_request(state, req, impl.options.guide);
-    if (!ar.slew && state.summary.iterations == 0 && state.summary.reacquisitions == 0)
+    if (!ar.slew && guide_before_any_acquisition(state))
       impl.pointed = UnitImpl::Pointed{ar.target, ar.pa_deg};  // someone else slewed there
     auto a = acquire_sequence(unit, impl, std::move(ar));
     auto acq = co_await std::move(a);

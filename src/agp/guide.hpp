@@ -282,6 +282,8 @@ void guide_take_pixel(GuideState& state, std::array<double, 2> pixel);
 // slews again after one that failed on a device.
 AcquireRequest guide_reacquire_request(const GuideState& state, const GuideRequest& request,
                                        const GuideLoopOptions& options);
+// Whether no frame was guided and nothing acquired yet: the acquisition due is the guide's first.
+bool guide_before_any_acquisition(const GuideState& state);
 // Whether the re-acquisition due may be a re-pointing instead: after a device failed one (a
 // mount that lost its connection stopped and forgot its target), with a reference to go back to
 // (full mode). The unit then slews to the target again and repeats the corrections made since

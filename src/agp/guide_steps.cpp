@@ -161,8 +161,7 @@ AcquireRequest guide_reacquire_request(const GuideState& state, const GuideReque
   ar.exptime_s = state.exptime_s;
   ar.reference_pixel = state.ref;
   ar.fiber = request.reference_pixel ? std::string() : request.fiber;
-  const bool first =
-      state.summary.iterations == 0 && request.acquire && state.summary.reacquisitions == 0;
+  const bool first = request.acquire && guide_before_any_acquisition(state);
   // After a device failed one (a mount that lost its connection forgot its target and stopped
   // tracking), the next slews to the target again.
   ar.slew = (first && request.slew) || state.device_failures_in_a_row > 0;
@@ -189,29 +188,16 @@ std::optional<double> guide_retry_after(GuideState& state, const GuideLoopOption
   return exptimes * state.exptime_s;
 }
 
-bool guide_may_repoint(const GuideState& state, const GuideRequest& request) {
-  return state.device_failures_in_a_row > 0 && state.have_reference &&
-         request.mode == GuideMode::kFull;
+bool guide_before_any_acquisition(const GuideState& state) {
+  return state.summary.iterations == 0 && state.summary.reacquisitions == 0;
 }
 
-void guide_repointed(GuideState& state, std::array<double, 2> offset_arcsec, double kmirror_deg) {
-  state.next_note = fmt::format(
-      "re-pointed after the device failure: slewed with the last acquisition's corrections "
-      "({:.1f}\", {:.1f}\", K-mirror {:.3f} deg); ",
-      offset_arcsec[0], offset_arcsec[1], kmirror_deg);
-  state.device_failures_in_a_row = 0;
-  state.stalled_offsets_in_a_row = 0;
-  state.blind_frames_in_a_row = 0;
-  state.blind_since.reset();
-  ++state.summary.reacquisitions;
-  ++state.reacquisitions_in_a_row;
-  state.unmeasured_in_a_row = 0;
-  state.drift.forget_measurement();
-  state.need_acquire = false;
-  state.last_frame_measured = false;
-}
+namespace {
 
-void guide_acquired(GuideState& state, const AcquisitionResult& acquisition) {
+// What a re-acquisition and a re-pointing both end: the failures, stalls, blind and unmeasured
+// runs before them (a re-acquisition is counted once guiding has begun), the drift estimate's last
+// measurement (the mount moved in between), the acquisition due.
+void pointing_restored(GuideState& state) {
   state.device_failures_in_a_row = 0;
   state.stalled_offsets_in_a_row = 0;
   state.blind_frames_in_a_row = 0;
@@ -222,10 +208,30 @@ void guide_acquired(GuideState& state, const AcquisitionResult& acquisition) {
   }
   state.unmeasured_in_a_row = 0;
   state.drift.forget_measurement();
+  state.need_acquire = false;
+}
+
+}  // namespace
+
+bool guide_may_repoint(const GuideState& state, const GuideRequest& request) {
+  return state.device_failures_in_a_row > 0 && state.have_reference &&
+         request.mode == GuideMode::kFull;
+}
+
+void guide_repointed(GuideState& state, std::array<double, 2> offset_arcsec, double kmirror_deg) {
+  state.next_note = fmt::format(
+      "re-pointed after the device failure: slewed with the last acquisition's corrections "
+      "({:.1f}\", {:.1f}\", K-mirror {:.3f} deg); ",
+      offset_arcsec[0], offset_arcsec[1], kmirror_deg);
+  pointing_restored(state);  // with a reference, guiding has begun: counted
+  state.last_frame_measured = false;
+}
+
+void guide_acquired(GuideState& state, const AcquisitionResult& acquisition) {
+  pointing_restored(state);
   if (acquisition.drift_arcsec_per_s) state.drift.set_velocity(*acquisition.drift_arcsec_per_s);
   if (const auto& last = acquisition.last_measurement)
     state.drift.anchor(last->mid, last->error, last->sent_after);
-  state.need_acquire = false;
   state.have_reference = false;
   state.pid_ra.reset();
   state.pid_dec.reset();
