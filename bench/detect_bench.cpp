@@ -109,6 +109,43 @@ void BM_FindStars(benchmark::State& state) {
 }
 BENCHMARK(BM_FindStars)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
+// find_sources (the solver's stars) on a crowded Galactic-plane frame, (l, b) = (300, 0): ~2600
+// stars on the chip, ~2000 detections. Arg 0: without the linear-feature rule, 1: with it; the
+// ratio is the rule's cost where it is largest.
+const ImageF& plane_frame() {
+  static const ImageF f = [] {
+    auto catalog = lvmagp::astrometry::simulated_sky({});
+    auto renderer = lvmagp::sim::Renderer::create(lvmagp::sim::CameraModel{});
+    if (!catalog || !renderer) return synthetic_frame();
+    constexpr double k = std::numbers::pi / 180.0;
+    double ra = 0, dec = 0;
+    eraG2icrs(300.0 * k, 0.0, &ra, &dec);
+    const lvmagp::sim::Pointing p{
+        {lvmagp::core::Angle::from_rad(ra), lvmagp::core::Angle::from_rad(dec)},
+        lvmagp::core::Angle::from_deg(0.0),
+        1};
+    lvmagp::sim::RenderOptions o;
+    lvmagp::sim::Rng rng(42);
+    auto frame = renderer->render(*catalog->catalog, p, o, std::nullopt, rng);
+    return frame ? to_float(frame->image) : synthetic_frame();
+  }();
+  return f;
+}
+
+void BM_FindSourcesCrowded(benchmark::State& state) {
+  FindStarsOptions o = options(DetectorKind::kDaofind, 2.0 / 1.009);
+  if (state.range(0) == 0) o.lines.min_members = 0;
+  std::size_t n = 0;
+  for (auto _ : state) {
+    auto r = find_sources(plane_frame(), o);
+    n = r ? r->sources.size() : 0;
+    benchmark::DoNotOptimize(r);
+  }
+  state.SetLabel(std::string(state.range(0) ? "lines flagged, " : "no line rule, ") +
+                 std::to_string(n) + " sources");
+}
+BENCHMARK(BM_FindSourcesCrowded)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
 void BM_FindStarsSynthetic(benchmark::State& state) {
   const auto o = options(state.range(0) == 0 ? DetectorKind::kDaofind : DetectorKind::kSep, 3.0);
   std::size_t n = 0;

@@ -3,6 +3,7 @@
 // --benchmark_report_aggregates_only=true for medians (bench/run.sh does).
 #include <benchmark/benchmark.h>
 
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -66,6 +67,36 @@ void render_frame(benchmark::State& state, bool noiseless, double focus_dt) {
 void BM_RenderFrameNoisy(benchmark::State& state) {
   render_frame(state, false, 0.0);
 }
+
+// The same frame from the lco world's camera as built: warm columns, the flat field and
+// vignetting (the per-pixel noise pass), cosmic rays, a satellite trail in every frame and ten
+// nebula clouds over the chip. Its ratio to BM_RenderFrameNoisy is the cost of those effects.
+void BM_RenderFrameNoisyLcoEffects(benchmark::State& state) {
+  CameraModel camera;
+  camera.warm_column_count = 4;
+  camera.prnu_rms = 0.01;
+  camera.vignetting_at_far_corner = 0.1;
+  camera.optical_axis_px = std::array<double, 2>{-900.0, 550.0};
+  auto renderer = Renderer::create(camera);
+  const BenchCatalog catalog(150.0, -30.0, 100);
+  const Pointing pointing{
+      {core::Angle::from_deg(150.0), core::Angle::from_deg(-30.0)}, core::Angle::from_deg(12.0), 1};
+  RenderOptions options;
+  options.cosmic_ray_rate_per_cm2_s = 0.04;
+  options.satellite_trails_per_hour = 3600.0 / options.exposure_s;
+  for (int k = 0; k < 10; ++k)
+    options.nebula.push_back(
+        {150.0 + 0.03 * (k - 5), -30.0 + 0.02 * (k % 4), 60.0 + 20.0 * k, 20.0});
+  Rng rng(1);
+  for (auto _ : state) {
+    auto frame = renderer->render(catalog, pointing, options, std::nullopt, rng);
+    if (!frame) {
+      state.SkipWithError(frame.error().brief().c_str());
+      break;
+    }
+    benchmark::DoNotOptimize(frame->image.data());
+  }
+}
 void BM_RenderFrameNoiseless(benchmark::State& state) {
   render_frame(state, true, 0.0);
 }
@@ -84,6 +115,7 @@ void BM_PsfBuild(benchmark::State& state) {
 }
 
 BENCHMARK(BM_RenderFrameNoisy)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RenderFrameNoisyLcoEffects)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RenderFrameNoiseless)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RenderFrameNoisyDefocus2DT)->Unit(benchmark::kMillisecond);
 // Defocus disc diameters in px: focused, 1 DT (4.9 px at 500 um/DT, f/11.43), 4 DT (19.4 px).

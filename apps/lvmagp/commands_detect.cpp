@@ -9,10 +9,12 @@
 //
 // detect prints every detection, each measured with the Gaussian and Moffat fits (the selection
 // candidates by image::find_stars, the others here; the better model reports), as
-//   {"stars":[{"x","y","flux","peak","fwhm","fwhm_x","fwhm_y","hfd","snr","selected"}],
-//    "fwhm_frame","n_detected","time_ms"}
+//   {"stars":[{"x","y","flux","peak","fwhm","fwhm_x","fwhm_y","hfd","snr","selected","on_line"}],
+//    "fwhm_frame","n_detected","n_on_lines","time_ms"}
 // x, y in FITS pixels (first pixel centre = 1), flux ADU above background, peak the raw ADU,
-// FWHMs and HFD in px (null when not measured), fwhm_frame null without a valid star. With
+// FWHMs and HFD in px (null when not measured), fwhm_frame null without a valid star; on_line
+// marks a detection on a trail or a defective column (image/linear_features.hpp: never a
+// candidate, never given to the solver). With
 // --catalog each star also carries "catalog" (its catalog star through the header's WCS within
 // --match-radius: {"id","mag","sep_arcsec"}, or null) and the object "catalog" (the name),
 // "n_catalog_on_chip", "n_catalog_matched". A frame
@@ -111,7 +113,8 @@ nlohmann::json star_json(const image::Star& s, bool selected) {
           {"fwhm_y", number(s.measured() ? s.fwhm_y_px : NAN)},
           {"hfd", number(s.hfd_px)},
           {"snr", number(s.snr)},
-          {"selected", selected}};
+          {"selected", selected},
+          {"on_line", (s.detection.flags & image::kDetectionOnLine) != 0}};
 }
 
 // Each detection's nearest catalog star within radius_px through the header's WCS (proper
@@ -249,6 +252,7 @@ int run_detect(const DetectArgs& a, Context& ctx) {
   if (a.json) {
     out["fwhm_frame"] = number(list->selection.frame_fwhm_px);
     out["n_detected"] = list->n_detected;
+    out["n_on_lines"] = list->detections.n_on_lines;
     out["time_ms"] = time_ms;
     ctx.out << out.dump() << "\n";
     return 0;

@@ -2,15 +2,19 @@
 //
 //   lvmagp render --ra DEG --dec DEG [--pa DEG] [--parity 1|-1] [--exptime S] [--seeing ARCSEC]
 //                 [--focus-offset DT] [--sky MAG_PER_ARCSEC2] [--seed N] [--noiseless]
-//                 [--utc ISO] [--camera NAME] [--mag-limit MAG] [--lvmcam] -o FILE.fits
-//                 [--truth FILE.csv]
+//                 [--utc ISO] [--camera NAME] [--mag-limit MAG] [--world NAME] [--config FILE]
+//                 [--lvmcam] -o FILE.fits [--truth FILE.csv]
 //
+// --world / --config choose the camera as built and the sky's effects as `lvmagp demo` does
+// (world_cli.hpp): in `lco`, cosmic rays, satellite trails, warm columns, the flat field with the
+// vignetting about the optical axis of an LVM camera name, and the nebulosity of the field.
 // Stars come from the default catalog (Tycho-2 + synthetic faint stars). The FITS file is a plain
 // primary HDU (uint16 ADU, or float expected ADU with --noiseless), or with --lvmcam the lvmcam
 // layout (empty primary, RICE_1 'RAW', empty 'PROC'); an existing file is replaced. --truth writes
 // the stars on the chip as CSV (id, x, y in FITS pixels, flux_e, mag, ra_deg, dec_deg). Prints
 // one summary line. Bad arguments print one line on stderr and exit with 2; a failure to read the
 // catalog or write a file exits with 1.
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <memory>
@@ -25,6 +29,8 @@
 #include "core/time.hpp"
 #include "image/fits.hpp"
 #include "lvmagp/commands.hpp"
+#include "lvmagp/world_cli.hpp"
+#include "optics/focal_plane.hpp"
 #include "sim/renderer.hpp"
 
 namespace lvmagp::app {
@@ -44,6 +50,8 @@ struct RenderArgs {
   std::string utc;
   std::string camera = sim::CameraModel{}.name;
   double mag_limit = 17.0;
+  std::string world;
+  std::string config;
   bool lvmcam = false;
   std::string output;
   std::string truth;
@@ -82,6 +90,19 @@ std::optional<std::string> check_arguments(const RenderArgs& a) {
   return std::nullopt;
 }
 
+// The full frame's centre in the chip of an LVM camera named lvm.<tel>.agcam.<camera>; none for
+// another name (the vignetting is then about the chip's centre).
+std::optional<std::array<double, 2>> lvm_optical_axis(const std::string& name) {
+  const std::string prefix = "lvm.", middle = ".agcam.";
+  const auto at = name.find(middle);
+  if (name.rfind(prefix, 0) != 0 || at == std::string::npos) return std::nullopt;
+  auto placement = optics::lvm_camera_placement(name.substr(prefix.size(), at - prefix.size()),
+                                                name.substr(at + middle.size()));
+  if (!placement) return std::nullopt;
+  const optics::FullFrame ff;
+  return optics::full_frame_to_camera(*placement, ff.centre_x, ff.centre_z);
+}
+
 int run_render(const RenderArgs& a, Context& ctx) {
   if (auto problem = check_arguments(a)) return bad_argument(ctx, *problem);
   std::optional<core::Time> time;
@@ -90,12 +111,22 @@ int run_render(const RenderArgs& a, Context& ctx) {
     if (!t) return bad_argument(ctx, "--utc: " + t.error().message);
     time = *t;
   }
-  sim::CameraModel camera;
+  auto world = world_options(a.config, a.world);
+  if (!world) return bad_argument(ctx, world.error().message);
+  sim::CameraModel camera = world->camera.model;
   camera.name = a.camera;
+  camera.optical_axis_px = lvm_optical_axis(a.camera);
   auto renderer = sim::Renderer::create(camera);
   if (!renderer) return bad_argument(ctx, "--camera: " + renderer.error().message);
 
   sim::RenderOptions options;
+  options.cosmic_ray_rate_per_cm2_s = world->camera.cosmic_ray_rate_per_cm2_s;
+  options.satellite_trails_per_hour = world->camera.satellite_trails_per_hour;
+  options.nebula =
+      sim::nebula_near({core::Angle::from_deg(a.ra_deg), core::Angle::from_deg(a.dec_deg)},
+                       0.5 * std::hypot(camera.width_px, camera.height_px) *
+                           camera.plate_scale_arcsec_per_px() / 3600.0,
+                       world->nebula, a.seed);
   options.exposure_s = a.exptime_s;
   options.seeing_fwhm_arcsec = a.seeing_arcsec;
   options.focus_offset_dt = a.focus_offset_dt;
@@ -170,6 +201,8 @@ void add_render_command(CLI::App& app, Context& ctx) {
   cmd->add_option("--camera", a->camera, "camera name (CAMNAME; seeds the hot-pixel map)")
       ->capture_default_str();
   cmd->add_option("--mag-limit", a->mag_limit, "faintest magnitude drawn")->capture_default_str();
+  cmd->add_option("--world", a->world, world_option_help());
+  cmd->add_option("--config", a->config, "observatory YAML whose sim: section sets the world");
   cmd->add_flag("--lvmcam", a->lvmcam, "write the lvmcam layout (RAW + PROC extensions)");
   cmd->add_option("-o,--output", a->output, "output FITS file")->required();
   cmd->add_option("--truth", a->truth, "write the truth table of the stars on the chip (CSV)");

@@ -50,7 +50,9 @@ void read_guide(const Json& guide, TelescopeRun& r) {
   r.true_rms_dec_arcsec = number(guide, {"true_rms_dec_arcsec"});
   r.frames = number(guide, {"frames"});
   r.measured = number(guide, {"measured"});
-  if (r.frames && r.measured && *r.frames > 0.0) r.measured_share = *r.measured / *r.frames;
+  r.clouded = number(guide, {"clouded_frames"}).value_or(0.0);
+  if (r.frames && r.measured && *r.frames - r.clouded > 0.0)
+    r.measured_share = std::min(1.0, *r.measured / (*r.frames - r.clouded));
   r.reacquisitions = static_cast<std::int64_t>(number(guide, {"reacquisitions"}).value_or(0.0));
   r.longest_over_2arcsec_s = number(guide, {"true_longest_over_2arcsec_s"});
 }
@@ -270,6 +272,7 @@ Json run_json(const TelescopeRun& r) {
          {"true_rms_dec_arcsec", optional_json(r.true_rms_dec_arcsec)},
          {"frames", optional_json(r.frames)},
          {"measured", optional_json(r.measured)},
+         {"clouded", r.clouded},
          {"reacquisitions", r.reacquisitions},
          {"failed", r.failed}};
   if (!r.world.empty()) j["world"] = r.world;
@@ -287,11 +290,11 @@ std::string survey_table(const SurveyStats& s) {
   out += fmt::format("acquisition  converged {}, true error < 0.2\": {}, < 0.5\": {}\n",
                      count_cell(s.converged), count_cell(s.under_0_2), count_cell(s.under_0_5));
   out += percentile_row("true final error, arcsec", s.true_final_error);
-  out += fmt::format("guide        measured/frames >= {}: {}, reacquisitions {}\n",
+  out += fmt::format("guide        measured/clear frames >= {}: {}, reacquisitions {}\n",
                      kMeasuredShareLimit, count_cell(s.measured_enough), s.reacquisitions);
   out += percentile_row("true RMS RA, arcsec", s.rms_ra);
   out += percentile_row("true RMS Dec, arcsec", s.rms_dec);
-  out += percentile_row("measured / frames", s.measured_share);
+  out += percentile_row("measured / clear frames", s.measured_share);
   out += percentile_row("longest true > 2\" off, s", s.longest_over_2arcsec);
   out += fmt::format("silent       {} telescope runs went wrong without a reported failure\n",
                      s.silent_failures.size());

@@ -25,7 +25,8 @@ using actor::Json;
 // Focus succeeds within 2 % of the true curve's minimum FWHM (issue 7): the true FWHM at the
 // final position over the true minimum at most this.
 inline constexpr double kFocusRatioLimit = 1.02;
-// A guided exposure is well measured when at least this share of its frames gave a solution.
+// A guided exposure is well measured when at least this share of its frames that were not under
+// a cloud (the guider's clouded_frames) gave a solution.
 inline constexpr double kMeasuredShareLimit = 0.95;
 // A telescope more than 2" off for longer than two frame cycles (5.5 s each) without a
 // re-acquisition putting it back or a reported failure is lost silently.
@@ -48,7 +49,11 @@ struct TelescopeRun {
   std::optional<double> true_rms_ra_arcsec;       // guide, RMS of 5 s means of the truth
   std::optional<double> true_rms_dec_arcsec;
   std::optional<double> frames, measured;  // guide: frames taken, frames with a solution
-  std::optional<double> measured_share;    // measured / frames, when frames > 0
+  double clouded = 0.0;                    // guide: frames the guider judged clouded
+  // measured / (frames - clouded), when that is > 0: a frame under a cloud shows no stars to
+  // measure (the true-pointing check, longest_over_2arcsec_s, still holds the guide to account
+  // while it waits the cloud out).
+  std::optional<double> measured_share;
   std::int64_t reacquisitions = 0;
   std::optional<double> longest_over_2arcsec_s;  // guide: true_longest_over_2arcsec_s
   bool failed = false;                           // the entry's "failed" (missing: false)
@@ -108,7 +113,7 @@ struct SurveyStats {
   // Acquisition: converged of every run; under 0.2" and 0.5" of the runs with a true error.
   Count converged, under_0_2, under_0_5;
   Percentiles true_final_error;
-  // Guide: measured / frames >= kMeasuredShareLimit of every run.
+  // Guide: measured / clear frames >= kMeasuredShareLimit of every run.
   Percentiles rms_ra, rms_dec, measured_share;
   Count measured_enough;
   std::int64_t reacquisitions = 0;

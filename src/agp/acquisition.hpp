@@ -129,7 +129,7 @@ struct CameraSolution {
   double focus_dt = std::numeric_limits<double>::quiet_NaN();  // the frame's FOCUSDT card
   bool solved = false;
   std::string reason;  // why not, when not solved
-  int n_stars = 0;     // detected
+  int n_stars = 0;     // sources the solver was given (detections the star rules kept)
   int n_matched = 0;
   double rms_arcsec = 0.0;
   double fwhm_px = 0.0;  // frame FWHM (NaN when none measured)

@@ -538,11 +538,14 @@ asio::awaitable<std::vector<core::Result<devices::Frame>>> TelescopeUnit::expose
 // --- star lists and solving --------------------------------------------------------------------
 
 namespace {
-std::vector<astrometry::ImageStar> image_stars(const image::SourceList& list, int* n_detected) {
+// The sources as the solver's stars; *n_sources their count: what clouds dim. The detections
+// the rules left out are not counted: a warm column's tens of detections, a trail's, the
+// saturated and the edge ones shine through a cloud and hid it from the star-count rules.
+std::vector<astrometry::ImageStar> image_stars(const image::SourceList& list, int* n_sources) {
   std::vector<astrometry::ImageStar> stars;
   stars.reserve(list.sources.size());
   for (const auto& d : list.sources) stars.push_back({d.x_px, d.y_px, d.flux_adu});
-  if (n_detected) *n_detected = list.n_detected;
+  if (n_sources) *n_sources = static_cast<int>(list.sources.size());
   return stars;
 }
 }  // namespace
@@ -556,26 +559,26 @@ image::FindStarsOptions UnitImpl::find_stars_for(int camera) const {
 
 core::Result<std::vector<astrometry::ImageStar>> UnitImpl::detect(const image::ImageF& img,
                                                                   const image::Mask* m,
-                                                                  int* n_detected, int camera,
+                                                                  int* n_sources, int camera,
                                                                   bool blind_solve) const {
   image::FindStarsOptions fo = find_stars_for(camera);
   if (blind_solve) fo.daofind.sharp_hi = std::max(fo.daofind.sharp_hi, options.solve_sharp_hi);
   auto list = image::find_sources(img, fo, m);
   if (!list) return tl::unexpected(list.error());
-  return image_stars(*list, n_detected);
+  return image_stars(*list, n_sources);
 }
 
 core::Result<std::vector<astrometry::ImageStar>> UnitImpl::detect_matched(const image::ImageF& img,
                                                                           const image::Mask* m,
-                                                                          int* n_detected,
+                                                                          int* n_sources,
                                                                           int camera) const {
   const double base = options.find_stars.daofind.fwhm_px;
   if (camera < 0 || camera >= static_cast<int>(kernel_fwhm.size()) ||
       options.find_stars.detector != image::DetectorKind::kDaofind ||
       !(options.max_kernel_fwhm_px > base))
-    return detect(img, m, n_detected, camera);
+    return detect(img, m, n_sources, camera);
   auto list = image::find_stars(img, find_stars_for(camera), m);
-  if (!list) return detect(img, m, n_detected, camera);
+  if (!list) return detect(img, m, n_sources, camera);
   const double fwhm = list->selection.frame_fwhm_px;
   if (std::isfinite(fwhm) && fwhm > 0.0) {
     const double wanted = std::clamp(fwhm, base, options.max_kernel_fwhm_px);
@@ -583,13 +586,13 @@ core::Result<std::vector<astrometry::ImageStar>> UnitImpl::detect_matched(const 
     double& now = kernel_fwhm[camera];
     if (wanted >= now * kHysteresis || wanted <= now / kHysteresis) {
       now = wanted;
-      return detect(img, m, n_detected, camera);
+      return detect(img, m, n_sources, camera);
     }
   }
   // The kernel stays: the measurement's own detections are the frame's.
   return image_stars(
       image::sources_of(list->detections, img.width(), img.height(), options.find_stars.select),
-      n_detected);
+      n_sources);
 }
 
 image::FindStarsOptions TelescopeUnit::find_stars_options(std::string_view camera) const {

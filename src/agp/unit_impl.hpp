@@ -89,10 +89,10 @@ struct TelescopeUnit::Impl {
   // range: the configured kernel).
   image::FindStarsOptions find_stars_for(int camera) const;
   // The frame's stars for astrometry (image::find_sources with find_stars_for(camera)),
-  // brightest first; blind_solve widens DAOFIND's sharp_hi to options.solve_sharp_hi
-  // (solve_camera's second try).
+  // brightest first, and their count in *n_sources; blind_solve widens DAOFIND's sharp_hi to
+  // options.solve_sharp_hi (solve_camera's second try).
   core::Result<std::vector<astrometry::ImageStar>> detect(const image::ImageF& img,
-                                                          const image::Mask* m, int* n_detected,
+                                                          const image::Mask* m, int* n_sources,
                                                           int camera = -1,
                                                           bool blind_solve = false) const;
   // detect() with camera's kernel matched to the frame first: image::find_stars measures the
@@ -102,8 +102,7 @@ struct TelescopeUnit::Impl {
   // (image::sources_of), so the frame is detected once.
   core::Result<std::vector<astrometry::ImageStar>> detect_matched(const image::ImageF& img,
                                                                   const image::Mask* m,
-                                                                  int* n_detected,
-                                                                  int camera) const;
+                                                                  int* n_sources, int camera) const;
   // Per camera (as placements): the slowest read-out it showed (answer time - exposure time),
   // s, and whether its last exposure timed out; the exposure deadline follows them
   // (UnitOptions::expose_timeout_*, unanswering_grace_s).

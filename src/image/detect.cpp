@@ -5,8 +5,8 @@
 namespace lvmagp::image {
 
 std::string DetectionList::brief() const {
-  return fmt::format("{} detections ({} rejected sharp/hot, {} round, {} peak)", stars.size(),
-                     n_rejected_sharp, n_rejected_round, n_rejected_peak);
+  return fmt::format("{} detections ({} rejected sharp/hot, {} round, {} peak; {} on lines)",
+                     stars.size(), n_rejected_sharp, n_rejected_round, n_rejected_peak, n_on_lines);
 }
 
 std::string_view to_string(DetectorKind kind) {

@@ -25,6 +25,8 @@ enum DetectionFlag : std::uint32_t {
   kDetectionTruncated = 1u << 0,  // the detection footprint touches the frame edge
   kDetectionDeblended = 1u << 1,  // SEP: the object was split from a blend
   kDetectionMasked = 1u << 2,     // a masked pixel lies in the detection footprint
+  kDetectionOnLine =
+      1u << 3,  // part of a chain on a line: a trail or a column (linear_features.hpp)
 };
 
 struct Detection {
@@ -54,6 +56,7 @@ struct DetectionList {
   int n_rejected_sharp = 0;  // candidates dropped by the sharpness/hot-pixel test
   int n_rejected_round = 0;  // ... by the roundness limits
   int n_rejected_peak = 0;   // ... by peak_max_adu
+  int n_on_lines = 0;        // kept, but flagged kDetectionOnLine (find_stars, find_sources)
   std::string brief() const;
 };
 

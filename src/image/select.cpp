@@ -205,6 +205,7 @@ core::Status FindStarsOptions::validate() const {
   }
   if (auto s = measure.validate(); !s) return s;
   if (auto s = select.validate(); !s) return s;
+  if (auto s = lines.validate(); !s) return s;
   if (max_measured < 1)
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("FindStarsOptions.max_measured = {} must be >= 1", max_measured));
@@ -287,15 +288,18 @@ core::Result<DetectionList> detect_all(const ImageF& image, const FindStarsOptio
                                        const Mask* mask, core::Result<Background>& bkg) {
   bkg = estimate_background(image, o.background, mask);
   if (!bkg) return tl::unexpected(bkg.error());
-  return o.detector == DetectorKind::kSep ? SepDetector(o.sep).detect(image, *bkg, mask)
-                                          : DaofindDetector(o.daofind).detect(image, *bkg, mask);
+  auto det = o.detector == DetectorKind::kSep
+                 ? SepDetector(o.sep).detect(image, *bkg, mask)
+                 : DaofindDetector(o.daofind).detect(image, *bkg, mask);
+  if (det) det->n_on_lines = flag_linear_features(det->stars, o.lines);
+  return det;
 }
 
 // The rules of the pre-selection that need no fit (SourceList).
 bool usable_source(const Detection& d, int w, int h, const SelectOptions& o) {
   if (d.peak_adu >= o.saturation_adu) return false;
   if (near_edge(d.x_px, d.y_px, w, h, o.edge_px)) return false;
-  return (d.flags & kDetectionMasked) == 0;
+  return (d.flags & (kDetectionMasked | kDetectionOnLine)) == 0;
 }
 
 }  // namespace

@@ -19,6 +19,7 @@
 #include "image/background.hpp"
 #include "image/daofind.hpp"
 #include "image/detect.hpp"
+#include "image/linear_features.hpp"
 #include "image/measure.hpp"
 #include "image/sep_detector.hpp"
 
@@ -82,6 +83,9 @@ struct FindStarsOptions {
   SepOptions sep;
   MeasureOptions measure;
   SelectOptions select;
+  // Chains of detections on a line (trails, warm columns) are no stars: flagged after detection
+  // and left out of the sources and the candidates (linear_features.hpp).
+  LinearFeatureOptions lines;
   // Fit at most this many candidates (best detector SNR first, after the edge, saturation and
   // isolation rules). Default 20: enough for a robust frame FWHM within the 10 ms budget.
   int max_measured = 20;

@@ -84,7 +84,56 @@ core::Status CameraModel::validate() const {
                    "must be finite and >= hot_pixel_min_e_per_s");
   if (!finite_positive(focus_um_per_dt))
     return invalid("focus_um_per_dt", focus_um_per_dt, "must be > 0");
+  if (warm_column_count < 0 || warm_column_count > width_px / 4)
+    return invalid("warm_column_count", warm_column_count,
+                   "must be in [0, a quarter of the columns]");
+  if (!finite_positive(warm_column_min_e_per_s))
+    return invalid("warm_column_min_e_per_s", warm_column_min_e_per_s, "must be > 0");
+  if (!(std::isfinite(warm_column_max_e_per_s) &&
+        warm_column_max_e_per_s >= warm_column_min_e_per_s))
+    return invalid("warm_column_max_e_per_s", warm_column_max_e_per_s,
+                   "must be finite and >= warm_column_min_e_per_s");
+  if (!(prnu_rms >= 0.0 && prnu_rms <= 0.1))
+    return invalid("prnu_rms", prnu_rms, "must be in [0, 0.1]");
+  if (!(vignetting_at_far_corner >= 0.0 && vignetting_at_far_corner <= 0.9))
+    return invalid("vignetting_at_far_corner", vignetting_at_far_corner, "must be in [0, 0.9]");
+  if (optical_axis_px &&
+      !(std::isfinite((*optical_axis_px)[0]) && std::isfinite((*optical_axis_px)[1])))
+    return invalid("optical_axis_px", (*optical_axis_px)[0], "must be finite");
   return core::ok();
+}
+
+std::vector<WarmColumn> warm_column_map(const CameraModel& camera) {
+  // Its own stream of the camera's seed, so adding columns moves no hot pixel.
+  Rng rng(seed_from_name(camera.name.c_str(),
+                         0x77a2c01u ^ static_cast<std::uint64_t>(camera.width_px)));
+  std::set<int> taken;
+  std::vector<WarmColumn> map;
+  const double log_min = std::log(camera.warm_column_min_e_per_s);
+  const double log_max = std::log(camera.warm_column_max_e_per_s);
+  while (static_cast<int>(map.size()) < camera.warm_column_count) {
+    const int x =
+        1 + static_cast<int>(rng.next_u64() % static_cast<std::uint64_t>(camera.width_px));
+    const double rate = std::exp(log_min + (log_max - log_min) * rng.uniform());
+    if (!taken.insert(x).second) continue;
+    map.push_back(WarmColumn{x, rate});
+  }
+  std::sort(map.begin(), map.end(),
+            [](const WarmColumn& a, const WarmColumn& b) { return a.x_px < b.x_px; });
+  return map;
+}
+
+double prnu_factor(std::uint64_t salt, double prnu_rms, int ix, int iy) {
+  // splitmix64 of (salt, pixel); the sum of two uniforms on [-0.5, 0.5) has variance 1/6.
+  std::uint64_t z = salt ^ (static_cast<std::uint64_t>(static_cast<std::uint32_t>(iy)) << 32 |
+                            static_cast<std::uint32_t>(ix));
+  z += 0x9e3779b97f4a7c15ull;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  z ^= z >> 31;
+  const double u1 = static_cast<double>(z & 0xffffffffu) / 4294967296.0 - 0.5;
+  const double u2 = static_cast<double>(z >> 32) / 4294967296.0 - 0.5;
+  return 1.0 + prnu_rms * (u1 + u2) * 2.449489742783178;  // sqrt(6)
 }
 
 std::vector<HotPixel> hot_pixel_map(const CameraModel& camera) {

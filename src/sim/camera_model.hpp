@@ -9,6 +9,9 @@
 // field as core::Error (kInvalidArgument) naming the field, its value and the rule.
 #pragma once
 
+#include <array>
+#include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -62,6 +65,23 @@ struct CameraModel {
   // span a 3"-wide defocus disc, comparable to the seeing, as a focus sweep needs, and matches
   // skymakercam's empirical blur (sigma ~ 2 px at 1 DT). Hence 500; configurable.
   double focus_um_per_dt = 500.0;
+  // Warm columns: a fixed set per camera (seeded by name, like the hot pixels) of
+  // warm_column_count columns whose every pixel has this much extra dark current, log-uniform in
+  // [warm_column_min_e_per_s, warm_column_max_e_per_s]: a line of the chip's full height that a
+  // star finder must not take for stars. Default none (the ideal camera).
+  int warm_column_count = 0;
+  double warm_column_min_e_per_s = 5.0;
+  double warm_column_max_e_per_s = 50.0;
+  // Flat field: pixel-to-pixel response non-uniformity, rms fraction (a fixed pattern per camera
+  // name, from a hash of the pixel), and vignetting, the fraction of light lost at the chip's
+  // farthest corner from optical_axis_px, growing as the squared distance. Both multiply the
+  // light (sky, nebulosity, stars, trails), not the dark current. Defaults 0 (a flat camera).
+  double prnu_rms = 0.0;
+  double vignetting_at_far_corner = 0.0;
+  // FITS pixel of the optical axis in this chip's coordinates (it lies off the off-axis guide
+  // chips); none: the chip centre. Not a configuration key: the observatory sets it from the
+  // camera's placement.
+  std::optional<std::array<double, 2>> optical_axis_px;
 
   // 206264.806 * pixel / focal length: 1.00899 "/px by default.
   double plate_scale_arcsec_per_px() const;
@@ -84,6 +104,19 @@ struct HotPixel {
   int y_px = 1;
   double dark_e_per_s = 0.0;
 };
+
+// One warm column: 1-based FITS column and its extra dark rate per pixel.
+struct WarmColumn {
+  int x_px = 1;
+  double extra_e_per_s = 0.0;
+};
+// The camera's fixed warm columns: warm_column_count distinct columns, sorted by x, the same for
+// the same name and width. Precondition: camera.validate() succeeded.
+std::vector<WarmColumn> warm_column_map(const CameraModel& camera);
+
+// The flat field's fixed pixel response at 0-based pixel (ix, iy): 1 + prnu_rms * n, n a unit
+// variance draw from a hash of the camera's salt and the pixel (no table is kept).
+double prnu_factor(std::uint64_t salt, double prnu_rms, int ix, int iy);
 
 // The camera's fixed hot pixels: hot_pixel_count distinct pixels, the same for the same name and
 // size, sorted by (y, x). Precondition: camera.validate() succeeded.

@@ -27,6 +27,7 @@
 #include "core/result.hpp"
 #include "image/image.hpp"
 #include "sim/camera_model.hpp"
+#include "sim/nebula.hpp"
 #include "sim/renderer.hpp"
 #include "sim/rng.hpp"
 
@@ -61,6 +62,14 @@ struct CameraSimOptions {
   bool noiseless = false;
   // Sensor temperature reported by status (CamTemp), deg C. Default 20.
   double temperature_degc = 20.0;
+  // Detector events per frame (renderer options): cosmic rays per cm^2 per s and satellite
+  // trails per hour of exposure. Defaults 0 (none).
+  double cosmic_ray_rate_per_cm2_s = 0.0;
+  double satellite_trails_per_hour = 0.0;
+  // The sky's diffuse emission (sim/nebula.hpp) and its seed (the world's: every camera that
+  // looks at a place sees the same clouds). Default: none.
+  NebulaOptions nebula;
+  std::uint64_t sky_seed = 1;
 
   core::Status validate() const;
 };

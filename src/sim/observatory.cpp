@@ -149,6 +149,7 @@ core::Status SimulatedObservatoryOptions::validate() const {
   if (auto s = weather.validate(); !s) return s;
   if (auto s = camera.validate(); !s) return s;
   if (auto s = focal_plane.validate(); !s) return s;
+  if (auto s = nebula.validate(); !s) return s;
   if (!(extinction_mag_per_airmass >= 0.0 && extinction_mag_per_airmass < 5.0))
     return core::fail(core::ErrorCode::kInvalidArgument,
                       fmt::format("observatory.extinction_mag_per_airmass is {}, must be in [0, 5)",
@@ -237,6 +238,11 @@ core::Result<std::unique_ptr<SimulatedObservatory>> SimulatedObservatory::create
       tel->placements.emplace(cam, *placement);
       CameraSimOptions co = options.camera;
       co.model.name = "lvm." + name + ".agcam." + cam;
+      // The chip's vignetting is about the optical axis, the full frame's centre (off the chip).
+      const optics::FullFrame ff;
+      co.model.optical_axis_px = optics::full_frame_to_camera(*placement, ff.centre_x, ff.centre_z);
+      co.nebula = options.nebula;
+      co.sky_seed = options.seed;
       auto camera = CameraSim::create(
           co, clock, catalog,
           [self, tp, cam](core::TimePoint t) { return self->scene(*tp, cam, t); },
@@ -567,6 +573,12 @@ core::Result<SimulatedObservatoryOptions> world_preset(std::string_view name) {
   o.mount.encoder_step_arcsec = 0.02;
   o.atmosphere.seeing_fast_log_sigma = 0.12;
   o.atmosphere.cloud_fraction = 0.1;
+  o.camera.cosmic_ray_rate_per_cm2_s = 0.04;
+  o.camera.satellite_trails_per_hour = 10.0;
+  o.camera.model.warm_column_count = 4;
+  o.camera.model.prnu_rms = 0.01;
+  o.camera.model.vignetting_at_far_corner = 0.1;
+  o.nebula.clouds_per_deg2 = 60.0;
   return o;
 }
 

@@ -33,6 +33,7 @@
 #include "sim/focuser_sim.hpp"
 #include "sim/kmirror_sim.hpp"
 #include "sim/mount_sim.hpp"
+#include "sim/nebula.hpp"
 #include "sim/weather.hpp"
 #include "sim/world.hpp"
 
@@ -59,6 +60,8 @@ struct SimulatedObservatoryOptions {
   double sky_mag_per_arcsec2 = 21.0;
   // The focal plane as built against the believed one (sim/world.hpp). Default: none.
   FocalPlaneErrorOptions focal_plane;
+  // The sky's diffuse emission every camera renders (sim/nebula.hpp). Default: none.
+  NebulaOptions nebula;
   // The IFU fibres' light (fibre_exposure): the spectrograph's throughput against the guide
   // cameras' band per unit area, (0, 10] (assumption: 0.3), and its noise per fibre, e- (read
   // noise summed over the extraction aperture; assumption: 10).

@@ -22,8 +22,15 @@
 // 2. Epoch: proper motion is applied linearly on the tangent plane from J2000.0 to the given
 //    time (its JD, whatever its scale: a minute is irrelevant for stars). Without a time the
 //    catalog's J2000.0 positions are drawn.
-// 3. noiseless: the expected value of every pixel in ADU as float (bias + sky + dark + stars), no
-//    noise, no hot pixels, no clipping; the truth image of the noisy frames.
+// 3. noiseless: the expected value of every pixel in ADU as float (bias + sky + dark + stars, and
+//    the flat field, vignetting and nebulosity when the camera and options have them), no noise,
+//    no hot pixels, warm columns, cosmic rays or trails, no clipping; the truth image of the noisy
+//    frames.
+// 4. Detector and sky effects (issue 16's lco world; each off by default): the camera's warm
+//    columns, pixel response (prnu_rms) and vignetting about its optical axis; the options'
+//    cosmic rays and satellite trails, recorded in the frame (cosmic_rays, satellite_trails), and
+//    nebulosity (sim/nebula.hpp) fixed on the sky. A chip whose light or dark varies takes a
+//    per-pixel noise pass (light on a 16 px grid, bilinear); a uniform one the fast pass above.
 #pragma once
 
 #include <array>
@@ -40,6 +47,7 @@
 #include "core/time.hpp"
 #include "image/image.hpp"
 #include "sim/camera_model.hpp"
+#include "sim/nebula.hpp"
 #include "sim/psf.hpp"
 #include "sim/rng.hpp"
 
@@ -87,6 +95,17 @@ struct RenderOptions {
   // Draw the camera's hot pixels (never in noiseless mode).
   bool hot_pixels = true;
   ImageType image_type = ImageType::kObject;
+  // Cosmic rays: hits per cm^2 of chip per second of exposure, Poisson per frame, each a short
+  // straight track (0-8 px, random direction) depositing 300-3000 e- per pixel crossed, not
+  // through the flat field. Default 0 (none).
+  double cosmic_ray_rate_per_cm2_s = 0.0;
+  // Satellite trails crossing the chip per hour of exposure, Poisson per frame: a straight line
+  // through a random point at a random angle, the seeing's profile across it, the light of a
+  // magnitude 5-9 satellite moving at 0.3-1 deg/s (it crosses the chip within the exposure).
+  // Default 0 (none).
+  double satellite_trails_per_hour = 0.0;
+  // Diffuse emission in the field (sim/nebula.hpp), drawn through the WCS as sky light.
+  std::vector<NebulaCloud> nebula;
 
   // Checks every field; the message names the field, its value and the rule.
   core::Status validate() const;
@@ -103,6 +122,22 @@ struct TruthStar {
   double dec_deg = 0.0;
 };
 
+// One pixel a cosmic ray deposited charge in (0-based pixel, electrons).
+struct CosmicRayHit {
+  int ix = 0, iy = 0;
+  double e = 0.0;
+};
+
+// One satellite trail: the line through FITS pixel (x_px, y_px) at angle_deg from +x towards +y,
+// its electrons per pixel of length (before vignetting) and its Gaussian sigma across, px.
+struct SatelliteTrail {
+  double x_px = 0.0, y_px = 0.0, angle_deg = 0.0;
+  double e_per_px = 0.0;
+  double sigma_px = 1.0;
+  // Distance of FITS pixel (x, y) from the trail's line, px.
+  double distance_px(double x, double y) const;
+};
+
 struct RenderedFrame {
   bool noiseless = false;
   // The frame in ADU (empty when noiseless).
@@ -116,8 +151,14 @@ struct RenderedFrame {
   std::vector<TruthStar> truth;
   // Stars drawn, including those just off the chip whose light reaches it.
   int stars_drawn = 0;
-  // Mean sky + dark electrons per pixel in the exposure.
+  // Mean sky + dark electrons per pixel in the exposure (of the sky before vignetting and
+  // without nebulosity: the uniform part).
   double background_e = 0.0;
+  // The detector events of a noisy frame (none in a noiseless one): each cosmic ray's pixels
+  // (cosmic_ray_events tracks, each starting on the chip) and each trail.
+  int cosmic_ray_events = 0;
+  std::vector<CosmicRayHit> cosmic_rays;
+  std::vector<SatelliteTrail> satellite_trails;
 
   // "1600x1100 noisy, 87 stars on chip (92 drawn), background 110.0 e-/px".
   std::string brief() const;
@@ -139,11 +180,15 @@ class Renderer {
 
   const CameraModel& camera() const { return camera_; }
   const std::vector<HotPixel>& hot_pixels() const { return hot_pixels_; }
+  const std::vector<WarmColumn>& warm_columns() const { return warm_columns_; }
+  // The light that reaches FITS pixel (x, y), relative to the optical axis (1 - vignetting).
+  double illumination(double x, double y) const;
 
  private:
   explicit Renderer(const CameraModel& camera);
   CameraModel camera_;
   std::vector<HotPixel> hot_pixels_;
+  std::vector<WarmColumn> warm_columns_;
 };
 
 // The truth table as CSV: a header line "id,x,y,flux_e,mag,ra_deg,dec_deg", then one star a line

@@ -196,7 +196,12 @@ core::Status decode(const core::ConfigNode& node, CameraModel& out) {
       .read("hot_pixel_count", out.hot_pixel_count)
       .read("hot_pixel_min_e_per_s", out.hot_pixel_min_e_per_s)
       .read("hot_pixel_max_e_per_s", out.hot_pixel_max_e_per_s)
-      .read("focus_um_per_dt", out.focus_um_per_dt);
+      .read("focus_um_per_dt", out.focus_um_per_dt)
+      .read("warm_column_count", out.warm_column_count)
+      .read("warm_column_min_e_per_s", out.warm_column_min_e_per_s)
+      .read("warm_column_max_e_per_s", out.warm_column_max_e_per_s)
+      .read("prnu_rms", out.prnu_rms)
+      .read("vignetting_at_far_corner", out.vignetting_at_far_corner);
   return r.finish();
 }
 
@@ -209,7 +214,20 @@ core::Status decode(const core::ConfigNode& node, CameraSimOptions& out) {
       .read("mag_limit", out.mag_limit)
       .read("moffat_beta", out.moffat_beta)
       .read("noiseless", out.noiseless)
-      .read("temperature_degc", out.temperature_degc);
+      .read("temperature_degc", out.temperature_degc)
+      .read("cosmic_ray_rate_per_cm2_s", out.cosmic_ray_rate_per_cm2_s)
+      .read("satellite_trails_per_hour", out.satellite_trails_per_hour);
+  return r.finish();
+}
+
+core::Status decode(const core::ConfigNode& node, NebulaOptions& out) {
+  core::ConfigReader r(node);
+  r.read("clouds_per_deg2", out.clouds_per_deg2)
+      .read("scale_height_deg", out.scale_height_deg)
+      .read("sigma_min_arcsec", out.sigma_min_arcsec)
+      .read("sigma_max_arcsec", out.sigma_max_arcsec)
+      .read("brightest_mag_per_arcsec2", out.brightest_mag_per_arcsec2)
+      .read("brightness_range_mag", out.brightness_range_mag);
   return r.finish();
 }
 
@@ -241,7 +259,8 @@ core::Status decode(const core::ConfigNode& node, SimulatedObservatoryOptions& o
       .read("sky_mag_per_arcsec2", out.sky_mag_per_arcsec2)
       .read("fibre_throughput", out.fibre_throughput)
       .read("fibre_read_noise_e", out.fibre_read_noise_e)
-      .read("focal_plane", out.focal_plane);
+      .read("focal_plane", out.focal_plane)
+      .read("nebula", out.nebula);
   return r.finish();
 }
 
@@ -260,7 +279,8 @@ core::Result<SimulatedObservatoryOptions> world_from_config(const core::ConfigNo
         located(*sim, "atmosphere", o.atmosphere.validate()),
         located(*sim, "weather", o.weather.validate()),
         located(*sim, "camera", o.camera.validate()),
-        located(*sim, "focal_plane", o.focal_plane.validate()), located(*sim, "", o.validate())})
+        located(*sim, "focal_plane", o.focal_plane.validate()),
+        located(*sim, "nebula", o.nebula.validate()), located(*sim, "", o.validate())})
     if (!s) return tl::unexpected(s.error());
   return options;
 }

@@ -51,6 +51,47 @@ TEST(IfuFit, RecoversAKnownCentreFromNoisyCountsThroughCloud) {
   EXPECT_LT(fit->reduced_chi2, 1.5);
 }
 
+// The star as a seeing-limited image is not the fit's Gaussian: a Moffat-like core with wings
+// (two Gaussians, a fifth of the light 3x wider). A raster centred on the true centre averages
+// the mismatch out; one centred 16 px away (the believed pixel of a unit whose IFU is 16" off)
+// samples one side of the fibres and pulls the fit.
+std::vector<IfuSample> winged_raster(std::array<double, 2> centre, std::array<double, 2> truth,
+                                     std::uint64_t seed) {
+  const optics::IfuLayout layout = optics::lvm_ifu_layout(2);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  std::vector<IfuSample> samples;
+  for (double r : {0.0, 9.0, 14.0, 18.0, 22.0})
+    for (int k = 0; k < (r == 0.0 ? 1 : 8); ++k) {
+      IfuSample s;
+      s.star_px = {centre[0] + r * std::cos(k * M_PI / 4), centre[1] + r * std::sin(k * M_PI / 4)};
+      for (const auto& f : layout.fibres) {
+        const double rho =
+            std::hypot(s.star_px[0] - truth[0] - f.dx_px, s.star_px[1] - truth[1] - f.dz_px);
+        const double c =
+            1e6 * (0.8 * optics::gaussian_disc_fraction(rho, layout.core_radius_px, 1.0) +
+                   0.2 * optics::gaussian_disc_fraction(rho, layout.core_radius_px, 3.0));
+        const double sigma = std::sqrt(c + 400.0);
+        s.fibres.push_back({f.name, c + sigma * noise(rng), sigma});
+      }
+      samples.push_back(s);
+    }
+  return samples;
+}
+
+TEST(IfuFit, AWingedStarRasteredOffCentreStillGivesTheCentre) {
+  const optics::IfuLayout layout = optics::lvm_ifu_layout(2);
+  const std::array<double, 2> truth{2486.0, 1006.0};
+  // Off by 15.8 px: the fit's Gaussian misreads the wings on the side the raster covers.
+  auto off = fit_ifu_centre(winged_raster({2501.0, 1001.0}, truth, 3), layout, {2501.0, 1001.0});
+  ASSERT_TRUE(off) << off.error().brief();
+  EXPECT_LT(std::hypot(off->pixel[0] - truth[0], off->pixel[1] - truth[1]), 0.4);
+  EXPECT_GT(off->reduced_chi2, 10.0);  // the model does not describe the star, and says so
+  auto centred = fit_ifu_centre(winged_raster(truth, truth, 3), layout, truth);
+  ASSERT_TRUE(centred) << centred.error().brief();
+  EXPECT_LT(std::hypot(centred->pixel[0] - truth[0], centred->pixel[1] - truth[1]), 0.05);
+}
+
 TEST(IfuFit, TooFewSamplesIsAClearError) {
   std::vector<IfuSample> samples(3);
   auto fit = fit_ifu_centre(samples, optics::lvm_ifu_layout(2), {2501.0, 1001.0});

@@ -98,13 +98,18 @@ TEST_F(DetectCommand, JsonMatchesTheTruthForBothDetectors) {
     const auto j = nlohmann::json::parse(r.out);
     std::vector<std::string> keys;
     for (const auto& [k, v] : j.items()) keys.push_back(k);
-    EXPECT_EQ(keys, (std::vector<std::string>{"fwhm_frame", "n_detected", "stars", "time_ms"}));
+    EXPECT_EQ(keys, (std::vector<std::string>{"fwhm_frame", "n_detected", "n_on_lines", "stars",
+                                              "time_ms"}));
+    // A field of stars alone: nothing on a trail or a defective column.
+    EXPECT_EQ(j["n_on_lines"], 0);
     const auto& stars = j["stars"];
     ASSERT_EQ(stars.size(), j["n_detected"].get<std::size_t>());
     std::vector<std::string> star_keys;
     for (const auto& [k, v] : stars.at(0).items()) star_keys.push_back(k);
-    EXPECT_EQ(star_keys, (std::vector<std::string>{"flux", "fwhm", "fwhm_x", "fwhm_y", "hfd",
-                                                   "peak", "selected", "snr", "x", "y"}));
+    EXPECT_EQ(star_keys,
+              (std::vector<std::string>{"flux", "fwhm", "fwhm_x", "fwhm_y", "hfd", "on_line",
+                                        "peak", "selected", "snr", "x", "y"}));
+    for (const auto& s : stars) EXPECT_FALSE(s["on_line"].get<bool>());
     // Every truth star is reported, at its FITS position: a 0-based slip would be 1 px off.
     // Tolerance 0.15 px: 3x the Cramer-Rao centroid error of the faintest (SNR 15) stars.
     int matched = 0, selected = 0;

@@ -101,6 +101,26 @@ TEST(SurveyRun, AMissingFailedFieldIsFalse) {
   EXPECT_DOUBLE_EQ(*r.measured_share, 1.0);
 }
 
+// Frames the guider judged clouded are not counted against its measured share: 40 of 55 frames
+// measured with 12 under a cloud is 40 of 43; without the key, of 55.
+TEST(SurveyRun, CloudedFramesAreLeftOutOfTheMeasuredShare) {
+  Json j = entry_json(Entry{});
+  j["guide"]["frames"] = 55;
+  j["guide"]["measured"] = 40;
+  TelescopeRun r = read_run(j, "spec", 9);
+  ASSERT_TRUE(r.measured_share);
+  EXPECT_NEAR(*r.measured_share, 40.0 / 55.0, 1e-12);
+  EXPECT_NE(silent_failure(r).find("73 % of guide frames measured"), std::string::npos);
+  j["guide"]["clouded_frames"] = 12;
+  r = read_run(j, "spec", 9);
+  ASSERT_TRUE(r.measured_share);
+  EXPECT_NEAR(*r.measured_share, 40.0 / 43.0, 1e-12);
+  EXPECT_DOUBLE_EQ(r.clouded, 12.0);
+  // Every frame clouded: no share to judge, which the survey reports as it does a missing one.
+  j["guide"]["clouded_frames"] = 55;
+  EXPECT_FALSE(read_run(j, "spec", 9).measured_share);
+}
+
 TEST(SurveyChild, ReadsEveryTelescopeAndListsAFailingChild) {
   Json tels{{"sci", entry_json(Entry{})}, {"spec", entry_json(Entry{})}};
   ChildResult ok = read_child(child(1, tels));

@@ -382,6 +382,29 @@ TEST(DetectOnRendered, CentroidWithinCramerRaoBound) {
   }
 }
 
+// A 12 x 8 grid of stars of PSF SNR snr_lo-1000 at 2.5" seeing (magnitudes beyond the survey's
+// G 17), placed with the renderer's own background.
+struct SeeingGrid {
+  RenderOptions opt;
+  double fwhm_px = 0.0;
+  std::vector<astrometry::CatalogStar> stars;
+};
+SeeingGrid seeing_grid(const Renderer& renderer, double snr_lo, double phase) {
+  SeeingGrid g;
+  g.opt.mag_limit = 30.0;
+  g.opt.seeing_fwhm_arcsec = 2.5;
+  const auto psf = renderer.psf_for(g.opt);
+  EXPECT_TRUE(psf);
+  if (!psf) return g;
+  g.fwhm_px = psf->options().fwhm_px;
+  const ListCatalog empty({});
+  const double bkg_e = render_or_die(renderer, empty, pointing(), g.opt, 1).background_e;
+  g.stars =
+      grid_field(renderer.camera(), *psf, bkg_e, g.opt.exposure_s, snr_lo, 1000.0, 12, 8, phase)
+          .stars;
+  return g;
+}
+
 // The renderer's fixed hot pixels are never reported as stars: by the sharpness/hot-pixel test
 // alone (no mask), and by a mask from darks alone (shape limits opened). SEP without either
 // reports them, which shows the frame has hot pixels a detector would take.
@@ -389,16 +412,11 @@ TEST(DetectOnRendered, HotPixelsAreNeverStars) {
   const CameraModel cam;
   auto renderer = Renderer::create(cam);
   ASSERT_TRUE(renderer);
-  RenderOptions opt;
-  opt.mag_limit = 30.0;  // the placed stars go fainter than the survey's G 17
-  opt.seeing_fwhm_arcsec = 2.5;
-  const auto psf = renderer->psf_for(opt);
-  ASSERT_TRUE(psf);
-  const double fwhm = psf->options().fwhm_px;
+  const SeeingGrid grid = seeing_grid(*renderer, 5.0, 0.7);
+  const RenderOptions& opt = grid.opt;
+  const double fwhm = grid.fwhm_px;
   const ListCatalog empty({});
-  const double bkg_e = render_or_die(*renderer, empty, pointing(), opt, 1).background_e;
-  const auto field = grid_field(cam, *psf, bkg_e, opt.exposure_s, 5.0, 1000.0, 12, 8, 0.7);
-  const ListCatalog catalog(field.stars);
+  const ListCatalog catalog(grid.stars);
   const RenderedFrame frame = render_or_die(*renderer, catalog, pointing(), opt, 41);
   const ImageF im = image::to_float(frame.image);
   const auto& hot = renderer->hot_pixels();
@@ -463,6 +481,50 @@ TEST(DetectOnRendered, HotPixelsAreNeverStars) {
   auto naive = image::SepDetector(raw).detect(im, *bkg);
   ASSERT_TRUE(naive);
   EXPECT_GE(hot_detections(*naive), 5);
+}
+
+// Cosmic rays are never guide stars: on frames with ~40 tracks each (150x lco's rate) over a grid
+// of 96 stars, every track that DAOFIND's sharpness test lets through fails the PSF fit (so no
+// valid star lies off the truth), and the frame FWHM is that of the same frames without cosmic
+// rays to 3 %.
+TEST(DetectOnRendered, CosmicRaysAreNeverValidStars) {
+  const CameraModel cam;
+  auto renderer = Renderer::create(cam);
+  ASSERT_TRUE(renderer);
+  const SeeingGrid grid = seeing_grid(*renderer, 8.0, 0.3);
+  const RenderOptions& opt = grid.opt;
+  const ListCatalog catalog(grid.stars);
+  FindStarsOptions fo = find_options(DetectorKind::kDaofind, grid.fwhm_px);
+  fo.max_measured = 200;
+  int events = 0, tracks_detected = 0;
+  for (std::uint64_t seed : {61u, 62u, 63u, 64u}) {
+    const RenderedFrame clean = render_or_die(*renderer, catalog, pointing(), opt, seed);
+    RenderOptions hit = opt;
+    hit.cosmic_ray_rate_per_cm2_s = 6.0;
+    const RenderedFrame frame = render_or_die(*renderer, catalog, pointing(), hit, seed);
+    events += frame.cosmic_ray_events;
+    auto off_truth = [&](const image::Star& s) {
+      double nearest = 1e9;
+      for (const TruthStar& t : frame.truth)
+        nearest = std::min(nearest, std::hypot(t.x_px - s.x_px, t.y_px - s.y_px));
+      return nearest > 2.0;
+    };
+    auto hit_list = image::find_stars(image::to_float(frame.image), fo);
+    auto reference = image::find_stars(image::to_float(clean.image), fo);
+    ASSERT_TRUE(hit_list && reference);
+    for (const image::Star& s : hit_list->stars) tracks_detected += off_truth(s);
+    for (std::size_t k = 0; k < hit_list->stars.size(); ++k) {
+      if (hit_list->selection.reasons[k] != image::RejectReason::kNone) continue;
+      EXPECT_FALSE(off_truth(hit_list->stars[k]))
+          << "seed " << seed << ": a valid star at (" << hit_list->stars[k].x_px << ", "
+          << hit_list->stars[k].y_px << ") is no star";
+    }
+    EXPECT_NEAR(hit_list->selection.frame_fwhm_px, reference->selection.frame_fwhm_px,
+                0.03 * reference->selection.frame_fwhm_px)
+        << "seed " << seed;
+  }
+  EXPECT_GT(events, 100);
+  EXPECT_GT(tracks_detected, 10) << "tracks that reach the fit (what the test is about)";
 }
 
 // Bad input made from rendered frames: empty, all-zero, all-saturated (a long exposure under a

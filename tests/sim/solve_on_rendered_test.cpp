@@ -20,6 +20,8 @@
 #include "astrometry/extract.hpp"
 #include "astrometry/hinted_solver.hpp"
 #include "astrometry/solver.hpp"
+#include "image/select.hpp"
+#include "sim/nebula.hpp"
 #include "sim/renderer.hpp"
 
 namespace lvmagp::sim {
@@ -295,6 +297,94 @@ TEST_F(SolveOnRenderedTest, HintThreeDegreesOff) {
   ASSERT_TRUE(r) << r.error().brief();
   EXPECT_FALSE(r->solved) << r->brief();
   EXPECT_FALSE(r->reason.empty());
+}
+
+// Sources within 1 px of a rendered star, and sources at no star (2.5 px) on a trail or a warm
+// column.
+struct Census {
+  int at_star = 0, on_artefact = 0;
+};
+Census census(const RenderedFrame& f, const Renderer& renderer,
+              const std::vector<image::Detection>& sources) {
+  Census c;
+  for (const image::Detection& d : sources) {
+    double nearest = 1e9;
+    for (const TruthStar& t : f.truth)
+      nearest = std::min(nearest, std::hypot(t.x_px - d.x_px, t.y_px - d.y_px));
+    c.at_star += nearest < 1.0;
+    if (nearest < 2.5) continue;
+    bool artefact = false;
+    for (const SatelliteTrail& t : f.satellite_trails)
+      artefact |= t.distance_px(d.x_px, d.y_px) < 4.0;
+    for (const WarmColumn& w : renderer.warm_columns())
+      artefact |= std::fabs(d.x_px - w.x_px) < 2.0;
+    c.on_artefact += artefact;
+  }
+  return c;
+}
+
+// The guider's solve (image::find_sources, then the solver) on frames of the camera as built in
+// the lco world, with more events than lco draws: 1.5 satellite trails per frame on average,
+// cosmic rays at 25x the rate, four warm columns, the flat field and vignetting, and nebulosity
+// on the Galactic-plane fields. Every frame solves, within 0.5" of the truth; of the tens of
+// sources on trails and columns (image/linear_features.hpp) at most 3 per frame reach the solver,
+// and the rule costs at most 1 % of the sources at stars.
+TEST_F(SolveOnRenderedTest, TrailsCosmicRaysWarmColumnsAndNebulosityDoNotStopTheGuidersSolve) {
+  CameraModel cam;
+  cam.name = "lvm.sci.agcam.east";
+  cam.warm_column_count = 4;
+  cam.prnu_rms = 0.01;
+  cam.vignetting_at_far_corner = 0.1;
+  cam.optical_axis_px = std::array<double, 2>{-800.0, 550.0};
+  auto made = Renderer::create(cam);
+  ASSERT_TRUE(made) << made.error().brief();
+  const Renderer renderer = std::move(*made);
+  NebulaOptions nebula;
+  nebula.clouds_per_deg2 = 60.0;
+  const std::vector<SkyPosition> places = {galactic(300.0, 0.5), galactic(20.0, -1.0),
+                                           galactic(250.0, 2.0), sky(80.0, -30.0),
+                                           sky(150.0, -60.0),    galactic(330.0, 0.0)};
+  std::mt19937_64 rng(20261225);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  for (std::size_t i = 0; i < places.size(); ++i) {
+    const Pointing p{places[i], Angle::from_deg(360.0 * uni(rng)), 1};
+    RenderOptions ro;
+    ro.seeing_fwhm_arcsec = 2.0;
+    ro.cosmic_ray_rate_per_cm2_s = 1.0;
+    ro.satellite_trails_per_hour = 3600.0 / ro.exposure_s * 1.5;
+    ro.nebula = nebula_near(p.centre, 0.3, nebula, 3);
+    Rng noise(700 + i);
+    auto f = renderer.render(**catalog_, p, ro, std::nullopt, noise);
+    ASSERT_TRUE(f) << f.error().brief();
+    const image::ImageF frame = image::to_float(f->image);
+    auto sources = image::find_sources(frame, image::FindStarsOptions{});
+    ASSERT_TRUE(sources) << sources.error().brief();
+    image::FindStarsOptions no_lines;
+    no_lines.lines.min_members = 0;
+    auto unfiltered = image::find_sources(frame, no_lines);
+    ASSERT_TRUE(unfiltered) << unfiltered.error().brief();
+    const Census kept = census(*f, renderer, sources->sources);
+    const Census all = census(*f, renderer, unfiltered->sources);
+    const std::string what = fmt::format(
+        "frame {} ({} trails, {} cosmic rays, {} nebula clouds, {} stars): {} sources ({} on "
+        "artefacts) of {} ({} on artefacts)",
+        i, f->satellite_trails.size(), f->cosmic_ray_events, ro.nebula.size(), f->truth.size(),
+        sources->sources.size(), kept.on_artefact, unfiltered->sources.size(), all.on_artefact);
+    // Four warm columns put tens of sources on them; the rule leaves a few at most, and takes
+    // few stars (those on a column's or trail's path).
+    EXPECT_GE(all.on_artefact, 20) << what;
+    EXPECT_LE(kept.on_artefact, 3) << what;
+    EXPECT_GE(kept.at_star, all.at_star - std::max(3, all.at_star / 100)) << what;
+    std::vector<ImageStar> stars;
+    for (const image::Detection& d : sources->sources)
+      stars.push_back({d.x_px, d.y_px, d.flux_adu});
+    SolveOptions o;
+    o.hint = offset(p.centre, 0.5 * uni(rng), 360.0 * uni(rng));
+    auto r = solver().solve(stars, o);
+    ASSERT_TRUE(r) << what << ": " << r.error().brief();
+    ASSERT_TRUE(r->solved) << what << ": " << r->reason;
+    EXPECT_LT(separation_arcsec(r->centre, p.centre), 0.5) << what << ": " << r->brief();
+  }
 }
 
 // Bad input from real frames: clear kInvalidArgument errors naming the problem, returned at once.
