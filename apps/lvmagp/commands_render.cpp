@@ -124,9 +124,7 @@ int run_render(const RenderArgs& a, Context& ctx) {
   options.satellite_trails_per_hour = world->camera.satellite_trails_per_hour;
   options.nebula =
       sim::nebula_near({core::Angle::from_deg(a.ra_deg), core::Angle::from_deg(a.dec_deg)},
-                       0.5 * std::hypot(camera.width_px, camera.height_px) *
-                           camera.plate_scale_arcsec_per_px() / 3600.0,
-                       world->nebula, a.seed);
+                       camera.half_diagonal_deg(), world->nebula, a.seed);
   options.exposure_s = a.exptime_s;
   options.seeing_fwhm_arcsec = a.seeing_arcsec;
   options.focus_offset_dt = a.focus_offset_dt;

@@ -30,6 +30,10 @@ double CameraModel::plate_scale_arcsec_per_px() const {
   return kArcsecPerRad * (pixel_size_um * 1e-3) / focal_length_mm;
 }
 
+double CameraModel::half_diagonal_deg() const {
+  return 0.5 * std::hypot(width_px, height_px) * plate_scale_arcsec_per_px() / 3600.0;
+}
+
 double CameraModel::focal_ratio() const {
   return focal_length_mm / aperture_mm;
 }

@@ -85,6 +85,8 @@ struct CameraModel {
 
   // 206264.806 * pixel / focal length: 1.00899 "/px by default.
   double plate_scale_arcsec_per_px() const;
+  // Half the chip's diagonal on the sky, deg: the cone around the centre that holds the chip.
+  double half_diagonal_deg() const;
   // Focal ratio N = focal length / aperture (11.43).
   double focal_ratio() const;
   // Unobstructed collecting area, cm^2: pi/4 D^2 (1 - obstruction^2).

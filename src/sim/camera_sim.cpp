@@ -56,11 +56,12 @@ core::Status CameraSimOptions::validate() const {
                       fmt::format("camera.moffat_beta is {}, must be in (1, 20]", moffat_beta));
   if (!std::isfinite(mag_limit))
     return core::fail(core::ErrorCode::kInvalidArgument, "camera.mag_limit must be finite");
-  if (!(cosmic_ray_rate_per_cm2_s >= 0.0 && cosmic_ray_rate_per_cm2_s <= 100.0))
+  if (!(cosmic_ray_rate_per_cm2_s >= 0.0 && cosmic_ray_rate_per_cm2_s <= kMaxCosmicRayRatePerCm2S))
     return core::fail(core::ErrorCode::kInvalidArgument,
                       fmt::format("camera.cosmic_ray_rate_per_cm2_s is {}, must be in [0, 100]",
                                   cosmic_ray_rate_per_cm2_s));
-  if (!(satellite_trails_per_hour >= 0.0 && satellite_trails_per_hour <= 36000.0))
+  if (!(satellite_trails_per_hour >= 0.0 &&
+        satellite_trails_per_hour <= kMaxSatelliteTrailsPerHour))
     return core::fail(core::ErrorCode::kInvalidArgument,
                       fmt::format("camera.satellite_trails_per_hour is {}, must be in [0, 36000]",
                                   satellite_trails_per_hour));
@@ -240,9 +241,7 @@ core::Result<CameraFrame> CameraSim::read_frame() {
   ro.image_type = type_;
   ro.cosmic_ray_rate_per_cm2_s = options_.cosmic_ray_rate_per_cm2_s;
   ro.satellite_trails_per_hour = options_.satellite_trails_per_hour;
-  const double half_diagonal_deg = 0.5 * std::hypot(model.width_px, model.height_px) *
-                                   model.plate_scale_arcsec_per_px() / 3600.0;
-  ro.nebula = nebula_near(scene.true_pointing.centre, half_diagonal_deg, options_.nebula,
+  ro.nebula = nebula_near(scene.true_pointing.centre, model.half_diagonal_deg(), options_.nebula,
                           options_.sky_seed);
   auto mid = core::Time::from_time_point(start_ + seconds(0.5 * exptime_s_));
   if (!mid) return tl::unexpected(mid.error());

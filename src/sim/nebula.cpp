@@ -4,13 +4,13 @@
 #include <array>
 #include <cmath>
 #include <numbers>
-#include <set>
 
 #include <erfa.h>
 #include <fmt/format.h>
 
 #include <chealpix.h>
 
+#include "astrometry/healpix_cells.hpp"
 #include "sim/rng.hpp"
 
 namespace lvmagp::sim {
@@ -18,7 +18,7 @@ namespace lvmagp::sim {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-constexpr std::int64_t kNside = 64;
+constexpr long kNside = 64;
 // Every point of a nside-64 cell lies within this of its centre (the largest cell radius is
 // ~0.6 deg); points are drawn in this cap and kept in their cell.
 constexpr double kCellCapDeg = 1.0;
@@ -34,24 +34,6 @@ std::int64_t cell_of(const Vec3& v) {
   std::int64_t cell = -1;
   vec2pix_nest64(kNside, v.data(), &cell);
   return cell;
-}
-
-// The cells that meet the cap of radius_deg about `centre`: a grid of points finer than a cell
-// over the cap and a cell's width beyond it.
-std::set<std::int64_t> cells_near(const core::SkyPosition& centre, double radius_deg) {
-  std::set<std::int64_t> cells;
-  const double reach = radius_deg + kCellCapDeg;
-  const double step = 0.25;
-  const double dec0 = centre.dec.deg(), ra0 = centre.ra.deg();
-  for (double dd = -reach; dd <= reach + 1e-9; dd += step) {
-    const double dec = std::clamp(dec0 + dd, -90.0, 90.0);
-    const double cos_dec = std::max(std::cos(dec * kDeg), 1e-3);
-    const double ra_reach = std::min(180.0, reach / cos_dec);
-    const double ra_step = std::min(step / cos_dec, 90.0);
-    for (double dr = -ra_reach; dr <= ra_reach + 1e-9; dr += ra_step)
-      cells.insert(cell_of(unit(ra0 + dr, dec)));
-  }
-  return cells;
 }
 
 // A point uniform in the cap of kCellCapDeg about the cell's centre that lies in the cell.
@@ -115,7 +97,11 @@ std::vector<NebulaCloud> nebula_near(const core::SkyPosition& centre, double rad
   if (options.clouds_per_deg2 <= 0.0) return out;
   const double cell_area_deg2 = 41252.96124941928 / static_cast<double>(nside2npix64(kNside));
   const Vec3 c0 = unit(centre.ra.deg(), centre.dec.deg());
-  for (std::int64_t cell : cells_near(centre, radius_deg)) {
+  // Every cell that can hold a cloud reaching the cone (its centre within 4 sigma), ascending.
+  const astrometry::ConeQuery reach{
+      centre.ra.deg(), centre.dec.deg(),
+      std::min(180.0, radius_deg + 4.0 * options.sigma_max_arcsec / 3600.0), 0.0};
+  for (long cell : astrometry::healpix_cells_in_cone(kNside, reach)) {
     Vec3 cc{};
     pix2vec_nest64(kNside, cell, cc.data());
     const double plane = std::exp(-std::fabs(galactic_latitude_deg(cc)) / options.scale_height_deg);

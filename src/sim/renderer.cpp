@@ -242,15 +242,20 @@ image::ImageU16 expose_structured(const StructuredPass& pass, Rng& rng) {
   for (int iy = 0; iy < pass.signal.height(); ++iy) {
     pass.light.row(iy, light);
     std::uint16_t* o = out.row(iy).data();
-    for (int ix = 0; ix < pass.signal.width(); ++ix) {
-      const float* s = pass.signal.tile_row(ix / SparseSignal::kTile, iy);
-      double e_light = light[ix] + (s != nullptr ? s[ix % SparseSignal::kTile] : 0.0f);
-      if (camera.prnu_rms > 0.0) e_light *= prnu_factor(pass.prnu_salt, camera.prnu_rms, ix, iy);
-      const double mean = std::max(e_light + pass.dark_e + pass.column_dark_e[ix], 0.0);
-      const double e = mean < kGaussianMinMean
-                           ? static_cast<double>(rng.poisson(mean)) + rn * rng.normal()
-                           : mean + std::sqrt(mean + rn * rn) * rng.normal();
-      o[ix] = to_adu(camera.bias_adu + std::min(e, camera.full_well_e) * inv_gain, camera.max_adu);
+    for (int tx = 0; tx < pass.signal.tiles_x(); ++tx) {
+      const int x_lo = tx * SparseSignal::kTile;
+      const int x_hi = std::min(x_lo + SparseSignal::kTile, pass.signal.width());
+      const float* s = pass.signal.tile_row(tx, iy);
+      for (int ix = x_lo; ix < x_hi; ++ix) {
+        double e_light = light[ix] + (s != nullptr ? s[ix - x_lo] : 0.0f);
+        if (camera.prnu_rms > 0.0) e_light *= prnu_factor(pass.prnu_salt, camera.prnu_rms, ix, iy);
+        const double mean = std::max(e_light + pass.dark_e + pass.column_dark_e[ix], 0.0);
+        const double e = mean < kGaussianMinMean
+                             ? static_cast<double>(rng.poisson(mean)) + rn * rng.normal()
+                             : mean + std::sqrt(mean + rn * rn) * rng.normal();
+        o[ix] =
+            to_adu(camera.bias_adu + std::min(e, camera.full_well_e) * inv_gain, camera.max_adu);
+      }
     }
   }
   return out;
@@ -432,9 +437,10 @@ core::Status RenderOptions::validate() const {
   if (sky_e_per_px_s && !(std::isfinite(*sky_e_per_px_s) && *sky_e_per_px_s >= 0.0))
     return invalid("sky_e_per_px_s", *sky_e_per_px_s, "must be >= 0");
   if (!std::isfinite(mag_limit)) return invalid("mag_limit", mag_limit, "must be finite");
-  if (!(cosmic_ray_rate_per_cm2_s >= 0.0 && cosmic_ray_rate_per_cm2_s <= 100.0))
+  if (!(cosmic_ray_rate_per_cm2_s >= 0.0 && cosmic_ray_rate_per_cm2_s <= kMaxCosmicRayRatePerCm2S))
     return invalid("cosmic_ray_rate_per_cm2_s", cosmic_ray_rate_per_cm2_s, "must be in [0, 100]");
-  if (!(satellite_trails_per_hour >= 0.0 && satellite_trails_per_hour <= 36000.0))
+  if (!(satellite_trails_per_hour >= 0.0 &&
+        satellite_trails_per_hour <= kMaxSatelliteTrailsPerHour))
     return invalid("satellite_trails_per_hour", satellite_trails_per_hour, "must be in [0, 36000]");
   for (const NebulaCloud& c : nebula)
     if (!(std::isfinite(c.ra_deg) && std::isfinite(c.dec_deg) && c.sigma_arcsec > 0.0 &&
@@ -458,19 +464,20 @@ std::string RenderedFrame::brief() const {
 }
 
 Renderer::Renderer(const CameraModel& camera)
-    : camera_(camera), hot_pixels_(hot_pixel_map(camera)), warm_columns_(warm_column_map(camera)) {}
+    : camera_(camera), hot_pixels_(hot_pixel_map(camera)), warm_columns_(warm_column_map(camera)) {
+  axis_x_ = camera_.optical_axis_px ? (*camera_.optical_axis_px)[0] : 0.5 * (camera_.width_px + 1);
+  axis_y_ = camera_.optical_axis_px ? (*camera_.optical_axis_px)[1] : 0.5 * (camera_.height_px + 1);
+  // The farthest chip corner (pixel edges) from the axis.
+  const double fx = std::max(std::fabs(0.5 - axis_x_), std::fabs(camera_.width_px + 0.5 - axis_x_));
+  const double fy =
+      std::max(std::fabs(0.5 - axis_y_), std::fabs(camera_.height_px + 0.5 - axis_y_));
+  far2_ = fx * fx + fy * fy;
+}
 
 double Renderer::illumination(double x, double y) const {
   const double v = camera_.vignetting_at_far_corner;
   if (v <= 0.0) return 1.0;
-  const double ax =
-      camera_.optical_axis_px ? (*camera_.optical_axis_px)[0] : 0.5 * (camera_.width_px + 1);
-  const double ay =
-      camera_.optical_axis_px ? (*camera_.optical_axis_px)[1] : 0.5 * (camera_.height_px + 1);
-  // The farthest chip corner (pixel edges) from the axis.
-  const double fx = std::max(std::fabs(0.5 - ax), std::fabs(camera_.width_px + 0.5 - ax));
-  const double fy = std::max(std::fabs(0.5 - ay), std::fabs(camera_.height_px + 0.5 - ay));
-  const double r2 = ((x - ax) * (x - ax) + (y - ay) * (y - ay)) / (fx * fx + fy * fy);
+  const double r2 = ((x - axis_x_) * (x - axis_x_) + (y - axis_y_) * (y - axis_y_)) / far2_;
   return std::max(0.0, 1.0 - v * r2);
 }
 
@@ -533,15 +540,18 @@ core::Result<RenderedFrame> Renderer::render(const astrometry::Catalog& catalog,
   // the per-pixel path; a uniform one keeps the fast one.
   const bool structured = !clouds.empty() || camera_.vignetting_at_far_corner > 0.0 ||
                           camera_.prnu_rms > 0.0 || (!warm_columns_.empty() && !bias_only);
-  LightField light(width, height);
-  if (structured) fill_light(*this, clouds, sky_rate * exposure_s, light);
+  std::optional<LightField> light;
+  if (structured) {
+    light.emplace(width, height);
+    fill_light(*this, clouds, sky_rate * exposure_s, *light);
+  }
   const std::uint64_t prnu_salt = seed_from_name(camera_.name.c_str(), 0x9f1a7u);
   SparseSignal signal(width, height);
   if (options.noiseless) {
     frame.expected_adu = image::ImageF(
         width, height,
         static_cast<float>(camera_.bias_adu + frame.background_e / camera_.gain_e_per_adu));
-    if (structured) fill_expected(camera_, light, dark_e, frame.expected_adu);
+    if (structured) fill_expected(camera_, *light, dark_e, frame.expected_adu);
   }
   if (light_frame) {
     auto drawn = draw_stars(*this, catalog, pointing, *wcs, options, time, frame, signal);
@@ -562,7 +572,7 @@ core::Result<RenderedFrame> Renderer::render(const astrometry::Catalog& catalog,
     if (structured) {
       StructuredPass pass{camera_,
                           signal,
-                          light,
+                          *light,
                           dark_e,
                           std::vector<double>(static_cast<std::size_t>(width), 0.0),
                           prnu_salt};

@@ -73,6 +73,11 @@ enum class ImageType {
   kBias,    // bias and read noise only (exposure time taken as 0)
 };
 
+// Largest cosmic-ray rate (hits per cm^2 per s) and satellite-trail rate (per hour of exposure)
+// the options take; CameraSimOptions checks its own against the same.
+inline constexpr double kMaxCosmicRayRatePerCm2S = 100.0;
+inline constexpr double kMaxSatelliteTrailsPerHour = 36000.0;
+
 struct RenderOptions {
   // Exposure time, s, >= 0 (lvmguider's default guide exposure is 5 s).
   double exposure_s = 5.0;
@@ -189,6 +194,8 @@ class Renderer {
   CameraModel camera_;
   std::vector<HotPixel> hot_pixels_;
   std::vector<WarmColumn> warm_columns_;
+  // The vignetting's optical axis (FITS px) and squared distance to the farthest chip corner.
+  double axis_x_ = 0.0, axis_y_ = 0.0, far2_ = 1.0;
 };
 
 // The truth table as CSV: a header line "id,x,y,flux_e,mag,ra_deg,dec_deg", then one star a line
